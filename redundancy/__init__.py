@@ -1,0 +1,27 @@
+"""redundancy: resolve the kinematic redundancy of robot arms so that the end-effector follows a
+path while the links avoid obstacles (Khadem 1988, on Pinocchio and coal).
+
+Three lines from a planner::
+
+    problem = redundancy.load("configs/thesis_horizontal.yaml")   # or a built-in scene name
+    result = redundancy.solve(problem, scheme="global-costate")    # Result: .trajectory, .summary()
+    dq = redundancy.schemes.LeastNorm().step(state, None)          # one local step
+"""
+
+from __future__ import annotations
+
+from . import schemes
+from .config import load
+from .errors import ConfigError, ExitCode, ModelError, RedundancyError, SolveError
+from .problem import Problem
+from .results import Result
+
+__all__ = ["load", "solve", "Problem", "Result", "schemes", "RedundancyError", "ConfigError",
+           "ModelError", "SolveError", "ExitCode", "__version__"]
+
+__version__ = "0.1.0"
+
+
+def solve(problem: Problem, *, scheme: str | None = None, progress=None) -> Result:
+    """Solve ``problem`` with its scheme, or with the scheme named ``scheme``."""
+    return schemes.make_scheme(problem, scheme).solve(problem, progress=progress)

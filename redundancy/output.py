@@ -1,0 +1,76 @@
+"""Writing results: whole or not at all.
+
+Everything a command writes goes first into a staging folder beside the destination, which is
+renamed into place only when complete; an interrupted run leaves the previous results (or
+none), never a truncated CSV or JSON passed off as whole.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["staged_directory", "write_csv", "write_json", "write_run"]
+
+
+@contextlib.contextmanager
+def staged_directory(destination: Path) -> Iterator[Path]:
+    """Yield an empty staging folder; on success it replaces ``destination`` as a whole."""
+    destination = Path(destination)
+    destination.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{destination.name}.partial-", dir=destination.parent))
+    try:
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    old = None
+    if destination.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{destination.name}.old-", dir=destination.parent))
+        os.rename(destination, old / destination.name)
+    os.rename(stage, destination)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def write_csv(path: Path, columns: Mapping[str, np.ndarray]) -> None:
+    """One row per index of the columns; floats with full precision."""
+    names = list(columns)
+    data = [np.asarray(columns[n]) for n in names]
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(names)
+        for i in range(len(data[0]) if data else 0):
+            writer.writerow([_cell(col[i]) for col in data])
+
+
+def _cell(value) -> str:
+    if isinstance(value, (np.integer, int)):
+        return str(int(value))
+    return repr(float(value))
+
+
+def write_json(path: Path, payload: Mapping) -> None:
+    """JSON without NaN or infinity (a non-finite number is a bug, and raises)."""
+    Path(path).write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
+
+
+def write_run(result, destination: Path, *, figures: bool = True) -> Path:
+    """trajectory.csv, summary.json, arm.png and clearance.png of one run, into ``destination``."""
+    from .viz import figures as fig
+
+    with staged_directory(destination) as stage:
+        write_csv(stage / "trajectory.csv", result.table())
+        write_json(stage / "summary.json", result.summary())
+        if figures:
+            fig.arm_figure(result, stage / "arm.png")
+            fig.clearance_figure(result, stage / "clearance.png")
+    return Path(destination)

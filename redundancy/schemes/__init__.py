@@ -1,0 +1,43 @@
+"""Redundancy resolution schemes behind one interface (:class:`Scheme`), by name."""
+
+from __future__ import annotations
+
+from ..errors import ConfigError
+from .base import Progress, Scheme
+from .global_costate import GlobalCostate
+from .least_norm import LeastNorm
+
+__all__ = ["Scheme", "Progress", "LeastNorm", "GlobalCostate", "SCHEMES", "make_scheme"]
+
+#: every scheme by its config name
+SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LeastNorm, GlobalCostate)}
+
+
+def make_scheme(problem, name: str | None = None) -> Scheme:
+    """The scheme ``name`` (default: the problem's) built from the problem's scheme settings,
+    with their sizes checked against the robot."""
+    settings = problem.scheme
+    name = name or settings.name
+    if name not in SCHEMES:
+        raise ConfigError(f"unknown scheme {name!r}; use one of {', '.join(SCHEMES)}", field="scheme.name")
+    if name == LeastNorm.name:
+        return LeastNorm()
+    p, nv = len(problem.robot.point_rows), problem.robot.nv
+    if settings.Q is None:
+        raise ConfigError(f"required by {name} (one weight per position row of the task)", field="scheme.Q")
+    if len(settings.Q) != p:
+        axes = ", ".join("xyz"[i] for i in problem.robot.point_rows)
+        raise ConfigError(f"expected {p} values (one per row of x_k: {axes}), got {len(settings.Q)}",
+                          field="scheme.Q")
+    R = settings.R if settings.R is not None else [1.0] * nv
+    if len(R) != nv:
+        raise ConfigError(f"expected {nv} values (one per joint), got {len(R)}", field="scheme.R")
+    sh = settings.shooting
+    size = problem.proximity.size * p
+    if size == 0:
+        raise ConfigError(f"{name} needs at least one obstacle and one collidable link", field="obstacles")
+    if sh.lambda0 is not None and len(sh.lambda0) != size:
+        raise ConfigError(f"expected {size} values ({problem.proximity.size} pairs x {p} rows), "
+                          f"got {len(sh.lambda0)}", field="scheme.shooting.lambda0")
+    return GlobalCostate(Q=settings.Q, R=R, method=sh.method, tol=sh.tol,
+                         max_iterations=sh.max_iterations, fd_step=sh.fd_step, lambda0=sh.lambda0)

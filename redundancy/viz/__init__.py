@@ -1,0 +1,1 @@
+"""Seeing results: matplotlib figures (and, later, meshcat views)."""
