@@ -32,6 +32,7 @@ class StepState:
     q: np.ndarray  #: rad (or m for prismatic joints)
     x: np.ndarray  #: task coordinates x_e(q)
     target: np.ndarray  #: x_des[k + 1], the next path point
+    error: np.ndarray  #: x_des[k + 1] - x_e(q[k]), the task error to close in this step
     jacobian: np.ndarray  #: J_e, m x nv
     inverse: PseudoInverse  #: J_e+, null-space projector, s_min
     proximity: ProximitySnapshot
@@ -103,7 +104,7 @@ def rollout(problem, step: StepFunction, *, costate0: np.ndarray | None = None) 
             rec_cost[k] = costate
         if k == n_points - 1:
             break
-        state = StepState(k, t, dt, q, x, targets[k + 1], J, inverse, snapshot)
+        state = StepState(k, t, dt, q, x, targets[k + 1], targets[k + 1] - x, J, inverse, snapshot)
         dq, costate = step(state, costate)
         q = q + dq
     return Trajectory(path.times, rec_q, rec_x, targets.copy(), rec_ee, rec_clear, rec_wit,

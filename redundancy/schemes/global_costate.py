@@ -62,7 +62,7 @@ class GlobalCostate(Scheme):
                 Jk = prox.jacobian[:, rows, :].reshape(-1, state.q.size)  # (P p) x nv
                 lam = costate.reshape(-1, p)
                 push = R_inv * (Jk.T @ costate)
-                dq = state.inverse.pinv @ (state.target - state.x) \
+                dq = state.inverse.pinv @ state.error \
                     + state.dt * (state.inverse.null_projector @ push)
                 nxt = lam - state.dt * Q * (prox.witness[:, rows] - prox.center[:, rows])
                 hessians.append((Jk * R_inv) @ Jk.T)

@@ -20,4 +20,4 @@ class LeastNorm(Scheme):
     name = "least-norm"
 
     def step(self, state: StepState, costate: np.ndarray | None) -> tuple[np.ndarray, None]:
-        return state.inverse.pinv @ (state.target - state.x), None
+        return state.inverse.pinv @ state.error, None
