@@ -59,6 +59,8 @@ class RobotConfig(_Strict):
     q0: list[Number] | None = None  #: rad
     q0_deg: list[Number] | None = None  #: degrees
     collidable_links: Annotated[list[str], Field(min_length=1)] | None = None  #: default: all
+    #: replace joint position limits: {joint name: [lower, upper]} in rad
+    limits: dict[str, Annotated[list[Number], Field(min_length=2, max_length=2)]] | None = None
 
     @model_validator(mode="after")
     def _one_of(self) -> "RobotConfig":
@@ -97,18 +99,35 @@ class ShootingConfig(_Strict):
     """How lambda(t0) is found (see :mod:`redundancy.shooting`)."""
 
     method: Literal["thesis", "newton"] = "newton"
-    tol: Positive = 1e-10  #: on |lambda(t1)|
+    sensitivities: Literal["exact", "finite-difference"] = "exact"  #: newton's Jacobian
+    tol: Positive = 1e-10  #: on |lambda(t1) - lambda_f|
     max_iterations: PositiveInt = 50
-    fd_step: Positive = 1e-6  #: relative finite-difference step (newton)
+    fd_step: Positive = 1e-6  #: relative finite-difference step
+    line_search: bool = True  #: backtracking on |residual| (newton)
     lambda0: list[Number] | None = None  #: first guess; default zeros
 
 
+class JointLimitsConfig(_Strict):
+    """Keep joints inside their limits by a null-space correction (:mod:`redundancy.limits`)."""
+
+    margin: Annotated[float, BeforeValidator(_no_bool), Field(ge=0, allow_inf_nan=False)] = 0.01  #: rad
+
+
 class SchemeConfig(_Strict):
-    """``scheme:`` which redundancy resolution and its weights."""
+    """``scheme:`` which redundancy resolution, its weights, integrator and options."""
 
     name: str
     Q: Annotated[list[Positive], Field(min_length=1)] | None = None  #: diag of Q1, per row of x_k
     R: Annotated[list[Positive], Field(min_length=1)] | None = None  #: diag of R1, per joint
+    cost: Literal["thesis", "bounded"] = "thesis"  #: see redundancy.costs
+    influence_distance: Positive | None = None  #: d_i of the bounded cost, model units
+    integrator: Literal["thesis", "exact"] = "exact"  #: see redundancy.rollout
+    substeps: PositiveInt = 4  #: steps per path segment with the exact integrator
+    terminal_weight: Annotated[float, BeforeValidator(_no_bool), Field(ge=0, allow_inf_nan=False)] = 0.0
+    clearance_target: Number | None = None  #: raise the weights until min clearance >= this
+    growth: Annotated[float, BeforeValidator(_no_bool), Field(gt=1, allow_inf_nan=False)] = 1.5
+    max_weight_scale: Annotated[float, BeforeValidator(_no_bool), Field(ge=1, allow_inf_nan=False)] = 1e3
+    joint_limits: JointLimitsConfig | None = None
     shooting: ShootingConfig = ShootingConfig()
 
     @model_validator(mode="after")
@@ -117,6 +136,8 @@ class SchemeConfig(_Strict):
 
         if self.name not in SCHEMES:
             raise ValueError(f"unknown scheme {self.name!r}; use one of {', '.join(SCHEMES)}")
+        if self.cost == "bounded" and self.influence_distance is None:
+            raise ValueError("cost: bounded needs influence_distance (model units)")
         return self
 
 
@@ -198,6 +219,8 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
         robot = load_robot(urdf=urdf, example_robot_data=rc.example_robot_data,
                            package_dirs=[_relative(p, base_dir) for p in rc.package_dirs],
                            end_effector=rc.end_effector, task=rc.task)
+        if rc.limits:
+            robot.set_limits(rc.limits)
         q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
         robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")
         obstacles = _obstacles(scene.obstacles)
@@ -250,7 +273,7 @@ def _one_line(exc: ValidationError, *, source: str | None = None, prefix: str | 
     err = exc.errors(include_url=False)[0]
     raw = err["loc"]
     loc = [p for i, p in enumerate(raw) if not (p in _TAGS and i < len(raw) - 1)]
-    loc = [p for p in loc if p not in ("function-after[_one_of()]", "function-after[_known()]")]
+    loc = [p for p in loc if not (isinstance(p, str) and p.startswith("function-"))]
     field = ""
     for p in loc:
         field += f"[{p}]" if isinstance(p, int) else (f".{p}" if field else str(p))

@@ -20,6 +20,7 @@ class ExitCode(IntEnum):
     INTERNAL = 1  #: a bug in redundancy itself (reported with a traceback)
     BAD_INPUT = 2  #: a user mistake: config, URDF, names, sizes
     NOT_CONVERGED = 3  #: a shooting solve stopped without meeting its tolerance
+    TARGET_NOT_MET = 4  #: a clearance target was not reached within the weight limit
     OUT_OF_TOLERANCE = 6  #: `reproduce`: a value differs from the thesis beyond tolerance
 
 

@@ -53,6 +53,7 @@ class ProximitySnapshot:
     center: np.ndarray  #: (P, 3) obstacle centres c(t)
     jacobian: np.ndarray  #: (P, 3, nv) Jacobians of the body-fixed points at x_k
     joint: np.ndarray  #: (P,) joint whose body carries the witness point
+    geometry: np.ndarray  #: (P,) index of the link geometry nearest the obstacle
 
 
 class Proximity:
@@ -119,10 +120,12 @@ class Proximity:
         normal = np.empty((P, 3))
         center = np.empty((P, 3))
         jacobian = np.empty((P, 3, robot.nv))
+        geometry = np.empty(P, dtype=int)
         results = gd.distanceResults
         for i, pair in enumerate(self.pairs):
             best = min(pair.collision_pairs, key=lambda c: results[c].min_distance)
             res = results[best]
+            geometry[i] = gm.collisionPairs[best].first
             clearance[i] = res.min_distance
             witness[i] = res.getNearestPoint1()
             obstacle_witness[i] = res.getNearestPoint2()
@@ -130,4 +133,4 @@ class Proximity:
             center[i] = self.obstacles[pair.obstacle_index].center_at(t)
             jacobian[i] = robot.point_jacobian(int(self.pair_joints[i]), witness[i])
         return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
-                                 self.pair_joints)
+                                 self.pair_joints, geometry)

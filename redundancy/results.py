@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .limits import limit_violation
 from .rollout import Trajectory
 from .shooting import ShootingReport
 
@@ -27,6 +28,7 @@ class Result:
     shooting: ShootingReport | None = None
     wall_time_s: float = 0.0
     settings: dict = field(default_factory=dict)  #: the scheme's settings, for the record
+    extra: dict = field(default_factory=dict)  #: scheme-specific figures for summary.json
 
     # --- derived figures ----------------------------------------------------------------------
     @property
@@ -37,6 +39,12 @@ class Result:
     @property
     def max_tracking_error(self) -> float:
         return float(self.trajectory.tracking_error.max())
+
+    @property
+    def joint_limit_violation(self) -> float:
+        """The largest excursion (rad) of any joint beyond its position limits; 0 if none."""
+        robot = self.problem.robot
+        return limit_violation(self.trajectory.q, robot.lower_limits, robot.upper_limits)
 
     def clearance_by_obstacle(self) -> dict[str, np.ndarray]:
         """Clearance to each obstacle along the path: the minimum over its pairs."""
@@ -87,11 +95,14 @@ class Result:
             "shooting_message": sh.message if sh else None,
             "lambda0": sh.lambda0.tolist() if sh else [],
             "terminal_costate_norm": float(sh.terminal_costate_norm) if sh else 0.0,
+            "terminal_residual_norm": float(sh.residual_norm) if sh else 0.0,
             "residual_history": [float(r) for r in sh.residual_norms] if sh else [],
             "min_clearance": _finite_or_none(self.min_clearance),
             "min_clearance_by_obstacle": {k: _finite_or_none(float(v.min()))
                                           for k, v in self.clearance_by_obstacle().items()},
             "max_tracking_error": self.max_tracking_error,
+            "max_tracking_error_relative": self.max_tracking_error / self.problem.reach,
+            "joint_limit_violation": self.joint_limit_violation,
             "min_singular_value": float(smin.min()),
             "min_singular_value_step": int(np.argmin(smin)),
             "steps": int(tr.steps),
@@ -99,6 +110,7 @@ class Result:
             "settings": self.settings,
             "wall_time_s": float(self.wall_time_s),
         }
+        out.update(self.extra)
         return out
 
 

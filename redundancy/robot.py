@@ -149,7 +149,8 @@ class RobotModel:
         ``J_lin - skew(p - o_j) J_ang`` (after :meth:`update`)."""
         J = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
         r = point - self.data.oMi[joint].translation
-        return J[:3] + np.cross(J[3:].T, r).T
+        w = J[3:]
+        return J[:3] + np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0]])
 
     def joint_origins(self) -> np.ndarray:
         """World positions of the joint origins along the chain to the end-effector, then the
@@ -160,6 +161,19 @@ class RobotModel:
             chain.append(self.data.oMi[joint].translation.copy())
             joint = self.model.parents[joint]
         return np.array([*reversed(chain), self.ee_position()])
+
+    def set_limits(self, limits: dict[str, Sequence[float]], *, field: str = "robot.limits") -> None:
+        """Replace the position limits (rad) of the named joints."""
+        names = self.joint_names
+        for name, (lower, upper) in limits.items():
+            if name not in names:
+                raise ModelError(f"unknown joint {name!r}; joints: {', '.join(names)}", field=f"{field}.{name}")
+            if not lower < upper:
+                raise ModelError(f"lower limit {lower:g} must be below upper limit {upper:g}",
+                                 field=f"{field}.{name}")
+            i = names.index(name)
+            self.model.lowerPositionLimit[i] = lower
+            self.model.upperPositionLimit[i] = upper
 
     def check_configuration(self, q: np.ndarray, *, field: str = "robot.q0") -> None:
         """Raise ModelError if q has the wrong size, is not finite or leaves the joint limits."""

@@ -1,45 +1,68 @@
 """The rollout: integrate q along the path with a scheme's step, and record a Trajectory.
 
 At each path point k = 0..N the loop evaluates the kinematics at q[k] (x_e, J_e and its
-pseudo-inverse, the collidable points), records them, and asks the scheme's step for the joint
-displacement to the next point and, for costate schemes, the next costate:
+pseudo-inverse, the collidable points), records them, and moves to the next point with the
+scheme's step, which returns the joint displacement and, for costate schemes, the next costate:
 
-    q[k+1] = q[k] + dq_k,    (dq_k, lambda[k+1]) = step(state_k, lambda[k]).
+    (dq, lambda') = step(state, lambda),    q <- q + dq.
 
-The loop is shared by every scheme so that they are compared on the same footing.
+Integrators (``scheme.integrator``):
+
+``thesis``  one step per segment towards x_des[k+1], as the thesis' program (appendix C):
+            the closed loop lags the path by up to 0.1 on the thesis' cases.
+``exact``   ``substeps`` steps per segment towards the points of the segment (linear
+            interpolation), then Newton on the task, ``q <- q + J_e+ (x_des[k+1] - x_e(q))``,
+            until |x_des[k+1] - x_e(q)| <= 1e-12 reach: the end-effector is on the path at every
+            path point. The correction lies in the row space of J_e, so it leaves the
+            null-space motion alone (to first order).
+
+With ``sensitivities=True`` the rollout also propagates the variational equations of this
+discrete system, S_q = dq/dlambda0 and S_l = dlambda/dlambda0 (S_q = 0, S_l = I at t0), with
+each step's Jacobian from the scheme (``step_jacobian``) and the derivatives of
+:mod:`redundancy.derivatives`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from .derivatives import KinematicDerivatives, PairDerivatives, pair_derivatives, pseudo_inverse_derivatives
 from .linalg import PseudoInverse, pseudo_inverse
 from .proximity import ProximitySnapshot
 
-__all__ = ["StepState", "Trajectory", "rollout", "StepFunction"]
+__all__ = ["StepState", "StepDerivatives", "Trajectory", "Sensitivity", "RolloutResult", "rollout"]
+
+#: Newton iterations allowed to put the end-effector back on a path point (integrator exact)
+MAX_PROJECTION_ITERATIONS = 20
+
+
+@dataclass(frozen=True, eq=False)
+class StepDerivatives:
+    """d/dq (first axis i = dq_i) of the step's kinematic quantities."""
+
+    jacobian: np.ndarray  #: (nv, m, nv) dJ_e/dq_i
+    pinv: np.ndarray  #: (nv, nv, m) dJ_e+/dq_i
+    null_projector: np.ndarray  #: (nv, nv, nv) dN/dq_i
+    pairs: PairDerivatives
 
 
 @dataclass(frozen=True, eq=False)
 class StepState:
-    """What a scheme's step sees at path point k (all world coordinates, model units)."""
+    """What a scheme's step sees at one point (all world coordinates, model units)."""
 
-    k: int
+    k: int  #: path segment
     t: float  #: s
-    dt: float  #: s, to the next path point
+    dt: float  #: s, length of this step
     q: np.ndarray  #: rad (or m for prismatic joints)
     x: np.ndarray  #: task coordinates x_e(q)
-    target: np.ndarray  #: x_des[k + 1], the next path point
-    error: np.ndarray  #: x_des[k + 1] - x_e(q[k]), the task error to close in this step
+    target: np.ndarray  #: task coordinates to reach at the end of the step
+    error: np.ndarray  #: target - x_e(q), the task error to close in this step
     jacobian: np.ndarray  #: J_e, m x nv
     inverse: PseudoInverse  #: J_e+, null-space projector, s_min
     proximity: ProximitySnapshot
-
-
-#: step(state, costate) -> (dq, next costate or None)
-StepFunction = Callable[[StepState, "np.ndarray | None"], "tuple[np.ndarray, np.ndarray | None]"]
+    derivatives: StepDerivatives | None = None  #: only when sensitivities are propagated
 
 
 @dataclass(eq=False)
@@ -67,14 +90,96 @@ class Trajectory:
         return len(self.times) - 1
 
 
-def rollout(problem, step: StepFunction, *, costate0: np.ndarray | None = None) -> Trajectory:
-    """Run ``step`` along ``problem.path`` from ``problem.q0`` and record the trajectory."""
-    robot, proximity, path = problem.robot, problem.proximity, problem.path
+@dataclass(frozen=True, eq=False)
+class Sensitivity:
+    """d q(t1) / d lambda0 and d lambda(t1) / d lambda0 of one rollout."""
+
+    q: np.ndarray  #: (nv, dim)
+    costate: np.ndarray  #: (dim, dim)
+
+
+@dataclass(frozen=True, eq=False)
+class RolloutResult:
+    """A rollout's trajectory, its evaluation at the last path point, and its sensitivities."""
+
+    trajectory: Trajectory
+    final_state: StepState
+    sensitivity: Sensitivity | None = None
+
+
+class _Evaluator:
+    """Evaluates the kinematics (and, on request, their derivatives) at a configuration."""
+
+    def __init__(self, problem, *, derivatives: bool) -> None:
+        self.problem = problem
+        self.robot = problem.robot
+        self.kinematics = KinematicDerivatives(problem.robot.model) if derivatives else None
+
+    def __call__(self, k, t, dt, q, target) -> StepState:
+        problem, robot = self.problem, self.robot
+        robot.update(q)
+        x = robot.task_position().copy()
+        snapshot = problem.proximity.compute(t)
+        J = robot.task_jacobian()
+        inverse = pseudo_inverse(J, singular_threshold=problem.singular_threshold,
+                                 max_damping=problem.max_damping)
+        derivatives = self._derivatives(J, inverse, snapshot, t) if self.kinematics else None
+        return StepState(k, t, dt, q, x, target, target - x, J, inverse, snapshot, derivatives)
+
+    def task_position(self, q) -> np.ndarray:
+        """x_e(q) alone (the robot data are then at q)."""
+        self.robot.update(q)
+        return self.robot.task_position().copy()
+
+    def task_only(self, q):
+        """J_e and its pseudo-inverse (no proximity) at the q of the last ``task_position``,
+        for the projection onto the path; and dJ_e+/dq with derivatives on."""
+        robot = self.robot
+        J = robot.task_jacobian()
+        inverse = pseudo_inverse(J, singular_threshold=self.problem.singular_threshold,
+                                 max_damping=self.problem.max_damping)
+        dpinv = None
+        if self.kinematics is not None:
+            dpinv, _ = pseudo_inverse_derivatives(J, self._task_jacobian_derivative(), inverse)
+        return J, inverse, dpinv
+
+    def _task_jacobian_derivative(self) -> np.ndarray:
+        robot, kin = self.robot, self.kinematics
+        S = robot.data.J
+        self._S, self._dS = S, kin.twist_derivatives(S)
+        joint = robot.model.frames[robot.ee_frame_id].parentJoint
+        p = robot.data.oMf[robot.ee_frame_id].translation
+        Jp = kin.point_jacobian(S, joint, p)
+        d6 = np.concatenate([kin.point_jacobian_derivative(S, self._dS, joint, p, Jp),
+                             kin.angular_derivative(self._dS, joint)], axis=1)
+        return d6[:, robot.task_rows, :]
+
+    def _derivatives(self, J, inverse, snapshot, t) -> StepDerivatives:
+        dJ = self._task_jacobian_derivative()
+        dpinv, dN = pseudo_inverse_derivatives(J, dJ, inverse)
+        pairs = pair_derivatives(self.problem.proximity, snapshot, self.kinematics, self._S,
+                                 self._dS, t)
+        return StepDerivatives(dJ, dpinv, dN, pairs)
+
+
+def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
+            sensitivities: bool = False) -> RolloutResult:
+    """Run ``scheme.step`` along ``problem.path`` from ``problem.q0`` with the scheme's
+    integrator; record the trajectory (and propagate the sensitivities to lambda0)."""
+    robot, path = problem.robot, problem.path
     targets, dt = path.targets, path.dt
     n_points = len(targets)
-    P = proximity.size
+    P = problem.proximity.size
+    integrator = getattr(scheme, "integrator", "thesis")
+    substeps = int(getattr(scheme, "substeps", 1)) if integrator == "exact" else 1
+    tolerance = 1e-12 * problem.reach
+    evaluate = _Evaluator(problem, derivatives=sensitivities)
+
     q = problem.q0.copy()
     costate = None if costate0 is None else np.array(costate0, dtype=float)
+    if sensitivities:
+        Sq = np.zeros((robot.nv, costate.size))
+        Sl = np.eye(costate.size)
 
     rec_q = np.empty((n_points, robot.nq))
     rec_x = np.empty((n_points, targets.shape[1]))
@@ -85,27 +190,46 @@ def rollout(problem, step: StepFunction, *, costate0: np.ndarray | None = None) 
     rec_smin = np.empty(n_points)
     rec_cost = None if costate is None else np.empty((n_points, costate.size))
 
+    h = dt / substeps
+    state = evaluate(0, 0.0, h, q, targets[min(1, n_points - 1)])
     for k in range(n_points):
-        t = k * dt
-        robot.update(q)
-        x = robot.task_position().copy()
-        snapshot = proximity.compute(t)
-        J = robot.task_jacobian()
-        inverse = pseudo_inverse(J, singular_threshold=problem.singular_threshold,
-                                 max_damping=problem.max_damping)
         rec_q[k] = q
-        rec_x[k] = x
-        rec_ee[k] = robot.ee_position()
-        rec_clear[k] = snapshot.clearance
-        rec_wit[k] = snapshot.witness
-        rec_center[k] = snapshot.center
-        rec_smin[k] = inverse.min_singular_value
+        rec_x[k] = state.x
+        rec_ee[k] = robot.ee_position()  # the robot data are at q: the state was just evaluated
+        rec_clear[k] = state.proximity.clearance
+        rec_wit[k] = state.proximity.witness
+        rec_center[k] = state.proximity.center
+        rec_smin[k] = state.inverse.min_singular_value
         if rec_cost is not None:
             rec_cost[k] = costate
         if k == n_points - 1:
             break
-        state = StepState(k, t, dt, q, x, targets[k + 1], targets[k + 1] - x, J, inverse, snapshot)
-        dq, costate = step(state, costate)
-        q = q + dq
-    return Trajectory(path.times, rec_q, rec_x, targets.copy(), rec_ee, rec_clear, rec_wit,
-                      rec_center, rec_smin, rec_cost)
+        start, end = targets[k], targets[k + 1]
+        for s in range(substeps):
+            if s > 0:
+                target = start + (s + 1) / substeps * (end - start)
+                state = evaluate(k, (k + s / substeps) * dt, h, q, target)
+            elif substeps > 1:
+                target = start + (end - start) / substeps
+                state = StepState(k, state.t, h, q, state.x, target, target - state.x, state.jacobian,
+                                  state.inverse, state.proximity, state.derivatives)
+            dq, nxt = scheme.step(state, costate)
+            if sensitivities:
+                Fqq, Fql, Flq = scheme.step_jacobian(state, costate)
+                Sq, Sl = Fqq @ Sq + Fql @ Sl, Flq @ Sq + Sl
+            q = q + dq
+            costate = nxt
+        if integrator == "exact":
+            for _ in range(MAX_PROJECTION_ITERATIONS):
+                error = end - evaluate.task_position(q)
+                if np.linalg.norm(error) <= tolerance:
+                    break
+                J, inverse, dpinv = evaluate.task_only(q)
+                if sensitivities:
+                    Fqq = np.eye(robot.nv) + np.einsum("inm,m->ni", dpinv, error) - inverse.pinv @ J
+                    Sq = Fqq @ Sq
+                q = q + inverse.pinv @ error
+        state = evaluate(k + 1, (k + 1) * dt, h, q, targets[min(k + 2, n_points - 1)])
+    trajectory = Trajectory(path.times, rec_q, rec_x, targets.copy(), rec_ee, rec_clear, rec_wit,
+                            rec_center, rec_smin, rec_cost)
+    return RolloutResult(trajectory, state, Sensitivity(Sq, Sl) if sensitivities else None)

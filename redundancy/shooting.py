@@ -17,8 +17,15 @@ Methods
     This is not eq. (73) as printed (``Pp' = -Q1 Px``), which diverges on the thesis' cases;
     the program's form converges linearly (about 30 iterations).
 ``newton``
-    Newton on the rollout's true map lambda(t0) -> lambda(t1), with the Jacobian from central
-    finite differences of whole rollouts (2 m extra rollouts per iteration).
+    Newton on the rollout's true map lambda(t0) -> residual, with the Jacobian either exact (the
+    rollout propagates its variational equations: ``sensitivities="exact"``) or from central
+    finite differences of whole rollouts (``"finite-difference"``, 2 m extra rollouts per
+    iteration). A backtracking line search on |residual| keeps a poor first guess from
+    diverging: the step is halved until the residual decreases (Armijo, c = 1e-4).
+
+The residual is lambda(t1) - lambda_f: lambda_f = 0 without a terminal cost (eq. 23), or
+-dh/dx_k(t1) with one (eq. A.1-4b); method ``thesis`` then uses eq. (A.3-20):
+``lambda0 <- lambda0 - (Pp - dlambda_f/dx Px)^-1 residual``.
 """
 
 from __future__ import annotations
@@ -29,9 +36,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["RolloutOutcome", "ShootingReport", "shoot", "thesis_influence", "METHODS"]
+__all__ = ["RolloutOutcome", "ShootingReport", "shoot", "thesis_influence", "METHODS", "SENSITIVITIES"]
 
 METHODS = ("thesis", "newton")
+SENSITIVITIES = ("exact", "finite-difference")
 Method = Literal["thesis", "newton"]
 
 
@@ -39,11 +47,19 @@ Method = Literal["thesis", "newton"]
 class RolloutOutcome:
     """What one rollout returns to the shooting solver."""
 
-    terminal_costate: np.ndarray  #: lambda(t1), shape (m,)
+    residual: np.ndarray  #: lambda(t1) - lambda_f, shape (m,); zero at the solution
+    terminal_costate: np.ndarray | None = None  #: lambda(t1) (default: the residual)
+    residual_jacobian: np.ndarray | None = None  #: d residual / d lambda0 (m x m), if exact
     #: A_k = d2H/dlambda2 at steps k = 0..N-1, shape (N, m, m); needed by method ``thesis``
     costate_hessians: np.ndarray | None = None
     dt: float | None = None  #: step of the influence-matrix recursion (method ``thesis``)
+    #: d lambda_f / d x_k(t1) (m x m): the terminal-cost term of eq. (A.3-20), method ``thesis``
+    terminal_hessian: np.ndarray | None = None
     payload: Any = None  #: anything the caller wants back (e.g. the trajectory)
+
+    def __post_init__(self):
+        if self.terminal_costate is None:
+            object.__setattr__(self, "terminal_costate", self.residual)
 
 
 @dataclass(eq=False)
@@ -55,13 +71,19 @@ class ShootingReport:
     iterations: int  #: updates of lambda(t0) made
     lambda0: np.ndarray  #: best initial costate found (the converged one if converged)
     outcome: RolloutOutcome  #: the rollout at ``lambda0``
-    residual_norms: list[float] = field(default_factory=list)  #: |lambda(t1)| per iteration
+    residual_norms: list[float] = field(default_factory=list)  #: |residual| per iteration
     rollouts: int = 0  #: rollouts run in total, finite-difference ones included
     message: str = ""
 
     @property
     def terminal_costate_norm(self) -> float:
+        """|lambda(t1)|."""
         return float(np.linalg.norm(self.outcome.terminal_costate))
+
+    @property
+    def residual_norm(self) -> float:
+        """|lambda(t1) - lambda_f|: what convergence is judged on."""
+        return float(np.linalg.norm(self.outcome.residual))
 
 
 def thesis_influence(costate_hessians: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -75,34 +97,47 @@ def thesis_influence(costate_hessians: np.ndarray, dt: float) -> tuple[np.ndarra
 
 
 def shoot(
-    rollout: Callable[[np.ndarray], RolloutOutcome],
+    rollout: Callable[[np.ndarray, bool], RolloutOutcome],
     lambda0: np.ndarray,
     *,
     method: Method = "newton",
+    sensitivities: str = "exact",
     tol: float = 1e-10,
     max_iterations: int = 50,
     fd_step: float = 1e-6,
+    line_search: bool = True,
     progress: Callable[[int, float], None] | None = None,
 ) -> ShootingReport:
-    """Solve lambda(t1)(lambda0) = 0 from the guess ``lambda0``.
+    """Solve residual(lambda0) = 0 from the guess ``lambda0``.
 
-    Stops when |lambda(t1)| <= ``tol`` (converged), after ``max_iterations`` updates, or when
-    a rollout or an update is not finite (not converged); the report carries the best iterate.
-    ``fd_step`` is the relative finite-difference step of method ``newton``.
+    ``rollout(lambda0, jacobian)`` runs one rollout; with ``jacobian=True`` it must fill
+    ``residual_jacobian`` (used by newton with exact sensitivities). Stops when |residual| <=
+    ``tol`` (converged), after ``max_iterations`` updates, or when a rollout or an update is not
+    finite (not converged); the report carries the best iterate. ``fd_step`` is the relative
+    finite-difference step.
     """
     if method not in METHODS:
         raise ValueError(f"unknown shooting method {method!r}; use one of {METHODS}")
+    if sensitivities not in SENSITIVITIES:
+        raise ValueError(f"unknown sensitivities {sensitivities!r}; use one of {SENSITIVITIES}")
+    exact = method == "newton" and sensitivities == "exact"
     lam = np.array(lambda0, dtype=float)
     residuals: list[float] = []
     rollouts = 0
     best: tuple[float, np.ndarray, RolloutOutcome] | None = None
+
+    def evaluate(point: np.ndarray) -> tuple[RolloutOutcome, float]:
+        nonlocal rollouts
+        outcome = rollout(point, exact)
+        rollouts += 1
+        r = np.asarray(outcome.residual, dtype=float)
+        return outcome, (float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf"))
+
+    outcome, norm = evaluate(lam)
     message = ""
     iteration = 0
     while True:
-        outcome = rollout(lam)
-        rollouts += 1
-        residual = np.asarray(outcome.terminal_costate, dtype=float)
-        norm = float(np.linalg.norm(residual)) if np.all(np.isfinite(residual)) else float("inf")
+        residual = np.asarray(outcome.residual, dtype=float)
         residuals.append(norm)
         if progress is not None:
             progress(iteration, norm)
@@ -110,7 +145,7 @@ def shoot(
             best = (norm, lam.copy(), outcome)
         if norm <= tol:
             return ShootingReport(method, True, iteration, lam, outcome, residuals, rollouts,
-                                  f"converged: |lambda(t1)| = {norm:.3g} <= {tol:g}")
+                                  f"converged: |residual| = {norm:.3g} <= {tol:g}")
         if not np.isfinite(norm):
             message = f"rollout not finite at iteration {iteration}"
             break
@@ -120,15 +155,18 @@ def shoot(
         if method == "thesis":
             if outcome.costate_hessians is None or outcome.dt is None:
                 raise ValueError("method 'thesis' needs the rollout's costate_hessians and dt")
-            _, jacobian = thesis_influence(outcome.costate_hessians, outcome.dt)
+            Px, Pp = thesis_influence(outcome.costate_hessians, outcome.dt)
+            jacobian = Pp if outcome.terminal_hessian is None else Pp - outcome.terminal_hessian @ Px
+        elif exact:
+            jacobian = outcome.residual_jacobian
         else:
             jacobian = np.empty((lam.size, lam.size))
             for i in range(lam.size):
                 h = fd_step * max(1.0, abs(lam[i]))
                 e = np.zeros(lam.size)
                 e[i] = h
-                plus = rollout(lam + e).terminal_costate
-                minus = rollout(lam - e).terminal_costate
+                plus = rollout(lam + e, False).residual
+                minus = rollout(lam - e, False).residual
                 rollouts += 2
                 jacobian[:, i] = (plus - minus) / (2.0 * h)
         try:
@@ -139,8 +177,15 @@ def shoot(
         if not np.all(np.isfinite(step)):
             message = f"update not finite at iteration {iteration}"
             break
-        lam = lam - step
+        alpha = 1.0
+        trial, trial_norm = evaluate(lam - step)
+        if method == "newton" and line_search:
+            while not trial_norm < (1.0 - 1e-4 * alpha) * norm and alpha > 1.0 / 256:
+                alpha /= 2.0
+                trial, trial_norm = evaluate(lam - alpha * step)
+        lam = lam - alpha * step
+        outcome, norm = trial, trial_norm
         iteration += 1
     norm, lam_best, outcome_best = best
     return ShootingReport(method, False, iteration, lam_best, outcome_best, residuals, rollouts,
-                          f"{message}; best |lambda(t1)| = {norm:.3g} > tol {tol:g}")
+                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}")

@@ -16,3 +16,22 @@ def read_config(name: str) -> dict:
     if "urdf" in data.get("robot", {}):
         data["robot"]["urdf"] = str((CONFIGS / data["robot"]["urdf"]).resolve())
     return data
+
+
+def planar_config(*, q0_deg=(35, 325, 68), center=(6.0, 5.5, 0.0), step=(-0.5, 0.0, 0.0), segments=19,
+                  dt=0.001, links=("link2",), obstacles=None, scheme=None, **robot) -> dict:
+    """A planar 3R scene like the thesis' horizontal run, with any part replaced."""
+    data = read_config("thesis_horizontal")
+    data["robot"].update(q0_deg=list(q0_deg), collidable_links=list(links), **robot)
+    data["obstacles"] = obstacles or [{"name": "ball", "shape": "sphere", "center": list(center), "radius": 1.5}]
+    data["path"].update(step=list(step), segments=segments, dt=dt)
+    data["scheme"] = {"name": "global-costate", "Q": [650, 650], "R": [1, 1, 1], "integrator": "exact",
+                      "shooting": {"method": "newton"}, **(scheme or {})}
+    return data
+
+
+def planar_problem(**kwargs):
+    """The Problem of :func:`planar_config` (through the config pipeline)."""
+    from redundancy.config import SceneConfig, build_problem
+
+    return build_problem(SceneConfig.model_validate(planar_config(**kwargs)), base_dir=ROOT)

@@ -11,13 +11,18 @@ from redundancy.shooting import RolloutOutcome, shoot, thesis_influence
 
 
 def linear_rollout(A, Q, c, x0, dt, N):
-    """x[k+1] = x[k] + dt A lambda[k],  lambda[k+1] = lambda[k] - dt Q (x[k] - c)."""
+    """x[k+1] = x[k] + dt A lambda[k],  lambda[k+1] = lambda[k] - dt Q (x[k] - c); with
+    ``jacobian`` the exact d lambda(t1)/d lambda0 from the variational equations."""
 
-    def run(lam0):
+    def run(lam0, jacobian=False):
+        m = len(lam0)
         x, lam = x0.copy(), lam0.copy()
+        Sx, Sl = np.zeros((m, m)), np.eye(m)
         for _ in range(N):
             x, lam = x + dt * A @ lam, lam - dt * Q @ (x - c)
-        return RolloutOutcome(lam, np.array([A] * N), dt)
+            Sx, Sl = Sx + dt * A @ Sl, Sl - dt * Q @ Sx
+        return RolloutOutcome(lam, residual_jacobian=Sl if jacobian else None,
+                              costate_hessians=np.array([A] * N), dt=dt)
 
     return run
 
@@ -46,11 +51,32 @@ def linear_case():
 def test_newton_solves_a_linear_problem_in_one_step_up_to_rounding(linear_case):
     Q = np.diag([30.0, 50.0])
     expected = closed_form_lambda0(Q=Q, **linear_case)
-    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton", tol=1e-10)
+    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton",
+                   sensitivities="finite-difference", tol=1e-10)
     assert report.converged and report.iterations <= 2
     # the first step is exact but for the finite-difference rounding (~1e-16 |lambda| / h)
     assert report.residual_norms[1] < 1e-6 * report.residual_norms[0]
     np.testing.assert_allclose(report.lambda0, expected, rtol=1e-9)
+
+
+def test_newton_with_exact_sensitivities_solves_a_linear_problem_in_one_step(linear_case):
+    Q = np.diag([30.0, 50.0])
+    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton", tol=1e-10)
+    assert report.converged and report.iterations == 1 and report.rollouts == 2
+    np.testing.assert_allclose(report.lambda0, closed_form_lambda0(Q=Q, **linear_case), rtol=1e-10)
+
+
+def test_line_search_keeps_a_poor_jacobian_from_diverging():
+    """A Newton step from a Jacobian 10x too small overshoots; the line search halves it."""
+
+    def run(lam0, jacobian=False):
+        r = np.tanh(lam0 - 1.0)
+        return RolloutOutcome(r, residual_jacobian=np.diag(0.1 / np.cosh(np.clip(lam0 - 1.0, -50, 50)) ** 2) if jacobian else None)
+
+    plain = shoot(run, np.zeros(1), method="newton", line_search=False, max_iterations=20)
+    searched = shoot(run, np.zeros(1), method="newton", line_search=True, max_iterations=60)
+    assert not plain.converged
+    assert searched.converged and searched.lambda0 == pytest.approx([1.0], abs=1e-9)
 
 
 def test_thesis_influence_is_the_exact_jacobian_when_q_is_identity(linear_case):
@@ -66,7 +92,7 @@ def test_thesis_influence_matches_finite_differences_of_the_linear_map(linear_ca
     A, dt, N = linear_case["A"], linear_case["dt"], linear_case["N"]
     run = linear_rollout(Q=np.eye(2), **linear_case)
     h = 1e-6
-    fd = np.column_stack([(run(h * e).terminal_costate - run(-h * e).terminal_costate) / (2 * h)
+    fd = np.column_stack([(run(h * e).residual - run(-h * e).residual) / (2 * h)
                           for e in np.eye(2)])
     _, Pp = thesis_influence(np.array([A] * N), dt)
     np.testing.assert_allclose(Pp, fd, atol=1e-8)
@@ -87,7 +113,8 @@ def test_thesis_method_diverges_where_its_influence_matrices_are_poor(linear_cas
     """Its Pp omits Q1: with Q1 = 2 I on this system the iteration grows; Newton still converges."""
     Q = 2.0 * np.eye(2)
     thesis = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="thesis", max_iterations=30)
-    newton = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton")
+    newton = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton",
+                   sensitivities="finite-difference")
     assert not thesis.converged and thesis.residual_norms[-1] > thesis.residual_norms[0]
     assert newton.converged
     np.testing.assert_allclose(newton.lambda0, closed_form_lambda0(Q=Q, **linear_case), rtol=1e-9)
@@ -104,7 +131,7 @@ def test_not_converged_is_reported_with_the_best_iterate(linear_case):
 
 
 def test_a_non_finite_rollout_stops_the_solve():
-    def run(lam0):
+    def run(lam0, jacobian=False):
         return RolloutOutcome(np.array([np.nan, 1.0]))
 
     report = shoot(run, np.zeros(2), method="newton", max_iterations=10)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from ..costs import make_cost
 from ..errors import ConfigError
+from ..limits import JointLimitGuard
 from .base import Progress, Scheme
 from .global_costate import GlobalCostate
 from .least_norm import LeastNorm
@@ -20,8 +22,15 @@ def make_scheme(problem, name: str | None = None) -> Scheme:
     name = name or settings.name
     if name not in SCHEMES:
         raise ConfigError(f"unknown scheme {name!r}; use one of {', '.join(SCHEMES)}", field="scheme.name")
+    limits = None
+    if settings.joint_limits is not None:
+        limits = JointLimitGuard(problem.robot.lower_limits.copy(), problem.robot.upper_limits.copy(),
+                                 settings.joint_limits.margin)
+    integration = {"integrator": settings.integrator,
+                   "substeps": settings.substeps if settings.integrator == "exact" else 1,
+                   "limits": limits}
     if name == LeastNorm.name:
-        return LeastNorm()
+        return LeastNorm(**integration)
     p, nv = len(problem.robot.point_rows), problem.robot.nv
     if settings.Q is None:
         raise ConfigError(f"required by {name} (one weight per position row of the task)", field="scheme.Q")
@@ -39,5 +48,13 @@ def make_scheme(problem, name: str | None = None) -> Scheme:
     if sh.lambda0 is not None and len(sh.lambda0) != size:
         raise ConfigError(f"expected {size} values ({problem.proximity.size} pairs x {p} rows), "
                           f"got {len(sh.lambda0)}", field="scheme.shooting.lambda0")
-    return GlobalCostate(Q=settings.Q, R=R, method=sh.method, tol=sh.tol,
-                         max_iterations=sh.max_iterations, fd_step=sh.fd_step, lambda0=sh.lambda0)
+    if sh.method == "thesis" and settings.terminal_weight and settings.cost != "thesis":
+        raise ConfigError("shooting method thesis supports a terminal weight only with cost: thesis",
+                          field="scheme.terminal_weight")
+    cost = make_cost(settings.cost, influence_distance=settings.influence_distance)
+    return GlobalCostate(Q=settings.Q, R=R, cost=cost, **integration, method=sh.method,
+                         sensitivities=sh.sensitivities, tol=sh.tol, max_iterations=sh.max_iterations,
+                         fd_step=sh.fd_step, line_search=sh.line_search, lambda0=sh.lambda0,
+                         terminal_weight=settings.terminal_weight,
+                         clearance_target=settings.clearance_target, growth=settings.growth,
+                         max_weight_scale=settings.max_weight_scale)

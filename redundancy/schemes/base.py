@@ -14,6 +14,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..limits import JointLimitGuard
 from ..results import Result
 from ..rollout import StepState, rollout
 
@@ -27,6 +28,9 @@ class Scheme(ABC):
     """A redundancy resolution scheme."""
 
     name: ClassVar[str]
+    integrator: str = "thesis"  #: "thesis" or "exact" (see redundancy.rollout)
+    substeps: int = 1  #: steps per path segment with the exact integrator
+    limits: "JointLimitGuard | None" = None  #: joint-limit term added in the null space
 
     def step(self, state: StepState, costate: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
         """Joint displacement from path point k to k + 1 (and the next costate, if any)."""
@@ -39,6 +43,6 @@ class Scheme(ABC):
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
         """One rollout of :meth:`step` along the path."""
         start = time.perf_counter()
-        trajectory = rollout(problem, self.step)
+        trajectory = rollout(problem, self).trajectory
         return Result(self.name, problem, trajectory, converged=True,
                       wall_time_s=time.perf_counter() - start, settings=self.settings())

@@ -1,0 +1,84 @@
+"""State cost models of the global scheme: the costate rate they give, and its q-derivative.
+
+With the thesis' sign convention (maximum principle, eq. 20-21) a state cost l(x_k) gives the
+costate rate ``lambda' = dl/dx_k`` and the control ``u = R1^-1 J_k^T lambda`` (eq. 25); with
+``lambda(t1) = 0``, ``lambda(t) = -int_t^t1 dl/dx_k``: the null-space push accumulates what the
+cost will want later. Per pair j, with n_j the unit vector from the obstacle to the robot and
+d_j the clearance:
+
+``thesis``   ``l_j = 1/2 (R^2 - (x_kj - c_j)^T Q1 (x_kj - c_j))`` (eq. 19);
+             ``lambda_j' = -Q1 (x_kj - c_j)`` (eq. 26). It rewards distance without bound, so far
+             links keep pushing.
+``bounded``  ``l_j = q/(3 d_i) (d_i - d_j)_+^3`` with an influence distance d_i (model units);
+             ``lambda_j' = -Q1 (d_i - d_j)_+^2 / d_i n_j``: zero beyond d_i, C^1 at d_i, and of
+             magnitude q d_i at contact (q the entries of Q1).
+
+A terminal cost ``h = w l(x_k(t1))`` (eq. A.3-20 with ``w`` in seconds) changes the boundary
+condition to ``lambda(t1) = -dh/dx_k = -w lambda'(t1)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+__all__ = ["CostModel", "ThesisCost", "BoundedCost", "make_cost"]
+
+
+class CostModel:
+    """A state cost: ``rate`` is lambda' per pair (P x p); ``rate_derivative`` its d/dq."""
+
+    name: ClassVar[str]
+
+    def rate(self, snapshot, rows: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def rate_derivative(self, snapshot, derivatives, rows: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """d lambda'/dq per pair, (P, p, nv)."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class ThesisCost(CostModel):
+    name: ClassVar[str] = "thesis"
+
+    def rate(self, snapshot, rows, Q):
+        return -Q * (snapshot.witness[:, rows] - snapshot.center[:, rows])
+
+    def rate_derivative(self, snapshot, derivatives, rows, Q):
+        return -Q[None, :, None] * derivatives.witness[:, rows, :]
+
+
+@dataclass(frozen=True)
+class BoundedCost(CostModel):
+    influence_distance: float  #: d_i, model units
+    name: ClassVar[str] = "bounded"
+
+    def _magnitude(self, clearance):
+        di = self.influence_distance
+        inside = np.maximum(di - clearance, 0.0)
+        return inside**2 / di, -2.0 * inside / di  # phi(d), phi'(d)
+
+    def rate(self, snapshot, rows, Q):
+        phi, _ = self._magnitude(snapshot.clearance)
+        away = -snapshot.normal
+        return -Q * phi[:, None] * away[:, rows]
+
+    def rate_derivative(self, snapshot, derivatives, rows, Q):
+        phi, dphi = self._magnitude(snapshot.clearance)
+        away = -snapshot.normal[:, rows]  # (P, p)
+        d_away = derivatives.away[:, rows, :]  # (P, p, n)
+        d_phi = dphi[:, None] * derivatives.clearance  # (P, n)
+        return -Q[None, :, None] * (away[:, :, None] * d_phi[:, None, :] + phi[:, None, None] * d_away)
+
+
+def make_cost(name: str, *, influence_distance: float | None = None) -> CostModel:
+    if name == "thesis":
+        return ThesisCost()
+    if name == "bounded":
+        if influence_distance is None or influence_distance <= 0:
+            raise ValueError("the bounded cost needs influence_distance > 0")
+        return BoundedCost(float(influence_distance))
+    raise ValueError(f"unknown cost {name!r}")

@@ -1,0 +1,225 @@
+"""Every derivative behind the exact sensitivities, against central finite differences:
+world twists, point Jacobians, J_e, J_e+, N, collidable points (sliding included), costate
+rates, one step of the scheme, and whole rollouts (d lambda(t1) / d lambda0)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import redundancy
+from redundancy.costs import BoundedCost, ThesisCost
+from redundancy.derivatives import KinematicDerivatives, pair_derivatives, pseudo_inverse_derivatives
+from redundancy.linalg import pseudo_inverse
+from redundancy.obstacles import sphere
+from redundancy.proximity import Proximity
+from redundancy.robot import load_robot
+from redundancy.rollout import _Evaluator, rollout
+from redundancy.schemes import make_scheme
+
+from helpers import planar_problem
+
+H = 1e-6
+
+
+def central(f, q, h=H):
+    """Columns d f / d q_i by central differences (f returns an array)."""
+    return np.stack([(f(q + h * e) - f(q - h * e)) / (2 * h) for e in np.eye(len(q))], axis=-1)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    robot = load_robot(example_robot_data="panda", end_effector="panda_hand", task=["x", "y", "z"])
+    q = pin.neutral(robot.model)
+    q[[1, 3, 5]] = [0.3, -1.8, 1.6]
+    return robot, q
+
+
+@pytest.fixture(scope="module")
+def planar():
+    robot = load_robot(urdf=redundancy.config._builtin_root() / "urdf" / "planar_3r.urdf",
+                       end_effector="tip", task=["x", "y"])
+    return robot, np.radians([35.0, 325.0, 68.0])
+
+
+@pytest.mark.parametrize("which", ["planar", "panda"])
+def test_twist_and_point_jacobian_derivatives(which, request):
+    robot, q = request.getfixturevalue(which)
+    kin = KinematicDerivatives(robot.model)
+    joint = robot.model.njoints - 1
+    local = np.array([0.05, -0.02, 0.1])
+
+    def twists(qq):
+        pin.computeJointJacobians(robot.model, robot.data, qq)
+        return robot.data.J.copy()
+
+    def point_jacobian(qq):
+        S = twists(qq)
+        return kin.point_jacobian(S, joint, robot.data.oMi[joint].act(local))
+
+    S = twists(q)
+    dS = kin.twist_derivatives(S)
+    np.testing.assert_allclose(dS.transpose(1, 2, 0), central(twists, q), atol=1e-6)
+    p = robot.data.oMi[joint].act(local)
+    Jp = kin.point_jacobian(S, joint, p)
+    dJp = kin.point_jacobian_derivative(S, dS, joint, p, Jp)
+    np.testing.assert_allclose(dJp.transpose(1, 2, 0), central(point_jacobian, q), atol=1e-6)
+
+
+@pytest.mark.parametrize("which", ["planar", "panda"])
+def test_task_jacobian_pseudo_inverse_and_null_projector_derivatives(which, request):
+    robot, q = request.getfixturevalue(which)
+    problem = type("P", (), {"robot": robot, "proximity": None, "singular_threshold": 1e-9,
+                             "max_damping": 1e-9})()
+    evaluator = _Evaluator(problem, derivatives=True)
+
+    def parts(qq):
+        robot.update(qq)
+        J = robot.task_jacobian()
+        inv = pseudo_inverse(J, singular_threshold=1e-9, max_damping=1e-9)
+        return J, inv
+
+    J, inv = parts(q)
+    dJ = evaluator._task_jacobian_derivative()
+    dpinv, dN = pseudo_inverse_derivatives(J, dJ, inv)
+    np.testing.assert_allclose(dJ.transpose(1, 2, 0), central(lambda x: parts(x)[0], q), atol=1e-8)
+    np.testing.assert_allclose(dpinv.transpose(1, 2, 0), central(lambda x: parts(x)[1].pinv, q), atol=1e-7)
+    np.testing.assert_allclose(dN.transpose(1, 2, 0), central(lambda x: parts(x)[1].null_projector, q), atol=1e-7)
+
+
+def pair_case(which, request):
+    robot, q = request.getfixturevalue(which)
+    if which == "planar":
+        obstacles = [sphere("ball", np.array([6.0, 5.5, 0.3]), 1.5), sphere("far", np.array([-3.0, 4.0, 0.0]), 1.0)]
+        links = None  # every link: radius-0 capsules, closed form
+    else:
+        obstacles = [sphere("ball", np.array([0.45, 0.25, 0.45]), 0.08)]
+        links = ["panda_link4", "panda_link5", "panda_link6"]  # meshes: rigid-motion differences
+    return robot, q, Proximity(robot, obstacles, links=links)
+
+
+@pytest.mark.parametrize("which", ["planar", "panda"])
+def test_collidable_point_derivatives_include_the_slide(which, request):
+    robot, q, prox = pair_case(which, request)
+    kin = KinematicDerivatives(robot.model)
+
+    def snap(qq):
+        robot.update(qq)
+        return prox.compute(0.0)
+
+    s = snap(q)
+    S = robot.data.J.copy()
+    der = pair_derivatives(prox, s, kin, S, kin.twist_derivatives(S), 0.0)
+    np.testing.assert_allclose(der.witness, central(lambda x: snap(x).witness, q), atol=1e-7)
+    np.testing.assert_allclose(der.clearance, central(lambda x: snap(x).clearance, q), atol=1e-7)
+    np.testing.assert_allclose(der.away, central(lambda x: -snap(x).normal, q), atol=1e-7)
+    np.testing.assert_allclose(der.jacobian.transpose(0, 2, 3, 1), central(lambda x: snap(x).jacobian, q),
+                               atol=1e-7)
+    # the slide is real: x_k moves differently from the body-fixed point
+    assert np.abs(der.witness - s.jacobian).max() > 1e-3
+
+
+@pytest.mark.parametrize("cost", [ThesisCost(), BoundedCost(influence_distance=2.0)], ids=["thesis", "bounded"])
+def test_costate_rate_derivatives(cost, planar, request):
+    robot, q, prox = pair_case("planar", request)
+    kin = KinematicDerivatives(robot.model)
+    rows, Q = robot.point_rows, np.array([650.0, 400.0])
+
+    def rate(qq):
+        robot.update(qq)
+        return cost.rate(prox.compute(0.0), rows, Q)
+
+    robot.update(q)
+    s = prox.compute(0.0)
+    S = robot.data.J.copy()
+    der = pair_derivatives(prox, s, kin, S, kin.twist_derivatives(S), 0.0)
+    analytic = cost.rate_derivative(s, der, rows, Q)
+    np.testing.assert_allclose(analytic, central(rate, q), atol=1e-5 * np.abs(analytic).max())
+    if isinstance(cost, BoundedCost):  # pairs beyond the influence distance do not push
+        far = s.clearance >= cost.influence_distance
+        assert far.any() and np.all(cost.rate(s, rows, Q)[far] == 0.0)
+
+
+def step_map(problem, scheme, state_at):
+    """q, lambda -> (q + dq, lambda') of one scheme step at path segment 0."""
+
+    def f(vec):
+        n = problem.robot.nv
+        q, lam = vec[:n], vec[n:]
+        dq, nxt = scheme.step(state_at(q), lam)
+        return np.concatenate([q + dq, nxt])
+
+    return f
+
+
+@pytest.mark.parametrize("limits", [False, True], ids=["free", "limit-active"])
+def test_one_step_jacobian(limits):
+    robot_extra = {"limits": {"joint3": [0.5, 1.3]}} if limits else {}
+    scheme_extra = {"joint_limits": {"margin": 0.01}} if limits else {}
+    problem = planar_problem(scheme=scheme_extra, **robot_extra)
+    scheme = make_scheme(problem)
+    scheme._rows, scheme._size, scheme._weights = problem.robot.point_rows, 2, scheme.Q
+    evaluate = _Evaluator(problem, derivatives=True)
+    target = problem.path.targets[1]
+    q0 = problem.q0 + np.array([0.0, 0.0, 0.0])
+    lam = np.array([12.0, -30.0])
+
+    def state_at(q):
+        return evaluate(0, 0.0, problem.path.dt, q, target)
+
+    f = step_map(problem, scheme, state_at)
+    x0 = np.concatenate([q0, lam])
+    if limits:
+        dq, _ = scheme.step(state_at(q0), lam)
+        assert (q0 + dq)[2] == pytest.approx(1.3 - 0.01)  # the correction is active here
+    Fqq, Fql, Flq = scheme.step_jacobian(state_at(q0), lam)
+    analytic = np.block([[Fqq, Fql], [Flq, np.eye(2)]])
+    np.testing.assert_allclose(analytic, central(f, x0), atol=1e-6 * max(1.0, np.abs(analytic).max()))
+
+
+ROLLOUT_CASES = {
+    "thesis integrator": dict(scheme={"integrator": "thesis"}),
+    "exact integrator": dict(scheme={"integrator": "exact", "substeps": 3}),
+    "bounded cost": dict(scheme={"cost": "bounded", "influence_distance": 1.0, "Q": [20000, 20000]}),
+    "terminal weight": dict(center=(5.0, 5.8, 0.0), scheme={"cost": "bounded", "influence_distance": 0.5,
+                                                            "Q": [20000, 20000], "terminal_weight": 0.002}),
+    "two pairs": dict(links=("link2", "link3"), scheme={"Q": [300, 300]}),
+}
+
+
+@pytest.mark.parametrize("case", list(ROLLOUT_CASES))
+def test_rollout_sensitivities_match_finite_differences_of_whole_rollouts(case):
+    """d residual / d lambda0 from the variational equations vs finite differences, to 1e-6."""
+    problem = planar_problem(**ROLLOUT_CASES[case])
+    scheme = make_scheme(problem)
+    scheme._rows, scheme._weights = problem.robot.point_rows, scheme.Q
+    scheme._size = scheme.costate_size(problem)
+    lam0 = np.tile([12.0, -30.0], problem.proximity.size) / problem.proximity.size
+
+    def residual(lam, jacobian=False):
+        out = rollout(problem, scheme, costate0=lam, sensitivities=jacobian)
+        lam_f, d_lam_f = scheme._terminal(out.final_state)
+        r = out.trajectory.costate[-1] - lam_f
+        if not jacobian:
+            return r
+        J = out.sensitivity.costate - (d_lam_f @ out.sensitivity.q if d_lam_f is not None else 0.0)
+        return r, J
+
+    _, exact = residual(lam0, True)
+    fd = central(residual, lam0, h=1e-5)
+    assert np.abs(exact - fd).max() <= 1e-6 * np.abs(fd).max(), np.abs(exact - fd).max() / np.abs(fd).max()
+
+
+@pytest.mark.parametrize("config", ["thesis_horizontal", "thesis_vertical", "thesis_diagonal"])
+def test_exact_newton_converges_in_at_most_5_iterations(config):
+    problem = redundancy.load(config)
+    newton = make_scheme(problem)
+    newton.method, newton.sensitivities = "newton", "exact"
+    report = newton.solve(problem).shooting
+    thesis = make_scheme(problem).solve(problem).shooting  # the config's method: thesis
+    print(f"{config}: exact newton {report.iterations} iterations, {report.rollouts} rollouts; "
+          f"thesis {thesis.iterations} iterations")
+    assert report.converged and report.terminal_costate_norm < 1e-10
+    assert report.iterations <= 5
+    np.testing.assert_allclose(report.lambda0, thesis.lambda0, rtol=1e-8)
