@@ -24,8 +24,10 @@ Methods
     diverging: the step is halved until the residual decreases (Armijo, c = 1e-4).
 
 The residual is lambda(t1) - lambda_f: lambda_f = 0 without a terminal cost (eq. 23), or
--dh/dx_k(t1) with one (eq. A.1-4b); method ``thesis`` then uses eq. (A.3-20):
-``lambda0 <- lambda0 - (Pp - dlambda_f/dx Px)^-1 residual``.
+-dh/dx_k(t1) with one (eq. A.1-4b). Method ``thesis`` then uses eq. (A.3-20),
+``lambda0 <- lambda0 - (Pp - dlambda_f/dx Px)^-1 residual``, when the rollout gives
+``terminal_hessian`` (dlambda_f/dx); with the program's Pp (no Q1) that update diverges on the
+planar cases, so the global scheme asks for ``newton`` with a terminal cost.
 """
 
 from __future__ import annotations

@@ -118,6 +118,11 @@ BAD_INPUTS = {
     "radius as text": (edit(["obstacles", 0, "radius"], "big"), "obstacles[0].radius"),
     "unknown shape": (edit(["obstacles", 0, "shape"], "cube"), "obstacles[0]"),
     "step off the task plane": (edit(["path", "step"], [-0.5, 0.0, 0.2]), "path.step"),
+    "terminal weight with the thesis method": (edit(["scheme", "terminal_weight"], 0.01), "scheme.terminal_weight"),
+    "bounded cost without influence distance": (edit(["scheme", "cost"], "bounded"), "scheme"),
+    "unknown integrator": (edit(["scheme", "integrator"], "rk4"), "scheme.integrator"),
+    "limits of an unknown joint": (edit(["robot", "limits"], {"joint7": [0, 1]}), "robot.limits.joint7"),
+    "negative clearance growth": (edit(["scheme", "growth"], 0.5), "scheme.growth"),
 }
 
 

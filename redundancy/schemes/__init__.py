@@ -48,9 +48,10 @@ def make_scheme(problem, name: str | None = None) -> Scheme:
     if sh.lambda0 is not None and len(sh.lambda0) != size:
         raise ConfigError(f"expected {size} values ({problem.proximity.size} pairs x {p} rows), "
                           f"got {len(sh.lambda0)}", field="scheme.shooting.lambda0")
-    if sh.method == "thesis" and settings.terminal_weight and settings.cost != "thesis":
-        raise ConfigError("shooting method thesis supports a terminal weight only with cost: thesis",
-                          field="scheme.terminal_weight")
+    if sh.method == "thesis" and settings.terminal_weight:
+        # eq. (A.3-20) with the program's influence matrices (Pp without Q1) diverges here
+        raise ConfigError("a terminal weight needs shooting method newton (the thesis' influence "
+                          "matrices omit Q1 and eq. A.3-20 with them diverges)", field="scheme.terminal_weight")
     cost = make_cost(settings.cost, influence_distance=settings.influence_distance)
     return GlobalCostate(Q=settings.Q, R=R, cost=cost, **integration, method=sh.method,
                          sensitivities=sh.sensitivities, tol=sh.tol, max_iterations=sh.max_iterations,

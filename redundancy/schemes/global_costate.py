@@ -135,12 +135,9 @@ class GlobalCostate(Scheme):
             if jacobian:
                 sens = out.sensitivity
                 residual_jacobian = sens.costate - (d_lam_f @ sens.q if d_lam_f is not None else 0.0)
-            terminal_hessian = None
-            if self.terminal_weight and self.method == "thesis":
-                terminal_hessian = self.terminal_weight * np.kron(np.eye(problem.proximity.size), np.diag(self._weights))
             return RolloutOutcome(lam_t1 - lam_f, lam_t1, residual_jacobian,
                                   None if hessians is None else np.array(hessians), dt,
-                                  terminal_hessian, out.trajectory)
+                                  payload=out.trajectory)
 
         return shoot(run, guess, method=self.method, sensitivities=self.sensitivities, tol=self.tol,
                      max_iterations=self.max_iterations, fd_step=self.fd_step,
