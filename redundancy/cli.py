@@ -4,7 +4,7 @@
     redundancy reproduce thesis [--out DIR] [--quiet]
 
 Exit codes are :class:`redundancy.errors.ExitCode`: 0 ok, 2 bad input, 3 not converged,
-4 clearance target not met, 6 reproduction out of tolerance, 1 a bug. User mistakes print one line, never a traceback.
+4 clearance target not met, 5 path not followed, 6 reproduction out of tolerance, 1 a bug. User mistakes print one line, never a traceback.
 """
 
 from __future__ import annotations
@@ -93,6 +93,12 @@ def _run(args) -> int:
         print(f"error: {problem.name}: {scheme.name} did not converge: {result.shooting.message} "
               f"(results written to {out}, marked converged: false)", file=sys.stderr)
         return int(ExitCode.NOT_CONVERGED)
+    if not s["path_followed"]:
+        worst = max(s["off_path_points"], key=lambda p: p["distance"])
+        print(f"error: {problem.name}: {len(result.off_path_points())} path point(s) not reached, the "
+              f"worst point {worst['step']} by {worst['distance']:.4g} (singular or out of reach); "
+              f"results written to {out}, marked path_followed: false", file=sys.stderr)
+        return int(ExitCode.PATH_NOT_FOLLOWED)
     if s.get("clearance_target_met") is False:
         print(f"error: {problem.name}: clearance target {s['clearance_target']:g} not reached: best "
               f"min clearance {s['min_clearance']:.4g} at weight scale {s['weight_scale']:.4g} "

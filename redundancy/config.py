@@ -230,6 +230,7 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
                           obstacles=tuple(obstacles), proximity=proximity, path=path, q0=q0,
                           scheme=scheme_config, source=source)
         problem.check_start()
+        problem.check_path()
         from .schemes import make_scheme
 
         make_scheme(problem)  # validates the scheme's sizes against the robot now

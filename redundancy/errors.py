@@ -21,6 +21,7 @@ class ExitCode(IntEnum):
     BAD_INPUT = 2  #: a user mistake: config, URDF, names, sizes
     NOT_CONVERGED = 3  #: a shooting solve stopped without meeting its tolerance
     TARGET_NOT_MET = 4  #: a clearance target was not reached within the weight limit
+    PATH_NOT_FOLLOWED = 5  #: a path point could not be reached, or the rollout went non-finite
     OUT_OF_TOLERANCE = 6  #: `reproduce`: a value differs from the thesis beyond tolerance
 
 

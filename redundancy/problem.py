@@ -52,6 +52,18 @@ class Problem:
     def pair_labels(self) -> list[str]:
         return [p.label for p in self.proximity.pairs]
 
+    def check_path(self) -> None:
+        """Raise ConfigError for a path point farther from the base than the arm can reach
+        (the chain length bounds the distance of the end-effector from the world origin)."""
+        rows = self.robot.task_rows
+        distance = np.linalg.norm(self.path.targets[:, rows < 3], axis=1)
+        beyond = np.flatnonzero(distance > self.reach * (1 + 1e-9))
+        if beyond.size:
+            k = int(beyond[0])
+            raise ConfigError(f"path point {k} is {distance[k] - self.reach:.4g} beyond the arm's "
+                              f"reach {self.reach:.4g} ({beyond.size} point(s) out of reach)",
+                              field="path")
+
     def check_start(self) -> None:
         """Raise ConfigError if an obstacle overlaps the robot at q0 (clearance <= 0)."""
         if not self.proximity.size:

@@ -41,6 +41,20 @@ class Result:
         return float(self.trajectory.tracking_error.max())
 
     @property
+    def path_tolerance(self) -> float | None:
+        """Largest tracking error accepted at a path point: 1e-9 reach with the exact
+        integrator; None with the thesis' integrator, whose lag is part of its model."""
+        return 1e-9 * self.problem.reach if self.settings.get("integrator") == "exact" else None
+
+    def off_path_points(self) -> list[dict]:
+        """Path points the end-effector did not reach (exact integrator): step and distance."""
+        tol = self.path_tolerance
+        if tol is None:
+            return []
+        err = self.trajectory.tracking_error
+        return [{"step": int(k), "distance": float(err[k])} for k in np.flatnonzero(err > tol)]
+
+    @property
     def joint_limit_violation(self) -> float:
         """The largest excursion (rad) of any joint beyond its position limits; 0 if none."""
         robot = self.problem.robot
@@ -103,6 +117,8 @@ class Result:
             "max_tracking_error": self.max_tracking_error,
             "max_tracking_error_relative": self.max_tracking_error / self.problem.reach,
             "joint_limit_violation": self.joint_limit_violation,
+            "path_followed": not self.off_path_points(),
+            "off_path_points": self.off_path_points()[:20],
             "min_singular_value": float(smin.min()),
             "min_singular_value_step": int(np.argmin(smin)),
             "steps": int(tr.steps),

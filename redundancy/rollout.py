@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .derivatives import KinematicDerivatives, PairDerivatives, pair_derivatives, pseudo_inverse_derivatives
+from .errors import ExitCode, SolveError
 from .linalg import PseudoInverse, pseudo_inverse
 from .proximity import ProximitySnapshot
 
@@ -229,6 +230,9 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
                     Fqq = np.eye(robot.nv) + np.einsum("inm,m->ni", dpinv, error) - inverse.pinv @ J
                     Sq = Fqq @ Sq
                 q = q + inverse.pinv @ error
+        if not np.all(np.isfinite(q)):
+            raise SolveError(f"the joint values became non-finite on the way to path point {k + 1}",
+                             exit_code=ExitCode.PATH_NOT_FOLLOWED)
         state = evaluate(k + 1, (k + 1) * dt, h, q, targets[min(k + 2, n_points - 1)])
     trajectory = Trajectory(path.times, rec_q, rec_x, targets.copy(), rec_ee, rec_clear, rec_wit,
                             rec_center, rec_smin, rec_cost)

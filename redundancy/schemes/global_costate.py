@@ -8,6 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..costs import CostModel, ThesisCost
+from ..errors import SolveError
 from ..results import Result
 from ..rollout import StepState, rollout
 from ..shooting import RolloutOutcome, shoot
@@ -127,7 +128,11 @@ class GlobalCostate(Scheme):
 
         def run(lambda0: np.ndarray, jacobian: bool) -> RolloutOutcome:
             self._hessians = [] if self.method == "thesis" else None
-            out = rollout(problem, self, costate0=lambda0, sensitivities=jacobian)
+            try:
+                out = rollout(problem, self, costate0=lambda0, sensitivities=jacobian)
+            except SolveError:  # a wild lambda0 threw the arm to non-finite values
+                self._hessians = None
+                return RolloutOutcome(np.full(self._size, np.inf))
             hessians, self._hessians = self._hessians, None
             lam_t1 = out.trajectory.costate[-1]
             lam_f, d_lam_f = self._terminal(out.final_state)
@@ -180,6 +185,8 @@ class GlobalCostate(Scheme):
                     low = middle
             scale = max(scale, best_scale)
         self._weights = self.Q
+        if best.outcome.payload is None:
+            raise SolveError(f"{self.name}: no finite rollout from lambda0 = {guess.tolist()}")
         settings = self.settings()
         extra = {}
         if target is not None:
