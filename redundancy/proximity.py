@@ -8,6 +8,14 @@ that coincides with x_k (thesis eq. 15). The clearance decreases at the rate
 ``d clearance / dq = -normal^T J_k``.
 
 A link with several collision geometries uses, at each instant, the one nearest the obstacle.
+Obstacles of any shape (sphere, box, capsule, cylinder) give their witness points through coal;
+the snapshot's ``center`` stays the obstacle's centre c(t), the point the thesis cost measures
+from. A moving obstacle is placed at c(t) for the time t of each query.
+
+``activation_distance`` (optional, model units) marks a pair *active* while its clearance is
+below it: ``ProximitySnapshot.active``. Every pair is still evaluated and keeps its costate
+block; the mask is for cost models that switch far pairs off (the thesis' cost does not).
+
 With radius-0 links and a sphere of radius R the thesis' state constraint (eq. 16) is
 ``G = R^2 - |x_k - c|^2 = R^2 - (clearance + R)^2``: G < 0 exactly when clearance > 0.
 """
@@ -53,14 +61,18 @@ class ProximitySnapshot:
     center: np.ndarray  #: (P, 3) obstacle centres c(t)
     jacobian: np.ndarray  #: (P, 3, nv) Jacobians of the body-fixed points at x_k
     joint: np.ndarray  #: (P,) joint whose body carries the witness point
+    #: (P,) bool: clearance below the activation distance (all True without one)
+    active: np.ndarray | None = None
 
 
 class Proximity:
     """Builds the robot-obstacle collision pairs once and evaluates them per step."""
 
     def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle], *,
-                 links: Sequence[str] | None = None) -> None:
+                 links: Sequence[str] | None = None,
+                 activation_distance: float | None = None) -> None:
         self.robot = robot
+        self.activation_distance = activation_distance
         self.obstacles = tuple(obstacles)
         available = robot.collision_links
         if links is None:
@@ -99,35 +111,56 @@ class Proximity:
                 joints.append(robot_geometry[link][0][1])
         self.pairs = tuple(pairs)
         self.pair_joints = np.array(joints, dtype=int)
+        self.pair_obstacles = np.array([p.obstacle_index for p in pairs], dtype=int)
         self.geometry_model = gm
         self.geometry_data = pin.GeometryData(gm)
-        self._static = True  # obstacles do not move yet
+        #: (geometry id, obstacle) of the obstacles that move: placed at c(t) per query
+        self._moving = [(gid, ob) for gid, ob in zip(self._obstacle_geometry_ids, self.obstacles)
+                        if ob.moving]
+        self._joints = sorted(set(joints))
+        self._pair_joint_list = [int(j) for j in joints]
 
     @property
     def size(self) -> int:
         return len(self.pairs)
 
     def compute(self, t: float = 0.0) -> ProximitySnapshot:
-        """Distances, witness points, normals and point Jacobians, after ``robot.update(q)``."""
+        """Distances, witness points, normals and point Jacobians at time t (s), after
+        ``robot.update(q)``."""
         robot, gm, gd = self.robot, self.geometry_model, self.geometry_data
-        pin.updateGeometryPlacements(robot.model, robot.data, gm, gd)
+        model, data = robot.model, robot.data
+        pin.updateGeometryPlacements(model, data, gm, gd)
+        for gid, obstacle in self._moving:
+            gd.oMg[gid] = obstacle.placement(t)
         pin.computeDistances(gm, gd)
         P = len(self.pairs)
         clearance = np.empty(P)
         witness = np.empty((P, 3))
         obstacle_witness = np.empty((P, 3))
         normal = np.empty((P, 3))
-        center = np.empty((P, 3))
         jacobian = np.empty((P, 3, robot.nv))
+        centers = np.array([ob.center_at(t) for ob in self.obstacles]).reshape(-1, 3)
+        frames = {j: (pin.getJointJacobian(model, data, j, pin.LOCAL_WORLD_ALIGNED),
+                      data.oMi[j].translation) for j in self._joints}
         results = gd.distanceResults
         for i, pair in enumerate(self.pairs):
-            best = min(pair.collision_pairs, key=lambda c: results[c].min_distance)
-            res = results[best]
+            indices = pair.collision_pairs
+            if len(indices) == 1:
+                res = results[indices[0]]
+            else:
+                res = min((results[c] for c in indices), key=_min_distance)
             clearance[i] = res.min_distance
-            witness[i] = res.getNearestPoint1()
+            witness[i] = p = res.getNearestPoint1()
             obstacle_witness[i] = res.getNearestPoint2()
             normal[i] = res.normal
-            center[i] = self.obstacles[pair.obstacle_index].center_at(t)
-            jacobian[i] = robot.point_jacobian(int(self.pair_joints[i]), witness[i])
-        return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
-                                 self.pair_joints)
+            J, origin = frames[self._pair_joint_list[i]]
+            # J_k = J_lin - skew(p - o_j) J_ang = J_lin + J_ang x (p - o_j), column-wise
+            jacobian[i] = J[:3] + np.cross(J[3:].T, p - origin).T
+        active = (clearance < self.activation_distance if self.activation_distance is not None
+                  else np.ones(P, dtype=bool))
+        return ProximitySnapshot(clearance, witness, obstacle_witness, normal,
+                                 centers[self.pair_obstacles], jacobian, self.pair_joints, active)
+
+
+def _min_distance(result) -> float:
+    return result.min_distance
