@@ -18,14 +18,16 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from . import paths as paths_module
 from .errors import ConfigError
-from .obstacles import Obstacle, sphere
+from .obstacles import LinearMotion, Obstacle, WaypointMotion, make_obstacle
 from .problem import Problem
 from .proximity import Proximity
 from .robot import load_robot
 
 __all__ = [
-    "SceneConfig", "RobotConfig", "SphereConfig", "LinePathConfig", "SchemeConfig",
-    "ShootingConfig", "load", "load_config", "build_problem", "resolve_config", "builtin_configs",
+    "SceneConfig", "RobotConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
+    "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig", "PolylinePathConfig",
+    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "load", "load_config", "build_problem",
+    "resolve_config", "builtin_configs",
 ]
 
 
@@ -55,10 +57,15 @@ class RobotConfig(_Strict):
     example_robot_data: str | None = None  #: or a robot name from example-robot-data
     package_dirs: list[str] = []  #: where ``package://`` mesh paths are found
     end_effector: Annotated[str, Field(min_length=1)]  #: frame name
-    task: Annotated[list[str], Field(min_length=1)]  #: rows among x, y, z
+    task: Annotated[list[str], Field(min_length=1)]  #: rows among x, y, z (then rx, ry, rz)
     q0: list[Number] | None = None  #: rad
     q0_deg: list[Number] | None = None  #: degrees
     collidable_links: Annotated[list[str], Field(min_length=1)] | None = None  #: default: all
+    #: joints removed from the model: names (fixed at 0, clamped into their limits) or name: value
+    locked_joints: list[str] | dict[str, Number] = []
+    meshes: Literal["convex", "raw"] = "convex"  #: mesh collision geometry: convex hulls or raw
+    #: pairs with a clearance below this are marked active (model units); default: all active
+    activation_distance: Positive | None = None
 
     @model_validator(mode="after")
     def _one_of(self) -> "RobotConfig":
@@ -69,28 +76,153 @@ class RobotConfig(_Strict):
         return self
 
 
-class SphereConfig(_Strict):
+class LinearMotionConfig(_Strict):
+    """c(t) = center + velocity t."""
+
+    type: Literal["linear"]
+    velocity: Vector3  #: model units per second
+
+
+class WaypointMotionConfig(_Strict):
+    """c(t) piecewise linear from ``center`` at t = 0 through ``points`` at ``times``."""
+
+    type: Literal["waypoints"]
+    times: Annotated[list[Positive], Field(min_length=1)]  #: s, increasing
+    points: Annotated[list[Vector3], Field(min_length=1)]  #: world, one per time
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "WaypointMotionConfig":
+        if len(self.times) != len(self.points):
+            raise ValueError(f"{len(self.times)} times but {len(self.points)} points")
+        if any(b <= a for a, b in zip(self.times, self.times[1:])):
+            raise ValueError(f"times must increase (got {self.times})")
+        return self
+
+
+MotionConfig = Annotated[Union[LinearMotionConfig, WaypointMotionConfig], Field(discriminator="type")]
+
+
+class _ObstacleBase(_Strict):
+    name: Name
+    center: Vector3  #: world, at t = 0
+    rpy: Vector3 | None = None  #: orientation, roll-pitch-yaw (rad), default none
+    rpy_deg: Vector3 | None = None  #: or in degrees
+    motion: MotionConfig | None = None  #: default: static
+
+    @model_validator(mode="after")
+    def _one_of(self):
+        if self.rpy is not None and self.rpy_deg is not None:
+            raise ValueError("give at most one of rpy (radians) and rpy_deg (degrees)")
+        return self
+
+    def rotation(self) -> np.ndarray:
+        rpy = np.radians(self.rpy_deg) if self.rpy_deg is not None else np.asarray(self.rpy or [0, 0, 0], float)
+        import pinocchio as pin
+
+        return pin.rpy.rpyToMatrix(*rpy)
+
+
+class SphereConfig(_ObstacleBase):
     """A sphere obstacle (the thesis' obstacle with its safety zone)."""
 
-    name: Name
     shape: Literal["sphere"]
-    center: Vector3
     radius: Positive
 
 
-ObstacleConfig = Annotated[Union[SphereConfig], Field(discriminator="shape")]
+class BoxConfig(_ObstacleBase):
+    """A box: full edge lengths along its own x, y, z."""
+
+    shape: Literal["box"]
+    size: Annotated[list[Positive], Field(min_length=3, max_length=3)]
 
 
-class LinePathConfig(_Strict):
-    """A straight line: the end-effector moves ``step`` per segment, one segment per ``dt``."""
+class CapsuleConfig(_ObstacleBase):
+    """A capsule along its z axis: ``length`` between the centres of its end caps."""
+
+    shape: Literal["capsule"]
+    radius: Positive
+    length: Positive
+
+
+class CylinderConfig(_ObstacleBase):
+    """A cylinder along its z axis."""
+
+    shape: Literal["cylinder"]
+    radius: Positive
+    length: Positive
+
+
+ObstacleConfig = Annotated[Union[SphereConfig, BoxConfig, CapsuleConfig, CylinderConfig],
+                           Field(discriminator="shape")]
+
+
+class _PathBase(_Strict):
+    segments: PositiveInt
+    dt: Positive | None = None  #: s per segment
+    duration: Positive | None = None  #: or s for the whole path
+    #: pose tasks: world rotation vector turned over the path (rad); default: orientation held
+    rotation: Vector3 | None = None
+    rotation_deg: Vector3 | None = None  #: or in degrees
+
+    @model_validator(mode="after")
+    def _one_of(self):
+        if (self.dt is None) == (self.duration is None):
+            raise ValueError("give exactly one of dt (s per segment) and duration (s)")
+        if self.rotation is not None and self.rotation_deg is not None:
+            raise ValueError("give at most one of rotation (radians) and rotation_deg (degrees)")
+        return self
+
+    @property
+    def step_time(self) -> float:
+        return float(self.dt) if self.dt is not None else float(self.duration) / self.segments
+
+    def rotation_vector(self) -> np.ndarray | None:
+        if self.rotation_deg is not None:
+            return np.radians(self.rotation_deg)
+        return None if self.rotation is None else np.asarray(self.rotation, dtype=float)
+
+
+class LinePathConfig(_PathBase):
+    """A straight line: ``step`` per segment, or to ``end``."""
 
     type: Literal["line"]
-    step: Vector3  #: displacement per segment, world coordinates
-    segments: PositiveInt
-    dt: Positive  #: s per segment
+    step: Vector3 | None = None  #: displacement per segment, world coordinates
+    end: Vector3 | None = None  #: or the end point, world coordinates
+
+    @model_validator(mode="after")
+    def _step_or_end(self):
+        if (self.step is None) == (self.end is None):
+            raise ValueError("give exactly one of step (per segment) and end (point)")
+        return self
 
 
-PathConfig = Annotated[Union[LinePathConfig], Field(discriminator="type")]
+class PolylinePathConfig(_PathBase):
+    """Straight legs from the start through ``waypoints`` (world coordinates)."""
+
+    type: Literal["polyline"]
+    waypoints: Annotated[list[Vector3], Field(min_length=1)]
+
+
+class ArcPathConfig(_PathBase):
+    """A rotation of the start point by ``angle`` about ``axis`` through ``center``."""
+
+    type: Literal["arc"]
+    center: Vector3
+    axis: Vector3
+    angle: Number | None = None  #: rad, right hand rule about axis
+    angle_deg: Number | None = None  #: or degrees
+
+    @model_validator(mode="after")
+    def _angle(self):
+        if (self.angle is None) == (self.angle_deg is None):
+            raise ValueError("give exactly one of angle (radians) and angle_deg (degrees)")
+        if not np.any(self.axis):
+            raise ValueError("axis must not be zero")
+        return self
+
+
+PathConfig = Annotated[Union[LinePathConfig, PolylinePathConfig, ArcPathConfig],
+                       Field(discriminator="type")]
 
 
 class ShootingConfig(_Strict):
@@ -197,11 +329,13 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
         urdf = _relative(rc.urdf, base_dir) if rc.urdf else None
         robot = load_robot(urdf=urdf, example_robot_data=rc.example_robot_data,
                            package_dirs=[_relative(p, base_dir) for p in rc.package_dirs],
-                           end_effector=rc.end_effector, task=rc.task)
+                           end_effector=rc.end_effector, task=rc.task,
+                           locked_joints=rc.locked_joints, meshes=rc.meshes)
         q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
         robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")
         obstacles = _obstacles(scene.obstacles)
-        proximity = Proximity(robot, obstacles, links=rc.collidable_links)
+        proximity = Proximity(robot, obstacles, links=rc.collidable_links,
+                              activation_distance=rc.activation_distance)
         path = _path(scene.path, robot, q0)
         problem = Problem(name=scene.name or (source.stem if source else "scene"), robot=robot,
                           obstacles=tuple(obstacles), proximity=proximity, path=path, q0=q0,
@@ -220,37 +354,76 @@ def _relative(path: str, base_dir: Path) -> Path:
     return p if p.is_absolute() else base_dir / p
 
 
-def _obstacles(configs: list[SphereConfig]) -> list[Obstacle]:
+def _obstacles(configs: list) -> list[Obstacle]:
     seen: set[str] = set()
     obstacles = []
     for i, oc in enumerate(configs):
         if oc.name in seen:
             raise ConfigError(f"duplicate obstacle name {oc.name!r}", field=f"obstacles[{i}].name")
         seen.add(oc.name)
-        obstacles.append(sphere(oc.name, np.array(oc.center), oc.radius))
+        center = np.array(oc.center, dtype=float)
+        motion = None
+        if isinstance(oc.motion, LinearMotionConfig):
+            motion = LinearMotion(np.array(oc.motion.velocity, dtype=float))
+        elif isinstance(oc.motion, WaypointMotionConfig):
+            motion = WaypointMotion(np.array(oc.motion.times, dtype=float),
+                                    np.array(oc.motion.points, dtype=float) - center)
+        obstacles.append(make_obstacle(oc.shape, oc.name, center, rotation=oc.rotation(), motion=motion,
+                                       radius=getattr(oc, "radius", None), size=getattr(oc, "size", None),
+                                       length=getattr(oc, "length", None)))
     return obstacles
 
 
-def _path(pc: LinePathConfig, robot, q0: np.ndarray) -> paths_module.Path:
-    step = np.asarray(pc.step, dtype=float)
-    off_task = [(a, v) for i, (a, v) in enumerate(zip("xyz", step)) if i not in robot.task_rows and v != 0]
-    if off_task:
-        axis, value = off_task[0]
-        raise ConfigError(f"the {axis} component ({value:g}) is not a task row of "
-                          f"[{', '.join(robot.task)}]", field="path.step")
-    start = robot.forward(q0)
-    return paths_module.line(start, step[robot.task_rows], segments=pc.segments, dt=pc.dt)
+def _path(pc, robot, q0: np.ndarray) -> paths_module.Path:
+    """The task path from the end-effector's start placement at q0."""
+    start = robot.placement(q0)
+    p0 = start.translation.copy()
+    if isinstance(pc, LinePathConfig):
+        key = "path.step" if pc.step is not None else "path.end"
+        points = paths_module.line_points(p0, segments=pc.segments, step=pc.step, end=pc.end)
+    elif isinstance(pc, PolylinePathConfig):
+        key = "path.waypoints"
+        if pc.segments < len(pc.waypoints):
+            raise ConfigError(f"{pc.segments} segments for {len(pc.waypoints)} legs: need at least "
+                              "one per leg", field="path.segments")
+        points = paths_module.polyline_points(p0, np.array(pc.waypoints), segments=pc.segments)
+    else:
+        key = "path.axis"
+        angle = np.radians(pc.angle_deg) if pc.angle_deg is not None else float(pc.angle)
+        points = paths_module.arc_points(p0, center=np.array(pc.center), axis=np.array(pc.axis),
+                                         angle=angle, segments=pc.segments)
+    position_rows = list(robot.point_rows)
+    for axis in range(3):
+        if axis in position_rows:
+            continue
+        moved = points[:, axis] - p0[axis]
+        worst = int(np.argmax(np.abs(moved)))
+        if abs(moved[worst]) > 1e-12 * max(1.0, robot.reach()):
+            name = "xyz"[axis]
+            if key == "path.step":
+                detail = f"the {name} component ({pc.step[axis]:g})"
+            else:
+                detail = f"the path moves along {name} (by {moved[worst]:.4g} at point {worst})"
+            raise ConfigError(f"{detail} is not a task row of [{', '.join(robot.task)}]", field=key)
+    rotation = pc.rotation_vector()
+    if rotation is not None and not robot.has_orientation:
+        raise ConfigError(f"the task [{', '.join(robot.task)}] has no orientation rows (rx, ry, rz)",
+                          field="path.rotation" if pc.rotation is not None else "path.rotation_deg")
+    return paths_module.task_path(points, position_rows=position_rows, dt=pc.step_time,
+                                  start_rotation=start.rotation if robot.has_orientation else None,
+                                  rotation=rotation)
 
 
 # --- one-line messages from pydantic errors ----------------------------------------------------
-_TAGS = {"sphere", "line"}  # discriminator values pydantic inserts into error locations
+# discriminator values pydantic inserts into error locations
+_TAGS = {"sphere", "box", "capsule", "cylinder", "line", "polyline", "arc", "linear", "waypoints"}
 
 
 def _one_line(exc: ValidationError, *, source: str | None = None, prefix: str | None = None) -> ConfigError:
     err = exc.errors(include_url=False)[0]
     raw = err["loc"]
     loc = [p for i, p in enumerate(raw) if not (p in _TAGS and i < len(raw) - 1)]
-    loc = [p for p in loc if p not in ("function-after[_one_of()]", "function-after[_known()]")]
+    loc = [p for p in loc if not (isinstance(p, str) and p.startswith("function-"))]
     field = ""
     for p in loc:
         field += f"[{p}]" if isinstance(p, int) else (f".{p}" if field else str(p))

@@ -117,8 +117,14 @@ class Proximity:
         #: (geometry id, obstacle) of the obstacles that move: placed at c(t) per query
         self._moving = [(gid, ob) for gid, ob in zip(self._obstacle_geometry_ids, self.obstacles)
                         if ob.moving]
-        self._joints = sorted(set(joints))
-        self._pair_joint_list = [int(j) for j in joints]
+        #: per pair, 1 on the velocity columns of the joints supporting its link, else 0
+        self._pair_masks = np.zeros((len(pairs), robot.nv))
+        for i, j in enumerate(joints):
+            for s in robot.model.supports[int(j)]:
+                if s > 0:
+                    v = robot.model.idx_vs[s]
+                    self._pair_masks[i, v:v + robot.model.nvs[s]] = 1.0
+        self._pair_indices = [p.collision_pairs for p in pairs]
 
     @property
     def size(self) -> int:
@@ -128,34 +134,41 @@ class Proximity:
         """Distances, witness points, normals and point Jacobians at time t (s), after
         ``robot.update(q)``."""
         robot, gm, gd = self.robot, self.geometry_model, self.geometry_data
-        model, data = robot.model, robot.data
+        model, data = robot.model, robot.data  # data.J from robot.update (computeJointJacobians)
         pin.updateGeometryPlacements(model, data, gm, gd)
         for gid, obstacle in self._moving:
             gd.oMg[gid] = obstacle.placement(t)
         pin.computeDistances(gm, gd)
         P = len(self.pairs)
+        if P == 0:
+            empty = np.empty((0, 3))
+            return ProximitySnapshot(np.empty(0), empty, empty, empty, empty,
+                                     np.empty((0, 3, robot.nv)), self.pair_joints, np.empty(0, bool))
         clearance = np.empty(P)
         witness = np.empty((P, 3))
         obstacle_witness = np.empty((P, 3))
         normal = np.empty((P, 3))
-        jacobian = np.empty((P, 3, robot.nv))
         centers = np.array([ob.center_at(t) for ob in self.obstacles]).reshape(-1, 3)
-        frames = {j: (pin.getJointJacobian(model, data, j, pin.LOCAL_WORLD_ALIGNED),
-                      data.oMi[j].translation) for j in self._joints}
         results = gd.distanceResults
-        for i, pair in enumerate(self.pairs):
-            indices = pair.collision_pairs
+        for i, indices in enumerate(self._pair_indices):
             if len(indices) == 1:
                 res = results[indices[0]]
             else:
                 res = min((results[c] for c in indices), key=_min_distance)
             clearance[i] = res.min_distance
-            witness[i] = p = res.getNearestPoint1()
+            witness[i] = res.getNearestPoint1()
             obstacle_witness[i] = res.getNearestPoint2()
             normal[i] = res.normal
-            J, origin = frames[self._pair_joint_list[i]]
-            # J_k = J_lin - skew(p - o_j) J_ang = J_lin + J_ang x (p - o_j), column-wise
-            jacobian[i] = J[:3] + np.cross(J[3:].T, p - origin).T
+        # J_k: the world Jacobian data.J (spatial velocity at the world origin) moved to x_k,
+        # J_lin + J_ang x x_k column by column, on the columns of the joints that move the link.
+        Jw = data.J
+        wx, wy, wz = Jw[3], Jw[4], Jw[5]
+        px, py, pz = witness[:, 0:1], witness[:, 1:2], witness[:, 2:3]
+        mask = self._pair_masks
+        jacobian = np.empty((P, 3, robot.nv))
+        jacobian[:, 0] = (Jw[0] + (wy * pz - wz * py)) * mask
+        jacobian[:, 1] = (Jw[1] + (wz * px - wx * pz)) * mask
+        jacobian[:, 2] = (Jw[2] + (wx * py - wy * px)) * mask
         active = (clearance < self.activation_distance if self.activation_distance is not None
                   else np.ones(P, dtype=bool))
         return ProximitySnapshot(clearance, witness, obstacle_witness, normal,

@@ -36,7 +36,14 @@ class Result:
 
     @property
     def max_tracking_error(self) -> float:
+        """Largest position tracking error along the path, model units."""
         return float(self.trajectory.tracking_error.max())
+
+    @property
+    def max_orientation_error(self) -> float | None:
+        """Largest orientation error along the path (rad), for a pose task; else None."""
+        err = self.trajectory.orientation_error
+        return None if err is None else float(err.max())
 
     def clearance_by_obstacle(self) -> dict[str, np.ndarray]:
         """Clearance to each obstacle along the path: the minimum over its pairs."""
@@ -62,6 +69,8 @@ class Result:
         for j, axis in enumerate("xyz"):
             cols[f"ee_{axis}"] = tr.ee_position[:, j]
         cols["tracking_error"] = tr.tracking_error
+        if tr.orientation_error is not None:
+            cols["orientation_error"] = tr.orientation_error
         cols["min_clearance"] = (tr.clearance.min(axis=1) if tr.clearance.size
                                  else np.full(len(tr.times), np.inf))
         for name, values in self.clearance_by_obstacle().items():
@@ -92,10 +101,12 @@ class Result:
             "min_clearance_by_obstacle": {k: _finite_or_none(float(v.min()))
                                           for k, v in self.clearance_by_obstacle().items()},
             "max_tracking_error": self.max_tracking_error,
+            "max_orientation_error": self.max_orientation_error,
             "min_singular_value": float(smin.min()),
             "min_singular_value_step": int(np.argmin(smin)),
             "steps": int(tr.steps),
             "pairs": list(self.problem.pair_labels),
+            "collision_geometry": self.problem.robot.collision_geometry_kinds(),
             "settings": self.settings,
             "wall_time_s": float(self.wall_time_s),
         }

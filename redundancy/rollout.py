@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from .linalg import PseudoInverse, pseudo_inverse
 from .proximity import ProximitySnapshot
@@ -32,7 +33,9 @@ class StepState:
     q: np.ndarray  #: rad (or m for prismatic joints)
     x: np.ndarray  #: task coordinates x_e(q)
     target: np.ndarray  #: x_des[k + 1], the next path point
-    error: np.ndarray  #: x_des[k + 1] - x_e(q[k]), the task error to close in this step
+    #: x_des[k + 1] - x_e(q[k]), the task error to close in this step; for a pose task its
+    #: orientation rows are the world rotation vector log3(R_des[k + 1] R(q[k])^T), rad
+    error: np.ndarray
     jacobian: np.ndarray  #: J_e, m x nv
     inverse: PseudoInverse  #: J_e+, null-space projector, s_min
     proximity: ProximitySnapshot
@@ -56,11 +59,25 @@ class Trajectory:
     center: np.ndarray  #: (N+1, P, 3) obstacle centres c(t)
     min_singular_value: np.ndarray  #: (N+1,) of J_e
     costate: np.ndarray | None  #: (N+1, dim) for costate schemes
+    #: columns of x and targets that are positions (None: all); the others are rotation vectors
+    position_columns: np.ndarray | None = None
+    #: (N+1, 3, 3) desired orientations of a pose task, else None
+    rotations: np.ndarray | None = None
 
     @property
     def tracking_error(self) -> np.ndarray:
-        """|x_des[k] - x_e(q[k])| per path point, model units."""
-        return np.linalg.norm(self.targets - self.x, axis=1)
+        """|x_des[k] - x_e(q[k])| per path point over the position rows, model units."""
+        cols = slice(None) if self.position_columns is None else self.position_columns
+        return np.linalg.norm(self.targets[:, cols] - self.x[:, cols], axis=1)
+
+    @property
+    def orientation_error(self) -> np.ndarray | None:
+        """|log3(R_des[k] R(q[k])^T)| per path point, rad; None without orientation rows."""
+        if self.rotations is None:
+            return None
+        rot = np.setdiff1d(np.arange(self.x.shape[1]), self.position_columns)
+        return np.array([np.linalg.norm(pin.log3(R_des @ pin.exp3(r).T))
+                         for R_des, r in zip(self.rotations, self.x[:, rot])])
 
     @property
     def steps(self) -> int:
@@ -70,7 +87,7 @@ class Trajectory:
 def rollout(problem, step: StepFunction, *, costate0: np.ndarray | None = None) -> Trajectory:
     """Run ``step`` along ``problem.path`` from ``problem.q0`` and record the trajectory."""
     robot, proximity, path = problem.robot, problem.proximity, problem.path
-    targets, dt = path.targets, path.dt
+    targets, dt, rotations = path.targets, path.dt, path.rotations
     n_points = len(targets)
     P = proximity.size
     q = problem.q0.copy()
@@ -88,7 +105,7 @@ def rollout(problem, step: StepFunction, *, costate0: np.ndarray | None = None) 
     for k in range(n_points):
         t = k * dt
         robot.update(q)
-        x = robot.task_position().copy()
+        x = robot.task_position()
         snapshot = proximity.compute(t)
         J = robot.task_jacobian()
         inverse = pseudo_inverse(J, singular_threshold=problem.singular_threshold,
@@ -104,8 +121,9 @@ def rollout(problem, step: StepFunction, *, costate0: np.ndarray | None = None) 
             rec_cost[k] = costate
         if k == n_points - 1:
             break
-        state = StepState(k, t, dt, q, x, targets[k + 1], targets[k + 1] - x, J, inverse, snapshot)
+        error = robot.task_error(targets[k + 1], None if rotations is None else rotations[k + 1])
+        state = StepState(k, t, dt, q, x, targets[k + 1], error, J, inverse, snapshot)
         dq, costate = step(state, costate)
         q = q + dq
     return Trajectory(path.times, rec_q, rec_x, targets.copy(), rec_ee, rec_clear, rec_wit,
-                      rec_center, rec_smin, rec_cost)
+                      rec_center, rec_smin, rec_cost, robot.position_columns, rotations)
