@@ -495,6 +495,12 @@ def _fixed_length(loc: list) -> str | None:
     model = _model_at(loc[:-1])
     if model is None or not isinstance(loc[-1], str):
         return None
+    if loc[-1] not in model.model_fields:  # another member of a tagged union holds the field
+        members = (BoxConfig, CapsuleConfig, CylinderConfig, LinePathConfig, PolylinePathConfig,
+                   ArcPathConfig, LinearMotionConfig, WaypointMotionConfig)
+        model = next((m for m in members if loc[-1] in m.model_fields), None)
+        if model is None:
+            return None
     metadata = model.model_fields[loc[-1]].metadata
     lo = next((m.min_length for m in metadata if hasattr(m, "min_length")), None)
     hi = next((m.max_length for m in metadata if hasattr(m, "max_length")), None)

@@ -32,7 +32,10 @@ from .errors import ModelError
 from .obstacles import Obstacle
 from .robot import RobotModel
 
-__all__ = ["Pair", "Proximity", "ProximitySnapshot"]
+__all__ = ["Pair", "Proximity", "ProximitySnapshot", "GJK_TOLERANCE"]
+
+#: tolerance of coal's GJK and EPA in the distance queries (model units)
+GJK_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -114,6 +117,11 @@ class Proximity:
         self.pair_obstacles = np.array([p.obstacle_index for p in pairs], dtype=int)
         self.geometry_model = gm
         self.geometry_data = pin.GeometryData(gm)
+        # GJK to 1e-9 instead of coal's 1e-6: distance noise would otherwise reach the
+        # finite-difference Newton of the shooting (and the gradient checks) at 1e-3 relative.
+        for request in self.geometry_data.distanceRequests:
+            request.gjk_tolerance = GJK_TOLERANCE
+            request.epa_tolerance = GJK_TOLERANCE
         #: (geometry id, obstacle) of the obstacles that move: placed at c(t) per query
         self._moving = [(gid, ob) for gid, ob in zip(self._obstacle_geometry_ids, self.obstacles)
                         if ob.moving]
