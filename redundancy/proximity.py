@@ -8,6 +8,14 @@ that coincides with x_k (thesis eq. 15). The clearance decreases at the rate
 ``d clearance / dq = -normal^T J_k``.
 
 A link with several collision geometries uses, at each instant, the one nearest the obstacle.
+Obstacles of any shape (sphere, box, capsule, cylinder) give their witness points through coal;
+the snapshot's ``center`` stays the obstacle's centre c(t), the point the thesis cost measures
+from. A moving obstacle is placed at c(t) for the time t of each query.
+
+``activation_distance`` (optional, model units) marks a pair *active* while its clearance is
+below it: ``ProximitySnapshot.active``. Every pair is still evaluated and keeps its costate
+block; the mask is for cost models that switch far pairs off (the thesis' cost does not).
+
 With radius-0 links and a sphere of radius R the thesis' state constraint (eq. 16) is
 ``G = R^2 - |x_k - c|^2 = R^2 - (clearance + R)^2``: G < 0 exactly when clearance > 0.
 """
@@ -24,7 +32,10 @@ from .errors import ModelError
 from .obstacles import Obstacle
 from .robot import RobotModel
 
-__all__ = ["Pair", "Proximity", "ProximitySnapshot"]
+__all__ = ["Pair", "Proximity", "ProximitySnapshot", "GJK_TOLERANCE"]
+
+#: tolerance of coal's GJK and EPA in the distance queries (model units)
+GJK_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -54,14 +65,18 @@ class ProximitySnapshot:
     jacobian: np.ndarray  #: (P, 3, nv) Jacobians of the body-fixed points at x_k
     joint: np.ndarray  #: (P,) joint whose body carries the witness point
     geometry: np.ndarray  #: (P,) index of the link geometry nearest the obstacle
+    #: (P,) bool: clearance below the activation distance (all True without one)
+    active: np.ndarray | None = None
 
 
 class Proximity:
     """Builds the robot-obstacle collision pairs once and evaluates them per step."""
 
     def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle], *,
-                 links: Sequence[str] | None = None) -> None:
+                 links: Sequence[str] | None = None,
+                 activation_distance: float | None = None) -> None:
         self.robot = robot
+        self.activation_distance = activation_distance
         self.obstacles = tuple(obstacles)
         available = robot.collision_links
         if links is None:
@@ -100,37 +115,73 @@ class Proximity:
                 joints.append(robot_geometry[link][0][1])
         self.pairs = tuple(pairs)
         self.pair_joints = np.array(joints, dtype=int)
+        self.pair_obstacles = np.array([p.obstacle_index for p in pairs], dtype=int)
         self.geometry_model = gm
         self.geometry_data = pin.GeometryData(gm)
-        self._static = True  # obstacles do not move yet
+        # GJK to 1e-9 instead of coal's 1e-6: distance noise would otherwise reach the
+        # finite-difference Newton of the shooting (and the gradient checks) at 1e-3 relative.
+        for request in self.geometry_data.distanceRequests:
+            request.gjk_tolerance = GJK_TOLERANCE
+            request.epa_tolerance = GJK_TOLERANCE
+        #: (geometry id, obstacle) of the obstacles that move: placed at c(t) per query
+        self._moving = [(gid, ob) for gid, ob in zip(self._obstacle_geometry_ids, self.obstacles)
+                        if ob.moving]
+        #: per pair, 1 on the velocity columns of the joints supporting its link, else 0
+        self._pair_masks = np.zeros((len(pairs), robot.nv))
+        for i, j in enumerate(joints):
+            for s in robot.model.supports[int(j)]:
+                if s > 0:
+                    v = robot.model.idx_vs[s]
+                    self._pair_masks[i, v:v + robot.model.nvs[s]] = 1.0
+        self._pair_indices = [p.collision_pairs for p in pairs]
+        self._robot_geometry = np.array([cp.first for cp in gm.collisionPairs], dtype=int)
 
     @property
     def size(self) -> int:
         return len(self.pairs)
 
     def compute(self, t: float = 0.0) -> ProximitySnapshot:
-        """Distances, witness points, normals and point Jacobians, after ``robot.update(q)``."""
+        """Distances, witness points, normals and point Jacobians at time t (s), after
+        ``robot.update(q)``."""
         robot, gm, gd = self.robot, self.geometry_model, self.geometry_data
-        pin.updateGeometryPlacements(robot.model, robot.data, gm, gd)
+        model, data = robot.model, robot.data  # data.J from robot.update (computeJointJacobians)
+        pin.updateGeometryPlacements(model, data, gm, gd)
+        for gid, obstacle in self._moving:
+            gd.oMg[gid] = obstacle.placement(t)
         pin.computeDistances(gm, gd)
         P = len(self.pairs)
+        if P == 0:
+            empty = np.empty((0, 3))
+            return ProximitySnapshot(np.empty(0), empty, empty, empty, empty,
+                                     np.empty((0, 3, robot.nv)), self.pair_joints,
+                                     np.empty(0, dtype=int), np.empty(0, bool))
         clearance = np.empty(P)
         witness = np.empty((P, 3))
         obstacle_witness = np.empty((P, 3))
         normal = np.empty((P, 3))
-        center = np.empty((P, 3))
-        jacobian = np.empty((P, 3, robot.nv))
+        centers = np.array([ob.center_at(t) for ob in self.obstacles]).reshape(-1, 3)
         geometry = np.empty(P, dtype=int)
         results = gd.distanceResults
-        for i, pair in enumerate(self.pairs):
-            best = min(pair.collision_pairs, key=lambda c: results[c].min_distance)
+        for i, indices in enumerate(self._pair_indices):
+            best = indices[0] if len(indices) == 1 else min(indices, key=lambda c: results[c].min_distance)
             res = results[best]
-            geometry[i] = gm.collisionPairs[best].first
+            geometry[i] = self._robot_geometry[best]
             clearance[i] = res.min_distance
             witness[i] = res.getNearestPoint1()
             obstacle_witness[i] = res.getNearestPoint2()
             normal[i] = res.normal
-            center[i] = self.obstacles[pair.obstacle_index].center_at(t)
-            jacobian[i] = robot.point_jacobian(int(self.pair_joints[i]), witness[i])
-        return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
-                                 self.pair_joints, geometry)
+        # J_k: the world Jacobian data.J (spatial velocity at the world origin) moved to x_k,
+        # J_lin + J_ang x x_k column by column, on the columns of the joints that move the link.
+        Jw = data.J
+        wx, wy, wz = Jw[3], Jw[4], Jw[5]
+        px, py, pz = witness[:, 0:1], witness[:, 1:2], witness[:, 2:3]
+        mask = self._pair_masks
+        jacobian = np.empty((P, 3, robot.nv))
+        jacobian[:, 0] = (Jw[0] + (wy * pz - wz * py)) * mask
+        jacobian[:, 1] = (Jw[1] + (wz * px - wx * pz)) * mask
+        jacobian[:, 2] = (Jw[2] + (wx * py - wy * px)) * mask
+        active = (clearance < self.activation_distance if self.activation_distance is not None
+                  else np.ones(P, dtype=bool))
+        return ProximitySnapshot(clearance, witness, obstacle_witness, normal,
+                                 centers[self.pair_obstacles], jacobian, self.pair_joints, geometry,
+                                 active)

@@ -27,6 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from .derivatives import KinematicDerivatives, PairDerivatives, pair_derivatives, pseudo_inverse_derivatives
 from .errors import ExitCode, SolveError
@@ -59,7 +60,9 @@ class StepState:
     q: np.ndarray  #: rad (or m for prismatic joints)
     x: np.ndarray  #: task coordinates x_e(q)
     target: np.ndarray  #: task coordinates to reach at the end of the step
-    error: np.ndarray  #: target - x_e(q), the task error to close in this step
+    #: target - x_e(q), the task error to close in this step; for a pose task its orientation
+    #: rows are the world rotation vector log3(R_target R(q)^T), rad
+    error: np.ndarray
     jacobian: np.ndarray  #: J_e, m x nv
     inverse: PseudoInverse  #: J_e+, null-space projector, s_min
     proximity: ProximitySnapshot
@@ -80,11 +83,25 @@ class Trajectory:
     center: np.ndarray  #: (N+1, P, 3) obstacle centres c(t)
     min_singular_value: np.ndarray  #: (N+1,) of J_e
     costate: np.ndarray | None  #: (N+1, dim) for costate schemes
+    #: columns of x and targets that are positions (None: all); the others are rotation vectors
+    position_columns: np.ndarray | None = None
+    #: (N+1, 3, 3) desired orientations of a pose task, else None
+    rotations: np.ndarray | None = None
 
     @property
     def tracking_error(self) -> np.ndarray:
-        """|x_des[k] - x_e(q[k])| per path point, model units."""
-        return np.linalg.norm(self.targets - self.x, axis=1)
+        """|x_des[k] - x_e(q[k])| per path point over the position rows, model units."""
+        cols = slice(None) if self.position_columns is None else self.position_columns
+        return np.linalg.norm(self.targets[:, cols] - self.x[:, cols], axis=1)
+
+    @property
+    def orientation_error(self) -> np.ndarray | None:
+        """|log3(R_des[k] R(q[k])^T)| per path point, rad; None without orientation rows."""
+        if self.rotations is None:
+            return None
+        rot = np.setdiff1d(np.arange(self.x.shape[1]), self.position_columns)
+        return np.array([np.linalg.norm(pin.log3(R_des @ pin.exp3(r).T))
+                         for R_des, r in zip(self.rotations, self.x[:, rot])])
 
     @property
     def steps(self) -> int:
@@ -116,24 +133,25 @@ class _Evaluator:
         self.robot = problem.robot
         self.kinematics = KinematicDerivatives(problem.robot.model) if derivatives else None
 
-    def __call__(self, k, t, dt, q, target) -> StepState:
+    def __call__(self, k, t, dt, q, target, rotation=None) -> StepState:
         problem, robot = self.problem, self.robot
         robot.update(q)
-        x = robot.task_position().copy()
+        x = robot.task_position()
         snapshot = problem.proximity.compute(t)
         J = robot.task_jacobian()
         inverse = pseudo_inverse(J, singular_threshold=problem.singular_threshold,
                                  max_damping=problem.max_damping)
         derivatives = self._derivatives(J, inverse, snapshot, t) if self.kinematics else None
-        return StepState(k, t, dt, q, x, target, target - x, J, inverse, snapshot, derivatives)
+        error = robot.task_error(target, rotation)
+        return StepState(k, t, dt, q, x, target, error, J, inverse, snapshot, derivatives)
 
-    def task_position(self, q) -> np.ndarray:
-        """x_e(q) alone (the robot data are then at q)."""
+    def task_error(self, q, target, rotation=None) -> np.ndarray:
+        """The task error to ``target`` alone (the robot data are then at q)."""
         self.robot.update(q)
-        return self.robot.task_position().copy()
+        return self.robot.task_error(target, rotation)
 
     def task_only(self, q):
-        """J_e and its pseudo-inverse (no proximity) at the q of the last ``task_position``,
+        """J_e and its pseudo-inverse (no proximity) at the q of the last ``task_error``,
         for the projection onto the path; and dJ_e+/dq with derivatives on."""
         robot = self.robot
         J = robot.task_jacobian()
@@ -168,7 +186,7 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
     """Run ``scheme.step`` along ``problem.path`` from ``problem.q0`` with the scheme's
     integrator; record the trajectory (and propagate the sensitivities to lambda0)."""
     robot, path = problem.robot, problem.path
-    targets, dt = path.targets, path.dt
+    targets, dt, rotations = path.targets, path.dt, path.rotations
     n_points = len(targets)
     P = problem.proximity.size
     integrator = getattr(scheme, "integrator", "thesis")
@@ -192,7 +210,16 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
     rec_cost = None if costate is None else np.empty((n_points, costate.size))
 
     h = dt / substeps
-    state = evaluate(0, 0.0, h, q, targets[min(1, n_points - 1)])
+
+    def rotation(k: int, fraction: float = 0.0):
+        """The desired orientation at path point k + fraction (None without one)."""
+        if rotations is None:
+            return None
+        if fraction == 0.0:
+            return rotations[k]
+        return rotations[k] @ pin.exp3(fraction * pin.log3(rotations[k].T @ rotations[k + 1]))
+
+    state = evaluate(0, 0.0, h, q, targets[min(1, n_points - 1)], rotation(min(1, n_points - 1)))
     for k in range(n_points):
         rec_q[k] = q
         rec_x[k] = state.x
@@ -208,11 +235,13 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
         start, end = targets[k], targets[k + 1]
         for s in range(substeps):
             if s > 0:
-                target = start + (s + 1) / substeps * (end - start)
-                state = evaluate(k, (k + s / substeps) * dt, h, q, target)
+                fraction = (s + 1) / substeps
+                target = start + fraction * (end - start)
+                state = evaluate(k, (k + s / substeps) * dt, h, q, target, rotation(k, fraction))
             elif substeps > 1:
                 target = start + (end - start) / substeps
-                state = StepState(k, state.t, h, q, state.x, target, target - state.x, state.jacobian,
+                error = robot.task_error(target, rotation(k, 1.0 / substeps))  # data still at q
+                state = StepState(k, state.t, h, q, state.x, target, error, state.jacobian,
                                   state.inverse, state.proximity, state.derivatives)
             dq, nxt = scheme.step(state, costate)
             if sensitivities:
@@ -222,7 +251,7 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
             costate = nxt
         if integrator == "exact":
             for _ in range(MAX_PROJECTION_ITERATIONS):
-                error = end - evaluate.task_position(q)
+                error = evaluate.task_error(q, end, rotation(k + 1))
                 if np.linalg.norm(error) <= tolerance:
                     break
                 J, inverse, dpinv = evaluate.task_only(q)
@@ -233,7 +262,8 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
         if not np.all(np.isfinite(q)):
             raise SolveError(f"the joint values became non-finite on the way to path point {k + 1}",
                              exit_code=ExitCode.PATH_NOT_FOLLOWED)
-        state = evaluate(k + 1, (k + 1) * dt, h, q, targets[min(k + 2, n_points - 1)])
+        following = min(k + 2, n_points - 1)
+        state = evaluate(k + 1, (k + 1) * dt, h, q, targets[following], rotation(following))
     trajectory = Trajectory(path.times, rec_q, rec_x, targets.copy(), rec_ee, rec_clear, rec_wit,
-                            rec_center, rec_smin, rec_cost)
+                            rec_center, rec_smin, rec_cost, robot.position_columns, rotations)
     return RolloutResult(trajectory, state, Sensitivity(Sq, Sl) if sensitivities else None)
