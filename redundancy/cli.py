@@ -1,6 +1,7 @@
 """The ``redundancy`` command: thin over the library.
 
-    redundancy run CONFIG [--out DIR] [--scheme NAME] [--quiet]
+    redundancy run CONFIG [--out DIR] [--scheme NAME] [--html FILE] [--quiet]
+    redundancy view CONFIG [--scheme NAME] [--geometry KIND] [--duration S] [--open]
     redundancy reproduce thesis [--out DIR] [--quiet]
 
 Exit codes are :class:`redundancy.errors.ExitCode`: 0 ok, 2 bad input, 3 not converged,
@@ -13,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import ExitCode, RedundancyError
+from .errors import ConfigError, ExitCode, RedundancyError
 
 __all__ = ["main"]
 
@@ -26,7 +27,19 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("config", help="a YAML config, or a built-in scene name (e.g. thesis_horizontal)")
     run.add_argument("--out", type=Path, help="output folder (default: results/<scene>)")
     run.add_argument("--scheme", help="override the config's scheme.name")
+    run.add_argument("--html", type=Path, metavar="FILE",
+                     help="also save the animation as one self-contained HTML page (opens offline)")
+    _view_options(run)
     run.add_argument("--quiet", action="store_true", help="no progress bar, no summary on stdout")
+
+    view = sub.add_parser("view", help="solve one scene and play it in a live meshcat viewer")
+    view.add_argument("config", help="a YAML config, or a built-in scene name")
+    view.add_argument("--scheme", help="override the config's scheme.name")
+    _view_options(view)
+    view.add_argument("--duration", type=float, metavar="S",
+                      help="serve for S seconds, then exit (default: until Ctrl-C)")
+    view.add_argument("--open", action="store_true", help="open the viewer in a web browser")
+    view.add_argument("--quiet", action="store_true", help="no progress bar; print only the URL")
 
     rep = sub.add_parser("reproduce", help="reproduce a published result through the pipeline")
     rep.add_argument("what", choices=["thesis"], help="thesis: Khadem (1988) tables 1-6")
@@ -35,12 +48,29 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _view_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--geometry", choices=["visual", "collision", "both"], default="visual",
+                        help="robot geometry shown in 3D (default: visual)")
+    parser.add_argument("--playback", type=float, metavar="S",
+                        help="length of the animation in seconds (default: the path's duration, "
+                             "at least 4 s)")
+
+
+def _check_view_options(args) -> None:
+    if args.playback is not None and not (0 < args.playback < float("inf")):
+        raise ConfigError(f"must be a positive number of seconds (got {args.playback})", field="--playback")
+    if getattr(args, "html", None) is not None and args.html.is_dir():
+        raise ConfigError(f"{args.html} is a folder; give a file name such as run.html", field="--html")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     try:
         if args.command == "run":
             return _run(args)
+        if args.command == "view":
+            return _view(args)
         return _reproduce(args)
     except RedundancyError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -50,21 +80,19 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-class _ProgressBar:
-    """A tqdm bar on shooting iterations, shown on a terminal after one second."""
+def _solve(problem, scheme, *, quiet: bool):
+    """Solve with a progress bar (shown on a terminal for solves longer than about a second)."""
+    from .progress import ProgressBar
 
-    def __init__(self, description: str, *, total: int | None, quiet: bool) -> None:
-        from tqdm import tqdm
+    with ProgressBar(f"{problem.name} {scheme.name}", total=getattr(scheme, "max_iterations", None),
+                     quiet=quiet) as bar:
+        return scheme.solve(problem, progress=bar)
 
-        self.bar = tqdm(total=total, desc=description, unit="it", delay=1.0, leave=False,
-                        disable=quiet or not sys.stderr.isatty())
 
-    def __call__(self, iteration: int, residual: float) -> None:
-        self.bar.update(1)
-        self.bar.set_postfix_str(f"|lambda(t1)|={residual:.2e}")
-
-    def close(self) -> None:
-        self.bar.close()
+def _not_converged(problem, scheme, result, where: str) -> int:
+    print(f"error: {problem.name}: {scheme.name} did not converge: {result.shooting.message} "
+          f"({where})", file=sys.stderr)
+    return int(ExitCode.NOT_CONVERGED)
 
 
 def _run(args) -> int:
@@ -72,27 +100,59 @@ def _run(args) -> int:
     from .output import write_run
     from .schemes import make_scheme
 
+    _check_view_options(args)
     problem = config_module.load(args.config, scheme=args.scheme)
     scheme = make_scheme(problem)
     out = args.out or Path("results") / problem.name
-    bar = _ProgressBar(f"{problem.name} {scheme.name}", total=getattr(scheme, "max_iterations", None),
-                       quiet=args.quiet)
-    try:
-        result = scheme.solve(problem, progress=bar)
-    finally:
-        bar.close()
-    write_run(result, out)
+    result = _solve(problem, scheme, quiet=args.quiet)
+    names = write_run(result, out)
+    if args.html is not None:
+        from .viz.static_page import save_html
+
+        try:
+            save_html(result, args.html, geometry=args.geometry, playback_s=args.playback)
+        except OSError as exc:
+            raise ConfigError(f"cannot write {args.html}: {exc.strerror or exc}", field="--html") from None
     s = result.summary()
     if not args.quiet:
         print(f"{problem.name}: {scheme.name}, {s['steps']} steps, "
               f"min clearance {s['min_clearance']:.6g}, max tracking error {s['max_tracking_error']:.3g}"
               + (f", shooting {s['shooting_method']}: {s['iterations']} iterations, "
                  f"|lambda(t1)| {s['terminal_costate_norm']:.3g}" if result.shooting else ""))
-        print(f"wrote {out}/trajectory.csv, summary.json, arm.png, clearance.png")
+        print(f"wrote {out}/{', '.join(names)}" + (f" and {args.html}" if args.html else ""))
     if not result.converged:
-        print(f"error: {problem.name}: {scheme.name} did not converge: {result.shooting.message} "
-              f"(results written to {out}, marked converged: false)", file=sys.stderr)
-        return int(ExitCode.NOT_CONVERGED)
+        return _not_converged(problem, scheme, result,
+                              f"results written to {out}, marked converged: false")
+    return int(ExitCode.OK)
+
+
+def _view(args) -> int:
+    from . import config as config_module
+    from .schemes import make_scheme
+    from .viz.live import LiveView
+
+    if args.duration is not None and not args.duration >= 0:
+        raise ConfigError(f"must be >= 0 seconds (got {args.duration})", field="--duration")
+    _check_view_options(args)
+    problem = config_module.load(args.config, scheme=args.scheme)
+    scheme = make_scheme(problem)
+    result = _solve(problem, scheme, quiet=args.quiet)
+    with LiveView(result, geometry=args.geometry, playback_s=args.playback) as live:
+        print(f"meshcat: {live.url}", flush=True)
+        if not args.quiet:
+            print(f"{problem.name}: {scheme.name}, min clearance {result.min_clearance:.6g}; "
+                  + ("serving until Ctrl-C" if args.duration is None
+                     else f"serving for {args.duration:g} s"), flush=True)
+        if args.open:
+            import webbrowser
+
+            webbrowser.open(live.url, new=2)
+        try:
+            live.wait(duration_s=args.duration)
+        except KeyboardInterrupt:
+            pass
+    if not result.converged:
+        return _not_converged(problem, scheme, result, "shown anyway")
     return int(ExitCode.OK)
 
 
@@ -101,7 +161,10 @@ def _reproduce(args) -> int:
     from .output import staged_directory, write_csv, write_json
     from .viz import figures
 
-    rep = thesis.reproduce()
+    from .progress import ProgressBar
+
+    with ProgressBar("thesis tables", quiet=args.quiet) as bar:
+        rep = thesis.reproduce(progress=bar)
     report = thesis.format_report(rep)
     print(report if not args.quiet else report.splitlines()[-1])
     with staged_directory(args.out) as stage:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["staged_directory", "write_csv", "write_json", "write_run"]
+__all__ = ["staged_directory", "write_csv", "write_json", "write_run", "write_file"]
 
 
 @contextlib.contextmanager
@@ -36,9 +36,16 @@ def staged_directory(destination: Path) -> Iterator[Path]:
     if destination.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{destination.name}.old-", dir=destination.parent))
         os.rename(destination, old / destination.name)
+    os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes it private; results are not
     os.rename(stage, destination)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def write_csv(path: Path, columns: Mapping[str, np.ndarray]) -> None:
@@ -63,14 +70,33 @@ def write_json(path: Path, payload: Mapping) -> None:
     Path(path).write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
 
 
-def write_run(result, destination: Path, *, figures: bool = True) -> Path:
-    """trajectory.csv, summary.json, arm.png and clearance.png of one run, into ``destination``."""
+def write_run(result, destination: Path, *, figures: bool = True) -> list[str]:
+    """trajectory.csv, summary.json and the figures of one run (see
+    :func:`redundancy.viz.figures.run_figures`) into ``destination``; returns the file names."""
     from .viz import figures as fig
 
     with staged_directory(destination) as stage:
         write_csv(stage / "trajectory.csv", result.table())
         write_json(stage / "summary.json", result.summary())
+        names = ["trajectory.csv", "summary.json"]
         if figures:
-            fig.arm_figure(result, stage / "arm.png")
-            fig.clearance_figure(result, stage / "clearance.png")
-    return Path(destination)
+            names += fig.run_figures(result, stage)
+    return names
+
+
+def write_file(path: Path, data: bytes | str) -> Path:
+    """Write one file whole or not at all: a temporary file beside it, renamed into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = data.encode("utf-8") if isinstance(data, str) else data
+    handle, temp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(payload)
+        os.chmod(temp, 0o666 & ~_umask())  # mkstemp makes it private; results are not
+        os.replace(temp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(temp)
+        raise
+    return path

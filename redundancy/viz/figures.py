@@ -1,7 +1,16 @@
-"""Matplotlib figures of a result: the arm along the path and the clearance along the path."""
+"""Matplotlib figures of results: the arm along the path, clearance per pair, joint angles, the
+costate and the shooting residual per iteration.
+
+Every figure takes one result or several: ``arm_figure`` puts several side by side, the others
+overlay them in one axes with a label per result (scheme, shooting method, scene when they
+differ), so ``run`` and ``compare`` (and the notebooks) share them. Each ``draw_*`` draws into a
+given axes; each ``*_figure`` writes a PNG and returns its path. Sizes and resolution are kept
+small: ``run`` writes these on every call.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -10,31 +19,71 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["arm_figure", "clearance_figure", "draw_arm"]
+__all__ = ["arm_figure", "clearance_figure", "joints_figure", "costate_figure", "residual_figure",
+           "run_figures", "draw_arm", "draw_clearance", "draw_joints", "draw_costate",
+           "draw_residual", "result_label", "DPI"]
+
+#: resolution of every PNG written (dots per inch); figures are 6.5 in wide or less per panel
+DPI = 100
+_LINESTYLES = ("-", "--", ":", "-.")
 
 
+def _as_list(results) -> list:
+    return list(results) if isinstance(results, Sequence) else [results]
+
+
+def result_label(result, *, with_scene: bool = False) -> str:
+    """``scheme`` or ``scheme (shooting method)``, prefixed by the scene if asked."""
+    label = result.scheme + (f" ({result.shooting.method})" if result.shooting is not None else "")
+    return f"{result.problem.name}: {label}" if with_scene else label
+
+
+def _labels(results: list) -> list[str]:
+    with_scene = len({r.problem.name for r in results}) > 1
+    return [result_label(r, with_scene=with_scene) for r in results]
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return Path(path)
+
+
+# --- the arm ----------------------------------------------------------------------------------
 def draw_arm(ax, result, *, title: str | None = None) -> None:
-    """The arm at every path point (x-y plane), with the obstacles and the path, as the thesis'
-    figures 9-14: start A, end B, the obstacle's circle."""
+    """The arm at every path point (x-y plane, a top view for 3D robots), with the obstacles and
+    the path, as the thesis' figures 9-14: start A, end B, the obstacle's circle (its safety
+    zone). A moving obstacle is drawn at the start (filled) and the end (dashed outline)."""
     problem, tr = result.problem, result.trajectory
     robot = problem.robot
     n = len(tr.times)
     colors = plt.cm.viridis(np.linspace(0.0, 0.9, n))
     for k in range(n):
         robot.update(tr.q[k])
-        pts = robot.joint_origins()
-        chain = np.vstack([np.zeros(3), pts])
+        chain = np.vstack([np.zeros(3), robot.joint_origins()])
         ax.plot(chain[:, 0], chain[:, 1], "-", color=colors[k], lw=1.2, alpha=0.9)
         ax.plot(chain[1:-1, 0], chain[1:-1, 1], "o", color=colors[k], ms=2.0)
+    t0, t1 = float(tr.times[0]), float(tr.times[-1])
     for obstacle in problem.obstacles:
-        c = obstacle.center_at(0.0)
-        radius = obstacle.radius or 0.0
-        ax.add_patch(plt.Circle((c[0], c[1]), radius, fill=True, color="tab:red", alpha=0.25))
-        ax.add_patch(plt.Circle((c[0], c[1]), radius, fill=False, color="tab:red", lw=1.5))
-        ax.annotate(obstacle.name, (c[0], c[1]), ha="center", va="center", fontsize=8)
+        c0 = np.asarray(obstacle.placement(t0).translation)
+        c1 = np.asarray(obstacle.placement(t1).translation)
+        radius = getattr(obstacle, "radius", None)
+        if radius:
+            ax.add_patch(plt.Circle((c0[0], c0[1]), radius, fill=True, color="tab:red", alpha=0.25))
+            ax.add_patch(plt.Circle((c0[0], c0[1]), radius, fill=False, color="tab:red", lw=1.5))
+            if np.linalg.norm(c1 - c0) > 1e-9 * max(1.0, radius):
+                ax.add_patch(plt.Circle((c1[0], c1[1]), radius, fill=False, color="tab:red",
+                                        lw=1.0, ls="--"))
+        else:
+            ax.plot(c0[0], c0[1], "x", color="tab:red", ms=8)
+        if np.linalg.norm(c1 - c0) > 0:
+            ax.annotate("", (c1[0], c1[1]), (c0[0], c0[1]),
+                        arrowprops={"arrowstyle": "->", "color": "tab:red"})
+        ax.annotate(obstacle.name, (c0[0], c0[1]), ha="center", va="center", fontsize=8)
     ee = tr.ee_position
-    ax.plot(tr.targets[:, 0] if tr.targets.shape[1] > 0 else ee[:, 0],
-            tr.targets[:, 1] if tr.targets.shape[1] > 1 else ee[:, 1], "k--", lw=0.8, label="path")
+    desired = _desired_positions(result)
+    ax.plot(desired[:, 0], desired[:, 1], "k--", lw=0.8, label="path")
     ax.annotate("A", ee[0, :2], textcoords="offset points", xytext=(4, 4), fontsize=10)
     ax.annotate("B", ee[-1, :2], textcoords="offset points", xytext=(4, 4), fontsize=10)
     ax.plot(0.0, 0.0, "ks", ms=5)
@@ -42,30 +91,171 @@ def draw_arm(ax, result, *, title: str | None = None) -> None:
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.grid(True, alpha=0.3)
-    ax.set_title(title or f"{problem.name}: {result.scheme}")
+    ax.set_title(title or f"{problem.name}: {result_label(result)}", fontsize=10)
 
 
-def arm_figure(result, path: Path) -> None:
-    fig, ax = plt.subplots(figsize=(6.5, 6.0), dpi=110)
-    draw_arm(ax, result)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-
-
-def clearance_figure(result, path: Path) -> None:
-    """Clearance to each obstacle along the path (< 0: the link is inside it)."""
+def _desired_positions(result) -> np.ndarray:
+    """The desired end-effector path in 3D: the task's position rows from the path, the other
+    coordinates from the reached end-effector (N+1 x 3)."""
     tr = result.trajectory
-    fig, ax = plt.subplots(figsize=(6.5, 3.6), dpi=110)
-    for name, values in result.clearance_by_obstacle().items():
-        ax.plot(np.arange(len(tr.times)), values, "o-", ms=3, label=name)
+    desired = np.array(tr.ee_position, dtype=float)
+    for col, row in enumerate(result.problem.robot.task_rows):
+        if row < 3:
+            desired[:, row] = tr.targets[:, col]
+    return desired
+
+
+def arm_figure(results, path: Path, *, titles: Sequence[str] | None = None) -> Path:
+    """The arm along the path; several results side by side (one panel each, shared axes)."""
+    results = _as_list(results)
+    n = len(results)
+    panel = min(6.5, 16.0 / n)  # inches per panel
+    fig, axes = plt.subplots(1, n, figsize=(panel * n, panel * 0.92 + 0.3), squeeze=False,
+                             sharex=True, sharey=True)
+    for i, (ax, result) in enumerate(zip(axes[0], results)):
+        draw_arm(ax, result, title=titles[i] if titles else None)
+    return _save(fig, path)
+
+
+# --- along the path ---------------------------------------------------------------------------
+def draw_clearance(ax, results) -> None:
+    """Clearance of each (link, obstacle) pair along the path (< 0: the link is inside)."""
+    results = _as_list(results)
+    for i, (result, label) in enumerate(zip(results, _labels(results))):
+        tr = result.trajectory
+        k = np.arange(len(tr.times))
+        for j, pair in enumerate(result.problem.pair_labels):
+            name = pair if len(results) == 1 else f"{label}, {pair}"
+            ax.plot(k, tr.clearance[:, j], _LINESTYLES[i % 4], marker="o", ms=2.5, lw=1.2,
+                    color=f"C{j % 10}" if len(results) == 1 else f"C{i % 10}", label=name)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xlabel("path point k")
     ax.set_ylabel("clearance (model units)")
-    ax.set_title(f"{result.problem.name}: {result.scheme}, min {result.min_clearance:.4g}")
     ax.grid(True, alpha=0.3)
-    if result.problem.obstacles:
-        ax.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+
+
+def clearance_figure(results, path: Path) -> Path:
+    results = _as_list(results)
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    draw_clearance(ax, results)
+    mins = ", ".join(f"{r.min_clearance:.3g}" for r in results)
+    ax.set_title(f"{_scene_title(results)}: clearance per pair (min {mins})", fontsize=10)
+    return _save(fig, path)
+
+
+def _scene_title(results: list) -> str:
+    names = list(dict.fromkeys(r.problem.name for r in results))
+    if len(results) == 1:
+        return f"{names[0]}, {result_label(results[0])}"
+    return ", ".join(names)
+
+
+def _joint_units(result) -> tuple[np.ndarray, str]:
+    """Joint coordinates in degrees when every joint is a 1-dof revolute one, else as stored."""
+    model = result.problem.robot.model
+    kinds = [model.joints[j].shortname() for j in range(1, model.njoints) if model.nqs[j] > 0]
+    revolute = all(model.nqs[j] == 1 for j in range(1, model.njoints) if model.nqs[j] > 0) and \
+        all(k.startswith("JointModelR") and not k.startswith("JointModelRUB") for k in kinds)
+    q = result.trajectory.q
+    return (np.degrees(q), "deg") if revolute else (q, "rad or m")
+
+
+def draw_joints(ax, results) -> None:
+    """Joint angles along the path: one colour per joint, one line style per result."""
+    results = _as_list(results)
+    unit = "deg"
+    for i, (result, label) in enumerate(zip(results, _labels(results))):
+        q, unit = _joint_units(result)
+        names = result.problem.robot.joint_names
+        k = np.arange(len(q))
+        for j in range(q.shape[1]):
+            name = names[j] if len(results) == 1 else f"{label}, {names[j]}"
+            ax.plot(k, q[:, j], _LINESTYLES[i % 4], color=f"C{j % 10}", lw=1.3, label=name)
+    ax.set_xlabel("path point k")
+    ax.set_ylabel(f"q ({unit})")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+
+
+def joints_figure(results, path: Path) -> Path:
+    results = _as_list(results)
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    draw_joints(ax, results)
+    ax.set_title(f"{_scene_title(results)}: joint coordinates", fontsize=10)
+    return _save(fig, path)
+
+
+def draw_costate(ax, results) -> None:
+    """The costate lambda along the path (one curve per pair and axis); results without one are
+    skipped. It ends at lambda(t1) = 0 when shooting converged."""
+    results = _as_list(results)
+    for i, (result, label) in enumerate(zip(results, _labels(results))):
+        lam = result.trajectory.costate
+        if lam is None:
+            continue
+        k = np.arange(len(lam))
+        for j, name in enumerate(result.costate_labels()):
+            shown = name if len(results) == 1 else f"{label}, {name}"
+            ax.plot(k, lam[:, j], _LINESTYLES[i % 4], color=f"C{j % 10}", lw=1.3, label=shown)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("path point k")
+    ax.set_ylabel("costate lambda")
+    ax.grid(True, alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, ncol=2)
+
+
+def costate_figure(results, path: Path) -> Path:
+    results = _as_list(results)
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    draw_costate(ax, results)
+    ax.set_title(f"{_scene_title(results)}: costate", fontsize=10)
+    return _save(fig, path)
+
+
+def draw_residual(ax, results) -> None:
+    """|lambda(t1)| per shooting iteration, log scale; results without shooting are skipped."""
+    results = _as_list(results)
+    for i, (result, label) in enumerate(zip(results, _labels(results))):
+        if result.shooting is None:
+            continue
+        history = np.asarray(result.shooting.residual_norms, dtype=float)
+        history = np.where(history > 0, history, np.nan)  # log scale: an exact 0 is not drawn
+        ax.semilogy(np.arange(len(history)), history, _LINESTYLES[i % 4], marker="o", ms=3,
+                    color=f"C{i % 10}", label=label)
+    ax.set_xlabel("shooting iteration")
+    ax.set_ylabel("|lambda(t1)|")
+    ax.grid(True, which="both", alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+
+
+def residual_figure(results, path: Path) -> Path:
+    results = _as_list(results)
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    draw_residual(ax, results)
+    its = ", ".join(str(r.shooting.iterations) for r in results if r.shooting is not None)
+    ax.set_title(f"{_scene_title(results)}: shooting residual ({its} iterations)", fontsize=10)
+    return _save(fig, path)
+
+
+def run_figures(result, folder: Path) -> list[str]:
+    """The figures of one run, written into ``folder``; returns their file names.
+
+    ``arm.png``, ``clearance.png`` and ``joints.png`` always; ``costate.png`` for costate schemes
+    and ``residual.png`` when the scheme shoots.
+    """
+    folder = Path(folder)
+    names = ["arm.png", "clearance.png", "joints.png"]
+    arm_figure(result, folder / "arm.png")
+    clearance_figure(result, folder / "clearance.png")
+    joints_figure(result, folder / "joints.png")
+    if result.trajectory.costate is not None:
+        costate_figure(result, folder / "costate.png")
+        names.append("costate.png")
+    if result.shooting is not None:
+        residual_figure(result, folder / "residual.png")
+        names.append("residual.png")
+    return names

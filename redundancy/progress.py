@@ -1,0 +1,43 @@
+"""Progress bars for solves: a tqdm bar that shows itself only on a terminal and only once a
+solve has run for about a second; ``quiet`` hides it. Fast solves and piped output print nothing.
+"""
+
+from __future__ import annotations
+
+import sys
+
+__all__ = ["ProgressBar", "DELAY_S"]
+
+#: a bar appears only after this long (s): solves quicker than that print nothing
+DELAY_S = 1.0
+
+
+class ProgressBar:
+    """A bar on shooting iterations (or any count); callable as a scheme's ``progress``."""
+
+    def __init__(self, description: str, *, total: int | None = None, quiet: bool = False,
+                 unit: str = "it", stream=None) -> None:
+        from tqdm import tqdm
+
+        stream = sys.stderr if stream is None else stream
+        isatty = getattr(stream, "isatty", None)
+        self.enabled = not quiet and bool(isatty and isatty())
+        self.bar = tqdm(total=total, desc=description, unit=unit, delay=DELAY_S, leave=False,
+                        file=stream, disable=not self.enabled, dynamic_ncols=True)
+
+    def __call__(self, iteration: int, residual: float) -> None:
+        """progress(iteration, residual): one more iteration, residual |lambda(t1)|."""
+        self.bar.update(1)
+        self.bar.set_postfix_str(f"|lambda(t1)|={residual:.2e}", refresh=False)
+
+    def describe(self, description: str) -> None:
+        self.bar.set_description_str(description, refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()
+
+    def __enter__(self) -> "ProgressBar":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

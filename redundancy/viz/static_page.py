@@ -1,0 +1,176 @@
+"""One self-contained HTML page of a result's animation: meshcat's static export, offline.
+
+:class:`RecordingWindow` is a meshcat window without a server: it keeps the scene tree exactly
+as meshcat's server does (meshcat's own ``SceneTree`` and command encoding) and answers
+``get_scene`` with the page the server would give, so ``Visualizer(window=...).static_html()``
+works with no process, port or network. The page embeds meshcat's viewer script and every
+object, transform and the animation; it opens from a file, with no server.
+
+The page reads its URL: ``page.html?t=1.5`` (or ``#t=1.5``) pauses the animation at 1.5 s of
+playback, so a link or a test can show one instant.
+"""
+
+from __future__ import annotations
+
+import base64
+import html as html_module
+from pathlib import Path
+
+import meshcat
+import umsgpack
+from meshcat.servers.tree import SceneTree, find_node, walk
+
+__all__ = ["RecordingWindow", "recording_visualizer", "page_html", "save_html", "notebook_view",
+           "SEEK_SCRIPT"]
+
+_VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+
+#: appended to every page: ?t=SECONDS (or #t=SECONDS) pauses the animation at that time
+SEEK_SCRIPT = """<script>
+(function () {
+  var params = new URLSearchParams(location.search || location.hash.slice(1));
+  var t = params.get("t");
+  if (t === null || !isFinite(parseFloat(t))) return;
+  var tries = 0;
+  var id = setInterval(function () {
+    tries += 1;
+    var animator = viewer.animator;
+    if ((animator && animator.actions.length) || tries > 500) {
+      clearInterval(id);
+      if (!animator || !animator.actions.length) return;
+      animator.pause();
+      animator.seek(parseFloat(t));
+      document.title = "MeshCat t=" + t;
+    }
+  }, 10);
+})();
+</script>
+"""
+
+
+def _command_script(data: bytes) -> str:
+    """meshcat's encoding of one drawing command in a static page."""
+    return """
+fetch("data:application/octet-binary;base64,{}")
+    .then(res => res.arrayBuffer())
+    .then(buffer => viewer.handle_command_bytearray(new Uint8Array(buffer)));
+    """.format(base64.b64encode(data).decode("utf-8"))
+
+
+class RecordingWindow:
+    """A meshcat window that records the scene instead of sending it to a server."""
+
+    web_url = None
+    server_proc = None
+
+    def __init__(self) -> None:
+        self.tree = SceneTree()
+
+    def send(self, command) -> None:
+        data = command.lower()
+        kind = data["type"]
+        path = [p for p in data["path"].split("/") if p]
+        packed = umsgpack.packb(data)
+        node = find_node(self.tree, path)
+        if kind == "set_transform":
+            node.transform = packed
+        elif kind == "set_object":
+            node.object = packed
+            node.properties = []
+        elif kind == "set_property":
+            node.properties.append(packed)
+        elif kind == "set_animation":
+            node.animation = packed
+        elif kind == "delete":
+            if path:
+                parent = find_node(self.tree, path[:-1])
+                parent.pop(path[-1], None)
+            else:
+                self.tree = SceneTree()
+        else:
+            raise ValueError(f"a recorded meshcat scene cannot {kind}")
+
+    def get_scene(self) -> str:
+        """The static page, as meshcat's server builds it."""
+        commands = ""
+        for node in walk(self.tree):
+            if node.object is not None:
+                commands += _command_script(node.object)
+            for p in node.properties:
+                commands += _command_script(p)
+            if node.transform is not None:
+                commands += _command_script(node.transform)
+            if node.animation is not None:
+                commands += _command_script(node.animation)
+        return _PAGE.format(mainminjs=_VIEWER_JS.read_text(), commands=commands)
+
+    def close(self) -> None:
+        pass
+
+
+_PAGE = """
+                <!DOCTYPE html>
+                <html>
+                    <head> <meta charset=utf-8> <title>MeshCat</title> </head>
+                    <body>
+                        <div id="meshcat-pane">
+                        </div>
+                        <script>
+                            {mainminjs}
+                        </script>
+                        <script>
+                            var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+                            {commands}
+                        </script>
+                         <style>
+                            body {{margin: 0; }}
+                            #meshcat-pane {{
+                                width: 100vw;
+                                height: 100vh;
+                                overflow: hidden;
+                            }}
+                        </style>
+                        <script id="embedded-json"></script>
+                    </body>
+                </html>
+            """
+
+
+def recording_visualizer() -> meshcat.Visualizer:
+    """A meshcat Visualizer on a :class:`RecordingWindow`."""
+    return meshcat.Visualizer(window=RecordingWindow())
+
+
+def page_html(result, *, geometry: str = "visual", playback_s: float | None = None,
+              title: str | None = None) -> str:
+    """The animated scene of ``result`` as one HTML page (meshcat's ``static_html``), with
+    :data:`SEEK_SCRIPT` and a title naming the scene and scheme."""
+    from .figures import result_label
+    from .meshcat_scene import MeshcatScene
+
+    vis = recording_visualizer()
+    scene = MeshcatScene(vis, result, geometry=geometry, playback_s=playback_s).draw()
+    scene.play()
+    page = vis.static_html()
+    name = html_module.escape(title or f"{result.problem.name}: {result_label(result)}")
+    page = page.replace("<title>MeshCat</title>", f"<title>{name}</title>", 1)
+    return page.replace("</body>", SEEK_SCRIPT + "</body>", 1)
+
+
+def save_html(result, path: Path, **options) -> Path:
+    """Write :func:`page_html` to ``path`` whole or not at all; returns the path."""
+    from ..output import write_file
+
+    return write_file(Path(path), page_html(result, **options))
+
+
+def notebook_view(result, *, height: int = 420, **options):
+    """The animated scene inline in a notebook: an ``IPython.display.HTML`` iframe holding the
+    page (``srcdoc``), so it needs no server and survives in the saved notebook."""
+    from IPython.display import HTML
+
+    page = page_html(result, **options)
+    srcdoc = page.replace("&", "&amp;").replace('"', "&quot;")
+    return HTML(f'<div style="height: {int(height)}px; width: 100%; overflow: hidden; resize: both">'
+                f'<iframe srcdoc="{srcdoc}" style="width: 100%; height: 100%; border: none">'
+                f'</iframe></div>')
