@@ -130,12 +130,14 @@ class MeshcatScene:
         self.scale = max(problem.reach, 1e-6)  #: model length scale (sizes of markers)
         from pinocchio.visualize import MeshcatVisualizer
 
-        visual = robot.visual_model if geometry in ("visual", "both") else None
-        collision = robot.collision_model if geometry in ("collision", "both") else None
-        if visual is None and collision is None:
-            visual = robot.visual_model
-        if geometry == "visual" and (visual is None or len(visual.geometryObjects) == 0):
-            visual, collision = None, robot.collision_model  # no visual geometry: show collision
+        def chosen(model, wanted: bool):
+            return model if wanted and model is not None else pin.GeometryModel()
+
+        visual = chosen(robot.visual_model, geometry in ("visual", "both"))
+        collision = chosen(robot.collision_model, geometry in ("collision", "both"))
+        if geometry == "visual" and visual.ngeoms == 0:  # no visual geometry: show the collision one
+            collision = chosen(robot.collision_model, True)
+        # an empty geometry model, not None, for a group not shown (Pinocchio's loader needs one)
         self.viz = MeshcatVisualizer(robot.model, collision, visual)
         self.robot_root = f"{ROOT}/robot"
 
@@ -148,8 +150,8 @@ class MeshcatScene:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # e.g. zero-radius capsules
             viz.loadViewerModel(rootNodeName=self.robot_root)
-        viz.displayCollisions(viz.collision_model is not None)
-        viz.displayVisuals(viz.visual_model is not None)
+        viz.displayCollisions(viz.collision_model.ngeoms > 0)
+        viz.displayVisuals(viz.visual_model.ngeoms > 0)
         for obstacle in problem.obstacles:
             self._draw_obstacle(obstacle)
         self._draw_path()
@@ -235,7 +237,7 @@ class MeshcatScene:
         out = []
         for kind, gm, gd in ((pin.GeometryType.VISUAL, viz.visual_model, viz.visual_data),
                              (pin.GeometryType.COLLISION, viz.collision_model, viz.collision_data)):
-            if gm is None:
+            if gm.ngeoms == 0:
                 continue
             pin.updateGeometryPlacements(viz.model, viz.data, gm, gd)
             for gid, geom in enumerate(gm.geometryObjects):

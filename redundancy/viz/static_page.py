@@ -6,6 +6,10 @@ as meshcat's server does (meshcat's own ``SceneTree`` and command encoding) and 
 works with no process, port or network. The page embeds meshcat's viewer script and every
 object, transform and the animation; it opens from a file, with no server.
 
+:func:`page_html` then makes the page load deterministically: meshcat's export hands each
+command to ``fetch`` of a data URL (asynchronous, in no promised order); the page applies them
+synchronously, in order, before its first frame.
+
 The page reads its URL: ``page.html?t=1.5`` (or ``#t=1.5``) pauses the animation at 1.5 s of
 playback, so a link or a test can show one instant.
 """
@@ -14,6 +18,7 @@ from __future__ import annotations
 
 import base64
 import html as html_module
+import re
 from pathlib import Path
 
 import meshcat
@@ -21,7 +26,7 @@ import umsgpack
 from meshcat.servers.tree import SceneTree, find_node, walk
 
 __all__ = ["RecordingWindow", "recording_visualizer", "page_html", "save_html", "notebook_view",
-           "SEEK_SCRIPT"]
+           "synchronous_commands", "SEEK_SCRIPT"]
 
 _VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 
@@ -136,6 +141,23 @@ _PAGE = """
             """
 
 
+_FETCH = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)\s*'
+                    r'\.then\(res => res\.arrayBuffer\(\)\)\s*'
+                    r'\.then\(buffer => viewer\.handle_command_bytearray\(new Uint8Array\(buffer\)\)\);')
+_VIEWER_LINE = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
+_LOADER = ('function redundancyCommand(b64) { var s = atob(b64), a = new Uint8Array(s.length); '
+           'for (var i = 0; i < s.length; i++) { a[i] = s.charCodeAt(i); } '
+           'viewer.handle_command_bytearray(a); }')
+
+
+def synchronous_commands(page: str) -> str:
+    """meshcat's static page with its fetch()-ed commands applied synchronously, in order."""
+    if _VIEWER_LINE not in page:
+        raise ValueError("not a meshcat static page (meshcat changed its export?)")
+    page = page.replace(_VIEWER_LINE, _VIEWER_LINE + "\n" + _LOADER, 1)
+    return _FETCH.sub(lambda m: f'redundancyCommand("{m.group(1)}");', page)
+
+
 def recording_visualizer() -> meshcat.Visualizer:
     """A meshcat Visualizer on a :class:`RecordingWindow`."""
     return meshcat.Visualizer(window=RecordingWindow())
@@ -151,7 +173,7 @@ def page_html(result, *, geometry: str = "visual", playback_s: float | None = No
     vis = recording_visualizer()
     scene = MeshcatScene(vis, result, geometry=geometry, playback_s=playback_s).draw()
     scene.play()
-    page = vis.static_html()
+    page = synchronous_commands(vis.static_html())
     name = html_module.escape(title or f"{result.problem.name}: {result_label(result)}")
     page = page.replace("<title>MeshCat</title>", f"<title>{name}</title>", 1)
     return page.replace("</body>", SEEK_SCRIPT + "</body>", 1)

@@ -1,0 +1,45 @@
+"""Headless Chromium for the tests: a screenshot of a page, and pixel counts on it.
+
+Debian's ``chromium`` package (``.ci/run`` installs it). Each call uses a fresh profile folder and
+the flags that work on a machine with no screen, no GPU and no network but the registries.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+         "--disable-background-networking", "--no-first-run", "--disable-component-update",
+         "--disable-sync", "--disable-quic", "--hide-scrollbars", "--mute-audio"]
+SIZE = (640, 480)
+
+
+def chromium() -> str:
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if path is None:
+        raise AssertionError("Chromium is not installed: apt-get install -y chromium (.ci/run does)")
+    return path
+
+
+def screenshot(url: str, out: Path, *, budget_ms: int = 3000, size=SIZE) -> np.ndarray:
+    """Open ``url``, let ``budget_ms`` of virtual time pass, save a PNG; return it as RGB uint8."""
+    out = Path(out)
+    with tempfile.TemporaryDirectory(prefix="chromium-profile-") as profile:
+        proc = subprocess.run(
+            [chromium(), *FLAGS, f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
+             f"--virtual-time-budget={budget_ms}", f"--screenshot={out}", url],
+            capture_output=True, text=True, timeout=120)
+    assert out.is_file(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
+    return np.asarray(Image.open(out).convert("RGB"))
+
+
+def changed_pixels(a: np.ndarray, b: np.ndarray, *, threshold: int = 40) -> int:
+    """Pixels whose colour differs by more than ``threshold`` in some channel."""
+    assert a.shape == b.shape
+    return int(np.count_nonzero(np.abs(a.astype(int) - b.astype(int)).max(axis=2) > threshold))
