@@ -23,7 +23,7 @@ class ProgressBar:
         isatty = getattr(stream, "isatty", None)
         self.enabled = not quiet and bool(isatty and isatty())
         self.bar = tqdm(total=total, desc=description, unit=unit, delay=DELAY_S, leave=False,
-                        file=stream, disable=not self.enabled, dynamic_ncols=True)
+                        file=stream, disable=not self.enabled)
 
     def __call__(self, iteration: int, residual: float) -> None:
         """progress(iteration, residual): one more iteration, residual |lambda(t1)|."""

@@ -25,7 +25,8 @@ def test_run_writes_the_trajectory_summary_and_figures(tmp_path, capsys):
     out = tmp_path / "out"
     code, stdout, _ = run_cli(["run", "thesis_horizontal", "--out", out], capsys)
     assert code == 0
-    assert {p.name for p in out.iterdir()} == {"trajectory.csv", "summary.json", "arm.png", "clearance.png"}
+    assert {p.name for p in out.iterdir()} == {"trajectory.csv", "summary.json", "arm.png", "clearance.png",
+                                               "joints.png", "costate.png", "residual.png"}
     rows = list(csv.DictReader((out / "trajectory.csv").open()))
     assert len(rows) == 20
     expected = ["step", "t", "q1", "q2", "q3", "ee_x", "ee_y", "ee_z", "min_clearance", "clearance_ball",
