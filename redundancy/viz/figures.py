@@ -6,6 +6,10 @@ overlay them in one axes with a label per result (scheme, shooting method, scene
 differ), so ``run`` and ``compare`` (and the notebooks) share them. Each ``draw_*`` draws into a
 given axes; each ``*_figure`` writes a PNG and returns its path. Sizes and resolution are kept
 small: ``run`` writes these on every call.
+
+No pyplot: figures are :class:`matplotlib.figure.Figure` objects drawn with the Agg canvas, so
+writing them touches no global state and leaves a notebook's inline backend alone; with
+``path=None`` a ``*_figure`` only returns the figure (a notebook shows it).
 """
 
 from __future__ import annotations
@@ -14,10 +18,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
 
 __all__ = ["arm_figure", "clearance_figure", "joints_figure", "costate_figure", "residual_figure",
            "run_figures", "draw_arm", "draw_clearance", "draw_joints", "draw_costate",
@@ -43,11 +46,15 @@ def _labels(results: list) -> list[str]:
     return [result_label(r, with_scene=with_scene) for r in results]
 
 
-def _save(fig, path: Path) -> Path:
+def _figure(width: float, height: float) -> Figure:
+    return Figure(figsize=(width, height), dpi=DPI)
+
+
+def _save(fig: Figure, path: Path | None) -> Figure:
     fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return Path(path)
+    if path is not None:
+        fig.savefig(path, dpi=DPI)
+    return fig
 
 
 # --- the arm ----------------------------------------------------------------------------------
@@ -58,7 +65,7 @@ def draw_arm(ax, result, *, title: str | None = None) -> None:
     problem, tr = result.problem, result.trajectory
     robot = problem.robot
     n = len(tr.times)
-    colors = plt.cm.viridis(np.linspace(0.0, 0.9, n))
+    colors = matplotlib.colormaps["viridis"](np.linspace(0.0, 0.9, n))
     for k in range(n):
         robot.update(tr.q[k])
         chain = np.vstack([np.zeros(3), robot.joint_origins()])
@@ -70,10 +77,10 @@ def draw_arm(ax, result, *, title: str | None = None) -> None:
         c1 = np.asarray(obstacle.placement(t1).translation)
         radius = getattr(obstacle, "radius", None)
         if radius:
-            ax.add_patch(plt.Circle((c0[0], c0[1]), radius, fill=True, color="tab:red", alpha=0.25))
-            ax.add_patch(plt.Circle((c0[0], c0[1]), radius, fill=False, color="tab:red", lw=1.5))
+            ax.add_patch(Circle((c0[0], c0[1]), radius, fill=True, color="tab:red", alpha=0.25))
+            ax.add_patch(Circle((c0[0], c0[1]), radius, fill=False, color="tab:red", lw=1.5))
             if np.linalg.norm(c1 - c0) > 1e-9 * max(1.0, radius):
-                ax.add_patch(plt.Circle((c1[0], c1[1]), radius, fill=False, color="tab:red",
+                ax.add_patch(Circle((c1[0], c1[1]), radius, fill=False, color="tab:red",
                                         lw=1.0, ls="--"))
         else:
             ax.plot(c0[0], c0[1], "x", color="tab:red", ms=8)
@@ -105,13 +112,13 @@ def _desired_positions(result) -> np.ndarray:
     return desired
 
 
-def arm_figure(results, path: Path, *, titles: Sequence[str] | None = None) -> Path:
+def arm_figure(results, path: Path | None = None, *, titles: Sequence[str] | None = None) -> Figure:
     """The arm along the path; several results side by side (one panel each, shared axes)."""
     results = _as_list(results)
     n = len(results)
     panel = min(6.5, 16.0 / n)  # inches per panel
-    fig, axes = plt.subplots(1, n, figsize=(panel * n, panel * 0.92 + 0.3), squeeze=False,
-                             sharex=True, sharey=True)
+    fig = _figure(panel * n, panel * 0.92 + 0.3)
+    axes = fig.subplots(1, n, squeeze=False, sharex=True, sharey=True)
     for i, (ax, result) in enumerate(zip(axes[0], results)):
         draw_arm(ax, result, title=titles[i] if titles else None)
     return _save(fig, path)
@@ -136,9 +143,10 @@ def draw_clearance(ax, results) -> None:
         ax.legend(fontsize=8)
 
 
-def clearance_figure(results, path: Path) -> Path:
+def clearance_figure(results, path: Path | None = None) -> Figure:
     results = _as_list(results)
-    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    fig = _figure(6.5, 3.6)
+    ax = fig.subplots()
     draw_clearance(ax, results)
     mins = ", ".join(f"{r.min_clearance:.3g}" for r in results)
     ax.set_title(f"{_scene_title(results)}: clearance per pair (min {mins})", fontsize=10)
@@ -179,9 +187,10 @@ def draw_joints(ax, results) -> None:
     ax.legend(fontsize=7, ncol=2)
 
 
-def joints_figure(results, path: Path) -> Path:
+def joints_figure(results, path: Path | None = None) -> Figure:
     results = _as_list(results)
-    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    fig = _figure(6.5, 3.6)
+    ax = fig.subplots()
     draw_joints(ax, results)
     ax.set_title(f"{_scene_title(results)}: joint coordinates", fontsize=10)
     return _save(fig, path)
@@ -207,9 +216,10 @@ def draw_costate(ax, results) -> None:
         ax.legend(fontsize=7, ncol=2)
 
 
-def costate_figure(results, path: Path) -> Path:
+def costate_figure(results, path: Path | None = None) -> Figure:
     results = _as_list(results)
-    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    fig = _figure(6.5, 3.6)
+    ax = fig.subplots()
     draw_costate(ax, results)
     ax.set_title(f"{_scene_title(results)}: costate", fontsize=10)
     return _save(fig, path)
@@ -232,9 +242,10 @@ def draw_residual(ax, results) -> None:
         ax.legend(fontsize=8)
 
 
-def residual_figure(results, path: Path) -> Path:
+def residual_figure(results, path: Path | None = None) -> Figure:
     results = _as_list(results)
-    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    fig = _figure(6.5, 3.6)
+    ax = fig.subplots()
     draw_residual(ax, results)
     its = ", ".join(str(r.shooting.iterations) for r in results if r.shooting is not None)
     ax.set_title(f"{_scene_title(results)}: shooting residual ({its} iterations)", fontsize=10)
