@@ -14,6 +14,7 @@ writing them touches no global state and leaves a notebook's inline backend alon
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -26,6 +27,8 @@ __all__ = ["arm_figure", "clearance_figure", "joints_figure", "costate_figure", 
            "run_figures", "draw_arm", "draw_clearance", "draw_joints", "draw_costate",
            "draw_residual", "result_label", "DPI"]
 
+#: at most this many configurations of the arm in one panel (the thesis draws every path point)
+MAX_ARMS = 60
 #: resolution of every PNG written (dots per inch); figures are 6.5 in wide or less per panel
 DPI = 100
 _LINESTYLES = ("-", "--", ":", "-.")
@@ -59,14 +62,15 @@ def _save(fig: Figure, path: Path | None) -> Figure:
 
 # --- the arm ----------------------------------------------------------------------------------
 def draw_arm(ax, result, *, title: str | None = None) -> None:
-    """The arm at every path point (x-y plane, a top view for 3D robots), with the obstacles and
+    """The arm at every path point (at most :data:`MAX_ARMS` of them; x-y plane, a top view for 3D robots), with the obstacles and
     the path, as the thesis' figures 9-14: start A, end B, the obstacle's circle (its safety
     zone). A moving obstacle is drawn at the start (filled) and the end (dashed outline)."""
     problem, tr = result.problem, result.trajectory
     robot = problem.robot
     n = len(tr.times)
     colors = matplotlib.colormaps["viridis"](np.linspace(0.0, 0.9, n))
-    for k in range(n):
+    stride = max(1, math.ceil(n / MAX_ARMS))  # a long path: every stride-th configuration
+    for k in sorted({*range(0, n, stride), n - 1}):
         robot.update(tr.q[k])
         chain = np.vstack([np.zeros(3), robot.joint_origins()])
         ax.plot(chain[:, 0], chain[:, 1], "-", color=colors[k], lw=1.2, alpha=0.9)
