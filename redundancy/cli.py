@@ -5,7 +5,7 @@
     redundancy reproduce thesis [--out DIR] [--quiet]
 
 Exit codes are :class:`redundancy.errors.ExitCode`: 0 ok, 2 bad input, 3 not converged,
-6 reproduction out of tolerance, 1 a bug. User mistakes print one line, never a traceback.
+4 clearance target not met, 5 path not followed, 6 reproduction out of tolerance, 1 a bug. User mistakes print one line, never a traceback.
 """
 
 from __future__ import annotations
@@ -123,6 +123,18 @@ def _run(args) -> int:
     if not result.converged:
         return _not_converged(problem, scheme, result,
                               f"results written to {out}, marked converged: false")
+    if not s["path_followed"]:
+        worst = max(s["off_path_points"], key=lambda p: p["distance"])
+        print(f"error: {problem.name}: {len(result.off_path_points())} path point(s) not reached, the "
+              f"worst point {worst['step']} by {worst['distance']:.4g} (singular or out of reach); "
+              f"results written to {out}, marked path_followed: false", file=sys.stderr)
+        return int(ExitCode.PATH_NOT_FOLLOWED)
+    if s.get("clearance_target_met") is False:
+        print(f"error: {problem.name}: clearance target {s['clearance_target']:g} not reached: best "
+              f"min clearance {s['min_clearance']:.4g} at weight scale {s['weight_scale']:.4g} "
+              f"(tried up to {s['weight_scale_tried']:.4g}); best trajectory written to {out}, "
+              f"marked clearance_target_met: false", file=sys.stderr)
+        return int(ExitCode.TARGET_NOT_MET)
     return int(ExitCode.OK)
 
 
