@@ -24,9 +24,9 @@ BASES = [read_config(p.stem) for p in sorted(CONFIGS.glob("*.yaml"))]
 
 WRONG_VALUES = st.one_of(
     st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
-    st.text(max_size=12), st.just([]), st.just({}), st.lists(st.integers(-3, 3), max_size=5),
-    st.just(-1.0), st.just(0.0), st.just("link9"), st.just([1.0, 2.0]), st.just({"x": 1}),
-)
+    st.text(max_size=12), st.builds(list), st.builds(dict), st.lists(st.integers(-3, 3), max_size=5),
+    st.just(-1.0), st.just(0.0), st.just("link9"), st.builds(lambda: [1.0, 2.0]), st.builds(lambda: {"x": 1}),
+)  # fresh containers per draw: a shared one mutated later would make the strategy flaky
 
 
 def paths_in(node, prefix=()):
