@@ -2,8 +2,9 @@
 # reaches along a shelf built of boxes: its hand moves 0.35 m along +y between the two boards,
 # in 2 s, past a post standing on the lower board at the shelf's front. Least norm runs the
 # forearm into the post (min clearance about -0.037 m) and clears both boards. The thesis cost
-# measures from each box's centre (the boards' are far away), and with these weights the global
-# costate scheme converges and tracks the line but does not clear the post (about -0.038 m).
+# measures from each box's centre, and the boards' centres are far away: their push drives the
+# forearm into the post (about -0.038 m). The bounded cost acts on the surfaces, within 0.15 m,
+# and keeps the arm clear of the post and both boards (about +0.012 m from the post).
 name: kinova_shelf
 robot:
   urdf: ../urdf/kinova_gen3_7dof.urdf
@@ -22,5 +23,7 @@ path:
   duration: 2.0
 scheme:
   name: global-costate
-  Q: [4, 4, 4]
+  cost: bounded
+  influence_distance: 0.15
+  Q: [20, 20, 20]
   shooting: {method: newton, tol: 1.0e-10, max_iterations: 30}

@@ -113,7 +113,8 @@ def shoot(
     """Solve residual(lambda0) = 0 from the guess ``lambda0``.
 
     ``rollout(lambda0, jacobian)`` runs one rollout; with ``jacobian=True`` it must fill
-    ``residual_jacobian`` (used by newton with exact sensitivities). Stops when |residual| <=
+    ``residual_jacobian`` (used by newton with exact sensitivities, asked for only at the points
+    the iteration accepts: line-search trials run without it). Stops when |residual| <=
     ``tol`` (converged), after ``max_iterations`` updates, or when a rollout or an update is not
     finite (not converged); the report carries the best iterate. ``fd_step`` is the relative
     finite-difference step.
@@ -128,14 +129,14 @@ def shoot(
     rollouts = 0
     best: tuple[float, np.ndarray, RolloutOutcome] | None = None
 
-    def evaluate(point: np.ndarray) -> tuple[RolloutOutcome, float]:
+    def evaluate(point: np.ndarray, jacobian: bool = False) -> tuple[RolloutOutcome, float]:
         nonlocal rollouts
-        outcome = rollout(point, exact)
+        outcome = rollout(point, jacobian)
         rollouts += 1
         r = np.asarray(outcome.residual, dtype=float)
         return outcome, (float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf"))
 
-    outcome, norm = evaluate(lam)
+    outcome, norm = evaluate(lam, exact)
     message = ""
     iteration = 0
     while True:
@@ -160,6 +161,8 @@ def shoot(
             Px, Pp = thesis_influence(outcome.costate_hessians, outcome.dt)
             jacobian = Pp if outcome.terminal_hessian is None else Pp - outcome.terminal_hessian @ Px
         elif exact:
+            if outcome.residual_jacobian is None:  # trial points are run without sensitivities
+                outcome, norm = evaluate(lam, True)
             jacobian = outcome.residual_jacobian
         else:
             jacobian = np.empty((lam.size, lam.size))

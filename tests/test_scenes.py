@@ -4,6 +4,7 @@ collision geometry, not only the collidable ones the costate sees."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -92,9 +93,9 @@ def test_panda_two_moving_spheres(solved):
 
 
 def test_kinova_shelf(solved):
-    """7 DOF, boxes: least norm hits the post, not the boards; the global costate converges,
-    tracks the line and clears the boards (it does not clear the post with the thesis cost:
-    see the config's comment)."""
+    """7 DOF, boxes: least norm hits the post, not the boards; the global costate with the
+    bounded cost converges, tracks the line and clears the post and the boards with every link
+    (with the thesis cost it does not clear the post: the boards' far centres dominate)."""
     problem, ln = solved("kinova_shelf", "least-norm")
     _, gc = solved("kinova_shelf")
     assert problem.robot.nv == 7 and problem.robot.collision_geometry_kinds() == {"capsule": 8}
@@ -103,8 +104,11 @@ def test_kinova_shelf(solved):
     assert gc.converged and gc.shooting.iterations <= 8
     assert gc.max_tracking_error < 1e-4
     gc_by = {k: v.min() for k, v in gc.clearance_by_obstacle().items()}
-    assert gc_by["lower_board"] > 0.1 and gc_by["upper_board"] > 0.05
-    assert gc_by["post"] < 0  # the thesis cost's limit on this scene, reported, not hidden
+    assert gc_by["lower_board"] > 0.1 and gc_by["upper_board"] > 0.05 and gc_by["post"] > 0.005
+    assert min(clearance_all_links(problem, gc.trajectory).values()) > 0
+    thesis_cost = problem.scheme.model_copy(update={"cost": "thesis", "Q": [4.0, 4.0, 4.0]})
+    thesis = redundancy.solve(dataclasses.replace(problem, scheme=thesis_cost))
+    assert thesis.converged and thesis.clearance_by_obstacle()["post"].min() < 0
 
 
 def test_planar_3r_two_obstacles(solved):
