@@ -115,8 +115,9 @@ def _run(args) -> int:
             raise ConfigError(f"cannot write {args.html}: {exc.strerror or exc}", field="--html") from None
     s = result.summary()
     if not args.quiet:
+        clearance = "no obstacles" if s["min_clearance"] is None else f"min clearance {s['min_clearance']:.6g}"
         print(f"{problem.name}: {scheme.name}, {s['steps']} steps, "
-              f"min clearance {s['min_clearance']:.6g}, max tracking error {s['max_tracking_error']:.3g}"
+              f"{clearance}, max tracking error {s['max_tracking_error']:.3g}"
               + (f", shooting {s['shooting_method']}: {s['iterations']} iterations, "
                  f"|lambda(t1)| {s['terminal_costate_norm']:.3g}" if result.shooting else ""))
         print(f"wrote {out}/{', '.join(names)}" + (f" and {args.html}" if args.html else ""))

@@ -37,7 +37,7 @@ from .proximity import ProximitySnapshot
 __all__ = ["StepState", "StepDerivatives", "Trajectory", "Sensitivity", "RolloutResult", "rollout"]
 
 #: Newton iterations allowed to put the end-effector back on a path point (integrator exact)
-MAX_PROJECTION_ITERATIONS = 20
+MAX_PROJECTION_ITERATIONS = 50
 
 
 @dataclass(frozen=True, eq=False)
