@@ -84,8 +84,9 @@ def _solve(problem, scheme, *, quiet: bool):
     """Solve with a progress bar (shown on a terminal for solves longer than about a second)."""
     from .progress import ProgressBar
 
-    with ProgressBar(f"{problem.name} {scheme.name}", total=getattr(scheme, "max_iterations", None),
-                     quiet=quiet) as bar:
+    continuation = getattr(scheme, "clearance_target", None) is not None  # several shootings
+    total = None if continuation else getattr(scheme, "max_iterations", None)
+    with ProgressBar(f"{problem.name} {scheme.name}", total=total, quiet=quiet) as bar:
         return scheme.solve(problem, progress=bar)
 
 

@@ -124,6 +124,9 @@ class GlobalCostate(Scheme):
         return lam_f, -w * D.reshape(self._size, -1)
 
     def _shoot(self, problem, guess: np.ndarray, progress: Progress | None):
+        if progress is not None and hasattr(progress, "describe") and self.clearance_target is not None:
+            scale = float(self._weights[0] / self.Q[0])
+            progress.describe(f"{problem.name} {self.name} Q x{scale:.3g}")
         dt = problem.path.dt / (self.substeps if self.integrator == "exact" else 1)
 
         def run(lambda0: np.ndarray, jacobian: bool) -> RolloutOutcome:
