@@ -467,9 +467,11 @@ def _one_line(exc: ValidationError, *, source: str | None = None, prefix: str | 
     elif kind == "literal_error":
         message = f"must be one of {ctx.get('expected')} (got {value!r})"
     elif kind == "union_tag_invalid":
-        message = f"unknown {ctx.get('discriminator', 'type').strip(chr(39))} {ctx.get('tag')!r}; use one of {ctx.get('expected_tags')}"
+        tag_key = str(ctx.get("discriminator", "type")).strip("'")
+        message = f"unknown {tag_key} {ctx.get('tag')!r}; use one of {ctx.get('expected_tags')}"
     elif kind == "union_tag_not_found":
-        message = f"missing key {ctx.get('discriminator', '').strip(chr(39))}"
+        tag_key = str(ctx.get("discriminator", "")).strip("'")
+        message = f"missing key {tag_key}"
     elif kind == "finite_number":
         message = f"must be a finite number (got {value!r})"
     elif kind == "string_pattern_mismatch":

@@ -158,8 +158,7 @@ def test_one_step_jacobian(limits):
     robot_extra = {"limits": {"joint3": [0.5, 1.3]}} if limits else {}
     scheme_extra = {"joint_limits": {"margin": 0.01}} if limits else {}
     problem = planar_problem(scheme=scheme_extra, **robot_extra)
-    scheme = make_scheme(problem)
-    scheme._rows, scheme._size, scheme._weights = problem.robot.point_rows, 2, scheme.Q
+    scheme = make_scheme(problem).bind(problem)
     evaluate = _Evaluator(problem, derivatives=True)
     target = problem.path.targets[1]
     q0 = problem.q0 + np.array([0.0, 0.0, 0.0])
@@ -192,9 +191,7 @@ ROLLOUT_CASES = {
 def test_rollout_sensitivities_match_finite_differences_of_whole_rollouts(case):
     """d residual / d lambda0 from the variational equations vs finite differences, to 1e-6."""
     problem = planar_problem(**ROLLOUT_CASES[case])
-    scheme = make_scheme(problem)
-    scheme._rows, scheme._weights = problem.robot.point_rows, scheme.Q
-    scheme._size = scheme.costate_size(problem)
+    scheme = make_scheme(problem).bind(problem)
     lam0 = np.tile([12.0, -30.0], problem.proximity.size) / problem.proximity.size
 
     def residual(lam, jacobian=False):

@@ -75,6 +75,13 @@ class GlobalCostate(Scheme):
     def costate_size(self, problem) -> int:
         return problem.proximity.size * len(problem.robot.point_rows)
 
+    def bind(self, problem) -> "GlobalCostate":
+        """Fix the sizes of ``problem`` (rows of x_k, costate size) for :meth:`step`."""
+        self._rows = problem.robot.point_rows
+        self._size = self.costate_size(problem)
+        self._weights = self.Q
+        return self
+
     # --- one step and its Jacobian ------------------------------------------------------------
     def _stacked(self, state: StepState) -> tuple[np.ndarray, np.ndarray]:
         rows = self._rows
@@ -153,11 +160,9 @@ class GlobalCostate(Scheme):
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
         start = time.perf_counter()
-        self._rows = problem.robot.point_rows
-        self._size = self.costate_size(problem)
+        self.bind(problem)
         guess = np.zeros(self._size) if self.lambda0 is None else self.lambda0
         scale = 1.0
-        self._weights = self.Q
         report = self._shoot(problem, guess, progress)
         history = [_continuation_entry(scale, report)]
         best_scale, best = scale, report
