@@ -61,6 +61,38 @@ def test_thesis_reproduction_notebook(tmp_path):
     assert sum("<caption" in h for h in outputs(book, "text/html")) == 6  # tables 1-6
 
 
+def test_panda_avoidance_notebook(tmp_path):
+    book, key = execute("02_panda_avoidance.ipynb", tmp_path)
+    assert key["python"] == sys.executable
+    runs = key["runs"]
+    scenes, schemes = ("panda_line_sphere", "panda_two_spheres_moving"), ("least-norm", "global-costate")
+    assert set(runs) == {f"{scene}/{scheme}" for scene in scenes for scheme in schemes}
+    for name, run in runs.items():
+        assert run["converged"] and run["path_followed"], name
+        assert run["max_tracking_error"] < 1e-4, name  # m: the hand on the line with either scheme
+        if name.endswith("/least-norm"):
+            assert (run["iterations"], run["rollouts"]) == (0, 1), name
+        else:
+            assert 1 <= run["iterations"] <= 10 and run["rollouts"] > run["iterations"], name
+    line_ln, line_gc = runs["panda_line_sphere/least-norm"], runs["panda_line_sphere/global-costate"]
+    assert line_ln["min_clearance"] < -0.05  # the forearm and wrist run through the ball
+    assert line_gc["min_clearance"] > 0.02  # the costate keeps links 5-7 clear of it
+    moving_ln, moving_gc = runs["panda_two_spheres_moving/least-norm"], runs["panda_two_spheres_moving/global-costate"]
+    for sphere in ("falling", "rising"):
+        assert moving_ln["min_clearance_by_obstacle"][sphere] < 0, sphere  # least norm hits both
+        assert moving_gc["min_clearance_by_obstacle"][sphere] > 0, sphere  # the costate avoids both
+    assert moving_gc["min_clearance"] > 0
+    tables = [h for h in outputs(book, "text/html") if h.startswith("<table")]
+    assert len(tables) == 1 and tables[0].count("<tr>") == 1 + len(runs)
+    for run in runs.values():  # the table shows the computed numbers
+        assert f"<td>{run['min_clearance']:.4f}</td>" in tables[0]
+    assert len(outputs(book, "image/png")) == 4  # 2 scenes x (clearance per pair, joint angles)
+    views = [h for h in outputs(book, "text/html") if "<iframe srcdoc=" in h and "redundancyCommand(" in h]
+    assert len(views) == 2
+    for scene, view in zip(scenes, views):  # each scene's global costate motion, in 3D
+        assert f"<title>{scene}: global-costate (newton)</title>" in view
+
+
 def test_compare_schemes_notebook(tmp_path):
     book, key = execute("03_compare_schemes.ipynb", tmp_path)
     assert key["python"] == sys.executable
