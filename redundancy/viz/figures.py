@@ -137,8 +137,9 @@ def draw_clearance(ax, results) -> None:
         k = np.arange(len(tr.times))
         for j, pair in enumerate(result.problem.pair_labels):
             name = pair if len(results) == 1 else f"{label}, {pair}"
+            # colour: the pair; line style: the result (as in the joint and costate figures)
             ax.plot(k, tr.clearance[:, j], _LINESTYLES[i % 4], marker="o", ms=2.5, lw=1.2,
-                    color=f"C{j % 10}" if len(results) == 1 else f"C{i % 10}", label=name)
+                    color=f"C{j % 10}", label=name)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xlabel("path point k")
     ax.set_ylabel("clearance (model units)")
