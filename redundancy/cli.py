@@ -3,6 +3,7 @@
     redundancy run CONFIG [--out DIR] [--scheme NAME] [--html FILE] [--quiet]
     redundancy view CONFIG [--scheme NAME] [--geometry KIND] [--duration S] [--open]
     redundancy reproduce thesis [--out DIR] [--quiet]
+    redundancy bench [--quick] [--out FILE] [--scenes NAME ...] [--no-pink]
 
 Exit codes are :class:`redundancy.errors.ExitCode`: 0 ok, 2 bad input, 3 not converged,
 4 clearance target not met, 5 path not followed, 6 reproduction out of tolerance, 1 a bug. User mistakes print one line, never a traceback.
@@ -45,6 +46,12 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("what", choices=["thesis"], help="thesis: Khadem (1988) tables 1-6")
     rep.add_argument("--out", type=Path, default=Path("results/thesis"), help="output folder")
     rep.add_argument("--quiet", action="store_true", help="print only the verdict")
+
+    bench = sub.add_parser("bench", help="time the per-step hot path and solves (and pink) on the built-in scenes")
+    bench.add_argument("--quick", action="store_true", help="one call per figure: a smoke run, not figures")
+    bench.add_argument("--out", type=Path, metavar="FILE", help="write the report: JSON (.json) or Markdown")
+    bench.add_argument("--scenes", nargs="+", metavar="NAME", help="built-in scenes (default: the four benchmarked)")
+    bench.add_argument("--no-pink", action="store_true", help="skip pink's rows")
     return parser
 
 
@@ -71,6 +78,10 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "view":
             return _view(args)
+        if args.command == "bench":
+            from .bench import command
+
+            return command(quick=args.quick, out=args.out, scenes=args.scenes, pink=not args.no_pink)
         return _reproduce(args)
     except RedundancyError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -1,0 +1,249 @@
+"""Benchmarks of the hot path on the built-in scenes (``redundancy bench``).
+
+Every figure is a min of medians: each of ``repeats`` rounds times ``number`` calls and takes
+their median, and the figure is the smallest median (a slow phase of the machine lifts a
+round, not the minimum). The rounds visit every measured variant of a scene in turn, so the
+ratios of one run compare figures taken in the same phases. Rows, per scene:
+
+``least-norm step``         a least-norm rollout, integrator ``thesis`` (one evaluation and
+                            one step per path point), per path point
+``costate step, thesis``    the same for the global-costate scheme at the solved lambda(t0)
+``costate point, exact``    the global-costate rollout with integrator ``exact`` (``substeps``
+                            steps per segment and the projection onto the path), per path point
+``sensitivities point``     the rollout of the scene's integrator propagating the exact
+                            sensitivities, per path point; ratio: to the same plain rollout
+``global solve``            the scene's whole solve (``scheme.solve``), ms; ratio: in plain
+                            rollouts of its integrator
+
+and on ``panda_line_sphere`` pink's differential IK on the same robot, path and sphere
+(:mod:`redundancy.pink_bench`), the ratios there being ours / pink's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["SCENES", "Row", "min_of_medians", "measure_scene", "run", "format_table"]
+
+#: the built-in scenes measured by default
+SCENES = ("panda_line_sphere", "panda_two_spheres_moving", "kinova_shelf", "thesis_horizontal")
+#: the scene on which pink is measured
+PINK_SCENE = "panda_line_sphere"
+
+
+@dataclass
+class Row:
+    """One measured figure."""
+
+    scene: str
+    what: str
+    value: float  #: in ``unit``
+    unit: str  #: "us", "ms", ...
+    ratio: float | None = None  #: value / the reference's value, measured in the same run
+    ratio_to: str | None = None  #: what the ratio is relative to
+    extra: dict = field(default_factory=dict)  #: counts (iterations, rollouts, evaluations)
+
+
+def min_of_medians(fn: Callable[[], object], *, number: int, repeats: int) -> float:
+    """The smallest over ``repeats`` rounds of the median time of ``number`` calls, s."""
+    best = float("inf")
+    for _ in range(repeats):
+        best = min(best, _median_time(fn, number))
+    return best
+
+
+def _median_time(fn: Callable[[], object], number: int) -> float:
+    times = []
+    for _ in range(number):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+class _Interleaved:
+    """Round-robin timing of named callables: min of medians per name over the rounds."""
+
+    def __init__(self) -> None:
+        self.jobs: dict[str, tuple[Callable[[], object], int]] = {}
+        self.best: dict[str, float] = {}
+
+    def add(self, name: str, fn: Callable[[], object], *, number: int) -> None:
+        self.jobs[name] = (fn, number)
+
+    def run(self, repeats: int) -> dict[str, float]:
+        if repeats > 1:  # one warm-up call each
+            for fn, _ in self.jobs.values():
+                fn()
+        for _ in range(repeats):
+            for name, (fn, number) in self.jobs.items():
+                self.best[name] = min(self.best.get(name, float("inf")), _median_time(fn, number))
+        return self.best
+
+
+def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int) -> list[Row]:
+    """The rows of one built-in scene (see the module docstring)."""
+    import redundancy
+    from redundancy.rollout import rollout
+    from redundancy.schemes import make_scheme
+
+    problem = redundancy.load(name)
+    segments = problem.path.targets.shape[0] - 1
+    costate = make_scheme(problem, "global-costate")
+    start = time.perf_counter()
+    result = costate.solve(problem)  # also sets the scheme up for the rollouts below
+    first_solve = time.perf_counter() - start
+    lambda0 = np.asarray(result.shooting.lambda0, dtype=float)
+    scene_integrator = costate.integrator
+    substeps = problem.scheme.substeps
+
+    least_norm = make_scheme(problem, "least-norm")
+    least_norm.integrator, least_norm.substeps = "thesis", 1
+    thesis, exact = _variant(costate, "thesis", 1), _variant(costate, "exact", substeps)
+    own = thesis if scene_integrator == "thesis" else exact
+
+    timer = _Interleaved()
+    timer.add("least_norm", lambda: rollout(problem, least_norm), number=number)
+    timer.add("thesis", lambda: rollout(problem, thesis, costate0=lambda0), number=number)
+    timer.add("exact", lambda: rollout(problem, exact, costate0=lambda0), number=number)
+    timer.add("sensitivities", lambda: rollout(problem, own, costate0=lambda0, sensitivities=True),
+              number=max(1, number // 2))
+    best = timer.run(repeats)
+    solve = min([first_solve] + [_timed(lambda: make_scheme(problem).solve(problem))
+                                 for _ in range(solve_repeats - 1)])
+
+    us = 1e6 / segments
+    ln = best["least_norm"] * us
+    plain_own = best["thesis" if scene_integrator == "thesis" else "exact"]
+    shooting = result.shooting
+    return [
+        Row(name, "least-norm step", ln, "us"),
+        Row(name, "costate step, thesis", best["thesis"] * us, "us", best["thesis"] * us / ln,
+            "least-norm step"),
+        Row(name, "costate point, exact", best["exact"] * us, "us", best["exact"] * us / ln,
+            "least-norm step", {"substeps": substeps}),
+        Row(name, "sensitivities point", best["sensitivities"] * us, "us",
+            best["sensitivities"] / plain_own, f"plain rollout, {scene_integrator}",
+            {"integrator": scene_integrator}),
+        Row(name, "global solve", solve * 1e3, "ms", solve / plain_own,
+            f"plain rollout, {scene_integrator}",
+            {"iterations": int(shooting.iterations), "rollouts": int(shooting.rollouts),
+             "method": shooting.method, "converged": bool(shooting.converged),
+             "integrator": scene_integrator}),
+    ]
+
+
+def _variant(scheme, integrator: str, substeps: int):
+    """A shallow copy of ``scheme`` with another integrator (same weights and state)."""
+    import copy
+
+    other = copy.copy(scheme)
+    other.integrator, other.substeps = integrator, substeps
+    return other
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def machine() -> dict:
+    """What the figures were measured on."""
+    import coal
+    import numpy
+    import pinocchio
+
+    info = {"nproc": os.cpu_count(), "python": platform.python_version(),
+            "platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "numpy": numpy.__version__, "pinocchio": pinocchio.__version__,
+            "coal": getattr(coal, "__version__", "?")}
+    try:
+        import pink
+
+        info["pink"] = pink.__version__
+    except ImportError:
+        info["pink"] = None
+    return info
+
+
+def run(*, quick: bool = False, scenes: Sequence[str] = SCENES, pink: bool = True,
+        log: Callable[[str], None] = lambda line: print(line, file=sys.stderr)) -> dict:
+    """Measure ``scenes`` (and pink on :data:`PINK_SCENE`): the report as a dict."""
+    repeats, number, solve_repeats = (1, 1, 1) if quick else (7, 5, 3)
+    rows: list[Row] = []
+    for name in scenes:
+        log(f"bench: {name}")
+        rows += measure_scene(name, repeats=repeats, number=number, solve_repeats=solve_repeats)
+        if name == PINK_SCENE and pink:
+            from . import pink_bench
+
+            if not pink_bench.available():
+                log("bench: pink is not installed (pip install 'redundancy[bench]'): pink rows skipped")
+            else:
+                log(f"bench: {name}, pink")
+                rows += pink_bench.measure(name, ours=rows, repeats=repeats, number=number)
+    return {"command": "redundancy bench" + (" --quick" if quick else ""),
+            "quick": quick, "repeats": repeats, "number": number, "machine": machine(),
+            "rows": [asdict(r) for r in rows]}
+
+
+def format_table(report: dict) -> str:
+    """The report's rows as a Markdown table."""
+    lines = ["| scene | what | value | ratio | to | counts |", "|---|---|---:|---:|---|---|"]
+    for r in report["rows"]:
+        ratio = "" if r["ratio"] is None else f"{r['ratio']:.3g}"
+        counts = ", ".join(f"{k} {v}" for k, v in r["extra"].items())
+        lines.append(f"| {r['scene']} | {r['what']} | {r['value']:.4g} {r['unit']} | {ratio} | "
+                     f"{r['ratio_to'] or ''} | {counts} |")
+    return "\n".join(lines)
+
+
+def write(report: dict, path: Path) -> None:
+    """The report as JSON (``.json``) or as its Markdown table (any other suffix)."""
+    path = Path(path)
+    if path.suffix == ".json":
+        path.write_text(json.dumps(report, indent=2) + "\n")
+    else:
+        m = report["machine"]
+        path.write_text(f"`{report['command']}` on {m['nproc']} cores, Python {m['python']}, "
+                        f"numpy {m['numpy']}, pinocchio {m['pinocchio']}, pink {m['pink']}\n\n"
+                        + format_table(report) + "\n")
+
+
+def command(*, quick: bool = False, out: Path | None = None, scenes: Sequence[str] | None = None,
+            pink: bool = True) -> int:
+    """``redundancy bench``: measure, print the table, write ``out``; the exit code."""
+    from .config import builtin_configs
+    from .errors import ConfigError, ExitCode
+
+    scenes = list(scenes or SCENES)
+    known = builtin_configs()
+    for i, name in enumerate(scenes):
+        if name not in known:
+            raise ConfigError(f"unknown built-in scene {name!r}; scenes: {', '.join(known)}",
+                              field=f"--scenes[{i}]")
+    if out is not None and Path(out).is_dir():
+        raise ConfigError(f"{out} is a folder; give a file name such as bench.json", field="--out")
+    report = run(quick=quick, scenes=scenes, pink=pink)
+    m = report["machine"]
+    print(f"{report['command']}: {m['nproc']} cores, Python {m['python']}, numpy {m['numpy']}, "
+          f"pinocchio {m['pinocchio']}, pink {m['pink']}; min of medians over {report['repeats']} "
+          f"rounds of {report['number']} calls")
+    print(format_table(report))
+    if out is not None:
+        try:
+            write(report, Path(out))
+        except OSError as exc:
+            raise ConfigError(f"cannot write {out}: {exc.strerror or exc}", field="--out") from None
+        print(f"wrote {out}")
+    return int(ExitCode.OK)
