@@ -17,6 +17,7 @@ The smallest singular value is returned so that callers can report it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,17 +49,46 @@ def pseudo_inverse(
     """
     J = np.asarray(jacobian, dtype=float)
     gram = J @ J.T
-    eigenvalues, U = np.linalg.eigh(gram)  # ascending: s_m^2 first
+    eigenvalues, U = _eigh(gram)  # ascending: s_m^2 first
     sq = np.maximum(eigenvalues, 0.0)
-    s_min = float(np.sqrt(sq[0]))
+    smallest = float(sq[0])
+    s_min = math.sqrt(smallest)
     if s_min >= singular_threshold:
         mu2 = 0.0
     else:
         mu2 = (1.0 - (s_min / singular_threshold) ** 2) * max_damping**2
     JT_U = J.T @ U
-    keep = sq > (rank_tolerance**2) * max(sq[-1], np.finfo(float).tiny)
-    inv_sq = np.zeros_like(sq)
-    inv_sq[keep] = 1.0 / sq[keep]
-    pinv = (JT_U / (sq + mu2)) @ U.T if mu2 > 0.0 else (JT_U * inv_sq) @ U.T
-    null_projector = np.eye(J.shape[1]) - (JT_U * inv_sq) @ JT_U.T
+    if smallest > (rank_tolerance**2) * max(float(sq[-1]), _TINY):  # full rank: nothing truncated
+        inv_sq = 1.0 / sq
+    else:
+        keep = sq > (rank_tolerance**2) * max(sq[-1], _TINY)
+        inv_sq = np.zeros_like(sq)
+        inv_sq[keep] = 1.0 / sq[keep]
+    scaled = JT_U * inv_sq  # J^T U_r S_r^-2
+    pinv = (JT_U / (sq + mu2)) @ U.T if mu2 > 0.0 else scaled @ U.T
+    null_projector = _identity(J.shape[1]) - scaled @ JT_U.T
     return PseudoInverse(pinv, null_projector, s_min, float(mu2))
+
+
+_TINY = np.finfo(float).tiny
+_IDENTITIES: dict[int, np.ndarray] = {}
+
+
+def _identity(n: int) -> np.ndarray:
+    """The n x n identity, made once (read-only: callers get new arrays from it)."""
+    eye = _IDENTITIES.get(n)
+    if eye is None:
+        eye = _IDENTITIES[n] = np.eye(n)
+        eye.setflags(write=False)
+    return eye
+
+
+try:  # numpy's own eigh kernel without its per-call wrapper (same LAPACK call, same results)
+    from numpy.linalg import _umath_linalg
+
+    def _eigh(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if gram.dtype != np.float64 or not math.isfinite(gram.trace()):
+            return np.linalg.eigh(gram)  # its errors (non-finite input) as before
+        return _umath_linalg.eigh_lo(gram, signature="d->dd")
+except (ImportError, AttributeError):  # pragma: no cover - another numpy layout
+    _eigh = np.linalg.eigh
