@@ -133,7 +133,16 @@ class Proximity:
                 if s > 0:
                     v = robot.model.idx_vs[s]
                     self._pair_masks[i, v:v + robot.model.nvs[s]] = 1.0
+        self._row_masks = self._pair_masks[:, None, :]  # (P, 1, nv), for the (P, 3, nv) J_k
+        # J_ang x p row by row: row r = J[a_r] p[b_r] - J[c_r] p[d_r] (rows 3-5 of J: wx, wy, wz)
+        self._cross_rows = (np.array([4, 5, 3]), np.array([5, 3, 4]))
+        self._cross_second, self._cross_first = np.array([2, 0, 1]), np.array([1, 2, 0])
+        self._static_centers = (np.array([ob.center_at(0.0) for ob in self.obstacles]).reshape(-1, 3)
+                                [self.pair_obstacles])
         self._pair_indices = [p.collision_pairs for p in pairs]
+        self._all_active = np.ones(len(pairs), dtype=bool)
+        #: the distance results, one per collision pair: coal rewrites them in place per query
+        self._results = list(self.geometry_data.distanceResults)
         self._robot_geometry = np.array([cp.first for cp in gm.collisionPairs], dtype=int)
 
     @property
@@ -155,33 +164,40 @@ class Proximity:
             return ProximitySnapshot(np.empty(0), empty, empty, empty, empty,
                                      np.empty((0, 3, robot.nv)), self.pair_joints,
                                      np.empty(0, dtype=int), np.empty(0, bool))
-        clearance = np.empty(P)
-        witness = np.empty((P, 3))
-        obstacle_witness = np.empty((P, 3))
-        normal = np.empty((P, 3))
-        centers = np.array([ob.center_at(t) for ob in self.obstacles]).reshape(-1, 3)
-        geometry = np.empty(P, dtype=int)
-        results = gd.distanceResults
-        for i, indices in enumerate(self._pair_indices):
-            best = indices[0] if len(indices) == 1 else min(indices, key=lambda c: results[c].min_distance)
+        results = self._results
+        chosen = []  # per pair, the distance result of its link geometry nearest the obstacle
+        best_pairs = []
+        for indices in self._pair_indices:
+            best = indices[0]
             res = results[best]
-            geometry[i] = self._robot_geometry[best]
-            clearance[i] = res.min_distance
-            witness[i] = res.getNearestPoint1()
-            obstacle_witness[i] = res.getNearestPoint2()
-            normal[i] = res.normal
+            if len(indices) > 1:
+                nearest = res.min_distance
+                for c in indices[1:]:
+                    other = results[c]
+                    if other.min_distance < nearest:
+                        best, res, nearest = c, other, other.min_distance
+            chosen.append(res)
+            best_pairs.append(best)
+        clearance = np.array([res.min_distance for res in chosen])
+        witness = np.array([res.getNearestPoint1() for res in chosen])
+        obstacle_witness = np.array([res.getNearestPoint2() for res in chosen])
+        normal = np.array([res.normal for res in chosen])
+        geometry = self._robot_geometry[best_pairs]
+        if self._moving:
+            centers = np.array([ob.center_at(t) for ob in self.obstacles]).reshape(-1, 3)
+            center = centers[self.pair_obstacles]
+        else:
+            center = self._static_centers.copy()
         # J_k: the world Jacobian data.J (spatial velocity at the world origin) moved to x_k,
-        # J_lin + J_ang x x_k column by column, on the columns of the joints that move the link.
+        # J_lin + J_ang x x_k column by column, on the columns of the joints that move the link:
+        # rows (x, y, z) of J_lin + (wy pz - wz py, wz px - wx pz, wx py - wy px), all at once.
         Jw = data.J
-        wx, wy, wz = Jw[3], Jw[4], Jw[5]
-        px, py, pz = witness[:, 0:1], witness[:, 1:2], witness[:, 2:3]
-        mask = self._pair_masks
-        jacobian = np.empty((P, 3, robot.nv))
-        jacobian[:, 0] = (Jw[0] + (wy * pz - wz * py)) * mask
-        jacobian[:, 1] = (Jw[1] + (wz * px - wx * pz)) * mask
-        jacobian[:, 2] = (Jw[2] + (wx * py - wy * px)) * mask
+        first, second = self._cross_rows
+        p_first = witness.take(self._cross_second, axis=1)[:, :, None]
+        p_second = witness.take(self._cross_first, axis=1)[:, :, None]
+        jacobian = (Jw[:3] + (Jw.take(first, axis=0) * p_first
+                              - Jw.take(second, axis=0) * p_second)) * self._row_masks
         active = (clearance < self.activation_distance if self.activation_distance is not None
-                  else np.ones(P, dtype=bool))
-        return ProximitySnapshot(clearance, witness, obstacle_witness, normal,
-                                 centers[self.pair_obstacles], jacobian, self.pair_joints, geometry,
-                                 active)
+                  else self._all_active.copy())
+        return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
+                                 self.pair_joints, geometry, active)
