@@ -107,6 +107,15 @@ class RobotModel:
         self._n_position = len(self.position_columns)
         self._position_rows = self.task_rows[self.position_columns]
         self.data = self.model.createData()
+        self._ee_view = (self.data, self.data.oMf[self.ee_frame_id])
+
+    def _ee_placement(self) -> pin.SE3:
+        """data.oMf[ee], kept as a view into ``data`` (updated in place by :meth:`update`)."""
+        data, placement = self._ee_view
+        if data is not self.data:  # data replaced: take the view anew
+            self._ee_view = (self.data, self.data.oMf[self.ee_frame_id])
+            placement = self._ee_view[1]
+        return placement
 
     @property
     def has_orientation(self) -> bool:
@@ -188,9 +197,9 @@ class RobotModel:
     def task_position(self) -> np.ndarray:
         """x_e: the task coordinates of the end-effector (after :meth:`update`), a new array: the
         position rows, then for a pose task the rotation vector log3(R) (rad)."""
-        placement = self.data.oMf[self.ee_frame_id]
+        placement = self._ee_placement()
         if not self.has_orientation:
-            return placement.translation[self.task_rows]
+            return placement.translation.take(self.task_rows)
         return np.concatenate([placement.translation[self._position_rows], pin.log3(placement.rotation)])
 
     def ee_rotation(self) -> np.ndarray:
@@ -201,9 +210,9 @@ class RobotModel:
         """The task error to close, x_des - x_e on the position rows and, for a pose task, the
         world-frame rotation vector log3(R_des R^T) (rad) to ``target_rotation`` (after
         :meth:`update`). It is what the world-aligned J_e maps joint displacements to."""
-        placement = self.data.oMf[self.ee_frame_id]
+        placement = self._ee_placement()
         if not self.has_orientation:
-            return target - placement.translation[self.task_rows]
+            return target - placement.translation.take(self.task_rows)
         error = np.empty(len(self.task_rows))
         n = self._n_position
         error[:n] = target[:n] - placement.translation[self._position_rows]
@@ -217,7 +226,7 @@ class RobotModel:
     def task_jacobian(self) -> np.ndarray:
         """J_e = d x_e / d q, m x nv (thesis eq. 2), after :meth:`update`."""
         J = pin.getFrameJacobian(self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return J[self.task_rows]
+        return J.take(self.task_rows, axis=0)
 
     def forward(self, q: np.ndarray) -> np.ndarray:
         """x_e(q) for one configuration (convenience, not for the hot path)."""

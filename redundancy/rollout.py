@@ -24,6 +24,7 @@ each step's Jacobian from the scheme (``step_jacobian``) and the derivatives of
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -133,9 +134,11 @@ class _Evaluator:
         self.robot = problem.robot
         self.kinematics = KinematicDerivatives(problem.robot.model) if derivatives else None
 
-    def __call__(self, k, t, dt, q, target, rotation=None) -> StepState:
+    def __call__(self, k, t, dt, q, target, rotation=None, *, updated: bool = False) -> StepState:
+        """The state at q; ``updated``: the robot data are already at q (skip the update)."""
         problem, robot = self.problem, self.robot
-        robot.update(q)
+        if not updated:
+            robot.update(q)
         x = robot.task_position()
         snapshot = problem.proximity.compute(t)
         J = robot.task_jacobian()
@@ -220,10 +223,11 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
         return rotations[k] @ pin.exp3(fraction * pin.log3(rotations[k].T @ rotations[k + 1]))
 
     state = evaluate(0, 0.0, h, q, targets[min(1, n_points - 1)], rotation(min(1, n_points - 1)))
+    ee_placement = robot.data.oMf[robot.ee_frame_id]  # a view: updated in place with the data
     for k in range(n_points):
         rec_q[k] = q
         rec_x[k] = state.x
-        rec_ee[k] = robot.ee_position()  # the robot data are at q: the state was just evaluated
+        rec_ee[k] = ee_placement.translation  # the robot data are at q: the state was just evaluated
         rec_clear[k] = state.proximity.clearance
         rec_wit[k] = state.proximity.witness
         rec_center[k] = state.proximity.center
@@ -249,21 +253,24 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
                 Sq, Sl = Fqq @ Sq + Fql @ Sl, Flq @ Sq + Sl
             q = q + dq
             costate = nxt
+        updated = False  # whether the robot data are at q
         if integrator == "exact":
             for _ in range(MAX_PROJECTION_ITERATIONS):
                 error = evaluate.task_error(q, end, rotation(k + 1))
-                if np.linalg.norm(error) <= tolerance:
+                if math.sqrt(error.dot(error)) <= tolerance:  # |error|, as np.linalg.norm
+                    updated = True
                     break
                 J, inverse, dpinv = evaluate.task_only(q)
                 if sensitivities:
                     Fqq = np.eye(robot.nv) + np.einsum("inm,m->ni", dpinv, error) - inverse.pinv @ J
                     Sq = Fqq @ Sq
                 q = q + inverse.pinv @ error
-        if not np.all(np.isfinite(q)):
+        if not np.isfinite(q).all():
             raise SolveError(f"the joint values became non-finite on the way to path point {k + 1}",
                              exit_code=ExitCode.PATH_NOT_FOLLOWED)
         following = min(k + 2, n_points - 1)
-        state = evaluate(k + 1, (k + 1) * dt, h, q, targets[following], rotation(following))
+        state = evaluate(k + 1, (k + 1) * dt, h, q, targets[following], rotation(following),
+                         updated=updated)
     trajectory = Trajectory(path.times, rec_q, rec_x, targets.copy(), rec_ee, rec_clear, rec_wit,
                             rec_center, rec_smin, rec_cost, robot.position_columns, rotations)
     return RolloutResult(trajectory, state, Sensitivity(Sq, Sl) if sensitivities else None)

@@ -62,6 +62,7 @@ class GlobalCostate(Scheme):
         self.refinements = refinements
         self._weights = self.Q  # the Q of the rollout being run (continuation scales it)
         self._hessians: list[np.ndarray] | None = None
+        self._rows_seen, self._rows_whole = None, False  # the last rows seen, and if they are x, y, z
 
     def settings(self) -> dict:
         return {"Q": self.Q.tolist(), "R": (1.0 / self.R_inv).tolist(), "cost": self.cost.name,
@@ -78,8 +79,12 @@ class GlobalCostate(Scheme):
     # --- one step and its Jacobian ------------------------------------------------------------
     def _stacked(self, state: StepState) -> tuple[np.ndarray, np.ndarray]:
         rows = self._rows
-        Jk = state.proximity.jacobian[:, rows, :].reshape(-1, state.q.size)  # (P p) x nv
-        return rows, Jk
+        jacobian = state.proximity.jacobian
+        if rows is not self._rows_seen:  # rows [0, 1, 2] in order: every row, no copy to make
+            self._rows_seen, self._rows_whole = rows, np.array_equal(rows, np.arange(jacobian.shape[1]))
+        if self._rows_whole:
+            return rows, jacobian.reshape(-1, state.q.size)
+        return rows, jacobian[:, rows, :].reshape(-1, state.q.size)  # (P p) x nv
 
     def step(self, state: StepState, costate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rows, Jk = self._stacked(state)
