@@ -18,6 +18,7 @@ All of it is checked against finite differences in tests/test_derivatives.py.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import coal
@@ -35,6 +36,37 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+#: cross products row by row: (a x b)[r] = a[_R1[r]] b[_R2[r]] - a[_R2[r]] b[_R1[r]]
+_R1, _R2 = np.array([1, 2, 0]), np.array([2, 0, 1])
+#: the same rows among the angular rows 3-5 of a twist
+_W1, _W2 = _R1 + 3, _R2 + 3
+
+
+def _skew(x) -> np.ndarray:
+    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
+
+
+def _linear_maps():
+    """Constant maps from vectors to the matrices built of them, as one matmul each:
+    twist (6) -> ad (6 x 6), point p (3) -> [0 | -skew(p)] (3 x 6), vector (3) -> -skew (3 x 3)."""
+    ad = np.zeros((6, 6, 6))
+    offset = np.zeros((3, 3, 6))
+    minus_skew = np.zeros((3, 3, 3))
+    for k, e in enumerate(np.eye(6)):
+        ad[k, :3, :3] = ad[k, 3:, 3:] = _skew(e[3:])
+        ad[k, :3, 3:] = _skew(e[:3])
+    for k, e in enumerate(np.eye(3)):
+        offset[k, :, 3:] = minus_skew[k] = -_skew(e)
+    return ad.reshape(6, 36), offset.reshape(3, 18), minus_skew.reshape(3, 9)
+
+
+#: twist -> ad(twist) = [[skew(w), skew(v)], [0, skew(w)]] (the motion cross product), flat;
+#: point -> the angular part of [I | -skew(p)] (flat 3 x 6); vector -> -skew(vector) (flat 3 x 3)
+_AD, _POINT, _MINUS_SKEW = _linear_maps()
+#: the linear part of [I | -skew(p)], flat
+_POINT_BASE = np.hstack([np.eye(3), np.zeros((3, 3))]).ravel()
 
 
 class KinematicDerivatives:
@@ -55,7 +87,9 @@ class KinematicDerivatives:
             for j in range(n):
                 ancestors[i, j] = self._strict_ancestor(int(self.column_joint[i]), int(self.column_joint[j]))
         self.ancestors = ancestors
+        self._ancestor_mask = ancestors[:, None, :].astype(float)  # (i, 1, j)
         self._support: dict[int, np.ndarray] = {}
+        self._supports: dict[tuple[int, ...], np.ndarray] = {}
 
     def _strict_ancestor(self, a: int, b: int) -> bool:
         while b > 0:
@@ -73,28 +107,52 @@ class KinematicDerivatives:
             self._support[joint] = mask
         return mask
 
+    def supports(self, joints) -> np.ndarray:
+        """(P, nv) 0/1: the :meth:`support` of each joint of ``joints``, as floats."""
+        key = tuple(int(j) for j in joints)
+        masks = self._supports.get(key)
+        if masks is None:
+            masks = np.array([self.support(j) for j in key], dtype=float).reshape(len(key), -1)
+            masks.setflags(write=False)
+            self._supports[key] = masks
+        return masks
+
     def twist_derivatives(self, S: np.ndarray) -> np.ndarray:
-        """dS[i] = dS/dq_i, shape (nv, 6, nv), from the world twists S (6 x nv)."""
-        v, w = S[:3].T, S[3:].T  # (n, 3)
-        lin = cross(w[:, None, :], v[None, :, :]) - cross(w[None, :, :], v[:, None, :])
-        ang = cross(w[:, None, :], w[None, :, :])
-        dS = np.concatenate([lin, ang], axis=2)  # [i, j, 6]
-        dS *= self.ancestors[:, :, None]
-        return dS.transpose(0, 2, 1)
+        """dS[i] = dS/dq_i, shape (nv, 6, nv), from the world twists S (6 x nv): the bracket
+        [S_i, S_j] = ad(S_i) S_j where joint i is a strict ancestor of joint j."""
+        n = S.shape[1]
+        ad = (S.T @ _AD).reshape(n * 6, 6)  # rows (i, a)
+        return (ad @ S).reshape(n, 6, n) * self._ancestor_mask
 
     def point_jacobian(self, S: np.ndarray, joint: int, point: np.ndarray) -> np.ndarray:
         """J_p (3 x nv) of the point fixed on the body of ``joint`` now at ``point``."""
-        return (S[:3] - pin.skew(point) @ S[3:]) * self.support(joint)
+        return self.point_jacobians(S, self.supports([joint]), np.reshape(point, (1, 3)))[0]
+
+    def point_jacobians(self, S: np.ndarray, masks: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(P, 3, nv): J_p = V + W x p of body-fixed points ``points`` (P, 3) on the bodies
+        whose :meth:`supports` are ``masks`` (P, nv)."""
+        return (S[:3] + (S.take(_W1, axis=0) * points.take(_R2, axis=1)[:, :, None]
+                         - S.take(_W2, axis=0) * points.take(_R1, axis=1)[:, :, None])) * masks[:, None, :]
 
     def point_jacobian_derivative(self, S: np.ndarray, dS: np.ndarray, joint: int,
                                   point: np.ndarray, Jp: np.ndarray) -> np.ndarray:
         """d J_p / dq_i for the body-fixed point, shape (nv, 3, nv)."""
-        mask = self.support(joint)
-        body = (dS[:, :3, :] - pin.skew(point) @ dS[:, 3:, :]) * mask
-        W = S[3:] * mask
-        # - skew(J_p[:, i]) W  ==  cross(W columns, J_p[:, i])
-        moving = cross(W.T[None, :, :], Jp.T[:, None, :]).transpose(0, 2, 1)
-        return body + moving
+        return self.point_jacobian_derivatives(S, dS, self.supports([joint]), np.reshape(point, (1, 3)),
+                                               Jp[None])[0]
+
+    def point_jacobian_derivatives(self, S: np.ndarray, dS: np.ndarray, masks: np.ndarray,
+                                   points: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        """(P, nv, 3, nv): d/dq_i of the Jacobians of the points ``points`` (P, 3) on the bodies
+        of ``masks`` (P, nv), whose velocities per column are ``velocities`` (P, 3, nv): J_p for a
+        body-fixed point, dx/dq for a point that slides on its body. Column c, joint i:
+        ``([I | -skew(p)] dS_i)_c - skew(velocities_i) W_c`` on the columns c that move the body."""
+        P, n = points.shape[0], S.shape[1]
+        offset = (_POINT_BASE + points @ _POINT).reshape(P * 3, 6)  # [I | -skew(p)], rows (P, r)
+        body = (offset @ dS.transpose(1, 0, 2).reshape(6, n * n)).reshape(P, 3, n, n)  # (P, r, i, c)
+        W = S[3:] * masks[:, None, :]  # (P, 3, c)
+        turn = (velocities.transpose(0, 2, 1) @ _MINUS_SKEW).reshape(P, n * 3, 3)  # rows (i, r)
+        moving = (turn @ W).reshape(P, n, 3, n)
+        return body.transpose(0, 2, 1, 3) * masks[:, None, None, :] + moving
 
     def angular_derivative(self, dS: np.ndarray, joint: int) -> np.ndarray:
         """d W_b / dq_i, shape (nv, 3, nv): the angular rows of the body's Jacobian."""
@@ -103,15 +161,19 @@ class KinematicDerivatives:
 
 def pseudo_inverse_derivatives(J: np.ndarray, dJ: np.ndarray, inverse: PseudoInverse) -> tuple[np.ndarray, np.ndarray]:
     """dJ+[i] (nv, n, m) and dN[i] (nv, n, n) from J (m x n) and dJ[i] = dJ/dq_i (nv, m, n)."""
-    gram = J @ J.T
     pinv, N = inverse.pinv, inverse.null_projector
     dJT = dJ.transpose(0, 2, 1)
     if inverse.damping == 0.0:
-        dpinv = N @ dJT @ np.linalg.inv(gram) - pinv @ dJ @ pinv
+        # J+ = J^T M^-1 (M = J J^T), so M^-1 = J+^T J+ and M^-1 J = J+^T: B = N dJ^T M^-1 gives
+        # dJ+ = B - J+ dJ J+ and X = B J
+        B = N @ dJT @ (pinv.T @ pinv)
+        dpinv = B - pinv @ (dJ @ pinv)
+        X = B @ J
     else:  # the damped J+ = J^T (J J^T + mu^2 I)^-1, mu^2 held constant
+        gram = J @ J.T
         M_inv = np.linalg.inv(gram + inverse.damping * np.eye(len(gram)))
         dpinv = dJT @ M_inv - J.T @ M_inv @ (dJ @ J.T + J @ dJT) @ M_inv
-    X = N @ dJT @ np.linalg.pinv(gram) @ J
+        X = N @ dJT @ np.linalg.pinv(gram) @ J
     dN = -(X + X.transpose(0, 2, 1))
     return dpinv, dN
 
@@ -131,74 +193,144 @@ def pair_derivatives(proximity, snapshot, kinematics: KinematicDerivatives, S: n
     """Derivatives of every pair of ``snapshot`` (taken at the current robot data)."""
     n = S.shape[1]
     P = proximity.size
-    d_witness = np.zeros((P, 3, n))
-    d_clear = np.zeros((P, n))
-    d_away = np.zeros((P, 3, n))
-    d_jac = np.zeros((P, n, 3, n))
-    gm, gd = proximity.geometry_model, proximity.geometry_data
-    for i, pair in enumerate(proximity.pairs):
-        gid = int(snapshot.geometry[i])
-        joint = int(snapshot.joint[i])
-        geom = gm.geometryObjects[gid].geometry
-        obstacle = proximity.obstacles[pair.obstacle_index]
-        oMg = gd.oMg[gid]
-        if isinstance(geom, (coal.Capsule, coal.Sphere)) and obstacle.shape == "sphere":
-            dx, dd, dn = _capsule_sphere(kinematics, S, joint, oMg, geom, obstacle.center_at(t))
-        else:
-            dx, dd, dn = _by_rigid_motion(kinematics, S, joint, oMg, geom, obstacle, t, step)
-        d_witness[i], d_clear[i], d_away[i] = dx, dd, dn
-        Jk = snapshot.jacobian[i]
-        body = kinematics.point_jacobian_derivative(S, dS, joint, snapshot.witness[i], Jk)
-        slide = dx - Jk  # velocity of x_k relative to the body, per column
-        W = S[3:] * kinematics.support(joint)
-        # d/dp J_point [delta] = -skew(delta) W = cross(W columns, delta)
-        d_jac[i] = body + cross(W.T[None, :, :], slide.T[:, None, :]).transpose(0, 2, 1)
+    d_witness = np.empty((P, 3, n))
+    d_clear = np.empty((P, n))
+    d_away = np.empty((P, 3, n))
+    if P == 0:
+        return PairDerivatives(d_witness, d_clear, d_away, np.empty((0, n, 3, n)))
+    masks = kinematics.supports(snapshot.joint)
+    shapes = [_link_shape(proximity, int(g)) for g in snapshot.geometry]
+    closed = [i for i, (shape, pair) in enumerate(zip(shapes, proximity.pairs))
+              if shape[0] is not None and proximity.obstacles[pair.obstacle_index].shape == "sphere"]
+    if len(closed) == P:
+        d_witness, d_clear, d_away = _capsule_sphere(proximity, kinematics, S, masks, closed, shapes,
+                                                     snapshot, t)
+    else:
+        if closed:
+            dx, dd, dn = _capsule_sphere(proximity, kinematics, S, masks, closed, shapes, snapshot, t)
+            d_witness[closed], d_clear[closed], d_away[closed] = dx, dd, dn
+        exp6, poses = {}, {}  # exp(+-h S_i) per column and obstacle poses, shared by the pairs
+        placements = _placements(proximity)
+        request = coal.DistanceRequest()
+        for i, pair in enumerate(proximity.pairs):
+            if i in closed:
+                continue
+            gid = int(snapshot.geometry[i])
+            obstacle = proximity.obstacles[pair.obstacle_index]
+            pose = poses.get(pair.obstacle_index)
+            if pose is None:
+                pose = poses[pair.obstacle_index] = coal.Transform3s(obstacle.rotation, obstacle.center_at(t))
+            d_witness[i], d_clear[i], d_away[i] = _by_rigid_motion(
+                kinematics, S, int(snapshot.joint[i]), placements[gid], shapes[i][2], obstacle, t, step,
+                exp6=exp6, obstacle_pose=pose, request=request)
+    # J_k's columns move with the body and with the slide of x_k along it: the velocity of the
+    # point per column is dx_k/dq (J_k + slide)
+    d_jac = kinematics.point_jacobian_derivatives(S, dS, masks, snapshot.witness, d_witness)
     return PairDerivatives(d_witness, d_clear, d_away, d_jac)
 
 
-def _capsule_sphere(kin, S, joint, oMg, geom, center):
-    """Closed form: the closest point of the capsule's segment a-b to the sphere centre c."""
-    half = geom.halfLength if isinstance(geom, coal.Capsule) else 0.0
-    link_radius = geom.radius
-    a = oMg.act(np.array([0.0, 0.0, -half]))
-    b = oMg.act(np.array([0.0, 0.0, half]))
-    Ja, Jb = kin.point_jacobian(S, joint, a), kin.point_jacobian(S, joint, b)
+#: per Proximity: its link geometries by id (:func:`_link_shape`) and placements (:func:`_placements`)
+_CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _link_shape(proximity, gid: int):
+    """(half length or None, radius, geometry) of robot geometry ``gid``: a half length for
+    capsules (0 for spheres), None for other shapes."""
+    cache = _CACHE.get(proximity)
+    if cache is None:
+        cache = _CACHE[proximity] = {}
+    shape = cache.get(gid)
+    if shape is None:
+        geom = proximity.geometry_model.geometryObjects[gid].geometry
+        if isinstance(geom, coal.Capsule):
+            shape = (float(geom.halfLength), float(geom.radius), geom)
+        elif isinstance(geom, coal.Sphere):
+            shape = (0.0, float(geom.radius), geom)
+        else:
+            shape = (None, None, geom)
+        cache[gid] = shape
+    return shape
+
+
+def _capsule_sphere(proximity, kin, S, masks, pairs, shapes, snapshot, t):
+    """Closed form for ``pairs`` (capsule or sphere links, sphere obstacles): the closest point
+    x = a + s (b - a) of each capsule's segment a-b to the sphere centre c, all pairs at once.
+    With t = (c - a).ab / |ab|^2 and s = clip(t, 0, 1), inside the segment
+    dt = (u.J_b - (u + ab).J_a) / |ab|^2, u = c - a - 2 t ab."""
+    G = len(pairs)
+    half = np.array([shapes[i][0] for i in pairs])
+    link_radius = np.array([shapes[i][1] for i in pairs])
+    placements = _placements(proximity)
+    frames = np.array([placements[int(snapshot.geometry[i])].homogeneous for i in pairs])  # (G, 4, 4)
+    origin, axis = frames[:, :3, 3], frames[:, :3, 2] * half[:, None]
+    a, b = origin - axis, origin + axis
+    center = np.array([proximity.obstacles[proximity.pairs[i].obstacle_index].center_at(t) for i in pairs])
+    m = masks[pairs]
+    ends = np.concatenate([a, b], axis=1).reshape(2 * G, 3)  # a_0, b_0, a_1, b_1, ...
+    Jab = kin.point_jacobians(S, m.repeat(2, axis=0), ends).reshape(G, 6, -1)  # rows J_a, J_b
+    Ja = Jab[:, :3]
     ab = b - a
-    L2 = float(ab @ ab)
-    if L2 > 0.0:
-        t = float((center - a) @ ab) / L2
-        s = min(max(t, 0.0), 1.0)
-        dab = Jb - Ja
-        dt = ((center - a) @ dab - ab @ Ja) / L2 - 2.0 * t * (ab @ dab) / L2
-        ds = dt if 0.0 < t < 1.0 else np.zeros_like(dt)
-    else:
-        s, dab, ds = 0.0, np.zeros_like(Ja), np.zeros(Ja.shape[1])
-    x_seg = a + s * ab
-    dx_seg = Ja + s * dab + np.outer(ab, ds)
-    offset = x_seg - center
-    rho = float(np.linalg.norm(offset))
-    away = offset / rho
-    d_away = (np.eye(3) - np.outer(away, away)) @ dx_seg / rho
-    return dx_seg - link_radius * d_away, away @ dx_seg, d_away
+    ca = center - a
+    L2 = (ab * ab).sum(axis=1)
+    segments = all(shapes[i][0] > 0.0 for i in pairs)  # spheres: a = b, no slide
+    L2s = L2 if segments else np.where(L2 > 0.0, L2, 1.0)
+    tt = (ca * ab).sum(axis=1) / L2s
+    if not segments:
+        tt = np.where(L2 > 0.0, tt, 0.0)
+    s = np.minimum(np.maximum(tt, 0.0), 1.0)
+    u = ca - 2.0 * tt[:, None] * ab
+    coefficients = np.concatenate([-(u + ab), u], axis=1)[:, None, :]  # (G, 1, 6)
+    inside = (tt > 0.0) & (tt < 1.0)
+    ds = (coefficients @ Jab)[:, 0] / L2s[:, None] * inside[:, None]  # (G, n), 0 at the ends
+    dx_seg = Ja + s[:, None, None] * (Jab[:, 3:] - Ja) + ab[:, :, None] * ds[:, None, :]
+    offset = a + s[:, None] * ab - center
+    rho = np.sqrt((offset * offset).sum(axis=1))
+    away = offset / rho[:, None]
+    along = (away[:, None, :] @ dx_seg)[:, 0]  # away . dx_seg, (G, n)
+    d_away = (dx_seg - away[:, :, None] * along[:, None, :]) / rho[:, None, None]
+    return dx_seg - link_radius[:, None, None] * d_away, along, d_away
 
 
-def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h):
-    """Central differences of the coal query with the link moved rigidly by exp(+-h S_i)."""
+def _placements(proximity) -> list:
+    """The geometry placements oMg of ``proximity``'s data, as views (updated in place)."""
+    cache = _CACHE.get(proximity)
+    if cache is None:
+        cache = _CACHE[proximity] = {}
+    views = cache.get("placements")
+    if views is None or views[0] is not proximity.geometry_data:
+        views = cache["placements"] = (proximity.geometry_data, list(proximity.geometry_data.oMg))
+    return views[1]
+
+
+def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h, *, exp6=None, obstacle_pose=None,
+                     request=None):
+    """Central differences of the coal query with the link moved rigidly by exp(+-h S_i);
+    ``exp6`` caches the motions per column across calls, ``obstacle_pose`` is the obstacle's
+    placement at t and ``request`` a default coal.DistanceRequest (made when not given)."""
     n = S.shape[1]
     mask = kin.support(joint)
-    T_obstacle = coal.Transform3s(obstacle.rotation, obstacle.center_at(t))
-    dx, dd, dn = np.zeros((3, n)), np.zeros(n), np.zeros((3, n))
-    request = coal.DistanceRequest()
-    for i in np.flatnonzero(mask):
-        sample = []
-        for sign in (1.0, -1.0):
-            M = pin.exp6(pin.Motion(sign * h * S[:, i])) * oMg
+    T_obstacle = (coal.Transform3s(obstacle.rotation, obstacle.center_at(t)) if obstacle_pose is None
+                  else obstacle_pose)
+    columns = np.flatnonzero(mask)
+    exp6 = {} if exp6 is None else exp6
+    request = coal.DistanceRequest() if request is None else request
+    points = np.empty((2, len(columns), 3))
+    distances = np.empty((2, len(columns)))
+    normals = np.empty((2, len(columns), 3))
+    for c, i in enumerate(columns):
+        motions = exp6.get(i)
+        if motions is None:
+            motions = exp6[i] = [pin.exp6(pin.Motion(sign * h * S[:, i])) for sign in (1.0, -1.0)]
+        for side, E in enumerate(motions):
+            M = E * oMg
             result = coal.DistanceResult()
             coal.distance(geom, coal.Transform3s(M.rotation, M.translation), obstacle.geometry,
                           T_obstacle, request, result)
-            sample.append((result.getNearestPoint1(), result.min_distance, -np.asarray(result.normal)))
-        (p1, d1, n1), (p2, d2, n2) = sample
-        dx[:, i] = (p1 - p2) / (2 * h)
-        dd[i] = (d1 - d2) / (2 * h)
-        dn[:, i] = (n1 - n2) / (2 * h)
+            points[side, c] = result.getNearestPoint1()
+            distances[side, c] = result.min_distance
+            normals[side, c] = result.normal
+    dx, dd, dn = np.zeros((3, n)), np.zeros(n), np.zeros((3, n))
+    dx[:, columns] = ((points[0] - points[1]) / (2 * h)).T
+    dd[columns] = (distances[0] - distances[1]) / (2 * h)
+    dn[:, columns] = ((-normals[0]) - (-normals[1])).T / (2 * h)
     return dx, dd, dn

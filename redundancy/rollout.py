@@ -170,10 +170,13 @@ class _Evaluator:
         S = robot.data.J
         self._S, self._dS = S, kin.twist_derivatives(S)
         joint = robot.model.frames[robot.ee_frame_id].parentJoint
-        p = robot.data.oMf[robot.ee_frame_id].translation
-        Jp = kin.point_jacobian(S, joint, p)
-        d6 = np.concatenate([kin.point_jacobian_derivative(S, self._dS, joint, p, Jp),
-                             kin.angular_derivative(self._dS, joint)], axis=1)
+        p = robot.data.oMf[robot.ee_frame_id].translation.reshape(1, 3)
+        masks = kin.supports((joint,))
+        Jp = kin.point_jacobians(S, masks, p)
+        dJp = kin.point_jacobian_derivatives(S, self._dS, masks, p, Jp)[0]  # the end-effector is body-fixed
+        if not robot.has_orientation:
+            return dJp.take(robot.task_rows, axis=1)
+        d6 = np.concatenate([dJp, kin.angular_derivative(self._dS, joint)], axis=1)
         return d6[:, robot.task_rows, :]
 
     def _derivatives(self, J, inverse, snapshot, t) -> StepDerivatives:
@@ -262,7 +265,7 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
                     break
                 J, inverse, dpinv = evaluate.task_only(q)
                 if sensitivities:
-                    Fqq = np.eye(robot.nv) + np.einsum("inm,m->ni", dpinv, error) - inverse.pinv @ J
+                    Fqq = np.eye(robot.nv) + (dpinv @ error).T - inverse.pinv @ J
                     Sq = Fqq @ Sq
                 q = q + inverse.pinv @ error
         if not np.isfinite(q).all():

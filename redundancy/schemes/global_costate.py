@@ -103,11 +103,14 @@ class GlobalCostate(Scheme):
         inv, der, h = state.inverse, state.derivatives, state.dt
         n = state.q.size
         z = self.R_inv * (Jk.T @ costate)
-        dJk = der.pairs.jacobian[:, :, rows, :]  # (P, n_i, p, n)
-        dJk = dJk.transpose(1, 0, 2, 3).reshape(n, -1, n)  # (n_i, P p, n)
-        dz = self.R_inv[None, :] * np.einsum("iam,a->im", dJk, costate)  # (n_i, n)
-        Fqq = (np.eye(n) + np.einsum("inm,m->ni", der.pinv, state.error) - inv.pinv @ state.jacobian
-               + h * (np.einsum("inm,m->ni", der.null_projector, z) + inv.null_projector @ dz.T))
+        dJk = der.pairs.jacobian  # (P, n_i, p, n)
+        if not self._rows_whole:
+            dJk = dJk[:, :, rows, :]
+        P, p = dJk.shape[0], dJk.shape[2]
+        # dz[i] = R^-1 sum_a dJk[a, i]^T lambda_a (a over the stacked pair rows)
+        dz = self.R_inv[None, :] * (costate @ dJk.transpose(0, 2, 1, 3).reshape(P * p, n * n)).reshape(n, n)
+        Fqq = (np.eye(n) + (der.pinv @ state.error).T - inv.pinv @ state.jacobian
+               + h * ((der.null_projector @ z).T + inv.null_projector @ dz.T))
         Fql = h * (inv.null_projector @ (self.R_inv[:, None] * Jk.T))
         if self.limits is not None:
             dq = inv.pinv @ state.error + h * (inv.null_projector @ z)
