@@ -82,7 +82,7 @@ def export(revision: str, folder: Path) -> Path:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("revisions", nargs="+", help="git revisions; the first is the reference")
+    parser.add_argument("revisions", nargs="*", help="git revisions; the first is the reference")
     parser.add_argument("--scenes", nargs="+", default=list(SCENES))
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--number", type=int, default=5, help="calls per median")
@@ -91,15 +91,20 @@ def main() -> None:
     if args.worker:
         worker(args.scenes, args.number)
         return
+    if not args.revisions:
+        parser.error("give at least one git revision")
     with tempfile.TemporaryDirectory(prefix="redundancy-revisions-") as tmp:
         trees = {rev: export(rev, Path(tmp) / f"rev{i}") for i, rev in enumerate(args.revisions)}
         best: dict[str, dict[str, dict[str, float]]] = {rev: {} for rev in trees}
         for r in range(args.rounds):
             for rev, tree in trees.items():
-                line = subprocess.run(
-                    [sys.executable, __file__, "--worker", "--number", str(args.number),
-                     "--scenes", *args.scenes], check=True, capture_output=True, text=True,
-                    env={**os.environ, "PYTHONPATH": str(tree)}, cwd=tmp).stdout
+                done = subprocess.run(
+                    [sys.executable, str(Path(__file__).resolve()), "--worker", "--number",
+                     str(args.number), "--scenes", *args.scenes], capture_output=True, text=True,
+                    env={**os.environ, "PYTHONPATH": str(tree)}, cwd=tmp)
+                if done.returncode != 0:
+                    sys.exit(f"worker for {rev} failed:\n{done.stderr}")
+                line = done.stdout
                 for scene, figures in json.loads(line.strip().splitlines()[-1]).items():
                     mine = best[rev].setdefault(scene, {})
                     for row, value in figures.items():
