@@ -126,6 +126,8 @@ class Proximity:
         #: (geometry id, obstacle) of the obstacles that move: placed at c(t) per query
         self._moving = [(gid, ob) for gid, ob in zip(self._obstacle_geometry_ids, self.obstacles)
                         if ob.moving]
+        self._moving_index = [(gid, i) for i, (gid, ob) in
+                              enumerate(zip(self._obstacle_geometry_ids, self.obstacles)) if ob.moving]
         #: per pair, 1 on the velocity columns of the joints supporting its link, else 0
         self._pair_masks = np.zeros((len(pairs), robot.nv))
         for i, j in enumerate(joints):
@@ -155,8 +157,10 @@ class Proximity:
         robot, gm, gd = self.robot, self.geometry_model, self.geometry_data
         model, data = robot.model, robot.data  # data.J from robot.update (computeJointJacobians)
         pin.updateGeometryPlacements(model, data, gm, gd)
-        for gid, obstacle in self._moving:
-            gd.oMg[gid] = obstacle.placement(t)
+        if self._moving:  # c(t) once per obstacle, for its placement and the snapshot
+            centers = [ob.center_at(t) for ob in self.obstacles]
+            for gid, i in self._moving_index:
+                gd.oMg[gid] = pin.SE3(self.obstacles[i].rotation, centers[i])  # = placement(t)
         pin.computeDistances(gm, gd)
         P = len(self.pairs)
         if P == 0:
@@ -184,8 +188,7 @@ class Proximity:
         normal = np.array([res.normal for res in chosen])
         geometry = self._robot_geometry[best_pairs]
         if self._moving:
-            centers = np.array([ob.center_at(t) for ob in self.obstacles]).reshape(-1, 3)
-            center = centers[self.pair_obstacles]
+            center = np.array(centers).reshape(-1, 3)[self.pair_obstacles]
         else:
             center = self._static_centers.copy()
         # J_k: the world Jacobian data.J (spatial velocity at the world origin) moved to x_k,
