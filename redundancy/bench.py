@@ -16,7 +16,7 @@ ratios of one run compare figures taken in the same phases. Rows, per scene:
                             rollouts of its integrator
 
 and on ``panda_line_sphere`` pink's differential IK on the same robot, path and sphere
-(:mod:`redundancy.pink_bench`), the ratios there being ours / pink's.
+(:mod:`redundancy.pink_bench`), timed in the same rounds, the ratios there being ours / pink's.
 """
 
 from __future__ import annotations
@@ -90,8 +90,10 @@ class _Interleaved:
         return self.best
 
 
-def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int) -> list[Row]:
-    """The rows of one built-in scene (see the module docstring)."""
+def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
+                  pink: bool = False) -> list[Row]:
+    """The rows of one built-in scene (see the module docstring); with ``pink``, pink's rows
+    too, timed in the same rounds."""
     import redundancy
     from redundancy.rollout import rollout
     from redundancy.schemes import make_scheme
@@ -117,6 +119,13 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int) -
     timer.add("exact", lambda: rollout(problem, exact, costate0=lambda0), number=number)
     timer.add("sensitivities", lambda: rollout(problem, own, costate0=lambda0, sensitivities=True),
               number=max(1, number // 2))
+    followers = None
+    if pink:
+        from . import pink_bench
+
+        followers = pink_bench.followers(problem)
+        for key, follower in followers.items():
+            timer.add(f"pink {key}", follower.follow, number=number)
     best = timer.run(repeats)
     solve = min([first_solve] + [_timed(lambda: make_scheme(problem).solve(problem))
                                  for _ in range(solve_repeats - 1)])
@@ -125,7 +134,7 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int) -
     ln = best["least_norm"] * us
     plain_own = best["thesis" if scene_integrator == "thesis" else "exact"]
     shooting = result.shooting
-    return [
+    rows = [
         Row(name, "least-norm step", ln, "us"),
         Row(name, "costate step, thesis", best["thesis"] * us, "us", best["thesis"] * us / ln,
             "least-norm step"),
@@ -140,6 +149,9 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int) -
              "method": shooting.method, "converged": bool(shooting.converged),
              "integrator": scene_integrator}),
     ]
+    if followers is not None:
+        rows += pink_bench.rows(name, problem, followers, best, ours=rows)
+    return rows
 
 
 def _variant(scheme, integrator: str, substeps: int):
@@ -182,16 +194,16 @@ def run(*, quick: bool = False, scenes: Sequence[str] = SCENES, pink: bool = Tru
     repeats, number, solve_repeats = (1, 1, 1) if quick else (7, 5, 3)
     rows: list[Row] = []
     for name in scenes:
-        log(f"bench: {name}")
-        rows += measure_scene(name, repeats=repeats, number=number, solve_repeats=solve_repeats)
-        if name == PINK_SCENE and pink:
+        with_pink = pink and name == PINK_SCENE
+        if with_pink:
             from . import pink_bench
 
             if not pink_bench.available():
                 log("bench: pink is not installed (pip install 'redundancy[bench]'): pink rows skipped")
-            else:
-                log(f"bench: {name}, pink")
-                rows += pink_bench.measure(name, ours=rows, repeats=repeats, number=number)
+                with_pink = False
+        log(f"bench: {name}" + (" (and pink)" if with_pink else ""))
+        rows += measure_scene(name, repeats=repeats, number=number, solve_repeats=solve_repeats,
+                              pink=with_pink)
     return {"command": "redundancy bench" + (" --quick" if quick else ""),
             "quick": quick, "repeats": repeats, "number": number, "machine": machine(),
             "rows": [asdict(r) for r in rows]}

@@ -15,7 +15,7 @@ import importlib.util
 
 import numpy as np
 
-__all__ = ["available", "solver", "PinkFollower", "measure"]
+__all__ = ["available", "solver", "PinkFollower", "followers", "rows"]
 
 
 def available() -> bool:
@@ -88,34 +88,32 @@ class PinkFollower:
         return out
 
 
-def measure(name: str, *, ours: list, repeats: int, number: int) -> list:
-    """pink's rows on the scene ``name``; ratios are ours / pink's (``ours``: our rows)."""
-    import redundancy
+def followers(problem) -> dict[str, PinkFollower]:
+    """The pink variants measured: default limits, no limits, default limits + barrier."""
+    return {"plain": PinkFollower(problem, barrier=False),
+            "unlimited": PinkFollower(problem, barrier=False, limits=False),
+            "barrier": PinkFollower(problem, barrier=True)}
 
-    from .bench import Row, _Interleaved
 
-    problem = redundancy.load(name)
+def rows(name: str, problem, followers: dict, best: dict, *, ours: list) -> list:
+    """pink's rows from the timings ``best`` (s per path, by ``"pink " + key``); ratios are
+    ours / pink's (``ours``: our rows of the scene, measured in the same rounds)."""
+    from .bench import Row
+
     segments = problem.path.targets.shape[0] - 1
-    plain = PinkFollower(problem, barrier=False)
-    unlimited = PinkFollower(problem, barrier=False, limits=False)
-    guarded = PinkFollower(problem, barrier=True)
-    timer = _Interleaved()
-    timer.add("plain", plain.follow, number=number)
-    timer.add("unlimited", unlimited.follow, number=number)
-    timer.add("barrier", guarded.follow, number=number)
-    best = timer.run(repeats)
+    us = {key: best[f"pink {key}"] * 1e6 / segments for key in followers}
     mine = {r.what: r.value for r in ours if r.scene == name}
-    clearance = _min_clearance(problem, guarded.follow())
-    us = 1e6 / segments
     ln, cs = mine["least-norm step"], mine["costate step, thesis"]
-    solver_name = plain.solver
+    guarded = followers["barrier"]
+    clearance = _min_clearance(problem, guarded.follow())
+    solver_name = guarded.solver
     return [
-        Row(name, "pink step (frame + posture)", best["plain"] * us, "us", ln / (best["plain"] * us),
+        Row(name, "pink step (frame + posture)", us["plain"], "us", ln / us["plain"],
             "ours: least-norm step / pink", {"solver": solver_name, "limits": "default"}),
-        Row(name, "pink step, no limits", best["unlimited"] * us, "us", ln / (best["unlimited"] * us),
+        Row(name, "pink step, no limits", us["unlimited"], "us", ln / us["unlimited"],
             "ours: least-norm step / pink", {"solver": solver_name, "limits": "none"}),
-        Row(name, "pink step + collision barrier", best["barrier"] * us, "us",
-            cs / (best["barrier"] * us), "ours: costate step, thesis / pink",
+        Row(name, "pink step + collision barrier", us["barrier"], "us", cs / us["barrier"],
+            "ours: costate step, thesis / pink",
             {"solver": solver_name, "pairs": len(guarded.collision_model.collisionPairs),
              "min_clearance_m": round(clearance, 4)}),
     ]
