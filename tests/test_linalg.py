@@ -37,3 +37,18 @@ def test_exactly_singular_without_damping_is_truncated():
     inv = pseudo_inverse(J, singular_threshold=0.0, max_damping=0.0)
     np.testing.assert_allclose(inv.pinv, np.linalg.pinv(J), atol=1e-12)
     assert inv.min_singular_value == 0.0
+
+
+def test_the_fast_eigh_is_numpys_eigh():
+    """linalg calls numpy's eigh kernel without its wrapper: it must give numpy's answer (this
+    guards the private entry point against a numpy release that changes it)."""
+    from redundancy.linalg import _eigh
+
+    rng = np.random.default_rng(7)
+    for m in (2, 3, 6):
+        B = rng.normal(size=(m, 7))
+        G = B @ B.T
+        w, U = _eigh(G)
+        w_ref, U_ref = np.linalg.eigh(G)
+        np.testing.assert_array_equal(w, w_ref)
+        np.testing.assert_array_equal(np.abs(U), np.abs(U_ref))
