@@ -148,14 +148,19 @@ def draw_clearance(ax, results) -> None:
         ax.legend(fontsize=8)
 
 
-def clearance_figure(results, path: Path | None = None) -> Figure:
-    results = _as_list(results)
+def _panel(draw, results, title: str, path: Path | None) -> Figure:
+    """One 6.5 x 3.6 in panel drawn by ``draw(ax, results)``, titled ``<scene>: title``."""
     fig = _figure(6.5, 3.6)
     ax = fig.subplots()
-    draw_clearance(ax, results)
-    mins = ", ".join(f"{r.min_clearance:.3g}" for r in results)
-    ax.set_title(f"{_scene_title(results)}: clearance per pair (min {mins})", fontsize=10)
+    draw(ax, results)
+    ax.set_title(f"{_scene_title(results)}: {title}", fontsize=10)
     return _save(fig, path)
+
+
+def clearance_figure(results, path: Path | None = None) -> Figure:
+    results = _as_list(results)
+    mins = ", ".join(f"{r.min_clearance:.3g}" for r in results)
+    return _panel(draw_clearance, results, f"clearance per pair (min {mins})", path)
 
 
 def _scene_title(results: list) -> str:
@@ -193,12 +198,7 @@ def draw_joints(ax, results) -> None:
 
 
 def joints_figure(results, path: Path | None = None) -> Figure:
-    results = _as_list(results)
-    fig = _figure(6.5, 3.6)
-    ax = fig.subplots()
-    draw_joints(ax, results)
-    ax.set_title(f"{_scene_title(results)}: joint coordinates", fontsize=10)
-    return _save(fig, path)
+    return _panel(draw_joints, _as_list(results), "joint coordinates", path)
 
 
 def draw_costate(ax, results) -> None:
@@ -222,12 +222,7 @@ def draw_costate(ax, results) -> None:
 
 
 def costate_figure(results, path: Path | None = None) -> Figure:
-    results = _as_list(results)
-    fig = _figure(6.5, 3.6)
-    ax = fig.subplots()
-    draw_costate(ax, results)
-    ax.set_title(f"{_scene_title(results)}: costate", fontsize=10)
-    return _save(fig, path)
+    return _panel(draw_costate, _as_list(results), "costate", path)
 
 
 def draw_residual(ax, results) -> None:
@@ -249,12 +244,8 @@ def draw_residual(ax, results) -> None:
 
 def residual_figure(results, path: Path | None = None) -> Figure:
     results = _as_list(results)
-    fig = _figure(6.5, 3.6)
-    ax = fig.subplots()
-    draw_residual(ax, results)
     its = ", ".join(str(r.shooting.iterations) for r in results if r.shooting is not None)
-    ax.set_title(f"{_scene_title(results)}: shooting residual ({its} iterations)", fontsize=10)
-    return _save(fig, path)
+    return _panel(draw_residual, results, f"shooting residual ({its} iterations)", path)
 
 
 def run_figures(result, folder: Path) -> list[str]:
