@@ -219,6 +219,17 @@ class RobotModel:
         error[n:] = pin.log3(target_rotation @ placement.rotation.T)
         return error
 
+    def task_error_jacobian(self, error: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
+        """d(task error)/dq at fixed targets, from the error and J_e: ``-J_e`` on the position
+        rows; ``-Jlog3(R_err) J_rot`` on the orientation rows, R_err = exp3(error_rot) =
+        R_des R^T (the right Jacobian of log3: the error's rotation moves by -J_rot dq)."""
+        if not self.has_orientation:
+            return -jacobian
+        n = self._n_position
+        out = -jacobian
+        out[n:] = -pin.Jlog3(pin.exp3(error[n:])) @ jacobian[n:]
+        return out
+
     def ee_position(self) -> np.ndarray:
         """The end-effector position in 3D (after :meth:`update`)."""
         return self.data.oMf[self.ee_frame_id].translation.copy()

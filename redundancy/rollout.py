@@ -265,7 +265,7 @@ def rollout(problem, scheme, *, costate0: np.ndarray | None = None,
                     break
                 J, inverse, dpinv = evaluate.task_only(q)
                 if sensitivities:
-                    Fqq = np.eye(robot.nv) + (dpinv @ error).T - inverse.pinv @ J
+                    Fqq = np.eye(robot.nv) + (dpinv @ error).T + inverse.pinv @ robot.task_error_jacobian(error, J)
                     Sq = Fqq @ Sq
                 q = q + inverse.pinv @ error
         if not np.isfinite(q).all():

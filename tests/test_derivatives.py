@@ -205,7 +205,7 @@ def test_rollout_sensitivities_match_finite_differences_of_whole_rollouts(case):
 
     _, exact = residual(lam0, True)
     fd = central(residual, lam0, h=1e-5)
-    assert np.abs(exact - fd).max() <= 1e-6 * np.abs(fd).max(), np.abs(exact - fd).max() / np.abs(fd).max()
+    assert np.abs(exact - fd).max() <= 1e-8 * np.abs(fd).max(), np.abs(exact - fd).max() / np.abs(fd).max()
 
 
 @pytest.mark.parametrize("config", ["thesis_horizontal", "thesis_vertical", "thesis_diagonal"])
@@ -220,3 +220,28 @@ def test_exact_newton_converges_in_at_most_5_iterations(config):
     assert report.converged and report.terminal_costate_norm < 1e-10
     assert report.iterations <= 5
     np.testing.assert_allclose(report.lambda0, thesis.lambda0, rtol=1e-8)
+
+
+def test_rollout_sensitivities_of_a_pose_task_on_the_panda():
+    """Pose task (x, y, z, rx, ry, rz) turning the hand by 60 degrees in 10 steps (thesis
+    integrator: the per-step orientation error stays large): the orientation rows of the task
+    error move with -Jlog3(R_err) J_rot; with that the exact d lambda(t1) / d lambda0 matches
+    finite differences of whole rollouts to 1e-8 (with -J_rot alone it is off by 1e-5)."""
+    scene, path = redundancy.config.load_config("panda_line_sphere")
+    data = scene.model_dump(exclude_none=True)
+    data["robot"]["task"] = ["x", "y", "z", "rx", "ry", "rz"]
+    data["robot"]["collidable_links"] = ["panda_link6"]
+    data["path"].update(segments=10, rotation_deg=[0.0, 0.0, 60.0])
+    data["scheme"]["integrator"] = "thesis"
+    problem = redundancy.config.build_problem(redundancy.config.SceneConfig.model_validate(data),
+                                              base_dir=path.parent)
+    scheme = make_scheme(problem).bind(problem)
+    lam0 = np.array([0.3, -0.2, 0.1])
+
+    def residual(lam, jacobian=False):
+        out = rollout(problem, scheme, costate0=lam, sensitivities=jacobian)
+        return (out.trajectory.costate[-1], out.sensitivity.costate) if jacobian else out.trajectory.costate[-1]
+
+    _, exact = residual(lam0, True)
+    fd = central(residual, lam0, h=1e-5)
+    assert np.abs(exact - fd).max() <= 1e-8 * np.abs(fd).max(), np.abs(exact - fd).max() / np.abs(fd).max()

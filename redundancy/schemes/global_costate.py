@@ -78,6 +78,7 @@ class GlobalCostate(Scheme):
 
     def bind(self, problem) -> "GlobalCostate":
         """Fix the sizes of ``problem`` (rows of x_k, costate size) for :meth:`step`."""
+        self._robot = problem.robot
         self._rows = problem.robot.point_rows
         self._size = self.costate_size(problem)
         self._weights = self.Q
@@ -116,7 +117,8 @@ class GlobalCostate(Scheme):
         P, p = dJk.shape[0], dJk.shape[2]
         # dz[i] = R^-1 sum_a dJk[a, i]^T lambda_a (a over the stacked pair rows)
         dz = self.R_inv[None, :] * (costate @ dJk.transpose(0, 2, 1, 3).reshape(P * p, n * n)).reshape(n, n)
-        Fqq = (np.eye(n) + (der.pinv @ state.error).T - inv.pinv @ state.jacobian
+        d_error = self._robot.task_error_jacobian(state.error, state.jacobian)
+        Fqq = (np.eye(n) + (der.pinv @ state.error).T + inv.pinv @ d_error
                + h * ((der.null_projector @ z).T + inv.null_projector @ dz.T))
         Fql = h * (inv.null_projector @ (self.R_inv[:, None] * Jk.T))
         if self.limits is not None:
