@@ -5,7 +5,7 @@ Three lines from a planner::
 
     problem = redundancy.load("configs/thesis_horizontal.yaml")   # or a built-in scene name
     result = redundancy.solve(problem, scheme="global-costate")    # Result: .trajectory, .summary()
-    dq = redundancy.schemes.LeastNorm().step(state, None)          # one local step
+    dq, _ = redundancy.schemes.LeastNorm().step(problem.state(q, x_target), None)  # one local step
 """
 
 from __future__ import annotations

@@ -52,6 +52,16 @@ class Problem:
     def pair_labels(self) -> list[str]:
         return [p.label for p in self.proximity.pairs]
 
+    def state(self, q: np.ndarray, target: np.ndarray, *, t: float = 0.0, dt: float | None = None,
+              target_rotation: np.ndarray | None = None):
+        """The :class:`~redundancy.rollout.StepState` at q towards ``target`` (task coordinates),
+        for one local step from a planner: ``scheme.step(problem.state(q, target), None)``."""
+        from .rollout import _Evaluator
+
+        evaluate = _Evaluator(self, derivatives=False)
+        return evaluate(0, t, self.path.dt if dt is None else dt, np.asarray(q, dtype=float),
+                        np.asarray(target, dtype=float), target_rotation)
+
     def check_path(self) -> None:
         """Raise ConfigError for a path point farther from the base than the arm can reach
         (the chain length bounds the distance of the end-effector from the world origin)."""

@@ -143,3 +143,15 @@ def test_point_jacobian_agrees_with_a_frame_placed_at_the_point(problem):
     robot.update(q)
     ours = robot.point_jacobian(joint, data.oMf[frame].translation)
     np.testing.assert_allclose(ours, expected, atol=1e-12)
+
+
+def test_one_local_step_from_a_planner(problem):
+    """problem.state + scheme.step: the least-norm displacement J_e+ (x_target - x_e(q))."""
+    q = np.radians([35, 325, 68])
+    target = problem.robot.forward(q) + np.array([-0.5, 0.0])
+    dq, costate = redundancy.schemes.LeastNorm().step(problem.state(q, target), None)
+    problem.robot.update(q)
+    J = problem.robot.task_jacobian()
+    np.testing.assert_allclose(dq, np.linalg.pinv(J) @ np.array([-0.5, 0.0]), atol=1e-12)
+    assert costate is None
+    np.testing.assert_allclose(problem.robot.forward(q + dq), target, atol=0.05)  # first order
