@@ -5,8 +5,9 @@ the 500 mutants that the loader rejects."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
-import math
+import io
 import tempfile
 from pathlib import Path
 
@@ -97,9 +98,6 @@ def test_malformed_config_is_one_line_naming_the_field_exit_2(text):
         assert "\n" not in message and message.startswith(str(config)), message
         assert rejected.field or "YAML" in message or "mapping" in message or "read" in message, message
         out = Path(folder) / "out"
-        import contextlib
-        import io
-
         err = io.StringIO()
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
             code = main(["run", str(config), "--out", str(out), "--quiet"])
@@ -108,4 +106,3 @@ def test_malformed_config_is_one_line_naming_the_field_exit_2(text):
         assert len(lines) == 1 and lines[0] == f"error: {message}", err.getvalue()
         assert "Traceback" not in err.getvalue()
         assert not out.exists()
-        assert not math.isnan(len(message))

@@ -12,7 +12,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
 
 from redundancy.cli import main
@@ -171,4 +170,3 @@ def test_a_failure_while_writing_leaves_no_partial_folder(tmp_path, capsys, monk
         main(["run", "thesis_diagonal", "--out", str(out), "--quiet"])
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
-    assert not np.isnan(0.0)
