@@ -1,0 +1,18 @@
+"""Record tests/data/builtin_trajectories.npz (see tests/data/README.md)."""
+import numpy as np, redundancy, time
+from redundancy.config import builtin_configs
+out = {}
+for name in builtin_configs():
+    p = redundancy.load(name)
+    for scheme in ("least-norm", "global-costate"):
+        t = time.time()
+        r = redundancy.solve(p, scheme=scheme)
+        key = f"{name}__{scheme}"
+        out[key + "__q"] = r.trajectory.q
+        out[key + "__clearance"] = r.trajectory.clearance
+        if r.trajectory.costate is not None:
+            out[key + "__costate"] = r.trajectory.costate
+            out[key + "__lambda0"] = r.shooting.lambda0
+            out[key + "__counts"] = np.array([r.shooting.iterations, r.shooting.rollouts])
+        print(key, r.trajectory.q.shape, round(time.time()-t,2), r.min_clearance)
+np.savez_compressed("tests/data/builtin_trajectories.npz", **out)
