@@ -18,5 +18,5 @@ scheme:
   name: global-costate
   Q: [650, 650]
   R: [1, 1, 1]
-  integrator: thesis             # the program's one-step closed loop (tables 1-6)
-  shooting: {method: thesis, tol: 1.0e-10, max_iterations: 300}
+  integrator: one-step           # the program's one-step closed loop (tables 1-6)
+  shooting: {method: influence, tol: 1.0e-10, max_iterations: 300}

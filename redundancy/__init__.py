@@ -5,18 +5,21 @@ Three lines from a planner::
 
     problem = redundancy.load("configs/thesis_horizontal.yaml")   # or a built-in scene name
     result = redundancy.solve(problem, scheme="global-costate")    # Result: .trajectory, .summary()
-    dq, _ = redundancy.schemes.LeastNorm().step(problem.state(q, x_target), None)  # one local step
+    dq, _ = redundancy.schemes.LeastNorm().step(redundancy.step_state(problem, q, x_target), None)
 """
 
 from __future__ import annotations
 
 from . import schemes
-from .config import load
 from .errors import ConfigError, ExitCode, ModelError, RedundancyError, SolveError
-from .problem import Problem
-from .results import Result
+from .io.build import load
+from .model.problem import Problem
+from .settings import JointLimitSettings, SchemeSettings, ShootingSettings
+from .solver.evaluate import step_state
+from .solver.results import Result, Status
 
-__all__ = ["load", "solve", "Problem", "Result", "schemes", "RedundancyError", "ConfigError",
+__all__ = ["load", "solve", "step_state", "Problem", "Result", "Status", "SchemeSettings",
+           "ShootingSettings", "JointLimitSettings", "schemes", "RedundancyError", "ConfigError",
            "ModelError", "SolveError", "ExitCode", "__version__"]
 
 __version__ = "0.1.0"

@@ -2,15 +2,15 @@
 
 Every error a user can cause is a :class:`ConfigError`: its message is one line that names the
 file, field, link, frame or joint at fault. A solve that does not converge is not an exception
-in the library (the result says ``converged: False``); the command line turns it into
-:attr:`ExitCode.NOT_CONVERGED`.
+in the library (its :meth:`~redundancy.solver.results.Result.status` says so); the command line
+turns the status into its exit code.
 """
 
 from __future__ import annotations
 
 from enum import IntEnum
 
-__all__ = ["ExitCode", "RedundancyError", "ConfigError", "ModelError", "SolveError"]
+__all__ = ["ExitCode", "RedundancyError", "ConfigError", "ModelError", "SolveError", "NonFiniteRollout"]
 
 
 class ExitCode(IntEnum):
@@ -63,8 +63,16 @@ class ModelError(ConfigError):
 
 
 class SolveError(RedundancyError):
-    """A solve that cannot proceed (e.g. NaN in a rollout); carries the exit code to use."""
+    """A solve that cannot proceed; carries the exit code to use."""
 
     def __init__(self, message: str, *, exit_code: ExitCode = ExitCode.NOT_CONVERGED):
         super().__init__(" ".join(str(message).split()))
         self.exit_code = exit_code
+
+
+class NonFiniteRollout(SolveError):
+    """A rollout whose joint values became non-finite (a shooting treats it as an infinite
+    residual and backs off; a solve left with no finite rollout exits 5)."""
+
+    def __init__(self, message: str):
+        super().__init__(message, exit_code=ExitCode.PATH_NOT_FOLLOWED)

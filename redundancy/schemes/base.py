@@ -1,8 +1,11 @@
 """The scheme interface: every redundancy resolution solves a Problem into a Result.
 
-Local schemes implement :meth:`Scheme.step` (one joint displacement per path step) and inherit
+A scheme is built from frozen :class:`~redundancy.settings.SchemeSettings` (and, when the
+settings ask for joint limits, the problem's :class:`~redundancy.solver.limits.JointLimitGuard`)
+and never changes afterwards; whatever a solve needs to remember lives in that solve. Local
+schemes implement :meth:`Scheme.step` (one joint displacement per path step) and inherit
 :meth:`Scheme.solve`, one rollout. Global schemes override :meth:`Scheme.solve` and may still
-use the shared rollout with their own step.
+use the shared rollout with dynamics of their own.
 """
 
 from __future__ import annotations
@@ -14,9 +17,12 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..limits import JointLimitGuard
-from ..results import Result
-from ..rollout import StepState, rollout
+from ..settings import SchemeSettings
+from ..solver.evaluate import StepState
+from ..solver.limits import JointLimitGuard
+from ..solver.results import Result
+from ..solver.rollout import rollout
+from ..tolerances import TOLERANCES
 
 __all__ = ["Scheme", "Progress"]
 
@@ -25,24 +31,33 @@ Progress = Callable[[int, float], None]
 
 
 class Scheme(ABC):
-    """A redundancy resolution scheme."""
+    """A redundancy resolution scheme: its settings, fixed, and how it solves."""
 
     name: ClassVar[str]
-    integrator: str = "thesis"  #: "thesis" or "exact" (see redundancy.rollout)
-    substeps: int = 1  #: steps per path segment with the exact integrator
-    limits: "JointLimitGuard | None" = None  #: joint-limit term added in the null space
+
+    def __init__(self, settings: SchemeSettings | None = None, *, limits: JointLimitGuard | None = None) -> None:
+        self.settings = settings if settings is not None else SchemeSettings(name=self.name)
+        self.limits = limits  #: joint-limit correction in the null space, or None
 
     def step(self, state: StepState, costate: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
         """Joint displacement from path point k to k + 1 (and the next costate, if any)."""
         raise NotImplementedError(f"{type(self).__name__} has no local step")
 
-    def settings(self) -> dict:
-        """The scheme's options, recorded in summary.json."""
-        return {}
+    def record(self) -> dict:
+        """The settings this scheme used, for summary.json."""
+        s = self.settings
+        return {"integrator": s.integrator, "substeps": s.steps_per_segment,
+                "joint_limits": None if self.limits is None else {"margin": self.limits.margin}}
+
+    def path_tolerance(self, problem) -> float | None:
+        """Tracking error accepted at a path point: TOLERANCES.path_followed x reach with the
+        exact integrator; None with one-step, whose lag is part of its model."""
+        return TOLERANCES.path_followed * problem.reach if self.settings.integrator == "exact" else None
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
         """One rollout of :meth:`step` along the path."""
         start = time.perf_counter()
-        trajectory = rollout(problem, self).trajectory
-        return Result(self.name, problem, trajectory, converged=True,
-                      wall_time_s=time.perf_counter() - start, settings=self.settings())
+        s = self.settings
+        trajectory = rollout(problem, self, integrator=s.integrator, substeps=s.steps_per_segment).trajectory
+        return Result(self.name, problem, trajectory, converged=True, path_tolerance=self.path_tolerance(problem),
+                      wall_time_s=time.perf_counter() - start, settings=self.record())

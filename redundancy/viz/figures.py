@@ -23,6 +23,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from ..kinematics.state import KinematicState
+
 __all__ = ["arm_figure", "clearance_figure", "joints_figure", "costate_figure", "residual_figure",
            "run_figures", "draw_arm", "draw_clearance", "draw_joints", "draw_costate",
            "draw_residual", "result_label", "DPI"]
@@ -40,7 +42,7 @@ def _as_list(results) -> list:
 
 def result_label(result, *, with_scene: bool = False) -> str:
     """``scheme`` or ``scheme (shooting method)``, prefixed by the scene if asked."""
-    label = result.scheme + (f" ({result.shooting.method})" if result.shooting is not None else "")
+    label = result.scheme_name + (f" ({result.shooting.method})" if result.shooting is not None else "")
     return f"{result.problem.name}: {label}" if with_scene else label
 
 
@@ -70,9 +72,9 @@ def draw_arm(ax, result, *, title: str | None = None) -> None:
     n = len(tr.times)
     colors = matplotlib.colormaps["viridis"](np.linspace(0.0, 0.9, n))
     stride = max(1, math.ceil(n / MAX_ARMS))  # a long path: every stride-th configuration
+    state = KinematicState(robot)  # the figure's own kinematic data
     for k in sorted({*range(0, n, stride), n - 1}):
-        robot.update(tr.q[k])
-        chain = np.vstack([np.zeros(3), robot.joint_origins()])
+        chain = np.vstack([np.zeros(3), state.update(tr.q[k]).joint_origins()])
         ax.plot(chain[:, 0], chain[:, 1], "-", color=colors[k], lw=1.2, alpha=0.9)
         ax.plot(chain[1:-1, 0], chain[1:-1, 1], "o", color=colors[k], ms=2.0)
     t0, t1 = float(tr.times[0]), float(tr.times[-1])

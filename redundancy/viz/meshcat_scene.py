@@ -27,6 +27,7 @@ import pinocchio as pin
 from meshcat.animation import Animation
 
 from ..errors import ConfigError
+from ..kinematics.state import KinematicState
 
 __all__ = ["GEOMETRIES", "Frames", "MeshcatScene", "sample_frames", "default_playback_s"]
 
@@ -79,10 +80,11 @@ def sample_frames(result, *, substeps: int = 1) -> Frames:
     robot_points = np.zeros((len(s), P, 3))
     obstacle_points = np.zeros((len(s), P, 3))
     clearance = np.zeros((len(s), P))
+    state = KinematicState(problem.robot)  # the frames' own kinematic data
     for i in range(len(s)):
-        problem.robot.update(q[i])
+        state.update(q[i])
         if P:
-            snap = problem.proximity.compute(float(t[i]))
+            snap = problem.proximity.compute(state, float(t[i]))
             robot_points[i] = snap.witness
             obstacle_points[i] = snap.obstacle_witness
             clearance[i] = snap.clearance
@@ -211,11 +213,10 @@ class MeshcatScene:
             "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
 
     def _chain_points(self) -> list[np.ndarray]:
-        robot, q = self.result.problem.robot, self.result.trajectory.q
+        state, q = KinematicState(self.result.problem.robot), self.result.trajectory.q
         pts = []
         for k in (0, len(q) // 2, len(q) - 1):
-            robot.update(q[k])
-            pts.extend(robot.joint_origins())
+            pts.extend(state.update(q[k]).joint_origins())
         return pts
 
     def _obstacle_points(self) -> list[np.ndarray]:

@@ -23,7 +23,8 @@ from pathlib import Path
 
 import meshcat
 import umsgpack
-from meshcat.servers.tree import SceneTree, find_node, walk
+
+from ..compat import MESHCAT_PAGE, SceneTree, find_node, walk
 
 __all__ = ["RecordingWindow", "recording_visualizer", "page_html", "save_html", "notebook_view",
            "synchronous_commands", "SEEK_SCRIPT"]
@@ -107,38 +108,10 @@ class RecordingWindow:
                 commands += _command_script(node.transform)
             if node.animation is not None:
                 commands += _command_script(node.animation)
-        return _PAGE.format(mainminjs=_VIEWER_JS.read_text(), commands=commands)
+        return MESHCAT_PAGE.format(mainminjs=_VIEWER_JS.read_text(), commands=commands)
 
     def close(self) -> None:
         pass
-
-
-_PAGE = """
-                <!DOCTYPE html>
-                <html>
-                    <head> <meta charset=utf-8> <title>MeshCat</title> </head>
-                    <body>
-                        <div id="meshcat-pane">
-                        </div>
-                        <script>
-                            {mainminjs}
-                        </script>
-                        <script>
-                            var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-                            {commands}
-                        </script>
-                         <style>
-                            body {{margin: 0; }}
-                            #meshcat-pane {{
-                                width: 100vw;
-                                height: 100vh;
-                                overflow: hidden;
-                            }}
-                        </style>
-                        <script id="embedded-json"></script>
-                    </body>
-                </html>
-            """
 
 
 _FETCH = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)\s*'
@@ -181,7 +154,7 @@ def page_html(result, *, geometry: str = "visual", playback_s: float | None = No
 
 def save_html(result, path: Path, **options) -> Path:
     """Write :func:`page_html` to ``path`` whole or not at all; returns the path."""
-    from ..output import write_file
+    from ..io.output import write_file
 
     return write_file(Path(path), page_html(result, **options))
 

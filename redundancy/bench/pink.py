@@ -95,15 +95,14 @@ def followers(problem) -> dict[str, PinkFollower]:
             "barrier": PinkFollower(problem, barrier=True)}
 
 
-def rows(name: str, problem, followers: dict, best: dict, *, ours: list) -> list:
+def rows(name: str, problem, followers: dict, best: dict, *, least_norm_us: float, costate_us: float) -> list:
     """pink's rows from the timings ``best`` (s per path, by ``"pink " + key``); ratios are
-    ours / pink's (``ours``: our rows of the scene, measured in the same rounds)."""
-    from .bench import Row
+    ours / pink's: our least-norm and costate (one-step) steps, us, measured in the same rounds."""
+    from .row import Row
 
     segments = problem.path.targets.shape[0] - 1
     us = {key: best[f"pink {key}"] * 1e6 / segments for key in followers}
-    mine = {r.what: r.value for r in ours if r.scene == name}
-    ln, cs = mine["least-norm step"], mine["costate step, thesis"]
+    ln, cs = least_norm_us, costate_us
     guarded = followers["barrier"]
     clearance = _min_clearance(problem, guarded.follow())
     solver_name = guarded.solver
@@ -113,7 +112,7 @@ def rows(name: str, problem, followers: dict, best: dict, *, ours: list) -> list
         Row(name, "pink step, no limits", us["unlimited"], "us", ln / us["unlimited"],
             "ours: least-norm step / pink", {"solver": solver_name, "limits": "none"}),
         Row(name, "pink step + collision barrier", us["barrier"], "us", cs / us["barrier"],
-            "ours: costate step, thesis / pink",
+            "ours: costate step, one-step / pink",
             {"solver": solver_name, "pairs": len(guarded.collision_model.collisionPairs),
              "min_clearance_m": round(clearance, 4)}),
     ]
@@ -135,11 +134,12 @@ def _pair_geometry(problem):
 
 def _min_clearance(problem, qs: np.ndarray) -> float:
     """The smallest clearance of the scene's pairs along configurations ``qs``."""
-    robot, proximity = problem.robot, problem.proximity
+    from ..kinematics.state import KinematicState
+
+    state, proximity = KinematicState(problem.robot), problem.proximity
     worst = float("inf")
     for k, q in enumerate(qs):
-        robot.update(q)
-        snapshot = proximity.compute(k * problem.path.dt)
+        snapshot = proximity.compute(state.update(q), k * problem.path.dt)
         if snapshot.clearance.size:
             worst = min(worst, float(snapshot.clearance.min()))
     return worst

@@ -22,6 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..compat import eigh as _eigh
+from ..tolerances import TOLERANCES
+
 __all__ = ["PseudoInverse", "pseudo_inverse"]
 
 
@@ -40,7 +43,7 @@ def pseudo_inverse(
     *,
     singular_threshold: float,
     max_damping: float,
-    rank_tolerance: float = 1e-10,
+    rank_tolerance: float = TOLERANCES.rank,
 ) -> PseudoInverse:
     """Pseudo-inverse of ``jacobian`` by the rule in the module docstring.
 
@@ -81,14 +84,3 @@ def _identity(n: int) -> np.ndarray:
         eye = _IDENTITIES[n] = np.eye(n)
         eye.setflags(write=False)
     return eye
-
-
-try:  # numpy's own eigh kernel without its per-call wrapper (same LAPACK call, same results)
-    from numpy.linalg import _umath_linalg
-
-    def _eigh(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if gram.dtype != np.float64 or not math.isfinite(gram.trace()):
-            return np.linalg.eigh(gram)  # its errors (non-finite input) as before
-        return _umath_linalg.eigh_lo(gram, signature="d->dd")
-except (ImportError, AttributeError):  # pragma: no cover - another numpy layout
-    _eigh = np.linalg.eigh

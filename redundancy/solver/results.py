@@ -1,7 +1,8 @@
 """Results: a solved trajectory with its summary, as tidy data.
 
 ``Result.summary()`` is what ``summary.json`` holds; ``Result.table()`` the columns of
-``trajectory.csv`` (one row per path point). Writing them is :mod:`redundancy.output`'s job.
+``trajectory.csv`` (one row per path point); ``Result.status()`` the verdict (the exit code of
+``run``, ``view`` and a sweep's row alike). Writing them is :mod:`redundancy.io.output`'s job.
 """
 
 from __future__ import annotations
@@ -10,21 +11,37 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ExitCode
 from .limits import limit_violation
 from .rollout import Trajectory
 from .shooting import ShootingReport
 
-__all__ = ["Result"]
+__all__ = ["Result", "Status"]
+
+
+@dataclass(frozen=True)
+class Status:
+    """The verdict on a result: the exit code and, unless OK, one line saying why."""
+
+    code: ExitCode
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.code == ExitCode.OK
 
 
 @dataclass(eq=False)
 class Result:
     """One scheme's solution of one problem."""
 
-    scheme: str
+    scheme_name: str
     problem: "object"  #: the Problem solved (kept for labels and drawing)
     trajectory: Trajectory
     converged: bool
+    #: largest tracking error accepted at a path point (model units); None: the integrator's
+    #: lag is part of its model (integrator one-step)
+    path_tolerance: float | None = None
     shooting: ShootingReport | None = None
     wall_time_s: float = 0.0
     settings: dict = field(default_factory=dict)  #: the scheme's settings, for the record
@@ -41,14 +58,8 @@ class Result:
         """Largest position tracking error along the path, model units."""
         return float(self.trajectory.tracking_error.max())
 
-    @property
-    def path_tolerance(self) -> float | None:
-        """Largest tracking error accepted at a path point: 1e-9 reach with the exact
-        integrator; None with the thesis' integrator, whose lag is part of its model."""
-        return 1e-9 * self.problem.reach if self.settings.get("integrator") == "exact" else None
-
     def off_path_points(self) -> list[dict]:
-        """Path points the end-effector did not reach (exact integrator): step and distance."""
+        """Path points the end-effector did not reach (beyond :attr:`path_tolerance`)."""
         tol = self.path_tolerance
         if tol is None:
             return []
@@ -110,7 +121,7 @@ class Result:
             "scene": self.problem.name,
             "config": str(self.problem.source) if self.problem.source else None,
             "robot": self.problem.robot.name,
-            "scheme": self.scheme,
+            "scheme": self.scheme_name,
             "converged": bool(self.converged),
             "iterations": int(sh.iterations) if sh else 0,
             "rollouts": int(sh.rollouts) if sh else 1,
@@ -139,6 +150,26 @@ class Result:
         }
         out.update(self.extra)
         return out
+
+    def status(self) -> Status:
+        """The verdict, in this order: a shooting that did not converge (exit 3), a path point
+        not reached (5), a clearance target not met (4), else OK (0)."""
+        if not self.converged:
+            message = self.shooting.message if self.shooting is not None else "not converged"
+            return Status(ExitCode.NOT_CONVERGED, f"{self.scheme_name} did not converge: {message}")
+        off = self.off_path_points()
+        if off:
+            worst = max(off, key=lambda p: p["distance"])
+            return Status(ExitCode.PATH_NOT_FOLLOWED,
+                          f"{len(off)} path point(s) not reached, the worst point {worst['step']} by "
+                          f"{worst['distance']:.4g} (singular or out of reach)")
+        if self.extra.get("clearance_target_met") is False:
+            e = self.extra
+            return Status(ExitCode.TARGET_NOT_MET,
+                          f"clearance target {e['clearance_target']:g} not reached: best min clearance "
+                          f"{self.min_clearance:.4g} at weight scale {e['weight_scale']:.4g} (tried up to "
+                          f"{e['weight_scale_tried']:.4g})")
+        return Status(ExitCode.OK)
 
 
 def _finite_or_none(value: float):

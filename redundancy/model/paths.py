@@ -14,8 +14,8 @@ Shapes, in 3D world coordinates, all starting at the end-effector's start positi
 
 The orientation of a pose task is held, R_k = R0, or turned by a world-frame rotation vector r
 over the path: R_k = exp(s_k r) R0, with s_k the fraction of the path's length done at point k
-(k / N for a path of length 0). ``Path.rotations`` holds the R_k; the orientation columns of
-``Path.targets`` hold log3(R_k), in rad.
+(k / N for a path of length 0). ``TaskPath.rotations`` holds the R_k; the orientation columns of
+``TaskPath.targets`` hold log3(R_k), in rad.
 """
 
 from __future__ import annotations
@@ -26,12 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Path", "line", "line_points", "polyline_points", "arc_points", "path_fractions",
+__all__ = ["TaskPath", "line", "line_points", "polyline_points", "arc_points", "path_fractions",
            "task_path"]
 
 
 @dataclass(frozen=True, eq=False)
-class Path:
+class TaskPath:
     """Desired task coordinates ``targets[k]`` (N+1 x m) at times ``k * dt`` (s); for a pose
     task also the desired orientations ``rotations[k]`` (N+1 x 3 x 3, world)."""
 
@@ -52,12 +52,12 @@ class Path:
         return self.segments * self.dt
 
 
-def line(start: np.ndarray, step: np.ndarray, *, segments: int, dt: float) -> Path:
+def line(start: np.ndarray, step: np.ndarray, *, segments: int, dt: float) -> TaskPath:
     """A straight line from ``start`` moving ``step`` per segment: x_des[k] = start + k step."""
     start = np.asarray(start, dtype=float)
     step = np.asarray(step, dtype=float)
     k = np.arange(segments + 1)[:, None]
-    return Path(targets=start[None, :] + k * step[None, :], dt=float(dt))
+    return TaskPath(targets=start[None, :] + k * step[None, :], dt=float(dt))
 
 
 def line_points(start: np.ndarray, *, segments: int, step: np.ndarray | None = None,
@@ -117,15 +117,15 @@ def path_fractions(points: np.ndarray) -> np.ndarray:
 
 def task_path(points: np.ndarray, *, position_rows: Sequence[int], dt: float,
               start_rotation: np.ndarray | None = None,
-              rotation: np.ndarray | None = None) -> Path:
+              rotation: np.ndarray | None = None) -> TaskPath:
     """The Path of a task from 3D ``points``: their ``position_rows`` and, when
     ``start_rotation`` is given (a pose task), the orientations R_k = exp3(s_k r) R0 with the
     world rotation vector ``rotation`` = r (default 0: held)."""
     positions = np.asarray(points, dtype=float)[:, list(position_rows)]
     if start_rotation is None:
-        return Path(targets=positions, dt=float(dt))
+        return TaskPath(targets=positions, dt=float(dt))
     r = np.zeros(3) if rotation is None else np.asarray(rotation, dtype=float)
     s = path_fractions(points)
     rotations = np.array([pin.exp3(sk * r) @ start_rotation for sk in s])
     logs = np.array([pin.log3(R) for R in rotations])
-    return Path(targets=np.hstack([positions, logs]), dt=float(dt), rotations=rotations)
+    return TaskPath(targets=np.hstack([positions, logs]), dt=float(dt), rotations=rotations)

@@ -25,17 +25,10 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError
+from ..errors import ModelError
 from .linalg import PseudoInverse
 
-__all__ = ["KinematicDerivatives", "PairDerivatives", "pseudo_inverse_derivatives", "cross"]
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b along the last axis, broadcasting (np.cross is several times slower on small arrays)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+__all__ = ["KinematicDerivatives", "PairDerivatives", "pseudo_inverse_derivatives", "pair_derivatives"]
 
 
 #: cross products row by row: (a x b)[r] = a[_R1[r]] b[_R2[r]] - a[_R2[r]] b[_R1[r]]
@@ -211,7 +204,7 @@ def pair_derivatives(proximity, snapshot, kinematics: KinematicDerivatives, S: n
             d_witness[closed], d_clear[closed], d_away[closed] = dx, dd, dn
         exp6, poses = {}, {}  # exp(+-h S_i) per column and obstacle poses, shared by the pairs
         placements = _placements(proximity)
-        request = coal.DistanceRequest()
+        request = proximity.request  # the proximity's distance tolerance, not coal's default
         for i, pair in enumerate(proximity.pairs):
             if i in closed:
                 continue
@@ -302,18 +295,16 @@ def _placements(proximity) -> list:
     return views[1]
 
 
-def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h, *, exp6=None, obstacle_pose=None,
-                     request=None):
-    """Central differences of the coal query with the link moved rigidly by exp(+-h S_i);
-    ``exp6`` caches the motions per column across calls, ``obstacle_pose`` is the obstacle's
-    placement at t and ``request`` a default coal.DistanceRequest (made when not given)."""
+def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h, *, request, exp6=None, obstacle_pose=None):
+    """Central differences of the coal query (``request``: its tolerances) with the link moved
+    rigidly by exp(+-h S_i); ``exp6`` caches the motions per column across calls,
+    ``obstacle_pose`` is the obstacle's placement at t."""
     n = S.shape[1]
     mask = kin.support(joint)
     T_obstacle = (coal.Transform3s(obstacle.rotation, obstacle.center_at(t)) if obstacle_pose is None
                   else obstacle_pose)
     columns = np.flatnonzero(mask)
     exp6 = {} if exp6 is None else exp6
-    request = coal.DistanceRequest() if request is None else request
     points = np.empty((2, len(columns), 3))
     distances = np.empty((2, len(columns)))
     normals = np.empty((2, len(columns), 3))

@@ -12,10 +12,6 @@ Obstacles of any shape (sphere, box, capsule, cylinder) give their witness point
 the snapshot's ``center`` stays the obstacle's centre c(t), the point the thesis cost measures
 from. A moving obstacle is placed at c(t) for the time t of each query.
 
-``activation_distance`` (optional, model units) marks a pair *active* while its clearance is
-below it: ``ProximitySnapshot.active``. Every pair is still evaluated and keeps its costate
-block; the mask is for cost models that switch far pairs off (the thesis' cost does not).
-
 With radius-0 links and a sphere of radius R the thesis' state constraint (eq. 16) is
 ``G = R^2 - |x_k - c|^2 = R^2 - (clearance + R)^2``: G < 0 exactly when clearance > 0.
 """
@@ -28,14 +24,22 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError
+from ..errors import ModelError
+from ..tolerances import TOLERANCES
 from .obstacles import Obstacle
 from .robot import RobotModel
 
-__all__ = ["Pair", "Proximity", "ProximitySnapshot", "GJK_TOLERANCE"]
+__all__ = ["Pair", "Proximity", "ProximitySnapshot", "distance_request"]
 
-#: tolerance of coal's GJK and EPA in the distance queries (model units)
-GJK_TOLERANCE = 1e-9
+
+def distance_request() -> "coal.DistanceRequest":
+    """A coal distance request with GJK and EPA at :attr:`Tolerances.distance` (coal's default
+    1e-6 is noise at the scale of finite differences and of the shooting)."""
+    import coal
+
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = request.epa_tolerance = TOLERANCES.distance
+    return request
 
 
 @dataclass(frozen=True)
@@ -65,18 +69,14 @@ class ProximitySnapshot:
     jacobian: np.ndarray  #: (P, 3, nv) Jacobians of the body-fixed points at x_k
     joint: np.ndarray  #: (P,) joint whose body carries the witness point
     geometry: np.ndarray  #: (P,) index of the link geometry nearest the obstacle
-    #: (P,) bool: clearance below the activation distance (all True without one)
-    active: np.ndarray | None = None
 
 
 class Proximity:
     """Builds the robot-obstacle collision pairs once and evaluates them per step."""
 
     def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle], *,
-                 links: Sequence[str] | None = None,
-                 activation_distance: float | None = None) -> None:
+                 links: Sequence[str] | None = None) -> None:
         self.robot = robot
-        self.activation_distance = activation_distance
         self.obstacles = tuple(obstacles)
         available = robot.collision_links
         if links is None:
@@ -118,11 +118,8 @@ class Proximity:
         self.pair_obstacles = np.array([p.obstacle_index for p in pairs], dtype=int)
         self.geometry_model = gm
         self.geometry_data = pin.GeometryData(gm)
-        # GJK to 1e-9 instead of coal's 1e-6: distance noise would otherwise reach the
-        # finite-difference Newton of the shooting (and the gradient checks) at 1e-3 relative.
-        for request in self.geometry_data.distanceRequests:
-            request.gjk_tolerance = GJK_TOLERANCE
-            request.epa_tolerance = GJK_TOLERANCE
+        for request in self.geometry_data.distanceRequests:  # see distance_request()
+            request.gjk_tolerance = request.epa_tolerance = TOLERANCES.distance
         #: (geometry id, obstacle) of the obstacles that move: placed at c(t) per query
         self._moving = [(gid, ob) for gid, ob in zip(self._obstacle_geometry_ids, self.obstacles)
                         if ob.moving]
@@ -142,20 +139,21 @@ class Proximity:
         self._static_centers = (np.array([ob.center_at(0.0) for ob in self.obstacles]).reshape(-1, 3)
                                 [self.pair_obstacles])
         self._pair_indices = [p.collision_pairs for p in pairs]
-        self._all_active = np.ones(len(pairs), dtype=bool)
         #: the distance results, one per collision pair: coal rewrites them in place per query
         self._results = list(self.geometry_data.distanceResults)
         self._robot_geometry = np.array([cp.first for cp in gm.collisionPairs], dtype=int)
+        #: a request for one-off queries at the same tolerance (redundancy.kinematics.derivatives)
+        self.request = distance_request()
 
     @property
     def size(self) -> int:
         return len(self.pairs)
 
-    def compute(self, t: float = 0.0) -> ProximitySnapshot:
-        """Distances, witness points, normals and point Jacobians at time t (s), after
-        ``robot.update(q)``."""
+    def compute(self, state, t: float = 0.0) -> ProximitySnapshot:
+        """Distances, witness points, normals and point Jacobians at the configuration of
+        ``state`` (a :class:`~redundancy.kinematics.state.KinematicState`, updated) and time t (s)."""
         robot, gm, gd = self.robot, self.geometry_model, self.geometry_data
-        model, data = robot.model, robot.data  # data.J from robot.update (computeJointJacobians)
+        model, data = robot.model, state.data  # data.J from state.update (computeJointJacobians)
         pin.updateGeometryPlacements(model, data, gm, gd)
         if self._moving:  # c(t) once per obstacle, for its placement and the snapshot
             centers = [ob.center_at(t) for ob in self.obstacles]
@@ -167,7 +165,7 @@ class Proximity:
             empty = np.empty((0, 3))
             return ProximitySnapshot(np.empty(0), empty, empty, empty, empty,
                                      np.empty((0, 3, robot.nv)), self.pair_joints,
-                                     np.empty(0, dtype=int), np.empty(0, bool))
+                                     np.empty(0, dtype=int))
         results = self._results
         chosen = []  # per pair, the distance result of its link geometry nearest the obstacle
         best_pairs = []
@@ -200,7 +198,5 @@ class Proximity:
         p_second = witness.take(self._cross_first, axis=1)[:, :, None]
         jacobian = (Jw[:3] + (Jw.take(first, axis=0) * p_first
                               - Jw.take(second, axis=0) * p_second)) * self._row_masks
-        active = (clearance < self.activation_distance if self.activation_distance is not None
-                  else self._all_active.copy())
         return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
-                                 self.pair_joints, geometry, active)
+                                 self.pair_joints, geometry)

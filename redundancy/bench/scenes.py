@@ -7,7 +7,7 @@ ratios of one run compare figures taken in the same phases. Rows, per scene:
 
 ``least-norm step``         a least-norm rollout, integrator ``thesis`` (one evaluation and
                             one step per path point), per path point
-``costate step, thesis``    the same for the global-costate scheme at the solved lambda(t0)
+``costate step, one-step``  the same for the global-costate scheme at the solved lambda(t0)
 ``costate point, exact``    the global-costate rollout with integrator ``exact`` (``substeps``
                             steps per segment and the projection onto the path), per path point
 ``sensitivities point``     the rollout of the scene's integrator propagating the exact
@@ -16,7 +16,7 @@ ratios of one run compare figures taken in the same phases. Rows, per scene:
                             rollouts of its integrator
 
 and on ``panda_line_sphere`` pink's differential IK on the same robot, path and sphere
-(:mod:`redundancy.pink_bench`), timed in the same rounds, the ratios there being ours / pink's.
+(:mod:`redundancy.bench.pink`), timed in the same rounds, the ratios there being ours / pink's.
 """
 
 from __future__ import annotations
@@ -27,38 +27,19 @@ import platform
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SCENES", "Row", "min_of_medians", "measure_scene", "run", "format_table"]
+from .row import Row
+
+__all__ = ["SCENES", "Row", "measure_scene", "run", "format_table"]
 
 #: the built-in scenes measured by default
 SCENES = ("panda_line_sphere", "panda_two_spheres_moving", "kinova_shelf", "thesis_horizontal")
 #: the scene on which pink is measured
 PINK_SCENE = "panda_line_sphere"
-
-
-@dataclass
-class Row:
-    """One measured figure."""
-
-    scene: str
-    what: str
-    value: float  #: in ``unit``
-    unit: str  #: "us", "ms", ...
-    ratio: float | None = None  #: value / the reference's value, measured in the same run
-    ratio_to: str | None = None  #: what the ratio is relative to
-    extra: dict = field(default_factory=dict)  #: counts (iterations, rollouts, evaluations)
-
-
-def min_of_medians(fn: Callable[[], object], *, number: int, repeats: int) -> float:
-    """The smallest over ``repeats`` rounds of the median time of ``number`` calls, s."""
-    best = float("inf")
-    for _ in range(repeats):
-        best = min(best, _median_time(fn, number))
-    return best
 
 
 def _median_time(fn: Callable[[], object], number: int) -> float:
@@ -95,33 +76,33 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
     """The rows of one built-in scene (see the module docstring); with ``pink``, pink's rows
     too, timed in the same rounds."""
     import redundancy
-    from redundancy.rollout import rollout
     from redundancy.schemes import make_scheme
+    from redundancy.solver.rollout import rollout
 
     problem = redundancy.load(name)
     segments = problem.path.targets.shape[0] - 1
     costate = make_scheme(problem, "global-costate")
     start = time.perf_counter()
-    result = costate.solve(problem)  # also sets the scheme up for the rollouts below
+    result = costate.solve(problem)
     first_solve = time.perf_counter() - start
     lambda0 = np.asarray(result.shooting.lambda0, dtype=float)
-    scene_integrator = costate.integrator
-    substeps = problem.scheme.substeps
-
+    scene_integrator = costate.settings.integrator
+    substeps = problem.settings.substeps
     least_norm = make_scheme(problem, "least-norm")
-    least_norm.integrator, least_norm.substeps = "thesis", 1
-    thesis, exact = _variant(costate, "thesis", 1), _variant(costate, "exact", substeps)
-    own = thesis if scene_integrator == "thesis" else exact
+    dynamics = costate.dynamics(problem)  # the scene's weights, as the solve's first rollouts
+    own = {"integrator": scene_integrator, "substeps": substeps}
 
     timer = _Interleaved()
-    timer.add("least_norm", lambda: rollout(problem, least_norm), number=number)
-    timer.add("thesis", lambda: rollout(problem, thesis, costate0=lambda0), number=number)
-    timer.add("exact", lambda: rollout(problem, exact, costate0=lambda0), number=number)
-    timer.add("sensitivities", lambda: rollout(problem, own, costate0=lambda0, sensitivities=True),
+    timer.add("least_norm", lambda: rollout(problem, least_norm, integrator="one-step"), number=number)
+    timer.add("one-step", lambda: rollout(problem, dynamics, integrator="one-step", costate0=lambda0),
+              number=number)
+    timer.add("exact", lambda: rollout(problem, dynamics, integrator="exact", substeps=substeps,
+                                       costate0=lambda0), number=number)
+    timer.add("sensitivities", lambda: rollout(problem, dynamics, **own, costate0=lambda0, sensitivities=True),
               number=max(1, number // 2))
     followers = None
     if pink:
-        from . import pink_bench
+        from . import pink as pink_bench
 
         followers = pink_bench.followers(problem)
         for key, follower in followers.items():
@@ -132,12 +113,12 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
 
     us = 1e6 / segments
     ln = best["least_norm"] * us
-    plain_own = best["thesis" if scene_integrator == "thesis" else "exact"]
+    one_step = best["one-step"] * us
+    plain_own = best["one-step" if scene_integrator == "one-step" else "exact"]
     shooting = result.shooting
     rows = [
         Row(name, "least-norm step", ln, "us"),
-        Row(name, "costate step, thesis", best["thesis"] * us, "us", best["thesis"] * us / ln,
-            "least-norm step"),
+        Row(name, "costate step, one-step", one_step, "us", one_step / ln, "least-norm step"),
         Row(name, "costate point, exact", best["exact"] * us, "us", best["exact"] * us / ln,
             "least-norm step", {"substeps": substeps}),
         Row(name, "sensitivities point", best["sensitivities"] * us, "us",
@@ -150,17 +131,8 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
              "integrator": scene_integrator}),
     ]
     if followers is not None:
-        rows += pink_bench.rows(name, problem, followers, best, ours=rows)
+        rows += pink_bench.rows(name, problem, followers, best, least_norm_us=ln, costate_us=one_step)
     return rows
-
-
-def _variant(scheme, integrator: str, substeps: int):
-    """A shallow copy of ``scheme`` with another integrator (same weights and state)."""
-    import copy
-
-    other = copy.copy(scheme)
-    other.integrator, other.substeps = integrator, substeps
-    return other
 
 
 def _timed(fn: Callable[[], object]) -> float:
@@ -196,7 +168,7 @@ def run(*, quick: bool = False, scenes: Sequence[str] = SCENES, pink: bool = Tru
     for name in scenes:
         with_pink = pink and name == PINK_SCENE
         if with_pink:
-            from . import pink_bench
+            from . import pink as pink_bench
 
             if not pink_bench.available():
                 log("bench: pink is not installed (pip install 'redundancy[bench]'): pink rows skipped")
@@ -235,8 +207,8 @@ def write(report: dict, path: Path) -> None:
 def command(*, quick: bool = False, out: Path | None = None, scenes: Sequence[str] | None = None,
             pink: bool = True) -> int:
     """``redundancy bench``: measure, print the table, write ``out``; the exit code."""
-    from .config import builtin_configs
-    from .errors import ConfigError, ExitCode
+    from ..io.build import builtin_configs
+    from ..errors import ConfigError, ExitCode
 
     scenes = list(scenes or SCENES)
     known = builtin_configs()

@@ -7,8 +7,8 @@ terminal costate, repeat.
 
 Methods
 -------
-``thesis``
-    The update of eq. (75), ``lambda0 <- lambda0 - Pp(t1)^-1 lambda(t1)``, with the influence
+``influence``
+    The thesis' update, eq. (75), ``lambda0 <- lambda0 - Pp(t1)^-1 lambda(t1)``, with the influence
     matrices integrated as the thesis' program does (appendix C, lines 342-361), one Euler step
     per path step with the rollout's ``A_k = J_k R^-1 J_k^T`` (eqs. 66-68)::
 
@@ -24,7 +24,7 @@ Methods
     diverging: the step is halved until the residual decreases (Armijo, c = 1e-4).
 
 The residual is lambda(t1) - lambda_f: lambda_f = 0 without a terminal cost (eq. 23), or
--dh/dx_k(t1) with one (eq. A.1-4b). Method ``thesis`` then uses eq. (A.3-20),
+-dh/dx_k(t1) with one (eq. A.1-4b). Method ``influence`` then uses eq. (A.3-20),
 ``lambda0 <- lambda0 - (Pp - dlambda_f/dx Px)^-1 residual``, when the rollout gives
 ``terminal_hessian`` (dlambda_f/dx); with the program's Pp (no Q1) that update diverges on the
 planar cases, so the global scheme asks for ``newton`` with a terminal cost.
@@ -38,11 +38,11 @@ from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["RolloutOutcome", "ShootingReport", "shoot", "thesis_influence", "METHODS", "SENSITIVITIES"]
+__all__ = ["RolloutOutcome", "ShootingReport", "shoot", "influence_matrices"]
 
-METHODS = ("thesis", "newton")
-SENSITIVITIES = ("exact", "finite-difference")
-Method = Literal["thesis", "newton"]
+from ..settings import SENSITIVITIES, SHOOTING_METHODS as METHODS
+
+Method = Literal["influence", "newton"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,12 +52,13 @@ class RolloutOutcome:
     residual: np.ndarray  #: lambda(t1) - lambda_f, shape (m,); zero at the solution
     terminal_costate: np.ndarray | None = None  #: lambda(t1) (default: the residual)
     residual_jacobian: np.ndarray | None = None  #: d residual / d lambda0 (m x m), if exact
-    #: A_k = d2H/dlambda2 at steps k = 0..N-1, shape (N, m, m); needed by method ``thesis``
+    #: A_k = d2H/dlambda2 at steps k = 0..N-1, shape (N, m, m); needed by method ``influence``
     costate_hessians: np.ndarray | None = None
-    dt: float | None = None  #: step of the influence-matrix recursion (method ``thesis``)
-    #: d lambda_f / d x_k(t1) (m x m): the terminal-cost term of eq. (A.3-20), method ``thesis``
+    dt: float | None = None  #: step of the influence-matrix recursion (method ``influence``)
+    #: d lambda_f / d x_k(t1) (m x m): the terminal-cost term of eq. (A.3-20), method ``influence``
     terminal_hessian: np.ndarray | None = None
     payload: Any = None  #: anything the caller wants back (e.g. the trajectory)
+    failure: str | None = None  #: why the rollout gave no finite residual, if it did not
 
     def __post_init__(self):
         if self.terminal_costate is None:
@@ -88,7 +89,7 @@ class ShootingReport:
         return float(np.linalg.norm(self.outcome.residual))
 
 
-def thesis_influence(costate_hessians: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def influence_matrices(costate_hessians: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Px(t1), Pp(t1) by the thesis program's recursion (see the module docstring)."""
     m = costate_hessians.shape[1]
     Px = np.zeros((m, m))
@@ -150,15 +151,16 @@ def shoot(
             return ShootingReport(method, True, iteration, lam, outcome, residuals, rollouts,
                                   f"converged: |residual| = {norm:.3g} <= {tol:g}")
         if not np.isfinite(norm):
-            message = f"rollout not finite at iteration {iteration}"
+            message = f"rollout not finite at iteration {iteration}" + (
+                f" ({outcome.failure})" if outcome.failure else "")
             break
         if iteration >= max_iterations:
             message = f"not converged after {max_iterations} iterations"
             break
-        if method == "thesis":
+        if method == "influence":
             if outcome.costate_hessians is None or outcome.dt is None:
-                raise ValueError("method 'thesis' needs the rollout's costate_hessians and dt")
-            Px, Pp = thesis_influence(outcome.costate_hessians, outcome.dt)
+                raise ValueError("method 'influence' needs the rollout's costate_hessians and dt")
+            Px, Pp = influence_matrices(outcome.costate_hessians, outcome.dt)
             jacobian = Pp if outcome.terminal_hessian is None else Pp - outcome.terminal_hessian @ Px
         elif exact:
             if outcome.residual_jacobian is None:  # trial points are run without sensitivities

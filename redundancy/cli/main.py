@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import ConfigError, ExitCode, RedundancyError
+from ..errors import ConfigError, ExitCode, RedundancyError
 
 __all__ = ["main"]
 
@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "view":
             return _view(args)
         if args.command == "bench":
-            from .bench import command
+            from ..bench.scenes import command
 
             return command(quick=args.quick, out=args.out, scenes=args.scenes, pink=not args.no_pink)
         return _reproduce(args)
@@ -95,31 +95,34 @@ def _solve(problem, scheme, *, quiet: bool):
     """Solve with a progress bar (shown on a terminal for solves longer than about a second)."""
     from .progress import ProgressBar
 
-    continuation = getattr(scheme, "clearance_target", None) is not None  # several shootings
-    total = None if continuation else getattr(scheme, "max_iterations", None)
+    settings = scheme.settings
+    continuation = settings.clearance_target is not None and scheme.name == "global-costate"
+    total = None if continuation or scheme.name != "global-costate" else settings.shooting.max_iterations
     with ProgressBar(f"{problem.name} {scheme.name}", total=total, quiet=quiet) as bar:
         return scheme.solve(problem, progress=bar)
 
 
-def _not_converged(problem, scheme, result, where: str) -> int:
-    print(f"error: {problem.name}: {scheme.name} did not converge: {result.shooting.message} "
-          f"({where})", file=sys.stderr)
-    return int(ExitCode.NOT_CONVERGED)
+def _verdict(problem, result, where: str) -> int:
+    """The result's status as the exit code, with its reason on stderr."""
+    status = result.status()
+    if not status.ok:
+        print(f"error: {problem.name}: {status.message} ({where})", file=sys.stderr)
+    return int(status.code)
 
 
 def _run(args) -> int:
-    from . import config as config_module
-    from .output import write_run
-    from .schemes import make_scheme
+    from ..io.build import load
+    from ..io.output import write_run
+    from ..schemes import make_scheme
 
     _check_view_options(args)
-    problem = config_module.load(args.config, scheme=args.scheme)
+    problem = load(args.config, scheme=args.scheme)
     scheme = make_scheme(problem)
     out = args.out or Path("results") / problem.name
     result = _solve(problem, scheme, quiet=args.quiet)
     names = write_run(result, out)
     if args.html is not None:
-        from .viz.static_page import save_html
+        from ..viz.static_page import save_html
 
         try:
             save_html(result, args.html, geometry=args.geometry, playback_s=args.playback)
@@ -133,33 +136,18 @@ def _run(args) -> int:
               + (f", shooting {s['shooting_method']}: {s['iterations']} iterations, "
                  f"|lambda(t1)| {s['terminal_costate_norm']:.3g}" if result.shooting else ""))
         print(f"wrote {out}/{', '.join(names)}" + (f" and {args.html}" if args.html else ""))
-    if not result.converged:
-        return _not_converged(problem, scheme, result,
-                              f"results written to {out}, marked converged: false")
-    if not s["path_followed"]:
-        worst = max(s["off_path_points"], key=lambda p: p["distance"])
-        print(f"error: {problem.name}: {len(result.off_path_points())} path point(s) not reached, the "
-              f"worst point {worst['step']} by {worst['distance']:.4g} (singular or out of reach); "
-              f"results written to {out}, marked path_followed: false", file=sys.stderr)
-        return int(ExitCode.PATH_NOT_FOLLOWED)
-    if s.get("clearance_target_met") is False:
-        print(f"error: {problem.name}: clearance target {s['clearance_target']:g} not reached: best "
-              f"min clearance {s['min_clearance']:.4g} at weight scale {s['weight_scale']:.4g} "
-              f"(tried up to {s['weight_scale_tried']:.4g}); best trajectory written to {out}, "
-              f"marked clearance_target_met: false", file=sys.stderr)
-        return int(ExitCode.TARGET_NOT_MET)
-    return int(ExitCode.OK)
+    return _verdict(problem, result, f"results written to {out}")
 
 
 def _view(args) -> int:
-    from . import config as config_module
-    from .schemes import make_scheme
-    from .viz.live import LiveView
+    from ..io.build import load
+    from ..schemes import make_scheme
+    from ..viz.live import LiveView
 
     if args.duration is not None and not args.duration >= 0:
         raise ConfigError(f"must be >= 0 seconds (got {args.duration})", field="--duration")
     _check_view_options(args)
-    problem = config_module.load(args.config, scheme=args.scheme)
+    problem = load(args.config, scheme=args.scheme)
     scheme = make_scheme(problem)
     result = _solve(problem, scheme, quiet=args.quiet)
     with LiveView(result, geometry=args.geometry, playback_s=args.playback) as live:
@@ -176,16 +164,13 @@ def _view(args) -> int:
             live.wait(duration_s=args.duration)
         except KeyboardInterrupt:
             pass
-    if not result.converged:
-        return _not_converged(problem, scheme, result, "shown anyway")
-    return int(ExitCode.OK)
+    return _verdict(problem, result, "shown anyway")
 
 
 def _reproduce(args) -> int:
-    from . import thesis
-    from .output import staged_directory, write_csv, write_json
-    from .viz import figures
-
+    from .. import reproduction as thesis
+    from ..io.output import staged_directory, write_csv, write_json
+    from ..viz import figures
     from .progress import ProgressBar
 
     with ProgressBar("thesis tables", quiet=args.quiet) as bar:
@@ -201,7 +186,7 @@ def _reproduce(args) -> int:
                 cols[f"{name}_thesis"] = t.thesis[:, j]
             write_csv(stage / f"table_{t.number}.csv", {k: list(v) for k, v in cols.items()})
         for (config, scheme, method), result in rep.results.items():
-            if method in (None, "thesis"):
+            if method in (None, "influence"):
                 figures.arm_figure(result, stage / f"arm_{config}_{scheme}.png")
         write_json(stage / "summary.json", {
             "ok": rep.ok,

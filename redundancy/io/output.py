@@ -73,7 +73,7 @@ def write_json(path: Path, payload: Mapping) -> None:
 def write_run(result, destination: Path, *, figures: bool = True) -> list[str]:
     """trajectory.csv, summary.json and the figures of one run (see
     :func:`redundancy.viz.figures.run_figures`) into ``destination``; returns the file names."""
-    from .viz import figures as fig
+    from ..viz import figures as fig
 
     with staged_directory(destination) as stage:
         write_csv(stage / "trajectory.csv", result.table())

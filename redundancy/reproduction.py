@@ -9,13 +9,14 @@ as any other scene. G is the thesis' state constraint, eq. (16): ``G = R^2 - |x_
 from __future__ import annotations
 
 import csv
+import dataclasses
 from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
 
-from .config import load
-from .schemes import make_scheme
+from .io.build import load
+from .schemes import SCHEMES, make_scheme
 
 __all__ = ["CASES", "TOLERANCES", "reference_table", "reported_runs", "thesis_rows", "reproduce",
            "Reproduction", "format_report"]
@@ -115,7 +116,7 @@ class Reproduction:
         return all(t.within_tolerance for t in self.tables) and all(s.within_tolerance for s in self.shootings)
 
 
-def reproduce(*, methods: tuple[str, ...] = ("thesis", "newton"), progress=None) -> Reproduction:
+def reproduce(*, methods: tuple[str, ...] = ("influence", "newton"), progress=None) -> Reproduction:
     """Run the three thesis paths with least-norm and global-costate (each shooting method)."""
     reported = reported_runs()
     rep = Reproduction()
@@ -124,10 +125,11 @@ def reproduce(*, methods: tuple[str, ...] = ("thesis", "newton"), progress=None)
         ln = make_scheme(problem, "least-norm").solve(problem)
         rep.results[(config, "least-norm", None)] = ln
         rep.tables.append(TableComparison(ln_table, path, "least-norm", thesis_rows(ln), reference_table(ln_table)))
+        base = make_scheme(problem, "global-costate")
         for method in methods:
-            scheme = make_scheme(problem, "global-costate")
-            scheme.method = method
-            gc = scheme.solve(problem, progress=progress)
+            settings = dataclasses.replace(base.settings, shooting=dataclasses.replace(
+                base.settings.shooting, method=method))
+            gc = SCHEMES["global-costate"](settings, limits=base.limits).solve(problem, progress=progress)
             rep.results[(config, "global-costate", method)] = gc
             sh = gc.shooting
             rep.shootings.append(ShootingComparison(

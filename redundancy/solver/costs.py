@@ -6,7 +6,7 @@ costate rate ``lambda' = dl/dx_k`` and the control ``u = R1^-1 J_k^T lambda`` (e
 cost will want later. Per pair j, with n_j the unit vector from the obstacle to the robot and
 d_j the clearance:
 
-``thesis``   ``l_j = 1/2 (R^2 - (x_kj - c_j)^T Q1 (x_kj - c_j))`` (eq. 19);
+``quadratic`` ``l_j = 1/2 (R^2 - (x_kj - c_j)^T Q1 (x_kj - c_j))`` (eq. 19);
              ``lambda_j' = -Q1 (x_kj - c_j)`` (eq. 26). It rewards distance without bound, so far
              links keep pushing.
 ``bounded``  ``l_j = q/(3 d_i) (d_i - d_j)_+^3`` with an influence distance d_i (model units);
@@ -24,7 +24,7 @@ from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["CostModel", "ThesisCost", "BoundedCost", "make_cost"]
+__all__ = ["CostModel", "QuadraticCost", "BoundedCost", "make_cost"]
 
 
 class CostModel:
@@ -41,8 +41,10 @@ class CostModel:
 
 
 @dataclass(frozen=True)
-class ThesisCost(CostModel):
-    name: ClassVar[str] = "thesis"
+class QuadraticCost(CostModel):
+    """The thesis' cost, eq. (19)."""
+
+    name: ClassVar[str] = "quadratic"
 
     def rate(self, snapshot, rows, Q):
         return -Q * (snapshot.witness[:, rows] - snapshot.center[:, rows])
@@ -75,8 +77,8 @@ class BoundedCost(CostModel):
 
 
 def make_cost(name: str, *, influence_distance: float | None = None) -> CostModel:
-    if name == "thesis":
-        return ThesisCost()
+    if name == "quadratic":
+        return QuadraticCost()
     if name == "bounded":
         if influence_distance is None or influence_distance <= 0:
             raise ValueError("the bounded cost needs influence_distance > 0")

@@ -37,10 +37,6 @@ class Motion:
     def offset(self, t: float) -> np.ndarray:
         raise NotImplementedError
 
-    def describe(self) -> dict:
-        """The motion as plain data, for the record."""
-        raise NotImplementedError
-
 
 @dataclass(frozen=True, eq=False)
 class LinearMotion(Motion):
@@ -50,9 +46,6 @@ class LinearMotion(Motion):
 
     def offset(self, t: float) -> np.ndarray:
         return self.velocity * t
-
-    def describe(self) -> dict:
-        return {"type": "linear", "velocity": self.velocity.tolist()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,9 +71,6 @@ class WaypointMotion(Motion):
         i = int(np.searchsorted(t_, t, side="right")) - 1
         s = (t - t_[i]) / (t_[i + 1] - t_[i])
         return o[i] + s * (o[i + 1] - o[i])
-
-    def describe(self) -> dict:
-        return {"type": "waypoints", "times": self.times.tolist(), "offsets": self.offsets.tolist()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,13 +101,6 @@ class Obstacle:
 
     def placement(self, t: float = 0.0) -> pin.SE3:
         return pin.SE3(self.rotation, self.center_at(t))
-
-    def describe(self) -> dict:
-        out = {"name": self.name, "shape": self.shape, "center": self.center.tolist(),
-               "rotation": self.rotation.tolist(), **self.sizes}
-        if self.motion is not None:
-            out["motion"] = self.motion.describe()
-        return out
 
 
 def _vector(value, n: int = 3) -> np.ndarray:

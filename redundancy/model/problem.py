@@ -5,19 +5,18 @@ settings. Schemes solve problems; configs build them (:func:`redundancy.load`), 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path as FilePath
-from typing import TYPE_CHECKING
+from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError
+from ..errors import ConfigError
+from ..kinematics.state import KinematicState
+from ..settings import SchemeSettings
+from ..tolerances import TOLERANCES
 from .obstacles import Obstacle
-from .paths import Path
+from .paths import TaskPath
 from .proximity import Proximity
 from .robot import RobotModel
-
-if TYPE_CHECKING:
-    from .config import SchemeConfig
 
 __all__ = ["Problem"]
 
@@ -30,44 +29,38 @@ class Problem:
     robot: RobotModel
     obstacles: tuple[Obstacle, ...]
     proximity: Proximity
-    path: Path
+    path: TaskPath
     q0: np.ndarray
-    scheme: "SchemeConfig"
-    source: FilePath | None = None
-    #: J_e singular values below this (model units per rad) switch on damping (see linalg)
-    singular_threshold: float = field(default=0.0)
-    #: the damping mu reached at a singular J_e (model units per rad)
-    max_damping: float = field(default=0.0)
-    #: length of the chain to the end-effector (model units): the scale of the defaults above
-    reach: float = field(init=False)
+    settings: SchemeSettings = field(default_factory=SchemeSettings)
+    source: Path | None = None  #: the config file it came from, if any
+    #: J_e singular values below this (model units per rad) switch on damping (see linalg);
+    #: default TOLERANCES.singular_threshold x reach
+    singular_threshold: float = 0.0
+    #: the damping mu reached at a singular J_e (model units per rad); default
+    #: TOLERANCES.max_damping x reach
+    max_damping: float = 0.0
 
     def __post_init__(self) -> None:
-        self.reach = reach = self.robot.reach()
         if self.singular_threshold <= 0.0:
-            self.singular_threshold = 1e-3 * reach
+            self.singular_threshold = TOLERANCES.singular_threshold * self.reach
         if self.max_damping <= 0.0:
-            self.max_damping = 1e-2 * reach
+            self.max_damping = TOLERANCES.max_damping * self.reach
+
+    @property
+    def reach(self) -> float:
+        """The robot's reach (model units): the scale of the relative tolerances."""
+        return self.robot.reach
 
     @property
     def pair_labels(self) -> list[str]:
         return [p.label for p in self.proximity.pairs]
 
-    def state(self, q: np.ndarray, target: np.ndarray, *, t: float = 0.0, dt: float | None = None,
-              target_rotation: np.ndarray | None = None):
-        """The :class:`~redundancy.rollout.StepState` at q towards ``target`` (task coordinates),
-        for one local step from a planner: ``scheme.step(problem.state(q, target), None)``."""
-        from .rollout import _Evaluator
-
-        evaluate = _Evaluator(self, derivatives=False)
-        return evaluate(0, t, self.path.dt if dt is None else dt, np.asarray(q, dtype=float),
-                        np.asarray(target, dtype=float), target_rotation)
-
     def check_path(self) -> None:
-        """Raise ConfigError for a path point farther from the base than the arm can reach
-        (the chain length bounds the distance of the end-effector from the world origin)."""
+        """Raise ConfigError for a path point farther from the world origin than the arm can
+        reach (:attr:`RobotModel.reach` bounds the end-effector's distance from it)."""
         rows = self.robot.task_rows
         distance = np.linalg.norm(self.path.targets[:, rows < 3], axis=1)
-        beyond = np.flatnonzero(distance > self.reach * (1 + 1e-9))
+        beyond = np.flatnonzero(distance > self.reach * (1 + TOLERANCES.reach))
         if beyond.size:
             k = int(beyond[0])
             raise ConfigError(f"path point {k} is {distance[k] - self.reach:.4g} beyond the arm's "
@@ -78,8 +71,7 @@ class Problem:
         """Raise ConfigError if an obstacle overlaps the robot at q0 (clearance <= 0)."""
         if not self.proximity.size:
             return
-        self.robot.update(self.q0)
-        snapshot = self.proximity.compute(0.0)
+        snapshot = self.proximity.compute(KinematicState(self.robot, self.q0), 0.0)
         worst = int(np.argmin(snapshot.clearance))
         if snapshot.clearance[worst] <= 0.0:
             pair = self.proximity.pairs[worst]

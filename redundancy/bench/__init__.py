@@ -1,0 +1,2 @@
+"""``redundancy bench``: timings of the hot path on the built-in scenes, and pink on the same
+Panda scene (figures in BENCHMARKS.md)."""

@@ -1,0 +1,184 @@
+"""Configs into problems: read a YAML scene, validate it (:mod:`redundancy.io.schema`), and
+build the :class:`~redundancy.model.problem.Problem` it describes.
+
+Every user mistake becomes a :class:`~redundancy.errors.ConfigError` whose one-line message
+names the file and the field (``scheme.Q``, ``obstacles[0].radius``). Paths in a config are
+relative to the config file. A config argument that is not a file may name a built-in scene
+(``thesis_horizontal``): the configs shipped in ``configs/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydantic import ValidationError
+
+from ..errors import ConfigError
+from ..kinematics.state import KinematicState
+from ..model import paths as paths_module
+from ..model.obstacles import LinearMotion, Obstacle, WaypointMotion, make_obstacle
+from ..model.problem import Problem
+from ..model.proximity import Proximity
+from ..model.urdf import load_robot
+from ..schemes import make_scheme
+from .messages import one_line
+from .schema import (LinearMotionConfig, LinePathConfig, PolylinePathConfig, SceneConfig,
+                     SchemeConfig, WaypointMotionConfig)
+
+__all__ = ["load", "load_config", "build_problem", "resolve_config", "builtin_configs"]
+
+
+_PACKAGE = Path(__file__).resolve().parent.parent
+
+
+def _builtin_root() -> Path:
+    """Where the shipped configs/ and urdf/ are: inside the wheel, or the source checkout."""
+    packaged = _PACKAGE / "_builtin"
+    return packaged if (packaged / "configs").is_dir() else _PACKAGE.parent
+
+
+def builtin_configs() -> dict[str, Path]:
+    """The built-in scenes by name."""
+    folder = _builtin_root() / "configs"
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))} if folder.is_dir() else {}
+
+
+def resolve_config(config: str | Path) -> Path:
+    """A config file path, or the file of a built-in scene of that name."""
+    path = Path(config)
+    if path.is_file():
+        return path
+    builtins = builtin_configs()
+    if str(config) in builtins:
+        return builtins[str(config)]
+    raise ConfigError(f"config file not found: {config} (built-in scenes: {', '.join(builtins)})")
+
+
+def load_config(config: str | Path) -> tuple[SceneConfig, Path]:
+    """Read and validate a YAML config; returns it with the file it came from."""
+    path = resolve_config(config)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError(f"invalid YAML{where}: {problem}", source=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read config: {exc}", source=str(path)) from None
+    if not isinstance(raw, dict):
+        raise ConfigError("a config must be a mapping with keys robot, obstacles, path, scheme",
+                          source=str(path))
+    try:
+        return SceneConfig.model_validate(raw), path
+    except ValidationError as exc:
+        raise one_line(exc, source=str(path)) from None
+
+
+def load(config: str | Path, *, scheme: str | None = None) -> Problem:
+    """Load a YAML config (or built-in scene name) into a Problem; ``scheme`` overrides its name."""
+    scene, path = load_config(config)
+    return build_problem(scene, base_dir=path.parent, source=path, scheme=scheme)
+
+
+def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = None,
+                  scheme: str | None = None) -> Problem:
+    """Turn a validated config into a Problem: load the robot, place obstacles, make the path."""
+    src = str(source) if source else None
+    try:
+        scheme_config = scene.scheme
+        if scheme is not None:
+            try:
+                given = scene.scheme.model_dump(exclude_unset=True)
+                scheme_config = SchemeConfig.model_validate({**given, "name": scheme})
+            except ValidationError as exc:
+                raise one_line(exc, prefix="--scheme") from None
+        rc = scene.robot
+        urdf = _relative(rc.urdf, base_dir) if rc.urdf else None
+        robot = load_robot(urdf=urdf, example_robot_data=rc.example_robot_data,
+                           package_dirs=[_relative(p, base_dir) for p in rc.package_dirs],
+                           end_effector=rc.end_effector, task=rc.task,
+                           locked_joints=rc.locked_joints, meshes=rc.meshes, limits=rc.limits)
+        q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
+        robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")
+        obstacles = _obstacles(scene.obstacles)
+        proximity = Proximity(robot, obstacles, links=rc.collidable_links)
+        path = _path(scene.path, robot, q0)
+        problem = Problem(name=scene.name or (source.stem if source else "scene"), robot=robot,
+                          obstacles=tuple(obstacles), proximity=proximity, path=path, q0=q0,
+                          settings=scheme_config.to_settings(), source=source)
+        problem.check_start()
+        problem.check_path()
+        make_scheme(problem)  # validates the scheme's sizes against the robot now
+        return problem
+    except ConfigError as exc:
+        raise exc.located(source=src) from None
+
+
+def _relative(path: str, base_dir: Path) -> Path:
+    p = Path(path).expanduser()
+    return p if p.is_absolute() else base_dir / p
+
+
+def _obstacles(configs: list) -> list[Obstacle]:
+    seen: set[str] = set()
+    obstacles = []
+    for i, oc in enumerate(configs):
+        if oc.name in seen:
+            raise ConfigError(f"duplicate obstacle name {oc.name!r}", field=f"obstacles[{i}].name")
+        seen.add(oc.name)
+        center = np.array(oc.center, dtype=float)
+        motion = None
+        if isinstance(oc.motion, LinearMotionConfig):
+            motion = LinearMotion(np.array(oc.motion.velocity, dtype=float))
+        elif isinstance(oc.motion, WaypointMotionConfig):
+            motion = WaypointMotion(np.array(oc.motion.times, dtype=float),
+                                    np.array(oc.motion.points, dtype=float) - center)
+        obstacles.append(make_obstacle(oc.shape, oc.name, center, rotation=oc.rotation(), motion=motion,
+                                       radius=getattr(oc, "radius", None), size=getattr(oc, "size", None),
+                                       length=getattr(oc, "length", None)))
+    return obstacles
+
+
+def _path(pc, robot, q0: np.ndarray) -> paths_module.TaskPath:
+    """The task path from the end-effector's start placement at q0."""
+    start = KinematicState(robot, q0).placement()
+    p0 = start.translation.copy()
+    if isinstance(pc, LinePathConfig):
+        key = "path.step" if pc.step is not None else "path.end"
+        points = paths_module.line_points(p0, segments=pc.segments, step=pc.step, end=pc.end)
+    elif isinstance(pc, PolylinePathConfig):
+        key = "path.waypoints"
+        if pc.segments < len(pc.waypoints):
+            raise ConfigError(f"{pc.segments} segments for {len(pc.waypoints)} legs: need at least "
+                              "one per leg", field="path.segments")
+        points = paths_module.polyline_points(p0, np.array(pc.waypoints), segments=pc.segments)
+    else:
+        key = "path.axis"
+        angle = np.radians(pc.angle_deg) if pc.angle_deg is not None else float(pc.angle)
+        points = paths_module.arc_points(p0, center=np.array(pc.center), axis=np.array(pc.axis),
+                                         angle=angle, segments=pc.segments)
+    position_rows = list(robot.point_rows)
+    for axis in range(3):
+        if axis in position_rows:
+            continue
+        moved = points[:, axis] - p0[axis]
+        worst = int(np.argmax(np.abs(moved)))
+        if abs(moved[worst]) > 1e-12 * max(1.0, robot.reach):
+            name = "xyz"[axis]
+            if key == "path.step":
+                detail = f"the {name} component ({pc.step[axis]:g})"
+            else:
+                detail = f"the path moves along {name} (by {moved[worst]:.4g} at point {worst})"
+            raise ConfigError(f"{detail} is not a task row of [{', '.join(robot.task)}]", field=key)
+    rotation = pc.rotation_vector()
+    if rotation is not None and not robot.has_orientation:
+        raise ConfigError(f"the task [{', '.join(robot.task)}] has no orientation rows (rx, ry, rz)",
+                          field="path.rotation" if pc.rotation is not None else "path.rotation_deg")
+    return paths_module.task_path(points, position_rows=position_rows, dt=pc.step_time,
+                                  start_rotation=start.rotation if robot.has_orientation else None,
+                                  rotation=rotation)
+
+

@@ -1,0 +1,301 @@
+"""The YAML scene schema (pydantic): what a config may say, validated field by field.
+
+Frozen models with unknown keys forbidden; :mod:`redundancy.io.messages` turns a validation
+error into one line naming the field. ``SchemeConfig.to_settings()`` gives the frozen
+:class:`~redundancy.settings.SchemeSettings`, where the defaults live.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+import pinocchio as pin
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+
+from ..settings import JointLimitSettings, SchemeSettings, ShootingSettings
+
+__all__ = [
+    "SceneConfig", "RobotConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
+    "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig", "PolylinePathConfig",
+    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "JointLimitsConfig", "TAGGED_MEMBERS",
+]
+
+
+# --- field types ------------------------------------------------------------------------------
+def _no_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number, got {value!r}")
+    return value
+
+
+Number = Annotated[float, BeforeValidator(_no_bool), Field(allow_inf_nan=False)]
+NonNegative = Annotated[float, BeforeValidator(_no_bool), Field(ge=0, allow_inf_nan=False)]
+Positive = Annotated[float, BeforeValidator(_no_bool), Field(gt=0, allow_inf_nan=False)]
+PositiveInt = Annotated[int, BeforeValidator(_no_bool), Field(gt=0)]
+Vector3 = Annotated[list[Number], Field(min_length=3, max_length=3)]
+Name = Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --- the schema -------------------------------------------------------------------------------
+class RobotConfig(_Strict):
+    """``robot:`` the model, its end-effector and task rows, the start configuration."""
+
+    urdf: str | None = None  #: path to a URDF, relative to the config file
+    example_robot_data: str | None = None  #: or a robot name from example-robot-data
+    package_dirs: list[str] = []  #: where ``package://`` mesh paths are found
+    end_effector: Annotated[str, Field(min_length=1)]  #: frame name
+    task: Annotated[list[str], Field(min_length=1)]  #: rows among x, y, z (then rx, ry, rz)
+    q0: list[Number] | None = None  #: rad
+    q0_deg: list[Number] | None = None  #: degrees
+    collidable_links: Annotated[list[str], Field(min_length=1)] | None = None  #: default: all
+    #: replace joint position limits: {joint name: [lower, upper]} in rad
+    limits: dict[str, Annotated[list[Number], Field(min_length=2, max_length=2)]] | None = None
+    #: joints removed from the model: names (fixed at 0, clamped into their limits) or name: value
+    locked_joints: list[str] | dict[str, Number] = []
+    meshes: Literal["convex", "raw"] = "convex"  #: mesh collision geometry: convex hulls or raw
+
+    @model_validator(mode="after")
+    def _one_of(self) -> "RobotConfig":
+        if (self.urdf is None) == (self.example_robot_data is None):
+            raise ValueError("give exactly one of urdf and example_robot_data")
+        if (self.q0 is None) == (self.q0_deg is None):
+            raise ValueError("give exactly one of q0 (radians) and q0_deg (degrees)")
+        return self
+
+
+class LinearMotionConfig(_Strict):
+    """c(t) = center + velocity t."""
+
+    type: Literal["linear"]
+    velocity: Vector3  #: model units per second
+
+
+class WaypointMotionConfig(_Strict):
+    """c(t) piecewise linear from ``center`` at t = 0 through ``points`` at ``times``."""
+
+    type: Literal["waypoints"]
+    times: Annotated[list[Positive], Field(min_length=1)]  #: s, increasing
+    points: Annotated[list[Vector3], Field(min_length=1)]  #: world, one per time
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "WaypointMotionConfig":
+        if len(self.times) != len(self.points):
+            raise ValueError(f"{len(self.times)} times but {len(self.points)} points")
+        if any(b <= a for a, b in zip(self.times, self.times[1:])):
+            raise ValueError(f"times must increase (got {self.times})")
+        return self
+
+
+MotionConfig = Annotated[Union[LinearMotionConfig, WaypointMotionConfig], Field(discriminator="type")]
+
+
+class _ObstacleBase(_Strict):
+    name: Name
+    center: Vector3  #: world, at t = 0
+    rpy: Vector3 | None = None  #: orientation, roll-pitch-yaw (rad), default none
+    rpy_deg: Vector3 | None = None  #: or in degrees
+    motion: MotionConfig | None = None  #: default: static
+
+    @model_validator(mode="after")
+    def _one_of(self):
+        if self.rpy is not None and self.rpy_deg is not None:
+            raise ValueError("give at most one of rpy (radians) and rpy_deg (degrees)")
+        return self
+
+    def rotation(self) -> np.ndarray:
+        rpy = np.radians(self.rpy_deg) if self.rpy_deg is not None else np.asarray(self.rpy or [0, 0, 0], float)
+        return pin.rpy.rpyToMatrix(*rpy)
+
+
+class SphereConfig(_ObstacleBase):
+    """A sphere obstacle (the thesis' obstacle with its safety zone)."""
+
+    shape: Literal["sphere"]
+    radius: Positive
+
+
+class BoxConfig(_ObstacleBase):
+    """A box: full edge lengths along its own x, y, z."""
+
+    shape: Literal["box"]
+    size: Annotated[list[Positive], Field(min_length=3, max_length=3)]
+
+
+class CapsuleConfig(_ObstacleBase):
+    """A capsule along its z axis: ``length`` between the centres of its end caps."""
+
+    shape: Literal["capsule"]
+    radius: Positive
+    length: Positive
+
+
+class CylinderConfig(_ObstacleBase):
+    """A cylinder along its z axis."""
+
+    shape: Literal["cylinder"]
+    radius: Positive
+    length: Positive
+
+
+ObstacleConfig = Annotated[Union[SphereConfig, BoxConfig, CapsuleConfig, CylinderConfig],
+                           Field(discriminator="shape")]
+
+
+class _PathBase(_Strict):
+    segments: PositiveInt
+    dt: Positive | None = None  #: s per segment
+    duration: Positive | None = None  #: or s for the whole path
+    #: pose tasks: world rotation vector turned over the path (rad); default: orientation held
+    rotation: Vector3 | None = None
+    rotation_deg: Vector3 | None = None  #: or in degrees
+
+    @model_validator(mode="after")
+    def _one_of(self):
+        if (self.dt is None) == (self.duration is None):
+            raise ValueError("give exactly one of dt (s per segment) and duration (s)")
+        if self.rotation is not None and self.rotation_deg is not None:
+            raise ValueError("give at most one of rotation (radians) and rotation_deg (degrees)")
+        return self
+
+    @property
+    def step_time(self) -> float:
+        return float(self.dt) if self.dt is not None else float(self.duration) / self.segments
+
+    def rotation_vector(self) -> np.ndarray | None:
+        if self.rotation_deg is not None:
+            return np.radians(self.rotation_deg)
+        return None if self.rotation is None else np.asarray(self.rotation, dtype=float)
+
+
+class LinePathConfig(_PathBase):
+    """A straight line: ``step`` per segment, or to ``end``."""
+
+    type: Literal["line"]
+    step: Vector3 | None = None  #: displacement per segment, world coordinates
+    end: Vector3 | None = None  #: or the end point, world coordinates
+
+    @model_validator(mode="after")
+    def _step_or_end(self):
+        if (self.step is None) == (self.end is None):
+            raise ValueError("give exactly one of step (per segment) and end (point)")
+        return self
+
+
+class PolylinePathConfig(_PathBase):
+    """Straight legs from the start through ``waypoints`` (world coordinates)."""
+
+    type: Literal["polyline"]
+    waypoints: Annotated[list[Vector3], Field(min_length=1)]
+
+
+class ArcPathConfig(_PathBase):
+    """A rotation of the start point by ``angle`` about ``axis`` through ``center``."""
+
+    type: Literal["arc"]
+    center: Vector3
+    axis: Vector3
+    angle: Number | None = None  #: rad, right hand rule about axis
+    angle_deg: Number | None = None  #: or degrees
+
+    @model_validator(mode="after")
+    def _angle(self):
+        if (self.angle is None) == (self.angle_deg is None):
+            raise ValueError("give exactly one of angle (radians) and angle_deg (degrees)")
+        if not np.any(self.axis):
+            raise ValueError("axis must not be zero")
+        return self
+
+
+PathConfig = Annotated[Union[LinePathConfig, PolylinePathConfig, ArcPathConfig],
+                       Field(discriminator="type")]
+
+
+class ShootingConfig(_Strict):
+    """How lambda(t0) is found (see :mod:`redundancy.solver.shooting`); unset keys take the
+    defaults of :class:`~redundancy.settings.ShootingSettings`."""
+
+    method: Literal["influence", "newton"] | None = None
+    sensitivities: Literal["exact", "finite-difference"] | None = None  #: newton's Jacobian
+    tol: Positive | None = None  #: on |lambda(t1) - lambda_f|
+    max_iterations: PositiveInt | None = None
+    fd_step: Positive | None = None  #: relative finite-difference step
+    line_search: bool | None = None  #: backtracking on |residual| (newton)
+    lambda0: list[Number] | None = None  #: first guess; default zeros
+
+    def to_settings(self) -> ShootingSettings:
+        given = {k: v for k, v in self.model_dump(exclude_none=True).items()}
+        if "lambda0" in given:
+            given["lambda0"] = tuple(given["lambda0"])
+        return ShootingSettings(**given)
+
+
+class JointLimitsConfig(_Strict):
+    """Keep joints inside their limits by a null-space correction (:mod:`redundancy.solver.limits`)."""
+
+    margin: NonNegative | None = None  #: rad
+
+    def to_settings(self) -> JointLimitSettings:
+        return JointLimitSettings(**self.model_dump(exclude_none=True))
+
+
+class SchemeConfig(_Strict):
+    """``scheme:`` which redundancy resolution, its weights, integrator and options; unset keys
+    take the defaults of :class:`~redundancy.settings.SchemeSettings`."""
+
+    name: str
+    Q: Annotated[list[Positive], Field(min_length=1)] | None = None  #: diag of Q1, per row of x_k
+    R: Annotated[list[Positive], Field(min_length=1)] | None = None  #: diag of R1, per joint
+    cost: Literal["quadratic", "bounded"] | None = None  #: see redundancy.solver.costs
+    influence_distance: Positive | None = None  #: d_i of the bounded cost, model units
+    integrator: Literal["one-step", "exact"] | None = None  #: see redundancy.solver.rollout
+    substeps: PositiveInt | None = None  #: steps per path segment with the exact integrator
+    terminal_weight: NonNegative | None = None  #: s
+    clearance_target: Number | None = None  #: raise the weights until min clearance >= this
+    growth: Annotated[float, BeforeValidator(_no_bool), Field(gt=1, allow_inf_nan=False)] | None = None
+    max_weight_scale: Annotated[float, BeforeValidator(_no_bool), Field(ge=1, allow_inf_nan=False)] | None = None
+    joint_limits: JointLimitsConfig | None = None
+    shooting: ShootingConfig | None = None
+
+    @model_validator(mode="after")
+    def _known(self) -> "SchemeConfig":
+        from ..schemes import SCHEMES
+
+        if self.name not in SCHEMES:
+            raise ValueError(f"unknown scheme {self.name!r}; use one of {', '.join(SCHEMES)}")
+        if self.cost == "bounded" and self.influence_distance is None:
+            raise ValueError("cost: bounded needs influence_distance (model units)")
+        return self
+
+    def to_settings(self) -> SchemeSettings:
+        """The frozen settings: the keys given here, the defaults for the others."""
+        given = {k: getattr(self, k) for k in self.model_fields_set if getattr(self, k) is not None}
+        for key in ("Q", "R"):
+            if key in given:
+                given[key] = tuple(given[key])
+        for key in ("joint_limits", "shooting"):
+            if key in given:
+                given[key] = given[key].to_settings()
+        return SchemeSettings(**given)
+
+
+class SceneConfig(_Strict):
+    """A whole scene: robot, obstacles, path and scheme."""
+
+    name: str | None = None
+    description: str | None = None
+    robot: RobotConfig
+    obstacles: list[ObstacleConfig] = []
+    path: PathConfig
+    scheme: SchemeConfig
+    #: free-form metadata (a generated problem's seed, its witness clearance, ...)
+    meta: dict[str, Any] | None = None
+
+
+#: the members of the tagged unions (obstacle shapes, path types, motions), for messages
+TAGGED_MEMBERS = (SphereConfig, BoxConfig, CapsuleConfig, CylinderConfig, LinePathConfig,
+                  PolylinePathConfig, ArcPathConfig, LinearMotionConfig, WaypointMotionConfig)

@@ -1,0 +1,250 @@
+"""Loading a robot: a URDF (or an example-robot-data name) into a :class:`RobotModel`.
+
+The file is read once and parsed once with lxml; the same text is checked by yourdfpy (so a
+broken file gives one clear line instead of urdfdom's stderr) and handed to Pinocchio. An
+example-robot-data name is resolved to the URDF file its loader reads (its Python loaders are
+not used: ``panda_collision``'s halves its capsules). Then, in this order:
+
+* continuous joints become revolute joints limited to +-2 pi, so that q is one angle per joint
+  and ``q + dq`` stays a configuration (``nq == nv``);
+* ``locked_joints`` are removed with ``pin.buildReducedModel``, from the kinematic model and the
+  geometry models together, fixed at the given values (default: 0 clamped into the limits);
+* every cylinder becomes the capsule of the same radius and length (URDF has no capsule), and a
+  sphere contained in a capsule of the same link is dropped (URDFs write a capsule as a cylinder
+  and two end spheres);
+* meshes become their convex hulls (``meshes="convex"``, the default: 0.2-0.3 us a distance
+  query instead of 10-25 us for the raw triangles), or stay raw (``meshes="raw"``).
+
+A cylinder of radius 0 is then a segment, the thesis' model of a link.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from ..errors import ModelError
+from .robot import MESH_MODES, RobotModel
+
+__all__ = ["load_robot", "CONTINUOUS_LIMIT"]
+
+#: Limits given to a continuous joint once loaded as a revolute one (rad).
+CONTINUOUS_LIMIT = 2.0 * np.pi
+
+
+def load_robot(
+    *,
+    urdf: Path | None = None,
+    example_robot_data: str | None = None,
+    package_dirs: Sequence[Path] = (),
+    end_effector: str,
+    task: Sequence[str],
+    locked_joints: Sequence[str] | Mapping[str, float] = (),
+    meshes: str = "convex",
+    limits: Mapping[str, Sequence[float]] | None = None,
+) -> RobotModel:
+    """Load a robot from a URDF file or an example-robot-data name (exactly one of the two).
+
+    ``locked_joints``: names (fixed at 0 clamped into their limits) or names -> values (rad or
+    m). ``meshes``: ``"convex"`` (hulls, the default) or ``"raw"``. ``limits``: joint name ->
+    (lower, upper) replacing the URDF's position limits (rad or m). See the module docstring."""
+    if (urdf is None) == (example_robot_data is None):
+        raise ModelError("give exactly one of robot.urdf and robot.example_robot_data", field="robot")
+    if meshes not in MESH_MODES:
+        raise ModelError(f"must be one of {list(MESH_MODES)} (got {meshes!r})", field="robot.meshes")
+    if urdf is not None:
+        path, dirs = Path(urdf), [Path(p) for p in package_dirs]
+        if not path.is_file():
+            raise ModelError(f"URDF file not found: {path}", field="robot.urdf")
+        name, source = path.stem, str(path)
+    else:
+        path, dirs = _example_robot_data_urdf(str(example_robot_data))
+        name, source = str(example_robot_data), f"example-robot-data {example_robot_data!r}"
+    xml = _read_urdf(path, validate=urdf is not None)
+    dirs = [str(p) for p in [*dirs, path.parent]]  # relative mesh paths resolve from the URDF's folder
+    try:
+        model = pin.buildModelFromXML(xml)
+        collision = pin.buildGeomFromUrdfString(model, xml, pin.COLLISION, package_dirs=dirs)
+    except (ValueError, RuntimeError) as exc:
+        raise ModelError(f"cannot load URDF {path}: {exc}", field="robot.urdf") from None
+    locked = _locked_values(model, locked_joints)
+    reduced_model, collision = _lock(model, collision, locked)
+    _cylinders_to_capsules(collision)
+    _drop_spheres_inside_capsules(collision)
+    if meshes == "convex":
+        _meshes_to_convex_hulls(collision)
+    if limits:
+        _set_limits(reduced_model, limits)
+
+    def visual() -> pin.GeometryModel | None:
+        try:
+            geometry = pin.buildGeomFromUrdfString(model, xml, pin.VISUAL, package_dirs=dirs)
+        except (ValueError, RuntimeError):
+            return None
+        return _lock(model, geometry, locked)[1]
+
+    return RobotModel(name=name, model=reduced_model, collision_model=collision,
+                      end_effector=end_effector, task=tuple(task), source=source,
+                      locked_joints=locked, meshes=meshes, visual_loader=visual)
+
+
+def _read_urdf(path: Path, *, validate: bool) -> str:
+    """The URDF text, read and parsed once, with every continuous joint made revolute within
+    +-CONTINUOUS_LIMIT (its own limits, if any, are ignored as ROS ignores them for continuous
+    joints). With ``validate``, the file is checked first: XML, a <robot> root, collision
+    geometry of a known kind, and yourdfpy's validation of the same text."""
+    from lxml import etree
+
+    try:
+        text = path.read_bytes()
+        root = etree.fromstring(text)
+    except etree.XMLSyntaxError as exc:
+        raise ModelError(f"{path} is not valid XML: {exc}", field="robot.urdf") from None
+    except OSError as exc:
+        raise ModelError(f"cannot read {path}: {exc.strerror or exc}", field="robot.urdf") from None
+    if validate:
+        _validate(path, root, text)
+    for joint in root.iter("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = etree.SubElement(joint, "limit", effort="0", velocity="0")
+        limit.set("lower", repr(-CONTINUOUS_LIMIT))
+        limit.set("upper", repr(CONTINUOUS_LIMIT))
+    return etree.tostring(root, encoding="unicode")
+
+
+def _validate(path: Path, root, text: bytes) -> None:
+    import yourdfpy
+
+    if root.tag != "robot":
+        raise ModelError(f"{path}: root element is <{root.tag}>, expected <robot>", field="robot.urdf")
+    for link in root.iter("link"):
+        for element in link.findall("collision"):
+            geometry = element.find("geometry")
+            kinds = [c.tag for c in geometry] if geometry is not None else []
+            if not any(k in ("box", "cylinder", "sphere", "mesh") for k in kinds):
+                raise ModelError(
+                    f"{path}: link {link.get('name')!r} has a <collision> without a box, cylinder, "
+                    f"sphere or mesh geometry (found {kinds or 'none'})", field="robot.urdf")
+    try:
+        robot = yourdfpy.URDF.load(io.BytesIO(text), build_scene_graph=False, load_meshes=False,
+                                   build_collision_scene_graph=False, load_collision_meshes=False)
+    except Exception as exc:  # yourdfpy raises several types for malformed files
+        raise ModelError(f"{path} is not a valid URDF: {exc}", field="robot.urdf") from None
+    if not robot.validate():
+        raise ModelError(f"{path} is not a valid URDF: {robot.errors[0]}", field="robot.urdf")
+
+
+def _example_robot_data_urdf(name: str) -> tuple[Path, list[Path]]:
+    """The URDF file example-robot-data's loader ``name`` reads, and its package folder."""
+    from example_robot_data import robots_loader
+
+    loader = robots_loader.ROBOTS.get(name)
+    if loader is None:
+        known = ", ".join(sorted(robots_loader.ROBOTS))
+        raise ModelError(f"unknown example-robot-data robot {name!r}; known: {known}",
+                         field="robot.example_robot_data")
+    if not loader.urdf_filename:
+        raise ModelError(f"example-robot-data robot {name!r} has no URDF (SDF only)",
+                         field="robot.example_robot_data")
+    relative = Path(loader.path) / loader.urdf_subpath / loader.urdf_filename
+    root = Path(robots_loader.getModelPath(str(relative)))
+    return (root / relative).resolve(), [(root / ".." / "..").resolve()]
+
+
+def _set_limits(model: pin.Model, limits: Mapping[str, Sequence[float]], *, field: str = "robot.limits") -> None:
+    """Replace the position limits (rad or m) of the named joints."""
+    names = [model.names[j] for j in range(1, model.njoints) if model.nqs[j] > 0]
+    for name, (lower, upper) in limits.items():
+        if name not in names:
+            raise ModelError(f"unknown joint {name!r}; joints: {', '.join(names)}", field=f"{field}.{name}")
+        if not lower < upper:
+            raise ModelError(f"lower limit {lower:g} must be below upper limit {upper:g}", field=f"{field}.{name}")
+        i = model.idx_qs[model.getJointId(name)]
+        model.lowerPositionLimit[i] = lower
+        model.upperPositionLimit[i] = upper
+def _locked_values(model: pin.Model, locked: Sequence[str] | Mapping[str, float]) -> dict[str, float]:
+    """Names -> values of the joints to lock, checked against the model."""
+    values = dict(locked) if isinstance(locked, Mapping) else {name: None for name in locked}
+    movable = [model.names[j] for j in range(1, model.njoints) if model.nqs[j] > 0]
+    out = {}
+    for i, (name, value) in enumerate(values.items()):
+        key = f"robot.locked_joints.{name}" if isinstance(locked, Mapping) else f"robot.locked_joints[{i}]"
+        if not model.existJointName(name) or name not in movable:
+            raise ModelError(f"unknown joint {name!r}; joints: {', '.join(movable)}", field=key)
+        j = model.getJointId(name)
+        if model.nqs[j] != 1:
+            raise ModelError(f"joint {name!r} has {model.nqs[j]} coordinates; only 1-DOF joints "
+                             "can be locked at a value", field=key)
+        low = float(model.lowerPositionLimit[model.idx_qs[j]])
+        high = float(model.upperPositionLimit[model.idx_qs[j]])
+        if value is None:
+            value = min(max(0.0, low), high)
+        elif not low - 1e-12 <= value <= high + 1e-12:
+            raise ModelError(f"{value:.6g} is outside the limits [{low:.6g}, {high:.6g}] of {name!r}",
+                             field=key)
+        out[name] = float(value)
+    return out
+
+
+def _lock(model: pin.Model, geometry: pin.GeometryModel, locked: dict[str, float]):
+    """(reduced model, reduced geometry): ``locked`` fixed, by pin.buildReducedModel."""
+    if not locked:
+        return model, geometry
+    q_ref = pin.neutral(model)
+    for name, value in locked.items():
+        q_ref[model.idx_qs[model.getJointId(name)]] = value
+    ids = [model.getJointId(name) for name in locked]
+    reduced, geometries = pin.buildReducedModel(model, [geometry], ids, q_ref)
+    return reduced, geometries[0]
+
+
+def _cylinders_to_capsules(geometry_model: pin.GeometryModel) -> None:
+    """Replace each cylinder by the capsule of the same radius and length, in place.
+
+    coal.Capsule(radius, length) takes the full length; a Cylinder stores halfLength.
+    """
+    for geom in geometry_model.geometryObjects:
+        if isinstance(geom.geometry, coal.Cylinder):
+            geom.geometry = coal.Capsule(geom.geometry.radius, 2.0 * geom.geometry.halfLength)
+
+
+def _drop_spheres_inside_capsules(geometry_model: pin.GeometryModel, *, rtol: float = 2e-3) -> None:
+    """Remove each sphere contained in a capsule of the same frame (it adds pairs, not shape),
+    to within ``rtol`` of the capsule radius (URDF angles such as rpy="0 0 1.57" are rounded)."""
+    objects = list(geometry_model.geometryObjects)
+    drop = []
+    for sphere in objects:
+        if not isinstance(sphere.geometry, coal.Sphere):
+            continue
+        centre = sphere.placement.translation
+        for capsule in objects:
+            g = capsule.geometry
+            if capsule.parentFrame != sphere.parentFrame or not isinstance(g, coal.Capsule):
+                continue
+            local = capsule.placement.actInv(centre)  # sphere centre in the capsule frame
+            along = np.clip(local[2], -g.halfLength, g.halfLength)
+            off_axis = np.linalg.norm(local - np.array([0.0, 0.0, along]))
+            if off_axis + sphere.geometry.radius <= g.radius * (1.0 + rtol):
+                drop.append(sphere.name)
+                break
+    for name in drop:
+        geometry_model.removeGeometryObject(name)
+
+
+def _meshes_to_convex_hulls(geometry_model: pin.GeometryModel) -> None:
+    """Replace each triangle mesh by its convex hull (coal.Convex), in place."""
+    for geom in geometry_model.geometryObjects:
+        if isinstance(geom.geometry, coal.BVHModelBase):
+            geom.geometry.buildConvexRepresentation(False)
+            geom.geometry = geom.geometry.convex
+
+

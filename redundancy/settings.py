@@ -1,0 +1,70 @@
+"""Scheme settings as frozen dataclasses: what a scheme is told, fixed for a whole solve.
+
+Defaults live here and only here (the YAML schema in :mod:`redundancy.io.schema` leaves a key it
+was not given unset, and the builder fills it from these). Variants are made with
+``dataclasses.replace(settings, integrator="one-step")``; a scheme never changes its settings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+__all__ = ["SchemeSettings", "ShootingSettings", "JointLimitSettings", "INTEGRATORS", "COSTS",
+           "SHOOTING_METHODS", "SENSITIVITIES"]
+
+#: ``one-step``: one closed-loop step per path segment (the thesis' program, appendix C);
+#: ``exact``: ``substeps`` steps, then Newton onto the path point (see redundancy.solver.rollout)
+INTEGRATORS = ("one-step", "exact")
+#: state cost models of the global scheme (redundancy.solver.costs)
+COSTS = ("quadratic", "bounded")
+#: ``influence``: the thesis' eq. (75) with its program's influence matrices; ``newton``
+SHOOTING_METHODS = ("influence", "newton")
+#: where newton's Jacobian comes from
+SENSITIVITIES = ("exact", "finite-difference")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ShootingSettings:
+    """How lambda(t0) is found (redundancy.solver.shooting)."""
+
+    method: Literal["influence", "newton"] = "newton"
+    sensitivities: Literal["exact", "finite-difference"] = "exact"
+    tol: float = 1e-10  #: on |lambda(t1) - lambda_f|
+    max_iterations: int = 50
+    fd_step: float = 1e-6  #: relative finite-difference step
+    line_search: bool = True  #: backtracking on |residual| (newton)
+    lambda0: tuple[float, ...] | None = None  #: first guess; default zeros
+
+
+@dataclass(frozen=True, kw_only=True)
+class JointLimitSettings:
+    """Keep every joint ``margin`` (rad or m) inside its limits by a null-space correction."""
+
+    margin: float = 0.01
+
+
+@dataclass(frozen=True, kw_only=True)
+class SchemeSettings:
+    """Which scheme, and everything it is told (sizes are checked against the robot by
+    :func:`redundancy.schemes.make_scheme`)."""
+
+    name: str = "global-costate"
+    Q: tuple[float, ...] | None = None  #: diag of Q1, one per position row of the task
+    R: tuple[float, ...] | None = None  #: diag of R1, one per joint (default ones)
+    cost: Literal["quadratic", "bounded"] = "quadratic"
+    influence_distance: float | None = None  #: d_i of the bounded cost, model units
+    integrator: Literal["one-step", "exact"] = "exact"
+    substeps: int = 4  #: steps per path segment with the exact integrator
+    terminal_weight: float = 0.0  #: s; terminal cost h = w l(x_k(t1))
+    clearance_target: float | None = None  #: raise the weights until min clearance >= this
+    growth: float = 1.5  #: weight factor per continuation step
+    max_weight_scale: float = 1e3  #: the continuation gives up beyond this scale
+    refinements: int = 4  #: bisections of the scale once the target is met
+    joint_limits: JointLimitSettings | None = None
+    shooting: ShootingSettings = field(default_factory=ShootingSettings)
+
+    @property
+    def steps_per_segment(self) -> int:
+        """Rollout steps per path segment: ``substeps`` with the exact integrator, else 1."""
+        return self.substeps if self.integrator == "exact" else 1

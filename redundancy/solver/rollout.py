@@ -1,0 +1,206 @@
+"""The rollout: integrate q along the path with a scheme's step, and record a Trajectory.
+
+At each path point k = 0..N the loop evaluates the kinematics at q[k] (x_e, J_e and its
+pseudo-inverse, the collidable points: :mod:`redundancy.solver.evaluate`), records them, and
+moves to the next point with the step of the scheme's dynamics, which returns the joint
+displacement and, for costate schemes, the next costate:
+
+    (dq, lambda') = dynamics.step(state, lambda),    q <- q + dq.
+
+Integrators (:data:`redundancy.settings.INTEGRATORS`):
+
+``one-step``  one step per segment towards x_des[k+1], as the thesis' program (appendix C):
+              the closed loop lags the path by up to 0.1 on the thesis' cases.
+``exact``     ``substeps`` steps per segment towards the points of the segment (linear
+              interpolation), then Newton on the task, ``q <- q + J_e+ (x_des[k+1] - x_e(q))``,
+              until |x_des[k+1] - x_e(q)| <= TOLERANCES.projection x reach: the end-effector is
+              on the path at every path point. The correction lies in the row space of J_e, so
+              it leaves the null-space motion alone (to first order).
+
+With ``sensitivities=True`` the rollout also propagates the variational equations of this
+discrete system, S_q = dq/dlambda0 and S_l = dlambda/dlambda0 (S_q = 0, S_l = I at t0), with
+each step's Jacobian from the dynamics (``step_jacobian``) and the derivatives of
+:mod:`redundancy.kinematics.derivatives`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import NonFiniteRollout
+from ..tolerances import TOLERANCES
+from .evaluate import Evaluator, StepState
+
+__all__ = ["Trajectory", "Sensitivity", "RolloutResult", "rollout"]
+
+
+@dataclass(eq=False)
+class Trajectory:
+    """Everything recorded at the N + 1 path points of one rollout."""
+
+    times: np.ndarray  #: (N+1,) s
+    q: np.ndarray  #: (N+1, nq)
+    x: np.ndarray  #: (N+1, m) task coordinates reached
+    targets: np.ndarray  #: (N+1, m) desired task coordinates
+    ee_position: np.ndarray  #: (N+1, 3)
+    clearance: np.ndarray  #: (N+1, P) per pair, model units
+    witness: np.ndarray  #: (N+1, P, 3) collidable points x_k
+    center: np.ndarray  #: (N+1, P, 3) obstacle centres c(t)
+    min_singular_value: np.ndarray  #: (N+1,) of J_e
+    costate: np.ndarray | None  #: (N+1, dim) for costate schemes
+    #: columns of x and targets that are positions (None: all); the others are rotation vectors
+    position_columns: np.ndarray | None = None
+    #: (N+1, 3, 3) desired orientations of a pose task, else None
+    rotations: np.ndarray | None = None
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        """|x_des[k] - x_e(q[k])| per path point over the position rows, model units."""
+        cols = slice(None) if self.position_columns is None else self.position_columns
+        return np.linalg.norm(self.targets[:, cols] - self.x[:, cols], axis=1)
+
+    @property
+    def orientation_error(self) -> np.ndarray | None:
+        """|log3(R_des[k] R(q[k])^T)| per path point, rad; None without orientation rows."""
+        if self.rotations is None:
+            return None
+        rot = np.setdiff1d(np.arange(self.x.shape[1]), self.position_columns)
+        return np.array([np.linalg.norm(pin.log3(R_des @ pin.exp3(r).T))
+                         for R_des, r in zip(self.rotations, self.x[:, rot])])
+
+    @property
+    def steps(self) -> int:
+        return len(self.times) - 1
+
+
+@dataclass(frozen=True, eq=False)
+class Sensitivity:
+    """d q(t1) / d lambda0 and d lambda(t1) / d lambda0 of one rollout."""
+
+    q: np.ndarray  #: (nv, dim)
+    costate: np.ndarray  #: (dim, dim)
+
+
+@dataclass(frozen=True, eq=False)
+class RolloutResult:
+    """A rollout's trajectory, its evaluation at the last path point, and its sensitivities."""
+
+    trajectory: Trajectory
+    final_state: StepState
+    sensitivity: Sensitivity | None = None
+
+
+class _Recorder:
+    """The arrays of a Trajectory, filled one path point at a time."""
+
+    def __init__(self, problem, costate_size: int | None) -> None:
+        n, P = len(problem.path.targets), problem.proximity.size
+        self.q = np.empty((n, problem.robot.nq))
+        self.x = np.empty((n, problem.path.targets.shape[1]))
+        self.ee = np.empty((n, 3))
+        self.clearance = np.empty((n, P))
+        self.witness = np.empty((n, P, 3))
+        self.center = np.empty((n, P, 3))
+        self.s_min = np.empty(n)
+        self.costate = None if costate_size is None else np.empty((n, costate_size))
+
+    def record(self, k: int, state: StepState, ee_position: np.ndarray, costate) -> None:
+        self.q[k] = state.q
+        self.x[k] = state.x
+        self.ee[k] = ee_position
+        self.clearance[k] = state.proximity.clearance
+        self.witness[k] = state.proximity.witness
+        self.center[k] = state.proximity.center
+        self.s_min[k] = state.inverse.min_singular_value
+        if self.costate is not None:
+            self.costate[k] = costate
+
+    def trajectory(self, problem) -> Trajectory:
+        path = problem.path
+        return Trajectory(path.times, self.q, self.x, path.targets.copy(), self.ee, self.clearance,
+                          self.witness, self.center, self.s_min, self.costate,
+                          problem.robot.position_columns, path.rotations)
+
+
+def _orientations(rotations):
+    """rotation(k, fraction): the desired orientation at path point k + fraction (None
+    without one), interpolated on SO(3)."""
+    def rotation(k: int, fraction: float = 0.0):
+        if rotations is None:
+            return None
+        if fraction == 0.0:
+            return rotations[k]
+        return rotations[k] @ pin.exp3(fraction * pin.log3(rotations[k].T @ rotations[k + 1]))
+    return rotation
+
+
+def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: np.ndarray | None = None,
+            sensitivities: bool = False) -> RolloutResult:
+    """Run ``dynamics.step`` along ``problem.path`` from ``problem.q0`` with ``integrator``
+    (``substeps`` steps per segment with ``exact``); record the trajectory (and propagate the
+    sensitivities to lambda0, with ``dynamics.step_jacobian``)."""
+    targets, dt = problem.path.targets, problem.path.dt
+    n_points = len(targets)
+    substeps = substeps if integrator == "exact" else 1
+    evaluate = Evaluator(problem, derivatives=sensitivities)
+    rotation = _orientations(problem.path.rotations)
+    q = problem.q0.copy()
+    costate = None if costate0 is None else np.array(costate0, dtype=float)
+    S = (np.zeros((problem.robot.nv, costate.size)), np.eye(costate.size)) if sensitivities else None
+    recorder = _Recorder(problem, None if costate is None else costate.size)
+    h = dt / substeps
+
+    state = evaluate(0, 0.0, h, q, targets[min(1, n_points - 1)], rotation(min(1, n_points - 1)))
+    ee_position = evaluate.state.ee_placement.translation  # a view: updated with the state
+    for k in range(n_points):
+        recorder.record(k, state, ee_position, costate)  # the kinematic state is at q
+        if k == n_points - 1:
+            break
+        start, end = targets[k], targets[k + 1]
+        for s in range(substeps):
+            if s > 0:
+                fraction = (s + 1) / substeps
+                target = start + fraction * (end - start)
+                state = evaluate(k, (k + s / substeps) * dt, h, q, target, rotation(k, fraction))
+            elif substeps > 1:
+                target = start + (end - start) / substeps
+                error = evaluate.state.task_error(target, rotation(k, 1.0 / substeps))  # still at q
+                state = StepState(k, state.t, h, q, state.x, target, error, state.jacobian,
+                                  state.inverse, state.proximity, state.derivatives)
+            dq, nxt = dynamics.step(state, costate)
+            if S is not None:
+                Fqq, Fql, Flq = dynamics.step_jacobian(state, costate)
+                S = (Fqq @ S[0] + Fql @ S[1], Flq @ S[0] + S[1])
+            q = q + dq
+            costate = nxt
+        updated = False  # whether the kinematic state is at q
+        if integrator == "exact":
+            q, S, updated = _project(evaluate, q, end, rotation(k + 1), S, problem.reach)
+        if not np.isfinite(q).all():
+            raise NonFiniteRollout(f"the joint values became non-finite on the way to path point {k + 1}")
+        following = min(k + 2, n_points - 1)
+        state = evaluate(k + 1, (k + 1) * dt, h, q, targets[following], rotation(following),
+                         updated=updated)
+    sensitivity = Sensitivity(*S) if S is not None else None
+    return RolloutResult(recorder.trajectory(problem), state, sensitivity)
+
+
+def _project(evaluate: Evaluator, q, target, rotation, S, reach: float):
+    """Newton onto the path point, ``q <- q + J_e+ error`` until |error| <= the projection
+    tolerance (at most TOLERANCES.projection_iterations); (q, S, whether the kinematic state is
+    at q). The sensitivities S = (S_q, S_l) move with the step's Jacobian."""
+    tolerance = TOLERANCES.projection * reach
+    for _ in range(TOLERANCES.projection_iterations):
+        error = evaluate.task_error(q, target, rotation)
+        if math.sqrt(error.dot(error)) <= tolerance:  # |error|, as np.linalg.norm
+            return q, S, True
+        J, inverse, dpinv = evaluate.task_only()
+        if S is not None:
+            Fqq = np.eye(len(q)) + (dpinv @ error).T + inverse.pinv @ evaluate.error_jacobian(error, J)
+            S = (Fqq @ S[0], S[1])
+        q = q + inverse.pinv @ error
+    return q, S, False
