@@ -1,7 +1,9 @@
 """Headless Chromium for the tests: a screenshot of a page, and pixel counts on it.
 
-Debian's ``chromium`` package (``.ci/run`` installs it). Each call uses a fresh profile folder and
-the flags that work on a machine with no screen, no GPU and no network but the registries.
+Debian's ``chromium`` package. On a machine without it the first browser test installs it from
+Debian's registry (as root, with apt-get; about a minute), so ``pytest -q`` on a fresh machine
+runs the browser tests instead of skipping them. Each call uses a fresh profile folder and the
+flags that work on a machine with no screen, no GPU and no network but the registries.
 """
 
 from __future__ import annotations
@@ -21,10 +23,28 @@ SIZE = (640, 480)
 
 
 def chromium() -> str:
+    """The Chromium executable; installed from Debian's packages when missing."""
     path = shutil.which("chromium") or shutil.which("chromium-browser")
     if path is None:
-        raise AssertionError("Chromium is not installed: apt-get install -y chromium (.ci/run does)")
+        _install_chromium()
+        path = shutil.which("chromium")
+    if path is None:
+        raise AssertionError("Chromium is not installed and could not be: apt-get install -y chromium")
     return path
+
+
+def _install_chromium() -> None:
+    """apt-get install chromium (Debian's package), when we are root and apt-get is there."""
+    import os
+
+    if os.geteuid() != 0 or shutil.which("apt-get") is None:
+        raise AssertionError("the browser tests need Chromium: run 'apt-get install -y chromium' as root")
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    for command in (["apt-get", "update", "-qq"],
+                    ["apt-get", "install", "-y", "-qq", "--no-install-recommends", "chromium"]):
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=900, env=env)
+        if proc.returncode != 0:
+            raise AssertionError(f"{' '.join(command)} failed ({proc.returncode}): {proc.stderr[-1500:]}")
 
 
 def screenshot(url: str, out: Path, *, budget_ms: int = 3000, size=SIZE) -> np.ndarray:

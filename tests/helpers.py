@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import weakref
 from pathlib import Path
+
 
 import yaml
 
@@ -32,6 +34,35 @@ def planar_config(*, q0_deg=(35, 325, 68), center=(6.0, 5.5, 0.0), step=(-0.5, 0
 
 def planar_problem(**kwargs):
     """The Problem of :func:`planar_config` (through the config pipeline)."""
-    from redundancy.config import SceneConfig, build_problem
+    from redundancy.io.build import build_problem; from redundancy.io.schema import SceneConfig
 
     return build_problem(SceneConfig.model_validate(planar_config(**kwargs)), base_dir=ROOT)
+
+
+_STATES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def state_of(robot):
+    """One KinematicState per robot, for tests that evaluate kinematics step by step."""
+    from redundancy.kinematics.state import KinematicState
+
+    state = _STATES.get(robot)
+    if state is None:
+        state = _STATES[robot] = KinematicState(robot)
+    return state
+
+
+def forward(robot, q):
+    """x_e(q), through the robot's test state."""
+    return state_of(robot).update(q).task_position().copy()
+
+
+def costate_scheme(problem, **shooting):
+    """The problem's global-costate scheme with its shooting settings replaced (e.g. method)."""
+    import dataclasses
+
+    from redundancy.schemes import GlobalCostate, make_scheme
+
+    base = make_scheme(problem, "global-costate")
+    settings = dataclasses.replace(base.settings, shooting=dataclasses.replace(base.settings.shooting, **shooting))
+    return GlobalCostate(settings, limits=base.limits)

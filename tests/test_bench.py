@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import json
 
-from redundancy import bench, pink_bench
+from redundancy.bench import pink as pink_bench, scenes as bench
 from redundancy.cli import main
+from helpers import forward
 
 
 def test_bench_quick_writes_its_rows(tmp_path, capsys):
@@ -15,7 +16,7 @@ def test_bench_quick_writes_its_rows(tmp_path, capsys):
     report = json.loads(out.read_text())
     assert report["quick"] and report["machine"]["nproc"] >= 1 and report["machine"]["python"]
     rows = {r["what"]: r for r in report["rows"]}
-    assert set(rows) == {"least-norm step", "costate step, thesis", "costate point, exact",
+    assert set(rows) == {"least-norm step", "costate step, one-step", "costate point, exact",
                          "sensitivities point", "global solve"}
     assert all(r["value"] > 0 and r["scene"] == "thesis_horizontal" for r in rows.values())
     assert rows["global solve"]["extra"]["converged"] is True
@@ -57,4 +58,4 @@ def test_pink_follows_the_same_panda_path():
         if barrier:  # the barrier holds the links off the sphere (and slows the hand)
             assert pink_bench._min_clearance(problem, qs) > 0.0
         else:
-            assert np.linalg.norm(problem.robot.forward(qs[-1]) - end) < 0.01
+            assert np.linalg.norm(forward(problem.robot, qs[-1]) - end) < 0.01

@@ -42,7 +42,7 @@ def test_run_writes_the_trajectory_summary_and_figures(tmp_path, capsys):
     # the costate columns end at lambda(t1) = 0 and start at lambda0
     assert abs(float(rows[-1]["lambda_link2_ball_x"])) < 1e-9
     assert float(rows[0]["lambda_link2_ball_x"]) == pytest.approx(summary["lambda0"][0])
-    assert "shooting thesis: 29 iterations" in stdout  # the thesis method on the horizontal path
+    assert "shooting influence: 29 iterations" in stdout  # the thesis method on the horizontal path
 
 
 def test_scheme_override(tmp_path, capsys):

@@ -4,21 +4,24 @@ rates, one step of the scheme, and whole rollouts (d lambda(t1) / d lambda0)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import redundancy
-from redundancy.costs import BoundedCost, ThesisCost
-from redundancy.derivatives import KinematicDerivatives, pair_derivatives, pseudo_inverse_derivatives
-from redundancy.linalg import pseudo_inverse
-from redundancy.obstacles import sphere
-from redundancy.proximity import Proximity
-from redundancy.robot import load_robot
-from redundancy.rollout import _Evaluator, rollout
-from redundancy.schemes import make_scheme
+from redundancy.solver.costs import BoundedCost, QuadraticCost
+from redundancy.kinematics.derivatives import KinematicDerivatives, pair_derivatives, pseudo_inverse_derivatives
+from redundancy.kinematics.linalg import pseudo_inverse
+from redundancy.model.obstacles import sphere
+from redundancy.model.proximity import Proximity
+from redundancy.model.urdf import load_robot
+from redundancy.solver.evaluate import Evaluator
+from redundancy.solver.rollout import rollout
+from redundancy.schemes import GlobalCostate, make_scheme
 
-from helpers import planar_problem
+from helpers import planar_problem, state_of
 
 H = 1e-6
 
@@ -38,7 +41,7 @@ def panda():
 
 @pytest.fixture(scope="module")
 def planar():
-    robot = load_robot(urdf=redundancy.config._builtin_root() / "urdf" / "planar_3r.urdf",
+    robot = load_robot(urdf=redundancy.io.build._builtin_root() / "urdf" / "planar_3r.urdf",
                        end_effector="tip", task=["x", "y"])
     return robot, np.radians([35.0, 325.0, 68.0])
 
@@ -51,17 +54,17 @@ def test_twist_and_point_jacobian_derivatives(which, request):
     local = np.array([0.05, -0.02, 0.1])
 
     def twists(qq):
-        pin.computeJointJacobians(robot.model, robot.data, qq)
-        return robot.data.J.copy()
+        pin.computeJointJacobians(robot.model, state_of(robot).data, qq)
+        return state_of(robot).data.J.copy()
 
     def point_jacobian(qq):
         S = twists(qq)
-        return kin.point_jacobian(S, joint, robot.data.oMi[joint].act(local))
+        return kin.point_jacobian(S, joint, state_of(robot).data.oMi[joint].act(local))
 
     S = twists(q)
     dS = kin.twist_derivatives(S)
     np.testing.assert_allclose(dS.transpose(1, 2, 0), central(twists, q), atol=1e-6)
-    p = robot.data.oMi[joint].act(local)
+    p = state_of(robot).data.oMi[joint].act(local)
     Jp = kin.point_jacobian(S, joint, p)
     dJp = kin.point_jacobian_derivative(S, dS, joint, p, Jp)
     np.testing.assert_allclose(dJp.transpose(1, 2, 0), central(point_jacobian, q), atol=1e-6)
@@ -72,11 +75,10 @@ def test_task_jacobian_pseudo_inverse_and_null_projector_derivatives(which, requ
     robot, q = request.getfixturevalue(which)
     problem = type("P", (), {"robot": robot, "proximity": None, "singular_threshold": 1e-9,
                              "max_damping": 1e-9})()
-    evaluator = _Evaluator(problem, derivatives=True)
+    evaluator = Evaluator(problem, derivatives=True)
 
     def parts(qq):
-        robot.update(qq)
-        J = robot.task_jacobian()
+        J = evaluator.state.update(qq).task_jacobian()
         inv = pseudo_inverse(J, singular_threshold=1e-9, max_damping=1e-9)
         return J, inv
 
@@ -105,11 +107,11 @@ def test_collidable_point_derivatives_include_the_slide(which, request):
     kin = KinematicDerivatives(robot.model)
 
     def snap(qq):
-        robot.update(qq)
-        return prox.compute(0.0)
+        state_of(robot).update(qq)
+        return prox.compute(state_of(prox.robot), 0.0)
 
     s = snap(q)
-    S = robot.data.J.copy()
+    S = state_of(robot).data.J.copy()
     der = pair_derivatives(prox, s, kin, S, kin.twist_derivatives(S), 0.0)
     np.testing.assert_allclose(der.witness, central(lambda x: snap(x).witness, q), atol=1e-7)
     np.testing.assert_allclose(der.clearance, central(lambda x: snap(x).clearance, q), atol=1e-7)
@@ -120,19 +122,19 @@ def test_collidable_point_derivatives_include_the_slide(which, request):
     assert np.abs(der.witness - s.jacobian).max() > 1e-3
 
 
-@pytest.mark.parametrize("cost", [ThesisCost(), BoundedCost(influence_distance=2.0)], ids=["thesis", "bounded"])
+@pytest.mark.parametrize("cost", [QuadraticCost(), BoundedCost(influence_distance=2.0)], ids=["thesis", "bounded"])
 def test_costate_rate_derivatives(cost, planar, request):
     robot, q, prox = pair_case("planar", request)
     kin = KinematicDerivatives(robot.model)
     rows, Q = robot.point_rows, np.array([650.0, 400.0])
 
     def rate(qq):
-        robot.update(qq)
-        return cost.rate(prox.compute(0.0), rows, Q)
+        state_of(robot).update(qq)
+        return cost.rate(prox.compute(state_of(prox.robot), 0.0), rows, Q)
 
-    robot.update(q)
-    s = prox.compute(0.0)
-    S = robot.data.J.copy()
+    state_of(robot).update(q)
+    s = prox.compute(state_of(prox.robot), 0.0)
+    S = state_of(robot).data.J.copy()
     der = pair_derivatives(prox, s, kin, S, kin.twist_derivatives(S), 0.0)
     analytic = cost.rate_derivative(s, der, rows, Q)
     np.testing.assert_allclose(analytic, central(rate, q), atol=1e-5 * np.abs(analytic).max())
@@ -158,8 +160,8 @@ def test_one_step_jacobian(limits):
     robot_extra = {"limits": {"joint3": [0.5, 1.3]}} if limits else {}
     scheme_extra = {"joint_limits": {"margin": 0.01}} if limits else {}
     problem = planar_problem(scheme=scheme_extra, **robot_extra)
-    scheme = make_scheme(problem).bind(problem)
-    evaluate = _Evaluator(problem, derivatives=True)
+    scheme = make_scheme(problem).dynamics(problem)
+    evaluate = Evaluator(problem, derivatives=True)
     target = problem.path.targets[1]
     q0 = problem.q0 + np.array([0.0, 0.0, 0.0])
     lam = np.array([12.0, -30.0])
@@ -178,7 +180,7 @@ def test_one_step_jacobian(limits):
 
 
 ROLLOUT_CASES = {
-    "thesis integrator": dict(scheme={"integrator": "thesis"}),
+    "one-step integrator": dict(scheme={"integrator": "one-step"}),
     "exact integrator": dict(scheme={"integrator": "exact", "substeps": 3}),
     "bounded cost": dict(scheme={"cost": "bounded", "influence_distance": 1.0, "Q": [20000, 20000]}),
     "terminal weight": dict(center=(5.0, 5.8, 0.0), scheme={"cost": "bounded", "influence_distance": 0.5,
@@ -191,12 +193,14 @@ ROLLOUT_CASES = {
 def test_rollout_sensitivities_match_finite_differences_of_whole_rollouts(case):
     """d residual / d lambda0 from the variational equations vs finite differences, to 1e-6."""
     problem = planar_problem(**ROLLOUT_CASES[case])
-    scheme = make_scheme(problem).bind(problem)
+    settings = problem.settings
+    dynamics = make_scheme(problem).dynamics(problem)
     lam0 = np.tile([12.0, -30.0], problem.proximity.size) / problem.proximity.size
 
     def residual(lam, jacobian=False):
-        out = rollout(problem, scheme, costate0=lam, sensitivities=jacobian)
-        lam_f, d_lam_f = scheme._terminal(out.final_state)
+        out = rollout(problem, dynamics, integrator=settings.integrator, substeps=settings.steps_per_segment,
+                      costate0=lam, sensitivities=jacobian)
+        lam_f, d_lam_f = dynamics.terminal(out.final_state, settings.terminal_weight, lam.size)
         r = out.trajectory.costate[-1] - lam_f
         if not jacobian:
             return r
@@ -211,10 +215,10 @@ def test_rollout_sensitivities_match_finite_differences_of_whole_rollouts(case):
 @pytest.mark.parametrize("config", ["thesis_horizontal", "thesis_vertical", "thesis_diagonal"])
 def test_exact_newton_converges_in_at_most_5_iterations(config):
     problem = redundancy.load(config)
-    newton = make_scheme(problem)
-    newton.method, newton.sensitivities = "newton", "exact"
-    report = newton.solve(problem).shooting
-    thesis = make_scheme(problem).solve(problem).shooting  # the config's method: thesis
+    settings = dataclasses.replace(problem.settings, shooting=dataclasses.replace(
+        problem.settings.shooting, method="newton", sensitivities="exact"))
+    report = GlobalCostate(settings).solve(problem).shooting
+    thesis = make_scheme(problem).solve(problem).shooting  # the config's method: influence
     print(f"{config}: exact newton {report.iterations} iterations, {report.rollouts} rollouts; "
           f"thesis {thesis.iterations} iterations")
     assert report.converged and report.terminal_costate_norm < 1e-10
@@ -227,19 +231,19 @@ def test_rollout_sensitivities_of_a_pose_task_on_the_panda():
     integrator: the per-step orientation error stays large): the orientation rows of the task
     error move with -Jlog3(R_err) J_rot; with that the exact d lambda(t1) / d lambda0 matches
     finite differences of whole rollouts to 1e-8 (with -J_rot alone it is off by 1e-5)."""
-    scene, path = redundancy.config.load_config("panda_line_sphere")
+    scene, path = redundancy.io.build.load_config("panda_line_sphere")
     data = scene.model_dump(exclude_none=True)
     data["robot"]["task"] = ["x", "y", "z", "rx", "ry", "rz"]
     data["robot"]["collidable_links"] = ["panda_link6"]
     data["path"].update(segments=10, rotation_deg=[0.0, 0.0, 60.0])
-    data["scheme"]["integrator"] = "thesis"
-    problem = redundancy.config.build_problem(redundancy.config.SceneConfig.model_validate(data),
+    data["scheme"]["integrator"] = "one-step"
+    problem = redundancy.io.build.build_problem(redundancy.io.schema.SceneConfig.model_validate(data),
                                               base_dir=path.parent)
-    scheme = make_scheme(problem).bind(problem)
+    dynamics = make_scheme(problem).dynamics(problem)
     lam0 = np.array([0.3, -0.2, 0.1])
 
     def residual(lam, jacobian=False):
-        out = rollout(problem, scheme, costate0=lam, sensitivities=jacobian)
+        out = rollout(problem, dynamics, integrator="one-step", costate0=lam, sensitivities=jacobian)
         return (out.trajectory.costate[-1], out.sensitivity.costate) if jacobian else out.trajectory.costate[-1]
 
     _, exact = residual(lam0, True)

@@ -8,6 +8,7 @@ import pinocchio as pin
 import pytest
 
 import redundancy
+from helpers import state_of, forward
 
 L1 = 6.0
 CENTER = np.array([6.0, 5.5])
@@ -27,36 +28,36 @@ def configurations(n=12, seed=0):
 @pytest.mark.parametrize("q", configurations(), ids=lambda q: np.array2string(q, precision=2))
 def test_task_jacobian_matches_finite_differences(problem, q):
     robot = problem.robot
-    robot.update(q)
-    J = robot.task_jacobian().copy()
+    state_of(robot).update(q)
+    J = state_of(robot).task_jacobian().copy()
     h = 1e-6
-    fd = np.column_stack([(robot.forward(q + h * e) - robot.forward(q - h * e)) / (2 * h)
+    fd = np.column_stack([(forward(robot, q + h * e) - forward(robot, q - h * e)) / (2 * h)
                           for e in np.eye(3)])
     np.testing.assert_allclose(J, fd, atol=1e-7)
 
 
 def test_task_jacobian_matches_thesis_eq_52(problem):
     q = np.radians([35, 325, 68])
-    problem.robot.update(q)
+    state_of(problem.robot).update(q)
     s1, s12, s123 = np.sin(q[0]), np.sin(q[0] + q[1]), np.sin(q.sum())
     c1, c12, c123 = np.cos(q[0]), np.cos(q[0] + q[1]), np.cos(q.sum())
     eq52 = 6.0 * np.array([[-s1 - s12 - s123, -s12 - s123, -s123], [c1 + c12 + c123, c12 + c123, c123]])
-    np.testing.assert_allclose(problem.robot.task_jacobian(), eq52, atol=1e-12)
+    np.testing.assert_allclose(state_of(problem.robot).task_jacobian(), eq52, atol=1e-12)
 
 
 def body_point_position(robot, q, joint, local):
-    robot.update(q)
-    return robot.data.oMi[joint].act(local)
+    state_of(robot).update(q)
+    return state_of(robot).data.oMi[joint].act(local)
 
 
 @pytest.mark.parametrize("q", configurations(), ids=lambda q: np.array2string(q, precision=2))
 def test_collidable_point_jacobian_matches_finite_differences(problem, q):
     """J_k is the Jacobian of the body-fixed point of link 2 at the witness point x_k."""
     robot, prox = problem.robot, problem.proximity
-    robot.update(q)
-    snap = prox.compute(0.0)
+    state_of(robot).update(q)
+    snap = prox.compute(state_of(prox.robot), 0.0)
     joint = int(snap.joint[0])
-    local = robot.data.oMi[joint].actInv(snap.witness[0])
+    local = state_of(robot).data.oMi[joint].actInv(snap.witness[0])
     h = 1e-6
     fd = np.column_stack([(body_point_position(robot, q + h * e, joint, local)
                            - body_point_position(robot, q - h * e, joint, local)) / (2 * h)
@@ -93,13 +94,13 @@ def feet_inside_link2(n=40, seed=1):
 
 @pytest.mark.parametrize("q", feet_inside_link2(), ids=lambda q: np.array2string(q, precision=2))
 def test_collidable_point_is_the_foot_of_the_perpendicular(problem, q):
-    problem.robot.update(q)
-    snap = problem.proximity.compute(0.0)
+    state_of(problem.robot).update(q)
+    snap = problem.proximity.compute(state_of(problem.proximity.robot), 0.0)
     foot, lk = thesis_collidable_point(q)
     np.testing.assert_allclose(snap.witness[0, :2], foot, atol=1e-9)
     assert abs(snap.witness[0, 2]) < 1e-12
     joint = int(snap.joint[0])
-    assert np.linalg.norm(snap.witness[0] - problem.robot.data.oMi[joint].translation) == pytest.approx(lk, abs=1e-9)
+    assert np.linalg.norm(snap.witness[0] - state_of(problem.robot).data.oMi[joint].translation) == pytest.approx(lk, abs=1e-9)
     # thesis eq. 49: J_k with l_k
     s1, c1 = np.sin(q[0]), np.cos(q[0])
     s12, c12 = np.sin(q[0] + q[1]), np.cos(q[0] + q[1])
@@ -117,11 +118,11 @@ def test_clearance_gradient_matches_finite_differences(problem, q):
     robot, prox = problem.robot, problem.proximity
 
     def clearance(qq):
-        robot.update(qq)
-        return prox.compute(0.0).clearance[0]
+        state_of(robot).update(qq)
+        return prox.compute(state_of(prox.robot), 0.0).clearance[0]
 
-    robot.update(q)
-    snap = prox.compute(0.0)
+    state_of(robot).update(q)
+    snap = prox.compute(state_of(prox.robot), 0.0)
     gradient = -snap.normal[0] @ snap.jacobian[0]
     h = 1e-6
     fd = np.array([(clearance(q + h * e) - clearance(q - h * e)) / (2 * h) for e in np.eye(3)])
@@ -140,18 +141,18 @@ def test_point_jacobian_agrees_with_a_frame_placed_at_the_point(problem):
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
     expected = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
-    robot.update(q)
-    ours = robot.point_jacobian(joint, data.oMf[frame].translation)
+    state_of(robot).update(q)
+    ours = state_of(robot).point_jacobian(joint, data.oMf[frame].translation)
     np.testing.assert_allclose(ours, expected, atol=1e-12)
 
 
 def test_one_local_step_from_a_planner(problem):
-    """problem.state + scheme.step: the least-norm displacement J_e+ (x_target - x_e(q))."""
+    """redundancy.step_state + scheme.step: the least-norm displacement J_e+ (x_target - x_e(q))."""
     q = np.radians([35, 325, 68])
-    target = problem.robot.forward(q) + np.array([-0.5, 0.0])
-    dq, costate = redundancy.schemes.LeastNorm().step(problem.state(q, target), None)
-    problem.robot.update(q)
-    J = problem.robot.task_jacobian()
+    target = forward(problem.robot, q) + np.array([-0.5, 0.0])
+    dq, costate = redundancy.schemes.LeastNorm().step(redundancy.step_state(problem, q, target), None)
+    state_of(problem.robot).update(q)
+    J = state_of(problem.robot).task_jacobian()
     np.testing.assert_allclose(dq, np.linalg.pinv(J) @ np.array([-0.5, 0.0]), atol=1e-12)
     assert costate is None
-    np.testing.assert_allclose(problem.robot.forward(q + dq), target, atol=0.05)  # first order
+    np.testing.assert_allclose(forward(problem.robot, q + dq), target, atol=0.05)  # first order

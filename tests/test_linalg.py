@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from redundancy.linalg import pseudo_inverse
+from redundancy.kinematics.linalg import pseudo_inverse
 
 
 @pytest.mark.parametrize("shape", [(2, 3), (3, 7), (6, 7)])
@@ -42,7 +42,7 @@ def test_exactly_singular_without_damping_is_truncated():
 def test_the_fast_eigh_is_numpys_eigh():
     """linalg calls numpy's eigh kernel without its wrapper: it must give numpy's answer (this
     guards the private entry point against a numpy release that changes it)."""
-    from redundancy.linalg import _eigh
+    from redundancy.compat import eigh as _eigh
 
     rng = np.random.default_rng(7)
     for m in (2, 3, 6):

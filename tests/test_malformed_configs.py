@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from redundancy.cli import main
-from redundancy.config import load
+from redundancy.io.build import load
 from redundancy.errors import ConfigError
 
 from helpers import CONFIGS, read_config

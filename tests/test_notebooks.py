@@ -50,7 +50,7 @@ def test_thesis_reproduction_notebook(tmp_path):
         assert table["within_tolerance"], (number, table)
         assert table["theta_deg"] < 2e-3 and table["xy"] < 1e-3 and table["G"] < 1e-3
     shots = {(s["path"], s["method"]): s for s in key["shooting"]}
-    assert [shots[(p, "thesis")]["iterations_thesis"] for p in ("horizontal", "vertical", "diagonal45")] \
+    assert [shots[(p, "influence")]["iterations_thesis"] for p in ("horizontal", "vertical", "diagonal45")] \
         == [45, 21, 18]
     for (path, method), s in shots.items():
         assert s["lambda0_relative_error"] < 1e-3, (path, method)
@@ -96,12 +96,12 @@ def test_panda_avoidance_notebook(tmp_path):
 def test_compare_schemes_notebook(tmp_path):
     book, key = execute("03_compare_schemes.ipynb", tmp_path)
     assert key["python"] == sys.executable
-    expected = {"least-norm", "global-costate (thesis)", "global-costate (newton)"}
+    expected = {"least-norm", "global-costate (influence)", "global-costate (newton)"}
     assert expected <= set(key["variants"])
     runs = key["runs"]
     for scene in ("thesis_horizontal", "thesis_vertical", "thesis_diagonal"):
         ln = runs[f"{scene}/least-norm"]
-        thesis, newton = runs[f"{scene}/global-costate (thesis)"], runs[f"{scene}/global-costate (newton)"]
+        thesis, newton = runs[f"{scene}/global-costate (influence)"], runs[f"{scene}/global-costate (newton)"]
         assert ln["min_clearance"] < -1.0  # the link runs deep into the obstacle
         assert thesis["converged"] and newton["converged"]
         assert thesis["min_clearance"] > 0 and newton["min_clearance"] > 0

@@ -8,10 +8,11 @@ import pinocchio as pin
 import pytest
 
 import redundancy
-from redundancy.config import SceneConfig, build_problem
-from redundancy.obstacles import LinearMotion, WaypointMotion, box, capsule, sphere
-from redundancy.proximity import Proximity
-from redundancy.robot import load_robot
+from redundancy.io.build import build_problem; from redundancy.io.schema import SceneConfig
+from redundancy.model.obstacles import LinearMotion, WaypointMotion, box, capsule, sphere
+from redundancy.model.proximity import Proximity
+from redundancy.model.urdf import load_robot
+from helpers import state_of
 
 READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
@@ -42,15 +43,15 @@ def test_a_moving_obstacle_is_queried_where_it_is_at_time_t(panda, make):
     the snapshot's centre is c(t)."""
     motion = LinearMotion(np.array([-0.1, 0.05, 0.2]))
     moving = Proximity(panda, [make(motion)])
-    panda.update(READY)
+    state_of(panda).update(READY)
     for t in (0.0, 0.7, 1.5):
         static = Proximity(panda, [make(None).__class__(**{**make(None).__dict__,
                                                            "center": make(motion).center_at(t)})])
-        a, b = moving.compute(t), static.compute(0.0)
+        a, b = moving.compute(state_of(moving.robot), t), static.compute(state_of(static.robot), 0.0)
         np.testing.assert_allclose(a.clearance, b.clearance, atol=1e-9)
         np.testing.assert_allclose(a.witness, b.witness, atol=1e-7)
         np.testing.assert_allclose(a.center, np.tile(make(motion).center_at(t), (a.center.shape[0], 1)))
-    assert not np.allclose(moving.compute(0.0).clearance, moving.compute(1.5).clearance)
+    assert not np.allclose(moving.compute(state_of(moving.robot), 0.0).clearance, moving.compute(state_of(moving.robot), 1.5).clearance)
 
 
 MOVING = {
@@ -84,7 +85,7 @@ def test_the_motion_is_used_holding_the_obstacle_static_gives_a_wrong_answer(tmp
     assert wrong.min_clearance > 0.1  # what the static model believes
     truth = []
     for t, q in zip(wrong.trajectory.times, wrong.trajectory.q):
-        moving.robot.update(q)
-        truth.append(moving.proximity.compute(t).clearance.min())
+        state_of(moving.robot).update(q)
+        truth.append(moving.proximity.compute(state_of(moving.proximity.robot), t).clearance.min())
     assert min(truth) < -0.02  # what happens: it runs into the ball
     assert right.max_tracking_error < 1e-4

@@ -11,9 +11,10 @@ import pytest
 
 from redundancy.cli import main
 from redundancy.errors import ModelError
-from redundancy.obstacles import box, capsule, cylinder, sphere
-from redundancy.proximity import Proximity
-from redundancy.robot import load_robot
+from redundancy.model.obstacles import box, capsule, cylinder, sphere
+from redundancy.model.proximity import Proximity
+from redundancy.model.urdf import load_robot
+from helpers import state_of
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
@@ -78,30 +79,30 @@ def test_pose_task_jacobian_matches_finite_differences(panda):
     """Position rows: d p / dq; orientation rows: the world angular velocity,
     log3(R(q + h e_i) R(q)^T) / h."""
     for q in configurations(panda):
-        panda.update(q)
-        J = panda.task_jacobian().copy()
-        p0, R0 = panda.ee_position(), panda.ee_rotation()
+        state_of(panda).update(q)
+        J = state_of(panda).task_jacobian().copy()
+        p0, R0 = state_of(panda).ee_position(), state_of(panda).ee_rotation()
         h = 1e-6
         fd = np.empty((6, 7))
         for i, e in enumerate(np.eye(7)):
-            panda.update(q + h * e)
-            p_plus, R_plus = panda.ee_position(), panda.ee_rotation()
-            panda.update(q - h * e)
-            p_minus, R_minus = panda.ee_position(), panda.ee_rotation()
+            state_of(panda).update(q + h * e)
+            p_plus, R_plus = state_of(panda).ee_position(), state_of(panda).ee_rotation()
+            state_of(panda).update(q - h * e)
+            p_minus, R_minus = state_of(panda).ee_position(), state_of(panda).ee_rotation()
             fd[:3, i] = (p_plus - p_minus) / (2 * h)
             fd[3:, i] = (pin.log3(R_plus @ R0.T) - pin.log3(R_minus @ R0.T)) / (2 * h)
         np.testing.assert_allclose(J, fd, atol=1e-7)
 
 
 def test_pose_task_error_is_the_world_rotation_vector_to_the_target(panda):
-    panda.update(READY)
-    R = panda.ee_rotation()
+    state_of(panda).update(READY)
+    R = state_of(panda).ee_rotation()
     turn = np.array([0.1, -0.05, 0.2])
-    target = np.concatenate([panda.ee_position() + [0.01, 0, 0], pin.log3(pin.exp3(turn) @ R)])
-    error = panda.task_error(target, pin.exp3(turn) @ R)
+    target = np.concatenate([state_of(panda).ee_position() + [0.01, 0, 0], pin.log3(pin.exp3(turn) @ R)])
+    error = state_of(panda).task_error(target, pin.exp3(turn) @ R)
     np.testing.assert_allclose(error[:3], [0.01, 0, 0], atol=1e-15)
     np.testing.assert_allclose(error[3:], turn, atol=1e-12)
-    x = panda.task_position()
+    x = state_of(panda).task_position()
     np.testing.assert_allclose(pin.exp3(x[3:]), R, atol=1e-12)
 
 
@@ -124,27 +125,27 @@ def test_point_jacobians_and_distance_gradients_match_finite_differences(which, 
     h, h_clear = 1e-6, 1e-4
     checked = 0
     for q in configurations(robot, n=3, seed=4):
-        robot.update(q)
-        snap = prox.compute(0.0)
+        state_of(robot).update(q)
+        snap = prox.compute(state_of(prox.robot), 0.0)
         for i, pair in enumerate(prox.pairs):
             if snap.clearance[i] < 0.01:
                 continue  # away from contact, where the witness point is smooth
             joint = int(snap.joint[i])
-            robot.update(q)
-            local = robot.data.oMi[joint].actInv(snap.witness[i])
+            state_of(robot).update(q)
+            local = state_of(robot).data.oMi[joint].actInv(snap.witness[i])
             fd_point = np.empty((3, robot.nv))
             fd_clear = np.empty(robot.nv)
             for j, e in enumerate(np.eye(robot.nv)):
                 points = []
                 for sign in (1, -1):
-                    robot.update(q + sign * h * e)
-                    points.append(robot.data.oMi[joint].act(local))
+                    state_of(robot).update(q + sign * h * e)
+                    points.append(state_of(robot).data.oMi[joint].act(local))
                 fd_point[:, j] = (points[0] - points[1]) / (2 * h)
                 # coal's GJK solves to ~1e-9: a larger step for the distance itself
                 clear = []
                 for sign in (1, -1):
-                    robot.update(q + sign * h_clear * e)
-                    clear.append(prox.compute(0.0).clearance[i])
+                    state_of(robot).update(q + sign * h_clear * e)
+                    clear.append(prox.compute(state_of(prox.robot), 0.0).clearance[i])
                 fd_clear[j] = (clear[0] - clear[1]) / (2 * h_clear)
             np.testing.assert_allclose(snap.jacobian[i], fd_point, atol=1e-7, err_msg=pair.label)
             gradient = -snap.normal[i] @ snap.jacobian[i]

@@ -43,7 +43,7 @@ def stretch_config(margin, integrator):
                          scheme={"name": "least-norm", "integrator": integrator})
 
 
-@pytest.mark.parametrize("integrator", ["thesis", "exact"])
+@pytest.mark.parametrize("integrator", ["one-step", "exact"])
 def test_a_path_into_the_stretched_out_posture_stays_finite_and_reports_it(integrator, tmp_path, scene_file, capsys):
     out = tmp_path / "out"
     code, _, err = run(["run", scene_file(stretch_config(1e-4, integrator)), "--out", out, "--quiet"], capsys)

@@ -12,8 +12,9 @@ import pytest
 
 import redundancy
 from redundancy.cli import main
-from redundancy.config import builtin_configs
-from redundancy.proximity import Proximity
+from redundancy.io.build import builtin_configs
+from redundancy.model.proximity import Proximity
+from helpers import state_of
 
 THESIS = {"thesis_horizontal", "thesis_vertical", "thesis_diagonal"}  # claims: test_thesis_tables
 SCENES = ["panda_line_sphere", "panda_two_spheres_moving", "kinova_shelf", "planar_3r_two_obstacles"]
@@ -28,8 +29,8 @@ def clearance_all_links(problem, trajectory) -> dict[str, float]:
     prox = Proximity(problem.robot, problem.obstacles)
     worst = {o.name: np.inf for o in problem.obstacles}
     for t, q in zip(trajectory.times, trajectory.q):
-        problem.robot.update(q)
-        snap = prox.compute(t)
+        state_of(problem.robot).update(q)
+        snap = prox.compute(state_of(prox.robot), t)
         for pair, c in zip(prox.pairs, snap.clearance):
             worst[pair.obstacle] = min(worst[pair.obstacle], float(c))
     return worst
@@ -106,8 +107,8 @@ def test_kinova_shelf(solved):
     gc_by = {k: v.min() for k, v in gc.clearance_by_obstacle().items()}
     assert gc_by["lower_board"] > 0.1 and gc_by["upper_board"] > 0.05 and gc_by["post"] > 0.005
     assert min(clearance_all_links(problem, gc.trajectory).values()) > 0
-    thesis_cost = problem.scheme.model_copy(update={"cost": "thesis", "Q": [4.0, 4.0, 4.0]})
-    thesis = redundancy.solve(dataclasses.replace(problem, scheme=thesis_cost))
+    thesis_cost = dataclasses.replace(problem.settings, cost="quadratic", Q=(4.0, 4.0, 4.0))
+    thesis = redundancy.solve(dataclasses.replace(problem, settings=thesis_cost))
     assert thesis.converged and thesis.clearance_by_obstacle()["post"].min() < 0
 
 

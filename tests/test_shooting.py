@@ -7,7 +7,8 @@ import pytest
 
 import redundancy
 from redundancy.schemes import make_scheme
-from redundancy.shooting import RolloutOutcome, shoot, thesis_influence
+from redundancy.solver.shooting import RolloutOutcome, influence_matrices, shoot
+from helpers import costate_scheme
 
 
 def linear_rollout(A, Q, c, x0, dt, N):
@@ -83,7 +84,7 @@ def test_thesis_influence_is_the_exact_jacobian_when_q_is_identity(linear_case):
     """The program integrates Pp' = -Px (no Q1): exact when Q1 = I, so one iteration suffices."""
     Q = np.eye(2)
     expected = closed_form_lambda0(Q=Q, **linear_case)
-    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="thesis", tol=1e-10)
+    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="influence", tol=1e-10)
     assert report.converged and report.iterations == 1
     np.testing.assert_allclose(report.lambda0, expected, rtol=1e-9)
 
@@ -94,14 +95,14 @@ def test_thesis_influence_matches_finite_differences_of_the_linear_map(linear_ca
     h = 1e-6
     fd = np.column_stack([(run(h * e).residual - run(-h * e).residual) / (2 * h)
                           for e in np.eye(2)])
-    _, Pp = thesis_influence(np.array([A] * N), dt)
+    _, Pp = influence_matrices(np.array([A] * N), dt)
     np.testing.assert_allclose(Pp, fd, atol=1e-8)
 
 
 def test_thesis_method_converges_linearly_when_q_is_near_identity(linear_case):
     Q = np.diag([1.2, 0.8])
     expected = closed_form_lambda0(Q=Q, **linear_case)
-    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="thesis", tol=1e-10,
+    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="influence", tol=1e-10,
                    max_iterations=500)
     assert report.converged and report.iterations > 5
     np.testing.assert_allclose(report.lambda0, expected, rtol=1e-8)
@@ -112,7 +113,7 @@ def test_thesis_method_converges_linearly_when_q_is_near_identity(linear_case):
 def test_thesis_method_diverges_where_its_influence_matrices_are_poor(linear_case):
     """Its Pp omits Q1: with Q1 = 2 I on this system the iteration grows; Newton still converges."""
     Q = 2.0 * np.eye(2)
-    thesis = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="thesis", max_iterations=30)
+    thesis = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="influence", max_iterations=30)
     newton = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton",
                    sensitivities="finite-difference")
     assert not thesis.converged and thesis.residual_norms[-1] > thesis.residual_norms[0]
@@ -122,7 +123,7 @@ def test_thesis_method_diverges_where_its_influence_matrices_are_poor(linear_cas
 
 def test_not_converged_is_reported_with_the_best_iterate(linear_case):
     Q = np.diag([30.0, 50.0])
-    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="thesis", tol=1e-10,
+    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="influence", tol=1e-10,
                    max_iterations=3)
     assert not report.converged
     assert report.iterations == 3 and len(report.residual_norms) == 4
@@ -143,12 +144,10 @@ def test_a_non_finite_rollout_stops_the_solve():
 def test_thesis_and_newton_agree_and_newton_needs_at_most_6_iterations(config):
     problem = redundancy.load(config)
     reports = {}
-    for method in ("thesis", "newton"):
-        scheme = make_scheme(problem)
-        scheme.method = method
-        reports[method] = scheme.solve(problem).shooting
-    print(f"{config}: thesis {reports['thesis'].iterations} iterations, "
+    for method in ("influence", "newton"):
+        reports[method] = costate_scheme(problem, method=method).solve(problem).shooting
+    print(f"{config}: influence {reports['influence'].iterations} iterations, "
           f"newton {reports['newton'].iterations} iterations")
-    assert reports["thesis"].converged and reports["newton"].converged
+    assert reports["influence"].converged and reports["newton"].converged
     assert reports["newton"].iterations <= 6
-    np.testing.assert_allclose(reports["newton"].lambda0, reports["thesis"].lambda0, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(reports["newton"].lambda0, reports["influence"].lambda0, rtol=1e-8, atol=1e-8)

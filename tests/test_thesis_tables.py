@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import redundancy
-from redundancy import thesis
+from redundancy import reproduction as thesis
 
 TABLES = {number: (config, scheme) for _, config, ln, gc in thesis.CASES
           for number, scheme in ((ln, "least-norm"), (gc, "global-costate"))}

@@ -17,17 +17,17 @@ from PIL import Image
 import redundancy
 from redundancy.cli import main
 from redundancy.errors import ConfigError
-from redundancy.obstacles import Obstacle
+from redundancy.model.obstacles import Obstacle
 from redundancy.schemes import make_scheme
 from redundancy.viz import figures, static_page
 from redundancy.viz.meshcat_scene import MeshcatScene, sample_frames
+from helpers import costate_scheme, state_of
 
 
 @pytest.fixture(scope="module")
 def horizontal():
     problem = redundancy.load("thesis_horizontal")
-    newton = make_scheme(problem)
-    newton.method = "newton"
+    newton = costate_scheme(problem, method="newton")
     return {"least-norm": redundancy.solve(problem, scheme="least-norm"),
             "thesis": redundancy.solve(problem), "newton": newton.solve(problem)}
 
@@ -96,7 +96,7 @@ def test_figures_take_several_results(tmp_path, horizontal):
         labels = ax.get_legend_handles_labels()[1]
         plt.close(fig)
         if draw is figures.draw_residual:
-            assert labels == ["global-costate (thesis)", "global-costate (newton)"]
+            assert labels == ["global-costate (influence)", "global-costate (newton)"]
         elif draw is figures.draw_costate:  # least-norm has no costate
             assert len(labels) == 4 and all("least-norm" not in s for s in labels)
         elif draw is figures.draw_joints:
@@ -124,8 +124,8 @@ def test_frames_are_exact_kinematics_with_the_witness_points(horizontal):
     np.testing.assert_allclose(gap, frames.clearance, atol=1e-9)  # clearance > 0 throughout
     # between path points the witness point is that of the interpolated configuration
     robot = result.problem.robot
-    robot.update(frames.q[4])
-    np.testing.assert_allclose(result.problem.proximity.compute(frames.t[4]).witness,
+    state_of(robot).update(frames.q[4])
+    np.testing.assert_allclose(result.problem.proximity.compute(state_of(result.problem.proximity.robot), frames.t[4]).witness,
                                frames.robot_points[4], atol=1e-12)
 
 
