@@ -75,11 +75,11 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
                   pink: bool = False) -> list[Row]:
     """The rows of one built-in scene (see the module docstring); with ``pink``, pink's rows
     too, timed in the same rounds."""
-    import redundancy
-    from redundancy.schemes import make_scheme
-    from redundancy.solver.rollout import rollout
+    from ..io.build import load
+    from ..schemes import make_scheme
+    from ..solver.rollout import rollout
 
-    problem = redundancy.load(name)
+    problem = load(name)
     segments = problem.path.targets.shape[0] - 1
     costate = make_scheme(problem, "global-costate")
     start = time.perf_counter()

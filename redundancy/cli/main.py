@@ -112,7 +112,6 @@ def _verdict(problem, result, where: str) -> int:
 
 def _run(args) -> int:
     from ..io.build import load
-    from ..io.output import write_run
     from ..schemes import make_scheme
 
     _check_view_options(args)
@@ -120,7 +119,7 @@ def _run(args) -> int:
     scheme = make_scheme(problem)
     out = args.out or Path("results") / problem.name
     result = _solve(problem, scheme, quiet=args.quiet)
-    names = write_run(result, out)
+    names = _write_run(result, out)
     if args.html is not None:
         from ..viz.static_page import save_html
 
@@ -137,6 +136,18 @@ def _run(args) -> int:
                  f"|lambda(t1)| {s['terminal_costate_norm']:.3g}" if result.shooting else ""))
         print(f"wrote {out}/{', '.join(names)}" + (f" and {args.html}" if args.html else ""))
     return _verdict(problem, result, f"results written to {out}")
+
+
+def _write_run(result, destination: Path) -> list[str]:
+    """trajectory.csv, summary.json and the figures of one run (redundancy.viz.figures.run_figures)
+    into ``destination``, whole or not at all; returns the file names."""
+    from ..io.output import staged_directory, write_csv, write_json
+    from ..viz import figures
+
+    with staged_directory(destination) as stage:
+        write_csv(stage / "trajectory.csv", result.table())
+        write_json(stage / "summary.json", result.summary())
+        return ["trajectory.csv", "summary.json", *figures.run_figures(result, stage)]
 
 
 def _view(args) -> int:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["staged_directory", "write_csv", "write_json", "write_run", "write_file"]
+__all__ = ["staged_directory", "write_csv", "write_json", "write_file"]
 
 
 @contextlib.contextmanager
@@ -68,20 +68,6 @@ def _cell(value) -> str:
 def write_json(path: Path, payload: Mapping) -> None:
     """JSON without NaN or infinity (a non-finite number is a bug, and raises)."""
     Path(path).write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
-
-
-def write_run(result, destination: Path, *, figures: bool = True) -> list[str]:
-    """trajectory.csv, summary.json and the figures of one run (see
-    :func:`redundancy.viz.figures.run_figures`) into ``destination``; returns the file names."""
-    from ..viz import figures as fig
-
-    with staged_directory(destination) as stage:
-        write_csv(stage / "trajectory.csv", result.table())
-        write_json(stage / "summary.json", result.summary())
-        names = ["trajectory.csv", "summary.json"]
-        if figures:
-            names += fig.run_figures(result, stage)
-    return names
 
 
 def write_file(path: Path, data: bytes | str) -> Path:

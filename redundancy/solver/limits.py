@@ -6,7 +6,9 @@ After a scheme's step proposes q+ = q + dq, the joints A that would leave the ba
 
     dq <- dq - N[:, A] N[A, A]^+ p_A,    p_A = q+_A - bound_A
 
-so the end-effector task is not disturbed. If a limited joint has no null-space freedom
+so the end-effector task is not disturbed. The correction moves other joints too: any that it
+pushes out of the band joins A, held at the bound it crossed, and the correction is made again
+from the proposed dq, until no joint leaves the band (at most n passes). If a limited joint has no null-space freedom
 (N[A, A] ~ 0) the path itself needs it beyond its limit: the violation stays and is reported
 (``joint_limit_violation`` in summary.json), never hidden. For the sensitivities, with
 K = N[:, A] N[A, A]^-1 and the active set held fixed, the corrected q+ has the Jacobian
@@ -28,24 +30,33 @@ class JointLimitGuard:
     upper: np.ndarray  #: rad
     margin: float  #: rad kept from each limit
 
-    def _active(self, q: np.ndarray, dq: np.ndarray):
+    def _active(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray):
+        """(A, p_A, corrected dq): the active set, the excursions of q + dq beyond the bounds
+        A is held at, and the corrected step (see the module docstring)."""
         nxt = q + dq
         low, high = self.lower + self.margin, self.upper - self.margin
-        p = np.minimum(nxt - low, 0.0) + np.maximum(nxt - high, 0.0)
-        return np.flatnonzero(p), p
+        bound = np.full(len(q), np.nan)  # the bound each active joint is held at
+        corrected = dq
+        for _ in range(len(q)):
+            after = q + corrected
+            new = np.flatnonzero(np.isnan(bound) & ((after < low) | (after > high)))
+            if new.size == 0:
+                break
+            bound[new] = np.where(after[new] < low[new], low[new], high[new])
+            active = np.flatnonzero(~np.isnan(bound))
+            p = nxt[active] - bound[active]
+            inner = np.linalg.pinv(null_projector[np.ix_(active, active)], rcond=1e-9)
+            corrected = dq - null_projector[:, active] @ (inner @ p)
+        active = np.flatnonzero(~np.isnan(bound))
+        return active, nxt[active] - bound[active], corrected
 
     def correct(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray) -> np.ndarray:
         """dq corrected so that q + dq stays in the band, by the smallest null-space motion."""
-        active, p = self._active(q, dq)
-        if active.size == 0:
-            return dq
-        N = null_projector
-        inner = np.linalg.pinv(N[np.ix_(active, active)], rcond=1e-9)
-        return dq - N[:, active] @ (inner @ p[active])
+        return self._active(q, dq, null_projector)[2]
 
     def correction_jacobian(self, q, dq, null_projector, d_null_projector, dq_jacobian, dq_costate):
         """The Jacobians (wrt q and wrt lambda) of q + corrected dq, from those of q + dq."""
-        active, p = self._active(q, dq)
+        active, p_active, _ = self._active(q, dq, null_projector)
         if active.size == 0:
             return dq_jacobian, dq_costate
         N, dN = null_projector, d_null_projector
@@ -53,7 +64,7 @@ class JointLimitGuard:
         K = N[:, active] @ inner
         G = np.eye(len(q))
         G[:, active] -= K
-        m = inner @ p[active]
+        m = inner @ p_active
         # d/dq_i of N[:, A] N[A, A]^-1 p_A at fixed p_A: (dN_i[:, A] - K dN_i[A, A]) m
         moving = np.einsum("ina,a->ni", dN[:, :, active], m) \
             - K @ np.einsum("iba,a->bi", dN[:, active][:, :, active], m)

@@ -176,6 +176,8 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
                 Fqq, Fql, Flq = dynamics.step_jacobian(state, costate)
                 S = (Fqq @ S[0] + Fql @ S[1], Flq @ S[0] + S[1])
             q = q + dq
+            if not math.isfinite(q.dot(q)):  # not finite, or past any sensible joint value
+                raise NonFiniteRollout(f"the joint values became non-finite on the way to path point {k + 1}")
             costate = nxt
         updated = False  # whether the kinematic state is at q
         if integrator == "exact":

@@ -1,6 +1,6 @@
 """Record tests/data/builtin_trajectories.npz (see tests/data/README.md)."""
 import numpy as np, redundancy, time
-from redundancy.config import builtin_configs
+from redundancy.io.build import builtin_configs
 out = {}
 for name in builtin_configs():
     p = redundancy.load(name)

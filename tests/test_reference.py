@@ -1,0 +1,37 @@
+"""Every built-in scene gives the numbers it gave before the layered layout (commit a68a60e,
+stored in tests/data/builtin_trajectories.npz by tests/data/make_reference.py): the same joint
+trajectory, clearances, costate, lambda(t0) and shooting counts, for least norm and the global
+costate scheme. Bit for bit on this machine but for planar_3r_two_obstacles, whose box pairs'
+derivatives now use the proximity's distance tolerance (1e-9) instead of coal's default
+(1e-6): its trajectory moves by 2e-14 rad; the bound below is 1e-12 (rad, and relative for the
+costate)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import redundancy
+from redundancy.io.build import builtin_configs
+
+REFERENCE = np.load(Path(__file__).parent / "data" / "builtin_trajectories.npz")
+
+
+@pytest.mark.parametrize("scheme", ["least-norm", "global-costate"])
+@pytest.mark.parametrize("scene", sorted(builtin_configs()))
+def test_builtin_scene_gives_the_stored_numbers(scene, scheme):
+    result = redundancy.solve(redundancy.load(scene), scheme=scheme)
+    key = f"{scene}__{scheme}"
+    tr = result.trajectory
+    np.testing.assert_allclose(tr.q, REFERENCE[f"{key}__q"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tr.clearance, REFERENCE[f"{key}__clearance"], rtol=0, atol=1e-12)
+    if scheme == "global-costate":
+        scale = max(1.0, np.abs(REFERENCE[f"{key}__costate"]).max())
+        np.testing.assert_allclose(tr.costate, REFERENCE[f"{key}__costate"], rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(result.shooting.lambda0, REFERENCE[f"{key}__lambda0"], rtol=0, atol=1e-12 * scale)
+        counts = [result.shooting.iterations, result.shooting.rollouts]
+        assert counts == REFERENCE[f"{key}__counts"].tolist()
+    else:
+        assert tr.costate is None
