@@ -21,7 +21,7 @@ import tempfile
 from pathlib import Path
 
 SCENES = ("panda_line_sphere", "panda_two_spheres_moving", "kinova_shelf", "thesis_horizontal")
-ROWS = ("least-norm step", "costate step, thesis", "costate point, exact", "sensitivities point",
+ROWS = ("least-norm step", "costate step, one-step", "costate point, exact", "sensitivities point",
         "global solve")
 
 
@@ -33,8 +33,14 @@ def worker(scenes: list[str], number: int) -> None:
     import numpy as np
 
     import redundancy
-    from redundancy.rollout import rollout
     from redundancy.schemes import make_scheme
+
+    try:  # the layered layout (issue 11): a scheme's dynamics, the integrator as an argument
+        from redundancy.solver.rollout import rollout
+        layered = True
+    except ImportError:  # before it: the scheme object carries its integrator
+        from redundancy.rollout import rollout
+        layered = False
 
     def median(fn, n):
         times = []
@@ -53,16 +59,27 @@ def worker(scenes: list[str], number: int) -> None:
         lambda0 = np.asarray(scheme.solve(problem).shooting.lambda0)
         solve = time.perf_counter() - start
         least = make_scheme(problem, "least-norm")
-        least.integrator, least.substeps = "thesis", 1
-        thesis, exact = copy.copy(scheme), copy.copy(scheme)
-        thesis.integrator, thesis.substeps = "thesis", 1
-        exact.integrator, exact.substeps = "exact", problem.scheme.substeps
-        own = scheme
-        jobs = {"least-norm step": (lambda: rollout(problem, least), number),
-                "costate step, thesis": (lambda: rollout(problem, thesis, costate0=lambda0), number),
-                "costate point, exact": (lambda: rollout(problem, exact, costate0=lambda0), number),
-                "sensitivities point": (lambda: rollout(problem, own, costate0=lambda0,
-                                                        sensitivities=True), max(1, number // 2))}
+        if layered:
+            dynamics, s = scheme.dynamics(problem), problem.settings
+            jobs = {"least-norm step": (lambda: rollout(problem, least, integrator="one-step"), number),
+                    "costate step, one-step": (lambda: rollout(problem, dynamics, integrator="one-step",
+                                                               costate0=lambda0), number),
+                    "costate point, exact": (lambda: rollout(problem, dynamics, integrator="exact",
+                                                             substeps=s.substeps, costate0=lambda0), number),
+                    "sensitivities point": (lambda: rollout(problem, dynamics, integrator=s.integrator,
+                                                            substeps=s.steps_per_segment, costate0=lambda0,
+                                                            sensitivities=True), max(1, number // 2))}
+        else:
+            least.integrator, least.substeps = "thesis", 1
+            thesis, exact = copy.copy(scheme), copy.copy(scheme)
+            thesis.integrator, thesis.substeps = "thesis", 1
+            exact.integrator, exact.substeps = "exact", problem.scheme.substeps
+            own = scheme
+            jobs = {"least-norm step": (lambda: rollout(problem, least), number),
+                    "costate step, one-step": (lambda: rollout(problem, thesis, costate0=lambda0), number),
+                    "costate point, exact": (lambda: rollout(problem, exact, costate0=lambda0), number),
+                    "sensitivities point": (lambda: rollout(problem, own, costate0=lambda0,
+                                                            sensitivities=True), max(1, number // 2))}
         for fn, _ in jobs.values():
             fn()  # warm-up
         figures = {row: median(fn, n) * 1e6 / segments for row, (fn, n) in jobs.items()}

@@ -1,5 +1,5 @@
 """Profile the rollouts of one scene: ``python benchmarks/profile_step.py SCENE [--sensitivities]
-[--integrator thesis|exact] [--top N]``.
+[--integrator one-step|exact] [--top N]``.
 
 cProfile over a few rollouts at the solved lambda(t0), sorted by own time: where a step's
 microseconds go (Python overhead, small numpy calls, Pinocchio and coal).
@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import copy
 import pstats
 
 import numpy as np
 
 import redundancy
-from redundancy.rollout import rollout
+from redundancy.solver.rollout import rollout
 from redundancy.schemes import make_scheme
 
 
@@ -23,22 +22,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("scene", nargs="?", default="panda_line_sphere")
     parser.add_argument("--sensitivities", action="store_true")
-    parser.add_argument("--integrator", choices=["thesis", "exact"])
+    parser.add_argument("--integrator", choices=["one-step", "exact"])
     parser.add_argument("--rollouts", type=int, default=5)
     parser.add_argument("--top", type=int, default=25)
     args = parser.parse_args()
     problem = redundancy.load(args.scene)
     scheme = make_scheme(problem)
     lambda0 = np.asarray(scheme.solve(problem).shooting.lambda0)
-    if args.integrator:
-        scheme = copy.copy(scheme)
-        scheme.integrator = args.integrator
-        scheme.substeps = problem.scheme.substeps if args.integrator == "exact" else 1
-    rollout(problem, scheme, costate0=lambda0, sensitivities=args.sensitivities)  # warm-up
+    dynamics = scheme.dynamics(problem)
+    options = {"integrator": args.integrator or problem.settings.integrator, "substeps": problem.settings.substeps,
+               "costate0": lambda0, "sensitivities": args.sensitivities}
+    rollout(problem, dynamics, **options)  # warm-up
     profile = cProfile.Profile()
     profile.enable()
     for _ in range(args.rollouts):
-        rollout(problem, scheme, costate0=lambda0, sensitivities=args.sensitivities)
+        rollout(problem, dynamics, **options)
     profile.disable()
     pstats.Stats(profile).sort_stats("tottime").print_stats(args.top)
 
