@@ -21,6 +21,7 @@ from redundancy.tolerances import TOLERANCES
 from helpers import planar_config, state_of
 
 
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning", "ignore:invalid value:RuntimeWarning")
 def test_a_first_rollout_that_goes_non_finite_exits_5_with_its_reason(scene_file, capsys):
     """Before: _continuation_entry read the clearance of the missing trajectory (AttributeError,
     exit 1 with a traceback). Now: exit 5, one line saying the rollout went non-finite."""
