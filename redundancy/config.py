@@ -282,6 +282,7 @@ class SceneConfig(_Strict):
     obstacles: list[ObstacleConfig] = []
     path: PathConfig
     scheme: SchemeConfig
+    meta: dict[str, Any] | None = None  #: free-form metadata, e.g. of a generated problem
 
 
 # --- loading ----------------------------------------------------------------------------------

@@ -1,0 +1,1 @@
+"""Benchmark problems: generate feasible-by-construction sets, sweep schemes over them."""

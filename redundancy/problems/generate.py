@@ -1,0 +1,605 @@
+"""Random benchmark problems that are feasible by construction.
+
+Each problem is a YAML scene: a random start inside the joint limits, a straight end-effector
+path and one sphere. It is built in this order:
+
+1. draw a start q0 (uniform inside the joint limits, 10 % of each range as margin; joints with
+   a range above 2 pi in [-pi, pi]) and a straight path (a random direction; the arms 0.3 m in
+   100 segments and 2 s, the planar arm 4.5 model units in 18 segments and 2 s);
+2. solve it with least norm (the library's ``least-norm`` scheme, no obstacle) and draw a
+   *witness*: least norm plus a smooth null-space motion (three sine modes of a random
+   joint-space direction, projected onto the null space of J_e at every step), put back onto
+   every path point by Newton (task error <= 1e-12 reach), inside the joint limits (0.01 rad
+   margin); both motions must keep J_e's smallest singular value >= 0.01 reach;
+3. place one sphere where least norm drives a collidable link into it by 1-4 cm, its deepest
+   point within 15-85 % of the path, while the witness keeps at least the clearance target
+   from it with every link that has geometry.
+
+Rules every problem meets (arm units; the planar arm's are 15 times larger, ``SCALES``): the
+start is >= 3 cm from the sphere with every link; the hand's path is >= 10 cm from the
+sphere's surface; least norm's minimum clearance (its collidable links) is in [-4, -1] cm and
+its links that are not collidable keep the clearance target; the witness keeps the clearance
+target with every link; the sphere's radius is 4-8 cm. For the arms the hand's path also stays
+>= 0.1 m above the base plane and the sphere above it (z - r >= 0). A candidate that fails any
+rule is redrawn, up to ``max_attempts`` starts per problem; then generation stops with an error.
+
+Problem i of seed S draws from ``numpy.random.default_rng([S, i])``: the same seed gives
+byte-identical files, and the first problems do not depend on ``count``. Besides each
+``<name>.yaml`` the witness joint trajectory is saved as ``<name>.witness.npy`` ((N+1) x nq,
+rad); ``index.json`` lists the problems with their metadata. Link geometry is measured
+exactly as capsules and spheres (the three robots' collision geometry).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+import redundancy
+from redundancy import ConfigError, ExitCode, SolveError
+
+__all__ = ["ROBOTS", "SCALES", "RobotSpec", "GeneratedProblem", "generate_set", "segment_distance",
+           "link_capsules"]
+
+#: length scale of each robot's rules against the arms' metres (planar link length 6 vs ~0.4 m)
+SCALES = {"panda": 1.0, "kinova": 1.0, "planar": 15.0}
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """One robot the generator knows: its YAML ``robot:`` block and its path's size."""
+
+    name: str
+    end_effector: str
+    collidable_links: tuple[str, ...]
+    scale: float  #: length unit of the rules (1 for metres)
+    path_length: float  #: model units
+    segments: int
+    duration: float  #: s
+    tasks: tuple[str, ...]  #: position, pose
+    planar: bool = False
+    example_robot_data: str | None = None
+    urdf: str | None = None  #: file name in the repository's urdf/ folder
+    locked_joints: tuple[str, ...] = ()
+
+    def task_rows(self, task: str) -> list[str]:
+        if self.planar:
+            return ["x", "y"]
+        return ["x", "y", "z"] + (["rx", "ry", "rz"] if task == "pose" else [])
+
+
+ROBOTS = {
+    "panda": RobotSpec("panda", "panda_hand_tcp",
+                       ("panda_link3", "panda_link4", "panda_link5", "panda_link6", "panda_link7",
+                        "panda_hand"),
+                       scale=1.0, path_length=0.3, segments=100, duration=2.0,
+                       tasks=("position", "pose"), example_robot_data="panda_collision",
+                       locked_joints=("panda_finger_joint1", "panda_finger_joint2")),
+    "kinova": RobotSpec("kinova", "end_effector_link",
+                        ("half_arm_1_link", "half_arm_2_link", "forearm_link",
+                         "spherical_wrist_1_link", "spherical_wrist_2_link", "bracelet_link"),
+                        scale=1.0, path_length=0.3, segments=100, duration=2.0,
+                        tasks=("position", "pose"), urdf="kinova_gen3_7dof.urdf"),
+    "planar": RobotSpec("planar", "tip", ("link2", "link3"), scale=15.0, path_length=4.5,
+                        segments=18, duration=2.0, tasks=("position",), planar=True,
+                        urdf="planar_3r.urdf"),
+}
+
+# rules, in arm units (multiplied by the robot's scale)
+START_CLEARANCE = 0.03  #: every link from the sphere at q0
+PATH_CLEARANCE = 0.10  #: the hand's path from the sphere's surface
+DEPTH_RANGE = (0.01, 0.04)  #: least norm's penetration of the sphere (accepted)
+DEPTH_DRAW = (0.015, 0.035)  #: the penetration aimed at when placing a sphere
+RADIUS_RANGE = (0.04, 0.08)  #: sphere radius
+INTERIOR = (0.15, 0.85)  #: least norm's deepest point lies in this fraction of the path
+FLOOR_HEIGHT = 0.1  #: arms: the hand's path stays this high above z = 0
+DEFAULT_TARGET = 0.02  #: clearance target
+# the motions
+Q0_MARGIN = 0.1  #: fraction of each joint range kept free at q0
+LIMIT_MARGIN = 0.01  #: rad the witness and least norm keep from the limits
+SIGMA_MIN = 0.01  #: J_e's smallest singular value, x reach, along both motions
+NULL_AMPLITUDE = 1.2  #: rad: bound of each sine mode of the witness's null-space motion
+MODES = 3
+NEWTON_TOL = 1e-12  #: x reach
+NEWTON_ITERATIONS = 50
+SPHERE_TRIES = 80  #: sphere placements per witness
+WITNESS_TRIES = 3  #: witnesses per start
+
+
+@dataclass(frozen=True)
+class GeneratedProblem:
+    """One problem written: its files and its metadata (the YAML's ``meta:``)."""
+
+    name: str
+    yaml_path: Path
+    witness_path: Path
+    meta: dict[str, Any]
+
+
+# --- geometry ---------------------------------------------------------------------------------
+def segment_distance(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from the point c (3,) to the segments a-b (..., 3), model units."""
+    ab = b - a
+    den = np.einsum("...i,...i->...", ab, ab)
+    t = np.einsum("...i,...i->...", c - a, ab) / np.where(den > 0, den, 1.0)
+    t = np.clip(np.where(den > 0, t, 0.0), 0.0, 1.0)
+    return np.linalg.norm(a + t[..., None] * ab - c, axis=-1)
+
+
+def link_capsules(model: pin.Model, geometry_model: pin.GeometryModel, qs: np.ndarray):
+    """The robot's collision geometry along a joint trajectory as capsules: end points
+    (K, G, 3) twice (world), radii (G,) and link names (G,). Spheres are capsules of length 0;
+    any other geometry raises ConfigError (the generator measures these two exactly)."""
+    geoms = [g for g in geometry_model.geometryObjects]
+    half, radius, names = [], [], []
+    import coal
+
+    for g in geoms:
+        shape = g.geometry
+        if isinstance(shape, coal.Capsule):
+            half.append(float(shape.halfLength))
+        elif isinstance(shape, coal.Sphere):
+            half.append(0.0)
+        else:
+            raise ConfigError(f"link geometry {g.name!r} is a {type(shape).__name__}; the generator "
+                              "measures capsules and spheres only", field="--robot")
+        radius.append(float(shape.radius))
+        names.append(model.frames[g.parentFrame].name)
+    data = model.createData()
+    K, G = len(qs), len(geoms)
+    a, b = np.empty((K, G, 3)), np.empty((K, G, 3))
+    for k, q in enumerate(qs):
+        pin.forwardKinematics(model, data, q)
+        for i, g in enumerate(geoms):
+            placement = data.oMi[g.parentJoint] * g.placement
+            axis = placement.rotation[:, 2] * half[i]
+            a[k, i] = placement.translation - axis
+            b[k, i] = placement.translation + axis
+    return a, b, np.array(radius), np.array(names)
+
+
+# --- the witness ------------------------------------------------------------------------------
+def _task(model, data, frame, rows, q, target, target_rotation):
+    """J_e (task rows, world-aligned) and the task error at q towards the target."""
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[rows]
+    placement = data.oMf[frame]
+    position_rows = rows[rows < 3]
+    n = len(position_rows)
+    error = np.empty(len(rows))
+    error[:n] = target[:n] - placement.translation[position_rows]
+    if target_rotation is not None:
+        error[n:] = pin.log3(target_rotation @ placement.rotation.T)
+    return J, error
+
+
+def _null_displacement(amplitudes: np.ndarray, s: float) -> float:
+    """D(s) = sum_i a_i (1 - cos(i pi s)) / (i pi): the integral of sum_i a_i sin(i pi s), rad."""
+    i = np.arange(1, len(amplitudes) + 1)
+    return float(np.sum(amplitudes * (1.0 - np.cos(i * math.pi * s)) / (i * math.pi)))
+
+
+def witness_motion(problem, *, amplitudes: np.ndarray, direction: np.ndarray, margin: float = LIMIT_MARGIN):
+    """A joint trajectory (N+1, nq) on every path point of ``problem``, inside its joint limits
+    (``margin`` rad), moving D(s) = sum a_i (1 - cos(i pi s)) / (i pi) rad along the null-space
+    projection of ``direction`` (renormalised, carried from step to step); with J_e's smallest
+    singular value along it. None if Newton fails or a limit is crossed."""
+    robot = problem.robot
+    model = robot.model
+    data = model.createData()
+    rows = np.asarray(robot.task_rows)
+    targets = np.asarray(problem.path.targets, dtype=float)
+    orientation = bool(np.any(rows >= 3))
+    lower, upper = robot.lower_limits + margin, robot.upper_limits - margin
+    tol = NEWTON_TOL * problem.reach
+    K = len(targets)
+    q = np.array(problem.q0, dtype=float)
+    out = [q.copy()]
+    u = np.asarray(direction, dtype=float)
+    sigma = math.inf
+    for k in range(1, K):
+        rot = pin.exp3(targets[k, -3:]) if orientation else None
+        J, e = _task(model, data, robot.ee_frame_id, rows, q, targets[k], rot)
+        Jp = np.linalg.pinv(J)
+        u = u - Jp @ (J @ u)  # the null-space projection of the carried direction
+        norm = np.linalg.norm(u)
+        if not norm > 1e-9:
+            return None, sigma
+        u = u / norm
+        dD = _null_displacement(amplitudes, k / (K - 1)) - _null_displacement(amplitudes, (k - 1) / (K - 1))
+        q = q + Jp @ e + u * dD
+        for _ in range(NEWTON_ITERATIONS):
+            J, e = _task(model, data, robot.ee_frame_id, rows, q, targets[k], rot)
+            if np.linalg.norm(e) <= tol:
+                break
+            q = q + np.linalg.lstsq(J, e, rcond=None)[0]
+        else:
+            return None, sigma
+        if not np.all(np.isfinite(q)) or np.any(q < lower) or np.any(q > upper):
+            return None, sigma
+        sigma = min(sigma, float(np.linalg.svd(J, compute_uv=False).min()))
+        out.append(q.copy())
+    return np.array(out), sigma
+
+
+def _min_singular_value(problem, qs: np.ndarray) -> float:
+    robot = problem.robot
+    model = robot.model
+    data = model.createData()
+    rows = np.asarray(robot.task_rows)
+    smallest = math.inf
+    for q in qs:
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        J = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[rows]
+        smallest = min(smallest, float(np.linalg.svd(J, compute_uv=False).min()))
+    return smallest
+
+
+# --- YAML -------------------------------------------------------------------------------------
+def _num(x: float, digits: int) -> str:
+    """A YAML float with at most ``digits`` decimals (always with a '.', never '-0.0')."""
+    s = f"{round(float(x), digits) + 0.0:.{digits}f}".rstrip("0")
+    s = s + "0" if s.endswith(".") else s
+    return "0.0" if s in ("-0.0", "0.0") else s
+
+
+def _vec(values, digits: int) -> str:
+    return "[" + ", ".join(_num(v, digits) for v in values) + "]"
+
+
+def _names(values) -> str:
+    return "[" + ", ".join(values) + "]"
+
+
+def _repo_root() -> Path:
+    """Where the shipped urdf/ folder is: inside the wheel, or the source checkout."""
+    package = Path(redundancy.__file__).resolve().parent
+    packaged = package / "_builtin"
+    return packaged if (packaged / "urdf").is_dir() else package.parent
+
+
+def _urdf_entry(spec: RobotSpec, out: Path) -> str | None:
+    """The ``urdf:`` path as written in a YAML file of ``out``: relative to it inside the
+    repository (or installed package), absolute elsewhere."""
+    if spec.urdf is None:
+        return None
+    root = _repo_root().resolve()
+    urdf = root / "urdf" / spec.urdf
+    where = out.resolve()
+    if where == root or root in where.parents:
+        return Path(os.path.relpath(urdf, where)).as_posix()
+    return urdf.as_posix()
+
+
+def _robot_block(spec: RobotSpec, task: str, q0: np.ndarray, urdf: str | None) -> list[str]:
+    lines = ["robot:"]
+    if spec.example_robot_data:
+        lines.append(f"  example_robot_data: {spec.example_robot_data}")
+    else:
+        lines.append(f"  urdf: {urdf}")
+    if spec.locked_joints:
+        lines.append(f"  locked_joints: {_names(spec.locked_joints)}")
+    lines += [f"  end_effector: {spec.end_effector}", f"  task: {_names(spec.task_rows(task))}",
+              f"  q0: {_vec(q0, 6)}"]
+    return lines
+
+
+def _scene_text(*, lines_robot: list[str], spec: RobotSpec, name: str, step: np.ndarray,
+                sphere: tuple[np.ndarray, float] | None, target: float, header: list[str],
+                scheme: str, meta: dict[str, Any] | None, description: str | None) -> str:
+    lines = [f"# {h}" if h else "#" for h in header]
+    lines.append(f"name: {name}")
+    if description:
+        lines.append(f"description: {json.dumps(description)}")
+    lines += lines_robot
+    lines.append(f"  collidable_links: {_names(spec.collidable_links)}")
+    if sphere is not None:
+        center, radius = sphere
+        lines += ["obstacles:",
+                  f"  - {{name: ball, shape: sphere, center: {_vec(center, 4)}, radius: {_num(radius, 4)}}}"]
+    lines += ["path:", "  type: line", f"  step: {_vec(step, 9)}", f"  segments: {spec.segments}",
+              f"  duration: {_num(spec.duration, 3)}", "scheme:", f"  name: {scheme}"]
+    if scheme != "least-norm":
+        lines.append(f"  clearance_target: {_num(target, 6)}")
+    if meta:
+        lines.append("meta:")
+        for key, value in meta.items():
+            if isinstance(value, float):
+                lines.append(f"  {key}: {_num(value, 6)}")
+            elif isinstance(value, (list, tuple)):
+                lines.append(f"  {key}: {_vec(value, 6)}")
+            else:
+                lines.append(f"  {key}: {value}")
+    return "\n".join(lines) + "\n"
+
+
+# --- one problem ------------------------------------------------------------------------------
+def _draw_start(spec: RobotSpec, model: pin.Model, rng: np.random.Generator) -> np.ndarray:
+    lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+    q = np.empty(model.nq)
+    for j in range(model.nq):
+        lo, hi = float(lower[j]), float(upper[j])
+        if hi - lo > 2 * math.pi:  # continuous (or nearly): one turn covers it
+            lo, hi = -math.pi, math.pi
+        m = Q0_MARGIN * (hi - lo)
+        q[j] = rng.uniform(lo + m, hi - m)
+    return np.round(q, 6)
+
+
+def _draw_step(spec: RobotSpec, rng: np.random.Generator) -> np.ndarray:
+    d = rng.normal(size=3)
+    if spec.planar:
+        d[2] = 0.0
+    d /= np.linalg.norm(d)
+    return np.round(d * spec.path_length / spec.segments, 9)
+
+
+def _ee_point(model: pin.Model, frame: int, q: np.ndarray) -> np.ndarray:
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    return data.oMf[frame].translation.copy()
+
+
+class _Generator:
+    """Builds the problems of one set (one robot and task) into ``out``."""
+
+    def __init__(self, spec: RobotSpec, task: str, *, seed: int, target: float, out: Path,
+                 max_attempts: int, scratch: Path) -> None:
+        self.spec, self.task, self.seed, self.target, self.out = spec, task, seed, target, out
+        self.max_attempts, self.scratch = max_attempts, scratch
+        self.urdf_out = _urdf_entry(spec, out)
+        self.urdf_abs = ((_repo_root() / "urdf" / spec.urdf).resolve().as_posix()
+                         if spec.urdf is not None else None)  # for the scratch files
+        base = self._load(None, np.array([-1e-3 * spec.scale, 0.0, 0.0]), name="base")
+        self.model = base.robot.model
+        self.frame = base.robot.ee_frame_id
+        self.geometry = base.proximity.geometry_model  # the robot's geometry only: no obstacle
+        _, _, self.radii, self.links = link_capsules(self.model, self.geometry, [pin.neutral(self.model)])
+        unknown = [link for link in spec.collidable_links if link not in set(self.links)]
+        if unknown:
+            raise ConfigError(f"collidable links without geometry: {', '.join(unknown)}", field="--robot")
+        self.collidable = np.isin(self.links, spec.collidable_links)
+
+    def _load(self, q0: np.ndarray | None, step: np.ndarray, *, name: str):
+        """The obstacle-free least-norm problem of (q0, step) through a scratch YAML; q0 None:
+        a start known to be valid (the ready poses of configs/, zeros for the planar arm)."""
+        spec = self.spec
+        if q0 is None:
+            nq = 3 if spec.planar else 7
+            q0 = {"panda": np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]),
+                  "kinova": np.radians([0, 15, 180, -130, 0, 55, 90])}.get(spec.name, np.zeros(nq))
+        text = _scene_text(lines_robot=_robot_block(spec, self.task, q0, self.urdf_abs), spec=spec,
+                           name=name, step=step, sphere=None, target=self.target, header=[],
+                           scheme="least-norm", meta=None, description=None)
+        path = self.scratch / f"{name}.yaml"
+        path.write_text(text)
+        return redundancy.load(path)
+
+    # the rules of one sphere
+    def _clearances(self, c: np.ndarray, radius: float, caps) -> np.ndarray:
+        a, b = caps
+        return segment_distance(c, a, b) - self.radii - radius
+
+    def _try_sphere(self, rng, ln_caps, w_caps, path_ends) -> dict | None:
+        spec, s = self.spec, self.spec.scale
+        a_ln, b_ln = ln_caps
+        a_w, b_w = w_caps
+        mid_ln, mid_w = (a_ln + b_ln) / 2, (a_w + b_w) / 2
+        gap = np.linalg.norm(mid_ln - mid_w, axis=-1)[:, self.collidable]  # (K, Gc)
+        K = len(gap)
+        steps = np.arange(K)
+        gap[(steps < INTERIOR[0] * (K - 1)) | (steps > INTERIOR[1] * (K - 1))] = 0.0
+        weights = (gap ** 2).ravel()
+        if not weights.sum() > 0:
+            return None
+        cols = np.flatnonzero(self.collidable)
+        pick = rng.choice(weights.size, p=weights / weights.sum())
+        k, g = divmod(int(pick), len(cols))
+        g = int(cols[g])
+        t = rng.uniform()
+        p = a_ln[k, g] + t * (b_ln[k, g] - a_ln[k, g])
+        pw = a_w[k, g] + t * (b_w[k, g] - a_w[k, g])
+        d = p - pw
+        d = d / max(np.linalg.norm(d), 1e-12) + 0.5 * rng.normal(size=3) / math.sqrt(3)
+        axis = b_ln[k, g] - a_ln[k, g]
+        if np.linalg.norm(axis) > 0:
+            axis = axis / np.linalg.norm(axis)
+            d = d - (d @ axis) * axis
+        if spec.planar:
+            d[2] = 0.0
+        if not np.linalg.norm(d) > 1e-9:
+            return None
+        d /= np.linalg.norm(d)
+        radius = round(float(rng.uniform(*RADIUS_RANGE)) * s, 4)
+        depth = float(rng.uniform(*DEPTH_DRAW)) * s
+        c = np.round(p + d * (self.radii[g] + radius - depth), 4)
+        if spec.planar:
+            c[2] = 0.0
+        ln = self._clearances(c, radius, ln_caps)
+        ln_collidable = float(ln[:, self.collidable].min())
+        if not (-DEPTH_RANGE[1] * s <= ln_collidable <= -DEPTH_RANGE[0] * s):
+            return None
+        if (~self.collidable).any() and ln[:, ~self.collidable].min() < self.target:
+            return None
+        w = self._clearances(c, radius, w_caps)
+        if w.min() < self.target or w[0].min() < START_CLEARANCE * s:
+            return None
+        path_clear = float(segment_distance(c, path_ends[0], path_ends[1])) - radius
+        if path_clear < PATH_CLEARANCE * s:
+            return None
+        if not spec.planar and c[2] - radius < 0.0:
+            return None
+        worst = np.unravel_index(np.argmin(np.where(self.collidable, ln, np.inf)), ln.shape)
+        if not INTERIOR[0] * (K - 1) <= worst[0] <= INTERIOR[1] * (K - 1):
+            return None
+        return {"center": c, "radius": radius, "least_norm_link": str(self.links[worst[1]]),
+                "least_norm_step": int(worst[0]), "least_norm_clearance": ln_collidable,
+                "witness_clearance": float(w.min()), "start_clearance": float(w[0].min()),
+                "path_clearance": path_clear}
+
+    def problem(self, index: int) -> GeneratedProblem:
+        """Problem ``index``: draw until every rule holds, write it, check it through the library."""
+        spec, s = self.spec, self.spec.scale
+        rng = np.random.default_rng([self.seed, index])
+        name = f"{spec.name}_{self.task}_{index:03d}"
+        reach = None
+        for attempt in range(1, self.max_attempts + 1):
+            q0, step = _draw_start(spec, self.model, rng), _draw_step(spec, rng)
+            p0 = _ee_point(self.model, self.frame, q0)
+            p1 = p0 + spec.segments * step
+            if not spec.planar and min(p0[2], p1[2]) < FLOOR_HEIGHT:
+                continue
+            try:
+                problem = self._load(q0, step, name="candidate")
+            except ConfigError:  # e.g. a path point beyond the reach
+                continue
+            reach = problem.reach
+            ln = redundancy.solve(problem, scheme="least-norm").trajectory
+            q_ln = np.asarray(ln.q)
+            lower = problem.robot.lower_limits + LIMIT_MARGIN
+            upper = problem.robot.upper_limits - LIMIT_MARGIN
+            if (not np.all(np.isfinite(q_ln)) or float(np.max(ln.tracking_error)) > 1e-9 * reach
+                    or np.any(q_ln < lower) or np.any(q_ln > upper)
+                    or _min_singular_value(problem, q_ln) < SIGMA_MIN * reach):
+                continue
+            ln_caps = link_capsules(self.model, self.geometry, q_ln)[:2]
+            path_ends = (p0, p1)
+            for _ in range(WITNESS_TRIES):
+                amplitudes = rng.uniform(-NULL_AMPLITUDE, NULL_AMPLITUDE, size=MODES)
+                direction = rng.normal(size=self.model.nv)
+                q_w, sigma = witness_motion(problem, amplitudes=amplitudes, direction=direction)
+                if q_w is None or sigma < SIGMA_MIN * reach:
+                    continue
+                w_caps = link_capsules(self.model, self.geometry, q_w)[:2]
+                for _ in range(SPHERE_TRIES):
+                    found = self._try_sphere(rng, ln_caps, w_caps, path_ends)
+                    if found is None:
+                        continue
+                    written = self._write(index, name, q0, step, found, q_w, attempt)
+                    if written is not None:
+                        return written
+        raise SolveError(f"problem {index} of seed {self.seed} ({spec.name}, {self.task}): no start, "
+                         f"witness and sphere met every rule in {self.max_attempts} attempts; "
+                         "raise --max-attempts or try another seed", exit_code=ExitCode.NOT_CONVERGED)
+
+    def _write(self, index, name, q0, step, found, q_w, attempts) -> GeneratedProblem | None:
+        """Write the YAML and the witness, then check them through the library (least norm's
+        clearance as it measures it); None (files removed) if the check fails."""
+        spec, s = self.spec, self.spec.scale
+        unit = "m" if s == 1.0 else "model units"
+        meta = {
+            "generator": "redundancy problems generate",
+            "robot": spec.name, "task": self.task, "seed": self.seed, "index": index,
+            "clearance_target": float(self.target),
+            "witness_min_clearance": found["witness_clearance"],
+            "least_norm_min_clearance": found["least_norm_clearance"],
+            "least_norm_link": found["least_norm_link"],
+            "least_norm_step": found["least_norm_step"],
+            "start_clearance": found["start_clearance"],
+            "path_clearance": found["path_clearance"],
+            "attempts": attempts,
+            "witness": f"{name}.witness.npy",
+        }
+        header = [
+            f"Generated by `redundancy problems generate --robot {spec.name} --task {self.task} "
+            f"--seed {self.seed}`: problem {index}.",
+            f"A random start inside the joint limits, a straight hand path of {spec.path_length:g} {unit} "
+            f"in {spec.segments} segments ({spec.duration:g} s)",
+            f"and one sphere: least norm drives {found['least_norm_link']} "
+            f"{-found['least_norm_clearance']:.4g} {unit} into it, while a witness",
+            f"motion (on every path point, inside the joint limits; {name}.witness.npy) keeps "
+            f"{found['witness_clearance']:.4g} {unit}",
+            f"(>= the target {self.target:g}) from it with every link: feasible by construction.",
+        ]
+        description = (f"random {self.task} problem {index} of seed {self.seed}: the least-norm motion "
+                       f"hits the sphere, a witness motion clears it by {found['witness_clearance']:.3g}")
+        text = _scene_text(lines_robot=_robot_block(spec, self.task, q0, self.urdf_out), spec=spec,
+                           name=name, step=step, sphere=(found["center"], found["radius"]),
+                           target=self.target, header=header, scheme="global-costate", meta=meta,
+                           description=description)
+        yaml_path, witness_path = self.out / f"{name}.yaml", self.out / f"{name}.witness.npy"
+        yaml_path.write_text(text)
+        np.save(witness_path, np.ascontiguousarray(q_w, dtype=np.float64))
+        # the check: least norm through the library on the file as written
+        problem = redundancy.load(yaml_path, scheme="least-norm")
+        traj = redundancy.solve(problem).trajectory
+        measured = float(np.min(traj.clearance))
+        if not (-DEPTH_RANGE[1] * s - 1e-9 <= measured <= -DEPTH_RANGE[0] * s + 1e-9) or \
+                abs(measured - found["least_norm_clearance"]) > 1e-6 * s:
+            yaml_path.unlink()
+            witness_path.unlink()
+            return None
+        return GeneratedProblem(name, yaml_path, witness_path, meta)
+
+
+def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: str = "position",
+                 clearance_target: float | None = None, max_attempts: int = 200,
+                 progress=None) -> list[GeneratedProblem]:
+    """Write ``count`` problems of ``robot`` ('panda', 'kinova', 'planar') and ``task``
+    ('position', 'pose': the 7-DOF arms only) into ``out`` with ``index.json``.
+
+    ``clearance_target``: model units (default 0.02 m for the arms, 0.3 for the planar arm:
+    0.02 times its scale). ``max_attempts``: starts drawn per problem before giving up
+    (SolveError, exit code 3). ``progress``: called with the number of problems done."""
+    if robot not in ROBOTS:
+        raise ConfigError(f"unknown robot {robot!r}; use one of {', '.join(ROBOTS)}", field="--robot")
+    spec = ROBOTS[robot]
+    if task not in spec.tasks:
+        raise ConfigError(f"task {task!r} is not available for {robot} (use {', '.join(spec.tasks)})",
+                          field="--task")
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ConfigError(f"must be a positive integer (got {count!r})", field="--count")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"must be a non-negative integer (got {seed!r})", field="--seed")
+    if isinstance(max_attempts, bool) or not isinstance(max_attempts, int) or max_attempts < 1:
+        raise ConfigError(f"must be a positive integer (got {max_attempts!r})", field="--max-attempts")
+    target = DEFAULT_TARGET * spec.scale if clearance_target is None else float(clearance_target)
+    if not (0.0 < target < math.inf):
+        raise ConfigError(f"must be a positive number of model units (got {clearance_target!r})",
+                          field="--clearance-target")
+    if target > 0.5 * PATH_CLEARANCE * spec.scale:
+        raise ConfigError(f"{target:g} is above {0.5 * PATH_CLEARANCE * spec.scale:g}, half the hand "
+                          "path's clearance: the witness could not keep it", field="--clearance-target")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{out} exists and is not a folder", field="--out")
+    out.mkdir(parents=True, exist_ok=True)
+    problems = []
+    with tempfile.TemporaryDirectory(prefix="redundancy-generate-") as scratch:
+        generator = _Generator(spec, task, seed=seed, target=target, out=out,
+                               max_attempts=max_attempts, scratch=Path(scratch))
+        for index in range(count):
+            problems.append(generator.problem(index))
+            if progress is not None:
+                progress(index + 1)
+    index_doc = {
+        "generator": "redundancy problems generate",
+        "robot": robot, "task": task, "seed": seed, "count": count,
+        "clearance_target": target,
+        "units": "m" if spec.scale == 1.0 else "model units",
+        "problems": [{"name": p.name, "file": p.yaml_path.name, "witness": p.witness_path.name,
+                      "meta": p.meta} for p in problems],
+    }
+    (out / "index.json").write_text(json.dumps(_rounded(index_doc), indent=2) + "\n")
+    return problems
+
+
+def _rounded(value):
+    """Floats rounded to 1e-6 as in the YAML files (so index.json and meta agree)."""
+    if isinstance(value, float):
+        return round(value, 6) + 0.0
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    return value
