@@ -1,1 +1,103 @@
-"""Benchmark problems: generate feasible-by-construction sets, sweep schemes over them."""
+"""Benchmark problems: generate feasible-by-construction sets, sweep schemes over them.
+
+    redundancy problems generate --robot NAME --count N --seed S --out DIR [--task position|pose]
+                                 [--clearance-target D] [--max-attempts A]
+    redundancy sweep SET_DIR [--schemes least-norm,global-costate] [--workers N] --out DIR
+                             [--timeout S]
+
+:func:`add_commands` registers both on the ``redundancy`` command's subparsers and
+:func:`command` runs them (exit codes as the command's: 0 ok, 2 bad input, 3 a problem that
+could not be generated within its attempts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from redundancy import RedundancyError
+
+from .generate import ROBOTS, GeneratedProblem, generate_set
+from .sweep import COLUMNS, sweep
+
+__all__ = ["add_commands", "command", "generate_set", "sweep", "ROBOTS", "COLUMNS", "GeneratedProblem"]
+
+
+def add_commands(subparsers) -> None:
+    """Add ``problems`` (action ``generate``) and ``sweep`` to an argparse subparsers object."""
+    problems = subparsers.add_parser("problems", help="generate benchmark problem sets")
+    actions = problems.add_subparsers(dest="problems_action", required=True, metavar="ACTION")
+    gen = actions.add_parser("generate", help="write N reproducible, feasible-by-construction problems")
+    gen.add_argument("--robot", required=True, choices=sorted(ROBOTS), help="panda, kinova or planar")
+    gen.add_argument("--count", type=int, required=True, metavar="N", help="number of problems")
+    gen.add_argument("--seed", type=int, required=True, metavar="S", help="the same seed gives the same files")
+    gen.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the YAML files and index.json")
+    gen.add_argument("--task", choices=["position", "pose"], default="position",
+                     help="position rows, or a full pose (7-DOF arms; one redundant DOF)")
+    gen.add_argument("--clearance-target", type=float, metavar="D",
+                     help="model units (default 0.02 m; 0.3 for the planar arm, 15 times larger)")
+    gen.add_argument("--max-attempts", type=int, default=200, metavar="A",
+                     help="starts drawn per problem before giving up (default 200)")
+    gen.add_argument("--quiet", action="store_true", help="print nothing on success")
+    gen.set_defaults(problems_run=_generate)
+
+    sw = subparsers.add_parser("sweep", help="run schemes over a problem set in parallel: results.csv, summary.json")
+    sw.add_argument("set_dir", type=Path, metavar="SET_DIR", help="a folder of problems (index.json or *.yaml)")
+    sw.add_argument("--schemes", default="least-norm,global-costate", help="comma-separated scheme names")
+    sw.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
+                    help="jobs run at once (default: the number of CPUs)")
+    sw.add_argument("--out", type=Path, required=True, metavar="DIR",
+                    help="results folder; a rerun skips the jobs recorded there")
+    sw.add_argument("--timeout", type=float, metavar="S", help="seconds per job (default: none)")
+    sw.add_argument("--quiet", action="store_true", help="print nothing on success")
+    sw.set_defaults(problems_run=_sweep)
+
+
+def command(args: argparse.Namespace) -> int:
+    """Run the subcommand parsed by a parser built with :func:`add_commands`; the exit code."""
+    try:
+        return args.problems_run(args)
+    except RedundancyError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return int(exc.exit_code)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def _generate(args) -> int:
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    with tqdm(total=args.count, desc=f"generate {args.robot} {args.task}", unit="problem",
+              file=sys.stderr, disable=args.quiet or not sys.stderr.isatty()) as bar:
+        problems = generate_set(robot=args.robot, count=args.count, seed=args.seed, out=args.out,
+                                task=args.task, clearance_target=args.clearance_target,
+                                max_attempts=args.max_attempts,
+                                progress=lambda done: bar.update(done - bar.n))
+    if not args.quiet:
+        ln = [p.meta["least_norm_min_clearance"] for p in problems]
+        w = [p.meta["witness_min_clearance"] for p in problems]
+        print(f"wrote {len(problems)} problems and index.json to {args.out} in "
+              f"{time.perf_counter() - start:.1f} s: least-norm min clearance "
+              f"{min(ln):.4g} to {max(ln):.4g}, witness {min(w):.4g} to {max(w):.4g} "
+              f"(target {problems[0].meta['clearance_target']:g})")
+    return 0
+
+
+def _sweep(args) -> int:
+    summary = sweep(args.set_dir, schemes=args.schemes, workers=args.workers, out=args.out,
+                    timeout=args.timeout)
+    if not args.quiet:
+        for scheme, s in summary["schemes"].items():
+            median = s["median_solve_time_s"]
+            ratio = s.get("median_solve_time_vs_least_norm")
+            print(f"{scheme}: {s['successes']}/{s['jobs']} succeeded, median solve "
+                  + ("-" if median is None else f"{median:.3g} s")
+                  + ("" if ratio is None or scheme == "least-norm" else f" ({ratio:.3g} x least-norm)"))
+        print(f"ran {summary['jobs_run']} job(s) in {summary['sweep_time_s']:.1f} s; wrote "
+              f"{args.out}/results.csv, summary.json")
+    return 0

@@ -1,0 +1,345 @@
+"""Sweep schemes over a problem set: every (problem, scheme) job as one ``redundancy run``.
+
+Each job runs ``python -m redundancy run CONFIG --scheme S --out DIR/runs/<problem>/<scheme>
+--quiet`` in its own process (a pool of ``workers`` threads keeps that many running), so a
+crash, a hang or a change of the library's internals cannot take the sweep down: the exit code
+comes from the command (0 ok, 2 bad input, 3 not converged, 4 clearance target not met, 5 path
+not followed, 1 a bug or a crash, -1 timed out) and the figures from its summary.json.
+
+``DIR/results.csv`` gets one row per job (``COLUMNS``) as each job ends (flushed), so a killed
+sweep keeps its rows; a rerun with the same DIR skips the jobs recorded there (resume) and
+rewrites the table sorted by (problem, scheme) and ``DIR/summary.json``. ``DIR/sweep.log``
+gets one line per job run. A job succeeds when its exit code is 0, its minimum clearance is at
+least the problem's clearance target (``meta.clearance_target``, else ``scheme.clearance_target``,
+else 0), its path was followed (summary's ``path_followed``) and, when the scheme keeps joint
+limits, ``joint_limit_violation`` is 0.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+import redundancy
+from redundancy import ConfigError
+
+__all__ = ["COLUMNS", "TIME_COLUMNS", "Job", "find_problems", "run_job", "sweep", "read_table",
+           "summarize"]
+
+COLUMNS = ("problem", "scheme", "exit_code", "success", "min_clearance", "clearance_target",
+           "max_tracking_error", "joint_limit_violation", "iterations", "rollouts", "solve_time_s",
+           "wall_time_s", "error")
+#: the columns that vary from run to run (s)
+TIME_COLUMNS = ("solve_time_s", "wall_time_s")
+TIMEOUT_EXIT = -1
+
+_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One (problem, scheme) run: the config file and the clearance the problem asks for."""
+
+    problem: str
+    scheme: str
+    config: Path
+    clearance_target: float  #: model units
+
+    @property
+    def key(self) -> tuple[str, str]:
+        return (self.problem, self.scheme)
+
+
+# --- the set ----------------------------------------------------------------------------------
+def _target(config: Path) -> float:
+    """The problem's clearance target: meta, else scheme, else 0 (a malformed file: 0; its job
+    then fails with exit code 2 from the command)."""
+    try:
+        raw = yaml.safe_load(config.read_text())
+    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        return 0.0
+    if not isinstance(raw, dict):
+        return 0.0
+    for block in ("meta", "scheme"):
+        value = raw.get(block)
+        if isinstance(value, dict) and isinstance(value.get("clearance_target"), (int, float)) \
+                and not isinstance(value.get("clearance_target"), bool):
+            return float(value["clearance_target"])
+    return 0.0
+
+
+def find_problems(set_dir: str | Path) -> list[tuple[str, Path, float]]:
+    """(name, config, clearance target) of each problem of a set folder, sorted by name: the
+    files listed in its index.json, or else every *.yaml in it."""
+    folder = Path(set_dir)
+    if not folder.is_dir():
+        raise ConfigError(f"problem set folder not found: {folder}", field="SET_DIR")
+    index = folder / "index.json"
+    if index.is_file():
+        try:
+            files = [folder / p["file"] for p in json.loads(index.read_text())["problems"]]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ConfigError(f"malformed index.json ({exc})", field="SET_DIR", source=str(index)) from None
+        missing = [f.name for f in files if not f.is_file()]
+        if missing:
+            raise ConfigError(f"index.json lists missing files: {', '.join(missing)}", field="SET_DIR",
+                              source=str(index))
+    else:
+        files = sorted(folder.glob("*.yaml"))
+    if not files:
+        raise ConfigError(f"no problems in {folder} (no index.json, no *.yaml)", field="SET_DIR")
+    names = [f.stem for f in files]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"problem names repeat in {folder}", field="SET_DIR")
+    return sorted((f.stem, f.resolve(), _target(f)) for f in files)
+
+
+# --- one job ----------------------------------------------------------------------------------
+def _environment() -> dict[str, str]:
+    """The job's environment: this redundancy package first on the path, one BLAS thread."""
+    env = dict(os.environ)
+    root = str(Path(redundancy.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.setdefault(key, "1")
+    env.setdefault("MPLBACKEND", "Agg")
+    return env
+
+
+def _one_line(stderr: str) -> str:
+    """The line of a failed job's stderr that says why: its last ``error:`` line, else its last."""
+    lines = [line.strip() for line in stderr.splitlines() if line.strip()]
+    errors = [line for line in lines if line.startswith("error:")]
+    line = (errors or lines or [""])[-1]
+    return line[:400]
+
+
+def _float(value) -> float | None:
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+
+
+def run_job(job: Job, *, runs: Path, timeout: float | None = None,
+            env: dict[str, str] | None = None) -> dict:
+    """Run one job as ``python -m redundancy run`` into ``runs/<problem>/<scheme>``; its row."""
+    out = runs / job.problem / job.scheme
+    if out.exists():
+        shutil.rmtree(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    command = [sys.executable, "-m", "redundancy", "run", str(job.config), "--scheme", job.scheme,
+               "--out", str(out), "--quiet"]
+    row = {c: None for c in COLUMNS}
+    row.update(problem=job.problem, scheme=job.scheme, clearance_target=job.clearance_target,
+               success=False)
+    start = time.perf_counter()
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout,
+                              env=env or _environment(), stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        row.update(exit_code=TIMEOUT_EXIT, error=f"timeout after {timeout:g} s",
+                   wall_time_s=time.perf_counter() - start)
+        return row
+    except OSError as exc:
+        row.update(exit_code=1, error=f"cannot start the job: {exc}", wall_time_s=time.perf_counter() - start)
+        return row
+    row["wall_time_s"] = time.perf_counter() - start
+    code = done.returncode
+    if code < 0:  # killed by a signal: a crash
+        row.update(exit_code=1, error=f"killed by signal {-code}" +
+                   (f": {_one_line(done.stderr)}" if done.stderr.strip() else ""))
+    else:
+        row["exit_code"] = code
+        if code != 0:
+            row["error"] = _one_line(done.stderr) or f"exit code {code}"
+    summary_path = out / "summary.json"
+    summary = None
+    if summary_path.is_file():
+        try:
+            summary = json.loads(summary_path.read_text())
+        except (OSError, ValueError):
+            summary = None
+    if isinstance(summary, dict):
+        clearance = summary.get("min_clearance", None)
+        row["min_clearance"] = math.inf if clearance is None else _float(clearance)
+        for key in ("max_tracking_error", "joint_limit_violation"):
+            row[key] = _float(summary.get(key))
+        for key in ("iterations", "rollouts"):
+            value = summary.get(key)
+            row[key] = int(value) if isinstance(value, int) and not isinstance(value, bool) else None
+        row["solve_time_s"] = _float(summary.get("wall_time_s"))
+        settings = summary.get("settings") if isinstance(summary.get("settings"), dict) else {}
+        limits_asked = settings.get("joint_limits") is not None
+        row["success"] = bool(
+            row["exit_code"] == 0
+            and row["min_clearance"] is not None and row["min_clearance"] >= job.clearance_target
+            and summary.get("path_followed") is True
+            and (not limits_asked or row["joint_limit_violation"] == 0.0))
+    elif row["exit_code"] == 0:
+        row["error"] = "exit code 0 but no summary.json"
+    return row
+
+
+# --- the table --------------------------------------------------------------------------------
+def _cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+    return " ".join(str(value).split())
+
+
+def read_table(path: Path) -> dict[tuple[str, str], dict[str, str]]:
+    """The rows recorded in a results.csv (as strings) by (problem, scheme); rows cut short (a
+    sweep killed while writing) are dropped, so their jobs run again."""
+    if not path.is_file():
+        return {}
+    with path.open(newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if header is None:
+            return {}
+        if tuple(header) != COLUMNS:
+            raise ConfigError(f"{path} has other columns than a sweep's ({', '.join(COLUMNS)}); "
+                              "use another --out", field="--out")
+        rows = {}
+        for values in reader:
+            if len(values) != len(COLUMNS) or not values[0] or not values[1]:
+                continue
+            try:
+                int(values[2])
+            except ValueError:
+                continue
+            row = dict(zip(COLUMNS, values))
+            rows[(row["problem"], row["scheme"])] = row
+    return rows
+
+
+def _write_table(path: Path, rows: dict[tuple[str, str], dict]) -> None:
+    """The whole table, sorted by (problem, scheme), replacing the file at once."""
+    staging = path.with_name(f".{path.name}.partial")
+    with staging.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(COLUMNS)
+        for key in sorted(rows):
+            writer.writerow([_cell(rows[key][c]) for c in COLUMNS])
+    os.replace(staging, path)
+
+
+def _number(text: str) -> float | None:
+    try:
+        return float(text) if text != "" else None
+    except ValueError:
+        return None
+
+
+def summarize(rows: dict[tuple[str, str], dict]) -> dict:
+    """Per scheme: jobs, successes, success rate, exit codes, median and p90 solve time (s) and,
+    with least-norm rows, the median solve time over the median least-norm solve time of the
+    same problems."""
+    table = {k: {c: _cell(v) if not isinstance(v, str) else v for c, v in r.items()} for k, r in rows.items()}
+    schemes = sorted({s for _, s in table})
+    times = {s: {p: _number(r["solve_time_s"]) for (p, sc), r in table.items() if sc == s} for s in schemes}
+    out = {}
+    for s in schemes:
+        mine = [r for (p, sc), r in table.items() if sc == s]
+        successes = sum(r["success"] == "true" for r in mine)
+        codes: dict[str, int] = {}
+        for r in mine:
+            codes[r["exit_code"]] = codes.get(r["exit_code"], 0) + 1
+        solve = [t for t in times[s].values() if t is not None]
+        entry = {
+            "jobs": len(mine), "successes": successes,
+            "success_rate": successes / len(mine) if mine else None,
+            "exit_codes": dict(sorted(codes.items(), key=lambda kv: int(kv[0]))),
+            "median_solve_time_s": float(np.median(solve)) if solve else None,
+            "p90_solve_time_s": float(np.percentile(solve, 90)) if solve else None,
+        }
+        if "least-norm" in times:
+            common = [p for p, t in times[s].items()
+                      if t is not None and times["least-norm"].get(p) is not None]
+            if common:
+                base = float(np.median([times["least-norm"][p] for p in common]))
+                mine_median = float(np.median([times[s][p] for p in common]))
+                entry["median_solve_time_vs_least_norm"] = mine_median / base if base > 0 else None
+                entry["problems_compared"] = len(common)
+        out[s] = entry
+    return out
+
+
+# --- the sweep --------------------------------------------------------------------------------
+def _schemes(schemes) -> list[str]:
+    names = [s.strip() for s in (schemes.split(",") if isinstance(schemes, str) else schemes)]
+    names = [s for s in names if s]
+    if not names:
+        raise ConfigError("give at least one scheme name", field="--schemes")
+    for name in names:
+        if not _NAME.match(name):
+            raise ConfigError(f"not a scheme name: {name!r}", field="--schemes")
+    return list(dict.fromkeys(names))
+
+
+def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: int = 1,
+          out: str | Path, timeout: float | None = None, show_progress: bool | None = None) -> dict:
+    """Run every (problem, scheme) job of ``set_dir`` not yet in ``out/results.csv``, ``workers``
+    at a time (``timeout`` s each, default none); rewrite the table and ``out/summary.json``.
+    Returns the summary (per scheme, see :func:`summarize`) with the count of jobs run now.
+    ``show_progress``: a tqdm bar on stderr (default: when stderr is a terminal)."""
+    names = _schemes(schemes)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"must be a positive integer (got {workers!r})", field="--workers")
+    if timeout is not None and not (0 < timeout < math.inf):
+        raise ConfigError(f"must be a positive number of seconds (got {timeout!r})", field="--timeout")
+    problems = find_problems(set_dir)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{out} exists and is not a folder", field="--out")
+    out.mkdir(parents=True, exist_ok=True)
+    table_path, log_path, runs = out / "results.csv", out / "sweep.log", out / "runs"
+    rows: dict[tuple[str, str], dict] = dict(read_table(table_path))
+    jobs = [Job(name, scheme, config, target) for name, config, target in problems for scheme in names]
+    pending = [job for job in jobs if job.key not in rows]
+    _write_table(table_path, rows)  # clean: a line cut short by a kill is gone before appending
+    env = _environment()
+    from tqdm import tqdm
+
+    show = sys.stderr.isatty() if show_progress is None else show_progress
+    start = time.perf_counter()
+    with tqdm(total=len(pending), desc="sweep", unit="job", file=sys.stderr, disable=not show) as bar, \
+            table_path.open("a", newline="") as table, log_path.open("a") as log, \
+            ThreadPoolExecutor(max_workers=workers) as pool:
+        writer = csv.writer(table)
+        futures = {pool.submit(run_job, job, runs=runs, timeout=timeout, env=env): job for job in pending}
+        try:
+            for future in as_completed(futures):
+                row = future.result()
+                rows[futures[future].key] = row
+                writer.writerow([_cell(row[c]) for c in COLUMNS])
+                table.flush()
+                log.write(f"{row['problem']}\t{row['scheme']}\texit {row['exit_code']}\t"
+                          f"{row['wall_time_s']:.3f} s\n")
+                log.flush()
+                bar.update(1)
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+    _write_table(table_path, rows)
+    summary = {"set": str(Path(set_dir)), "jobs": len(rows), "jobs_run": len(pending),
+               "sweep_time_s": time.perf_counter() - start, "workers": workers, "timeout_s": timeout,
+               "schemes": summarize(rows)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    return summary
