@@ -1,0 +1,268 @@
+"""Generated problem sets (redundancy.problems): reproducible, feasible by construction, and the
+sweep over them: the same table with 1 or 2 workers, resumable, every job a row."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+import redundancy
+from redundancy.problems import add_commands, command
+from redundancy.problems.generate import ROBOTS
+from redundancy.problems.sweep import COLUMNS, TIME_COLUMNS, summarize
+
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = ROOT / "configs" / "problems"
+SETS = {"planar_position": 12, "panda_position": 6, "kinova_position": 4, "panda_pose": 4}
+
+
+def cli(*argv) -> int:
+    """The commands as the redundancy CLI registers them, on a parser of our own."""
+    parser = argparse.ArgumentParser(prog="redundancy")
+    add_commands(parser.add_subparsers(dest="command", required=True))
+    return command(parser.parse_args([str(a) for a in argv]))
+
+
+def rows(path: Path) -> list[dict]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def without_times(table: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k not in TIME_COLUMNS} for r in table]
+
+
+@pytest.fixture(scope="module")
+def planar_set(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("planar") / "set"
+    assert cli("problems", "generate", "--robot", "planar", "--count", 2, "--seed", 7, "--out", out, "--quiet") == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def swept(planar_set, tmp_path_factory) -> Path:
+    """A least-norm sweep of the planar set with 2 workers."""
+    out = tmp_path_factory.mktemp("sweep") / "two"
+    assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 2, "--out", out, "--quiet") == 0
+    return out
+
+
+# --- generation -------------------------------------------------------------------------------
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+def test_generation_is_reproducible(tmp_path):
+    for robot in ("planar", "panda"):
+        a, b, c = (tmp_path / robot / n for n in "abc")
+        for out, seed in ((a, 11), (b, 11), (c, 12)):
+            assert cli("problems", "generate", "--robot", robot, "--count", 1, "--seed", seed, "--out", out,
+                       "--quiet") == 0
+        assert _files(a) == _files(b)  # byte-identical: YAML, witness and index.json
+        assert _files(a).keys() == _files(c).keys()
+        assert all(_files(a)[n] != _files(c)[n] for n in _files(a))
+
+
+def _normalized(path: Path) -> str:
+    """A YAML file's text with its urdf path resolved (relative in the repository, absolute
+    elsewhere)."""
+    lines = []
+    for line in path.read_text().splitlines():
+        if line.startswith("  urdf: "):
+            line = "  urdf: " + str((path.parent / line.split(": ", 1)[1]).resolve())
+        lines.append(line)
+    return "\n".join(lines)
+
+
+def test_shipped_planar_set_is_what_its_command_writes(tmp_path):
+    # configs/problems/README.md: --robot planar --count 12 --seed 1; problem i does not depend
+    # on --count, so the first two are regenerated here
+    assert cli("problems", "generate", "--robot", "planar", "--count", 2, "--seed", 1, "--out", tmp_path,
+               "--quiet") == 0
+    for name in ("planar_position_000", "planar_position_001"):
+        assert _normalized(tmp_path / f"{name}.yaml") == _normalized(SHIPPED / "planar_position" / f"{name}.yaml")
+        assert (tmp_path / f"{name}.witness.npy").read_bytes() == \
+            (SHIPPED / "planar_position" / f"{name}.witness.npy").read_bytes()
+
+
+def _witness_clearance(problem, qs: np.ndarray) -> float:
+    """Minimum distance over the path from every robot geometry (all links, not only the
+    collidable ones) to the obstacle, by coal (independent of the generator's capsule math)."""
+    model, gm = problem.robot.model, problem.proximity.geometry_model
+    data = model.createData()
+    obstacle = problem.obstacles[0]
+    oid = gm.getGeometryId(obstacle.name)
+    shape, placement = gm.geometryObjects[oid].geometry, obstacle.placement(0.0)
+    tf_obstacle = coal.Transform3s(placement.rotation, placement.translation)
+    robot_geoms = [g for i, g in enumerate(gm.geometryObjects) if i != oid]
+    smallest = np.inf
+    request = coal.DistanceRequest()
+    for q in qs:
+        pin.forwardKinematics(model, data, q)
+        for g in robot_geoms:
+            m = data.oMi[g.parentJoint] * g.placement
+            result = coal.DistanceResult()
+            d = coal.distance(g.geometry, coal.Transform3s(m.rotation, m.translation), shape, tf_obstacle,
+                              request, result)
+            smallest = min(smallest, d)
+    return float(smallest)
+
+
+def _tracking(problem, qs: np.ndarray) -> float:
+    """Largest task error of a joint trajectory against the path (position and orientation)."""
+    robot = problem.robot
+    model, data = robot.model, robot.model.createData()
+    rows = np.asarray(robot.task_rows)
+    targets = problem.path.targets
+    worst = 0.0
+    for q, target in zip(qs, targets):
+        pin.framesForwardKinematics(model, data, q)
+        oMf = data.oMf[robot.ee_frame_id]
+        err = list(target[: int(np.sum(rows < 3))] - oMf.translation[rows[rows < 3]])
+        if np.any(rows >= 3):
+            err += list(pin.log3(pin.exp3(target[-3:]) @ oMf.rotation.T))
+        worst = max(worst, float(np.linalg.norm(err)))
+    return worst
+
+
+def _check_set(folder: Path, count: int) -> tuple[list[float], list[float]]:
+    index = json.loads((folder / "index.json").read_text())
+    assert len(index["problems"]) == count
+    scale = ROBOTS[index["robot"]].scale
+    least, witness = [], []
+    for entry in index["problems"]:
+        path = folder / entry["file"]
+        raw = yaml.safe_load(path.read_text())
+        meta = raw["meta"]
+        assert meta == entry["meta"]
+        target = meta["clearance_target"]
+        assert raw["scheme"] == {"name": "global-costate", "clearance_target": target}
+        problem = redundancy.load(path, scheme="least-norm")
+        result = redundancy.solve(problem)
+        ln = float(result.trajectory.clearance.min())
+        assert -0.04 * scale - 1e-9 <= ln <= -0.01 * scale + 1e-9  # least norm collides by 1-4 cm
+        assert abs(ln - meta["least_norm_min_clearance"]) <= 1e-6 * scale
+        qs = np.load(folder / meta["witness"])
+        assert qs.shape == (len(problem.path.targets), problem.robot.model.nq)
+        assert np.array_equal(qs[0], problem.q0)
+        assert _tracking(problem, qs) <= 1e-9 * problem.reach  # on every path point
+        assert np.all(qs >= problem.robot.lower_limits) and np.all(qs <= problem.robot.upper_limits)
+        w = _witness_clearance(problem, qs)
+        assert w >= target and abs(w - meta["witness_min_clearance"]) <= 1e-5 * scale
+        assert _witness_clearance(problem, qs[:1]) >= 0.03 * scale  # the start is clear
+        radius = raw["obstacles"][0]["radius"]
+        assert 0.04 * scale <= radius <= 0.08 * scale
+        least.append(ln)
+        witness.append(w)
+    return least, witness
+
+
+@pytest.mark.parametrize("name", sorted(SETS))
+def test_shipped_sets_are_feasible_by_construction(name):
+    _check_set(SHIPPED / name, SETS[name])
+
+
+def test_generated_set_is_feasible_by_construction(planar_set):
+    _check_set(planar_set, 2)
+
+
+# --- the sweep --------------------------------------------------------------------------------
+def test_sweep_table_same_with_one_or_two_workers(planar_set, swept, tmp_path):
+    one = tmp_path / "one"
+    assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 1, "--out", one, "--quiet") == 0
+    table = rows(swept / "results.csv")
+    assert list(table[0]) == list(COLUMNS)
+    assert without_times(rows(one / "results.csv")) == without_times(table)
+    assert [(r["problem"], r["scheme"]) for r in table] == [("planar_position_000", "least-norm"),
+                                                           ("planar_position_001", "least-norm")]
+    for r in table:  # least norm runs fine and hits the sphere: exit 0, no success
+        meta = yaml.safe_load((planar_set / f"{r['problem']}.yaml").read_text())["meta"]
+        assert r["exit_code"] == "0" and r["success"] == "false" and r["error"] == ""
+        assert float(r["min_clearance"]) == pytest.approx(meta["least_norm_min_clearance"], abs=1e-6)
+        assert float(r["clearance_target"]) == meta["clearance_target"]
+    summary = json.loads((swept / "summary.json").read_text())["schemes"]["least-norm"]
+    assert summary["jobs"] == 2 and summary["successes"] == 0 and summary["success_rate"] == 0.0
+    assert summary["median_solve_time_vs_least_norm"] == 1.0
+
+
+def test_killed_sweep_resumes(planar_set, swept, tmp_path):
+    out = tmp_path / "resumed"
+    shutil.copytree(swept, out)
+    whole = (out / "results.csv").read_text().splitlines()
+    # a sweep killed after its first job, while writing the second row
+    (out / "results.csv").write_text("\n".join(whole[:2]) + "\n" + whole[2][:25])
+    log_before = (out / "sweep.log").read_text().splitlines()
+    assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 2, "--out", out, "--quiet") == 0
+    new = (out / "sweep.log").read_text().splitlines()[len(log_before):]
+    assert [line.split("\t")[:2] for line in new] == [["planar_position_001", "least-norm"]]
+    assert without_times(rows(out / "results.csv")) == without_times(rows(swept / "results.csv"))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["jobs"] == 2 and summary["jobs_run"] == 1
+    # a second rerun has nothing left to do
+    assert cli("sweep", planar_set, "--schemes", "least-norm", "--out", out, "--quiet") == 0
+    assert len((out / "sweep.log").read_text().splitlines()) == len(log_before) + 1
+
+
+def test_timed_out_job_is_a_row(planar_set, tmp_path):
+    out = tmp_path / "timeout"
+    assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 2, "--timeout", 0.05,
+               "--out", out, "--quiet") == 0
+    table = rows(out / "results.csv")
+    assert len(table) == 2
+    for r in table:
+        assert r["exit_code"] == "-1" and r["success"] == "false"
+        assert r["error"] == "timeout after 0.05 s" and r["min_clearance"] == ""
+
+
+def test_failed_job_is_a_row_with_its_error(tmp_path):
+    folder = tmp_path / "broken"
+    folder.mkdir()
+    (folder / "bad.yaml").write_text("robot: {urdf: nowhere.urdf}\n")
+    out = tmp_path / "out"
+    assert cli("sweep", folder, "--schemes", "least-norm", "--workers", 1, "--out", out, "--quiet") == 0
+    (r,) = rows(out / "results.csv")
+    assert r["problem"] == "bad" and r["exit_code"] == "2" and r["success"] == "false"
+    assert r["error"].startswith("error: ") and "\n" not in r["error"]
+    assert json.loads((out / "summary.json").read_text())["schemes"]["least-norm"]["exit_codes"] == {"2": 1}
+
+
+def test_summary_per_scheme():
+    def row(problem, scheme, success, t):
+        return {"problem": problem, "scheme": scheme, "exit_code": 0, "success": success, "solve_time_s": t}
+
+    table = {(r["problem"], r["scheme"]): r for r in [
+        row("a", "least-norm", False, 1.0), row("b", "least-norm", False, 2.0), row("c", "least-norm", False, 3.0),
+        row("a", "global-costate", True, 2.0), row("b", "global-costate", True, 4.0),
+        row("c", "global-costate", False, 9.0)]}
+    s = summarize(table)
+    gc = s["global-costate"]
+    assert (gc["jobs"], gc["successes"]) == (3, 2) and gc["success_rate"] == pytest.approx(2 / 3)
+    assert gc["median_solve_time_s"] == 4.0 and gc["p90_solve_time_s"] == pytest.approx(8.0)
+    assert gc["median_solve_time_vs_least_norm"] == pytest.approx(4.0 / 2.0)
+    assert s["least-norm"]["success_rate"] == 0.0
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["problems", "generate", "--robot", "planar", "--task", "pose", "--count", 1, "--seed", 0], "--task"),
+    (["problems", "generate", "--robot", "panda", "--count", 0, "--seed", 0], "--count"),
+    (["problems", "generate", "--robot", "panda", "--count", 1, "--seed", -1], "--seed"),
+    (["problems", "generate", "--robot", "panda", "--count", 1, "--seed", 0, "--clearance-target", -0.1],
+     "--clearance-target"),
+    (["sweep", "nowhere", "--workers", 1], "SET_DIR"),
+    (["sweep", SHIPPED / "planar_position", "--workers", 0], "--workers"),
+    (["sweep", SHIPPED / "planar_position", "--timeout", 0], "--timeout"),
+    (["sweep", SHIPPED / "planar_position", "--schemes", ","], "--schemes"),
+])
+def test_bad_arguments_are_one_line_errors(argv, field, tmp_path, capsys):
+    assert cli(*argv, "--out", tmp_path / "out") == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and f"{field}:" in err and "\n" not in err
