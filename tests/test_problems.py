@@ -64,12 +64,23 @@ def _files(folder: Path) -> dict[str, bytes]:
 def test_generation_is_reproducible(tmp_path):
     for robot in ("planar", "panda"):
         a, b, c = (tmp_path / robot / n for n in "abc")
-        for out, seed in ((a, 11), (b, 11), (c, 12)):
+        for out, seed in ((a, 2), (b, 2), (c, 11)):
             assert cli("problems", "generate", "--robot", robot, "--count", 1, "--seed", seed, "--out", out,
                        "--quiet") == 0
         assert _files(a) == _files(b)  # byte-identical: YAML, witness and index.json
         assert _files(a).keys() == _files(c).keys()
         assert all(_files(a)[n] != _files(c)[n] for n in _files(a))
+
+
+def test_generation_gives_up_clearly_after_its_attempts(tmp_path, capsys):
+    # problem 0 of seed 1 takes 2 starts (configs/problems/planar_position: meta.attempts)
+    assert yaml.safe_load((SHIPPED / "planar_position" / "planar_position_000.yaml").read_text())["meta"]["attempts"] == 2
+    assert cli("problems", "generate", "--robot", "planar", "--count", 1, "--seed", 1, "--max-attempts", 1,
+               "--out", tmp_path) == 3
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: problem 0 of seed 1 (planar, position): no start, witness and sphere met "
+                          "every rule in 1 attempts (") and "\n" not in err
+    assert not list(tmp_path.glob("*.yaml"))
 
 
 def _normalized(path: Path) -> str:

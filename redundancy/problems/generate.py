@@ -452,16 +452,21 @@ class _Generator:
         spec, s = self.spec, self.spec.scale
         rng = np.random.default_rng([self.seed, index])
         name = f"{spec.name}_{self.task}_{index:03d}"
-        reach = None
+        rejected = dict.fromkeys(("hand path below z = 0.1", "path out of reach", "least norm off the path, "
+                                  "its limits or singular", "witness off its limits or singular",
+                                  "no sphere met the rules"), 0)
+        reasons = list(rejected)
         for attempt in range(1, self.max_attempts + 1):
             q0, step = _draw_start(spec, self.model, rng), _draw_step(spec, rng)
             p0 = _ee_point(self.model, self.frame, q0)
             p1 = p0 + spec.segments * step
             if not spec.planar and min(p0[2], p1[2]) < FLOOR_HEIGHT:
+                rejected[reasons[0]] += 1
                 continue
             try:
                 problem = self._load(q0, step, name="candidate")
-            except ConfigError:  # e.g. a path point beyond the reach
+            except ConfigError:  # a path point beyond the reach
+                rejected[reasons[1]] += 1
                 continue
             reach = problem.reach
             ln = redundancy.solve(problem, scheme="least-norm").trajectory
@@ -471,15 +476,18 @@ class _Generator:
             if (not np.all(np.isfinite(q_ln)) or float(np.max(ln.tracking_error)) > 1e-9 * reach
                     or np.any(q_ln < lower) or np.any(q_ln > upper)
                     or _min_singular_value(problem, q_ln) < SIGMA_MIN * reach):
+                rejected[reasons[2]] += 1
                 continue
             ln_caps = link_capsules(self.model, self.geometry, q_ln)[:2]
             path_ends = (p0, p1)
+            witnesses = 0
             for _ in range(WITNESS_TRIES):
                 amplitudes = rng.uniform(-NULL_AMPLITUDE, NULL_AMPLITUDE, size=MODES)
                 direction = rng.normal(size=self.model.nv)
                 q_w, sigma = witness_motion(problem, amplitudes=amplitudes, direction=direction)
                 if q_w is None or sigma < SIGMA_MIN * reach:
                     continue
+                witnesses += 1
                 w_caps = link_capsules(self.model, self.geometry, q_w)[:2]
                 for _ in range(SPHERE_TRIES):
                     found = self._try_sphere(rng, ln_caps, w_caps, path_ends)
@@ -488,8 +496,10 @@ class _Generator:
                     written = self._write(index, name, q0, step, found, q_w, attempt)
                     if written is not None:
                         return written
+            rejected[reasons[4] if witnesses else reasons[3]] += 1
+        why = ", ".join(f"{n} {r}" for r, n in rejected.items() if n)
         raise SolveError(f"problem {index} of seed {self.seed} ({spec.name}, {self.task}): no start, "
-                         f"witness and sphere met every rule in {self.max_attempts} attempts; "
+                         f"witness and sphere met every rule in {self.max_attempts} attempts ({why}); "
                          "raise --max-attempts or try another seed", exit_code=ExitCode.NOT_CONVERGED)
 
     def _text(self, index, name, q0, step, found, attempts, least_norm) -> tuple[str, dict]:
