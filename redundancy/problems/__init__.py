@@ -3,7 +3,7 @@
     redundancy problems generate --robot NAME --count N --seed S --out DIR [--task position|pose]
                                  [--clearance-target D] [--max-attempts A]
     redundancy sweep SET_DIR [--schemes least-norm,global-costate] [--workers N] --out DIR
-                             [--timeout S]
+                             [--timeout S] [--keep-runs]
 
 :func:`add_commands` registers both on the ``redundancy`` command's subparsers and
 :func:`command` runs them (exit codes as the command's: 0 ok, 2 bad input, 3 a problem that
@@ -52,6 +52,8 @@ def add_commands(subparsers) -> None:
     sw.add_argument("--out", type=Path, required=True, metavar="DIR",
                     help="results folder; a rerun skips the jobs recorded there")
     sw.add_argument("--timeout", type=float, metavar="S", help="seconds per job (default: none)")
+    sw.add_argument("--keep-runs", action="store_true",
+                    help="keep each job's outputs (trajectory.csv, summary.json, figures) in DIR/runs/")
     sw.add_argument("--quiet", action="store_true", help="print nothing on success")
     sw.set_defaults(problems_run=_sweep)
 
@@ -90,7 +92,7 @@ def _generate(args) -> int:
 
 def _sweep(args) -> int:
     summary = sweep(args.set_dir, schemes=args.schemes, workers=args.workers, out=args.out,
-                    timeout=args.timeout)
+                    timeout=args.timeout, keep_runs=args.keep_runs)
     if not args.quiet:
         for scheme, s in summary["schemes"].items():
             median = s["median_solve_time_s"]

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -138,10 +139,8 @@ def link_capsules(model: pin.Model, geometry_model: pin.GeometryModel, qs: np.nd
     """The robot's collision geometry along a joint trajectory as capsules: end points
     (K, G, 3) twice (world), radii (G,) and link names (G,). Spheres are capsules of length 0;
     any other geometry raises ConfigError (the generator measures these two exactly)."""
-    geoms = [g for g in geometry_model.geometryObjects]
+    geoms = list(geometry_model.geometryObjects)
     half, radius, names = [], [], []
-    import coal
-
     for g in geoms:
         shape = g.geometry
         if isinstance(shape, coal.Capsule):

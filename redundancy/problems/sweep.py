@@ -1,10 +1,12 @@
 """Sweep schemes over a problem set: every (problem, scheme) job as one ``redundancy run``.
 
-Each job runs ``python -m redundancy run CONFIG --scheme S --out DIR/runs/<problem>/<scheme>
---quiet`` in its own process (a pool of ``workers`` threads keeps that many running), so a
+Each job runs ``python -m redundancy run CONFIG --scheme S --out JOB_DIR --quiet`` in its own
+process (a pool of ``workers`` threads keeps that many running), so a
 crash, a hang or a change of the library's internals cannot take the sweep down: the exit code
 comes from the command (0 ok, 2 bad input, 3 not converged, 4 clearance target not met, 5 path
-not followed, 1 a bug or a crash, -1 timed out) and the figures from its summary.json.
+not followed, 1 a bug or a crash, -1 timed out) and the figures from its summary.json. JOB_DIR
+is a temporary folder under ``DIR/.jobs`` removed after the job, or with ``keep_runs``
+``DIR/runs/<problem>/<scheme>`` (trajectory.csv, summary.json, figures) kept.
 
 ``DIR/results.csv`` gets one row per job (``COLUMNS``) as each job ends (flushed), so a killed
 sweep keeps its rows; a rerun with the same DIR skips the jobs recorded there (resume) and
@@ -25,6 +27,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -131,13 +134,29 @@ def _float(value) -> float | None:
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
 
 
-def run_job(job: Job, *, runs: Path, timeout: float | None = None,
+def run_job(job: Job, *, out: Path, timeout: float | None = None, keep_runs: bool = False,
             env: dict[str, str] | None = None) -> dict:
-    """Run one job as ``python -m redundancy run`` into ``runs/<problem>/<scheme>``; its row."""
-    out = runs / job.problem / job.scheme
-    if out.exists():
-        shutil.rmtree(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    """Run one job as ``python -m redundancy run`` in the sweep folder ``out``; its row."""
+    if keep_runs:
+        job_dir = out / "runs" / job.problem / job.scheme
+        if job_dir.exists():
+            shutil.rmtree(job_dir)
+        job_dir.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            return _run(job, job_dir, timeout=timeout, env=env)
+        finally:
+            for staging in job_dir.parent.glob(f".{job.scheme}.partial-*"):  # left by a timeout
+                shutil.rmtree(staging, ignore_errors=True)
+    (out / ".jobs").mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f"{job.problem}.{job.scheme}.", dir=out / ".jobs"))
+    try:
+        return _run(job, scratch / "run", timeout=timeout, env=env)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _run(job: Job, out: Path, *, timeout: float | None, env: dict[str, str] | None) -> dict:
+    """The row of one ``redundancy run`` into ``out``: its exit code, stderr and summary.json."""
     command = [sys.executable, "-m", "redundancy", "run", str(job.config), "--scheme", job.scheme,
                "--out", str(out), "--quiet"]
     row = {c: None for c in COLUMNS}
@@ -293,9 +312,11 @@ def _schemes(schemes) -> list[str]:
 
 
 def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: int = 1,
-          out: str | Path, timeout: float | None = None, show_progress: bool | None = None) -> dict:
+          out: str | Path, timeout: float | None = None, keep_runs: bool = False,
+          show_progress: bool | None = None) -> dict:
     """Run every (problem, scheme) job of ``set_dir`` not yet in ``out/results.csv``, ``workers``
     at a time (``timeout`` s each, default none); rewrite the table and ``out/summary.json``.
+    ``keep_runs``: keep each job's outputs in ``out/runs/<problem>/<scheme>``.
     Returns the summary (per scheme, see :func:`summarize`) with the count of jobs run now.
     ``show_progress``: a tqdm bar on stderr (default: when stderr is a terminal)."""
     names = _schemes(schemes)
@@ -308,7 +329,7 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out} exists and is not a folder", field="--out")
     out.mkdir(parents=True, exist_ok=True)
-    table_path, log_path, runs = out / "results.csv", out / "sweep.log", out / "runs"
+    table_path, log_path = out / "results.csv", out / "sweep.log"
     rows: dict[tuple[str, str], dict] = dict(read_table(table_path))
     jobs = [Job(name, scheme, config, target) for name, config, target in problems for scheme in names]
     pending = [job for job in jobs if job.key not in rows]
@@ -322,7 +343,8 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
             table_path.open("a", newline="") as table, log_path.open("a") as log, \
             ThreadPoolExecutor(max_workers=workers) as pool:
         writer = csv.writer(table)
-        futures = {pool.submit(run_job, job, runs=runs, timeout=timeout, env=env): job for job in pending}
+        futures = {pool.submit(run_job, job, out=out, timeout=timeout, keep_runs=keep_runs, env=env): job
+                   for job in pending}
         try:
             for future in as_completed(futures):
                 row = future.result()
@@ -338,6 +360,10 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
                 future.cancel()
             raise
     _write_table(table_path, rows)
+    try:
+        (out / ".jobs").rmdir()  # the jobs' scratch folders, all removed
+    except OSError:
+        pass
     summary = {"set": str(Path(set_dir)), "jobs": len(rows), "jobs_run": len(pending),
                "sweep_time_s": time.perf_counter() - start, "workers": workers, "timeout_s": timeout,
                "schemes": summarize(rows)}
