@@ -17,7 +17,7 @@ import yaml
 
 import redundancy
 from redundancy.problems import add_commands, command
-from redundancy.problems.generate import ROBOTS
+from redundancy.problems.generate import ROBOTS, chain_length
 from redundancy.problems.sweep import COLUMNS, TIME_COLUMNS, summarize
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -105,16 +105,16 @@ def test_shipped_planar_set_is_what_its_command_writes(tmp_path):
             (SHIPPED / "planar_position" / f"{name}.witness.npy").read_bytes()
 
 
-def _witness_clearance(problem, qs: np.ndarray) -> float:
+def _witness_clearance(problem, qs: np.ndarray, ball: dict) -> float:
     """Minimum distance over the path from every robot geometry (all links, not only the
-    collidable ones) to the obstacle, by coal (independent of the generator's capsule math)."""
+    collidable ones) to the YAML's sphere ``ball``, by coal (independent of the generator's
+    capsule math)."""
     model, gm = problem.robot.model, problem.proximity.geometry_model
     data = model.createData()
-    obstacle = problem.obstacles[0]
-    oid = gm.getGeometryId(obstacle.name)
-    shape, placement = gm.geometryObjects[oid].geometry, obstacle.placement(0.0)
-    tf_obstacle = coal.Transform3s(placement.rotation, placement.translation)
-    robot_geoms = [g for i, g in enumerate(gm.geometryObjects) if i != oid]
+    shape = coal.Sphere(ball["radius"])
+    tf_obstacle = coal.Transform3s(np.eye(3), np.array(ball["center"], dtype=float))
+    robot_geoms = [g for g in gm.geometryObjects if g.name != ball["name"]]
+    assert len(robot_geoms) == len(gm.geometryObjects) - 1
     smallest = np.inf
     request = coal.DistanceRequest()
     for q in qs:
@@ -164,14 +164,15 @@ def _check_set(folder: Path, count: int) -> tuple[list[float], list[float]]:
         assert abs(ln - meta["least_norm_min_clearance"]) <= 1e-6 * scale
         qs = np.load(folder / meta["witness"])
         assert qs.shape == (len(problem.path.targets), problem.robot.model.nq)
-        assert np.array_equal(qs[0], problem.q0)
-        assert _tracking(problem, qs) <= 1e-9 * problem.reach  # on every path point
+        assert np.array_equal(qs[0], raw["robot"]["q0"])
+        reach = chain_length(problem.robot.model, problem.robot.ee_frame_id)
+        assert _tracking(problem, qs) <= 1e-9 * reach  # on every path point
         assert np.all(qs >= problem.robot.lower_limits) and np.all(qs <= problem.robot.upper_limits)
-        w = _witness_clearance(problem, qs)
+        (ball,) = raw["obstacles"]
+        w = _witness_clearance(problem, qs, ball)
         assert w >= target and abs(w - meta["witness_min_clearance"]) <= 1e-5 * scale
-        assert _witness_clearance(problem, qs[:1]) >= 0.03 * scale  # the start is clear
-        radius = raw["obstacles"][0]["radius"]
-        assert 0.04 * scale <= radius <= 0.08 * scale
+        assert _witness_clearance(problem, qs[:1], ball) >= 0.03 * scale  # the start is clear
+        assert ball["shape"] == "sphere" and 0.04 * scale <= ball["radius"] <= 0.08 * scale
         least.append(ln)
         witness.append(w)
     return least, witness

@@ -47,8 +47,8 @@ import pinocchio as pin
 import redundancy
 from redundancy import ConfigError, ExitCode, SolveError
 
-__all__ = ["ROBOTS", "SCALES", "RobotSpec", "GeneratedProblem", "generate_set", "segment_distance",
-           "link_capsules"]
+__all__ = ["ROBOTS", "SCALES", "RobotSpec", "GeneratedProblem", "generate_set", "witness_motion",
+           "chain_length", "segment_distance", "link_capsules"]
 
 #: length scale of each robot's rules against the arms' metres (planar link length 6 vs ~0.4 m)
 SCALES = {"panda": 1.0, "kinova": 1.0, "planar": 15.0}
@@ -187,8 +187,23 @@ def _null_displacement(amplitudes: np.ndarray, s: float) -> float:
     return float(np.sum(amplitudes * (1.0 - np.cos(i * math.pi * s)) / (i * math.pi)))
 
 
-def witness_motion(problem, *, amplitudes: np.ndarray, direction: np.ndarray, margin: float = LIMIT_MARGIN):
-    """A joint trajectory (N+1, nq) on every path point of ``problem``, inside its joint limits
+def chain_length(model: pin.Model, frame: int) -> float:
+    """Length of the kinematic chain from the base to ``frame`` at q = neutral, model units: the
+    sum of the joint-to-joint offsets (the scale of the tolerances, as the library's reach)."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    joint = model.frames[frame].parentJoint
+    points = [data.oMf[frame].translation.copy()]
+    while joint > 0:
+        points.append(data.oMi[joint].translation.copy())
+        joint = model.parents[joint]
+    points.append(np.zeros(3))
+    return float(sum(np.linalg.norm(a - b) for a, b in zip(points[:-1], points[1:])))
+
+
+def witness_motion(problem, *, q0: np.ndarray, amplitudes: np.ndarray, direction: np.ndarray,
+                   margin: float = LIMIT_MARGIN):
+    """A joint trajectory (N+1, nq) from ``q0`` on every path point of ``problem``, inside its joint limits
     (``margin`` rad), moving D(s) = sum a_i (1 - cos(i pi s)) / (i pi) rad along the null-space
     projection of ``direction`` (renormalised, carried from step to step); with J_e's smallest
     singular value along it. None if Newton fails or a limit is crossed."""
@@ -199,9 +214,9 @@ def witness_motion(problem, *, amplitudes: np.ndarray, direction: np.ndarray, ma
     targets = np.asarray(problem.path.targets, dtype=float)
     orientation = bool(np.any(rows >= 3))
     lower, upper = robot.lower_limits + margin, robot.upper_limits - margin
-    tol = NEWTON_TOL * problem.reach
+    tol = NEWTON_TOL * chain_length(model, robot.ee_frame_id)
     K = len(targets)
-    q = np.array(problem.q0, dtype=float)
+    q = np.array(q0, dtype=float)
     out = [q.copy()]
     u = np.asarray(direction, dtype=float)
     sigma = math.inf
@@ -362,6 +377,7 @@ class _Generator:
         base = self._load(None, np.array([-1e-3 * spec.scale, 0.0, 0.0]), name="base")
         self.model = base.robot.model
         self.frame = base.robot.ee_frame_id
+        self.reach = chain_length(self.model, self.frame)
         self.geometry = base.proximity.geometry_model  # the robot's geometry only: no obstacle
         _, _, self.radii, self.links = link_capsules(self.model, self.geometry, [pin.neutral(self.model)])
         unknown = [link for link in spec.collidable_links if link not in set(self.links)]
@@ -467,7 +483,7 @@ class _Generator:
             except ConfigError:  # a path point beyond the reach
                 rejected[reasons[1]] += 1
                 continue
-            reach = problem.reach
+            reach = self.reach
             ln = redundancy.solve(problem, scheme="least-norm").trajectory
             q_ln = np.asarray(ln.q)
             lower = problem.robot.lower_limits + LIMIT_MARGIN
@@ -483,7 +499,7 @@ class _Generator:
             for _ in range(WITNESS_TRIES):
                 amplitudes = rng.uniform(-NULL_AMPLITUDE, NULL_AMPLITUDE, size=MODES)
                 direction = rng.normal(size=self.model.nv)
-                q_w, sigma = witness_motion(problem, amplitudes=amplitudes, direction=direction)
+                q_w, sigma = witness_motion(problem, q0=q0, amplitudes=amplitudes, direction=direction)
                 if q_w is None or sigma < SIGMA_MIN * reach:
                     continue
                 witnesses += 1
