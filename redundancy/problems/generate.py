@@ -15,13 +15,15 @@ path and one sphere. It is built in this order:
    point within 15-85 % of the path, while the witness keeps at least the clearance target
    from it with every link that has geometry.
 
-Rules every problem meets (arm units; the planar arm's are 15 times larger, ``SCALES``): the
-start is >= 3 cm from the sphere with every link; the hand's path is >= 10 cm from the
-sphere's surface; least norm's minimum clearance (its collidable links) is in [-4, -1] cm and
-its links that are not collidable keep the clearance target; the witness keeps the clearance
-target with every link; the sphere's radius is 4-8 cm. For the arms the hand's path also stays
->= 0.1 m above the base plane and the sphere above it (z - r >= 0). A candidate that fails any
-rule is redrawn, up to ``max_attempts`` starts per problem; then generation stops with an error.
+Rules every problem meets (arm units; the planar arm's are 15 times larger, ``RobotSpec.scale``:
+links of 6 against about 0.4 m): the start is >= 3 cm from the sphere with every link; the
+hand's path is >= 10 cm from the sphere's surface; least norm's minimum clearance (its
+collidable links) is in [-4, -1] cm and its links that are not collidable keep the clearance
+target; least norm stays inside the joint limits (0.01 rad margin); the witness keeps the
+clearance target with every link; the sphere's radius is 4-8 cm. For the arms the hand's path
+also stays >= 0.1 m above the base plane and the sphere above it (z - r >= 0). A candidate that
+fails any rule is redrawn, up to ``max_attempts`` starts per problem; then generation stops
+with an error (SolveError, exit code 3) that counts the starts each rule rejected.
 
 Problem i of seed S draws from ``numpy.random.default_rng([S, i])``: the same seed gives
 byte-identical files, and the first problems do not depend on ``count``. Besides each
@@ -47,12 +49,8 @@ import pinocchio as pin
 import redundancy
 from redundancy import ConfigError, ExitCode, SolveError
 
-__all__ = ["ROBOTS", "SCALES", "RobotSpec", "GeneratedProblem", "generate_set", "witness_motion",
+__all__ = ["ROBOTS", "RobotSpec", "GeneratedProblem", "generate_set", "witness_motion",
            "chain_length", "segment_distance", "link_capsules"]
-
-#: length scale of each robot's rules against the arms' metres (planar link length 6 vs ~0.4 m)
-SCALES = {"panda": 1.0, "kinova": 1.0, "planar": 15.0}
-
 
 @dataclass(frozen=True)
 class RobotSpec:
@@ -61,7 +59,7 @@ class RobotSpec:
     name: str
     end_effector: str
     collidable_links: tuple[str, ...]
-    scale: float  #: length unit of the rules (1 for metres)
+    scale: float  #: length unit of the rules against the arms' metres (planar: 15)
     path_length: float  #: model units
     segments: int
     duration: float  #: s
