@@ -18,7 +18,7 @@ LAYERS = [
     {"solver"},
     {"schemes"},
     {"io"},
-    {"viz", "reproduction", "bench"},
+    {"viz", "reproduction", "bench", "problems"},
     {"cli", "__init__", "__main__"},
 ]
 

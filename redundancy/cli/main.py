@@ -4,6 +4,8 @@
     redundancy view CONFIG [--scheme NAME] [--geometry KIND] [--duration S] [--open]
     redundancy reproduce thesis [--out DIR] [--quiet]
     redundancy bench [--quick] [--out FILE] [--scenes NAME ...] [--no-pink]
+    redundancy problems generate --robot NAME --count N --seed S --out DIR [--task position|pose]
+    redundancy sweep SET_DIR --schemes a,b --workers N --out DIR [--timeout S]
 
 Exit codes are :class:`redundancy.errors.ExitCode`: 0 ok, 2 bad input, 3 not converged,
 4 clearance target not met, 5 path not followed, 6 reproduction out of tolerance, 1 a bug. User mistakes print one line, never a traceback.
@@ -52,6 +54,10 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", type=Path, metavar="FILE", help="write the report: JSON (.json) or Markdown")
     bench.add_argument("--scenes", nargs="+", metavar="NAME", help="built-in scenes (default: the four benchmarked)")
     bench.add_argument("--no-pink", action="store_true", help="skip pink's rows")
+
+    from ..problems import add_commands
+
+    add_commands(sub)  # redundancy problems generate ..., redundancy sweep ...
     return parser
 
 
@@ -78,6 +84,10 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "view":
             return _view(args)
+        if args.command in ("problems", "sweep"):
+            from ..problems import command
+
+            return command(args)
         if args.command == "bench":
             from ..bench.scenes import command
 
