@@ -1,6 +1,6 @@
 """The ``redundancy`` command: thin over the library.
 
-    redundancy run CONFIG [--out DIR] [--scheme NAME] [--html FILE] [--quiet]
+    redundancy run CONFIG [--out DIR] [--scheme NAME] [--html FILE] [--no-figures] [--quiet]
     redundancy view CONFIG [--scheme NAME] [--geometry KIND] [--duration S] [--open]
     redundancy reproduce thesis [--out DIR] [--quiet]
     redundancy bench [--quick] [--out FILE] [--scenes NAME ...] [--no-pink]
@@ -33,6 +33,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--html", type=Path, metavar="FILE",
                      help="also save the animation as one self-contained HTML page (opens offline)")
     _view_options(run)
+    run.add_argument("--no-figures", action="store_true", help="write trajectory.csv and summary.json only")
     run.add_argument("--quiet", action="store_true", help="no progress bar, no summary on stdout")
 
     view = sub.add_parser("view", help="solve one scene and play it in a live meshcat viewer")
@@ -129,7 +130,7 @@ def _run(args) -> int:
     scheme = make_scheme(problem)
     out = args.out or Path("results") / problem.name
     result = _solve(problem, scheme, quiet=args.quiet)
-    names = _write_run(result, out)
+    names = _write_run(result, out, figures=not args.no_figures)
     if args.html is not None:
         from ..viz.static_page import save_html
 
@@ -148,16 +149,16 @@ def _run(args) -> int:
     return _verdict(problem, result, f"results written to {out}")
 
 
-def _write_run(result, destination: Path) -> list[str]:
+def _write_run(result, destination: Path, *, figures: bool = True) -> list[str]:
     """trajectory.csv, summary.json and the figures of one run (redundancy.viz.figures.run_figures)
     into ``destination``, whole or not at all; returns the file names."""
     from ..io.output import staged_directory, write_csv, write_json
-    from ..viz import figures
+    from ..viz.figures import run_figures
 
     with staged_directory(destination) as stage:
         write_csv(stage / "trajectory.csv", result.table())
         write_json(stage / "summary.json", result.summary())
-        return ["trajectory.csv", "summary.json", *figures.run_figures(result, stage)]
+        return ["trajectory.csv", "summary.json", *(run_figures(result, stage) if figures else [])]
 
 
 def _view(args) -> int:

@@ -1,6 +1,6 @@
 """Sweep schemes over a problem set: every (problem, scheme) job as one ``redundancy run``.
 
-Each job runs ``python -m redundancy run CONFIG --scheme S --out JOB_DIR --quiet`` in its own
+Each job runs ``python -m redundancy run CONFIG --scheme S --out JOB_DIR --quiet --no-figures`` in its own
 process (a pool of ``workers`` threads keeps that many running), so a
 crash, a hang or a change of the library's internals cannot take the sweep down: the exit code
 comes from the command (0 ok, 2 bad input, 3 not converged, 4 clearance target not met, 5 path
@@ -157,7 +157,7 @@ def run_job(job: Job, *, out: Path, timeout: float | None = None, keep_runs: boo
 def _run(job: Job, out: Path, *, timeout: float | None, env: dict[str, str] | None) -> dict:
     """The row of one ``redundancy run`` into ``out``: its exit code, stderr and summary.json."""
     command = [sys.executable, "-m", "redundancy", "run", str(job.config), "--scheme", job.scheme,
-               "--out", str(out), "--quiet"]
+               "--out", str(out), "--quiet", "--no-figures"]
     row = {c: None for c in COLUMNS}
     row.update(problem=job.problem, scheme=job.scheme, clearance_target=job.clearance_target,
                success=False)
