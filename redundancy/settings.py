@@ -50,9 +50,12 @@ class SchemeSettings:
     :func:`redundancy.schemes.make_scheme`)."""
 
     name: str = "global-costate"
-    Q: tuple[float, ...] | None = None  #: diag of Q1, one per position row of the task
+    #: diag of Q1, one per position row of the task; None: chosen from the problem's scales
+    #: with every other key left out (redundancy.schemes.defaults)
+    Q: tuple[float, ...] | None = None
     R: tuple[float, ...] | None = None  #: diag of R1, one per joint (default ones)
-    cost: Literal["quadratic", "bounded"] = "quadratic"
+    #: None: ``quadratic`` (the thesis') when Q is given, else ``bounded`` (schemes.defaults)
+    cost: Literal["quadratic", "bounded"] | None = None
     influence_distance: float | None = None  #: d_i of the bounded cost, model units
     integrator: Literal["one-step", "exact"] = "exact"
     substeps: int = 4  #: steps per path segment with the exact integrator

@@ -215,8 +215,9 @@ def test_rollout_sensitivities_match_finite_differences_of_whole_rollouts(case):
 @pytest.mark.parametrize("config", ["thesis_horizontal", "thesis_vertical", "thesis_diagonal"])
 def test_exact_newton_converges_in_at_most_5_iterations(config):
     problem = redundancy.load(config)
-    settings = dataclasses.replace(problem.settings, shooting=dataclasses.replace(
-        problem.settings.shooting, method="newton", sensitivities="exact"))
+    base = make_scheme(problem).settings
+    settings = dataclasses.replace(base, shooting=dataclasses.replace(base.shooting, method="newton",
+                                                                      sensitivities="exact"))
     report = GlobalCostate(settings).solve(problem).shooting
     thesis = make_scheme(problem).solve(problem).shooting  # the config's method: influence
     print(f"{config}: exact newton {report.iterations} iterations, {report.rollouts} rollouts; "

@@ -7,6 +7,7 @@ import dataclasses
 from ..errors import ConfigError
 from ..solver.limits import JointLimitGuard
 from .base import Progress, Scheme
+from .defaults import complete
 from .global_costate import GlobalCostate
 from .least_norm import LeastNorm
 
@@ -30,14 +31,14 @@ def make_scheme(problem, name: str | None = None) -> Scheme:
         robot = problem.robot
         limits = JointLimitGuard(robot.lower_limits.copy(), robot.upper_limits.copy(), settings.joint_limits.margin)
     if name == GlobalCostate.name:
+        settings, chosen = complete(settings, problem)
         _check_costate(problem, settings)
+        return GlobalCostate(settings, limits=limits, chosen=chosen)
     return SCHEMES[name](settings, limits=limits)
 
 
 def _check_costate(problem, settings) -> None:
     p, nv = len(problem.robot.point_rows), problem.robot.nv
-    if settings.Q is None:
-        raise ConfigError("required by global-costate (one weight per position row of the task)", field="scheme.Q")
     if len(settings.Q) != p:
         axes = ", ".join("xyz"[i] for i in problem.robot.point_rows)
         raise ConfigError(f"expected {p} values (one per row of x_k: {axes}), got {len(settings.Q)}",

@@ -113,6 +113,12 @@ class GlobalCostate(Scheme):
 
     name = "global-costate"
 
+    def __init__(self, settings=None, *, limits=None, chosen: list[str] | None = None) -> None:
+        super().__init__(settings, limits=limits)
+        if self.settings.Q is None or self.settings.cost is None:  # weights left to the product
+            raise ValueError("GlobalCostate needs complete settings: build it with make_scheme(problem)")
+        self.chosen = list(chosen or [])  #: the settings chosen by redundancy.schemes.defaults
+
     def record(self) -> dict:
         s, sh = self.settings, self.settings.shooting
         return {"Q": list(s.Q), "R": None if s.R is None else list(s.R), "cost": s.cost,
@@ -121,7 +127,8 @@ class GlobalCostate(Scheme):
                 "method": sh.method, "sensitivities": sh.sensitivities if sh.method == "newton" else None,
                 "tol": sh.tol, "max_iterations": sh.max_iterations,
                 "terminal_weight": s.terminal_weight, "clearance_target": s.clearance_target,
-                "joint_limits": None if self.limits is None else {"margin": self.limits.margin}}
+                "joint_limits": None if self.limits is None else {"margin": self.limits.margin},
+                "chosen": self.chosen}
 
     def costate_size(self, problem) -> int:
         return problem.proximity.size * len(problem.robot.point_rows)

@@ -1,0 +1,51 @@
+"""The global scheme's settings when a config gives no weights: chosen from the problem's scales.
+
+A config that gives ``Q`` is taken as written (the thesis' and the hand-made scenes). Without
+``Q`` (e.g. ``scheme: {name: global-costate, clearance_target: 0.02}``) the keys it leaves out
+are chosen, each from the problem's own scales, so that metres and the thesis' units, 1 s and
+19 ms, behave alike (L = the robot's reach, T = the path's duration, both in model units):
+
+* ``clearance_target``: 1 % of L (1.5 cm on the Panda);
+* ``cost: bounded``, with ``influence_distance`` = max(3 x target, 8 % of L): it acts on the
+  surfaces near the links, and far links do not push (the quadratic cost's flaw);
+* ``Q`` = 100 / (L^2 T^2) on every row: the costate of the bounded cost grows as Q d_i T, the
+  null-space push moves a link by about L^2 T^2 Q d_i, so this pushes a link about the influence
+  distance over the path (gain 100, from the hand-tuned Panda and Kinova scenes, scaled down so
+  that the continuation raises it rather than overshooting);
+* the continuation on the weight scale from there (growth 1.5, up to 1000x), Newton with exact
+  sensitivities.
+
+Every key the config gives still overrides its rule.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from ..settings import SchemeSettings
+
+__all__ = ["complete", "TARGET_FRACTION", "INFLUENCE_FRACTION", "WEIGHT_GAIN"]
+
+TARGET_FRACTION = 0.01  #: default clearance target, x reach
+INFLUENCE_FRACTION = 0.08  #: smallest influence distance, x reach
+INFLUENCE_PER_TARGET = 3.0  #: influence distance, x clearance target (if larger)
+WEIGHT_GAIN = 100.0  #: Q x reach^2 x duration^2
+
+
+def complete(settings: SchemeSettings, problem) -> tuple[SchemeSettings, list[str]]:
+    """``settings`` with the keys left unset (None) chosen by the rules of the module docstring
+    when no ``Q`` is given (with ``Q``, only the cost: ``quadratic``); and the keys chosen."""
+    if settings.Q is not None:
+        return (settings, []) if settings.cost is not None else (dataclasses.replace(settings, cost="quadratic"), [])
+    reach, duration = problem.reach, problem.path.duration
+    chosen: dict = {}
+    target = settings.clearance_target
+    if target is None:
+        target = chosen["clearance_target"] = TARGET_FRACTION * reach
+    cost = settings.cost or "bounded"
+    if settings.cost is None:
+        chosen["cost"] = cost
+    if settings.influence_distance is None and cost == "bounded":
+        chosen["influence_distance"] = max(INFLUENCE_PER_TARGET * max(target, 0.0), INFLUENCE_FRACTION * reach)
+    chosen["Q"] = (WEIGHT_GAIN / (reach**2 * max(duration, 1e-12) ** 2),) * len(problem.robot.point_rows)
+    return dataclasses.replace(settings, **chosen), sorted(chosen)
