@@ -1,0 +1,454 @@
+"""An exhaustive oracle for problems with one redundant degree of freedom: dynamic programming
+over the discretised self-motion (in the spirit of Ferrentino et al.'s DP redundancy resolution,
+2021-2023).
+
+At every path point k = 0..N the self-motion (the configurations that put the end-effector
+exactly on path point k) is sampled on a grid of a redundancy parameter:
+
+* the planar 3R arm with a position task ``[x, y]`` (three revolute z joints, planar joint
+  placements): closed form. The parameter is phi, the absolute angle of the last link (world,
+  rad), ``resolution`` values over one turn starting at its value at q0; the wrist point is
+  ``tip - l3 (cos phi, sin phi)`` and the 2-link inverse kinematics gives both elbow branches
+  (up to 2 nodes per phi). Link lengths and angle offsets come from the model's joint and
+  frame placements;
+* any other chain with ``nv = m + 1`` (a 7-DOF arm with a pose task ``[x, y, z, rx, ry, rz]``,
+  a 4-DOF arm with a 3D position task, ...): the parameter is the value of one joint
+  (``parameter_joint``; default: the joint whose Jacobian column, removed, leaves the m x m
+  Jacobian at q0 best conditioned), ``resolution`` values over its limits (through q0's
+  value); the other m joints are solved by damped Newton on the task error (position error and
+  world rotation vector ``log3(R_des R^T)``, the LOCAL_WORLD_ALIGNED Jacobian, exact ``Jlog3``
+  correction) by continuation: at k = 0 from q0 and from ``seeds`` random configurations,
+  each swept along the grid from its neighbour's solution; at k + 1 each node is seeded from
+  the node of the same grid value at k, and grid values left empty are filled from their
+  neighbours at k + 1. Branches closer than 1e-6 rad (max norm) are one. **This is exhaustive
+  over the IK branches it tracks, not over all of them** (a 7-DOF arm has up to 16 per
+  parameter value): branches no seed reaches, or that appear in the middle of the path, are
+  missed, so its "not reachable" is a statement about the tracked branches only.
+
+Nodes outside the joint limits are dropped. The start is the problem's q0 alone (layer 0 has
+the one node q0), so the oracle answers "reachable from the given start". Consecutive nodes are
+joined when ``max_i |dq_i| <= max_joint_step``; joints whose limits span a full turn or more
+are circular (steps wrapped into [-pi, pi), node values kept within pi of q0, the trajectory
+unwrapped from q0 and checked against the limits afterwards: ``joint_limit_violation``).
+
+The clearance of a node is the smallest signed distance (coal, GJK tolerance 1e-9) over the
+problem's (link, obstacle) pairs, with moving obstacles placed at c(t_k). The search
+(:func:`redundancy.dp_core.maximin_path`) maximises the minimum clearance along the path and,
+among the motions within ``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} -
+q_k|^2``. Between path points nothing is checked (as for every scheme of this package).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .dp_core import maximin_path, step_costs
+
+__all__ = ["DPSolution", "solve_dp", "node_clearance"]
+
+DEFAULT_STEP_ARM = np.radians(7.0)  #: default max_joint_step for the continuation method (rad)
+DEFAULT_STEP_PLANAR = np.radians(15.0)  #: default max_joint_step for the planar arm (rad)
+DEDUPE = 1e-6  #: branches closer than this (rad, max norm) are one
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass(eq=False)
+class DPSolution:
+    """The result of :func:`solve_dp`. Clearances in model units, joint values in rad."""
+
+    feasible: bool  #: False: no motion joins q0 to the last path point
+    #: (N+1, nv) the motion (circular joints unwrapped from q0); None if infeasible
+    trajectory: np.ndarray | None
+    #: the best minimum clearance over all motions of the graph (-inf if infeasible)
+    best_clearance: float
+    #: the minimum clearance of ``trajectory`` (>= best_clearance - clearance_tolerance)
+    min_clearance: float
+    clearance: np.ndarray | None  #: (N+1,) clearance at each path point of the motion
+    cost: float  #: sum_k |q_{k+1} - q_k|^2 of the motion (rad^2)
+    grid_sizes: np.ndarray  #: (N+1,) nodes per path point in the graph (1 at k = 0: q0)
+    break_point: int | None  #: infeasible: the first path point no motion from q0 reaches
+    method: str  #: "planar" (closed form) or "continuation"
+    parameter: str  #: "phi" (planar) or the parameter joint's name
+    resolution: int
+    max_joint_step: float  #: rad
+    clearance_tolerance: float
+    joint_limit_violation: float  #: rad, largest excursion of the trajectory beyond its limits
+    wall_time_s: float
+    #: per path point, the graph's nodes (M_k, nv), their clearances (M_k,), their parameter
+    #: values (M_k,) and branch labels (M_k,) (planar: elbow sign +-1; continuation: 0, 1, ...)
+    layers: list[np.ndarray] = field(repr=False, default_factory=list)
+    layer_clearance: list[np.ndarray] = field(repr=False, default_factory=list)
+    layer_parameter: list[np.ndarray] = field(repr=False, default_factory=list)
+    layer_branch: list[np.ndarray] = field(repr=False, default_factory=list)
+
+    def reachable(self, target: float) -> bool:
+        """Whether some motion from q0 keeps every clearance >= ``target`` (model units)."""
+        return bool(self.feasible and self.best_clearance >= target)
+
+
+# --- clearance ---------------------------------------------------------------------------------
+class _Clearance:
+    """Own GeometryData over the problem's geometry model; min signed distance over the pairs."""
+
+    def __init__(self, problem) -> None:
+        self.model = problem.robot.model
+        self.data = self.model.createData()
+        gm = problem.proximity.geometry_model
+        self.gm = gm
+        self.gd = pin.GeometryData(gm)  # after every pair exists
+        for request in self.gd.distanceRequests:
+            request.gjk_tolerance = 1e-9
+        for i in range(len(gm.collisionPairs)):
+            self.gd.activateCollisionPair(i)
+        self.groups = [list(p.collision_pairs) for p in problem.proximity.pairs]
+        self.obstacles = [(gm.getGeometryId(ob.name), ob) for ob in problem.obstacles]
+
+    def __call__(self, q: np.ndarray, t: float) -> float:
+        if not self.groups:
+            return np.inf
+        pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, q)
+        for gid, ob in self.obstacles:
+            self.gd.oMg[gid] = ob.placement(t)
+        pin.computeDistances(self.gm, self.gd)
+        results = self.gd.distanceResults
+        return min(results[i].min_distance for group in self.groups for i in group)
+
+
+def node_clearance(problem, q: np.ndarray, t: float = 0.0) -> float:
+    """The smallest signed distance (model units) over the problem's pairs at q and time t."""
+    return _Clearance(problem)(np.asarray(q, dtype=float), t)
+
+
+# --- helpers -----------------------------------------------------------------------------------
+def _wrap(a):
+    return (a + np.pi) % TWO_PI - np.pi
+
+
+class _Joints:
+    """Joint limits, circular joints, and the representative of a configuration near q0."""
+
+    def __init__(self, problem) -> None:
+        self.lower = np.asarray(problem.robot.lower_limits, dtype=float)
+        self.upper = np.asarray(problem.robot.upper_limits, dtype=float)
+        self.q0 = np.asarray(problem.q0, dtype=float)
+        self.circular = (self.upper - self.lower) >= TWO_PI - 1e-9
+
+    def normalise(self, q: np.ndarray) -> np.ndarray:
+        """q (..., nv) with circular joints within pi of q0 and the others shifted by 2 pi into
+        their limits where that helps."""
+        q = np.array(q, dtype=float)
+        c = self.circular
+        q[..., c] = self.q0[c] + _wrap(q[..., c] - self.q0[c])
+        for shift in (TWO_PI, -TWO_PI):
+            out = ~c & ((q < self.lower - 1e-12) | (q > self.upper + 1e-12))
+            moved = q + shift
+            q = np.where(out & (moved >= self.lower) & (moved <= self.upper), moved, q)
+        return q
+
+    def inside(self, q: np.ndarray) -> np.ndarray:
+        return np.all((q >= self.lower - 1e-12) & (q <= self.upper + 1e-12), axis=-1)
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        d = b - a
+        d[self.circular] = _wrap(d[self.circular])
+        return float(np.abs(d).max())
+
+
+def _planar_geometry(problem):
+    """(p1, lengths, betas, alphas) of a planar 3R chain with a task [x, y], or None."""
+    robot, model = problem.robot, problem.robot.model
+    if model.nv != 3 or list(robot.task_rows) != [0, 1] or model.njoints != 4:
+        return None
+    for j in (1, 2, 3):
+        if model.joints[j].shortname() != "JointModelRZ" or model.parents[j] != j - 1:
+            return None
+        if abs(model.jointPlacements[j].rotation[2, 2] - 1.0) > 1e-12:
+            return None
+    frame = model.frames[robot.ee_frame_id]
+    if frame.parentJoint != 3:
+        return None
+    vectors = [model.jointPlacements[2].translation, model.jointPlacements[3].translation,
+               frame.placement.translation]
+    lengths = np.array([np.hypot(v[0], v[1]) for v in vectors])
+    if np.any(lengths <= 0.0):
+        return None
+    betas = np.array([np.arctan2(v[1], v[0]) for v in vectors])
+    alphas = np.array([np.arctan2(model.jointPlacements[j].rotation[1, 0],
+                                  model.jointPlacements[j].rotation[0, 0]) for j in (1, 2, 3)])
+    return model.jointPlacements[1].translation[:2].copy(), lengths, betas, alphas
+
+
+def _planar_nodes(geometry, tip: np.ndarray, phi: np.ndarray):
+    """Closed-form IK: (G, 2, 3) configurations (elbow +, elbow -) and (G, 2) validity."""
+    p1, (l1, l2, l3), (b1, b2, b3), (a1, a2, a3) = geometry
+    wrist = tip[None, :] - l3 * np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    d = wrist - p1[None, :]
+    r2 = np.einsum("ij,ij->i", d, d)
+    cos_g = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    ok = np.abs(cos_g) <= 1.0
+    gamma = np.arccos(np.clip(cos_g, -1.0, 1.0))
+    q = np.empty((len(phi), 2, 3))
+    for b, sign in enumerate((1.0, -1.0)):
+        g = sign * gamma
+        psi1 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(l2 * np.sin(g), l1 + l2 * np.cos(g))
+        psi2 = psi1 + g
+        q[:, b, 0] = psi1 - b1 - a1
+        q[:, b, 1] = (psi2 - b2) - (psi1 - b1) - a2
+        q[:, b, 2] = (phi - b3) - (psi2 - b2) - a3
+    valid = np.stack([ok, ok & (gamma > 0.0)], axis=1)  # gamma = 0: one branch
+    return q, valid
+
+
+class _Task:
+    """Task error and its Newton solve with one joint held (own pinocchio Data)."""
+
+    def __init__(self, problem) -> None:
+        robot = problem.robot
+        self.model = robot.model
+        self.data = self.model.createData()
+        self.frame = robot.ee_frame_id
+        rows = np.asarray(robot.task_rows)
+        self.pos_rows = rows[rows < 3]
+        self.pose = bool(np.any(rows >= 3))
+        self.rows = rows
+        targets = problem.path.targets
+        self.positions = targets[:, : len(self.pos_rows)]
+        self.rotations = problem.path.rotations
+        self.scale = max(problem.reach, 1e-12)
+
+    def error(self, q: np.ndarray, k: int, *, jacobian: bool = False):
+        """(e, de/dq): e = x_des - x on the position rows, log3(R_des R^T) on the rotation rows."""
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED)
+        M = self.data.oMf[self.frame]
+        n = len(self.pos_rows)
+        e = np.empty(len(self.rows))
+        e[:n] = self.positions[k] - M.translation[self.pos_rows]
+        if self.pose:
+            e[n:] = pin.log3(self.rotations[k] @ M.rotation.T)
+        if not jacobian:
+            return e, None
+        D = -J[self.rows]
+        if self.pose:
+            D[n:] = -pin.Jlog3(pin.exp3(e[n:])) @ J[3:]
+        return e, D
+
+    def converged(self, e: np.ndarray, tol: float) -> bool:
+        n = len(self.pos_rows)
+        return (np.abs(e[:n]).max(initial=0.0) <= tol * self.scale
+                and np.abs(e[n:]).max(initial=0.0) <= tol)
+
+    def newton(self, seed: np.ndarray, k: int, joint: int, value: float, *, tol: float = 1e-11,
+               iterations: int = 40, max_step: float = 0.3) -> np.ndarray | None:
+        """The configuration with q[joint] = value on path point k nearest (by damped Newton)
+        to ``seed``, or None if it does not converge."""
+        q = np.array(seed, dtype=float)
+        q[joint] = value
+        free = np.array([i for i in range(len(q)) if i != joint])
+        for _ in range(iterations):
+            e, D = self.error(q, k, jacobian=True)
+            if self.converged(e, tol):
+                return q
+            A = D[:, free]
+            mu = 1e-12 + 1e-3 * float(e @ e)
+            dx = np.linalg.solve(A.T @ A + mu * np.eye(len(free)), -A.T @ e)
+            big = np.abs(dx).max()
+            if not np.isfinite(big):
+                return None
+            if big > max_step:
+                dx *= max_step / big
+            q[free] += dx
+        e, _ = self.error(q, k)
+        return q if self.converged(e, tol) else None
+
+
+def _default_parameter_joint(task: _Task, q0: np.ndarray) -> int:
+    _, D = task.error(q0, 0, jacobian=True)
+    conds = [np.linalg.cond(np.delete(D, j, axis=1)) for j in range(D.shape[1])]
+    return int(np.argmin(conds))
+
+
+def _parameter_grid(joints: _Joints, j: int, resolution: int) -> np.ndarray:
+    """``resolution`` values of joint j through q0[j]: over one turn for a circular joint, over
+    [lower, upper] otherwise."""
+    q0j = joints.q0[j]
+    if joints.circular[j]:
+        h = TWO_PI / resolution
+        return q0j + h * (np.arange(resolution) - resolution // 2)
+    lo, hi = joints.lower[j], joints.upper[j]
+    h = (hi - lo) / (resolution - 1)
+    below = int(np.floor((q0j - lo) / h + 1e-9))
+    above = int(np.floor((hi - q0j) / h + 1e-9))
+    return q0j + h * np.arange(-below, above + 1)
+
+
+class _Layer:
+    """Branches per grid value at one path point: lists of configurations (normalised)."""
+
+    def __init__(self, size: int) -> None:
+        self.slots: list[list[np.ndarray]] = [[] for _ in range(size)]
+
+    def add(self, g: int, q: np.ndarray, joints: _Joints, cap: int) -> bool:
+        slot = self.slots[g]
+        if len(slot) >= cap or any(joints.distance(q, other) < DEDUPE for other in slot):
+            return False
+        slot.append(q)
+        return True
+
+
+def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: np.ndarray, *,
+                         seeds: int, max_branches: int, rng_seed: int = 0) -> list[_Layer]:
+    N = len(problem.path.targets) - 1
+    G = len(values)
+
+    def solve(seed, k, g):
+        q = task.newton(seed, k, j, values[g])
+        return None if q is None else joints.normalise(q)
+
+    def sweep(layer, k, g_start, q_start, direction):
+        q, g = q_start, g_start + direction
+        while 0 <= g < G:
+            q = solve(q, k, g)
+            if q is None or not layer.add(g, q, joints, max_branches):
+                return  # lost, or merged into a known branch
+            g += direction
+
+    layer = _Layer(G)
+    g0 = int(np.argmin(np.abs(values - joints.q0[j])))
+    rng = np.random.default_rng(rng_seed)
+    lo = np.where(joints.circular, joints.q0 - np.pi, joints.lower)
+    hi = np.where(joints.circular, joints.q0 + np.pi, joints.upper)
+    for s in range(seeds + 1):
+        start = joints.q0 if s == 0 else rng.uniform(lo, hi)
+        g = g0 if s == 0 else int(rng.integers(G))
+        q = solve(start, 0, g)
+        if q is None or not layer.add(g, q, joints, max_branches):
+            continue
+        sweep(layer, 0, g, q, +1)
+        sweep(layer, 0, g, q, -1)
+    layers = [layer]
+    for k in range(1, N + 1):
+        prev, layer = layers[-1], _Layer(G)
+        for g, slot in enumerate(prev.slots):
+            for seed in slot:
+                q = solve(seed, k, g)
+                if q is not None:
+                    layer.add(g, q, joints, max_branches)
+        for order in (range(1, G), range(G - 2, -1, -1)):  # fill empty grid values sideways
+            for g in order:
+                if layer.slots[g]:
+                    continue
+                for seed in layer.slots[g - 1 if order.step == 1 else g + 1]:
+                    q = solve(seed, k, g)
+                    if q is not None:
+                        layer.add(g, q, joints, max_branches)
+        layers.append(layer)
+    return layers
+
+
+# --- the oracle --------------------------------------------------------------------------------
+def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = None,
+             parameter_joint: str | None = None, clearance_tolerance: float | None = None,
+             seeds: int = 8, max_branches: int = 8) -> DPSolution:
+    """The motion along the problem's path, from q0, that maximises the minimum clearance, by
+    dynamic programming over the discretised self-motion (see the module docstring).
+
+    ``resolution``: grid values of the redundancy parameter per path point (planar: phi over
+    one turn, 360 -> 1 deg; continuation: the parameter joint's range). ``max_joint_step``
+    (rad): the largest joint change between consecutive path points (default 15 deg for the
+    planar arm, 7 deg otherwise). ``parameter_joint``: the joint whose value parameterises the
+    self-motion (forces the continuation method, also on the planar arm; default: best
+    conditioned at q0). ``clearance_tolerance`` (model units, default 1e-6 reach): motions
+    within it of the best minimum clearance count as optimal, and the one with the least
+    ``sum |dq|^2`` is returned. ``seeds``, ``max_branches``: continuation only, the random
+    start configurations at k = 0 and the branches kept per grid value.
+
+    Recurrence (layers k = 0..N, layer 0 = {q0}; c = node clearance)::
+
+        b_0 = c(q0),   b_{k+1}(j) = min(c_{k+1}(j), max_{i: |q_j - q_i|_inf <= step} b_k(i))
+        V* = max_j b_N(j);  then least sum |dq|^2 over motions through nodes with c >= V* - tol
+    """
+    started = time.perf_counter()
+    robot = problem.robot
+    m, nv = len(robot.task_rows), robot.model.nv
+    if nv != m + 1:
+        raise ValueError(f"dp needs exactly one redundant DOF: {nv} joints, {m} task rows")
+    if resolution < 2:
+        raise ValueError("resolution must be >= 2")
+    joints = _Joints(problem)
+    targets = problem.path.targets
+    N = len(targets) - 1
+    times = problem.path.times
+    reach = problem.reach
+    tol = 1e-6 * reach if clearance_tolerance is None else float(clearance_tolerance)
+    geometry = None if parameter_joint is not None else _planar_geometry(problem)
+    layers, params, branches = [joints.q0[None, :].copy()], [], []
+    if geometry is not None:
+        method, parameter = "planar", "phi"
+        step = DEFAULT_STEP_PLANAR if max_joint_step is None else float(max_joint_step)
+        betas = geometry[2]
+        theta = np.cumsum(geometry[3] + joints.q0)
+        phi0 = theta[2] + betas[2]
+        phi = phi0 + TWO_PI * np.arange(resolution) / resolution
+        params.append(np.array([phi0]))
+        branches.append(np.array([1 if _wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
+        for k in range(1, N + 1):
+            q, valid = _planar_nodes(geometry, targets[k, :2], phi)
+            q = joints.normalise(q)
+            valid &= joints.inside(q)
+            layers.append(q[valid])
+            params.append(np.broadcast_to(phi[:, None], valid.shape)[valid])
+            branches.append(np.broadcast_to(np.array([1, -1]), valid.shape)[valid])
+    else:
+        method = "continuation"
+        step = DEFAULT_STEP_ARM if max_joint_step is None else float(max_joint_step)
+        task = _Task(problem)
+        names = robot.joint_names
+        if parameter_joint is None:
+            j = _default_parameter_joint(task, joints.q0)
+        elif parameter_joint in names:
+            j = names.index(parameter_joint)
+        else:
+            raise ValueError(f"unknown joint {parameter_joint!r}; joints: {', '.join(names)}")
+        parameter = names[j]
+        values = _parameter_grid(joints, j, resolution)
+        grid = _continuation_layers(problem, joints, task, j, values, seeds=seeds,
+                                    max_branches=max_branches)
+        params.append(np.array([joints.q0[j]]))
+        branches.append(np.array([0]))
+        for layer in grid[1:]:
+            qs, ps, bs = [], [], []
+            for g, slot in enumerate(layer.slots):
+                for b, q in enumerate(slot):
+                    if joints.inside(q):
+                        qs.append(q), ps.append(values[g]), bs.append(b)
+            layers.append(np.array(qs).reshape(-1, nv))
+            params.append(np.array(ps))
+            branches.append(np.array(bs, dtype=int))
+    clear = _Clearance(problem)
+    layer_clearance = [np.array([clear(q, times[k]) for q in layer]) for k, layer in enumerate(layers)]
+    costs = [step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular)
+             for k in range(N)]
+    best = maximin_path(layer_clearance, costs, tol=tol)
+    sizes = np.array([len(layer) for layer in layers])
+    common = dict(grid_sizes=sizes, method=method, parameter=parameter, resolution=resolution,
+                  max_joint_step=step, clearance_tolerance=tol, layers=layers,
+                  layer_clearance=layer_clearance, layer_parameter=params, layer_branch=branches)
+    if not best.feasible:
+        return DPSolution(False, None, -np.inf, -np.inf, None, np.inf, break_point=best.break_layer,
+                          joint_limit_violation=0.0, wall_time_s=time.perf_counter() - started,
+                          **common)
+    chosen = np.array([layers[k][i] for k, i in enumerate(best.nodes)])
+    trajectory = chosen.copy()
+    for k in range(N):  # unwrap the circular joints from q0
+        d = chosen[k + 1] - trajectory[k]
+        d[joints.circular] = _wrap(d[joints.circular])
+        trajectory[k + 1] = trajectory[k] + d
+    violation = float(np.max(np.maximum(joints.lower - trajectory, trajectory - joints.upper).clip(0.0)))
+    clearance = np.array([layer_clearance[k][i] for k, i in enumerate(best.nodes)])
+    return DPSolution(True, trajectory, best.bottleneck, float(clearance.min()), clearance, best.cost,
+                      break_point=None, joint_limit_violation=violation,
+                      wall_time_s=time.perf_counter() - started, **common)
