@@ -149,8 +149,8 @@ class _Joints:
             q = np.where(out & (moved >= self.lower) & (moved <= self.upper), moved, q)
         return q
 
-    def inside(self, q: np.ndarray) -> np.ndarray:
-        return np.all((q >= self.lower - 1e-12) & (q <= self.upper + 1e-12), axis=-1)
+    def inside(self, q: np.ndarray, margin: float = 1e-12) -> np.ndarray:
+        return np.all((q >= self.lower - margin) & (q <= self.upper + margin), axis=-1)
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> float:
         d = b - a
@@ -219,6 +219,10 @@ class _Task:
         self.positions = targets[:, : len(self.pos_rows)]
         self.rotations = problem.path.rotations
         self.scale = max(problem.reach, 1e-12)
+        self._limits: dict[float, np.ndarray] = {}
+        nv = self.model.nv
+        self._free = [np.array([i for i in range(nv) if i != j]) for j in range(nv)]
+        self._eye = np.eye(nv - 1)
 
     def error(self, q: np.ndarray, k: int, *, jacobian: bool = False):
         """(e, de/dq): e = x_des - x on the position rows, log3(R_des R^T) on the rotation rows."""
@@ -237,24 +241,27 @@ class _Task:
         return e, D
 
     def converged(self, e: np.ndarray, tol: float) -> bool:
-        n = len(self.pos_rows)
-        return (np.abs(e[:n]).max(initial=0.0) <= tol * self.scale
-                and np.abs(e[n:]).max(initial=0.0) <= tol)
+        """|position error| <= tol reach and |rotation error| <= tol (rad), row by row."""
+        limit = self._limits.get(tol)
+        if limit is None:
+            n = len(self.pos_rows)
+            limit = self._limits[tol] = np.r_[np.full(n, tol * self.scale), np.full(len(e) - n, tol)]
+        return bool((np.abs(e) <= limit).all())
 
-    def newton(self, seed: np.ndarray, k: int, joint: int, value: float, *, tol: float = 1e-11,
+    def newton(self, seed: np.ndarray, k: int, joint: int, value: float, *, tol: float = 1e-10,
                iterations: int = 40, max_step: float = 0.3) -> np.ndarray | None:
         """The configuration with q[joint] = value on path point k nearest (by damped Newton)
         to ``seed``, or None if it does not converge."""
         q = np.array(seed, dtype=float)
         q[joint] = value
-        free = np.array([i for i in range(len(q)) if i != joint])
+        free, eye = self._free[joint], self._eye
         for _ in range(iterations):
             e, D = self.error(q, k, jacobian=True)
             if self.converged(e, tol):
                 return q
             A = D[:, free]
             mu = 1e-12 + 1e-3 * float(e @ e)
-            dx = np.linalg.solve(A.T @ A + mu * np.eye(len(free)), -A.T @ e)
+            dx = np.linalg.solve(A.T @ A + mu * eye, -(A.T @ e))
             big = np.abs(dx).max()
             if not np.isfinite(big):
                 return None
@@ -300,13 +307,17 @@ class _Layer:
 
 
 def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: np.ndarray, *,
-                         seeds: int, max_branches: int, rng_seed: int = 0) -> list[_Layer]:
+                         seeds: int, max_branches: int, track_margin: float,
+                         rng_seed: int = 0) -> list[_Layer]:
     N = len(problem.path.targets) - 1
     G = len(values)
 
     def solve(seed, k, g):
         q = task.newton(seed, k, j, values[g])
-        return None if q is None else joints.normalise(q)
+        if q is None:
+            return None
+        q = joints.normalise(q)
+        return q if joints.inside(q, track_margin) else None
 
     def sweep(layer, k, g_start, q_start, direction):
         q, g = q_start, g_start + direction
@@ -352,7 +363,7 @@ def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: 
 # --- the oracle --------------------------------------------------------------------------------
 def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = None,
              parameter_joint: str | None = None, clearance_tolerance: float | None = None,
-             seeds: int = 8, max_branches: int = 8) -> DPSolution:
+             seeds: int = 8, max_branches: int = 8, track_margin: float = 0.5) -> DPSolution:
     """The motion along the problem's path, from q0, that maximises the minimum clearance, by
     dynamic programming over the discretised self-motion (see the module docstring).
 
@@ -364,7 +375,8 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     conditioned at q0). ``clearance_tolerance`` (model units, default 1e-6 reach): motions
     within it of the best minimum clearance count as optimal, and the one with the least
     ``sum |dq|^2`` is returned. ``seeds``, ``max_branches``: continuation only, the random
-    start configurations at k = 0 and the branches kept per grid value.
+    start configurations at k = 0, the branches kept per grid value, and how far (rad) beyond
+    the joint limits a branch is still tracked (as a seed, not a node) in case it comes back.
 
     Recurrence (layers k = 0..N, layer 0 = {q0}; c = node clearance)::
 
@@ -372,6 +384,8 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         V* = max_j b_N(j);  then least sum |dq|^2 over motions through nodes with c >= V* - tol
     """
     started = time.perf_counter()
+    if track_margin < 0:
+        raise ValueError("track_margin must be >= 0")
     robot = problem.robot
     m, nv = len(robot.task_rows), robot.model.nv
     if nv != m + 1:
@@ -384,11 +398,13 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     times = problem.path.times
     reach = problem.reach
     tol = 1e-6 * reach if clearance_tolerance is None else float(clearance_tolerance)
-    geometry = None if parameter_joint is not None else _planar_geometry(problem)
+    planar = _planar_geometry(problem)
+    geometry = planar if parameter_joint is None else None
+    default_step = DEFAULT_STEP_ARM if planar is None else DEFAULT_STEP_PLANAR
+    step = default_step if max_joint_step is None else float(max_joint_step)
     layers, params, branches = [joints.q0[None, :].copy()], [], []
     if geometry is not None:
         method, parameter = "planar", "phi"
-        step = DEFAULT_STEP_PLANAR if max_joint_step is None else float(max_joint_step)
         betas = geometry[2]
         theta = np.cumsum(geometry[3] + joints.q0)
         phi0 = theta[2] + betas[2]
@@ -404,7 +420,6 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
             branches.append(np.broadcast_to(np.array([1, -1]), valid.shape)[valid])
     else:
         method = "continuation"
-        step = DEFAULT_STEP_ARM if max_joint_step is None else float(max_joint_step)
         task = _Task(problem)
         names = robot.joint_names
         if parameter_joint is None:
@@ -416,7 +431,7 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         parameter = names[j]
         values = _parameter_grid(joints, j, resolution)
         grid = _continuation_layers(problem, joints, task, j, values, seeds=seeds,
-                                    max_branches=max_branches)
+                                    max_branches=max_branches, track_margin=track_margin)
         params.append(np.array([joints.q0[j]]))
         branches.append(np.array([0]))
         for layer in grid[1:]:
