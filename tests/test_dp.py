@@ -1,0 +1,259 @@
+"""The dynamic-programming oracle (redundancy.dp): its robot-free core against brute force, its
+nodes on the path and inside the limits, and its motions re-evaluated with pinocchio and coal
+independently of it."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+import redundancy
+from redundancy.dp import solve_dp
+from redundancy.dp_core import maximin_path, step_costs
+
+from helpers import planar_problem, read_config
+
+
+# --- the robot-free core ----------------------------------------------------------------------
+def _random_graph(rng, layers=5, size=4, edge_probability=0.6, levels=None):
+    sizes = [1 if rng.random() < 0.3 else size] + [size] * (layers - 1)
+    if levels is None:  # continuous clearances
+        clearance = [rng.normal(size=s) for s in sizes]
+    else:  # few distinct values: many ties in the bottleneck
+        clearance = [rng.integers(0, levels, size=s).astype(float) for s in sizes]
+    costs = []
+    for a, b in zip(sizes[:-1], sizes[1:]):
+        c = rng.uniform(0.0, 1.0, size=(a, b))
+        c[rng.random((a, b)) > edge_probability] = np.inf
+        costs.append(c)
+    return clearance, costs
+
+
+def _brute_force(clearance, costs, tol):
+    """(best bottleneck, least cost within tol of it, first layer no motion reaches) by listing
+    every motion."""
+    motions = []
+    for nodes in itertools.product(*[range(len(c)) for c in clearance]):
+        steps = [costs[k][nodes[k], nodes[k + 1]] for k in range(len(costs))]
+        if np.all(np.isfinite(steps)):
+            motions.append((min(clearance[k][n] for k, n in enumerate(nodes)), sum(steps)))
+    if not motions:
+        for k in range(1, len(clearance) + 1):  # the first layer no prefix reaches
+            prefixes = itertools.product(*[range(len(c)) for c in clearance[:k]])
+            if not any(all(np.isfinite(costs[i][p[i], p[i + 1]]) for i in range(k - 1)) for p in prefixes):
+                return -np.inf, np.inf, k - 1
+    best = max(m[0] for m in motions)
+    return best, min(c for b, c in motions if b >= best - tol), None
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_maximin_path_agrees_with_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    levels = None if seed % 2 else 3
+    tol = 0.0 if seed % 4 < 2 else (1.0 if levels else 0.5)
+    clearance, costs = _random_graph(rng, levels=levels, edge_probability=0.4 if seed % 5 == 0 else 0.7)
+    result = maximin_path(clearance, costs, tol=tol)
+    best, cost, broken = _brute_force(clearance, costs, tol)
+    assert result.feasible == (broken is None)
+    if broken is not None:
+        assert result.break_layer == broken and result.nodes is None
+        return
+    assert result.bottleneck == best
+    assert result.cost == pytest.approx(cost, abs=1e-12)
+    nodes = result.nodes  # the motion returned has the figures it claims
+    assert min(c[n] for c, n in zip(clearance, nodes)) >= best - tol
+    assert sum(costs[k][nodes[k], nodes[k + 1]] for k in range(len(costs))) == pytest.approx(result.cost)
+
+
+def test_maximin_path_checks_shapes_and_reports_the_break():
+    with pytest.raises(ValueError):
+        maximin_path([np.zeros(2), np.zeros(3)], [np.zeros((3, 2))])
+    costs = [np.zeros((1, 2)), np.full((2, 2), np.inf), np.zeros((2, 1))]
+    result = maximin_path([np.zeros(1), np.zeros(2), np.zeros(2), np.zeros(1)], costs)
+    assert not result.feasible and result.break_layer == 2
+
+
+def test_step_costs_wrap_circular_joints():
+    a = np.array([[3.1, 0.0]])
+    b = np.array([[-3.1, 0.1], [0.0, 0.0]])
+    cost = step_costs(a, b, max_step=0.2, circular=np.array([True, False]))
+    assert cost[0, 0] == pytest.approx((2 * np.pi - 6.2) ** 2 + 0.01)
+    assert cost[0, 1] == np.inf
+
+
+# --- independent re-evaluation ----------------------------------------------------------------
+class _Check:
+    """Own pinocchio and coal data: end-effector error and clearance of a configuration."""
+
+    def __init__(self, problem):
+        self.problem = problem
+        self.model = problem.robot.model
+        self.data = self.model.createData()
+        self.gm = problem.proximity.geometry_model
+        self.gd = pin.GeometryData(self.gm)
+        for request in self.gd.distanceRequests:
+            request.gjk_tolerance = 1e-9
+
+    def errors(self, q, k):
+        """(position error, rotation error) at path point k (model units, rad)."""
+        robot, path = self.problem.robot, self.problem.path
+        pin.framesForwardKinematics(self.model, self.data, q)
+        M = self.data.oMf[robot.ee_frame_id]
+        rows = robot.task_rows
+        n = int(np.sum(rows < 3))
+        position = np.abs(M.translation[rows[:n]] - path.targets[k, :n]).max()
+        rotation = 0.0 if path.rotations is None else np.linalg.norm(pin.log3(path.rotations[k].T @ M.rotation))
+        return position, rotation
+
+    def clearance(self, q, t):
+        pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, q)
+        for ob in self.problem.obstacles:
+            self.gd.oMg[self.gm.getGeometryId(ob.name)] = pin.SE3(ob.rotation, ob.center_at(t))
+        pin.computeDistances(self.gm, self.gd)
+        return min(self.gd.distanceResults[i].min_distance
+                   for pair in self.problem.proximity.pairs for i in pair.collision_pairs)
+
+
+def _inside_limits(problem, q):
+    return np.all((q >= problem.robot.lower_limits - 1e-12) & (q <= problem.robot.upper_limits + 1e-12))
+
+
+def _max_step(q):
+    return np.abs(np.diff(q, axis=0)).max()
+
+
+# --- the planar arm -----------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def horizontal():
+    problem = redundancy.load("thesis_horizontal")
+    return problem, solve_dp(problem)
+
+
+def test_planar_nodes_are_on_the_path_inside_the_limits_with_both_elbows(horizontal):
+    problem, solution = horizontal
+    assert solution.method == "planar" and solution.parameter == "phi"
+    check = _Check(problem)
+    for k, layer in enumerate(solution.layers):
+        assert len(layer) == solution.grid_sizes[k] > 0
+        for q in layer:
+            assert check.errors(q, k)[0] < 1e-9
+            assert _inside_limits(problem, q)
+    branches = np.concatenate(solution.layer_branch[1:])
+    assert set(branches) == {-1, 1}
+    assert solution.grid_sizes[0] == 1 and np.array_equal(solution.layers[0][0], problem.q0)
+    # every phi of the grid has at most two nodes: the elbow branches
+    for phi, branch in zip(solution.layer_parameter[1:], solution.layer_branch[1:]):
+        _, counts = np.unique(np.round(phi, 9), return_counts=True)
+        assert counts.max() <= 2 and len(set(zip(np.round(phi, 9), branch))) == len(phi)
+
+
+def test_planar_dp_clears_the_ball_least_norm_does_not(horizontal):
+    problem, solution = horizontal
+    assert solution.feasible and solution.min_clearance > 0.0
+    q = solution.trajectory
+    assert q.shape == (len(problem.path.targets), problem.robot.nv)
+    assert np.array_equal(q[0], problem.q0)
+    assert _max_step(q) <= solution.max_joint_step + 1e-12
+    assert solution.joint_limit_violation == 0.0 and _inside_limits(problem, q)
+    check = _Check(problem)
+    times = problem.path.times
+    clearance = np.array([check.clearance(qk, t) for qk, t in zip(q, times)])
+    np.testing.assert_allclose(clearance, solution.clearance, atol=1e-9)
+    assert clearance.min() == pytest.approx(solution.min_clearance, abs=1e-9)
+    assert max(check.errors(qk, k)[0] for k, qk in enumerate(q)) < 1e-9
+    assert solution.min_clearance >= solution.best_clearance - solution.clearance_tolerance
+    assert solution.reachable(0.0) and solution.reachable(solution.best_clearance)
+    assert not solution.reachable(solution.best_clearance + 1e-6)
+    assert sum(np.sum(np.diff(q, axis=0) ** 2, axis=1)) == pytest.approx(solution.cost)
+
+    least_norm = redundancy.solve(problem, scheme="least-norm")
+    costate = redundancy.solve(problem, scheme="global-costate")
+    assert least_norm.min_clearance < 0.0 < costate.min_clearance
+    # the oracle's best is at least the costate scheme's, up to the grid (1 deg of phi on a link
+    # of length 6 moves the arm by about 0.1)
+    assert solution.best_clearance >= costate.min_clearance - 0.1
+
+
+def test_planar_continuation_agrees_with_the_closed_form(horizontal):
+    problem, closed = horizontal
+    for joint in ("joint1", "joint2"):
+        solution = solve_dp(problem, parameter_joint=joint)
+        assert solution.method == "continuation" and solution.parameter == joint
+        assert solution.best_clearance == pytest.approx(closed.best_clearance, abs=0.05)
+        check = _Check(problem)
+        worst = max(check.errors(q, k)[0] for k, layer in enumerate(solution.layers) for q in layer)
+        assert worst < 1e-9 * problem.reach  # the Newton's tolerance: 1e-10 reach
+
+
+def test_planar_infeasible_when_steps_are_too_small(horizontal):
+    problem, _ = horizontal
+    solution = solve_dp(problem, max_joint_step=np.radians(0.5))
+    assert not solution.feasible and solution.break_point == 1
+    assert solution.trajectory is None and not solution.reachable(-np.inf)
+
+
+def test_planar_moving_obstacle_is_placed_at_its_time():
+    problem = planar_problem(obstacles=[{"name": "ball", "shape": "sphere", "center": [6.0, 5.5, 0.0],
+                                         "radius": 1.5, "motion": {"type": "linear",
+                                                                   "velocity": [-200.0, 0.0, 0.0]}}])
+    solution = solve_dp(problem, resolution=180)
+    assert solution.feasible
+    check = _Check(problem)
+    clearance = [check.clearance(q, t) for q, t in zip(solution.trajectory, problem.path.times)]
+    np.testing.assert_allclose(clearance, solution.clearance, atol=1e-9)
+    static = _Check(redundancy.load("thesis_horizontal"))
+    assert abs(static.clearance(solution.trajectory[-1], 0.0) - solution.clearance[-1]) > 1e-3
+
+
+# --- a 7-DOF pose task --------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def panda_pose(tmp_path_factory):
+    data = read_config("panda_line_sphere")
+    data["name"] = "panda_pose"
+    data["robot"]["task"] = ["x", "y", "z", "rx", "ry", "rz"]
+    data["path"]["segments"] = 20
+    path = tmp_path_factory.mktemp("dp") / "panda_pose.yaml"
+    path.write_text(yaml.safe_dump(data))
+    problem = redundancy.load(path)
+    return problem, solve_dp(problem, resolution=120)
+
+
+def test_panda_pose_nodes_meet_the_pose_inside_the_limits(panda_pose):
+    problem, solution = panda_pose
+    assert solution.method == "continuation" and solution.parameter in problem.robot.joint_names
+    check = _Check(problem)
+    for k, layer in enumerate(solution.layers):
+        assert len(layer) > 0
+        for q in layer:
+            position, rotation = check.errors(q, k)
+            assert position < 1e-6 and rotation < 1e-6
+            assert _inside_limits(problem, q)
+    assert max(len(np.unique(np.round(p, 9))) for p in solution.layer_parameter) > 60
+
+
+def test_panda_pose_motion(panda_pose):
+    problem, solution = panda_pose
+    assert solution.feasible
+    q = solution.trajectory
+    assert np.array_equal(q[0], problem.q0)
+    assert _max_step(q) <= solution.max_joint_step + 1e-12
+    check = _Check(problem)
+    clearance = np.array([check.clearance(qk, t) for qk, t in zip(q, problem.path.times)])
+    np.testing.assert_allclose(clearance, solution.clearance, atol=1e-9)
+    for k, qk in enumerate(q):
+        position, rotation = check.errors(qk, k)
+        assert position < 1e-6 and rotation < 1e-6
+    least_norm = redundancy.solve(problem, scheme="least-norm")
+    # least norm is one motion of (nearly) this graph: the oracle does at least as well, up to
+    # the grid
+    assert solution.best_clearance >= least_norm.min_clearance - 0.01
+
+
+def test_dp_rejects_problems_without_one_redundant_dof():
+    problem = redundancy.load("panda_line_sphere")  # 7 joints, 3 task rows
+    with pytest.raises(ValueError, match="one redundant DOF"):
+        solve_dp(problem)
