@@ -189,7 +189,7 @@ def _planar_nodes(geometry, tip: np.ndarray, phi: np.ndarray):
     d = wrist - p1[None, :]
     r2 = np.einsum("ij,ij->i", d, d)
     cos_g = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    ok = np.abs(cos_g) <= 1.0
+    ok = np.abs(cos_g) <= 1.0 + 1e-12  # the exact boundary values of phi stay in
     gamma = np.arccos(np.clip(cos_g, -1.0, 1.0))
     q = np.empty((len(phi), 2, 3))
     for b, sign in enumerate((1.0, -1.0)):
@@ -199,8 +199,43 @@ def _planar_nodes(geometry, tip: np.ndarray, phi: np.ndarray):
         q[:, b, 0] = psi1 - b1 - a1
         q[:, b, 1] = (psi2 - b2) - (psi1 - b1) - a2
         q[:, b, 2] = (phi - b3) - (psi2 - b2) - a3
-    valid = np.stack([ok, ok & (gamma > 0.0)], axis=1)  # gamma = 0: one branch
+    valid = np.stack([ok, ok & (gamma > 0.0) & (gamma < np.pi)], axis=1)  # 0, pi: one branch
     return q, valid
+
+
+def _planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: "_Joints", spacing: float,
+                  rounds: int = 12):
+    """Nodes of one path point: (q (M, 3), phi (M,), elbow sign (M,)). The grid ``phi`` (one
+    turn from phi[0]) gets the values where the elbow is straight or folded (the ends of the
+    branches, where both meet) and is halved, up to ``rounds`` times, wherever two neighbouring
+    nodes of a branch are more than ``spacing`` (rad, max norm) apart."""
+    p1, (l1, l2, l3) = geometry[0], geometry[1]
+    start = phi[0]
+    d0 = tip - p1
+    rho, alpha = np.hypot(d0[0], d0[1]), np.arctan2(d0[1], d0[0])
+    extra = []
+    for radius in (l1 + l2, abs(l1 - l2)):  # |tip - l3 e(phi) - p1| = radius
+        c = (rho * rho + l3 * l3 - radius * radius) / (2.0 * l3 * rho) if rho > 0 else 2.0
+        if abs(c) <= 1.0:
+            extra += [alpha + np.arccos(c), alpha - np.arccos(c)]
+    phi = np.unique(np.r_[phi, start + np.mod(np.asarray(extra) - start, TWO_PI)])
+    circular, cap = joints.circular, 4 * len(phi)
+    for r in range(rounds + 1):
+        ring = np.r_[phi, start + TWO_PI]  # the last interval closes the turn
+        q, valid = _planar_nodes(geometry, tip, ring)
+        q = joints.normalise(q)
+        if r == rounds or len(phi) >= cap:
+            break
+        d = np.diff(q, axis=0)
+        d[..., circular] = _wrap(d[..., circular])
+        far = np.any((np.abs(d).max(axis=2) > spacing) & valid[:-1] & valid[1:], axis=1)
+        if not far.any():
+            break
+        phi = np.sort(np.r_[phi, 0.5 * (ring[:-1] + ring[1:])[far]])
+    q, valid = q[:-1], valid[:-1]
+    valid &= joints.inside(q)
+    return (q[valid], np.broadcast_to(phi[:, None], valid.shape)[valid],
+            np.broadcast_to(np.array([1, -1]), valid.shape)[valid])
 
 
 class _Task:
@@ -363,7 +398,8 @@ def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: 
 # --- the oracle --------------------------------------------------------------------------------
 def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = None,
              parameter_joint: str | None = None, clearance_tolerance: float | None = None,
-             seeds: int = 8, max_branches: int = 8, track_margin: float = 0.5) -> DPSolution:
+             node_spacing: float | None = None, seeds: int = 8, max_branches: int = 8,
+             track_margin: float = 0.5) -> DPSolution:
     """The motion along the problem's path, from q0, that maximises the minimum clearance, by
     dynamic programming over the discretised self-motion (see the module docstring).
 
@@ -411,13 +447,10 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         phi = phi0 + TWO_PI * np.arange(resolution) / resolution
         params.append(np.array([phi0]))
         branches.append(np.array([1 if _wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
+        spacing = step / 4.0 if node_spacing is None else float(node_spacing)
         for k in range(1, N + 1):
-            q, valid = _planar_nodes(geometry, targets[k, :2], phi)
-            q = joints.normalise(q)
-            valid &= joints.inside(q)
-            layers.append(q[valid])
-            params.append(np.broadcast_to(phi[:, None], valid.shape)[valid])
-            branches.append(np.broadcast_to(np.array([1, -1]), valid.shape)[valid])
+            q, ph, br = _planar_layer(geometry, targets[k, :2], phi, joints, spacing)
+            layers.append(q), params.append(ph), branches.append(br)
     else:
         method = "continuation"
         task = _Task(problem)
@@ -445,17 +478,25 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
             branches.append(np.array(bs, dtype=int))
     clear = _Clearance(problem)
     layer_clearance = [np.array([clear(q, times[k]) for q in layer]) for k, layer in enumerate(layers)]
-    costs = [step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular)
-             for k in range(N)]
-    best = maximin_path(layer_clearance, costs, tol=tol)
     sizes = np.array([len(layer) for layer in layers])
     common = dict(grid_sizes=sizes, method=method, parameter=parameter, resolution=resolution,
                   max_joint_step=step, clearance_tolerance=tol, layers=layers,
                   layer_clearance=layer_clearance, layer_parameter=params, layer_branch=branches)
-    if not best.feasible:
-        return DPSolution(False, None, -np.inf, -np.inf, None, np.inf, break_point=best.break_layer,
+
+    def infeasible(k):
+        return DPSolution(False, None, -np.inf, -np.inf, None, np.inf, break_point=k,
                           joint_limit_violation=0.0, wall_time_s=time.perf_counter() - started,
                           **common)
+
+    costs, reached = [], np.ones(1, dtype=bool)  # layer 0: q0
+    for k in range(N):  # stop at the first path point no motion from q0 reaches
+        costs.append(step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular))
+        reached = np.isfinite(costs[-1][reached]).any(axis=0)
+        if not reached.any():
+            return infeasible(k + 1)
+    best = maximin_path(layer_clearance, costs, tol=tol)
+    if not best.feasible:
+        return infeasible(best.break_layer)
     chosen = np.array([layers[k][i] for k, i in enumerate(best.nodes)])
     trajectory = chosen.copy()
     for k in range(N):  # unwrap the circular joints from q0

@@ -110,15 +110,22 @@ def step_costs(a: np.ndarray, b: np.ndarray, *, max_step: float,
                circular: np.ndarray | None = None) -> np.ndarray:
     """(M_a, M_b) edge costs ``sum_i dq_i^2`` (rad^2) between configurations ``a`` (M_a, n) and
     ``b`` (M_b, n), ``np.inf`` where ``max_i |dq_i| > max_step`` (rad); ``dq = b - a``, wrapped
-    into [-pi, pi) on the ``circular`` joints (a bool mask)."""
+    into [-pi, pi] on the ``circular`` joints (a bool mask)."""
     n = a.shape[1]
     cost = np.zeros((len(a), len(b)))
     worst = np.zeros((len(a), len(b)))
+    d = np.empty((len(a), len(b)))
+    scratch = np.empty((len(a), len(b)))
     for i in range(n):  # one joint at a time: (M_a, M_b) temporaries, not (M_a, M_b, n)
-        d = b[None, :, i] - a[:, None, i]
-        if circular is not None and circular[i]:
-            d = (d + np.pi) % (2.0 * np.pi) - np.pi
-        np.maximum(worst, np.abs(d), out=worst)
-        cost += d * d
+        np.subtract(b[None, :, i], a[:, None, i], out=d)
+        if circular is not None and circular[i]:  # d - 2 pi round(d / 2 pi): into [-pi, pi]
+            np.multiply(d, 1.0 / (2.0 * np.pi), out=scratch)
+            np.rint(scratch, out=scratch)
+            scratch *= 2.0 * np.pi
+            d -= scratch
+        np.abs(d, out=scratch)
+        np.maximum(worst, scratch, out=worst)
+        d *= d
+        cost += d
     cost[worst > max_step] = np.inf
     return cost

@@ -191,7 +191,7 @@ def test_planar_continuation_agrees_with_the_closed_form(horizontal):
 
 def test_planar_infeasible_when_steps_are_too_small(horizontal):
     problem, _ = horizontal
-    solution = solve_dp(problem, max_joint_step=np.radians(0.5))
+    solution = solve_dp(problem, max_joint_step=np.radians(1.0))
     assert not solution.feasible and solution.break_point == 1
     assert solution.trajectory is None and not solution.reachable(-np.inf)
 
