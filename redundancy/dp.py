@@ -10,7 +10,11 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   rad), ``resolution`` values over one turn starting at its value at q0; the wrist point is
   ``tip - l3 (cos phi, sin phi)`` and the 2-link inverse kinematics gives both elbow branches
   (up to 2 nodes per phi). Link lengths and angle offsets come from the model's joint and
-  frame placements;
+  frame placements. Per path point the grid also gets the phi where the elbow is straight or
+  folded (the ends of the two branches, where they meet: the only way from one to the other)
+  and is halved wherever two neighbouring nodes of a branch are more than ``node_spacing``
+  apart in joint space (near those ends the joints move fast with phi), so the graph does not
+  depend on ``resolution`` much;
 * any other chain with ``nv = m + 1`` (a 7-DOF arm with a pose task ``[x, y, z, rx, ry, rz]``,
   a 4-DOF arm with a 3D position task, ...): the parameter is the value of one joint
   (``parameter_joint``; default: the joint whose Jacobian column, removed, leaves the m x m
@@ -410,9 +414,15 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     self-motion (forces the continuation method, also on the planar arm; default: best
     conditioned at q0). ``clearance_tolerance`` (model units, default 1e-6 reach): motions
     within it of the best minimum clearance count as optimal, and the one with the least
-    ``sum |dq|^2`` is returned. ``seeds``, ``max_branches``: continuation only, the random
-    start configurations at k = 0, the branches kept per grid value, and how far (rad) beyond
-    the joint limits a branch is still tracked (as a seed, not a node) in case it comes back.
+    ``sum |dq|^2`` is returned. ``node_spacing`` (rad, planar only, default max_joint_step / 4):
+    the grid is refined until neighbouring nodes of a branch are this close. ``seeds``,
+    ``max_branches``, ``track_margin``: continuation only, the random start configurations at
+    k = 0, the branches kept per grid value, and how far (rad) beyond the joint limits a branch
+    is still tracked (as a seed, not a node) in case it comes back.
+
+    The planar default step, 15 deg, is about what the thesis' own motions take (its global
+    costate scheme steps up to 7.2, 15.3 and 11.5 deg on its horizontal, vertical and diagonal
+    paths; the first segment of the horizontal path cannot be done below about 6.5 deg).
 
     Recurrence (layers k = 0..N, layer 0 = {q0}; c = node clearance)::
 
