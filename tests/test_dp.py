@@ -178,6 +178,29 @@ def test_planar_dp_clears_the_ball_least_norm_does_not(horizontal):
     assert solution.best_clearance >= costate.min_clearance - 0.1
 
 
+@pytest.mark.parametrize("scene", ["thesis_vertical", "thesis_diagonal", "planar_3r_two_obstacles"])
+def test_planar_dp_beats_the_costate_scheme_on_every_planar_scene(scene):
+    problem = redundancy.load(scene)
+    solution = solve_dp(problem)
+    assert solution.feasible and solution.min_clearance > 0.0
+    check = _Check(problem)
+    q = solution.trajectory
+    clearance = [check.clearance(qk, t) for qk, t in zip(q, problem.path.times)]
+    np.testing.assert_allclose(clearance, solution.clearance, atol=1e-9)
+    assert max(check.errors(qk, k)[0] for k, qk in enumerate(q)) < 1e-9
+    assert _max_step(q) <= solution.max_joint_step + 1e-12
+    costate = redundancy.solve(problem, scheme="global-costate")
+    assert solution.best_clearance >= costate.min_clearance - 0.1
+
+
+def test_planar_graph_hardly_depends_on_the_resolution(horizontal):
+    problem, fine = horizontal
+    for resolution in (90, 720):
+        solution = solve_dp(problem, resolution=resolution, max_joint_step=np.radians(7.0))
+        assert solution.best_clearance == pytest.approx(fine.best_clearance, abs=1e-3)
+        assert solution.cost == pytest.approx(0.151, rel=0.02)
+
+
 def test_planar_continuation_agrees_with_the_closed_form(horizontal):
     problem, closed = horizontal
     for joint in ("joint1", "joint2"):
