@@ -518,3 +518,43 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     return DPSolution(True, trajectory, best.bottleneck, float(clearance.min()), clearance, best.cost,
                       break_point=None, joint_limit_violation=violation,
                       wall_time_s=time.perf_counter() - started, **common)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m redundancy.dp CONFIG [--resolution G] [--max-joint-step-deg S]
+    [--parameter-joint NAME] [--compare]``: solve, print the key figures as JSON (``--compare``
+    adds the least-norm and global-costate minimum clearances). Exit 0, or 4 if infeasible."""
+    import argparse
+    import json
+
+    from . import solve
+    from .config import load
+
+    parser = argparse.ArgumentParser(prog="python -m redundancy.dp", description=main.__doc__)
+    parser.add_argument("config")
+    parser.add_argument("--resolution", type=int, default=360)
+    parser.add_argument("--max-joint-step-deg", type=float, default=None)
+    parser.add_argument("--parameter-joint", default=None)
+    parser.add_argument("--compare", action="store_true")
+    args = parser.parse_args(argv)
+    problem = load(args.config)
+    step = None if args.max_joint_step_deg is None else np.radians(args.max_joint_step_deg)
+    solution = solve_dp(problem, resolution=args.resolution, max_joint_step=step,
+                        parameter_joint=args.parameter_joint)
+    out = {"feasible": solution.feasible, "break_point": solution.break_point,
+           "best_clearance": solution.best_clearance if solution.feasible else None,
+           "min_clearance": solution.min_clearance if solution.feasible else None,
+           "cost": solution.cost if solution.feasible else None, "method": solution.method,
+           "parameter": solution.parameter, "resolution": solution.resolution,
+           "max_joint_step_deg": float(np.degrees(solution.max_joint_step)),
+           "nodes": int(solution.grid_sizes.sum()), "max_nodes_per_point": int(solution.grid_sizes.max()),
+           "wall_time_s": solution.wall_time_s}
+    if args.compare:
+        for scheme in ("least-norm", "global-costate"):
+            out[f"{scheme}_min_clearance"] = solve(problem, scheme=scheme).min_clearance
+    print(json.dumps(out, indent=2))
+    return 0 if solution.feasible else 4
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

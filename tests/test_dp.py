@@ -280,3 +280,16 @@ def test_dp_rejects_problems_without_one_redundant_dof():
     problem = redundancy.load("panda_line_sphere")  # 7 joints, 3 task rows
     with pytest.raises(ValueError, match="one redundant DOF"):
         solve_dp(problem)
+
+
+def test_module_entry_point_prints_the_figures(capsys):
+    import json
+
+    from redundancy.dp import main
+
+    assert main(["thesis_horizontal", "--resolution", "90"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["feasible"] and out["best_clearance"] > 0.0 and out["method"] == "planar"
+    assert main(["thesis_horizontal", "--max-joint-step-deg", "3"]) == 4
+    out = json.loads(capsys.readouterr().out)
+    assert not out["feasible"] and out["break_point"] == 1
