@@ -23,11 +23,15 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   world rotation vector ``log3(R_des R^T)``, the LOCAL_WORLD_ALIGNED Jacobian, exact ``Jlog3``
   correction) by continuation: at k = 0 from q0 and from ``seeds`` random configurations,
   each swept along the grid from its neighbour's solution; at k + 1 each node is seeded from
-  the node of the same grid value at k, and grid values left empty are filled from their
-  neighbours at k + 1. Branches closer than 1e-6 rad (max norm) are one. **This is exhaustive
-  over the IK branches it tracks, not over all of them** (a 7-DOF arm has up to 16 per
-  parameter value): branches no seed reaches, or that appear in the middle of the path, are
-  missed, so its "not reachable" is a statement about the tracked branches only.
+  the node of the same grid value at k, grid values left empty are filled from their
+  neighbours at k + 1, and ``reseeds`` random configurations look for branches that enter
+  the limits mid-path (each new branch is swept along the grid). Branches closer than 1e-6
+  rad (max norm) are one; a branch is followed up to ``track_margin`` beyond the limits (its
+  nodes there are seeds, not graph nodes). **This is exhaustive over the IK branches it
+  tracks, not over all of them** (a 7-DOF arm has up to 16 per parameter value): branches no
+  seed reaches are missed, so its "not reachable" is a statement about the tracked branches
+  only (on the Panda pose scene of ``tests/test_dp.py``, 32 seeds and 8 per path point find no
+  node that 8 seeds at k = 0 do not). The grid is not refined (unlike the planar one).
 
 Nodes outside the joint limits are dropped. The start is the problem's q0 alone (layer 0 has
 the one node q0), so the oracle answers "reachable from the given start". Consecutive nodes are
@@ -346,7 +350,7 @@ class _Layer:
 
 
 def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: np.ndarray, *,
-                         seeds: int, max_branches: int, track_margin: float,
+                         seeds: int, reseeds: int, max_branches: int, track_margin: float,
                          rng_seed: int = 0) -> list[_Layer]:
     N = len(problem.path.targets) - 1
     G = len(values)
@@ -366,20 +370,23 @@ def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: 
                 return  # lost, or merged into a known branch
             g += direction
 
-    layer = _Layer(G)
-    g0 = int(np.argmin(np.abs(values - joints.q0[j])))
     rng = np.random.default_rng(rng_seed)
     lo = np.where(joints.circular, joints.q0 - np.pi, joints.lower)
     hi = np.where(joints.circular, joints.q0 + np.pi, joints.upper)
-    for s in range(seeds + 1):
-        start = joints.q0 if s == 0 else rng.uniform(lo, hi)
-        g = g0 if s == 0 else int(rng.integers(G))
-        q = solve(start, 0, g)
-        if q is None or not layer.add(g, q, joints, max_branches):
-            continue
-        sweep(layer, 0, g, q, +1)
-        sweep(layer, 0, g, q, -1)
-    layers = [layer]
+
+    def explore(layer, k, count, start=None, g=None):
+        """``count`` random seeds (after ``start`` at ``g``), each new branch swept both ways."""
+        for s in range(count + (start is not None)):
+            if s or start is None:
+                start, g = rng.uniform(lo, hi), int(rng.integers(G))
+            q = solve(start, k, g)
+            if q is None or not layer.add(g, q, joints, max_branches):
+                continue
+            sweep(layer, k, g, q, +1)
+            sweep(layer, k, g, q, -1)
+
+    layers = [_Layer(G)]
+    explore(layers[0], 0, seeds, joints.q0, int(np.argmin(np.abs(values - joints.q0[j]))))
     for k in range(1, N + 1):
         prev, layer = layers[-1], _Layer(G)
         for g, slot in enumerate(prev.slots):
@@ -395,6 +402,7 @@ def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: 
                     q = solve(seed, k, g)
                     if q is not None:
                         layer.add(g, q, joints, max_branches)
+        explore(layer, k, reseeds)  # branches that enter the limits mid-path
         layers.append(layer)
     return layers
 
@@ -402,8 +410,8 @@ def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: 
 # --- the oracle --------------------------------------------------------------------------------
 def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = None,
              parameter_joint: str | None = None, clearance_tolerance: float | None = None,
-             node_spacing: float | None = None, seeds: int = 8, max_branches: int = 8,
-             track_margin: float = 0.5) -> DPSolution:
+             node_spacing: float | None = None, seeds: int = 8, reseeds: int = 2,
+             max_branches: int = 8, track_margin: float = 0.5) -> DPSolution:
     """The motion along the problem's path, from q0, that maximises the minimum clearance, by
     dynamic programming over the discretised self-motion (see the module docstring).
 
@@ -416,9 +424,10 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     within it of the best minimum clearance count as optimal, and the one with the least
     ``sum |dq|^2`` is returned. ``node_spacing`` (rad, planar only, default max_joint_step / 4):
     the grid is refined until neighbouring nodes of a branch are this close. ``seeds``,
-    ``max_branches``, ``track_margin``: continuation only, the random start configurations at
-    k = 0, the branches kept per grid value, and how far (rad) beyond the joint limits a branch
-    is still tracked (as a seed, not a node) in case it comes back.
+    ``reseeds``, ``max_branches``, ``track_margin``: continuation only, the random start
+    configurations at k = 0 and at every later path point, the branches kept per grid value,
+    and how far (rad) beyond the joint limits a branch is still tracked (as a seed, not a
+    node) in case it comes back.
 
     The planar default step, 15 deg, is about what the thesis' own motions take (its global
     costate scheme steps up to 7.2, 15.3 and 11.5 deg on its horizontal, vertical and diagonal
@@ -474,7 +483,8 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         parameter = names[j]
         values = _parameter_grid(joints, j, resolution)
         grid = _continuation_layers(problem, joints, task, j, values, seeds=seeds,
-                                    max_branches=max_branches, track_margin=track_margin)
+                                    reseeds=reseeds, max_branches=max_branches,
+                                    track_margin=track_margin)
         params.append(np.array([joints.q0[j]]))
         branches.append(np.array([0]))
         for layer in grid[1:]:

@@ -276,6 +276,13 @@ def test_panda_pose_motion(panda_pose):
     assert solution.best_clearance >= least_norm.min_clearance - 0.01
 
 
+def test_panda_pose_more_seeds_find_no_more_branches(panda_pose):
+    problem, solution = panda_pose
+    more = solve_dp(problem, resolution=120, seeds=32, reseeds=8)
+    np.testing.assert_array_equal(more.grid_sizes, solution.grid_sizes)
+    assert more.best_clearance == solution.best_clearance
+
+
 def test_dp_rejects_problems_without_one_redundant_dof():
     problem = redundancy.load("panda_line_sphere")  # 7 joints, 3 task rows
     with pytest.raises(ValueError, match="one redundant DOF"):
