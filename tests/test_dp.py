@@ -204,7 +204,7 @@ def test_planar_graph_hardly_depends_on_the_resolution(horizontal):
 def test_planar_continuation_agrees_with_the_closed_form(horizontal):
     problem, closed = horizontal
     for joint in ("joint1", "joint2"):
-        solution = solve_dp(problem, parameter_joint=joint)
+        solution = solve_dp(problem, parameter_joint=joint, resolution=180)
         assert solution.method == "continuation" and solution.parameter == joint
         assert solution.best_clearance == pytest.approx(closed.best_clearance, abs=0.05)
         check = _Check(problem)
@@ -270,10 +270,10 @@ def test_panda_pose_motion(panda_pose):
     for k, qk in enumerate(q):
         position, rotation = check.errors(qk, k)
         assert position < 1e-6 and rotation < 1e-6
-    least_norm = redundancy.solve(problem, scheme="least-norm")
-    # least norm is one motion of (nearly) this graph: the oracle does at least as well, up to
-    # the grid
-    assert solution.best_clearance >= least_norm.min_clearance - 0.01
+    # least norm and the costate scheme make motions of (nearly) this graph: the oracle does at
+    # least as well, up to the grid
+    for scheme in ("least-norm", "global-costate"):
+        assert solution.best_clearance >= redundancy.solve(problem, scheme=scheme).min_clearance - 0.01
 
 
 def test_panda_pose_more_seeds_find_no_more_branches(panda_pose):
