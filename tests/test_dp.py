@@ -300,3 +300,31 @@ def test_module_entry_point_prints_the_figures(capsys):
     assert main(["thesis_horizontal", "--max-joint-step-deg", "3"]) == 4
     out = json.loads(capsys.readouterr().out)
     assert not out["feasible"] and out["break_point"] == 1
+
+
+def test_planar_closed_form_reads_offsets_from_the_model():
+    """Link lengths, angle offsets and a base offset from the joint and frame placements."""
+    from types import SimpleNamespace
+
+    from redundancy.dp import _planar_geometry, _planar_nodes
+
+    model = pin.Model()
+    placements = [pin.SE3(pin.utils.rotate("z", 0.3), np.array([0.5, -0.2, 0.1])),
+                  pin.SE3(pin.utils.rotate("z", -0.7), np.array([4.0, 1.0, 0.0])),
+                  pin.SE3(pin.utils.rotate("z", 1.1), np.array([3.0, -0.5, 0.0]))]
+    parent = 0
+    for i, placement in enumerate(placements):
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"j{i}")
+    frame = model.addFrame(pin.Frame("tip", parent, 0, pin.SE3(np.eye(3), np.array([2.0, 0.4, 0.0])),
+                                     pin.FrameType.OP_FRAME))
+    problem = SimpleNamespace(robot=SimpleNamespace(model=model, task_rows=np.array([0, 1]),
+                                                    ee_frame_id=frame))
+    geometry = _planar_geometry(problem)
+    assert geometry is not None
+    data = model.createData()
+    tip = np.array([4.5, 3.0])
+    q, valid = _planar_nodes(geometry, tip, np.linspace(0.0, 2 * np.pi, 73))
+    assert valid[:, 0].sum() > 10 and valid[:, 1].sum() > 10
+    for qk in q[valid]:
+        pin.framesForwardKinematics(model, data, qk)
+        assert np.abs(data.oMf[frame].translation[:2] - tip).max() < 1e-9
