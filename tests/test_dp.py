@@ -233,15 +233,21 @@ def test_planar_moving_obstacle_is_placed_at_its_time():
 
 
 # --- a 7-DOF pose task --------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def panda_pose(tmp_path_factory):
+def _panda_pose_problem(folder, *, ball=None):
+    """panda_line_sphere with a pose task, 20 segments, the ball optionally replaced."""
     data = read_config("panda_line_sphere")
     data["name"] = "panda_pose"
     data["robot"]["task"] = ["x", "y", "z", "rx", "ry", "rz"]
     data["path"]["segments"] = 20
-    path = tmp_path_factory.mktemp("dp") / "panda_pose.yaml"
+    data["obstacles"][0].update(ball or {})
+    path = folder / "panda_pose.yaml"
     path.write_text(yaml.safe_dump(data))
-    problem = redundancy.load(path)
+    return redundancy.load(path)
+
+
+@pytest.fixture(scope="module")
+def panda_pose(tmp_path_factory):
+    problem = _panda_pose_problem(tmp_path_factory.mktemp("dp"))
     return problem, solve_dp(problem, resolution=120)
 
 
@@ -281,6 +287,23 @@ def test_panda_pose_more_seeds_find_no_more_branches(panda_pose):
     more = solve_dp(problem, resolution=120, seeds=32, reseeds=8)
     np.testing.assert_array_equal(more.grid_sizes, solution.grid_sizes)
     assert more.best_clearance == solution.best_clearance
+
+
+def test_panda_pose_dp_clears_a_ball_both_schemes_hit(tmp_path):
+    """The ball moved 5 cm towards -x and 6 cm up, radius 4 cm: least norm and the costate
+    scheme (whose push the held orientation leaves little room for) go 4.5 cm into it; the
+    oracle finds a motion that clears it."""
+    problem = _panda_pose_problem(tmp_path, ball={"center": [0.077, 0.321, 0.752], "radius": 0.04})
+    for scheme in ("least-norm", "global-costate"):
+        assert redundancy.solve(problem, scheme=scheme).min_clearance < -0.04
+    solution = solve_dp(problem, resolution=120)
+    assert solution.feasible and solution.min_clearance > 0.005
+    check = _Check(problem)
+    q = solution.trajectory
+    clearance = [check.clearance(qk, t) for qk, t in zip(q, problem.path.times)]
+    np.testing.assert_allclose(clearance, solution.clearance, atol=1e-9)
+    assert max(max(check.errors(qk, k)) for k, qk in enumerate(q)) < 1e-6
+    assert _max_step(q) <= solution.max_joint_step + 1e-12 and _inside_limits(problem, q)
 
 
 def test_dp_rejects_problems_without_one_redundant_dof():
