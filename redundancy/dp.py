@@ -44,6 +44,13 @@ problem's (link, obstacle) pairs, with moving obstacles placed at c(t_k). The se
 (:func:`redundancy.dp_core.maximin_path`) maximises the minimum clearance along the path and,
 among the motions within ``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} -
 q_k|^2``. Between path points nothing is checked (as for every scheme of this package).
+
+Every motion of the graph is a real one (nodes exactly on the path points, inside the limits,
+steps within ``max_joint_step``), so ``best_clearance`` is a certified lower bound on the best
+minimum clearance achievable at the path points; the grid (and, for the continuation, the
+branches tracked) keep it from being an upper bound: ``reachable(d) == False`` means "not with
+this graph". Finer grids usually, not always, give more (the continuation grids of two
+resolutions are not nested).
 """
 
 from __future__ import annotations
