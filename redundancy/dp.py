@@ -30,8 +30,11 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   nodes there are seeds, not graph nodes). **This is exhaustive over the IK branches it
   tracks, not over all of them** (a 7-DOF arm has up to 16 per parameter value): branches no
   seed reaches are missed, so its "not reachable" is a statement about the tracked branches
-  only (on the Panda pose scene of ``tests/test_dp.py``, 32 seeds and 8 per path point find no
-  node that 8 seeds at k = 0 do not). The grid is not refined (unlike the planar one).
+  only (on the Panda pose scene of ``tests/test_dp.py``, 32 seeds at k = 0 and 8 per path
+  point instead of 8 and 2 add 0.1-3 % nodes, where the refinement differs, and the same best
+  clearance). As for the planar arm, the grid of each path point is halved (up to 3 times,
+  up to 4 times as many values) where neighbouring nodes are more than ``node_spacing``
+  apart; the values added stay for the later path points.
 
 Nodes outside the joint limits are dropped. The start is the problem's q0 alone (layer 0 has
 the one node q0), so the oracle answers "reachable from the given start". Consecutive nodes are
@@ -343,10 +346,12 @@ def _parameter_grid(joints: _Joints, j: int, resolution: int) -> np.ndarray:
 
 
 class _Layer:
-    """Branches per grid value at one path point: lists of configurations (normalised)."""
+    """Branches per parameter value at one path point: sorted values, and per value a list of
+    configurations (normalised)."""
 
-    def __init__(self, size: int) -> None:
-        self.slots: list[list[np.ndarray]] = [[] for _ in range(size)]
+    def __init__(self, values) -> None:
+        self.values: list[float] = list(values)
+        self.slots: list[list[np.ndarray]] = [[] for _ in self.values]
 
     def add(self, g: int, q: np.ndarray, joints: _Joints, cap: int) -> bool:
         slot = self.slots[g]
@@ -355,15 +360,28 @@ class _Layer:
         slot.append(q)
         return True
 
+    def insert(self, g: int, value: float) -> None:
+        self.values.insert(g, value)
+        self.slots.insert(g, [])
+
+
+def _far(a: list[np.ndarray], b: list[np.ndarray], joints: _Joints, spacing: float) -> bool:
+    """Whether some node of ``a`` or ``b`` has no node of the other within ``spacing``."""
+    d = np.array(b)[None, :, :] - np.array(a)[:, None, :]
+    d[..., joints.circular] = _wrap(d[..., joints.circular])
+    d = np.abs(d).max(axis=2)
+    return bool(d.min(axis=1).max() > spacing or d.min(axis=0).max() > spacing)
+
 
 def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: np.ndarray, *,
                          seeds: int, reseeds: int, max_branches: int, track_margin: float,
-                         rng_seed: int = 0) -> list[_Layer]:
+                         spacing: float, rounds: int = 3, rng_seed: int = 0) -> list[_Layer]:
     N = len(problem.path.targets) - 1
-    G = len(values)
+    finest = (values[1] - values[0]) / 2 ** rounds if len(values) > 1 else np.inf
+    cap = 4 * len(values)
 
-    def solve(seed, k, g):
-        q = task.newton(seed, k, j, values[g])
+    def solve(seed, k, value):
+        q = task.newton(seed, k, j, value)
         if q is None:
             return None
         q = joints.normalise(q)
@@ -371,8 +389,8 @@ def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: 
 
     def sweep(layer, k, g_start, q_start, direction):
         q, g = q_start, g_start + direction
-        while 0 <= g < G:
-            q = solve(q, k, g)
+        while 0 <= g < len(layer.values):
+            q = solve(q, k, layer.values[g])
             if q is None or not layer.add(g, q, joints, max_branches):
                 return  # lost, or merged into a known branch
             g += direction
@@ -385,31 +403,53 @@ def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: 
         """``count`` random seeds (after ``start`` at ``g``), each new branch swept both ways."""
         for s in range(count + (start is not None)):
             if s or start is None:
-                start, g = rng.uniform(lo, hi), int(rng.integers(G))
-            q = solve(start, k, g)
+                start, g = rng.uniform(lo, hi), int(rng.integers(len(layer.values)))
+            q = solve(start, k, layer.values[g])
             if q is None or not layer.add(g, q, joints, max_branches):
                 continue
             sweep(layer, k, g, q, +1)
             sweep(layer, k, g, q, -1)
 
-    layers = [_Layer(G)]
-    explore(layers[0], 0, seeds, joints.q0, int(np.argmin(np.abs(values - joints.q0[j]))))
+    def refine(layer, k):
+        """Halve the intervals whose neighbouring nodes are more than ``spacing`` apart (not
+        below ``finest``, at most ``cap`` values), seeding the new values from both sides."""
+        for _ in range(rounds):
+            v, slots = layer.values, layer.slots
+            far = [g for g in range(len(v) - 1) if v[g + 1] - v[g] > 1.5 * finest
+                   and slots[g] and slots[g + 1] and _far(slots[g], slots[g + 1], joints, spacing)]
+            if not far or len(v) + len(far) > cap:
+                return
+            for g in reversed(far):  # from the back: the indices before g stay valid
+                value, nearby = 0.5 * (v[g] + v[g + 1]), slots[g] + slots[g + 1]
+                layer.insert(g + 1, value)
+                for start in nearby:
+                    q = solve(start, k, value)
+                    if q is not None:
+                        layer.add(g + 1, q, joints, max_branches)
+
+    layer = _Layer(values)
+    explore(layer, 0, seeds, joints.q0, int(np.argmin(np.abs(values - joints.q0[j]))))
+    refine(layer, 0)
+    layers = [layer]
     for k in range(1, N + 1):
-        prev, layer = layers[-1], _Layer(G)
-        for g, slot in enumerate(prev.slots):
-            for seed in slot:
-                q = solve(seed, k, g)
+        prev = layers[-1]
+        layer = _Layer(prev.values)
+        for g, slot in enumerate(prev.slots):  # the same parameter value one path point on
+            for start in slot:
+                q = solve(start, k, layer.values[g])
                 if q is not None:
                     layer.add(g, q, joints, max_branches)
-        for order in (range(1, G), range(G - 2, -1, -1)):  # fill empty grid values sideways
+        G = len(layer.values)
+        for order in (range(1, G), range(G - 2, -1, -1)):  # fill empty values sideways
             for g in order:
                 if layer.slots[g]:
                     continue
-                for seed in layer.slots[g - 1 if order.step == 1 else g + 1]:
-                    q = solve(seed, k, g)
+                for start in layer.slots[g - 1 if order.step == 1 else g + 1]:
+                    q = solve(start, k, layer.values[g])
                     if q is not None:
                         layer.add(g, q, joints, max_branches)
         explore(layer, k, reseeds)  # branches that enter the limits mid-path
+        refine(layer, k)
         layers.append(layer)
     return layers
 
@@ -429,8 +469,8 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     self-motion (forces the continuation method, also on the planar arm; default: best
     conditioned at q0). ``clearance_tolerance`` (model units, default 1e-6 reach): motions
     within it of the best minimum clearance count as optimal, and the one with the least
-    ``sum |dq|^2`` is returned. ``node_spacing`` (rad, planar only, default max_joint_step / 4):
-    the grid is refined until neighbouring nodes of a branch are this close. ``seeds``,
+    ``sum |dq|^2`` is returned. ``node_spacing`` (rad, default max_joint_step / 4): the grid
+    is refined towards neighbouring nodes this close. ``seeds``,
     ``reseeds``, ``max_branches``, ``track_margin``: continuation only, the random start
     configurations at k = 0 and at every later path point, the branches kept per grid value,
     and how far (rad) beyond the joint limits a branch is still tracked (as a seed, not a
@@ -464,6 +504,7 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     geometry = planar if parameter_joint is None else None
     default_step = DEFAULT_STEP_ARM if planar is None else DEFAULT_STEP_PLANAR
     step = default_step if max_joint_step is None else float(max_joint_step)
+    spacing = step / 4.0 if node_spacing is None else float(node_spacing)
     layers, params, branches = [joints.q0[None, :].copy()], [], []
     if geometry is not None:
         method, parameter = "planar", "phi"
@@ -473,7 +514,6 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         phi = phi0 + TWO_PI * np.arange(resolution) / resolution
         params.append(np.array([phi0]))
         branches.append(np.array([1 if _wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
-        spacing = step / 4.0 if node_spacing is None else float(node_spacing)
         for k in range(1, N + 1):
             q, ph, br = _planar_layer(geometry, targets[k, :2], phi, joints, spacing)
             layers.append(q), params.append(ph), branches.append(br)
@@ -491,15 +531,15 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         values = _parameter_grid(joints, j, resolution)
         grid = _continuation_layers(problem, joints, task, j, values, seeds=seeds,
                                     reseeds=reseeds, max_branches=max_branches,
-                                    track_margin=track_margin)
+                                    track_margin=track_margin, spacing=spacing)
         params.append(np.array([joints.q0[j]]))
         branches.append(np.array([0]))
         for layer in grid[1:]:
             qs, ps, bs = [], [], []
-            for g, slot in enumerate(layer.slots):
+            for value, slot in zip(layer.values, layer.slots):
                 for b, q in enumerate(slot):
                     if joints.inside(q):
-                        qs.append(q), ps.append(values[g]), bs.append(b)
+                        qs.append(q), ps.append(value), bs.append(b)
             layers.append(np.array(qs).reshape(-1, nv))
             params.append(np.array(ps))
             branches.append(np.array(bs, dtype=int))
