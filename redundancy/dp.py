@@ -15,8 +15,8 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   and is halved wherever two neighbouring nodes of a branch are more than ``node_spacing``
   apart in joint space (near those ends the joints move fast with phi), so the graph does not
   depend on ``resolution`` much;
-* any other chain with ``nv = m + 1`` (a 7-DOF arm with a pose task ``[x, y, z, rx, ry, rz]``,
-  a 4-DOF arm with a 3D position task, ...): the parameter is the value of one joint
+* any other chain with ``nv = m + 1`` (a 7-DOF arm with a pose task ``[x, y, z, rx, ry, rz]``;
+  the planar arm too, with ``parameter_joint``): the parameter is the value of one joint
   (``parameter_joint``; default: the joint whose Jacobian column, removed, leaves the m x m
   Jacobian at q0 best conditioned), ``resolution`` values over its limits (through q0's
   value); the other m joints are solved by damped Newton on the task error (position error and
@@ -39,7 +39,7 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
 Nodes outside the joint limits are dropped. The start is the problem's q0 alone (layer 0 has
 the one node q0), so the oracle answers "reachable from the given start". Consecutive nodes are
 joined when ``max_i |dq_i| <= max_joint_step``; joints whose limits span a full turn or more
-are circular (steps wrapped into [-pi, pi), node values kept within pi of q0, the trajectory
+are circular (steps wrapped into [-pi, pi], node values kept within pi of q0, the trajectory
 unwrapped from q0 and checked against the limits afterwards: ``joint_limit_violation``).
 
 The clearance of a node is the smallest signed distance (coal, GJK tolerance 1e-9) over the
@@ -48,8 +48,8 @@ problem's (link, obstacle) pairs, with moving obstacles placed at c(t_k). The se
 among the motions within ``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} -
 q_k|^2``. Between path points nothing is checked (as for every scheme of this package).
 
-Every motion of the graph is a real one (nodes exactly on the path points, inside the limits,
-steps within ``max_joint_step``), so ``best_clearance`` is a certified lower bound on the best
+Every motion of the graph is a real one (nodes on the path points: to rounding in closed form,
+to 1e-10 reach and 1e-10 rad by Newton; inside the limits; steps within ``max_joint_step``), so ``best_clearance`` is a certified lower bound on the best
 minimum clearance achievable at the path points; the grid (and, for the continuation, the
 branches tracked) keep it from being an upper bound: ``reachable(d) == False`` means "not with
 this graph". Finer grids usually, not always, give more (the continuation grids of two
