@@ -64,14 +64,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .dp_core import maximin_path, step_costs
+from .dp_core import (TWO_PI, JointSpace, continuation_layers, maximin_path, parameter_grid,
+                      planar_layer, step_costs, wrap)
 
 __all__ = ["DPSolution", "solve_dp", "node_clearance"]
 
 DEFAULT_STEP_ARM = np.radians(7.0)  #: default max_joint_step for the continuation method (rad)
 DEFAULT_STEP_PLANAR = np.radians(15.0)  #: default max_joint_step for the planar arm (rad)
-DEDUPE = 1e-6  #: branches closer than this (rad, max norm) are one
-TWO_PI = 2.0 * np.pi
 
 
 @dataclass(eq=False)
@@ -141,41 +140,7 @@ def node_clearance(problem, q: np.ndarray, t: float = 0.0) -> float:
     return _Clearance(problem)(np.asarray(q, dtype=float), t)
 
 
-# --- helpers -----------------------------------------------------------------------------------
-def _wrap(a):
-    return (a + np.pi) % TWO_PI - np.pi
-
-
-class _Joints:
-    """Joint limits, circular joints, and the representative of a configuration near q0."""
-
-    def __init__(self, problem) -> None:
-        self.lower = np.asarray(problem.robot.lower_limits, dtype=float)
-        self.upper = np.asarray(problem.robot.upper_limits, dtype=float)
-        self.q0 = np.asarray(problem.q0, dtype=float)
-        self.circular = (self.upper - self.lower) >= TWO_PI - 1e-9
-
-    def normalise(self, q: np.ndarray) -> np.ndarray:
-        """q (..., nv) with circular joints within pi of q0 and the others shifted by 2 pi into
-        their limits where that helps."""
-        q = np.array(q, dtype=float)
-        c = self.circular
-        q[..., c] = self.q0[c] + _wrap(q[..., c] - self.q0[c])
-        for shift in (TWO_PI, -TWO_PI):
-            out = ~c & ((q < self.lower - 1e-12) | (q > self.upper + 1e-12))
-            moved = q + shift
-            q = np.where(out & (moved >= self.lower) & (moved <= self.upper), moved, q)
-        return q
-
-    def inside(self, q: np.ndarray, margin: float = 1e-12) -> np.ndarray:
-        return np.all((q >= self.lower - margin) & (q <= self.upper + margin), axis=-1)
-
-    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
-        d = b - a
-        d[self.circular] = _wrap(d[self.circular])
-        return float(np.abs(d).max())
-
-
+# --- kinematics ----------------------------------------------------------------------------------
 def _planar_geometry(problem):
     """(p1, lengths, betas, alphas) of a planar 3R chain with a task [x, y], or None."""
     robot, model = problem.robot, problem.robot.model
@@ -198,62 +163,6 @@ def _planar_geometry(problem):
     alphas = np.array([np.arctan2(model.jointPlacements[j].rotation[1, 0],
                                   model.jointPlacements[j].rotation[0, 0]) for j in (1, 2, 3)])
     return model.jointPlacements[1].translation[:2].copy(), lengths, betas, alphas
-
-
-def _planar_nodes(geometry, tip: np.ndarray, phi: np.ndarray):
-    """Closed-form IK: (G, 2, 3) configurations (elbow +, elbow -) and (G, 2) validity."""
-    p1, (l1, l2, l3), (b1, b2, b3), (a1, a2, a3) = geometry
-    wrist = tip[None, :] - l3 * np.stack([np.cos(phi), np.sin(phi)], axis=1)
-    d = wrist - p1[None, :]
-    r2 = np.einsum("ij,ij->i", d, d)
-    cos_g = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    ok = np.abs(cos_g) <= 1.0 + 1e-12  # the exact boundary values of phi stay in
-    gamma = np.arccos(np.clip(cos_g, -1.0, 1.0))
-    q = np.empty((len(phi), 2, 3))
-    for b, sign in enumerate((1.0, -1.0)):
-        g = sign * gamma
-        psi1 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(l2 * np.sin(g), l1 + l2 * np.cos(g))
-        psi2 = psi1 + g
-        q[:, b, 0] = psi1 - b1 - a1
-        q[:, b, 1] = (psi2 - b2) - (psi1 - b1) - a2
-        q[:, b, 2] = (phi - b3) - (psi2 - b2) - a3
-    valid = np.stack([ok, ok & (gamma > 0.0) & (gamma < np.pi)], axis=1)  # 0, pi: one branch
-    return q, valid
-
-
-def _planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: "_Joints", spacing: float,
-                  rounds: int = 12):
-    """Nodes of one path point: (q (M, 3), phi (M,), elbow sign (M,)). The grid ``phi`` (one
-    turn from phi[0]) gets the values where the elbow is straight or folded (the ends of the
-    branches, where both meet) and is halved, up to ``rounds`` times, wherever two neighbouring
-    nodes of a branch are more than ``spacing`` (rad, max norm) apart."""
-    p1, (l1, l2, l3) = geometry[0], geometry[1]
-    start = phi[0]
-    d0 = tip - p1
-    rho, alpha = np.hypot(d0[0], d0[1]), np.arctan2(d0[1], d0[0])
-    extra = []
-    for radius in (l1 + l2, abs(l1 - l2)):  # |tip - l3 e(phi) - p1| = radius
-        c = (rho * rho + l3 * l3 - radius * radius) / (2.0 * l3 * rho) if rho > 0 else 2.0
-        if abs(c) <= 1.0:
-            extra += [alpha + np.arccos(c), alpha - np.arccos(c)]
-    phi = np.unique(np.r_[phi, start + np.mod(np.asarray(extra) - start, TWO_PI)])
-    circular, cap = joints.circular, 4 * len(phi)
-    for r in range(rounds + 1):
-        ring = np.r_[phi, start + TWO_PI]  # the last interval closes the turn
-        q, valid = _planar_nodes(geometry, tip, ring)
-        q = joints.normalise(q)
-        if r == rounds or len(phi) >= cap:
-            break
-        d = np.diff(q, axis=0)
-        d[..., circular] = _wrap(d[..., circular])
-        far = np.any((np.abs(d).max(axis=2) > spacing) & valid[:-1] & valid[1:], axis=1)
-        if not far.any():
-            break
-        phi = np.sort(np.r_[phi, 0.5 * (ring[:-1] + ring[1:])[far]])
-    q, valid = q[:-1], valid[:-1]
-    valid &= joints.inside(q)
-    return (q[valid], np.broadcast_to(phi[:, None], valid.shape)[valid],
-            np.broadcast_to(np.array([1, -1]), valid.shape)[valid])
 
 
 class _Task:
@@ -325,133 +234,10 @@ class _Task:
         return q if self.converged(e, tol) else None
 
 
-def _default_parameter_joint(task: _Task, q0: np.ndarray) -> int:
+def _default_parameter_joint(task: "_Task", q0: np.ndarray) -> int:
     _, D = task.error(q0, 0, jacobian=True)
     conds = [np.linalg.cond(np.delete(D, j, axis=1)) for j in range(D.shape[1])]
     return int(np.argmin(conds))
-
-
-def _parameter_grid(joints: _Joints, j: int, resolution: int) -> np.ndarray:
-    """``resolution`` values of joint j through q0[j]: over one turn for a circular joint, over
-    [lower, upper] otherwise."""
-    q0j = joints.q0[j]
-    if joints.circular[j]:
-        h = TWO_PI / resolution
-        return q0j + h * (np.arange(resolution) - resolution // 2)
-    lo, hi = joints.lower[j], joints.upper[j]
-    h = (hi - lo) / (resolution - 1)
-    below = int(np.floor((q0j - lo) / h + 1e-9))
-    above = int(np.floor((hi - q0j) / h + 1e-9))
-    return q0j + h * np.arange(-below, above + 1)
-
-
-class _Layer:
-    """Branches per parameter value at one path point: sorted values, and per value a list of
-    configurations (normalised)."""
-
-    def __init__(self, values) -> None:
-        self.values: list[float] = list(values)
-        self.slots: list[list[np.ndarray]] = [[] for _ in self.values]
-
-    def add(self, g: int, q: np.ndarray, joints: _Joints, cap: int) -> bool:
-        slot = self.slots[g]
-        if len(slot) >= cap or any(joints.distance(q, other) < DEDUPE for other in slot):
-            return False
-        slot.append(q)
-        return True
-
-    def insert(self, g: int, value: float) -> None:
-        self.values.insert(g, value)
-        self.slots.insert(g, [])
-
-
-def _far(a: list[np.ndarray], b: list[np.ndarray], joints: _Joints, spacing: float) -> bool:
-    """Whether some node of ``a`` or ``b`` has no node of the other within ``spacing``."""
-    d = np.array(b)[None, :, :] - np.array(a)[:, None, :]
-    d[..., joints.circular] = _wrap(d[..., joints.circular])
-    d = np.abs(d).max(axis=2)
-    return bool(d.min(axis=1).max() > spacing or d.min(axis=0).max() > spacing)
-
-
-def _continuation_layers(problem, joints: _Joints, task: _Task, j: int, values: np.ndarray, *,
-                         seeds: int, reseeds: int, max_branches: int, track_margin: float,
-                         spacing: float, rounds: int = 3, rng_seed: int = 0) -> list[_Layer]:
-    N = len(problem.path.targets) - 1
-    finest = (values[1] - values[0]) / 2 ** rounds if len(values) > 1 else np.inf
-    cap = 4 * len(values)
-
-    def solve(seed, k, value):
-        q = task.newton(seed, k, j, value)
-        if q is None:
-            return None
-        q = joints.normalise(q)
-        return q if joints.inside(q, track_margin) else None
-
-    def sweep(layer, k, g_start, q_start, direction):
-        q, g = q_start, g_start + direction
-        while 0 <= g < len(layer.values):
-            q = solve(q, k, layer.values[g])
-            if q is None or not layer.add(g, q, joints, max_branches):
-                return  # lost, or merged into a known branch
-            g += direction
-
-    rng = np.random.default_rng(rng_seed)
-    lo = np.where(joints.circular, joints.q0 - np.pi, joints.lower)
-    hi = np.where(joints.circular, joints.q0 + np.pi, joints.upper)
-
-    def explore(layer, k, count, start=None, g=None):
-        """``count`` random seeds (after ``start`` at ``g``), each new branch swept both ways."""
-        for s in range(count + (start is not None)):
-            if s or start is None:
-                start, g = rng.uniform(lo, hi), int(rng.integers(len(layer.values)))
-            q = solve(start, k, layer.values[g])
-            if q is None or not layer.add(g, q, joints, max_branches):
-                continue
-            sweep(layer, k, g, q, +1)
-            sweep(layer, k, g, q, -1)
-
-    def refine(layer, k):
-        """Halve the intervals whose neighbouring nodes are more than ``spacing`` apart (not
-        below ``finest``, at most ``cap`` values), seeding the new values from both sides."""
-        for _ in range(rounds):
-            v, slots = layer.values, layer.slots
-            far = [g for g in range(len(v) - 1) if v[g + 1] - v[g] > 1.5 * finest
-                   and slots[g] and slots[g + 1] and _far(slots[g], slots[g + 1], joints, spacing)]
-            if not far or len(v) + len(far) > cap:
-                return
-            for g in reversed(far):  # from the back: the indices before g stay valid
-                value, nearby = 0.5 * (v[g] + v[g + 1]), slots[g] + slots[g + 1]
-                layer.insert(g + 1, value)
-                for start in nearby:
-                    q = solve(start, k, value)
-                    if q is not None:
-                        layer.add(g + 1, q, joints, max_branches)
-
-    layer = _Layer(values)
-    explore(layer, 0, seeds, joints.q0, int(np.argmin(np.abs(values - joints.q0[j]))))
-    refine(layer, 0)
-    layers = [layer]
-    for k in range(1, N + 1):
-        prev = layers[-1]
-        layer = _Layer(prev.values)
-        for g, slot in enumerate(prev.slots):  # the same parameter value one path point on
-            for start in slot:
-                q = solve(start, k, layer.values[g])
-                if q is not None:
-                    layer.add(g, q, joints, max_branches)
-        G = len(layer.values)
-        for order in (range(1, G), range(G - 2, -1, -1)):  # fill empty values sideways
-            for g in order:
-                if layer.slots[g]:
-                    continue
-                for start in layer.slots[g - 1 if order.step == 1 else g + 1]:
-                    q = solve(start, k, layer.values[g])
-                    if q is not None:
-                        layer.add(g, q, joints, max_branches)
-        explore(layer, k, reseeds)  # branches that enter the limits mid-path
-        refine(layer, k)
-        layers.append(layer)
-    return layers
 
 
 # --- the oracle --------------------------------------------------------------------------------
@@ -494,7 +280,7 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         raise ValueError(f"dp needs exactly one redundant DOF: {nv} joints, {m} task rows")
     if resolution < 2:
         raise ValueError("resolution must be >= 2")
-    joints = _Joints(problem)
+    joints = JointSpace(robot.lower_limits, robot.upper_limits, problem.q0)
     targets = problem.path.targets
     N = len(targets) - 1
     times = problem.path.times
@@ -513,9 +299,9 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         phi0 = theta[2] + betas[2]
         phi = phi0 + TWO_PI * np.arange(resolution) / resolution
         params.append(np.array([phi0]))
-        branches.append(np.array([1 if _wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
+        branches.append(np.array([1 if wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
         for k in range(1, N + 1):
-            q, ph, br = _planar_layer(geometry, targets[k, :2], phi, joints, spacing)
+            q, ph, br = planar_layer(geometry, targets[k, :2], phi, joints, spacing)
             layers.append(q), params.append(ph), branches.append(br)
     else:
         method = "continuation"
@@ -528,10 +314,10 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         else:
             raise ValueError(f"unknown joint {parameter_joint!r}; joints: {', '.join(names)}")
         parameter = names[j]
-        values = _parameter_grid(joints, j, resolution)
-        grid = _continuation_layers(problem, joints, task, j, values, seeds=seeds,
-                                    reseeds=reseeds, max_branches=max_branches,
-                                    track_margin=track_margin, spacing=spacing)
+        values = parameter_grid(joints, j, resolution)
+        grid = continuation_layers(task.newton, joints, j, values, N + 1, seeds=seeds,
+                                   reseeds=reseeds, max_branches=max_branches,
+                                   track_margin=track_margin, spacing=spacing)
         params.append(np.array([joints.q0[j]]))
         branches.append(np.array([0]))
         for layer in grid[1:]:
@@ -568,7 +354,7 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     trajectory = chosen.copy()
     for k in range(N):  # unwrap the circular joints from q0
         d = chosen[k + 1] - trajectory[k]
-        d[joints.circular] = _wrap(d[joints.circular])
+        d[joints.circular] = wrap(d[joints.circular])
         trajectory[k + 1] = trajectory[k] + d
     violation = float(np.max(np.maximum(joints.lower - trajectory, trajectory - joints.upper).clip(0.0)))
     clearance = np.array([layer_clearance[k][i] for k, i in enumerate(best.nodes)])
@@ -576,42 +362,3 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
                       break_point=None, joint_limit_violation=violation,
                       wall_time_s=time.perf_counter() - started, **common)
 
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m redundancy.dp CONFIG [--resolution G] [--max-joint-step-deg S]
-    [--parameter-joint NAME] [--compare]``: solve, print the key figures as JSON (``--compare``
-    adds the least-norm and global-costate minimum clearances). Exit 0, or 4 if infeasible."""
-    import argparse
-    import json
-
-    from . import solve
-    from .config import load
-
-    parser = argparse.ArgumentParser(prog="python -m redundancy.dp", description=main.__doc__)
-    parser.add_argument("config")
-    parser.add_argument("--resolution", type=int, default=360)
-    parser.add_argument("--max-joint-step-deg", type=float, default=None)
-    parser.add_argument("--parameter-joint", default=None)
-    parser.add_argument("--compare", action="store_true")
-    args = parser.parse_args(argv)
-    problem = load(args.config)
-    step = None if args.max_joint_step_deg is None else np.radians(args.max_joint_step_deg)
-    solution = solve_dp(problem, resolution=args.resolution, max_joint_step=step,
-                        parameter_joint=args.parameter_joint)
-    out = {"feasible": solution.feasible, "break_point": solution.break_point,
-           "best_clearance": solution.best_clearance if solution.feasible else None,
-           "min_clearance": solution.min_clearance if solution.feasible else None,
-           "cost": solution.cost if solution.feasible else None, "method": solution.method,
-           "parameter": solution.parameter, "resolution": solution.resolution,
-           "max_joint_step_deg": float(np.degrees(solution.max_joint_step)),
-           "nodes": int(solution.grid_sizes.sum()), "max_nodes_per_point": int(solution.grid_sizes.max()),
-           "wall_time_s": solution.wall_time_s}
-    if args.compare:
-        for scheme in ("least-norm", "global-costate"):
-            out[f"{scheme}_min_clearance"] = solve(problem, scheme=scheme).min_clearance
-    print(json.dumps(out, indent=2))
-    return 0 if solution.feasible else 4
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

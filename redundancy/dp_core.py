@@ -1,6 +1,8 @@
 """Robot-free core of the dynamic-programming oracle (:mod:`redundancy.dp`): a layered graph,
 one layer of nodes per path point, searched exactly for the motion that maximises its minimum
-clearance and, among those, minimises its summed squared joint steps.
+clearance and, among those, minimises its summed squared joint steps; and the grids of the
+self-motion its nodes come from (the planar 3R closed form, and the continuation of an IK
+given as a function), in numpy only.
 
 The graph: layer k = 0..N holds M_k nodes, node i of layer k has clearance ``c_k[i]`` (model
 units); an edge joins node i of layer k to node j of layer k+1 when ``cost_k[i, j]`` is finite
@@ -34,7 +36,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MaximinPath", "maximin_path", "bottleneck_values", "step_costs"]
+__all__ = ["MaximinPath", "maximin_path", "bottleneck_values", "step_costs", "JointSpace",
+           "planar_ik", "planar_layer", "parameter_grid", "BranchLayer", "continuation_layers", "wrap"]
+
+TWO_PI = 2.0 * np.pi
+DEDUPE = 1e-6  #: branches closer than this (rad, max norm) are one
 
 
 @dataclass(frozen=True)
@@ -129,3 +135,226 @@ def step_costs(a: np.ndarray, b: np.ndarray, *, max_step: float,
         cost += d
     cost[worst > max_step] = np.inf
     return cost
+
+
+# --- self-motion grids (robot-free: the IK comes in as a function or as planar geometry) -----
+def wrap(a):
+    """Angles into [-pi, pi)."""
+    return (a + np.pi) % TWO_PI - np.pi
+
+
+class JointSpace:
+    """Joint limits (rad), the circular joints (limits spanning a full turn or more) and the
+    representative of a configuration near the start q0."""
+
+    def __init__(self, lower, upper, q0) -> None:
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        self.q0 = np.asarray(q0, dtype=float)
+        self.circular = (self.upper - self.lower) >= TWO_PI - 1e-9
+
+    def normalise(self, q: np.ndarray) -> np.ndarray:
+        """q (..., nv) with circular joints within pi of q0 and the others shifted by 2 pi into
+        their limits where that helps."""
+        q = np.array(q, dtype=float)
+        c = self.circular
+        q[..., c] = self.q0[c] + wrap(q[..., c] - self.q0[c])
+        for shift in (TWO_PI, -TWO_PI):
+            out = ~c & ((q < self.lower - 1e-12) | (q > self.upper + 1e-12))
+            moved = q + shift
+            q = np.where(out & (moved >= self.lower) & (moved <= self.upper), moved, q)
+        return q
+
+    def inside(self, q: np.ndarray, margin: float = 1e-12) -> np.ndarray:
+        return np.all((q >= self.lower - margin) & (q <= self.upper + margin), axis=-1)
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        d = b - a
+        d[self.circular] = wrap(d[self.circular])
+        return float(np.abs(d).max())
+
+
+def planar_ik(geometry, tip: np.ndarray, phi: np.ndarray):
+    """Closed-form IK of a planar 3R chain for the tip position ``tip`` (2,) and absolute
+    last-link angles ``phi`` (G,): (G, 2, 3) configurations (elbow +, elbow -) and (G, 2)
+    validity. ``geometry`` = (p1, lengths, betas, alphas): the first joint's position, the
+    link lengths, the angles of the link vectors in their joint frames and the joint
+    placements' rotations about z (rad)."""
+    p1, (l1, l2, l3), (b1, b2, b3), (a1, a2, a3) = geometry
+    wrist = tip[None, :] - l3 * np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    d = wrist - p1[None, :]
+    r2 = np.einsum("ij,ij->i", d, d)
+    cos_g = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    ok = np.abs(cos_g) <= 1.0 + 1e-12  # the exact boundary values of phi stay in
+    gamma = np.arccos(np.clip(cos_g, -1.0, 1.0))
+    q = np.empty((len(phi), 2, 3))
+    for b, sign in enumerate((1.0, -1.0)):
+        g = sign * gamma
+        psi1 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(l2 * np.sin(g), l1 + l2 * np.cos(g))
+        psi2 = psi1 + g
+        q[:, b, 0] = psi1 - b1 - a1
+        q[:, b, 1] = (psi2 - b2) - (psi1 - b1) - a2
+        q[:, b, 2] = (phi - b3) - (psi2 - b2) - a3
+    valid = np.stack([ok, ok & (gamma > 0.0) & (gamma < np.pi)], axis=1)  # 0, pi: one branch
+    return q, valid
+
+
+def planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: "JointSpace", spacing: float,
+                  rounds: int = 12):
+    """Nodes of one path point: (q (M, 3), phi (M,), elbow sign (M,)). The grid ``phi`` (one
+    turn from phi[0]) gets the values where the elbow is straight or folded (the ends of the
+    branches, where both meet) and is halved, up to ``rounds`` times, wherever two neighbouring
+    nodes of a branch are more than ``spacing`` (rad, max norm) apart."""
+    p1, (l1, l2, l3) = geometry[0], geometry[1]
+    start = phi[0]
+    d0 = tip - p1
+    rho, alpha = np.hypot(d0[0], d0[1]), np.arctan2(d0[1], d0[0])
+    extra = []
+    for radius in (l1 + l2, abs(l1 - l2)):  # |tip - l3 e(phi) - p1| = radius
+        c = (rho * rho + l3 * l3 - radius * radius) / (2.0 * l3 * rho) if rho > 0 else 2.0
+        if abs(c) <= 1.0:
+            extra += [alpha + np.arccos(c), alpha - np.arccos(c)]
+    phi = np.unique(np.r_[phi, start + np.mod(np.asarray(extra) - start, TWO_PI)])
+    circular, cap = joints.circular, 4 * len(phi)
+    for r in range(rounds + 1):
+        ring = np.r_[phi, start + TWO_PI]  # the last interval closes the turn
+        q, valid = planar_ik(geometry, tip, ring)
+        q = joints.normalise(q)
+        if r == rounds or len(phi) >= cap:
+            break
+        d = np.diff(q, axis=0)
+        d[..., circular] = wrap(d[..., circular])
+        far = np.any((np.abs(d).max(axis=2) > spacing) & valid[:-1] & valid[1:], axis=1)
+        if not far.any():
+            break
+        phi = np.sort(np.r_[phi, 0.5 * (ring[:-1] + ring[1:])[far]])
+    q, valid = q[:-1], valid[:-1]
+    valid &= joints.inside(q)
+    return (q[valid], np.broadcast_to(phi[:, None], valid.shape)[valid],
+            np.broadcast_to(np.array([1, -1]), valid.shape)[valid])
+
+
+def parameter_grid(joints: JointSpace, j: int, resolution: int) -> np.ndarray:
+    """``resolution`` values of joint j through q0[j]: over one turn for a circular joint, over
+    [lower, upper] otherwise."""
+    q0j = joints.q0[j]
+    if joints.circular[j]:
+        h = TWO_PI / resolution
+        return q0j + h * (np.arange(resolution) - resolution // 2)
+    lo, hi = joints.lower[j], joints.upper[j]
+    h = (hi - lo) / (resolution - 1)
+    below = int(np.floor((q0j - lo) / h + 1e-9))
+    above = int(np.floor((hi - q0j) / h + 1e-9))
+    return q0j + h * np.arange(-below, above + 1)
+
+
+class BranchLayer:
+    """Branches per parameter value at one path point: sorted values, and per value a list of
+    configurations (normalised)."""
+
+    def __init__(self, values) -> None:
+        self.values: list[float] = list(values)
+        self.slots: list[list[np.ndarray]] = [[] for _ in self.values]
+
+    def add(self, g: int, q: np.ndarray, joints: JointSpace, cap: int) -> bool:
+        slot = self.slots[g]
+        if len(slot) >= cap or any(joints.distance(q, other) < DEDUPE for other in slot):
+            return False
+        slot.append(q)
+        return True
+
+    def insert(self, g: int, value: float) -> None:
+        self.values.insert(g, value)
+        self.slots.insert(g, [])
+
+
+def _far(a: list[np.ndarray], b: list[np.ndarray], joints: JointSpace, spacing: float) -> bool:
+    """Whether some node of ``a`` or ``b`` has no node of the other within ``spacing``."""
+    d = np.array(b)[None, :, :] - np.array(a)[:, None, :]
+    d[..., joints.circular] = wrap(d[..., joints.circular])
+    d = np.abs(d).max(axis=2)
+    return bool(d.min(axis=1).max() > spacing or d.min(axis=0).max() > spacing)
+
+
+def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, points: int, *,
+                        seeds: int, reseeds: int, max_branches: int, track_margin: float,
+                        spacing: float, rounds: int = 3, rng_seed: int = 0) -> list[BranchLayer]:
+    """The self-motion at path points k = 0..points-1 by continuation (see :mod:`redundancy.dp`):
+    ``newton(seed, k, j, value)`` returns the configuration with q[j] = value on path point k
+    nearest to ``seed`` (or None); ``values`` is the initial grid of q[j]."""
+    N = points - 1
+    finest = (values[1] - values[0]) / 2 ** rounds if len(values) > 1 else np.inf
+    cap = 4 * len(values)
+
+    def solve(seed, k, value):
+        q = newton(seed, k, j, value)
+        if q is None:
+            return None
+        q = joints.normalise(q)
+        return q if joints.inside(q, track_margin) else None
+
+    def sweep(layer, k, g_start, q_start, direction):
+        q, g = q_start, g_start + direction
+        while 0 <= g < len(layer.values):
+            q = solve(q, k, layer.values[g])
+            if q is None or not layer.add(g, q, joints, max_branches):
+                return  # lost, or merged into a known branch
+            g += direction
+
+    rng = np.random.default_rng(rng_seed)
+    lo = np.where(joints.circular, joints.q0 - np.pi, joints.lower)
+    hi = np.where(joints.circular, joints.q0 + np.pi, joints.upper)
+
+    def explore(layer, k, count, start=None, g=None):
+        """``count`` random seeds (after ``start`` at ``g``), each new branch swept both ways."""
+        for s in range(count + (start is not None)):
+            if s or start is None:
+                start, g = rng.uniform(lo, hi), int(rng.integers(len(layer.values)))
+            q = solve(start, k, layer.values[g])
+            if q is None or not layer.add(g, q, joints, max_branches):
+                continue
+            sweep(layer, k, g, q, +1)
+            sweep(layer, k, g, q, -1)
+
+    def refine(layer, k):
+        """Halve the intervals whose neighbouring nodes are more than ``spacing`` apart (not
+        below ``finest``, at most ``cap`` values), seeding the new values from both sides."""
+        for _ in range(rounds):
+            v, slots = layer.values, layer.slots
+            far = [g for g in range(len(v) - 1) if v[g + 1] - v[g] > 1.5 * finest
+                   and slots[g] and slots[g + 1] and _far(slots[g], slots[g + 1], joints, spacing)]
+            if not far or len(v) + len(far) > cap:
+                return
+            for g in reversed(far):  # from the back: the indices before g stay valid
+                value, nearby = 0.5 * (v[g] + v[g + 1]), slots[g] + slots[g + 1]
+                layer.insert(g + 1, value)
+                for start in nearby:
+                    q = solve(start, k, value)
+                    if q is not None:
+                        layer.add(g + 1, q, joints, max_branches)
+
+    layer = BranchLayer(values)
+    explore(layer, 0, seeds, joints.q0, int(np.argmin(np.abs(values - joints.q0[j]))))
+    refine(layer, 0)
+    layers = [layer]
+    for k in range(1, N + 1):
+        prev = layers[-1]
+        layer = BranchLayer(prev.values)
+        for g, slot in enumerate(prev.slots):  # the same parameter value one path point on
+            for start in slot:
+                q = solve(start, k, layer.values[g])
+                if q is not None:
+                    layer.add(g, q, joints, max_branches)
+        G = len(layer.values)
+        for order in (range(1, G), range(G - 2, -1, -1)):  # fill empty values sideways
+            for g in order:
+                if layer.slots[g]:
+                    continue
+                for start in layer.slots[g - 1 if order.step == 1 else g + 1]:
+                    q = solve(start, k, layer.values[g])
+                    if q is not None:
+                        layer.add(g, q, joints, max_branches)
+        explore(layer, k, reseeds)  # branches that enter the limits mid-path
+        refine(layer, k)
+        layers.append(layer)
+    return layers

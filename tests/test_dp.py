@@ -313,24 +313,12 @@ def test_dp_rejects_problems_without_one_redundant_dof():
         solve_dp(problem)
 
 
-def test_module_entry_point_prints_the_figures(capsys):
-    import json
-
-    from redundancy.dp import main
-
-    assert main(["thesis_horizontal", "--resolution", "90"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["feasible"] and out["best_clearance"] > 0.0 and out["method"] == "planar"
-    assert main(["thesis_horizontal", "--max-joint-step-deg", "3"]) == 4
-    out = json.loads(capsys.readouterr().out)
-    assert not out["feasible"] and out["break_point"] == 1
-
-
 def test_planar_closed_form_reads_offsets_from_the_model():
     """Link lengths, angle offsets and a base offset from the joint and frame placements."""
     from types import SimpleNamespace
 
-    from redundancy.dp import _planar_geometry, _planar_nodes
+    from redundancy.dp import _planar_geometry
+    from redundancy.dp_core import planar_ik
 
     model = pin.Model()
     placements = [pin.SE3(pin.utils.rotate("z", 0.3), np.array([0.5, -0.2, 0.1])),
@@ -347,7 +335,7 @@ def test_planar_closed_form_reads_offsets_from_the_model():
     assert geometry is not None
     data = model.createData()
     tip = np.array([4.5, 3.0])
-    q, valid = _planar_nodes(geometry, tip, np.linspace(0.0, 2 * np.pi, 73))
+    q, valid = planar_ik(geometry, tip, np.linspace(0.0, 2 * np.pi, 73))
     assert valid[:, 0].sum() > 10 and valid[:, 1].sum() > 10
     for qk in q[valid]:
         pin.framesForwardKinematics(model, data, qk)
