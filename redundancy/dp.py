@@ -341,13 +341,10 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
                           joint_limit_violation=0.0, wall_time_s=time.perf_counter() - started,
                           **common)
 
-    costs, reached = [], np.ones(1, dtype=bool)  # layer 0: q0
-    for k in range(N):  # stop at the first path point no motion from q0 reaches
-        costs.append(step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular))
-        reached = np.isfinite(costs[-1][reached]).any(axis=0)
-        if not reached.any():
-            return infeasible(k + 1)
-    best = maximin_path(layer_clearance, costs, tol=tol)
+    def costs(k):  # computed per pass, not kept: M_k x M_{k+1} each
+        return step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular)
+
+    best = maximin_path(layer_clearance, costs, tol=tol)  # stops at the first unreachable point
     if not best.feasible:
         return infeasible(best.break_layer)
     chosen = np.array([layers[k][i] for k, i in enumerate(best.nodes)])

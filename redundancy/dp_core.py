@@ -58,46 +58,64 @@ class MaximinPath:
     break_layer: int | None = None
 
 
-def bottleneck_values(clearance: Sequence[np.ndarray], costs: Sequence[np.ndarray]) -> list[np.ndarray]:
-    """Forward maximin values ``b_k`` of pass 1 (see the module docstring), one array per layer;
-    -inf marks nodes no motion from layer 0 reaches."""
+def _cost_getter(clearance, costs):
+    """k -> the checked (M_k, M_{k+1}) cost array, from a sequence or a function of k."""
+    N = len(clearance) - 1
+    if not callable(costs) and len(costs) != N:
+        raise ValueError(f"{N + 1} layers need {N} cost arrays, got {len(costs)}")
+
+    def get(k: int) -> np.ndarray:
+        cost = np.asarray(costs(k) if callable(costs) else costs[k], dtype=float)
+        if cost.shape != (len(clearance[k]), len(clearance[k + 1])):
+            raise ValueError(f"costs[{k}] has shape {cost.shape}, expected "
+                             f"({len(clearance[k])}, {len(clearance[k + 1])})")
+        return cost
+
+    return get
+
+
+def bottleneck_values(clearance: Sequence[np.ndarray], costs) -> tuple[list[np.ndarray], int | None]:
+    """Pass 1 (see the module docstring): the forward maximin values ``b_k``, one array per
+    layer, -inf on the nodes no motion from layer 0 reaches; and the first layer no motion
+    reaches (None if the last is reached; the sweep stops there). ``costs``: as for
+    :func:`maximin_path`."""
+    get = _cost_getter(clearance, costs)
     b = np.asarray(clearance[0], dtype=float).copy()
+    reached = np.ones(len(b), dtype=bool)
     out = [b]
-    for k, cost in enumerate(costs):
-        c_next = np.asarray(clearance[k + 1], dtype=float)
-        edge = np.isfinite(cost)
-        best = np.where(edge, b[:, None], -np.inf).max(axis=0) if len(b) else np.full(len(c_next), -np.inf)
-        b = np.minimum(c_next, best)
+    if not reached.any():
+        return out, 0
+    for k in range(len(clearance) - 1):
+        edge = np.isfinite(get(k)) & reached[:, None]
+        reached = edge.any(axis=0)
+        best = np.where(edge, b[:, None], -np.inf).max(axis=0, initial=-np.inf)
+        b = np.where(reached, np.minimum(np.asarray(clearance[k + 1], dtype=float), best), -np.inf)
         out.append(b)
-    return out
+        if not reached.any():
+            return out, k + 1
+    return out, None
 
 
-def maximin_path(clearance: Sequence[np.ndarray], costs: Sequence[np.ndarray], *,
-                 tol: float = 0.0) -> MaximinPath:
+def maximin_path(clearance: Sequence[np.ndarray], costs, *, tol: float = 0.0) -> MaximinPath:
     """The motion through the layered graph that maximises its minimum node clearance and,
     among the motions within ``tol`` of that maximum, minimises its summed edge cost.
 
     ``clearance``: N+1 arrays (M_k,), the node clearances; ``costs``: N arrays (M_k, M_{k+1}),
-    the edge costs, ``np.inf`` where there is no edge (costs >= 0). Every node of layer 0 may
-    start a motion (give a one-node layer 0 for a fixed start). Exact: it agrees with the
-    enumeration of all motions (``tests/test_dp.py``)."""
-    if len(costs) != len(clearance) - 1:
-        raise ValueError(f"{len(clearance)} layers need {len(clearance) - 1} cost arrays, got {len(costs)}")
-    for k, cost in enumerate(costs):
-        if cost.shape != (len(clearance[k]), len(clearance[k + 1])):
-            raise ValueError(f"costs[{k}] has shape {cost.shape}, expected "
-                             f"({len(clearance[k])}, {len(clearance[k + 1])})")
-    b = bottleneck_values(clearance, costs)
-    for k, bk in enumerate(b):
-        if not np.any(np.isfinite(bk)):
-            return MaximinPath(False, None, -np.inf, np.inf, break_layer=k)
+    the edge costs, ``np.inf`` where there is no edge (costs >= 0), or a function k -> that
+    array (called twice per k, once per pass: nothing of size M_k x M_{k+1} is kept). Every
+    node of layer 0 may start a motion (give a one-node layer 0 for a fixed start). Exact: it
+    agrees with the enumeration of all motions (``tests/test_dp.py``)."""
+    get = _cost_getter(clearance, costs)
+    b, broken = bottleneck_values(clearance, get)
+    if broken is not None:
+        return MaximinPath(False, None, -np.inf, np.inf, break_layer=broken)
     best = float(b[-1].max())
     threshold = best - tol
     allowed = [np.asarray(c, dtype=float) >= threshold for c in clearance]
     D = np.where(allowed[0], 0.0, np.inf)
     back = []
-    for k, cost in enumerate(costs):
-        total = D[:, None] + cost  # (M_k, M_{k+1}); inf + x = inf
+    for k in range(len(clearance) - 1):
+        total = D[:, None] + get(k)  # (M_k, M_{k+1}); inf + x = inf
         arg = np.argmin(total, axis=0)
         D = total[arg, np.arange(total.shape[1])]
         D = np.where(allowed[k + 1], D, np.inf)

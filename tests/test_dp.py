@@ -57,6 +57,10 @@ def test_maximin_path_agrees_with_brute_force(seed):
     tol = 0.0 if seed % 4 < 2 else (1.0 if levels else 0.5)
     clearance, costs = _random_graph(rng, levels=levels, edge_probability=0.4 if seed % 5 == 0 else 0.7)
     result = maximin_path(clearance, costs, tol=tol)
+    on_demand = maximin_path(clearance, lambda k: costs[k], tol=tol)  # costs as a function
+    assert (on_demand.feasible, on_demand.bottleneck, on_demand.cost, on_demand.break_layer) == \
+        (result.feasible, result.bottleneck, result.cost, result.break_layer)
+    assert np.array_equal(on_demand.nodes, result.nodes) or result.nodes is None
     best, cost, broken = _brute_force(clearance, costs, tol)
     assert result.feasible == (broken is None)
     if broken is not None:
