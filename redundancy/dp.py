@@ -256,11 +256,13 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     conditioned at q0). ``clearance_tolerance`` (model units, default 1e-6 reach): motions
     within it of the best minimum clearance count as optimal, and the one with the least
     ``sum |dq|^2`` is returned. ``node_spacing`` (rad, default max_joint_step / 4): the grid
-    is refined towards neighbouring nodes this close. ``seeds``,
-    ``reseeds``, ``max_branches``, ``track_margin``: continuation only, the random start
-    configurations at k = 0 and at every later path point, the branches kept per grid value,
-    and how far (rad) beyond the joint limits a branch is still tracked (as a seed, not a
-    node) in case it comes back.
+    is refined towards neighbouring nodes this close. ``seeds``, ``reseeds``,
+    ``max_branches``, ``track_margin``: continuation only, the random start configurations at
+    k = 0 and at every later path point, the branches kept per grid value, and how far (rad)
+    beyond the joint limits a branch is still tracked (as a seed, not a node) in case it comes
+    back. Returns a :class:`DPSolution` (infeasible, with ``break_point``, if no motion joins
+    q0 to the last path point); raises ValueError for a problem without exactly one redundant
+    DOF or an unknown ``parameter_joint``.
 
     The planar default step, 15 deg, is about what the thesis' own motions take (its global
     costate scheme steps up to 7.2, 15.3 and 11.5 deg on its horizontal, vertical and diagonal
