@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-__all__ = ["SchemeSettings", "ShootingSettings", "JointLimitSettings", "INTEGRATORS", "COSTS",
+__all__ = ["SchemeSettings", "ShootingSettings", "JointLimitSettings", "DPSettings", "INTEGRATORS", "COSTS",
            "SHOOTING_METHODS", "SENSITIVITIES"]
 
 #: ``one-step``: one closed-loop step per path segment (the thesis' program, appendix C);
@@ -45,6 +45,15 @@ class JointLimitSettings:
 
 
 @dataclass(frozen=True, kw_only=True)
+class DPSettings:
+    """The grid of the ``dp`` oracle (redundancy.schemes.dp_oracle.solve_dp)."""
+
+    resolution: int = 360  #: values of the self-motion parameter per path point
+    max_joint_step: float | None = None  #: rad between path points; None: 15 deg planar, 7 deg else
+    parameter_joint: str | None = None  #: 7-DOF pose tasks: the joint that parametrises the self-motion
+
+
+@dataclass(frozen=True, kw_only=True)
 class SchemeSettings:
     """Which scheme, and everything it is told (sizes are checked against the robot by
     :func:`redundancy.schemes.make_scheme`)."""
@@ -66,6 +75,7 @@ class SchemeSettings:
     refinements: int = 4  #: bisections of the scale once the target is met
     joint_limits: JointLimitSettings | None = None
     shooting: ShootingSettings = field(default_factory=ShootingSettings)
+    dp: DPSettings = field(default_factory=DPSettings)
 
     @property
     def steps_per_segment(self) -> int:

@@ -16,7 +16,7 @@ LAYERS = [
     {"kinematics"},
     {"model"},
     {"solver"},
-    {"schemes"},
+    {"schemes"},  # dp_oracle beside the schemes it labels
     {"io"},
     {"viz", "reproduction", "bench", "problems"},
     {"cli", "__init__", "__main__"},

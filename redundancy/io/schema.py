@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from ..settings import JointLimitSettings, SchemeSettings, ShootingSettings
+from ..settings import DPSettings, JointLimitSettings, SchemeSettings, ShootingSettings
 
 __all__ = [
     "SceneConfig", "RobotConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
@@ -243,6 +243,20 @@ class JointLimitsConfig(_Strict):
         return JointLimitSettings(**self.model_dump(exclude_none=True))
 
 
+class DPConfig(_Strict):
+    """The ``dp`` oracle's grid (:class:`~redundancy.settings.DPSettings`)."""
+
+    resolution: PositiveInt | None = None
+    max_joint_step_deg: Positive | None = None  #: degrees between path points
+    parameter_joint: str | None = None
+
+    def to_settings(self) -> DPSettings:
+        given = self.model_dump(exclude_none=True)
+        if "max_joint_step_deg" in given:
+            given["max_joint_step"] = float(np.radians(given.pop("max_joint_step_deg")))
+        return DPSettings(**given)
+
+
 class SchemeConfig(_Strict):
     """``scheme:`` which redundancy resolution, its weights, integrator and options; unset keys
     take the defaults of :class:`~redundancy.settings.SchemeSettings`."""
@@ -260,6 +274,7 @@ class SchemeConfig(_Strict):
     max_weight_scale: Annotated[float, BeforeValidator(_no_bool), Field(ge=1, allow_inf_nan=False)] | None = None
     joint_limits: JointLimitsConfig | None = None
     shooting: ShootingConfig | None = None
+    dp: DPConfig | None = None  #: the dp oracle's grid
 
     @model_validator(mode="after")
     def _known(self) -> "SchemeConfig":
@@ -277,7 +292,7 @@ class SchemeConfig(_Strict):
         for key in ("Q", "R"):
             if key in given:
                 given[key] = tuple(given[key])
-        for key in ("joint_limits", "shooting"):
+        for key in ("joint_limits", "shooting", "dp"):
             if key in given:
                 given[key] = given[key].to_settings()
         return SchemeSettings(**given)

@@ -8,13 +8,14 @@ from ..errors import ConfigError
 from ..solver.limits import JointLimitGuard
 from .base import Progress, Scheme
 from .defaults import complete
+from .dp import DynamicProgramming
 from .global_costate import GlobalCostate
 from .least_norm import LeastNorm
 
-__all__ = ["Scheme", "Progress", "LeastNorm", "GlobalCostate", "SCHEMES", "make_scheme"]
+__all__ = ["Scheme", "Progress", "LeastNorm", "GlobalCostate", "DynamicProgramming", "SCHEMES", "make_scheme"]
 
 #: every scheme by its config name
-SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LeastNorm, GlobalCostate)}
+SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LeastNorm, GlobalCostate, DynamicProgramming)}
 
 
 def make_scheme(problem, name: str | None = None) -> Scheme:

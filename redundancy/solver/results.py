@@ -165,10 +165,10 @@ class Result:
                           f"{worst['distance']:.4g} (singular or out of reach)")
         if self.extra.get("clearance_target_met") is False:
             e = self.extra
-            return Status(ExitCode.TARGET_NOT_MET,
-                          f"clearance target {e['clearance_target']:g} not reached: best min clearance "
-                          f"{self.min_clearance:.4g} at weight scale {e['weight_scale']:.4g} (tried up to "
-                          f"{e['weight_scale_tried']:.4g})")
+            where = (f" at weight scale {e['weight_scale']:.4g} (tried up to {e['weight_scale_tried']:.4g})"
+                     if "weight_scale" in e else "")
+            return Status(ExitCode.TARGET_NOT_MET, f"clearance target {e['clearance_target']:g} not reached: "
+                          f"best min clearance {self.min_clearance:.4g}{where}")
         return Status(ExitCode.OK)
 
 

@@ -35,7 +35,7 @@ from ..errors import NonFiniteRollout
 from ..tolerances import TOLERANCES
 from .evaluate import Evaluator, StepState
 
-__all__ = ["Trajectory", "Sensitivity", "RolloutResult", "rollout"]
+__all__ = ["Trajectory", "Sensitivity", "RolloutResult", "rollout", "replay"]
 
 
 @dataclass(eq=False)
@@ -206,3 +206,16 @@ def _project(evaluate: Evaluator, q, target, rotation, S, reach: float):
             S = (Fqq @ S[0], S[1])
         q = q + inverse.pinv @ error
     return q, S, False
+
+
+def replay(problem, qs: np.ndarray) -> Trajectory:
+    """The Trajectory of given configurations ``qs`` ((N+1) x nq, one per path point), recorded
+    as a rollout records its own: for schemes that find the motion otherwise (``dp``)."""
+    evaluate = Evaluator(problem, derivatives=False)
+    rotation = _orientations(problem.path.rotations)
+    recorder = _Recorder(problem, None)
+    ee_position = evaluate.state.ee_placement.translation
+    for k, q in enumerate(np.asarray(qs, dtype=float)):
+        state = evaluate(k, k * problem.path.dt, problem.path.dt, q, problem.path.targets[k], rotation(k))
+        recorder.record(k, state, ee_position, None)
+    return recorder.trajectory(problem)

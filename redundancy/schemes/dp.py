@@ -1,0 +1,60 @@
+"""``dp``: the exhaustive oracle for one redundant DOF, as a scheme (redundancy.schemes.dp_oracle).
+
+It finds, over the discretised self-motion, the motion from q0 that maximises the minimum
+clearance along the path (and among those the least sum |dq|^2), so it answers whether a
+clearance target is reachable at all (up to grid resolution and, on 7-DOF arms, the IK branches
+it tracks). The result is that motion, recorded at every path point like any rollout; with a
+clearance target it is marked met or not (exit 4 when not).
+"""
+
+from __future__ import annotations
+
+import time
+
+from ..errors import ExitCode, SolveError
+from ..solver.results import Result
+from ..solver.rollout import replay
+from ..tolerances import TOLERANCES
+from .base import Progress, Scheme
+from .dp_oracle import DPSolution, solve_dp
+
+__all__ = ["DynamicProgramming"]
+
+
+class DynamicProgramming(Scheme):
+    """Dynamic programming over the self-motion (Ferrentino et al.'s DP redundancy resolution):
+    ``max over motions of min_k clearance(q_k)``, then ``min sum_k |q_{k+1} - q_k|^2``, over
+    nodes exactly on the path, inside the joint limits, joined where max_i |dq_i| <= the step
+    bound (``scheme.dp``: resolution, max_joint_step_deg, parameter_joint)."""
+
+    name = "dp"
+
+    def record(self) -> dict:
+        d = self.settings.dp
+        return {"resolution": d.resolution, "max_joint_step": d.max_joint_step,
+                "parameter_joint": d.parameter_joint, "clearance_target": self.settings.clearance_target}
+
+    def oracle(self, problem) -> DPSolution:
+        """The oracle's whole answer (graph sizes, best clearance, where the graph breaks)."""
+        d = self.settings.dp
+        return solve_dp(problem, resolution=d.resolution, max_joint_step=d.max_joint_step,
+                        parameter_joint=d.parameter_joint)
+
+    def solve(self, problem, *, progress: Progress | None = None) -> Result:
+        start = time.perf_counter()
+        solution = self.oracle(problem)
+        if not solution.feasible:
+            raise SolveError(f"dp: no motion from q0 reaches path point {solution.break_point} with joint "
+                             f"steps <= {solution.max_joint_step:.4g} rad (grid of {solution.resolution})",
+                             exit_code=ExitCode.TARGET_NOT_MET)
+        result = Result(self.name, problem, replay(problem, solution.trajectory), converged=True,
+                        path_tolerance=TOLERANCES.path_followed * problem.reach,
+                        wall_time_s=time.perf_counter() - start, settings=self.record())
+        result.extra.update({"dp_method": solution.method, "dp_parameter": solution.parameter,
+                             "dp_best_clearance": solution.best_clearance,
+                             "dp_nodes": int(solution.grid_sizes.sum()), "dp_cost": solution.cost})
+        target = self.settings.clearance_target
+        if target is not None:
+            result.extra.update({"clearance_target": target,
+                                 "clearance_target_met": bool(solution.reachable(target))})
+        return result

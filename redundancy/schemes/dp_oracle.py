@@ -1,0 +1,363 @@
+"""An exhaustive oracle for problems with one redundant degree of freedom: dynamic programming
+over the discretised self-motion (in the spirit of Ferrentino et al.'s DP redundancy resolution,
+2021-2023).
+
+At every path point k = 0..N the self-motion (the configurations that put the end-effector
+exactly on path point k) is sampled on a grid of a redundancy parameter:
+
+* the planar 3R arm with a position task ``[x, y]`` (three revolute z joints, planar joint
+  placements): closed form. The parameter is phi, the absolute angle of the last link (world,
+  rad), ``resolution`` values over one turn starting at its value at q0; the wrist point is
+  ``tip - l3 (cos phi, sin phi)`` and the 2-link inverse kinematics gives both elbow branches
+  (up to 2 nodes per phi). Link lengths and angle offsets come from the model's joint and
+  frame placements. Per path point the grid also gets the phi where the elbow is straight or
+  folded (the ends of the two branches, where they meet: the only way from one to the other)
+  and is halved wherever two neighbouring nodes of a branch are more than ``node_spacing``
+  apart in joint space (near those ends the joints move fast with phi), so the graph does not
+  depend on ``resolution`` much;
+* any other chain with ``nv = m + 1`` (a 7-DOF arm with a pose task ``[x, y, z, rx, ry, rz]``;
+  the planar arm too, with ``parameter_joint``): the parameter is the value of one joint
+  (``parameter_joint``; default: the joint whose Jacobian column, removed, leaves the m x m
+  Jacobian at q0 best conditioned), ``resolution`` values over its limits (through q0's
+  value); the other m joints are solved by damped Newton on the task error (position error and
+  world rotation vector ``log3(R_des R^T)``, the LOCAL_WORLD_ALIGNED Jacobian, exact ``Jlog3``
+  correction) by continuation: at k = 0 from q0 and from ``seeds`` random configurations,
+  each swept along the grid from its neighbour's solution; at k + 1 each node is seeded from
+  the node of the same grid value at k, grid values left empty are filled from their
+  neighbours at k + 1, and ``reseeds`` random configurations look for branches that enter
+  the limits mid-path (each new branch is swept along the grid). Branches closer than 1e-6
+  rad (max norm) are one; a branch is followed up to ``track_margin`` beyond the limits (its
+  nodes there are seeds, not graph nodes). **This is exhaustive over the IK branches it
+  tracks, not over all of them** (a 7-DOF arm has up to 16 per parameter value): branches no
+  seed reaches are missed, so its "not reachable" is a statement about the tracked branches
+  only (on the Panda pose scene of ``tests/test_dp.py``, 32 seeds at k = 0 and 8 per path
+  point instead of 8 and 2 add 0.1-3 % nodes, where the refinement differs, and the same best
+  clearance). As for the planar arm, the grid of each path point is halved (up to 3 times,
+  up to 4 times as many values) where neighbouring nodes are more than ``node_spacing``
+  apart; the values added stay for the later path points.
+
+Nodes outside the joint limits are dropped. The start is the problem's q0 alone (layer 0 has
+the one node q0), so the oracle answers "reachable from the given start". Consecutive nodes are
+joined when ``max_i |dq_i| <= max_joint_step``; joints whose limits span a full turn or more
+are circular (steps wrapped into [-pi, pi], node values kept within pi of q0, the trajectory
+unwrapped from q0 and checked against the limits afterwards: ``joint_limit_violation``).
+
+The clearance of a node is the smallest signed distance (coal, GJK tolerance 1e-9) over the
+problem's (link, obstacle) pairs, with moving obstacles placed at c(t_k). The search
+(:func:`redundancy.solver.dp_core.maximin_path`) maximises the minimum clearance along the path and,
+among the motions within ``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} -
+q_k|^2``. Between path points nothing is checked (as for every scheme of this package).
+
+Every motion of the graph is a real one (nodes on the path points: to rounding in closed form,
+to 1e-10 reach and 1e-10 rad by Newton; inside the limits; steps within ``max_joint_step``), so ``best_clearance`` is a certified lower bound on the best
+minimum clearance achievable at the path points; the grid (and, for the continuation, the
+branches tracked) keep it from being an upper bound: ``reachable(d) == False`` means "not with
+this graph". Finer grids usually, not always, give more (the continuation grids of two
+resolutions are not nested).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ..solver.dp_core import (TWO_PI, JointSpace, continuation_layers, maximin_path, parameter_grid,
+                      planar_layer, step_costs, wrap)
+
+__all__ = ["DPSolution", "solve_dp", "node_clearance"]
+
+DEFAULT_STEP_ARM = np.radians(7.0)  #: default max_joint_step for the continuation method (rad)
+DEFAULT_STEP_PLANAR = np.radians(15.0)  #: default max_joint_step for the planar arm (rad)
+
+
+@dataclass(eq=False)
+class DPSolution:
+    """The result of :func:`solve_dp`. Clearances in model units, joint values in rad."""
+
+    feasible: bool  #: False: no motion joins q0 to the last path point
+    #: (N+1, nv) the motion (circular joints unwrapped from q0); None if infeasible
+    trajectory: np.ndarray | None
+    #: the best minimum clearance over all motions of the graph (-inf if infeasible)
+    best_clearance: float
+    #: the minimum clearance of ``trajectory`` (>= best_clearance - clearance_tolerance)
+    min_clearance: float
+    clearance: np.ndarray | None  #: (N+1,) clearance at each path point of the motion
+    cost: float  #: sum_k |q_{k+1} - q_k|^2 of the motion (rad^2)
+    grid_sizes: np.ndarray  #: (N+1,) nodes per path point in the graph (1 at k = 0: q0)
+    break_point: int | None  #: infeasible: the first path point no motion from q0 reaches
+    method: str  #: "planar" (closed form) or "continuation"
+    parameter: str  #: "phi" (planar) or the parameter joint's name
+    resolution: int
+    max_joint_step: float  #: rad
+    clearance_tolerance: float
+    joint_limit_violation: float  #: rad, largest excursion of the trajectory beyond its limits
+    wall_time_s: float
+    #: per path point, the graph's nodes (M_k, nv), their clearances (M_k,), their parameter
+    #: values (M_k,) and branch labels (M_k,) (planar: elbow sign +-1; continuation: 0, 1, ...)
+    layers: list[np.ndarray] = field(repr=False, default_factory=list)
+    layer_clearance: list[np.ndarray] = field(repr=False, default_factory=list)
+    layer_parameter: list[np.ndarray] = field(repr=False, default_factory=list)
+    layer_branch: list[np.ndarray] = field(repr=False, default_factory=list)
+
+    def reachable(self, target: float) -> bool:
+        """Whether some motion from q0 keeps every clearance >= ``target`` (model units)."""
+        return bool(self.feasible and self.best_clearance >= target)
+
+
+# --- clearance ---------------------------------------------------------------------------------
+class _Clearance:
+    """Own GeometryData over the problem's geometry model; min signed distance over the pairs."""
+
+    def __init__(self, problem) -> None:
+        self.model = problem.robot.model
+        self.data = self.model.createData()
+        gm = problem.proximity.geometry_model
+        self.gm = gm
+        self.gd = pin.GeometryData(gm)  # after every pair exists
+        for request in self.gd.distanceRequests:
+            request.gjk_tolerance = 1e-9
+        for i in range(len(gm.collisionPairs)):
+            self.gd.activateCollisionPair(i)
+        self.groups = [list(p.collision_pairs) for p in problem.proximity.pairs]
+        self.obstacles = [(gm.getGeometryId(ob.name), ob) for ob in problem.obstacles]
+
+    def __call__(self, q: np.ndarray, t: float) -> float:
+        if not self.groups:
+            return np.inf
+        pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, q)
+        for gid, ob in self.obstacles:
+            self.gd.oMg[gid] = ob.placement(t)
+        pin.computeDistances(self.gm, self.gd)
+        results = self.gd.distanceResults
+        return min(results[i].min_distance for group in self.groups for i in group)
+
+
+def node_clearance(problem, q: np.ndarray, t: float = 0.0) -> float:
+    """The smallest signed distance (model units) over the problem's pairs at q and time t."""
+    return _Clearance(problem)(np.asarray(q, dtype=float), t)
+
+
+# --- kinematics ----------------------------------------------------------------------------------
+def _planar_geometry(problem):
+    """(p1, lengths, betas, alphas) of a planar 3R chain with a task [x, y], or None."""
+    robot, model = problem.robot, problem.robot.model
+    if model.nv != 3 or list(robot.task_rows) != [0, 1] or model.njoints != 4:
+        return None
+    for j in (1, 2, 3):
+        if model.joints[j].shortname() != "JointModelRZ" or model.parents[j] != j - 1:
+            return None
+        if abs(model.jointPlacements[j].rotation[2, 2] - 1.0) > 1e-12:
+            return None
+    frame = model.frames[robot.ee_frame_id]
+    if frame.parentJoint != 3:
+        return None
+    vectors = [model.jointPlacements[2].translation, model.jointPlacements[3].translation,
+               frame.placement.translation]
+    lengths = np.array([np.hypot(v[0], v[1]) for v in vectors])
+    if np.any(lengths <= 0.0):
+        return None
+    betas = np.array([np.arctan2(v[1], v[0]) for v in vectors])
+    alphas = np.array([np.arctan2(model.jointPlacements[j].rotation[1, 0],
+                                  model.jointPlacements[j].rotation[0, 0]) for j in (1, 2, 3)])
+    return model.jointPlacements[1].translation[:2].copy(), lengths, betas, alphas
+
+
+class _Task:
+    """Task error and its Newton solve with one joint held (own pinocchio Data)."""
+
+    def __init__(self, problem) -> None:
+        robot = problem.robot
+        self.model = robot.model
+        self.data = self.model.createData()
+        self.frame = robot.ee_frame_id
+        rows = np.asarray(robot.task_rows)
+        self.pos_rows = rows[rows < 3]
+        self.pose = bool(np.any(rows >= 3))
+        self.rows = rows
+        targets = problem.path.targets
+        self.positions = targets[:, : len(self.pos_rows)]
+        self.rotations = problem.path.rotations
+        self.scale = max(problem.reach, 1e-12)
+        self._limits: dict[float, np.ndarray] = {}
+        nv = self.model.nv
+        self._free = [np.array([i for i in range(nv) if i != j]) for j in range(nv)]
+        self._eye = np.eye(nv - 1)
+
+    def error(self, q: np.ndarray, k: int, *, jacobian: bool = False):
+        """(e, de/dq): e = x_des - x on the position rows, log3(R_des R^T) on the rotation rows."""
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED)
+        M = self.data.oMf[self.frame]
+        n = len(self.pos_rows)
+        e = np.empty(len(self.rows))
+        e[:n] = self.positions[k] - M.translation[self.pos_rows]
+        if self.pose:
+            e[n:] = pin.log3(self.rotations[k] @ M.rotation.T)
+        if not jacobian:
+            return e, None
+        D = -J[self.rows]
+        if self.pose:
+            D[n:] = -pin.Jlog3(pin.exp3(e[n:])) @ J[3:]
+        return e, D
+
+    def converged(self, e: np.ndarray, tol: float) -> bool:
+        """|position error| <= tol reach and |rotation error| <= tol (rad), row by row."""
+        limit = self._limits.get(tol)
+        if limit is None:
+            n = len(self.pos_rows)
+            limit = self._limits[tol] = np.r_[np.full(n, tol * self.scale), np.full(len(e) - n, tol)]
+        return bool((np.abs(e) <= limit).all())
+
+    def newton(self, seed: np.ndarray, k: int, joint: int, value: float, *, tol: float = 1e-10,
+               iterations: int = 40, max_step: float = 0.3) -> np.ndarray | None:
+        """The configuration with q[joint] = value on path point k nearest (by damped Newton)
+        to ``seed``, or None if it does not converge."""
+        q = np.array(seed, dtype=float)
+        q[joint] = value
+        free, eye = self._free[joint], self._eye
+        for _ in range(iterations):
+            e, D = self.error(q, k, jacobian=True)
+            if self.converged(e, tol):
+                return q
+            A = D[:, free]
+            mu = 1e-12 + 1e-3 * float(e @ e)
+            dx = np.linalg.solve(A.T @ A + mu * eye, -(A.T @ e))
+            big = np.abs(dx).max()
+            if not np.isfinite(big):
+                return None
+            if big > max_step:
+                dx *= max_step / big
+            q[free] += dx
+        e, _ = self.error(q, k)
+        return q if self.converged(e, tol) else None
+
+
+def _default_parameter_joint(task: "_Task", q0: np.ndarray) -> int:
+    _, D = task.error(q0, 0, jacobian=True)
+    conds = [np.linalg.cond(np.delete(D, j, axis=1)) for j in range(D.shape[1])]
+    return int(np.argmin(conds))
+
+
+# --- the oracle --------------------------------------------------------------------------------
+def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = None,
+             parameter_joint: str | None = None, clearance_tolerance: float | None = None,
+             node_spacing: float | None = None, seeds: int = 8, reseeds: int = 2,
+             max_branches: int = 8, track_margin: float = 0.5) -> DPSolution:
+    """The motion along the problem's path, from q0, that maximises the minimum clearance, by
+    dynamic programming over the discretised self-motion (see the module docstring).
+
+    ``resolution``: grid values of the redundancy parameter per path point (planar: phi over
+    one turn, 360 -> 1 deg; continuation: the parameter joint's range). ``max_joint_step``
+    (rad): the largest joint change between consecutive path points (default 15 deg for the
+    planar arm, 7 deg otherwise). ``parameter_joint``: the joint whose value parameterises the
+    self-motion (forces the continuation method, also on the planar arm; default: best
+    conditioned at q0). ``clearance_tolerance`` (model units, default 1e-6 reach): motions
+    within it of the best minimum clearance count as optimal, and the one with the least
+    ``sum |dq|^2`` is returned. ``node_spacing`` (rad, default max_joint_step / 4): the grid
+    is refined towards neighbouring nodes this close. ``seeds``, ``reseeds``,
+    ``max_branches``, ``track_margin``: continuation only, the random start configurations at
+    k = 0 and at every later path point, the branches kept per grid value, and how far (rad)
+    beyond the joint limits a branch is still tracked (as a seed, not a node) in case it comes
+    back. Returns a :class:`DPSolution` (infeasible, with ``break_point``, if no motion joins
+    q0 to the last path point); raises ValueError for a problem without exactly one redundant
+    DOF or an unknown ``parameter_joint``.
+
+    The planar default step, 15 deg, is about what the thesis' own motions take (its global
+    costate scheme steps up to 7.2, 15.3 and 11.5 deg on its horizontal, vertical and diagonal
+    paths; the first segment of the horizontal path cannot be done below about 6.5 deg).
+
+    Recurrence (layers k = 0..N, layer 0 = {q0}; c = node clearance)::
+
+        b_0 = c(q0),   b_{k+1}(j) = min(c_{k+1}(j), max_{i: |q_j - q_i|_inf <= step} b_k(i))
+        V* = max_j b_N(j);  then least sum |dq|^2 over motions through nodes with c >= V* - tol
+    """
+    started = time.perf_counter()
+    if track_margin < 0:
+        raise ValueError("track_margin must be >= 0")
+    robot = problem.robot
+    m, nv = len(robot.task_rows), robot.model.nv
+    if nv != m + 1:
+        raise ValueError(f"dp needs exactly one redundant DOF: {nv} joints, {m} task rows")
+    if resolution < 2:
+        raise ValueError("resolution must be >= 2")
+    joints = JointSpace(robot.lower_limits, robot.upper_limits, problem.q0)
+    targets = problem.path.targets
+    N = len(targets) - 1
+    times = problem.path.times
+    reach = problem.reach
+    tol = 1e-6 * reach if clearance_tolerance is None else float(clearance_tolerance)
+    planar = _planar_geometry(problem)
+    geometry = planar if parameter_joint is None else None
+    default_step = DEFAULT_STEP_ARM if planar is None else DEFAULT_STEP_PLANAR
+    step = default_step if max_joint_step is None else float(max_joint_step)
+    spacing = step / 4.0 if node_spacing is None else float(node_spacing)
+    layers, params, branches = [joints.q0[None, :].copy()], [], []
+    if geometry is not None:
+        method, parameter = "planar", "phi"
+        betas = geometry[2]
+        theta = np.cumsum(geometry[3] + joints.q0)
+        phi0 = theta[2] + betas[2]
+        phi = phi0 + TWO_PI * np.arange(resolution) / resolution
+        params.append(np.array([phi0]))
+        branches.append(np.array([1 if wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
+        for k in range(1, N + 1):
+            q, ph, br = planar_layer(geometry, targets[k, :2], phi, joints, spacing)
+            layers.append(q), params.append(ph), branches.append(br)
+    else:
+        method = "continuation"
+        task = _Task(problem)
+        names = robot.joint_names
+        if parameter_joint is None:
+            j = _default_parameter_joint(task, joints.q0)
+        elif parameter_joint in names:
+            j = names.index(parameter_joint)
+        else:
+            raise ValueError(f"unknown joint {parameter_joint!r}; joints: {', '.join(names)}")
+        parameter = names[j]
+        values = parameter_grid(joints, j, resolution)
+        grid = continuation_layers(task.newton, joints, j, values, N + 1, seeds=seeds,
+                                   reseeds=reseeds, max_branches=max_branches,
+                                   track_margin=track_margin, spacing=spacing)
+        params.append(np.array([joints.q0[j]]))
+        branches.append(np.array([0]))
+        for layer in grid[1:]:
+            qs, ps, bs = [], [], []
+            for value, slot in zip(layer.values, layer.slots):
+                for b, q in enumerate(slot):
+                    if joints.inside(q):
+                        qs.append(q), ps.append(value), bs.append(b)
+            layers.append(np.array(qs).reshape(-1, nv))
+            params.append(np.array(ps))
+            branches.append(np.array(bs, dtype=int))
+    clear = _Clearance(problem)
+    layer_clearance = [np.array([clear(q, times[k]) for q in layer]) for k, layer in enumerate(layers)]
+    sizes = np.array([len(layer) for layer in layers])
+    common = dict(grid_sizes=sizes, method=method, parameter=parameter, resolution=resolution,
+                  max_joint_step=step, clearance_tolerance=tol, layers=layers,
+                  layer_clearance=layer_clearance, layer_parameter=params, layer_branch=branches)
+
+    def infeasible(k):
+        return DPSolution(False, None, -np.inf, -np.inf, None, np.inf, break_point=k,
+                          joint_limit_violation=0.0, wall_time_s=time.perf_counter() - started,
+                          **common)
+
+    def costs(k):  # computed per pass, not kept: M_k x M_{k+1} each
+        return step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular)
+
+    best = maximin_path(layer_clearance, costs, tol=tol)  # stops at the first unreachable point
+    if not best.feasible:
+        return infeasible(best.break_layer)
+    chosen = np.array([layers[k][i] for k, i in enumerate(best.nodes)])
+    trajectory = chosen.copy()
+    for k in range(N):  # unwrap the circular joints from q0
+        d = chosen[k + 1] - trajectory[k]
+        d[joints.circular] = wrap(d[joints.circular])
+        trajectory[k + 1] = trajectory[k] + d
+    violation = float(np.max(np.maximum(joints.lower - trajectory, trajectory - joints.upper).clip(0.0)))
+    clearance = np.array([layer_clearance[k][i] for k, i in enumerate(best.nodes)])
+    return DPSolution(True, trajectory, best.bottleneck, float(clearance.min()), clearance, best.cost,
+                      break_point=None, joint_limit_violation=violation,
+                      wall_time_s=time.perf_counter() - started, **common)
+
