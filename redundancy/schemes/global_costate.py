@@ -105,10 +105,12 @@ class GlobalCostate(Scheme):
     ``one-step``) or several and a projection onto the path (``exact``, see
     redundancy.solver.rollout); lambda(t0) comes from :func:`redundancy.solver.shooting.shoot`.
 
-    With ``clearance_target`` the weights are raised along a continuation, Q <- growth Q
-    (lambda0 warm-started, scaled alike), until the minimum clearance along the path reaches
-    the target or the scale passes ``max_weight_scale``; then ``refinements`` bisections find
-    the smallest scale that still meets the target.
+    With ``clearance_target`` the weights are raised along a continuation in log scale, from
+    steps of ``growth``: each shooting starts from lambda0 predicted by the last two solutions
+    (lambda0 / scale extrapolated linearly), a step whose shooting fails is halved (down to
+    growth^(1/16)), an easy one (<= 4 iterations) lengthened; until the minimum clearance
+    along the path reaches the target or the scale reaches ``max_weight_scale``; then
+    ``refinements`` bisections find the smallest scale that still meets the target.
     """
 
     name = "global-costate"
@@ -176,34 +178,46 @@ class GlobalCostate(Scheme):
         s = self.settings
         lambda0 = s.shooting.lambda0
         guess = np.zeros(self.costate_size(problem)) if lambda0 is None else np.asarray(lambda0, dtype=float)
-        scale = 1.0
-        report = self._shoot(problem, scale, guess, progress)
-        history = [_continuation_entry(scale, report)]
-        best_scale, best = scale, report
+        report = self._shoot(problem, 1.0, guess, progress)
+        history = [_continuation_entry(1.0, report)]
+        best_scale, best = 1.0, report
         target = s.clearance_target
-        below = None  # the largest scale known to fall short of the target
-        while (target is not None and report.converged and _min_clearance(report) < target
-               and scale * s.growth <= s.max_weight_scale * (1 + 1e-12)):
-            below = (scale, report)
-            scale *= s.growth
-            report = self._shoot(problem, scale, report.lambda0 * s.growth, progress)
+        accepted = [(0.0, report)] if report.converged else []  # (log scale, converged report)
+        below, tried = None, 1.0  # the largest scale known short of the target; the largest tried
+        step, smallest = np.log(s.growth), np.log(s.growth) / 16
+        top = np.log(s.max_weight_scale)
+        while target is not None and accepted and _min_clearance(accepted[-1][1]) < target \
+                and accepted[-1][0] < top - 1e-12:
+            below = (float(np.exp(accepted[-1][0])), accepted[-1][1])
+            trial_log = min(accepted[-1][0] + step, top)
+            scale = float(np.exp(trial_log))
+            tried = max(tried, scale)
+            report = self._shoot(problem, scale, _predict(accepted, trial_log), progress)
             history.append(_continuation_entry(scale, report))
-            if report.converged and (not best.converged or _min_clearance(report) > _min_clearance(best)):
-                best_scale, best = scale, report
+            if report.converged:
+                accepted.append((trial_log, report))
+                if _min_clearance(report) > _min_clearance(best) or not best.converged:
+                    best_scale, best = scale, report
+                if report.iterations <= 4:  # easy: take longer steps
+                    step = min(1.5 * step, 2.0 * np.log(s.growth))
+            else:  # a shooting that fails at a step too long: halve it, from the last solution
+                step /= 2.0
+                if step < smallest:
+                    break
         reached = target is not None and best.converged and _min_clearance(best) >= target
         if reached and below is not None:
             # bisect (in log scale) between the last scale short of the target and the first
-            # that reaches it: the smallest weights that meet the target, within growth^(1/16)
+            # that reaches it: the smallest weights that meet the target
             low, high = below[0], best_scale
             for _ in range(s.refinements):
-                middle = np.sqrt(low * high)
+                middle = float(np.sqrt(low * high))
                 trial = self._shoot(problem, middle, best.lambda0 * middle / best_scale, progress)
                 history.append(_continuation_entry(middle, trial))
                 if trial.converged and _min_clearance(trial) >= target:
                     high, best_scale, best = middle, middle, trial
                 else:
                     low = middle
-            scale = max(scale, best_scale)
+        scale = tried
         if best.outcome.payload is None:
             raise NonFiniteRollout(f"{self.name}: no finite rollout from lambda0 = {guess.tolist()} "
                                    f"({best.message})")
@@ -218,6 +232,17 @@ class GlobalCostate(Scheme):
                         wall_time_s=time.perf_counter() - start, settings=self.record())
         result.extra.update(extra)
         return result
+
+
+def _predict(accepted: list, trial_log: float) -> np.ndarray:
+    """lambda0 at log scale ``trial_log`` from the converged ones: lambda0 / scale (the costate
+    grows with the weights) extrapolated linearly in log scale from the last two, or held."""
+    ell1, r1 = accepted[-1]
+    g1 = r1.lambda0 / np.exp(ell1)
+    if len(accepted) > 1:
+        ell0, r0 = accepted[-2]
+        g1 = g1 + (g1 - r0.lambda0 / np.exp(ell0)) * (trial_log - ell1) / (ell1 - ell0)
+    return np.exp(trial_log) * g1
 
 
 def _min_clearance(report: ShootingReport) -> float:
