@@ -19,7 +19,8 @@ INTEGRATORS = ("one-step", "exact")
 #: state cost models of the global scheme (redundancy.solver.costs)
 COSTS = ("quadratic", "bounded")
 #: ``influence``: the thesis' eq. (75) with its program's influence matrices; ``newton``
-SHOOTING_METHODS = ("influence", "newton")
+#: (a line search with a watchdog); ``newton-watchdog`` (the watchdog alone): solver.shooting
+SHOOTING_METHODS = ("influence", "newton", "newton-watchdog")
 #: where newton's Jacobian comes from
 SENSITIVITIES = ("exact", "finite-difference")
 
@@ -28,7 +29,7 @@ SENSITIVITIES = ("exact", "finite-difference")
 class ShootingSettings:
     """How lambda(t0) is found (redundancy.solver.shooting)."""
 
-    method: Literal["influence", "newton"] = "newton"
+    method: Literal["influence", "newton", "newton-watchdog"] = "newton"
     sensitivities: Literal["exact", "finite-difference"] = "exact"
     tol: float = 1e-10  #: on |lambda(t1) - lambda_f|
     max_iterations: int = 50

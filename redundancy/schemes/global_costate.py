@@ -126,7 +126,7 @@ class GlobalCostate(Scheme):
         return {"Q": list(s.Q), "R": None if s.R is None else list(s.R), "cost": s.cost,
                 "influence_distance": s.influence_distance,
                 "integrator": s.integrator, "substeps": s.steps_per_segment,
-                "method": sh.method, "sensitivities": sh.sensitivities if sh.method == "newton" else None,
+                "method": sh.method, "sensitivities": sh.sensitivities if sh.method.startswith("newton") else None,
                 "tol": sh.tol, "max_iterations": sh.max_iterations,
                 "terminal_weight": s.terminal_weight, "clearance_target": s.clearance_target,
                 "joint_limits": None if self.limits is None else {"margin": self.limits.margin},

@@ -17,11 +17,28 @@ Methods
     This is not eq. (73) as printed (``Pp' = -Q1 Px``), which diverges on the thesis' cases;
     the program's form converges linearly (about 30 iterations).
 ``newton``
-    Newton on the rollout's true map lambda(t0) -> residual, with the Jacobian either exact (the
-    rollout propagates its variational equations: ``sensitivities="exact"``) or from central
+    Newton on the rollout's true map lambda(t0) -> residual r, with the Jacobian J either exact
+    (the rollout propagates its variational equations: ``sensitivities="exact"``) or from central
     finite differences of whole rollouts (``"finite-difference"``, 2 m extra rollouts per
-    iteration). A backtracking line search on |residual| keeps a poor first guess from
-    diverging: the step is halved until the residual decreases (Armijo, c = 1e-4).
+    iteration). The step ``d = J^-1 r`` is globalised by a backtracking line search with a
+    watchdog (Chamberlain, Powell, Lemarechal and Pedersen 1982)::
+
+        lambda0 <- lambda0 - a d,   a = 1, 1/2, ... until |r(lambda0 - a d)| < (1 - 1e-4 a) |r|
+
+    Where the search would cut the step below ``a = 1/8`` (a valley of |r| in which damped
+    steps stall, issue 9) the full step is kept instead ("relaxed") and so are up to
+    ``WATCHDOG_STEPS - 1`` more full steps, whatever |r| does. If none of them brings
+    |r| < (1 - 1e-4) |r_c| of the checkpoint c (the point where the search was left) or one meets
+    a non-finite rollout or a singular J, the iteration goes back to c and resumes its search
+    from a/2 ("restart"). The steps the search takes with a >= 1/8 are those of plain
+    backtracking. ``line_search=False`` gives undamped Newton. (A trust region or
+    Levenberg-Marquardt step decreases |r| monotonically too and is drawn into the same valleys:
+    non-zero local minima of |r| where J is near singular; leaving one needs non-monotone steps.)
+``newton-watchdog``
+    The same with the full step kept as soon as it fails the test (the watchdog alone, as
+    Chamberlain et al.): fewer rollouts on valleys, other iterates where the search halves once.
+
+Every update is named in ``ShootingReport.steps``: "full", "damped a", "relaxed", "restart a".
 
 The residual is lambda(t1) - lambda_f: lambda_f = 0 without a terminal cost (eq. 23), or
 -dh/dx_k(t1) with one (eq. A.1-4b). Method ``influence`` then uses eq. (A.3-20),
@@ -42,7 +59,10 @@ __all__ = ["RolloutOutcome", "ShootingReport", "shoot", "influence_matrices"]
 
 from ..settings import SENSITIVITIES, SHOOTING_METHODS as METHODS
 
-Method = Literal["influence", "newton"]
+WATCHDOG_STEPS = 3  #: full steps kept without sufficient decrease before the watchdog fires
+#: the line search keeps the full step instead when it would cut the step below this
+RELAX_BELOW = {"newton": 1.0 / 8, "newton-watchdog": 1.0}
+Method = Literal["influence", "newton", "newton-watchdog"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,6 +97,10 @@ class ShootingReport:
     residual_norms: list[float] = field(default_factory=list)  #: |residual| per iteration
     rollouts: int = 0  #: rollouts run in total, finite-difference ones included
     message: str = ""
+    #: per update: "full" (the Newton step, accepted by the line search), "damped a" (cut to
+    #: a), "relaxed" (a full step under the watchdog), "restart a" (back to the watchdog's
+    #: checkpoint, its step cut to a)
+    steps: list[str] = field(default_factory=list)
 
     @property
     def terminal_costate_norm(self) -> float:
@@ -115,16 +139,21 @@ def shoot(
 
     ``rollout(lambda0, jacobian)`` runs one rollout; with ``jacobian=True`` it must fill
     ``residual_jacobian`` (used by newton with exact sensitivities, asked for only at the points
-    the iteration accepts: line-search trials run without it). Stops when |residual| <=
-    ``tol`` (converged), after ``max_iterations`` updates, or when a rollout or an update is not
-    finite (not converged); the report carries the best iterate. ``fd_step`` is the relative
-    finite-difference step.
+    the iteration accepts: line-search trials run without it, full steps under the watchdog
+    with it). Stops when |residual| <= ``tol`` (converged), after ``max_iterations`` updates,
+    or when a rollout or an update is not finite or J singular (not converged; under the
+    watchdog it goes back to the checkpoint instead); the report carries the best iterate.
+    ``fd_step`` is the relative finite-difference step.
     """
     if method not in METHODS:
         raise ValueError(f"unknown shooting method {method!r}; use one of {METHODS}")
     if sensitivities not in SENSITIVITIES:
         raise ValueError(f"unknown sensitivities {sensitivities!r}; use one of {SENSITIVITIES}")
-    exact = method == "newton" and sensitivities == "exact"
+    exact = method.startswith("newton") and sensitivities == "exact"
+    relax_below = RELAX_BELOW.get(method, 0.0)
+    steps: list[str] = []
+    checkpoint: tuple[float, np.ndarray, np.ndarray, float] | None = None  # |r|, lambda0, step, alpha
+    relaxed = 0  # full steps taken since the checkpoint (0: not watching)
     lam = np.array(lambda0, dtype=float)
     residuals: list[float] = []
     rollouts = 0
@@ -149,7 +178,7 @@ def shoot(
             best = (norm, lam.copy(), outcome)
         if norm <= tol:
             return ShootingReport(method, True, iteration, lam, outcome, residuals, rollouts,
-                                  f"converged: |residual| = {norm:.3g} <= {tol:g}")
+                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps)
         if not np.isfinite(norm):
             message = f"rollout not finite at iteration {iteration}" + (
                 f" ({outcome.failure})" if outcome.failure else "")
@@ -178,21 +207,43 @@ def shoot(
                 jacobian[:, i] = (plus - minus) / (2.0 * h)
         try:
             step = np.linalg.solve(jacobian, residual)
+            problem = None if np.all(np.isfinite(step)) else "update not finite"
         except np.linalg.LinAlgError:
-            message = f"singular shooting Jacobian at iteration {iteration}"
+            problem = "singular shooting Jacobian"
+        if relaxed and norm < (1.0 - 1e-4) * checkpoint[0]:
+            relaxed = 0  # the full steps reached a sufficient decrease: go on from here
+        if relaxed and relaxed < WATCHDOG_STEPS and problem is None:
+            trial, trial_norm = evaluate(lam - step, exact)  # one more full step, kept as it is
+            if np.isfinite(trial_norm):
+                relaxed += 1
+                steps.append("relaxed")
+                lam, outcome, norm = lam - step, trial, trial_norm
+                iteration += 1
+                continue
+        if relaxed:  # the watchdog fires: back to the checkpoint, resume its line search
+            norm, lam, step, alpha = checkpoint
+            relaxed, kind, alpha = 0, "restart", alpha / 2.0
+            trial, trial_norm = evaluate(lam - alpha * step)
+        elif problem is not None:
+            message = f"{problem} at iteration {iteration}"
             break
-        if not np.all(np.isfinite(step)):
-            message = f"update not finite at iteration {iteration}"
-            break
-        alpha = 1.0
-        trial, trial_norm = evaluate(lam - step)
-        if method == "newton" and line_search:
+        else:
+            alpha, kind = 1.0, "damped"
+            trial, trial_norm = evaluate(lam - step)
+            full = trial, trial_norm
+        if method.startswith("newton") and line_search:
             while not trial_norm < (1.0 - 1e-4 * alpha) * norm and alpha > 1.0 / 256:
+                if kind == "damped" and alpha / 2.0 < relax_below and np.isfinite(full[1]):
+                    # a stall: keep the full step instead, watched for WATCHDOG_STEPS steps
+                    checkpoint, relaxed = (norm, lam.copy(), step, alpha), 1
+                    alpha, (trial, trial_norm), kind = 1.0, full, "relaxed"
+                    break
                 alpha /= 2.0
                 trial, trial_norm = evaluate(lam - alpha * step)
+        steps.append(kind if kind == "relaxed" else "full" if alpha == 1.0 else f"{kind} {alpha:g}")
         lam = lam - alpha * step
         outcome, norm = trial, trial_norm
         iteration += 1
     norm, lam_best, outcome_best = best
     return ShootingReport(method, False, iteration, lam_best, outcome_best, residuals, rollouts,
-                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}")
+                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps)
