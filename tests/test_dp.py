@@ -363,3 +363,20 @@ def test_dp_as_a_scheme_from_the_command_line(tmp_path, scene_file, capsys):
     code = main(["run", str(scene_file(data)), "--out", str(tmp_path / "dp2"), "--quiet", "--no-figures"])
     err = capsys.readouterr().err
     assert code == 4 and "clearance target 0.8 not reached" in err
+
+
+@pytest.mark.parametrize("scheme, field", [
+    ({"name": "dp"}, "scheme.name"),  # the Panda with a position task: 4 redundant DOF
+    ({"name": "dp", "dp": {"parameter_joint": "elbow"}}, "scheme.dp.parameter_joint"),
+    ({"name": "dp", "dp": {"resolution": 1}}, "scheme.dp.resolution"),
+])
+def test_dp_refuses_what_it_cannot_do_in_one_line(scheme, field, tmp_path, scene_file, capsys):
+    from redundancy.cli import main
+
+    data = read_config("panda_line_sphere")
+    if scheme.get("dp"):
+        data["robot"]["task"] = ["x", "y", "z", "rx", "ry", "rz"]
+    data["scheme"] = scheme
+    code = main(["run", str(scene_file(data)), "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and field in err and len(err.strip().splitlines()) == 1, err

@@ -31,6 +31,18 @@ def make_scheme(problem, name: str | None = None) -> Scheme:
     if settings.joint_limits is not None:
         robot = problem.robot
         limits = JointLimitGuard(robot.lower_limits.copy(), robot.upper_limits.copy(), settings.joint_limits.margin)
+    if name == DynamicProgramming.name:
+        redundant = problem.robot.nv - len(problem.robot.task_rows)
+        if redundant != 1:
+            raise ConfigError(f"dp needs exactly one redundant DOF; this robot has {problem.robot.nv} joints "
+                              f"for {len(problem.robot.task_rows)} task rows ({redundant} redundant)",
+                              field="scheme.name")
+        joint = settings.dp.parameter_joint
+        if joint is not None and joint not in problem.robot.joint_names:
+            raise ConfigError(f"unknown joint {joint!r}; joints: {', '.join(problem.robot.joint_names)}",
+                              field="scheme.dp.parameter_joint")
+        if settings.dp.resolution < 2:
+            raise ConfigError(f"must be >= 2 (got {settings.dp.resolution})", field="scheme.dp.resolution")
     if name == GlobalCostate.name:
         settings, chosen = complete(settings, problem)
         _check_costate(problem, settings)
