@@ -3,7 +3,6 @@ sweep over them: the same table with 1 or 2 workers, resumable, every job a row.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import shutil
@@ -16,7 +15,7 @@ import pytest
 import yaml
 
 import redundancy
-from redundancy.problems import add_commands, command
+from redundancy.cli import main
 from redundancy.problems.generate import ROBOTS, chain_length
 from redundancy.problems.sweep import COLUMNS, TIME_COLUMNS, summarize
 
@@ -26,10 +25,8 @@ SETS = {"planar_position": 12, "panda_position": 6, "kinova_position": 4, "panda
 
 
 def cli(*argv) -> int:
-    """The commands as the redundancy CLI registers them, on a parser of our own."""
-    parser = argparse.ArgumentParser(prog="redundancy")
-    add_commands(parser.add_subparsers(dest="command", required=True))
-    return command(parser.parse_args([str(a) for a in argv]))
+    """The redundancy command line."""
+    return main([str(a) for a in argv])  # the redundancy command itself
 
 
 def rows(path: Path) -> list[dict]:

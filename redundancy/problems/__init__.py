@@ -18,7 +18,6 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import RedundancyError
 
 from .generate import ROBOTS, GeneratedProblem, generate_set
 from .sweep import COLUMNS, sweep
@@ -59,15 +58,9 @@ def add_commands(subparsers) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run the subcommand parsed by a parser built with :func:`add_commands`; the exit code."""
-    try:
-        return args.problems_run(args)
-    except RedundancyError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return int(exc.exit_code)
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    """Run the subcommand parsed by a parser built with :func:`add_commands`; the exit code
+    (errors are the command line's to report: redundancy.cli.main)."""
+    return args.problems_run(args)
 
 
 def _generate(args) -> int:
