@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import redundancy
-from redundancy.schemes import make_scheme
 from redundancy.solver.shooting import RolloutOutcome, influence_matrices, shoot
 from helpers import costate_scheme
 

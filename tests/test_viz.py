@@ -18,7 +18,6 @@ import redundancy
 from redundancy.cli import main
 from redundancy.errors import ConfigError
 from redundancy.model.obstacles import Obstacle
-from redundancy.schemes import make_scheme
 from redundancy.viz import figures, static_page
 from redundancy.viz.meshcat_scene import MeshcatScene, sample_frames
 from helpers import costate_scheme, state_of

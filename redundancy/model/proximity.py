@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -32,11 +33,9 @@ from .robot import RobotModel
 __all__ = ["Pair", "Proximity", "ProximitySnapshot", "distance_request"]
 
 
-def distance_request() -> "coal.DistanceRequest":
+def distance_request() -> coal.DistanceRequest:
     """A coal distance request with GJK and EPA at :attr:`Tolerances.distance` (coal's default
     1e-6 is noise at the scale of finite differences and of the shooting)."""
-    import coal
-
     request = coal.DistanceRequest()
     request.gjk_tolerance = request.epa_tolerance = TOLERANCES.distance
     return request

@@ -36,23 +36,20 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import coal
 import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError, ExitCode, SolveError
-from .robots import *  # noqa: F401,F403  (the rules and the robots)
-from .robots import ROBOTS, RobotSpec
+from .robots import DEFAULT_TARGET, DEPTH_DRAW, DEPTH_RANGE, FLOOR_HEIGHT, INTERIOR, LIMIT_MARGIN, MODES, NULL_AMPLITUDE, PATH_CLEARANCE, Q0_MARGIN, RADIUS_RANGE, ROBOTS, RobotSpec, SIGMA_MIN, SPHERE_TRIES, START_CLEARANCE, WITNESS_TRIES
 from ..io.build import load
 from ..schemes import make_scheme
-from .scene_text import _num, _repo_root, _robot_block, _scene_text, _urdf_entry, _vec
-from .witness import _min_singular_value, _task, chain_length, link_capsules, segment_distance, witness_motion
+from .scene_text import _num, _repo_root, _robot_block, _scene_text, _urdf_entry
+from .witness import _min_singular_value, chain_length, link_capsules, segment_distance, witness_motion
 
 __all__ = ["ROBOTS", "RobotSpec", "GeneratedProblem", "generate_set", "witness_motion",
            "chain_length", "segment_distance", "link_capsules"]
@@ -194,7 +191,7 @@ class _Generator:
 
     def problem(self, index: int) -> GeneratedProblem:
         """Problem ``index``: draw until every rule holds, write it, check it through the library."""
-        spec, s = self.spec, self.spec.scale
+        spec = self.spec
         rng = np.random.default_rng([self.seed, index])
         name = f"{spec.name}_{self.task}_{index:03d}"
         rejected = dict.fromkeys(("hand path below z = 0.1", "path out of reach", "least norm off the path, "

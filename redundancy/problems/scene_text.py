@@ -4,16 +4,11 @@ bytes."""
 from __future__ import annotations
 
 import json
-import math
 import os
-import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import coal
 import numpy as np
-import pinocchio as pin
 
 from .robots import RobotSpec
 

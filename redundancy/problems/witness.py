@@ -3,20 +3,14 @@ plus a smooth null-space motion, back on the path at every point), singular valu
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import coal
 import numpy as np
 import pinocchio as pin
 
-from .robots import *  # noqa: F401,F403  (the rules)
-from .robots import LIMIT_MARGIN, MODES, NEWTON_ITERATIONS, NEWTON_TOL, NULL_AMPLITUDE
+from ..errors import ConfigError
+from .robots import LIMIT_MARGIN, NEWTON_ITERATIONS, NEWTON_TOL
 
 __all__ = ["segment_distance", "link_capsules", "witness_motion", "chain_length"]
 
