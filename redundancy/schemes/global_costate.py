@@ -16,7 +16,10 @@ from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
 
-__all__ = ["GlobalCostate", "CostateDynamics"]
+__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES"]
+
+#: with a clearance target, the weight scales tried in turn when the shooting at 1 fails
+START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
 
 
 @dataclasses.dataclass(eq=False)
@@ -105,8 +108,8 @@ class GlobalCostate(Scheme):
     ``one-step``) or several and a projection onto the path (``exact``, see
     redundancy.solver.rollout); lambda(t0) comes from :func:`redundancy.solver.shooting.shoot`.
 
-    With ``clearance_target`` the weights are raised along a continuation in log scale, from
-    steps of ``growth``: each shooting starts from lambda0 predicted by the last two solutions
+    With ``clearance_target`` the weights are raised along a continuation in log scale (from
+    the first of START_SCALES whose shooting converges), in steps of ``growth``: each shooting starts from lambda0 predicted by the last two solutions
     (lambda0 / scale extrapolated linearly), a step whose shooting fails is halved (down to
     growth^(1/16)), an easy one (<= 4 iterations) lengthened; until the minimum clearance
     along the path reaches the target or the scale reaches ``max_weight_scale``; then
@@ -178,11 +181,18 @@ class GlobalCostate(Scheme):
         s = self.settings
         lambda0 = s.shooting.lambda0
         guess = np.zeros(self.costate_size(problem)) if lambda0 is None else np.asarray(lambda0, dtype=float)
-        report = self._shoot(problem, 1.0, guess, progress)
-        history = [_continuation_entry(1.0, report)]
-        best_scale, best = 1.0, report
         target = s.clearance_target
-        accepted = [(0.0, report)] if report.converged else []  # (log scale, converged report)
+        start_scale = 1.0
+        report = self._shoot(problem, start_scale, guess, progress)
+        history = [_continuation_entry(start_scale, report)]
+        # with a target, a first shooting that fails starts the continuation lower: at small
+        # weights the push is small and the extremal near least norm's (lambda = 0 at Q = 0)
+        while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12):
+            start_scale = next(v for v in START_SCALES if v < start_scale * (1 - 1e-12))
+            report = self._shoot(problem, start_scale, guess * start_scale, progress)
+            history.append(_continuation_entry(start_scale, report))
+        best_scale, best = start_scale, report
+        accepted = [(np.log(start_scale), report)] if report.converged else []  # (log scale, report)
         below, tried = None, 1.0  # the largest scale known short of the target; the largest tried
         step, smallest = np.log(s.growth), np.log(s.growth) / 16
         top = np.log(s.max_weight_scale)
