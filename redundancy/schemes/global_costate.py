@@ -20,6 +20,9 @@ __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES"]
 
 #: with a clearance target, the weight scales tried in turn when the shooting at 1 fails
 START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
+#: Newton iterations allowed a continuation step (the first shooting has max_iterations): one
+#: that needs more is better split into shorter steps
+STEP_ITERATIONS = 25
 
 
 @dataclasses.dataclass(eq=False)
@@ -110,8 +113,9 @@ class GlobalCostate(Scheme):
 
     With ``clearance_target`` the weights are raised along a continuation in log scale (from
     the first of START_SCALES whose shooting converges), in steps of ``growth``: each shooting starts from lambda0 predicted by the last two solutions
-    (lambda0 / scale extrapolated linearly), a step whose shooting fails is halved (down to
-    growth^(1/16)), an easy one (<= 4 iterations) lengthened; until the minimum clearance
+    (lambda0 / scale extrapolated linearly); a shooting that fails is tried once more with
+    undamped Newton (it crosses valleys of |residual| the line search stops in), then its step is
+    halved (down to growth^(1/16)); an easy one (<= 4 iterations) lengthens the step; until the minimum clearance
     along the path reaches the target or the scale reaches ``max_weight_scale``; then
     ``refinements`` bisections find the smallest scale that still meets the target.
     """
@@ -147,8 +151,11 @@ class GlobalCostate(Scheme):
                                make_cost(s.cost, influence_distance=s.influence_distance),
                                self.limits, hessians)
 
-    def _shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None) -> ShootingReport:
+    def _shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
+               line_search: bool | None = None, max_iterations: int | None = None) -> ShootingReport:
         s, sh = self.settings, self.settings.shooting
+        line_search = sh.line_search if line_search is None else line_search
+        max_iterations = sh.max_iterations if max_iterations is None else min(max_iterations, sh.max_iterations)
         if progress is not None and hasattr(progress, "describe") and s.clearance_target is not None:
             progress.describe(f"{problem.name} {self.name} Q x{scale:.3g}")
         dt = problem.path.dt / s.steps_per_segment
@@ -173,8 +180,8 @@ class GlobalCostate(Scheme):
                                   payload=out.trajectory)
 
         return shoot(run, guess, method=sh.method, sensitivities=sh.sensitivities, tol=sh.tol,
-                     max_iterations=sh.max_iterations, fd_step=sh.fd_step,
-                     line_search=sh.line_search, progress=progress)
+                     max_iterations=max_iterations, fd_step=sh.fd_step,
+                     line_search=line_search, progress=progress)
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
         start = time.perf_counter()
@@ -202,7 +209,13 @@ class GlobalCostate(Scheme):
             trial_log = min(accepted[-1][0] + step, top)
             scale = float(np.exp(trial_log))
             tried = max(tried, scale)
-            report = self._shoot(problem, scale, _predict(accepted, trial_log), progress)
+            guess = _predict(accepted, trial_log)
+            report = self._shoot(problem, scale, guess, progress, max_iterations=STEP_ITERATIONS)
+            if not report.converged and s.shooting.line_search:
+                # past a valley of |residual| the globalised steps cannot cross: undamped Newton
+                history.append(_continuation_entry(scale, report))
+                report = self._shoot(problem, scale, guess, progress, line_search=False,
+                                     max_iterations=STEP_ITERATIONS)
             history.append(_continuation_entry(scale, report))
             if report.converged:
                 accepted.append((trial_log, report))
@@ -221,7 +234,8 @@ class GlobalCostate(Scheme):
             low, high = below[0], best_scale
             for _ in range(s.refinements):
                 middle = float(np.sqrt(low * high))
-                trial = self._shoot(problem, middle, best.lambda0 * middle / best_scale, progress)
+                trial = self._shoot(problem, middle, best.lambda0 * middle / best_scale, progress,
+                                    max_iterations=STEP_ITERATIONS)
                 history.append(_continuation_entry(middle, trial))
                 if trial.converged and _min_clearance(trial) >= target:
                     high, best_scale, best = middle, middle, trial
