@@ -81,12 +81,14 @@ def test_generation_gives_up_clearly_after_its_attempts(tmp_path, capsys):
 
 
 def _normalized(path: Path) -> str:
-    """A YAML file's text with its urdf path resolved (relative in the repository, absolute
-    elsewhere)."""
+    """A YAML file's text with its urdf path (relative in the repository, absolute elsewhere,
+    e.g. into the installed package's copy) reduced to the file it names, which must exist."""
     lines = []
     for line in path.read_text().splitlines():
         if line.startswith("  urdf: "):
-            line = "  urdf: " + str((path.parent / line.split(": ", 1)[1]).resolve())
+            urdf = (path.parent / line.split(": ", 1)[1]).resolve()
+            assert urdf.is_file(), urdf
+            line = "  urdf: " + urdf.name
         lines.append(line)
     return "\n".join(lines)
 
