@@ -47,3 +47,31 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
     print(f"{name}: min clearance {result.min_clearance:.4f} m (least norm {least_norm.min_clearance:.4f}), "
           f"weight scale {result.extra['weight_scale']:.3g}, {result.wall_time_s:.1f} s")
     assert np.isfinite(result.extra["weight_scale"])
+
+
+def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monkeypatch):
+    """When the continuation misses the target and the influence distance was chosen, the
+    scheme tries again with it doubled and keeps the attempt that meets the target; with an
+    influence distance given, it does not (every explicit key overrides)."""
+    from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
+
+    problem = redundancy.load("thesis_vertical")
+    bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5)
+    problem = dataclasses.replace(problem, settings=bare)
+    seen = []
+    real = GlobalCostate._continuation
+
+    def continuation(self, problem, progress):
+        result = real(self, problem, progress)
+        seen.append(self.settings.influence_distance)
+        result.extra["clearance_target_met"] = len(seen) > 1  # the first attempt "misses"
+        return result
+
+    monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
+    result = redundancy.solve(problem)
+    assert seen == [pytest.approx(seen[0]), pytest.approx(INFLUENCE_WIDENING * seen[0])]
+    assert [a["clearance_target_met"] for a in result.extra["attempts"]] == [False, True]
+    assert result.settings["influence_distance"] == pytest.approx(seen[1])
+    seen.clear()
+    given = dataclasses.replace(problem, settings=dataclasses.replace(bare, influence_distance=2.0))
+    assert "attempts" not in redundancy.solve(given).extra and seen == [2.0]

@@ -16,13 +16,16 @@ from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
 
-__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES"]
+__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING"]
 
 #: with a clearance target, the weight scales tried in turn when the shooting at 1 fails
 START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
 #: Newton iterations allowed a continuation step (the first shooting has max_iterations): one
 #: that needs more is better split into shorter steps
 STEP_ITERATIONS = 25
+#: a second attempt with the influence distance times this, when the first misses the target
+#: and the distance was chosen (redundancy.schemes.defaults)
+INFLUENCE_WIDENING = 2.0
 
 
 @dataclasses.dataclass(eq=False)
@@ -184,6 +187,31 @@ class GlobalCostate(Scheme):
                      line_search=line_search, progress=progress)
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
+        """The continuation below; when it misses the target and the influence distance was
+        chosen by the product (not given), once more with it widened by INFLUENCE_WIDENING (the
+        push then starts farther from the obstacle, which leads the continuation past the folds
+        where the first one ends); the better of the two, ``attempts`` saying what each gave."""
+        start = time.perf_counter()
+        result = self._continuation(problem, progress)
+        if result.extra.get("clearance_target_met") is not False or "influence_distance" not in self.chosen:
+            return result
+        s = self.settings
+        wider = GlobalCostate(dataclasses.replace(s, influence_distance=INFLUENCE_WIDENING * s.influence_distance),
+                              limits=self.limits, chosen=self.chosen)
+        attempts = [result]
+        try:
+            attempts.append(wider._continuation(problem, progress))
+        except NonFiniteRollout:
+            pass
+        best = max(attempts, key=lambda r: (bool(r.extra["clearance_target_met"]), r.converged, r.min_clearance))
+        best.extra["attempts"] = [{"influence_distance": r.settings["influence_distance"],
+                                   "clearance_target_met": r.extra["clearance_target_met"],
+                                   "converged": r.converged, "min_clearance": r.min_clearance,
+                                   "wall_time_s": r.wall_time_s} for r in attempts]
+        best.wall_time_s = time.perf_counter() - start
+        return best
+
+    def _continuation(self, problem, progress: Progress | None) -> Result:
         start = time.perf_counter()
         s = self.settings
         lambda0 = s.shooting.lambda0
