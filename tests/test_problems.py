@@ -16,7 +16,7 @@ import yaml
 
 import redundancy
 from redundancy.cli import main
-from redundancy.problems.generate import ROBOTS, chain_length
+from redundancy.problems.generate import ROBOTS
 from redundancy.problems.sweep import COLUMNS, TIME_COLUMNS, summarize
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -164,7 +164,7 @@ def _check_set(folder: Path, count: int) -> tuple[list[float], list[float]]:
         qs = np.load(folder / meta["witness"])
         assert qs.shape == (len(problem.path.targets), problem.robot.model.nq)
         assert np.array_equal(qs[0], raw["robot"]["q0"])
-        reach = chain_length(problem.robot.model, problem.robot.ee_frame_id)
+        reach = problem.robot.reach
         assert _tracking(problem, qs) <= 1e-9 * reach  # on every path point
         assert np.all(qs >= problem.robot.lower_limits) and np.all(qs <= problem.robot.upper_limits)
         (ball,) = raw["obstacles"]

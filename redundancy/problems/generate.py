@@ -49,10 +49,10 @@ from .robots import DEFAULT_TARGET, DEPTH_DRAW, DEPTH_RANGE, FLOOR_HEIGHT, INTER
 from ..io.build import load
 from ..schemes import make_scheme
 from .scene_text import _num, _repo_root, _robot_block, _scene_text, _urdf_entry
-from .witness import _min_singular_value, chain_length, link_capsules, segment_distance, witness_motion
+from .witness import _min_singular_value, link_capsules, segment_distance, witness_motion
 
 __all__ = ["ROBOTS", "RobotSpec", "GeneratedProblem", "generate_set", "witness_motion",
-           "chain_length", "segment_distance", "link_capsules"]
+           "segment_distance", "link_capsules"]
 
 
 @dataclass(frozen=True)
@@ -104,7 +104,7 @@ class _Generator:
         base = self._load(None, np.array([-1e-3 * spec.scale, 0.0, 0.0]), name="base")
         self.model = base.robot.model
         self.frame = base.robot.ee_frame_id
-        self.reach = chain_length(self.model, self.frame)
+        self.reach = base.robot.reach
         self.geometry = base.proximity.geometry_model  # the robot's geometry only: no obstacle
         _, _, self.radii, self.links = link_capsules(self.model, self.geometry, [pin.neutral(self.model)])
         unknown = [link for link in spec.collidable_links if link not in set(self.links)]

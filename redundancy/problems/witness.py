@@ -12,7 +12,7 @@ import pinocchio as pin
 from ..errors import ConfigError
 from .robots import LIMIT_MARGIN, NEWTON_ITERATIONS, NEWTON_TOL
 
-__all__ = ["segment_distance", "link_capsules", "witness_motion", "chain_length"]
+__all__ = ["segment_distance", "link_capsules", "witness_motion"]
 
 # --- geometry ---------------------------------------------------------------------------------
 def segment_distance(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -76,20 +76,6 @@ def _null_displacement(amplitudes: np.ndarray, s: float) -> float:
     return float(np.sum(amplitudes * (1.0 - np.cos(i * math.pi * s)) / (i * math.pi)))
 
 
-def chain_length(model: pin.Model, frame: int) -> float:
-    """Length of the kinematic chain from the base to ``frame`` at q = neutral, model units: the
-    sum of the joint-to-joint offsets (the scale of the tolerances, as the library's reach)."""
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, pin.neutral(model))
-    joint = model.frames[frame].parentJoint
-    points = [data.oMf[frame].translation.copy()]
-    while joint > 0:
-        points.append(data.oMi[joint].translation.copy())
-        joint = model.parents[joint]
-    points.append(np.zeros(3))
-    return float(sum(np.linalg.norm(a - b) for a, b in zip(points[:-1], points[1:])))
-
-
 def witness_motion(problem, *, q0: np.ndarray, amplitudes: np.ndarray, direction: np.ndarray,
                    margin: float = LIMIT_MARGIN):
     """A joint trajectory (N+1, nq) from ``q0`` on every path point of ``problem``, inside its joint limits
@@ -103,7 +89,7 @@ def witness_motion(problem, *, q0: np.ndarray, amplitudes: np.ndarray, direction
     targets = np.asarray(problem.path.targets, dtype=float)
     orientation = bool(np.any(rows >= 3))
     lower, upper = robot.lower_limits + margin, robot.upper_limits - margin
-    tol = NEWTON_TOL * chain_length(model, robot.ee_frame_id)
+    tol = NEWTON_TOL * robot.reach
     K = len(targets)
     q = np.array(q0, dtype=float)
     out = [q.copy()]
