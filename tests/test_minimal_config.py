@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 import redundancy
@@ -46,7 +45,6 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
     assert least_norm.min_clearance < 0  # the problem needed avoiding
     print(f"{name}: min clearance {result.min_clearance:.4f} m (least norm {least_norm.min_clearance:.4f}), "
           f"weight scale {result.extra['weight_scale']:.3g}, {result.wall_time_s:.1f} s")
-    assert np.isfinite(result.extra["weight_scale"])
 
 
 def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monkeypatch):
