@@ -12,19 +12,21 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import yaml
 from pydantic import ValidationError
 
 from ..errors import ConfigError
 from ..kinematics.state import KinematicState
 from ..model import paths as paths_module
+from ..model.ik import start_by_ik
 from ..model.obstacles import LinearMotion, Obstacle, WaypointMotion, make_obstacle
 from ..model.problem import Problem
 from ..model.proximity import Proximity
 from ..model.urdf import load_robot
 from ..schemes import make_scheme
 from .messages import one_line
-from .schema import (LinearMotionConfig, LinePathConfig, PolylinePathConfig, SceneConfig,
+from .schema import (IKConfig, LinearMotionConfig, LinePathConfig, PolylinePathConfig, SceneConfig,
                      SchemeConfig, WaypointMotionConfig)
 
 __all__ = ["load", "load_config", "build_problem", "resolve_config", "builtin_configs"]
@@ -101,10 +103,16 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
                            package_dirs=[_relative(p, base_dir) for p in rc.package_dirs],
                            end_effector=rc.end_effector, task=rc.task,
                            locked_joints=rc.locked_joints, meshes=rc.meshes, limits=rc.limits)
-        q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
-        robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")
         obstacles = _obstacles(scene.obstacles)
         proximity = Proximity(robot, obstacles, links=rc.collidable_links)
+        if rc.q0 == "ik":
+            q0 = _start_by_ik(rc, scene.path, robot, proximity)
+        else:
+            q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
+            robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")
+            if scene.path.start is not None or scene.path.start_orientation is not None:
+                raise ConfigError("path.start and path.start_orientation go with q0: ik (else the path "
+                                  "starts at the hand's placement at q0)", field="path.start")
         path = _path(scene.path, robot, q0)
         problem = Problem(name=scene.name or (source.stem if source else "scene"), robot=robot,
                           obstacles=tuple(obstacles), proximity=proximity, path=path, q0=q0,
@@ -115,6 +123,28 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
         return problem
     except ConfigError as exc:
         raise exc.located(source=src) from None
+
+
+def _start_by_ik(rc, pc, robot, proximity) -> np.ndarray:
+    """q0 from the path's first pose (``q0: ik``, the rule of redundancy.model.ik)."""
+    if pc.start is None:
+        raise ConfigError("q0: ik needs the path's first position", field="path.start")
+    rotation = None
+    if robot.has_orientation:
+        if pc.start_orientation is None:
+            raise ConfigError("q0: ik on a pose task needs the first orientation (w, x, y, z)",
+                              field="path.start_orientation")
+        w, x, y, z = pc.start_orientation
+        if abs(np.linalg.norm(pc.start_orientation) - 1.0) > 1e-6:
+            raise ConfigError("must be a unit quaternion (w, x, y, z)", field="path.start_orientation")
+        rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()
+    elif pc.start_orientation is not None:
+        raise ConfigError(f"the task [{', '.join(robot.task)}] has no orientation rows",
+                          field="path.start_orientation")
+    ik = rc.ik or IKConfig()
+    start = np.asarray(pc.start, dtype=float)
+    return start_by_ik(robot, proximity, start[robot.point_rows], rotation, seeds=ik.seeds, seed=ik.seed,
+                       margin=ik.margin).q0
 
 
 def _relative(path: str, base_dir: Path) -> Path:

@@ -16,7 +16,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_valida
 from ..settings import DPSettings, JointLimitSettings, SchemeSettings, ShootingSettings
 
 __all__ = [
-    "SceneConfig", "RobotConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
+    "SceneConfig", "RobotConfig", "IKConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
     "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig", "PolylinePathConfig",
     "ArcPathConfig", "SchemeConfig", "ShootingConfig", "JointLimitsConfig", "TAGGED_MEMBERS",
 ]
@@ -42,6 +42,14 @@ class _Strict(BaseModel):
 
 
 # --- the schema -------------------------------------------------------------------------------
+class IKConfig(_Strict):
+    """``robot.ik``: the random seeds of the start search (see :mod:`redundancy.model.ik`)."""
+
+    seeds: PositiveInt = 64  #: random postures tried
+    seed: Annotated[int, BeforeValidator(_no_bool), Field(ge=0)] = 0  #: of numpy's generator
+    margin: NonNegative = 0.01  #: rad kept inside every joint limit
+
+
 class RobotConfig(_Strict):
     """``robot:`` the model, its end-effector and task rows, the start configuration."""
 
@@ -50,7 +58,7 @@ class RobotConfig(_Strict):
     package_dirs: list[str] = []  #: where ``package://`` mesh paths are found
     end_effector: Annotated[str, Field(min_length=1)]  #: frame name
     task: Annotated[list[str], Field(min_length=1)]  #: rows among x, y, z (then rx, ry, rz)
-    q0: list[Number] | None = None  #: rad
+    q0: list[Number] | Literal["ik"] | None = None  #: rad, or ``ik``: found from the path's start pose
     q0_deg: list[Number] | None = None  #: degrees
     collidable_links: Annotated[list[str], Field(min_length=1)] | None = None  #: default: all
     #: replace joint position limits: {joint name: [lower, upper]} in rad
@@ -58,13 +66,16 @@ class RobotConfig(_Strict):
     #: joints removed from the model: names (fixed at 0, clamped into their limits) or name: value
     locked_joints: list[str] | dict[str, Number] = []
     meshes: Literal["convex", "raw"] = "convex"  #: mesh collision geometry: convex hulls or raw
+    ik: IKConfig | None = None  #: with ``q0: ik``: how the start is searched (redundancy.model.ik)
 
     @model_validator(mode="after")
     def _one_of(self) -> "RobotConfig":
         if (self.urdf is None) == (self.example_robot_data is None):
             raise ValueError("give exactly one of urdf and example_robot_data")
         if (self.q0 is None) == (self.q0_deg is None):
-            raise ValueError("give exactly one of q0 (radians) and q0_deg (degrees)")
+            raise ValueError("give exactly one of q0 (radians, or ik) and q0_deg (degrees)")
+        if self.ik is not None and self.q0 != "ik":
+            raise ValueError("ik settings need q0: ik")
         return self
 
 
@@ -153,6 +164,10 @@ class _PathBase(_Strict):
     #: pose tasks: world rotation vector turned over the path (rad); default: orientation held
     rotation: Vector3 | None = None
     rotation_deg: Vector3 | None = None  #: or in degrees
+    #: the path's first position (world), required with ``q0: ik``; else it starts at the hand
+    start: Vector3 | None = None
+    #: with ``q0: ik`` on a pose task: the first orientation, a unit quaternion (w, x, y, z)
+    start_orientation: Annotated[list[Number], Field(min_length=4, max_length=4)] | None = None
 
     @model_validator(mode="after")
     def _one_of(self):
