@@ -2,16 +2,16 @@
 # ../../README.md "CppFlow's Panda problems"): a held pose along a 0.9 m line past a 0.25 m cube,
 # 200 waypoints, one redundant DOF. CppFlow leaves the start free; here it is found by IK
 # (q0: ik, the rule of redundancy.model.ik: the most clear of the collision-free IK solutions
-# from 256 random seeds inside the limits).
+# from 64 random seeds inside the limits).
 name: panda__1cube
 description: "CppFlow's panda__1cube: hold the pose along a 0.9 m line past a cube"
 robot:
-  example_robot_data: panda_collision
+  example_robot_data: panda                   # its meshes as convex hulls, as CppFlow checks meshes
   locked_joints: [panda_finger_joint1, panda_finger_joint2]
   end_effector: panda_hand
   task: [x, y, z, rx, ry, rz]
   q0: ik
-  ik: {seeds: 256, seed: 0}
+  ik: {seeds: 64, seed: 0}
 obstacles:
   - {name: cube, shape: box, center: [0.0, 0.2, 0.7], size: [0.25, 0.25, 0.25]}
 path:
