@@ -150,7 +150,7 @@ def test_one_local_step_from_a_planner(problem):
     """redundancy.step_state + scheme.step: the least-norm displacement J_e+ (x_target - x_e(q))."""
     q = np.radians([35, 325, 68])
     target = forward(problem.robot, q) + np.array([-0.5, 0.0])
-    dq, costate = redundancy.schemes.LeastNorm().step(redundancy.step_state(problem, q, target), None)
+    dq, costate = redundancy.schemes.LeastNorm().step(redundancy.step_state(problem, q=q, target=target), None)
     state_of(problem.robot).update(q)
     J = state_of(problem.robot).task_jacobian()
     np.testing.assert_allclose(dq, np.linalg.pinv(J) @ np.array([-0.5, 0.0]), atol=1e-12)

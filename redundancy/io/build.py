@@ -1,5 +1,8 @@
 """Configs into problems: read a YAML scene, validate it (:mod:`redundancy.io.schema`), and
-build the :class:`~redundancy.model.problem.Problem` it describes.
+build the :class:`~redundancy.model.problem.Problem` it describes through the one builder a
+planner calls too (:func:`redundancy.model.build.problem`): this module only translates the
+config's keys (relative paths, degrees, path shapes from the end-effector's start) into its
+arguments.
 
 Every user mistake becomes a :class:`~redundancy.errors.ConfigError` whose one-line message
 names the file and the field (``scheme.Q``, ``obstacles[0].radius``). Paths in a config are
@@ -18,14 +21,12 @@ from pydantic import ValidationError
 from ..errors import ConfigError
 from ..kinematics.state import KinematicState
 from ..model import paths as paths_module
-from ..model.obstacles import LinearMotion, Obstacle, WaypointMotion, make_obstacle
+from ..model import build
 from ..model.problem import Problem
-from ..model.proximity import Proximity
 from ..model.urdf import load_robot
 from ..schemes import make_scheme
 from .messages import one_line
-from .schema import (LinearMotionConfig, LinePathConfig, PolylinePathConfig, SceneConfig,
-                     SchemeConfig, WaypointMotionConfig)
+from .schema import LinePathConfig, PolylinePathConfig, SceneConfig, SchemeConfig
 
 __all__ = ["load", "load_config", "build_problem", "resolve_config", "builtin_configs"]
 
@@ -78,7 +79,10 @@ def load_config(config: str | Path) -> tuple[SceneConfig, Path]:
 
 
 def load(config: str | Path, *, scheme: str | None = None) -> Problem:
-    """Load a YAML config (or built-in scene name) into a Problem; ``scheme`` overrides its name."""
+    """Load a YAML config (a file, or a built-in scene name such as ``"panda_line_sphere"``) into
+    a Problem, through :func:`redundancy.model.build.problem`; ``scheme`` overrides its scheme's
+    name. The config's units are the model's (m for the Panda), rad (or degrees in ``*_deg``
+    keys) and s."""
     scene, path = load_config(config)
     return build_problem(scene, base_dir=path.parent, source=path, scheme=scheme)
 
@@ -103,14 +107,10 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
                            locked_joints=rc.locked_joints, meshes=rc.meshes, limits=rc.limits)
         q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
         robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")
-        obstacles = _obstacles(scene.obstacles)
-        proximity = Proximity(robot, obstacles, links=rc.collidable_links)
-        path = _path(scene.path, robot, q0)
-        problem = Problem(name=scene.name or (source.stem if source else "scene"), robot=robot,
-                          obstacles=tuple(obstacles), proximity=proximity, path=path, q0=q0,
-                          settings=scheme_config.to_settings(), source=source)
-        problem.check_start()
-        problem.check_path()
+        problem = build.problem(robot=robot, q0=q0, path=_path(scene.path, robot, q0),
+                                obstacles=[_obstacle(oc) for oc in scene.obstacles],
+                                collidable_links=rc.collidable_links, settings=scheme_config.to_settings(),
+                                name=scene.name or (source.stem if source else "scene"), source=source)
         make_scheme(problem)  # validates the scheme's sizes against the robot now
         return problem
     except ConfigError as exc:
@@ -122,24 +122,11 @@ def _relative(path: str, base_dir: Path) -> Path:
     return p if p.is_absolute() else base_dir / p
 
 
-def _obstacles(configs: list) -> list[Obstacle]:
-    seen: set[str] = set()
-    obstacles = []
-    for i, oc in enumerate(configs):
-        if oc.name in seen:
-            raise ConfigError(f"duplicate obstacle name {oc.name!r}", field=f"obstacles[{i}].name")
-        seen.add(oc.name)
-        center = np.array(oc.center, dtype=float)
-        motion = None
-        if isinstance(oc.motion, LinearMotionConfig):
-            motion = LinearMotion(np.array(oc.motion.velocity, dtype=float))
-        elif isinstance(oc.motion, WaypointMotionConfig):
-            motion = WaypointMotion(np.array(oc.motion.times, dtype=float),
-                                    np.array(oc.motion.points, dtype=float) - center)
-        obstacles.append(make_obstacle(oc.shape, oc.name, center, rotation=oc.rotation(), motion=motion,
-                                       radius=getattr(oc, "radius", None), size=getattr(oc, "size", None),
-                                       length=getattr(oc, "length", None)))
-    return obstacles
+def _obstacle(oc) -> dict:
+    """The arguments of :func:`redundancy.model.build.obstacle` for one obstacle of a config."""
+    sizes = {k: getattr(oc, k) for k in ("radius", "size", "length") if hasattr(oc, k)}
+    return {"shape": oc.shape, "name": oc.name, "center": np.array(oc.center, dtype=float),
+            "rotation": oc.rotation(), "motion": oc.motion.model_dump() if oc.motion else None, **sizes}
 
 
 def _path(pc, robot, q0: np.ndarray) -> paths_module.TaskPath:

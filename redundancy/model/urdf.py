@@ -31,7 +31,7 @@ import pinocchio as pin
 from ..errors import ModelError
 from .robot import MESH_MODES, RobotModel
 
-__all__ = ["load_robot", "CONTINUOUS_LIMIT"]
+__all__ = ["load_robot", "robot_from_models", "CONTINUOUS_LIMIT"]
 
 #: Limits given to a continuous joint once loaded as a revolute one (rad).
 CONTINUOUS_LIMIT = 2.0 * np.pi
@@ -41,6 +41,7 @@ def load_robot(
     *,
     urdf: Path | None = None,
     example_robot_data: str | None = None,
+    urdf_text: str | None = None,
     package_dirs: Sequence[Path] = (),
     end_effector: str,
     task: Sequence[str],
@@ -48,16 +49,21 @@ def load_robot(
     meshes: str = "convex",
     limits: Mapping[str, Sequence[float]] | None = None,
 ) -> RobotModel:
-    """Load a robot from a URDF file or an example-robot-data name (exactly one of the two).
+    """Load a robot from a URDF file, a URDF text or an example-robot-data name (exactly one).
 
     ``locked_joints``: names (fixed at 0 clamped into their limits) or names -> values (rad or
     m). ``meshes``: ``"convex"`` (hulls, the default) or ``"raw"``. ``limits``: joint name ->
     (lower, upper) replacing the URDF's position limits (rad or m). See the module docstring."""
-    if (urdf is None) == (example_robot_data is None):
+    if sum(x is not None for x in (urdf, example_robot_data, urdf_text)) != 1:
         raise ModelError("give exactly one of robot.urdf and robot.example_robot_data", field="robot")
     if meshes not in MESH_MODES:
         raise ModelError(f"must be one of {list(MESH_MODES)} (got {meshes!r})", field="robot.meshes")
-    if urdf is not None:
+    text = None
+    if urdf_text is not None:
+        text = urdf_text.encode()
+        path, dirs, source = Path("<URDF text>"), [Path(p) for p in package_dirs], "URDF text"
+        name = None
+    elif urdf is not None:
         path, dirs = Path(urdf), [Path(p) for p in package_dirs]
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}", field="robot.urdf")
@@ -65,8 +71,13 @@ def load_robot(
     else:
         path, dirs = _example_robot_data_urdf(str(example_robot_data))
         name, source = str(example_robot_data), f"example-robot-data {example_robot_data!r}"
-    xml = _read_urdf(path, validate=urdf is not None)
-    dirs = [str(p) for p in [*dirs, path.parent]]  # relative mesh paths resolve from the URDF's folder
+    xml = _read_urdf(path, validate=example_robot_data is None, text=text)
+    if name is None:
+        from lxml import etree
+        name = etree.fromstring(xml.encode()).get("name") or "robot"
+    if text is None:
+        dirs = [*dirs, path.parent]  # relative mesh paths resolve from the URDF's folder
+    dirs = [str(p) for p in dirs]
     try:
         model = pin.buildModelFromXML(xml)
         collision = pin.buildGeomFromUrdfString(model, xml, pin.COLLISION, package_dirs=dirs)
@@ -93,7 +104,7 @@ def load_robot(
                       locked_joints=locked, meshes=meshes, visual_loader=visual)
 
 
-def _read_urdf(path: Path, *, validate: bool) -> str:
+def _read_urdf(path: Path, *, validate: bool, text: bytes | None = None) -> str:
     """The URDF text, read and parsed once, with every continuous joint made revolute within
     +-CONTINUOUS_LIMIT (its own limits, if any, are ignored as ROS ignores them for continuous
     joints). With ``validate``, the file is checked first: XML, a <robot> root, collision
@@ -101,7 +112,7 @@ def _read_urdf(path: Path, *, validate: bool) -> str:
     from lxml import etree
 
     try:
-        text = path.read_bytes()
+        text = path.read_bytes() if text is None else text
         root = etree.fromstring(text)
     except etree.XMLSyntaxError as exc:
         raise ModelError(f"{path} is not valid XML: {exc}", field="robot.urdf") from None
@@ -248,3 +259,39 @@ def _meshes_to_convex_hulls(geometry_model: pin.GeometryModel) -> None:
             geom.geometry = geom.geometry.convex
 
 
+
+
+def robot_from_models(
+    model: pin.Model,
+    collision_model: pin.GeometryModel,
+    *,
+    end_effector: str,
+    task: Sequence[str],
+    locked_joints: Sequence[str] | Mapping[str, float] = (),
+    meshes: str = "convex",
+    limits: Mapping[str, Sequence[float]] | None = None,
+    name: str | None = None,
+) -> RobotModel:
+    """A robot from a Pinocchio model and its collision geometry, as a planner holds them (copied,
+    never changed): ``locked_joints``, ``meshes`` and ``limits`` as :func:`load_robot`; the
+    geometry is used as given otherwise (no cylinder is turned into a capsule). Every joint
+    must have one coordinate per velocity (``nq == nv``: load continuous joints from the URDF)."""
+    if not isinstance(model, pin.Model) or not isinstance(collision_model, pin.GeometryModel):
+        raise ModelError("expected (pin.Model, pin.GeometryModel), got "
+                         f"({type(model).__name__}, {type(collision_model).__name__})", field="robot")
+    if meshes not in MESH_MODES:
+        raise ModelError(f"must be one of {list(MESH_MODES)} (got {meshes!r})", field="robot.meshes")
+    if model.nq != model.nv:
+        odd = [model.names[j] for j in range(1, model.njoints) if model.nqs[j] != model.nvs[j]]
+        raise ModelError(f"joints {', '.join(odd)} have nq != nv (continuous or free joints): load the "
+                         "robot from its URDF, which makes continuous joints revolute", field="robot")
+    model, collision = pin.Model(model), collision_model.copy()
+    locked = _locked_values(model, locked_joints)
+    reduced_model, collision = _lock(model, collision, locked)
+    if meshes == "convex":
+        _meshes_to_convex_hulls(collision)
+    if limits:
+        _set_limits(reduced_model, limits)
+    return RobotModel(name=name or model.name or "robot", model=reduced_model, collision_model=collision,
+                      end_effector=end_effector, task=tuple(task), source="pin.Model",
+                      locked_joints=locked, meshes=meshes)

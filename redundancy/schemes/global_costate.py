@@ -11,7 +11,7 @@ from ..errors import NonFiniteRollout
 from ..kinematics.state import task_error_jacobian
 from ..solver.costs import CostModel, make_cost
 from ..solver.evaluate import StepState
-from ..solver.results import Result
+from ..solver.results import Result, WarmStart
 from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
@@ -186,14 +186,30 @@ class GlobalCostate(Scheme):
                      max_iterations=max_iterations, fd_step=sh.fd_step,
                      line_search=line_search, progress=progress)
 
-    def solve(self, problem, *, progress: Progress | None = None) -> Result:
+    def solve(self, problem, *, progress: Progress | None = None,
+              warm_start: Result | WarmStart | None = None) -> Result:
         """The continuation below; when it misses the target and the influence distance was
         chosen by the product (not given), once more with it widened by INFLUENCE_WIDENING (the
         push then starts farther from the obstacle, which leads the continuation past the folds
-        where the first one ends); the better of the two, ``attempts`` saying what each gave."""
+        where the first one ends); the better of the two, ``attempts`` saying what each gave.
+
+        ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
+        first shooting starts from its lambda(t0) and, with a clearance target, at its weight
+        scale and influence distance; if that shooting fails, the cold start follows.
+        ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts them all."""
         start = time.perf_counter()
-        result = self._continuation(problem, progress)
-        if result.extra.get("clearance_target_met") is not False or "influence_distance" not in self.chosen:
+        warm, note = _warm(warm_start, problem, self.costate_size(problem))
+        scheme = self
+        if (warm is not None and warm.influence_distance and "influence_distance" in self.chosen
+                and self.settings.clearance_target is not None
+                and warm.influence_distance != self.settings.influence_distance):
+            scheme = GlobalCostate(dataclasses.replace(self.settings, influence_distance=warm.influence_distance),
+                                   limits=self.limits, chosen=self.chosen)
+        result = scheme._continuation(problem, progress, warm)
+        if warm_start is not None:
+            result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
+        if result.extra.get("clearance_target_met") is not False or "influence_distance" not in self.chosen \
+                or scheme is not self:
             return result
         s = self.settings
         wider = GlobalCostate(dataclasses.replace(s, influence_distance=INFLUENCE_WIDENING * s.influence_distance),
@@ -204,6 +220,7 @@ class GlobalCostate(Scheme):
         except NonFiniteRollout:
             pass
         best = max(attempts, key=lambda r: (bool(r.extra["clearance_target_met"]), r.converged, r.min_clearance))
+        best.extra["rollouts_total"] = sum(r.extra["rollouts_total"] for r in attempts)
         best.extra["attempts"] = [{"influence_distance": r.settings["influence_distance"],
                                    "clearance_target_met": r.extra["clearance_target_met"],
                                    "converged": r.converged, "min_clearance": r.min_clearance,
@@ -211,15 +228,25 @@ class GlobalCostate(Scheme):
         best.wall_time_s = time.perf_counter() - start
         return best
 
-    def _continuation(self, problem, progress: Progress | None) -> Result:
+    def _continuation(self, problem, progress: Progress | None, warm: WarmStart | None = None) -> Result:
         start = time.perf_counter()
         s = self.settings
         lambda0 = s.shooting.lambda0
         guess = np.zeros(self.costate_size(problem)) if lambda0 is None else np.asarray(lambda0, dtype=float)
         target = s.clearance_target
         start_scale = 1.0
-        report = self._shoot(problem, start_scale, guess, progress)
-        history = [_continuation_entry(start_scale, report)]
+        history, warm_note = [], {}
+        if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
+            warm_scale = float(warm.weight_scale) if target is not None else 1.0
+            report = self._shoot(problem, warm_scale, warm.lambda0, progress)
+            history.append(_continuation_entry(warm_scale, report))
+            warm_note = {"used": True, "weight_scale": warm_scale, "converged": bool(report.converged),
+                         "iterations": int(report.iterations), "rollouts": int(report.rollouts)}
+            if report.converged:
+                start_scale = warm_scale
+        if warm is None or not report.converged:
+            report = self._shoot(problem, start_scale, guess, progress)
+            history.append(_continuation_entry(start_scale, report))
         # with a target, a first shooting that fails starts the continuation lower: at small
         # weights the push is small and the extremal near least norm's (lambda = 0 at Q = 0)
         while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12):
@@ -228,7 +255,7 @@ class GlobalCostate(Scheme):
             history.append(_continuation_entry(start_scale, report))
         best_scale, best = start_scale, report
         accepted = [(np.log(start_scale), report)] if report.converged else []  # (log scale, report)
-        below, tried = None, 1.0  # the largest scale known short of the target; the largest tried
+        below, tried = None, max(1.0, start_scale)  # the largest scale known short of the target; the largest tried
         step, smallest = np.log(s.growth), np.log(s.growth) / 16
         top = np.log(s.max_weight_scale)
         while target is not None and accepted and _min_clearance(accepted[-1][1]) < target \
@@ -273,10 +300,14 @@ class GlobalCostate(Scheme):
         if best.outcome.payload is None:
             raise NonFiniteRollout(f"{self.name}: no finite rollout from lambda0 = {guess.tolist()} "
                                    f"({best.message})")
-        extra = {}
+        extra = {"rollouts_total": sum(entry["rollouts"] for entry in history)}
+        if warm is not None:
+            if warm.rollouts is not None:
+                warm_note["rollouts_saved"] = int(warm.rollouts) - extra["rollouts_total"]
+            extra["warm_start"] = warm_note
         if target is not None:
             met = best.converged and _min_clearance(best) >= target
-            extra = {"clearance_target": target, "clearance_target_met": bool(met),
+            extra |= {"clearance_target": target, "clearance_target_met": bool(met),
                      "weight_scale": float(best_scale), "weight_scale_tried": float(scale),
                      "weights": (best_scale * np.asarray(s.Q)).tolist(), "continuation": history}
         result = Result(self.name, problem, best.outcome.payload, converged=best.converged,
@@ -309,5 +340,23 @@ def _min_clearance(report: ShootingReport) -> float:
 def _continuation_entry(scale: float, report: ShootingReport) -> dict:
     clearance = _min_clearance(report)
     return {"weight_scale": float(scale), "converged": bool(report.converged),
-            "iterations": int(report.iterations),
+            "iterations": int(report.iterations), "rollouts": int(report.rollouts),
             "min_clearance": clearance if np.isfinite(clearance) else None}
+
+
+def _warm(warm_start, problem, size: int) -> tuple[WarmStart | None, dict]:
+    """The WarmStart to use and a note; (None, why not) when it does not fit ``problem``."""
+    if warm_start is None:
+        return None, {}
+    if isinstance(warm_start, Result):
+        if warm_start.trajectory.costate is None:
+            return None, {"used": False, "reason": f"a {warm_start.scheme_name} result has no costate"}
+        warm_start = WarmStart.from_result(warm_start)
+    lam = np.asarray(warm_start.lambda0, dtype=float).reshape(-1)
+    pairs = list(problem.pair_labels)
+    if warm_start.pairs is not None and list(warm_start.pairs) != pairs:
+        return None, {"used": False, "reason": f"its pairs {list(warm_start.pairs)} are not these {pairs}"}
+    if lam.size != size or not np.all(np.isfinite(lam)):
+        return None, {"used": False, "reason": f"its lambda0 has {lam.size} values (finite: "
+                      f"{bool(np.all(np.isfinite(lam)))}), this costate {size}"}
+    return dataclasses.replace(warm_start, lambda0=lam), {}

@@ -115,12 +115,12 @@ class Evaluator:
         return StepDerivatives(dJ, dpinv, dN, pairs)
 
 
-def step_state(problem, q: np.ndarray, target: np.ndarray, *, t: float = 0.0, dt: float | None = None,
+def step_state(problem, *, q: np.ndarray, target: np.ndarray, t: float = 0.0, dt: float | None = None,
                target_rotation: np.ndarray | None = None) -> StepState:
-    """The :class:`StepState` at q towards ``target`` (task coordinates, model units; a pose
-    task's rotation as ``target_rotation``, 3 x 3) at time t (s), for one local step from a
-    planner: ``LeastNorm().step(step_state(problem, q, target), None)``. ``dt`` (s) defaults to
-    the path's."""
+    """The :class:`StepState` at ``q`` ((nq,), rad) towards ``target`` (task coordinates, model
+    units; a pose task's rotation as ``target_rotation``, 3 x 3) at time ``t`` (s), for one local
+    step from a planner: ``LeastNorm().step(step_state(problem, q=q, target=target), None)``.
+    ``dt`` (s) defaults to the path's."""
     evaluate = Evaluator(problem, derivatives=False)
     return evaluate(0, t, problem.path.dt if dt is None else dt, np.asarray(q, dtype=float),
                     np.asarray(target, dtype=float), target_rotation)

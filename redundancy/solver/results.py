@@ -3,6 +3,8 @@
 ``Result.summary()`` is what ``summary.json`` holds; ``Result.table()`` the columns of
 ``trajectory.csv`` (one row per path point); ``Result.status()`` the verdict (the exit code of
 ``run``, ``view`` and a sweep's row alike). Writing them is :mod:`redundancy.io.output`'s job.
+For a planner: the arrays ``times``, ``q``, ``qdot``, ``clearance`` (with ``pair_labels``),
+``costate``; ``to_dict()`` (JSON types, no file); :class:`WarmStart` to seed the next solve.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from .limits import limit_violation
 from .rollout import Trajectory
 from .shooting import ShootingReport
 
-__all__ = ["Result", "Status"]
+__all__ = ["Result", "Status", "WarmStart"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +48,60 @@ class Result:
     wall_time_s: float = 0.0
     settings: dict = field(default_factory=dict)  #: the scheme's settings, for the record
     extra: dict = field(default_factory=dict)  #: scheme-specific figures for summary.json
+
+    # --- arrays, one row per path point ---------------------------------------------------------
+    @property
+    def times(self) -> np.ndarray:
+        """(N+1,) s: the time of each path point."""
+        return self.trajectory.times
+
+    @property
+    def q(self) -> np.ndarray:
+        """(N+1, nq) joint values at the path points, rad (m for prismatic joints)."""
+        return self.trajectory.q
+
+    @property
+    def qdot(self) -> np.ndarray:
+        """(N+1, nv) joint velocities at the path points, rad/s: finite differences of q over
+        the times (``np.gradient``: central inside, second-order one-sided at the ends)."""
+        q, t = self.trajectory.q, self.trajectory.times
+        if len(t) < 2:
+            return np.zeros_like(q)
+        return np.gradient(q, t, axis=0, edge_order=2 if len(t) > 2 else 1)
+
+    @property
+    def clearance(self) -> np.ndarray:
+        """(N+1, P) clearance of each (link, obstacle) pair, model units; columns ``pair_labels``."""
+        return self.trajectory.clearance
+
+    @property
+    def pair_labels(self) -> list[str]:
+        """The P pairs, ``link-obstacle``, in the order of the clearance and costate columns."""
+        return list(self.problem.pair_labels)
+
+    @property
+    def costate(self) -> np.ndarray | None:
+        """(N+1, P p) lambda at the path points (p rows per pair, ``costate_labels()``), or None
+        for a scheme without a costate."""
+        return self.trajectory.costate
+
+    @property
+    def lambda0(self) -> np.ndarray | None:
+        """lambda(t0) found by the shooting, or None for a scheme without one."""
+        return None if self.shooting is None else np.asarray(self.shooting.lambda0, dtype=float)
+
+    def to_dict(self) -> dict:
+        """``{"summary": summary(), "arrays": {...}}`` in plain JSON types (``json.dumps`` takes
+        it; floats round-trip exactly); non-finite values become None. Arrays: times, q, qdot,
+        ee_position, tracking_error, clearance (with pairs), costate (with costate_labels)."""
+        tr = self.trajectory
+        arrays = {"times": self.times, "q": self.q, "qdot": self.qdot, "ee_position": tr.ee_position,
+                  "tracking_error": tr.tracking_error, "clearance": self.clearance,
+                  "costate": self.costate}
+        out = {k: _listed(v) for k, v in arrays.items()}
+        out["pairs"] = self.pair_labels
+        out["costate_labels"] = self.costate_labels() if self.costate is not None else None
+        return {"summary": _plain(self.summary()), "arrays": out}
 
     # --- derived figures ----------------------------------------------------------------------
     @property
@@ -170,6 +226,56 @@ class Result:
             return Status(ExitCode.TARGET_NOT_MET, f"clearance target {e['clearance_target']:g} not reached: "
                           f"best min clearance {self.min_clearance:.4g}{where}")
         return Status(ExitCode.OK)
+
+
+@dataclass(frozen=True, kw_only=True)
+class WarmStart:
+    """Where the next shooting starts: ``lambda0`` (lambda(t0), P p values in the order of
+    ``pairs``), the continuation's ``weight_scale`` (with a clearance target) and the bounded
+    cost's ``influence_distance`` it was found with (model units; None: the scheme's)."""
+
+    lambda0: np.ndarray
+    weight_scale: float = 1.0
+    pairs: tuple[str, ...] | None = None  #: the pair labels lambda0 belongs to; None: not checked
+    influence_distance: float | None = None
+    rollouts: int | None = None  #: rollouts the solve it came from took, for the record
+
+    @classmethod
+    def from_result(cls, result: "Result", *, time: float = 0.0) -> "WarmStart":
+        """From a solved ``result``: its costate at ``time`` (s, linear between path points;
+        default t0, its lambda(t0)), weight scale and influence distance. A planner re-solving
+        from a later point of the same motion passes that point's time."""
+        tr = result.trajectory
+        if tr.costate is None:
+            raise ValueError(f"a {result.scheme_name} result has no costate to warm-start from")
+        if time == 0.0 and result.shooting is not None:
+            lam = np.asarray(result.shooting.lambda0, dtype=float)
+        else:
+            lam = np.array([np.interp(time, tr.times, column) for column in tr.costate.T])
+        return cls(lambda0=lam, weight_scale=float(result.extra.get("weight_scale", 1.0)),
+                   pairs=tuple(result.pair_labels), influence_distance=result.settings.get("influence_distance"),
+                   rollouts=int(result.extra.get("rollouts_total", result.shooting.rollouts if result.shooting else 1)))
+
+
+def _listed(value):
+    return None if value is None else _plain(np.asarray(value).tolist())
+
+
+def _plain(value):
+    """``value`` in JSON types: numpy scalars to Python, non-finite floats to None."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
 
 
 def _finite_or_none(value: float):
