@@ -53,7 +53,8 @@ def solve(problem: Problem, *, scheme: str | None = None, warm_start: Result | W
     e.g. after an obstacle moved: the global costate scheme starts from its lambda(t0) (and, with
     a clearance target, at its weight scale). ``result.extra["warm_start"]`` says whether it was
     used and what it saved; other schemes have no costate and ignore it (so noted).
-    ``progress(iteration, residual)`` is called by iterative solves."""
+    ``progress(iteration, residual)`` is called by iterative solves. The Result's arrays are in
+    the problem's units: times (s), q (rad), clearance (model units)."""
     solver = schemes.make_scheme(problem, scheme)
     if warm_start is None:
         return solver.solve(problem, progress=progress)

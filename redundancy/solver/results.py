@@ -242,7 +242,7 @@ class WarmStart:
 
     @classmethod
     def from_result(cls, result: "Result", *, time: float = 0.0) -> "WarmStart":
-        """From a solved ``result``: its costate at ``time`` (s, linear between path points;
+        """From a solved ``result``: its costate at ``time`` (s) (linear between path points;
         default t0, its lambda(t0)), weight scale and influence distance. A planner re-solving
         from a later point of the same motion passes that point's time."""
         tr = result.trajectory
