@@ -16,13 +16,17 @@ from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
 
-__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING"]
+__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
+           "WARM_ITERATIONS"]
 
 #: with a clearance target, the weight scales tried in turn when the shooting at 1 fails
 START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
 #: Newton iterations allowed a continuation step (the first shooting has max_iterations): one
 #: that needs more is better split into shorter steps
 STEP_ITERATIONS = 25
+#: Newton iterations a warm start gets before the cold start takes over (issue 12: a scene that
+#: moved a little converges in 3-4; one that stalls in a valley is better started afresh)
+WARM_ITERATIONS = 10
 #: a second attempt with the influence distance times this, when the first misses the target
 #: and the distance was chosen (redundancy.schemes.defaults)
 INFLUENCE_WIDENING = 2.0
@@ -238,15 +242,19 @@ class GlobalCostate(Scheme):
         history, warm_note = [], {}
         if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
             warm_scale = float(warm.weight_scale) if target is not None else 1.0
-            report = self._shoot(problem, warm_scale, warm.lambda0, progress)
+            report = self._shoot(problem, warm_scale, warm.lambda0, progress, max_iterations=WARM_ITERATIONS)
             history.append(_continuation_entry(warm_scale, report))
             warm_note = {"used": True, "weight_scale": warm_scale, "converged": bool(report.converged),
                          "iterations": int(report.iterations), "rollouts": int(report.rollouts)}
             if report.converged:
                 start_scale = warm_scale
         if warm is None or not report.converged:
+            warm_report = report if warm is not None else None
             report = self._shoot(problem, start_scale, guess, progress)
             history.append(_continuation_entry(start_scale, report))
+            if warm_report is not None and not report.converged and target is None \
+                    and warm_report.residual_norm < report.residual_norm:
+                report = warm_report  # neither converged: the warm start's is the better iterate
         # with a target, a first shooting that fails starts the continuation lower: at small
         # weights the push is small and the extremal near least norm's (lambda = 0 at Q = 0)
         while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12):
