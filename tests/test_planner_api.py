@@ -87,6 +87,7 @@ def panda_yaml():
 def same_trajectory(a: redundancy.Result, b: redundancy.Result) -> None:
     for name in ("times", "q", "clearance", "costate"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert np.array_equal(a.trajectory.center, b.trajectory.center)
     assert np.array_equal(a.trajectory.x, b.trajectory.x)
 
 
@@ -112,6 +113,22 @@ def test_panda_in_code_equals_its_yaml(panda_yaml):
     assert results[0].shooting.iterations == 0 and results[0].converged
     same_trajectory(*results)
     same_trajectory(results[1], from_yaml)
+
+
+def test_moving_spheres_in_code_equal_their_yaml():
+    """panda_two_spheres_moving's spheres as mappings with the config's keys: the same scene (least
+    norm's rollout, bit for bit)."""
+    from_yaml = redundancy.load("panda_two_spheres_moving")
+    start = panda_start()
+    points = start + (np.arange(101) / 100)[:, None] * (np.array([0.307, 0.4, 0.487]) - start)
+    spheres = [{"shape": "sphere", "name": name, "center": [0.127, 0.321, z], "radius": 0.05,
+                "motion": {"type": "linear", "velocity": [0.0, 0.0, v]}}
+               for name, z, v in (("falling", 0.872, -0.2), ("rising", 0.412, 0.2))]
+    code = redundancy.problem(robot=from_yaml.robot, q0=PANDA_Q0, path=points, dt=0.02, obstacles=spheres,
+                              collidable_links=["panda_link5", "panda_link6", "panda_link7"],
+                              settings=from_yaml.settings)
+    assert code.settings == from_yaml.settings
+    same_trajectory(*(redundancy.solve(p, scheme="least-norm") for p in (code, from_yaml)))
 
 
 def test_every_robot_source_gives_the_same_model():

@@ -225,6 +225,8 @@ class GlobalCostate(Scheme):
             pass
         best = max(attempts, key=lambda r: (bool(r.extra["clearance_target_met"]), r.converged, r.min_clearance))
         best.extra["rollouts_total"] = sum(r.extra["rollouts_total"] for r in attempts)
+        if "warm_start" in result.extra:
+            best.extra["warm_start"] = result.extra["warm_start"]
         best.extra["attempts"] = [{"influence_distance": r.settings["influence_distance"],
                                    "clearance_target_met": r.extra["clearance_target_met"],
                                    "converged": r.converged, "min_clearance": r.min_clearance,
@@ -310,7 +312,8 @@ class GlobalCostate(Scheme):
                                    f"({best.message})")
         extra = {"rollouts_total": sum(entry["rollouts"] for entry in history)}
         if warm is not None:
-            if warm.rollouts is not None:
+            if warm.rollouts is not None:  # against the cold solve the chain of warm starts began with
+                warm_note["reference_rollouts"] = int(warm.rollouts)
                 warm_note["rollouts_saved"] = int(warm.rollouts) - extra["rollouts_total"]
             extra["warm_start"] = warm_note
         if target is not None:

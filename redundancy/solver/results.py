@@ -238,7 +238,9 @@ class WarmStart:
     weight_scale: float = 1.0
     pairs: tuple[str, ...] | None = None  #: the pair labels lambda0 belongs to; None: not checked
     influence_distance: float | None = None
-    rollouts: int | None = None  #: rollouts the solve it came from took, for the record
+    #: rollouts of the cold solve this warm start descends from (what ``rollouts_saved`` is
+    #: counted against); None: not counted
+    rollouts: int | None = None
 
     @classmethod
     def from_result(cls, result: "Result", *, time: float = 0.0) -> "WarmStart":
@@ -254,7 +256,8 @@ class WarmStart:
             lam = np.array([np.interp(time, tr.times, column) for column in tr.costate.T])
         return cls(lambda0=lam, weight_scale=float(result.extra.get("weight_scale", 1.0)),
                    pairs=tuple(result.pair_labels), influence_distance=result.settings.get("influence_distance"),
-                   rollouts=int(result.extra.get("rollouts_total", result.shooting.rollouts if result.shooting else 1)))
+                   rollouts=int(result.extra.get("warm_start", {}).get("reference_rollouts")
+                                or result.extra.get("rollouts_total", result.shooting.rollouts if result.shooting else 1)))
 
 
 def _listed(value):
