@@ -201,6 +201,8 @@ def test_a_callable_motion_is_the_motion_it_describes():
     (dict(obstacles=[{"shape": "box", "name": "b", "center": [6, 5.5, 0], "radius": 1}]),
      "obstacles[0].radius", "a box has no radius"),
     (dict(q0=[0.1, 0.2]), "q0", "expected 3 values"),
+    (dict(obstacles=[{"shape": "sphere", "name": "ball", "center": "here", "radius": 1}]),
+     "obstacles[0].center", "3 finite numbers"),
     (dict(end_effector="nope"), "robot.end_effector", "unknown frame"),
     (dict(path=lambda p: np.hstack([p, np.tile([1.0, 0, 0, 0], (len(p), 1))])), "path", "poses given"),
 ])
@@ -288,6 +290,10 @@ def test_a_warm_start_of_other_pairs_is_a_cold_start_with_a_note():
     warm = redundancy.solve(problem, warm_start=previous)
     assert warm.extra["warm_start"]["used"] is False and "pairs" in warm.extra["warm_start"]["reason"]
     assert np.array_equal(warm.q, redundancy.solve(problem).q)
+    later = redundancy.WarmStart.from_result(previous, time=previous.times[3])
+    assert np.array_equal(later.lambda0, previous.costate[3]) and later.pairs == ("link2-ball",)
+    middle = redundancy.WarmStart.from_result(previous, time=0.5 * (previous.times[3] + previous.times[4]))
+    assert np.allclose(middle.lambda0, 0.5 * (previous.costate[3] + previous.costate[4]), rtol=1e-12, atol=0)
     least = redundancy.solve(problem, scheme="least-norm", warm_start=previous)
     assert least.extra["warm_start"] == {"used": False, "reason": "least-norm has no costate"}
 

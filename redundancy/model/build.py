@@ -151,10 +151,11 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
     evenly spaced) or ``dt`` (s per segment) give the time of each point (not for a TaskPath).
     ``task`` defaults to x, y, z for positions and to the full pose for poses.
     ``obstacles``: :func:`obstacle` results, or mappings of its arguments (a config's keys).
-    ``collidable_links``: default every link with collision geometry. ``meshes``: ``convex``
-    (default) or ``raw``, with ``locked_joints``, ``limits``, ``package_dirs`` as :func:`make_robot`. ``settings``: the
-    frozen scheme settings (default :class:`SchemeSettings()`: global costate, weights chosen).
-    ``source``: the config file, when a config built it."""
+    ``collidable_links``: default every link with collision geometry. ``meshes`` (``convex``,
+    the default, or ``raw``), ``locked_joints``, ``limits``, ``package_dirs``: as
+    :func:`make_robot`. ``settings``: the frozen scheme settings (default
+    :class:`SchemeSettings()`: global costate, weights chosen). ``source``: the config file,
+    when a config built it."""
     poses = _poses(path)
     if isinstance(robot, RobotModel):
         extra = {k: v for k, v in dict(end_effector=end_effector, task=task, locked_joints=locked_joints or None,
@@ -171,7 +172,7 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
         if task is None:
             task = ("x", "y", "z", *ORIENTATION_AXES) if poses is not None and poses[1] is not None else ("x", "y", "z")
         model = make_robot(robot, end_effector=end_effector, task=task, locked_joints=locked_joints,
-                                   meshes=meshes or "convex", limits=limits, package_dirs=package_dirs)
+                           meshes=meshes or "convex", limits=limits, package_dirs=package_dirs)
     q = np.array(q0, dtype=float).reshape(-1)
     model.check_configuration(q, field="q0")
     items = []
@@ -183,7 +184,7 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
                 item = obstacle(args.pop("shape", None), **args)
             elif not isinstance(item, Obstacle):
                 raise ConfigError(f"expected an Obstacle or a mapping, got {type(item).__name__}")
-        except TypeError as exc:
+        except (TypeError, ValueError) as exc:
             raise ConfigError(str(exc), field=f"obstacles[{i}]") from None
         except ConfigError as exc:
             raise exc.located(prefix=f"obstacles[{i}]") from None
@@ -194,6 +195,9 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
     task_path_ = path if isinstance(path, TaskPath) else _task_path(model, q, poses, times, dt)
     if isinstance(path, TaskPath) and (times is not None or dt is not None):
         raise ConfigError("a TaskPath carries its own dt: leave out times and dt", field="path")
+    if task_path_.targets.shape[1] != len(model.task):
+        raise ConfigError(f"the TaskPath has {task_path_.targets.shape[1]} columns, the task "
+                          f"[{', '.join(model.task)}] {len(model.task)}", field="path")
     _check_start_on_path(model, q, task_path_)
     proximity = Proximity(model, items, links=collidable_links)
     out = Problem(name=name, robot=model, obstacles=tuple(items), proximity=proximity, path=task_path_, q0=q,
@@ -207,7 +211,10 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
 
 # --- helpers -----------------------------------------------------------------------------------
 def _point(value, key: str) -> np.ndarray:
-    v = np.asarray(value, dtype=float)
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"expected 3 finite numbers, got {value!r}", field=key) from None
     if v.shape != (3,) or not np.all(np.isfinite(v)):
         raise ConfigError(f"expected 3 finite numbers, got {np.asarray(value).tolist()!r}", field=key)
     return v
