@@ -209,7 +209,7 @@ class GlobalCostate(Scheme):
                 and warm.influence_distance != self.settings.influence_distance):
             scheme = GlobalCostate(dataclasses.replace(self.settings, influence_distance=warm.influence_distance),
                                    limits=self.limits, chosen=self.chosen)
-        result = scheme._continuation(problem, progress, warm)
+        result = scheme._continuation(problem, progress, warm) if warm else scheme._continuation(problem, progress)
         if warm_start is not None:
             result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
         if result.extra.get("clearance_target_met") is not False or "influence_distance" not in self.chosen \
