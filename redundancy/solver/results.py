@@ -254,10 +254,11 @@ class WarmStart:
             lam = np.asarray(result.shooting.lambda0, dtype=float)
         else:
             lam = np.array([np.interp(time, tr.times, column) for column in tr.costate.T])
+        cold = result.extra.get("warm_start", {}).get("reference_rollouts")  # a chain's first solve
+        total = result.extra.get("rollouts_total", result.shooting.rollouts if result.shooting else 1)
         return cls(lambda0=lam, weight_scale=float(result.extra.get("weight_scale", 1.0)),
                    pairs=tuple(result.pair_labels), influence_distance=result.settings.get("influence_distance"),
-                   rollouts=int(result.extra.get("warm_start", {}).get("reference_rollouts")
-                                or result.extra.get("rollouts_total", result.shooting.rollouts if result.shooting else 1)))
+                   rollouts=int(cold or total))
 
 
 def _listed(value):
