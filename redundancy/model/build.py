@@ -19,7 +19,7 @@ from typing import Any, Union
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConfigError, ModelError
+from ..errors import ConfigError
 from ..kinematics.state import KinematicState
 from ..settings import SchemeSettings
 from ..tolerances import TOLERANCES
