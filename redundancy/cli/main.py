@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "view":
             return _view(args)
-        if args.command in ("problems", "sweep"):
+        if args.command in ("problems", "sweep", "scoreboard"):
             from ..problems import command
 
             return command(args)

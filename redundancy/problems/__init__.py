@@ -3,7 +3,8 @@
     redundancy problems generate --robot NAME --count N --seed S --out DIR [--task position|pose]
                                  [--clearance-target D] [--max-attempts A]
     redundancy sweep SET_DIR [--schemes least-norm,global-costate] [--workers N] --out DIR
-                             [--timeout S] [--keep-runs]
+                             [--timeout S] [--keep-runs] [--engine local|ray] [--address ADDR]
+    redundancy scoreboard DIR... --out DIR
 
 :func:`add_commands` registers both on the ``redundancy`` command's subparsers and
 :func:`command` runs them (exit codes as the command's: 0 ok, 2 bad input, 3 a problem that
@@ -13,12 +14,12 @@ could not be generated within its attempts).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
 
 
+from .engines import ENGINES
 from .generate import ROBOTS, GeneratedProblem, generate_set
 from .sweep import COLUMNS, sweep
 
@@ -26,7 +27,7 @@ __all__ = ["add_commands", "command", "generate_set", "sweep", "ROBOTS", "COLUMN
 
 
 def add_commands(subparsers) -> None:
-    """Add ``problems`` (action ``generate``) and ``sweep`` to an argparse subparsers object."""
+    """Add ``problems`` (action ``generate``), ``sweep`` and ``scoreboard`` to an argparse subparsers object."""
     problems = subparsers.add_parser("problems", help="generate benchmark problem sets")
     actions = problems.add_subparsers(dest="problems_action", required=True, metavar="ACTION")
     gen = actions.add_parser("generate", help="write N reproducible, feasible-by-construction problems")
@@ -46,8 +47,14 @@ def add_commands(subparsers) -> None:
     sw = subparsers.add_parser("sweep", help="run schemes over a problem set in parallel: results.csv, summary.json")
     sw.add_argument("set_dir", type=Path, metavar="SET_DIR", help="a folder of problems (index.json or *.yaml)")
     sw.add_argument("--schemes", default="least-norm,global-costate", help="comma-separated scheme names")
-    sw.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
-                    help="jobs run at once (default: the number of CPUs)")
+    sw.add_argument("--workers", type=int, metavar="N",
+                    help="jobs run at once (default: the number of CPUs; with Ray, the cluster's)")
+    sw.add_argument("--engine", choices=ENGINES, default="local",
+                    help="local: processes on this machine (default); ray: Ray tasks, on a cluster "
+                         "with --address (needs the ray extra)")
+    sw.add_argument("--address", metavar="ADDR",
+                    help="the Ray cluster: auto, HOST:PORT or ray://HOST:10001 (default: RAY_ADDRESS, "
+                         "else a local Ray started for the sweep)")
     sw.add_argument("--out", type=Path, required=True, metavar="DIR",
                     help="results folder; a rerun skips the jobs recorded there")
     sw.add_argument("--timeout", type=float, metavar="S", help="seconds per job (default: none)")
@@ -55,6 +62,13 @@ def add_commands(subparsers) -> None:
                     help="keep each job's outputs (trajectory.csv, summary.json, figures) in DIR/runs/")
     sw.add_argument("--quiet", action="store_true", help="print nothing on success")
     sw.set_defaults(problems_run=_sweep)
+
+    board = subparsers.add_parser("scoreboard", help="combine sweeps' summary.json into one figure and table")
+    board.add_argument("dirs", type=Path, nargs="+", metavar="DIR", help="sweep folders (each with summary.json)")
+    board.add_argument("--out", type=Path, required=True, metavar="DIR",
+                       help="folder for scoreboard.png and scoreboard.md")
+    board.add_argument("--quiet", action="store_true", help="print nothing on success")
+    board.set_defaults(problems_run=_scoreboard)
 
 
 def command(args: argparse.Namespace) -> int:
@@ -85,7 +99,7 @@ def _generate(args) -> int:
 
 def _sweep(args) -> int:
     summary = sweep(args.set_dir, schemes=args.schemes, workers=args.workers, out=args.out,
-                    timeout=args.timeout, keep_runs=args.keep_runs)
+                    timeout=args.timeout, keep_runs=args.keep_runs, engine=args.engine, address=args.address)
     if not args.quiet:
         for scheme, s in summary["schemes"].items():
             median = s["median_solve_time_s"]
@@ -93,6 +107,15 @@ def _sweep(args) -> int:
             print(f"{scheme}: {s['successes']}/{s['jobs']} succeeded, median solve "
                   + ("-" if median is None else f"{median:.3g} s")
                   + ("" if ratio is None or scheme == "least-norm" else f" ({ratio:.3g} x least-norm)"))
-        print(f"ran {summary['jobs_run']} job(s) in {summary['sweep_time_s']:.1f} s; wrote "
-              f"{args.out}/results.csv, summary.json")
+        print(f"ran {summary['jobs_run']} job(s) in {summary['sweep_time_s']:.1f} s ({args.engine}); wrote "
+              f"{args.out}/results.csv, summary.json, scoreboard.png")
+    return 0
+
+
+def _scoreboard(args) -> int:
+    from .scoreboard import write_scoreboard
+
+    written = write_scoreboard(args.dirs, args.out)
+    if not args.quiet:
+        print(f"wrote {', '.join(str(p) for p in written)}")
     return 0

@@ -1,8 +1,8 @@
 """Sweep schemes over a problem set: every (problem, scheme) job as one ``redundancy run``.
 
 Each job runs ``python -m redundancy run CONFIG --scheme S --out JOB_DIR --quiet --no-figures`` in its own
-process (a pool of ``workers`` threads keeps that many running), so a
-crash, a hang or a change of the library's internals cannot take the sweep down: the exit code
+process (a pool of ``workers`` threads keeps that many running, or Ray tasks on a cluster:
+:mod:`redundancy.problems.engines`), so a crash, a hang or a change of the library's internals cannot take the sweep down: the exit code
 comes from the command (0 ok, 2 bad input, 3 not converged, 4 clearance target not met, 5 path
 not followed, 1 a bug or a crash, -1 timed out) and the figures from its summary.json. JOB_DIR
 is a temporary folder under ``DIR/.jobs`` removed after the job, or with ``keep_runs``
@@ -10,7 +10,8 @@ is a temporary folder under ``DIR/.jobs`` removed after the job, or with ``keep_
 
 ``DIR/results.csv`` gets one row per job (``COLUMNS``) as each job ends (flushed), so a killed
 sweep keeps its rows; a rerun with the same DIR skips the jobs recorded there (resume) and
-rewrites the table sorted by (problem, scheme) and ``DIR/summary.json``. ``DIR/sweep.log``
+rewrites the table sorted by (problem, scheme), ``DIR/summary.json`` and ``DIR/scoreboard.png``
+(success rate against median solve time per scheme). ``DIR/sweep.log``
 gets one line per job run. A job succeeds when its exit code is 0, its minimum clearance is at
 least the problem's clearance target (``meta.clearance_target``, else ``scheme.clearance_target``,
 else 0), its path was followed (summary's ``path_followed``) and, when the scheme keeps joint
@@ -29,7 +30,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,9 +37,10 @@ import numpy as np
 import yaml
 
 from ..errors import ConfigError
+from .engines import check_engine, run_jobs
 
-__all__ = ["COLUMNS", "TIME_COLUMNS", "Job", "find_problems", "run_job", "sweep", "read_table",
-           "summarize"]
+__all__ = ["COLUMNS", "TIME_COLUMNS", "Job", "find_problems", "clearance_target", "succeeded", "run_job",
+           "sweep", "read_table", "summarize", "failed_row"]
 
 COLUMNS = ("problem", "scheme", "exit_code", "success", "min_clearance", "clearance_target",
            "max_tracking_error", "joint_limit_violation", "iterations", "rollouts", "solve_time_s",
@@ -66,7 +67,7 @@ class Job:
 
 
 # --- the set ----------------------------------------------------------------------------------
-def _target(config: Path) -> float:
+def clearance_target(config: Path) -> float:
     """The problem's clearance target: meta, else scheme, else 0 (a malformed file: 0; its job
     then fails with exit code 2 from the command)."""
     try:
@@ -106,7 +107,7 @@ def find_problems(set_dir: str | Path) -> list[tuple[str, Path, float]]:
     names = [f.stem for f in files]
     if len(set(names)) != len(names):
         raise ConfigError(f"problem names repeat in {folder}", field="SET_DIR")
-    return sorted((f.stem, f.resolve(), _target(f)) for f in files)
+    return sorted((f.stem, f.resolve(), clearance_target(f)) for f in files)
 
 
 # --- one job ----------------------------------------------------------------------------------
@@ -197,16 +198,23 @@ def _run(job: Job, out: Path, *, timeout: float | None, env: dict[str, str] | No
             value = summary.get(key)
             row[key] = int(value) if isinstance(value, int) and not isinstance(value, bool) else None
         row["solve_time_s"] = _float(summary.get("wall_time_s"))
-        settings = summary.get("settings") if isinstance(summary.get("settings"), dict) else {}
-        limits_asked = settings.get("joint_limits") is not None
-        row["success"] = bool(
-            row["exit_code"] == 0
-            and row["min_clearance"] is not None and row["min_clearance"] >= job.clearance_target
-            and summary.get("path_followed") is True
-            and (not limits_asked or row["joint_limit_violation"] == 0.0))
+        row["success"] = succeeded(row["exit_code"], summary, job.clearance_target)
     elif row["exit_code"] == 0:
         row["error"] = "exit code 0 but no summary.json"
     return row
+
+
+def succeeded(exit_code: int, summary: dict, clearance_target: float) -> bool:
+    """A run's success: exit code 0, minimum clearance (None in summary.json: no obstacle, inf)
+    at least ``clearance_target``, its path followed and, when it keeps joint limits, no
+    ``joint_limit_violation``."""
+    clearance = summary.get("min_clearance", None)
+    clearance = math.inf if clearance is None else _float(clearance)
+    settings = summary.get("settings") if isinstance(summary.get("settings"), dict) else {}
+    limits_asked = settings.get("joint_limits") is not None
+    return bool(exit_code == 0 and clearance is not None and clearance >= clearance_target
+                and summary.get("path_followed") is True
+                and (not limits_asked or _float(summary.get("joint_limit_violation")) == 0.0))
 
 
 # --- the table --------------------------------------------------------------------------------
@@ -310,21 +318,37 @@ def _schemes(schemes) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: int = 1,
+def failed_row(job: Job, message: str) -> dict:
+    """The row of a job that gave no result of its own (exit code 1, ``message`` as its error)."""
+    row = {c: None for c in COLUMNS}
+    row.update(problem=job.problem, scheme=job.scheme, clearance_target=job.clearance_target,
+               success=False, exit_code=1, error=message, wall_time_s=0.0)
+    return row
+
+
+def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: int | None = 1,
           out: str | Path, timeout: float | None = None, keep_runs: bool = False,
-          show_progress: bool | None = None) -> dict:
+          show_progress: bool | None = None, engine: str = "local", address: str | None = None,
+          figure: bool = True) -> dict:
     """Run every (problem, scheme) job of ``set_dir`` not yet in ``out/results.csv``, ``workers``
     at a time (``timeout`` s each, default none); rewrite the table and ``out/summary.json``.
     ``keep_runs``: keep each job's outputs in ``out/runs/<problem>/<scheme>``.
+    ``engine``: ``local`` (threads here; ``workers`` None: one per CPU) or ``ray`` (Ray tasks
+    at ``address``; ``workers`` None: as many as the cluster runs), see
+    :mod:`redundancy.problems.engines`; the same rows either way.
+    ``figure``: also write ``out/scoreboard.png`` (:mod:`redundancy.problems.scoreboard`).
     Returns the summary (per scheme, see :func:`summarize`) with the count of jobs run now.
     ``show_progress``: a tqdm bar on stderr (default: when stderr is a terminal)."""
     names = _schemes(schemes)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"must be a positive integer (got {workers!r})", field="--workers")
+    if workers is None and engine == "local":
+        workers = os.cpu_count() or 1
     if timeout is not None and not (0 < timeout < math.inf):
         raise ConfigError(f"must be a positive number of seconds (got {timeout!r})", field="--timeout")
+    check_engine(engine, address)  # a missing extra is an error before any file is written
     problems = find_problems(set_dir)
-    out = Path(out)
+    out = Path(out).resolve()  # absolute: a Ray worker may start elsewhere
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out} exists and is not a folder", field="--out")
     out.mkdir(parents=True, exist_ok=True)
@@ -333,38 +357,40 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
     jobs = [Job(name, scheme, config, target) for name, config, target in problems for scheme in names]
     pending = [job for job in jobs if job.key not in rows]
     _write_table(table_path, rows)  # clean: a line cut short by a kill is gone before appending
-    env = _environment()
+    # a Ray worker makes its own environment (its node's package and interpreter)
+    kwargs = {"out": out, "timeout": timeout, "keep_runs": keep_runs,
+              "env": _environment() if engine == "local" else None}
     from tqdm import tqdm
 
     show = sys.stderr.isatty() if show_progress is None else show_progress
     start = time.perf_counter()
     with tqdm(total=len(pending), desc="sweep", unit="job", file=sys.stderr, disable=not show) as bar, \
-            table_path.open("a", newline="") as table, log_path.open("a") as log, \
-            ThreadPoolExecutor(max_workers=workers) as pool:
+            table_path.open("a", newline="") as table, log_path.open("a") as log:
         writer = csv.writer(table)
-        futures = {pool.submit(run_job, job, out=out, timeout=timeout, keep_runs=keep_runs, env=env): job
-                   for job in pending}
-        try:
-            for future in as_completed(futures):
-                row = future.result()
-                rows[futures[future].key] = row
-                writer.writerow([_cell(row[c]) for c in COLUMNS])
-                table.flush()
-                log.write(f"{row['problem']}\t{row['scheme']}\texit {row['exit_code']}\t"
-                          f"{row['wall_time_s']:.3f} s\n")
-                log.flush()
-                bar.update(1)
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
+
+        def record(job: Job, row: dict) -> None:
+            rows[job.key] = row
+            writer.writerow([_cell(row[c]) for c in COLUMNS])
+            table.flush()
+            log.write(f"{row['problem']}\t{row['scheme']}\texit {row['exit_code']}\t"
+                      f"{row['wall_time_s']:.3f} s\n")
+            log.flush()
+            bar.update(1)
+
+        if pending:
+            run_jobs(pending, run_job, kwargs, on_row=record, failed=failed_row, engine=engine,
+                     workers=workers, address=address)
     _write_table(table_path, rows)
     try:
         (out / ".jobs").rmdir()  # the jobs' scratch folders, all removed
     except OSError:
         pass
     summary = {"set": str(Path(set_dir)), "jobs": len(rows), "jobs_run": len(pending),
-               "sweep_time_s": time.perf_counter() - start, "workers": workers, "timeout_s": timeout,
-               "schemes": summarize(rows)}
+               "sweep_time_s": time.perf_counter() - start, "engine": engine, "workers": workers,
+               "timeout_s": timeout, "schemes": summarize(rows)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    if figure:
+        from .scoreboard import scoreboard_figure
+
+        scoreboard_figure({Path(set_dir).resolve().name: summary["schemes"]}, out / "scoreboard.png")
     return summary

@@ -73,6 +73,17 @@ class Result:
         return limit_violation(self.trajectory.q, robot.lower_limits, robot.upper_limits)
 
     @property
+    def joint_speed_integral(self) -> float:
+        """``int_t0^t1 |qdot|^2 dt`` (rad^2/s) of the motion taken as linear in time between path
+        points: ``sum_k |q[k+1] - q[k]|^2 / (t[k+1] - t[k])``, the joint-velocity effort of a motion
+        (joint coordinates as stored: rad for revolute joints)."""
+        tr = self.trajectory
+        if len(tr.times) < 2:
+            return 0.0
+        dq = np.diff(tr.q, axis=0)
+        return float(np.sum(np.sum(dq * dq, axis=1) / np.diff(tr.times)))
+
+    @property
     def max_orientation_error(self) -> float | None:
         """Largest orientation error along the path (rad), for a pose task; else None."""
         err = self.trajectory.orientation_error
@@ -137,6 +148,7 @@ class Result:
             "max_tracking_error": self.max_tracking_error,
             "max_tracking_error_relative": self.max_tracking_error / self.problem.reach,
             "joint_limit_violation": self.joint_limit_violation,
+            "joint_speed_integral": self.joint_speed_integral,
             "path_followed": not self.off_path_points(),
             "off_path_points": self.off_path_points()[:20],
             "max_orientation_error": self.max_orientation_error,
