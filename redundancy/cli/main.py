@@ -5,7 +5,9 @@
     redundancy reproduce thesis [--out DIR] [--quiet]
     redundancy bench [--quick] [--out FILE] [--scenes NAME ...] [--no-pink]
     redundancy problems generate --robot NAME --count N --seed S --out DIR [--task position|pose]
-    redundancy sweep SET_DIR --schemes a,b --workers N --out DIR [--timeout S]
+    redundancy sweep SET_DIR --schemes a,b --workers N --out DIR [--timeout S] [--engine local|ray]
+    redundancy scoreboard DIR... --out DIR
+    redundancy compare CONFIG [--schemes a,b,...] [--out DIR]
 
 Exit codes are :class:`redundancy.errors.ExitCode`: 0 ok, 2 bad input, 3 not converged,
 4 clearance target not met, 5 path not followed, 6 reproduction out of tolerance, 1 a bug. User mistakes print one line, never a traceback.
@@ -57,8 +59,10 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-pink", action="store_true", help="skip pink's rows")
 
     from ..problems import add_commands
+    from .compare import add_command as add_compare
 
-    add_commands(sub)  # redundancy problems generate ..., redundancy sweep ...
+    add_commands(sub)  # redundancy problems generate ..., redundancy sweep ..., redundancy scoreboard ...
+    add_compare(sub)
     return parser
 
 
@@ -89,6 +93,10 @@ def main(argv: list[str] | None = None) -> int:
             from ..problems import command
 
             return command(args)
+        if args.command == "compare":
+            from .compare import command as compare
+
+            return compare(args)
         if args.command == "bench":
             from ..bench.scenes import command
 

@@ -30,6 +30,12 @@ class ProgressBar:
         self.bar.update(1)
         self.bar.set_postfix_str(f"|lambda(t1)|={residual:.2e}", refresh=False)
 
+    def at(self, count: int, description: str | None = None) -> None:
+        """Show ``count`` done (of ``total``), with a new description if given."""
+        if description is not None:
+            self.describe(description)
+        self.bar.update(count - self.bar.n)
+
     def describe(self, description: str) -> None:
         self.bar.set_description_str(description, refresh=False)
 

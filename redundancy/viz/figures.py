@@ -25,8 +25,8 @@ from matplotlib.patches import Circle
 
 from ..kinematics.state import KinematicState
 
-__all__ = ["arm_figure", "clearance_figure", "joints_figure", "costate_figure", "residual_figure",
-           "run_figures", "draw_arm", "draw_clearance", "draw_joints", "draw_costate",
+__all__ = ["arm_figure", "clearance_figure", "min_clearance_figure", "joints_figure", "costate_figure",
+           "residual_figure", "run_figures", "draw_arm", "draw_clearance", "draw_min_clearance", "draw_joints", "draw_costate",
            "draw_residual", "result_label", "DPI"]
 
 #: at most this many configurations of the arm in one panel (the thesis draws every path point)
@@ -148,6 +148,31 @@ def draw_clearance(ax, results) -> None:
     ax.grid(True, alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
+
+
+def draw_min_clearance(ax, results, *, target: float | None = None) -> None:
+    """The clearance of each result along the path, the minimum over its (link, obstacle) pairs:
+    one line per result (``compare``'s figure), the target dotted when given."""
+    results = _as_list(results)
+    for i, (result, label) in enumerate(zip(results, _labels(results))):
+        clearance = result.trajectory.clearance
+        if not clearance.size:
+            continue
+        ax.plot(np.arange(len(clearance)), clearance.min(axis=1), _LINESTYLES[i % 4], marker="o", ms=2.5,
+                lw=1.3, color=f"C{i % 10}", label=f"{label} (min {result.min_clearance:.3g})")
+    ax.axhline(0.0, color="k", lw=0.8)
+    if target:
+        ax.axhline(target, color="0.4", lw=0.8, ls=":", label=f"target {target:g}")
+    ax.set_xlabel("path point k")
+    ax.set_ylabel("min clearance (model units)")
+    ax.grid(True, alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+
+
+def min_clearance_figure(results, path: Path | None = None, *, target: float | None = None) -> Figure:
+    return _panel(lambda ax, r: draw_min_clearance(ax, r, target=target), _as_list(results),
+                  "min clearance over the pairs", path)
 
 
 def _panel(draw, results, title: str, path: Path | None) -> Figure:
