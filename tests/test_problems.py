@@ -193,7 +193,7 @@ def test_sweep_table_same_with_one_or_two_workers(planar_set, swept, tmp_path):
                "--quiet") == 0
     assert sorted(p.parent.parent.name for p in one.glob("runs/*/least-norm/summary.json")) == \
         ["planar_position_000", "planar_position_001"]
-    assert sorted(p.name for p in swept.iterdir()) == ["results.csv", "summary.json", "sweep.log"]
+    assert sorted(p.name for p in swept.iterdir()) == ["results.csv", "scoreboard.png", "summary.json", "sweep.log"]
     table = rows(swept / "results.csv")
     assert list(table[0]) == list(COLUMNS)
     assert without_times(rows(one / "results.csv")) == without_times(table)
