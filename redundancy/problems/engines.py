@@ -15,7 +15,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 
 from ..errors import ConfigError
 
-__all__ = ["ENGINES", "check_engine", "run_jobs", "import_ray"]
+__all__ = ["ENGINES", "EngineSession", "check_engine", "run_jobs", "import_ray"]
 
 #: the engines a sweep runs on
 ENGINES = ("local", "ray")
@@ -56,6 +56,25 @@ def run_jobs(jobs: Sequence, run: Callable, kwargs: dict, *, on_row: Callable, f
         _local(jobs, run, kwargs, on_row=on_row, workers=workers or 1)
     else:
         _ray(jobs, run, kwargs, on_row=on_row, failed=failed, workers=workers, address=address)
+
+
+class EngineSession:
+    """The engine held for a sweep: for ``ray`` with ``active``, connects (or starts a local Ray)
+    at once, so an unreachable cluster fails before any file is written; leaving it stops a Ray
+    this session started."""
+
+    def __init__(self, engine: str, address: str | None = None, *, active: bool = True) -> None:
+        check_engine(engine, address)
+        self.ray = import_ray() if engine == "ray" and active else None
+        self.started = self.ray is not None and _connect(self.ray, address)
+
+    def __enter__(self) -> "EngineSession":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.started:
+            self.ray.shutdown()
+            self.started = False
 
 
 def _local(jobs, run, kwargs, *, on_row, workers: int) -> None:

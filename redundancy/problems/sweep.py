@@ -37,7 +37,7 @@ import numpy as np
 import yaml
 
 from ..errors import ConfigError
-from .engines import check_engine, run_jobs
+from .engines import EngineSession, check_engine, run_jobs
 
 __all__ = ["COLUMNS", "TIME_COLUMNS", "Job", "find_problems", "clearance_target", "succeeded", "run_job",
            "sweep", "read_table", "summarize", "failed_row"]
@@ -351,11 +351,12 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
     out = Path(out).resolve()  # absolute: a Ray worker may start elsewhere
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out} exists and is not a folder", field="--out")
-    out.mkdir(parents=True, exist_ok=True)
     table_path, log_path = out / "results.csv", out / "sweep.log"
     rows: dict[tuple[str, str], dict] = dict(read_table(table_path))
     jobs = [Job(name, scheme, config, target) for name, config, target in problems for scheme in names]
     pending = [job for job in jobs if job.key not in rows]
+    session = EngineSession(engine, address, active=bool(pending))  # Ray: connected now, or an error
+    out.mkdir(parents=True, exist_ok=True)
     _write_table(table_path, rows)  # clean: a line cut short by a kill is gone before appending
     # a Ray worker makes its own environment (its node's package and interpreter)
     kwargs = {"out": out, "timeout": timeout, "keep_runs": keep_runs,
@@ -364,7 +365,7 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
 
     show = sys.stderr.isatty() if show_progress is None else show_progress
     start = time.perf_counter()
-    with tqdm(total=len(pending), desc="sweep", unit="job", file=sys.stderr, disable=not show) as bar, \
+    with session, tqdm(total=len(pending), desc="sweep", unit="job", file=sys.stderr, disable=not show) as bar, \
             table_path.open("a", newline="") as table, log_path.open("a") as log:
         writer = csv.writer(table)
 
