@@ -159,7 +159,10 @@ def _shown(column: str, value) -> str:
 
 def format_table(comparison: Comparison) -> str:
     """The rows as an aligned Markdown table (readable as text too)."""
-    cells = [[_HEADERS[c] for c in COLUMNS]] + [[_shown(c, r[c]) for c in COLUMNS] for r in comparison.rows]
+    cells = [[_HEADERS[c] for c in COLUMNS]]
+    for r in comparison.rows:
+        na = str(r["note"] or "").startswith("n/a")
+        cells.append(["n/a" if na and c == "success" else _shown(c, r[c]) for c in COLUMNS])
     widths = [max(len(row[j]) for row in cells) for j in range(len(COLUMNS))]
     lines = ["| " + " | ".join(v.ljust(w) for v, w in zip(row, widths)) + " |" for row in cells]
     lines.insert(1, "|" + "|".join("-" * (w + 2) for w in widths) + "|")

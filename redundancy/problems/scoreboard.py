@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from ..errors import ConfigError
 from ..viz.figures import DPI
@@ -49,11 +50,13 @@ def read_summaries(dirs: Sequence[str | Path]) -> dict[str, dict]:
 
 def scoreboard_figure(sets: Mapping[str, Mapping[str, dict]], path: Path | None = None) -> Figure:
     """Success rate (%) against median solve time (s, log scale): a point per scheme and set,
-    labelled with the scheme's name; writes a PNG at ``path`` (if given) and returns the figure."""
+    labelled with the scheme's name (several sets: colour the scheme, marker the set, in the
+    legend); writes a PNG at ``path`` (if given) and returns the figure."""
     fig = Figure(figsize=(6.5, 4.2), dpi=DPI)
     ax = fig.subplots()
     schemes = sorted({s for entries in sets.values() for s in entries})
     colour = {s: f"C{i % 10}" for i, s in enumerate(schemes)}
+    several = len(sets) > 1  # then colours and markers are told apart by the legend
     drawn = []
     for i, (label, entries) in enumerate(sets.items()):
         marker = _MARKERS[i % len(_MARKERS)]
@@ -61,23 +64,27 @@ def scoreboard_figure(sets: Mapping[str, Mapping[str, dict]], path: Path | None 
             median, rate = e.get("median_solve_time_s"), e.get("success_rate")
             if median is None or rate is None or not median > 0:
                 continue
-            ax.plot(median, 100.0 * rate, marker, color=colour[scheme], ms=7, ls="none")
-            ax.annotate(scheme, (median, 100.0 * rate), textcoords="offset points", xytext=(5, 4),
-                        fontsize=8, color=colour[scheme])
+            ax.plot(median, 100.0 * rate, marker, color=colour[scheme], ms=7, ls="none", alpha=0.85)
+            if not several:
+                ax.annotate(scheme, (median, 100.0 * rate), textcoords="offset points", xytext=(5, 4),
+                            fontsize=8, color=colour[scheme])
             drawn.append(median)
-        if len(sets) > 1:
-            ax.plot([], [], marker, color="0.3", ls="none", label=label)
     if drawn:
         ax.set_xscale("log")
         low, high = min(drawn), max(drawn)
-        ax.set_xlim(low / 2.0, high * 4.0)  # room for the labels on the right
+        ax.set_xlim(low / 2.0, high * (2.0 if several else 4.0))  # room for the labels on the right
     ax.set_ylim(-5, 108)
     ax.set_xlabel("median solve time per problem (s)")
     ax.set_ylabel("success rate (%)")
     ax.grid(True, which="both", alpha=0.3)
-    if len(sets) > 1:
-        ax.legend(fontsize=8, title="problem set", title_fontsize=8)
-    ax.set_title("scoreboard: " + ", ".join(sets), fontsize=10)
+    if several:
+        handles = [Line2D([], [], color=colour[s], lw=4, label=s) for s in schemes]
+        handles += [Line2D([], [], marker=_MARKERS[i % len(_MARKERS)], color="0.3", ls="none", label=label)
+                    for i, label in enumerate(sets)]
+        ax.legend(handles=handles, fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    names = list(sets)
+    ax.set_title("scoreboard: " + (", ".join(names) if len(names) <= 3 else f"{len(names)} problem sets"),
+                 fontsize=10)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=DPI)
