@@ -127,7 +127,9 @@ def test_a_scheme_that_cannot_run_is_listed_not_fatal(scene_file, tmp_path, caps
     out = tmp_path / "out"
     assert cli("compare", path, "--schemes", "least-norm,dp", "--out", out) == 0
     printed = capsys.readouterr().out
-    assert "| dp         | n/a " in printed and "n/a: dp needs exactly one redundant DOF" in printed
+    (dp_line,) = [line for line in printed.splitlines() if line.startswith("| dp ")]
+    cells = [c.strip() for c in dp_line.strip("|").split("|")]
+    assert cells[:3] == ["dp", "n/a", "2"] and cells[-1].startswith("n/a: dp needs exactly one redundant DOF")
     by = {r["scheme"]: r for r in rows(out / "compare.csv")}
     assert by["dp"]["exit_code"] == "2" and by["dp"]["success"] == "false" and by["dp"]["min_clearance"] == ""
     assert by["least-norm"]["exit_code"] == "0" and by["least-norm"]["min_clearance"] != ""
