@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from enum import IntEnum
 
-__all__ = ["ExitCode", "RedundancyError", "ConfigError", "ModelError", "SolveError", "NonFiniteRollout"]
+__all__ = ["ExitCode", "RedundancyError", "ConfigError", "ModelError", "SolveError", "NonFiniteRollout", "InfeasibleStep"]
 
 
 class ExitCode(IntEnum):
@@ -73,6 +73,14 @@ class SolveError(RedundancyError):
 class NonFiniteRollout(SolveError):
     """A rollout whose joint values became non-finite (a shooting treats it as an infinite
     residual and backs off; a solve left with no finite rollout exits 5)."""
+
+    def __init__(self, message: str):
+        super().__init__(message, exit_code=ExitCode.PATH_NOT_FOLLOWED)
+
+
+class InfeasibleStep(SolveError):
+    """A step whose constraints admit no joint displacement (qp-dampers' QP): the solve stops
+    there and says which step, never relaxing a constraint (exit 5: the path cannot be followed)."""
 
     def __init__(self, message: str):
         super().__init__(message, exit_code=ExitCode.PATH_NOT_FOLLOWED)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-__all__ = ["SchemeSettings", "ShootingSettings", "JointLimitSettings", "DPSettings", "INTEGRATORS", "COSTS",
+__all__ = ["SchemeSettings", "ShootingSettings", "JointLimitSettings", "DPSettings", "LocalSettings", "INTEGRATORS", "COSTS",
            "SHOOTING_METHODS", "SENSITIVITIES"]
 
 #: ``one-step``: one closed-loop step per path segment (the thesis' program, appendix C);
@@ -55,6 +55,25 @@ class DPSettings:
 
 
 @dataclass(frozen=True, kw_only=True)
+class LocalSettings:
+    """The local schemes' obstacle terms (redundancy.schemes.local); None: chosen from the
+    problem's scales (L = the robot's reach, T = the path's duration), as documented there."""
+
+    #: 1/s, rate of the obstacle term (each scheme says how it enters); None: the scheme's
+    #: dimensionless default / T
+    gain: float | None = None
+    influence_distance: float | None = None  #: d_i, model units; None: max(3 d_s, 0.08 L)
+    #: d_s, model units: clearance the dampers stop at and below which gains are full;
+    #: None: ``clearance_target`` if given, else 0.01 L
+    stopping_distance: float | None = None
+    #: model units per rad: damped least squares damps below this s_min; None: 0.05 L
+    damping_threshold: float | None = None
+    #: model units per rad: the damping mu at a singular Jacobian; None: 0.02 L
+    max_damping: float | None = None
+    velocity_limits: bool = False  #: qp-dampers: also bound each step by the URDF's velocity limits
+
+
+@dataclass(frozen=True, kw_only=True)
 class SchemeSettings:
     """Which scheme, and everything it is told (sizes are checked against the robot by
     :func:`redundancy.schemes.make_scheme`)."""
@@ -77,6 +96,7 @@ class SchemeSettings:
     joint_limits: JointLimitSettings | None = None
     shooting: ShootingSettings = field(default_factory=ShootingSettings)
     dp: DPSettings = field(default_factory=DPSettings)
+    local: LocalSettings = field(default_factory=LocalSettings)
 
     @property
     def steps_per_segment(self) -> int:

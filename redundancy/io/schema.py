@@ -13,12 +13,12 @@ import numpy as np
 import pinocchio as pin
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from ..settings import DPSettings, JointLimitSettings, SchemeSettings, ShootingSettings
+from ..settings import DPSettings, JointLimitSettings, LocalSettings, SchemeSettings, ShootingSettings
 
 __all__ = [
     "SceneConfig", "RobotConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
     "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig", "PolylinePathConfig",
-    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "JointLimitsConfig", "TAGGED_MEMBERS",
+    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "JointLimitsConfig", "LocalConfig", "TAGGED_MEMBERS",
 ]
 
 
@@ -257,6 +257,20 @@ class DPConfig(_Strict):
         return DPSettings(**given)
 
 
+class LocalConfig(_Strict):
+    """The local schemes' obstacle terms (:class:`~redundancy.settings.LocalSettings`)."""
+
+    gain: Positive | None = None  #: 1/s
+    influence_distance: Positive | None = None  #: d_i, model units
+    stopping_distance: NonNegative | None = None  #: d_s, model units (< d_i: checked by make_scheme)
+    damping_threshold: Positive | None = None  #: model units per rad
+    max_damping: Positive | None = None  #: model units per rad
+    velocity_limits: bool | None = None  #: qp-dampers: bound steps by the URDF's velocity limits
+
+    def to_settings(self) -> LocalSettings:
+        return LocalSettings(**self.model_dump(exclude_none=True))
+
+
 class SchemeConfig(_Strict):
     """``scheme:`` which redundancy resolution, its weights, integrator and options; unset keys
     take the defaults of :class:`~redundancy.settings.SchemeSettings`."""
@@ -275,6 +289,7 @@ class SchemeConfig(_Strict):
     joint_limits: JointLimitsConfig | None = None
     shooting: ShootingConfig | None = None
     dp: DPConfig | None = None  #: the dp oracle's grid
+    local: LocalConfig | None = None  #: the local schemes' obstacle terms
 
     @model_validator(mode="after")
     def _known(self) -> "SchemeConfig":
@@ -292,7 +307,7 @@ class SchemeConfig(_Strict):
         for key in ("Q", "R"):
             if key in given:
                 given[key] = tuple(given[key])
-        for key in ("joint_limits", "shooting", "dp"):
+        for key in ("joint_limits", "shooting", "dp", "local"):
             if key in given:
                 given[key] = given[key].to_settings()
         return SchemeSettings(**given)

@@ -11,11 +11,21 @@ from .defaults import complete
 from .dp import DynamicProgramming
 from .global_costate import GlobalCostate
 from .least_norm import LeastNorm
+from .damped_least_squares import DampedLeastSquares
+from .gradient_projection import GradientProjection
+from .local import LocalScheme
+from .maciejewski_klein import MaciejewskiKlein
+from .qp_dampers import QPDampers
+from .task_priority import TaskPriority
 
-__all__ = ["Scheme", "Progress", "LeastNorm", "GlobalCostate", "DynamicProgramming", "SCHEMES", "make_scheme"]
+__all__ = ["Scheme", "Progress", "LeastNorm", "GlobalCostate", "DynamicProgramming", "LocalScheme",
+           "DampedLeastSquares", "GradientProjection", "MaciejewskiKlein", "TaskPriority", "QPDampers",
+           "SCHEMES", "make_scheme"]
 
 #: every scheme by its config name
-SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LeastNorm, GlobalCostate, DynamicProgramming)}
+SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LeastNorm, GlobalCostate, DynamicProgramming,
+                                                                DampedLeastSquares, GradientProjection,
+                                                                MaciejewskiKlein, TaskPriority, QPDampers)}
 
 
 def make_scheme(problem, name: str | None = None) -> Scheme:
@@ -47,7 +57,10 @@ def make_scheme(problem, name: str | None = None) -> Scheme:
         settings, chosen = complete(settings, problem)
         _check_costate(problem, settings)
         return GlobalCostate(settings, limits=limits, chosen=chosen)
-    return SCHEMES[name](settings, limits=limits)
+    scheme = SCHEMES[name](settings, limits=limits)
+    if isinstance(scheme, LocalScheme):
+        return scheme.for_problem(problem)  # its scales, checked (scheme.local.*)
+    return scheme
 
 
 def _check_costate(problem, settings) -> None:

@@ -1,0 +1,258 @@
+"""The local schemes (damped-least-squares, gradient-projection, maciejewski-klein,
+task-priority, qp-dampers): on the path, clearer than least norm where least norm collides,
+their clearance gradients against finite differences, the QP's constraints and its infeasibility
+reported, their settings' errors one line naming the field, and ``redundancy run`` with each."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+import redundancy
+from redundancy.cli import main
+from redundancy.errors import ConfigError, ExitCode, InfeasibleStep
+from redundancy.io.build import load
+from redundancy.kinematics.state import KinematicState
+from redundancy.schemes import SCHEMES, make_scheme
+from redundancy.schemes.local import clearance_gradients, damped_inverse, local_scales, ramp
+from redundancy.solver.evaluate import step_state
+
+from helpers import read_config
+
+LOCAL = ["damped-least-squares", "gradient-projection", "maciejewski-klein", "task-priority", "qp-dampers"]
+_SOLVED: dict = {}
+
+
+def thesis_exact(scene_file) -> str:
+    data = read_config("thesis_horizontal")
+    data["scheme"]["integrator"] = "exact"
+    return str(scene_file(data, "thesis_exact.yaml"))
+
+
+def solved(config: str, name: str):
+    """(problem, result) of scheme ``name`` on ``config``, solved once per session."""
+    key = (config if "thesis_exact" not in config else "thesis_exact", name)
+    if key not in _SOLVED:
+        problem = redundancy.load(config, scheme=name)
+        _SOLVED[key] = problem, make_scheme(problem).solve(problem)
+    return _SOLVED[key]
+
+
+def test_the_local_schemes_are_registered():
+    assert set(LOCAL) <= set(SCHEMES)
+
+
+# --- on the path, and clearer than least norm --------------------------------------------------
+@pytest.mark.parametrize("name", LOCAL)
+def test_thesis_horizontal_as_configured_is_followed_and_clearer_than_least_norm(name):
+    _, base = solved("thesis_horizontal", "least-norm")
+    problem, result = solved("thesis_horizontal", name)
+    assert result.status().code == ExitCode.OK, result.status().message  # one-step: its lag is its model
+    assert base.min_clearance < -1.0  # least norm drives link 2 deep into the ball
+    assert result.min_clearance > base.min_clearance + 0.5, result.min_clearance
+
+
+@pytest.mark.parametrize("name", LOCAL)
+def test_thesis_horizontal_exact_tracks_the_path_and_clears_the_ball(name, scene_file):
+    config = thesis_exact(scene_file)
+    _, base = solved(config, "least-norm")
+    problem, result = solved(config, name)
+    assert result.status().ok, result.status().message
+    assert result.max_tracking_error <= 1e-12 * problem.reach
+    if name == "task-priority":  # Chiaverini's N J_o# executes the second task only partly here
+        assert result.min_clearance > base.min_clearance + 1.0, result.min_clearance
+    else:
+        assert result.min_clearance > 0.1, result.min_clearance  # least norm: -1.39
+
+
+@pytest.mark.parametrize("name", LOCAL)
+def test_panda_line_sphere_tracks_the_line_and_keeps_clear(name):
+    _, base = solved("panda_line_sphere", "least-norm")
+    problem, result = solved("panda_line_sphere", name)
+    assert result.status().ok, result.status().message
+    assert result.max_tracking_error <= 1e-10 * problem.reach
+    assert base.min_clearance < -0.1
+    stopping = result.settings["local"]["stopping_distance"]
+    if name == "qp-dampers":  # the dampers stop the links at d_s (to first order)
+        assert result.min_clearance >= 0.98 * stopping, result.min_clearance
+    else:
+        assert result.min_clearance > 0.03, result.min_clearance
+    assert result.summary()["settings"]["local"]["influence_distance"] > stopping
+
+
+def test_a_clearance_target_is_reported(scene_file):
+    data = read_config("thesis_horizontal")
+    data["scheme"] = {"name": "maciejewski-klein", "clearance_target": 5.0}  # beyond what it reaches
+    problem = load(scene_file(data))
+    result = make_scheme(problem).solve(problem)
+    assert result.extra["clearance_target_met"] is False
+    assert result.status().code == ExitCode.TARGET_NOT_MET
+
+
+# --- the gradients ------------------------------------------------------------------------------
+def _clearances(problem, q):
+    return problem.proximity.compute(KinematicState(problem.robot, q), 0.0).clearance.copy()
+
+
+@pytest.mark.parametrize("config, q", [("thesis_horizontal", np.radians([35.0, 325.0, 68.0])),
+                                       ("thesis_horizontal", np.radians([70.0, 300.0, 40.0])),
+                                       ("panda_line_sphere", np.array([0.3, -0.5, 0.2, -2.0, 0.4, 1.8, 0.5]))])
+def test_clearance_gradients_match_finite_differences(config, q):
+    problem = redundancy.load(config)
+    snapshot = problem.proximity.compute(KinematicState(problem.robot, q), 0.0)
+    g = clearance_gradients(snapshot)
+    eps = 1e-6
+    fd = np.array([(_clearances(problem, q + eps * e) - _clearances(problem, q - eps * e)) / (2 * eps)
+                   for e in np.eye(len(q))]).T
+    assert np.abs(g).max() > 0.1
+    np.testing.assert_allclose(g, fd, atol=1e-5 * np.abs(g).max())
+
+
+def test_the_potential_step_is_minus_k_times_the_finite_difference_gradient():
+    """gradient projection's alpha = -k grad H, H = 1/2 sum ((d_i - d)_+ / d_i)^2, by finite
+    differences of H itself (signs and factors included)."""
+    problem = redundancy.load("panda_line_sphere", scheme="gradient-projection")
+    scheme = make_scheme(problem)
+    sc = scheme.scales
+    _, base = solved("panda_line_sphere", "least-norm")
+    k = int(np.argmin(base.trajectory.clearance.min(axis=1)))
+    q = base.trajectory.q[k - 20]  # on least norm's way into the ball
+    state = step_state(problem, q, np.zeros(3), dt=0.01)
+    assert (state.proximity.clearance < sc.influence).sum() >= 2
+
+    def H(x):
+        return 0.5 * np.sum((np.maximum(sc.influence - _clearances(problem, x), 0.0) / sc.influence) ** 2)
+
+    eps = 1e-6
+    grad = np.array([(H(q + eps * e) - H(q - eps * e)) / (2 * eps) for e in np.eye(len(q))])
+    k = sc.gain * 0.01 * sc.influence**2 / sc.reach**2
+    np.testing.assert_allclose(scheme._potential_step(state), -k * grad, atol=1e-6 * k * np.abs(grad).max())
+
+
+def test_damped_inverse_is_the_pseudo_inverse_away_from_singularities_and_bounded_near_them():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(3, 7))
+    np.testing.assert_allclose(damped_inverse(A, 1e-3, 1e-2), np.linalg.pinv(A), atol=1e-12)
+    row = np.array([[1e-3, 0.0, 2e-3]])  # one singular value s = |row| < eps: A^T / (s^2 + mu^2)
+    s2 = float((row @ row.T)[0, 0])
+    mu2 = (1 - s2 / 0.1**2) * 0.05**2
+    np.testing.assert_allclose(damped_inverse(row, 0.1, 0.05), row.T / (s2 + mu2), rtol=1e-12)
+    np.testing.assert_allclose(ramp([0.0, 0.1, 0.55, 1.0, 2.0], 1.0, 0.1), [1.0, 1.0, 0.5, 0.0, 0.0])
+
+
+def test_damped_least_squares_bounds_the_step_near_a_singularity():
+    problem = redundancy.load("thesis_horizontal", scheme="damped-least-squares")
+    dls = make_scheme(problem)
+    q = np.radians([30.0, 1.0, 1.0])  # nearly stretched: s_min of J_e far below eps
+    state = step_state(problem, q, np.zeros(2))
+    x = state.x
+    state = step_state(problem, q, x + np.array([-0.3, 0.3]))  # off the stretched arm's motion
+    assert state.inverse.min_singular_value < dls.scales.damping_threshold
+    least_norm = np.linalg.norm(np.linalg.pinv(state.jacobian) @ state.error)
+    damped = np.linalg.norm(dls.step(state, None)[0])
+    assert damped < 0.5 * least_norm, (damped, least_norm)
+
+
+# --- the QP ----------------------------------------------------------------------------------
+def test_the_qp_step_meets_the_task_and_its_dampers():
+    _, base = solved("panda_line_sphere", "least-norm")
+    problem = redundancy.load("panda_line_sphere", scheme="qp-dampers")
+    scheme = make_scheme(problem)
+    sc = scheme.scales
+    k = int(np.argmin(base.trajectory.clearance.min(axis=1)))  # least norm deep in the ball
+    q = base.trajectory.q[k - 30]  # on the way in: inside the influence distance
+    state = step_state(problem, q, problem.path.targets[k - 29], dt=0.005)
+    near = state.proximity.clearance < sc.influence
+    assert near.any()
+    dq, _ = scheme.step(state, None)
+    np.testing.assert_allclose(state.jacobian @ dq, state.error, atol=1e-9 * np.abs(state.error).max())
+    rate = min(sc.gain * 0.005, 1.0)
+    g = clearance_gradients(state.proximity)[near]
+    assert np.all(g @ dq >= -rate * (state.proximity.clearance[near] - sc.stopping) - 1e-9)
+    assert np.linalg.norm(dq) >= np.linalg.norm(np.linalg.pinv(state.jacobian) @ state.error) - 1e-12
+
+
+def test_an_infeasible_qp_is_reported_with_its_step_not_relaxed(scene_file):
+    """The thesis' pseudo-time (1 ms per segment) with the URDF's 10 rad/s: no step fits."""
+    data = read_config("thesis_horizontal")
+    data["scheme"] = {"name": "qp-dampers", "local": {"velocity_limits": True}}
+    config = scene_file(data)
+    problem = load(config)
+    with pytest.raises(InfeasibleStep, match=r"path point 0 .*joint bounds exclude the task step"):
+        make_scheme(problem).solve(problem)
+
+
+def test_an_infeasible_qp_exits_5_with_one_line(scene_file, tmp_path, capsys):
+    data = read_config("thesis_horizontal")
+    data["scheme"] = {"name": "qp-dampers", "local": {"velocity_limits": True}}
+    code = main(["run", str(scene_file(data)), "--out", str(tmp_path / "out"), "--quiet", "--no-figures"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == ExitCode.PATH_NOT_FOLLOWED
+    assert len(err) == 1 and "infeasible" in err[0] and "path point 0" in err[0], err
+
+
+def test_qp_joint_bounds_keep_the_limits(scene_file):
+    """A joint limit just beyond q0 on joint 2's way under least norm: the QP's bounds hold it
+    (least norm crosses it) while the task is still tracked."""
+    data = read_config("thesis_horizontal")
+    data["scheme"]["integrator"] = "exact"
+    problem = load(scene_file(data), scheme="least-norm")
+    q = make_scheme(problem).solve(problem).trajectory.q[:, 2]
+    rising = q[-1] > q[0]
+    bound = q.max() - 0.3 * np.ptp(q) if rising else q.min() + 0.3 * np.ptp(q)
+    data["robot"]["limits"] = {"joint3": [-4 * np.pi, float(bound)] if rising else [float(bound), 4 * np.pi]}
+    assert np.ptp(q) > 0.2
+    data["scheme"] = {"name": "qp-dampers", "integrator": "exact", "joint_limits": {"margin": 0.0}}
+    problem = load(scene_file(data, "limited.yaml"))
+    result = make_scheme(problem).solve(problem)
+    assert result.status().ok, result.status().message
+    assert result.joint_limit_violation <= 1e-9
+
+
+# --- settings ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("local, field", [({"gain": -1.0}, "scheme.local.gain"),
+                                          ({"influence_distance": 0}, "scheme.local.influence_distance"),
+                                          ({"stopping_distance": 3.0, "influence_distance": 2.0},
+                                           "scheme.local.stopping_distance"),
+                                          ({"influence_distance": 0.1}, "scheme.local.influence_distance"),
+                                          ({"velocity_limits": "yes please"}, "scheme.local.velocity_limits"),
+                                          ({"gains": 1.0}, "scheme.local.gains")])
+def test_a_bad_local_setting_is_one_line_naming_it(local, field, scene_file, tmp_path, capsys):
+    data = read_config("thesis_horizontal")
+    data["scheme"] = {"name": "gradient-projection", "local": local}
+    config = scene_file(data)
+    with pytest.raises(ConfigError) as info:
+        load(config)
+    assert field in str(info.value) and "\n" not in str(info.value), str(info.value)
+    code = main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and field in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
+def test_local_settings_reach_the_scales(scene_file):
+    data = read_config("thesis_horizontal")
+    data["scheme"] = {"name": "task-priority", "local": {"gain": 40.0, "influence_distance": 2.0,
+                                                         "stopping_distance": 0.5, "max_damping": 0.1}}
+    problem = load(scene_file(data))
+    sc, chosen = local_scales(problem.settings, problem, 1.0)
+    assert (sc.gain, sc.influence, sc.stopping, sc.max_damping) == (40.0, 2.0, 0.5, 0.1)
+    assert chosen == ["damping_threshold"]
+    assert sc.damping_threshold == pytest.approx(0.05 * problem.reach)
+
+
+# --- the command line -------------------------------------------------------------------------
+@pytest.mark.parametrize("name", LOCAL)
+def test_redundancy_run_with_each_local_scheme(name, tmp_path):
+    out = tmp_path / name
+    assert main(["run", "thesis_horizontal", "--scheme", name, "--no-figures", "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    _, result = solved("thesis_horizontal", name)
+    assert summary["scheme"] == name
+    assert summary["min_clearance"] == pytest.approx(result.min_clearance, abs=1e-12)
+    assert summary["settings"]["local"]["gain"] > 0
+    header = (out / "trajectory.csv").read_text().splitlines()[0]
+    assert "min_clearance" in header and "lambda" not in header
