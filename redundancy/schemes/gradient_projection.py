@@ -18,9 +18,10 @@ class GradientProjection(LocalScheme):
 
         H = 1/2 sum_j ((d_i - d_j)_+ / d_i)^2,    grad_q H = -sum_j ((d_i - d_j)_+ / d_i^2) g_j^T,
 
-    g_j = -n_j^T J_kj the clearance gradient and k = r (d_i / L)^2 rad^2 per step of h
-    seconds, r = min(gain h, 1) (redundancy.schemes.local: gain defaults to 1000 / T). The thesis' eq. (6), Yoshikawa's
-    posture criterion, is a potential of the same kind. Joint limits: the null-space correction.
+    g_j = -n_j^T J_kj the clearance gradient (redundancy.schemes.local) and a constant
+    k = gain h (d_i / L)^2 rad^2 per step of h seconds (gain defaults to 1000 / T; L the reach,
+    T the path's duration). The thesis' eq. (6), Yoshikawa's posture criterion, is a potential
+    of the same kind. Joint limits: the null-space correction.
     """
 
     name = "gradient-projection"

@@ -17,9 +17,9 @@ class MaciejewskiKlein(LocalScheme):
 
     The obstacle-avoidance point is the robot-side witness point of the closest pair, J_o its
     point Jacobian and u = -n the unit vector from the obstacle to it. Its specified step
-    ``alpha_o u`` moves it away by ``alpha_o = r d_i`` per step of h seconds (r = min(gain h, 1) ; gain defaults to
-    5 / T: the influence distance 5 times over the path); the term also cancels the point's motion
-    that the task step causes. The homogeneous gain ``alpha_h`` grows as the clearance d falls, as
+    ``alpha_o u`` moves it away by ``alpha_o = r d_i`` per step of h seconds, r = min(gain h, 1)
+    (gain defaults to 5 / T: the influence distance 5 times over the path's duration T); the term
+    also cancels the point's motion that the task step causes. The homogeneous gain ``alpha_h`` grows as the clearance d falls, as
     in the paper: 0 beyond the influence distance d_i, 1 within the stopping distance d_s, smooth
     between (redundancy.schemes.local.ramp). ``[J_o N]#`` is the damped inverse (per singular value,
     redundancy.schemes.local.damped_inverse): J_o N loses rank wherever the null space cannot move

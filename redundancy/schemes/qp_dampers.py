@@ -20,17 +20,17 @@ _FREE = 1e3
 
 class QPDampers(LocalScheme):
     """Per step of h seconds (J. Haviland and P. Corke, "NEO: A novel expeditious optimisation
-    algorithm for reactive motion control of manipulators", IEEE RA-L 6(2), 2021, with its
-    slack-free, minimum-norm objective)::
+    algorithm for reactive motion control of manipulators", IEEE RA-L 6(2), 2021: its velocity
+    dampers in a minimum-norm QP without NEO's task slack and manipulability term)::
 
         min_dq  1/2 |dq|^2
         s.t.    J_e dq = e                                      (the task, exactly)
-                -g_j dq <= r (d_j - d_s)      for every pair with d_j < d_i,  r = min(gain h, 1)
+                -g_j dq <= r (d_j - d_s)                        every pair with d_j < d_i
                 lower + m - q <= dq <= upper - m - q            (joint position limits)
-                |dq| <= v_max h                                 (with local.velocity_limits)
+                |dq_i| <= v_max,i h                             (with local.velocity_limits)
 
-    g_j = -n_j^T J_kj is pair j's clearance gradient, so a damper row lets the clearance fall by
-    at most the fraction r of its excess over the stopping distance d_s per step (and
+    g_j = -n_j^T J_kj is pair j's clearance gradient and r = min(gain h, 1), so a damper row lets
+    the clearance fall by at most the fraction r of its excess over the stopping distance d_s per step (and
     demands it rise when d_j < d_s): NEO's ``xi = gain (d_i - d_s)``, model units per second, with
     gain defaulting to 10 / T. m is ``joint_limits.margin`` when joint limits are asked for, else
     0; these bounds replace the null-space correction of the other schemes. Velocity limits are
