@@ -194,22 +194,38 @@ def test_an_infeasible_qp_exits_5_with_one_line(scene_file, tmp_path, capsys):
     assert len(err) == 1 and "infeasible" in err[0] and "path point 0" in err[0], err
 
 
-def test_qp_joint_bounds_keep_the_limits(scene_file):
-    """A joint limit just beyond q0 on joint 2's way under least norm: the QP's bounds hold it
-    (least norm crosses it) while the task is still tracked."""
+@pytest.mark.parametrize("name", LOCAL)
+def test_joint_limits_are_kept(name, scene_file):
+    """A limit at 70 % of the way the scheme alone takes its most moving joint: the null-space
+    correction (qp-dampers: its bounds) holds the joint there, while the task is still tracked."""
     data = read_config("thesis_horizontal")
     data["scheme"]["integrator"] = "exact"
-    problem = load(scene_file(data), scheme="least-norm")
-    q = make_scheme(problem).solve(problem).trajectory.q[:, 2]
-    rising = q[-1] > q[0]
-    bound = q.max() - 0.3 * np.ptp(q) if rising else q.min() + 0.3 * np.ptp(q)
-    data["robot"]["limits"] = {"joint3": [-4 * np.pi, float(bound)] if rising else [float(bound), 4 * np.pi]}
-    assert np.ptp(q) > 0.2
-    data["scheme"] = {"name": "qp-dampers", "integrator": "exact", "joint_limits": {"margin": 0.0}}
+    if name == "qp-dampers":  # one redundant DOF: a joint held at its bound leaves none for the dampers
+        data["obstacles"] = []
+    problem = load(scene_file(data, "free.yaml"), scheme=name)
+    q = make_scheme(problem).solve(problem).trajectory.q
+    j = int(np.argmax(np.ptp(q, axis=0)))
+    rising = q[:, j].max() - q[0, j] > q[0, j] - q[:, j].min()
+    bound = q[0, j] + 0.7 * (q[:, j].max() - q[0, j] if rising else q[:, j].min() - q[0, j])
+    data["robot"]["limits"] = {f"joint{j + 1}": [-4 * np.pi, float(bound)] if rising else [float(bound), 4 * np.pi]}
+    data["scheme"] = {"name": name, "integrator": "exact", "joint_limits": {"margin": 0.0}}
     problem = load(scene_file(data, "limited.yaml"))
     result = make_scheme(problem).solve(problem)
     assert result.status().ok, result.status().message
-    assert result.joint_limit_violation <= 1e-9
+    assert result.joint_limit_violation <= 1e-9 * abs(bound)
+    assert np.abs(result.trajectory.q[:, j] - bound).min() < 1e-3  # it held the joint at the bound (within the projection)
+
+
+@pytest.mark.parametrize("name", LOCAL)
+def test_without_obstacles_each_is_least_norm(name, scene_file):
+    data = read_config("thesis_horizontal")
+    data["obstacles"] = []
+    data["scheme"] = {"name": "least-norm", "integrator": "exact"}
+    problem = load(scene_file(data))
+    base = make_scheme(problem).solve(problem)
+    problem = load(scene_file(data), scheme=name)
+    result = make_scheme(problem).solve(problem)
+    np.testing.assert_allclose(result.trajectory.q, base.trajectory.q, atol=1e-9)
 
 
 # --- settings ---------------------------------------------------------------------------------
