@@ -71,6 +71,9 @@ class LocalSettings:
     #: model units per rad: the damping mu at a singular Jacobian; None: 0.02 L
     max_damping: float | None = None
     velocity_limits: bool = False  #: qp-dampers: also bound each step by the URDF's velocity limits
+    #: qp-dampers: rad (m for prismatic joints) each joint may move in one step, a trust region
+    #: for the dampers' linearisation
+    max_step: float = 0.3
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -20,7 +20,7 @@ from redundancy.schemes import SCHEMES, make_scheme
 from redundancy.schemes.local import clearance_gradients, damped_inverse, local_scales, ramp
 from redundancy.solver.evaluate import step_state
 
-from helpers import read_config
+from helpers import CONFIGS, read_config
 
 LOCAL = ["damped-least-squares", "gradient-projection", "maciejewski-klein", "task-priority", "qp-dampers"]
 _SOLVED: dict = {}
@@ -181,7 +181,7 @@ def test_an_infeasible_qp_is_reported_with_its_step_not_relaxed(scene_file):
     data["scheme"] = {"name": "qp-dampers", "local": {"velocity_limits": True}}
     config = scene_file(data)
     problem = load(config)
-    with pytest.raises(InfeasibleStep, match=r"path point 0 .*joint bounds exclude the task step"):
+    with pytest.raises(InfeasibleStep, match=r"path point 0 .*joint bounds .*exclude the task step"):
         make_scheme(problem).solve(problem)
 
 
@@ -228,6 +228,24 @@ def test_without_obstacles_each_is_least_norm(name, scene_file):
     np.testing.assert_allclose(result.trajectory.q, base.trajectory.q, atol=1e-9)
 
 
+def test_the_trust_region_turns_a_swing_through_the_ball_into_a_reported_step(scene_file):
+    """Planar problem 8: without the step bound the QP, feasible at every step, swings link 2
+    through the ball between two path points (the clearance at the path points stays > 0); with
+    the default max_step that step is reported infeasible."""
+    data = yaml.safe_load((CONFIGS / "problems/planar_position/planar_position_008.yaml").read_text())
+    data["robot"]["urdf"] = str((CONFIGS / "problems/planar_position" / data["robot"]["urdf"]).resolve())
+    data["scheme"] = {"name": "qp-dampers", "clearance_target": 0.3, "local": {"max_step": 100.0}}
+    problem = load(scene_file(data))
+    q = make_scheme(problem).solve(problem).trajectory.q
+    k = int(np.argmax(np.abs(np.diff(q, axis=0)).max(axis=1)))
+    between = [_clearances(problem, (1 - a) * q[k] + a * q[k + 1]).min() for a in np.linspace(0, 1, 11)]
+    assert min(between[0], between[-1]) > 0 > min(between)
+    data["scheme"] = {"name": "qp-dampers", "clearance_target": 0.3}
+    problem = load(scene_file(data, "bounded.yaml"))
+    with pytest.raises(InfeasibleStep, match=f"path point {k} "):
+        make_scheme(problem).solve(problem)
+
+
 # --- settings ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("local, field", [({"gain": -1.0}, "scheme.local.gain"),
                                           ({"influence_distance": 0}, "scheme.local.influence_distance"),
@@ -235,6 +253,7 @@ def test_without_obstacles_each_is_least_norm(name, scene_file):
                                            "scheme.local.stopping_distance"),
                                           ({"influence_distance": 0.1}, "scheme.local.influence_distance"),
                                           ({"velocity_limits": "yes please"}, "scheme.local.velocity_limits"),
+                                          ({"max_step": 0.0}, "scheme.local.max_step"),
                                           ({"gains": 1.0}, "scheme.local.gains")])
 def test_a_bad_local_setting_is_one_line_naming_it(local, field, scene_file, tmp_path, capsys):
     data = read_config("thesis_horizontal")

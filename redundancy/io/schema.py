@@ -266,6 +266,7 @@ class LocalConfig(_Strict):
     damping_threshold: Positive | None = None  #: model units per rad
     max_damping: Positive | None = None  #: model units per rad
     velocity_limits: bool | None = None  #: qp-dampers: bound steps by the URDF's velocity limits
+    max_step: Positive | None = None  #: qp-dampers: rad per step and joint (trust region)
 
     def to_settings(self) -> LocalSettings:
         return LocalSettings(**self.model_dump(exclude_none=True))

@@ -69,11 +69,12 @@ class LocalScales:
     max_damping: float  #: mu_max, model units per rad
     reach: float  #: L
     velocity_limits: bool
+    max_step: float  #: rad per step and joint (qp-dampers)
 
     def record(self) -> dict:
         return {"gain": self.gain, "influence_distance": self.influence, "stopping_distance": self.stopping,
                 "damping_threshold": self.damping_threshold, "max_damping": self.max_damping,
-                "velocity_limits": self.velocity_limits}
+                "velocity_limits": self.velocity_limits, "max_step": self.max_step}
 
 
 def local_scales(settings: SchemeSettings, problem, default_gain: float) -> tuple[LocalScales, list[str]]:
@@ -98,7 +99,7 @@ def local_scales(settings: SchemeSettings, problem, default_gain: float) -> tupl
         influence=float(influence), stopping=float(stopping),
         damping_threshold=s.damping_threshold if s.damping_threshold is not None else THRESHOLD_FRACTION * reach,
         max_damping=s.max_damping if s.max_damping is not None else DAMPING_FRACTION * reach,
-        reach=float(reach), velocity_limits=bool(s.velocity_limits))
+        reach=float(reach), velocity_limits=bool(s.velocity_limits), max_step=float(s.max_step))
     return scales, chosen
 
 

@@ -14,8 +14,6 @@ from .local import LocalScales, LocalScheme, clearance_gradients
 __all__ = ["QPDampers", "SOLVER"]
 
 SOLVER = "daqp"  #: the QP solver, through qpsolvers
-#: |bound| used for a joint without a finite limit (rad or m per step: no step comes near it)
-_FREE = 1e3
 
 
 class QPDampers(LocalScheme):
@@ -27,6 +25,7 @@ class QPDampers(LocalScheme):
         s.t.    J_e dq = e                                      (the task, exactly)
                 -g_j dq <= r (d_j - d_s)                        every pair with d_j < d_i
                 lower + m - q <= dq <= upper - m - q            (joint position limits)
+                |dq_i| <= max_step                              (a trust region, 0.3 rad)
                 |dq_i| <= v_max,i h                             (with local.velocity_limits)
 
     g_j = -n_j^T J_kj is pair j's clearance gradient and r = min(gain h, 1), so a damper row lets
@@ -35,7 +34,9 @@ class QPDampers(LocalScheme):
     gain defaulting to 10 / T. m is ``joint_limits.margin`` when joint limits are asked for, else
     0; these bounds replace the null-space correction of the other schemes. Velocity limits are
     off by default: the thesis' scenes run on a pseudo-time (19 ms paths) where the URDF's
-    velocity limits exclude every step.
+    velocity limits exclude every step. The trust region keeps the dampers' linearisation honest:
+    without it a QP can swing a link through an obstacle between two path points (planar problem
+    8 of the shipped set: 1.3 rad in one step, the clearance between the points -0.64).
 
     Solved with daqp through qpsolvers. A QP without a solution raises
     :class:`~redundancy.errors.InfeasibleStep` naming the path segment, the time and which
@@ -74,7 +75,7 @@ class QPDampers(LocalScheme):
         lb, ub = lower - state.q, upper - state.q
         if velocity is not None:
             lb, ub = np.maximum(lb, -velocity * state.dt), np.minimum(ub, velocity * state.dt)
-        lb, ub = np.clip(lb, -_FREE, _FREE), np.clip(ub, -_FREE, _FREE)
+        lb, ub = np.maximum(lb, -sc.max_step), np.minimum(ub, sc.max_step)  # finite: the trust region
         near = np.flatnonzero(snapshot.clearance < sc.influence)
         G = h = None
         if near.size:
@@ -90,7 +91,8 @@ class QPDampers(LocalScheme):
         bounds_alone = _solve(np.eye(n), state.jacobian, state.error, None, None, lb, ub) is not None
         dampers_alone = G is None or _solve(np.eye(n), state.jacobian, state.error, G, h, None, None) is not None
         if not bounds_alone:
-            why = "the joint bounds exclude the task step" + ("" if dampers_alone else " (and so do the dampers)")
+            why = ("the joint bounds (limits, max_step, velocity limits) exclude the task step"
+                   + ("" if dampers_alone else " (and so do the dampers)"))
         elif not dampers_alone:
             why = f"the velocity dampers of {near.size} pair(s) exclude the task step"
         else:
