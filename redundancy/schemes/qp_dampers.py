@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import qpsolvers
 
 from ..errors import InfeasibleStep
 from ..settings import SchemeSettings
@@ -103,6 +102,8 @@ class QPDampers(LocalScheme):
 
 def _solve(P, A, b, G, h, lb, ub) -> np.ndarray | None:
     """The QP's solution, or None when daqp finds none (infeasible)."""
+    import qpsolvers  # here: it imports scipy.sparse (seconds under load), which nothing else needs
+
     problem = qpsolvers.Problem(P, np.zeros(P.shape[0]), G, h, A, b, lb, ub)
     solution = qpsolvers.solve_problem(problem, solver=SOLVER)
     if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
