@@ -10,8 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-__all__ = ["SchemeSettings", "ShootingSettings", "JointLimitSettings", "DPSettings", "INTEGRATORS", "COSTS",
-           "SHOOTING_METHODS", "SENSITIVITIES"]
+__all__ = ["SchemeSettings", "ShootingSettings", "JointLimitSettings", "DPSettings", "DirectSettings", "INTEGRATORS", "COSTS",
+           "SHOOTING_METHODS", "SENSITIVITIES", "DIRECT_INITS"]
 
 #: ``one-step``: one closed-loop step per path segment (the thesis' program, appendix C);
 #: ``exact``: ``substeps`` steps, then Newton onto the path point (see redundancy.solver.rollout)
@@ -23,6 +23,8 @@ COSTS = ("quadratic", "bounded")
 SHOOTING_METHODS = ("influence", "newton", "newton-watchdog")
 #: where newton's Jacobian comes from
 SENSITIVITIES = ("exact", "finite-difference")
+#: where the ``direct`` scheme starts: alpha = 0 (least norm's motion) or the costate's extremal
+DIRECT_INITS = ("zero", "global-costate")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -55,6 +57,17 @@ class DPSettings:
 
 
 @dataclass(frozen=True, kw_only=True)
+class DirectSettings:
+    """The ``direct`` scheme's optimiser, L-BFGS-B (redundancy.schemes.direct)."""
+
+    max_iterations: int = 500
+    tol: float = 1e-10  #: relative decrease of the cost per iteration (L-BFGS-B's ftol)
+    gradient_tol: float = 1e-8  #: largest |dJ/dz| over the scaled alphas (L-BFGS-B's gtol), relative to |J|
+    memory: int = 20  #: L-BFGS correction pairs
+    init: Literal["zero", "global-costate"] = "zero"  #: alpha = 0, or the costate scheme's extremal
+
+
+@dataclass(frozen=True, kw_only=True)
 class SchemeSettings:
     """Which scheme, and everything it is told (sizes are checked against the robot by
     :func:`redundancy.schemes.make_scheme`)."""
@@ -77,6 +90,7 @@ class SchemeSettings:
     joint_limits: JointLimitSettings | None = None
     shooting: ShootingSettings = field(default_factory=ShootingSettings)
     dp: DPSettings = field(default_factory=DPSettings)
+    direct: DirectSettings = field(default_factory=DirectSettings)
 
     @property
     def steps_per_segment(self) -> int:

@@ -13,12 +13,12 @@ import numpy as np
 import pinocchio as pin
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from ..settings import DPSettings, JointLimitSettings, SchemeSettings, ShootingSettings
+from ..settings import DirectSettings, DPSettings, JointLimitSettings, SchemeSettings, ShootingSettings
 
 __all__ = [
     "SceneConfig", "RobotConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
     "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig", "PolylinePathConfig",
-    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "JointLimitsConfig", "TAGGED_MEMBERS",
+    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "JointLimitsConfig", "DirectConfig", "TAGGED_MEMBERS",
 ]
 
 
@@ -257,6 +257,19 @@ class DPConfig(_Strict):
         return DPSettings(**given)
 
 
+class DirectConfig(_Strict):
+    """The ``direct`` scheme's optimiser (:class:`~redundancy.settings.DirectSettings`)."""
+
+    max_iterations: PositiveInt | None = None
+    tol: Positive | None = None  #: relative decrease of the cost per iteration
+    gradient_tol: Positive | None = None  #: on the scaled gradient, relative to |J|
+    memory: PositiveInt | None = None  #: L-BFGS correction pairs
+    init: Literal["zero", "global-costate"] | None = None  #: alpha = 0 or the costate's extremal
+
+    def to_settings(self) -> DirectSettings:
+        return DirectSettings(**self.model_dump(exclude_none=True))
+
+
 class SchemeConfig(_Strict):
     """``scheme:`` which redundancy resolution, its weights, integrator and options; unset keys
     take the defaults of :class:`~redundancy.settings.SchemeSettings`."""
@@ -275,6 +288,7 @@ class SchemeConfig(_Strict):
     joint_limits: JointLimitsConfig | None = None
     shooting: ShootingConfig | None = None
     dp: DPConfig | None = None  #: the dp oracle's grid
+    direct: DirectConfig | None = None  #: the direct scheme's optimiser
 
     @model_validator(mode="after")
     def _known(self) -> "SchemeConfig":
@@ -292,7 +306,7 @@ class SchemeConfig(_Strict):
         for key in ("Q", "R"):
             if key in given:
                 given[key] = tuple(given[key])
-        for key in ("joint_limits", "shooting", "dp"):
+        for key in ("joint_limits", "shooting", "dp", "direct"):
             if key in given:
                 given[key] = given[key].to_settings()
         return SchemeSettings(**given)

@@ -8,14 +8,15 @@ from ..errors import ConfigError
 from ..solver.limits import JointLimitGuard
 from .base import Progress, Scheme
 from .defaults import complete
+from .direct import Direct
 from .dp import DynamicProgramming
 from .global_costate import GlobalCostate
 from .least_norm import LeastNorm
 
-__all__ = ["Scheme", "Progress", "LeastNorm", "GlobalCostate", "DynamicProgramming", "SCHEMES", "make_scheme"]
+__all__ = ["Scheme", "Progress", "LeastNorm", "GlobalCostate", "DynamicProgramming", "Direct", "SCHEMES", "make_scheme"]
 
 #: every scheme by its config name
-SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LeastNorm, GlobalCostate, DynamicProgramming)}
+SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LeastNorm, GlobalCostate, DynamicProgramming, Direct)}
 
 
 def make_scheme(problem, name: str | None = None) -> Scheme:
@@ -47,7 +48,21 @@ def make_scheme(problem, name: str | None = None) -> Scheme:
         settings, chosen = complete(settings, problem)
         _check_costate(problem, settings)
         return GlobalCostate(settings, limits=limits, chosen=chosen)
+    if name == Direct.name:  # the same cost as global-costate, so the same settings
+        settings, chosen = complete(settings, problem)
+        _check_costate(problem, settings)
+        _check_direct(settings)
+        return Direct(settings, limits=limits, chosen=chosen)
     return SCHEMES[name](settings, limits=limits)
+
+
+def _check_direct(settings) -> None:
+    if settings.cost == "bounded" and len(set(settings.Q)) > 1:
+        raise ConfigError("direct with cost: bounded needs equal entries of Q (its costate rate is the "
+                          "gradient of a cost only then)", field="scheme.Q")
+    d = settings.direct
+    if d.init not in ("zero", "global-costate"):
+        raise ConfigError(f"unknown init {d.init!r}; use zero or global-costate", field="scheme.direct.init")
 
 
 def _check_costate(problem, settings) -> None:
@@ -63,7 +78,7 @@ def _check_costate(problem, settings) -> None:
     sh = settings.shooting
     size = problem.proximity.size * p
     if size == 0:
-        raise ConfigError("global-costate needs at least one obstacle and one collidable link", field="obstacles")
+        raise ConfigError(f"{settings.name} needs at least one obstacle and one collidable link", field="obstacles")
     if sh.lambda0 is not None and len(sh.lambda0) != size:
         raise ConfigError(f"expected {size} values ({problem.proximity.size} pairs x {p} rows), "
                           f"got {len(sh.lambda0)}", field="scheme.shooting.lambda0")

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import NonFiniteRollout
 from ..kinematics.state import task_error_jacobian
+from ..solver.adjoint import CostEvaluation, evaluate_cost, least_cost_control
 from ..solver.costs import CostModel, make_cost
 from ..solver.evaluate import StepState
 from ..solver.results import Result
@@ -37,7 +38,8 @@ class CostateDynamics:
         lambda_j'   = lambda_j + h dl/dx_kj
 
     With ``hessians`` a list, each step appends A_k = J_k R1^-1 J_k^T (eqs. 66-68) for the
-    influence-matrix shooting."""
+    influence-matrix shooting; with ``controls`` a list, each step appends its
+    alpha = R1^-1 J_k^T lambda (eq. 31), for the scheme's cost (redundancy.solver.adjoint)."""
 
     robot: object  #: the RobotModel (task rows, for d(task error)/dq)
     Q: np.ndarray  #: diag of Q1 in force, per row of x_k
@@ -45,6 +47,7 @@ class CostateDynamics:
     cost: CostModel
     limits: object | None = None
     hessians: list | None = None
+    controls: list | None = None
 
     def __post_init__(self) -> None:
         self.rows = self.robot.point_rows
@@ -59,7 +62,10 @@ class CostateDynamics:
     def step(self, state: StepState, costate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         Jk = self._stacked(state)
         inv = state.inverse
-        dq = inv.pinv @ state.error + state.dt * (inv.null_projector @ (self.R_inv * (Jk.T @ costate)))
+        alpha = self.R_inv * (Jk.T @ costate)
+        if self.controls is not None:
+            self.controls.append((alpha, inv.null_projector))
+        dq = inv.pinv @ state.error + state.dt * (inv.null_projector @ alpha)
         if self.limits is not None:
             dq = self.limits.correct(state.q, dq, inv.null_projector)
         rate = self.cost.rate(state.proximity, self.rows, self.Q)
@@ -153,6 +159,27 @@ class GlobalCostate(Scheme):
         return CostateDynamics(problem.robot, Q if scale == 1.0 else scale * Q, 1.0 / R,
                                make_cost(s.cost, influence_distance=s.influence_distance),
                                self.limits, hessians)
+
+    def controls(self, problem, lambda0: np.ndarray, *, scale: float = 1.0, cheapest: bool = True) -> np.ndarray:
+        """The alphas (one per rollout step) of the rollout from ``lambda0`` at the weights
+        ``scale`` x Q: the motion as redundancy.solver.adjoint parametrises it; eq. (31)'s
+        ``R1^-1 J_k^T lambda``, made the cheapest with the same N alpha unless not ``cheapest``."""
+        s = self.settings
+        dynamics = self.dynamics(problem, scale=scale)
+        dynamics.controls = []
+        rollout(problem, dynamics, integrator=s.integrator, substeps=s.steps_per_segment,
+                costate0=np.asarray(lambda0, dtype=float))
+        alphas = [least_cost_control(N, dynamics.R_inv, a) if cheapest else a for a, N in dynamics.controls]
+        return np.array(alphas).reshape(-1, problem.robot.nv)
+
+    def cost(self, problem, alphas: np.ndarray, *, scale: float = 1.0, gradient: bool = False) -> CostEvaluation:
+        """The discrete cost (redundancy.solver.adjoint.evaluate_cost) of the motion with
+        ``alphas`` at the weights ``scale`` x Q: this scheme's cost, also the direct scheme's."""
+        s = self.settings
+        dynamics = self.dynamics(problem, scale=scale)
+        return evaluate_cost(problem, alphas, Q=dynamics.Q, R=1.0 / dynamics.R_inv, cost=dynamics.cost,
+                             integrator=s.integrator, substeps=s.steps_per_segment,
+                             terminal_weight=s.terminal_weight, limits=self.limits, gradient=gradient)
 
     def _shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
                line_search: bool | None = None, max_iterations: int | None = None) -> ShootingReport:
@@ -283,7 +310,18 @@ class GlobalCostate(Scheme):
                         path_tolerance=self.path_tolerance(problem), shooting=best,
                         wall_time_s=time.perf_counter() - start, settings=self.record())
         result.extra.update(extra)
+        result.extra["cost"], result.extra["cost_eq31"] = self._own_cost(problem, best.lambda0, best_scale)
         return result
+
+    def _own_cost(self, problem, lambda0: np.ndarray, scale: float) -> tuple:
+        """The discrete cost of the extremal from ``lambda0``, with its cheapest alphas and with
+        eq. (31)'s (None, None where l has no value, the bounded cost with unequal Q entries,
+        or where the motion goes non-finite)."""
+        try:
+            return tuple(self.cost(problem, self.controls(problem, lambda0, scale=scale, cheapest=c),
+                                   scale=scale).cost for c in (True, False))
+        except (ValueError, NonFiniteRollout):
+            return None, None
 
 
 def _predict(accepted: list, trial_log: float) -> np.ndarray:

@@ -13,6 +13,11 @@ d_j the clearance:
              ``lambda_j' = -Q1 (d_i - d_j)_+^2 / d_i n_j``: zero beyond d_i, C^1 at d_i, and of
              magnitude q d_i at contact (q the entries of Q1).
 
+``value`` is l summed over the pairs (the quadratic one without the thesis' constant R^2, which
+changes no extremal) and ``gradient`` its exact d/dq (sliding witness points included): the
+direct scheme's cost (redundancy.solver.adjoint). For ``bounded`` l exists only with equal
+entries of Q1 (else the rate is no gradient); ``value`` then raises ValueError.
+
 A terminal cost ``h = w l(x_k(t1))`` (eq. A.3-20 with ``w`` in seconds) changes the boundary
 condition to ``lambda(t1) = -dh/dx_k = -w lambda'(t1)``.
 """
@@ -39,6 +44,14 @@ class CostModel:
         """d lambda'/dq per pair, (P, p, nv)."""
         raise NotImplementedError
 
+    def value(self, snapshot, rows: np.ndarray, Q: np.ndarray) -> float:
+        """l, summed over the pairs."""
+        raise NotImplementedError
+
+    def gradient(self, snapshot, derivatives, rows: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """dl/dq, (nv,), from the pair derivatives (redundancy.kinematics.derivatives)."""
+        raise NotImplementedError
+
 
 @dataclass(frozen=True)
 class QuadraticCost(CostModel):
@@ -51,6 +64,13 @@ class QuadraticCost(CostModel):
 
     def rate_derivative(self, snapshot, derivatives, rows, Q):
         return -Q[None, :, None] * derivatives.witness[:, rows, :]
+
+    def value(self, snapshot, rows, Q):
+        r = snapshot.witness[:, rows] - snapshot.center[:, rows]
+        return float(-0.5 * np.sum(Q * r * r))
+
+    def gradient(self, snapshot, derivatives, rows, Q):
+        return np.einsum("pr,prn->n", self.rate(snapshot, rows, Q), derivatives.witness[:, rows, :])
 
 
 @dataclass(frozen=True)
@@ -74,6 +94,20 @@ class BoundedCost(CostModel):
         d_away = derivatives.away[:, rows, :]  # (P, p, n)
         d_phi = dphi[:, None] * derivatives.clearance  # (P, n)
         return -Q[None, :, None] * (away[:, :, None] * d_phi[:, None, :] + phi[:, None, None] * d_away)
+
+    @staticmethod
+    def _weight(Q) -> float:
+        if np.ptp(Q) > 1e-12 * np.max(np.abs(Q)):
+            raise ValueError("the bounded cost has a value only with equal entries of Q")
+        return float(Q[0])
+
+    def value(self, snapshot, rows, Q):
+        inside = np.maximum(self.influence_distance - snapshot.clearance, 0.0)
+        return self._weight(Q) * float(np.sum(inside**3)) / (3.0 * self.influence_distance)
+
+    def gradient(self, snapshot, derivatives, rows, Q):
+        phi, _ = self._magnitude(snapshot.clearance)
+        return -self._weight(Q) * (phi @ derivatives.clearance)
 
 
 def make_cost(name: str, *, influence_distance: float | None = None) -> CostModel:

@@ -155,7 +155,8 @@ class Result:
         """The verdict, in this order: a shooting that did not converge (exit 3), a path point
         not reached (5), a clearance target not met (4), else OK (0)."""
         if not self.converged:
-            message = self.shooting.message if self.shooting is not None else "not converged"
+            message = (self.shooting.message if self.shooting is not None
+                       else self.extra.get("optimizer_message", "not converged"))
             return Status(ExitCode.NOT_CONVERGED, f"{self.scheme_name} did not converge: {message}")
         off = self.off_path_points()
         if off:

@@ -20,7 +20,9 @@ Integrators (:data:`redundancy.settings.INTEGRATORS`):
 With ``sensitivities=True`` the rollout also propagates the variational equations of this
 discrete system, S_q = dq/dlambda0 and S_l = dlambda/dlambda0 (S_q = 0, S_l = I at t0), with
 each step's Jacobian from the dynamics (``step_jacobian``) and the derivatives of
-:mod:`redundancy.kinematics.derivatives`.
+:mod:`redundancy.kinematics.derivatives`; with a list ``projections`` as well, each segment's
+projection Jacobian d q(after) / d q(before) is appended to it (None where no Newton step was
+taken, and with one-step), for the adjoint sweep of :mod:`redundancy.solver.adjoint`.
 """
 
 from __future__ import annotations
@@ -139,7 +141,7 @@ def _orientations(rotations):
 
 
 def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: np.ndarray | None = None,
-            sensitivities: bool = False) -> RolloutResult:
+            sensitivities: bool = False, projections: list | None = None) -> RolloutResult:
     """Run ``dynamics.step`` along ``problem.path`` from ``problem.q0`` with ``integrator``
     (``substeps`` steps per segment with ``exact``); record the trajectory (and propagate the
     sensitivities to lambda0, with ``dynamics.step_jacobian``)."""
@@ -181,7 +183,9 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
             costate = nxt
         updated = False  # whether the kinematic state is at q
         if integrator == "exact":
-            q, S, updated = _project(evaluate, q, end, rotation(k + 1), S, problem.reach)
+            q, S, updated = _project(evaluate, q, end, rotation(k + 1), S, problem.reach, projections)
+        elif projections is not None:
+            projections.append(None)
         if not np.isfinite(q).all():
             raise NonFiniteRollout(f"the joint values became non-finite on the way to path point {k + 1}")
         following = min(k + 2, n_points - 1)
@@ -191,21 +195,29 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
     return RolloutResult(recorder.trajectory(problem), state, sensitivity)
 
 
-def _project(evaluate: Evaluator, q, target, rotation, S, reach: float):
+def _project(evaluate: Evaluator, q, target, rotation, S, reach: float, projections: list | None = None):
     """Newton onto the path point, ``q <- q + J_e+ error`` until |error| <= the projection
     tolerance (at most TOLERANCES.projection_iterations); (q, S, whether the kinematic state is
-    at q). The sensitivities S = (S_q, S_l) move with the step's Jacobian."""
+    at q). The sensitivities S = (S_q, S_l) move with the step's Jacobian (and, with a list
+    ``projections``, the product of the steps' Jacobians is appended to it)."""
     tolerance = TOLERANCES.projection * reach
+    product = None
     for _ in range(TOLERANCES.projection_iterations):
         error = evaluate.task_error(q, target, rotation)
         if math.sqrt(error.dot(error)) <= tolerance:  # |error|, as np.linalg.norm
-            return q, S, True
+            break
         J, inverse, dpinv = evaluate.task_only()
         if S is not None:
             Fqq = np.eye(len(q)) + (dpinv @ error).T + inverse.pinv @ evaluate.error_jacobian(error, J)
             S = (Fqq @ S[0], S[1])
+            if projections is not None:
+                product = Fqq if product is None else Fqq @ product
         q = q + inverse.pinv @ error
-    return q, S, False
+    else:
+        error = None
+    if projections is not None:
+        projections.append(product)
+    return q, S, error is not None
 
 
 def replay(problem, qs: np.ndarray) -> Trajectory:

@@ -1,0 +1,142 @@
+"""``direct``: the global costate scheme's cost minimised over the whole null-space motion.
+
+The decision variables are the alphas of ``qdot = J_e+ xdot_e + N alpha``, one nv-vector per
+rollout step (``substeps`` per segment with the exact integrator, one with one-step), the
+motion their rollout (direct single shooting on the rollout's own discretisation, so the
+end-effector stays on the path whatever the alphas), the cost the thesis' eq. (19) summed on
+that discretisation (:func:`redundancy.solver.adjoint.discrete_cost`)::
+
+    min over alpha_0..alpha_{n-1} of  J = sum_i h [ l(q_i) + 1/2 alpha_i^T R1 alpha_i ] + w l(q_N)
+
+The costate scheme's motion is the point ``alpha_i = R1^-1 J_k^T lambda_i`` (eq. 31) of the
+same space and its cost the same function of it, so the gap ``J(global-costate) - J(direct)``
+says how far the costate's extremal is from a (local) optimum of its own cost.
+
+Why L-BFGS-B (scipy): the problem is unconstrained in alpha (the rollout keeps the task; the
+joint-limit correction, when asked for, is part of the rollout), its gradient is exact and
+cheap by the adjoint sweep of :mod:`redundancy.solver.adjoint` (one rollout with derivatives,
+one backward sweep), and its Hessian is dense through the rollout. ipopt (casadi or cyipopt)
+would see the same callbacks (the ``pin`` wheel has no pinocchio.casadi and coal distances
+are not symbolic) and brings its strength, constraints, to a problem without any; crocoddyl's
+DDP would need the rollout step (and the Newton projection) as Python action models with
+second derivatives we do not have. The variables are scaled as ``z = sqrt(h) alpha`` (the
+control term's Hessian is then R1, whatever the step) and the cost by its value at the start,
+so the tolerances are relative.
+
+Start (``direct.init``): alpha = 0 (least norm's motion), or the costate scheme's extremal
+(``global-costate``: the direct scheme then only improves on it, as an initialiser would).
+With a ``clearance_target`` the weights are those the costate scheme's continuation ends at
+(its solve runs first, whatever the start): the cost it minimises is the one it would report.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..errors import NonFiniteRollout
+from ..solver.adjoint import step_count
+from ..solver.results import Result
+from .base import Progress, Scheme
+from .global_costate import GlobalCostate
+
+__all__ = ["Direct"]
+
+
+class Direct(Scheme):
+    """The direct transcription of the module docstring, solved by L-BFGS-B (``scheme.direct``:
+    max_iterations, tol, gradient_tol, memory, init)."""
+
+    name = "direct"
+
+    def __init__(self, settings=None, *, limits=None, chosen: list[str] | None = None) -> None:
+        super().__init__(settings, limits=limits)
+        if self.settings.Q is None or self.settings.cost is None:
+            raise ValueError("Direct needs complete settings: build it with make_scheme(problem)")
+        self.chosen = list(chosen or [])
+
+    def record(self) -> dict:
+        s, d = self.settings, self.settings.direct
+        return {"Q": list(s.Q), "R": None if s.R is None else list(s.R), "cost": s.cost,
+                "influence_distance": s.influence_distance, "integrator": s.integrator,
+                "substeps": s.steps_per_segment, "terminal_weight": s.terminal_weight,
+                "clearance_target": s.clearance_target, "optimizer": "L-BFGS-B",
+                "max_iterations": d.max_iterations, "tol": d.tol, "gradient_tol": d.gradient_tol,
+                "memory": d.memory, "init": d.init,
+                "joint_limits": None if self.limits is None else {"margin": self.limits.margin},
+                "chosen": self.chosen}
+
+    def solve(self, problem, *, progress: Progress | None = None) -> Result:
+        start = time.perf_counter()
+        s, d = self.settings, self.settings.direct
+        costate = GlobalCostate(s, limits=self.limits, chosen=self.chosen)
+        reference, scale = None, 1.0
+        n_steps, nv = step_count(problem, integrator=s.integrator, substeps=s.substeps), problem.robot.nv
+        alphas0 = np.zeros((n_steps, nv))
+        if d.init == "global-costate" or s.clearance_target is not None:
+            reference = costate.solve(problem)
+            scale = float(reference.extra.get("weight_scale", 1.0))
+            costate = GlobalCostate(dataclasses.replace(s, influence_distance=reference.settings["influence_distance"]),
+                                    limits=self.limits, chosen=self.chosen)
+            if d.init == "global-costate":
+                alphas0 = costate.controls(problem, reference.shooting.lambda0, scale=scale)
+        h = problem.path.dt / s.steps_per_segment
+        root_h = np.sqrt(h)
+
+        first = costate.cost(problem, alphas0, scale=scale, gradient=True)  # raises NonFiniteRollout
+        cost_scale = abs(first.cost) if first.cost != 0.0 else 1.0
+        cache = {alphas0.tobytes(): first}
+        evaluations = [0]
+
+        def evaluate(alphas):
+            key = alphas.tobytes()
+            if key not in cache:
+                evaluations[0] += 1
+                cache.clear()
+                cache[key] = costate.cost(problem, alphas, scale=scale, gradient=True)
+            return cache[key]
+
+        def objective(z):
+            alphas = z.reshape(n_steps, nv) / root_h
+            try:
+                ev = evaluate(alphas)
+            except NonFiniteRollout:  # a trial step threw the arm away: a wall for the line search
+                return 1e3 * (1.0 + abs(first.cost) / cost_scale), np.zeros_like(z)
+            return ev.cost / cost_scale, (ev.gradient / root_h).ravel() / cost_scale
+
+        iteration = [0]
+
+        def callback(z):
+            iteration[0] += 1
+            if progress is not None:
+                progress(iteration[0], objective(z)[0] * cost_scale)
+
+        res = minimize(objective, (alphas0 * root_h).ravel(), jac=True, method="L-BFGS-B", callback=callback,
+                       options={"maxiter": d.max_iterations, "ftol": d.tol, "gtol": d.gradient_tol,
+                                "maxcor": d.memory, "maxfun": 20 * d.max_iterations})
+        best = evaluate(res.x.reshape(n_steps, nv) / root_h)
+        if best.cost > first.cost:  # never worse than the start (L-BFGS-B returns its last iterate)
+            best = first
+        message = res.message if isinstance(res.message, str) else str(res.message)
+        result = Result(self.name, problem, best.trajectory, converged=bool(res.success),
+                        path_tolerance=self.path_tolerance(problem), wall_time_s=time.perf_counter() - start,
+                        settings=self.record())
+        result.extra.update({"cost": best.cost, "cost_running": best.running, "cost_control": best.control,
+                             "cost_terminal": best.terminal, "cost_initial": first.cost,
+                             "iterations": int(res.nit), "rollouts": int(res.nfev),
+                             "optimizer_message": f"L-BFGS-B: {message}",
+                             "gradient_max": float(np.abs(best.gradient).max()) / root_h})
+        if reference is not None:
+            ref = reference.extra.get("cost")
+            result.extra.update({"costate_cost": ref, "costate_converged": bool(reference.converged),
+                                 "costate_wall_time_s": reference.wall_time_s, "costate_weight_scale": scale})
+            if ref is not None:
+                result.extra.update({"cost_gap": ref - best.cost,
+                                     "cost_gap_relative": (ref - best.cost) / abs(ref) if ref else None})
+        if s.clearance_target is not None:
+            result.extra.update({"clearance_target": s.clearance_target,
+                                 "clearance_target_met": bool(result.min_clearance >= s.clearance_target)})
+        return result
