@@ -1,0 +1,142 @@
+"""``direct``: the global costate's cost minimised over the null-space motion (redundancy.schemes.direct),
+its adjoint gradient (redundancy.solver.adjoint) and the one cost function both schemes report."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import yaml
+
+import redundancy
+from redundancy.errors import ConfigError, ExitCode
+from redundancy.schemes import make_scheme
+from redundancy.solver.adjoint import evaluate_cost, step_count
+from redundancy.solver.costs import make_cost
+
+from helpers import planar_problem
+
+
+@pytest.mark.parametrize("integrator, cost", [("exact", "quadratic"), ("one-step", "quadratic"), ("exact", "bounded")])
+def test_the_adjoint_gradient_equals_finite_differences(integrator, cost):
+    """dJ/dalpha by the backward sweep against central differences of whole rollouts, with a
+    terminal weight, unequal R and the exact integrator's projection in the chain."""
+    problem = planar_problem(segments=6)
+    n = step_count(problem, integrator=integrator, substeps=4)
+    alphas = np.random.default_rng(3).normal(size=(n, 3)) * 50.0
+    options = dict(Q=np.array([650.0, 650.0]) if cost == "quadratic" else np.array([5e4, 5e4]),
+                   R=np.array([1.0, 2.0, 3.0]), cost=make_cost(cost, influence_distance=2.0),
+                   integrator=integrator, substeps=4, terminal_weight=0.002)
+    exact = evaluate_cost(problem, alphas, gradient=True, **options)
+    assert exact.running != 0.0 and exact.terminal != 0.0  # every term is in the check
+    step = 1e-4
+    for i, j in [(0, 0), (3, 1), (n // 2, 0), (n - 1, 2)]:
+        up, down = alphas.copy(), alphas.copy()
+        up[i, j] += step
+        down[i, j] -= step
+        fd = (evaluate_cost(problem, up, **options).cost - evaluate_cost(problem, down, **options).cost) / (2 * step)
+        assert exact.gradient[i, j] == pytest.approx(fd, rel=1e-6, abs=1e-9), (i, j)
+
+
+def test_the_costate_motion_is_a_point_of_the_direct_problem():
+    """global-costate's alphas (eq. 31, made the cheapest with the same N alpha) replayed by the
+    direct scheme's rollout give its trajectory, and its reported cost is theirs; eq. (31)'s own
+    alphas move the arm the same and cost more."""
+    problem = planar_problem(segments=8)
+    scheme = make_scheme(problem)
+    result = scheme.solve(problem)
+    cheapest = scheme.controls(problem, result.shooting.lambda0)
+    literal = scheme.controls(problem, result.shooting.lambda0, cheapest=False)
+    replay, replay_literal = scheme.cost(problem, cheapest), scheme.cost(problem, literal)
+    assert np.abs(replay.trajectory.q - result.trajectory.q).max() < 1e-12
+    assert np.abs(replay_literal.trajectory.q - result.trajectory.q).max() < 1e-12
+    assert result.extra["cost"] == replay.cost and result.extra["cost_eq31"] == replay_literal.cost
+    assert replay_literal.cost > replay.cost and replay_literal.running == pytest.approx(replay.running, rel=1e-12)
+
+
+def _direct(problem, **direct):
+    settings = dataclasses.replace(problem.settings, name="direct",
+                                   direct=dataclasses.replace(problem.settings.direct, **direct))
+    problem = dataclasses.replace(problem, settings=settings)
+    return make_scheme(problem).solve(problem)
+
+
+@pytest.mark.parametrize("integrator", ["one-step", "exact"])
+def test_direct_costs_no_more_than_global_costate_on_the_thesis_path(integrator):
+    """thesis_horizontal (the planar 3R arm, the thesis' quadratic cost, Q = 650): from alpha = 0
+    the optimiser reaches a cost <= the costate extremal's on the same discretisation (both by
+    redundancy.solver.adjoint.evaluate_cost); from the extremal it does not increase it and ends at
+    the same optimum. With the exact integrator the tip is on the path at every point."""
+    problem = redundancy.load("thesis_horizontal")
+    settings = problem.settings
+    if integrator == "exact":  # the same extremal (lambda(t1) = 0), found in fewer rollouts
+        settings = dataclasses.replace(settings, integrator=integrator,
+                                       shooting=dataclasses.replace(settings.shooting, method="newton"))
+    problem = dataclasses.replace(problem, settings=settings)
+    costate = make_scheme(problem).solve(problem)
+    assert costate.converged
+    direct = _direct(problem)
+    assert direct.status().ok, direct.status().message
+    gap = costate.extra["cost"] - direct.extra["cost"]
+    print(f"{integrator}: J(global-costate) {costate.extra['cost']:.6g}, J(direct) {direct.extra['cost']:.6g}, "
+          f"gap {gap:.4g} ({gap / abs(costate.extra['cost']):.2%}), {direct.extra['iterations']} iterations")
+    assert direct.extra["cost"] <= costate.extra["cost"] + 1e-9 * abs(costate.extra["cost"])
+    assert direct.extra["cost"] < direct.extra["cost_initial"]
+    if integrator == "exact":
+        assert not direct.off_path_points() and direct.max_tracking_error <= 1e-9 * problem.reach
+    else:  # the one-step closed loop lags as the costate scheme's does (< 0.11, the thesis' lag)
+        assert direct.max_tracking_error < 0.11
+    warm = _direct(problem, init="global-costate")
+    assert warm.extra["cost_initial"] == pytest.approx(costate.extra["cost"], rel=1e-12)  # its start is the extremal
+    assert warm.extra["cost"] <= warm.extra["cost_initial"]
+    assert warm.extra["cost_gap"] == pytest.approx(costate.extra["cost"] - warm.extra["cost"], rel=1e-12)
+    assert warm.extra["cost"] == pytest.approx(direct.extra["cost"], rel=1e-6)  # the same optimum
+
+
+def test_a_stopped_optimisation_says_so():
+    problem = planar_problem(segments=6)
+    result = _direct(problem, max_iterations=1)
+    status = result.status()
+    assert not result.converged and status.code == ExitCode.NOT_CONVERGED
+    assert "L-BFGS-B" in status.message and result.extra["iterations"] == 1
+
+
+def test_the_yaml_mirror_and_its_errors(tmp_path):
+    from helpers import planar_config
+
+    data = planar_config(scheme={"name": "direct", "direct": {"init": "global-costate", "max_iterations": 40,
+                                                              "tol": 1e-9, "memory": 5}})
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(data))
+    settings = redundancy.load(path).settings
+    assert settings.name == "direct" and settings.direct.init == "global-costate"
+    assert (settings.direct.max_iterations, settings.direct.tol, settings.direct.memory) == (40, 1e-9, 5)
+    data["scheme"]["direct"] = {"init": "random"}
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as info:
+        redundancy.load(path)
+    assert "scheme.direct.init" in str(info.value)
+    data["scheme"] = {"name": "direct", "Q": [1.0, 2.0], "cost": "bounded", "influence_distance": 1.0}
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as info:
+        make_scheme(redundancy.load(path))
+    assert "scheme.Q" in str(info.value)
+
+
+def test_a_config_with_only_a_clearance_target_gives_direct_the_costate_weights():
+    """``scheme: {name: direct, clearance_target: d}``: the same chosen Q, cost and influence
+    distance as global-costate, at the weight scale its continuation ends at."""
+    problem = planar_problem(segments=8)
+    bare = dataclasses.replace(problem.settings, Q=None, cost=None, clearance_target=0.3)
+    problem = dataclasses.replace(problem, settings=bare)
+    costate = make_scheme(problem, "global-costate")
+    direct = make_scheme(problem, "direct")
+    assert (direct.settings.Q, direct.settings.cost, direct.settings.influence_distance) == \
+        (costate.settings.Q, costate.settings.cost, costate.settings.influence_distance)
+    result = direct.solve(problem)
+    reference = costate.solve(problem)
+    assert result.extra["costate_weight_scale"] == reference.extra["weight_scale"]
+    assert result.extra["costate_cost"] == pytest.approx(reference.extra["cost"], rel=1e-12)
+    assert result.extra["cost"] <= reference.extra["cost"] + 1e-9 * abs(reference.extra["cost"])
+    assert "clearance_target_met" in result.extra
