@@ -14,22 +14,28 @@ from redundancy.errors import ConfigError, ExitCode
 from redundancy.schemes import make_scheme
 from redundancy.solver.adjoint import evaluate_cost, step_count
 from redundancy.solver.costs import make_cost
+from redundancy.solver.limits import JointLimitGuard
 
 from helpers import planar_problem
 
 
-@pytest.mark.parametrize("integrator, cost", [("exact", "quadratic"), ("one-step", "quadratic"), ("exact", "bounded")])
-def test_the_adjoint_gradient_equals_finite_differences(integrator, cost):
+@pytest.mark.parametrize("integrator, cost, limited", [("exact", "quadratic", False), ("one-step", "quadratic", False),
+                                                       ("exact", "bounded", False), ("exact", "quadratic", True)])
+def test_the_adjoint_gradient_equals_finite_differences(integrator, cost, limited):
     """dJ/dalpha by the backward sweep against central differences of whole rollouts, with a
-    terminal weight, unequal R and the exact integrator's projection in the chain."""
+    terminal weight, unequal R, the exact integrator's projection in the chain and (limited)
+    the joint-limit correction holding joint 1 at 33 deg (it would reach 31.8)."""
     problem = planar_problem(segments=6)
     n = step_count(problem, integrator=integrator, substeps=4)
     alphas = np.random.default_rng(3).normal(size=(n, 3)) * 50.0
+    limits = JointLimitGuard(np.radians([33.0, 300.0, 0.0]), np.radians([90.0, 360.0, 180.0]), 0.0) if limited else None
     options = dict(Q=np.array([650.0, 650.0]) if cost == "quadratic" else np.array([5e4, 5e4]),
                    R=np.array([1.0, 2.0, 3.0]), cost=make_cost(cost, influence_distance=2.0),
-                   integrator=integrator, substeps=4, terminal_weight=0.002)
+                   integrator=integrator, substeps=4, terminal_weight=0.002, limits=limits)
     exact = evaluate_cost(problem, alphas, gradient=True, **options)
     assert exact.running != 0.0 and exact.terminal != 0.0  # every term is in the check
+    if limited:
+        assert 33.0 - 1e-9 < np.degrees(exact.trajectory.q[:, 0].min()) < 33.1  # held at the bound
     step = 1e-4
     for i, j in [(0, 0), (3, 1), (n // 2, 0), (n - 1, 2)]:
         up, down = alphas.copy(), alphas.copy()
