@@ -77,7 +77,7 @@ class Direct(Scheme):
         n_steps, nv = step_count(problem, integrator=s.integrator, substeps=s.substeps), problem.robot.nv
         alphas0 = np.zeros((n_steps, nv))
         if d.init == "global-costate" or s.clearance_target is not None:
-            reference = costate.solve(problem)
+            reference = costate.solve(problem, progress=progress)
             scale = float(reference.extra.get("weight_scale", 1.0))
             costate = GlobalCostate(dataclasses.replace(s, influence_distance=reference.settings["influence_distance"]),
                                     limits=self.limits, chosen=self.chosen)
@@ -111,8 +111,11 @@ class Direct(Scheme):
 
         def callback(z):
             iteration[0] += 1
-            if progress is not None:
-                progress(iteration[0], objective(z)[0] * cost_scale)
+            if progress is not None:  # the bar's figure is the largest |dJ/dz|, the cost in its label
+                f, g = objective(z)
+                if hasattr(progress, "describe"):
+                    progress.describe(f"{problem.name} direct J={f * cost_scale:.6g}")
+                progress(iteration[0], float(np.abs(g).max()) * cost_scale)
 
         res = minimize(objective, (alphas0 * root_h).ravel(), jac=True, method="L-BFGS-B", callback=callback,
                        options={"maxiter": d.max_iterations, "ftol": d.tol, "gtol": d.gradient_tol,
@@ -132,7 +135,8 @@ class Direct(Scheme):
         if reference is not None:
             ref = reference.extra.get("cost")
             result.extra.update({"costate_cost": ref, "costate_converged": bool(reference.converged),
-                                 "costate_wall_time_s": reference.wall_time_s, "costate_weight_scale": scale})
+                                 "costate_wall_time_s": reference.wall_time_s, "costate_weight_scale": scale,
+                                 "costate_min_clearance": reference.min_clearance})
             if ref is not None:
                 result.extra.update({"cost_gap": ref - best.cost,
                                      "cost_gap_relative": (ref - best.cost) / abs(ref) if ref else None})
