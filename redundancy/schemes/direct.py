@@ -89,12 +89,10 @@ class Direct(Scheme):
         first = costate.cost(problem, alphas0, scale=scale, gradient=True)  # raises NonFiniteRollout
         cost_scale = abs(first.cost) if first.cost != 0.0 else 1.0
         cache = {alphas0.tobytes(): first}
-        evaluations = [0]
 
         def evaluate(alphas):
             key = alphas.tobytes()
             if key not in cache:
-                evaluations[0] += 1
                 cache.clear()
                 cache[key] = costate.cost(problem, alphas, scale=scale, gradient=True)
             return cache[key]
@@ -120,7 +118,10 @@ class Direct(Scheme):
         res = minimize(objective, (alphas0 * root_h).ravel(), jac=True, method="L-BFGS-B", callback=callback,
                        options={"maxiter": d.max_iterations, "ftol": d.tol, "gtol": d.gradient_tol,
                                 "maxcor": d.memory, "maxfun": 20 * d.max_iterations})
-        best = evaluate(res.x.reshape(n_steps, nv) / root_h)
+        try:
+            best = evaluate(res.x.reshape(n_steps, nv) / root_h)
+        except NonFiniteRollout:  # only if it stopped on the wall
+            best = first
         if best.cost > first.cost:  # never worse than the start (L-BFGS-B returns its last iterate)
             best = first
         message = res.message if isinstance(res.message, str) else str(res.message)
