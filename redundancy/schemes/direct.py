@@ -35,7 +35,6 @@ import dataclasses
 import time
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..errors import NonFiniteRollout
 from ..solver.adjoint import step_count
@@ -70,6 +69,8 @@ class Direct(Scheme):
                 "chosen": self.chosen}
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
+        from scipy.optimize import minimize  # here: it would add seconds to every `import redundancy`
+
         start = time.perf_counter()
         s, d = self.settings, self.settings.direct
         costate = GlobalCostate(s, limits=self.limits, chosen=self.chosen)
