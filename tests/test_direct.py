@@ -72,8 +72,8 @@ def _direct(problem, **direct):
 def test_direct_costs_no_more_than_global_costate_on_the_thesis_path(integrator):
     """thesis_horizontal (the planar 3R arm, the thesis' quadratic cost, Q = 650): from alpha = 0
     the optimiser reaches a cost <= the costate extremal's on the same discretisation (both by
-    redundancy.solver.adjoint.evaluate_cost); from the extremal it does not increase it and ends at
-    the same optimum. With the exact integrator the tip is on the path at every point."""
+    redundancy.solver.adjoint.evaluate_cost); from the extremal (one-step) it does not increase it
+    and ends at the same optimum. With the exact integrator the tip is on the path at every point."""
     problem = redundancy.load("thesis_horizontal")
     settings = problem.settings
     if integrator == "exact":  # the same extremal (lambda(t1) = 0), found in fewer rollouts
@@ -93,6 +93,8 @@ def test_direct_costs_no_more_than_global_costate_on_the_thesis_path(integrator)
         assert not direct.off_path_points() and direct.max_tracking_error <= 1e-9 * problem.reach
     else:  # the one-step closed loop lags as the costate scheme's does (< 0.11, the thesis' lag)
         assert direct.max_tracking_error < 0.11
+    if integrator == "exact":
+        return  # the start from the extremal once, on the thesis' own integrator
     warm = _direct(problem, init="global-costate")
     assert warm.extra["cost_initial"] == pytest.approx(costate.extra["cost"], rel=1e-12)  # its start is the extremal
     assert warm.extra["cost"] <= warm.extra["cost_initial"]
