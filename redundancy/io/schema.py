@@ -13,12 +13,14 @@ import numpy as np
 import pinocchio as pin
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from ..settings import DPSettings, JointLimitSettings, LocalSettings, SchemeSettings, ShootingSettings
+from ..settings import (DirectSettings, DPSettings, JointLimitSettings, LocalSettings, SchemeSettings,
+                        ShootingSettings)
 
 __all__ = [
     "SceneConfig", "RobotConfig", "IKConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
     "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig", "PolylinePathConfig",
-    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "JointLimitsConfig", "LocalConfig", "TAGGED_MEMBERS",
+    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "JointLimitsConfig", "LocalConfig", "DirectConfig",
+    "TAGGED_MEMBERS",
 ]
 
 
@@ -287,6 +289,19 @@ class LocalConfig(_Strict):
         return LocalSettings(**self.model_dump(exclude_none=True))
 
 
+class DirectConfig(_Strict):
+    """The ``direct`` scheme's optimiser (:class:`~redundancy.settings.DirectSettings`)."""
+
+    max_iterations: PositiveInt | None = None
+    tol: Positive | None = None  #: relative decrease of the cost per iteration
+    gradient_tol: Positive | None = None  #: on the scaled gradient, relative to |J|
+    memory: PositiveInt | None = None  #: L-BFGS correction pairs
+    init: Literal["zero", "global-costate"] | None = None  #: alpha = 0 or the costate's extremal
+
+    def to_settings(self) -> DirectSettings:
+        return DirectSettings(**self.model_dump(exclude_none=True))
+
+
 class SchemeConfig(_Strict):
     """``scheme:`` which redundancy resolution, its weights, integrator and options; unset keys
     take the defaults of :class:`~redundancy.settings.SchemeSettings`."""
@@ -306,6 +321,7 @@ class SchemeConfig(_Strict):
     shooting: ShootingConfig | None = None
     dp: DPConfig | None = None  #: the dp oracle's grid
     local: LocalConfig | None = None  #: the local schemes' obstacle terms
+    direct: DirectConfig | None = None  #: the direct scheme's optimiser
 
     @model_validator(mode="after")
     def _known(self) -> "SchemeConfig":
@@ -323,7 +339,7 @@ class SchemeConfig(_Strict):
         for key in ("Q", "R"):
             if key in given:
                 given[key] = tuple(given[key])
-        for key in ("joint_limits", "shooting", "dp", "local"):
+        for key in ("joint_limits", "shooting", "dp", "local", "direct"):
             if key in given:
                 given[key] = given[key].to_settings()
         return SchemeSettings(**given)
