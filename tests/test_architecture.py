@@ -18,7 +18,7 @@ LAYERS = [
     {"solver"},
     {"schemes"},  # dp_oracle beside the schemes it labels
     {"io"},
-    {"viz", "reproduction", "bench", "problems"},
+    {"viz", "reproduction", "bench", "problems", "horizon"},
     {"cli", "__init__", "__main__"},
 ]
 

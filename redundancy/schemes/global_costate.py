@@ -309,5 +309,5 @@ def _min_clearance(report: ShootingReport) -> float:
 def _continuation_entry(scale: float, report: ShootingReport) -> dict:
     clearance = _min_clearance(report)
     return {"weight_scale": float(scale), "converged": bool(report.converged),
-            "iterations": int(report.iterations),
+            "iterations": int(report.iterations), "rollouts": int(report.rollouts),
             "min_clearance": clearance if np.isfinite(clearance) else None}
