@@ -1,6 +1,7 @@
 """The ``redundancy`` command: thin over the library.
 
     redundancy run CONFIG [--out DIR] [--scheme NAME] [--html FILE] [--no-figures] [--quiet]
+                          [--horizon H --period P]
     redundancy view CONFIG [--scheme NAME] [--geometry KIND] [--duration S] [--open]
     redundancy reproduce thesis [--out DIR] [--quiet]
     redundancy bench [--quick] [--out FILE] [--scenes NAME ...] [--no-pink]
@@ -32,6 +33,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--scheme", help="override the config's scheme.name")
     run.add_argument("--html", type=Path, metavar="FILE",
                      help="also save the animation as one self-contained HTML page (opens offline)")
+    run.add_argument("--horizon", type=float, metavar="H",
+                     help="run the moving-horizon controller: re-solve over the next H s of the path "
+                          "(default with --period: half the path's duration)")
+    run.add_argument("--period", type=float, metavar="P",
+                     help="re-solve every P s (default with --horizon: a twentieth of the path's duration)")
     _view_options(run)
     run.add_argument("--no-figures", action="store_true", help="write trajectory.csv and summary.json only")
     run.add_argument("--quiet", action="store_true", help="no progress bar, no summary on stdout")
@@ -129,7 +135,11 @@ def _run(args) -> int:
     problem = load(args.config, scheme=args.scheme)
     scheme = make_scheme(problem)
     out = args.out or Path("results") / problem.name
-    result = _solve(problem, scheme, quiet=args.quiet)
+    if args.horizon is not None or args.period is not None:
+        result = _run_horizon(problem, args)
+        scheme = make_scheme(problem, "global-costate")
+    else:
+        result = _solve(problem, scheme, quiet=args.quiet)
     names = _write_run(result, out, figures=not args.no_figures)
     if args.html is not None:
         from ..viz.static_page import save_html
@@ -144,9 +154,31 @@ def _run(args) -> int:
         print(f"{problem.name}: {scheme.name}, {s['steps']} steps, "
               f"{clearance}, max tracking error {s['max_tracking_error']:.3g}"
               + (f", shooting {s['shooting_method']}: {s['iterations']} iterations, "
-                 f"|lambda(t1)| {s['terminal_costate_norm']:.3g}" if result.shooting else ""))
+                 f"|lambda(t1)| {s['terminal_costate_norm']:.3g}" if result.shooting and "horizon" not in s else ""))
+        if "horizon" in s:
+            h = s["horizon"]
+            print(f"moving horizon {h['horizon_s']:g} s every {h['period_s']:g} s: {h['resolves']} re-solves "
+                  f"({h['resolves_converged']} converged), median {h['median_rollouts']:g} rollouts, "
+                  f"{h['median_resolve_time_s']:.3g} s = {h['median_resolve_in_rollouts']:.3g} least-norm rollouts")
         print(f"wrote {out}/{', '.join(names)}" + (f" and {args.html}" if args.html else ""))
     return _verdict(problem, result, f"results written to {out}")
+
+
+def _run_horizon(problem, args):
+    """The moving-horizon controller along the whole scene (redundancy.horizon.run_horizon)."""
+    from ..horizon import horizon_segments, run_horizon
+    from .progress import ProgressBar
+
+    if args.scheme is not None and args.scheme != "global-costate":
+        raise ConfigError(f"the moving horizon re-solves global-costate, not {args.scheme}", field="--scheme")
+    try:
+        _, period = horizon_segments(problem, horizon_s=args.horizon, period_s=args.period)
+    except ConfigError as exc:
+        raise ConfigError(exc.message, field=f"--{exc.field}") from None
+    total = -(-problem.path.segments // period)
+    with ProgressBar(f"{problem.name} moving horizon", total=total, unit="re-solve", quiet=args.quiet) as bar:
+        return run_horizon(problem, horizon_s=args.horizon, period_s=args.period,
+                           on_step=lambda step: bar(0, step.report.residual_norm))
 
 
 def _write_run(result, destination: Path, *, figures: bool = True) -> list[str]:

@@ -1,0 +1,124 @@
+"""The moving horizon (redundancy.horizon): on panda_two_spheres_moving with the spheres' motion
+hidden until it happens, it keeps every pair clear and the hand on the path; least norm does
+not; a warm re-solve costs at most 5 rollouts of one horizon (the solver's counters, not time)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from helpers import read_config
+from redundancy.cli.main import main
+from redundancy.errors import ConfigError
+from redundancy.horizon import Controller, horizon_segments, run_horizon, sub_problem
+from redundancy.io.build import load
+from redundancy.model.obstacles import LinearMotion
+from redundancy.schemes import make_scheme
+
+SCENE = "panda_two_spheres_moving"
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load(SCENE)
+
+
+@pytest.fixture(scope="module")
+def hidden(scene):
+    """The defaults (H = 1 s, P = 0.1 s: 20 re-solves), the spheres seen one position a period."""
+    return run_horizon(scene, reveal="positions", measure=False)
+
+
+def test_hidden_motion_keeps_every_pair_clear_and_the_hand_on_the_path(scene, hidden):
+    h = hidden.extra["horizon"]
+    assert (h["horizon_segments"], h["period_segments"], h["resolves"]) == (50, 5, 20)
+    assert hidden.status().ok and h["resolves_converged"] == 20
+    target = scene.settings.clearance_target
+    assert hidden.min_clearance > (0.0 if target is None else target)
+    assert hidden.trajectory.clearance.min() > 0.0  # every pair, every path point
+    assert hidden.off_path_points() == [] and hidden.max_tracking_error <= hidden.path_tolerance
+    # the clearance is measured against the true spheres, not the controller's extrapolation
+    for k in (0, 37, 100):
+        true = [scene.obstacles[p.obstacle_index].center_at(k * scene.path.dt) for p in scene.proximity.pairs]
+        np.testing.assert_allclose(hidden.trajectory.center[k], true, atol=1e-15)
+
+
+def test_least_norm_on_the_same_scene_collides(scene, hidden):
+    least_norm = make_scheme(scene, "least-norm").solve(scene)
+    assert least_norm.min_clearance < 0.0 < hidden.min_clearance
+    np.testing.assert_allclose(least_norm.trajectory.q[0], hidden.trajectory.q[0])
+
+
+def test_warm_re_solves_cost_at_most_five_rollouts(hidden):
+    h = hidden.extra["horizon"]
+    per = h["per_resolve"]
+    assert per[0]["method"] == "newton"  # the first, cold: the scheme's own Newton
+    assert all(p["method"] == "broyden" for p in per[1:])  # warm: Broyden, no fallback needed
+    assert h["median_rollouts"] <= 5
+    assert max(p["rollouts"] for p in per[1:]) < per[0]["rollouts"] + 1
+    assert hidden.summary()["rollouts"] == sum(p["rollouts"] for p in per)
+    # once the horizon reaches the path's end, the shifted solution is the solution: one rollout
+    tail = [p for p in per if p["t"] > 1.0 + 1e-9]
+    assert tail and all(p["rollouts"] == 1 for p in tail)
+
+
+def test_velocity_is_the_finite_difference_of_what_was_seen(scene):
+    controller = Controller(scene)
+    falling = scene.obstacles[0]
+    first = controller.obstacles_seen(0.0, {"falling": falling.center_at(0.0)})
+    assert first[0].motion is None  # one sighting: no velocity yet
+    assert isinstance(first[1].motion, LinearMotion)  # not observed: the problem's own model
+    later = controller.obstacles_seen(0.1, {"falling": falling.center_at(0.1)})
+    np.testing.assert_allclose(later[0].motion.velocity, [0.0, 0.0, -0.2], atol=1e-12)
+    np.testing.assert_allclose(later[0].center_at(0.5), falling.center_at(0.6), atol=1e-12)
+    given = controller.obstacles_seen(0.2, {"falling": falling.center_at(0.2)}, {"falling": [0.1, 0, 0]})
+    np.testing.assert_allclose(given[0].center_at(1.0), falling.center_at(0.2) + [0.1, 0, 0])
+
+
+def test_sub_problem_is_the_slice_of_the_path_from_now(scene):
+    settings = Controller(scene).settings
+    sub = sub_problem(scene, 80, 100, scene.q0, scene.obstacles, settings)
+    np.testing.assert_array_equal(sub.path.targets, scene.path.targets[80:])
+    assert sub.path.dt == scene.path.dt and sub.proximity.size == scene.proximity.size
+
+
+@pytest.mark.parametrize("horizon, period, field", [(0.0, None, "horizon"), (None, -1.0, "period"),
+                                                   (0.1, 0.5, "horizon"), (1.0, 0.001, "period"),
+                                                   (float("nan"), None, "horizon")])
+def test_bad_horizon_or_period(scene, horizon, period, field):
+    with pytest.raises(ConfigError) as error:
+        horizon_segments(scene, horizon_s=horizon, period_s=period)
+    assert error.value.field == field
+
+
+def test_step_at_a_time_off_the_path_points(scene):
+    with pytest.raises(ConfigError, match="not a path point"):
+        Controller(scene).step(scene.q0, 0.013, {})
+
+
+def test_cli_bad_values_are_one_line(tmp_path, capsys):
+    code = main(["run", SCENE, "--horizon", "0.5", "--period", "1", "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and err.startswith("error: --horizon:")
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_reports_a_re_solve_that_did_not_converge(tmp_path, capsys):
+    data = read_config(SCENE)
+    data["scheme"]["shooting"]["max_iterations"] = 1  # the first, cold re-solve cannot converge
+    config = tmp_path / "scene.yaml"
+    config.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    code = main(["run", str(config), "--horizon", "0.5", "--period", "0.5", "--out", str(out),
+                 "--no-figures", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 3 and "re-solve at t = 0 s" in err
+    summary = json.loads((out / "summary.json").read_text())
+    h = summary["horizon"]
+    assert summary["converged"] is False and h["not_converged_at_s"][0] == 0.0
+    assert h["resolves"] == 4 and h["median_resolve_in_rollouts"] > 0
+    lines = (out / "trajectory.csv").read_text().splitlines()
+    assert len(lines) == 102 and "lambda_panda_link5_falling_x" in lines[0]
