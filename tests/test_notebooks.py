@@ -111,3 +111,16 @@ def test_compare_schemes_notebook(tmp_path):
         assert max(thesis["max_tracking_error"], newton["max_tracking_error"]) < 0.12
     assert len(outputs(book, "image/png")) == 9  # 3 scenes x (arm, clearance, residual)
     assert any("<iframe srcdoc=" in h and "redundancyCommand(" in h for h in outputs(book, "text/html"))
+
+
+def test_from_a_planner_notebook(tmp_path):
+    book, key = execute("04_from_a_planner.ipynb", tmp_path)
+    assert key["python"] == sys.executable
+    assert key["waypoints"] == 200 and key["segments"] == 60  # the CSV read; a short stretch of it
+    assert key["least_norm_ball_clearance"] < -0.02  # blind, the elbow meets the ball where it stops
+    assert key["horizon_min_clearance"] > 0.0  # the moving horizon keeps both obstacles clear
+    assert key["horizon_max_hand_error"] < 1e-9  # plain Pinocchio: the hand on the CSV's poses
+    assert key["max_joint_step_deg"] < 7.0  # CppFlow's criterion
+    assert key["resolves"] == 12 and key["converged"]
+    assert key["methods"][0] == "newton" and "broyden" in key["methods"][1:]
+    assert len(outputs(book, "image/png")) == 1
