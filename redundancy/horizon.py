@@ -192,11 +192,14 @@ def broyden(run: Callable, lambda0: np.ndarray, B: np.ndarray | None, *, tol: fl
 
 class Controller:
     """Re-solves the global costate scheme over the next ``horizon_s`` of ``problem``'s path
-    every ``period_s`` (both rounded to whole segments, see :func:`horizon_segments`)."""
+    every ``period_s`` (both rounded to whole segments, see :func:`horizon_segments`); a warm
+    re-solve stops at |lambda(t1) - lambda_f| <= ``tol`` (default: the scene's shooting tol)."""
 
     def __init__(self, problem: Problem, *, horizon_s: float | None = None,
-                 period_s: float | None = None) -> None:
+                 period_s: float | None = None, tol: float | None = None) -> None:
         self.problem = problem
+        #: |lambda(t1) - lambda_f| a warm re-solve stops at (default: the scene's shooting tol)
+        self.tol = problem.settings.shooting.tol if tol is None else float(tol)
         self.horizon, self.period = horizon_segments(problem, horizon_s=horizon_s, period_s=period_s)
         # the weights chosen once, on the whole path (defaults scale with the path's duration)
         self.settings = make_scheme(problem, "global-costate").settings
@@ -256,7 +259,7 @@ class Controller:
         report = None
         if previous is not None:  # warm: Broyden from the previous horizon's Jacobian
             report, self._jacobian = broyden(residual_map(problem), lambda0, self._jacobian,
-                                             tol=self.settings.shooting.tol)
+                                             tol=self.tol)
             iterations, rollouts = report.iterations, report.rollouts
             target = self.settings.clearance_target
             clearance = report.outcome.payload.clearance.min() if report.converged else -np.inf
@@ -294,7 +297,7 @@ def _least_norm_rollout_s(problem: Problem) -> float:
 
 
 def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: float | None = None,
-                reveal: str = "positions", measure: bool = True,
+                reveal: str = "positions", measure: bool = True, tol: float | None = None,
                 on_step: Callable[[HorizonStep], None] | None = None) -> Result:
     """Run a :class:`Controller` along the whole path from q0, the obstacles revealed as
     ``reveal`` says (REVEALS); the Result is the commanded motion replayed against the true
@@ -304,7 +307,7 @@ def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: f
     if reveal not in REVEALS:
         raise ConfigError(f"unknown reveal {reveal!r}; use one of {', '.join(REVEALS)}", field="reveal")
     start = time.perf_counter()
-    controller = Controller(problem, horizon_s=horizon_s, period_s=period_s)
+    controller = Controller(problem, horizon_s=horizon_s, period_s=period_s, tol=tol)
     moving = [ob for ob in problem.obstacles if ob.moving] if reveal == "positions" else []
     q, k, N, dt = problem.q0.copy(), 0, problem.path.segments, problem.path.dt
     qs, costates, ratios = [q], [], []
@@ -322,13 +325,15 @@ def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: f
     trajectory = replay(problem, np.array(qs))  # against the true obstacles
     trajectory.costate = np.vstack(costates)
     failed = [s for s in steps if not s.converged]
-    report = (failed or steps)[0].report
-    if failed:
-        report = dataclasses.replace(report, message=f"re-solve at t = {failed[0].t:g} s: {report.message}")
+    # the report shown: the first re-solve's (or the first that did not converge), named
+    first = (failed or steps)[0]
+    report = dataclasses.replace(first.report, method="moving horizon",
+                                 message=f"re-solve at t = {first.t:g} s: {first.report.message}")
     times = [s.wall_time_s for s in steps]
     horizon = {
         "horizon_s": controller.horizon * dt, "period_s": controller.period * dt,
         "horizon_segments": controller.horizon, "period_segments": controller.period, "reveal": reveal,
+        "tol": controller.tol,
         "resolves": len(steps), "resolves_converged": len(steps) - len(failed),
         "not_converged_at_s": [s.t for s in failed],
         "median_rollouts": float(statistics.median(s.rollouts for s in steps)),
