@@ -12,7 +12,8 @@ At path point k0 (time t = k0 dt) with the joints at q, :meth:`Controller.step`
    previous solve, the weights at the previous continuation's scale, and Broyden's method from
    the previous horizon's shooting Jacobian (one plain rollout per update: :func:`broyden`);
    where that does not converge within BROYDEN_ROLLOUTS, or misses the clearance target, the
-   scheme's own solve (Newton, the continuation) from there;
+   scheme's own solve (Newton, the continuation without bisecting back down) from there; the
+   weights so only go up along a run;
 3. returns the joint positions at the next n_P path points (the period), where the
    end-effector is on the path (exact integrator).
 
@@ -22,7 +23,8 @@ centres) and returns a :class:`~redundancy.solver.results.Result` replayed again
 obstacles, as a global run's. Defaults: H = half the path's duration, P = a twentieth of it
 (5 of 100 segments), both rounded to whole segments.
 
-The problem API is used only in :func:`sub_problem`, :func:`warm_settings` and :func:`solve_once`.
+The problem and solver API is used only in :func:`sub_problem`, :func:`warm_settings`,
+:func:`solve_once` and :func:`residual_map`.
 """
 
 from __future__ import annotations
@@ -45,7 +47,8 @@ from .solver.rollout import replay, rollout
 from .solver.shooting import RolloutOutcome, ShootingReport
 
 __all__ = ["Controller", "HorizonStep", "run_horizon", "horizon_segments", "sub_problem",
-           "HORIZON_FRACTION", "PERIOD_FRACTION", "REVEALS"]
+           "warm_settings", "solve_once", "residual_map", "broyden", "HORIZON_FRACTION",
+           "PERIOD_FRACTION", "REVEALS", "BROYDEN_ROLLOUTS"]
 
 HORIZON_FRACTION = 0.5  #: default H, x the path's duration
 PERIOD_FRACTION = 0.05  #: default P, x the path's duration (at least one segment)
@@ -103,16 +106,16 @@ def horizon_segments(problem: Problem, *, horizon_s: float | None = None,
     return n_H, n_P
 
 
-def sub_problem(problem: Problem, k0: int, k1: int, q: np.ndarray, obstacles: tuple[Obstacle, ...],
-                settings) -> Problem:
-    """The path's points k0..k1 from q, against ``obstacles`` (their times from the sub-path's
-    start), with ``settings``."""
-    path = problem.path
+def sub_problem(problem: Problem, *, start: int, end: int, q0: np.ndarray,
+                obstacles: tuple[Obstacle, ...], settings) -> Problem:
+    """The path's points ``start``..``end`` from joints ``q0`` (rad), against ``obstacles``
+    (their times from the sub-path's start, s), with ``settings``."""
+    path, k0, k1 = problem.path, start, end
     rotations = None if path.rotations is None else path.rotations[k0:k1 + 1]
     sub_path = TaskPath(targets=path.targets[k0:k1 + 1], dt=path.dt, rotations=rotations)
     proximity = Proximity(problem.robot, obstacles, links=problem.proximity.links)
     return dataclasses.replace(problem, name=f"{problem.name}@{k0}", obstacles=obstacles,
-                               proximity=proximity, path=sub_path, q0=np.array(q, dtype=float),
+                               proximity=proximity, path=sub_path, q0=np.array(q0, dtype=float),
                                settings=settings)
 
 
@@ -156,16 +159,17 @@ def residual_map(problem: Problem) -> Callable[[np.ndarray, bool], tuple]:
     return run
 
 
-def broyden(run: Callable, lambda0: np.ndarray, B: np.ndarray | None, *, tol: float,
+def broyden(run: Callable, *, lambda0: np.ndarray, jacobian: np.ndarray | None, tol: float,
             max_rollouts: int = BROYDEN_ROLLOUTS) -> tuple[ShootingReport, np.ndarray | None]:
-    """Shooting by Broyden's method (Broyden 1965, the "good" update) from the Jacobian ``B`` of
-    the previous horizon (None: the exact one at lambda0, one rollout with sensitivities)::
+    """Shooting by Broyden's method (Broyden 1965, the "good" update) on ``run`` (of
+    :func:`residual_map`) from ``lambda0`` and the Jacobian B = ``jacobian`` of the previous
+    horizon (None: the exact one at lambda0, one rollout with sensitivities)::
 
         s = -B^-1 r,  lambda0 <- lambda0 + s,  B <- B + (r' - r - B s) s^T / s^T s
 
     one rollout per update; stops at |r| <= tol, after ``max_rollouts`` or where |r| more than
     doubles (not converged). The report, and B for the next horizon."""
-    lam = np.array(lambda0, dtype=float)
+    lam, B = np.array(lambda0, dtype=float), jacobian
     r, J, trajectory = run(lam, B is None)
     B = J if B is None else B
     norms, rollouts = [float(np.linalg.norm(r))], 1
@@ -213,7 +217,7 @@ class Controller:
     def dt(self) -> float:
         return self.problem.path.dt
 
-    def obstacles_seen(self, t: float, observed: Mapping[str, np.ndarray],
+    def obstacles_seen(self, t: float, *, observed: Mapping[str, np.ndarray],
                        velocities: Mapping[str, np.ndarray] | None = None) -> tuple[Obstacle, ...]:
         """The obstacles as seen at t (s): observed ones at their centre, moving at the velocity
         given or estimated by finite difference of the last two observations (model units/s)."""
@@ -238,7 +242,7 @@ class Controller:
                                            motion=LinearMotion(v) if np.any(v) else None))
         return tuple(out)
 
-    def step(self, q: np.ndarray, t: float, observed: Mapping[str, np.ndarray] | None = None, *,
+    def step(self, q: np.ndarray, *, t: float, observed: Mapping[str, np.ndarray] | None = None,
              velocities: Mapping[str, np.ndarray] | None = None) -> HorizonStep:
         """Re-solve from joints ``q`` (rad) at time ``t`` (s, a path point's time) with the
         obstacles ``observed`` now (name -> centre, model units; others as the problem models
@@ -250,22 +254,25 @@ class Controller:
                               f"({N} segments of {self.dt:g} s)", field="t")
         start = time.perf_counter()
         k1 = min(k0 + self.horizon, N)
-        obstacles = self.obstacles_seen(t, observed or {}, velocities)
+        obstacles = self.obstacles_seen(t, observed=observed or {}, velocities=velocities)
         previous = self._previous
         lambda0 = None if previous is None else previous.costate[-1]
-        problem = sub_problem(self.problem, k0, k1, q, obstacles,
-                              warm_settings(self.settings, lambda0=lambda0, weights=self._weights))
+        problem = sub_problem(self.problem, start=k0, end=k1, q0=q, obstacles=obstacles,
+                              settings=warm_settings(self.settings, lambda0=lambda0, weights=self._weights))
         iterations = rollouts = 0
         report = None
         if previous is not None:  # warm: Broyden from the previous horizon's Jacobian
-            report, self._jacobian = broyden(residual_map(problem), lambda0, self._jacobian,
-                                             tol=self.tol)
+            report, self._jacobian = broyden(residual_map(problem), lambda0=lambda0,
+                                             jacobian=self._jacobian, tol=self.tol)
             iterations, rollouts = report.iterations, report.rollouts
             target = self.settings.clearance_target
             clearance = report.outcome.payload.clearance.min() if report.converged else -np.inf
             if not (report.converged and (target is None or clearance >= target)):
+                # the scheme's solve from Broyden's best; its continuation raises the weights
+                # until the target is met, without bisecting back down (refinements 0)
+                settings = dataclasses.replace(problem.settings, refinements=0)
                 problem = dataclasses.replace(problem, settings=warm_settings(
-                    problem.settings, lambda0=self._best(report, lambda0), weights=None))
+                    settings, lambda0=self._best(report, lambda0), weights=None))
                 report = None
         if report is None:  # cold, or Broyden failed: the scheme's own solve
             result, more_iterations, more_rollouts = solve_once(problem)
@@ -312,7 +319,7 @@ def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: f
     q, k, N, dt = problem.q0.copy(), 0, problem.path.segments, problem.path.dt
     qs, costates, ratios = [q], [], []
     while k < N:
-        step = controller.step(q, k * dt, {ob.name: ob.center_at(k * dt) for ob in moving})
+        step = controller.step(q, t=k * dt, observed={ob.name: ob.center_at(k * dt) for ob in moving})
         if measure:
             ratios.append(step.wall_time_s / _least_norm_rollout_s(step.problem))
         if on_step is not None:
@@ -352,4 +359,8 @@ def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: f
                     wall_time_s=time.perf_counter() - start, settings=scheme.record())
     result.extra.update({"iterations": sum(s.iterations for s in steps),
                          "rollouts": sum(s.rollouts for s in steps), "horizon": horizon})
+    target = controller.settings.clearance_target
+    if target is not None:  # judged on the played motion against the true obstacles (exit 4)
+        result.extra.update({"clearance_target": target,
+                             "clearance_target_met": bool(result.min_clearance >= target)})
     return result

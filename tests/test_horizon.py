@@ -69,19 +69,20 @@ def test_warm_re_solves_cost_at_most_five_rollouts(hidden):
 def test_velocity_is_the_finite_difference_of_what_was_seen(scene):
     controller = Controller(scene)
     falling = scene.obstacles[0]
-    first = controller.obstacles_seen(0.0, {"falling": falling.center_at(0.0)})
+    first = controller.obstacles_seen(0.0, observed={"falling": falling.center_at(0.0)})
     assert first[0].motion is None  # one sighting: no velocity yet
     assert isinstance(first[1].motion, LinearMotion)  # not observed: the problem's own model
-    later = controller.obstacles_seen(0.1, {"falling": falling.center_at(0.1)})
+    later = controller.obstacles_seen(0.1, observed={"falling": falling.center_at(0.1)})
     np.testing.assert_allclose(later[0].motion.velocity, [0.0, 0.0, -0.2], atol=1e-12)
     np.testing.assert_allclose(later[0].center_at(0.5), falling.center_at(0.6), atol=1e-12)
-    given = controller.obstacles_seen(0.2, {"falling": falling.center_at(0.2)}, {"falling": [0.1, 0, 0]})
+    given = controller.obstacles_seen(0.2, observed={"falling": falling.center_at(0.2)},
+                                     velocities={"falling": [0.1, 0, 0]})
     np.testing.assert_allclose(given[0].center_at(1.0), falling.center_at(0.2) + [0.1, 0, 0])
 
 
 def test_sub_problem_is_the_slice_of_the_path_from_now(scene):
     settings = Controller(scene).settings
-    sub = sub_problem(scene, 80, 100, scene.q0, scene.obstacles, settings)
+    sub = sub_problem(scene, start=80, end=100, q0=scene.q0, obstacles=scene.obstacles, settings=settings)
     np.testing.assert_array_equal(sub.path.targets, scene.path.targets[80:])
     assert sub.path.dt == scene.path.dt and sub.proximity.size == scene.proximity.size
 
@@ -97,7 +98,7 @@ def test_bad_horizon_or_period(scene, horizon, period, field):
 
 def test_step_at_a_time_off_the_path_points(scene):
     with pytest.raises(ConfigError, match="not a path point"):
-        Controller(scene).step(scene.q0, 0.013, {})
+        Controller(scene).step(scene.q0, t=0.013)
 
 
 def test_cli_bad_values_are_one_line(tmp_path, capsys):
