@@ -252,6 +252,13 @@ class Controller:
         if not 0 <= k0 < N or abs(k0 * self.dt - t) > 1e-9 * max(1.0, abs(t)):
             raise ConfigError(f"t = {t:g} s is not a path point's time before the path's end "
                               f"({N} segments of {self.dt:g} s)", field="t")
+        q = np.asarray(q, dtype=float)
+        if q.shape != self.problem.q0.shape:
+            raise ConfigError(f"expected {self.problem.q0.size} joint values, got shape {q.shape}", field="q")
+        unknown = sorted(set(observed or {}) - {ob.name for ob in self.problem.obstacles})
+        if unknown:
+            raise ConfigError(f"unknown obstacle(s) {', '.join(unknown)}; the problem has "
+                              f"{', '.join(ob.name for ob in self.problem.obstacles)}", field="observed")
         start = time.perf_counter()
         k1 = min(k0 + self.horizon, N)
         obstacles = self.obstacles_seen(t, observed=observed or {}, velocities=velocities)

@@ -96,9 +96,16 @@ def test_bad_horizon_or_period(scene, horizon, period, field):
     assert error.value.field == field
 
 
-def test_step_at_a_time_off_the_path_points(scene):
+def test_step_input_errors_name_the_argument(scene):
+    controller = Controller(scene)
     with pytest.raises(ConfigError, match="not a path point"):
-        Controller(scene).step(scene.q0, t=0.013)
+        controller.step(scene.q0, t=0.013)
+    with pytest.raises(ConfigError, match="expected 7 joint values") as error:
+        controller.step(scene.q0[:6], t=0.0)
+    assert error.value.field == "q"
+    with pytest.raises(ConfigError, match="unknown obstacle") as error:
+        controller.step(scene.q0, t=0.0, observed={"ghost": [0, 0, 0]})
+    assert error.value.field == "observed"
 
 
 def test_cli_bad_values_are_one_line(tmp_path, capsys):
