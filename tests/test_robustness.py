@@ -140,9 +140,17 @@ def test_an_interrupted_run_leaves_the_previous_results_whole(sig, tmp_path, sce
     out = tmp_path / "out"
     assert run(["run", "thesis_vertical", "--out", out, "--quiet"], capsys)[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    proc = subprocess.Popen([sys.executable, "-m", "redundancy", "run", str(long_config(scene_file)),
+    # the command's own entry point, saying when its imports are done (they take seconds on a
+    # loaded machine): the signal then lands in the solve, not in the import
+    # (Ctrl-C's handler restored and the signal unblocked: a child of a shell without job
+    # control can inherit SIGINT ignored or blocked)
+    entry = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+             "signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT]); "
+             "from redundancy.cli import main; print('imported', flush=True); sys.exit(main(sys.argv[1:]))")
+    proc = subprocess.Popen([sys.executable, "-c", entry, "run", str(long_config(scene_file)),
                              "--out", str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(3.0)  # loaded and solving
+    assert proc.stdout.readline().strip() == b"imported"
+    time.sleep(1.0)  # loaded and solving
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=30)
