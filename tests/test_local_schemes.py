@@ -120,7 +120,7 @@ def test_the_potential_step_is_minus_k_times_the_finite_difference_gradient():
     _, base = solved("panda_line_sphere", "least-norm")
     k = int(np.argmin(base.trajectory.clearance.min(axis=1)))
     q = base.trajectory.q[k - 20]  # on least norm's way into the ball
-    state = step_state(problem, q, np.zeros(3), dt=0.01)
+    state = step_state(problem, q=q, target=np.zeros(3), dt=0.01)
     assert (state.proximity.clearance < sc.influence).sum() >= 2
 
     def H(x):
@@ -147,9 +147,9 @@ def test_damped_least_squares_bounds_the_step_near_a_singularity():
     problem = redundancy.load("thesis_horizontal", scheme="damped-least-squares")
     dls = make_scheme(problem)
     q = np.radians([30.0, 1.0, 1.0])  # nearly stretched: s_min of J_e far below eps
-    state = step_state(problem, q, np.zeros(2))
+    state = step_state(problem, q=q, target=np.zeros(2))
     x = state.x
-    state = step_state(problem, q, x + np.array([-0.3, 0.3]))  # off the stretched arm's motion
+    state = step_state(problem, q=q, target=x + np.array([-0.3, 0.3]))  # off the stretched arm's motion
     assert state.inverse.min_singular_value < dls.scales.damping_threshold
     least_norm = np.linalg.norm(np.linalg.pinv(state.jacobian) @ state.error)
     damped = np.linalg.norm(dls.step(state, None)[0])
@@ -164,7 +164,7 @@ def test_the_qp_step_meets_the_task_and_its_dampers():
     sc = scheme.scales
     k = int(np.argmin(base.trajectory.clearance.min(axis=1)))  # least norm deep in the ball
     q = base.trajectory.q[k - 30]  # on the way in: inside the influence distance
-    state = step_state(problem, q, problem.path.targets[k - 29], dt=0.005)
+    state = step_state(problem, q=q, target=problem.path.targets[k - 29], dt=0.005)
     near = state.proximity.clearance < sc.influence
     assert near.any()
     dq, _ = scheme.step(state, None)
