@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 import redundancy
+from redundancy.bench.cppflow import cppflow_check
 from redundancy.cli import main
 from redundancy.errors import ConfigError
 from redundancy.kinematics.state import KinematicState
@@ -101,9 +102,13 @@ def test_path_start_without_ik_is_refused(tmp_path):
 
 
 def test_cppflow_start_holds_the_pose():
-    """configs/cppflow/panda__1cube.yaml: the IK start is on the first pose, in the limits, clear."""
+    """configs/cppflow/panda__1cube.yaml: the IK start is on the first pose, in the limits, clear;
+    from it least norm hits the cube and gradient projection meets CppFlow's criteria."""
     problem = redundancy.load(CONFIGS / "cppflow" / "panda__1cube.yaml", scheme="least-norm")
     state = KinematicState(problem.robot, problem.q0)
     assert np.linalg.norm(state.ee_position() - [0.45, 0.5421984559194368, 0.7885155964931997]) < 1e-9
     assert np.linalg.norm(pin.log3(state.ee_rotation())) < 1e-9
     assert problem.proximity.compute(state, 0.0).clearance.min() > 0
+    assert not cppflow_check(redundancy.solve(problem)).passed  # least norm: into the cube
+    check = cppflow_check(redundancy.solve(problem, scheme="gradient-projection"))
+    assert check.passed, check
