@@ -22,7 +22,7 @@ from pathlib import Path
 
 from ..errors import ConfigError, ExitCode, RedundancyError
 from ..io.build import load, resolve_config
-from ..problems.sweep import clearance_target, succeeded
+from ..problems.sweep import clearance_target, csv_cell, succeeded
 from ..schemes import SCHEMES, make_scheme
 
 __all__ = ["COLUMNS", "Entry", "Comparison", "scheme_names", "compare", "format_table", "write_comparison"]
@@ -169,16 +169,6 @@ def format_table(comparison: Comparison) -> str:
     return "\n".join(lines)
 
 
-def _csv_cell(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
-    return " ".join(str(value).split())
-
-
 def write_comparison(comparison: Comparison, out: str | Path) -> list[str]:
     """``compare.csv`` (full precision), ``compare.md`` and ``clearance.png`` (the minimum
     clearance of every scheme that ran, along the path) into ``out``, whole or not at all;
@@ -193,7 +183,7 @@ def write_comparison(comparison: Comparison, out: str | Path) -> list[str]:
             writer = csv.writer(f)
             writer.writerow(COLUMNS)
             for row in comparison.rows:
-                writer.writerow([_csv_cell(row[c]) for c in COLUMNS])
+                writer.writerow([csv_cell(row[c]) for c in COLUMNS])
         target = f", clearance target {comparison.clearance_target:g}" if comparison.clearance_target else ""
         (stage / "compare.md").write_text(
             f"# {comparison.scene}: every scheme\n\n`redundancy compare {comparison.config.name}`{target}; "

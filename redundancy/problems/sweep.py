@@ -40,7 +40,7 @@ from ..errors import ConfigError
 from .engines import EngineSession, check_engine, run_jobs
 
 __all__ = ["COLUMNS", "TIME_COLUMNS", "Job", "find_problems", "clearance_target", "succeeded", "run_job",
-           "sweep", "read_table", "summarize", "failed_row"]
+           "sweep", "read_table", "summarize", "failed_row", "csv_cell"]
 
 COLUMNS = ("problem", "scheme", "exit_code", "success", "min_clearance", "clearance_target",
            "max_tracking_error", "joint_limit_violation", "iterations", "rollouts", "solve_time_s",
@@ -218,7 +218,8 @@ def succeeded(exit_code: int, summary: dict, clearance_target: float) -> bool:
 
 
 # --- the table --------------------------------------------------------------------------------
-def _cell(value) -> str:
+def csv_cell(value) -> str:
+    """A value as results.csv writes it: empty for None, true/false, repr of finite floats."""
     if value is None:
         return ""
     if isinstance(value, bool):
@@ -261,7 +262,7 @@ def _write_table(path: Path, rows: dict[tuple[str, str], dict]) -> None:
         writer = csv.writer(f)
         writer.writerow(COLUMNS)
         for key in sorted(rows):
-            writer.writerow([_cell(rows[key][c]) for c in COLUMNS])
+            writer.writerow([csv_cell(rows[key][c]) for c in COLUMNS])
     os.replace(staging, path)
 
 
@@ -276,7 +277,7 @@ def summarize(rows: dict[tuple[str, str], dict]) -> dict:
     """Per scheme: jobs, successes, success rate, exit codes, median and p90 solve time (s) and,
     with least-norm rows, the median solve time over the median least-norm solve time of the
     same problems."""
-    table = {k: {c: _cell(v) if not isinstance(v, str) else v for c, v in r.items()} for k, r in rows.items()}
+    table = {k: {c: csv_cell(v) if not isinstance(v, str) else v for c, v in r.items()} for k, r in rows.items()}
     schemes = sorted({s for _, s in table})
     times = {s: {p: _number(r["solve_time_s"]) for (p, sc), r in table.items() if sc == s} for s in schemes}
     out = {}
@@ -371,7 +372,7 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
 
         def record(job: Job, row: dict) -> None:
             rows[job.key] = row
-            writer.writerow([_cell(row[c]) for c in COLUMNS])
+            writer.writerow([csv_cell(row[c]) for c in COLUMNS])
             table.flush()
             log.write(f"{row['problem']}\t{row['scheme']}\texit {row['exit_code']}\t"
                       f"{row['wall_time_s']:.3f} s\n")
