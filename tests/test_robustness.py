@@ -141,11 +141,13 @@ def test_an_interrupted_run_leaves_the_previous_results_whole(sig, tmp_path, sce
     assert run(["run", "thesis_vertical", "--out", out, "--quiet"], capsys)[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     # the command's own entry point, saying when its imports are done (they take seconds on a
-    # loaded machine): the signal then lands in the solve, not in the import
+    # loaded machine): the signal then lands in the solve, not in an import. yourdfpy is imported
+    # first because the run imports it lazily, and trimesh (which it imports) catches BaseException
+    # around its optional imports: a Ctrl-C that lands there is swallowed.
     # (Ctrl-C's handler restored and the signal unblocked: a child of a shell without job
     # control can inherit SIGINT ignored or blocked)
     entry = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-             "signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT]); "
+             "signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT]); import yourdfpy; "
              "from redundancy.cli import main; print('imported', flush=True); sys.exit(main(sys.argv[1:]))")
     proc = subprocess.Popen([sys.executable, "-c", entry, "run", str(long_config(scene_file)),
                              "--out", str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
