@@ -47,16 +47,42 @@ def _install_chromium() -> None:
             raise AssertionError(f"{' '.join(command)} failed ({proc.returncode}): {proc.stderr[-1500:]}")
 
 
-def screenshot(url: str, out: Path, *, budget_ms: int = 3000, size=SIZE) -> np.ndarray:
-    """Open ``url``, let ``budget_ms`` of virtual time pass, save a PNG; return it as RGB uint8."""
+def screenshot(url: str, out: Path, *, budget_ms: int = 3000, size=SIZE, timeout_s: float = 120,
+               attempts: int = 1) -> np.ndarray:
+    """Open ``url``, let ``budget_ms`` of virtual time pass, save a PNG; return it as RGB uint8.
+    ``attempts`` > 1 opens it again with a fresh profile when Chromium hangs past ``timeout_s``."""
     out = Path(out)
-    with tempfile.TemporaryDirectory(prefix="chromium-profile-") as profile:
-        proc = subprocess.run(
-            [chromium(), *FLAGS, f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
-             f"--virtual-time-budget={budget_ms}", f"--screenshot={out}", url],
-            capture_output=True, text=True, timeout=120)
+    for attempt in range(attempts):
+        with tempfile.TemporaryDirectory(prefix="chromium-profile-") as profile:
+            try:
+                proc = subprocess.run(
+                    [chromium(), *FLAGS, f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
+                     f"--virtual-time-budget={budget_ms}", f"--screenshot={out}", url],
+                    capture_output=True, text=True, timeout=timeout_s)
+                break
+            except subprocess.TimeoutExpired:
+                if attempt == attempts - 1:
+                    raise
     assert out.is_file(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
     return np.asarray(Image.open(out).convert("RGB"))
+
+
+def wait_until_served(url: str, *, timeout_s: float = 60) -> None:
+    """Return once ``url`` answers HTTP 200 (a server that has just printed its URL)."""
+    import time
+    import urllib.request
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            with urllib.request.urlopen(url, timeout=5) as response:
+                if response.status == 200:
+                    return
+        except OSError:
+            pass
+        if time.monotonic() > deadline:
+            raise AssertionError(f"{url} did not answer within {timeout_s:g} s")
+        time.sleep(0.2)
 
 
 def changed_pixels(a: np.ndarray, b: np.ndarray, *, threshold: int = 40) -> int:

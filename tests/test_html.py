@@ -19,7 +19,7 @@ from redundancy.cli import main
 from redundancy.viz import static_page
 from redundancy.viz.meshcat_scene import MeshcatScene
 
-from browser import SIZE, changed_pixels, screenshot
+from browser import SIZE, changed_pixels, screenshot, wait_until_served
 
 PIXELS = SIZE[0] * SIZE[1]
 
@@ -87,7 +87,10 @@ def test_the_view_command_serves_a_live_page_until_interrupted(tmp_path):
         line = proc.stdout.readline().strip()
         assert line.startswith("meshcat: http://127.0.0.1:"), (line, proc.stderr.read() if proc.poll() is not None else "")
         url = line.split(" ", 1)[1]
-        live = screenshot(url, tmp_path / "live.png", budget_ms=3000)
+        wait_until_served(url)
+        # a Chromium that opens the live page in its first moments can hang (seen under pytest's
+        # capture, not reproduced outside it): a fresh one after 40 s
+        live = screenshot(url, tmp_path / "live.png", budget_ms=3000, timeout_s=40, attempts=3)
         reference = tmp_path / "background.html"
         reference.write_text(hidden_scene_page(redundancy.solve(redundancy.load("thesis_horizontal"))))
         background = screenshot(reference.as_uri(), tmp_path / "background.png")
