@@ -82,7 +82,10 @@ def test_a_panda_loaded_directly_is_drawn_and_moves(tmp_path):
 def test_the_view_command_serves_a_live_page_until_interrupted(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "redundancy", "view", "thesis_horizontal",
                              "--duration", "60", "--playback", "1", "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            # Ctrl-C's default: a pytest-xdist worker (or a shell without job
+                            # control) passes SIGINT on ignored, and Python then keeps it ignored
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         line = proc.stdout.readline().strip()
         assert line.startswith("meshcat: http://127.0.0.1:"), (line, proc.stderr.read() if proc.poll() is not None else "")
