@@ -20,7 +20,8 @@ INTEGRATORS = ("one-step", "exact")
 COSTS = ("quadratic", "bounded")
 #: ``influence``: the thesis' eq. (75) with its program's influence matrices; ``newton``
 #: (a line search with a watchdog); ``newton-watchdog`` (the watchdog alone): solver.shooting
-SHOOTING_METHODS = ("influence", "newton", "newton-watchdog")
+#: ``newton-broyden`` (Broyden updates of newton's Jacobian, newton where they stall)
+SHOOTING_METHODS = ("influence", "newton", "newton-watchdog", "newton-broyden")
 #: where newton's Jacobian comes from
 SENSITIVITIES = ("exact", "finite-difference")
 #: where the ``direct`` scheme starts: alpha = 0 (least norm's motion) or the costate's extremal
@@ -31,7 +32,9 @@ DIRECT_INITS = ("zero", "global-costate")
 class ShootingSettings:
     """How lambda(t0) is found (redundancy.solver.shooting)."""
 
-    method: Literal["influence", "newton", "newton-watchdog"] = "newton"
+    #: None: the product's choice (redundancy.schemes.defaults): newton where the config gives
+    #: the weights Q, newton-broyden where it leaves them to the product
+    method: Literal["influence", "newton", "newton-watchdog", "newton-broyden"] | None = None
     sensitivities: Literal["exact", "finite-difference"] = "exact"
     tol: float = 1e-10  #: on |lambda(t1) - lambda_f|
     max_iterations: int = 50

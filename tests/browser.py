@@ -53,7 +53,7 @@ def screenshot(url: str, out: Path, *, budget_ms: int = 3000, size=SIZE, timeout
     ``attempts`` > 1 opens it again with a fresh profile when Chromium hangs past ``timeout_s``."""
     out = Path(out)
     for attempt in range(attempts):
-        with tempfile.TemporaryDirectory(prefix="chromium-profile-") as profile:
+        with tempfile.TemporaryDirectory(prefix="chromium-profile-", ignore_cleanup_errors=True) as profile:
             try:
                 proc = subprocess.run(
                     [chromium(), *FLAGS, f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",

@@ -250,3 +250,26 @@ def test_rollout_sensitivities_of_a_pose_task_on_the_panda():
     _, exact = residual(lam0, True)
     fd = central(residual, lam0, h=1e-5)
     assert np.abs(exact - fd).max() <= 1e-8 * np.abs(fd).max(), np.abs(exact - fd).max() / np.abs(fd).max()
+
+
+@pytest.mark.parametrize("case", ["bounded cost", "terminal weight", "two pairs"])
+def test_the_continuation_tangent_data_match_finite_differences(case):
+    """What the tangent continuation steps with, from one rollout with sensitivities at the
+    weights s Q: d residual / d log s (lambda_f moving with the weights included) and
+    d min clearance / d (lambda0, log s), against finite differences of whole rollouts."""
+    kwargs = {**ROLLOUT_CASES[case]}
+    kwargs["scheme"] = {**kwargs["scheme"], "clearance_target": 0.1}
+    problem = planar_problem(**kwargs)
+    scheme = make_scheme(problem)
+    lam0 = np.tile([12.0, -30.0], problem.proximity.size) / problem.proximity.size
+    log_scale = 0.3
+    extra = scheme._residual_map(problem, np.exp(log_scale))(lam0, True).jacobian_extra
+
+    def residual_and_clearance(x):
+        outcome = scheme._residual_map(problem, np.exp(x[-1]))(x[:-1], False)
+        return np.append(outcome.residual, outcome.payload.clearance.min())
+
+    fd = central(residual_and_clearance, np.append(lam0, log_scale), h=1e-6)
+    d_residual, d_clearance = fd[:-1, -1], fd[-1]
+    assert np.abs(extra["d_residual"] - d_residual).max() <= 1e-6 * np.abs(d_residual).max()
+    assert np.abs(extra["d_clearance"] - d_clearance).max() <= 1e-6 * np.abs(d_clearance).max()

@@ -198,3 +198,48 @@ def test_newton_on_a_panda_scene_keeps_the_reference_iterates():
     watchdog = costate_scheme(problem, method="newton-watchdog").solve(problem).shooting
     assert watchdog.converged and watchdog.steps[0] == "relaxed" and watchdog.iterations <= report.iterations
     np.testing.assert_allclose(watchdog.lambda0, reference[key + "lambda0"], rtol=1e-9, atol=1e-9)
+
+
+# --- newton-broyden --------------------------------------------------------------------------------
+def test_broyden_reaches_newtons_solution_with_fewer_rollouts_with_sensitivities():
+    """On the thesis' horizontal path (exact integrator) and a shipped Panda problem, Broyden's
+    updates reach the lambda(t0) exact Newton reaches, running fewer rollouts with sensitivities."""
+    for problem in (redundancy.load("thesis_horizontal"),
+                    redundancy.load(ROOT / "configs" / "problems" / "panda_position" / "panda_position_004.yaml")):
+        scheme = make_scheme(problem)
+        run = scheme._residual_map(problem, 1.0)
+        counts = {}
+
+        def counted(method):
+            calls = []
+
+            def rollout(lam, jacobian):
+                calls.append(jacobian)
+                return run(lam, jacobian)
+
+            report = shoot(rollout, np.zeros(scheme.costate_size(problem)), method=method, tol=1e-10)
+            counts[method] = (sum(calls), len(calls))
+            return report
+
+        newton, broyden = counted("newton"), counted("newton-broyden")
+        print(f"{problem.name}: (with sensitivities, all) newton {counts['newton']}, "
+              f"broyden {counts['newton-broyden']}; steps {broyden.steps}")
+        assert newton.converged and broyden.converged and "broyden" in broyden.steps
+        np.testing.assert_allclose(broyden.lambda0, newton.lambda0, rtol=1e-7, atol=1e-9 * np.abs(newton.lambda0).max())
+        assert counts["newton-broyden"][0] < counts["newton"][0]
+        assert broyden.rollouts == counts["newton-broyden"][1]
+
+
+def test_broyden_from_a_given_jacobian_runs_no_rollout_with_sensitivities_when_its_steps_pay_off():
+    """A linear residual r = A x - b from B = A: one step, one plain rollout after the first."""
+    A = np.array([[3.0, 1.0], [1.0, 2.0]])
+    b = np.array([1.0, -1.0])
+    calls = []
+
+    def run(x, jacobian=False):
+        calls.append(jacobian)
+        return RolloutOutcome(A @ x - b, residual_jacobian=A if jacobian else None)
+
+    report = shoot(run, np.zeros(2), method="newton-broyden", jacobian=A)
+    assert report.converged and report.iterations == 1 and calls == [False, False]
+    np.testing.assert_allclose(report.lambda0, np.linalg.solve(A, b))

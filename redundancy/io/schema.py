@@ -236,7 +236,7 @@ class ShootingConfig(_Strict):
     """How lambda(t0) is found (see :mod:`redundancy.solver.shooting`); unset keys take the
     defaults of :class:`~redundancy.settings.ShootingSettings`."""
 
-    method: Literal["influence", "newton", "newton-watchdog"] | None = None
+    method: Literal["influence", "newton", "newton-watchdog", "newton-broyden"] | None = None
     sensitivities: Literal["exact", "finite-difference"] | None = None  #: newton's Jacobian
     tol: Positive | None = None  #: on |lambda(t1) - lambda_f|
     max_iterations: PositiveInt | None = None

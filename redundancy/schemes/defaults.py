@@ -12,8 +12,8 @@ are chosen, each from the problem's own scales, so that metres and the thesis' u
   null-space push moves a link by about L^2 T^2 Q d_i, so this pushes a link about the influence
   distance over the path (gain 100, from the hand-tuned Panda and Kinova scenes, scaled down so
   that the continuation raises it rather than overshooting);
-* the continuation on the weight scale from there (growth 1.5, up to 1000x), Newton with exact
-  sensitivities.
+* the continuation on the weight scale from there (along its tangent, then growth 1.5, up to
+  1000x); the shooting by ``newton-broyden`` (the exact Jacobian once, Broyden's updates after).
 
 Every key the config gives still overrides its rule.
 """
@@ -36,9 +36,13 @@ def complete(settings: SchemeSettings, problem) -> tuple[SchemeSettings, list[st
     """``settings`` with the keys left unset (None) chosen by the rules of the module docstring
     when no ``Q`` is given (with ``Q``, only the cost: ``quadratic``); and the keys chosen."""
     if settings.Q is not None:
+        if settings.shooting.method is None:
+            settings = dataclasses.replace(settings, shooting=dataclasses.replace(settings.shooting, method="newton"))
         return (settings, []) if settings.cost is not None else (dataclasses.replace(settings, cost="quadratic"), [])
     reach, duration = problem.reach, problem.path.duration
     chosen: dict = {}
+    if settings.shooting.method is None:
+        chosen["shooting"] = dataclasses.replace(settings.shooting, method="newton-broyden")
     target = settings.clearance_target
     if target is None:
         target = chosen["clearance_target"] = TARGET_FRACTION * reach

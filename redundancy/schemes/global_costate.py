@@ -14,6 +14,7 @@ from ..solver.results import Result, WarmStart
 from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
+from .continuation import continuation_entry, min_clearance, predict, tangent
 from .costate_dynamics import CostateDynamics
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
@@ -27,6 +28,12 @@ STEP_ITERATIONS = 25
 #: Newton iterations a warm start gets before the cold start takes over (issue 12: a scene that
 #: moved a little converges in 3-4; one that stalls in a valley is better started afresh)
 WARM_ITERATIONS = 10
+#: the tangent continuation: its steps at most (before the fixed steps take over), each step
+#: in log scale within [MIN, MAX], aimed at min clearance = target + AIM |target| (+ 0.1 % of
+#: the reach): a little above the target, so that a step that lands slightly short is rare
+TANGENT_STEPS = 6
+TANGENT_MIN_STEP, TANGENT_MAX_STEP = float(np.log(1.2)), float(np.log(10.0))
+TANGENT_AIM = 0.1
 #: a second attempt with the influence distance times this, when the first misses the target
 #: and the distance was chosen (redundancy.schemes.defaults)
 INFLUENCE_WIDENING = 2.0
@@ -45,19 +52,25 @@ class GlobalCostate(Scheme):
     redundancy.solver.rollout); lambda(t0) comes from :func:`redundancy.solver.shooting.shoot`.
 
     With ``clearance_target`` the weights are raised along a continuation in log scale (from
-    the first of START_SCALES whose shooting converges), in steps of ``growth``: each shooting starts from lambda0 predicted by the last two solutions
+    the first of START_SCALES whose shooting converges). First along its tangent (up to
+    TANGENT_STEPS): at a solution, ``J dlambda0/dlog s = -dr/dlog s`` and d(min clearance)/dlog s
+    from one rollout with sensitivities (redundancy.solver.rollout's scale column), a Newton step
+    on min clearance = target (+ TANGENT_AIM) gives the next scale and the predicted lambda0, and
+    the shooting starts from that J (``newton-broyden``); a failed shooting halves the step.
+    Where the tangent stops short, fixed steps of ``growth``: each shooting starts from lambda0 predicted by the last two solutions
     (lambda0 / scale extrapolated linearly); a shooting that fails is tried once more with
     undamped Newton (it crosses valleys of |residual| the line search stops in), then its step is
     halved (down to growth^(1/16)); an easy one (<= 4 iterations) lengthens the step; until the minimum clearance
     along the path reaches the target or the scale reaches ``max_weight_scale``; then
-    ``refinements`` bisections find the smallest scale that still meets the target.
+    ``refinements`` bisections find the smallest scale that still meets the target (not after
+    the tangent, which aims just above it).
     """
 
     name = "global-costate"
 
     def __init__(self, settings=None, *, limits=None, chosen: list[str] | None = None) -> None:
         super().__init__(settings, limits=limits)
-        if self.settings.Q is None or self.settings.cost is None:  # weights left to the product
+        if self.settings.Q is None or self.settings.cost is None or self.settings.shooting.method is None:
             raise ValueError("GlobalCostate needs complete settings: build it with make_scheme(problem)")
         self.chosen = list(chosen or [])  #: the settings chosen by redundancy.schemes.defaults
 
@@ -106,36 +119,54 @@ class GlobalCostate(Scheme):
                              terminal_weight=s.terminal_weight, limits=self.limits, gradient=gradient)
 
     def _shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
-               line_search: bool | None = None, max_iterations: int | None = None) -> ShootingReport:
+               line_search: bool | None = None, max_iterations: int | None = None,
+               jacobian: np.ndarray | None = None) -> ShootingReport:
         s, sh = self.settings, self.settings.shooting
         line_search = sh.line_search if line_search is None else line_search
         max_iterations = sh.max_iterations if max_iterations is None else min(max_iterations, sh.max_iterations)
         if progress is not None and hasattr(progress, "describe") and s.clearance_target is not None:
             progress.describe(f"{problem.name} {self.name} Q x{scale:.3g}")
+        return shoot(self._residual_map(problem, scale), guess, method=sh.method, sensitivities=sh.sensitivities,
+                     tol=sh.tol, max_iterations=max_iterations, fd_step=sh.fd_step,
+                     line_search=line_search, progress=progress, jacobian=jacobian)
+
+    def _residual_map(self, problem, scale: float):
+        """run(lambda0, jacobian) -> RolloutOutcome: one rollout at the weights ``scale`` x Q,
+        as the shooting sees it (with a clearance target, the Jacobian comes with the
+        continuation's tangent data: d residual / d log s and d min clearance)."""
+        s, sh = self.settings, self.settings.shooting
         dt = problem.path.dt / s.steps_per_segment
         size = self.costate_size(problem)
 
         def run(lambda0: np.ndarray, jacobian: bool) -> RolloutOutcome:
             hessians = [] if sh.method == "influence" else None
             dynamics = self.dynamics(problem, scale=scale, hessians=hessians)
+            with_tangent = jacobian and s.clearance_target is not None  # the continuation's tangent too
+            along = [] if with_tangent else None
             try:
                 out = rollout(problem, dynamics, integrator=s.integrator, substeps=s.steps_per_segment,
-                              costate0=lambda0, sensitivities=jacobian)
+                              costate0=lambda0, sensitivities=jacobian, scale_column=with_tangent, along=along)
             except NonFiniteRollout as exc:  # a wild lambda0 threw the arm to non-finite values
                 return RolloutOutcome(np.full(size, np.inf), failure=str(exc))
             lam_t1 = out.trajectory.costate[-1]
             lam_f, d_lam_f = dynamics.terminal(out.final_state, s.terminal_weight, size)
-            residual_jacobian = None
+            residual_jacobian, extra = None, None
             if jacobian:
                 sens = out.sensitivity
                 residual_jacobian = sens.costate - (d_lam_f @ sens.q if d_lam_f is not None else 0.0)
+            if with_tangent:  # d residual / d log s (lambda_f grows with the weights too), d min clearance
+                residual_jacobian, d_residual = residual_jacobian[:, :size], residual_jacobian[:, size] - lam_f
+                clearance = out.trajectory.clearance
+                if clearance.size:
+                    k, j = np.unravel_index(np.argmin(clearance), clearance.shape)
+                    S_q, gradients = along[k]
+                    extra = {"d_residual": d_residual, "clearance": float(clearance[k, j]),
+                             "d_clearance": gradients[j] @ S_q}
             return RolloutOutcome(lam_t1 - lam_f, lam_t1, residual_jacobian,
                                   None if hessians is None else np.array(hessians), dt,
-                                  payload=out.trajectory)
+                                  payload=out.trajectory, jacobian_extra=extra)
 
-        return shoot(run, guess, method=sh.method, sensitivities=sh.sensitivities, tol=sh.tol,
-                     max_iterations=max_iterations, fd_step=sh.fd_step,
-                     line_search=line_search, progress=progress)
+        return run
 
     def solve(self, problem, *, progress: Progress | None = None,
               warm_start: Result | WarmStart | None = None) -> Result:
@@ -192,7 +223,7 @@ class GlobalCostate(Scheme):
         if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
             warm_scale = float(warm.weight_scale) if target is not None else 1.0
             report = self._shoot(problem, warm_scale, warm.lambda0, progress, max_iterations=WARM_ITERATIONS)
-            history.append(_continuation_entry(warm_scale, report))
+            history.append(continuation_entry(warm_scale, report))
             warm_note = {"used": True, "weight_scale": warm_scale, "converged": bool(report.converged),
                          "iterations": int(report.iterations), "rollouts": int(report.rollouts)}
             if report.converged:
@@ -200,7 +231,7 @@ class GlobalCostate(Scheme):
         if warm is None or not report.converged:
             warm_report = report if warm is not None else None
             report = self._shoot(problem, start_scale, guess, progress)
-            history.append(_continuation_entry(start_scale, report))
+            history.append(continuation_entry(start_scale, report))
             if warm_report is not None and not report.converged and target is None \
                     and warm_report.residual_norm < report.residual_norm:
                 report = warm_report  # neither converged: the warm start's is the better iterate
@@ -209,29 +240,65 @@ class GlobalCostate(Scheme):
         while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12):
             start_scale = next(v for v in START_SCALES if v < start_scale * (1 - 1e-12))
             report = self._shoot(problem, start_scale, guess * start_scale, progress)
-            history.append(_continuation_entry(start_scale, report))
+            history.append(continuation_entry(start_scale, report))
         best_scale, best = start_scale, report
         accepted = [(np.log(start_scale), report)] if report.converged else []  # (log scale, report)
         below, tried = None, max(1.0, start_scale)  # the largest scale known short of the target; the largest tried
         step, smallest = np.log(s.growth), np.log(s.growth) / 16
         top = np.log(s.max_weight_scale)
-        while target is not None and accepted and _min_clearance(accepted[-1][1]) < target \
+        # first along the tangent of the curve of extremals, Newton on min clearance = aim in
+        # log scale; where it stops short, the fixed steps below go on from its last solution
+        aim = None if target is None else target + TANGENT_AIM * abs(target) + 1e-3 * problem.reach
+        tangent_steps = 0
+        while target is not None and accepted and min_clearance(accepted[-1][1]) < target \
+                and accepted[-1][0] < top - 1e-12 and tangent_steps < TANGENT_STEPS:
+            ell, last = accepted[-1]
+            point = last.jacobian_point
+            if point is None or not np.array_equal(point[0], last.lambda0):  # sensitivities at the solution
+                outcome = self._residual_map(problem, float(np.exp(ell)))(last.lambda0, True)
+                last.jacobian_point = point = (last.lambda0, outcome)
+                history.append({**continuation_entry(float(np.exp(ell)), last, "sensitivities"),
+                                "iterations": 0, "rollouts": 1})
+            tangent_ = tangent(last)
+            if tangent_ is None or not tangent_[1] > 0:  # the clearance does not grow with the weights here
+                break
+            direction, slope = tangent_
+            below = (float(np.exp(ell)), last)
+            delta = float(np.clip((aim - min_clearance(last)) / slope, TANGENT_MIN_STEP, TANGENT_MAX_STEP))
+            delta = min(delta, top - ell)
+            for _ in range(3):  # a shooting that fails: half the step along the same tangent
+                scale = float(np.exp(ell + delta))
+                tried = max(tried, scale)
+                report = self._shoot(problem, scale, last.lambda0 + delta * direction, progress,
+                                     max_iterations=STEP_ITERATIONS, jacobian=point[1].residual_jacobian)
+                history.append(continuation_entry(scale, report, "tangent"))
+                if report.converged:
+                    break
+                delta /= 2.0
+            if not report.converged:
+                break
+            tangent_steps += 1
+            accepted.append((ell + delta, report))
+            if min_clearance(report) > min_clearance(best) or not best.converged:
+                best_scale, best = scale, report
+        along_tangent = target is not None and best.converged and min_clearance(best) >= target
+        while target is not None and accepted and min_clearance(accepted[-1][1]) < target \
                 and accepted[-1][0] < top - 1e-12:
             below = (float(np.exp(accepted[-1][0])), accepted[-1][1])
             trial_log = min(accepted[-1][0] + step, top)
             scale = float(np.exp(trial_log))
             tried = max(tried, scale)
-            guess = _predict(accepted, trial_log)
+            guess = predict(accepted, trial_log)
             report = self._shoot(problem, scale, guess, progress, max_iterations=STEP_ITERATIONS)
             if not report.converged and s.shooting.line_search:
                 # past a valley of |residual| the globalised steps cannot cross: undamped Newton
-                history.append(_continuation_entry(scale, report))
+                history.append(continuation_entry(scale, report))
                 report = self._shoot(problem, scale, guess, progress, line_search=False,
                                      max_iterations=STEP_ITERATIONS)
-            history.append(_continuation_entry(scale, report))
+            history.append(continuation_entry(scale, report))
             if report.converged:
                 accepted.append((trial_log, report))
-                if _min_clearance(report) > _min_clearance(best) or not best.converged:
+                if min_clearance(report) > min_clearance(best) or not best.converged:
                     best_scale, best = scale, report
                 if report.iterations <= 4:  # easy: take longer steps
                     step = min(1.5 * step, 2.0 * np.log(s.growth))
@@ -239,8 +306,8 @@ class GlobalCostate(Scheme):
                 step /= 2.0
                 if step < smallest:
                     break
-        reached = target is not None and best.converged and _min_clearance(best) >= target
-        if reached and below is not None:
+        reached = target is not None and best.converged and min_clearance(best) >= target
+        if reached and below is not None and not along_tangent:
             # bisect (in log scale) between the last scale short of the target and the first
             # that reaches it: the smallest weights that meet the target
             low, high = below[0], best_scale
@@ -248,8 +315,8 @@ class GlobalCostate(Scheme):
                 middle = float(np.sqrt(low * high))
                 trial = self._shoot(problem, middle, best.lambda0 * middle / best_scale, progress,
                                     max_iterations=STEP_ITERATIONS)
-                history.append(_continuation_entry(middle, trial))
-                if trial.converged and _min_clearance(trial) >= target:
+                history.append(continuation_entry(middle, trial))
+                if trial.converged and min_clearance(trial) >= target:
                     high, best_scale, best = middle, middle, trial
                 else:
                     low = middle
@@ -264,7 +331,7 @@ class GlobalCostate(Scheme):
                 warm_note["rollouts_saved"] = int(warm.rollouts) - extra["rollouts_total"]
             extra["warm_start"] = warm_note
         if target is not None:
-            met = best.converged and _min_clearance(best) >= target
+            met = best.converged and min_clearance(best) >= target
             extra |= {"clearance_target": target, "clearance_target_met": bool(met),
                      "weight_scale": float(best_scale), "weight_scale_tried": float(scale),
                      "weights": (best_scale * np.asarray(s.Q)).tolist(), "continuation": history}
@@ -284,33 +351,6 @@ class GlobalCostate(Scheme):
                                    scale=scale).cost for c in (True, False))
         except (ValueError, NonFiniteRollout):
             return None, None
-
-
-def _predict(accepted: list, trial_log: float) -> np.ndarray:
-    """lambda0 at log scale ``trial_log`` from the converged ones: lambda0 / scale (the costate
-    grows with the weights) extrapolated linearly in log scale from the last two, or held."""
-    ell1, r1 = accepted[-1]
-    g1 = r1.lambda0 / np.exp(ell1)
-    if len(accepted) > 1:
-        ell0, r0 = accepted[-2]
-        g1 = g1 + (g1 - r0.lambda0 / np.exp(ell0)) * (trial_log - ell1) / (ell1 - ell0)
-    return np.exp(trial_log) * g1
-
-
-def _min_clearance(report: ShootingReport) -> float:
-    """The smallest clearance along the report's trajectory; -inf when no rollout was finite."""
-    trajectory = report.outcome.payload
-    if trajectory is None:
-        return float("-inf")
-    c = trajectory.clearance
-    return float(c.min()) if c.size else float("inf")
-
-
-def _continuation_entry(scale: float, report: ShootingReport) -> dict:
-    clearance = _min_clearance(report)
-    return {"weight_scale": float(scale), "converged": bool(report.converged),
-            "iterations": int(report.iterations), "rollouts": int(report.rollouts),
-            "min_clearance": clearance if np.isfinite(clearance) else None}
 
 
 def _warm(warm_start, problem, size: int) -> tuple[WarmStart | None, dict]:

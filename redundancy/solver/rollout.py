@@ -23,6 +23,11 @@ each step's Jacobian from the dynamics (``step_jacobian``) and the derivatives o
 :mod:`redundancy.kinematics.derivatives`; with a list ``projections`` as well, each segment's
 projection Jacobian d q(after) / d q(before) is appended to it (None where no Newton step was
 taken, and with one-step), for the adjoint sweep of :mod:`redundancy.solver.adjoint`.
+
+With ``scale_column=True`` the sensitivities get one more column, d/d(log s) of the costate
+schemes' weights Q = s Q0: the costate step lambda' = lambda + h s Q0 l_x depends on log s as
+d lambda'/d log s = lambda' - lambda at fixed (q, lambda), which forces the column; with a list
+``along`` each path point appends (S_q, d clearance/dq per pair) there, for d(min clearance).
 """
 
 from __future__ import annotations
@@ -81,10 +86,11 @@ class Trajectory:
 
 @dataclass(frozen=True, eq=False)
 class Sensitivity:
-    """d q(t1) / d lambda0 and d lambda(t1) / d lambda0 of one rollout."""
+    """d q(t1) / d lambda0 and d lambda(t1) / d lambda0 of one rollout (and d / d log s of the
+    weights as a last column, with ``scale_column``)."""
 
-    q: np.ndarray  #: (nv, dim)
-    costate: np.ndarray  #: (dim, dim)
+    q: np.ndarray  #: (nv, dim[+1])
+    costate: np.ndarray  #: (dim, dim[+1])
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,10 +147,12 @@ def _orientations(rotations):
 
 
 def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: np.ndarray | None = None,
-            sensitivities: bool = False, projections: list | None = None) -> RolloutResult:
+            sensitivities: bool = False, projections: list | None = None, scale_column: bool = False,
+            along: list | None = None) -> RolloutResult:
     """Run ``dynamics.step`` along ``problem.path`` from ``problem.q0`` with ``integrator``
     (``substeps`` steps per segment with ``exact``); record the trajectory (and propagate the
-    sensitivities to lambda0, with ``dynamics.step_jacobian``)."""
+    sensitivities to lambda0, with ``dynamics.step_jacobian``; ``scale_column`` and ``along``: see
+    the module docstring)."""
     targets, dt = problem.path.targets, problem.path.dt
     n_points = len(targets)
     substeps = substeps if integrator == "exact" else 1
@@ -152,7 +160,10 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
     rotation = _orientations(problem.path.rotations)
     q = problem.q0.copy()
     costate = None if costate0 is None else np.array(costate0, dtype=float)
-    S = (np.zeros((problem.robot.nv, costate.size)), np.eye(costate.size)) if sensitivities else None
+    S = None
+    if sensitivities:
+        columns = costate.size + (1 if scale_column else 0)
+        S = (np.zeros((problem.robot.nv, columns)), np.eye(costate.size, columns))
     recorder = _Recorder(problem, None if costate is None else costate.size)
     h = dt / substeps
 
@@ -160,6 +171,9 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
     ee_position = evaluate.state.ee_placement.translation  # a view: updated with the state
     for k in range(n_points):
         recorder.record(k, state, ee_position, costate)  # the kinematic state is at q
+        if along is not None and S is not None:
+            snapshot = state.proximity
+            along.append((S[0].copy(), -np.einsum("pi,pij->pj", snapshot.normal, snapshot.jacobian)))
         if k == n_points - 1:
             break
         start, end = targets[k], targets[k + 1]
@@ -177,6 +191,8 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
             if S is not None:
                 Fqq, Fql, Flq = dynamics.step_jacobian(state, costate)
                 S = (Fqq @ S[0] + Fql @ S[1], Flq @ S[0] + S[1])
+                if scale_column:
+                    S[1][:, -1] += nxt - costate
             q = q + dq
             if not math.isfinite(q.dot(q)):  # not finite, or past any sensible joint value
                 raise NonFiniteRollout(f"the joint values became non-finite on the way to path point {k + 1}")

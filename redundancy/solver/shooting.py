@@ -38,7 +38,20 @@ Methods
     The same with the full step kept as soon as it fails the test (the watchdog alone, as
     Chamberlain et al.): fewer rollouts on valleys, other iterates where the search halves once.
 
-Every update is named in ``ShootingReport.steps``: "full", "damped a", "relaxed", "restart a".
+``newton-broyden``
+    Newton whose Jacobian is updated by Broyden's rank-one formula (Broyden 1965, the "good"
+    update) instead of a rollout with sensitivities: from the exact J (or a given one, e.g. the
+    previous continuation step's), each update costs one plain rollout::
+
+        d = B^-1 r,  lambda0 <- lambda0 - d,  B <- B + (r' - r + B d) (-d)^T / d^T d
+
+    kept while |r'| <= BROYDEN_DECREASE |r|. Where a step does not, B is refreshed by one
+    rollout with sensitivities at lambda0 and the step retried, backtracked as ``newton``'s line
+    search if it must be (and B updated along it); where no step along it decreases |r|, the
+    iteration goes on as ``newton`` (line search and watchdog) from there.
+
+Every update is named in ``ShootingReport.steps``: "full", "damped a", "relaxed", "restart a",
+"broyden" (a quasi-Newton step), "refresh" (a new exact J, no update).
 
 The residual is lambda(t1) - lambda_f: lambda_f = 0 without a terminal cost (eq. 23), or
 -dh/dx_k(t1) with one (eq. A.1-4b). Method ``influence`` then uses eq. (A.3-20),
@@ -50,6 +63,7 @@ planar cases, so the global scheme asks for ``newton`` with a terminal cost.
 from __future__ import annotations
 
 from collections.abc import Callable
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -60,9 +74,10 @@ __all__ = ["RolloutOutcome", "ShootingReport", "shoot", "influence_matrices"]
 from ..settings import SENSITIVITIES, SHOOTING_METHODS as METHODS
 
 WATCHDOG_STEPS = 3  #: full steps kept without sufficient decrease before the watchdog fires
+BROYDEN_DECREASE = 0.5  #: a quasi-Newton step is kept when it at least halves |residual|
 #: the line search keeps the full step instead when it would cut the step below this
 RELAX_BELOW = {"newton": 1.0 / 8, "newton-watchdog": 1.0}
-Method = Literal["influence", "newton", "newton-watchdog"]
+Method = Literal["influence", "newton", "newton-watchdog", "newton-broyden"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,6 +94,8 @@ class RolloutOutcome:
     terminal_hessian: np.ndarray | None = None
     payload: Any = None  #: anything the caller wants back (e.g. the trajectory)
     failure: str | None = None  #: why the rollout gave no finite residual, if it did not
+    #: anything else the caller computes with the Jacobian (e.g. a continuation's tangent)
+    jacobian_extra: Any = None
 
     def __post_init__(self):
         if self.terminal_costate is None:
@@ -101,6 +118,9 @@ class ShootingReport:
     #: a), "relaxed" (a full step under the watchdog), "restart a" (back to the watchdog's
     #: checkpoint, its step cut to a)
     steps: list[str] = field(default_factory=list)
+    #: (lambda0, outcome) of the last rollout run with its Jacobian: at the converged lambda0
+    #: when the last step was a full one, else one step before it
+    jacobian_point: tuple[np.ndarray, RolloutOutcome] | None = None
 
     @property
     def terminal_costate_norm(self) -> float:
@@ -134,21 +154,27 @@ def shoot(
     fd_step: float = 1e-6,
     line_search: bool = True,
     progress: Callable[[int, float], None] | None = None,
+    jacobian: np.ndarray | None = None,
 ) -> ShootingReport:
     """Solve residual(lambda0) = 0 from the guess ``lambda0``.
 
     ``rollout(lambda0, jacobian)`` runs one rollout; with ``jacobian=True`` it must fill
-    ``residual_jacobian`` (used by newton with exact sensitivities, asked for only at the points
-    the iteration accepts: line-search trials run without it, full steps under the watchdog
-    with it). Stops when |residual| <= ``tol`` (converged), after ``max_iterations`` updates,
+    ``residual_jacobian`` (used by newton with exact sensitivities, asked for at full steps,
+    which the iteration mostly accepts, and at the points it accepts: the shorter line-search
+    trials run without it). Stops when |residual| <= ``tol`` (converged), after ``max_iterations`` updates,
     or when a rollout or an update is not finite or J singular (not converged; under the
     watchdog it goes back to the checkpoint instead); the report carries the best iterate.
-    ``fd_step`` is the relative finite-difference step.
+    ``fd_step`` is the relative finite-difference step. ``jacobian``: the first B of
+    ``newton-broyden`` (default: the exact one at ``lambda0``).
     """
     if method not in METHODS:
         raise ValueError(f"unknown shooting method {method!r}; use one of {METHODS}")
     if sensitivities not in SENSITIVITIES:
         raise ValueError(f"unknown sensitivities {sensitivities!r}; use one of {SENSITIVITIES}")
+    if method == "newton-broyden":
+        return _broyden(rollout, lambda0, jacobian=jacobian, sensitivities=sensitivities, tol=tol,
+                        max_iterations=max_iterations, fd_step=fd_step, line_search=line_search,
+                        progress=progress)
     exact = method.startswith("newton") and sensitivities == "exact"
     relax_below = RELAX_BELOW.get(method, 0.0)
     steps: list[str] = []
@@ -159,10 +185,14 @@ def shoot(
     rollouts = 0
     best: tuple[float, np.ndarray, RolloutOutcome] | None = None
 
+    jacobian_point = None
+
     def evaluate(point: np.ndarray, jacobian: bool = False) -> tuple[RolloutOutcome, float]:
-        nonlocal rollouts
+        nonlocal rollouts, jacobian_point
         outcome = rollout(point, jacobian)
         rollouts += 1
+        if jacobian and outcome.residual_jacobian is not None:
+            jacobian_point = (np.array(point, dtype=float), outcome)
         r = np.asarray(outcome.residual, dtype=float)
         return outcome, (float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf"))
 
@@ -178,7 +208,7 @@ def shoot(
             best = (norm, lam.copy(), outcome)
         if norm <= tol:
             return ShootingReport(method, True, iteration, lam, outcome, residuals, rollouts,
-                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps)
+                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps, jacobian_point)
         if not np.isfinite(norm):
             message = f"rollout not finite at iteration {iteration}" + (
                 f" ({outcome.failure})" if outcome.failure else "")
@@ -229,7 +259,8 @@ def shoot(
             break
         else:
             alpha, kind = 1.0, "damped"
-            trial, trial_norm = evaluate(lam - step)
+            # the full step with its Jacobian: accepted (as most are), the next iteration needs it
+            trial, trial_norm = evaluate(lam - step, exact)
             full = trial, trial_norm
         if method.startswith("newton") and line_search:
             while not trial_norm < (1.0 - 1e-4 * alpha) * norm and alpha > 1.0 / 256:
@@ -246,4 +277,92 @@ def shoot(
         iteration += 1
     norm, lam_best, outcome_best = best
     return ShootingReport(method, False, iteration, lam_best, outcome_best, residuals, rollouts,
-                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps)
+                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point)
+
+
+def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, fd_step, line_search,
+             progress) -> ShootingReport:
+    """Method ``newton-broyden`` (module docstring): quasi-Newton steps while they halve
+    |residual|, then ``newton`` from the last point if a fresh exact step does not."""
+    exact = sensitivities == "exact"
+    lam = np.array(lambda0, dtype=float)
+    rollouts, steps, residuals = 0, [], []
+    jacobian_point = None
+
+    def evaluate(point, with_jacobian):
+        nonlocal rollouts, jacobian_point
+        outcome = rollout(point, with_jacobian and exact)
+        rollouts += 1
+        if with_jacobian and not exact:  # central differences of whole rollouts
+            J = np.empty((point.size, point.size))
+            for i in range(point.size):
+                h = fd_step * max(1.0, abs(point[i]))
+                e = np.zeros(point.size)
+                e[i] = h
+                J[:, i] = (rollout(point + e, False).residual - rollout(point - e, False).residual) / (2 * h)
+            rollouts += 2 * point.size
+            outcome = dataclasses.replace(outcome, residual_jacobian=J)
+        if with_jacobian and outcome.residual_jacobian is not None:
+            jacobian_point = (np.array(point, dtype=float), outcome)
+        r = np.asarray(outcome.residual, dtype=float)
+        return outcome, (float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf"))
+
+    outcome, norm = evaluate(lam, jacobian is None)
+    B = outcome.residual_jacobian if jacobian is None else np.array(jacobian, dtype=float)
+    fresh = jacobian is None  # B is the exact J at lam
+    iteration, message = 0, ""
+    while True:
+        residuals.append(norm)
+        if progress is not None:
+            progress(iteration, norm)
+        if norm <= tol:
+            return ShootingReport("newton-broyden", True, iteration, lam, outcome, residuals, rollouts,
+                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps, jacobian_point)
+        if not np.isfinite(norm) or iteration >= max_iterations or B is None:
+            message = ("rollout not finite" if not np.isfinite(norm) else
+                       f"not converged after {max_iterations} iterations" if B is not None else "no Jacobian")
+            break
+        try:
+            step = np.linalg.solve(B, outcome.residual)
+        except np.linalg.LinAlgError:
+            step = None
+        trial = trial_norm = None
+        if step is not None and np.all(np.isfinite(step)):
+            trial, trial_norm = evaluate(lam - step, False)
+        if trial is not None and trial_norm <= BROYDEN_DECREASE * norm:
+            B = B + np.outer(trial.residual - outcome.residual + B @ step, -step) / (step @ step)
+            lam, outcome, norm, fresh = lam - step, trial, trial_norm, False
+            steps.append("broyden")
+            iteration += 1
+            continue
+        if not fresh:  # a new exact J here, and the step again
+            residuals.pop()
+            outcome, norm = evaluate(lam, True)
+            B, fresh = outcome.residual_jacobian, True
+            steps.append("refresh")
+            continue
+        # the exact Newton step: backtracking as newton's line search, B updated along the step
+        alpha = 1.0
+        while trial is not None and not trial_norm < (1.0 - 1e-4 * alpha) * norm and alpha > 1.0 / 256:
+            alpha /= 2.0
+            trial, trial_norm = evaluate(lam - alpha * step, False)
+        if trial is not None and trial_norm < (1.0 - 1e-4 * alpha) * norm:
+            d = -alpha * step
+            B = B + np.outer(trial.residual - outcome.residual - B @ d, d) / (d @ d)
+            lam, outcome, norm, fresh = lam + d, trial, trial_norm, False
+            steps.append("full" if alpha == 1.0 else f"damped {alpha:g}")
+            iteration += 1
+            continue
+        # not even a short step decreases |r|: the globalised Newton (its watchdog) takes over
+        rest = shoot(rollout, lam, method="newton", sensitivities=sensitivities, tol=tol,
+                     max_iterations=max_iterations - iteration, fd_step=fd_step, line_search=line_search,
+                     progress=None if progress is None else (lambda i, n: progress(iteration + i, n)))
+        best = rest if rest.residual_norm <= norm or not np.isfinite(norm) else None
+        return ShootingReport(
+            "newton-broyden", rest.converged, iteration + rest.iterations,
+            rest.lambda0 if best else lam, rest.outcome if best else outcome,
+            residuals[:-1] + rest.residual_norms, rollouts + rest.rollouts,
+            rest.message if best else f"{rest.message}; the quasi-Newton iterate was better",
+            steps + rest.steps, rest.jacobian_point or jacobian_point)
+    return ShootingReport("newton-broyden", False, iteration, lam, outcome, residuals, rollouts,
+                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point)
