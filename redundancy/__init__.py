@@ -18,7 +18,8 @@ from __future__ import annotations
 import functools
 
 from . import schemes
-from .errors import ConfigError, ExitCode, ModelError, RedundancyError, SolveError
+from .errors import (ConfigError, ExitCode, InfeasibleStep, ModelError, NonFiniteRollout, RedundancyError,
+                     SolveError)
 from .io.build import load
 from .model import build as _build
 from .model.build import obstacle
@@ -26,14 +27,16 @@ from .model.obstacles import LinearMotion, Motion, WaypointMotion
 from .model.problem import Problem
 from .schemes.base import Progress
 from .schemes.global_costate import GlobalCostate
-from .settings import JointLimitSettings, SchemeSettings, ShootingSettings
+from .settings import (DirectSettings, DPSettings, JointLimitSettings, LocalSettings, SchemeSettings,
+                       ShootingSettings)
 from .solver.evaluate import step_state
 from .solver.results import Result, Status, WarmStart
 
 __all__ = ["load", "problem", "obstacle", "solve", "step_state", "Problem", "Result", "Status", "WarmStart",
-           "SchemeSettings", "ShootingSettings", "JointLimitSettings", "Motion", "LinearMotion",
-           "WaypointMotion", "schemes", "RedundancyError", "ConfigError", "ModelError", "SolveError",
-           "ExitCode", "__version__"]
+           "SchemeSettings", "ShootingSettings", "JointLimitSettings", "LocalSettings", "DirectSettings",
+           "DPSettings", "Motion", "LinearMotion", "WaypointMotion", "schemes", "RedundancyError",
+           "ConfigError", "ModelError", "SolveError", "NonFiniteRollout", "InfeasibleStep", "ExitCode",
+           "__version__"]
 
 __version__ = "0.1.0"
 
