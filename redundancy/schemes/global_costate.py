@@ -32,6 +32,9 @@ WARM_ITERATIONS = 10
 #: in log scale within [MIN, MAX], aimed at min clearance = target + AIM |target| (+ 0.1 % of
 #: the reach): a little above the target, so that a step that lands slightly short is rare
 TANGENT_STEPS = 6
+#: iterations a tangent step's shooting gets: a prediction that needs more is a poor one, and a
+#: half step (a better prediction) is cheaper than more iterations
+TANGENT_ITERATIONS = 12
 TANGENT_MIN_STEP, TANGENT_MAX_STEP = float(np.log(1.2)), float(np.log(10.0))
 TANGENT_AIM = 0.1
 #: a second attempt with the influence distance times this, when the first misses the target
@@ -62,8 +65,8 @@ class GlobalCostate(Scheme):
     undamped Newton (it crosses valleys of |residual| the line search stops in), then its step is
     halved (down to growth^(1/16)); an easy one (<= 4 iterations) lengthens the step; until the minimum clearance
     along the path reaches the target or the scale reaches ``max_weight_scale``; then
-    ``refinements`` bisections find the smallest scale that still meets the target (not after
-    the tangent, which aims just above it).
+    ``refinements`` bisections find the smallest scale that still meets the target (not once
+    the tangent has taken a step: it aims just above the target).
     """
 
     name = "global-costate"
@@ -270,7 +273,7 @@ class GlobalCostate(Scheme):
                 scale = float(np.exp(ell + delta))
                 tried = max(tried, scale)
                 report = self._shoot(problem, scale, last.lambda0 + delta * direction, progress,
-                                     max_iterations=STEP_ITERATIONS, jacobian=point[1].residual_jacobian)
+                                     max_iterations=TANGENT_ITERATIONS, jacobian=point[1].residual_jacobian)
                 history.append(continuation_entry(scale, report, "tangent"))
                 if report.converged:
                     break
@@ -281,7 +284,7 @@ class GlobalCostate(Scheme):
             accepted.append((ell + delta, report))
             if min_clearance(report) > min_clearance(best) or not best.converged:
                 best_scale, best = scale, report
-        along_tangent = target is not None and best.converged and min_clearance(best) >= target
+        along_tangent = tangent_steps > 0  # then no bisection: the tangent aims just above the target
         while target is not None and accepted and min_clearance(accepted[-1][1]) < target \
                 and accepted[-1][0] < top - 1e-12:
             below = (float(np.exp(accepted[-1][0])), accepted[-1][1])
