@@ -30,7 +30,7 @@ from ..tolerances import TOLERANCES
 from .obstacles import Obstacle
 from .robot import RobotModel
 
-__all__ = ["Pair", "Proximity", "ProximitySnapshot", "distance_request"]
+__all__ = ["Pair", "Proximity", "ProximitySnapshot", "clearance_gradients", "distance_request"]
 
 
 def distance_request() -> coal.DistanceRequest:
@@ -68,6 +68,11 @@ class ProximitySnapshot:
     jacobian: np.ndarray  #: (P, 3, nv) Jacobians of the body-fixed points at x_k
     joint: np.ndarray  #: (P,) joint whose body carries the witness point
     geometry: np.ndarray  #: (P,) index of the link geometry nearest the obstacle
+
+
+def clearance_gradients(snapshot: ProximitySnapshot) -> np.ndarray:
+    """``g_j = d d_j / dq = -n_j^T J_kj`` for every pair, (P, nv) model units per rad."""
+    return -np.einsum("pi,pij->pj", snapshot.normal, snapshot.jacobian)
 
 
 class Proximity:

@@ -39,7 +39,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigError, SolveError
-from ..model.proximity import ProximitySnapshot
+from ..model.proximity import clearance_gradients
 from ..settings import SchemeSettings
 from ..solver.evaluate import StepState
 from ..solver.limits import JointLimitGuard
@@ -101,11 +101,6 @@ def local_scales(settings: SchemeSettings, problem, default_gain: float) -> tupl
         max_damping=s.max_damping if s.max_damping is not None else DAMPING_FRACTION * reach,
         reach=float(reach), velocity_limits=bool(s.velocity_limits), max_step=float(s.max_step))
     return scales, chosen
-
-
-def clearance_gradients(snapshot: ProximitySnapshot) -> np.ndarray:
-    """``g_j = d d_j / dq = -n_j^T J_kj`` for every pair, (P, nv) model units per rad."""
-    return -np.einsum("pi,pij->pj", snapshot.normal, snapshot.jacobian)
 
 
 def ramp(d: np.ndarray, influence: float, stopping: float) -> np.ndarray:

@@ -39,6 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import NonFiniteRollout
+from ..model.proximity import clearance_gradients
 from ..tolerances import TOLERANCES
 from .evaluate import Evaluator, StepState
 
@@ -172,8 +173,7 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
     for k in range(n_points):
         recorder.record(k, state, ee_position, costate)  # the kinematic state is at q
         if along is not None and S is not None:
-            snapshot = state.proximity
-            along.append((S[0].copy(), -np.einsum("pi,pij->pj", snapshot.normal, snapshot.jacobian)))
+            along.append((S[0].copy(), clearance_gradients(state.proximity)))
         if k == n_points - 1:
             break
         start, end = targets[k], targets[k + 1]

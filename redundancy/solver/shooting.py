@@ -226,15 +226,8 @@ def shoot(
                 outcome, norm = evaluate(lam, True)
             jacobian = outcome.residual_jacobian
         else:
-            jacobian = np.empty((lam.size, lam.size))
-            for i in range(lam.size):
-                h = fd_step * max(1.0, abs(lam[i]))
-                e = np.zeros(lam.size)
-                e[i] = h
-                plus = rollout(lam + e, False).residual
-                minus = rollout(lam - e, False).residual
-                rollouts += 2
-                jacobian[:, i] = (plus - minus) / (2.0 * h)
+            jacobian = _finite_difference_jacobian(rollout, lam, fd_step)
+            rollouts += 2 * lam.size
         try:
             step = np.linalg.solve(jacobian, residual)
             problem = None if np.all(np.isfinite(step)) else "update not finite"
@@ -293,15 +286,10 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
         nonlocal rollouts, jacobian_point
         outcome = rollout(point, with_jacobian and exact)
         rollouts += 1
-        if with_jacobian and not exact:  # central differences of whole rollouts
-            J = np.empty((point.size, point.size))
-            for i in range(point.size):
-                h = fd_step * max(1.0, abs(point[i]))
-                e = np.zeros(point.size)
-                e[i] = h
-                J[:, i] = (rollout(point + e, False).residual - rollout(point - e, False).residual) / (2 * h)
+        if with_jacobian and not exact:
+            outcome = dataclasses.replace(outcome, residual_jacobian=_finite_difference_jacobian(
+                rollout, point, fd_step))
             rollouts += 2 * point.size
-            outcome = dataclasses.replace(outcome, residual_jacobian=J)
         if with_jacobian and outcome.residual_jacobian is not None:
             jacobian_point = (np.array(point, dtype=float), outcome)
         r = np.asarray(outcome.residual, dtype=float)
@@ -366,3 +354,15 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
             steps + rest.steps, rest.jacobian_point or jacobian_point)
     return ShootingReport("newton-broyden", False, iteration, lam, outcome, residuals, rollouts,
                           f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point)
+
+
+def _finite_difference_jacobian(rollout, point: np.ndarray, fd_step: float) -> np.ndarray:
+    """d residual / d lambda0 by central differences of whole rollouts (2 m of them), the step
+    ``fd_step`` relative to each |lambda0_i| (at least fd_step)."""
+    jacobian = np.empty((point.size, point.size))
+    for i in range(point.size):
+        h = fd_step * max(1.0, abs(point[i]))
+        e = np.zeros(point.size)
+        e[i] = h
+        jacobian[:, i] = (rollout(point + e, False).residual - rollout(point - e, False).residual) / (2.0 * h)
+    return jacobian
