@@ -9,9 +9,10 @@ At path point k0 (time t = k0 dt) with the joints at q, :meth:`Controller.step`
    observations; zero from a single one); an obstacle not observed keeps the problem's model;
 2. solves it with the global costate scheme (eqs. 32, 26, 23: shooting on lambda(t0)),
    warm-started from the previous solve shifted by one period: lambda(t0) <- lambda(P) of the
-   previous solve, the weights at the previous continuation's scale, and Broyden's method from
-   the previous horizon's shooting Jacobian (one plain rollout per update: :func:`broyden`);
-   where that does not converge within BROYDEN_ROLLOUTS, or misses the clearance target, the
+   previous solve, the weights at the previous continuation's scale, and the shooting
+   ``newton-broyden`` from the previous horizon's shooting Jacobian (one plain rollout per
+   update; see :mod:`redundancy.solver.shooting`);
+   where that does not converge within BROYDEN_UPDATES, or misses the clearance target, the
    scheme's own solve (Newton, the continuation without bisecting back down) from there; the
    weights so only go up along a run;
 3. returns the joint positions at the next n_P path points (the period), where the
@@ -24,7 +25,7 @@ obstacles, as a global run's. Defaults: H = half the path's duration, P = a twen
 (5 of 100 segments), both rounded to whole segments.
 
 The problem and solver API is used only in :func:`sub_problem`, :func:`warm_settings`,
-:func:`solve_once` and :func:`residual_map`.
+:func:`solve_once` and the warm re-solve of :meth:`Controller.step`.
 """
 
 from __future__ import annotations
@@ -43,19 +44,19 @@ from .model.problem import Problem
 from .model.proximity import Proximity
 from .schemes import make_scheme
 from .solver.results import Result
-from .solver.rollout import replay, rollout
-from .solver.shooting import RolloutOutcome, ShootingReport
+from .solver.rollout import replay
+from .solver.shooting import ShootingReport, shoot
 
 __all__ = ["Controller", "HorizonStep", "run_horizon", "horizon_segments", "sub_problem",
-           "warm_settings", "solve_once", "residual_map", "broyden", "HORIZON_FRACTION",
-           "PERIOD_FRACTION", "REVEALS", "BROYDEN_ROLLOUTS"]
+           "warm_settings", "solve_once", "HORIZON_FRACTION", "PERIOD_FRACTION", "REVEALS",
+           "BROYDEN_UPDATES"]
 
 HORIZON_FRACTION = 0.5  #: default H, x the path's duration
 PERIOD_FRACTION = 0.05  #: default P, x the path's duration (at least one segment)
 #: what run_horizon shows the controller: ``positions`` (current centres only, the motion
 #: hidden until it happens) or ``motion`` (the obstacles' true motion models)
 REVEALS = ("positions", "motion")
-BROYDEN_ROLLOUTS = 10  #: rollouts a warm re-solve may take before the scheme's solve takes over
+BROYDEN_UPDATES = 10  #: updates a warm re-solve may make before the scheme's solve takes over
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -66,11 +67,11 @@ class HorizonStep:
     q: np.ndarray  #: (n_P, nq) joint positions at the next n_P path points (rad)
     costate: np.ndarray  #: (n_P + 1, dim) lambda at the period's points, from t
     converged: bool
-    iterations: int  #: updates of lambda(t0) (Broyden's, then Newton's if it took over)
+    iterations: int  #: updates of lambda(t0) (Broyden's, then Newton's where it took over)
     rollouts: int  #: rollouts of one horizon, every shooting of the re-solve included
     wall_time_s: float
     predicted_min_clearance: float  #: over the horizon, against the obstacles as extrapolated
-    report: ShootingReport  #: the last shooting of the re-solve (method broyden or newton)
+    report: ShootingReport  #: the last shooting of the re-solve (newton-broyden warm, or the scheme's)
     trajectory: object  #: the horizon's Trajectory
     problem: Problem  #: the horizon's sub-problem
 
@@ -137,63 +138,6 @@ def solve_once(problem: Problem) -> tuple[Result, int, int]:
     return result, sum(e["iterations"] for e in history), sum(e["rollouts"] for e in history)
 
 
-def residual_map(problem: Problem) -> Callable[[np.ndarray, bool], tuple]:
-    """run(lambda0, jacobian) -> (residual lambda(t1) - lambda_f, its Jacobian or None,
-    trajectory): one rollout of the global scheme at the problem's weights, as its shooting runs."""
-    scheme = make_scheme(problem, "global-costate")
-    s = scheme.settings
-
-    def run(lambda0: np.ndarray, jacobian: bool = False):
-        dynamics = scheme.dynamics(problem)
-        try:
-            out = rollout(problem, dynamics, integrator=s.integrator, substeps=s.steps_per_segment,
-                          costate0=lambda0, sensitivities=jacobian)
-        except NonFiniteRollout:
-            return np.full(lambda0.size, np.inf), None, None
-        lam_f, d_lam_f = dynamics.terminal(out.final_state, s.terminal_weight, lambda0.size)
-        J = None
-        if jacobian:
-            J = out.sensitivity.costate - (d_lam_f @ out.sensitivity.q if d_lam_f is not None else 0.0)
-        return out.trajectory.costate[-1] - lam_f, J, out.trajectory
-
-    return run
-
-
-def broyden(run: Callable, *, lambda0: np.ndarray, jacobian: np.ndarray | None, tol: float,
-            max_rollouts: int = BROYDEN_ROLLOUTS) -> tuple[ShootingReport, np.ndarray | None]:
-    """Shooting by Broyden's method (Broyden 1965, the "good" update) on ``run`` (of
-    :func:`residual_map`) from ``lambda0`` and the Jacobian B = ``jacobian`` of the previous
-    horizon (None: the exact one at lambda0, one rollout with sensitivities)::
-
-        s = -B^-1 r,  lambda0 <- lambda0 + s,  B <- B + (r' - r - B s) s^T / s^T s
-
-    one rollout per update; stops at |r| <= tol, after ``max_rollouts`` or where |r| more than
-    doubles (not converged). The report, and B for the next horizon."""
-    lam, B = np.array(lambda0, dtype=float), jacobian
-    r, J, trajectory = run(lam, B is None)
-    B = J if B is None else B
-    norms, rollouts = [float(np.linalg.norm(r))], 1
-    while norms[-1] > tol and rollouts < max_rollouts and B is not None and np.isfinite(norms[-1]):
-        try:
-            s = -np.linalg.solve(B, r)
-        except np.linalg.LinAlgError:
-            break
-        r2, _, trajectory2 = run(lam + s)
-        rollouts += 1
-        norm = float(np.linalg.norm(r2))
-        if not norm <= 2.0 * norms[-1]:
-            break
-        B = B + np.outer(r2 - r - B @ s, s) / (s @ s)
-        lam, r, trajectory = lam + s, r2, trajectory2
-        norms.append(norm)
-    converged = norms[-1] <= tol
-    message = (f"converged: |residual| = {norms[-1]:.3g} <= {tol:g}" if converged else
-               f"broyden stopped after {rollouts} rollouts at |residual| = {norms[-1]:.3g} > tol {tol:g}")
-    report = ShootingReport("broyden", converged, len(norms) - 1, lam,
-                            RolloutOutcome(r, payload=trajectory), norms, rollouts, message)
-    return report, B
-
-
 class Controller:
     """Re-solves the global costate scheme over the next ``horizon_s`` of ``problem``'s path
     every ``period_s`` (both rounded to whole segments, see :func:`horizon_segments`); a warm
@@ -210,7 +154,7 @@ class Controller:
         self._seen: dict[str, tuple[float, np.ndarray]] = {}  # name -> last observation (t, c)
         self._previous: HorizonStep | None = None
         self._weights: tuple | None = None
-        self._jacobian: np.ndarray | None = None  # B of the last Broyden shooting
+        self._jacobian: np.ndarray | None = None  # the last shooting's Jacobian at its solution
         self.steps: list[HorizonStep] = []
 
     @property
@@ -268,9 +212,13 @@ class Controller:
                               settings=warm_settings(self.settings, lambda0=lambda0, weights=self._weights))
         iterations = rollouts = 0
         report = None
-        if previous is not None:  # warm: Broyden from the previous horizon's Jacobian
-            report, self._jacobian = broyden(residual_map(problem), lambda0=lambda0,
-                                             jacobian=self._jacobian, tol=self.tol)
+        if previous is not None:  # warm: Broyden's updates from the previous horizon's Jacobian
+            sh = problem.settings.shooting
+            report = shoot(make_scheme(problem, "global-costate").residual_map(problem), lambda0,
+                           method="newton-broyden", sensitivities=sh.sensitivities, tol=self.tol,
+                           max_iterations=BROYDEN_UPDATES, fd_step=sh.fd_step, line_search=sh.line_search,
+                           jacobian=self._jacobian)
+            self._jacobian = _jacobian_at_solution(report)
             iterations, rollouts = report.iterations, report.rollouts
             target = self.settings.clearance_target
             clearance = report.outcome.payload.clearance.min() if report.converged else -np.inf
@@ -284,6 +232,8 @@ class Controller:
         if report is None:  # cold, or Broyden failed: the scheme's own solve
             result, more_iterations, more_rollouts = solve_once(problem)
             iterations, rollouts = iterations + more_iterations, rollouts + more_rollouts
+            # the next warm re-solve starts from a fresh exact J (measured: 1 + 3 rollouts,
+            # against 7 plain ones from this solve's J, of the same cost)
             report, self._jacobian = result.shooting, None
             if "weights" in result.extra:  # the continuation's scale, for the next start
                 self._weights = tuple(result.extra["weights"])
@@ -301,6 +251,15 @@ class Controller:
     @staticmethod
     def _best(report: ShootingReport | None, fallback: np.ndarray) -> np.ndarray:
         return fallback if report is None or not np.isfinite(report.residual_norm) else report.lambda0
+
+
+def _jacobian_at_solution(report: ShootingReport) -> np.ndarray | None:
+    """The shooting Jacobian at the report's lambda0, for the next horizon's first B: the exact
+    one if its last rollout with sensitivities was there, else Broyden's estimate, else None."""
+    point = report.jacobian_point
+    if point is not None and np.array_equal(point[0], report.lambda0):
+        return point[1].residual_jacobian
+    return report.broyden_jacobian
 
 
 def _least_norm_rollout_s(problem: Problem) -> float:

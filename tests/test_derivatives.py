@@ -263,10 +263,10 @@ def test_the_continuation_tangent_data_match_finite_differences(case):
     scheme = make_scheme(problem)
     lam0 = np.tile([12.0, -30.0], problem.proximity.size) / problem.proximity.size
     log_scale = 0.3
-    extra = scheme._residual_map(problem, np.exp(log_scale))(lam0, True).jacobian_extra
+    extra = scheme.residual_map(problem, scale=np.exp(log_scale))(lam0, True).jacobian_extra
 
     def residual_and_clearance(x):
-        outcome = scheme._residual_map(problem, np.exp(x[-1]))(x[:-1], False)
+        outcome = scheme.residual_map(problem, scale=np.exp(x[-1]))(x[:-1], False)
         return np.append(outcome.residual, outcome.payload.clearance.min())
 
     fd = central(residual_and_clearance, np.append(lam0, log_scale), h=1e-6)

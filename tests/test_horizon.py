@@ -56,7 +56,7 @@ def test_warm_re_solves_cost_at_most_five_rollouts(hidden):
     h = hidden.extra["horizon"]
     per = h["per_resolve"]
     assert per[0]["method"] == "newton"  # the first, cold: the scheme's own Newton
-    assert all(p["method"] == "broyden" for p in per[1:])  # warm: Broyden, no fallback needed
+    assert all(p["method"] == "newton-broyden" for p in per[1:])  # warm: Broyden's updates, no fallback
     assert h["median_rollouts"] <= 5  # the solver's own counters (timing goes to BENCHMARKS)
     extending = [p["rollouts"] for p in per[1:] if p["t"] < 1.0 - 1e-9]  # the horizon's end moves
     # plain rollouts each (Broyden from the previous J): the cold solve's 5-6 mostly carry
@@ -133,30 +133,3 @@ def test_cli_reports_a_re_solve_that_did_not_converge(tmp_path, capsys):
     assert h["resolves"] == 4 and h["median_resolve_in_rollouts"] > 0
     lines = (out / "trajectory.csv").read_text().splitlines()
     assert len(lines) == 102 and "lambda_panda_link5_falling_x" in lines[0]
-
-
-def test_broyden_on_a_closed_form():
-    """Robot-free: r(lambda) = A lambda - b + 0.05 sin(lambda); from a Jacobian 2 % off A it
-    converges to the root Newton finds, one plain rollout per update."""
-    from redundancy.horizon import broyden
-
-    rng = np.random.default_rng(3)
-    A = np.eye(6) * 3 + rng.normal(size=(6, 6)) * 0.3
-    b = rng.normal(size=6)
-    calls = []
-
-    def run(lam, jacobian=False):
-        calls.append(jacobian)
-        return A @ lam - b + 0.05 * np.sin(lam), (A + 0.05 * np.diag(np.cos(lam))) if jacobian else None, "trajectory"
-
-    root = np.zeros(6)
-    for _ in range(30):  # Newton, for the reference root
-        r, J, _ = run(root, True)
-        root = root - np.linalg.solve(J, r)
-    calls.clear()
-    report, B = broyden(run, lambda0=np.zeros(6), jacobian=A * (1 + 0.02 * rng.normal(size=(6, 6))), tol=1e-12)
-    assert report.converged and report.rollouts == len(calls) <= 10 and not any(calls)
-    np.testing.assert_allclose(report.lambda0, root, atol=1e-11)
-    assert report.outcome.payload == "trajectory" and report.method == "broyden"
-    cold, _ = broyden(run, lambda0=np.zeros(6), jacobian=None, tol=1e-12)  # exact J at the start
-    assert cold.converged and calls[len(calls) - cold.rollouts]  # its first rollout has sensitivities

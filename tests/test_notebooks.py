@@ -122,5 +122,5 @@ def test_from_a_planner_notebook(tmp_path):
     assert key["horizon_max_hand_error"] < 1e-9  # plain Pinocchio: the hand on the CSV's poses
     assert key["max_joint_step_deg"] < 7.0  # CppFlow's criterion
     assert key["resolves"] == 12 and key["converged"]
-    assert key["methods"][0] == "newton" and "broyden" in key["methods"][1:]
+    assert key["methods"][0] == "newton" and "newton-broyden" in key["methods"][1:]
     assert len(outputs(book, "image/png")) == 1

@@ -251,20 +251,42 @@ def test_qdot_moves_the_hand_at_the_path_speed(panda_yaml):
 
 
 # --- 3. warm starts -----------------------------------------------------------------------------
-def test_warm_start_after_the_ball_moves_1cm(panda_yaml):
-    """Moved by 1 cm: from the previous lambda(t0), Newton converges (|lambda(t1)| <= tol) in fewer
-    iterations and rollouts than the cold solve took (measured: 3 iterations, 6 rollouts, against
-    5 and 11; the issue asks for at most 2 iterations, which the 1e-10 tolerance does not allow
-    from a residual of 0.1: see NOTES-planner.md)."""
-    problem, cold = panda_yaml
-    shifted = moved(problem, [0.0, 0.0, 0.01])
-    warm = redundancy.solve(shifted, warm_start=cold)
-    note = warm.extra["warm_start"]
-    assert warm.converged and note["used"] and note["converged"]
-    assert warm.shooting.residual_norm <= problem.settings.shooting.tol
-    assert warm.shooting.iterations <= cold.shooting.iterations - 2
-    assert note["rollouts_saved"] == cold.extra["rollouts_total"] - warm.extra["rollouts_total"] >= 4
-    assert warm.min_clearance > 0.03  # the ball still avoided
+@pytest.fixture(scope="module")
+def panda_moving_yaml():
+    """panda_two_spheres_moving from its YAML, solved once (cold) for the module."""
+    problem = redundancy.load("panda_two_spheres_moving")
+    return problem, redundancy.solve(problem)
+
+
+@pytest.mark.parametrize("scene", ["panda_yaml", "panda_moving_yaml"])
+@pytest.mark.parametrize("shift", [[0.01, 0.0, 0.0], [0.0, 0.0, 0.01]], ids=["x", "z"])
+def test_warm_start_after_the_obstacles_move_1cm(scene, shift, request):
+    """Moved by 1 cm: from the previous lambda(t0) and its exact Jacobian, Broyden's updates
+    converge (|residual| <= tol) with no Newton iteration at all, at most 2 allowed (measured:
+    5-7 updates, each one plain rollout, and no rollout with sensitivities, against 5-6 Newton
+    iterations and 7 such rollouts cold). A second move, warm-started from the first warm
+    solve (Broyden's estimate of J carried on), converges the same way."""
+    problem, cold = request.getfixturevalue(scene)
+    assert cold.converged and cold.shooting.jacobian_point is not None
+    previous = cold
+    for step in (1, 2):
+        shifted = moved(problem, step * np.asarray(shift))
+        warm = redundancy.solve(shifted, warm_start=previous)
+        note = warm.extra["warm_start"]
+        assert warm.converged and note["used"] and note["converged"], note
+        assert warm.shooting.residual_norm <= problem.settings.shooting.tol
+        assert note["method"] == "newton-broyden" and note["newton_iterations"] <= 2, note
+        assert note["jacobian_rollouts"] <= 2
+        assert note["jacobian_rollouts_saved"] == (cold.extra["jacobian_rollouts_total"]
+                                                   - warm.extra["jacobian_rollouts_total"]) >= 4
+        assert note["rollouts"] <= cold.extra["rollouts_total"] + 2  # plain ones, about 4x cheaper
+        assert warm.min_clearance > 0.0  # every pair still clear
+        previous = warm
+    # the same scene from the warm start's lambda0 alone (no Jacobian): Newton, as configured
+    bare = redundancy.WarmStart(lambda0=cold.shooting.lambda0, pairs=tuple(cold.pair_labels))
+    plain = redundancy.solve(moved(problem, shift), warm_start=bare)
+    assert plain.extra["warm_start"]["method"] == "newton" and plain.converged
+    assert plain.shooting.iterations < cold.shooting.iterations  # measured: 3-4 against 5-6
 
 
 def test_warm_start_of_a_continuation_starts_at_its_weight_scale():

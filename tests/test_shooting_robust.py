@@ -207,7 +207,7 @@ def test_broyden_reaches_newtons_solution_with_fewer_rollouts_with_sensitivities
     for problem in (redundancy.load("thesis_horizontal"),
                     redundancy.load(ROOT / "configs" / "problems" / "panda_position" / "panda_position_004.yaml")):
         scheme = make_scheme(problem)
-        run = scheme._residual_map(problem, 1.0)
+        run = scheme.residual_map(problem)
         counts = {}
 
         def counted(method):

@@ -34,6 +34,7 @@ def continuation_entry(scale: float, report: ShootingReport, kind: str = "step")
     clearance = min_clearance(report)
     return {"weight_scale": float(scale), "converged": bool(report.converged), "kind": kind,
             "iterations": int(report.iterations), "rollouts": int(report.rollouts),
+            "jacobian_rollouts": int(report.jacobian_rollouts),
             "min_clearance": clearance if np.isfinite(clearance) else None}
 
 

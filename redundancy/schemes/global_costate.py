@@ -25,8 +25,9 @@ START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
 #: Newton iterations allowed a continuation step (the first shooting has max_iterations): one
 #: that needs more is better split into shorter steps
 STEP_ITERATIONS = 25
-#: Newton iterations a warm start gets before the cold start takes over (issue 12: a scene that
-#: moved a little converges in 3-4; one that stalls in a valley is better started afresh)
+#: updates a warm start gets before the cold start takes over (issue 12: a scene that moved by
+#: 1 cm converges in 5-7 Broyden updates from the previous Jacobian, or 3-4 Newton iterations
+#: without it; one that stalls in a valley is better started afresh)
 WARM_ITERATIONS = 10
 #: the tangent continuation: its steps at most (before the fixed steps take over), each step
 #: in log scale within [MIN, MAX], aimed at min clearance = target + AIM |target| (+ 0.1 % of
@@ -123,17 +124,18 @@ class GlobalCostate(Scheme):
 
     def _shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
                line_search: bool | None = None, max_iterations: int | None = None,
-               jacobian: np.ndarray | None = None) -> ShootingReport:
+               jacobian: np.ndarray | None = None, method: str | None = None) -> ShootingReport:
         s, sh = self.settings, self.settings.shooting
         line_search = sh.line_search if line_search is None else line_search
         max_iterations = sh.max_iterations if max_iterations is None else min(max_iterations, sh.max_iterations)
         if progress is not None and hasattr(progress, "describe") and s.clearance_target is not None:
             progress.describe(f"{problem.name} {self.name} Q x{scale:.3g}")
-        return shoot(self._residual_map(problem, scale), guess, method=sh.method, sensitivities=sh.sensitivities,
+        return shoot(self.residual_map(problem, scale=scale), guess, method=method or sh.method,
+                     sensitivities=sh.sensitivities,
                      tol=sh.tol, max_iterations=max_iterations, fd_step=sh.fd_step,
                      line_search=line_search, progress=progress, jacobian=jacobian)
 
-    def _residual_map(self, problem, scale: float):
+    def residual_map(self, problem, *, scale: float = 1.0):
         """run(lambda0, jacobian) -> RolloutOutcome: one rollout at the weights ``scale`` x Q,
         as the shooting sees it (with a clearance target, the Jacobian comes with the
         continuation's tangent data: d residual / d log s and d min clearance)."""
@@ -181,7 +183,8 @@ class GlobalCostate(Scheme):
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
         scale and influence distance; if that shooting fails, the cold start follows.
-        ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts them all."""
+        ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts them all (``jacobian_rollouts_total``: those with
+        sensitivities, about 4 plain ones each on a 7-DOF arm)."""
         start = time.perf_counter()
         warm, note = _warm(warm_start, problem, self.costate_size(problem))
         scheme = self
@@ -205,7 +208,8 @@ class GlobalCostate(Scheme):
         except NonFiniteRollout:
             pass
         best = max(attempts, key=lambda r: (bool(r.extra["clearance_target_met"]), r.converged, r.min_clearance))
-        best.extra["rollouts_total"] = sum(r.extra["rollouts_total"] for r in attempts)
+        for key in ("rollouts_total", "jacobian_rollouts_total"):
+            best.extra[key] = sum(r.extra[key] for r in attempts)
         if "warm_start" in result.extra:
             best.extra["warm_start"] = result.extra["warm_start"]
         best.extra["attempts"] = [{"influence_distance": r.settings["influence_distance"],
@@ -225,10 +229,16 @@ class GlobalCostate(Scheme):
         history, warm_note = [], {}
         if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
             warm_scale = float(warm.weight_scale) if target is not None else 1.0
-            report = self._shoot(problem, warm_scale, warm.lambda0, progress, max_iterations=WARM_ITERATIONS)
-            history.append(continuation_entry(warm_scale, report))
+            # with the previous solution's exact Jacobian: Broyden's updates from it (one plain
+            # rollout each; its first step is the first-order change of lambda0 with the scene)
+            jacobian = warm.jacobian if np.shape(warm.jacobian) == (warm.lambda0.size,) * 2 else None
+            report = self._shoot(problem, warm_scale, warm.lambda0, progress, max_iterations=WARM_ITERATIONS,
+                                 jacobian=jacobian, method=None if jacobian is None else "newton-broyden")
+            history.append(continuation_entry(warm_scale, report, "warm"))
             warm_note = {"used": True, "weight_scale": warm_scale, "converged": bool(report.converged),
-                         "iterations": int(report.iterations), "rollouts": int(report.rollouts)}
+                         "method": report.method, "iterations": int(report.iterations),
+                         "newton_iterations": report.newton_iterations, "rollouts": int(report.rollouts),
+                         "jacobian_rollouts": int(report.jacobian_rollouts)}
             if report.converged:
                 start_scale = warm_scale
         if warm is None or not report.converged:
@@ -258,10 +268,10 @@ class GlobalCostate(Scheme):
             ell, last = accepted[-1]
             point = last.jacobian_point
             if point is None or not np.array_equal(point[0], last.lambda0):  # sensitivities at the solution
-                outcome = self._residual_map(problem, float(np.exp(ell)))(last.lambda0, True)
+                outcome = self.residual_map(problem, scale=float(np.exp(ell)))(last.lambda0, True)
                 last.jacobian_point = point = (last.lambda0, outcome)
                 history.append({**continuation_entry(float(np.exp(ell)), last, "sensitivities"),
-                                "iterations": 0, "rollouts": 1})
+                                "iterations": 0, "rollouts": 1, "jacobian_rollouts": 1})
             tangent_ = tangent(last)
             if tangent_ is None or not tangent_[1] > 0:  # the clearance does not grow with the weights here
                 break
@@ -327,11 +337,16 @@ class GlobalCostate(Scheme):
         if best.outcome.payload is None:
             raise NonFiniteRollout(f"{self.name}: no finite rollout from lambda0 = {guess.tolist()} "
                                    f"({best.message})")
-        extra = {"rollouts_total": sum(entry["rollouts"] for entry in history)}
+        extra = {"rollouts_total": sum(entry["rollouts"] for entry in history),
+                 "jacobian_rollouts_total": sum(entry["jacobian_rollouts"] for entry in history)}
         if warm is not None:
             if warm.rollouts is not None:  # against the cold solve the chain of warm starts began with
                 warm_note["reference_rollouts"] = int(warm.rollouts)
                 warm_note["rollouts_saved"] = int(warm.rollouts) - extra["rollouts_total"]
+            if warm.jacobian_rollouts is not None:
+                warm_note["reference_jacobian_rollouts"] = int(warm.jacobian_rollouts)
+                warm_note["jacobian_rollouts_saved"] = (int(warm.jacobian_rollouts)
+                                                        - extra["jacobian_rollouts_total"])
             extra["warm_start"] = warm_note
         if target is not None:
             met = best.converged and min_clearance(best) >= target

@@ -254,6 +254,12 @@ class WarmStart:
     #: rollouts of the cold solve this warm start descends from (what ``rollouts_saved`` is
     #: counted against); None: not counted
     rollouts: int | None = None
+    #: of ``rollouts``, those run with sensitivities
+    jacobian_rollouts: int | None = None
+    #: d residual / d lambda0 (P x P) at ``lambda0`` in the previous scene (the previous solve's
+    #: exact Jacobian at its solution, or its Broyden estimate there): the warm start then
+    #: shoots by Broyden's updates from it; None: by the scheme's own shooting method
+    jacobian: np.ndarray | None = None
 
     @classmethod
     def from_result(cls, result: "Result", *, time: float = 0.0) -> "WarmStart":
@@ -263,15 +269,25 @@ class WarmStart:
         tr = result.trajectory
         if tr.costate is None:
             raise ValueError(f"a {result.scheme_name} result has no costate to warm-start from")
+        jacobian = None
         if time == 0.0 and result.shooting is not None:
             lam = np.asarray(result.shooting.lambda0, dtype=float)
+            point = result.shooting.jacobian_point  # the exact J, if it was taken at the solution
+            if point is not None and np.array_equal(point[0], lam) and point[1].residual_jacobian is not None:
+                jacobian = np.array(point[1].residual_jacobian, dtype=float)
+            elif result.shooting.broyden_jacobian is not None:  # else Broyden's estimate there
+                jacobian = np.array(result.shooting.broyden_jacobian, dtype=float)
         else:
             lam = np.array([np.interp(time, tr.times, column) for column in tr.costate.T])
-        cold = result.extra.get("warm_start", {}).get("reference_rollouts")  # a chain's first solve
+        chain = result.extra.get("warm_start", {})  # a chain's first solve is the reference
+        cold, cold_jacobian = chain.get("reference_rollouts"), chain.get("reference_jacobian_rollouts")
         total = result.extra.get("rollouts_total", result.shooting.rollouts if result.shooting else 1)
+        total_jacobian = result.extra.get("jacobian_rollouts_total",
+                                          result.shooting.jacobian_rollouts if result.shooting else 0)
         return cls(lambda0=lam, weight_scale=float(result.extra.get("weight_scale", 1.0)),
                    pairs=tuple(result.pair_labels), influence_distance=result.settings.get("influence_distance"),
-                   rollouts=int(cold or total))
+                   rollouts=int(cold or total), jacobian_rollouts=int(cold_jacobian or total_jacobian),
+                   jacobian=jacobian)
 
 
 def _listed(value):

@@ -121,6 +121,17 @@ class ShootingReport:
     #: (lambda0, outcome) of the last rollout run with its Jacobian: at the converged lambda0
     #: when the last step was a full one, else one step before it
     jacobian_point: tuple[np.ndarray, RolloutOutcome] | None = None
+    #: of ``rollouts``, those run with sensitivities (the exact Jacobian; about 4 plain ones each
+    #: on a 7-DOF arm)
+    jacobian_rollouts: int = 0
+    #: ``newton-broyden``'s B after its last update (an estimate of J at ``lambda0``), or None
+    broyden_jacobian: np.ndarray | None = None
+
+    @property
+    def newton_iterations(self) -> int:
+        """Updates made with an exact (or finite-difference) Jacobian: all but the Broyden
+        steps (a "refresh" entry makes no update)."""
+        return sum(step not in ("broyden", "refresh") for step in self.steps)
 
     @property
     def terminal_costate_norm(self) -> float:
@@ -185,12 +196,13 @@ def shoot(
     rollouts = 0
     best: tuple[float, np.ndarray, RolloutOutcome] | None = None
 
-    jacobian_point = None
+    jacobian_point, jacobian_rollouts = None, 0
 
     def evaluate(point: np.ndarray, jacobian: bool = False) -> tuple[RolloutOutcome, float]:
-        nonlocal rollouts, jacobian_point
+        nonlocal rollouts, jacobian_point, jacobian_rollouts
         outcome = rollout(point, jacobian)
         rollouts += 1
+        jacobian_rollouts += bool(jacobian)
         if jacobian and outcome.residual_jacobian is not None:
             jacobian_point = (np.array(point, dtype=float), outcome)
         r = np.asarray(outcome.residual, dtype=float)
@@ -208,7 +220,8 @@ def shoot(
             best = (norm, lam.copy(), outcome)
         if norm <= tol:
             return ShootingReport(method, True, iteration, lam, outcome, residuals, rollouts,
-                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps, jacobian_point)
+                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps, jacobian_point,
+                                  jacobian_rollouts)
         if not np.isfinite(norm):
             message = f"rollout not finite at iteration {iteration}" + (
                 f" ({outcome.failure})" if outcome.failure else "")
@@ -270,7 +283,8 @@ def shoot(
         iteration += 1
     norm, lam_best, outcome_best = best
     return ShootingReport(method, False, iteration, lam_best, outcome_best, residuals, rollouts,
-                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point)
+                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point,
+                          jacobian_rollouts)
 
 
 def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, fd_step, line_search,
@@ -280,12 +294,13 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
     exact = sensitivities == "exact"
     lam = np.array(lambda0, dtype=float)
     rollouts, steps, residuals = 0, [], []
-    jacobian_point = None
+    jacobian_point, jacobian_rollouts = None, 0
 
     def evaluate(point, with_jacobian):
-        nonlocal rollouts, jacobian_point
+        nonlocal rollouts, jacobian_point, jacobian_rollouts
         outcome = rollout(point, with_jacobian and exact)
         rollouts += 1
+        jacobian_rollouts += bool(with_jacobian and exact)
         if with_jacobian and not exact:
             outcome = dataclasses.replace(outcome, residual_jacobian=_finite_difference_jacobian(
                 rollout, point, fd_step))
@@ -305,7 +320,8 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
             progress(iteration, norm)
         if norm <= tol:
             return ShootingReport("newton-broyden", True, iteration, lam, outcome, residuals, rollouts,
-                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps, jacobian_point)
+                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps, jacobian_point,
+                                  jacobian_rollouts, B)
         if not np.isfinite(norm) or iteration >= max_iterations or B is None:
             message = ("rollout not finite" if not np.isfinite(norm) else
                        f"not converged after {max_iterations} iterations" if B is not None else "no Jacobian")
@@ -351,9 +367,11 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
             rest.lambda0 if best else lam, rest.outcome if best else outcome,
             residuals[:-1] + rest.residual_norms, rollouts + rest.rollouts,
             rest.message if best else f"{rest.message}; the quasi-Newton iterate was better",
-            steps + rest.steps, rest.jacobian_point or jacobian_point)
+            steps + rest.steps, rest.jacobian_point or jacobian_point,
+            jacobian_rollouts + rest.jacobian_rollouts)
     return ShootingReport("newton-broyden", False, iteration, lam, outcome, residuals, rollouts,
-                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point)
+                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point,
+                          jacobian_rollouts)
 
 
 def _finite_difference_jacobian(rollout, point: np.ndarray, fd_step: float) -> np.ndarray:
