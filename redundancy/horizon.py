@@ -49,13 +49,17 @@ from .solver.shooting import ShootingReport, shoot
 
 __all__ = ["Controller", "HorizonStep", "run_horizon", "horizon_segments", "sub_problem",
            "warm_settings", "solve_once", "HORIZON_FRACTION", "PERIOD_FRACTION", "REVEALS",
-           "BROYDEN_UPDATES"]
+           "BROYDEN_UPDATES", "RESOLVE_TOL"]
 
 HORIZON_FRACTION = 0.5  #: default H, x the path's duration
 PERIOD_FRACTION = 0.05  #: default P, x the path's duration (at least one segment)
 #: what run_horizon shows the controller: ``positions`` (current centres only, the motion
 #: hidden until it happens) or ``motion`` (the obstacles' true motion models)
 REVEALS = ("positions", "motion")
+#: a warm re-solve's tol, relative to |lambda(t0)|: it commands only one period and is redone
+#: a period later (on panda_two_spheres_moving, against the scene's 1e-10, the played joints
+#: move by 4e-8 rad and the clearance by 1e-8 m, and extending re-solves take 4 rollouts, not 6)
+RESOLVE_TOL = 1e-6
 BROYDEN_UPDATES = 10  #: updates a warm re-solve may make before the scheme's solve takes over
 
 
@@ -141,13 +145,16 @@ def solve_once(problem: Problem) -> tuple[Result, int, int]:
 class Controller:
     """Re-solves the global costate scheme over the next ``horizon_s`` of ``problem``'s path
     every ``period_s`` (both rounded to whole segments, see :func:`horizon_segments`); a warm
-    re-solve stops at |lambda(t1) - lambda_f| <= ``tol`` (default: the scene's shooting tol)."""
+    re-solve stops at |lambda(t1) - lambda_f| <= ``tol`` (default: RESOLVE_TOL x |lambda(t0)|
+    of the first, cold solve, at least the scene's shooting tol; the first solve uses the
+    scene's tol)."""
 
     def __init__(self, problem: Problem, *, horizon_s: float | None = None,
                  period_s: float | None = None, tol: float | None = None) -> None:
         self.problem = problem
-        #: |lambda(t1) - lambda_f| a warm re-solve stops at (default: the scene's shooting tol)
-        self.tol = problem.settings.shooting.tol if tol is None else float(tol)
+        #: |lambda(t1) - lambda_f| a warm re-solve stops at (None until the first solve sets
+        #: the default)
+        self.tol = None if tol is None else float(tol)
         self.horizon, self.period = horizon_segments(problem, horizon_s=horizon_s, period_s=period_s)
         # the weights chosen once, on the whole path (defaults scale with the path's duration)
         self.settings = make_scheme(problem, "global-costate").settings
@@ -235,6 +242,9 @@ class Controller:
             # the next warm re-solve starts from a fresh exact J (measured: 1 + 3 rollouts,
             # against 7 plain ones from this solve's J, of the same cost)
             report, self._jacobian = result.shooting, None
+            if self.tol is None:
+                self.tol = max(problem.settings.shooting.tol,
+                               RESOLVE_TOL * float(np.linalg.norm(report.lambda0)))
             if "weights" in result.extra:  # the continuation's scale, for the next start
                 self._weights = tuple(result.extra["weights"])
         trajectory = report.outcome.payload

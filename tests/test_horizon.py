@@ -13,7 +13,7 @@ import yaml
 from helpers import read_config
 from redundancy.cli.main import main
 from redundancy.errors import ConfigError
-from redundancy.horizon import Controller, horizon_segments, run_horizon, sub_problem
+from redundancy.horizon import RESOLVE_TOL, Controller, horizon_segments, run_horizon, sub_problem
 from redundancy.io.build import load
 from redundancy.model.obstacles import LinearMotion
 from redundancy.schemes import make_scheme
@@ -59,13 +59,25 @@ def test_warm_re_solves_cost_at_most_five_rollouts(hidden):
     assert all(p["method"] == "newton-broyden" for p in per[1:])  # warm: Broyden's updates, no fallback
     assert h["median_rollouts"] <= 5  # the solver's own counters (timing goes to BENCHMARKS)
     extending = [p["rollouts"] for p in per[1:] if p["t"] < 1.0 - 1e-9]  # the horizon's end moves
-    # plain rollouts each (Broyden from the previous J): the cold solve's 5-6 mostly carry
-    # sensitivities, each about 4 plain ones' cost on the Panda
-    assert len(extending) == 9 and max(extending) <= 6
+    # plain rollouts each (Broyden from the previous J): the cold solve's 5 mostly carry
+    # sensitivities, each about 4 plain ones' cost on the Panda. Measured: 3, then 4 each, to
+    # the re-solve's tol RESOLVE_TOL |lambda(t0)|
+    assert len(extending) == 9 and max(extending) <= 5
+    first_lambda0 = hidden.shooting.lambda0  # the run's report is its first (cold) re-solve's
+    assert h["tol"] == pytest.approx(RESOLVE_TOL * np.linalg.norm(first_lambda0), rel=1e-12)
     assert hidden.summary()["rollouts"] == sum(p["rollouts"] for p in per)
     # once the horizon reaches the path's end, the shifted solution is the solution: one rollout
     tail = [p for p in per if p["t"] > 1.0 + 1e-9]
     assert tail and all(p["rollouts"] == 1 for p in tail)
+
+
+def test_the_re_solve_tolerance_changes_the_motion_by_nothing_that_matters(scene, hidden):
+    """Against re-solves to the scene's own 1e-10: the played joints within 1e-6 rad, the
+    clearance within 1e-6 m (measured: 4e-8 rad, 1e-8 m)."""
+    strict = run_horizon(scene, reveal="positions", measure=False, tol=scene.settings.shooting.tol)
+    assert strict.extra["horizon"]["tol"] == scene.settings.shooting.tol < hidden.extra["horizon"]["tol"]
+    assert np.abs(strict.q - hidden.q).max() < 1e-6
+    assert np.abs(strict.trajectory.clearance - hidden.trajectory.clearance).max() < 1e-6
 
 
 def test_velocity_is_the_finite_difference_of_what_was_seen(scene):
