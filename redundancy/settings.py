@@ -11,11 +11,13 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 __all__ = ["SchemeSettings", "ShootingSettings", "JointLimitSettings", "DPSettings", "LocalSettings",
-           "DirectSettings", "INTEGRATORS", "COSTS", "SHOOTING_METHODS", "SENSITIVITIES", "DIRECT_INITS"]
+           "DirectSettings", "INTEGRATORS", "COSTS", "SHOOTING_METHODS", "SENSITIVITIES", "DIRECT_INITS",
+           "DEFAULT_SUBSTEPS"]
 
 #: ``one-step``: one closed-loop step per path segment (the thesis' program, appendix C);
 #: ``exact``: ``substeps`` steps, then Newton onto the path point (see redundancy.solver.rollout)
 INTEGRATORS = ("one-step", "exact")
+DEFAULT_SUBSTEPS = 4  #: steps per path segment of the exact integrator where none are given
 #: state cost models of the global scheme (redundancy.solver.costs)
 COSTS = ("quadratic", "bounded")
 #: ``influence``: the thesis' eq. (75) with its program's influence matrices; ``newton``
@@ -106,7 +108,9 @@ class SchemeSettings:
     cost: Literal["quadratic", "bounded"] | None = None
     influence_distance: float | None = None  #: d_i of the bounded cost, model units
     integrator: Literal["one-step", "exact"] = "exact"
-    substeps: int = 4  #: steps per path segment with the exact integrator
+    #: steps per path segment with the exact integrator; None: DEFAULT_SUBSTEPS, or where the
+    #: global scheme chooses its weights, enough for MIN_ROLLOUT_STEPS (schemes.defaults)
+    substeps: int | None = None
     terminal_weight: float = 0.0  #: s; terminal cost h = w l(x_k(t1))
     clearance_target: float | None = None  #: raise the weights until min clearance >= this
     growth: float = 1.5  #: weight factor per continuation step
@@ -121,4 +125,6 @@ class SchemeSettings:
     @property
     def steps_per_segment(self) -> int:
         """Rollout steps per path segment: ``substeps`` with the exact integrator, else 1."""
-        return self.substeps if self.integrator == "exact" else 1
+        if self.integrator != "exact":
+            return 1
+        return DEFAULT_SUBSTEPS if self.substeps is None else self.substeps

@@ -87,7 +87,7 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
     first_solve = time.perf_counter() - start
     lambda0 = np.asarray(result.shooting.lambda0, dtype=float)
     scene_integrator = costate.settings.integrator
-    substeps = problem.settings.substeps
+    substeps = costate.settings.steps_per_segment
     least_norm = make_scheme(problem, "least-norm")
     dynamics = costate.dynamics(problem)  # the scene's weights, as the solve's first rollouts
     own = {"integrator": scene_integrator, "substeps": substeps}

@@ -12,6 +12,8 @@ are chosen, each from the problem's own scales, so that metres and the thesis' u
   null-space push moves a link by about L^2 T^2 Q d_i, so this pushes a link about the influence
   distance over the path (gain 100, from the hand-tuned Panda and Kinova scenes, scaled down so
   that the continuation raises it rather than overshooting);
+* ``substeps`` (exact integrator): enough for 100 rollout steps along the path, at most 4 per
+  segment (1 on a 100-segment path: least norm's resolution; 4 on the planar sets' 18);
 * the continuation on the weight scale from there (along its tangent, then growth 1.5, up to
   1000x); the shooting by ``newton-broyden`` (the exact Jacobian once, Broyden's updates after).
 
@@ -21,15 +23,21 @@ Every key the config gives still overrides its rule.
 from __future__ import annotations
 
 import dataclasses
+import math
 
-from ..settings import SchemeSettings
+from ..settings import DEFAULT_SUBSTEPS, SchemeSettings
 
-__all__ = ["complete", "TARGET_FRACTION", "INFLUENCE_FRACTION", "WEIGHT_GAIN"]
+__all__ = ["complete", "TARGET_FRACTION", "INFLUENCE_FRACTION", "WEIGHT_GAIN", "MIN_ROLLOUT_STEPS"]
 
 TARGET_FRACTION = 0.01  #: default clearance target, x reach
 INFLUENCE_FRACTION = 0.08  #: smallest influence distance, x reach
 INFLUENCE_PER_TARGET = 3.0  #: influence distance, x clearance target (if larger)
 WEIGHT_GAIN = 100.0  #: Q x reach^2 x duration^2
+#: rollout steps along the path the chosen ``substeps`` give at least (at most DEFAULT_SUBSTEPS
+#: per segment): one per segment on the generated 100-segment paths. Measured on
+#: panda_position 001-003 against 4: the motion within 3 mrad, min clearance within 2e-4 m,
+#: the solve 1.3-2.9x faster
+MIN_ROLLOUT_STEPS = 100
 
 
 def complete(settings: SchemeSettings, problem) -> tuple[SchemeSettings, list[str]]:
@@ -51,5 +59,8 @@ def complete(settings: SchemeSettings, problem) -> tuple[SchemeSettings, list[st
         chosen["cost"] = cost
     if settings.influence_distance is None and cost == "bounded":
         chosen["influence_distance"] = max(INFLUENCE_PER_TARGET * max(target, 0.0), INFLUENCE_FRACTION * reach)
+    if settings.substeps is None and settings.integrator == "exact":
+        # enough rollout steps, and no more: least norm's one per segment on a fine path
+        chosen["substeps"] = min(DEFAULT_SUBSTEPS, max(1, math.ceil(MIN_ROLLOUT_STEPS / problem.path.segments)))
     chosen["Q"] = (WEIGHT_GAIN / (reach**2 * max(duration, 1e-12) ** 2),) * len(problem.robot.point_rows)
     return dataclasses.replace(settings, **chosen), sorted(chosen)

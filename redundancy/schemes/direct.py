@@ -75,7 +75,7 @@ class Direct(Scheme):
         s, d = self.settings, self.settings.direct
         costate = GlobalCostate(s, limits=self.limits, chosen=self.chosen)
         reference, scale = None, 1.0
-        n_steps, nv = step_count(problem, integrator=s.integrator, substeps=s.substeps), problem.robot.nv
+        n_steps, nv = step_count(problem, integrator=s.integrator, substeps=s.steps_per_segment), problem.robot.nv
         alphas0 = np.zeros((n_steps, nv))
         if d.init == "global-costate" or s.clearance_target is not None:
             reference = costate.solve(problem, progress=progress)
