@@ -37,7 +37,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from .errors import ConfigError, NonFiniteRollout
+from .errors import ConfigError
 from .model.obstacles import LinearMotion, Motion, Obstacle
 from .model.paths import TaskPath
 from .model.problem import Problem

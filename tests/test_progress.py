@@ -74,3 +74,22 @@ def test_bar_on_a_terminal_only_and_not_when_quiet(tmp_path, scene_file):
 def test_a_quick_solve_shows_no_bar_even_on_a_terminal(tmp_path):
     code, err = run("thesis_vertical", tmp_path / "out", tty=True, quiet=False)
     assert code == 0 and "lambda(t1)" not in err and err.strip() == ""
+
+
+def test_the_bar_names_the_figure_it_shows():
+    """A shooting's bar shows |lambda(t1)|; direct renames it (its number is the gradient)."""
+    import io
+
+    from redundancy.cli.progress import ProgressBar
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    bar = ProgressBar("scene direct", stream=Terminal())
+    bar(1, 0.5)
+    assert bar.bar.postfix == "|lambda(t1)|=5.00e-01"
+    bar.name_figure("max|dJ/dz|")
+    bar(2, 0.25)
+    assert bar.bar.postfix == "max|dJ/dz|=2.50e-01"
+    bar.close()

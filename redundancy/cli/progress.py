@@ -24,11 +24,16 @@ class ProgressBar:
         self.enabled = not quiet and bool(isatty and isatty())
         self.bar = tqdm(total=total, desc=description, unit=unit, delay=DELAY_S, leave=False,
                         file=stream, disable=not self.enabled)
+        self.figure = "|lambda(t1)|"  #: what the number shown is (the shooting's residual)
 
     def __call__(self, iteration: int, residual: float) -> None:
-        """progress(iteration, residual): one more iteration, residual |lambda(t1)|."""
+        """progress(iteration, residual): one more iteration, and its figure (``figure``)."""
         self.bar.update(1)
-        self.bar.set_postfix_str(f"|lambda(t1)|={residual:.2e}", refresh=False)
+        self.bar.set_postfix_str(f"{self.figure}={residual:.2e}", refresh=False)
+
+    def name_figure(self, figure: str) -> None:
+        """Name the number the solve reports (e.g. ``max|dJ/dz|`` for ``direct``)."""
+        self.figure = figure
 
     def at(self, count: int, description: str | None = None) -> None:
         """Show ``count`` done (of ``total``), with a new description if given."""

@@ -111,6 +111,8 @@ class Direct(Scheme):
         def callback(z):
             iteration[0] += 1
             if progress is not None:  # the bar's figure is the largest |dJ/dz|, the cost in its label
+                if hasattr(progress, "name_figure"):
+                    progress.name_figure("max|dJ/dz|")
                 f, g = objective(z)
                 if hasattr(progress, "describe"):
                     progress.describe(f"{problem.name} direct J={f * cost_scale:.6g}")
