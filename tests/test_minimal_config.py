@@ -73,3 +73,54 @@ def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monk
     seen.clear()
     given = dataclasses.replace(problem, settings=dataclasses.replace(bare, influence_distance=2.0))
     assert "attempts" not in redundancy.solve(given).extra and seen == [2.0]
+
+
+def test_the_chosen_substeps_give_100_rollout_steps():
+    """1 substep on the generated 100-segment Panda paths (least norm's resolution), 4 on the
+    planar sets' 18 segments; none chosen with the one-step integrator or substeps given."""
+    from redundancy.settings import DEFAULT_SUBSTEPS
+
+    panda = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
+    planar = redundancy.load(SHIPPED / "planar_position" / "planar_position_000.yaml")
+    assert (panda.path.segments, planar.path.segments) == (100, 18)
+    for problem, substeps in ((panda, 1), (planar, DEFAULT_SUBSTEPS)):
+        scheme = make_scheme(problem, "global-costate")
+        assert "substeps" in scheme.chosen and scheme.settings.steps_per_segment == substeps
+    given = dataclasses.replace(panda, settings=dataclasses.replace(panda.settings, substeps=3))
+    scheme = make_scheme(given, "global-costate")
+    assert "substeps" not in scheme.chosen and scheme.settings.steps_per_segment == 3
+
+
+def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chosen(monkeypatch):
+    """Where the chosen substeps (1, on a 100-segment path) and the widened influence distance
+    both miss, a third attempt runs at DEFAULT_SUBSTEPS with the chosen influence distance (the
+    attempts stand in by a least-norm motion: their order and the pick are checked here; the
+    continuation itself is tested on shipped problems above)."""
+    import numpy as np
+
+    from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
+    from redundancy.settings import DEFAULT_SUBSTEPS
+
+    problem = redundancy.load("thesis_vertical")
+    path = problem.path
+    fine = dataclasses.replace(path, targets=np.linspace(path.targets[0], path.targets[-1], 101),
+                               dt=path.duration / 100)
+    bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None,
+                               clearance_target=0.5, integrator="exact")
+    problem = dataclasses.replace(problem, path=fine, settings=bare)
+    seen = []
+    motion = redundancy.solve(problem, scheme="least-norm")  # what each stand-in attempt returns
+
+    def continuation(self, problem, progress):  # a stand-in: the attempts' order is the point
+        seen.append((self.settings.influence_distance, self.settings.steps_per_segment))
+        met = self.settings.steps_per_segment == DEFAULT_SUBSTEPS
+        return dataclasses.replace(motion, settings=self.record(), extra={
+            "clearance_target_met": met, "rollouts_total": 1, "jacobian_rollouts_total": 0})
+
+    monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
+    result = redundancy.solve(problem)
+    d = seen[0][0]
+    assert seen == [(d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, DEFAULT_SUBSTEPS)]
+    assert [(a["substeps"], a["clearance_target_met"]) for a in result.extra["attempts"]] == \
+        [(1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
+    assert result.settings["substeps"] == DEFAULT_SUBSTEPS

@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from ..errors import NonFiniteRollout
+from ..settings import DEFAULT_SUBSTEPS
 from ..solver.adjoint import CostEvaluation, evaluate_cost, least_cost_control
 from ..solver.costs import make_cost
 from ..solver.results import Result, WarmStart
@@ -175,10 +176,13 @@ class GlobalCostate(Scheme):
 
     def solve(self, problem, *, progress: Progress | None = None,
               warm_start: Result | WarmStart | None = None) -> Result:
-        """The continuation below; when it misses the target and the influence distance was
-        chosen by the product (not given), once more with it widened by INFLUENCE_WIDENING (the
-        push then starts farther from the obstacle, which leads the continuation past the folds
-        where the first one ends); the better of the two, ``attempts`` saying what each gave.
+        """The continuation below; when it misses the target, more attempts with what the product
+        chose (not what was given), until one meets it: the influence distance widened by
+        INFLUENCE_WIDENING (the push then starts farther from the obstacle, which leads the
+        continuation past the folds where the first one ends), then, where fewer substeps were
+        chosen, DEFAULT_SUBSTEPS (the finer rollout's curve of extremals can pass a fold the
+        coarse one stops at: seed-7 Panda 027). The best attempt, ``attempts`` saying what each
+        gave.
 
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
@@ -196,23 +200,30 @@ class GlobalCostate(Scheme):
         result = scheme._continuation(problem, progress, warm) if warm else scheme._continuation(problem, progress)
         if warm_start is not None:
             result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
-        if result.extra.get("clearance_target_met") is not False or "influence_distance" not in self.chosen \
-                or scheme is not self:
-            return result
         s = self.settings
-        wider = GlobalCostate(dataclasses.replace(s, influence_distance=INFLUENCE_WIDENING * s.influence_distance),
-                              limits=self.limits, chosen=self.chosen)
+        variants = []  # the chosen settings an attempt may change
+        if "influence_distance" in self.chosen:
+            variants.append(dataclasses.replace(s, influence_distance=INFLUENCE_WIDENING * s.influence_distance))
+        if "substeps" in self.chosen and s.steps_per_segment < DEFAULT_SUBSTEPS:
+            variants.append(dataclasses.replace(s, substeps=DEFAULT_SUBSTEPS))
+        if result.extra.get("clearance_target_met") is not False or not variants or scheme is not self:
+            return result
         attempts = [result]
-        try:
-            attempts.append(wider._continuation(problem, progress))
-        except NonFiniteRollout:
-            pass
+        for settings in variants:
+            try:
+                attempts.append(GlobalCostate(settings, limits=self.limits, chosen=self.chosen)
+                                ._continuation(problem, progress))
+            except NonFiniteRollout:
+                continue
+            if attempts[-1].extra["clearance_target_met"]:
+                break
         best = max(attempts, key=lambda r: (bool(r.extra["clearance_target_met"]), r.converged, r.min_clearance))
         for key in ("rollouts_total", "jacobian_rollouts_total"):
             best.extra[key] = sum(r.extra[key] for r in attempts)
         if "warm_start" in result.extra:
             best.extra["warm_start"] = result.extra["warm_start"]
         best.extra["attempts"] = [{"influence_distance": r.settings["influence_distance"],
+                                   "substeps": r.settings["substeps"],
                                    "clearance_target_met": r.extra["clearance_target_met"],
                                    "converged": r.converged, "min_clearance": r.min_clearance,
                                    "wall_time_s": r.wall_time_s} for r in attempts]
