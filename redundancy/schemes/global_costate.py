@@ -26,9 +26,8 @@ START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
 #: Newton iterations allowed a continuation step (the first shooting has max_iterations): one
 #: that needs more is better split into shorter steps
 STEP_ITERATIONS = 25
-#: updates a warm start gets before the cold start takes over (issue 12: a scene that moved by
-#: 1 cm converges in 5-7 Broyden updates from the previous Jacobian, or 3-4 Newton iterations
-#: without it; one that stalls in a valley is better started afresh)
+#: updates a warm start gets before the cold start takes over (issue 12: 5-7 Broyden updates after
+#: a 1 cm move; one that stalls in a valley is better started afresh)
 WARM_ITERATIONS = 10
 #: the tangent continuation: its steps at most (before the fixed steps take over), each step
 #: in log scale within [MIN, MAX], aimed at min clearance = target + AIM |target| (+ 0.1 % of
@@ -187,8 +186,9 @@ class GlobalCostate(Scheme):
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
         scale and influence distance; if that shooting fails, the cold start follows.
-        ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts them all (``jacobian_rollouts_total``: those with
-        sensitivities, about 4 plain ones each on a 7-DOF arm)."""
+        ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts them all
+        (``jacobian_rollouts_total``: those with sensitivities, about 4 plain ones each on a
+        7-DOF arm)."""
         start = time.perf_counter()
         warm, note = _warm(warm_start, problem, self.costate_size(problem))
         scheme = self
@@ -240,8 +240,7 @@ class GlobalCostate(Scheme):
         history, warm_note = [], {}
         if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
             warm_scale = float(warm.weight_scale) if target is not None else 1.0
-            # with the previous solution's exact Jacobian: Broyden's updates from it (one plain
-            # rollout each; its first step is the first-order change of lambda0 with the scene)
+            # with the previous solution's Jacobian: Broyden's updates from it (a plain rollout each)
             jacobian = warm.jacobian if np.shape(warm.jacobian) == (warm.lambda0.size,) * 2 else None
             report = self._shoot(problem, warm_scale, warm.lambda0, progress, max_iterations=WARM_ITERATIONS,
                                  jacobian=jacobian, method=None if jacobian is None else "newton-broyden")
