@@ -13,7 +13,7 @@ are chosen, each from the problem's own scales, so that metres and the thesis' u
   distance over the path (gain 100, from the hand-tuned Panda and Kinova scenes, scaled down so
   that the continuation raises it rather than overshooting);
 * ``substeps`` (exact integrator): enough for 100 rollout steps along the path, at most 4 per
-  segment (1 on a 100-segment path: least norm's resolution; 4 on the planar sets' 18);
+  segment (1 on a 100-segment path; 4 on the planar sets' 18 segments);
 * the continuation on the weight scale from there (along its tangent, then growth 1.5, up to
   1000x); the shooting by ``newton-broyden`` (the exact Jacobian once, Broyden's updates after).
 
@@ -60,7 +60,7 @@ def complete(settings: SchemeSettings, problem) -> tuple[SchemeSettings, list[st
     if settings.influence_distance is None and cost == "bounded":
         chosen["influence_distance"] = max(INFLUENCE_PER_TARGET * max(target, 0.0), INFLUENCE_FRACTION * reach)
     if settings.substeps is None and settings.integrator == "exact":
-        # enough rollout steps, and no more: least norm's one per segment on a fine path
+        # enough rollout steps, and no more: one per segment on a fine path
         chosen["substeps"] = min(DEFAULT_SUBSTEPS, max(1, math.ceil(MIN_ROLLOUT_STEPS / problem.path.segments)))
     chosen["Q"] = (WEIGHT_GAIN / (reach**2 * max(duration, 1e-12) ** 2),) * len(problem.robot.point_rows)
     return dataclasses.replace(settings, **chosen), sorted(chosen)
