@@ -76,8 +76,8 @@ def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monk
 
 
 def test_the_chosen_substeps_give_100_rollout_steps():
-    """1 substep on the generated 100-segment Panda paths, 4 on the
-    planar sets' 18 segments; none chosen with the one-step integrator or substeps given."""
+    """1 substep on the generated 100-segment Panda paths, 4 on the planar sets' 18 segments;
+    none chosen with the one-step integrator or substeps given."""
     from redundancy.settings import DEFAULT_SUBSTEPS
 
     panda = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
