@@ -225,7 +225,7 @@ class Controller:
                            method="newton-broyden", sensitivities=sh.sensitivities, tol=self.tol,
                            max_iterations=BROYDEN_UPDATES, fd_step=sh.fd_step, line_search=sh.line_search,
                            jacobian=self._jacobian)
-            self._jacobian = _jacobian_at_solution(report)
+            self._jacobian = report.jacobian_at_solution
             iterations, rollouts = report.iterations, report.rollouts
             target = self.settings.clearance_target
             clearance = report.outcome.payload.clearance.min() if report.converged else -np.inf
@@ -261,15 +261,6 @@ class Controller:
     @staticmethod
     def _best(report: ShootingReport | None, fallback: np.ndarray) -> np.ndarray:
         return fallback if report is None or not np.isfinite(report.residual_norm) else report.lambda0
-
-
-def _jacobian_at_solution(report: ShootingReport) -> np.ndarray | None:
-    """The shooting Jacobian at the report's lambda0, for the next horizon's first B: the exact
-    one if its last rollout with sensitivities was there, else Broyden's estimate, else None."""
-    point = report.jacobian_point
-    if point is not None and np.array_equal(point[0], report.lambda0):
-        return point[1].residual_jacobian
-    return report.broyden_jacobian
 
 
 def _least_norm_rollout_s(problem: Problem) -> float:

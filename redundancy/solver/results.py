@@ -272,11 +272,8 @@ class WarmStart:
         jacobian = None
         if time == 0.0 and result.shooting is not None:
             lam = np.asarray(result.shooting.lambda0, dtype=float)
-            point = result.shooting.jacobian_point  # the exact J, if it was taken at the solution
-            if point is not None and np.array_equal(point[0], lam) and point[1].residual_jacobian is not None:
-                jacobian = np.array(point[1].residual_jacobian, dtype=float)
-            elif result.shooting.broyden_jacobian is not None:  # else Broyden's estimate there
-                jacobian = np.array(result.shooting.broyden_jacobian, dtype=float)
+            jacobian = result.shooting.jacobian_at_solution  # exact, or Broyden's estimate
+            jacobian = None if jacobian is None else np.array(jacobian, dtype=float)
         else:
             lam = np.array([np.interp(time, tr.times, column) for column in tr.costate.T])
         chain = result.extra.get("warm_start", {})  # a chain's first solve is the reference

@@ -128,6 +128,15 @@ class ShootingReport:
     broyden_jacobian: np.ndarray | None = None
 
     @property
+    def jacobian_at_solution(self) -> np.ndarray | None:
+        """d residual / d lambda0 at ``lambda0``: the exact one if the last rollout with
+        sensitivities was there, else Broyden's estimate (``broyden_jacobian``), else None."""
+        point = self.jacobian_point
+        if point is not None and np.array_equal(point[0], self.lambda0) and point[1].residual_jacobian is not None:
+            return point[1].residual_jacobian
+        return self.broyden_jacobian
+
+    @property
     def newton_iterations(self) -> int:
         """Updates made with an exact (or finite-difference) Jacobian: all but the Broyden
         steps (a "refresh" entry makes no update)."""
