@@ -100,8 +100,9 @@ def test_shipped_planar_set_is_what_its_command_writes(tmp_path):
                "--quiet") == 0
     for name in ("planar_position_000", "planar_position_001"):
         assert _normalized(tmp_path / f"{name}.yaml") == _normalized(SHIPPED / "planar_position" / f"{name}.yaml")
-        assert (tmp_path / f"{name}.witness.npy").read_bytes() == \
-            (SHIPPED / "planar_position" / f"{name}.witness.npy").read_bytes()
+        # the same motion to rounding: numpy builds differ in the last bit (4e-16 rad seen)
+        np.testing.assert_allclose(np.load(tmp_path / f"{name}.witness.npy"),
+                                   np.load(SHIPPED / "planar_position" / f"{name}.witness.npy"), rtol=0, atol=1e-12)
 
 
 def _witness_clearance(problem, qs: np.ndarray, ball: dict) -> float:

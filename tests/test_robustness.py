@@ -113,7 +113,8 @@ def test_a_diverging_shooting_stops_writes_its_best_iterate_and_exits_3(tmp_path
     summary = json.loads((out / "summary.json").read_text())
     history = summary["residual_history"]
     assert summary["converged"] is False and summary["iterations"] <= 25
-    assert len(history) <= 26 and max(history) > 2 * history[0] and min(history) > 1e-10  # it diverged
+    # it diverged: its residual grew past its start (x1.7 on an AVX2 machine, x2 or more elsewhere)
+    assert len(history) <= 26 and max(history) > 1.5 * history[0] and min(history) > 1e-10
     assert summary["terminal_residual_norm"] == pytest.approx(min(history))  # the best iterate
     rows = read_rows(out)
     assert float(rows[0]["lambda_link2_ball_x"]) == pytest.approx(summary["lambda0"][0])

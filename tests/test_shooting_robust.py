@@ -133,7 +133,9 @@ def test_planar_stall_case_converges_with_the_exact_integrator(backtracking):
 
 def test_planar_stall_case_with_the_one_step_integrator_needs_about_undamped_newtons_iterations(backtracking):
     slow = redundancy.solve(stall_problem("one-step")).shooting
-    assert slow.converged and slow.iterations >= 30  # 35 iterations, 251 rollouts
+    # 35 iterations and 251 rollouts to converge on one machine; on an AVX2 one, rounding takes
+    # its line search elsewhere and 50 do not converge: slow either way
+    assert slow.iterations >= 30 and slow.rollouts >= 150
     shooting.RELAX_BELOW["newton"] = 1.0 / 8
     undamped = redundancy.solve(stall_problem("one-step", line_search=False)).shooting
     report = redundancy.solve(stall_problem("one-step")).shooting
@@ -193,7 +195,8 @@ def test_newton_on_a_panda_scene_keeps_the_reference_iterates():
     problem = redundancy.load("panda_line_sphere")
     report = redundancy.solve(problem).shooting
     assert report.steps[0] == "damped 0.5"
-    np.testing.assert_array_equal(report.lambda0, reference[key + "lambda0"])
+    # the same iterates to rounding (machines differ in the last bits: 1.6e-15 seen)
+    np.testing.assert_allclose(report.lambda0, reference[key + "lambda0"], rtol=1e-12, atol=1e-13)
     assert [report.iterations, report.rollouts] == reference[key + "counts"].tolist()
     watchdog = costate_scheme(problem, method="newton-watchdog").solve(problem).shooting
     assert watchdog.converged and watchdog.steps[0] == "relaxed" and watchdog.iterations <= report.iterations

@@ -1,13 +1,25 @@
 """The continuation's pieces: lambda0 predicted along the weight scale (by extrapolation or along
-the tangent of the curve of extremals), the minimum clearance of a shooting, and its record."""
+the tangent of the curve of extremals), the minimum clearance of a shooting, its record, and the
+warm start that fits a problem."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
-__all__ = ["predict", "tangent", "min_clearance", "continuation_entry"]
+__all__ = ["predict", "tangent", "min_clearance", "continuation_entry", "fit_warm_start",
+           "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE"]
+
+#: where the product chose the weights, the first shooting and the tangent steps stop at
+#: |residual| <= this x |lambda0| (their points only lead on; the one that meets the target is
+#: then polished to the scheme's tol): 1e-6 moves the next prediction far less than its own error
+INTERMEDIATE_TOL = 1e-6
+#: the weight scale at which the first-order costate is read off (the map is linear there)
+FIRST_ORDER_SCALE = 1e-6
 
 
 def predict(accepted: list, trial_log: float) -> np.ndarray:
@@ -55,3 +67,35 @@ def tangent(report: ShootingReport) -> tuple[np.ndarray, float] | None:
     if not (np.all(np.isfinite(direction)) and np.isfinite(slope)):
         return None
     return direction, slope
+
+
+def first_order_costate(residual_map, scale: float, size: int) -> tuple[np.ndarray, dict]:
+    """lambda(t0) at the weights Q to first order in them, ``-r(0; s) / s`` at a small weight
+    scale s (``residual_map`` runs at s; at s = 0 the costate is constant and J = I), i.e.
+    ``-int_t0^t1 dl/dx_k dt`` along least norm's motion (eq. 26 with the motion held): one
+    plain rollout. With its continuation record (zero where the rollout is not finite)."""
+    zero = np.zeros(size)
+    outcome = residual_map(zero, False)
+    guess = -np.asarray(outcome.residual) / scale
+    clearance = outcome.payload.clearance if outcome.payload is not None else np.zeros(0)
+    entry = {"weight_scale": float(scale), "converged": True, "kind": "first order", "iterations": 0,
+             "rollouts": 1, "jacobian_rollouts": 0, "min_clearance": float(clearance.min()) if clearance.size else None}
+    return (guess, entry) if np.all(np.isfinite(guess)) else (zero, entry)
+
+
+def fit_warm_start(warm_start, problem, size: int) -> tuple[WarmStart | None, dict]:
+    """The WarmStart to use and a note; (None, why not) when it does not fit ``problem``."""
+    if warm_start is None:
+        return None, {}
+    if isinstance(warm_start, Result):
+        if warm_start.trajectory.costate is None:
+            return None, {"used": False, "reason": f"a {warm_start.scheme_name} result has no costate"}
+        warm_start = WarmStart.from_result(warm_start)
+    lam = np.asarray(warm_start.lambda0, dtype=float).reshape(-1)
+    pairs = list(problem.pair_labels)
+    if warm_start.pairs is not None and list(warm_start.pairs) != pairs:
+        return None, {"used": False, "reason": f"its pairs {list(warm_start.pairs)} are not these {pairs}"}
+    if lam.size != size or not np.all(np.isfinite(lam)):
+        return None, {"used": False, "reason": f"its lambda0 has {lam.size} values (finite: "
+                      f"{bool(np.all(np.isfinite(lam)))}), this costate {size}"}
+    return dataclasses.replace(warm_start, lambda0=lam), {}

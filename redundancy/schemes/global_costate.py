@@ -15,7 +15,8 @@ from ..solver.results import Result, WarmStart
 from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
-from .continuation import continuation_entry, min_clearance, predict, tangent
+from .continuation import (FIRST_ORDER_SCALE, INTERMEDIATE_TOL, continuation_entry, first_order_costate,
+                           fit_warm_start, min_clearance, predict, tangent)
 from .costate_dynamics import CostateDynamics
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
@@ -124,15 +125,16 @@ class GlobalCostate(Scheme):
 
     def _shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
                line_search: bool | None = None, max_iterations: int | None = None,
-               jacobian: np.ndarray | None = None, method: str | None = None) -> ShootingReport:
+               jacobian: np.ndarray | None = None, method: str | None = None,
+               tol: float | None = None) -> ShootingReport:
         s, sh = self.settings, self.settings.shooting
         line_search = sh.line_search if line_search is None else line_search
         max_iterations = sh.max_iterations if max_iterations is None else min(max_iterations, sh.max_iterations)
         if progress is not None and hasattr(progress, "describe") and s.clearance_target is not None:
             progress.describe(f"{problem.name} {self.name} Q x{scale:.3g}")
         return shoot(self.residual_map(problem, scale=scale), guess, method=method or sh.method,
-                     sensitivities=sh.sensitivities,
-                     tol=sh.tol, max_iterations=max_iterations, fd_step=sh.fd_step,
+                     sensitivities=sh.sensitivities, tol=sh.tol if tol is None else max(tol, sh.tol),
+                     max_iterations=max_iterations, fd_step=sh.fd_step,
                      line_search=line_search, progress=progress, jacobian=jacobian)
 
     def residual_map(self, problem, *, scale: float = 1.0):
@@ -190,7 +192,7 @@ class GlobalCostate(Scheme):
         (``jacobian_rollouts_total``: those with sensitivities, about 4 plain ones each on a
         7-DOF arm)."""
         start = time.perf_counter()
-        warm, note = _warm(warm_start, problem, self.costate_size(problem))
+        warm, note = fit_warm_start(warm_start, problem, self.costate_size(problem))
         scheme = self
         if (warm is not None and warm.influence_distance and "influence_distance" in self.chosen
                 and self.settings.clearance_target is not None
@@ -253,7 +255,11 @@ class GlobalCostate(Scheme):
                 start_scale = warm_scale
         if warm is None or not report.converged:
             warm_report = report if warm is not None else None
-            report = self._shoot(problem, start_scale, guess, progress)
+            if lambda0 is None and "Q" in self.chosen:  # the costate to first order in the weights
+                guess, entry = first_order_costate(self.residual_map(problem, scale=FIRST_ORDER_SCALE),
+                                                   FIRST_ORDER_SCALE, guess.size)
+                history.append(entry)
+            report = self._shoot(problem, start_scale, guess, progress, tol=self._loose(guess * start_scale))
             history.append(continuation_entry(start_scale, report))
             if warm_report is not None and not report.converged and target is None \
                     and warm_report.residual_norm < report.residual_norm:
@@ -262,7 +268,8 @@ class GlobalCostate(Scheme):
         # weights the push is small and the extremal near least norm's (lambda = 0 at Q = 0)
         while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12):
             start_scale = next(v for v in START_SCALES if v < start_scale * (1 - 1e-12))
-            report = self._shoot(problem, start_scale, guess * start_scale, progress)
+            report = self._shoot(problem, start_scale, guess * start_scale, progress,
+                                 tol=self._loose(guess * start_scale))
             history.append(continuation_entry(start_scale, report))
         best_scale, best = start_scale, report
         accepted = [(np.log(start_scale), report)] if report.converged else []  # (log scale, report)
@@ -293,7 +300,8 @@ class GlobalCostate(Scheme):
                 scale = float(np.exp(ell + delta))
                 tried = max(tried, scale)
                 report = self._shoot(problem, scale, last.lambda0 + delta * direction, progress,
-                                     max_iterations=TANGENT_ITERATIONS, jacobian=point[1].residual_jacobian)
+                                     max_iterations=TANGENT_ITERATIONS, jacobian=point[1].residual_jacobian,
+                                     tol=self._loose(last.lambda0 + delta * direction))
                 history.append(continuation_entry(scale, report, "tangent"))
                 if report.converged:
                     break
@@ -343,6 +351,11 @@ class GlobalCostate(Scheme):
                     high, best_scale, best = middle, middle, trial
                 else:
                     low = middle
+        if target is not None and best.converged and best.residual_norm > s.shooting.tol:
+            # a loose intermediate solution (INTERMEDIATE_TOL) became the answer: on to the tolerance
+            best = self._shoot(problem, best_scale, best.lambda0, progress, method="newton-broyden",
+                               jacobian=best.jacobian_at_solution, max_iterations=STEP_ITERATIONS)
+            history.append(continuation_entry(best_scale, best, "polish"))
         scale = tried
         if best.outcome.payload is None:
             raise NonFiniteRollout(f"{self.name}: no finite rollout from lambda0 = {guess.tolist()} "
@@ -370,6 +383,10 @@ class GlobalCostate(Scheme):
         result.extra["cost"], result.extra["cost_eq31"] = self._own_cost(problem, best.lambda0, best_scale)
         return result
 
+    def _loose(self, lambda0: np.ndarray) -> float | None:
+        """A step's tol where the product chose the weights (INTERMEDIATE_TOL); else None."""
+        return INTERMEDIATE_TOL * float(np.linalg.norm(lambda0)) if "Q" in self.chosen else None
+
     def _own_cost(self, problem, lambda0: np.ndarray, scale: float) -> tuple:
         """The discrete cost of the extremal from ``lambda0``, with its cheapest alphas and with
         eq. (31)'s (None, None where l has no value, the bounded cost with unequal Q entries,
@@ -379,21 +396,3 @@ class GlobalCostate(Scheme):
                                    scale=scale).cost for c in (True, False))
         except (ValueError, NonFiniteRollout):
             return None, None
-
-
-def _warm(warm_start, problem, size: int) -> tuple[WarmStart | None, dict]:
-    """The WarmStart to use and a note; (None, why not) when it does not fit ``problem``."""
-    if warm_start is None:
-        return None, {}
-    if isinstance(warm_start, Result):
-        if warm_start.trajectory.costate is None:
-            return None, {"used": False, "reason": f"a {warm_start.scheme_name} result has no costate"}
-        warm_start = WarmStart.from_result(warm_start)
-    lam = np.asarray(warm_start.lambda0, dtype=float).reshape(-1)
-    pairs = list(problem.pair_labels)
-    if warm_start.pairs is not None and list(warm_start.pairs) != pairs:
-        return None, {"used": False, "reason": f"its pairs {list(warm_start.pairs)} are not these {pairs}"}
-    if lam.size != size or not np.all(np.isfinite(lam)):
-        return None, {"used": False, "reason": f"its lambda0 has {lam.size} values (finite: "
-                      f"{bool(np.all(np.isfinite(lam)))}), this costate {size}"}
-    return dataclasses.replace(warm_start, lambda0=lam), {}
