@@ -1,6 +1,7 @@
 """The continuation's pieces: lambda0 predicted along the weight scale (by extrapolation or along
-the tangent of the curve of extremals), the minimum clearance of a shooting, its record, and the
-warm start that fits a problem."""
+the tangent of the curve of extremals) or to first order from least norm, the minimum clearance
+of a shooting, its record, the warm start that fits a problem, and the constants that pace the
+continuation (redundancy.schemes.global_costate runs it)."""
 
 from __future__ import annotations
 
@@ -12,8 +13,22 @@ from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
 __all__ = ["predict", "tangent", "min_clearance", "continuation_entry", "fit_warm_start",
-           "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE"]
+           "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
+           "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
+#: the tangent continuation: its steps at most (before the fixed steps take over), each step
+#: in log scale within [MIN, MAX], aimed at min clearance = target + AIM |target| (+ 0.1 % of
+#: the reach): a little above the target, so that a step that lands slightly short is rare
+TANGENT_STEPS = 6
+#: iterations a tangent step's shooting gets: a prediction that needs more is a poor one, and a
+#: half step (a better prediction) is cheaper than more iterations
+TANGENT_ITERATIONS = 12
+#: iterations of a first shooting where the product chose the weights: one that needs more is
+#: better tried at lower weights (START_SCALES) than run to the limit (seed-7 Panda 012: 50
+#: failed iterations at Q x 1, 223 rollouts, then 7 at x 0.25)
+FIRST_ITERATIONS = 15
+TANGENT_MIN_STEP, TANGENT_MAX_STEP = float(np.log(1.2)), float(np.log(10.0))
+TANGENT_AIM = 0.1
 #: where the product chose the weights, the first shooting and the tangent steps stop at
 #: |residual| <= this x |lambda0| (their points only lead on; the one that meets the target is
 #: then polished to the scheme's tol): 1e-6 moves the next prediction far less than its own error

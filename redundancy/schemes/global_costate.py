@@ -15,8 +15,10 @@ from ..solver.results import Result, WarmStart
 from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
-from .continuation import (FIRST_ORDER_SCALE, INTERMEDIATE_TOL, continuation_entry, first_order_costate,
-                           fit_warm_start, min_clearance, predict, tangent)
+from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
+                           TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS,
+                           continuation_entry, first_order_costate, fit_warm_start, min_clearance, predict,
+                           tangent)
 from .costate_dynamics import CostateDynamics
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
@@ -30,15 +32,6 @@ STEP_ITERATIONS = 25
 #: updates a warm start gets before the cold start takes over (issue 12: 5-7 Broyden updates after
 #: a 1 cm move; one that stalls in a valley is better started afresh)
 WARM_ITERATIONS = 10
-#: the tangent continuation: its steps at most (before the fixed steps take over), each step
-#: in log scale within [MIN, MAX], aimed at min clearance = target + AIM |target| (+ 0.1 % of
-#: the reach): a little above the target, so that a step that lands slightly short is rare
-TANGENT_STEPS = 6
-#: iterations a tangent step's shooting gets: a prediction that needs more is a poor one, and a
-#: half step (a better prediction) is cheaper than more iterations
-TANGENT_ITERATIONS = 12
-TANGENT_MIN_STEP, TANGENT_MAX_STEP = float(np.log(1.2)), float(np.log(10.0))
-TANGENT_AIM = 0.1
 #: a second attempt with the influence distance times this, when the first misses the target
 #: and the distance was chosen (redundancy.schemes.defaults)
 INFLUENCE_WIDENING = 2.0
@@ -240,6 +233,7 @@ class GlobalCostate(Scheme):
         target = s.clearance_target
         start_scale = 1.0
         history, warm_note = [], {}
+        first_iterations = FIRST_ITERATIONS if "Q" in self.chosen else None  # a failing one: lower weights
         if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
             warm_scale = float(warm.weight_scale) if target is not None else 1.0
             # with the previous solution's Jacobian: Broyden's updates from it (a plain rollout each)
@@ -259,7 +253,8 @@ class GlobalCostate(Scheme):
                 guess, entry = first_order_costate(self.residual_map(problem, scale=FIRST_ORDER_SCALE),
                                                    FIRST_ORDER_SCALE, guess.size)
                 history.append(entry)
-            report = self._shoot(problem, start_scale, guess, progress, tol=self._loose(guess * start_scale))
+            report = self._shoot(problem, start_scale, guess, progress, tol=self._loose(guess * start_scale),
+                                 max_iterations=first_iterations)
             history.append(continuation_entry(start_scale, report))
             if warm_report is not None and not report.converged and target is None \
                     and warm_report.residual_norm < report.residual_norm:
@@ -269,7 +264,7 @@ class GlobalCostate(Scheme):
         while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12):
             start_scale = next(v for v in START_SCALES if v < start_scale * (1 - 1e-12))
             report = self._shoot(problem, start_scale, guess * start_scale, progress,
-                                 tol=self._loose(guess * start_scale))
+                                 tol=self._loose(guess * start_scale), max_iterations=first_iterations)
             history.append(continuation_entry(start_scale, report))
         best_scale, best = start_scale, report
         accepted = [(np.log(start_scale), report)] if report.converged else []  # (log scale, report)
