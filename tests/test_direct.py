@@ -57,7 +57,8 @@ def test_the_costate_motion_is_a_point_of_the_direct_problem():
     replay, replay_literal = scheme.cost(problem, cheapest), scheme.cost(problem, literal)
     assert np.abs(replay.trajectory.q - result.trajectory.q).max() < 1e-12
     assert np.abs(replay_literal.trajectory.q - result.trajectory.q).max() < 1e-12
-    assert result.extra["cost"] == replay.cost and result.extra["cost_eq31"] == replay_literal.cost
+    assert result.extra["cost"] == replay.cost
+    assert result.extra["cost_eq31"] == pytest.approx(replay_literal.cost, rel=1e-12)  # its terms summed apart
     assert replay_literal.cost > replay.cost and replay_literal.running == pytest.approx(replay.running, rel=1e-12)
 
 

@@ -99,13 +99,17 @@ class GlobalCostate(Scheme):
         """The alphas (one per rollout step) of the rollout from ``lambda0`` at the weights
         ``scale`` x Q: the motion as redundancy.solver.adjoint parametrises it; eq. (31)'s
         ``R1^-1 J_k^T lambda``, made the cheapest with the same N alpha unless not ``cheapest``."""
-        s = self.settings
+        return self._controls(problem, lambda0, scale)[0 if cheapest else 1]
+
+    def _controls(self, problem, lambda0: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+        """(cheapest, eq. 31's) alphas of :meth:`controls`, from one rollout."""
+        s, nv = self.settings, problem.robot.nv
         dynamics = self.dynamics(problem, scale=scale)
         dynamics.controls = []
         rollout(problem, dynamics, integrator=s.integrator, substeps=s.steps_per_segment,
                 costate0=np.asarray(lambda0, dtype=float))
-        alphas = [least_cost_control(N, dynamics.R_inv, a) if cheapest else a for a, N in dynamics.controls]
-        return np.array(alphas).reshape(-1, problem.robot.nv)
+        cheapest = [least_cost_control(N, dynamics.R_inv, a) for a, N in dynamics.controls]
+        return np.array(cheapest).reshape(-1, nv), np.array([a for a, _ in dynamics.controls]).reshape(-1, nv)
 
     def cost(self, problem, alphas: np.ndarray, *, scale: float = 1.0, gradient: bool = False) -> CostEvaluation:
         """The discrete cost (redundancy.solver.adjoint.evaluate_cost) of the motion with
@@ -384,10 +388,13 @@ class GlobalCostate(Scheme):
 
     def _own_cost(self, problem, lambda0: np.ndarray, scale: float) -> tuple:
         """The discrete cost of the extremal from ``lambda0``, with its cheapest alphas and with
-        eq. (31)'s (None, None where l has no value, the bounded cost with unequal Q entries,
-        or where the motion goes non-finite)."""
+        eq. (31)'s: the same motion (N alpha is the same), so the same running and terminal
+        terms, and eq. (31)'s control term (None, None where l has no value, the bounded cost
+        with unequal Q entries, or where the motion goes non-finite). Two rollouts."""
         try:
-            return tuple(self.cost(problem, self.controls(problem, lambda0, scale=scale, cheapest=c),
-                                   scale=scale).cost for c in (True, False))
+            cheapest, literal = self._controls(problem, lambda0, scale)
+            ev = self.cost(problem, cheapest, scale=scale)
         except (ValueError, NonFiniteRollout):
             return None, None
+        R, h = 1.0 / self.dynamics(problem).R_inv, problem.path.dt / self.settings.steps_per_segment
+        return ev.cost, ev.cost - ev.control + 0.5 * h * float(np.einsum("in,n,in->", literal, R, literal))
