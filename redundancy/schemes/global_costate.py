@@ -54,7 +54,8 @@ class GlobalCostate(Scheme):
     TANGENT_STEPS): at a solution, ``J dlambda0/dlog s = -dr/dlog s`` and d(min clearance)/dlog s
     from one rollout with sensitivities (redundancy.solver.rollout's scale column), a Newton step
     on min clearance = target (+ TANGENT_AIM) gives the next scale and the predicted lambda0, and
-    the shooting starts from that J (``newton-broyden``); a failed shooting halves the step.
+    the shooting starts from that J (``newton-broyden``); a failed shooting halves the step, and
+    a step is at most twice the last accepted one.
     Where the tangent stops short, fixed steps of ``growth``: each shooting starts from lambda0 predicted by the last two solutions
     (lambda0 / scale extrapolated linearly); a shooting that fails is tried once more with
     undamped Newton (it crosses valleys of |residual| the line search stops in), then its step is
@@ -278,7 +279,7 @@ class GlobalCostate(Scheme):
         # first along the tangent of the curve of extremals, Newton on min clearance = aim in
         # log scale; where it stops short, the fixed steps below go on from its last solution
         aim = None if target is None else target + TANGENT_AIM * abs(target) + 1e-3 * problem.reach
-        tangent_steps = 0
+        tangent_steps, longest = 0, TANGENT_MAX_STEP  # a step at most twice the last accepted one
         while target is not None and accepted and min_clearance(accepted[-1][1]) < target \
                 and accepted[-1][0] < top - 1e-12 and tangent_steps < TANGENT_STEPS:
             ell, last = accepted[-1]
@@ -293,8 +294,7 @@ class GlobalCostate(Scheme):
                 break
             direction, slope = tangent_
             below = (float(np.exp(ell)), last)
-            delta = float(np.clip((aim - min_clearance(last)) / slope, TANGENT_MIN_STEP, TANGENT_MAX_STEP))
-            delta = min(delta, top - ell)
+            delta = min(float(np.clip((aim - min_clearance(last)) / slope, TANGENT_MIN_STEP, longest)), top - ell)
             for _ in range(3):  # a shooting that fails: half the step along the same tangent
                 scale = float(np.exp(ell + delta))
                 tried = max(tried, scale)
@@ -307,7 +307,7 @@ class GlobalCostate(Scheme):
                 delta /= 2.0
             if not report.converged:
                 break
-            tangent_steps += 1
+            tangent_steps, longest = tangent_steps + 1, min(TANGENT_MAX_STEP, 2.0 * delta)
             accepted.append((ell + delta, report))
             if min_clearance(report) > min_clearance(best) or not best.converged:
                 best_scale, best = scale, report
