@@ -42,7 +42,9 @@ class ShootingSettings:
     max_iterations: int = 50
     fd_step: float = 1e-6  #: relative finite-difference step
     line_search: bool = True  #: backtracking on |residual| (newton)
-    lambda0: tuple[float, ...] | None = None  #: first guess; default zeros
+    #: first guess; None: zeros, or least norm's first-order costate where the product chose the
+    #: weights (redundancy.schemes.continuation.first_order_costate)
+    lambda0: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

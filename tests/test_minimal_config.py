@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import redundancy
@@ -48,9 +49,10 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
 
 
 def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monkeypatch):
-    """When the continuation misses the target and the influence distance was chosen, the
-    scheme tries again with it doubled and keeps the attempt that meets the target; with an
-    influence distance given, it does not (every explicit key overrides)."""
+    """When the continuation misses the target, the scheme tries again from lambda0 = 0 (not
+    least norm's first-order costate), then, where the influence distance was chosen, with it
+    doubled, and keeps the attempt that meets the target; with an influence distance given, it
+    is not widened (every explicit key overrides)."""
     from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
 
     problem = redundancy.load("thesis_vertical")
@@ -61,18 +63,21 @@ def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monk
 
     def continuation(self, problem, progress):
         result = real(self, problem, progress)
-        seen.append(self.settings.influence_distance)
-        result.extra["clearance_target_met"] = len(seen) > 1  # the first attempt "misses"
+        seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None))
+        result.extra["clearance_target_met"] = len(seen) > 2  # the first two attempts "miss"
         return result
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
-    assert seen == [pytest.approx(seen[0]), pytest.approx(INFLUENCE_WIDENING * seen[0])]
-    assert [a["clearance_target_met"] for a in result.extra["attempts"]] == [False, True]
-    assert result.settings["influence_distance"] == pytest.approx(seen[1])
+    d = seen[0][0]
+    assert seen == [(d, True), (d, False), (pytest.approx(INFLUENCE_WIDENING * d), True)]
+    attempts = result.extra["attempts"]
+    assert [a["start"] for a in attempts] == ["first order", "lambda0 given or zero", "first order"]
+    assert [a["clearance_target_met"] for a in attempts] == [False, False, True]
+    assert result.settings["influence_distance"] == pytest.approx(seen[2][0])
     seen.clear()
     given = dataclasses.replace(problem, settings=dataclasses.replace(bare, influence_distance=2.0))
-    assert "attempts" not in redundancy.solve(given).extra and seen == [2.0]
+    assert len(redundancy.solve(given).extra["attempts"]) == 2 and [i for i, _ in seen] == [2.0, 2.0]
 
 
 def test_the_chosen_substeps_give_100_rollout_steps():
@@ -92,8 +97,8 @@ def test_the_chosen_substeps_give_100_rollout_steps():
 
 
 def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chosen(monkeypatch):
-    """Where the chosen substeps (1, on a 100-segment path) and the widened influence distance
-    both miss, a third attempt runs at DEFAULT_SUBSTEPS with the chosen influence distance (the
+    """Where the chosen substeps (1, on a 100-segment path), the zero start and the widened
+    influence distance all miss, a fourth attempt runs at DEFAULT_SUBSTEPS with the chosen influence distance (the
     attempts stand in by a least-norm motion: their order and the pick are checked here; the
     continuation itself is tested on shipped problems above)."""
     import numpy as np
@@ -120,7 +125,43 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, DEFAULT_SUBSTEPS)]
+    assert seen == [(d, 1), (d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, DEFAULT_SUBSTEPS)]
     assert [(a["substeps"], a["clearance_target_met"]) for a in result.extra["attempts"]] == \
-        [(1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
+        [(1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
     assert result.settings["substeps"] == DEFAULT_SUBSTEPS
+
+
+def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
+    """The continuation's start, ``-r(0; s) / s`` at s = 1e-6: lambda(t0) solved by the shooting
+    at small weight scales s (independently, to 1e-12) is s times it, to first order: the
+    relative gap shrinks in proportion to s."""
+    from redundancy.schemes.continuation import FIRST_ORDER_SCALE, first_order_costate
+    problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
+    scheme = make_scheme(problem)
+    size = scheme.costate_size(problem)
+    guess, entry = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, size)
+    assert entry["kind"] == "first order" and entry["rollouts"] == 1 and np.linalg.norm(guess) > 0
+    from redundancy.schemes import LeastNorm  # at the same rollout steps
+    least_norm = LeastNorm(dataclasses.replace(problem.settings, name="least-norm",
+                                               substeps=scheme.settings.steps_per_segment)).solve(problem)
+    assert entry["min_clearance"] == pytest.approx(least_norm.min_clearance, abs=1e-6)  # least norm's motion
+    gaps = []
+    for s in (1e-2, 1e-3):
+        solved = scheme._shoot(problem, s, np.zeros(size), None, tol=1e-12 * s)
+        assert solved.converged
+        gaps.append(np.linalg.norm(solved.lambda0 / s - guess) / np.linalg.norm(guess))
+    assert gaps[1] < 0.2 * gaps[0] and gaps[1] < 1e-2, gaps
+    print(f"relative gap of lambda0(s) / s to the first-order costate: {gaps[0]:.2e} at s = 1e-2, {gaps[1]:.2e} at 1e-3")
+
+
+def test_the_answer_is_polished_to_the_shooting_tolerance():
+    """The first shooting and the tangent steps stop at 1e-6 |lambda0| (INTERMEDIATE_TOL); the
+    one that meets the target is then shot on to ``shooting.tol``: the result's residual is
+    within it, and ``continuation`` says so (a ``polish`` entry, the first one ``first order``)."""
+    problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
+    result = redundancy.solve(problem)
+    history = result.extra["continuation"]
+    assert result.status().ok and history[0]["kind"] == "first order"
+    assert history[-1]["kind"] == "polish" and history[-1]["converged"]
+    assert result.shooting.residual_norm <= problem.settings.shooting.tol
+    assert result.extra["rollouts_total"] == sum(h["rollouts"] for h in history)

@@ -12,7 +12,7 @@ import numpy as np
 from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
-__all__ = ["predict", "tangent", "min_clearance", "continuation_entry", "fit_warm_start",
+__all__ = ["predict", "tangent", "min_clearance", "continuation_entry", "attempt_record", "fit_warm_start",
            "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
            "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
@@ -63,6 +63,16 @@ def continuation_entry(scale: float, report: ShootingReport, kind: str = "step")
             "iterations": int(report.iterations), "rollouts": int(report.rollouts),
             "jacobian_rollouts": int(report.jacobian_rollouts),
             "min_clearance": clearance if np.isfinite(clearance) else None}
+
+
+def attempt_record(result) -> dict:
+    """What one attempt of the global scheme's solve tried and gave (``extra["attempts"]``)."""
+    history = result.extra.get("continuation") or [{}]
+    start = {"first order": "first order", "warm": "warm start"}.get(history[0].get("kind"), "lambda0 given or zero")
+    return {"start": start,
+            "influence_distance": result.settings["influence_distance"], "substeps": result.settings["substeps"],
+            "clearance_target_met": result.extra["clearance_target_met"], "converged": result.converged,
+            "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s}
 
 
 def tangent(report: ShootingReport) -> tuple[np.ndarray, float] | None:

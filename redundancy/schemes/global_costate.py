@@ -17,8 +17,8 @@ from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
 from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
                            TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS,
-                           continuation_entry, first_order_costate, fit_warm_start, min_clearance, predict,
-                           tangent)
+                           attempt_record, continuation_entry, first_order_costate, fit_warm_start,
+                           min_clearance, predict, tangent)
 from .costate_dynamics import CostateDynamics
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
@@ -176,8 +176,9 @@ class GlobalCostate(Scheme):
     def solve(self, problem, *, progress: Progress | None = None,
               warm_start: Result | WarmStart | None = None) -> Result:
         """The continuation below; when it misses the target, more attempts with what the product
-        chose (not what was given), until one meets it: the influence distance widened by
-        INFLUENCE_WIDENING (the push then starts farther from the obstacle, which leads the
+        chose (not what was given), until one meets it: lambda0 = 0 as the start, not least norm's
+        first-order costate (the two can lead to extremals on either side of an obstacle: shipped
+        planar 008), the influence distance widened by INFLUENCE_WIDENING (the push then starts farther from the obstacle, which leads the
         continuation past the folds where the first one ends), then, where fewer substeps were
         chosen, DEFAULT_SUBSTEPS (the finer rollout's curve of extremals can pass a fold the
         coarse one stops at: seed-7 Panda 027). The best attempt, ``attempts`` saying what each
@@ -202,6 +203,9 @@ class GlobalCostate(Scheme):
             result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
         s = self.settings
         variants = []  # the chosen settings an attempt may change
+        if "Q" in self.chosen and s.shooting.lambda0 is None:  # the other start
+            variants.append(dataclasses.replace(s, shooting=dataclasses.replace(
+                s.shooting, lambda0=(0.0,) * self.costate_size(problem))))
         if "influence_distance" in self.chosen:
             variants.append(dataclasses.replace(s, influence_distance=INFLUENCE_WIDENING * s.influence_distance))
         if "substeps" in self.chosen and s.steps_per_segment < DEFAULT_SUBSTEPS:
@@ -222,11 +226,7 @@ class GlobalCostate(Scheme):
             best.extra[key] = sum(r.extra[key] for r in attempts)
         if "warm_start" in result.extra:
             best.extra["warm_start"] = result.extra["warm_start"]
-        best.extra["attempts"] = [{"influence_distance": r.settings["influence_distance"],
-                                   "substeps": r.settings["substeps"],
-                                   "clearance_target_met": r.extra["clearance_target_met"],
-                                   "converged": r.converged, "min_clearance": r.min_clearance,
-                                   "wall_time_s": r.wall_time_s} for r in attempts]
+        best.extra["attempts"] = [attempt_record(r) for r in attempts]
         best.wall_time_s = time.perf_counter() - start
         return best
 
