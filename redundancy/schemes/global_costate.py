@@ -178,11 +178,11 @@ class GlobalCostate(Scheme):
         """The continuation below; when it misses the target, more attempts with what the product
         chose (not what was given), until one meets it: lambda0 = 0 as the start, not least norm's
         first-order costate (the two can lead to extremals on either side of an obstacle: shipped
-        planar 008), the influence distance widened by INFLUENCE_WIDENING (the push then starts farther from the obstacle, which leads the
-        continuation past the folds where the first one ends), then, where fewer substeps were
-        chosen, DEFAULT_SUBSTEPS (the finer rollout's curve of extremals can pass a fold the
-        coarse one stops at: seed-7 Panda 027). The best attempt, ``attempts`` saying what each
-        gave.
+        planar 008); the influence distance widened by INFLUENCE_WIDENING (the push then starts
+        farther from the obstacle, which leads the continuation past the folds where the first
+        one ends); then, where fewer substeps were chosen, DEFAULT_SUBSTEPS (the finer rollout's
+        curve of extremals can pass a fold the coarse one stops at: seed-7 Panda 027). The best
+        attempt, ``attempts`` saying what each tried and gave.
 
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
