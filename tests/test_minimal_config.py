@@ -98,9 +98,9 @@ def test_the_chosen_substeps_give_100_rollout_steps():
 
 def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chosen(monkeypatch):
     """Where the chosen substeps (1, on a 100-segment path), the zero start and the widened
-    influence distance all miss, a fourth attempt runs at DEFAULT_SUBSTEPS with the chosen influence distance (the
-    attempts stand in by a least-norm motion: their order and the pick are checked here; the
-    continuation itself is tested on shipped problems above)."""
+    influence distance all miss, a fourth attempt runs at DEFAULT_SUBSTEPS with the chosen
+    influence distance (the attempts stand in by a least-norm motion: their order and the pick
+    are checked here; the continuation itself is tested on shipped problems above)."""
     import numpy as np
 
     from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
@@ -133,8 +133,8 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
 
 def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
     """The continuation's start, ``-r(0; s) / s`` at s = 1e-6: lambda(t0) solved by the shooting
-    at small weight scales s (independently, to 1e-12) is s times it, to first order: the
-    relative gap shrinks in proportion to s."""
+    at small weight scales s (independently, from zero, to the scheme's tol) is s times it, to
+    first order: the relative gap shrinks in proportion to s."""
     from redundancy.schemes.continuation import FIRST_ORDER_SCALE, first_order_costate
     problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
     scheme = make_scheme(problem)
@@ -147,7 +147,7 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
     assert entry["min_clearance"] == pytest.approx(least_norm.min_clearance, abs=1e-6)  # least norm's motion
     gaps = []
     for s in (1e-2, 1e-3):
-        solved = scheme._shoot(problem, s, np.zeros(size), None, tol=1e-12 * s)
+        solved = scheme._shoot(problem, s, np.zeros(size), None)
         assert solved.converged
         gaps.append(np.linalg.norm(solved.lambda0 / s - guess) / np.linalg.norm(guess))
     assert gaps[1] < 0.2 * gaps[0] and gaps[1] < 1e-2, gaps
