@@ -54,7 +54,7 @@ def main(argv=None) -> int:
         result = scheme.solve(problem)
         solve = time.perf_counter() - start
         same = least_norm_time(problem, substeps, args.repeats)
-        default = least_norm_time(problem, LeastNorm(problem.settings).settings.steps_per_segment, args.repeats)
+        default = least_norm_time(problem, problem.settings.steps_per_segment, args.repeats)  # as configured
         met = result.extra.get("clearance_target_met")
         row = {"problem": problem.name, "substeps": substeps, "met": met, "solve_s": solve,
                "rollouts": result.extra.get("rollouts_total"),

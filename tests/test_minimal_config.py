@@ -164,4 +164,6 @@ def test_the_answer_is_polished_to_the_shooting_tolerance():
     assert result.status().ok and history[0]["kind"] == "first order"
     assert history[-1]["kind"] == "polish" and history[-1]["converged"]
     assert result.shooting.residual_norm <= problem.settings.shooting.tol
-    assert result.extra["rollouts_total"] == sum(h["rollouts"] for h in history)
+    # and from its own lambda(t0), a fresh rollout gives the same residual, within the tol
+    again = make_scheme(problem).residual_map(problem, scale=result.extra["weight_scale"])(result.lambda0, False)
+    assert np.linalg.norm(again.residual) <= problem.settings.shooting.tol
