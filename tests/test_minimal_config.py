@@ -157,12 +157,13 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
 def test_the_answer_is_polished_to_the_shooting_tolerance():
     """The first shooting and the tangent steps stop at 1e-6 |lambda0| (INTERMEDIATE_TOL); the
     one that meets the target is then shot on to ``shooting.tol``: the result's residual is
-    within it, and ``continuation`` says so (a ``polish`` entry, the first one ``first order``)."""
+    within it, and ``continuation`` says so (a ``polish`` entry, the first one ``first order``;
+    after it the check over every pair, redundancy.schemes.active_set)."""
     problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
     result = redundancy.solve(problem)
     history = result.extra["continuation"]
     assert result.status().ok and history[0]["kind"] == "first order"
-    assert history[-1]["kind"] == "polish" and history[-1]["converged"]
+    assert history[-2]["kind"] == "polish" and history[-2]["converged"] and history[-1]["kind"] == "every pair"
     assert result.shooting.residual_norm <= problem.settings.shooting.tol
     # and from its own lambda(t0), a fresh rollout gives the same residual, within the tol
     again = make_scheme(problem).residual_map(problem, scale=result.extra["weight_scale"])(result.lambda0, False)

@@ -79,7 +79,9 @@ class Proximity:
     """Builds the robot-obstacle collision pairs once and evaluates them per step."""
 
     def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle], *,
-                 links: Sequence[str] | None = None) -> None:
+                 links: Sequence[str] | None = None, only: Sequence[str] | None = None) -> None:
+        """Pairs of every link in ``links`` (default: all with collision geometry) with every
+        obstacle, in that order; with ``only``, just the pairs with these labels ("link-obstacle")."""
         self.robot = robot
         self.obstacles = tuple(obstacles)
         available = robot.collision_links
@@ -111,6 +113,8 @@ class Proximity:
         pairs, joints = [], []
         for link in self.links:
             for oi, (obstacle, oid) in enumerate(zip(self.obstacles, self._obstacle_geometry_ids)):
+                if only is not None and f"{link}-{obstacle.name}" not in only:
+                    continue
                 indices = []
                 for gid, joint in robot_geometry[link]:
                     gm.addCollisionPair(pin.CollisionPair(gid, oid))  # robot first: p1 on the robot
@@ -152,6 +156,10 @@ class Proximity:
     @property
     def size(self) -> int:
         return len(self.pairs)
+
+    def restricted(self, labels: Sequence[str]) -> "Proximity":
+        """The same scene with only the pairs labelled ``labels`` (in this one's order)."""
+        return Proximity(self.robot, self.obstacles, links=self.links, only=tuple(labels))
 
     def compute(self, state, t: float = 0.0) -> ProximitySnapshot:
         """Distances, witness points, normals and point Jacobians at the configuration of

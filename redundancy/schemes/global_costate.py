@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import NonFiniteRollout
 from ..settings import DEFAULT_SUBSTEPS
-from ..solver.adjoint import CostEvaluation, evaluate_cost, least_cost_control
+from ..solver.adjoint import CostEvaluation, evaluate_cost
 from ..solver.costs import make_cost
 from ..solver.results import Result, WarmStart
 from ..solver.rollout import rollout
@@ -19,7 +19,9 @@ from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL
                            TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS,
                            attempt_record, continuation_entry, first_order_costate, fit_warm_start,
                            min_clearance, predict, tangent)
+from .active_set import applies as active_set_applies, continuation_on_active_pairs
 from .costate_dynamics import CostateDynamics
+from .costate_motion import motion_controls, own_cost, recorded_motion
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
            "WARM_ITERATIONS"]
@@ -67,11 +69,14 @@ class GlobalCostate(Scheme):
 
     name = "global-costate"
 
-    def __init__(self, settings=None, *, limits=None, chosen: list[str] | None = None) -> None:
+    def __init__(self, settings=None, *, limits=None, chosen: list[str] | None = None, watch=None) -> None:
         super().__init__(settings, limits=limits)
         if self.settings.Q is None or self.settings.cost is None or self.settings.shooting.method is None:
             raise ValueError("GlobalCostate needs complete settings: build it with make_scheme(problem)")
         self.chosen = list(chosen or [])  #: the settings chosen by redundancy.schemes.defaults
+        #: watch(report, scale), called on each converged shooting (redundancy.schemes.active_set)
+        self.watch = watch
+        self.history_so_far: list[dict] = []  #: the running continuation's record, as it grows
 
     def record(self) -> dict:
         s, sh = self.settings, self.settings.shooting
@@ -100,17 +105,8 @@ class GlobalCostate(Scheme):
         """The alphas (one per rollout step) of the rollout from ``lambda0`` at the weights
         ``scale`` x Q: the motion as redundancy.solver.adjoint parametrises it; eq. (31)'s
         ``R1^-1 J_k^T lambda``, made the cheapest with the same N alpha unless not ``cheapest``."""
-        return self._controls(problem, lambda0, scale)[0 if cheapest else 1]
-
-    def _controls(self, problem, lambda0: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
-        """(cheapest, eq. 31's) alphas of :meth:`controls`, from one rollout."""
-        s, nv = self.settings, problem.robot.nv
-        dynamics = self.dynamics(problem, scale=scale)
-        dynamics.controls = []
-        rollout(problem, dynamics, integrator=s.integrator, substeps=s.steps_per_segment,
-                costate0=np.asarray(lambda0, dtype=float))
-        cheapest = [least_cost_control(N, dynamics.R_inv, a) for a, N in dynamics.controls]
-        return np.array(cheapest).reshape(-1, nv), np.array([a for a, _ in dynamics.controls]).reshape(-1, nv)
+        dynamics = recorded_motion(self, problem, lambda0, scale)[1]
+        return motion_controls(dynamics, problem.robot.nv)[0 if cheapest else 1]
 
     def cost(self, problem, alphas: np.ndarray, *, scale: float = 1.0, gradient: bool = False) -> CostEvaluation:
         """The discrete cost (redundancy.solver.adjoint.evaluate_cost) of the motion with
@@ -124,16 +120,19 @@ class GlobalCostate(Scheme):
     def _shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
                line_search: bool | None = None, max_iterations: int | None = None,
                jacobian: np.ndarray | None = None, method: str | None = None,
-               tol: float | None = None) -> ShootingReport:
+               tol: float | None = None, outcome=None) -> ShootingReport:
         s, sh = self.settings, self.settings.shooting
         line_search = sh.line_search if line_search is None else line_search
         max_iterations = sh.max_iterations if max_iterations is None else min(max_iterations, sh.max_iterations)
         if progress is not None and hasattr(progress, "describe") and s.clearance_target is not None:
             progress.describe(f"{problem.name} {self.name} Q x{scale:.3g}")
-        return shoot(self.residual_map(problem, scale=scale), guess, method=method or sh.method,
-                     sensitivities=sh.sensitivities, tol=sh.tol if tol is None else max(tol, sh.tol),
-                     max_iterations=max_iterations, fd_step=sh.fd_step,
-                     line_search=line_search, progress=progress, jacobian=jacobian)
+        report = shoot(self.residual_map(problem, scale=scale), guess, method=method or sh.method,
+                       sensitivities=sh.sensitivities, tol=sh.tol if tol is None else max(tol, sh.tol),
+                       max_iterations=max_iterations, fd_step=sh.fd_step,
+                       line_search=line_search, progress=progress, jacobian=jacobian, outcome=outcome)
+        if self.watch is not None:
+            self.watch(report, scale)
+        return report
 
     def residual_map(self, problem, *, scale: float = 1.0):
         """run(lambda0, jacobian) -> RolloutOutcome: one rollout at the weights ``scale`` x Q,
@@ -230,7 +229,13 @@ class GlobalCostate(Scheme):
         best.wall_time_s = time.perf_counter() - start
         return best
 
-    def _continuation(self, problem, progress: Progress | None, warm: WarmStart | None = None) -> Result:
+    def _continuation(self, problem, progress: Progress | None, warm: WarmStart | None = None, *,
+                      first: tuple | None = None, every_pair: bool = False, with_cost: bool = True) -> Result:
+        """The continuation over ``problem``'s pairs if ``every_pair``, else over its active set
+        (redundancy.schemes.active_set) where that applies; ``first``: (lambda0, its record or
+        None), the first-order costate when already known; ``with_cost``: the cost reported."""
+        if not every_pair and warm is None and active_set_applies(self, problem):
+            return continuation_on_active_pairs(self, problem, progress)
         start = time.perf_counter()
         s = self.settings
         lambda0 = s.shooting.lambda0
@@ -238,6 +243,7 @@ class GlobalCostate(Scheme):
         target = s.clearance_target
         start_scale = 1.0
         history, warm_note = [], {}
+        self.history_so_far = history
         first_iterations = FIRST_ITERATIONS if "Q" in self.chosen else None  # a failing one: lower weights
         if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
             warm_scale = float(warm.weight_scale) if target is not None else 1.0
@@ -255,9 +261,9 @@ class GlobalCostate(Scheme):
         if warm is None or not report.converged:
             warm_report = report if warm is not None else None
             if lambda0 is None and "Q" in self.chosen:  # the costate to first order in the weights
-                guess, entry = first_order_costate(self.residual_map(problem, scale=FIRST_ORDER_SCALE),
-                                                   FIRST_ORDER_SCALE, guess.size)
-                history.append(entry)
+                guess, entry = first or first_order_costate(self.residual_map(problem, scale=FIRST_ORDER_SCALE),
+                                                            FIRST_ORDER_SCALE, guess.size)
+                history += [entry] if entry else []
             report = self._shoot(problem, start_scale, guess, progress, tol=self._loose(guess * start_scale),
                                  max_iterations=first_iterations)
             history.append(continuation_entry(start_scale, report))
@@ -353,7 +359,8 @@ class GlobalCostate(Scheme):
         if target is not None and best.converged and best.residual_norm > s.shooting.tol:
             # a loose intermediate solution (INTERMEDIATE_TOL) became the answer: on to the tolerance
             best = self._shoot(problem, best_scale, best.lambda0, progress, method="newton-broyden",
-                               jacobian=best.jacobian_at_solution, max_iterations=STEP_ITERATIONS)
+                               jacobian=best.jacobian_at_solution, max_iterations=STEP_ITERATIONS,
+                               outcome=best.outcome)
             history.append(continuation_entry(best_scale, best, "polish"))
         scale = tried
         if best.outcome.payload is None:
@@ -379,22 +386,10 @@ class GlobalCostate(Scheme):
                         path_tolerance=self.path_tolerance(problem), shooting=best,
                         wall_time_s=time.perf_counter() - start, settings=self.record())
         result.extra.update(extra)
-        result.extra["cost"], result.extra["cost_eq31"] = self._own_cost(problem, best.lambda0, best_scale)
+        if with_cost:
+            result.extra["cost"], result.extra["cost_eq31"] = own_cost(self, problem, best.lambda0, best_scale)
         return result
 
     def _loose(self, lambda0: np.ndarray) -> float | None:
         """A step's tol where the product chose the weights (INTERMEDIATE_TOL); else None."""
         return INTERMEDIATE_TOL * float(np.linalg.norm(lambda0)) if "Q" in self.chosen else None
-
-    def _own_cost(self, problem, lambda0: np.ndarray, scale: float) -> tuple:
-        """The discrete cost of the extremal from ``lambda0``, with its cheapest alphas and with
-        eq. (31)'s: the same motion (N alpha is the same), so the same running and terminal
-        terms, and eq. (31)'s control term (None, None where l has no value, the bounded cost
-        with unequal Q entries, or where the motion goes non-finite). Two rollouts."""
-        try:
-            cheapest, literal = self._controls(problem, lambda0, scale)
-            ev = self.cost(problem, cheapest, scale=scale)
-        except (ValueError, NonFiniteRollout):
-            return None, None
-        R, h = 1.0 / self.dynamics(problem).R_inv, problem.path.dt / self.settings.steps_per_segment
-        return ev.cost, ev.cost - ev.control + 0.5 * h * float(np.einsum("in,n,in->", literal, R, literal))

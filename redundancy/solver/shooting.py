@@ -175,6 +175,7 @@ def shoot(
     line_search: bool = True,
     progress: Callable[[int, float], None] | None = None,
     jacobian: np.ndarray | None = None,
+    outcome: RolloutOutcome | None = None,
 ) -> ShootingReport:
     """Solve residual(lambda0) = 0 from the guess ``lambda0``.
 
@@ -185,7 +186,7 @@ def shoot(
     or when a rollout or an update is not finite or J singular (not converged; under the
     watchdog it goes back to the checkpoint instead); the report carries the best iterate.
     ``fd_step`` is the relative finite-difference step. ``jacobian``: the first B of
-    ``newton-broyden`` (default: the exact one at ``lambda0``).
+    ``newton-broyden`` (default: the exact one at ``lambda0``); with it, ``outcome``: the rollout at ``lambda0``.
     """
     if method not in METHODS:
         raise ValueError(f"unknown shooting method {method!r}; use one of {METHODS}")
@@ -194,7 +195,7 @@ def shoot(
     if method == "newton-broyden":
         return _broyden(rollout, lambda0, jacobian=jacobian, sensitivities=sensitivities, tol=tol,
                         max_iterations=max_iterations, fd_step=fd_step, line_search=line_search,
-                        progress=progress)
+                        progress=progress, outcome=outcome)
     exact = method.startswith("newton") and sensitivities == "exact"
     relax_below = RELAX_BELOW.get(method, 0.0)
     steps: list[str] = []
@@ -297,7 +298,7 @@ def shoot(
 
 
 def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, fd_step, line_search,
-             progress) -> ShootingReport:
+             progress, outcome=None) -> ShootingReport:
     """Method ``newton-broyden`` (module docstring): quasi-Newton steps while they halve
     |residual|, then ``newton`` from the last point if a fresh exact step does not."""
     exact = sensitivities == "exact"
@@ -319,7 +320,11 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
         r = np.asarray(outcome.residual, dtype=float)
         return outcome, (float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf"))
 
-    outcome, norm = evaluate(lam, jacobian is None)
+    if outcome is None or jacobian is None:
+        outcome, norm = evaluate(lam, jacobian is None)
+    else:  # the rollout at lambda0 is known
+        r = np.asarray(outcome.residual, dtype=float)
+        norm = float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf")
     B = outcome.residual_jacobian if jacobian is None else np.array(jacobian, dtype=float)
     fresh = jacobian is None  # B is the exact J at lam
     iteration, message = 0, ""

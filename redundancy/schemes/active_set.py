@@ -1,0 +1,191 @@
+"""Costates only for the pairs that come near: the global scheme's active set of pairs.
+
+With the bounded cost, a pair that stays farther than the influence distance d_i from its
+obstacle all along the motion has l_j = 0, so its costate is constant (eq. 26), zero by
+lambda(t1) = 0 (eq. 23), and it does not push (eq. 32): the extremal of the pairs that come
+within d_i is the extremal of them all. The solve therefore shoots on those pairs alone (a
+Problem with only their pairs: fewer distance queries, sensitivity columns and unknowns),
+starting from the pairs that come within d_i along least norm's motion (exactly those whose
+first-order costate is non-zero). Every converged shooting's motion is watched: the other
+pairs' clearance along its q (distance queries only, no rollout); a pair that comes within d_i
+joins the set, and the continuation resumes from that solution (its lambda(t0) and weight
+scale). The answer is checked by one rollout over every pair (which also gives the cost), and
+a pair that came within d_i there joins the same way; after ACTIVE_ROUNDS rounds every pair is in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from ..errors import NonFiniteRollout
+from ..kinematics.state import KinematicState
+from ..solver.results import Result, WarmStart
+from ..solver.shooting import RolloutOutcome
+from .costate_motion import own_cost, recorded_motion
+from .continuation import FIRST_ORDER_SCALE, continuation_entry, first_order_costate, min_clearance
+
+__all__ = ["ACTIVE_ROUNDS", "applies", "costate_rows", "embed", "embed_jacobian", "continuation_on_active_pairs"]
+
+#: rounds of the active set (a continuation, then the check over every pair) before every pair joins
+ACTIVE_ROUNDS = 3
+
+
+def applies(scheme, problem) -> bool:
+    """Where the product chose the weights and the cost is bounded (its pairs far from their
+    obstacles have no costate); configs that give Q solve over every pair, as written."""
+    s = scheme.settings
+    return "Q" in scheme.chosen and s.cost == "bounded" and problem.proximity.size > 1
+
+
+def costate_rows(active: np.ndarray, rows: int) -> np.ndarray:
+    """Indices into the stacked costate (P x ``rows`` values, pair-major) of the pairs in ``active``."""
+    return (np.flatnonzero(active)[:, None] * rows + np.arange(rows)).reshape(-1)
+
+
+def embed(values: np.ndarray, active: np.ndarray, rows: int) -> np.ndarray:
+    """A costate of the active pairs as one of every pair (zero on the others)."""
+    full = np.zeros(active.size * rows)
+    full[costate_rows(active, rows)] = values
+    return full
+
+
+def embed_jacobian(jacobian: np.ndarray | None, active: np.ndarray, rows: int) -> np.ndarray | None:
+    """d residual / d lambda0 of the active pairs as an estimate over every pair: the identity on
+    the others (their costate stays lambda0 while they are far), their coupling left out."""
+    if jacobian is None:
+        return None
+    index = costate_rows(active, rows)
+    full = np.eye(active.size * rows)
+    full[np.ix_(index, index)] = jacobian
+    return full
+
+
+class PairsJoin(Exception):
+    """Raised by the watch (GlobalCostate's ``watch``) at a converged shooting whose motion brings
+    pairs outside the set within the influence distance: where the continuation resumes."""
+
+    def __init__(self, report, scale: float, near: np.ndarray) -> None:
+        super().__init__("pairs came within the influence distance")
+        self.report, self.scale, self.near = report, scale, near
+
+
+def _watch(problem, active: np.ndarray, distance: float):
+    """watch(report, scale): raises PairsJoin when the report's motion brings a pair outside
+    ``active`` within ``distance`` (its clearance at every path point, by distance queries)."""
+    outside = [label for label, a in zip(problem.pair_labels, active) if not a]
+    if not outside:
+        return None
+    proximity, state = problem.proximity.restricted(outside), KinematicState(problem.robot)
+
+    def watch(report, scale: float) -> None:
+        trajectory = report.outcome.payload
+        if not report.converged or trajectory is None:
+            return
+        closest = np.full(len(outside), np.inf)
+        for t, q in zip(trajectory.times, trajectory.q):
+            closest = np.minimum(closest, proximity.compute(state.update(q), t).clearance)
+        if np.any(closest < distance):
+            near = active.copy()
+            near[~active] = closest < distance
+            raise PairsJoin(report, scale, near)
+
+    return watch
+
+
+def _near(clearance: np.ndarray, distance: float) -> np.ndarray:
+    """Per pair: does it come within ``distance`` anywhere along the trajectory?"""
+    return np.asarray(clearance).min(axis=0) < distance if clearance.size else np.zeros(0, dtype=bool)
+
+
+def continuation_on_active_pairs(scheme, problem, progress) -> Result:
+    """GlobalCostate's continuation (scheme._continuation) on the active pairs, checked over
+    every pair, as a Result of ``problem`` (lambda(t0) and the trajectory over every pair).
+    ``extra["active_pairs"]``: the labels of the pairs that carried costates;
+    ``extra["active_rounds"]``: the continuations run."""
+    start = time.perf_counter()
+    s, rows = scheme.settings, len(problem.robot.point_rows)
+    size, P = scheme.costate_size(problem), problem.proximity.size
+    first_order, entry = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE),
+                                             FIRST_ORDER_SCALE, size)
+    given = None if s.shooting.lambda0 is None else np.asarray(s.shooting.lambda0, dtype=float)
+    active = np.any(first_order.reshape(P, rows) != 0.0, axis=1)
+    if given is not None:
+        active |= np.any(given.reshape(P, rows) != 0.0, axis=1)
+    if not active.any():  # least norm never comes within d_i: every pair, as without the set
+        return scheme._continuation(problem, progress, every_pair=True)
+    history, warm, extra_rollouts = [entry], None, {"rollouts_total": 1, "jacobian_rollouts_total": 0}
+    for round_ in range(1, ACTIVE_ROUNDS + 2):
+        if round_ > ACTIVE_ROUNDS:
+            active = np.ones(P, dtype=bool)
+        index = costate_rows(active, rows)
+        labels = [label for label, a in zip(problem.pair_labels, active) if a]
+        sub = problem if active.all() else dataclasses.replace(problem, proximity=problem.proximity.restricted(labels))
+        settings = s if given is None else dataclasses.replace(s, shooting=dataclasses.replace(
+            s.shooting, lambda0=tuple(given[index])))
+        sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen,
+                                  watch=_watch(problem, active, s.influence_distance))
+        first = (first_order[index], None) if given is None and warm is None else None
+        try:
+            result = sub_scheme._continuation(sub, progress, warm, first=first, every_pair=True, with_cost=False)
+        except PairsJoin as join:  # on with the pairs that came near, from that solution
+            done = sub_scheme.history_so_far + [continuation_entry(join.scale, join.report, "pairs join")]
+            history += done
+            for key, kind in (("rollouts_total", "rollouts"), ("jacobian_rollouts_total", "jacobian_rollouts")):
+                extra_rollouts[key] += sum(entry[kind] for entry in done)
+            lambda0, active = embed(join.report.lambda0, active, rows), join.near
+            warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=join.scale)
+            continue
+        history += result.extra.get("continuation", [])
+        for key in extra_rollouts:
+            extra_rollouts[key] += result.extra[key]
+        lambda0 = embed(result.shooting.lambda0, active, rows)
+        scale = float(result.extra.get("weight_scale", 1.0))
+        outcome, motion = _every_pair(scheme, problem, lambda0, scale)  # the check, and the cost's rollout
+        extra_rollouts["rollouts_total"] += 1
+        history.append({"weight_scale": scale, "converged": bool(result.converged), "kind": "every pair",
+                        "iterations": 0, "rollouts": 1, "jacobian_rollouts": 0,
+                        "min_clearance": _min_clearance(outcome)})
+        if outcome.payload is None:  # not finite over every pair: the active pairs' answer stands
+            break
+        grown = active | _near(outcome.payload.clearance, s.influence_distance)
+        if active.all() or np.array_equal(grown, active):
+            break
+        active = grown
+        warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=scale)
+    if outcome.payload is None:
+        result.extra.update(extra_rollouts, continuation=history, active_pairs=labels, active_rounds=round_)
+        return result
+    report = dataclasses.replace(result.shooting, lambda0=lambda0, outcome=outcome, jacobian_point=None,
+                                 broyden_jacobian=embed_jacobian(result.shooting.jacobian_at_solution, active, rows))
+    full = Result(scheme.name, problem, outcome.payload, converged=result.converged,
+                  path_tolerance=scheme.path_tolerance(problem), shooting=report,
+                  wall_time_s=time.perf_counter() - start, settings=scheme.record())
+    full.extra.update(result.extra)
+    full.extra.update(extra_rollouts, continuation=history, active_pairs=labels, active_rounds=round_)
+    full.extra["cost"], full.extra["cost_eq31"] = own_cost(scheme, problem, lambda0, scale, motion)
+    if s.clearance_target is not None:
+        full.extra["clearance_target_met"] = bool(result.converged and min_clearance(report) >= s.clearance_target)
+    return full
+
+
+def _every_pair(scheme, problem, lambda0: np.ndarray, scale: float) -> tuple[RolloutOutcome, tuple | None]:
+    """The rollout from ``lambda0`` over every pair, as the shooting sees it, and as the scheme's
+    cost takes it (redundancy.schemes.costate_motion); a non-finite one has no payload."""
+    try:
+        out, dynamics = motion = recorded_motion(scheme, problem, lambda0, scale)
+    except NonFiniteRollout as exc:
+        return RolloutOutcome(np.full(lambda0.size, np.inf), failure=str(exc)), None
+    lam_t1 = out.trajectory.costate[-1]
+    lam_f, _ = dynamics.terminal(out.final_state, scheme.settings.terminal_weight, lambda0.size)
+    return RolloutOutcome(lam_t1 - lam_f, lam_t1, payload=out.trajectory), motion
+
+
+def _min_clearance(outcome) -> float | None:
+    """The smallest clearance along a rollout outcome's trajectory (None where not finite)."""
+    if outcome.payload is None:
+        return None
+    c = outcome.payload.clearance
+    return float(c.min()) if c.size else float("inf")

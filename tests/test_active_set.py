@@ -1,0 +1,82 @@
+"""The global scheme's active set of pairs (redundancy.schemes.active_set): costates only for the
+pairs that come within the influence distance, the same extremal as over every pair, and a pair
+that comes near joins."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import redundancy
+from redundancy.kinematics.state import KinematicState
+from redundancy.schemes import make_scheme
+from redundancy.schemes.active_set import PairsJoin, _watch, costate_rows, embed, embed_jacobian
+
+from helpers import CONFIGS
+
+PROBLEM = CONFIGS / "problems" / "panda_position" / "panda_position_000.yaml"
+
+
+@pytest.fixture(scope="module")
+def solved():
+    problem = redundancy.load(PROBLEM)
+    scheme = make_scheme(problem)
+    return problem, scheme, scheme.solve(problem)
+
+
+def test_a_restricted_proximity_gives_the_same_pairs():
+    problem = redundancy.load(PROBLEM)
+    labels = problem.pair_labels[1::2]
+    part = problem.proximity.restricted(labels)
+    state = KinematicState(problem.robot, problem.q0)
+    every, some = problem.proximity.compute(state, 0.0), part.compute(state, 0.0)
+    index = [problem.pair_labels.index(label) for label in labels]
+    assert [p.label for p in part.pairs] == labels
+    np.testing.assert_array_equal(some.clearance, every.clearance[index])
+    np.testing.assert_array_equal(some.jacobian, every.jacobian[index])
+
+
+def test_embedding_puts_the_active_pairs_rows_in_place():
+    active = np.array([False, True, False, True])
+    np.testing.assert_array_equal(costate_rows(active, 3), [3, 4, 5, 9, 10, 11])
+    np.testing.assert_array_equal(embed(np.arange(1.0, 7.0), active, 3), [0, 0, 0, 1, 2, 3, 0, 0, 0, 4, 5, 6])
+    J = embed_jacobian(np.full((6, 6), 2.0), active, 3)
+    assert J[3, 9] == 2.0 and J[0, 0] == 1.0 and J[0, 3] == 0.0 and J.shape == (12, 12)
+
+
+def test_the_active_set_gives_the_extremal_over_every_pair(solved):
+    """The answer on the active pairs, checked over every pair: the pairs left out stay beyond the
+    influence distance all along (so their cost and costate are zero), the residual over every
+    pair (a fresh rollout) is within the tolerance, and the continuation over every pair from the
+    same start reaches the same weights and motion."""
+    problem, scheme, result = solved
+    assert result.extra["clearance_target_met"]
+    active = np.isin(problem.pair_labels, result.extra["active_pairs"])
+    assert 0 < active.sum() < active.size
+    rows = len(problem.robot.point_rows)
+    assert result.trajectory.clearance[:, ~active].min() >= scheme.settings.influence_distance
+    outside = np.setdiff1d(np.arange(result.shooting.lambda0.size), costate_rows(active, rows))
+    np.testing.assert_array_equal(result.shooting.lambda0[outside], 0.0)
+    scale = result.extra["weight_scale"]
+    fresh = scheme.residual_map(problem, scale=scale)(result.shooting.lambda0, False)
+    assert np.linalg.norm(fresh.residual) <= 2 * scheme.settings.shooting.tol
+    every = scheme._continuation(problem, None, every_pair=True)
+    assert every.extra["weight_scale"] == pytest.approx(scale, rel=1e-9)
+    assert np.abs(every.shooting.lambda0 - result.shooting.lambda0).max() < 1e-8
+    assert np.abs(every.trajectory.q - result.trajectory.q).max() < 1e-8
+    assert result.extra["cost"] == pytest.approx(every.extra["cost"], rel=1e-8)
+
+
+def test_a_pair_that_comes_near_joins(solved):
+    """The watch measures the other pairs' clearance along a shooting's motion by its own distance
+    queries: within the influence distance none comes near (the answer's), within a distance just
+    past the nearest of them, exactly those pairs join."""
+    problem, scheme, result = solved
+    active = np.isin(problem.pair_labels, result.extra["active_pairs"])
+    _watch(problem, active, scheme.settings.influence_distance)(result.shooting, 1.0)  # does not raise
+    closest = result.trajectory.clearance.min(axis=0)
+    distance = 1.01 * closest[~active].min()
+    with pytest.raises(PairsJoin) as join:
+        _watch(problem, active, distance)(result.shooting, 2.0)
+    np.testing.assert_array_equal(join.value.near, active | (closest < distance))
+    assert join.value.scale == 2.0 and join.value.near.sum() > active.sum()
