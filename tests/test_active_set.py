@@ -4,6 +4,8 @@ that comes near joins."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -80,3 +82,26 @@ def test_a_pair_that_comes_near_joins(solved):
         _watch(problem, active, distance)(result.shooting, 2.0)
     np.testing.assert_array_equal(join.value.near, active | (closest < distance))
     assert join.value.scale == 2.0 and join.value.near.sum() > active.sum()
+
+
+def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
+    """continuation.check_seen: the first solution is recorded; the same motion at the same
+    weights again raises SameExtremal with the rollouts so far; another motion, or the same at
+    other weights, is recorded beside it."""
+    from redundancy.schemes.continuation import SAME_MOTION, SameExtremal, check_seen
+
+    _, _, result = solved
+    seen, history = [], [{"rollouts": 5, "jacobian_rollouts": 1}, {"rollouts": 2, "jacobian_rollouts": 0}]
+    check_seen(seen, 1.0, result.shooting, history)
+    assert len(seen) == 1
+    with pytest.raises(SameExtremal) as same:
+        check_seen(seen, 1.0, result.shooting, history)
+    assert (same.value.rollouts, same.value.jacobian_rollouts) == (7, 1)
+    check_seen(seen, 2.0, result.shooting, history)
+    moved = result.trajectory.q.copy()
+    moved[-1, 0] += 2 * SAME_MOTION
+    shot = result.shooting
+    other = dataclasses.replace(shot, outcome=dataclasses.replace(
+        shot.outcome, payload=dataclasses.replace(result.trajectory, q=moved)))
+    check_seen(seen, 1.0, other, history)
+    assert len(seen) == 3

@@ -61,8 +61,10 @@ def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monk
     seen = []
     real = GlobalCostate._continuation
 
-    def continuation(self, problem, progress):
-        result = real(self, problem, progress)
+    def continuation(self, problem, progress, warm=None, **options):
+        result = real(self, problem, progress, warm, **options)
+        if options.get("every_pair"):  # the active set's own rounds (redundancy.schemes.active_set)
+            return result
         seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None))
         result.extra["clearance_target_met"] = len(seen) > 2  # the first two attempts "miss"
         return result
@@ -72,7 +74,7 @@ def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monk
     d = seen[0][0]
     assert seen == [(d, True), (d, False), (pytest.approx(INFLUENCE_WIDENING * d), True)]
     attempts = result.extra["attempts"]
-    assert [a["start"] for a in attempts] == ["first order", "lambda0 given or zero", "first order"]
+    assert [a["start"] for a in attempts] == ["first order", "zero", "first order"]
     assert [a["clearance_target_met"] for a in attempts] == [False, False, True]
     assert result.settings["influence_distance"] == pytest.approx(seen[2][0])
     seen.clear()
@@ -116,7 +118,7 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     seen = []
     motion = redundancy.solve(problem, scheme="least-norm")  # what each stand-in attempt returns
 
-    def continuation(self, problem, progress):  # a stand-in: the attempts' order is the point
+    def continuation(self, problem, progress, warm=None, **options):  # a stand-in: the attempts' order is the point
         seen.append((self.settings.influence_distance, self.settings.steps_per_segment))
         met = self.settings.steps_per_segment == DEFAULT_SUBSTEPS
         return dataclasses.replace(motion, settings=self.record(), extra={

@@ -25,7 +25,7 @@ from ..kinematics.state import KinematicState
 from ..solver.results import Result, WarmStart
 from ..solver.shooting import RolloutOutcome
 from .costate_motion import own_cost, recorded_motion
-from .continuation import FIRST_ORDER_SCALE, continuation_entry, first_order_costate, min_clearance
+from .continuation import FIRST_ORDER_SCALE, SameExtremal, continuation_entry, first_order_costate, min_clearance
 
 __all__ = ["ACTIVE_ROUNDS", "applies", "costate_rows", "embed", "embed_jacobian", "continuation_on_active_pairs"]
 
@@ -100,11 +100,12 @@ def _near(clearance: np.ndarray, distance: float) -> np.ndarray:
     return np.asarray(clearance).min(axis=0) < distance if clearance.size else np.zeros(0, dtype=bool)
 
 
-def continuation_on_active_pairs(scheme, problem, progress) -> Result:
+def continuation_on_active_pairs(scheme, problem, progress, seen: list | None = None) -> Result:
     """GlobalCostate's continuation (scheme._continuation) on the active pairs, checked over
     every pair, as a Result of ``problem`` (lambda(t0) and the trajectory over every pair).
     ``extra["active_pairs"]``: the labels of the pairs that carried costates;
-    ``extra["active_rounds"]``: the continuations run."""
+    ``extra["active_rounds"]``: the continuations run. ``seen``: as GlobalCostate._continuation's
+    (the first round's first solution is checked against it)."""
     start = time.perf_counter()
     s, rows = scheme.settings, len(problem.robot.point_rows)
     size, P = scheme.costate_size(problem), problem.proximity.size
@@ -115,7 +116,7 @@ def continuation_on_active_pairs(scheme, problem, progress) -> Result:
     if given is not None:
         active |= np.any(given.reshape(P, rows) != 0.0, axis=1)
     if not active.any():  # least norm never comes within d_i: every pair, as without the set
-        return scheme._continuation(problem, progress, every_pair=True)
+        return scheme._continuation(problem, progress, every_pair=True, seen=seen)
     history, warm, extra_rollouts = [entry], None, {"rollouts_total": 1, "jacobian_rollouts_total": 0}
     for round_ in range(1, ACTIVE_ROUNDS + 2):
         if round_ > ACTIVE_ROUNDS:
@@ -129,7 +130,12 @@ def continuation_on_active_pairs(scheme, problem, progress) -> Result:
                                   watch=_watch(problem, active, s.influence_distance))
         first = (first_order[index], None) if given is None and warm is None else None
         try:
-            result = sub_scheme._continuation(sub, progress, warm, first=first, every_pair=True, with_cost=False)
+            result = sub_scheme._continuation(sub, progress, warm, first=first, every_pair=True, with_cost=False,
+                                              seen=seen if round_ == 1 else None)
+        except SameExtremal as same:  # with the rollouts run here
+            same.rollouts += extra_rollouts["rollouts_total"]
+            same.jacobian_rollouts += extra_rollouts["jacobian_rollouts_total"]
+            raise
         except PairsJoin as join:  # on with the pairs that came near, from that solution
             done = sub_scheme.history_so_far + [continuation_entry(join.scale, join.report, "pairs join")]
             history += done

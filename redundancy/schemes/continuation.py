@@ -9,10 +9,11 @@ import dataclasses
 
 import numpy as np
 
+from ..settings import DEFAULT_SUBSTEPS
 from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
-__all__ = ["predict", "tangent", "min_clearance", "continuation_entry", "attempt_record", "fit_warm_start",
+__all__ = ["attempt_variants", "SameExtremal", "check_seen", "SAME_MOTION", "predict", "tangent", "min_clearance", "continuation_entry", "attempt_record", "fit_warm_start",
            "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
            "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
@@ -35,6 +36,32 @@ TANGENT_AIM = 0.1
 INTERMEDIATE_TOL = 1e-6
 #: the weight scale at which the first-order costate is read off (the map is linear there)
 FIRST_ORDER_SCALE = 1e-6
+
+
+#: two first solutions at the same weights whose motions differ by at most this (rad, or m for
+#: prismatic joints) anywhere are the same extremal (both shot to INTERMEDIATE_TOL: they differ
+#: by about 1e-6 rad; extremals on either side of an obstacle, or at other substeps, by 1e-3 or more)
+SAME_MOTION = 1e-4
+
+
+class SameExtremal(Exception):
+    """An attempt's first solution is an earlier attempt's: the same continuation would follow."""
+
+    def __init__(self, rollouts: int, jacobian_rollouts: int) -> None:
+        super().__init__("the first solution is an earlier attempt's")
+        self.rollouts, self.jacobian_rollouts = rollouts, jacobian_rollouts
+
+
+def check_seen(seen: list | None, scale: float, report: ShootingReport, history: list) -> None:
+    """Record the attempt's first solution in ``seen`` (one list per solve: (scale, q)); raise
+    SameExtremal, with the rollouts of ``history``, if an earlier attempt's is the same motion."""
+    if seen is None or not report.converged or report.outcome.payload is None:
+        return
+    q = report.outcome.payload.q
+    for other_scale, other_q in seen:
+        if other_scale == scale and other_q.shape == q.shape and np.abs(other_q - q).max() <= SAME_MOTION:
+            raise SameExtremal(sum(e["rollouts"] for e in history), sum(e["jacobian_rollouts"] for e in history))
+    seen.append((scale, q))
 
 
 def predict(accepted: list, trial_log: float) -> np.ndarray:
@@ -65,14 +92,28 @@ def continuation_entry(scale: float, report: ShootingReport, kind: str = "step")
             "min_clearance": clearance if np.isfinite(clearance) else None}
 
 
-def attempt_record(result) -> dict:
-    """What one attempt of the global scheme's solve tried and gave (``extra["attempts"]``)."""
-    history = result.extra.get("continuation") or [{}]
-    start = {"first order": "first order", "warm": "warm start"}.get(history[0].get("kind"), "lambda0 given or zero")
+def attempt_record(result, start: str) -> dict:
+    """What one attempt of the global scheme's solve tried (from ``start``: "first order",
+    "zero", "warm start", "lambda0 given") and gave (``extra["attempts"]``)."""
     return {"start": start,
             "influence_distance": result.settings["influence_distance"], "substeps": result.settings["substeps"],
             "clearance_target_met": result.extra["clearance_target_met"], "converged": result.converged,
             "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s}
+
+
+def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str) -> list[tuple]:
+    """The attempts after a missed target, as (settings, start): only what the product chose
+    changes (GlobalCostate.solve): lambda0 = 0 as the start, the influence distance x
+    ``widening``, DEFAULT_SUBSTEPS where fewer were chosen; ``first`` names the usual start."""
+    variants = []
+    if "Q" in chosen and settings.shooting.lambda0 is None:
+        variants.append((dataclasses.replace(settings, shooting=dataclasses.replace(
+            settings.shooting, lambda0=(0.0,) * size)), "zero"))
+    if "influence_distance" in chosen:
+        variants.append((dataclasses.replace(settings, influence_distance=widening * settings.influence_distance), first))
+    if "substeps" in chosen and settings.steps_per_segment < DEFAULT_SUBSTEPS:
+        variants.append((dataclasses.replace(settings, substeps=DEFAULT_SUBSTEPS), first))
+    return variants
 
 
 def tangent(report: ShootingReport) -> tuple[np.ndarray, float] | None:

@@ -16,8 +16,9 @@ are chosen, each from the problem's own scales, so that metres and the thesis' u
   segment (1 on a 100-segment path; 4 on the planar sets' 18 segments);
 * the continuation on the weight scale from there (along its tangent, then growth 1.5, up to
   1000x), its first shooting from least norm's first-order costate and its intermediate points
-  to a loose tolerance (redundancy.schemes.continuation); the shooting by ``newton-broyden`` (the
-  exact Jacobian once, Broyden's updates after).
+  to a loose tolerance (redundancy.schemes.continuation), costates only for the pairs that come
+  within the influence distance (redundancy.schemes.active_set); the shooting by
+  ``newton-broyden`` (the exact Jacobian once, Broyden's updates after).
 
 Every key the config gives still overrides its rule.
 """

@@ -8,7 +8,6 @@ import time
 import numpy as np
 
 from ..errors import NonFiniteRollout
-from ..settings import DEFAULT_SUBSTEPS
 from ..solver.adjoint import CostEvaluation, evaluate_cost
 from ..solver.costs import make_cost
 from ..solver.results import Result, WarmStart
@@ -17,7 +16,7 @@ from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
 from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
                            TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS,
-                           attempt_record, continuation_entry, first_order_costate, fit_warm_start,
+                           SameExtremal, attempt_record, attempt_variants, check_seen, continuation_entry, first_order_costate, fit_warm_start,
                            min_clearance, predict, tangent)
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
 from .costate_dynamics import CostateDynamics
@@ -64,7 +63,8 @@ class GlobalCostate(Scheme):
     halved (down to growth^(1/16)); an easy one (<= 4 iterations) lengthens the step; until the minimum clearance
     along the path reaches the target or the scale reaches ``max_weight_scale``; then
     ``refinements`` bisections find the smallest scale that still meets the target (not once
-    the tangent has taken a step: it aims just above the target).
+    the tangent has taken a step: it aims just above the target). Where the product chose the
+    weights, costates only for the pairs that come near (redundancy.schemes.active_set).
     """
 
     name = "global-costate"
@@ -197,45 +197,49 @@ class GlobalCostate(Scheme):
                 and warm.influence_distance != self.settings.influence_distance):
             scheme = GlobalCostate(dataclasses.replace(self.settings, influence_distance=warm.influence_distance),
                                    limits=self.limits, chosen=self.chosen)
-        result = scheme._continuation(problem, progress, warm) if warm else scheme._continuation(problem, progress)
+        s = self.settings
+        seen = []  # each attempt's first solution: one that repeats an earlier one stops there
+        result = scheme._continuation(problem, progress, warm) if warm else scheme._continuation(problem, progress,
+                                                                                                 seen=seen)
         if warm_start is not None:
             result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
-        s = self.settings
-        variants = []  # the chosen settings an attempt may change
-        if "Q" in self.chosen and s.shooting.lambda0 is None:  # the other start
-            variants.append(dataclasses.replace(s, shooting=dataclasses.replace(
-                s.shooting, lambda0=(0.0,) * self.costate_size(problem))))
-        if "influence_distance" in self.chosen:
-            variants.append(dataclasses.replace(s, influence_distance=INFLUENCE_WIDENING * s.influence_distance))
-        if "substeps" in self.chosen and s.steps_per_segment < DEFAULT_SUBSTEPS:
-            variants.append(dataclasses.replace(s, substeps=DEFAULT_SUBSTEPS))
+        first = "first order" if "Q" in self.chosen and s.shooting.lambda0 is None else "lambda0 given"
+        variants = attempt_variants(s, self.chosen, self.costate_size(problem), INFLUENCE_WIDENING, first)
         if result.extra.get("clearance_target_met") is not False or not variants or scheme is not self:
             return result
-        attempts = [result]
-        for settings in variants:
+        attempts, records, skipped = [result], [attempt_record(result, "warm start" if warm else first)], [0, 0]
+        for settings, begin in variants:
             try:
                 attempts.append(GlobalCostate(settings, limits=self.limits, chosen=self.chosen)
-                                ._continuation(problem, progress))
+                                ._continuation(problem, progress, seen=seen))
+                records.append(attempt_record(attempts[-1], begin))
             except NonFiniteRollout:
+                continue
+            except SameExtremal as same:  # its continuation would repeat an earlier one's
+                skipped = [skipped[0] + same.rollouts, skipped[1] + same.jacobian_rollouts]
+                records.append({"start": begin, "influence_distance": settings.influence_distance,
+                                "substeps": settings.steps_per_segment, "skipped": str(same)})
                 continue
             if attempts[-1].extra["clearance_target_met"]:
                 break
         best = max(attempts, key=lambda r: (bool(r.extra["clearance_target_met"]), r.converged, r.min_clearance))
-        for key in ("rollouts_total", "jacobian_rollouts_total"):
-            best.extra[key] = sum(r.extra[key] for r in attempts)
+        for key, extra in zip(("rollouts_total", "jacobian_rollouts_total"), skipped):
+            best.extra[key] = sum(r.extra[key] for r in attempts) + extra
         if "warm_start" in result.extra:
             best.extra["warm_start"] = result.extra["warm_start"]
-        best.extra["attempts"] = [attempt_record(r) for r in attempts]
+        best.extra["attempts"] = records
         best.wall_time_s = time.perf_counter() - start
         return best
 
     def _continuation(self, problem, progress: Progress | None, warm: WarmStart | None = None, *,
-                      first: tuple | None = None, every_pair: bool = False, with_cost: bool = True) -> Result:
+                      first: tuple | None = None, every_pair: bool = False, with_cost: bool = True,
+                      seen: list | None = None) -> Result:
         """The continuation over ``problem``'s pairs if ``every_pair``, else over its active set
         (redundancy.schemes.active_set) where that applies; ``first``: (lambda0, its record or
-        None), the first-order costate when already known; ``with_cost``: the cost reported."""
+        None), the first-order costate when already known; ``with_cost``: the cost reported;
+        ``seen``: the solve's first solutions (continuation.check_seen)."""
         if not every_pair and warm is None and active_set_applies(self, problem):
-            return continuation_on_active_pairs(self, problem, progress)
+            return continuation_on_active_pairs(self, problem, progress, seen)
         start = time.perf_counter()
         s = self.settings
         lambda0 = s.shooting.lambda0
@@ -277,6 +281,7 @@ class GlobalCostate(Scheme):
             report = self._shoot(problem, start_scale, guess * start_scale, progress,
                                  tol=self._loose(guess * start_scale), max_iterations=first_iterations)
             history.append(continuation_entry(start_scale, report))
+        check_seen(seen, start_scale, report, history)
         best_scale, best = start_scale, report
         accepted = [(np.log(start_scale), report)] if report.converged else []  # (log scale, report)
         below, tried = None, max(1.0, start_scale)  # the largest scale known short of the target; the largest tried
