@@ -37,7 +37,7 @@ def applies(scheme, problem) -> bool:
     """Where the product chose the weights and the cost is bounded (its pairs far from their
     obstacles have no costate); configs that give Q solve over every pair, as written."""
     s = scheme.settings
-    return "Q" in scheme.chosen and s.cost == "bounded" and problem.proximity.size > 1
+    return scheme.untuned and s.cost == "bounded" and problem.proximity.size > 1
 
 
 def costate_rows(active: np.ndarray, rows: int) -> np.ndarray:

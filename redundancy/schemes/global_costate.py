@@ -63,8 +63,9 @@ class GlobalCostate(Scheme):
     halved (down to growth^(1/16)); an easy one (<= 4 iterations) lengthens the step; until the minimum clearance
     along the path reaches the target or the scale reaches ``max_weight_scale``; then
     ``refinements`` bisections find the smallest scale that still meets the target (not once
-    the tangent has taken a step: it aims just above the target). Where the product chose the
-    weights, costates only for the pairs that come near (redundancy.schemes.active_set).
+    the tangent has taken a step: it aims just above the target; where the product chose the
+    weights, not past a bisection whose shooting fails). Where the product chose the weights,
+    costates only for the pairs that come near (redundancy.schemes.active_set).
     """
 
     name = "global-costate"
@@ -74,15 +75,14 @@ class GlobalCostate(Scheme):
         if self.settings.Q is None or self.settings.cost is None or self.settings.shooting.method is None:
             raise ValueError("GlobalCostate needs complete settings: build it with make_scheme(problem)")
         self.chosen = list(chosen or [])  #: the settings chosen by redundancy.schemes.defaults
-        #: watch(report, scale), called on each converged shooting (redundancy.schemes.active_set)
-        self.watch = watch
+        self.untuned = "Q" in self.chosen  #: the product chose the weights: the untuned path's rules
+        self.watch = watch  #: watch(report, scale) on each converged shooting (schemes.active_set)
         self.history_so_far: list[dict] = []  #: the running continuation's record, as it grows
 
     def record(self) -> dict:
         s, sh = self.settings, self.settings.shooting
         return {"Q": list(s.Q), "R": None if s.R is None else list(s.R), "cost": s.cost,
-                "influence_distance": s.influence_distance,
-                "integrator": s.integrator, "substeps": s.steps_per_segment,
+                "influence_distance": s.influence_distance, "integrator": s.integrator, "substeps": s.steps_per_segment,
                 "method": sh.method, "sensitivities": sh.sensitivities if sh.method.startswith("newton") else None,
                 "tol": sh.tol, "max_iterations": sh.max_iterations,
                 "terminal_weight": s.terminal_weight, "clearance_target": s.clearance_target,
@@ -203,7 +203,7 @@ class GlobalCostate(Scheme):
                                                                                                  seen=seen)
         if warm_start is not None:
             result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
-        first = "first order" if "Q" in self.chosen and s.shooting.lambda0 is None else "lambda0 given"
+        first = "first order" if self.untuned and s.shooting.lambda0 is None else "lambda0 given"
         variants = attempt_variants(s, self.chosen, self.costate_size(problem), INFLUENCE_WIDENING, first)
         if result.extra.get("clearance_target_met") is not False or not variants or scheme is not self:
             return result
@@ -240,15 +240,12 @@ class GlobalCostate(Scheme):
         ``seen``: the solve's first solutions (continuation.check_seen)."""
         if not every_pair and warm is None and active_set_applies(self, problem):
             return continuation_on_active_pairs(self, problem, progress, seen)
-        start = time.perf_counter()
-        s = self.settings
-        lambda0 = s.shooting.lambda0
+        start, s = time.perf_counter(), self.settings
+        lambda0, target, start_scale = s.shooting.lambda0, s.clearance_target, 1.0
         guess = np.zeros(self.costate_size(problem)) if lambda0 is None else np.asarray(lambda0, dtype=float)
-        target = s.clearance_target
-        start_scale = 1.0
         history, warm_note = [], {}
         self.history_so_far = history
-        first_iterations = FIRST_ITERATIONS if "Q" in self.chosen else None  # a failing one: lower weights
+        first_iterations = FIRST_ITERATIONS if self.untuned else None  # a failing one: lower weights
         if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
             warm_scale = float(warm.weight_scale) if target is not None else 1.0
             # with the previous solution's Jacobian: Broyden's updates from it (a plain rollout each)
@@ -264,7 +261,7 @@ class GlobalCostate(Scheme):
                 start_scale = warm_scale
         if warm is None or not report.converged:
             warm_report = report if warm is not None else None
-            if lambda0 is None and "Q" in self.chosen:  # the costate to first order in the weights
+            if lambda0 is None and self.untuned:  # the costate to first order in the weights
                 guess, entry = first or first_order_costate(self.residual_map(problem, scale=FIRST_ORDER_SCALE),
                                                             FIRST_ORDER_SCALE, guess.size)
                 history += [entry] if entry else []
@@ -359,6 +356,8 @@ class GlobalCostate(Scheme):
                 history.append(continuation_entry(middle, trial))
                 if trial.converged and min_clearance(trial) >= target:
                     high, best_scale, best = middle, middle, trial
+                elif not trial.converged and self.untuned:  # the curve is hard here: keep what meets it
+                    break
                 else:
                     low = middle
         if target is not None and best.converged and best.residual_norm > s.shooting.tol:
@@ -397,4 +396,4 @@ class GlobalCostate(Scheme):
 
     def _loose(self, lambda0: np.ndarray) -> float | None:
         """A step's tol where the product chose the weights (INTERMEDIATE_TOL); else None."""
-        return INTERMEDIATE_TOL * float(np.linalg.norm(lambda0)) if "Q" in self.chosen else None
+        return INTERMEDIATE_TOL * float(np.linalg.norm(lambda0)) if self.untuned else None

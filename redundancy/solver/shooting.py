@@ -30,14 +30,13 @@ Methods
     ``WATCHDOG_STEPS - 1`` more full steps, whatever |r| does. If none of them brings
     |r| < (1 - 1e-4) |r_c| of the checkpoint c (the point where the search was left) or one meets
     a non-finite rollout or a singular J, the iteration goes back to c and resumes its search
-    from a/2 ("restart"). The steps the search takes with a >= 1/8 are those of plain
-    backtracking. ``line_search=False`` gives undamped Newton. (A trust region or
+    from a/2 ("restart"); with a >= 1/8 it is plain backtracking. ``line_search=False`` gives
+    undamped Newton. (A trust region or
     Levenberg-Marquardt step decreases |r| monotonically too and is drawn into the same valleys:
     non-zero local minima of |r| where J is near singular; leaving one needs non-monotone steps.)
 ``newton-watchdog``
     The same with the full step kept as soon as it fails the test (the watchdog alone, as
     Chamberlain et al.): fewer rollouts on valleys, other iterates where the search halves once.
-
 ``newton-broyden``
     Newton whose Jacobian is updated by Broyden's rank-one formula (Broyden 1965, the "good"
     update) instead of a rollout with sensitivities: from the exact J (or a given one, e.g. the
@@ -47,8 +46,8 @@ Methods
 
     kept while |r'| <= BROYDEN_DECREASE |r|. Where a step does not, B is refreshed by one
     rollout with sensitivities at lambda0 and the step retried, backtracked as ``newton``'s line
-    search if it must be (and B updated along it); where no step along it decreases |r|, the
-    iteration goes on as ``newton`` (line search and watchdog) from there.
+    search if it must be, down to a = 1/8 (and B updated along it); where none of those decreases
+    |r| (a valley: shorter steps stall there, planar seed-7 000), ``newton`` (its watchdog) goes on.
 
 Every update is named in ``ShootingReport.steps``: "full", "damped a", "relaxed", "restart a",
 "broyden" (a quasi-Newton step), "refresh" (a new exact J, no update).
@@ -143,21 +142,18 @@ class ShootingReport:
         return sum(step not in ("broyden", "refresh") for step in self.steps)
 
     @property
-    def terminal_costate_norm(self) -> float:
-        """|lambda(t1)|."""
+    def terminal_costate_norm(self) -> float:  # |lambda(t1)|
         return float(np.linalg.norm(self.outcome.terminal_costate))
 
     @property
-    def residual_norm(self) -> float:
-        """|lambda(t1) - lambda_f|: what convergence is judged on."""
+    def residual_norm(self) -> float:  # |lambda(t1) - lambda_f|: what convergence is judged on
         return float(np.linalg.norm(self.outcome.residual))
 
 
 def influence_matrices(costate_hessians: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Px(t1), Pp(t1) by the thesis program's recursion (see the module docstring)."""
     m = costate_hessians.shape[1]
-    Px = np.zeros((m, m))
-    Pp = np.eye(m)
+    Px, Pp = np.zeros((m, m)), np.eye(m)
     for A in costate_hessians:
         Px, Pp = Px + A @ Pp * dt, Pp - Px * dt
     return Px, Pp
@@ -205,7 +201,6 @@ def shoot(
     residuals: list[float] = []
     rollouts = 0
     best: tuple[float, np.ndarray, RolloutOutcome] | None = None
-
     jacobian_point, jacobian_rollouts = None, 0
 
     def evaluate(point: np.ndarray, jacobian: bool = False) -> tuple[RolloutOutcome, float]:
@@ -215,10 +210,12 @@ def shoot(
         jacobian_rollouts += bool(jacobian)
         if jacobian and outcome.residual_jacobian is not None:
             jacobian_point = (np.array(point, dtype=float), outcome)
-        r = np.asarray(outcome.residual, dtype=float)
-        return outcome, (float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf"))
+        return outcome, _norm(outcome.residual)
 
-    outcome, norm = evaluate(lam, exact)
+    if outcome is None or (exact and outcome.residual_jacobian is None):
+        outcome, norm = evaluate(lam, exact)
+    else:  # the rollout at lambda0 is known
+        norm, jacobian_point = _norm(outcome.residual), (lam.copy(), outcome) if exact else None
     message = ""
     iteration = 0
     while True:
@@ -317,14 +314,12 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
             rollouts += 2 * point.size
         if with_jacobian and outcome.residual_jacobian is not None:
             jacobian_point = (np.array(point, dtype=float), outcome)
-        r = np.asarray(outcome.residual, dtype=float)
-        return outcome, (float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf"))
+        return outcome, _norm(outcome.residual)
 
     if outcome is None or jacobian is None:
         outcome, norm = evaluate(lam, jacobian is None)
     else:  # the rollout at lambda0 is known
-        r = np.asarray(outcome.residual, dtype=float)
-        norm = float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf")
+        norm = _norm(outcome.residual)
     B = outcome.residual_jacobian if jacobian is None else np.array(jacobian, dtype=float)
     fresh = jacobian is None  # B is the exact J at lam
     iteration, message = 0, ""
@@ -361,7 +356,7 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
             continue
         # the exact Newton step: backtracking as newton's line search, B updated along the step
         alpha = 1.0
-        while trial is not None and not trial_norm < (1.0 - 1e-4 * alpha) * norm and alpha > 1.0 / 256:
+        while trial is not None and not trial_norm < (1.0 - 1e-4 * alpha) * norm and alpha > RELAX_BELOW["newton"]:
             alpha /= 2.0
             trial, trial_norm = evaluate(lam - alpha * step, False)
         if trial is not None and trial_norm < (1.0 - 1e-4 * alpha) * norm:
@@ -371,8 +366,8 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
             steps.append("full" if alpha == 1.0 else f"damped {alpha:g}")
             iteration += 1
             continue
-        # not even a short step decreases |r|: the globalised Newton (its watchdog) takes over
-        rest = shoot(rollout, lam, method="newton", sensitivities=sensitivities, tol=tol,
+        # a valley of |r| (no step down to 1/8 decreases it): the globalised Newton (its watchdog) takes over
+        rest = shoot(rollout, lam, method="newton", sensitivities=sensitivities, tol=tol, outcome=outcome,
                      max_iterations=max_iterations - iteration, fd_step=fd_step, line_search=line_search,
                      progress=None if progress is None else (lambda i, n: progress(iteration + i, n)))
         best = rest if rest.residual_norm <= norm or not np.isfinite(norm) else None
@@ -386,6 +381,11 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
     return ShootingReport("newton-broyden", False, iteration, lam, outcome, residuals, rollouts,
                           f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point,
                           jacobian_rollouts)
+
+
+def _norm(residual) -> float:  # |r|, inf where not finite
+    r = np.asarray(residual, dtype=float)
+    return float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else float("inf")
 
 
 def _finite_difference_jacobian(rollout, point: np.ndarray, fd_step: float) -> np.ndarray:
