@@ -85,15 +85,16 @@ def test_a_pair_that_comes_near_joins(solved):
 
 
 def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
-    """continuation.check_seen: the first solution is recorded; the same motion at the same
-    weights again raises SameExtremal with the rollouts so far; another motion, or the same at
-    other weights, is recorded beside it."""
-    from redundancy.schemes.continuation import SAME_MOTION, SameExtremal, check_seen
+    """continuation.check_seen: an attempt's first solution is recorded; the same motion at the
+    same weights in a later attempt raises SameExtremal with the rollouts so far (not within the
+    same attempt); another motion, or the same at other weights, is recorded beside it."""
+    from redundancy.schemes.continuation import SAME_MOTION, FirstSolutions, SameExtremal, check_seen
 
     _, _, result = solved
-    seen, history = [], [{"rollouts": 5, "jacobian_rollouts": 1}, {"rollouts": 2, "jacobian_rollouts": 0}]
+    seen, history = FirstSolutions(), [{"rollouts": 5, "jacobian_rollouts": 1}, {"rollouts": 2, "jacobian_rollouts": 0}]
     check_seen(seen, 1.0, result.shooting, history)
-    assert len(seen) == 1
+    check_seen(seen, 1.0, result.shooting, history)  # the same attempt: recorded again, no stop
+    seen.next_attempt()
     with pytest.raises(SameExtremal) as same:
         check_seen(seen, 1.0, result.shooting, history)
     assert (same.value.rollouts, same.value.jacobian_rollouts) == (7, 1)
@@ -104,4 +105,4 @@ def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
     other = dataclasses.replace(shot, outcome=dataclasses.replace(
         shot.outcome, payload=dataclasses.replace(result.trajectory, q=moved)))
     check_seen(seen, 1.0, other, history)
-    assert len(seen) == 3
+    assert len(seen.earlier) == 2 and len(seen.current) == 2

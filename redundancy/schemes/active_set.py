@@ -100,12 +100,12 @@ def _near(clearance: np.ndarray, distance: float) -> np.ndarray:
     return np.asarray(clearance).min(axis=0) < distance if clearance.size else np.zeros(0, dtype=bool)
 
 
-def continuation_on_active_pairs(scheme, problem, progress, seen: list | None = None) -> Result:
+def continuation_on_active_pairs(scheme, problem, progress, seen=None) -> Result:
     """GlobalCostate's continuation (scheme._continuation) on the active pairs, checked over
     every pair, as a Result of ``problem`` (lambda(t0) and the trajectory over every pair).
     ``extra["active_pairs"]``: the labels of the pairs that carried costates;
     ``extra["active_rounds"]``: the continuations run. ``seen``: as GlobalCostate._continuation's
-    (the first round's first solution is checked against it)."""
+    (each round's first solution is checked against it)."""
     start = time.perf_counter()
     s, rows = scheme.settings, len(problem.robot.point_rows)
     size, P = scheme.costate_size(problem), problem.proximity.size
@@ -131,7 +131,7 @@ def continuation_on_active_pairs(scheme, problem, progress, seen: list | None = 
         first = (first_order[index], None) if given is None and warm is None else None
         try:
             result = sub_scheme._continuation(sub, progress, warm, first=first, every_pair=True, with_cost=False,
-                                              seen=seen if round_ == 1 else None)
+                                              seen=seen)
         except SameExtremal as same:  # with the rollouts run here
             same.rollouts += extra_rollouts["rollouts_total"]
             same.jacobian_rollouts += extra_rollouts["jacobian_rollouts_total"]

@@ -13,7 +13,7 @@ from ..settings import DEFAULT_SUBSTEPS
 from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
-__all__ = ["attempt_variants", "SameExtremal", "check_seen", "SAME_MOTION", "predict", "tangent", "min_clearance", "continuation_entry", "attempt_record", "fit_warm_start",
+__all__ = ["attempt_variants", "SameExtremal", "FirstSolutions", "check_seen", "SAME_MOTION", "predict", "tangent", "min_clearance", "continuation_entry", "attempt_record", "fit_warm_start",
            "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
            "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
@@ -52,16 +52,28 @@ class SameExtremal(Exception):
         self.rollouts, self.jacobian_rollouts = rollouts, jacobian_rollouts
 
 
-def check_seen(seen: list | None, scale: float, report: ShootingReport, history: list) -> None:
-    """Record the attempt's first solution in ``seen`` (one list per solve: (scale, q)); raise
-    SameExtremal, with the rollouts of ``history``, if an earlier attempt's is the same motion."""
+class FirstSolutions:
+    """The solve's record of each attempt's first solutions, (scale, q) of every continuation
+    round's first converged shooting: one that repeats an earlier attempt's raises SameExtremal."""
+
+    def __init__(self) -> None:
+        self.earlier: list[tuple[float, np.ndarray]] = []
+        self.current: list[tuple[float, np.ndarray]] = []
+
+    def next_attempt(self) -> None:
+        self.earlier, self.current = self.earlier + self.current, []
+
+
+def check_seen(seen: FirstSolutions | None, scale: float, report: ShootingReport, history: list) -> None:
+    """Record the report's solution as the attempt's first at ``scale``; raise SameExtremal,
+    with the rollouts of ``history``, if an earlier attempt's first solution is the same motion."""
     if seen is None or not report.converged or report.outcome.payload is None:
         return
     q = report.outcome.payload.q
-    for other_scale, other_q in seen:
+    for other_scale, other_q in seen.earlier:
         if other_scale == scale and other_q.shape == q.shape and np.abs(other_q - q).max() <= SAME_MOTION:
             raise SameExtremal(sum(e["rollouts"] for e in history), sum(e["jacobian_rollouts"] for e in history))
-    seen.append((scale, q))
+    seen.current.append((scale, q))
 
 
 def predict(accepted: list, trial_log: float) -> np.ndarray:

@@ -16,7 +16,7 @@ from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
 from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
                            TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS,
-                           SameExtremal, attempt_record, attempt_variants, check_seen, continuation_entry, first_order_costate, fit_warm_start,
+                           FirstSolutions, SameExtremal, attempt_record, attempt_variants, check_seen, continuation_entry, first_order_costate, fit_warm_start,
                            min_clearance, predict, tangent)
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
 from .costate_dynamics import CostateDynamics
@@ -198,7 +198,7 @@ class GlobalCostate(Scheme):
             scheme = GlobalCostate(dataclasses.replace(self.settings, influence_distance=warm.influence_distance),
                                    limits=self.limits, chosen=self.chosen)
         s = self.settings
-        seen = []  # each attempt's first solution: one that repeats an earlier one stops there
+        seen = FirstSolutions()  # an attempt whose first solution repeats an earlier one's stops there
         result = scheme._continuation(problem, progress, warm) if warm else scheme._continuation(problem, progress,
                                                                                                  seen=seen)
         if warm_start is not None:
@@ -209,6 +209,7 @@ class GlobalCostate(Scheme):
             return result
         attempts, records, skipped = [result], [attempt_record(result, "warm start" if warm else first)], [0, 0]
         for settings, begin in variants:
+            seen.next_attempt()
             try:
                 attempts.append(GlobalCostate(settings, limits=self.limits, chosen=self.chosen)
                                 ._continuation(problem, progress, seen=seen))
@@ -233,7 +234,7 @@ class GlobalCostate(Scheme):
 
     def _continuation(self, problem, progress: Progress | None, warm: WarmStart | None = None, *,
                       first: tuple | None = None, every_pair: bool = False, with_cost: bool = True,
-                      seen: list | None = None) -> Result:
+                      seen: FirstSolutions | None = None) -> Result:
         """The continuation over ``problem``'s pairs if ``every_pair``, else over its active set
         (redundancy.schemes.active_set) where that applies; ``first``: (lambda0, its record or
         None), the first-order costate when already known; ``with_cost``: the cost reported;
