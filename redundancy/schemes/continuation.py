@@ -1,6 +1,7 @@
 """The continuation's pieces: lambda0 predicted along the weight scale (by extrapolation or along
 the tangent of the curve of extremals) or to first order from least norm, the minimum clearance
-of a shooting, its record, the warm start that fits a problem, and the constants that pace the
+of a shooting, its record, the attempts after a missed target and the check that one does not
+repeat another, the warm start that fits a problem, and the constants that pace the
 continuation (redundancy.schemes.global_costate runs it)."""
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ from ..settings import DEFAULT_SUBSTEPS
 from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
-__all__ = ["attempt_variants", "SameExtremal", "FirstSolutions", "check_seen", "SAME_MOTION", "predict", "tangent", "min_clearance", "continuation_entry", "attempt_record", "fit_warm_start",
-           "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
+__all__ = ["predict", "tangent", "min_clearance", "continuation_entry", "attempt_record", "attempt_variants",
+           "fit_warm_start", "SameExtremal", "FirstSolutions", "check_seen", "SAME_MOTION", "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
            "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
 #: the tangent continuation: its steps at most (before the fixed steps take over), each step

@@ -15,9 +15,9 @@ from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
 from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
-                           TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS,
-                           FirstSolutions, SameExtremal, attempt_record, attempt_variants, check_seen, continuation_entry, first_order_costate, fit_warm_start,
-                           min_clearance, predict, tangent)
+                           TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS, FirstSolutions,
+                           SameExtremal, attempt_record, attempt_variants, check_seen, continuation_entry,
+                           first_order_costate, fit_warm_start, min_clearance, predict, tangent)
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
 from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion

@@ -31,9 +31,9 @@ Methods
     |r| < (1 - 1e-4) |r_c| of the checkpoint c (the point where the search was left) or one meets
     a non-finite rollout or a singular J, the iteration goes back to c and resumes its search
     from a/2 ("restart"); with a >= 1/8 it is plain backtracking. ``line_search=False`` gives
-    undamped Newton. (A trust region or
-    Levenberg-Marquardt step decreases |r| monotonically too and is drawn into the same valleys:
-    non-zero local minima of |r| where J is near singular; leaving one needs non-monotone steps.)
+    undamped Newton. (A trust region or Levenberg-Marquardt step decreases |r| monotonically too
+    and is drawn into the same valleys: non-zero local minima of |r| where J is near singular;
+    leaving one needs non-monotone steps.)
 ``newton-watchdog``
     The same with the full step kept as soon as it fails the test (the watchdog alone, as
     Chamberlain et al.): fewer rollouts on valleys, other iterates where the search halves once.
@@ -176,13 +176,13 @@ def shoot(
     """Solve residual(lambda0) = 0 from the guess ``lambda0``.
 
     ``rollout(lambda0, jacobian)`` runs one rollout; with ``jacobian=True`` it must fill
-    ``residual_jacobian`` (used by newton with exact sensitivities, asked for at full steps,
-    which the iteration mostly accepts, and at the points it accepts: the shorter line-search
-    trials run without it). Stops when |residual| <= ``tol`` (converged), after ``max_iterations`` updates,
+    ``residual_jacobian`` (used by newton with exact sensitivities, asked for at full steps and
+    at the points it accepts: the shorter line-search trials run without it). Stops when |residual| <= ``tol`` (converged), after ``max_iterations`` updates,
     or when a rollout or an update is not finite or J singular (not converged; under the
     watchdog it goes back to the checkpoint instead); the report carries the best iterate.
-    ``fd_step`` is the relative finite-difference step. ``jacobian``: the first B of
-    ``newton-broyden`` (default: the exact one at ``lambda0``); with it, ``outcome``: the rollout at ``lambda0``.
+    ``fd_step`` is the relative finite-difference step. ``jacobian``: the first B of ``newton-broyden``
+    (default: the exact one at ``lambda0``). ``outcome``: the rollout at ``lambda0`` if already run
+    (used by newton if it has the Jacobian, by newton-broyden with ``jacobian``).
     """
     if method not in METHODS:
         raise ValueError(f"unknown shooting method {method!r}; use one of {METHODS}")
