@@ -153,7 +153,15 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
     """Run ``dynamics.step`` along ``problem.path`` from ``problem.q0`` with ``integrator``
     (``substeps`` steps per segment with ``exact``); record the trajectory (and propagate the
     sensitivities to lambda0, with ``dynamics.step_jacobian``; ``scale_column`` and ``along``: see
-    the module docstring)."""
+    the module docstring). Overflow on a wild lambda0 is not printed: non-finite joint values
+    raise NonFiniteRollout, non-finite sensitivities make the shooting's update not finite."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, projections,
+                        scale_column, along)
+
+
+def _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, projections, scale_column,
+             along) -> RolloutResult:
     targets, dt = problem.path.targets, problem.path.dt
     n_points = len(targets)
     substeps = substeps if integrator == "exact" else 1
