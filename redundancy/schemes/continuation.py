@@ -123,7 +123,8 @@ def attempt_variants(settings, chosen: list[str], size: int, widening: float, fi
         variants.append((dataclasses.replace(settings, shooting=dataclasses.replace(
             settings.shooting, lambda0=(0.0,) * size)), "zero"))
     if "influence_distance" in chosen:
-        variants.append((dataclasses.replace(settings, influence_distance=widening * settings.influence_distance), first))
+        wider = widening * settings.influence_distance
+        variants.append((dataclasses.replace(settings, influence_distance=wider), first))
     if "substeps" in chosen and settings.steps_per_segment < DEFAULT_SUBSTEPS:
         variants.append((dataclasses.replace(settings, substeps=DEFAULT_SUBSTEPS), first))
     return variants
