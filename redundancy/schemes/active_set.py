@@ -154,16 +154,15 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None) -> Result
         history.append({"weight_scale": scale, "converged": bool(result.converged), "kind": "every pair",
                         "iterations": 0, "rollouts": 1, "jacobian_rollouts": 0,
                         "min_clearance": _min_clearance(outcome)})
-        if outcome.payload is None:  # not finite over every pair: the active pairs' answer stands
+        if outcome.payload is None:  # not finite over every pair (the same motion should not be)
             break
         grown = active | _near(outcome.payload.clearance, s.influence_distance)
         if active.all() or np.array_equal(grown, active):
             break
         active = grown
         warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=scale)
-    if outcome.payload is None:
-        result.extra.update(extra_rollouts, continuation=history, active_pairs=labels, active_rounds=round_)
-        return result
+    if outcome.payload is None:  # then the continuation over every pair answers, as without the set
+        return scheme._continuation(problem, progress, every_pair=True)
     report = dataclasses.replace(result.shooting, lambda0=lambda0, outcome=outcome, jacobian_point=None,
                                  broyden_jacobian=embed_jacobian(result.shooting.jacobian_at_solution, active, rows))
     full = Result(scheme.name, problem, outcome.payload, converged=result.converged,
