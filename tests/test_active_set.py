@@ -12,7 +12,7 @@ import pytest
 import redundancy
 from redundancy.kinematics.state import KinematicState
 from redundancy.schemes import make_scheme
-from redundancy.schemes.active_set import PairsJoin, _watch, costate_rows, embed, embed_jacobian
+from redundancy.schemes.active_set import PairsJoin, costate_rows, embed, embed_jacobian, pair_watch
 
 from helpers import CONFIGS
 
@@ -75,11 +75,11 @@ def test_a_pair_that_comes_near_joins(solved):
     past the nearest of them, exactly those pairs join."""
     problem, scheme, result = solved
     active = np.isin(problem.pair_labels, result.extra["active_pairs"])
-    _watch(problem, active, scheme.settings.influence_distance)(result.shooting, 1.0)  # does not raise
+    pair_watch(problem, active, scheme.settings.influence_distance)(result.shooting, 1.0)  # does not raise
     closest = result.trajectory.clearance.min(axis=0)
     distance = 1.01 * closest[~active].min()
     with pytest.raises(PairsJoin) as join:
-        _watch(problem, active, distance)(result.shooting, 2.0)
+        pair_watch(problem, active, distance)(result.shooting, 2.0)
     np.testing.assert_array_equal(join.value.near, active | (closest < distance))
     assert join.value.scale == 2.0 and join.value.near.sum() > active.sum()
 

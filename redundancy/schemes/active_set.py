@@ -27,7 +27,8 @@ from ..solver.shooting import RolloutOutcome
 from .costate_motion import own_cost, recorded_motion
 from .continuation import FIRST_ORDER_SCALE, SameExtremal, continuation_entry, first_order_costate, min_clearance
 
-__all__ = ["ACTIVE_ROUNDS", "applies", "costate_rows", "embed", "embed_jacobian", "continuation_on_active_pairs"]
+__all__ = ["ACTIVE_ROUNDS", "PairsJoin", "applies", "costate_rows", "embed", "embed_jacobian", "pair_watch",
+           "continuation_on_active_pairs"]
 
 #: rounds of the active set (a continuation, then the check over every pair) before every pair joins
 ACTIVE_ROUNDS = 3
@@ -72,7 +73,7 @@ class PairsJoin(Exception):
         self.report, self.scale, self.near = report, scale, near
 
 
-def _watch(problem, active: np.ndarray, distance: float):
+def pair_watch(problem, active: np.ndarray, distance: float):
     """watch(report, scale): raises PairsJoin when the report's motion brings a pair outside
     ``active`` within ``distance`` (its clearance at every path point, by distance queries)."""
     outside = [label for label, a in zip(problem.pair_labels, active) if not a]
@@ -127,7 +128,7 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None) -> Result
         settings = s if given is None else dataclasses.replace(s, shooting=dataclasses.replace(
             s.shooting, lambda0=tuple(given[index])))
         sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen,
-                                  watch=_watch(problem, active, s.influence_distance))
+                                  watch=pair_watch(problem, active, s.influence_distance))
         first = (first_order[index], None) if given is None and warm is None else None
         try:
             result = sub_scheme._continuation(sub, progress, warm, first=first, every_pair=True, with_cost=False,
