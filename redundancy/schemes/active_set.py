@@ -25,7 +25,8 @@ from ..kinematics.state import KinematicState
 from ..solver.results import Result, WarmStart
 from ..solver.shooting import RolloutOutcome
 from .costate_motion import own_cost, recorded_motion
-from .continuation import FIRST_ORDER_SCALE, SameExtremal, continuation_entry, first_order_costate, min_clearance
+from .continuation import (FIRST_ORDER_SCALE, SameExtremal, continuation_entry, first_order_costate, min_clearance,
+                           trajectory_min_clearance)
 
 __all__ = ["ACTIVE_ROUNDS", "PairsJoin", "applies", "costate_rows", "embed", "embed_jacobian", "pair_watch",
            "continuation_on_active_pairs"]
@@ -96,11 +97,6 @@ def pair_watch(problem, active: np.ndarray, distance: float):
     return watch
 
 
-def _near(clearance: np.ndarray, distance: float) -> np.ndarray:
-    """Per pair: does it come within ``distance`` anywhere along the trajectory?"""
-    return np.asarray(clearance).min(axis=0) < distance if clearance.size else np.zeros(0, dtype=bool)
-
-
 def continuation_on_active_pairs(scheme, problem, progress, seen=None) -> Result:
     """GlobalCostate's continuation (scheme._continuation) on the active pairs, checked over
     every pair, as a Result of ``problem`` (lambda(t0) and the trajectory over every pair).
@@ -151,13 +147,13 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None) -> Result
         lambda0 = embed(result.shooting.lambda0, active, rows)
         scale = float(result.extra.get("weight_scale", 1.0))
         outcome, motion = _every_pair(scheme, problem, lambda0, scale)  # the check, and the cost's rollout
+        if outcome.payload is None:  # not finite over every pair (the same motion should not be)
+            break
         extra_rollouts["rollouts_total"] += 1
         history.append({"weight_scale": scale, "converged": bool(result.converged), "kind": "every pair",
                         "iterations": 0, "rollouts": 1, "jacobian_rollouts": 0,
-                        "min_clearance": _min_clearance(outcome)})
-        if outcome.payload is None:  # not finite over every pair (the same motion should not be)
-            break
-        grown = active | _near(outcome.payload.clearance, s.influence_distance)
+                        "min_clearance": trajectory_min_clearance(outcome.payload)})
+        grown = active | (outcome.payload.clearance.min(axis=0) < s.influence_distance)  # came near
         if active.all() or np.array_equal(grown, active):
             break
         active = grown
@@ -187,11 +183,3 @@ def _every_pair(scheme, problem, lambda0: np.ndarray, scale: float) -> tuple[Rol
     lam_t1 = out.trajectory.costate[-1]
     lam_f, _ = dynamics.terminal(out.final_state, scheme.settings.terminal_weight, lambda0.size)
     return RolloutOutcome(lam_t1 - lam_f, lam_t1, payload=out.trajectory), motion
-
-
-def _min_clearance(outcome) -> float | None:
-    """The smallest clearance along a rollout outcome's trajectory (None where not finite)."""
-    if outcome.payload is None:
-        return None
-    c = outcome.payload.clearance
-    return float(c.min()) if c.size else float("inf")

@@ -14,8 +14,9 @@ from ..settings import DEFAULT_SUBSTEPS
 from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
-__all__ = ["predict", "tangent", "min_clearance", "continuation_entry", "attempt_record", "attempt_variants",
-           "fit_warm_start", "SameExtremal", "FirstSolutions", "check_seen", "SAME_MOTION", "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
+__all__ = ["predict", "tangent", "min_clearance", "trajectory_min_clearance", "continuation_entry",
+           "attempt_record", "attempt_variants", "fit_warm_start", "SameExtremal", "FirstSolutions", "check_seen",
+           "SAME_MOTION", "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
            "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
 #: the tangent continuation: its steps at most (before the fixed steps take over), each step
@@ -90,7 +91,11 @@ def predict(accepted: list, trial_log: float) -> np.ndarray:
 
 def min_clearance(report: ShootingReport) -> float:
     """The smallest clearance along the report's trajectory; -inf when no rollout was finite."""
-    trajectory = report.outcome.payload
+    return trajectory_min_clearance(report.outcome.payload)
+
+
+def trajectory_min_clearance(trajectory) -> float:
+    """The smallest clearance along a Trajectory; -inf for None (no finite rollout), inf without pairs."""
     if trajectory is None:
         return float("-inf")
     c = trajectory.clearance
@@ -157,9 +162,9 @@ def first_order_costate(residual_map, scale: float, size: int) -> tuple[np.ndarr
     zero = np.zeros(size)
     outcome = residual_map(zero, False)
     guess = -np.asarray(outcome.residual) / scale
-    clearance = outcome.payload.clearance if outcome.payload is not None else np.zeros(0)
+    clearance = trajectory_min_clearance(outcome.payload)
     entry = {"weight_scale": float(scale), "converged": True, "kind": "first order", "iterations": 0,
-             "rollouts": 1, "jacobian_rollouts": 0, "min_clearance": float(clearance.min()) if clearance.size else None}
+             "rollouts": 1, "jacobian_rollouts": 0, "min_clearance": clearance if np.isfinite(clearance) else None}
     return (guess, entry) if np.all(np.isfinite(guess)) else (zero, entry)
 
 
