@@ -118,6 +118,9 @@ class SchemeSettings:
     growth: float = 1.5  #: weight factor per continuation step
     max_weight_scale: float = 1e3  #: the continuation gives up beyond this scale
     refinements: int = 4  #: bisections of the scale once the target is met
+    #: processes the global scheme's attempts run in at once (redundancy.schemes.race); None:
+    #: one per core; 1: one after another in the solving process (the same answer, later)
+    start_processes: int | None = None
     joint_limits: JointLimitSettings | None = None
     shooting: ShootingSettings = field(default_factory=ShootingSettings)
     dp: DPSettings = field(default_factory=DPSettings)

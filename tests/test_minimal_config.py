@@ -48,15 +48,17 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
           f"weight scale {result.extra['weight_scale']:.3g}, {result.wall_time_s:.1f} s")
 
 
-def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monkeypatch):
-    """When the continuation misses the target, the scheme tries again from lambda0 = 0 (not
-    least norm's first-order costate), then, where the influence distance was chosen, with it
-    doubled, and keeps the attempt that meets the target; with an influence distance given, it
-    is not widened (every explicit key overrides)."""
+def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(monkeypatch):
+    """When the continuation misses the target, the scheme tries, where the influence distance
+    was chosen, with it doubled, and from lambda0 = 0 (not least norm's first-order costate),
+    and keeps the attempt that meets the target; with an influence distance given, it is not
+    widened (every explicit key overrides). One process here (start_processes 1): the
+    stand-in records the attempts in this process; tests/test_race.py races them."""
     from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
 
     problem = redundancy.load("thesis_vertical")
-    bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5)
+    bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5,
+                               start_processes=1)
     problem = dataclasses.replace(problem, settings=bare)
     seen = []
     real = GlobalCostate._continuation
@@ -72,11 +74,12 @@ def test_a_missed_target_is_tried_once_more_with_a_wider_influence_distance(monk
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, True), (d, False), (pytest.approx(INFLUENCE_WIDENING * d), True)]
+    assert seen == [(d, True), (pytest.approx(INFLUENCE_WIDENING * d), True), (d, False)]
     attempts = result.extra["attempts"]
-    assert [a["start"] for a in attempts] == ["first order", "zero", "first order"]
+    assert [a["start"] for a in attempts] == ["first order", "first order", "zero"]
     assert [a["clearance_target_met"] for a in attempts] == [False, False, True]
-    assert result.settings["influence_distance"] == pytest.approx(seen[2][0])
+    assert [a["won"] for a in attempts] == [False, False, True] and result.extra["attempt_won"].startswith("zero")
+    assert result.settings["influence_distance"] == pytest.approx(d) and result.shooting.lambda0 is not None
     seen.clear()
     given = dataclasses.replace(problem, settings=dataclasses.replace(bare, influence_distance=2.0))
     assert len(redundancy.solve(given).extra["attempts"]) == 2 and [i for i, _ in seen] == [2.0, 2.0]
@@ -99,8 +102,8 @@ def test_the_chosen_substeps_give_100_rollout_steps():
 
 
 def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chosen(monkeypatch):
-    """Where the chosen substeps (1, on a 100-segment path), the zero start and the widened
-    influence distance all miss, a fourth attempt runs at DEFAULT_SUBSTEPS with the chosen
+    """Where the chosen substeps (1, on a 100-segment path), the widened influence distance and
+    the zero start all miss, a fourth attempt runs at DEFAULT_SUBSTEPS with the chosen
     influence distance (the attempts stand in by a least-norm motion: their order and the pick
     are checked here; the continuation itself is tested on shipped problems above)."""
     import numpy as np
@@ -113,7 +116,7 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     fine = dataclasses.replace(path, targets=np.linspace(path.targets[0], path.targets[-1], 101),
                                dt=path.duration / 100)
     bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None,
-                               clearance_target=0.5, integrator="exact")
+                               clearance_target=0.5, integrator="exact", start_processes=1)
     problem = dataclasses.replace(problem, path=fine, settings=bare)
     seen = []
     motion = redundancy.solve(problem, scheme="least-norm")  # what each stand-in attempt returns
@@ -127,7 +130,7 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, 1), (d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, DEFAULT_SUBSTEPS)]
+    assert seen == [(d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
     assert [(a["substeps"], a["clearance_target_met"]) for a in result.extra["attempts"]] == \
         [(1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
     assert result.settings["substeps"] == DEFAULT_SUBSTEPS

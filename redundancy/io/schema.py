@@ -317,6 +317,7 @@ class SchemeConfig(_Strict):
     clearance_target: Number | None = None  #: raise the weights until min clearance >= this
     growth: Annotated[float, BeforeValidator(_no_bool), Field(gt=1, allow_inf_nan=False)] | None = None
     max_weight_scale: Annotated[float, BeforeValidator(_no_bool), Field(ge=1, allow_inf_nan=False)] | None = None
+    start_processes: PositiveInt | None = None  #: the global scheme's attempts at once; unset: one per core
     joint_limits: JointLimitsConfig | None = None
     shooting: ShootingConfig | None = None
     dp: DPConfig | None = None  #: the dp oracle's grid

@@ -123,7 +123,7 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None) -> Result
         sub = problem if active.all() else dataclasses.replace(problem, proximity=problem.proximity.restricted(labels))
         settings = s if given is None else dataclasses.replace(s, shooting=dataclasses.replace(
             s.shooting, lambda0=tuple(given[index])))
-        sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen,
+        sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen, effort=scheme.effort,
                                   watch=pair_watch(problem, active, s.influence_distance))
         first = (first_order[index], None) if given is None and warm is None else None
         try:

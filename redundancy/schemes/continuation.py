@@ -120,16 +120,17 @@ def attempt_record(result, start: str) -> dict:
 
 
 def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str) -> list[tuple]:
-    """The attempts after a missed target, as (settings, start): only what the product chose
-    changes (GlobalCostate.solve): lambda0 = 0 as the start, the influence distance x
-    ``widening``, DEFAULT_SUBSTEPS where fewer were chosen; ``first`` names the usual start."""
+    """The attempts beside the first, as (settings, start), in the order they start
+    (redundancy.schemes.race): only what the product chose changes (GlobalCostate.solve): the
+    influence distance x ``widening``, lambda0 = 0 as the start, DEFAULT_SUBSTEPS where fewer
+    were chosen; ``first`` names the usual start."""
     variants = []
-    if "Q" in chosen and settings.shooting.lambda0 is None:
-        variants.append((dataclasses.replace(settings, shooting=dataclasses.replace(
-            settings.shooting, lambda0=(0.0,) * size)), "zero"))
     if "influence_distance" in chosen:
         wider = widening * settings.influence_distance
         variants.append((dataclasses.replace(settings, influence_distance=wider), first))
+    if "Q" in chosen and settings.shooting.lambda0 is None:
+        variants.append((dataclasses.replace(settings, shooting=dataclasses.replace(
+            settings.shooting, lambda0=(0.0,) * size)), "zero"))
     if "substeps" in chosen and settings.steps_per_segment < DEFAULT_SUBSTEPS:
         variants.append((dataclasses.replace(settings, substeps=DEFAULT_SUBSTEPS), first))
     return variants

@@ -16,11 +16,12 @@ from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
 from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
                            TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS, FirstSolutions,
-                           SameExtremal, attempt_record, attempt_variants, check_seen, continuation_entry,
+                           attempt_record, attempt_variants, check_seen, continuation_entry,
                            first_order_costate, fit_warm_start, min_clearance, predict, tangent)
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
 from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion
+from .race import Outrun, Race
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
            "WARM_ITERATIONS"]
@@ -70,13 +71,15 @@ class GlobalCostate(Scheme):
 
     name = "global-costate"
 
-    def __init__(self, settings=None, *, limits=None, chosen: list[str] | None = None, watch=None) -> None:
+    def __init__(self, settings=None, *, limits=None, chosen: list[str] | None = None, watch=None,
+                 effort=None) -> None:
         super().__init__(settings, limits=limits)
         if self.settings.Q is None or self.settings.cost is None or self.settings.shooting.method is None:
             raise ValueError("GlobalCostate needs complete settings: build it with make_scheme(problem)")
         self.chosen = list(chosen or [])  #: the settings chosen by redundancy.schemes.defaults
         self.untuned = "Q" in self.chosen  #: the product chose the weights: the untuned path's rules
         self.watch = watch  #: watch(report, scale) on each converged shooting (schemes.active_set)
+        self.effort = effort  #: the attempt's effort, counted at each shooting (schemes.race)
         self.history_so_far: list[dict] = []  #: the running continuation's record, as it grows
 
     def record(self) -> dict:
@@ -126,7 +129,10 @@ class GlobalCostate(Scheme):
         max_iterations = sh.max_iterations if max_iterations is None else min(max_iterations, sh.max_iterations)
         if progress is not None and hasattr(progress, "describe") and s.clearance_target is not None:
             progress.describe(f"{problem.name} {self.name} Q x{scale:.3g}")
-        report = shoot(self.residual_map(problem, scale=scale), guess, method=method or sh.method,
+        run = self.residual_map(problem, scale=scale)
+        if self.effort is not None:  # counted rollout by rollout (schemes.race)
+            run = self.effort.counted(run)
+        report = shoot(run, guess, method=method or sh.method,
                        sensitivities=sh.sensitivities, tol=sh.tol if tol is None else max(tol, sh.tol),
                        max_iterations=max_iterations, fd_step=sh.fd_step,
                        line_search=line_search, progress=progress, jacobian=jacobian, outcome=outcome)
@@ -174,14 +180,16 @@ class GlobalCostate(Scheme):
 
     def solve(self, problem, *, progress: Progress | None = None,
               warm_start: Result | WarmStart | None = None) -> Result:
-        """The continuation below; when it misses the target, more attempts with what the product
-        chose (not what was given), until one meets it: lambda0 = 0 as the start, not least norm's
-        first-order costate (the two can lead to extremals on either side of an obstacle: shipped
-        planar 008); the influence distance widened by INFLUENCE_WIDENING (the push then starts
-        farther from the obstacle, which leads the continuation past the folds where the first
-        one ends); then, where fewer substeps were chosen, DEFAULT_SUBSTEPS (the finer rollout's
-        curve of extremals can pass a fold the coarse one stops at: seed-7 Panda 027). The best
-        attempt, ``attempts`` saying what each tried and gave.
+        """The continuation below, and where the product chose settings, more attempts with
+        what it chose (not what was given), raced over the cores (redundancy.schemes.race): the
+        answer is the one that meets the target with the least effort. The attempts: the
+        influence distance widened by INFLUENCE_WIDENING (the push starts farther from the
+        obstacle, which leads the continuation past folds where the first one ends: seed-7 pose
+        032); lambda0 = 0 as the start, not least norm's first-order costate (they can lead to
+        extremals on either side of an obstacle: shipped planar 008); where fewer substeps were
+        chosen, DEFAULT_SUBSTEPS (the finer curve of extremals can pass a fold the coarse one
+        stops at: seed-7 Panda 027). Where none meets it, the best; ``attempts`` says what each
+        tried and gave, ``attempt_won`` which start won.
 
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
@@ -191,44 +199,37 @@ class GlobalCostate(Scheme):
         7-DOF arm)."""
         start = time.perf_counter()
         warm, note = fit_warm_start(warm_start, problem, self.costate_size(problem))
-        scheme = self
+        s = settings = self.settings
         if (warm is not None and warm.influence_distance and "influence_distance" in self.chosen
-                and self.settings.clearance_target is not None
-                and warm.influence_distance != self.settings.influence_distance):
-            scheme = GlobalCostate(dataclasses.replace(self.settings, influence_distance=warm.influence_distance),
-                                   limits=self.limits, chosen=self.chosen)
-        s = self.settings
-        seen = FirstSolutions()  # an attempt whose first solution repeats an earlier one's stops there
-        result = scheme._continuation(problem, progress, warm) if warm else scheme._continuation(problem, progress,
-                                                                                                 seen=seen)
-        if warm_start is not None:
-            result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
+                and s.clearance_target is not None and warm.influence_distance != s.influence_distance):
+            settings = dataclasses.replace(s, influence_distance=warm.influence_distance)
         first = "first order" if self.untuned and s.shooting.lambda0 is None else "lambda0 given"
-        variants = attempt_variants(s, self.chosen, self.costate_size(problem), INFLUENCE_WIDENING, first)
-        if result.extra.get("clearance_target_met") is not False or not variants or scheme is not self:
-            return result
-        attempts, records, skipped = [result], [attempt_record(result, "warm start" if warm else first)], [0, 0]
-        for settings, begin in variants:
-            seen.next_attempt()
+        variants = attempt_variants(s, self.chosen, self.costate_size(problem), INFLUENCE_WIDENING, first) \
+            if settings is s and s.clearance_target is not None else []
+        seen = FirstSolutions()  # an attempt whose first solution repeats an earlier one's stops there
+        race = Race(lambda st, effort, seen_: GlobalCostate(st, limits=self.limits, chosen=self.chosen,
+                                                            effort=effort)._continuation(problem, None, seen=seen_),
+                    variants, seen, cores=s.start_processes)
+        scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen,
+                               effort=race.first_effort if variants else None)
+        try:
             try:
-                attempts.append(GlobalCostate(settings, limits=self.limits, chosen=self.chosen)
-                                ._continuation(problem, progress, seen=seen))
-                records.append(attempt_record(attempts[-1], begin))
-            except NonFiniteRollout:
-                continue
-            except SameExtremal as same:  # its continuation would repeat an earlier one's
-                skipped = [skipped[0] + same.rollouts, skipped[1] + same.jacobian_rollouts]
-                records.append({"start": begin, "influence_distance": settings.influence_distance,
-                                "substeps": settings.steps_per_segment, "skipped": str(same)})
-                continue
-            if attempts[-1].extra["clearance_target_met"]:
-                break
-        best = max(attempts, key=lambda r: (bool(r.extra["clearance_target_met"]), r.converged, r.min_clearance))
-        for key, extra in zip(("rollouts_total", "jacobian_rollouts_total"), skipped):
-            best.extra[key] = sum(r.extra[key] for r in attempts) + extra
-        if "warm_start" in result.extra:
-            best.extra["warm_start"] = result.extra["warm_start"]
-        best.extra["attempts"] = records
+                result = scheme._continuation(problem, progress, warm, seen=None if warm else seen)
+                race.first_effort.settle(result)
+            except Outrun as exc:  # another start met the target with less
+                result = str(exc)
+            if not variants or (not race.started and result.extra.get("clearance_target_met") is not False):
+                if warm_start is not None:
+                    result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
+                return result
+            outcomes = race.finish(problem, progress)
+        finally:
+            race.stop()
+        best = race.answer(result, outcomes, [("warm start" if warm else first, settings)]
+                           + [(begin, st) for st, begin in variants])
+        if warm_start is not None:
+            best.extra["warm_start"] = {**note, **(result.extra.get("warm_start", {}) if isinstance(result, Result)
+                                                   else {})}
         best.wall_time_s = time.perf_counter() - start
         return best
 

@@ -1,0 +1,223 @@
+"""Several starts raced over the cores: the global scheme's attempts, the first one and the others.
+
+GlobalCostate.solve's first attempt runs in the solving process. The others
+(redundancy.schemes.continuation.attempt_variants: lambda0 = 0, the influence distance widened,
+more substeps) start once the first has spent more than RACE_AFTER without ending, or when it
+ends short of the target; each runs in a process of its own (forked), as many at a time as
+there are cores. The answer is the attempt that meets the target with the least effort (ties:
+the earlier attempt), and an attempt stops as soon as its effort passes that least effort,
+since it can no longer win: "stopped when one meets the target".
+
+Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts (one with
+sensitivities counts JACOBIAN_EFFORT), as each shooting ends. So the answer does not depend on
+the cores or the machine's load; with one core (or without fork) the attempts run one after
+another in this process, to the same answer, only later.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import multiprocessing
+import multiprocessing.connection
+import os
+import time
+import traceback
+
+from ..errors import NonFiniteRollout
+from .continuation import SameExtremal, attempt_record
+
+__all__ = ["Effort", "Outrun", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
+
+#: the first attempt's effort (plain-rollout equivalents) after which the others start beside
+#: it: a median solve of the generated sets spends 20-30; the slow ones, whose first attempt ends
+#: at a fold while a widened influence meets the target in a few seconds (seed-7 pose 032: 56 s
+#: and 0.7 s), spend hundreds
+RACE_AFTER = 40
+#: a rollout with sensitivities, in plain rollouts (about 4 on a 7-DOF arm: BENCHMARKS.md)
+JACOBIAN_EFFORT = 4
+
+
+class Outrun(Exception):
+    """An attempt's effort passed that of an attempt that met the target: it cannot win."""
+
+
+class Effort:
+    """One attempt's effort, counted rollout by rollout (GlobalCostate._shoot runs its rollouts
+    through :meth:`counted`), which raises Outrun once it passes ``best`` (a shared value: the
+    least effort of an attempt that met the target); before each rollout it calls
+    ``on_check(effort)``, the race's clock."""
+
+    def __init__(self, best, on_check=None) -> None:
+        self.best, self.on_check = best, on_check
+        self.rollouts = self.jacobian_rollouts = 0
+
+    @property
+    def value(self) -> int:
+        return self.rollouts + (JACOBIAN_EFFORT - 1) * self.jacobian_rollouts
+
+    def counted(self, run):
+        """``run(lambda0, jacobian)`` (a shooting's rollout) that counts each call first."""
+        def counted_run(lambda0, jacobian: bool):
+            if self.on_check is not None:
+                self.on_check(self.value)
+            self.rollouts += 1
+            self.jacobian_rollouts += bool(jacobian)
+            if self.value > self.best.value:
+                raise Outrun(f"stopped at effort {self.value}: another start met the target with "
+                             f"{self.best.value:g}")
+            return run(lambda0, jacobian)
+        return counted_run
+
+    def settle(self, result) -> None:
+        """At the end of the attempt: its effort becomes the one to beat if it met the target."""
+        if result.extra.get("clearance_target_met"):
+            with self.best.get_lock():
+                self.best.value = min(self.best.value, float(self.value))
+
+
+class Race:
+    """The attempts after the first: ``run_attempt(settings, effort, seen) -> Result`` runs one
+    (its continuation over the problem); ``variants``: (settings, start name) in order;
+    ``seen``: the solve's FirstSolutions (each attempt gets the first attempt's, as they were
+    when the race began, so that one repeating it stops at its first solution)."""
+
+    def __init__(self, run_attempt, variants: list[tuple], seen, *, cores: int | None = None) -> None:
+        self.run_attempt, self.variants, self.seen = run_attempt, variants, seen
+        self.context = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() \
+            else None
+        self.best = multiprocessing.Value("d", math.inf)
+        if cores is None:
+            cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        self.cores = cores
+        # a daemonic process (a multiprocessing pool's worker) may not have children
+        self.parallel = (self.context is not None and self.cores > 1 and len(variants) > 0
+                         and not multiprocessing.current_process().daemon)
+        self.queue, self.running, self.ended = [], {}, {}  # index; {connection: (index, process)}; index: outcome
+        self.started = False
+        self.first_effort = Effort(self.best, on_check=self._clock)
+
+    def _clock(self, effort: int) -> None:
+        if not self.started and effort > RACE_AFTER:
+            self.start()
+        self.poll()
+
+    def start(self) -> None:
+        """The other attempts begin (each told the first attempt's first solutions recorded so far)."""
+        if self.started:
+            return
+        self.started = True
+        self.seen_at_start = copy.deepcopy(self.seen)
+        self.seen_at_start.next_attempt()
+        self.queue = list(range(len(self.variants)))
+        self.poll()
+
+    def poll(self, first_running: bool = True) -> None:
+        """Collect the attempts that ended; start queued ones where cores are free."""
+        if not self.parallel:
+            return
+        for connection in multiprocessing.connection.wait(list(self.running), timeout=0):
+            self._collect(connection)
+        free = self.cores - len(self.running) - (1 if first_running else 0)
+        while self.queue and free > 0:
+            index = self.queue.pop(0)
+            receive, send = self.context.Pipe(duplex=False)
+            process = self.context.Process(target=self._child, args=(index, send), daemon=True)
+            process.start()
+            send.close()
+            self.running[receive] = (index, process)
+            free -= 1
+
+    def _collect(self, connection) -> None:
+        index, process = self.running.pop(connection)
+        try:
+            self.ended[index] = connection.recv()
+        except EOFError:
+            self.ended[index] = ("error", f"the process of attempt {index + 2} ended without a result "
+                                 f"(exit code {process.exitcode})", 0, 0, 0.0)
+        process.join()
+        connection.close()
+
+    def _attempt(self, index: int) -> tuple:
+        """Run one attempt: (kind, Result or message, rollouts, jacobian rollouts, wall time s)."""
+        settings, _ = self.variants[index]
+        effort, begin = Effort(self.best), time.perf_counter()
+        try:
+            result = self.run_attempt(settings, effort, copy.deepcopy(self.seen_at_start))
+            effort.settle(result)
+            kind, what = "done", result
+        except Outrun as exc:
+            kind, what = "stopped", str(exc)
+        except SameExtremal as exc:
+            kind, what = "skipped", str(exc)
+        except NonFiniteRollout as exc:
+            kind, what = "not finite", str(exc)
+        return kind, what, effort.rollouts, effort.jacobian_rollouts, time.perf_counter() - begin
+
+    def _child(self, index: int, connection) -> None:
+        try:
+            outcome = self._attempt(index)
+            if outcome[0] == "done":
+                outcome[1].problem = None  # not sent back (the parent has it)
+        except BaseException:  # a bug: the parent raises it with this traceback
+            outcome = ("error", traceback.format_exc(), 0, 0, 0.0)
+        connection.send(outcome)
+        connection.close()
+
+    def stop(self) -> None:
+        """End the attempts still running (after an error or an interrupt in the solving process)."""
+        for connection, (_, process) in list(self.running.items()):
+            process.terminate()
+            process.join()
+            connection.close()
+        self.running, self.queue = {}, []
+
+    def finish(self, problem, progress=None) -> list[tuple]:
+        """Every attempt's outcome, in order (after the first attempt ended): waits for those running."""
+        self.start()
+        if progress is not None and hasattr(progress, "describe"):
+            progress.describe(f"{problem.name} global-costate: {len(self.variants)} more starts")
+        if not self.parallel:
+            for index in self.queue:
+                self.ended[index] = self._attempt(index)
+            self.queue = []
+        while self.queue or self.running:
+            self.poll(first_running=False)
+            if self.running:
+                for connection in multiprocessing.connection.wait(list(self.running), timeout=1.0):
+                    self._collect(connection)
+        outcomes = [self.ended[index] for index in range(len(self.variants))]
+        for kind, what, *_ in outcomes:
+            if kind == "error":
+                raise RuntimeError(f"an attempt of the global scheme failed in its process:\n{what}")
+            if kind == "done" and what.problem is None:
+                what.problem = problem
+        return outcomes
+
+    def answer(self, first, outcomes: list[tuple], starts: list[tuple]):
+        """The Result that won (or, where none met the target, the best: converged, then the
+        largest clearance) from the first attempt's (``first``: its Result, or the Outrun message)
+        and the others' ``outcomes``; ``starts``: (start name, settings) of each attempt. Its
+        ``extra``: ``attempts`` (what each tried and gave, its effort, whether it won),
+        ``attempt_won``, and the rollouts of every attempt in ``rollouts_total``."""
+        effort = self.first_effort
+        every = [("done" if not isinstance(first, str) else "stopped", first, effort.rollouts,
+                  effort.jacobian_rollouts, None)] + list(outcomes)
+        efforts = [o[2] + (JACOBIAN_EFFORT - 1) * o[3] for o in every]
+        done = {i: o[1] for i, o in enumerate(every) if o[0] == "done"}
+        met = [(efforts[i], i) for i, result in done.items() if result.extra["clearance_target_met"]]
+        won = min(met)[1] if met else max(done, key=lambda i: (done[i].converged, done[i].min_clearance))
+        best, records = done[won], []
+        for i, (kind, what, *_) in enumerate(every):
+            begin, settings = starts[i]
+            record = attempt_record(what, begin) if kind == "done" else {
+                "start": begin, "influence_distance": settings.influence_distance,
+                "substeps": settings.steps_per_segment, kind: what}
+            records.append({**record, "effort": efforts[i], "won": i == won and bool(met)})
+        for key, column in (("rollouts_total", 2), ("jacobian_rollouts_total", 3)):
+            best.extra[key] = sum(o[1].extra[key] if o[0] == "done" else o[column] for o in every)
+        best.extra["attempts"] = records
+        begin, settings = starts[won]
+        best.extra["attempt_won"] = (f"{begin}, influence distance {settings.influence_distance:.4g}, "
+                                     f"{settings.steps_per_segment} substeps") if met else None
+        return best

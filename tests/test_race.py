@@ -1,0 +1,110 @@
+"""The global scheme's attempts raced over processes (redundancy.schemes.race): the attempt that
+meets the target with the least effort wins, whatever the cores; one outrun stops."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+import redundancy
+from redundancy.schemes.global_costate import GlobalCostate
+from redundancy.schemes.race import RACE_AFTER
+
+#: (widened influence distance, zero start, substeps) -> (effort, meets the target)
+PLAN = {(False, False, 1): (3 * RACE_AFTER, False),  # the first attempt: long, and it misses
+        (True, False, 1): (RACE_AFTER // 2, True),  # the widened one meets
+        (False, True, 1): (RACE_AFTER // 4, True),  # the zero start meets with less: it wins
+        (False, False, 4): (2 * RACE_AFTER, True)}  # more substeps: meets, with more
+
+
+def _stand_in(motion, d):
+    """A continuation that spends its PLAN effort in counted (empty) rollouts, then returns
+    least norm's motion, meeting the target or not as PLAN says (in a child process too: fork)."""
+
+    def continuation(self, problem, progress, warm=None, **options):
+        s = self.settings
+        effort, met = PLAN[(s.influence_distance > 1.5 * d, s.shooting.lambda0 is not None, s.steps_per_segment)]
+        run = self.effort.counted(lambda lambda0, jacobian: None)
+        for _ in range(effort):
+            run(None, False)
+        return dataclasses.replace(motion, settings=self.record(), extra={
+            "clearance_target_met": met, "rollouts_total": effort, "jacobian_rollouts_total": 0})
+
+    return continuation
+
+
+def _problem(processes: int):
+    import numpy as np
+
+    problem = redundancy.load("thesis_vertical")
+    path = problem.path
+    fine = dataclasses.replace(path, targets=np.linspace(path.targets[0], path.targets[-1], 101),
+                               dt=path.duration / 100)  # 100 segments: 1 substep chosen, so 3 more attempts
+    bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5,
+                               integrator="exact", start_processes=processes)
+    return dataclasses.replace(problem, path=fine, settings=bare)
+
+
+@pytest.mark.parametrize("processes", [1, 2, 4])
+def test_the_least_effort_that_meets_the_target_wins_whatever_the_processes(monkeypatch, processes):
+    """One process (one attempt after another) and 2 or 4 (raced) give the same answer: the
+    zero start, which meets the target with the least effort, though the widened influence
+    distance meets it too and starts first; the attempt with more effort than the winner's
+    is stopped, the first attempt (3 RACE_AFTER) too where it is raced."""
+    from redundancy.schemes import make_scheme
+
+    problem = _problem(processes)
+    d = make_scheme(problem, "global-costate").settings.influence_distance
+    motion = redundancy.solve(problem, scheme="least-norm")
+    monkeypatch.setattr(GlobalCostate, "_continuation", _stand_in(motion, d))
+    result = redundancy.solve(problem)
+    attempts = result.extra["attempts"]
+    assert [a["start"] for a in attempts] == ["first order", "first order", "zero", "first order"]
+    assert [a["won"] for a in attempts] == [False, False, True, False]
+    assert result.extra["attempt_won"].startswith("zero")
+    assert result.settings["influence_distance"] == pytest.approx(d) and result.settings["substeps"] == 1
+    winner = RACE_AFTER // 4
+    assert attempts[2]["effort"] == winner and attempts[2]["clearance_target_met"]
+    if processes == 1:  # one after another: the first ran to its end; more substeps stopped past the winner
+        assert attempts[0]["effort"] == 3 * RACE_AFTER and attempts[0]["clearance_target_met"] is False
+        assert "stopped" in attempts[3] and attempts[3]["effort"] == winner + 1
+    for attempt, (effort, met) in zip((attempts[0], attempts[3]), (PLAN[(False, False, 1)], PLAN[(False, False, 4)])):
+        # raced, where each stops depends on when the winner ended: stopped past its effort, or at its own end
+        assert winner < attempt["effort"] <= effort
+        assert "stopped" in attempt or (attempt["effort"] == effort and attempt["clearance_target_met"] == met)
+    assert result.extra["rollouts_total"] == sum(a["effort"] for a in attempts)
+
+
+def test_a_first_attempt_that_meets_the_target_early_runs_alone(monkeypatch):
+    """Within RACE_AFTER the first attempt that meets the target is the answer, no other starts."""
+    problem = _problem(2)
+    from redundancy.schemes import make_scheme
+
+    d = make_scheme(problem, "global-costate").settings.influence_distance
+    motion = redundancy.solve(problem, scheme="least-norm")
+    monkeypatch.setitem(PLAN, (False, False, 1), (RACE_AFTER, True))
+    monkeypatch.setattr(GlobalCostate, "_continuation", _stand_in(motion, d))
+    result = redundancy.solve(problem)
+    assert "attempts" not in result.extra and result.extra["clearance_target_met"]
+
+
+def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_answer():
+    """Shipped pose 003 (a 7-DOF pose task; its first attempt ends at a fold after about a minute):
+    raced over 2 processes, the widened influence distance meets the target first, and the
+    answer is that start's own: the same motion as a solve given that influence distance."""
+    from pathlib import Path
+
+    config = Path(__file__).resolve().parent.parent / "configs" / "problems" / "panda_pose" / "panda_pose_003.yaml"
+    problem = redundancy.load(config)
+    raced = redundancy.solve(dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
+                                                                                      start_processes=2)))
+    assert raced.status().ok, raced.status().message
+    assert raced.min_clearance >= problem.settings.clearance_target
+    won = [a for a in raced.extra["attempts"] if a["won"]]
+    assert len(won) == 1 and raced.extra["attempt_won"].startswith(won[0]["start"])
+    assert won[0]["influence_distance"] > raced.extra["attempts"][0]["influence_distance"]
+    alone = redundancy.solve(dataclasses.replace(problem, settings=dataclasses.replace(
+        problem.settings, influence_distance=won[0]["influence_distance"], start_processes=1)))
+    assert alone.status().ok and "attempts" not in alone.extra
+    assert abs(raced.q - alone.q).max() < 1e-12 and raced.extra["weight_scale"] == alone.extra["weight_scale"]
