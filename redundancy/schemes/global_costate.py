@@ -216,11 +216,11 @@ class GlobalCostate(Scheme):
             try:
                 result = scheme._continuation(problem, progress, warm, seen=None if warm else seen)
                 race.first_effort.settle(result)
+                if warm_start is not None:
+                    result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
             except Outrun as exc:  # another start met the target with less
                 result = str(exc)
             if not variants or (not race.started and result.extra.get("clearance_target_met") is not False):
-                if warm_start is not None:
-                    result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
                 return result
             outcomes = race.finish(problem, progress)
         finally:
@@ -228,8 +228,7 @@ class GlobalCostate(Scheme):
         best = race.answer(result, outcomes, [("warm start" if warm else first, settings)]
                            + [(begin, st) for st, begin in variants])
         if warm_start is not None:
-            best.extra["warm_start"] = {**note, **(result.extra.get("warm_start", {}) if isinstance(result, Result)
-                                                   else {})}
+            best.extra["warm_start"] = result.extra["warm_start"] if isinstance(result, Result) else note
         best.wall_time_s = time.perf_counter() - start
         return best
 
