@@ -1,5 +1,6 @@
-"""The global scheme's attempts raced over processes (redundancy.schemes.race): the attempt that
-meets the target with the least effort wins, whatever the cores; one outrun stops."""
+"""The global scheme's attempts raced over processes (redundancy.schemes.race), in two rounds:
+the attempt that meets the target with the least effort wins, whatever the processes; one
+outrun stops."""
 
 from __future__ import annotations
 
@@ -11,11 +12,11 @@ import redundancy
 from redundancy.schemes.global_costate import GlobalCostate
 from redundancy.schemes.race import RACE_AFTER
 
-#: (widened influence distance, zero start, substeps) -> (effort, meets the target)
+#: (widened influence distance, zero start, substeps) -> (rollouts, meets the target)
 PLAN = {(False, False, 1): (3 * RACE_AFTER, False),  # the first attempt: long, and it misses
         (True, False, 1): (RACE_AFTER // 2, True),  # the widened one meets
-        (False, True, 1): (RACE_AFTER // 4, True),  # the zero start meets with less: it wins
-        (False, False, 4): (2 * RACE_AFTER, True)}  # more substeps: meets, with more
+        (False, True, 1): (RACE_AFTER // 4, True),  # the zero start meets
+        (False, False, 4): (2 * RACE_AFTER, True)}  # more substeps: meets, with more effort
 
 
 def _stand_in(motion, d):
@@ -24,12 +25,12 @@ def _stand_in(motion, d):
 
     def continuation(self, problem, progress, warm=None, **options):
         s = self.settings
-        effort, met = PLAN[(s.influence_distance > 1.5 * d, s.shooting.lambda0 is not None, s.steps_per_segment)]
-        run = self.effort.counted(lambda lambda0, jacobian: None)
-        for _ in range(effort):
+        rollouts, met = PLAN[(s.influence_distance > 1.5 * d, s.shooting.lambda0 is not None, s.steps_per_segment)]
+        run = self.effort.counted(lambda lambda0, jacobian: None, substeps=s.steps_per_segment)
+        for _ in range(rollouts):
             run(None, False)
         return dataclasses.replace(motion, settings=self.record(), extra={
-            "clearance_target_met": met, "rollouts_total": effort, "jacobian_rollouts_total": 0})
+            "clearance_target_met": met, "rollouts_total": rollouts, "jacobian_rollouts_total": 0})
 
     return continuation
 
@@ -47,11 +48,10 @@ def _problem(processes: int):
 
 
 @pytest.mark.parametrize("processes", [1, 2, 4])
-def test_the_least_effort_that_meets_the_target_wins_whatever_the_processes(monkeypatch, processes):
-    """One process (one attempt after another) and 2 or 4 (raced) give the same answer: the
-    zero start, which meets the target with the least effort, though the widened influence
-    distance meets it too and starts first; the attempt with more effort than the winner's
-    is stopped, the first attempt (3 RACE_AFTER) too where it is raced."""
+def test_the_widened_start_races_the_first_and_the_least_effort_wins(monkeypatch, processes):
+    """The first round: the widened influence distance races the first attempt (3 RACE_AFTER
+    long, a miss) and wins; the second round (the zero start, more substeps) is not run. One
+    process (one attempt after another) and 2 or 4 (raced) give the same answer."""
     from redundancy.schemes import make_scheme
 
     problem = _problem(processes)
@@ -61,19 +61,41 @@ def test_the_least_effort_that_meets_the_target_wins_whatever_the_processes(monk
     result = redundancy.solve(problem)
     attempts = result.extra["attempts"]
     assert [a["start"] for a in attempts] == ["first order", "first order", "zero", "first order"]
+    assert [a["won"] for a in attempts] == [False, True, False, False]
+    assert result.settings["influence_distance"] == pytest.approx(2 * d)
+    assert attempts[1]["effort"] == RACE_AFTER // 2 and "not run" in attempts[2] and "not run" in attempts[3]
+    first = attempts[0]
+    if processes == 1:  # the first attempt ran to its end before the widened one began
+        assert first["effort"] == 3 * RACE_AFTER and first["clearance_target_met"] is False
+    else:  # raced: stopped past the winner's effort, or (if the winner ended late) at its own end
+        assert RACE_AFTER < first["effort"] <= 3 * RACE_AFTER
+        assert "stopped" in first or first["clearance_target_met"] is False
+    assert result.extra["rollouts_total"] == first["effort"] + RACE_AFTER // 2
+
+
+@pytest.mark.parametrize("processes", [1, 2, 4])
+def test_where_the_first_round_misses_the_second_races_and_the_least_effort_wins(monkeypatch, processes):
+    """The widened start misses too: the zero start and more substeps race; both meet the
+    target, the zero start with less effort wins; more substeps (each rollout counts 4) is
+    stopped past that effort, or ends with more. The same answer on 1, 2 or 4 processes."""
+    from redundancy.schemes import make_scheme
+
+    problem = _problem(processes)
+    d = make_scheme(problem, "global-costate").settings.influence_distance
+    motion = redundancy.solve(problem, scheme="least-norm")
+    monkeypatch.setitem(PLAN, (True, False, 1), (RACE_AFTER // 2, False))
+    monkeypatch.setattr(GlobalCostate, "_continuation", _stand_in(motion, d))
+    result = redundancy.solve(problem)
+    attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, False, True, False]
-    assert result.extra["attempt_won"].startswith("zero")
-    assert result.settings["influence_distance"] == pytest.approx(d) and result.settings["substeps"] == 1
-    winner = RACE_AFTER // 4
-    assert attempts[2]["effort"] == winner and attempts[2]["clearance_target_met"]
-    if processes == 1:  # one after another: the first ran to its end; more substeps stopped past the winner
-        assert attempts[0]["effort"] == 3 * RACE_AFTER and attempts[0]["clearance_target_met"] is False
-        assert "stopped" in attempts[3] and attempts[3]["effort"] == winner + 1
-    for attempt, (effort, met) in zip((attempts[0], attempts[3]), (PLAN[(False, False, 1)], PLAN[(False, False, 4)])):
-        # raced, where each stops depends on when the winner ended: stopped past its effort, or at its own end
-        assert winner < attempt["effort"] <= effort
-        assert "stopped" in attempt or (attempt["effort"] == effort and attempt["clearance_target_met"] == met)
-    assert result.extra["rollouts_total"] == sum(a["effort"] for a in attempts)
+    assert result.extra["attempt_won"].startswith("zero") and result.settings["substeps"] == 1
+    assert [a.get("clearance_target_met") for a in attempts[:3]] == [False, False, True]
+    winner, substeps = attempts[2]["effort"], attempts[3]
+    assert winner == RACE_AFTER // 4
+    if processes == 1:
+        assert "stopped" in substeps and substeps["effort"] == 4 * (winner // 4 + 1)
+    assert winner < substeps["effort"] <= 4 * 2 * RACE_AFTER
+    assert "stopped" in substeps or substeps["effort"] == 4 * 2 * RACE_AFTER
 
 
 def test_a_first_attempt_that_meets_the_target_early_runs_alone(monkeypatch):

@@ -131,7 +131,7 @@ class GlobalCostate(Scheme):
             progress.describe(f"{problem.name} {self.name} Q x{scale:.3g}")
         run = self.residual_map(problem, scale=scale)
         if self.effort is not None:  # counted rollout by rollout (schemes.race)
-            run = self.effort.counted(run)
+            run = self.effort.counted(run, substeps=s.steps_per_segment)
         report = shoot(run, guess, method=method or sh.method,
                        sensitivities=sh.sensitivities, tol=sh.tol if tol is None else max(tol, sh.tol),
                        max_iterations=max_iterations, fd_step=sh.fd_step,
@@ -209,7 +209,7 @@ class GlobalCostate(Scheme):
         seen = FirstSolutions()  # an attempt whose first solution repeats an earlier one's stops there
         race = Race(lambda st, effort, seen_: GlobalCostate(st, limits=self.limits, chosen=self.chosen,
                                                             effort=effort)._continuation(problem, None, seen=seen_),
-                    variants, seen, cores=s.start_processes)
+                    variants, seen, cores=s.start_processes, unit_substeps=settings.steps_per_segment)
         scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen,
                                effort=race.first_effort if variants else None)
         try:

@@ -1,17 +1,21 @@
 """Several starts raced over the cores: the global scheme's attempts, the first one and the others.
 
 GlobalCostate.solve's first attempt runs in the solving process. The others
-(redundancy.schemes.continuation.attempt_variants: lambda0 = 0, the influence distance widened,
-more substeps) start once the first has spent more than RACE_AFTER without ending, or when it
-ends short of the target; each runs in a process of its own (forked), as many at a time as
-there are cores. The answer is the attempt that meets the target with the least effort (ties:
-the earlier attempt), and an attempt stops as soon as its effort passes that least effort,
-since it can no longer win: "stopped when one meets the target".
+(redundancy.schemes.continuation.attempt_variants) run in two rounds, each attempt in a process
+of its own (forked), as many at a time as ``cores``:
+- the first round, the influence distance widened, starts once the first attempt has spent more
+  than RACE_AFTER without ending, or when it ends short of the target, and races it: the answer
+  is the one of the two that meets the target with the least effort (ties: the first attempt),
+  and each stops as soon as its effort passes that of one that met it, since it can no longer
+  win ("stopped when one meets the target");
+- only where neither met it, the second round (lambda0 = 0 as the start, more substeps), raced
+  the same way.
 
-Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts (one with
-sensitivities counts JACOBIAN_EFFORT), as each shooting ends. So the answer does not depend on
-the cores or the machine's load; with one core (or without fork) the attempts run one after
-another in this process, to the same answer, only later.
+Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts, rollout by
+rollout (one with sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's
+substeps k times). So the answer does not depend on the cores or the machine's load; with one
+core (or without fork) the attempts run one after another in this process, to the same answer,
+only later.
 """
 
 from __future__ import annotations
@@ -48,23 +52,22 @@ class Effort:
     least effort of an attempt that met the target); before each rollout it calls
     ``on_check(effort)``, the race's clock."""
 
-    def __init__(self, best, on_check=None) -> None:
-        self.best, self.on_check = best, on_check
+    def __init__(self, best, on_check=None, *, unit_substeps: int = 1) -> None:
+        self.best, self.on_check, self.unit_substeps = best, on_check, unit_substeps
         self.rollouts = self.jacobian_rollouts = 0
+        self.value = 0.0  #: plain rollouts at ``unit_substeps`` substeps per segment
 
-    @property
-    def value(self) -> int:
-        return self.rollouts + (JACOBIAN_EFFORT - 1) * self.jacobian_rollouts
-
-    def counted(self, run):
-        """``run(lambda0, jacobian)`` (a shooting's rollout) that counts each call first."""
+    def counted(self, run, *, substeps: int):
+        """``run(lambda0, jacobian)`` (a shooting's rollout, ``substeps`` per segment) that
+        counts each call first."""
         def counted_run(lambda0, jacobian: bool):
             if self.on_check is not None:
                 self.on_check(self.value)
             self.rollouts += 1
             self.jacobian_rollouts += bool(jacobian)
+            self.value += (JACOBIAN_EFFORT if jacobian else 1) * substeps / self.unit_substeps
             if self.value > self.best.value:
-                raise Outrun(f"stopped at effort {self.value}: another start met the target with "
+                raise Outrun(f"stopped at effort {self.value:g}: another start met the target with "
                              f"{self.best.value:g}")
             return run(lambda0, jacobian)
         return counted_run
@@ -73,7 +76,7 @@ class Effort:
         """At the end of the attempt: its effort becomes the one to beat if it met the target."""
         if result.extra.get("clearance_target_met"):
             with self.best.get_lock():
-                self.best.value = min(self.best.value, float(self.value))
+                self.best.value = min(self.best.value, self.value)
 
 
 class Race:
@@ -82,7 +85,8 @@ class Race:
     ``seen``: the solve's FirstSolutions (each attempt gets the first attempt's, as they were
     when the race began, so that one repeating it stops at its first solution)."""
 
-    def __init__(self, run_attempt, variants: list[tuple], seen, *, cores: int | None = None) -> None:
+    def __init__(self, run_attempt, variants: list[tuple], seen, *, cores: int | None = None,
+                 unit_substeps: int = 1, first_round: int = 1) -> None:
         self.run_attempt, self.variants, self.seen = run_attempt, variants, seen
         self.context = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() \
             else None
@@ -94,8 +98,10 @@ class Race:
         self.parallel = (self.context is not None and self.cores > 1 and len(variants) > 0
                          and not multiprocessing.current_process().daemon)
         self.queue, self.running, self.ended = [], {}, {}  # index; {connection: (index, process)}; index: outcome
+        self.first_round = first_round  #: the variants raced beside the first attempt; the others after
         self.started = False
-        self.first_effort = Effort(self.best, on_check=self._clock)
+        self.unit_substeps = unit_substeps  #: the first attempt's: effort's unit
+        self.first_effort = Effort(self.best, on_check=self._clock, unit_substeps=unit_substeps)
 
     def _clock(self, effort: int) -> None:
         if not self.started and effort > RACE_AFTER:
@@ -109,7 +115,7 @@ class Race:
         self.started = True
         self.seen_at_start = copy.deepcopy(self.seen)
         self.seen_at_start.next_attempt()
-        self.queue = list(range(len(self.variants)))
+        self.queue = list(range(min(self.first_round, len(self.variants))))
         self.poll()
 
     def poll(self, first_running: bool = True) -> None:
@@ -134,14 +140,14 @@ class Race:
             self.ended[index] = connection.recv()
         except EOFError:
             self.ended[index] = ("error", f"the process of attempt {index + 2} ended without a result "
-                                 f"(exit code {process.exitcode})", 0, 0, 0.0)
+                                 f"(exit code {process.exitcode})", 0, 0, 0.0, 0.0)
         process.join()
         connection.close()
 
     def _attempt(self, index: int) -> tuple:
-        """Run one attempt: (kind, Result or message, rollouts, jacobian rollouts, wall time s)."""
+        """Run one attempt: (kind, Result or message, rollouts, jacobian rollouts, effort, wall time s)."""
         settings, _ = self.variants[index]
-        effort, begin = Effort(self.best), time.perf_counter()
+        effort, begin = Effort(self.best, unit_substeps=self.unit_substeps), time.perf_counter()
         try:
             result = self.run_attempt(settings, effort, copy.deepcopy(self.seen_at_start))
             effort.settle(result)
@@ -152,7 +158,7 @@ class Race:
             kind, what = "skipped", str(exc)
         except NonFiniteRollout as exc:
             kind, what = "not finite", str(exc)
-        return kind, what, effort.rollouts, effort.jacobian_rollouts, time.perf_counter() - begin
+        return kind, what, effort.rollouts, effort.jacobian_rollouts, effort.value, time.perf_counter() - begin
 
     def _child(self, index: int, connection) -> None:
         try:
@@ -160,7 +166,7 @@ class Race:
             if outcome[0] == "done":
                 outcome[1].problem = None  # not sent back (the parent has it)
         except BaseException:  # a bug: the parent raises it with this traceback
-            outcome = ("error", traceback.format_exc(), 0, 0, 0.0)
+            outcome = ("error", traceback.format_exc(), 0, 0, 0.0, 0.0)
         connection.send(outcome)
         connection.close()
 
@@ -177,16 +183,22 @@ class Race:
         self.start()
         if progress is not None and hasattr(progress, "describe"):
             progress.describe(f"{problem.name} global-costate: {len(self.variants)} more starts")
-        if not self.parallel:
-            for index in self.queue:
-                self.ended[index] = self._attempt(index)
-            self.queue = []
-        while self.queue or self.running:
-            self.poll(first_running=False)
-            if self.running:
-                for connection in multiprocessing.connection.wait(list(self.running), timeout=1.0):
-                    self._collect(connection)
-        outcomes = [self.ended[index] for index in range(len(self.variants))]
+        for round_ in (1, 2):  # the first round's, then (where none of them met the target) the others
+            if round_ == 2:
+                if math.isfinite(self.best.value):
+                    break
+                self.queue = list(range(self.first_round, len(self.variants)))
+            if not self.parallel:
+                for index in self.queue:
+                    self.ended[index] = self._attempt(index)
+                self.queue = []
+            while self.queue or self.running:
+                self.poll(first_running=False)
+                if self.running:
+                    for connection in multiprocessing.connection.wait(list(self.running), timeout=1.0):
+                        self._collect(connection)
+        not_run = ("not run", "a start of the first round met the target", 0, 0, 0.0, 0.0)
+        outcomes = [self.ended.get(index, not_run) for index in range(len(self.variants))]
         for kind, what, *_ in outcomes:
             if kind == "error":
                 raise RuntimeError(f"an attempt of the global scheme failed in its process:\n{what}")
@@ -202,8 +214,8 @@ class Race:
         ``attempt_won``, and the rollouts of every attempt in ``rollouts_total``."""
         effort = self.first_effort
         every = [("done" if not isinstance(first, str) else "stopped", first, effort.rollouts,
-                  effort.jacobian_rollouts, None)] + list(outcomes)
-        efforts = [o[2] + (JACOBIAN_EFFORT - 1) * o[3] for o in every]
+                  effort.jacobian_rollouts, effort.value, None)] + list(outcomes)
+        efforts = [o[4] for o in every]
         done = {i: o[1] for i, o in enumerate(every) if o[0] == "done"}
         met = [(efforts[i], i) for i, result in done.items() if result.extra["clearance_target_met"]]
         won = min(met)[1] if met else max(done, key=lambda i: (done[i].converged, done[i].min_clearance))
