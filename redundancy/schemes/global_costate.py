@@ -181,11 +181,11 @@ class GlobalCostate(Scheme):
     def solve(self, problem, *, progress: Progress | None = None,
               warm_start: Result | WarmStart | None = None) -> Result:
         """The continuation below, and where the product chose settings, more attempts with
-        what it chose (not what was given), raced over the cores (redundancy.schemes.race): the
-        answer is the one that meets the target with the least effort. The attempts: the
+        what it chose (not what was given), raced over the cores (redundancy.schemes.race): in
+        a round, the one that meets the target with the least effort wins. First round: the
         influence distance widened by INFLUENCE_WIDENING (the push starts farther from the
         obstacle, which leads the continuation past folds where the first one ends: seed-7 pose
-        032); lambda0 = 0 as the start, not least norm's first-order costate (they can lead to
+        032). Second: lambda0 = 0 as the start, not least norm's first-order costate (they lead to
         extremals on either side of an obstacle: shipped planar 008); where fewer substeps were
         chosen, DEFAULT_SUBSTEPS (the finer curve of extremals can pass a fold the coarse one
         stops at: seed-7 Panda 027). Where none meets it, the best; ``attempts`` says what each
