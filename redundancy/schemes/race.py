@@ -20,6 +20,7 @@ only later.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 import multiprocessing
@@ -79,6 +80,15 @@ class Effort:
                 self.best.value = min(self.best.value, self.value)
 
 
+class _Unshared:
+    """The best effort where no other attempt runs: a plain value, its lock a no-op."""
+
+    value = math.inf
+
+    def get_lock(self):
+        return contextlib.nullcontext()
+
+
 class Race:
     """The attempts after the first: ``run_attempt(settings, effort, seen) -> Result`` runs one
     (its continuation over the problem); ``variants``: (settings, start name) in order;
@@ -90,7 +100,9 @@ class Race:
         self.run_attempt, self.variants, self.seen = run_attempt, variants, seen
         self.context = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() \
             else None
-        self.best = multiprocessing.Value("d", math.inf)
+        # the least effort that met the target, shared with the attempts' processes (a shared
+        # value costs about 0.2 ms to make: not for a solve with no other attempts)
+        self.best = multiprocessing.Value("d", math.inf) if variants else _Unshared()
         if cores is None:
             cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
         self.cores = cores
@@ -103,10 +115,12 @@ class Race:
         self.unit_substeps = unit_substeps  #: the first attempt's: effort's unit
         self.first_effort = Effort(self.best, on_check=self._clock, unit_substeps=unit_substeps)
 
-    def _clock(self, effort: int) -> None:
-        if not self.started and effort > RACE_AFTER:
-            self.start()
-        self.poll()
+    def _clock(self, effort: float) -> None:
+        if not self.started:
+            if effort > RACE_AFTER:
+                self.start()  # it polls
+        elif self.running or self.queue:
+            self.poll()
 
     def start(self) -> None:
         """The other attempts begin (each told the first attempt's first solutions recorded so far)."""
@@ -148,6 +162,7 @@ class Race:
         """Run one attempt: (kind, Result or message, rollouts, jacobian rollouts, effort, wall time s)."""
         settings, _ = self.variants[index]
         effort, begin = Effort(self.best, unit_substeps=self.unit_substeps), time.perf_counter()
+        rollouts = None  # the effort's counts, or (skipped) the attempt's own, its first-order rollout among them
         try:
             result = self.run_attempt(settings, effort, copy.deepcopy(self.seen_at_start))
             effort.settle(result)
@@ -155,10 +170,11 @@ class Race:
         except Outrun as exc:
             kind, what = "stopped", str(exc)
         except SameExtremal as exc:
-            kind, what = "skipped", str(exc)
+            kind, what, rollouts = "skipped", str(exc), (exc.rollouts, exc.jacobian_rollouts)
         except NonFiniteRollout as exc:
             kind, what = "not finite", str(exc)
-        return kind, what, effort.rollouts, effort.jacobian_rollouts, effort.value, time.perf_counter() - begin
+        rollouts = rollouts or (effort.rollouts, effort.jacobian_rollouts)
+        return kind, what, *rollouts, effort.value, time.perf_counter() - begin
 
     def _child(self, index: int, connection) -> None:
         try:
