@@ -49,12 +49,14 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
 
 
 def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(monkeypatch):
-    """When the continuation misses the target, the scheme tries, where the influence distance
-    was chosen, with it doubled, and from lambda0 = 0 (not least norm's first-order costate),
-    and keeps the attempt that meets the target; with an influence distance given, it is not
-    widened (every explicit key overrides). One process here (start_processes 1): the
-    stand-in records the attempts in this process; tests/test_race.py races them."""
+    """When the continuation misses the target, the scheme tries from the start fitted to
+    Maciejewski-Klein's motion, then, where the influence distance was chosen, with it doubled,
+    then from lambda0 = 0 (not least norm's first-order costate), and keeps the attempt that
+    meets the target; with an influence distance given, it is not widened (every explicit key
+    overrides). One process here (start_processes 1): the stand-in records the attempts in this
+    process; tests/test_race.py races them."""
     from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
+    from redundancy.schemes.motion_start import MOTION_START
 
     problem = redundancy.load("thesis_vertical")
     bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5,
@@ -67,22 +69,25 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
         result = real(self, problem, progress, warm, **options)
         if options.get("every_pair"):  # the active set's own rounds (redundancy.schemes.active_set)
             return result
-        seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None))
-        result.extra["clearance_target_met"] = len(seen) > 2  # the first two attempts "miss"
+        seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None,
+                     options.get("first") is not None))
+        result.extra["clearance_target_met"] = len(seen) > 3  # the first three attempts "miss"
         return result
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, True), (pytest.approx(INFLUENCE_WIDENING * d), True), (d, False)]
+    assert seen == [(d, True, False), (d, True, True), (pytest.approx(INFLUENCE_WIDENING * d), True, False),
+                    (d, False, False)]
     attempts = result.extra["attempts"]
-    assert [a["start"] for a in attempts] == ["first order", "first order", "zero"]
-    assert [a["clearance_target_met"] for a in attempts] == [False, False, True]
-    assert [a["won"] for a in attempts] == [False, False, True] and result.extra["attempt_won"].startswith("zero")
+    assert [a["start"] for a in attempts] == ["first order", MOTION_START, "first order", "zero"]
+    assert [a["clearance_target_met"] for a in attempts] == [False, False, False, True]
+    assert [a["won"] for a in attempts] == [False, False, False, True]
+    assert result.extra["attempt_won"].startswith("zero")
     assert result.settings["influence_distance"] == pytest.approx(d) and result.shooting.lambda0 is not None
     seen.clear()
     given = dataclasses.replace(problem, settings=dataclasses.replace(bare, influence_distance=2.0))
-    assert len(redundancy.solve(given).extra["attempts"]) == 2 and [i for i, _ in seen] == [2.0, 2.0]
+    assert len(redundancy.solve(given).extra["attempts"]) == 3 and [i for i, *_ in seen] == [2.0, 2.0, 2.0]
 
 
 def test_the_chosen_substeps_give_100_rollout_steps():
@@ -102,8 +107,8 @@ def test_the_chosen_substeps_give_100_rollout_steps():
 
 
 def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chosen(monkeypatch):
-    """Where the chosen substeps (1, on a 100-segment path), the widened influence distance and
-    the zero start all miss, a fourth attempt runs at DEFAULT_SUBSTEPS with the chosen
+    """Where the chosen substeps (1, on a 100-segment path), the motion start, the widened
+    influence distance and the zero start all miss, a fifth attempt runs at DEFAULT_SUBSTEPS with the chosen
     influence distance (the attempts stand in by a least-norm motion: their order and the pick
     are checked here; the continuation itself is tested on shipped problems above)."""
     import numpy as np
@@ -130,9 +135,9 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
+    assert seen == [(d, 1), (d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
     assert [(a["substeps"], a["clearance_target_met"]) for a in result.extra["attempts"]] == \
-        [(1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
+        [(1, False), (1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
     assert result.settings["substeps"] == DEFAULT_SUBSTEPS
 
 

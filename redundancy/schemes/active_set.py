@@ -97,24 +97,27 @@ def pair_watch(problem, active: np.ndarray, distance: float):
     return watch
 
 
-def continuation_on_active_pairs(scheme, problem, progress, seen=None) -> Result:
+def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=None) -> Result:
     """GlobalCostate's continuation (scheme._continuation) on the active pairs, checked over
     every pair, as a Result of ``problem`` (lambda(t0) and the trajectory over every pair).
     ``extra["active_pairs"]``: the labels of the pairs that carried costates;
     ``extra["active_rounds"]``: the continuations run. ``seen``: as GlobalCostate._continuation's
-    (each round's first solution is checked against it)."""
+    (each round's first solution is checked against it); ``first``: (lambda0 / scale over every
+    pair, its record, scale), a start other than least norm's first-order costate
+    (redundancy.schemes.motion_start): the set starts as its pairs."""
     start = time.perf_counter()
     s, rows = scheme.settings, len(problem.robot.point_rows)
     size, P = scheme.costate_size(problem), problem.proximity.size
-    first_order, entry = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE),
-                                             FIRST_ORDER_SCALE, size)
+    first_order, entry, *fitted = first or first_order_costate(
+        scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, size)
     given = None if s.shooting.lambda0 is None else np.asarray(s.shooting.lambda0, dtype=float)
     active = np.any(first_order.reshape(P, rows) != 0.0, axis=1)
     if given is not None:
         active |= np.any(given.reshape(P, rows) != 0.0, axis=1)
     if not active.any():  # least norm never comes within d_i: every pair, as without the set
         return scheme._continuation(problem, progress, every_pair=True, seen=seen)
-    history, warm, extra_rollouts = [entry], None, {"rollouts_total": 1, "jacobian_rollouts_total": 0}
+    history, warm = ([entry] if entry else []), None
+    extra_rollouts = {"rollouts_total": entry["rollouts"] if entry else 0, "jacobian_rollouts_total": 0}
     for round_ in range(1, ACTIVE_ROUNDS + 2):
         if round_ > ACTIVE_ROUNDS:
             active = np.ones(P, dtype=bool)
@@ -125,7 +128,7 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None) -> Result
             s.shooting, lambda0=tuple(given[index])))
         sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen, effort=scheme.effort,
                                   watch=pair_watch(problem, active, s.influence_distance))
-        first = (first_order[index], None) if given is None and warm is None else None
+        first = (first_order[index], None, *fitted) if given is None and warm is None else None
         try:
             result = sub_scheme._continuation(sub, progress, warm, first=first, every_pair=True, with_cost=False,
                                               seen=seen)

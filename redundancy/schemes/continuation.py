@@ -15,7 +15,7 @@ from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
 __all__ = ["predict", "tangent", "min_clearance", "trajectory_min_clearance", "continuation_entry",
-           "attempt_record", "attempt_variants", "fit_warm_start", "SameExtremal", "FirstSolutions", "check_seen",
+           "attempt_record", "attempt_variants", "fit_warm_start", "warm_savings", "Skipped", "SameExtremal", "FirstSolutions", "check_seen",
            "SAME_MOTION", "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
            "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
@@ -46,12 +46,19 @@ FIRST_ORDER_SCALE = 1e-6
 SAME_MOTION = 1e-4
 
 
-class SameExtremal(Exception):
+class Skipped(Exception):
+    """An attempt that ends before its continuation (why in the message), with the rollouts it ran."""
+
+    def __init__(self, message: str, rollouts: int = 0, jacobian_rollouts: int = 0) -> None:
+        super().__init__(message)
+        self.rollouts, self.jacobian_rollouts = rollouts, jacobian_rollouts
+
+
+class SameExtremal(Skipped):
     """An attempt's first solution is an earlier attempt's: the same continuation would follow."""
 
     def __init__(self, rollouts: int, jacobian_rollouts: int) -> None:
-        super().__init__("the first solution is an earlier attempt's")
-        self.rollouts, self.jacobian_rollouts = rollouts, jacobian_rollouts
+        super().__init__("the first solution is an earlier attempt's", rollouts, jacobian_rollouts)
 
 
 class FirstSolutions:
@@ -119,12 +126,16 @@ def attempt_record(result, start: str) -> dict:
             "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s}
 
 
-def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str) -> list[tuple]:
+def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str,
+                     motion: str | None = None) -> list[tuple]:
     """The attempts beside the first, as (settings, start), in the order they start
     (redundancy.schemes.race): only what the product chose changes (GlobalCostate.solve): the
-    influence distance x ``widening``, lambda0 = 0 as the start, DEFAULT_SUBSTEPS where fewer
+    start fitted to a local scheme's motion (named ``motion``: redundancy.schemes.motion_start),
+    the influence distance x ``widening``, lambda0 = 0 as the start, DEFAULT_SUBSTEPS where fewer
     were chosen; ``first`` names the usual start."""
     variants = []
+    if motion is not None and "Q" in chosen and settings.shooting.lambda0 is None:
+        variants.append((settings, motion))
     if "influence_distance" in chosen:
         wider = widening * settings.influence_distance
         variants.append((dataclasses.replace(settings, influence_distance=wider), first))
@@ -185,3 +196,15 @@ def fit_warm_start(warm_start, problem, size: int) -> tuple[WarmStart | None, di
         return None, {"used": False, "reason": f"its lambda0 has {lam.size} values (finite: "
                       f"{bool(np.all(np.isfinite(lam)))}), this costate {size}"}
     return dataclasses.replace(warm_start, lambda0=lam), {}
+
+
+def warm_savings(warm: WarmStart, extra: dict) -> dict:
+    """The rollouts a warm-started solve (its ``extra`` totals) saved against the cold solve its
+    chain of warm starts began with, where ``warm`` says how many that took."""
+    note = {}
+    for kind in ("rollouts", "jacobian_rollouts"):
+        reference = getattr(warm, kind)
+        if reference is not None:
+            note[f"reference_{kind}"] = int(reference)
+            note[f"{kind}_saved"] = int(reference) - extra[f"{kind}_total"]
+    return note

@@ -17,10 +17,11 @@ from .base import Progress, Scheme
 from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
                            TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS, FirstSolutions,
                            attempt_record, attempt_variants, check_seen, continuation_entry,
-                           first_order_costate, fit_warm_start, min_clearance, predict, tangent)
+                           first_order_costate, fit_warm_start, min_clearance, predict, tangent, warm_savings)
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
 from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion
+from .motion_start import MOTION_BUDGET, MOTION_START, motion_start
 from .race import Outrun, Race
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
@@ -56,17 +57,16 @@ class GlobalCostate(Scheme):
     TANGENT_STEPS): at a solution, ``J dlambda0/dlog s = -dr/dlog s`` and d(min clearance)/dlog s
     from one rollout with sensitivities (redundancy.solver.rollout's scale column), a Newton step
     on min clearance = target (+ TANGENT_AIM) gives the next scale and the predicted lambda0, and
-    the shooting starts from that J (``newton-broyden``); a failed shooting halves the step, and
-    a step is at most twice the last accepted one.
-    Where the tangent stops short, fixed steps of ``growth``: each shooting starts from lambda0 predicted by the last two solutions
-    (lambda0 / scale extrapolated linearly); a shooting that fails is tried once more with
-    undamped Newton (it crosses valleys of |residual| the line search stops in), then its step is
-    halved (down to growth^(1/16)); an easy one (<= 4 iterations) lengthens the step; until the minimum clearance
-    along the path reaches the target or the scale reaches ``max_weight_scale``; then
-    ``refinements`` bisections find the smallest scale that still meets the target (not once
-    the tangent has taken a step: it aims just above the target; where the product chose the
-    weights, not past a bisection whose shooting fails). Where the product chose the weights,
-    costates only for the pairs that come near (redundancy.schemes.active_set).
+    the shooting starts from that J (``newton-broyden``); a failed shooting halves the step, and a
+    step is at most twice the last accepted one. Where the tangent stops short, fixed steps of
+    ``growth``, each from lambda0 / scale extrapolated linearly from the last two solutions; a
+    shooting that fails is tried once more with undamped Newton (it crosses valleys of |residual|
+    the line search stops in), then its step is halved (down to growth^(1/16)); an easy one (<= 4
+    iterations) lengthens the step; until the minimum clearance reaches the target or the scale
+    ``max_weight_scale``. Then ``refinements`` bisections find the smallest scale that still
+    meets it (not after a tangent step, which aims just above the target; where the product chose
+    the weights, not past a bisection whose shooting fails). Where the product chose the
+    weights, costates only for the pairs that come near (redundancy.schemes.active_set).
     """
 
     name = "global-costate"
@@ -182,14 +182,13 @@ class GlobalCostate(Scheme):
               warm_start: Result | WarmStart | None = None) -> Result:
         """The continuation below, and where the product chose settings, more attempts with
         what it chose (not what was given), raced over the cores (redundancy.schemes.race): in
-        a round, the one that meets the target with the least effort wins. First round: the
-        influence distance widened by INFLUENCE_WIDENING (the push starts farther from the
-        obstacle, which leads the continuation past folds where the first one ends: seed-7 pose
-        032). Second: lambda0 = 0 as the start, not least norm's first-order costate (they lead to
-        extremals on either side of an obstacle: shipped planar 008); where fewer substeps were
-        chosen, DEFAULT_SUBSTEPS (the finer curve of extremals can pass a fold the coarse one
-        stops at: seed-7 Panda 027). Where none meets it, the best; ``attempts`` says what each
-        tried and gave, ``attempt_won`` which start won.
+        a round, the one that meets the target with the least effort wins. First round: the start
+        fitted to Maciejewski-Klein's motion (redundancy.schemes.motion_start: the side of the
+        obstacle a local scheme passes on: seed-11 planar 010), then the influence distance
+        widened by INFLUENCE_WIDENING (the push starts farther out and leads past folds where the
+        first attempt ends: seed-7 pose 032). Second: lambda0 = 0 as the start (shipped planar
+        008), and DEFAULT_SUBSTEPS where fewer were chosen (seed-7 Panda 027). Where none meets
+        it, the best; ``attempts`` says what each tried and gave, ``attempt_won`` which won.
 
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
@@ -204,12 +203,18 @@ class GlobalCostate(Scheme):
                 and s.clearance_target is not None and warm.influence_distance != s.influence_distance):
             settings = dataclasses.replace(s, influence_distance=warm.influence_distance)
         first = "first order" if self.untuned and s.shooting.lambda0 is None else "lambda0 given"
-        variants = attempt_variants(s, self.chosen, self.costate_size(problem), INFLUENCE_WIDENING, first) \
-            if settings is s and s.clearance_target is not None else []
+        variants = attempt_variants(s, self.chosen, self.costate_size(problem), INFLUENCE_WIDENING, first,
+                                    MOTION_START) if settings is s and s.clearance_target is not None else []
         seen = FirstSolutions()  # an attempt whose first solution repeats an earlier one's stops there
-        race = Race(lambda st, effort, seen_: GlobalCostate(st, limits=self.limits, chosen=self.chosen,
-                                                            effort=effort)._continuation(problem, None, seen=seen_),
-                    variants, seen, cores=s.start_processes, unit_substeps=settings.steps_per_segment)
+
+        def attempt(settings_, begin, effort, seen_) -> Result:  # one of the others, in its process
+            other = GlobalCostate(settings_, limits=self.limits, chosen=self.chosen, effort=effort)
+            return other._continuation(problem, None, seen=seen_,
+                                       first=motion_start(other, problem) if begin == MOTION_START else None)
+
+        race = Race(attempt, variants, seen, cores=s.start_processes, unit_substeps=settings.steps_per_segment,
+                    first_round=2 if variants and variants[0][1] == MOTION_START else 1,  # and the next
+                    budgets={MOTION_START: MOTION_BUDGET})
         scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen,
                                effort=race.first_effort if variants else None)
         try:
@@ -236,11 +241,12 @@ class GlobalCostate(Scheme):
                       first: tuple | None = None, every_pair: bool = False, with_cost: bool = True,
                       seen: FirstSolutions | None = None) -> Result:
         """The continuation over ``problem``'s pairs if ``every_pair``, else over its active set
-        (redundancy.schemes.active_set) where that applies; ``first``: (lambda0, its record or
-        None), the first-order costate when already known; ``with_cost``: the cost reported;
-        ``seen``: the solve's first solutions (continuation.check_seen)."""
+        (redundancy.schemes.active_set) where that applies; ``first``: (lambda0 / scale, its record
+        or None[, scale]), the first-order costate when already known, or a start at its own
+        scale (redundancy.schemes.motion_start: no lower START_SCALES where it fails);
+        ``with_cost``: the cost reported; ``seen``: the solve's first solutions (check_seen)."""
         if not every_pair and warm is None and active_set_applies(self, problem):
-            return continuation_on_active_pairs(self, problem, progress, seen)
+            return continuation_on_active_pairs(self, problem, progress, seen, first=first)
         start, s = time.perf_counter(), self.settings
         lambda0, target, start_scale = s.shooting.lambda0, s.clearance_target, 1.0
         guess = np.zeros(self.costate_size(problem)) if lambda0 is None else np.asarray(lambda0, dtype=float)
@@ -262,19 +268,21 @@ class GlobalCostate(Scheme):
                 start_scale = warm_scale
         if warm is None or not report.converged:
             warm_report = report if warm is not None else None
-            if lambda0 is None and self.untuned:  # the costate to first order in the weights
-                guess, entry = first or first_order_costate(self.residual_map(problem, scale=FIRST_ORDER_SCALE),
-                                                            FIRST_ORDER_SCALE, guess.size)
+            if lambda0 is None and self.untuned:  # the costate to first order in the weights, or a start's
+                guess, entry, *fitted = first or first_order_costate(
+                    self.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, guess.size)
                 history += [entry] if entry else []
-            report = self._shoot(problem, start_scale, guess, progress, tol=self._loose(guess * start_scale),
-                                 max_iterations=first_iterations)
+                start_scale = fitted[0] if fitted else start_scale
+            report = self._shoot(problem, start_scale, guess * start_scale, progress,
+                                 tol=self._loose(guess * start_scale), max_iterations=first_iterations)
             history.append(continuation_entry(start_scale, report))
             if warm_report is not None and not report.converged and target is None \
                     and warm_report.residual_norm < report.residual_norm:
                 report = warm_report  # neither converged: the warm start's is the better iterate
         # with a target, a first shooting that fails starts the continuation lower: at small
         # weights the push is small and the extremal near least norm's (lambda = 0 at Q = 0)
-        while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12):
+        while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12) \
+                and not (first and len(first) > 2):  # a start at its own scale stands or falls there
             start_scale = next(v for v in START_SCALES if v < start_scale * (1 - 1e-12))
             report = self._shoot(problem, start_scale, guess * start_scale, progress,
                                  tol=self._loose(guess * start_scale), max_iterations=first_iterations)
@@ -367,25 +375,17 @@ class GlobalCostate(Scheme):
                                jacobian=best.jacobian_at_solution, max_iterations=STEP_ITERATIONS,
                                outcome=best.outcome)
             history.append(continuation_entry(best_scale, best, "polish"))
-        scale = tried
         if best.outcome.payload is None:
             raise NonFiniteRollout(f"{self.name}: no finite rollout from lambda0 = {guess.tolist()} "
                                    f"({best.message})")
         extra = {"rollouts_total": sum(entry["rollouts"] for entry in history),
                  "jacobian_rollouts_total": sum(entry["jacobian_rollouts"] for entry in history)}
         if warm is not None:
-            if warm.rollouts is not None:  # against the cold solve the chain of warm starts began with
-                warm_note["reference_rollouts"] = int(warm.rollouts)
-                warm_note["rollouts_saved"] = int(warm.rollouts) - extra["rollouts_total"]
-            if warm.jacobian_rollouts is not None:
-                warm_note["reference_jacobian_rollouts"] = int(warm.jacobian_rollouts)
-                warm_note["jacobian_rollouts_saved"] = (int(warm.jacobian_rollouts)
-                                                        - extra["jacobian_rollouts_total"])
-            extra["warm_start"] = warm_note
+            extra["warm_start"] = warm_note | warm_savings(warm, extra)
         if target is not None:
             met = best.converged and min_clearance(best) >= target
             extra |= {"clearance_target": target, "clearance_target_met": bool(met),
-                     "weight_scale": float(best_scale), "weight_scale_tried": float(scale),
+                     "weight_scale": float(best_scale), "weight_scale_tried": float(tried),
                      "weights": (best_scale * np.asarray(s.Q)).tolist(), "continuation": history}
         result = Result(self.name, problem, best.outcome.payload, converged=best.converged,
                         path_tolerance=self.path_tolerance(problem), shooting=best,

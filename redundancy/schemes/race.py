@@ -3,12 +3,14 @@
 GlobalCostate.solve's first attempt runs in the solving process. The others
 (redundancy.schemes.continuation.attempt_variants) run in two rounds, each attempt in a process
 of its own (forked), as many at a time as ``cores``:
-- the first round, the influence distance widened, starts once the first attempt has spent more
-  than RACE_AFTER without ending, or when it ends short of the target, and races it: the answer
-  is the one of the two that meets the target with the least effort (ties: the first attempt),
-  and each stops as soon as its effort passes that of one that met it, since it can no longer
-  win ("stopped when one meets the target");
-- only where neither met it, the second round (lambda0 = 0 as the start, more substeps), raced
+- the first round (the start fitted to a local scheme's motion, then the influence distance
+  widened; ``first_round`` of them) starts once the first attempt has spent more than RACE_AFTER
+  without ending, or when it ends short of the target, and races it: the answer is the one
+  that meets the target with the least effort (ties: the earlier attempt), and each stops as
+  soon as its effort passes that of one that met it, since it can no longer win ("stopped when
+  one meets the target"), or passes its own budget (``budgets``: the fitted start's, which
+  leads straight to a good extremal or not at all and must not hold a core long);
+- only where none met it, the second round (lambda0 = 0 as the start, more substeps), raced
   the same way.
 
 Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts, rollout by
@@ -30,7 +32,7 @@ import time
 import traceback
 
 from ..errors import NonFiniteRollout
-from .continuation import SameExtremal, attempt_record
+from .continuation import Skipped, attempt_record
 
 __all__ = ["Effort", "Outrun", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
 
@@ -53,10 +55,18 @@ class Effort:
     least effort of an attempt that met the target); before each rollout it calls
     ``on_check(effort)``, the race's clock."""
 
-    def __init__(self, best, on_check=None, *, unit_substeps: int = 1) -> None:
+    def __init__(self, best, on_check=None, *, unit_substeps: int = 1, budget: float = math.inf) -> None:
         self.best, self.on_check, self.unit_substeps = best, on_check, unit_substeps
+        self.budget = budget  #: the effort after which the attempt stops (Outrun) even unbeaten
         self.rollouts = self.jacobian_rollouts = 0
         self.value = 0.0  #: plain rollouts at ``unit_substeps`` substeps per segment
+
+    def _check(self) -> None:
+        if self.value > self.best.value:
+            raise Outrun(f"stopped at effort {self.value:g}: another start met the target with "
+                         f"{self.best.value:g}")
+        if self.value > self.budget:
+            raise Outrun(f"stopped at effort {self.value:g}: past its budget of {self.budget:g}")
 
     def counted(self, run, *, substeps: int):
         """``run(lambda0, jacobian)`` (a shooting's rollout, ``substeps`` per segment) that
@@ -67,11 +77,15 @@ class Effort:
             self.rollouts += 1
             self.jacobian_rollouts += bool(jacobian)
             self.value += (JACOBIAN_EFFORT if jacobian else 1) * substeps / self.unit_substeps
-            if self.value > self.best.value:
-                raise Outrun(f"stopped at effort {self.value:g}: another start met the target with "
-                             f"{self.best.value:g}")
+            self._check()
             return run(lambda0, jacobian)
         return counted_run
+
+    def charge(self, plain: float) -> None:
+        """Count work done outside the shooting's rollouts, in plain rollouts (a start's own)."""
+        self.rollouts += int(plain)
+        self.value += plain
+        self._check()
 
     def settle(self, result) -> None:
         """At the end of the attempt: its effort becomes the one to beat if it met the target."""
@@ -90,14 +104,16 @@ class _Unshared:
 
 
 class Race:
-    """The attempts after the first: ``run_attempt(settings, effort, seen) -> Result`` runs one
-    (its continuation over the problem); ``variants``: (settings, start name) in order;
+    """The attempts after the first: ``run_attempt(settings, start, effort, seen) -> Result`` runs
+    one (its continuation over the problem); ``variants``: (settings, start name) in order;
+    ``budgets``: {start name: the effort after which that attempt stops};
     ``seen``: the solve's FirstSolutions (each attempt gets the first attempt's, as they were
     when the race began, so that one repeating it stops at its first solution)."""
 
     def __init__(self, run_attempt, variants: list[tuple], seen, *, cores: int | None = None,
-                 unit_substeps: int = 1, first_round: int = 1) -> None:
+                 unit_substeps: int = 1, first_round: int = 1, budgets: dict | None = None) -> None:
         self.run_attempt, self.variants, self.seen = run_attempt, variants, seen
+        self.budgets = budgets or {}
         self.context = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() \
             else None
         # the least effort that met the target, shared with the attempts' processes (a shared
@@ -160,16 +176,17 @@ class Race:
 
     def _attempt(self, index: int) -> tuple:
         """Run one attempt: (kind, Result or message, rollouts, jacobian rollouts, effort, wall time s)."""
-        settings, _ = self.variants[index]
-        effort, begin = Effort(self.best, unit_substeps=self.unit_substeps), time.perf_counter()
+        settings, start = self.variants[index]
+        effort = Effort(self.best, unit_substeps=self.unit_substeps, budget=self.budgets.get(start, math.inf))
+        begin = time.perf_counter()
         rollouts = None  # the effort's counts, or (skipped) the attempt's own, its first-order rollout among them
         try:
-            result = self.run_attempt(settings, effort, copy.deepcopy(self.seen_at_start))
+            result = self.run_attempt(settings, start, effort, copy.deepcopy(self.seen_at_start))
             effort.settle(result)
             kind, what = "done", result
         except Outrun as exc:
             kind, what = "stopped", str(exc)
-        except SameExtremal as exc:
+        except Skipped as exc:  # the same extremal as an earlier attempt's, or no such start
             kind, what, rollouts = "skipped", str(exc), (exc.rollouts, exc.jacobian_rollouts)
         except NonFiniteRollout as exc:
             kind, what = "not finite", str(exc)

@@ -1,0 +1,110 @@
+"""A start for the global scheme fitted to another scheme's motion: the costate and the weight
+scale under which the extremal's push best matches what a local baseline did.
+
+Along a motion q_k (one configuration per path point, h the segment's duration in s), the
+costate at unit weight scale, with the motion held and lambda(t1) = 0 (eqs. 23 and 26, as
+:class:`~redundancy.schemes.costate_dynamics.CostateDynamics` discretises them), is
+
+    G_k = -h sum_{i >= k} dl/dx_k(q_i)
+
+and at the weights s Q the null-space velocity it drives (eq. 32) is s u_k, with
+``u_k = N_k R1^-1 J_k(q_k)^T G_k``. The scale is the least-squares fit of s u_k to the motion's
+own null-space velocity ``v_k = N_k (q_{k+1} - q_k) / h``:
+
+    s = sum_k u_k . v_k / sum_k u_k . u_k,        lambda0 = s G_0
+
+No start where the push and the motion's velocity are far from parallel over the whole path,
+``cos(u, v) = u.v / (|u| |v|) < MIN_COSINE`` (s <= 0 among them: the costate would push against
+what the motion did, as on CppFlow's ``panda__2cubes``; 0.33 to 0.98 on ten shipped and
+generated problems checked), where the motion never comes within the influence distance
+(G = 0), or where it has no null-space part (v = 0: least norm's motion).
+
+The motion is Maciejewski and Klein's (MOTION_SCHEME): a local scheme that steps away from the
+nearest obstacle passes it on the side the link is already on, which is often not the side the
+first-order costate leads to (seed-11 planar 010, which no other start solves; seed-7 planar
+011: 22 s from the first-order costate, 0.9 s with this start in the race).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..errors import ConfigError, SolveError
+from ..solver.evaluate import Evaluator
+from ..solver.rollout import _orientations
+from .continuation import Skipped
+from .maciejewski_klein import MaciejewskiKlein
+from .race import RACE_AFTER
+
+__all__ = ["MOTION_SCHEME", "MOTION_START", "MOTION_BUDGET", "MIN_COSINE", "NoMotionStart", "fitted_start",
+           "motion_start"]
+
+#: the local scheme whose motion the start is fitted to
+MOTION_SCHEME = MaciejewskiKlein
+#: the start's name in ``attempts``
+MOTION_START = f"{MOTION_SCHEME.name} motion"
+#: the effort (redundancy.schemes.race) after which the attempt from this start stops: it leads
+#: straight to an extremal that meets the target (plain-rollout equivalents: 18 on seed-7 planar
+#: 011, 26 on seed-11 planar 010 and seed-7 pose 032, 67 on seed-7 planar 001) or to none, and
+#: a longer one only holds back the widened start on two cores (seed-7 pose 011: 121 spent
+#: without meeting it at 3 RACE_AFTER, then the widened start met it in 33)
+MOTION_BUDGET = 2 * RACE_AFTER
+#: the least cosine between the push and the motion (the fit's quality) that gives a start
+MIN_COSINE = 0.1
+
+
+class NoMotionStart(Skipped):
+    """The motion gives no start (why in the message); its rollouts: the motion's and the fit's."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message, rollouts=2)
+
+
+def fitted_start(scheme, problem, qs: np.ndarray) -> tuple[np.ndarray, float]:
+    """(G_0, s) of the module docstring for the motion ``qs`` ((N+1) x nq) under ``scheme``'s
+    cost and weights (a GlobalCostate); NoMotionStart where it gives none."""
+    s = scheme.settings
+    dynamics = scheme.dynamics(problem)
+    evaluate, rotation = Evaluator(problem, derivatives=False), _orientations(problem.path.rotations)
+    h, rows = problem.path.dt, problem.robot.point_rows
+    rates, pushes, nulls = [], [], []
+    for k, q in enumerate(np.asarray(qs, dtype=float)):
+        state = evaluate(k, k * h, h, q, problem.path.targets[k], rotation(k))
+        rates.append(dynamics.cost.rate(state.proximity, rows, dynamics.Q).reshape(-1))
+        pushes.append(dynamics.R_inv[:, None] * state.proximity.jacobian[:, rows, :].reshape(-1, q.size).T)
+        nulls.append(state.inverse.null_projector)
+    G = -h * np.cumsum(np.array(rates)[:-1][::-1], axis=0)[::-1]  # G_k for k < N (G_N = 0)
+    if not np.any(G[0]):
+        raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion never comes within the influence distance "
+                            f"{s.influence_distance:g}")
+    u = np.array([N @ (B @ g) for N, B, g in zip(nulls, pushes, G)])
+    v = np.array([N @ dq for N, dq in zip(nulls, np.diff(qs, axis=0) / h)])
+    uu, vv, uv = float(np.vdot(u, u)), float(np.vdot(v, v)), float(np.vdot(u, v))
+    if not vv > len(v) * (1e-9 * problem.reach / problem.path.duration) ** 2:  # rounding's size
+        raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion has no null-space part: least norm's")
+    cosine = uv / np.sqrt(uu * vv) if uu > 0.0 else 0.0  # uu = 0: no push in the null space
+    if not cosine >= MIN_COSINE:
+        raise NoMotionStart(f"the costate along {MOTION_SCHEME.name}'s motion does not push along it "
+                            f"(cosine {cosine:.3g} between the push and the motion)")
+    return G[0], uv / uu
+
+
+def motion_start(scheme, problem) -> tuple[np.ndarray, dict, float]:
+    """The start ``(G_0, its continuation record, s)`` from MOTION_SCHEME's motion of ``problem``
+    (with ``scheme``'s joint limits and substeps), charged to the scheme's effort as two plain
+    rollouts: the motion and the fit's distance queries at every path point take about that
+    together (1.5-2 least-norm rollouts on the Panda and the planar arm); NoMotionStart where
+    it gives none."""
+    if scheme.effort is not None:
+        scheme.effort.charge(2)
+    local = MOTION_SCHEME(dataclasses.replace(scheme.settings, name=MOTION_SCHEME.name), limits=scheme.limits)
+    try:
+        motion = local.solve(problem).trajectory
+    except (SolveError, ConfigError) as exc:  # not finite; its scales do not fit (scheme.local)
+        raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion failed: {exc}") from None
+    unit_costate, scale = fitted_start(scheme, problem, motion.q)
+    entry = {"weight_scale": scale, "converged": True, "kind": "motion fit", "iterations": 0, "rollouts": 2,
+             "jacobian_rollouts": 0, "min_clearance": float(motion.clearance.min()) if motion.clearance.size else None}
+    return unit_costate, entry, scale

@@ -1,0 +1,76 @@
+"""The global scheme's start fitted to another scheme's motion (redundancy.schemes.motion_start):
+on an extremal of the scheme itself the fit gives back that extremal's weight scale and
+lambda(t0); a motion without a null-space part gives no start; where it gives one, the solve's
+attempt from it is the continuation from that start."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import redundancy
+from redundancy.schemes import make_scheme
+from redundancy.schemes.continuation import FIRST_ORDER_SCALE, first_order_costate
+from redundancy.schemes.motion_start import MOTION_START, NoMotionStart, fitted_start, motion_start
+
+from helpers import CONFIGS
+
+PROBLEM = CONFIGS / "problems" / "planar_position" / "planar_position_000.yaml"
+
+
+def _one_step_problem():
+    """Shipped planar 000 with the one-step integrator (each step ``dq = J_e+ e + h N alpha``, so
+    a rollout's null-space velocity is eq. 32's push exactly) and no joint-limit guard."""
+    problem = redundancy.load(PROBLEM)
+    settings = dataclasses.replace(problem.settings, integrator="one-step", joint_limits=None)
+    return dataclasses.replace(problem, settings=settings)
+
+
+@pytest.mark.parametrize("scale", [0.5, 2.0])
+def test_the_fit_gives_back_an_extremal_s_own_weight_scale_and_costate(scale):
+    """The fit along an extremal of the scheme (shot to lambda(t1) = 0 at ``scale`` x Q) is that
+    extremal: the same weight scale and lambda(t0), to the shooting's tolerance (an independent
+    check: the fit knows nothing of the shooting)."""
+    problem = _one_step_problem()
+    scheme = make_scheme(problem)
+    guess, _ = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE,
+                                   scheme.costate_size(problem))
+    report = scheme._shoot(problem, scale, scale * guess, None)
+    assert report.converged and np.any(report.lambda0 != 0.0)
+    G0, fitted = fitted_start(scheme, problem, report.outcome.payload.q)
+    assert fitted == pytest.approx(scale, rel=1e-8)
+    np.testing.assert_allclose(fitted * G0, report.lambda0, rtol=0, atol=1e-8 * np.abs(report.lambda0).max())
+
+
+def test_least_norm_s_motion_gives_no_start():
+    """Least norm's motion has no null-space part: nothing to fit a push to."""
+    problem = _one_step_problem()
+    scheme = make_scheme(problem)
+    motion = redundancy.solve(problem, scheme="least-norm").trajectory
+    assert motion.clearance.min() < scheme.settings.influence_distance  # G is not zero: the pairs come near
+    with pytest.raises(NoMotionStart, match="no null-space part"):
+        fitted_start(scheme, problem, motion.q)
+
+
+@pytest.mark.parametrize("processes", [1, 2])
+def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(processes):
+    """Shipped planar 004: the first-order costate's continuation is long (about 80 plain-rollout
+    equivalents) and the start fitted to Maciejewski-Klein's motion meets the target with less:
+    it wins, on one process or raced over two, and the answer is the continuation from that
+    start alone (the same motion and weight scale), its record led by the fit."""
+    problem = redundancy.load(CONFIGS / "problems" / "planar_position" / "planar_position_004.yaml")
+    problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
+                                                                         start_processes=processes))
+    raced = redundancy.solve(problem)
+    assert raced.status().ok and raced.min_clearance >= problem.settings.clearance_target
+    assert raced.extra["attempt_won"].startswith(MOTION_START)
+    efforts = {a["start"]: a["effort"] for a in raced.extra["attempts"][:2]}
+    assert efforts[MOTION_START] < efforts["first order"]
+    scheme = make_scheme(problem)
+    start = motion_start(scheme, problem)
+    alone = scheme._continuation(problem, None, first=start)
+    assert alone.extra["continuation"][0] == start[1] and start[1]["kind"] == "motion fit"
+    assert alone.extra["continuation"][1]["weight_scale"] == start[2] > 0
+    assert abs(raced.q - alone.q).max() < 1e-12 and raced.extra["weight_scale"] == alone.extra["weight_scale"]
