@@ -104,7 +104,8 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
     ``extra["active_rounds"]``: the continuations run. ``seen``: as GlobalCostate._continuation's
     (each round's first solution is checked against it); ``first``: (lambda0 / scale over every
     pair, its record, scale), a start other than least norm's first-order costate
-    (redundancy.schemes.motion_start): the set starts as its pairs."""
+    (redundancy.schemes.motion_start): the set starts as its pairs, and each round is ``single``
+    (GlobalCostate._continuation)."""
     start = time.perf_counter()
     s, rows = scheme.settings, len(problem.robot.point_rows)
     size, P = scheme.costate_size(problem), problem.proximity.size
@@ -128,10 +129,10 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
             s.shooting, lambda0=tuple(given[index])))
         sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen, effort=scheme.effort,
                                   watch=pair_watch(problem, active, s.influence_distance))
-        first = (first_order[index], None, *fitted) if given is None and warm is None else None
+        round_first = (first_order[index], None, *fitted) if given is None and warm is None else None
         try:
-            result = sub_scheme._continuation(sub, progress, warm, first=first, every_pair=True, with_cost=False,
-                                              seen=seen)
+            result = sub_scheme._continuation(sub, progress, warm, first=round_first, every_pair=True,
+                                              with_cost=False, seen=seen, single=bool(fitted))
         except SameExtremal as same:  # with the rollouts run here
             same.rollouts += extra_rollouts["rollouts_total"]
             same.jacobian_rollouts += extra_rollouts["jacobian_rollouts_total"]
@@ -162,7 +163,7 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
         active = grown
         warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=scale)
     if outcome.payload is None:  # then the continuation over every pair answers, as without the set
-        return scheme._continuation(problem, progress, every_pair=True)
+        return scheme._continuation(problem, progress, every_pair=True, first=first)
     report = dataclasses.replace(result.shooting, lambda0=lambda0, outcome=outcome, jacobian_point=None,
                                  broyden_jacobian=embed_jacobian(result.shooting.jacobian_at_solution, active, rows))
     full = Result(scheme.name, problem, outcome.payload, converged=result.converged,

@@ -15,7 +15,8 @@ from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
 __all__ = ["predict", "tangent", "min_clearance", "trajectory_min_clearance", "continuation_entry",
-           "attempt_record", "attempt_variants", "fit_warm_start", "warm_savings", "Skipped", "SameExtremal", "FirstSolutions", "check_seen",
+           "attempt_record", "attempt_variants", "fit_warm_start", "warm_savings", "Skipped", "SameExtremal",
+           "FirstSolutions", "check_seen",
            "SAME_MOTION", "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
            "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 

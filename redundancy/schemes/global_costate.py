@@ -239,12 +239,14 @@ class GlobalCostate(Scheme):
 
     def _continuation(self, problem, progress: Progress | None, warm: WarmStart | None = None, *,
                       first: tuple | None = None, every_pair: bool = False, with_cost: bool = True,
-                      seen: FirstSolutions | None = None) -> Result:
+                      seen: FirstSolutions | None = None, single: bool = False) -> Result:
         """The continuation over ``problem``'s pairs if ``every_pair``, else over its active set
         (redundancy.schemes.active_set) where that applies; ``first``: (lambda0 / scale, its record
         or None[, scale]), the first-order costate when already known, or a start at its own
-        scale (redundancy.schemes.motion_start: no lower START_SCALES where it fails);
+        scale (redundancy.schemes.motion_start), which is ``single``: its first shooting (or the
+        warm one) is the answer or none is, with no lower START_SCALES, no cold start, no steps;
         ``with_cost``: the cost reported; ``seen``: the solve's first solutions (check_seen)."""
+        single = single or (first is not None and len(first) > 2)
         if not every_pair and warm is None and active_set_applies(self, problem):
             return continuation_on_active_pairs(self, problem, progress, seen, first=first)
         start, s = time.perf_counter(), self.settings
@@ -266,7 +268,7 @@ class GlobalCostate(Scheme):
                          "jacobian_rollouts": int(report.jacobian_rollouts)}
             if report.converged:
                 start_scale = warm_scale
-        if warm is None or not report.converged:
+        if warm is None or not (report.converged or single):
             warm_report = report if warm is not None else None
             if lambda0 is None and self.untuned:  # the costate to first order in the weights, or a start's
                 guess, entry, *fitted = first or first_order_costate(
@@ -279,10 +281,9 @@ class GlobalCostate(Scheme):
             if warm_report is not None and not report.converged and target is None \
                     and warm_report.residual_norm < report.residual_norm:
                 report = warm_report  # neither converged: the warm start's is the better iterate
-        # with a target, a first shooting that fails starts the continuation lower: at small
-        # weights the push is small and the extremal near least norm's (lambda = 0 at Q = 0)
+        # with a target, a failed first shooting: lower weights (near least norm's extremal, lambda = 0 at Q = 0)
         while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12) \
-                and not (first and len(first) > 2):  # a start at its own scale stands or falls there
+                and not single:
             start_scale = next(v for v in START_SCALES if v < start_scale * (1 - 1e-12))
             report = self._shoot(problem, start_scale, guess * start_scale, progress,
                                  tol=self._loose(guess * start_scale), max_iterations=first_iterations)
@@ -297,7 +298,7 @@ class GlobalCostate(Scheme):
         # log scale; where it stops short, the fixed steps below go on from its last solution
         aim = None if target is None else target + TANGENT_AIM * abs(target) + 1e-3 * problem.reach
         tangent_steps, longest = 0, TANGENT_MAX_STEP  # a step at most twice the last accepted one
-        while target is not None and accepted and min_clearance(accepted[-1][1]) < target \
+        while target is not None and accepted and min_clearance(accepted[-1][1]) < target and not single \
                 and accepted[-1][0] < top - 1e-12 and tangent_steps < TANGENT_STEPS:
             ell, last = accepted[-1]
             point = last.jacobian_point
@@ -329,7 +330,7 @@ class GlobalCostate(Scheme):
             if min_clearance(report) > min_clearance(best) or not best.converged:
                 best_scale, best = scale, report
         along_tangent = tangent_steps > 0  # then no bisection: the tangent aims just above the target
-        while target is not None and accepted and min_clearance(accepted[-1][1]) < target \
+        while target is not None and accepted and min_clearance(accepted[-1][1]) < target and not single \
                 and accepted[-1][0] < top - 1e-12:
             below = (float(np.exp(accepted[-1][0])), accepted[-1][1])
             trial_log = min(accepted[-1][0] + step, top)
@@ -380,8 +381,7 @@ class GlobalCostate(Scheme):
                                    f"({best.message})")
         extra = {"rollouts_total": sum(entry["rollouts"] for entry in history),
                  "jacobian_rollouts_total": sum(entry["jacobian_rollouts"] for entry in history)}
-        if warm is not None:
-            extra["warm_start"] = warm_note | warm_savings(warm, extra)
+        extra |= {"warm_start": warm_note | warm_savings(warm, extra)} if warm is not None else {}
         if target is not None:
             met = best.converged and min_clearance(best) >= target
             extra |= {"clearance_target": target, "clearance_target_met": bool(met),

@@ -13,11 +13,18 @@ own null-space velocity ``v_k = N_k (q_{k+1} - q_k) / h``:
 
     s = sum_k u_k . v_k / sum_k u_k . u_k,        lambda0 = s G_0
 
-No start where the push and the motion's velocity are far from parallel over the whole path,
-``cos(u, v) = u.v / (|u| |v|) < MIN_COSINE`` (s <= 0 among them: the costate would push against
-what the motion did, as on CppFlow's ``panda__2cubes``; 0.33 to 0.98 on ten shipped and
-generated problems checked), where the motion never comes within the influence distance
-(G = 0), or where it has no null-space part (v = 0: least norm's motion).
+The attempt from this start is one shooting at s from s G_0 (GlobalCostate._continuation's
+``single``): its solution meets the target or the attempt ends. Where the attempt met it on the
+sets, its first shooting did (seed-7 planar 001 and 011, seed-11 planar 004, 010 and 017,
+shipped planar 004 and 009, seed-7 pose 032); where that one did not (seed-7 planar 009, from a
+motion that itself misses the target), a continuation after it ran about 650 rollouts in vain.
+
+No start where the motion itself misses the clearance target; where the push and the motion's
+velocity are far from parallel over the whole path, ``cos(u, v) = u.v / (|u| |v|) <
+MIN_COSINE`` (s <= 0 among them: the costate would push against what the motion did, as on
+CppFlow's ``panda__2cubes``; 0.33 to 0.98 on ten shipped and generated problems checked); where
+the motion never comes within the influence distance (G = 0); or where it has no null-space
+part (v = 0: least norm's motion).
 
 The motion is Maciejewski and Klein's (MOTION_SCHEME): a local scheme that steps away from the
 nearest obstacle passes it on the side the link is already on, which is often not the side the
@@ -34,7 +41,7 @@ import numpy as np
 from ..errors import ConfigError, SolveError
 from ..solver.evaluate import Evaluator
 from ..solver.rollout import _orientations
-from .continuation import Skipped
+from .continuation import Skipped, trajectory_min_clearance
 from .maciejewski_klein import MaciejewskiKlein
 from .race import RACE_AFTER
 
@@ -45,11 +52,10 @@ __all__ = ["MOTION_SCHEME", "MOTION_START", "MOTION_BUDGET", "MIN_COSINE", "NoMo
 MOTION_SCHEME = MaciejewskiKlein
 #: the start's name in ``attempts``
 MOTION_START = f"{MOTION_SCHEME.name} motion"
-#: the effort (redundancy.schemes.race) after which the attempt from this start stops: it leads
-#: straight to an extremal that meets the target (plain-rollout equivalents: 18 on seed-7 planar
-#: 011, 26 on seed-11 planar 010 and seed-7 pose 032, 67 on seed-7 planar 001) or to none, and
-#: a longer one only holds back the widened start on two cores (seed-7 pose 011: 121 spent
-#: without meeting it at 3 RACE_AFTER, then the widened start met it in 33)
+#: the effort (redundancy.schemes.race) after which the attempt from this start stops: its one
+#: shooting meets the target (plain-rollout equivalents: 18 on seed-7 planar 011, 26 on seed-11
+#: planar 010 and seed-7 pose 032, 67 on seed-7 planar 001) or not, and a longer attempt only
+#: holds back the widened start on two cores
 MOTION_BUDGET = 2 * RACE_AFTER
 #: the least cosine between the push and the motion (the fit's quality) that gives a start
 MIN_COSINE = 0.1
@@ -104,7 +110,11 @@ def motion_start(scheme, problem) -> tuple[np.ndarray, dict, float]:
         motion = local.solve(problem).trajectory
     except (SolveError, ConfigError) as exc:  # not finite; its scales do not fit (scheme.local)
         raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion failed: {exc}") from None
+    target, clearance = scheme.settings.clearance_target, trajectory_min_clearance(motion)
+    if target is not None and not clearance >= target:  # then no extremal near it meets the target
+        raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion misses the target itself (min clearance "
+                            f"{clearance:.4g} < {target:g})")
     unit_costate, scale = fitted_start(scheme, problem, motion.q)
     entry = {"weight_scale": scale, "converged": True, "kind": "motion fit", "iterations": 0, "rollouts": 2,
-             "jacobian_rollouts": 0, "min_clearance": float(motion.clearance.min()) if motion.clearance.size else None}
+             "jacobian_rollouts": 0, "min_clearance": clearance if np.isfinite(clearance) else None}
     return unit_costate, entry, scale
