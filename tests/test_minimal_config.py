@@ -50,12 +50,11 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
 
 def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(monkeypatch):
     """When the continuation misses the target, the scheme tries from the start fitted to
-    Maciejewski-Klein's motion (skipped here: that motion misses the target itself), then, where
-    the influence distance was chosen, with it doubled, then from lambda0 = 0 (not least norm's
-    first-order costate), and keeps the attempt that meets the target; with an influence
-    distance given, it is not widened (every explicit key overrides). One process here
-    (start_processes 1): the stand-in records the attempts in this process; tests/test_race.py
-    races them."""
+    Maciejewski-Klein's motion, then, where the influence distance was chosen, with it doubled,
+    then from lambda0 = 0 (not least norm's first-order costate), and keeps the attempt that
+    meets the target; with an influence distance given, it is not widened (every explicit key
+    overrides). One process here (start_processes 1): the stand-in records the attempts in this
+    process; tests/test_race.py races them."""
     from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
     from redundancy.schemes.motion_start import MOTION_START
 
@@ -72,23 +71,23 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
             return result
         seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None,
                      options.get("first") is not None))
-        result.extra["clearance_target_met"] = len(seen) > 2  # the first two attempts run "miss"
+        result.extra["clearance_target_met"] = len(seen) > 3  # the first three attempts "miss"
         return result
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, True, False), (pytest.approx(INFLUENCE_WIDENING * d), True, False), (d, False, False)]
+    assert seen == [(d, True, False), (d, True, True), (pytest.approx(INFLUENCE_WIDENING * d), True, False),
+                    (d, False, False)]
     attempts = result.extra["attempts"]
     assert [a["start"] for a in attempts] == ["first order", MOTION_START, "first order", "zero"]
-    assert "misses the target itself" in attempts[1]["skipped"] and attempts[1]["effort"] == 2
-    assert [a.get("clearance_target_met") for a in attempts] == [False, None, False, True]
+    assert [a["clearance_target_met"] for a in attempts] == [False, False, False, True]
     assert [a["won"] for a in attempts] == [False, False, False, True]
     assert result.extra["attempt_won"].startswith("zero")
     assert result.settings["influence_distance"] == pytest.approx(d) and result.shooting.lambda0 is not None
     seen.clear()
     given = dataclasses.replace(problem, settings=dataclasses.replace(bare, influence_distance=2.0))
-    assert len(redundancy.solve(given).extra["attempts"]) == 3 and [i for i, *_ in seen] == [2.0, 2.0]
+    assert len(redundancy.solve(given).extra["attempts"]) == 3 and [i for i, *_ in seen] == [2.0, 2.0, 2.0]
 
 
 def test_the_chosen_substeps_give_100_rollout_steps():
@@ -108,11 +107,11 @@ def test_the_chosen_substeps_give_100_rollout_steps():
 
 
 def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chosen(monkeypatch):
-    """Where the chosen substeps (1, on a 100-segment path), the widened influence distance and
-    the zero start all miss (the motion start is skipped), a fifth attempt runs at
-    DEFAULT_SUBSTEPS with the chosen influence distance (the attempts stand in by a least-norm
-    motion: their order and the pick are checked here; the continuation itself is tested on
-    shipped problems above)."""
+    """Where the chosen substeps (1, on a 100-segment path), the motion start, the widened
+    influence distance and the zero start all miss, a fifth attempt runs at DEFAULT_SUBSTEPS
+    with the chosen influence distance (the attempts stand in by a least-norm motion: their
+    order and the pick are checked here; the continuation itself is tested on shipped problems
+    above)."""
     import numpy as np
 
     from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
@@ -137,9 +136,9 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
-    assert [(a["substeps"], a.get("clearance_target_met")) for a in result.extra["attempts"]] == \
-        [(1, False), (1, None), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
+    assert seen == [(d, 1), (d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
+    assert [(a["substeps"], a["clearance_target_met"]) for a in result.extra["attempts"]] == \
+        [(1, False), (1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
     assert result.settings["substeps"] == DEFAULT_SUBSTEPS
 
 

@@ -1,7 +1,7 @@
 """The global scheme's start fitted to another scheme's motion (redundancy.schemes.motion_start):
 on an extremal of the scheme itself the fit gives back that extremal's weight scale and
 lambda(t0); a motion without a null-space part gives no start; where it gives one, the solve's
-attempt from it is the continuation from that start."""
+attempt from it is the one shooting from that start, won or not."""
 
 from __future__ import annotations
 
@@ -74,3 +74,18 @@ def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(pro
     assert alone.extra["continuation"][0] == start[1] and start[1]["kind"] == "motion fit"
     assert alone.extra["continuation"][1]["weight_scale"] == start[2] > 0
     assert abs(raced.q - alone.q).max() < 1e-12 and raced.extra["weight_scale"] == alone.extra["weight_scale"]
+
+
+def test_an_attempt_from_the_motion_start_whose_shooting_misses_ends_there():
+    """Shipped planar 008: Maciejewski-Klein's motion hits the ball, and the shooting from its
+    start converges to an extremal that still does: the attempt ends with that shooting (no
+    tangent, no steps, no lower scales), short of the target."""
+    problem = redundancy.load(CONFIGS / "problems" / "planar_position" / "planar_position_008.yaml")
+    scheme = make_scheme(problem)
+    start = motion_start(scheme, problem)
+    result = scheme._continuation(problem, None, first=start)
+    kinds = [entry["kind"] for entry in result.extra["continuation"]]
+    assert result.converged and result.extra["clearance_target_met"] is False
+    assert result.min_clearance < problem.settings.clearance_target
+    assert kinds[0] == "motion fit" and kinds.count("step") == 1 and not {"tangent", "sensitivities"} & set(kinds)
+    assert result.extra["weight_scale"] == start[2]

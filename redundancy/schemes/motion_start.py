@@ -16,11 +16,12 @@ own null-space velocity ``v_k = N_k (q_{k+1} - q_k) / h``:
 The attempt from this start is one shooting at s from s G_0 (GlobalCostate._continuation's
 ``single``): its solution meets the target or the attempt ends. Where the attempt met it on the
 sets, its first shooting did (seed-7 planar 001 and 011, seed-11 planar 004, 010 and 017,
-shipped planar 004 and 009, seed-7 pose 032); where that one did not (seed-7 planar 009, from a
-motion that itself misses the target), a continuation after it ran about 650 rollouts in vain.
+shipped planar 004 and 009, seed-7 pose 032); where that one did not (seed-7 planar 009), a
+continuation after it ran about 650 rollouts in vain.
 
-No start where the motion itself misses the clearance target; where the push and the motion's
-velocity are far from parallel over the whole path, ``cos(u, v) = u.v / (|u| |v|) <
+The motion need not meet the target itself (seed-7 planar 017: Maciejewski-Klein's motion
+keeps 0.15, the shooting from its start 0.49, target 0.3). No start where the push and the
+motion's velocity are far from parallel over the whole path, ``cos(u, v) = u.v / (|u| |v|) <
 MIN_COSINE`` (s <= 0 among them: the costate would push against what the motion did, as on
 CppFlow's ``panda__2cubes``; 0.33 to 0.98 on ten shipped and generated problems checked); where
 the motion never comes within the influence distance (G = 0); or where it has no null-space
@@ -110,10 +111,7 @@ def motion_start(scheme, problem) -> tuple[np.ndarray, dict, float]:
         motion = local.solve(problem).trajectory
     except (SolveError, ConfigError) as exc:  # not finite; its scales do not fit (scheme.local)
         raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion failed: {exc}") from None
-    target, clearance = scheme.settings.clearance_target, trajectory_min_clearance(motion)
-    if target is not None and not clearance >= target:  # then no extremal near it meets the target
-        raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion misses the target itself (min clearance "
-                            f"{clearance:.4g} < {target:g})")
+    clearance = trajectory_min_clearance(motion)
     unit_costate, scale = fitted_start(scheme, problem, motion.q)
     entry = {"weight_scale": scale, "converged": True, "kind": "motion fit", "iterations": 0, "rollouts": 2,
              "jacobian_rollouts": 0, "min_clearance": clearance if np.isfinite(clearance) else None}
