@@ -2,7 +2,9 @@
 
 GlobalCostate.solve's first attempt runs in the solving process. The others
 (redundancy.schemes.continuation.attempt_variants) run in two rounds, each attempt in a process
-of its own (forked), as many at a time as ``cores``:
+of its own (forked), as many at a time as ``cores`` (an attempt with a budget beside them: it
+is short, and the next start does not wait for it: seed-11 pose 000 and 002, 5.3 and 5.9 s
+while the widened start waited for the motion start's 80, 2.0 s beside it):
 - the first round (the start fitted to a local scheme's motion, then the influence distance
   widened; ``first_round`` of them) starts once the first attempt has spent more than RACE_AFTER
   without ending, or when it ends short of the target, and races it: the answer is the one
@@ -149,20 +151,26 @@ class Race:
         self.poll()
 
     def poll(self, first_running: bool = True) -> None:
-        """Collect the attempts that ended; start queued ones where cores are free."""
+        """Collect the attempts that ended; start queued ones where cores are free. An attempt
+        with a budget takes no core of its own: it is short, and starts at once beside the
+        others (the next start need not wait for it)."""
         if not self.parallel:
             return
         for connection in multiprocessing.connection.wait(list(self.running), timeout=0):
             self._collect(connection)
-        free = self.cores - len(self.running) - (1 if first_running else 0)
-        while self.queue and free > 0:
+        budgeted = sum(self._budgeted(index) for index, _ in self.running.values())
+        free = self.cores - (len(self.running) - budgeted) - (1 if first_running else 0)
+        while self.queue and (free > 0 or self._budgeted(self.queue[0])):
             index = self.queue.pop(0)
+            free -= not self._budgeted(index)
             receive, send = self.context.Pipe(duplex=False)
             process = self.context.Process(target=self._child, args=(index, send), daemon=True)
             process.start()
             send.close()
             self.running[receive] = (index, process)
-            free -= 1
+
+    def _budgeted(self, index: int) -> bool:
+        return self.variants[index][1] in self.budgets
 
     def _collect(self, connection) -> None:
         index, process = self.running.pop(connection)
