@@ -20,20 +20,22 @@ from helpers import CONFIGS
 PROBLEM = CONFIGS / "problems" / "planar_position" / "planar_position_000.yaml"
 
 
-def _one_step_problem():
+def _one_step_problem(terminal_weight: float = 0.0):
     """Shipped planar 000 with the one-step integrator (each step ``dq = J_e+ e + h N alpha``, so
     a rollout's null-space velocity is eq. 32's push exactly) and no joint-limit guard."""
     problem = redundancy.load(PROBLEM)
-    settings = dataclasses.replace(problem.settings, integrator="one-step", joint_limits=None)
+    settings = dataclasses.replace(problem.settings, integrator="one-step", joint_limits=None,
+                                   terminal_weight=terminal_weight)
     return dataclasses.replace(problem, settings=settings)
 
 
-@pytest.mark.parametrize("scale", [0.5, 2.0])
-def test_the_fit_gives_back_an_extremal_s_own_weight_scale_and_costate(scale):
-    """The fit along an extremal of the scheme (shot to lambda(t1) = 0 at ``scale`` x Q) is that
-    extremal: the same weight scale and lambda(t0), to the shooting's tolerance (an independent
-    check: the fit knows nothing of the shooting)."""
-    problem = _one_step_problem()
+@pytest.mark.parametrize("scale, terminal_weight", [(0.5, 0.0), (2.0, 0.0), (1.0, 0.5)])
+def test_the_fit_gives_back_an_extremal_s_own_weight_scale_and_costate(scale, terminal_weight):
+    """The fit along an extremal of the scheme (shot to lambda(t1) = 0, or to -w dl/dx_k with a
+    terminal weight w in s, at ``scale`` x Q) is that extremal: the same weight scale and
+    lambda(t0), to the shooting's tolerance (an independent check: the fit knows nothing of the
+    shooting)."""
+    problem = _one_step_problem(terminal_weight)
     scheme = make_scheme(problem)
     guess, _ = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE,
                                    scheme.costate_size(problem))

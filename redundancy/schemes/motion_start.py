@@ -3,7 +3,8 @@ scale under which the extremal's push best matches what a local baseline did.
 
 Along a motion q_k (one configuration per path point, h the segment's duration in s), the
 costate at unit weight scale, with the motion held and lambda(t1) = 0 (eqs. 23 and 26, as
-:class:`~redundancy.schemes.costate_dynamics.CostateDynamics` discretises them), is
+:class:`~redundancy.schemes.costate_dynamics.CostateDynamics` discretises them; with a terminal
+weight w, lambda(t1) = -w dl/dx_k(q_N) is added), is
 
     G_k = -h sum_{i >= k} dl/dx_k(q_i)
 
@@ -82,7 +83,8 @@ def fitted_start(scheme, problem, qs: np.ndarray) -> tuple[np.ndarray, float]:
         rates.append(dynamics.cost.rate(state.proximity, rows, dynamics.Q).reshape(-1))
         pushes.append(dynamics.R_inv[:, None] * state.proximity.jacobian[:, rows, :].reshape(-1, q.size).T)
         nulls.append(state.inverse.null_projector)
-    G = -h * np.cumsum(np.array(rates)[:-1][::-1], axis=0)[::-1]  # G_k for k < N (G_N = 0)
+    lam_f, _ = dynamics.terminal(state, s.terminal_weight, rates[0].size)  # lambda(t1): 0 without w
+    G = lam_f - h * np.cumsum(np.array(rates)[:-1][::-1], axis=0)[::-1]  # G_k for k < N
     if not np.any(G[0]):
         raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion never comes within the influence distance "
                             f"{s.influence_distance:g}")
