@@ -178,3 +178,24 @@ def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_ans
         problem.settings, influence_distance=won[0]["influence_distance"], start_processes=1)))
     assert alone.status().ok and "attempts" not in alone.extra
     assert abs(raced.q - alone.q).max() < 1e-12 and raced.extra["weight_scale"] == alone.extra["weight_scale"]
+
+
+@pytest.mark.parametrize("budgets, running", [({MOTION_START: MOTION_BUDGET}, 2), ({}, 1)])
+def test_an_attempt_with_a_budget_takes_no_core_of_its_own(budgets, running):
+    """On 2 cores, beside the first attempt, one core is free: the motion start (budgeted) and
+    the widened one both start at once; without the budget, only the first of them does."""
+    import threading
+
+    from redundancy.schemes.continuation import FirstSolutions
+    from redundancy.schemes.race import Race
+
+    settings = _problem(2).settings
+    release = threading.Event()  # never set: the children wait until stopped
+    race = Race(lambda *args: release.wait(60), [(settings, MOTION_START), (settings, "first order")],
+                FirstSolutions(), cores=2, first_round=2, budgets=budgets)
+    try:
+        assert race.parallel
+        race.start()
+        assert len(race.running) == running and len(race.queue) == 2 - running
+    finally:
+        race.stop()
