@@ -54,10 +54,18 @@ def _stand_ins(monkeypatch, problem):
     motion = redundancy.solve(problem, scheme="least-norm")
     monkeypatch.setattr(GlobalCostate, "_continuation", _stand_in(motion, d))
     monkeypatch.setattr(global_costate, "motion_start", _motion_start)
-    return d
 
 
 STARTS = ["first order", MOTION_START, "first order", "zero", "first order"]
+
+
+def _raced(monkeypatch, processes: int, plan: dict | None = None):
+    """The stand-in solve on ``processes``, with PLAN's entries ``plan`` changed."""
+    problem = _problem(processes)
+    for key, value in (plan or {}).items():
+        monkeypatch.setitem(PLAN, key, value)
+    _stand_ins(monkeypatch, problem)
+    return redundancy.solve(problem)
 
 
 def _problem(processes: int):
@@ -78,13 +86,11 @@ def test_the_widened_start_races_the_first_and_the_least_effort_wins(monkeypatch
     race the first attempt (3 RACE_AFTER long, a miss); the widened one wins; the second round
     (the zero start, more substeps) is not run. One process (one attempt after another) and 2
     or 4 (raced) give the same answer."""
-    problem = _problem(processes)
-    d = _stand_ins(monkeypatch, problem)
-    result = redundancy.solve(problem)
+    result = _raced(monkeypatch, processes)
     attempts = result.extra["attempts"]
     assert [a["start"] for a in attempts] == STARTS
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
-    assert result.settings["influence_distance"] == pytest.approx(2 * d)
+    assert result.settings["influence_distance"] == pytest.approx(2 * attempts[0]["influence_distance"])
     assert attempts[1]["effort"] == FIT + RACE_AFTER // 4 and attempts[1]["clearance_target_met"] is False
     assert attempts[2]["effort"] == RACE_AFTER // 2 and "not run" in attempts[3] and "not run" in attempts[4]
     first = attempts[0]
@@ -102,10 +108,7 @@ def test_where_the_first_round_misses_the_second_races_and_the_least_effort_wins
     both meet the target, the zero start with less effort wins; more substeps (each rollout
     counts 4) is stopped past that effort, or ends with more. The same answer on 1, 2 or 4
     processes."""
-    problem = _problem(processes)
-    monkeypatch.setitem(PLAN, (True, False, 1, False), (RACE_AFTER // 2, False))
-    _stand_ins(monkeypatch, problem)
-    result = redundancy.solve(problem)
+    result = _raced(monkeypatch, processes, {(True, False, 1, False): (RACE_AFTER // 2, False)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, False, False, True, False]
     assert result.extra["attempt_won"].startswith("zero") and result.settings["substeps"] == 1
@@ -123,10 +126,7 @@ def test_the_motion_start_wins_where_it_meets_the_target_with_the_least_effort(m
     """The start fitted to a local scheme's motion meets the target with less effort than the
     widened one: it wins, its effort counts its motion and fit, and the widened one (run after
     it, or beside it) is stopped past that effort or ends with more."""
-    problem = _problem(processes)
-    monkeypatch.setitem(PLAN, (False, False, 1, True), (RACE_AFTER // 4, True))
-    _stand_ins(monkeypatch, problem)
-    result = redundancy.solve(problem)
+    result = _raced(monkeypatch, processes, {(False, False, 1, True): (RACE_AFTER // 4, True)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, True, False, False, False]
     assert result.extra["attempt_won"].startswith(MOTION_START)
@@ -141,10 +141,7 @@ def test_the_motion_start_wins_where_it_meets_the_target_with_the_least_effort(m
 def test_a_motion_start_past_its_budget_stops_though_unbeaten(monkeypatch, processes):
     """A motion start that would meet the target only after more than MOTION_BUDGET stops there
     (it must not hold a core from the widened start), and the widened start wins."""
-    problem = _problem(processes)
-    monkeypatch.setitem(PLAN, (False, False, 1, True), (2 * MOTION_BUDGET, True))
-    _stand_ins(monkeypatch, problem)
-    result = redundancy.solve(problem)
+    result = _raced(monkeypatch, processes, {(False, False, 1, True): (2 * MOTION_BUDGET, True)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
     assert "budget" in attempts[1]["stopped"] and MOTION_BUDGET < attempts[1]["effort"] <= MOTION_BUDGET + 1
@@ -152,10 +149,7 @@ def test_a_motion_start_past_its_budget_stops_though_unbeaten(monkeypatch, proce
 
 def test_a_first_attempt_that_meets_the_target_early_runs_alone(monkeypatch):
     """Within RACE_AFTER the first attempt that meets the target is the answer, no other starts."""
-    problem = _problem(2)
-    monkeypatch.setitem(PLAN, (False, False, 1, False), (RACE_AFTER, True))
-    _stand_ins(monkeypatch, problem)
-    result = redundancy.solve(problem)
+    result = _raced(monkeypatch, 2, {(False, False, 1, False): (RACE_AFTER, True)})
     assert "attempts" not in result.extra and result.extra["clearance_target_met"]
 
 

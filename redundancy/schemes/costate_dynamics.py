@@ -40,14 +40,15 @@ class CostateDynamics:
         self.rows = self.robot.point_rows
         self.rows_whole = bool(np.array_equal(self.rows, np.arange(3)))  # x, y, z: no copy to make
 
-    def _stacked(self, state: StepState) -> np.ndarray:
+    def stacked_jacobian(self, state: StepState) -> np.ndarray:
+        """J_k of every pair's point rows, stacked: (P p) x nv."""
         jacobian = state.proximity.jacobian
         if self.rows_whole:
             return jacobian.reshape(-1, state.q.size)
         return jacobian[:, self.rows, :].reshape(-1, state.q.size)  # (P p) x nv
 
     def step(self, state: StepState, costate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        Jk = self._stacked(state)
+        Jk = self.stacked_jacobian(state)
         inv = state.inverse
         alpha = self.R_inv * (Jk.T @ costate)
         if self.controls is not None:
@@ -63,7 +64,7 @@ class CostateDynamics:
 
     def step_jacobian(self, state: StepState, costate: np.ndarray):
         """d(dq, lambda')/d(q, lambda): (dq'/dq, dq'/dlambda, dlambda'/dq); dlambda'/dlambda = I."""
-        Jk, rows = self._stacked(state), self.rows
+        Jk, rows = self.stacked_jacobian(state), self.rows
         inv, der, h = state.inverse, state.derivatives, state.dt
         n = state.q.size
         z = self.R_inv * (Jk.T @ costate)

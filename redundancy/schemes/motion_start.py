@@ -41,14 +41,13 @@ import dataclasses
 import numpy as np
 
 from ..errors import ConfigError, SolveError
-from ..solver.evaluate import Evaluator
-from ..solver.rollout import _orientations
+from ..solver.rollout import states_along
 from .continuation import Skipped, trajectory_min_clearance
 from .maciejewski_klein import MaciejewskiKlein
 from .race import RACE_AFTER
 
-__all__ = ["MOTION_SCHEME", "MOTION_START", "MOTION_BUDGET", "MIN_COSINE", "NoMotionStart", "fitted_start",
-           "motion_start"]
+__all__ = ["MOTION_SCHEME", "MOTION_START", "MOTION_BUDGET", "MIN_COSINE", "FIT_ROLLOUTS", "NoMotionStart",
+           "fitted_start", "motion_start"]
 
 #: the local scheme whose motion the start is fitted to
 MOTION_SCHEME = MaciejewskiKlein
@@ -61,13 +60,16 @@ MOTION_START = f"{MOTION_SCHEME.name} motion"
 MOTION_BUDGET = 2 * RACE_AFTER
 #: the least cosine between the push and the motion (the fit's quality) that gives a start
 MIN_COSINE = 0.1
+#: the motion and the fit, in plain rollouts of effort: about what they take together (1.5-2
+#: least-norm rollouts on the Panda and the planar arm)
+FIT_ROLLOUTS = 2
 
 
 class NoMotionStart(Skipped):
     """The motion gives no start (why in the message); its rollouts: the motion's and the fit's."""
 
     def __init__(self, message: str) -> None:
-        super().__init__(message, rollouts=2)
+        super().__init__(message, rollouts=FIT_ROLLOUTS)
 
 
 def fitted_start(scheme, problem, qs: np.ndarray) -> tuple[np.ndarray, float]:
@@ -75,13 +77,11 @@ def fitted_start(scheme, problem, qs: np.ndarray) -> tuple[np.ndarray, float]:
     cost and weights (a GlobalCostate); NoMotionStart where it gives none."""
     s = scheme.settings
     dynamics = scheme.dynamics(problem)
-    evaluate, rotation = Evaluator(problem, derivatives=False), _orientations(problem.path.rotations)
     h, rows = problem.path.dt, problem.robot.point_rows
     rates, pushes, nulls = [], [], []
-    for k, q in enumerate(np.asarray(qs, dtype=float)):
-        state = evaluate(k, k * h, h, q, problem.path.targets[k], rotation(k))
+    for state in states_along(problem, qs):
         rates.append(dynamics.cost.rate(state.proximity, rows, dynamics.Q).reshape(-1))
-        pushes.append(dynamics.R_inv[:, None] * state.proximity.jacobian[:, rows, :].reshape(-1, q.size).T)
+        pushes.append(dynamics.R_inv[:, None] * dynamics.stacked_jacobian(state).T)
         nulls.append(state.inverse.null_projector)
     lam_f, _ = dynamics.terminal(state, s.terminal_weight, rates[0].size)  # lambda(t1): 0 without w
     G = lam_f - h * np.cumsum(np.array(rates)[:-1][::-1], axis=0)[::-1]  # G_k for k < N
@@ -102,12 +102,10 @@ def fitted_start(scheme, problem, qs: np.ndarray) -> tuple[np.ndarray, float]:
 
 def motion_start(scheme, problem) -> tuple[np.ndarray, dict, float]:
     """The start ``(G_0, its continuation record, s)`` from MOTION_SCHEME's motion of ``problem``
-    (with ``scheme``'s joint limits and substeps), charged to the scheme's effort as two plain
-    rollouts: the motion and the fit's distance queries at every path point take about that
-    together (1.5-2 least-norm rollouts on the Panda and the planar arm); NoMotionStart where
-    it gives none."""
+    (with ``scheme``'s joint limits and substeps), charged to the scheme's effort as
+    FIT_ROLLOUTS plain rollouts; NoMotionStart where it gives none."""
     if scheme.effort is not None:
-        scheme.effort.charge(2)
+        scheme.effort.charge(FIT_ROLLOUTS)
     local = MOTION_SCHEME(dataclasses.replace(scheme.settings, name=MOTION_SCHEME.name), limits=scheme.limits)
     try:
         motion = local.solve(problem).trajectory
@@ -115,6 +113,6 @@ def motion_start(scheme, problem) -> tuple[np.ndarray, dict, float]:
         raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion failed: {exc}") from None
     clearance = trajectory_min_clearance(motion)
     unit_costate, scale = fitted_start(scheme, problem, motion.q)
-    entry = {"weight_scale": scale, "converged": True, "kind": "motion fit", "iterations": 0, "rollouts": 2,
-             "jacobian_rollouts": 0, "min_clearance": clearance if np.isfinite(clearance) else None}
+    entry = {"weight_scale": scale, "converged": True, "kind": "motion fit", "iterations": 0,
+             "rollouts": FIT_ROLLOUTS, "jacobian_rollouts": 0, "min_clearance": clearance if np.isfinite(clearance) else None}
     return unit_costate, entry, scale

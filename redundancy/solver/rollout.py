@@ -43,7 +43,7 @@ from ..model.proximity import clearance_gradients
 from ..tolerances import TOLERANCES
 from .evaluate import Evaluator, StepState
 
-__all__ = ["Trajectory", "Sensitivity", "RolloutResult", "rollout", "replay"]
+__all__ = ["Trajectory", "Sensitivity", "RolloutResult", "rollout", "replay", "states_along"]
 
 
 @dataclass(eq=False)
@@ -244,14 +244,21 @@ def _project(evaluate: Evaluator, q, target, rotation, S, reach: float, projecti
     return q, S, error is not None
 
 
+def states_along(problem, qs: np.ndarray, evaluate: Evaluator | None = None):
+    """The StepState at each of given configurations ``qs`` ((N+1) x nq, one per path point, its
+    target that point's), in order (``evaluate``'s kinematic state is at each q as it is yielded)."""
+    evaluate = evaluate or Evaluator(problem, derivatives=False)
+    rotation, dt = _orientations(problem.path.rotations), problem.path.dt
+    for k, q in enumerate(np.asarray(qs, dtype=float)):
+        yield evaluate(k, k * dt, dt, q, problem.path.targets[k], rotation(k))
+
+
 def replay(problem, qs: np.ndarray) -> Trajectory:
     """The Trajectory of given configurations ``qs`` ((N+1) x nq, one per path point), recorded
     as a rollout records its own: for schemes that find the motion otherwise (``dp``)."""
     evaluate = Evaluator(problem, derivatives=False)
-    rotation = _orientations(problem.path.rotations)
     recorder = _Recorder(problem, None)
     ee_position = evaluate.state.ee_placement.translation
-    for k, q in enumerate(np.asarray(qs, dtype=float)):
-        state = evaluate(k, k * problem.path.dt, problem.path.dt, q, problem.path.targets[k], rotation(k))
-        recorder.record(k, state, ee_position, None)
+    for state in states_along(problem, qs, evaluate):
+        recorder.record(state.k, state, ee_position, None)
     return recorder.trajectory(problem)
