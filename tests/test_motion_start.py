@@ -91,3 +91,24 @@ def test_an_attempt_from_the_motion_start_whose_shooting_misses_ends_there():
     assert result.min_clearance < problem.settings.clearance_target
     assert kinds[0] == "motion fit" and kinds.count("step") == 1 and not {"tangent", "sensitivities"} & set(kinds)
     assert result.extra["weight_scale"] == start[2]
+
+
+def test_where_the_motion_start_s_shooting_fails_the_descended_start_meets_the_target():
+    """Shipped planar 000: the shooting from the start fitted to Maciejewski-Klein's motion does
+    not converge; five L-BFGS iterations on the scheme's cost from that motion lead to a motion
+    whose fit gives a start, and the one shooting from it converges and meets the target. The
+    attempt's answer is that one, its record led by both starts'."""
+    from redundancy.schemes.motion_start import DESCENT_ITERATIONS, motion_attempt
+
+    problem = redundancy.load(PROBLEM)
+    scheme = make_scheme(problem)
+    plain = scheme._continuation(problem, None, first=motion_start(scheme, problem))
+    assert not plain.converged and plain.min_clearance < problem.settings.clearance_target
+    result = motion_attempt(make_scheme(problem), problem)
+    assert result.extra["fit"] == "descended motion" and result.converged
+    assert result.extra["clearance_target_met"] and result.min_clearance >= problem.settings.clearance_target
+    kinds = [entry["kind"] for entry in result.extra["continuation"]]
+    assert kinds[0] == "motion fit" and "descended fit" in kinds
+    descended = result.extra["continuation"][kinds.index("descended fit")]
+    assert DESCENT_ITERATIONS < descended["rollouts"] <= 20 * DESCENT_ITERATIONS  # L-BFGS's rollouts with their sweeps
+    assert result.extra["weight_scale"] == descended["weight_scale"] > 0

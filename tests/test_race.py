@@ -10,17 +10,22 @@ import pytest
 
 import redundancy
 from redundancy.schemes.global_costate import GlobalCostate
-from redundancy.schemes.motion_start import MOTION_BUDGET, MOTION_START
+from redundancy.schemes.motion_start import DESCENT_BUDGET, MOTION_BUDGET, MOTION_START
 from redundancy.schemes.race import RACE_AFTER
 
-#: (widened influence distance, zero start, substeps, from the motion start) -> (rollouts, meets the target)
-PLAN = {(False, False, 1, False): (3 * RACE_AFTER, False),  # the first attempt: long, and it misses
-        (False, False, 1, True): (RACE_AFTER // 4, False),  # the start fitted to a local motion: a quick miss
-        (True, False, 1, False): (RACE_AFTER // 2, True),  # the widened one meets
-        (False, True, 1, False): (RACE_AFTER // 4, True),  # the zero start meets
-        (False, False, 4, False): (2 * RACE_AFTER, True)}  # more substeps: meets, with more effort
-#: the motion start's own effort (its motion and the fit: redundancy.schemes.motion_start)
-FIT = 2
+#: (widened influence distance, zero start, substeps, the fitted start's kind) -> (rollouts, meets the target)
+PLAN = {(False, False, 1, None): (3 * RACE_AFTER, False),  # the first attempt: long, and it misses
+        (False, False, 1, "motion fit"): (RACE_AFTER // 4, False),  # the start fitted to a local motion: a quick miss
+        (False, False, 1, "descended fit"): (RACE_AFTER // 4, False),  # and the one after a descent from it
+        (True, False, 1, None): (RACE_AFTER // 2, True),  # the widened one meets
+        (False, True, 1, None): (RACE_AFTER // 4, True),  # the zero start meets
+        (False, False, 4, None): (2 * RACE_AFTER, True)}  # more substeps: meets, with more effort
+#: the motion start's own effort (its motion and the fit), and the descent's (redundancy.schemes.motion_start)
+FIT, DESCENT = 2, 3
+#: the motion attempt's effort when both its starts miss as PLAN says
+MOTION_MISS = FIT + RACE_AFTER // 4 + DESCENT + RACE_AFTER // 4
+#: the first attempt's effort when the widened start begins (the first rollout past RACE_AFTER)
+WIDENED_AT = RACE_AFTER + 1
 
 
 def _stand_in(motion, d):
@@ -29,31 +34,41 @@ def _stand_in(motion, d):
 
     def continuation(self, problem, progress, warm=None, first=None, **options):
         s = self.settings
-        key = (s.influence_distance > 1.5 * d, s.shooting.lambda0 is not None, s.steps_per_segment, first is not None)
+        key = (s.influence_distance > 1.5 * d, s.shooting.lambda0 is not None, s.steps_per_segment,
+               first[1]["kind"] if first else None)
         rollouts, met = PLAN[key]
         run = self.effort.counted(lambda lambda0, jacobian: None, substeps=s.steps_per_segment)
         for _ in range(rollouts):
             run(None, False)
         return dataclasses.replace(motion, settings=self.record(), extra={
             "clearance_target_met": met, "rollouts_total": rollouts + (FIT if first else 0),
-            "jacobian_rollouts_total": 0})
+            "jacobian_rollouts_total": 0, "continuation": [first[1]] if first else []})
 
     return continuation
 
 
-def _motion_start(scheme, problem):
-    """A stand-in for redundancy.schemes.motion_start.motion_start: its effort, and a start."""
+def _local_motion(scheme, problem):
+    """A stand-in for redundancy.schemes.motion_start.local_motion: its effort, no motion."""
     scheme.effort.charge(FIT)
-    return None, None, 1.0
+
+
+def _start(kind: str, effort: int):
+    """A stand-in for motion_start (``kind`` "motion fit") or descended_start: its effort, a start."""
+    def start(scheme, *args):
+        scheme.effort.charge(effort)
+        return None, {"kind": kind}, 1.0
+    return start
 
 
 def _stand_ins(monkeypatch, problem):
-    from redundancy.schemes import global_costate, make_scheme
+    from redundancy.schemes import make_scheme, motion_start
 
     d = make_scheme(problem, "global-costate").settings.influence_distance
     motion = redundancy.solve(problem, scheme="least-norm")
     monkeypatch.setattr(GlobalCostate, "_continuation", _stand_in(motion, d))
-    monkeypatch.setattr(global_costate, "motion_start", _motion_start)
+    monkeypatch.setattr(motion_start, "local_motion", _local_motion)
+    monkeypatch.setattr(motion_start, "motion_start", _start("motion fit", 0))
+    monkeypatch.setattr(motion_start, "descended_start", _start("descended fit", DESCENT))
 
 
 STARTS = ["first order", MOTION_START, "first order", "zero", "first order"]
@@ -81,38 +96,42 @@ def _problem(processes: int):
 
 
 @pytest.mark.parametrize("processes", [1, 2, 4])
-def test_the_widened_start_races_the_first_and_the_least_effort_wins(monkeypatch, processes):
-    """The first round: the motion start (a quick miss), then the widened influence distance,
-    race the first attempt (3 RACE_AFTER long, a miss); the widened one wins; the second round
-    (the zero start, more substeps) is not run. One process (one attempt after another) and 2
-    or 4 (raced) give the same answer."""
+def test_the_widened_start_races_the_first_and_the_first_to_meet_the_target_wins(monkeypatch, processes):
+    """The motion start runs beside the first attempt from its start (both its starts miss);
+    the widened influence distance begins at RACE_AFTER and meets the target after 20 more: it
+    wins, and the first attempt (3 RACE_AFTER long, a miss) stops past that point; the second
+    round (the zero start, more substeps) is not run. One process (one attempt after another)
+    and 2 or 4 (raced) give the same answer."""
     result = _raced(monkeypatch, processes)
     attempts = result.extra["attempts"]
     assert [a["start"] for a in attempts] == STARTS
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
     assert result.settings["influence_distance"] == pytest.approx(2 * attempts[0]["influence_distance"])
-    assert attempts[1]["effort"] == FIT + RACE_AFTER // 4 and attempts[1]["clearance_target_met"] is False
-    assert attempts[2]["effort"] == RACE_AFTER // 2 and "not run" in attempts[3] and "not run" in attempts[4]
+    motion, widened = attempts[1], attempts[2]
+    assert motion["effort"] == MOTION_MISS and motion["begun_at_effort"] == 0 and motion["clearance_target_met"] is False
+    assert widened["effort"] == RACE_AFTER // 2 and widened["begun_at_effort"] == WIDENED_AT
+    assert "not run" in attempts[3] and "not run" in attempts[4]
     first = attempts[0]
     if processes == 1:  # the first attempt ran to its end before the others began
         assert first["effort"] == 3 * RACE_AFTER and first["clearance_target_met"] is False
-    else:  # raced: stopped past the winner's effort, or (if the winner ended late) at its own end
+    else:  # raced: stopped past the point where the widened one met the target, or (if that ended late) at its end
         assert RACE_AFTER < first["effort"] <= 3 * RACE_AFTER
         assert "stopped" in first or first["clearance_target_met"] is False
-    assert result.extra["rollouts_total"] == first["effort"] + FIT + RACE_AFTER // 4 + RACE_AFTER // 2
+    assert result.extra["rollouts_total"] == first["effort"] + MOTION_MISS + RACE_AFTER // 2
 
 
 @pytest.mark.parametrize("processes", [1, 2, 4])
-def test_where_the_first_round_misses_the_second_races_and_the_least_effort_wins(monkeypatch, processes):
-    """The motion start and the widened one miss too: the zero start and more substeps race;
-    both meet the target, the zero start with less effort wins; more substeps (each rollout
-    counts 4) is stopped past that effort, or ends with more. The same answer on 1, 2 or 4
-    processes."""
-    result = _raced(monkeypatch, processes, {(True, False, 1, False): (RACE_AFTER // 2, False)})
+def test_where_the_first_round_misses_the_second_races_and_the_first_to_meet_wins(monkeypatch, processes):
+    """The motion start and the widened one miss too: the zero start and more substeps race,
+    both begun where the first round ended; both meet the target, the zero start with less
+    effort wins; more substeps (each rollout counts 4) is stopped past that effort, or ends
+    with more. The same answer on 1, 2 or 4 processes."""
+    result = _raced(monkeypatch, processes, {(True, False, 1, None): (RACE_AFTER // 2, False)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, False, False, True, False]
     assert result.extra["attempt_won"].startswith("zero") and result.settings["substeps"] == 1
     assert [a.get("clearance_target_met") for a in attempts[:4]] == [False, False, False, True]
+    assert attempts[3]["begun_at_effort"] == attempts[4]["begun_at_effort"] == 3 * RACE_AFTER  # the first's end
     winner, substeps = attempts[3]["effort"], attempts[4]
     assert winner == RACE_AFTER // 4
     if processes == 1:
@@ -122,42 +141,69 @@ def test_where_the_first_round_misses_the_second_races_and_the_least_effort_wins
 
 
 @pytest.mark.parametrize("processes", [1, 2, 4])
-def test_the_motion_start_wins_where_it_meets_the_target_with_the_least_effort(monkeypatch, processes):
-    """The start fitted to a local scheme's motion meets the target with less effort than the
-    widened one: it wins, its effort counts its motion and fit, and the widened one (run after
-    it, or beside it) is stopped past that effort or ends with more."""
-    result = _raced(monkeypatch, processes, {(False, False, 1, True): (RACE_AFTER // 4, True)})
+def test_the_motion_start_beside_the_first_attempt_wins_where_it_meets_the_target_first(monkeypatch, processes):
+    """The start fitted to a local scheme's motion meets the target before the first attempt
+    reaches RACE_AFTER: it wins, its effort counts its motion and fit, the first attempt stops
+    past that point or ran to its end (on one process, or where the stand-in's empty rollouts
+    outran the motion start's process), and the widened start is not run (or stopped at once)."""
+    result = _raced(monkeypatch, processes, {(False, False, 1, "motion fit"): (RACE_AFTER // 4, True)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, True, False, False, False]
-    assert result.extra["attempt_won"].startswith(MOTION_START)
+    assert result.extra["attempt_won"].startswith(MOTION_START) and attempts[1]["fit"] == "motion"
     assert attempts[1]["effort"] == FIT + RACE_AFTER // 4
-    widened = attempts[2]
-    assert "stopped" in widened or widened["effort"] == RACE_AFTER // 2
+    widened, first = attempts[2], attempts[0]
+    assert "not run" in widened or ("stopped" in widened and widened["effort"] == 1)
     if processes == 1:
-        assert "stopped" in widened and widened["effort"] == FIT + RACE_AFTER // 4 + 1
+        assert "not run" in widened and first["effort"] == 3 * RACE_AFTER
+    assert "stopped" in first or first["effort"] == 3 * RACE_AFTER
 
 
 @pytest.mark.parametrize("processes", [1, 2])
-def test_a_motion_start_past_its_budget_stops_though_unbeaten(monkeypatch, processes):
-    """A motion start that would meet the target only after more than MOTION_BUDGET stops there
-    (it must not hold a core from the widened start), and the widened start wins."""
-    result = _raced(monkeypatch, processes, {(False, False, 1, True): (2 * MOTION_BUDGET, True)})
+def test_the_descended_start_follows_a_motion_start_that_misses(monkeypatch, processes):
+    """The shooting from the fitted start misses; the one from the start after the descent
+    meets the target: the attempt's answer is that one's, its record led by both starts', and
+    its effort counts both."""
+    result = _raced(monkeypatch, processes, {(False, False, 1, "descended fit"): (RACE_AFTER // 4, True)})
+    attempts = result.extra["attempts"]
+    assert [a["won"] for a in attempts] == [False, True, False, False, False]
+    assert attempts[1]["fit"] == "descended motion" and attempts[1]["effort"] == MOTION_MISS
+    assert [entry["kind"] for entry in result.extra["continuation"]] == ["motion fit", "descended fit"]
+
+
+@pytest.mark.parametrize("processes", [1, 2])
+def test_a_motion_start_past_its_budget_gives_way_to_the_descended_start(monkeypatch, processes):
+    """A first shooting that would meet the target only after more than MOTION_BUDGET stops
+    there, and the descended start follows (here a quick miss); one after it that would need
+    more than the attempt's whole budget stops at that budget. The widened start wins both."""
+    result = _raced(monkeypatch, processes, {(False, False, 1, "motion fit"): (2 * MOTION_BUDGET, True)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
-    assert "budget" in attempts[1]["stopped"] and MOTION_BUDGET < attempts[1]["effort"] <= MOTION_BUDGET + 1
+    assert attempts[1]["fit"] == "descended motion" and attempts[1]["clearance_target_met"] is False
+    assert attempts[1]["effort"] == FIT + MOTION_BUDGET + 1 + DESCENT + RACE_AFTER // 4
+    result = _raced(monkeypatch, processes, {(False, False, 1, "descended fit"): (4 * DESCENT_BUDGET, True)})
+    attempts = result.extra["attempts"]
+    assert [a["won"] for a in attempts] == [False, False, True, False, False]
+    assert "budget" in attempts[1]["stopped"] and attempts[1]["effort"] == MOTION_BUDGET + DESCENT_BUDGET + 1
 
 
-def test_a_first_attempt_that_meets_the_target_early_runs_alone(monkeypatch):
-    """Within RACE_AFTER the first attempt that meets the target is the answer, no other starts."""
-    result = _raced(monkeypatch, 2, {(False, False, 1, False): (RACE_AFTER, True)})
-    assert "attempts" not in result.extra and result.extra["clearance_target_met"]
+def test_a_first_attempt_that_meets_the_target_early_has_only_the_motion_start_beside_it(monkeypatch):
+    """Within RACE_AFTER the first attempt that meets the target is the answer where the motion
+    start (beside it from its start) misses; no other start begins."""
+    result = _raced(monkeypatch, 2, {(False, False, 1, None): (RACE_AFTER, True)})
+    attempts = result.extra["attempts"]
+    assert [a["won"] for a in attempts] == [True, False, False, False, False]
+    assert attempts[1]["effort"] == MOTION_MISS and all("not run" in a for a in attempts[2:])
 
 
 def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_answer():
-    """Shipped pose 003 (a 7-DOF pose task; its first attempt ends at a fold after about a minute):
-    raced over 2 processes, the widened influence distance meets the target first, and the
-    answer is that start's own: the same motion as a solve given that influence distance."""
+    """Shipped pose 003 (a 7-DOF pose task; its first attempt ends at a fold after about a
+    minute): raced over 2 processes, the start fitted to Maciejewski-Klein's motion, beside the
+    first attempt from its start, meets the target first, and the answer is that attempt's own:
+    the same motion and weight scale as the attempt run alone, in this process."""
     from pathlib import Path
+
+    from redundancy.schemes import make_scheme
+    from redundancy.schemes.motion_start import motion_attempt
 
     config = Path(__file__).resolve().parent.parent / "configs" / "problems" / "panda_pose" / "panda_pose_003.yaml"
     problem = redundancy.load(config)
@@ -166,11 +212,9 @@ def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_ans
     assert raced.status().ok, raced.status().message
     assert raced.min_clearance >= problem.settings.clearance_target
     won = [a for a in raced.extra["attempts"] if a["won"]]
-    assert len(won) == 1 and raced.extra["attempt_won"].startswith(won[0]["start"])
-    assert won[0]["influence_distance"] > raced.extra["attempts"][0]["influence_distance"]
-    alone = redundancy.solve(dataclasses.replace(problem, settings=dataclasses.replace(
-        problem.settings, influence_distance=won[0]["influence_distance"], start_processes=1)))
-    assert alone.status().ok and "attempts" not in alone.extra
+    assert len(won) == 1 and won[0]["start"] == MOTION_START and raced.extra["attempt_won"].startswith(MOTION_START)
+    alone = motion_attempt(make_scheme(problem), problem)
+    assert alone.extra["clearance_target_met"] and alone.extra["fit"] == won[0]["fit"]
     assert abs(raced.q - alone.q).max() < 1e-12 and raced.extra["weight_scale"] == alone.extra["weight_scale"]
 
 
@@ -189,6 +233,7 @@ def test_an_attempt_with_a_budget_takes_no_core_of_its_own(budgets, running):
                 FirstSolutions(), cores=2, first_round=2, budgets=budgets)
     try:
         assert race.parallel
+        race.begin()  # the budgeted one at once, beside the first attempt
         race.start()
         assert len(race.running) == running and len(race.queue) == 2 - running
     finally:

@@ -124,7 +124,8 @@ def attempt_record(result, start: str) -> dict:
     return {"start": start,
             "influence_distance": result.settings["influence_distance"], "substeps": result.settings["substeps"],
             "clearance_target_met": result.extra["clearance_target_met"], "converged": result.converged,
-            "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s}
+            "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s,
+            **({"fit": result.extra["fit"]} if "fit" in result.extra else {})}
 
 
 def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str,

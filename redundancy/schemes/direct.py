@@ -36,8 +36,8 @@ import time
 
 import numpy as np
 
-from ..errors import NonFiniteRollout
 from ..solver.adjoint import step_count
+from ..solver.descent import descend
 from ..solver.results import Result
 from .base import Progress, Scheme
 from .global_costate import GlobalCostate
@@ -69,8 +69,6 @@ class Direct(Scheme):
                 "chosen": self.chosen}
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
-        from scipy.optimize import minimize  # here: it would add seconds to every `import redundancy`
-
         start = time.perf_counter()
         s, d = self.settings, self.settings.direct
         costate = GlobalCostate(s, limits=self.limits, chosen=self.chosen)
@@ -84,57 +82,29 @@ class Direct(Scheme):
                                     limits=self.limits, chosen=self.chosen)
             if d.init == "global-costate":
                 alphas0 = costate.controls(problem, reference.shooting.lambda0, scale=scale)
-        h = problem.path.dt / s.steps_per_segment
-        root_h = np.sqrt(h)
 
-        first = costate.cost(problem, alphas0, scale=scale, gradient=True)  # raises NonFiniteRollout
-        cost_scale = abs(first.cost) if first.cost != 0.0 else 1.0
-        cache = {alphas0.tobytes(): first}
-
-        def evaluate(alphas):
-            key = alphas.tobytes()
-            if key not in cache:
-                cache.clear()
-                cache[key] = costate.cost(problem, alphas, scale=scale, gradient=True)
-            return cache[key]
-
-        def objective(z):
-            alphas = z.reshape(n_steps, nv) / root_h
-            try:
-                ev = evaluate(alphas)
-            except NonFiniteRollout:  # a trial step threw the arm away: a wall for the line search
-                return 1e3 * (1.0 + abs(first.cost) / cost_scale), np.zeros_like(z)
-            return ev.cost / cost_scale, (ev.gradient / root_h).ravel() / cost_scale
-
-        iteration = [0]
-
-        def callback(z):
-            iteration[0] += 1
-            if progress is not None:  # the bar's figure is the largest |dJ/dz|, the cost in its label
+        def on_iteration(iteration, evaluation):  # the bar's figure is the largest |dJ/dz|, the cost in its label
+            if progress is not None:
                 if hasattr(progress, "name_figure"):
                     progress.name_figure("max|dJ/dz|")
-                f, g = objective(z)
                 if hasattr(progress, "describe"):
-                    progress.describe(f"{problem.name} direct J={f * cost_scale:.6g}")
-                progress(iteration[0], float(np.abs(g).max()) * cost_scale)
+                    progress.describe(f"{problem.name} direct J={evaluation.cost:.6g}")
+                progress(iteration, float(np.abs(evaluation.gradient).max()) / root_h)
 
-        res = minimize(objective, (alphas0 * root_h).ravel(), jac=True, method="L-BFGS-B", callback=callback,
-                       options={"maxiter": d.max_iterations, "ftol": d.tol, "gtol": d.gradient_tol,
-                                "maxcor": d.memory, "maxfun": 20 * d.max_iterations})
-        try:
-            best = evaluate(res.x.reshape(n_steps, nv) / root_h)
-        except NonFiniteRollout:  # only if it stopped on the wall
-            best = first
-        if best.cost > first.cost:  # never worse than the start (L-BFGS-B returns its last iterate)
-            best = first
-        message = res.message if isinstance(res.message, str) else str(res.message)
-        result = Result(self.name, problem, best.trajectory, converged=bool(res.success),
+        h = problem.path.dt / s.steps_per_segment
+        root_h = np.sqrt(h)
+        # raises NonFiniteRollout if the start's own rollout is not finite
+        descent = descend(lambda alphas: costate.cost(problem, alphas, scale=scale, gradient=True), alphas0,
+                          step_s=h, max_iterations=d.max_iterations, tol=d.tol, gradient_tol=d.gradient_tol,
+                          memory=d.memory, on_iteration=on_iteration)
+        best, first = descent.best, descent.first
+        result = Result(self.name, problem, best.trajectory, converged=descent.converged,
                         path_tolerance=self.path_tolerance(problem), wall_time_s=time.perf_counter() - start,
                         settings=self.record())
         result.extra.update({"cost": best.cost, "cost_running": best.running, "cost_control": best.control,
                              "cost_terminal": best.terminal, "cost_initial": first.cost,
-                             "iterations": int(res.nit), "rollouts": int(res.nfev),
-                             "optimizer_message": f"L-BFGS-B: {message}",
+                             "iterations": descent.iterations, "rollouts": descent.evaluations,
+                             "optimizer_message": f"L-BFGS-B: {descent.message}",
                              "gradient_max": float(np.abs(best.gradient).max()) / root_h})
         if reference is not None:
             ref = reference.extra.get("cost")

@@ -21,7 +21,7 @@ from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
 from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion
-from .motion_start import MOTION_BUDGET, MOTION_START, motion_start
+from .motion_start import DESCENT_BUDGET, MOTION_BUDGET, MOTION_START, motion_attempt
 from .race import Outrun, Race
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
@@ -181,21 +181,20 @@ class GlobalCostate(Scheme):
     def solve(self, problem, *, progress: Progress | None = None,
               warm_start: Result | WarmStart | None = None) -> Result:
         """The continuation below, and where the product chose settings, more attempts with
-        what it chose (not what was given), raced over the cores (redundancy.schemes.race): in
-        a round, the one that meets the target with the least effort wins. First round: the start
-        fitted to Maciejewski-Klein's motion (redundancy.schemes.motion_start: the side of the
-        obstacle a local scheme passes on: seed-11 planar 010), then the influence distance
-        widened by INFLUENCE_WIDENING (the push starts farther out and leads past folds where the
-        first attempt ends: seed-7 pose 032). Second: lambda0 = 0 as the start (shipped planar
-        008), and DEFAULT_SUBSTEPS where fewer were chosen (seed-7 Panda 027). Where none meets
-        it, the best; ``attempts`` says what each tried and gave, ``attempt_won`` which won.
+        what it chose (not what was given), raced over the cores (redundancy.schemes.race): the
+        one that meets the target first on the race's timeline of effort wins. Beside this one
+        from its start: the start fitted to Maciejewski-Klein's motion (motion_start.motion_attempt:
+        the side a local scheme passes on: seed-11 planar 010). After RACE_AFTER: the influence
+        distance widened by INFLUENCE_WIDENING (past folds where the first attempt ends: seed-7
+        pose 032). Where none met it: lambda0 = 0 as the start (shipped planar 008), and
+        DEFAULT_SUBSTEPS where fewer were chosen (seed-7 Panda 027). Where none meets it, the
+        best; ``attempts`` says what each tried and gave, ``attempt_won`` which won.
 
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
         scale and influence distance; if that shooting fails, the cold start follows.
-        ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts them all
-        (``jacobian_rollouts_total``: those with sensitivities, about 4 plain ones each on a
-        7-DOF arm)."""
+        ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts every
+        attempt's (``jacobian_rollouts_total``: with sensitivities, about 4 plain ones each)."""
         start = time.perf_counter()
         warm, note = fit_warm_start(warm_start, problem, self.costate_size(problem))
         s = settings = self.settings
@@ -209,15 +208,16 @@ class GlobalCostate(Scheme):
 
         def attempt(settings_, begin, effort, seen_) -> Result:  # one of the others, in its process
             other = GlobalCostate(settings_, limits=self.limits, chosen=self.chosen, effort=effort)
-            return other._continuation(problem, None, seen=seen_,
-                                       first=motion_start(other, problem) if begin == MOTION_START else None)
+            if begin == MOTION_START:
+                return motion_attempt(other, problem, seen_)
+            return other._continuation(problem, None, seen=seen_)
 
         race = Race(attempt, variants, seen, cores=s.start_processes, unit_substeps=settings.steps_per_segment,
                     first_round=2 if variants and variants[0][1] == MOTION_START else 1,  # and the next
-                    budgets={MOTION_START: MOTION_BUDGET})
-        scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen,
-                               effort=race.first_effort if variants else None)
+                    budgets={MOTION_START: MOTION_BUDGET + DESCENT_BUDGET})
+        scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen, effort=race.first_effort if variants else None)
         try:
+            race.begin()  # the motion start beside this one
             try:
                 result = scheme._continuation(problem, progress, warm, seen=None if warm else seen)
                 race.first_effort.settle(result)
@@ -225,7 +225,7 @@ class GlobalCostate(Scheme):
                     result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
             except Outrun as exc:  # another start met the target with less
                 result = str(exc)
-            if not variants or (not race.started and result.extra.get("clearance_target_met") is not False):
+            if not variants or not (race.started or race.offsets or result.extra["clearance_target_met"] is False):
                 return result
             outcomes = race.finish(problem, progress)
         finally:

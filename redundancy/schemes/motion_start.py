@@ -36,18 +36,22 @@ first-order costate leads to (seed-11 planar 010, which no other start solves; s
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 
 import numpy as np
 
-from ..errors import ConfigError, SolveError
+from ..errors import ConfigError, NonFiniteRollout, SolveError
+from ..solver.adjoint import step_count
+from ..solver.descent import descend
 from ..solver.rollout import states_along
 from .continuation import Skipped, trajectory_min_clearance
 from .maciejewski_klein import MaciejewskiKlein
-from .race import RACE_AFTER
+from .race import JACOBIAN_EFFORT, OverBudget, RACE_AFTER
 
-__all__ = ["MOTION_SCHEME", "MOTION_START", "MOTION_BUDGET", "MIN_COSINE", "FIT_ROLLOUTS", "NoMotionStart",
-           "fitted_start", "motion_start"]
+__all__ = ["MOTION_SCHEME", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "DESCENT_ITERATIONS", "MIN_COSINE",
+           "FIT_ROLLOUTS", "NoMotionStart", "fitted_start", "local_motion", "motion_start", "descended_start",
+           "motion_attempt"]
 
 #: the local scheme whose motion the start is fitted to
 MOTION_SCHEME = MaciejewskiKlein
@@ -58,6 +62,13 @@ MOTION_START = f"{MOTION_SCHEME.name} motion"
 #: planar 010 and seed-7 pose 032, 67 on seed-7 planar 001) or not, and a longer attempt only
 #: holds back the widened start on two cores
 MOTION_BUDGET = 2 * RACE_AFTER
+#: the effort after MOTION_BUDGET the descended start may spend (its descent, about 10-20
+#: rollouts with the adjoint sweep, and its one shooting: 85 on seed-13 pose 017, 34-67 on the
+#: seed-7 planar set)
+DESCENT_BUDGET = 3 * RACE_AFTER
+#: L-BFGS iterations of the descended start (5, 10 and 40 all lead seed-13 pose 017 to a start
+#: whose shooting meets the target)
+DESCENT_ITERATIONS = 5
 #: the least cosine between the push and the motion (the fit's quality) that gives a start
 MIN_COSINE = 0.1
 #: the motion and the fit, in plain rollouts of effort: about what they take together (1.5-2
@@ -100,19 +111,89 @@ def fitted_start(scheme, problem, qs: np.ndarray) -> tuple[np.ndarray, float]:
     return G[0], uv / uu
 
 
-def motion_start(scheme, problem) -> tuple[np.ndarray, dict, float]:
-    """The start ``(G_0, its continuation record, s)`` from MOTION_SCHEME's motion of ``problem``
-    (with ``scheme``'s joint limits and substeps), charged to the scheme's effort as
-    FIT_ROLLOUTS plain rollouts; NoMotionStart where it gives none."""
+def local_motion(scheme, problem):
+    """MOTION_SCHEME's motion of ``problem`` (with ``scheme``'s joint limits and substeps), the
+    motion and the fit charged to the scheme's effort as FIT_ROLLOUTS plain rollouts."""
     if scheme.effort is not None:
         scheme.effort.charge(FIT_ROLLOUTS)
     local = MOTION_SCHEME(dataclasses.replace(scheme.settings, name=MOTION_SCHEME.name), limits=scheme.limits)
     try:
-        motion = local.solve(problem).trajectory
+        return local.solve(problem).trajectory
     except (SolveError, ConfigError) as exc:  # not finite; its scales do not fit (scheme.local)
         raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion failed: {exc}") from None
-    clearance = trajectory_min_clearance(motion)
+
+
+def motion_start(scheme, problem, motion=None) -> tuple[np.ndarray, dict, float]:
+    """The start ``(G_0, its continuation record, s)`` from MOTION_SCHEME's motion of ``problem``
+    (``motion``: that Trajectory, else :func:`local_motion`'s); NoMotionStart where it gives none."""
+    motion = local_motion(scheme, problem) if motion is None else motion
     unit_costate, scale = fitted_start(scheme, problem, motion.q)
-    entry = {"weight_scale": scale, "converged": True, "kind": "motion fit", "iterations": 0,
-             "rollouts": FIT_ROLLOUTS, "jacobian_rollouts": 0, "min_clearance": clearance if np.isfinite(clearance) else None}
-    return unit_costate, entry, scale
+    return unit_costate, _entry("motion fit", scale, FIT_ROLLOUTS, 0, motion), scale
+
+
+def descended_start(scheme, problem, motion, scale: float) -> tuple[np.ndarray, dict, float]:
+    """The start fitted, as :func:`motion_start`'s, to the motion DESCENT_ITERATIONS L-BFGS
+    iterations on the scheme's cost at ``scale`` x Q (redundancy.solver.descent) lead to from
+    ``motion``'s controls (its null-space velocity v_k on each step of segment k); each rollout
+    of the descent, with its adjoint sweep, charged as a rollout with sensitivities."""
+    s = scheme.settings
+    steps = step_count(problem, integrator=s.integrator, substeps=s.steps_per_segment)
+    h = problem.path.dt
+    v = [state.inverse.null_projector @ dq for state, dq in zip(states_along(problem, motion.q),
+                                                                 np.diff(motion.q, axis=0) / h)]
+    alphas0 = np.repeat(np.array(v), steps // problem.path.segments, axis=0)
+
+    def cost_of(alphas):
+        if scheme.effort is not None:
+            scheme.effort.charge(JACOBIAN_EFFORT)
+        return scheme.cost(problem, alphas, scale=scale, gradient=True)
+
+    try:
+        descent = descend(cost_of, alphas0, step_s=h * problem.path.segments / steps,
+                          max_iterations=DESCENT_ITERATIONS)
+    except NonFiniteRollout as exc:
+        raise NoMotionStart(f"the descent from {MOTION_SCHEME.name}'s motion failed: {exc}") from None
+    unit_costate, fitted = fitted_start(scheme, problem, descent.best.trajectory.q)
+    return unit_costate, _entry("descended fit", fitted, descent.evaluations, descent.evaluations,
+                                descent.best.trajectory), fitted
+
+
+def motion_attempt(scheme, problem, seen=None):
+    """The race's attempt from the motion (module docstring): the one shooting from
+    :func:`motion_start`; where that does not meet the target within MOTION_BUDGET of effort,
+    the one shooting from :func:`descended_start` at the first fit's scale. The Result that met
+    the target (else the better: converged, then the larger clearance), its ``continuation``
+    led by the records of both; NoMotionStart where neither start exists."""
+    effort = scheme.effort
+    motion = local_motion(scheme, problem)
+    first = motion_start(scheme, problem, motion)
+    earlier, history = None, [first[1]]
+    try:
+        with effort.phase(MOTION_BUDGET) if effort is not None else contextlib.nullcontext():
+            earlier = scheme._continuation(problem, None, seen=seen, first=first)
+        earlier.extra["fit"] = "motion"
+        if earlier.extra["clearance_target_met"]:
+            return earlier
+        history = list(earlier.extra["continuation"])
+    except OverBudget as exc:
+        history.append({"weight_scale": first[2], "kind": "step", "converged": False, "stopped": str(exc)})
+    try:
+        start = descended_start(scheme, problem, motion, first[2])
+    except NoMotionStart:
+        if earlier is None:
+            raise
+        return earlier
+    later = scheme._continuation(problem, None, seen=seen, first=start)
+    better = later if earlier is None or later.extra["clearance_target_met"] or \
+        (later.converged, later.min_clearance) >= (earlier.converged, earlier.min_clearance) else earlier
+    if better is later:
+        later.extra.update(fit="descended motion", continuation=history + later.extra["continuation"])
+    if effort is not None:  # both starts' (an attempt stopped past its budget has no Result)
+        better.extra["rollouts_total"], better.extra["jacobian_rollouts_total"] = effort.rollouts, effort.jacobian_rollouts
+    return better
+
+
+def _entry(kind: str, scale: float, rollouts: int, jacobian_rollouts: int, motion) -> dict:
+    clearance = trajectory_min_clearance(motion)
+    return {"weight_scale": scale, "converged": True, "kind": kind, "iterations": 0, "rollouts": rollouts,
+            "jacobian_rollouts": jacobian_rollouts, "min_clearance": clearance if np.isfinite(clearance) else None}

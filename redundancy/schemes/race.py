@@ -1,19 +1,21 @@
 """Several starts raced over the cores: the global scheme's attempts, the first one and the others.
 
 GlobalCostate.solve's first attempt runs in the solving process. The others
-(redundancy.schemes.continuation.attempt_variants) run in two rounds, each attempt in a process
-of its own (forked), as many at a time as ``cores`` (an attempt with a budget beside them: it
-is short, and the next start does not wait for it: seed-11 pose 000 and 002, 5.3 and 5.9 s
-while the widened start waited for the motion start's 80, 2.0 s beside it):
-- the first round (the start fitted to a local scheme's motion, then the influence distance
-  widened; ``first_round`` of them) starts once the first attempt has spent more than RACE_AFTER
-  without ending, or when it ends short of the target, and races it: the answer is the one
-  that meets the target with the least effort (ties: the earlier attempt), and each stops as
-  soon as its effort passes that of one that met it, since it can no longer win ("stopped when
-  one meets the target"), or passes its own budget (``budgets``: the fitted start's, which
-  leads straight to a good extremal or not at all and must not hold a core long);
-- only where none met it, the second round (lambda0 = 0 as the start, more substeps), raced
-  the same way.
+(redundancy.schemes.continuation.attempt_variants) each run in a process of their own (forked),
+as many at a time as ``cores`` (an attempt with a budget beside them: it is short, and the next
+start does not wait for it: seed-11 pose 000 and 002, 5.3 and 5.9 s while the widened start
+waited for the motion start's 80, 2.0 s beside it):
+- the first round: the attempts with a budget (``budgets``: the start fitted to a local scheme's
+  motion, which leads straight to a good extremal or not at all) begin with the first attempt
+  (seed-13 pose: that start meets the target on 15 of 20 in 10-20 plain rollouts, the first
+  attempt's median about 25); the others (the influence distance widened) once the first
+  attempt has spent more than RACE_AFTER without ending, or when it ends short of the target;
+- only where none met it, the second round (lambda0 = 0 as the start, more substeps).
+Each attempt has its place on one timeline of effort: it ends at ``offset + effort``, where
+``offset`` is the first attempt's effort when it began (0 for the first attempt and those beside
+it from the start). The answer is the one that meets the target first on that timeline (ties:
+the earlier attempt), and each stops as soon as it passes that point, since it can no longer win
+("stopped when one meets the target"), or passes its own budget.
 
 Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts, rollout by
 rollout (one with sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's
@@ -36,7 +38,7 @@ import traceback
 from ..errors import NonFiniteRollout
 from .continuation import Skipped, attempt_record
 
-__all__ = ["Effort", "Outrun", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
+__all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
 
 #: the first attempt's effort (plain-rollout equivalents) after which the others start beside
 #: it: a median solve of the generated sets spends 20-30; the slow ones, whose first attempt ends
@@ -51,24 +53,42 @@ class Outrun(Exception):
     """An attempt's effort passed that of an attempt that met the target: it cannot win."""
 
 
+class OverBudget(Outrun):
+    """An attempt's effort passed its budget (or its phase's: :meth:`Effort.phase`)."""
+
+
 class Effort:
     """One attempt's effort, counted rollout by rollout (GlobalCostate._shoot runs its rollouts
     through :meth:`counted`), which raises Outrun once it passes ``best`` (a shared value: the
     least effort of an attempt that met the target); before each rollout it calls
-    ``on_check(effort)``, the race's clock."""
+    ``on_check(effort)``, the race's clock. ``offset``: the first attempt's effort when this
+    one began (0 for the first and for those that begin beside it); the race compares
+    ``offset + value``, where each attempt would end on one timeline."""
 
-    def __init__(self, best, on_check=None, *, unit_substeps: int = 1, budget: float = math.inf) -> None:
+    def __init__(self, best, on_check=None, *, unit_substeps: int = 1, budget: float = math.inf,
+                 offset: float = 0.0) -> None:
         self.best, self.on_check, self.unit_substeps = best, on_check, unit_substeps
-        self.budget = budget  #: the effort after which the attempt stops (Outrun) even unbeaten
+        self.budget = budget  #: the effort after which the attempt stops (OverBudget) even unbeaten
+        self.offset = offset
         self.rollouts = self.jacobian_rollouts = 0
         self.value = 0.0  #: plain rollouts at ``unit_substeps`` substeps per segment
 
     def _check(self) -> None:
-        if self.value > self.best.value:
-            raise Outrun(f"stopped at effort {self.value:g}: another start met the target with "
-                         f"{self.best.value:g}")
+        if self.offset + self.value > self.best.value:
+            raise Outrun(f"stopped at effort {self.value:g}" + (f" (begun at {self.offset:g})" if self.offset else "")
+                         + f": another start met the target at {self.best.value:g}")
         if self.value > self.budget:
-            raise Outrun(f"stopped at effort {self.value:g}: past its budget of {self.budget:g}")
+            raise OverBudget(f"stopped at effort {self.value:g}: past its budget of {self.budget:g}")
+
+    @contextlib.contextmanager
+    def phase(self, budget: float):
+        """Within it, OverBudget once ``budget`` more effort is spent (a part of the attempt)."""
+        whole = self.budget
+        self.budget = min(whole, self.value + budget)
+        try:
+            yield
+        finally:
+            self.budget = whole
 
     def counted(self, run, *, substeps: int):
         """``run(lambda0, jacobian)`` (a shooting's rollout, ``substeps`` per segment) that
@@ -90,10 +110,10 @@ class Effort:
         self._check()
 
     def settle(self, result) -> None:
-        """At the end of the attempt: its effort becomes the one to beat if it met the target."""
+        """At the end of the attempt: where it ends becomes the one to beat if it met the target."""
         if result.extra.get("clearance_target_met"):
             with self.best.get_lock():
-                self.best.value = min(self.best.value, self.value)
+                self.best.value = min(self.best.value, self.offset + self.value)
 
 
 class _Unshared:
@@ -128,26 +148,42 @@ class Race:
         self.parallel = (self.context is not None and self.cores > 1 and len(variants) > 0
                          and not multiprocessing.current_process().daemon)
         self.queue, self.running, self.ended = [], {}, {}  # index; {connection: (index, process)}; index: outcome
+        self.offsets: dict[int, float] = {}  #: index: the first attempt's effort when that attempt began
+        self.seen_for: dict[int, object] = {}  #: index: the FirstSolutions it is told
         self.first_round = first_round  #: the variants raced beside the first attempt; the others after
         self.started = False
         self.unit_substeps = unit_substeps  #: the first attempt's: effort's unit
         self.first_effort = Effort(self.best, on_check=self._clock, unit_substeps=unit_substeps)
 
     def _clock(self, effort: float) -> None:
-        if not self.started:
-            if effort > RACE_AFTER:
-                self.start()  # it polls
+        if not self.started and effort > RACE_AFTER:
+            self.start()  # it polls
         elif self.running or self.queue:
             self.poll()
 
+    def _queue(self, indices: list[int], offset: float) -> None:
+        """Queue the attempts ``indices``, begun at the first attempt's effort ``offset`` (each told
+        the first attempt's first solutions recorded so far); one that can no longer win is not run."""
+        seen = copy.deepcopy(self.seen)
+        seen.next_attempt()
+        for index in indices:
+            self.offsets[index] = offset
+            if not self._too_late(index):
+                self.seen_for[index] = seen
+                self.queue.append(index)
+
+    def begin(self) -> None:
+        """The budgeted attempts of the first round begin beside the first attempt, at its start."""
+        self._queue([i for i in range(min(self.first_round, len(self.variants))) if self._budgeted(i)], 0.0)
+        self.poll()
+
     def start(self) -> None:
-        """The other attempts begin (each told the first attempt's first solutions recorded so far)."""
+        """The rest of the first round begins, at the first attempt's effort now."""
         if self.started:
             return
         self.started = True
-        self.seen_at_start = copy.deepcopy(self.seen)
-        self.seen_at_start.next_attempt()
-        self.queue = list(range(min(self.first_round, len(self.variants))))
+        self._queue([i for i in range(min(self.first_round, len(self.variants))) if i not in self.offsets],
+                    self.first_effort.value)
         self.poll()
 
     def poll(self, first_running: bool = True) -> None:
@@ -162,6 +198,8 @@ class Race:
         free = self.cores - (len(self.running) - budgeted) - (1 if first_running else 0)
         while self.queue and (free > 0 or self._budgeted(self.queue[0])):
             index = self.queue.pop(0)
+            if self._too_late(index):
+                continue
             free -= not self._budgeted(index)
             receive, send = self.context.Pipe(duplex=False)
             process = self.context.Process(target=self._child, args=(index, send), daemon=True)
@@ -171,6 +209,13 @@ class Race:
 
     def _budgeted(self, index: int) -> bool:
         return self.variants[index][1] in self.budgets
+
+    def _too_late(self, index: int) -> bool:
+        """Marks attempt ``index`` not run if another met the target before it began."""
+        if self.offsets[index] < self.best.value:
+            return False
+        self.ended[index] = ("not run", "another start met the target before it began", 0, 0, 0.0, 0.0)
+        return True
 
     def _collect(self, connection) -> None:
         index, process = self.running.pop(connection)
@@ -185,11 +230,12 @@ class Race:
     def _attempt(self, index: int) -> tuple:
         """Run one attempt: (kind, Result or message, rollouts, jacobian rollouts, effort, wall time s)."""
         settings, start = self.variants[index]
-        effort = Effort(self.best, unit_substeps=self.unit_substeps, budget=self.budgets.get(start, math.inf))
+        effort = Effort(self.best, unit_substeps=self.unit_substeps, budget=self.budgets.get(start, math.inf),
+                        offset=self.offsets[index])
         begin = time.perf_counter()
         rollouts = None  # the effort's counts, or (skipped) the attempt's own, its first-order rollout among them
         try:
-            result = self.run_attempt(settings, start, effort, copy.deepcopy(self.seen_at_start))
+            result = self.run_attempt(settings, start, effort, copy.deepcopy(self.seen_for[index]))
             effort.settle(result)
             kind, what = "done", result
         except Outrun as exc:
@@ -228,10 +274,12 @@ class Race:
             if round_ == 2:
                 if math.isfinite(self.best.value):
                     break
-                self.queue = list(range(self.first_round, len(self.variants)))
+                ends = [self.first_effort.value] + [self.offsets[i] + self.ended[i][4] for i in self.offsets]
+                self._queue(list(range(self.first_round, len(self.variants))), max(ends))
             if not self.parallel:
                 for index in self.queue:
-                    self.ended[index] = self._attempt(index)
+                    if not self._too_late(index):
+                        self.ended[index] = self._attempt(index)
                 self.queue = []
             while self.queue or self.running:
                 self.poll(first_running=False)
@@ -257,8 +305,9 @@ class Race:
         every = [("done" if not isinstance(first, str) else "stopped", first, effort.rollouts,
                   effort.jacobian_rollouts, effort.value, None)] + list(outcomes)
         efforts = [o[4] for o in every]
+        offsets = [0.0] + [self.offsets.get(i, 0.0) for i in range(len(outcomes))]
         done = {i: o[1] for i, o in enumerate(every) if o[0] == "done"}
-        met = [(efforts[i], i) for i, result in done.items() if result.extra["clearance_target_met"]]
+        met = [(offsets[i] + efforts[i], i) for i, result in done.items() if result.extra["clearance_target_met"]]
         won = min(met)[1] if met else max(done, key=lambda i: (done[i].converged, done[i].min_clearance))
         best, records = done[won], []
         for i, (kind, what, *_) in enumerate(every):
@@ -266,7 +315,7 @@ class Race:
             record = attempt_record(what, begin) if kind == "done" else {
                 "start": begin, "influence_distance": settings.influence_distance,
                 "substeps": settings.steps_per_segment, kind: what}
-            records.append({**record, "effort": efforts[i], "won": i == won and bool(met)})
+            records.append({**record, "effort": efforts[i], "begun_at_effort": offsets[i], "won": i == won and bool(met)})
         for key, column in (("rollouts_total", 2), ("jacobian_rollouts_total", 3)):
             best.extra[key] = sum(o[1].extra[key] if o[0] == "done" else o[column] for o in every)
         best.extra["attempts"] = records
