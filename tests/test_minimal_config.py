@@ -50,7 +50,7 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
 
 def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(monkeypatch):
     """When the continuation misses the target, the scheme tries from the start fitted to
-    Maciejewski-Klein's motion, then, where the influence distance was chosen, with it doubled,
+    Maciejewski-Klein's motion (and the descended start after it), then, where the influence distance was chosen, with it doubled,
     then from lambda0 = 0 (not least norm's first-order costate), and keeps the attempt that
     meets the target; with an influence distance given, it is not widened (every explicit key
     overrides). One process here (start_processes 1): the stand-in records the attempts in this
@@ -71,14 +71,14 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
             return result
         seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None,
                      options.get("first") is not None))
-        result.extra["clearance_target_met"] = len(seen) > 3  # the first three attempts "miss"
+        result.extra["clearance_target_met"] = len(seen) > 4  # the first three attempts (the motion start's two shootings) "miss"
         return result
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, True, False), (d, True, True), (pytest.approx(INFLUENCE_WIDENING * d), True, False),
-                    (d, False, False)]
+    assert seen == [(d, True, False), (d, True, True), (d, True, True),  # the motion start's, then the descended one's
+                    (pytest.approx(INFLUENCE_WIDENING * d), True, False), (d, False, False)]
     attempts = result.extra["attempts"]
     assert [a["start"] for a in attempts] == ["first order", MOTION_START, "first order", "zero"]
     assert [a["clearance_target_met"] for a in attempts] == [False, False, False, True]
@@ -87,7 +87,7 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
     assert result.settings["influence_distance"] == pytest.approx(d) and result.shooting.lambda0 is not None
     seen.clear()
     given = dataclasses.replace(problem, settings=dataclasses.replace(bare, influence_distance=2.0))
-    assert len(redundancy.solve(given).extra["attempts"]) == 3 and [i for i, *_ in seen] == [2.0, 2.0, 2.0]
+    assert len(redundancy.solve(given).extra["attempts"]) == 3 and [i for i, *_ in seen] == [2.0] * 4
 
 
 def test_the_chosen_substeps_give_100_rollout_steps():
@@ -131,12 +131,13 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
         seen.append((self.settings.influence_distance, self.settings.steps_per_segment))
         met = self.settings.steps_per_segment == DEFAULT_SUBSTEPS
         return dataclasses.replace(motion, settings=self.record(), extra={
-            "clearance_target_met": met, "rollouts_total": 1, "jacobian_rollouts_total": 0})
+            "clearance_target_met": met, "rollouts_total": 1, "jacobian_rollouts_total": 0, "continuation": []})
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, 1), (d, 1), (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
+    assert seen == [(d, 1), (d, 1), (d, 1),  # the first, then the motion start's two shootings
+                    (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
     assert [(a["substeps"], a["clearance_target_met"]) for a in result.extra["attempts"]] == \
         [(1, False), (1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
     assert result.settings["substeps"] == DEFAULT_SUBSTEPS

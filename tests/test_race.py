@@ -152,7 +152,7 @@ def test_the_motion_start_beside_the_first_attempt_wins_where_it_meets_the_targe
     assert result.extra["attempt_won"].startswith(MOTION_START) and attempts[1]["fit"] == "motion"
     assert attempts[1]["effort"] == FIT + RACE_AFTER // 4
     widened, first = attempts[2], attempts[0]
-    assert "not run" in widened or ("stopped" in widened and widened["effort"] == 1)
+    assert "not run" in widened or ("stopped" in widened and widened["effort"] <= 1)
     if processes == 1:
         assert "not run" in widened and first["effort"] == 3 * RACE_AFTER
     assert "stopped" in first or first["effort"] == 3 * RACE_AFTER

@@ -223,7 +223,7 @@ class GlobalCostate(Scheme):
                 race.first_effort.settle(result)
                 if warm_start is not None:
                     result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
-            except Outrun as exc:  # another start met the target with less
+            except Outrun as exc:  # another start met the target before
                 result = str(exc)
             if not variants or not (race.started or race.offsets or result.extra["clearance_target_met"] is False):
                 return result

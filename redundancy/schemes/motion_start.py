@@ -14,11 +14,17 @@ own null-space velocity ``v_k = N_k (q_{k+1} - q_k) / h``:
 
     s = sum_k u_k . v_k / sum_k u_k . u_k,        lambda0 = s G_0
 
-The attempt from this start is one shooting at s from s G_0 (GlobalCostate._continuation's
-``single``): its solution meets the target or the attempt ends. Where the attempt met it on the
-sets, its first shooting did (seed-7 planar 001 and 011, seed-11 planar 004, 010 and 017,
-shipped planar 004 and 009, seed-7 pose 032); where that one did not (seed-7 planar 009), a
-continuation after it ran about 650 rollouts in vain.
+The attempt from this start (:func:`motion_attempt`) is one shooting at s from s G_0
+(GlobalCostate._continuation's ``single``), with no continuation after it (where one ran, on
+seed-7 planar 009, about 650 rollouts went in vain). Where that shooting does not meet the
+target within MOTION_BUDGET, the descended start follows (:func:`descended_start`):
+DESCENT_ITERATIONS L-BFGS iterations on the scheme's own cost at s Q (redundancy.solver.descent,
+the exact gradient by the adjoint sweep) from the motion's controls ``alpha_i = v_k``, the same
+fit on the motion they lead to, and one shooting from that. A local motion is seldom near an
+extremal; a few descent steps bring it near one of the cost, whose fit is then a start the
+shooting converges from (seed-13 pose 017: the first shooting does not converge in 15
+iterations; after the descent, the fit's scale is 84 instead of 19, and the shooting converges
+in 4 to 0.058 m, target 0.02; seed-13 pose 009 and 018, seed-7 planar 003, 004, 005, 019 the same).
 
 The motion need not meet the target itself (seed-7 planar 017: Maciejewski-Klein's motion
 keeps 0.15, the shooting from its start 0.49, target 0.3). No start where the push and the

@@ -60,20 +60,23 @@ class OverBudget(Outrun):
 class Effort:
     """One attempt's effort, counted rollout by rollout (GlobalCostate._shoot runs its rollouts
     through :meth:`counted`), which raises Outrun once it passes ``best`` (a shared value: the
-    least effort of an attempt that met the target); before each rollout it calls
+    earliest point on the timeline where an attempt met the target); before each rollout it calls
     ``on_check(effort)``, the race's clock. ``offset``: the first attempt's effort when this
     one began (0 for the first and for those that begin beside it); the race compares
     ``offset + value``, where each attempt would end on one timeline."""
 
     def __init__(self, best, on_check=None, *, unit_substeps: int = 1, budget: float = math.inf,
-                 offset: float = 0.0) -> None:
+                 offset: float = 0.0, shown=None) -> None:
         self.best, self.on_check, self.unit_substeps = best, on_check, unit_substeps
         self.budget = budget  #: the effort after which the attempt stops (OverBudget) even unbeaten
         self.offset = offset
+        self.shown = shown  #: a shared array of 3 where it shows (value, rollouts, jacobian rollouts)
         self.rollouts = self.jacobian_rollouts = 0
         self.value = 0.0  #: plain rollouts at ``unit_substeps`` substeps per segment
 
     def _check(self) -> None:
+        if self.shown is not None:
+            self.shown[:] = (self.value, self.rollouts, self.jacobian_rollouts)
         if self.offset + self.value > self.best.value:
             raise Outrun(f"stopped at effort {self.value:g}" + (f" (begun at {self.offset:g})" if self.offset else "")
                          + f": another start met the target at {self.best.value:g}")
@@ -111,7 +114,8 @@ class Effort:
 
     def settle(self, result) -> None:
         """At the end of the attempt: where it ends becomes the one to beat if it met the target."""
-        if result.extra.get("clearance_target_met"):
+        # the lock only where it may lower the value: the race ends an attempt past it (Race._cull)
+        if result.extra.get("clearance_target_met") and self.offset + self.value < self.best.value:
             with self.best.get_lock():
                 self.best.value = min(self.best.value, self.offset + self.value)
 
@@ -128,9 +132,10 @@ class _Unshared:
 class Race:
     """The attempts after the first: ``run_attempt(settings, start, effort, seen) -> Result`` runs
     one (its continuation over the problem); ``variants``: (settings, start name) in order;
-    ``budgets``: {start name: the effort after which that attempt stops};
-    ``seen``: the solve's FirstSolutions (each attempt gets the first attempt's, as they were
-    when the race began, so that one repeating it stops at its first solution)."""
+    ``budgets``: {start name: the effort after which that attempt stops; these begin with the
+    first attempt (:meth:`begin`)}; ``seen``: the solve's FirstSolutions (each attempt gets the
+    first attempt's, as they were when it began, so that one repeating it stops at its first
+    solution)."""
 
     def __init__(self, run_attempt, variants: list[tuple], seen, *, cores: int | None = None,
                  unit_substeps: int = 1, first_round: int = 1, budgets: dict | None = None) -> None:
@@ -138,7 +143,7 @@ class Race:
         self.budgets = budgets or {}
         self.context = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() \
             else None
-        # the least effort that met the target, shared with the attempts' processes (a shared
+        # where on the timeline an attempt met the target first, shared with the attempts' processes (a shared
         # value costs about 0.2 ms to make: not for a solve with no other attempts)
         self.best = multiprocessing.Value("d", math.inf) if variants else _Unshared()
         if cores is None:
@@ -150,6 +155,9 @@ class Race:
         self.queue, self.running, self.ended = [], {}, {}  # index; {connection: (index, process)}; index: outcome
         self.offsets: dict[int, float] = {}  #: index: the first attempt's effort when that attempt began
         self.seen_for: dict[int, object] = {}  #: index: the FirstSolutions it is told
+        # each running attempt's effort so far (Effort.shown), where the race can end it
+        self.shown = [self.context.Array("d", 3, lock=False) for _ in variants] if self.parallel else None
+        self.began: dict[int, float] = {}  #: index: when its process started (time.perf_counter)
         self.first_round = first_round  #: the variants raced beside the first attempt; the others after
         self.started = False
         self.unit_substeps = unit_substeps  #: the first attempt's: effort's unit
@@ -203,6 +211,7 @@ class Race:
             free -= not self._budgeted(index)
             receive, send = self.context.Pipe(duplex=False)
             process = self.context.Process(target=self._child, args=(index, send), daemon=True)
+            self.began[index] = time.perf_counter()
             process.start()
             send.close()
             self.running[receive] = (index, process)
@@ -231,7 +240,7 @@ class Race:
         """Run one attempt: (kind, Result or message, rollouts, jacobian rollouts, effort, wall time s)."""
         settings, start = self.variants[index]
         effort = Effort(self.best, unit_substeps=self.unit_substeps, budget=self.budgets.get(start, math.inf),
-                        offset=self.offsets[index])
+                        offset=self.offsets[index], shown=self.shown[index] if self.parallel else None)
         begin = time.perf_counter()
         rollouts = None  # the effort's counts, or (skipped) the attempt's own, its first-order rollout among them
         try:
@@ -256,6 +265,21 @@ class Race:
             outcome = ("error", traceback.format_exc(), 0, 0, 0.0, 0.0)
         connection.send(outcome)
         connection.close()
+
+    def _cull(self) -> None:
+        """End the running attempts already past the point where one met the target: each would
+        stop at its next rollout (Effort._check), and ending them now spares the rest of it."""
+        for connection, (index, process) in list(self.running.items()):
+            value, rollouts, jacobian_rollouts = self.shown[index][:]
+            if self.offsets[index] + value > self.best.value:
+                process.terminate()
+                process.join()
+                connection.close()
+                del self.running[connection]
+                begun = f" (begun at {self.offsets[index]:g})" if self.offsets[index] else ""
+                self.ended[index] = ("stopped", f"stopped at effort {value:g}{begun}: another start met the target "
+                                     f"at {self.best.value:g}", int(rollouts), int(jacobian_rollouts), value,
+                                     time.perf_counter() - self.began[index])
 
     def stop(self) -> None:
         """End the attempts still running (after an error or an interrupt in the solving process)."""
@@ -282,6 +306,7 @@ class Race:
                         self.ended[index] = self._attempt(index)
                 self.queue = []
             while self.queue or self.running:
+                self._cull()
                 self.poll(first_running=False)
                 if self.running:
                     for connection in multiprocessing.connection.wait(list(self.running), timeout=1.0):
@@ -299,13 +324,13 @@ class Race:
         """The Result that won (or, where none met the target, the best: converged, then the
         largest clearance) from the first attempt's (``first``: its Result, or the Outrun message)
         and the others' ``outcomes``; ``starts``: (start name, settings) of each attempt. Its
-        ``extra``: ``attempts`` (what each tried and gave, its effort, whether it won),
+        ``extra``: ``attempts`` (what each tried and gave, its effort and where it began, whether it won),
         ``attempt_won``, and the rollouts of every attempt in ``rollouts_total``."""
         effort = self.first_effort
         every = [("done" if not isinstance(first, str) else "stopped", first, effort.rollouts,
                   effort.jacobian_rollouts, effort.value, None)] + list(outcomes)
         efforts = [o[4] for o in every]
-        offsets = [0.0] + [self.offsets.get(i, 0.0) for i in range(len(outcomes))]
+        offsets = [0.0] + [self.offsets.get(i) for i in range(len(outcomes))]  # None: never queued
         done = {i: o[1] for i, o in enumerate(every) if o[0] == "done"}
         met = [(offsets[i] + efforts[i], i) for i, result in done.items() if result.extra["clearance_target_met"]]
         won = min(met)[1] if met else max(done, key=lambda i: (done[i].converged, done[i].min_clearance))
