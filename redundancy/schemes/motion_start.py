@@ -53,7 +53,7 @@ from ..solver.descent import descend
 from ..solver.rollout import states_along
 from .continuation import Skipped, trajectory_min_clearance
 from .maciejewski_klein import MaciejewskiKlein
-from .race import JACOBIAN_EFFORT, OverBudget, RACE_AFTER
+from .race import OverBudget, RACE_AFTER
 
 __all__ = ["MOTION_SCHEME", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "DESCENT_ITERATIONS", "MIN_COSINE",
            "FIT_ROLLOUTS", "NoMotionStart", "fitted_start", "local_motion", "motion_start", "descended_start",
@@ -151,7 +151,7 @@ def descended_start(scheme, problem, motion, scale: float) -> tuple[np.ndarray, 
 
     def cost_of(alphas):
         if scheme.effort is not None:
-            scheme.effort.charge(JACOBIAN_EFFORT)
+            scheme.effort.count(jacobian=True, substeps=s.steps_per_segment)
         return scheme.cost(problem, alphas, scale=scale, gradient=True)
 
     try:

@@ -97,14 +97,19 @@ class Effort:
         """``run(lambda0, jacobian)`` (a shooting's rollout, ``substeps`` per segment) that
         counts each call first."""
         def counted_run(lambda0, jacobian: bool):
-            if self.on_check is not None:
-                self.on_check(self.value)
-            self.rollouts += 1
-            self.jacobian_rollouts += bool(jacobian)
-            self.value += (JACOBIAN_EFFORT if jacobian else 1) * substeps / self.unit_substeps
-            self._check()
+            self.count(jacobian=jacobian, substeps=substeps)
             return run(lambda0, jacobian)
         return counted_run
+
+    def count(self, *, jacobian: bool, substeps: int) -> None:
+        """Count one rollout (``substeps`` per segment; ``jacobian``: with sensitivities, or with
+        an adjoint sweep), first telling the race's clock."""
+        if self.on_check is not None:
+            self.on_check(self.value)
+        self.rollouts += 1
+        self.jacobian_rollouts += bool(jacobian)
+        self.value += (JACOBIAN_EFFORT if jacobian else 1) * substeps / self.unit_substeps
+        self._check()
 
     def charge(self, plain: float) -> None:
         """Count work done outside the shooting's rollouts, in plain rollouts (a start's own)."""
