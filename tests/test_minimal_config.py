@@ -50,7 +50,7 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
 
 def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(monkeypatch):
     """When the continuation misses the target, the scheme tries from the start fitted to
-    Maciejewski-Klein's motion (and the descended start after it), then, where the influence distance was chosen, with it doubled,
+    Maciejewski-Klein's motion (the descended start after it, then gradient projection's), then, where the influence distance was chosen, with it doubled,
     then from lambda0 = 0 (not least norm's first-order costate), and keeps the attempt that
     meets the target; with an influence distance given, it is not widened (every explicit key
     overrides). One process here (start_processes 1): the stand-in records the attempts in this
@@ -71,13 +71,13 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
             return result
         seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None,
                      options.get("first") is not None))
-        result.extra["clearance_target_met"] = len(seen) > 4  # the first three attempts (the motion start's two shootings) "miss"
+        result.extra["clearance_target_met"] = len(seen) > 5  # the first three attempts (the motion start's three shootings) "miss"
         return result
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, True, False), (d, True, True), (d, True, True),  # the motion start's, then the descended one's
+    assert seen == [(d, True, False), (d, True, True), (d, True, True), (d, True, True),  # the local motions' three
                     (pytest.approx(INFLUENCE_WIDENING * d), True, False), (d, False, False)]
     attempts = result.extra["attempts"]
     assert [a["start"] for a in attempts] == ["first order", MOTION_START, "first order", "zero"]
@@ -87,7 +87,7 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
     assert result.settings["influence_distance"] == pytest.approx(d) and result.shooting.lambda0 is not None
     seen.clear()
     given = dataclasses.replace(problem, settings=dataclasses.replace(bare, influence_distance=2.0))
-    assert len(redundancy.solve(given).extra["attempts"]) == 3 and [i for i, *_ in seen] == [2.0] * 4
+    assert len(redundancy.solve(given).extra["attempts"]) == 3 and [i for i, *_ in seen] == [2.0] * 5
 
 
 def test_the_chosen_substeps_give_100_rollout_steps():
@@ -136,7 +136,7 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     d = seen[0][0]
-    assert seen == [(d, 1), (d, 1), (d, 1),  # the first, then the motion start's two shootings
+    assert seen == [(d, 1), (d, 1), (d, 1), (d, 1),  # the first, then the local motions' three shootings
                     (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
     assert [(a["substeps"], a["clearance_target_met"]) for a in result.extra["attempts"]] == \
         [(1, False), (1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]

@@ -105,7 +105,7 @@ def test_where_the_motion_start_s_shooting_fails_the_descended_start_meets_the_t
     plain = scheme._continuation(problem, None, first=motion_start(scheme, problem))
     assert not plain.converged and plain.min_clearance < problem.settings.clearance_target
     result = motion_attempt(make_scheme(problem), problem)
-    assert result.extra["fit"] == "descended motion" and result.converged
+    assert result.extra["fit"] == "maciejewski-klein, descended" and result.converged
     assert result.extra["clearance_target_met"] and result.min_clearance >= problem.settings.clearance_target
     kinds = [entry["kind"] for entry in result.extra["continuation"]]
     assert kinds[0] == "motion fit" and "descended fit" in kinds

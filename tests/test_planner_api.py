@@ -291,7 +291,8 @@ def test_warm_start_after_the_obstacles_move_1cm(scene, shift, request):
 
 def test_warm_start_of_a_continuation_starts_at_its_weight_scale():
     """With only a clearance target (the weights chosen, raised by the continuation), the warm
-    start begins at the previous final weight scale, and meets the target from there."""
+    start begins at the previous final weight scale, and meets the target from there, alone (no
+    other start begins beside a warm one: it is short)."""
     settings = dict(Q=None, R=None, clearance_target=0.3, shooting=redundancy.ShootingSettings())
     cold = redundancy.solve(thesis_in_code(**settings))
     assert cold.extra["clearance_target_met"] and cold.extra["weight_scale"] != 1.0
@@ -300,7 +301,7 @@ def test_warm_start_of_a_continuation_starts_at_its_weight_scale():
     assert note["used"] and note["converged"] and note["weight_scale"] == cold.extra["weight_scale"]
     assert warm.extra["continuation"][0]["weight_scale"] == cold.extra["weight_scale"]
     assert warm.extra["clearance_target_met"] and warm.min_clearance >= 0.3
-    assert note["rollouts_saved"] > 0
+    assert note["rollouts_saved"] > 0 and "attempts" not in warm.extra
 
 
 def test_a_warm_start_of_other_pairs_is_a_cold_start_with_a_note():

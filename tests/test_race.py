@@ -10,20 +10,21 @@ import pytest
 
 import redundancy
 from redundancy.schemes.global_costate import GlobalCostate
-from redundancy.schemes.motion_start import DESCENT_BUDGET, MOTION_BUDGET, MOTION_START
+from redundancy.schemes.motion_start import ATTEMPT_BUDGET, DESCENT_BUDGET, MOTION_BUDGET, MOTION_START
 from redundancy.schemes.race import RACE_AFTER
 
 #: (widened influence distance, zero start, substeps, the fitted start's kind) -> (rollouts, meets the target)
 PLAN = {(False, False, 1, None): (3 * RACE_AFTER, False),  # the first attempt: long, and it misses
-        (False, False, 1, "motion fit"): (RACE_AFTER // 4, False),  # the start fitted to a local motion: a quick miss
-        (False, False, 1, "descended fit"): (RACE_AFTER // 4, False),  # and the one after a descent from it
+        (False, False, 1, "maciejewski-klein"): (RACE_AFTER // 4, False),  # the start fitted to a local motion: a quick miss
+        (False, False, 1, "descended"): (RACE_AFTER // 4, False),  # and the one after a descent from that motion
+        (False, False, 1, "gradient-projection"): (RACE_AFTER // 4, False),  # and the one fitted to another
         (True, False, 1, None): (RACE_AFTER // 2, True),  # the widened one meets
         (False, True, 1, None): (RACE_AFTER // 4, True),  # the zero start meets
         (False, False, 4, None): (2 * RACE_AFTER, True)}  # more substeps: meets, with more effort
 #: the motion start's own effort (its motion and the fit), and the descent's (redundancy.schemes.motion_start)
 FIT, DESCENT = 2, 3
-#: the motion attempt's effort when both its starts miss as PLAN says
-MOTION_MISS = FIT + RACE_AFTER // 4 + DESCENT + RACE_AFTER // 4
+#: the motion attempt's effort when its three starts miss as PLAN says
+MOTION_MISS = FIT + RACE_AFTER // 4 + DESCENT + RACE_AFTER // 4 + FIT + RACE_AFTER // 4
 #: the first attempt's effort when the widened start begins (the first rollout past RACE_AFTER)
 WIDENED_AT = RACE_AFTER + 1
 
@@ -47,17 +48,20 @@ def _stand_in(motion, d):
     return continuation
 
 
-def _local_motion(scheme, problem):
+def _local_motion(scheme, problem, local):
     """A stand-in for redundancy.schemes.motion_start.local_motion: its effort, no motion."""
     scheme.effort.charge(FIT)
 
 
-def _start(kind: str, effort: int):
-    """A stand-in for motion_start (``kind`` "motion fit") or descended_start: its effort, a start."""
-    def start(scheme, *args):
-        scheme.effort.charge(effort)
-        return None, {"kind": kind}, 1.0
-    return start
+def _motion_start(scheme, problem, motion, name):
+    """A stand-in for motion_start: a start named by the local scheme (PLAN's key)."""
+    return None, {"kind": name}, 1.0
+
+
+def _descended_start(scheme, *args):
+    """A stand-in for descended_start: its effort, a start."""
+    scheme.effort.charge(DESCENT)
+    return None, {"kind": "descended"}, 1.0
 
 
 def _stand_ins(monkeypatch, problem):
@@ -67,8 +71,8 @@ def _stand_ins(monkeypatch, problem):
     motion = redundancy.solve(problem, scheme="least-norm")
     monkeypatch.setattr(GlobalCostate, "_continuation", _stand_in(motion, d))
     monkeypatch.setattr(motion_start, "local_motion", _local_motion)
-    monkeypatch.setattr(motion_start, "motion_start", _start("motion fit", 0))
-    monkeypatch.setattr(motion_start, "descended_start", _start("descended fit", DESCENT))
+    monkeypatch.setattr(motion_start, "motion_start", _motion_start)
+    monkeypatch.setattr(motion_start, "descended_start", _descended_start)
 
 
 STARTS = ["first order", MOTION_START, "first order", "zero", "first order"]
@@ -146,10 +150,10 @@ def test_the_motion_start_beside_the_first_attempt_wins_where_it_meets_the_targe
     reaches RACE_AFTER: it wins, its effort counts its motion and fit, the first attempt stops
     past that point or ran to its end (on one process, or where the stand-in's empty rollouts
     outran the motion start's process), and the widened start is not run (or stopped at once)."""
-    result = _raced(monkeypatch, processes, {(False, False, 1, "motion fit"): (RACE_AFTER // 4, True)})
+    result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (RACE_AFTER // 4, True)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, True, False, False, False]
-    assert result.extra["attempt_won"].startswith(MOTION_START) and attempts[1]["fit"] == "motion"
+    assert result.extra["attempt_won"].startswith(MOTION_START) and attempts[1]["fit"] == "maciejewski-klein"
     assert attempts[1]["effort"] == FIT + RACE_AFTER // 4
     widened, first = attempts[2], attempts[0]
     assert "not run" in widened or ("stopped" in widened and widened["effort"] <= 1)
@@ -159,31 +163,41 @@ def test_the_motion_start_beside_the_first_attempt_wins_where_it_meets_the_targe
 
 
 @pytest.mark.parametrize("processes", [1, 2])
-def test_the_descended_start_follows_a_motion_start_that_misses(monkeypatch, processes):
-    """The shooting from the fitted start misses; the one from the start after the descent
-    meets the target: the attempt's answer is that one's, its record led by both starts', and
-    its effort counts both."""
-    result = _raced(monkeypatch, processes, {(False, False, 1, "descended fit"): (RACE_AFTER // 4, True)})
+@pytest.mark.parametrize("meets, effort", [("descended", FIT + RACE_AFTER // 4 + DESCENT + RACE_AFTER // 4),
+                                           ("gradient-projection", MOTION_MISS)])
+def test_after_a_motion_start_that_misses_the_descended_start_then_the_next_motion_s_follow(monkeypatch, processes,
+                                                                                           meets, effort):
+    """The shooting from the start fitted to Maciejewski-Klein's motion misses; the one from the
+    start after the descent from that motion, then the one fitted to gradient projection's, are
+    tried in turn: the first that meets the target is the attempt's answer, its record led by
+    the starts before it, its effort counting them all."""
+    result = _raced(monkeypatch, processes, {(False, False, 1, meets): (RACE_AFTER // 4, True)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, True, False, False, False]
-    assert attempts[1]["fit"] == "descended motion" and attempts[1]["effort"] == MOTION_MISS
-    assert [entry["kind"] for entry in result.extra["continuation"]] == ["motion fit", "descended fit"]
+    assert attempts[1]["effort"] == effort
+    kinds = ["maciejewski-klein", "descended", "gradient-projection"]
+    kinds = kinds[:kinds.index(meets) + 1]
+    assert [entry["kind"] for entry in result.extra["continuation"]] == kinds
+    assert attempts[1]["fit"] == {"descended": "maciejewski-klein, descended"}.get(meets, meets)
 
 
 @pytest.mark.parametrize("processes", [1, 2])
-def test_a_motion_start_past_its_budget_gives_way_to_the_descended_start(monkeypatch, processes):
+def test_a_start_past_its_budget_gives_way_to_the_next_and_the_attempt_stops_past_its_own(monkeypatch, processes):
     """A first shooting that would meet the target only after more than MOTION_BUDGET stops
-    there, and the descended start follows (here a quick miss); one after it that would need
-    more than the attempt's whole budget stops at that budget. The widened start wins both."""
-    result = _raced(monkeypatch, processes, {(False, False, 1, "motion fit"): (2 * MOTION_BUDGET, True)})
+    there, and the descended start and the next motion's follow (here quick misses); where each
+    would need more than its budget, the attempt stops at its whole budget. The widened start
+    wins both."""
+    result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (2 * MOTION_BUDGET, True)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
-    assert attempts[1]["fit"] == "descended motion" and attempts[1]["clearance_target_met"] is False
-    assert attempts[1]["effort"] == FIT + MOTION_BUDGET + 1 + DESCENT + RACE_AFTER // 4
-    result = _raced(monkeypatch, processes, {(False, False, 1, "descended fit"): (4 * DESCENT_BUDGET, True)})
+    assert attempts[1]["clearance_target_met"] is False
+    assert attempts[1]["effort"] == FIT + MOTION_BUDGET + 1 + DESCENT + RACE_AFTER // 4 + FIT + RACE_AFTER // 4
+    result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (2 * MOTION_BUDGET, True),
+                                             (False, False, 1, "descended"): (4 * DESCENT_BUDGET, True),
+                                             (False, False, 1, "gradient-projection"): (2 * MOTION_BUDGET, True)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
-    assert "budget" in attempts[1]["stopped"] and attempts[1]["effort"] == MOTION_BUDGET + DESCENT_BUDGET + 1
+    assert "budget" in attempts[1]["stopped"] and attempts[1]["effort"] == ATTEMPT_BUDGET + 1
 
 
 def test_a_first_attempt_that_meets_the_target_early_has_only_the_motion_start_beside_it(monkeypatch):

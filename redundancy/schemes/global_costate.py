@@ -21,11 +21,10 @@ from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
 from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion
-from .motion_start import DESCENT_BUDGET, MOTION_BUDGET, MOTION_START, motion_attempt
+from .motion_start import ATTEMPT_BUDGET, MOTION_START, motion_attempt
 from .race import Outrun, Race
 
-__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
-           "WARM_ITERATIONS"]
+__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING", "WARM_ITERATIONS"]
 
 #: with a clearance target, the weight scales tried in turn when the shooting at 1 fails
 START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
@@ -214,10 +213,11 @@ class GlobalCostate(Scheme):
 
         race = Race(attempt, variants, seen, cores=s.start_processes, unit_substeps=settings.steps_per_segment,
                     first_round=2 if variants and variants[0][1] == MOTION_START else 1,  # and the next
-                    budgets={MOTION_START: MOTION_BUDGET + DESCENT_BUDGET})
+                    budgets={MOTION_START: ATTEMPT_BUDGET})
         scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen, effort=race.first_effort if variants else None)
         try:
-            race.begin()  # the motion start beside this one
+            if warm is None:  # the motion start beside this one (a warm start is short: it waits, as the others)
+                race.begin()
             try:
                 result = scheme._continuation(problem, progress, warm, seen=None if warm else seen)
                 race.first_effort.settle(result)

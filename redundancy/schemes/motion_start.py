@@ -52,17 +52,22 @@ from ..solver.adjoint import step_count
 from ..solver.descent import descend
 from ..solver.rollout import states_along
 from .continuation import Skipped, trajectory_min_clearance
+from .gradient_projection import GradientProjection
 from .maciejewski_klein import MaciejewskiKlein
 from .race import OverBudget, RACE_AFTER
 
-__all__ = ["MOTION_SCHEME", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "DESCENT_ITERATIONS", "MIN_COSINE",
+__all__ = ["MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "ATTEMPT_BUDGET", "DESCENT_ITERATIONS", "MIN_COSINE",
            "FIT_ROLLOUTS", "NoMotionStart", "fitted_start", "local_motion", "motion_start", "descended_start",
            "motion_attempt"]
 
-#: the local scheme whose motion the start is fitted to
-MOTION_SCHEME = MaciejewskiKlein
+#: the local schemes whose motions the starts are fitted to, in turn: Maciejewski-Klein's steps
+#: away from the nearest obstacle on the side the link is on; gradient projection's follows the
+#: clearance's gradient in the null space (seed-17 pose 009: Maciejewski-Klein's motion stays at
+#: least norm's -0.038 m and gives no start; gradient projection's keeps 0.070 m, and the shooting
+#: from its start meets the target in 11 plain-rollout equivalents)
+MOTION_SCHEMES = (MaciejewskiKlein, GradientProjection)
 #: the start's name in ``attempts``
-MOTION_START = f"{MOTION_SCHEME.name} motion"
+MOTION_START = "local motion"
 #: the effort (redundancy.schemes.race) after which the attempt from this start stops: its one
 #: shooting meets the target (plain-rollout equivalents: 18 on seed-7 planar 011, 26 on seed-11
 #: planar 010 and seed-7 pose 032, 67 on seed-7 planar 001) or not, and a longer attempt only
@@ -72,9 +77,14 @@ MOTION_BUDGET = 2 * RACE_AFTER
 #: rollouts with the adjoint sweep, and its one shooting: 85 on seed-13 pose 017, 34-67 on the
 #: seed-7 planar set)
 DESCENT_BUDGET = 3 * RACE_AFTER
+#: the attempt's whole budget: each motion's shooting and the descended start's
+ATTEMPT_BUDGET = len(MOTION_SCHEMES) * MOTION_BUDGET + DESCENT_BUDGET
 #: L-BFGS iterations of the descended start (5, 10 and 40 all lead seed-13 pose 017 to a start
 #: whose shooting meets the target)
 DESCENT_ITERATIONS = 5
+#: and the most rollouts with their sweeps it may take, line searches included (seed-17 pose 018
+#: took 47 for 5 iterations)
+DESCENT_EVALUATIONS = 4 * DESCENT_ITERATIONS
 #: the least cosine between the push and the motion (the fit's quality) that gives a start
 MIN_COSINE = 0.1
 #: the motion and the fit, in plain rollouts of effort: about what they take together (1.5-2
@@ -89,9 +99,10 @@ class NoMotionStart(Skipped):
         super().__init__(message, rollouts=FIT_ROLLOUTS)
 
 
-def fitted_start(scheme, problem, qs: np.ndarray) -> tuple[np.ndarray, float]:
+def fitted_start(scheme, problem, qs: np.ndarray, name: str = "the") -> tuple[np.ndarray, float]:
     """(G_0, s) of the module docstring for the motion ``qs`` ((N+1) x nq) under ``scheme``'s
-    cost and weights (a GlobalCostate); NoMotionStart where it gives none."""
+    cost and weights (a GlobalCostate); NoMotionStart where it gives none (``name``: whose motion,
+    for its message)."""
     s = scheme.settings
     dynamics = scheme.dynamics(problem)
     h, rows = problem.path.dt, problem.robot.point_rows
@@ -103,45 +114,47 @@ def fitted_start(scheme, problem, qs: np.ndarray) -> tuple[np.ndarray, float]:
     lam_f, _ = dynamics.terminal(state, s.terminal_weight, rates[0].size)  # lambda(t1): 0 without w
     G = lam_f - h * np.cumsum(np.array(rates)[:-1][::-1], axis=0)[::-1]  # G_k for k < N
     if not np.any(G[0]):
-        raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion never comes within the influence distance "
+        raise NoMotionStart(f"{name} motion never comes within the influence distance "
                             f"{s.influence_distance:g}")
     u = np.array([N @ (B @ g) for N, B, g in zip(nulls, pushes, G)])
     v = np.array([N @ dq for N, dq in zip(nulls, np.diff(qs, axis=0) / h)])
     uu, vv, uv = float(np.vdot(u, u)), float(np.vdot(v, v)), float(np.vdot(u, v))
     if not vv > len(v) * (1e-9 * problem.reach / problem.path.duration) ** 2:  # rounding's size
-        raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion has no null-space part: least norm's")
+        raise NoMotionStart(f"{name} motion has no null-space part: least norm's")
     cosine = uv / np.sqrt(uu * vv) if uu > 0.0 else 0.0  # uu = 0: no push in the null space
     if not cosine >= MIN_COSINE:
-        raise NoMotionStart(f"the costate along {MOTION_SCHEME.name}'s motion does not push along it "
+        raise NoMotionStart(f"the costate along {name} motion does not push along it "
                             f"(cosine {cosine:.3g} between the push and the motion)")
     return G[0], uv / uu
 
 
-def local_motion(scheme, problem):
-    """MOTION_SCHEME's motion of ``problem`` (with ``scheme``'s joint limits and substeps), the
-    motion and the fit charged to the scheme's effort as FIT_ROLLOUTS plain rollouts."""
+def local_motion(scheme, problem, local=MaciejewskiKlein):
+    """The motion of ``problem`` by the local scheme class ``local`` (with ``scheme``'s joint
+    limits and substeps), the motion and the fit charged to the scheme's effort as FIT_ROLLOUTS
+    plain rollouts."""
     if scheme.effort is not None:
         scheme.effort.charge(FIT_ROLLOUTS)
-    local = MOTION_SCHEME(dataclasses.replace(scheme.settings, name=MOTION_SCHEME.name), limits=scheme.limits)
+    solver = local(dataclasses.replace(scheme.settings, name=local.name), limits=scheme.limits)
     try:
-        return local.solve(problem).trajectory
+        return solver.solve(problem).trajectory
     except (SolveError, ConfigError) as exc:  # not finite; its scales do not fit (scheme.local)
-        raise NoMotionStart(f"{MOTION_SCHEME.name}'s motion failed: {exc}") from None
+        raise NoMotionStart(f"{local.name}'s motion failed: {exc}") from None
 
 
-def motion_start(scheme, problem, motion=None) -> tuple[np.ndarray, dict, float]:
-    """The start ``(G_0, its continuation record, s)`` from MOTION_SCHEME's motion of ``problem``
-    (``motion``: that Trajectory, else :func:`local_motion`'s); NoMotionStart where it gives none."""
+def motion_start(scheme, problem, motion=None, name: str = MaciejewskiKlein.name) -> tuple[np.ndarray, dict, float]:
+    """The start ``(G_0, its continuation record, s)`` from the motion of ``problem`` by the local
+    scheme ``name`` (``motion``: that Trajectory, else :func:`local_motion`'s, Maciejewski-Klein's);
+    NoMotionStart where it gives none."""
     motion = local_motion(scheme, problem) if motion is None else motion
-    unit_costate, scale = fitted_start(scheme, problem, motion.q)
+    unit_costate, scale = fitted_start(scheme, problem, motion.q, f"{name}'s")
     return unit_costate, _entry("motion fit", scale, FIT_ROLLOUTS, 0, motion), scale
 
 
-def descended_start(scheme, problem, motion, scale: float) -> tuple[np.ndarray, dict, float]:
+def descended_start(scheme, problem, motion, scale: float, name: str = "the local") -> tuple[np.ndarray, dict, float]:
     """The start fitted, as :func:`motion_start`'s, to the motion DESCENT_ITERATIONS L-BFGS
     iterations on the scheme's cost at ``scale`` x Q (redundancy.solver.descent) lead to from
     ``motion``'s controls (its null-space velocity v_k on each step of segment k); each rollout
-    of the descent, with its adjoint sweep, charged as a rollout with sensitivities."""
+    of the descent, with its adjoint sweep, counted as a rollout with sensitivities."""
     s = scheme.settings
     steps = step_count(problem, integrator=s.integrator, substeps=s.steps_per_segment)
     h = problem.path.dt
@@ -156,47 +169,74 @@ def descended_start(scheme, problem, motion, scale: float) -> tuple[np.ndarray, 
 
     try:
         descent = descend(cost_of, alphas0, step_s=h * problem.path.segments / steps,
-                          max_iterations=DESCENT_ITERATIONS)
+                          max_iterations=DESCENT_ITERATIONS, max_evaluations=DESCENT_EVALUATIONS)
     except NonFiniteRollout as exc:
-        raise NoMotionStart(f"the descent from {MOTION_SCHEME.name}'s motion failed: {exc}") from None
-    unit_costate, fitted = fitted_start(scheme, problem, descent.best.trajectory.q)
+        raise NoMotionStart(f"the descent from {name} motion failed: {exc}") from None
+    unit_costate, fitted = fitted_start(scheme, problem, descent.best.trajectory.q, "the descended")
     return unit_costate, _entry("descended fit", fitted, descent.evaluations, descent.evaluations,
                                 descent.best.trajectory), fitted
 
 
 def motion_attempt(scheme, problem, seen=None):
-    """The race's attempt from the motion (module docstring): the one shooting from
-    :func:`motion_start`; where that does not meet the target within MOTION_BUDGET of effort,
-    the one shooting from :func:`descended_start` at the first fit's scale. The Result that met
-    the target (else the better: converged, then the larger clearance), its ``continuation``
-    led by the records of both; NoMotionStart where neither start exists."""
+    """The race's attempt from local motions (module docstring): for each of MOTION_SCHEMES in
+    turn, the one shooting from :func:`motion_start` on its motion (within MOTION_BUDGET of
+    effort), and after the first motion's, the one shooting from :func:`descended_start` on it
+    (within DESCENT_BUDGET), until one meets the target. That Result (else the best: converged,
+    then the larger clearance), its ``continuation`` led by the records of the shootings before
+    it and ``fit`` naming its start; NoMotionStart where no motion gives one."""
     effort = scheme.effort
-    motion = local_motion(scheme, problem)
-    first = motion_start(scheme, problem, motion)
-    earlier, history = None, [first[1]]
-    try:
-        with effort.phase(MOTION_BUDGET) if effort is not None else contextlib.nullcontext():
-            earlier = scheme._continuation(problem, None, seen=seen, first=first)
-        earlier.extra["fit"] = "motion"
-        if earlier.extra["clearance_target_met"]:
-            return earlier
-        history = list(earlier.extra["continuation"])
-    except OverBudget as exc:
-        history.append({"weight_scale": first[2], "kind": "step", "converged": False, "stopped": str(exc)})
-    try:
-        start = descended_start(scheme, problem, motion, first[2])
-    except NoMotionStart:
-        if earlier is None:
-            raise
-        return earlier
-    later = scheme._continuation(problem, None, seen=seen, first=start)
-    better = later if earlier is None or later.extra["clearance_target_met"] or \
-        (later.converged, later.min_clearance) >= (earlier.converged, earlier.min_clearance) else earlier
-    if better is later:
-        later.extra.update(fit="descended motion", continuation=history + later.extra["continuation"])
-    if effort is not None:  # both starts' (an attempt stopped past its budget has no Result)
-        better.extra["rollouts_total"], better.extra["jacobian_rollouts_total"] = effort.rollouts, effort.jacobian_rollouts
-    return better
+    results, history, reasons, descended = [], [], [], False
+
+    def shot(make_start, fit: str, budget: float):
+        """The continuation from ``make_start()`` within ``budget`` (the start's own work in it)."""
+        nonlocal history
+        start = None
+        try:
+            with effort.phase(budget) if effort is not None else contextlib.nullcontext():
+                start = make_start()
+                result = scheme._continuation(problem, None, seen=seen, first=start)
+        except OverBudget as exc:
+            if effort.value > effort.budget:  # past the attempt's own budget: it ends
+                raise
+            history = history + ([start[1]] if start else []) + [
+                {"weight_scale": start[2] if start else None, "kind": "step", "converged": False, "stopped": str(exc)}]
+            return None
+        result.extra.update(fit=fit, continuation=history + result.extra["continuation"])
+        history = result.extra["continuation"]
+        results.append(result)
+        return result
+
+    for local in MOTION_SCHEMES:
+        try:
+            motion = local_motion(scheme, problem, local)
+            start = motion_start(scheme, problem, motion, local.name)
+        except NoMotionStart as exc:
+            reasons.append(str(exc))
+            continue
+        result = shot(lambda: start, local.name, MOTION_BUDGET)
+        if result is not None and result.extra["clearance_target_met"]:
+            return _counted(result, effort)
+        if not descended:  # from the first motion that gave a start only
+            descended = True
+            try:
+                result = shot(lambda: descended_start(scheme, problem, motion, start[2], f"{local.name}'s"),
+                              f"{local.name}, descended", DESCENT_BUDGET)
+            except NoMotionStart as exc:
+                reasons.append(str(exc))
+                continue
+            if result is not None and result.extra["clearance_target_met"]:
+                return _counted(result, effort)
+    if not results:  # no start, or every shooting stopped past its budget (the history says where)
+        raise OverBudget(f"stopped at effort {effort.value:g}: each shooting past its budget") if history \
+            else NoMotionStart("; ".join(reasons))
+    return _counted(max(results, key=lambda r: (r.converged, r.min_clearance)), effort)
+
+
+def _counted(result, effort):
+    """``result`` with the attempt's rollouts (every shooting's, and the starts' own) where counted."""
+    if effort is not None:
+        result.extra["rollouts_total"], result.extra["jacobian_rollouts_total"] = effort.rollouts, effort.jacobian_rollouts
+    return result
 
 
 def _entry(kind: str, scale: float, rollouts: int, jacobian_rollouts: int, motion) -> dict:

@@ -31,10 +31,11 @@ class Descent:
     message: str  #: L-BFGS-B's
 
 
-def descend(cost_of, alphas0: np.ndarray, *, step_s: float, max_iterations: int, tol: float = 1e-10,
-            gradient_tol: float = 1e-8, memory: int = 20, on_iteration=None) -> Descent:
+def descend(cost_of, alphas0: np.ndarray, *, step_s: float, max_iterations: int, max_evaluations: int | None = None,
+            tol: float = 1e-10, gradient_tol: float = 1e-8, memory: int = 20, on_iteration=None) -> Descent:
     """L-BFGS-B from ``alphas0`` (steps x nv) on ``cost_of`` (module docstring); ``step_s``: the
-    rollout's step h; ``on_iteration(iteration, evaluation)`` after each iteration. Raises
+    rollout's step h; ``max_evaluations``: of ``cost_of`` (default 20 per iteration);
+    ``on_iteration(iteration, evaluation)`` after each iteration. Raises
     NonFiniteRollout if the start's own rollout is not finite."""
     from scipy.optimize import minimize  # here: it would add seconds to every `import redundancy`
 
@@ -68,7 +69,7 @@ def descend(cost_of, alphas0: np.ndarray, *, step_s: float, max_iterations: int,
 
     res = minimize(objective, (alphas0 * root_h).ravel(), jac=True, method="L-BFGS-B", callback=callback,
                    options={"maxiter": max_iterations, "ftol": tol, "gtol": gradient_tol, "maxcor": memory,
-                            "maxfun": 20 * max_iterations})
+                            "maxfun": max_evaluations or 20 * max_iterations})
     try:
         best = evaluate(res.x.reshape(shape) / root_h)
     except NonFiniteRollout:  # only if it stopped on the wall
