@@ -14,7 +14,7 @@ own null-space velocity ``v_k = N_k (q_{k+1} - q_k) / h``:
 
     s = sum_k u_k . v_k / sum_k u_k . u_k,        lambda0 = s G_0
 
-The attempt from this start (:func:`motion_attempt`) is one shooting at s from s G_0
+The attempt from these starts (:func:`motion_attempt`) is one shooting at s from s G_0
 (GlobalCostate._continuation's ``single``), with no continuation after it (where one ran, on
 seed-7 planar 009, about 650 rollouts went in vain). Where that shooting does not meet the
 target within MOTION_BUDGET, the descended start follows (:func:`descended_start`):
@@ -34,10 +34,13 @@ CppFlow's ``panda__2cubes``; 0.33 to 0.98 on ten shipped and generated problems 
 the motion never comes within the influence distance (G = 0); or where it has no null-space
 part (v = 0: least norm's motion).
 
-The motion is Maciejewski and Klein's (MOTION_SCHEME): a local scheme that steps away from the
-nearest obstacle passes it on the side the link is already on, which is often not the side the
-first-order costate leads to (seed-11 planar 010, which no other start solves; seed-7 planar
-011: 22 s from the first-order costate, 0.9 s with this start in the race).
+The motions are those of MOTION_SCHEMES, in turn: Maciejewski and Klein's first (a local
+scheme that steps away from the nearest obstacle passes it on the side the link is already on,
+which is often not the side the first-order costate leads to: seed-11 planar 010, which no
+other start solves; seed-7 planar 011: 22 s from the first-order costate, 0.9 s with this
+start in the race), the descended start from it, then gradient projection's (seed-17 pose 009
+and 018, seed-7 planar 010, 012 and 016: Maciejewski-Klein's gives no start or its shootings
+miss, gradient projection's meets the target).
 """
 
 from __future__ import annotations
