@@ -98,7 +98,7 @@ def test_where_the_motion_start_s_shooting_fails_the_descended_start_meets_the_t
     not converge; five L-BFGS iterations on the scheme's cost from that motion lead to a motion
     whose fit gives a start, and the one shooting from it converges and meets the target. The
     attempt's answer is that one, its record led by both starts'."""
-    from redundancy.schemes.motion_start import DESCENT_ITERATIONS, motion_attempt
+    from redundancy.schemes.motion_start import DESCENT_EVALUATIONS, DESCENT_ITERATIONS, motion_attempt
 
     problem = redundancy.load(PROBLEM)
     scheme = make_scheme(problem)
@@ -110,5 +110,6 @@ def test_where_the_motion_start_s_shooting_fails_the_descended_start_meets_the_t
     kinds = [entry["kind"] for entry in result.extra["continuation"]]
     assert kinds[0] == "motion fit" and "descended fit" in kinds
     descended = result.extra["continuation"][kinds.index("descended fit")]
-    assert DESCENT_ITERATIONS < descended["rollouts"] <= 20 * DESCENT_ITERATIONS  # L-BFGS's rollouts with their sweeps
+    # L-BFGS's rollouts with their sweeps: at least one per iteration, and within the cap (+ its last point's)
+    assert DESCENT_ITERATIONS < descended["rollouts"] <= DESCENT_EVALUATIONS + 1
     assert result.extra["weight_scale"] == descended["weight_scale"] > 0

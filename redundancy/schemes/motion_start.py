@@ -59,9 +59,9 @@ from .gradient_projection import GradientProjection
 from .maciejewski_klein import MaciejewskiKlein
 from .race import OverBudget, RACE_AFTER
 
-__all__ = ["MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "ATTEMPT_BUDGET", "DESCENT_ITERATIONS", "MIN_COSINE",
-           "FIT_ROLLOUTS", "NoMotionStart", "fitted_start", "local_motion", "motion_start", "descended_start",
-           "motion_attempt"]
+__all__ = ["MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "ATTEMPT_BUDGET", "DESCENT_ITERATIONS",
+           "DESCENT_EVALUATIONS", "MIN_COSINE", "FIT_ROLLOUTS", "NoMotionStart", "fitted_start", "local_motion",
+           "motion_start", "descended_start", "motion_attempt"]
 
 #: the local schemes whose motions the starts are fitted to, in turn: Maciejewski-Klein's steps
 #: away from the nearest obstacle on the side the link is on; gradient projection's follows the
@@ -96,10 +96,11 @@ FIT_ROLLOUTS = 2
 
 
 class NoMotionStart(Skipped):
-    """The motion gives no start (why in the message); its rollouts: the motion's and the fit's."""
+    """The motion gives no start (why in the message); its rollouts: the motions', the fits' and
+    any descent's."""
 
-    def __init__(self, message: str) -> None:
-        super().__init__(message, rollouts=FIT_ROLLOUTS)
+    def __init__(self, message: str, rollouts: int = FIT_ROLLOUTS, jacobian_rollouts: int = 0) -> None:
+        super().__init__(message, rollouts=rollouts, jacobian_rollouts=jacobian_rollouts)
 
 
 def fitted_start(scheme, problem, qs: np.ndarray, name: str = "the") -> tuple[np.ndarray, float]:
@@ -230,8 +231,9 @@ def motion_attempt(scheme, problem, seen=None):
             if result is not None and result.extra["clearance_target_met"]:
                 return _counted(result, effort)
     if not results:  # no start, or every shooting stopped past its budget (the history says where)
-        raise OverBudget(f"stopped at effort {effort.value:g}: each shooting past its budget") if history \
-            else NoMotionStart("; ".join(reasons))
+        if history:
+            raise OverBudget(f"stopped at effort {effort.value:g}: each shooting past its budget")
+        raise NoMotionStart("; ".join(reasons), *((effort.rollouts, effort.jacobian_rollouts) if effort else ()))
     return _counted(max(results, key=lambda r: (r.converged, r.min_clearance)), effort)
 
 
