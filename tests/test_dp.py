@@ -321,7 +321,7 @@ def test_planar_closed_form_reads_offsets_from_the_model():
     """Link lengths, angle offsets and a base offset from the joint and frame placements."""
     from types import SimpleNamespace
 
-    from redundancy.schemes.dp_oracle import _planar_geometry
+    from redundancy.schemes.dp_oracle import planar_geometry
     from redundancy.solver.dp_core import planar_ik
 
     model = pin.Model()
@@ -335,7 +335,7 @@ def test_planar_closed_form_reads_offsets_from_the_model():
                                      pin.FrameType.OP_FRAME))
     problem = SimpleNamespace(robot=SimpleNamespace(model=model, task_rows=np.array([0, 1]),
                                                     ee_frame_id=frame))
-    geometry = _planar_geometry(problem)
+    geometry = planar_geometry(problem)
     assert geometry is not None
     data = model.createData()
     tip = np.array([4.5, 3.0])

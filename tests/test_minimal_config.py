@@ -49,14 +49,17 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
 
 
 def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(monkeypatch):
-    """When the continuation misses the target, the scheme tries from the start fitted to
-    Maciejewski-Klein's motion (the descended start after it, then gradient projection's), then, where the influence distance was chosen, with it doubled,
-    then from lambda0 = 0 (not least norm's first-order costate), and keeps the attempt that
-    meets the target; with an influence distance given, it is not widened (every explicit key
-    overrides). One process here (start_processes 1): the stand-in records the attempts in this
+    """On the planar arm the first attempt begins with the start fitted to dp's motion (at its own
+    influence distance: redundancy.schemes.oracle_start). When it and the continuation miss the
+    target, the scheme tries from the start fitted to Maciejewski-Klein's motion (the descended
+    start after it, then gradient projection's), then, where the influence distance was chosen,
+    with it doubled, then from lambda0 = 0 (not least norm's first-order costate), and keeps the
+    attempt that meets the target; with an influence distance given, it is not widened and there
+    is no dp start (every explicit key overrides). One process here (start_processes 1): the stand-in records the attempts in this
     process; tests/test_race.py races them."""
     from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
     from redundancy.schemes.motion_start import MOTION_START
+    from redundancy.schemes.oracle_start import ORACLE_START
 
     problem = redundancy.load("thesis_vertical")
     bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5,
@@ -71,18 +74,18 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
             return result
         seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None,
                      options.get("first") is not None))
-        result.extra["clearance_target_met"] = len(seen) > 5  # the first three attempts (the motion start's three shootings) "miss"
+        result.extra["clearance_target_met"] = self.settings.shooting.lambda0 is not None  # the zero start meets
         return result
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
-    d = seen[0][0]
-    assert seen == [(d, True, False), (d, True, True), (d, True, True), (d, True, True),  # the local motions' three
+    dp, d = seen[0][0], seen[1][0]
+    assert seen == [(dp, True, True), (d, True, False), (d, True, True), (d, True, True), (d, True, True),  # the local motions' three
                     (pytest.approx(INFLUENCE_WIDENING * d), True, False), (d, False, False)]
     attempts = result.extra["attempts"]
-    assert [a["start"] for a in attempts] == ["first order", MOTION_START, "first order", "zero"]
-    assert [a["clearance_target_met"] for a in attempts] == [False, False, False, True]
-    assert [a["won"] for a in attempts] == [False, False, False, True]
+    assert [a["start"] for a in attempts] == [ORACLE_START, "first order", MOTION_START, "first order", "zero"]
+    assert [a["clearance_target_met"] for a in attempts] == [False, False, False, False, True]
+    assert [a["won"] for a in attempts] == [False, False, False, False, True]
     assert result.extra["attempt_won"].startswith("zero")
     assert result.settings["influence_distance"] == pytest.approx(d) and result.shooting.lambda0 is not None
     seen.clear()
@@ -107,8 +110,8 @@ def test_the_chosen_substeps_give_100_rollout_steps():
 
 
 def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chosen(monkeypatch):
-    """Where the chosen substeps (1, on a 100-segment path), the motion start, the widened
-    influence distance and the zero start all miss, a fifth attempt runs at DEFAULT_SUBSTEPS
+    """Where the chosen substeps (1, on a 100-segment path), dp's start, the motion start, the
+    widened influence distance and the zero start all miss, a fifth attempt runs at DEFAULT_SUBSTEPS
     with the chosen influence distance (the attempts stand in by a least-norm motion: their
     order and the pick are checked here; the continuation itself is tested on shipped problems
     above)."""
@@ -135,11 +138,11 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
-    d = seen[0][0]
-    assert seen == [(d, 1), (d, 1), (d, 1), (d, 1),  # the first, then the local motions' three shootings
+    dp, d = seen[0][0], seen[1][0]
+    assert seen == [(dp, 1), (d, 1), (d, 1), (d, 1), (d, 1),  # dp's start, the first, the local motions' three
                     (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
     assert [(a["substeps"], a["clearance_target_met"]) for a in result.extra["attempts"]] == \
-        [(1, False), (1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
+        [(1, False), (1, False), (1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
     assert result.settings["substeps"] == DEFAULT_SUBSTEPS
 
 

@@ -57,11 +57,15 @@ def test_least_norm_s_motion_gives_no_start():
 
 
 @pytest.mark.parametrize("processes", [1, 2])
-def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(processes):
+def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(monkeypatch, processes):
     """Shipped planar 004: the first-order costate's continuation is long (about 80 plain-rollout
     equivalents) and the start fitted to Maciejewski-Klein's motion meets the target with less:
     it wins, on one process or raced over two, and the answer is the continuation from that
-    start alone (the same motion and weight scale), its record led by the fit."""
+    start alone (the same motion and weight scale), its record led by the fit. (Without the dp
+    phase, which meets the target before either: tests/test_oracle_start.py.)"""
+    from redundancy.schemes import oracle_start
+
+    monkeypatch.setattr(oracle_start, "applies", lambda scheme, problem: False)
     problem = redundancy.load(CONFIGS / "problems" / "planar_position" / "planar_position_004.yaml")
     problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
                                                                          start_processes=processes))

@@ -20,7 +20,8 @@ PLAN = {(False, False, 1, None): (3 * RACE_AFTER, False),  # the first attempt: 
         (False, False, 1, "gradient-projection"): (RACE_AFTER // 4, False),  # and the one fitted to another
         (True, False, 1, None): (RACE_AFTER // 2, True),  # the widened one meets
         (False, True, 1, None): (RACE_AFTER // 4, True),  # the zero start meets
-        (False, False, 4, None): (2 * RACE_AFTER, True)}  # more substeps: meets, with more effort
+        (False, False, 4, None): (2 * RACE_AFTER, True),  # more substeps: meets, with more effort
+        "dp fit": (RACE_AFTER // 4, False)}  # the first attempt's dp phase (where it applies): a quick miss
 #: the motion start's own effort (its motion and the fit), and the descent's (redundancy.schemes.motion_start)
 FIT, DESCENT = 2, 3
 #: the motion attempt's effort when its three starts miss as PLAN says
@@ -35,8 +36,9 @@ def _stand_in(motion, d):
 
     def continuation(self, problem, progress, warm=None, first=None, **options):
         s = self.settings
-        key = (s.influence_distance > 1.5 * d, s.shooting.lambda0 is not None, s.steps_per_segment,
-               first[1]["kind"] if first else None)
+        key = "dp fit" if first and first[1]["kind"] == "dp fit" else (
+            s.influence_distance > 1.5 * d, s.shooting.lambda0 is not None, s.steps_per_segment,
+            first[1]["kind"] if first else None)
         rollouts, met = PLAN[key]
         run = self.effort.counted(lambda lambda0, jacobian: None, substeps=s.steps_per_segment)
         for _ in range(rollouts):
@@ -64,8 +66,10 @@ def _descended_start(scheme, *args):
     return None, {"kind": "descended"}, 1.0
 
 
-def _stand_ins(monkeypatch, problem):
-    from redundancy.schemes import make_scheme, motion_start
+def _stand_ins(monkeypatch, problem, oracle: bool = False):
+    """The stand-ins; without ``oracle``, no dp phase (redundancy.schemes.oracle_start) leads the
+    first attempt."""
+    from redundancy.schemes import make_scheme, motion_start, oracle_start
 
     d = make_scheme(problem, "global-costate").settings.influence_distance
     motion = redundancy.solve(problem, scheme="least-norm")
@@ -73,17 +77,19 @@ def _stand_ins(monkeypatch, problem):
     monkeypatch.setattr(motion_start, "local_motion", _local_motion)
     monkeypatch.setattr(motion_start, "motion_start", _motion_start)
     monkeypatch.setattr(motion_start, "descended_start", _descended_start)
+    if not oracle:
+        monkeypatch.setattr(oracle_start, "applies", lambda scheme, problem: False)
 
 
 STARTS = ["first order", MOTION_START, "first order", "zero", "first order"]
 
 
-def _raced(monkeypatch, processes: int, plan: dict | None = None):
+def _raced(monkeypatch, processes: int, plan: dict | None = None, oracle: bool = False):
     """The stand-in solve on ``processes``, with PLAN's entries ``plan`` changed."""
     problem = _problem(processes)
     for key, value in (plan or {}).items():
         monkeypatch.setitem(PLAN, key, value)
-    _stand_ins(monkeypatch, problem)
+    _stand_ins(monkeypatch, problem, oracle)
     return redundancy.solve(problem)
 
 
@@ -207,6 +213,39 @@ def test_a_first_attempt_that_meets_the_target_early_has_only_the_motion_start_b
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [True, False, False, False, False]
     assert attempts[1]["effort"] == MOTION_MISS and all("not run" in a for a in attempts[2:])
+
+
+@pytest.mark.parametrize("processes", [1, 2])
+def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(monkeypatch, processes):
+    """On the planar arm the first attempt begins with the shooting from dp's motion (the real dp
+    and fit; its shooting a stand-in): where it meets the target it is the answer, and no other
+    attempt began; where it misses, it leads ``attempts`` and the first attempt's record, and
+    the motion start begins at its effort (dp's charge and its shooting's), the widened one
+    RACE_AFTER later; the widened one wins as without the phase."""
+    from redundancy.schemes import make_scheme
+    from redundancy.schemes.oracle_start import INFLUENCE_PER_CLEARANCE, ORACLE_START
+
+    result = _raced(monkeypatch, processes, {"dp fit": (RACE_AFTER // 4, True)}, oracle=True)
+    assert [a["start"] for a in result.extra["attempts"]] == [ORACLE_START]
+    assert result.extra["attempt_won"].startswith(ORACLE_START) and result.extra["fit"] == ORACLE_START
+    assert result.extra["continuation"][0]["kind"] == "dp fit"
+    phase = result.extra["attempts"][0]["effort"]
+    charge = result.extra["continuation"][0]["effort"]  # dp's, by its nodes
+    assert phase == pytest.approx(charge + RACE_AFTER // 4) and charge > 0
+    # the influence distance: INFLUENCE_PER_CLEARANCE x dp's minimum clearance, or the chosen one if larger
+    dp_clearance = result.extra["continuation"][0]["min_clearance"]
+    assert result.settings["influence_distance"] == pytest.approx(
+        max(INFLUENCE_PER_CLEARANCE * dp_clearance, make_scheme(_problem(1)).settings.influence_distance))
+
+    result = _raced(monkeypatch, processes, {"dp fit": (RACE_AFTER // 4, False)}, oracle=True)
+    attempts = result.extra["attempts"]
+    assert [a["start"] for a in attempts] == [ORACLE_START] + STARTS
+    assert [a["won"] for a in attempts] == [False, False, False, True, False, False]
+    dp, first, motion, widened = attempts[:4]
+    assert dp["clearance_target_met"] is False and dp["effort"] == pytest.approx(phase)
+    assert motion["begun_at_effort"] == pytest.approx(phase) and motion["effort"] == MOTION_MISS
+    assert widened["begun_at_effort"] == pytest.approx(phase + WIDENED_AT - 1, abs=1)
+    assert "stopped" in first or first["effort"] == pytest.approx(phase + 3 * RACE_AFTER)
 
 
 def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_answer():

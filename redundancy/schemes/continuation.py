@@ -2,7 +2,24 @@
 the tangent of the curve of extremals) or to first order from least norm, the minimum clearance
 of a shooting, its record, the attempts after a missed target and the check that one does not
 repeat another, the warm start that fits a problem, and the constants that pace the
-continuation (redundancy.schemes.global_costate runs it)."""
+continuation (redundancy.schemes.global_costate runs it).
+
+With ``clearance_target`` the weights are raised along a continuation in log scale (from
+the first of START_SCALES whose shooting converges). First along its tangent (up to
+TANGENT_STEPS): at a solution, ``J dlambda0/dlog s = -dr/dlog s`` and d(min clearance)/dlog s
+from one rollout with sensitivities (redundancy.solver.rollout's scale column), a Newton step
+on min clearance = target (+ TANGENT_AIM) gives the next scale and the predicted lambda0, and
+the shooting starts from that J (``newton-broyden``); a failed shooting halves the step, and a
+step is at most twice the last accepted one. Where the tangent stops short, fixed steps of
+``growth``, each from lambda0 / scale extrapolated linearly from the last two solutions; a
+shooting that fails is tried once more with undamped Newton (it crosses valleys of |residual|
+the line search stops in), then its step is halved (down to growth^(1/16)); an easy one (<= 4
+iterations) lengthens the step; until the minimum clearance reaches the target or the scale
+``max_weight_scale``. Then ``refinements`` bisections find the smallest scale that still
+meets it (not after a tangent step, which aims just above the target; where the product chose
+the weights, not past a bisection whose shooting fails). Where the product chose the
+weights, costates only for the pairs that come near (redundancy.schemes.active_set).
+"""
 
 from __future__ import annotations
 

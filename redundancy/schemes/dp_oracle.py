@@ -67,7 +67,7 @@ import pinocchio as pin
 from ..solver.dp_core import (TWO_PI, JointSpace, continuation_layers, maximin_path, parameter_grid,
                       planar_layer, step_costs, wrap)
 
-__all__ = ["DPSolution", "solve_dp", "node_clearance"]
+__all__ = ["DPSolution", "solve_dp", "node_clearance", "planar_geometry"]
 
 DEFAULT_STEP_ARM = np.radians(7.0)  #: default max_joint_step for the continuation method (rad)
 DEFAULT_STEP_PLANAR = np.radians(15.0)  #: default max_joint_step for the planar arm (rad)
@@ -141,7 +141,7 @@ def node_clearance(problem, q: np.ndarray, t: float = 0.0) -> float:
 
 
 # --- kinematics ----------------------------------------------------------------------------------
-def _planar_geometry(problem):
+def planar_geometry(problem):
     """(p1, lengths, betas, alphas) of a planar 3R chain with a task [x, y], or None."""
     robot, model = problem.robot, problem.robot.model
     if model.nv != 3 or list(robot.task_rows) != [0, 1] or model.njoints != 4:
@@ -288,7 +288,7 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     times = problem.path.times
     reach = problem.reach
     tol = 1e-6 * reach if clearance_tolerance is None else float(clearance_tolerance)
-    planar = _planar_geometry(problem)
+    planar = planar_geometry(problem)
     geometry = planar if parameter_joint is None else None
     default_step = DEFAULT_STEP_ARM if planar is None else DEFAULT_STEP_PLANAR
     step = default_step if max_joint_step is None else float(max_joint_step)

@@ -22,6 +22,7 @@ from .active_set import applies as active_set_applies, continuation_on_active_pa
 from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion
 from .motion_start import ATTEMPT_BUDGET, MOTION_START, motion_attempt
+from .oracle_start import oracle_phase
 from .race import Outrun, Race
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING", "WARM_ITERATIONS"]
@@ -51,21 +52,10 @@ class GlobalCostate(Scheme):
     ``one-step``) or several and a projection onto the path (``exact``, see
     redundancy.solver.rollout); lambda(t0) comes from :func:`redundancy.solver.shooting.shoot`.
 
-    With ``clearance_target`` the weights are raised along a continuation in log scale (from
-    the first of START_SCALES whose shooting converges). First along its tangent (up to
-    TANGENT_STEPS): at a solution, ``J dlambda0/dlog s = -dr/dlog s`` and d(min clearance)/dlog s
-    from one rollout with sensitivities (redundancy.solver.rollout's scale column), a Newton step
-    on min clearance = target (+ TANGENT_AIM) gives the next scale and the predicted lambda0, and
-    the shooting starts from that J (``newton-broyden``); a failed shooting halves the step, and a
-    step is at most twice the last accepted one. Where the tangent stops short, fixed steps of
-    ``growth``, each from lambda0 / scale extrapolated linearly from the last two solutions; a
-    shooting that fails is tried once more with undamped Newton (it crosses valleys of |residual|
-    the line search stops in), then its step is halved (down to growth^(1/16)); an easy one (<= 4
-    iterations) lengthens the step; until the minimum clearance reaches the target or the scale
-    ``max_weight_scale``. Then ``refinements`` bisections find the smallest scale that still
-    meets it (not after a tangent step, which aims just above the target; where the product chose
-    the weights, not past a bisection whose shooting fails). Where the product chose the
-    weights, costates only for the pairs that come near (redundancy.schemes.active_set).
+    With ``clearance_target`` the weights are raised along a continuation in log scale, first
+    along the tangent of the curve of extremals, then in fixed steps (redundancy.schemes.continuation
+    says how); where the product chose the weights, costates only for the pairs that come near
+    (redundancy.schemes.active_set).
     """
 
     name = "global-costate"
@@ -216,10 +206,17 @@ class GlobalCostate(Scheme):
                     budgets={MOTION_START: ATTEMPT_BUDGET})
         scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen, effort=race.first_effort if variants else None)
         try:
+            phase, missed = oracle_phase(scheme, problem) if warm is None and variants else (None, None)
+            if phase is not None:  # dp's motion gave a start that met the target, before any other began
+                phase.wall_time_s = time.perf_counter() - start
+                return phase
+            records = missed.pop("continuation") if missed else []
             if warm is None:  # the motion start beside this one (a warm start is short: it waits, as the others)
                 race.begin()
             try:
                 result = scheme._continuation(problem, progress, warm, seen=None if warm else seen)
+                if records:  # the dp phase's (redundancy.schemes.oracle_start), before it
+                    result.extra["continuation"] = records + result.extra["continuation"]
                 race.first_effort.settle(result)
                 if warm_start is not None:
                     result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
@@ -232,6 +229,7 @@ class GlobalCostate(Scheme):
             race.stop()
         best = race.answer(result, outcomes, [("warm start" if warm else first, settings)]
                            + [(begin, st) for st, begin in variants])
+        best.extra["attempts"][:0] = [missed] if missed else []  # its effort is the first attempt's too
         if warm_start is not None:
             best.extra["warm_start"] = result.extra["warm_start"] if isinstance(result, Result) else note
         best.wall_time_s = time.perf_counter() - start

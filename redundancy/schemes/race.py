@@ -167,9 +167,10 @@ class Race:
         self.started = False
         self.unit_substeps = unit_substeps  #: the first attempt's: effort's unit
         self.first_effort = Effort(self.best, on_check=self._clock, unit_substeps=unit_substeps)
+        self.after = RACE_AFTER  #: the first attempt's effort past which the rest of the first round begins
 
     def _clock(self, effort: float) -> None:
-        if not self.started and effort > RACE_AFTER:
+        if not self.started and effort > self.after:
             self.start()  # it polls
         elif self.running or self.queue:
             self.poll()
@@ -186,8 +187,12 @@ class Race:
                 self.queue.append(index)
 
     def begin(self) -> None:
-        """The budgeted attempts of the first round begin beside the first attempt, at its start."""
-        self._queue([i for i in range(min(self.first_round, len(self.variants))) if self._budgeted(i)], 0.0)
+        """The budgeted attempts of the first round begin beside the first attempt, at its effort
+        now (0 at its start; after a phase of its own: redundancy.schemes.oracle_start), and the
+        rest of the round RACE_AFTER later."""
+        self.after = self.first_effort.value + RACE_AFTER
+        self._queue([i for i in range(min(self.first_round, len(self.variants))) if self._budgeted(i)],
+                    self.first_effort.value)
         self.poll()
 
     def start(self) -> None:
@@ -349,7 +354,6 @@ class Race:
         for key, column in (("rollouts_total", 2), ("jacobian_rollouts_total", 3)):
             best.extra[key] = sum(o[1].extra[key] if o[0] == "done" else o[column] for o in every)
         best.extra["attempts"] = records
-        begin, settings = starts[won]
-        best.extra["attempt_won"] = (f"{begin}, influence distance {settings.influence_distance:.4g}, "
-                                     f"{settings.steps_per_segment} substeps") if met else None
+        best.extra["attempt_won"] = (f"{starts[won][0]}, influence distance {best.settings['influence_distance']:.4g}, "
+                                     f"{best.settings['substeps']} substeps") if met else None
         return best
