@@ -220,10 +220,13 @@ def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(
     """On the planar arm the first attempt begins with the shooting from dp's motion (the real dp
     and fit; its shooting a stand-in): where it meets the target it is the answer, and no other
     attempt began; where it misses, it leads ``attempts`` and the first attempt's record, and
-    the motion start begins at its effort (dp's charge and its shooting's), the widened one
-    RACE_AFTER later; the widened one wins as without the phase."""
+    the motion start begins at its effort (dp's charge and its shooting's, also where that is more
+    than RACE_AFTER, or stops past ORACLE_BUDGET), the widened one RACE_AFTER later; the widened one
+    wins as without the phase."""
+    import math
+
     from redundancy.schemes import make_scheme
-    from redundancy.schemes.oracle_start import INFLUENCE_PER_CLEARANCE, ORACLE_START
+    from redundancy.schemes.oracle_start import INFLUENCE_PER_CLEARANCE, ORACLE_BUDGET, ORACLE_START
 
     result = _raced(monkeypatch, processes, {"dp fit": (RACE_AFTER // 4, True)}, oracle=True)
     assert [a["start"] for a in result.extra["attempts"]] == [ORACLE_START]
@@ -237,15 +240,19 @@ def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(
     assert result.settings["influence_distance"] == pytest.approx(
         max(INFLUENCE_PER_CLEARANCE * dp_clearance, make_scheme(_problem(1)).settings.influence_distance))
 
-    result = _raced(monkeypatch, processes, {"dp fit": (RACE_AFTER // 4, False)}, oracle=True)
-    attempts = result.extra["attempts"]
-    assert [a["start"] for a in attempts] == [ORACLE_START] + STARTS
-    assert [a["won"] for a in attempts] == [False, False, False, True, False, False]
-    dp, first, motion, widened = attempts[:4]
-    assert dp["clearance_target_met"] is False and dp["effort"] == pytest.approx(phase)
-    assert motion["begun_at_effort"] == pytest.approx(phase) and motion["effort"] == MOTION_MISS
-    assert widened["begun_at_effort"] == pytest.approx(phase + WIDENED_AT - 1, abs=1)
-    assert "stopped" in first or first["effort"] == pytest.approx(phase + 3 * RACE_AFTER)
+    for rollouts, met in ((RACE_AFTER + RACE_AFTER // 2, False), (3 * RACE_AFTER, True)):  # longer than RACE_AFTER
+        result = _raced(monkeypatch, processes, {"dp fit": (rollouts, met)}, oracle=True)
+        attempts = result.extra["attempts"]
+        assert [a["start"] for a in attempts] == [ORACLE_START] + STARTS
+        assert [a["won"] for a in attempts] == [False, False, False, True, False, False]
+        dp, first, motion, widened = attempts[:4]
+        # dp's charge and the rollouts, up to the first past ORACLE_BUDGET (it stops there)
+        phase = charge + min(rollouts, math.floor(ORACLE_BUDGET - charge) + 1)
+        assert dp["effort"] == pytest.approx(phase)
+        assert dp["clearance_target_met"] is False if not met else "budget" in dp["stopped"]
+        assert motion["begun_at_effort"] == pytest.approx(phase) and motion["effort"] == MOTION_MISS
+        assert widened["begun_at_effort"] == pytest.approx(phase + WIDENED_AT - 1, abs=1)
+        assert "stopped" in first or first["effort"] == pytest.approx(phase + 3 * RACE_AFTER)
 
 
 def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_answer():

@@ -30,7 +30,7 @@ import numpy as np
 from .continuation import attempt_record
 from .dp_oracle import planar_geometry, solve_dp
 from .motion_start import NoMotionStart, fitted_start
-from .race import RACE_AFTER, Outrun
+from .race import RACE_AFTER, OverBudget
 
 __all__ = ["ORACLE_START", "ORACLE_RESOLUTION", "ORACLE_SPACING", "INFLUENCE_PER_CLEARANCE", "ORACLE_BUDGET",
            "NODE_EFFORT", "applies", "oracle_attempt", "oracle_phase"]
@@ -45,10 +45,10 @@ ORACLE_SPACING = np.radians(7.5)
 #: the influence distance for the fit and the shooting, over dp's minimum clearance (3: 87 of 92
 #: planar problems met; 2: 17 of the 20 of seed 17, 1.5: 13 of them)
 INFLUENCE_PER_CLEARANCE = 3.0
-#: the effort (plain rollouts) after which the phase stops, dp's charge included: its shooting
-#: takes 7-14 rollouts on most problems, 2 of them with sensitivities (about 15-25). No more than
-#: RACE_AFTER: the race's other attempts begin after the phase (Race.begin), none within it
-ORACLE_BUDGET = RACE_AFTER
+#: the effort (plain rollouts) after which the phase stops, dp's charge included. Alone, the
+#: phase met the target on 87 of 92 planar problems: with 10-20 on 73, 25-66 on 14; the 5 that
+#: missed stopped at 19-105. No other attempt begins within it (Race.begin after it)
+ORACLE_BUDGET = 2 * RACE_AFTER
 #: dp's charge per node, in plain rollout steps
 NODE_EFFORT = 0.2
 
@@ -93,14 +93,17 @@ def oracle_phase(scheme, problem) -> tuple:
     if not applies(scheme, problem):
         return None, None
     effort = scheme.effort
+    clock, effort.on_check = effort.on_check, None  # the race's clock: no other attempt begins within it
     try:
         with effort.phase(ORACLE_BUDGET):
             result = oracle_attempt(scheme, problem)
-    except (NoMotionStart, Outrun) as exc:  # Outrun: past its budget (OverBudget) or another start's end
+    except (NoMotionStart, OverBudget) as exc:
         history = [{"weight_scale": None, "kind": "dp fit", "converged": False, "stopped": str(exc)}]
         record = {"start": ORACLE_START, "stopped": str(exc)}
     else:
         history, record = result.extra["continuation"], attempt_record(result, ORACLE_START)
+    finally:
+        effort.on_check = clock
     record.update(effort=effort.value, begun_at_effort=0.0, won=False)
     if record.get("clearance_target_met"):
         record["won"] = True
