@@ -12,9 +12,9 @@ often zero (001: c* 2.24, chosen 1.44); then one shooting (GlobalCostate._contin
 ``single``), which is the attempt's answer or none is.
 
 On the generated and shipped planar sets (92 problems, seeds 7, 11, 13, 17) this one shooting
-met the target on 87, with 7-14 rollouts on most (2.0 x c*: 17 of the 20 of seed 17; 1.5 x: 13).
-It is the first attempt's first phase (GlobalCostate.solve): where it misses, within
-ORACLE_BUDGET, the usual first attempt follows and the race begins there.
+met the target on 87, with 7-14 rollouts on most. It is the first attempt's first phase
+(GlobalCostate.solve): where it misses, within ORACLE_BUDGET, the usual first attempt follows
+and the race begins there.
 
 dp's work is charged to the effort (redundancy.schemes.race) by its nodes: NODE_EFFORT plain
 rollout steps each (0.12-0.24 on the seed-7 and shipped planar sets; 4.6-8.2 least-norm rollouts
@@ -43,10 +43,10 @@ ORACLE_RESOLUTION = 72
 #: 3.75 deg); 15 deg lost seed-17 planar 010, which 7.5 meets
 ORACLE_SPACING = np.radians(7.5)
 #: the influence distance for the fit and the shooting, over dp's minimum clearance (3: 87 of 92
-#: planar problems met; 2: 17 of the 20 of seed 17, 1.5: 13 of them)
+#: planar problems met; with dp's full grid on the 20 of seed 17, 3: 18, 2: 17, 1.5: 12)
 INFLUENCE_PER_CLEARANCE = 3.0
 #: the effort (plain rollouts) after which the phase stops, dp's charge included. Alone, the
-#: phase met the target on 87 of 92 planar problems: with 10-20 on 73, 25-66 on 14; the 5 that
+#: phase met the target on 87 of 92 planar problems: with 10-21 on 74, 24-66 on 13; the 5 that
 #: missed stopped at 19-105. No other attempt begins within it (Race.begin after it)
 ORACLE_BUDGET = 2 * RACE_AFTER
 #: dp's charge per node, in plain rollout steps
