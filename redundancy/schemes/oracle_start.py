@@ -11,8 +11,8 @@ keeps every link c* from the obstacle, so within the chosen distance the costate
 often zero (001: c* 2.24, chosen 1.44); then one shooting (GlobalCostate._continuation's
 ``single``), which is the attempt's answer or none is.
 
-On the generated and shipped planar sets (92 problems, seeds 7, 11, 13, 17) this one shooting
-met the target on 87, with 7-14 rollouts on most. It is the first attempt's first phase
+On the generated and shipped planar sets (142 problems, seeds 7, 11, 13, 17, 19) this one
+shooting met the target on 137, with 6-9 rollouts on most. It is the first attempt's first phase
 (GlobalCostate.solve): where it misses, within ORACLE_BUDGET, the usual first attempt follows
 and the race begins there.
 
@@ -42,12 +42,14 @@ ORACLE_RESOLUTION = 72
 #: the nodes' spacing (rad) after refinement (the oracle's default: a quarter of the joint step,
 #: 3.75 deg); 15 deg lost seed-17 planar 010, which 7.5 meets
 ORACLE_SPACING = np.radians(7.5)
-#: the influence distance for the fit and the shooting, over dp's minimum clearance (3: 87 of 92
-#: planar problems met; with dp's full grid on the 20 of seed 17, 3: 18, 2: 17, 1.5: 12)
-INFLUENCE_PER_CLEARANCE = 3.0
+#: the influence distance for the fit and the shooting, over dp's minimum clearance. The phase
+#: alone on 142 planar problems (seeds 7, 11, 13, 17, 19 and shipped) met the target with 3: 131,
+#: 4.5: 137, 5: 137, 6: 136; chosen in the middle of that flat range (and 2: 17, 1.5: 12 of the 20
+#: of seed 17, with dp's full grid, where 3 met 18)
+INFLUENCE_PER_CLEARANCE = 5.0
 #: the effort (plain rollouts) after which the phase stops, dp's charge included. Alone, the
-#: phase met the target on 87 of 92 planar problems: with 10-21 on 74, 24-66 on 13; the 5 that
-#: missed stopped at 19-105. No other attempt begins within it (Race.begin after it)
+#: phase met the target on 137 of the 142 planar problems: with 10-21 on 128, 22-63 on 9; the 5
+#: that missed stopped at 15-109. No other attempt begins within it (Race.begin after it)
 ORACLE_BUDGET = 2 * RACE_AFTER
 #: dp's charge per node, in plain rollout steps
 NODE_EFFORT = 0.2
