@@ -173,7 +173,8 @@ class GlobalCostate(Scheme):
         what it chose (not what was given), raced over the cores (redundancy.schemes.race): the
         one that meets the target first on the race's timeline of effort wins. On the planar
         arm this one begins with the start fitted to dp's motion (oracle_start.oracle_phase:
-        where it meets the target, nothing else runs). Beside this one from its start: the start fitted to Maciejewski-Klein's motion (motion_start.motion_attempt:
+        where it meets the target, nothing else runs). Beside this one from its start (or the
+        phase's end): the start fitted to Maciejewski-Klein's motion (motion_start.motion_attempt:
         the side a local scheme passes on: seed-11 planar 010). After RACE_AFTER: the influence
         distance widened by INFLUENCE_WIDENING (past folds where the first attempt ends: seed-7
         pose 032). Where none met it: lambda0 = 0 as the start (shipped planar 008), and
