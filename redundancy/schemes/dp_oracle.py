@@ -125,14 +125,23 @@ class _Clearance:
         self.obstacles = [(gm.getGeometryId(ob.name), ob) for ob in problem.obstacles]
 
     def __call__(self, q: np.ndarray, t: float) -> float:
+        return float(self.layer(q[None, :], t)[0])
+
+    def layer(self, qs: np.ndarray, t: float) -> np.ndarray:
+        """The clearance at each of ``qs`` (M, nq), all at time ``t`` (the obstacles placed once)."""
         if not self.groups:
-            return np.inf
-        pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, q)
-        for gid, ob in self.obstacles:
-            self.gd.oMg[gid] = ob.placement(t)
-        pin.computeDistances(self.gm, self.gd)
-        results = self.gd.distanceResults
-        return min(results[i].min_distance for group in self.groups for i in group)
+            return np.full(len(qs), np.inf)
+        placed = [(gid, ob.placement(t)) for gid, ob in self.obstacles]
+        pairs = [i for group in self.groups for i in group]
+        out = np.empty(len(qs))
+        for n, q in enumerate(qs):
+            pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, q)
+            for gid, placement in placed:
+                self.gd.oMg[gid] = placement
+            pin.computeDistances(self.gm, self.gd)
+            results = self.gd.distanceResults
+            out[n] = min(results[i].min_distance for i in pairs)
+        return out
 
 
 def node_clearance(problem, q: np.ndarray, t: float = 0.0) -> float:
@@ -332,7 +341,7 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
             params.append(np.array(ps))
             branches.append(np.array(bs, dtype=int))
     clear = _Clearance(problem)
-    layer_clearance = [np.array([clear(q, times[k]) for q in layer]) for k, layer in enumerate(layers)]
+    layer_clearance = [clear.layer(layer, times[k]) for k, layer in enumerate(layers)]
     sizes = np.array([len(layer) for layer in layers])
     common = dict(grid_sizes=sizes, method=method, parameter=parameter, resolution=resolution,
                   max_joint_step=step, clearance_tolerance=tol, layers=layers,
