@@ -95,17 +95,14 @@ def oracle_phase(scheme, problem) -> tuple:
     if not applies(scheme, problem):
         return None, None
     effort = scheme.effort
-    clock, effort.on_check = effort.on_check, None  # the race's clock: no other attempt begins within it
     try:
-        with effort.phase(ORACLE_BUDGET):
+        with effort.phase(ORACLE_BUDGET, alone=True):  # no other attempt begins within it
             result = oracle_attempt(scheme, problem)
     except (NoMotionStart, OverBudget) as exc:
         history = [{"weight_scale": None, "kind": "dp fit", "converged": False, "stopped": str(exc)}]
         record = {"start": ORACLE_START, "stopped": str(exc)}
     else:
         history, record = result.extra["continuation"], attempt_record(result, ORACLE_START)
-    finally:
-        effort.on_check = clock
     record.update(effort=effort.value, begun_at_effort=0.0, won=False)
     if record.get("clearance_target_met"):
         record["won"] = True

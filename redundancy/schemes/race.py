@@ -84,14 +84,16 @@ class Effort:
             raise OverBudget(f"stopped at effort {self.value:g}: past its budget of {self.budget:g}")
 
     @contextlib.contextmanager
-    def phase(self, budget: float):
-        """Within it, OverBudget once ``budget`` more effort is spent (a part of the attempt)."""
-        whole = self.budget
+    def phase(self, budget: float, *, alone: bool = False):
+        """Within it, OverBudget once ``budget`` more effort is spent (a part of the attempt);
+        ``alone``: the race's clock is not told, so no other attempt begins within it."""
+        whole, clock = self.budget, self.on_check
         self.budget = min(whole, self.value + budget)
+        self.on_check = None if alone else clock
         try:
             yield
         finally:
-            self.budget = whole
+            self.budget, self.on_check = whole, clock
 
     def counted(self, run, *, substeps: int):
         """``run(lambda0, jacobian)`` (a shooting's rollout, ``substeps`` per segment) that
