@@ -106,3 +106,24 @@ def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
         shot.outcome, payload=dataclasses.replace(result.trajectory, q=moved)))
     check_seen(seen, 1.0, other, history)
     assert len(seen.earlier) == 2 and len(seen.current) == 2
+
+
+def test_where_every_pair_is_active_the_shootings_rollout_is_the_check():
+    """Shipped planar 004's dp phase widens the influence distance past both pairs: the round's
+    shooting records its motion (``recording``), so the check over every pair runs no rollout of its
+    own; a fresh rollout from the answer's lambda(t0) gives the same residual, motion and cost."""
+    from redundancy.schemes.costate_motion import own_cost
+
+    problem = redundancy.load(CONFIGS / "problems" / "planar_position" / "planar_position_004.yaml")
+    result = redundancy.solve(problem)
+    assert result.extra["clearance_target_met"] and len(result.extra["active_pairs"]) == problem.proximity.size
+    check = result.extra["continuation"][-1]
+    assert check["kind"] == "every pair" and check["rollouts"] == 0
+    scheme = make_scheme(problem)
+    wide = type(scheme)(dataclasses.replace(scheme.settings, influence_distance=result.settings["influence_distance"]),
+                        limits=scheme.limits, chosen=scheme.chosen)
+    scale = result.extra["weight_scale"]
+    fresh = wide.residual_map(problem, scale=scale)(result.shooting.lambda0, False)
+    np.testing.assert_array_equal(fresh.residual, result.shooting.outcome.residual)
+    np.testing.assert_array_equal(fresh.payload.q, result.trajectory.q)
+    assert own_cost(wide, problem, result.shooting.lambda0, scale) == (result.extra["cost"], result.extra["cost_eq31"])

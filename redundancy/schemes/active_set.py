@@ -9,8 +9,10 @@ starting from the pairs that come within d_i along least norm's motion (exactly 
 first-order costate is non-zero). Every converged shooting's motion is watched: the other
 pairs' clearance along its q (distance queries only, no rollout); a pair that comes within d_i
 joins the set, and the continuation resumes from that solution (its lambda(t0) and weight
-scale). The answer is checked by one rollout over every pair (which also gives the cost), and
-a pair that came within d_i there joins the same way; after ACTIVE_ROUNDS rounds every pair is in.
+scale). The answer is checked by one rollout over every pair (which also gives the cost; where
+the set is every pair, the shooting's last rollout is that one, its dynamics recording the
+motion), and a pair that came within d_i there joins the same way; after ACTIVE_ROUNDS rounds
+every pair is in.
 """
 
 from __future__ import annotations
@@ -129,6 +131,7 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
             s.shooting, lambda0=tuple(given[index])))
         sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen, effort=scheme.effort,
                                   watch=pair_watch(problem, active, s.influence_distance))
+        sub_scheme.recording = bool(active.all())  # then the shooting's last rollout is the check below
         round_first = (first_order[index], None, *fitted) if given is None and warm is None else None
         try:
             result = sub_scheme._continuation(sub, progress, warm, first=round_first, every_pair=True,
@@ -150,12 +153,15 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
             extra_rollouts[key] += result.extra[key]
         lambda0 = embed(result.shooting.lambda0, active, rows)
         scale = float(result.extra.get("weight_scale", 1.0))
-        outcome, motion = _every_pair(scheme, problem, lambda0, scale)  # the check, and the cost's rollout
+        outcome, ran = result.shooting.outcome, 0  # the check, and the cost's rollout: the shooting's own
+        motion = outcome.motion
+        if motion is None:  # a round on some of the pairs: one rollout over every pair
+            (outcome, motion), ran = _every_pair(scheme, problem, lambda0, scale), 1
         if outcome.payload is None:  # not finite over every pair (the same motion should not be)
             break
-        extra_rollouts["rollouts_total"] += 1
+        extra_rollouts["rollouts_total"] += ran
         history.append({"weight_scale": scale, "converged": bool(result.converged), "kind": "every pair",
-                        "iterations": 0, "rollouts": 1, "jacobian_rollouts": 0,
+                        "iterations": 0, "rollouts": ran, "jacobian_rollouts": 0,
                         "min_clearance": trajectory_min_clearance(outcome.payload)})
         grown = active | (outcome.payload.clearance.min(axis=0) < s.influence_distance)  # came near
         if active.all() or np.array_equal(grown, active):
@@ -164,7 +170,8 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
         warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=scale)
     if outcome.payload is None:  # then the continuation over every pair answers, as without the set
         return scheme._continuation(problem, progress, every_pair=True, first=first)
-    report = dataclasses.replace(result.shooting, lambda0=lambda0, outcome=outcome, jacobian_point=None,
+    report = dataclasses.replace(result.shooting, lambda0=lambda0, jacobian_point=None,  # motion used: dropped
+                                 outcome=dataclasses.replace(outcome, motion=None),
                                  broyden_jacobian=embed_jacobian(result.shooting.jacobian_at_solution, active, rows))
     full = Result(scheme.name, problem, outcome.payload, converged=result.converged,
                   path_tolerance=scheme.path_tolerance(problem), shooting=report,

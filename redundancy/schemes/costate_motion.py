@@ -27,8 +27,11 @@ def recorded_motion(scheme, problem, lambda0: np.ndarray, scale: float) -> tuple
 def motion_controls(dynamics, nv: int) -> tuple[np.ndarray, np.ndarray]:
     """(cheapest, eq. 31's) alphas (steps x nv) of a recorded motion: the cheapest with the same
     N alpha (redundancy.solver.adjoint.least_cost_control), and eq. (31)'s own."""
-    cheapest = [least_cost_control(N, dynamics.R_inv, a) for a, N in dynamics.controls]
-    return np.array(cheapest).reshape(-1, nv), np.array([a for a, _ in dynamics.controls]).reshape(-1, nv)
+    alphas = np.array([a for a, _ in dynamics.controls]).reshape(-1, nv)
+    if not len(alphas):
+        return alphas, alphas
+    nulls = np.array([N for _, N in dynamics.controls])
+    return least_cost_control(nulls, dynamics.R_inv, alphas), alphas
 
 
 def own_cost(scheme, problem, lambda0: np.ndarray, scale: float, motion: tuple | None = None) -> tuple:

@@ -71,6 +71,9 @@ __all__ = ["DPSolution", "solve_dp", "node_clearance", "planar_geometry"]
 
 DEFAULT_STEP_ARM = np.radians(7.0)  #: default max_joint_step for the continuation method (rad)
 DEFAULT_STEP_PLANAR = np.radians(15.0)  #: default max_joint_step for the planar arm (rad)
+#: the most edges (summed M_k x M_{k+1}) whose costs are kept between maximin_path's two passes
+#: (32 MB; the planar grids: 0.4 M at 72 values); beyond it they are computed once per pass
+KEPT_EDGES = 4_000_000
 
 
 @dataclass(eq=False)
@@ -352,8 +355,15 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
                           joint_limit_violation=0.0, wall_time_s=time.perf_counter() - started,
                           **common)
 
-    def costs(k):  # computed per pass, not kept: M_k x M_{k+1} each
-        return step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular)
+    kept = {} if np.dot(sizes[:-1], sizes[1:]) <= KEPT_EDGES else None
+
+    def costs(k):  # M_k x M_{k+1}: kept from the first pass to the second where small, else computed per pass
+        if kept is not None and k in kept:
+            return kept.pop(k)
+        cost = step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular)
+        if kept is not None:
+            kept[k] = cost
+        return cost
 
     best = maximin_path(layer_clearance, costs, tol=tol)  # stops at the first unreachable point
     if not best.feasible:

@@ -70,6 +70,7 @@ class GlobalCostate(Scheme):
         self.watch = watch  #: watch(report, scale) on each converged shooting (schemes.active_set)
         self.effort = effort  #: the attempt's effort, counted at each shooting (schemes.race)
         self.history_so_far: list[dict] = []  #: the running continuation's record, as it grows
+        self.recording = False  #: each rollout's dynamics record its motion (RolloutOutcome.motion)
 
     def record(self) -> dict:
         s, sh = self.settings, self.settings.shooting
@@ -91,7 +92,7 @@ class GlobalCostate(Scheme):
         Q = np.asarray(s.Q, dtype=float)
         return CostateDynamics(problem.robot, Q if scale == 1.0 else scale * Q, 1.0 / R,
                                make_cost(s.cost, influence_distance=s.influence_distance),
-                               self.limits, hessians)
+                               self.limits, hessians, *([[], []] if self.recording else []))
 
     def controls(self, problem, lambda0: np.ndarray, *, scale: float = 1.0, cheapest: bool = True) -> np.ndarray:
         """The alphas (one per rollout step) of the rollout from ``lambda0`` at the weights
@@ -110,9 +111,8 @@ class GlobalCostate(Scheme):
                              terminal_weight=s.terminal_weight, limits=self.limits, gradient=gradient)
 
     def _shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
-               line_search: bool | None = None, max_iterations: int | None = None,
-               jacobian: np.ndarray | None = None, method: str | None = None,
-               tol: float | None = None, outcome=None) -> ShootingReport:
+               line_search: bool | None = None, max_iterations: int | None = None, jacobian: np.ndarray | None = None,
+               method: str | None = None, tol: float | None = None, outcome=None) -> ShootingReport:
         s, sh = self.settings, self.settings.shooting
         line_search = sh.line_search if line_search is None else line_search
         max_iterations = sh.max_iterations if max_iterations is None else min(max_iterations, sh.max_iterations)
@@ -162,8 +162,8 @@ class GlobalCostate(Scheme):
                     extra = {"d_residual": d_residual, "clearance": float(clearance[k, j]),
                              "d_clearance": gradients[j] @ S_q}
             return RolloutOutcome(lam_t1 - lam_f, lam_t1, residual_jacobian,
-                                  None if hessians is None else np.array(hessians), dt,
-                                  payload=out.trajectory, jacobian_extra=extra)
+                                  None if hessians is None else np.array(hessians), dt, payload=out.trajectory,
+                                  jacobian_extra=extra, motion=(out, dynamics) if self.recording else None)
 
         return run
 

@@ -52,11 +52,12 @@ def step_count(problem, *, integrator: str, substeps: int) -> int:
 
 def least_cost_control(null_projector: np.ndarray, R_inv: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """The alpha of least ``alpha^T R1 alpha`` with the same ``N alpha``:
-    ``R1^-1 N (N R1^-1 N)^+ N alpha`` (R_inv the diagonal of R1^-1)."""
-    N = null_projector
-    v = N @ alpha
+    ``R1^-1 N (N R1^-1 N)^+ N alpha`` (R_inv the diagonal of R1^-1); N (..., nv, nv) and alpha
+    (..., nv) may be stacked, one per step."""
+    N, alpha = np.asarray(null_projector, dtype=float), np.asarray(alpha, dtype=float)
+    v = N @ alpha[..., None]
     M = N @ (R_inv[:, None] * N)
-    return R_inv * (N @ (np.linalg.pinv(M, rcond=1e-10, hermitian=True) @ v))
+    return R_inv * (N @ (np.linalg.pinv(M, rcond=1e-10, hermitian=True) @ v))[..., 0]
 
 
 def discrete_cost(values: np.ndarray, alphas: np.ndarray, R: np.ndarray, h: float, terminal: float = 0.0) -> float:

@@ -177,7 +177,7 @@ class JointSpace:
         q = np.array(q, dtype=float)
         c = self.circular
         q[..., c] = self.q0[c] + wrap(q[..., c] - self.q0[c])
-        for shift in (TWO_PI, -TWO_PI):
+        for shift in (TWO_PI, -TWO_PI) if not c.all() else ():
             out = ~c & ((q < self.lower - 1e-12) | (q > self.upper + 1e-12))
             moved = q + shift
             q = np.where(out & (moved >= self.lower) & (moved <= self.upper), moved, q)
@@ -205,14 +205,10 @@ def planar_ik(geometry, tip: np.ndarray, phi: np.ndarray):
     cos_g = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     ok = np.abs(cos_g) <= 1.0 + 1e-12  # the exact boundary values of phi stay in
     gamma = np.arccos(np.clip(cos_g, -1.0, 1.0))
-    q = np.empty((len(phi), 2, 3))
-    for b, sign in enumerate((1.0, -1.0)):
-        g = sign * gamma
-        psi1 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(l2 * np.sin(g), l1 + l2 * np.cos(g))
-        psi2 = psi1 + g
-        q[:, b, 0] = psi1 - b1 - a1
-        q[:, b, 1] = (psi2 - b2) - (psi1 - b1) - a2
-        q[:, b, 2] = (phi - b3) - (psi2 - b2) - a3
+    g = gamma[:, None] * np.array([1.0, -1.0])  # (G, 2): elbow +, elbow -
+    psi1 = np.arctan2(d[:, 1], d[:, 0])[:, None] - np.arctan2(l2 * np.sin(g), l1 + l2 * np.cos(g))
+    psi2 = psi1 + g
+    q = np.stack([psi1 - b1 - a1, (psi2 - b2) - (psi1 - b1) - a2, (phi[:, None] - b3) - (psi2 - b2) - a3], axis=2)
     valid = np.stack([ok, ok & (gamma > 0.0) & (gamma < np.pi)], axis=1)  # 0, pi: one branch
     return q, valid
 
@@ -234,18 +230,23 @@ def planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: "JointSpace
             extra += [alpha + np.arccos(c), alpha - np.arccos(c)]
     phi = np.unique(np.r_[phi, start + np.mod(np.asarray(extra) - start, TWO_PI)])
     circular, cap = joints.circular, 4 * len(phi)
-    for r in range(rounds + 1):
-        ring = np.r_[phi, start + TWO_PI]  # the last interval closes the turn
-        q, valid = planar_ik(geometry, tip, ring)
-        q = joints.normalise(q)
-        if r == rounds or len(phi) >= cap:
+    ring = np.r_[phi, start + TWO_PI]  # the last interval closes the turn
+    q, valid = planar_ik(geometry, tip, ring)
+    q = joints.normalise(q)
+    for _ in range(rounds):
+        if len(ring) - 1 >= cap:
             break
         d = np.diff(q, axis=0)
         d[..., circular] = wrap(d[..., circular])
-        far = np.any((np.abs(d).max(axis=2) > spacing) & valid[:-1] & valid[1:], axis=1)
-        if not far.any():
+        far = np.flatnonzero(np.any((np.abs(d).max(axis=2) > spacing) & valid[:-1] & valid[1:], axis=1))
+        if not far.size:
             break
-        phi = np.sort(np.r_[phi, 0.5 * (ring[:-1] + ring[1:])[far]])
+        mid = 0.5 * (ring[far] + ring[far + 1])  # IK at the new values only, inserted in order
+        q_mid, valid_mid = planar_ik(geometry, tip, mid)
+        ring = np.insert(ring, far + 1, mid)
+        q = np.insert(q, far + 1, joints.normalise(q_mid), axis=0)
+        valid = np.insert(valid, far + 1, valid_mid, axis=0)
+    phi = ring[:-1]
     q, valid = q[:-1], valid[:-1]
     valid &= joints.inside(q)
     return (q[valid], np.broadcast_to(phi[:, None], valid.shape)[valid],

@@ -93,8 +93,8 @@ class RolloutOutcome:
     terminal_hessian: np.ndarray | None = None
     payload: Any = None  #: anything the caller wants back (e.g. the trajectory)
     failure: str | None = None  #: why the rollout gave no finite residual, if it did not
-    #: anything else the caller computes with the Jacobian (e.g. a continuation's tangent)
-    jacobian_extra: Any = None
+    jacobian_extra: Any = None  #: anything else the caller computes with the Jacobian (e.g. a continuation's tangent)
+    motion: Any = None  #: the rollout and its dynamics, where they recorded the motion (e.g. for its cost)
 
     def __post_init__(self):
         if self.terminal_costate is None:
