@@ -24,8 +24,8 @@ class CostateDynamics:
 
     With ``hessians`` a list, each step appends A_k = J_k R1^-1 J_k^T (eqs. 66-68) for the
     influence-matrix shooting; with ``controls`` a list, each step appends its
-    (alpha = R1^-1 J_k^T lambda (eq. 31), N) and to ``values`` its l(q_i), for the scheme's
-    cost (redundancy.solver.adjoint)."""
+    (alpha = R1^-1 J_k^T lambda (eq. 31), N, proximity snapshot), for the scheme's cost
+    (redundancy.schemes.costate_motion: l(q_i) from the snapshot, when asked)."""
 
     robot: object  #: the RobotModel (task rows, for d(task error)/dq)
     Q: np.ndarray  #: diag of Q1 in force, per row of x_k
@@ -34,7 +34,6 @@ class CostateDynamics:
     limits: object | None = None
     hessians: list | None = None
     controls: list | None = None
-    values: list | None = None
 
     def __post_init__(self) -> None:
         self.rows = self.robot.point_rows
@@ -52,8 +51,7 @@ class CostateDynamics:
         inv = state.inverse
         alpha = self.R_inv * (Jk.T @ costate)
         if self.controls is not None:
-            self.controls.append((alpha, inv.null_projector))
-            self.values.append(self.cost.value(state.proximity, self.rows, self.Q))
+            self.controls.append((alpha, inv.null_projector, state.proximity))
         dq = inv.pinv @ state.error + state.dt * (inv.null_projector @ alpha)
         if self.limits is not None:
             dq = self.limits.correct(state.q, dq, inv.null_projector)

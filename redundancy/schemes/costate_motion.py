@@ -15,10 +15,10 @@ __all__ = ["recorded_motion", "motion_controls", "own_cost"]
 
 def recorded_motion(scheme, problem, lambda0: np.ndarray, scale: float) -> tuple:
     """(RolloutResult, CostateDynamics) of the rollout from ``lambda0`` at ``scale`` x Q, the
-    dynamics having recorded each step's (alpha, N) and l(q_i)."""
+    dynamics having recorded each step's (alpha, N, proximity snapshot)."""
     s = scheme.settings
     dynamics = scheme.dynamics(problem, scale=scale)
-    dynamics.controls, dynamics.values = [], []
+    dynamics.controls = []
     out = rollout(problem, dynamics, integrator=s.integrator, substeps=s.steps_per_segment,
                   costate0=np.asarray(lambda0, dtype=float))
     return out, dynamics
@@ -27,10 +27,10 @@ def recorded_motion(scheme, problem, lambda0: np.ndarray, scale: float) -> tuple
 def motion_controls(dynamics, nv: int) -> tuple[np.ndarray, np.ndarray]:
     """(cheapest, eq. 31's) alphas (steps x nv) of a recorded motion: the cheapest with the same
     N alpha (redundancy.solver.adjoint.least_cost_control), and eq. (31)'s own."""
-    alphas = np.array([a for a, _ in dynamics.controls]).reshape(-1, nv)
+    alphas = np.array([a for a, _, _ in dynamics.controls]).reshape(-1, nv)
     if not len(alphas):
         return alphas, alphas
-    nulls = np.array([N for _, N in dynamics.controls])
+    nulls = np.array([N for _, N, _ in dynamics.controls])
     return least_cost_control(nulls, dynamics.R_inv, alphas), alphas
 
 
@@ -43,8 +43,9 @@ def own_cost(scheme, problem, lambda0: np.ndarray, scale: float, motion: tuple |
     try:
         out, dynamics = motion or recorded_motion(scheme, problem, lambda0, scale)
         h, w = problem.path.dt / scheme.settings.steps_per_segment, scheme.settings.terminal_weight
+        values = [dynamics.cost.value(snapshot, dynamics.rows, dynamics.Q) for _, _, snapshot in dynamics.controls]
         terminal = w * dynamics.cost.value(out.final_state.proximity, dynamics.rows, dynamics.Q) if w else 0.0
-        return tuple(discrete_cost(dynamics.values, alphas, 1.0 / dynamics.R_inv, h, terminal)
+        return tuple(discrete_cost(values, alphas, 1.0 / dynamics.R_inv, h, terminal)
                      for alphas in motion_controls(dynamics, problem.robot.nv))
     except (ValueError, NonFiniteRollout):
         return None, None

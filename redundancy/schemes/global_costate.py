@@ -92,7 +92,7 @@ class GlobalCostate(Scheme):
         Q = np.asarray(s.Q, dtype=float)
         return CostateDynamics(problem.robot, Q if scale == 1.0 else scale * Q, 1.0 / R,
                                make_cost(s.cost, influence_distance=s.influence_distance),
-                               self.limits, hessians, *([[], []] if self.recording else []))
+                               self.limits, hessians, controls=[] if self.recording else None)
 
     def controls(self, problem, lambda0: np.ndarray, *, scale: float = 1.0, cheapest: bool = True) -> np.ndarray:
         """The alphas (one per rollout step) of the rollout from ``lambda0`` at the weights
