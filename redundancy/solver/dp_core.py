@@ -177,7 +177,9 @@ class JointSpace:
         q = np.array(q, dtype=float)
         c = self.circular
         q[..., c] = self.q0[c] + wrap(q[..., c] - self.q0[c])
-        for shift in (TWO_PI, -TWO_PI) if not c.all() else ():
+        if c.all():  # no joint to shift into its limits
+            return q
+        for shift in (TWO_PI, -TWO_PI):
             out = ~c & ((q < self.lower - 1e-12) | (q > self.upper + 1e-12))
             moved = q + shift
             q = np.where(out & (moved >= self.lower) & (moved <= self.upper), moved, q)
