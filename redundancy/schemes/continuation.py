@@ -32,8 +32,8 @@ from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
 __all__ = ["predict", "tangent", "min_clearance", "trajectory_min_clearance", "continuation_entry",
-           "attempt_record", "attempt_variants", "fit_warm_start", "warm_savings", "Skipped", "SameExtremal",
-           "FirstSolutions", "check_seen",
+           "attempt_label", "attempt_record", "attempt_variants", "fit_warm_start", "warm_savings", "Skipped",
+           "SameExtremal", "FirstSolutions", "check_seen",
            "SAME_MOTION", "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
            "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
@@ -143,6 +143,12 @@ def attempt_record(result, start: str) -> dict:
             "clearance_target_met": result.extra["clearance_target_met"], "converged": result.converged,
             "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s,
             **({"fit": result.extra["fit"]} if "fit" in result.extra else {})}
+
+
+def attempt_label(result, start: str) -> str:
+    """``extra["attempt_won"]``: the winning attempt's start and the settings its answer used."""
+    return (f"{start}, influence distance {result.settings['influence_distance']:.4g}, "
+            f"{result.settings['substeps']} substeps")
 
 
 def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str,

@@ -27,7 +27,7 @@ import dataclasses
 
 import numpy as np
 
-from .continuation import attempt_record
+from .continuation import attempt_label, attempt_record
 from .dp_oracle import planar_geometry, solve_dp
 from .motion_start import NoMotionStart, fitted_start
 from .race import RACE_AFTER, OverBudget
@@ -107,7 +107,6 @@ def oracle_phase(scheme, problem) -> tuple:
     if record.get("clearance_target_met"):
         record["won"] = True
         result.extra.update(rollouts_total=effort.rollouts, jacobian_rollouts_total=effort.jacobian_rollouts,
-                            attempts=[record], attempt_won=f"{ORACLE_START}, influence distance "
-                            f"{result.settings['influence_distance']:.4g}, {result.settings['substeps']} substeps")
+                            attempts=[record], attempt_won=attempt_label(result, ORACLE_START))
         return result, None
     return None, {**record, "continuation": history}

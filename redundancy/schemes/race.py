@@ -36,7 +36,7 @@ import time
 import traceback
 
 from ..errors import NonFiniteRollout
-from .continuation import Skipped, attempt_record
+from .continuation import Skipped, attempt_label, attempt_record
 
 __all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
 
@@ -356,6 +356,5 @@ class Race:
         for key, column in (("rollouts_total", 2), ("jacobian_rollouts_total", 3)):
             best.extra[key] = sum(o[1].extra[key] if o[0] == "done" else o[column] for o in every)
         best.extra["attempts"] = records
-        best.extra["attempt_won"] = (f"{starts[won][0]}, influence distance {best.settings['influence_distance']:.4g}, "
-                                     f"{best.settings['substeps']} substeps") if met else None
+        best.extra["attempt_won"] = attempt_label(best, starts[won][0]) if met else None
         return best
