@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 import redundancy
+from redundancy.schemes.dp_ik import HeldJointIK
 from redundancy.schemes.dp_oracle import solve_dp
 from redundancy.solver.dp_core import maximin_path, step_costs
 
@@ -292,6 +293,42 @@ def test_panda_pose_more_seeds_find_no_more_branches(panda_pose):
     # a few more nodes where the refinement differs, no new branch that matters
     assert np.all(np.abs(more.grid_sizes - solution.grid_sizes) <= 0.01 * solution.grid_sizes)
     assert more.best_clearance == pytest.approx(solution.best_clearance, abs=1e-6)
+
+
+def test_task_error_jacobian_matches_finite_differences(panda_pose):
+    """de/dq of the batched task error (position rows, then log3(R_des R^T) with Jlog3) against
+    central differences, at configurations away from the path (rotation errors up to ~1 rad)."""
+    problem, _ = panda_pose
+    task = HeldJointIK(problem)
+    nv = problem.robot.model.nv
+    qs = problem.q0 + 0.3 * np.random.default_rng(3).standard_normal((4, nv))
+    e, D = task.errors(qs, 7, jacobian=True)
+    assert e.shape == (4, 6) and D.shape == (4, 6, nv) and np.abs(e[:, 3:]).max() > 0.1
+    h = 1e-6
+    for i in range(nv):
+        step = np.zeros(nv)
+        step[i] = h
+        fd = (task.errors(qs + step, 7)[0] - task.errors(qs - step, 7)[0]) / (2 * h)
+        np.testing.assert_allclose(D[:, :, i], fd, atol=1e-7)
+
+
+def test_batched_newton_rows_are_solved_each_on_its_own(panda_pose):
+    """One batch of Newton solves (five from nodes of the previous path point, which converge within
+    4 iterations; one from 2.5 rad away, which does not) gives, row by row, what each row gives
+    alone: the batch is only a faster loop."""
+    problem, solution = panda_pose
+    task = HeldJointIK(problem)
+    j = problem.robot.joint_names.index(solution.parameter)
+    seeds = np.concatenate([solution.layers[4][:5], solution.layers[4][:1] + 2.5])
+    values = seeds[:, j] + np.array([0.0, 0.01, -0.01, 0.02, 0.0, 0.0])
+    batch = task.newton(seeds, 5, j, values, iterations=4)
+    alone = np.concatenate([task.newton(seeds[b:b + 1], 5, j, values[b:b + 1], iterations=4)
+                            for b in range(len(seeds))])
+    np.testing.assert_allclose(batch, alone, rtol=0, atol=1e-12, equal_nan=True)
+    solved = np.isfinite(batch).all(axis=1)
+    assert solved.tolist() == [True] * 5 + [False] and np.isnan(batch[5]).all()
+    assert np.abs(task.errors(batch[solved], 5)[0]).max() < 1e-9
+    np.testing.assert_allclose(batch[solved, j], values[solved], rtol=0, atol=0)
 
 
 def test_panda_pose_dp_clears_a_ball_both_schemes_hit(tmp_path):

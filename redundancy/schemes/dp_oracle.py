@@ -19,10 +19,10 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   the planar arm too, with ``parameter_joint``): the parameter is the value of one joint
   (``parameter_joint``; default: the joint whose Jacobian column, removed, leaves the m x m
   Jacobian at q0 best conditioned), ``resolution`` values over its limits (through q0's
-  value); the other m joints are solved by damped Newton on the task error (position error and
-  world rotation vector ``log3(R_des R^T)``, the LOCAL_WORLD_ALIGNED Jacobian, exact ``Jlog3``
-  correction) by continuation: at k = 0 from q0 and from ``seeds`` random configurations,
-  each swept along the grid from its neighbour's solution; at k + 1 each node is seeded from
+  value); the other m joints are solved by damped Newton on the task error
+  (redundancy.schemes.dp_ik: position error and world rotation vector ``log3(R_des R^T)``,
+  batched over a layer's seeds) by continuation: at k = 0 from q0 and from ``seeds`` random
+  configurations, each swept along the grid from its neighbour's solution; at k + 1 each node is seeded from
   the node of the same grid value at k, grid values left empty are filled from their
   neighbours at k + 1, and ``reseeds`` random configurations look for branches that enter
   the limits mid-path (each new branch is swept along the grid). Branches closer than 1e-6
@@ -66,6 +66,7 @@ import pinocchio as pin
 
 from ..solver.dp_core import (TWO_PI, JointSpace, continuation_layers, maximin_path, parameter_grid,
                       planar_layer, step_costs, wrap)
+from .dp_ik import HeldJointIK
 
 __all__ = ["DPSolution", "solve_dp", "node_clearance", "planar_geometry"]
 
@@ -177,81 +178,6 @@ def planar_geometry(problem):
     return model.jointPlacements[1].translation[:2].copy(), lengths, betas, alphas
 
 
-class _Task:
-    """Task error and its Newton solve with one joint held (own pinocchio Data)."""
-
-    def __init__(self, problem) -> None:
-        robot = problem.robot
-        self.model = robot.model
-        self.data = self.model.createData()
-        self.frame = robot.ee_frame_id
-        rows = np.asarray(robot.task_rows)
-        self.pos_rows = rows[rows < 3]
-        self.pose = bool(np.any(rows >= 3))
-        self.rows = rows
-        targets = problem.path.targets
-        self.positions = targets[:, : len(self.pos_rows)]
-        self.rotations = problem.path.rotations
-        self.scale = max(problem.reach, 1e-12)
-        self._limits: dict[float, np.ndarray] = {}
-        nv = self.model.nv
-        self._free = [np.array([i for i in range(nv) if i != j]) for j in range(nv)]
-        self._eye = np.eye(nv - 1)
-
-    def error(self, q: np.ndarray, k: int, *, jacobian: bool = False):
-        """(e, de/dq): e = x_des - x on the position rows, log3(R_des R^T) on the rotation rows."""
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED)
-        M = self.data.oMf[self.frame]
-        n = len(self.pos_rows)
-        e = np.empty(len(self.rows))
-        e[:n] = self.positions[k] - M.translation[self.pos_rows]
-        if self.pose:
-            e[n:] = pin.log3(self.rotations[k] @ M.rotation.T)
-        if not jacobian:
-            return e, None
-        D = -J[self.rows]
-        if self.pose:
-            D[n:] = -pin.Jlog3(pin.exp3(e[n:])) @ J[3:]
-        return e, D
-
-    def converged(self, e: np.ndarray, tol: float) -> bool:
-        """|position error| <= tol reach and |rotation error| <= tol (rad), row by row."""
-        limit = self._limits.get(tol)
-        if limit is None:
-            n = len(self.pos_rows)
-            limit = self._limits[tol] = np.r_[np.full(n, tol * self.scale), np.full(len(e) - n, tol)]
-        return bool((np.abs(e) <= limit).all())
-
-    def newton(self, seed: np.ndarray, k: int, joint: int, value: float, *, tol: float = 1e-10,
-               iterations: int = 40, max_step: float = 0.3) -> np.ndarray | None:
-        """The configuration with q[joint] = value on path point k nearest (by damped Newton)
-        to ``seed``, or None if it does not converge."""
-        q = np.array(seed, dtype=float)
-        q[joint] = value
-        free, eye = self._free[joint], self._eye
-        for _ in range(iterations):
-            e, D = self.error(q, k, jacobian=True)
-            if self.converged(e, tol):
-                return q
-            A = D[:, free]
-            mu = 1e-12 + 1e-3 * float(e @ e)
-            dx = np.linalg.solve(A.T @ A + mu * eye, -(A.T @ e))
-            big = np.abs(dx).max()
-            if not np.isfinite(big):
-                return None
-            if big > max_step:
-                dx *= max_step / big
-            q[free] += dx
-        e, _ = self.error(q, k)
-        return q if self.converged(e, tol) else None
-
-
-def _default_parameter_joint(task: "_Task", q0: np.ndarray) -> int:
-    _, D = task.error(q0, 0, jacobian=True)
-    conds = [np.linalg.cond(np.delete(D, j, axis=1)) for j in range(D.shape[1])]
-    return int(np.argmin(conds))
-
-
 # --- the oracle --------------------------------------------------------------------------------
 def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = None,
              parameter_joint: str | None = None, clearance_tolerance: float | None = None,
@@ -319,10 +245,10 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
             layers.append(q), params.append(ph), branches.append(br)
     else:
         method = "continuation"
-        task = _Task(problem)
+        task = HeldJointIK(problem)
         names = robot.joint_names
         if parameter_joint is None:
-            j = _default_parameter_joint(task, joints.q0)
+            j = task.best_conditioned_joint(joints.q0)
         elif parameter_joint in names:
             j = names.index(parameter_joint)
         else:

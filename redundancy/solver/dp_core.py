@@ -301,23 +301,32 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
                         seeds: int, reseeds: int, max_branches: int, track_margin: float,
                         spacing: float, rounds: int = 3, rng_seed: int = 0) -> list[BranchLayer]:
     """The self-motion at path points k = 0..points-1 by continuation (see :mod:`redundancy.dp`):
-    ``newton(seed, k, j, value)`` returns the configuration with q[j] = value on path point k
-    nearest to ``seed`` (or None); ``values`` is the initial grid of q[j]."""
+    ``newton(seeds, k, j, values)`` returns, per row of ``seeds`` (B, nv), the configuration
+    with q[j] = values[b] on path point k nearest to seeds[b] (a NaN row where there is none);
+    ``values`` is the initial grid of q[j]."""
     N = points - 1
     finest = (values[1] - values[0]) / 2 ** rounds if len(values) > 1 else np.inf
     cap = 4 * len(values)
 
-    def solve(seed, k, value):
-        q = newton(seed, k, j, value)
-        if q is None:
-            return None
-        q = joints.normalise(q)
-        return q if joints.inside(q, track_margin) else None
+    def solve_many(starts, k, values):
+        """Per start, the normalised node at its grid value, or None (no convergence, or
+        beyond ``track_margin``): one batch for ``newton``."""
+        qs = joints.normalise(newton(np.asarray(starts), k, j, np.asarray(values, dtype=float)))
+        kept = np.isfinite(qs).all(axis=1) & joints.inside(qs, track_margin)
+        return [q if keep else None for q, keep in zip(qs, kept)]
+
+    def seeded(layer, k, jobs):
+        """Solve every (grid index, start) of ``jobs`` in one batch; add the nodes in order."""
+        if jobs:
+            found = solve_many([start for _, start in jobs], k, [layer.values[g] for g, _ in jobs])
+            for (g, _), q in zip(jobs, found):
+                if q is not None:
+                    layer.add(g, q, joints, max_branches)
 
     def sweep(layer, k, g_start, q_start, direction):
         q, g = q_start, g_start + direction
         while 0 <= g < len(layer.values):
-            q = solve(q, k, layer.values[g])
+            q = solve_many([q], k, [layer.values[g]])[0]
             if q is None or not layer.add(g, q, joints, max_branches):
                 return  # lost, or merged into a known branch
             g += direction
@@ -327,15 +336,17 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
     hi = np.where(joints.circular, joints.q0 + np.pi, joints.upper)
 
     def explore(layer, k, count, start=None, g=None):
-        """``count`` random seeds (after ``start`` at ``g``), each new branch swept both ways."""
-        for s in range(count + (start is not None)):
-            if s or start is None:
-                start, g = rng.uniform(lo, hi), int(rng.integers(len(layer.values)))
-            q = solve(start, k, layer.values[g])
-            if q is None or not layer.add(g, q, joints, max_branches):
-                continue
-            sweep(layer, k, g, q, +1)
-            sweep(layer, k, g, q, -1)
+        """``count`` random seeds (after ``start`` at ``g``), each new branch swept both ways.
+        The seeds' own solves are one batch: none depends on the sweeps before it."""
+        jobs = [] if start is None else [(g, start)]
+        for _ in range(count):
+            start = rng.uniform(lo, hi)
+            jobs.append((int(rng.integers(len(layer.values))), start))
+        found = solve_many([start for _, start in jobs], k, [layer.values[g] for g, _ in jobs])
+        for (g, _), q in zip(jobs, found):
+            if q is not None and layer.add(g, q, joints, max_branches):
+                sweep(layer, k, g, q, +1)
+                sweep(layer, k, g, q, -1)
 
     def refine(layer, k):
         """Halve the intervals whose neighbouring nodes are more than ``spacing`` apart (not
@@ -346,13 +357,21 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
                    and slots[g] and slots[g + 1] and _far(slots[g], slots[g + 1], joints, spacing)]
             if not far or len(v) + len(far) > cap:
                 return
+            nearby = [slots[g] + slots[g + 1] for g in far]
             for g in reversed(far):  # from the back: the indices before g stay valid
-                value, nearby = 0.5 * (v[g] + v[g + 1]), slots[g] + slots[g + 1]
-                layer.insert(g + 1, value)
-                for start in nearby:
-                    q = solve(start, k, value)
-                    if q is not None:
-                        layer.add(g + 1, q, joints, max_branches)
+                layer.insert(g + 1, 0.5 * (v[g] + v[g + 1]))
+            # the new value of interval far[n] is now at far[n] + n + 1
+            seeded(layer, k, [(g + n + 1, start) for n, g in enumerate(far) for start in nearby[n]])
+
+    def fill(layer, k):
+        """Seed each empty grid value from its filled neighbour, first rightwards (from g - 1),
+        then leftwards (from g + 1), each a run of batches: a value filled seeds the next."""
+        G = len(layer.values)
+        for step in (1, -1):
+            todo = [g for g in range(G) if not layer.slots[g] and 0 <= g - step < G and layer.slots[g - step]]
+            while todo:
+                seeded(layer, k, [(g, start) for g in todo for start in layer.slots[g - step]])
+                todo = [g + step for g in todo if layer.slots[g] and 0 <= g + step < G and not layer.slots[g + step]]
 
     layer = BranchLayer(values)
     explore(layer, 0, seeds, joints.q0, int(np.argmin(np.abs(values - joints.q0[j]))))
@@ -361,20 +380,9 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
     for k in range(1, N + 1):
         prev = layers[-1]
         layer = BranchLayer(prev.values)
-        for g, slot in enumerate(prev.slots):  # the same parameter value one path point on
-            for start in slot:
-                q = solve(start, k, layer.values[g])
-                if q is not None:
-                    layer.add(g, q, joints, max_branches)
-        G = len(layer.values)
-        for order in (range(1, G), range(G - 2, -1, -1)):  # fill empty values sideways
-            for g in order:
-                if layer.slots[g]:
-                    continue
-                for start in layer.slots[g - 1 if order.step == 1 else g + 1]:
-                    q = solve(start, k, layer.values[g])
-                    if q is not None:
-                        layer.add(g, q, joints, max_branches)
+        # the same parameter value one path point on, every node in one batch
+        seeded(layer, k, [(g, start) for g, slot in enumerate(prev.slots) for start in slot])
+        fill(layer, k)
         explore(layer, k, reseeds)  # branches that enter the limits mid-path
         refine(layer, k)
         layers.append(layer)
