@@ -12,11 +12,12 @@ import pytest
 import yaml
 
 import redundancy
+from redundancy.bench.cppflow import cppflow_check
 from redundancy.schemes.dp_ik import HeldJointIK
 from redundancy.schemes.dp_oracle import solve_dp
 from redundancy.solver.dp_core import maximin_path, step_costs
 
-from helpers import planar_problem, read_config
+from helpers import CONFIGS, planar_problem, read_config
 
 
 # --- the robot-free core ----------------------------------------------------------------------
@@ -329,6 +330,20 @@ def test_batched_newton_rows_are_solved_each_on_its_own(panda_pose):
     assert solved.tolist() == [True] * 5 + [False] and np.isnan(batch[5]).all()
     assert np.abs(task.errors(batch[solved], 5)[0]).max() < 1e-9
     np.testing.assert_allclose(batch[solved, j], values[solved], rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("name, clearance", [("panda__1cube", 0.0594), ("panda__2cubes", 0.0208)])
+def test_dp_meets_cppflows_criteria_at_the_configs_grid(name, clearance):
+    """configs/cppflow/*.yaml with ``--scheme dp`` (36 grid values): the motion meets CppFlow's
+    criteria and the clearance target 0.02 m. On panda__2cubes that is near the edge: 24 values
+    give -0.019 m (into a cube), the oracle's default 360 give 0.0231 m."""
+    problem = redundancy.load(CONFIGS / "cppflow" / f"{name}.yaml", scheme="dp")
+    assert problem.settings.dp.resolution == 36
+    result = redundancy.solve(problem)
+    check = cppflow_check(result)
+    assert check.passed, check
+    assert result.extra["clearance_target_met"] and result.status().code == 0
+    assert check.min_clearance_m == pytest.approx(clearance, abs=1e-4)
 
 
 def test_panda_pose_dp_clears_a_ball_both_schemes_hit(tmp_path):

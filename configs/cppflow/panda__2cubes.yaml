@@ -26,3 +26,6 @@ scheme:
   name: global-costate
   clearance_target: 0.02
   joint_limits: {margin: 0.01}
+  # for `--scheme dp` only (the oracle's default is 360): its grid refines itself to 1.75 deg,
+  # and 36 values meet CppFlow's criteria within 10 s (BENCHMARKS.md)
+  dp: {resolution: 36}

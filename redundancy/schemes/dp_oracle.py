@@ -21,11 +21,14 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   Jacobian at q0 best conditioned), ``resolution`` values over its limits (through q0's
   value); the other m joints are solved by damped Newton on the task error
   (redundancy.schemes.dp_ik: position error and world rotation vector ``log3(R_des R^T)``,
-  batched over a layer's seeds) by continuation: at k = 0 from q0 and from ``seeds`` random
-  configurations, each swept along the grid from its neighbour's solution; at k + 1 each node is seeded from
-  the node of the same grid value at k, grid values left empty are filled from their
-  neighbours at k + 1, and ``reseeds`` random configurations look for branches that enter
-  the limits mid-path (each new branch is swept along the grid). Branches closer than 1e-6
+  batched over a layer's seeds) by continuation (redundancy.solver.dp_continuation): at k = 0
+  from q0 and from ``seeds`` random configurations, each swept along the grid from its
+  neighbour's solution; at k + 1 each node is seeded from the node of the same grid value at k,
+  continued by its last step where it has one (``q_k + (q_k - q_{k-1})``: 3.1 Newton
+  evaluations a node instead of 4.1 on CppFlow's ``panda__2cubes``, the same graph to 3e-8 rad
+  on five pose problems), grid values left empty are filled from their neighbours at k + 1,
+  and ``reseeds`` random configurations look for branches that enter the limits mid-path (each
+  new branch is swept along the grid). Branches closer than 1e-6
   rad (max norm) are one; a branch is followed up to ``track_margin`` beyond the limits (its
   nodes there are seeds, not graph nodes). **This is exhaustive over the IK branches it
   tracks, not over all of them** (a 7-DOF arm has up to 16 per parameter value): branches no
@@ -64,8 +67,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ..solver.dp_core import (TWO_PI, JointSpace, continuation_layers, maximin_path, parameter_grid,
-                      planar_layer, step_costs, wrap)
+from ..solver.dp_continuation import continuation_layers, parameter_grid
+from ..solver.dp_core import TWO_PI, JointSpace, maximin_path, planar_layer, step_costs, wrap
 from .dp_ik import HeldJointIK
 
 __all__ = ["DPSolution", "solve_dp", "node_clearance", "planar_geometry"]
@@ -126,6 +129,8 @@ class _Clearance:
         for i in range(len(gm.collisionPairs)):
             self.gd.activateCollisionPair(i)
         self.groups = [list(p.collision_pairs) for p in problem.proximity.pairs]
+        #: the problem's pairs are all the model's: computeDistances returns the nearest's index
+        self.every_pair = sorted(i for g in self.groups for i in g) == list(range(len(gm.collisionPairs)))
         self.obstacles = [(gm.getGeometryId(ob.name), ob) for ob in problem.obstacles]
 
     def __call__(self, q: np.ndarray, t: float) -> float:
@@ -142,9 +147,9 @@ class _Clearance:
             pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, q)
             for gid, placement in placed:
                 self.gd.oMg[gid] = placement
-            pin.computeDistances(self.gm, self.gd)
+            nearest = pin.computeDistances(self.gm, self.gd)
             results = self.gd.distanceResults
-            out[n] = min(results[i].min_distance for i in pairs)
+            out[n] = results[nearest].min_distance if self.every_pair else min(results[i].min_distance for i in pairs)
         return out
 
 
@@ -261,14 +266,11 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         params.append(np.array([joints.q0[j]]))
         branches.append(np.array([0]))
         for layer in grid[1:]:
-            qs, ps, bs = [], [], []
-            for value, slot in zip(layer.values, layer.slots):
-                for b, q in enumerate(slot):
-                    if joints.inside(q):
-                        qs.append(q), ps.append(value), bs.append(b)
-            layers.append(np.array(qs).reshape(-1, nv))
-            params.append(np.array(ps))
-            branches.append(np.array(bs, dtype=int))
+            qs = np.array([q for slot in layer.slots for q in slot]).reshape(-1, nv)
+            ps = np.array([value for value, slot in zip(layer.values, layer.slots) for _ in slot])
+            bs = np.array([b for slot in layer.slots for b in range(len(slot))], dtype=int)
+            inside = joints.inside(qs)
+            layers.append(qs[inside]), params.append(ps[inside]), branches.append(bs[inside])
     clear = _Clearance(problem)
     layer_clearance = [clear.layer(layer, times[k]) for k, layer in enumerate(layers)]
     sizes = np.array([len(layer) for layer in layers])

@@ -1,8 +1,8 @@
-"""Robot-free core of the dynamic-programming oracle (:mod:`redundancy.dp`): a layered graph,
-one layer of nodes per path point, searched exactly for the motion that maximises its minimum
-clearance and, among those, minimises its summed squared joint steps; and the grids of the
-self-motion its nodes come from (the planar 3R closed form, and the continuation of an IK
-given as a function), in numpy only.
+"""Robot-free core of the dynamic-programming oracle (:mod:`redundancy.schemes.dp_oracle`): a
+layered graph, one layer of nodes per path point, searched exactly for the motion that maximises
+its minimum clearance and, among those, minimises its summed squared joint steps; the joint space
+its nodes live in, and the planar 3R closed form of the self-motion (the continuation of an IK
+given as a function: :mod:`redundancy.solver.dp_continuation`), in numpy only.
 
 The graph: layer k = 0..N holds M_k nodes, node i of layer k has clearance ``c_k[i]`` (model
 units); an edge joins node i of layer k to node j of layer k+1 when ``cost_k[i, j]`` is finite
@@ -37,10 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["MaximinPath", "maximin_path", "bottleneck_values", "step_costs", "JointSpace",
-           "planar_ik", "planar_layer", "parameter_grid", "BranchLayer", "continuation_layers", "wrap"]
+           "planar_ik", "planar_layer", "wrap"]
 
 TWO_PI = 2.0 * np.pi
-DEDUPE = 1e-6  #: branches closer than this (rad, max norm) are one
 
 
 @dataclass(frozen=True)
@@ -155,7 +154,7 @@ def step_costs(a: np.ndarray, b: np.ndarray, *, max_step: float,
     return cost
 
 
-# --- self-motion grids (robot-free: the IK comes in as a function or as planar geometry) -----
+# --- the joint space and the planar closed form ------------------------------------------------
 def wrap(a):
     """Angles into [-pi, pi)."""
     return (a + np.pi) % TWO_PI - np.pi
@@ -170,6 +169,7 @@ class JointSpace:
         self.upper = np.asarray(upper, dtype=float)
         self.q0 = np.asarray(q0, dtype=float)
         self.circular = (self.upper - self.lower) >= TWO_PI - 1e-9
+        self.any_circular = bool(self.circular.any())
 
     def normalise(self, q: np.ndarray) -> np.ndarray:
         """q (..., nv) with circular joints within pi of q0 and the others shifted by 2 pi into
@@ -190,7 +190,8 @@ class JointSpace:
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> float:
         d = b - a
-        d[self.circular] = wrap(d[self.circular])
+        if self.any_circular:
+            d[self.circular] = wrap(d[self.circular])
         return float(np.abs(d).max())
 
 
@@ -253,137 +254,3 @@ def planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: "JointSpace
     valid &= joints.inside(q)
     return (q[valid], np.broadcast_to(phi[:, None], valid.shape)[valid],
             np.broadcast_to(np.array([1, -1]), valid.shape)[valid])
-
-
-def parameter_grid(joints: JointSpace, j: int, resolution: int) -> np.ndarray:
-    """``resolution`` values of joint j through q0[j]: over one turn for a circular joint, over
-    [lower, upper] otherwise."""
-    q0j = joints.q0[j]
-    if joints.circular[j]:
-        h = TWO_PI / resolution
-        return q0j + h * (np.arange(resolution) - resolution // 2)
-    lo, hi = joints.lower[j], joints.upper[j]
-    h = (hi - lo) / (resolution - 1)
-    below = int(np.floor((q0j - lo) / h + 1e-9))
-    above = int(np.floor((hi - q0j) / h + 1e-9))
-    return q0j + h * np.arange(-below, above + 1)
-
-
-class BranchLayer:
-    """Branches per parameter value at one path point: sorted values, and per value a list of
-    configurations (normalised)."""
-
-    def __init__(self, values) -> None:
-        self.values: list[float] = list(values)
-        self.slots: list[list[np.ndarray]] = [[] for _ in self.values]
-
-    def add(self, g: int, q: np.ndarray, joints: JointSpace, cap: int) -> bool:
-        slot = self.slots[g]
-        if len(slot) >= cap or any(joints.distance(q, other) < DEDUPE for other in slot):
-            return False
-        slot.append(q)
-        return True
-
-    def insert(self, g: int, value: float) -> None:
-        self.values.insert(g, value)
-        self.slots.insert(g, [])
-
-
-def _far(a: list[np.ndarray], b: list[np.ndarray], joints: JointSpace, spacing: float) -> bool:
-    """Whether some node of ``a`` or ``b`` has no node of the other within ``spacing``."""
-    d = np.array(b)[None, :, :] - np.array(a)[:, None, :]
-    d[..., joints.circular] = wrap(d[..., joints.circular])
-    d = np.abs(d).max(axis=2)
-    return bool(d.min(axis=1).max() > spacing or d.min(axis=0).max() > spacing)
-
-
-def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, points: int, *,
-                        seeds: int, reseeds: int, max_branches: int, track_margin: float,
-                        spacing: float, rounds: int = 3, rng_seed: int = 0) -> list[BranchLayer]:
-    """The self-motion at path points k = 0..points-1 by continuation (see :mod:`redundancy.dp`):
-    ``newton(seeds, k, j, values)`` returns, per row of ``seeds`` (B, nv), the configuration
-    with q[j] = values[b] on path point k nearest to seeds[b] (a NaN row where there is none);
-    ``values`` is the initial grid of q[j]."""
-    N = points - 1
-    finest = (values[1] - values[0]) / 2 ** rounds if len(values) > 1 else np.inf
-    cap = 4 * len(values)
-
-    def solve_many(starts, k, values):
-        """Per start, the normalised node at its grid value, or None (no convergence, or
-        beyond ``track_margin``): one batch for ``newton``."""
-        qs = joints.normalise(newton(np.asarray(starts), k, j, np.asarray(values, dtype=float)))
-        kept = np.isfinite(qs).all(axis=1) & joints.inside(qs, track_margin)
-        return [q if keep else None for q, keep in zip(qs, kept)]
-
-    def seeded(layer, k, jobs):
-        """Solve every (grid index, start) of ``jobs`` in one batch; add the nodes in order."""
-        if jobs:
-            found = solve_many([start for _, start in jobs], k, [layer.values[g] for g, _ in jobs])
-            for (g, _), q in zip(jobs, found):
-                if q is not None:
-                    layer.add(g, q, joints, max_branches)
-
-    def sweep(layer, k, g_start, q_start, direction):
-        q, g = q_start, g_start + direction
-        while 0 <= g < len(layer.values):
-            q = solve_many([q], k, [layer.values[g]])[0]
-            if q is None or not layer.add(g, q, joints, max_branches):
-                return  # lost, or merged into a known branch
-            g += direction
-
-    rng = np.random.default_rng(rng_seed)
-    lo = np.where(joints.circular, joints.q0 - np.pi, joints.lower)
-    hi = np.where(joints.circular, joints.q0 + np.pi, joints.upper)
-
-    def explore(layer, k, count, start=None, g=None):
-        """``count`` random seeds (after ``start`` at ``g``), each new branch swept both ways.
-        The seeds' own solves are one batch: none depends on the sweeps before it."""
-        jobs = [] if start is None else [(g, start)]
-        for _ in range(count):
-            start = rng.uniform(lo, hi)
-            jobs.append((int(rng.integers(len(layer.values))), start))
-        found = solve_many([start for _, start in jobs], k, [layer.values[g] for g, _ in jobs])
-        for (g, _), q in zip(jobs, found):
-            if q is not None and layer.add(g, q, joints, max_branches):
-                sweep(layer, k, g, q, +1)
-                sweep(layer, k, g, q, -1)
-
-    def refine(layer, k):
-        """Halve the intervals whose neighbouring nodes are more than ``spacing`` apart (not
-        below ``finest``, at most ``cap`` values), seeding the new values from both sides."""
-        for _ in range(rounds):
-            v, slots = layer.values, layer.slots
-            far = [g for g in range(len(v) - 1) if v[g + 1] - v[g] > 1.5 * finest
-                   and slots[g] and slots[g + 1] and _far(slots[g], slots[g + 1], joints, spacing)]
-            if not far or len(v) + len(far) > cap:
-                return
-            nearby = [slots[g] + slots[g + 1] for g in far]
-            for g in reversed(far):  # from the back: the indices before g stay valid
-                layer.insert(g + 1, 0.5 * (v[g] + v[g + 1]))
-            # the new value of interval far[n] is now at far[n] + n + 1
-            seeded(layer, k, [(g + n + 1, start) for n, g in enumerate(far) for start in nearby[n]])
-
-    def fill(layer, k):
-        """Seed each empty grid value from its filled neighbour, first rightwards (from g - 1),
-        then leftwards (from g + 1), each a run of batches: a value filled seeds the next."""
-        G = len(layer.values)
-        for step in (1, -1):
-            todo = [g for g in range(G) if not layer.slots[g] and 0 <= g - step < G and layer.slots[g - step]]
-            while todo:
-                seeded(layer, k, [(g, start) for g in todo for start in layer.slots[g - step]])
-                todo = [g + step for g in todo if layer.slots[g] and 0 <= g + step < G and not layer.slots[g + step]]
-
-    layer = BranchLayer(values)
-    explore(layer, 0, seeds, joints.q0, int(np.argmin(np.abs(values - joints.q0[j]))))
-    refine(layer, 0)
-    layers = [layer]
-    for k in range(1, N + 1):
-        prev = layers[-1]
-        layer = BranchLayer(prev.values)
-        # the same parameter value one path point on, every node in one batch
-        seeded(layer, k, [(g, start) for g, slot in enumerate(prev.slots) for start in slot])
-        fill(layer, k)
-        explore(layer, k, reseeds)  # branches that enter the limits mid-path
-        refine(layer, k)
-        layers.append(layer)
-    return layers
