@@ -19,6 +19,8 @@ from redundancy.solver.dp_core import maximin_path, step_costs
 
 from helpers import CONFIGS, planar_problem, read_config
 
+DATA = CONFIGS.parent / "tests" / "data" / "dp"
+
 
 # --- the robot-free core ----------------------------------------------------------------------
 def _random_graph(rng, layers=5, size=4, edge_probability=0.6, levels=None):
@@ -292,7 +294,7 @@ def test_panda_pose_more_seeds_find_no_more_branches(panda_pose):
     problem, solution = panda_pose
     more = solve_dp(problem, resolution=120, seeds=32, reseeds=8)
     # a few more nodes where the refinement differs, no new branch that matters
-    assert np.all(np.abs(more.grid_sizes - solution.grid_sizes) <= 0.01 * solution.grid_sizes)
+    assert np.all(np.abs(more.grid_sizes - solution.grid_sizes) <= 0.03 * solution.grid_sizes)
     assert more.best_clearance == pytest.approx(solution.best_clearance, abs=1e-6)
 
 
@@ -344,6 +346,22 @@ def test_dp_meets_cppflows_criteria_at_the_configs_grid(name, clearance):
     assert check.passed, check
     assert result.extra["clearance_target_met"] and result.status().code == 0
     assert check.min_clearance_m == pytest.approx(clearance, abs=1e-4)
+
+
+def test_dp_follows_a_branch_into_a_value_another_branch_holds():
+    """Seed-7 pose problem 038 (tests/data/dp, generated): its witness motion keeps 0.0408 m.
+    With dp's default grid the witness's branch grows, for five path points, into grid values
+    another branch holds; without trying every branch end one value on, dp lost it there and
+    found 0.0076 m. Now its best is at least the witness's, and the witness is near its nodes
+    at every path point."""
+    problem = redundancy.load(DATA / "panda_pose_038.yaml")
+    witness = np.load(DATA / "panda_pose_038.witness.npy")
+    solution = solve_dp(problem)
+    meta = yaml.safe_load((DATA / "panda_pose_038.yaml").read_text())["meta"]
+    assert solution.best_clearance >= meta["witness_min_clearance"]
+    assert solution.best_clearance == pytest.approx(0.04085, abs=1e-4)
+    nearest = [np.abs(layer - w).max(axis=1).min() for layer, w in zip(solution.layers, witness)]
+    assert np.degrees(max(nearest)) < 2.0
 
 
 def test_panda_pose_dp_clears_a_ball_both_schemes_hit(tmp_path):

@@ -27,9 +27,10 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   continued by its last step where it has one (``q_k + (q_k - q_{k-1})``: 3.1 Newton
   evaluations a node instead of 4.1 on CppFlow's ``panda__2cubes``, the same graph to 3e-8 rad
   on five pose problems), grid values left empty are filled from their neighbours at k + 1,
-  and ``reseeds`` random configurations look for branches that enter the limits mid-path (each
-  new branch is swept along the grid). Branches closer than 1e-6
-  rad (max norm) are one; a branch is followed up to ``track_margin`` beyond the limits (its
+  every branch end is tried one grid value on (a branch whose domain grew into a value another
+  branch holds), and ``reseeds`` random configurations look for branches that enter the limits
+  mid-path (each new branch is swept along the grid). Branches closer than 1e-6 rad (max norm)
+  are one; a branch is followed up to ``track_margin`` beyond the limits (its
   nodes there are seeds, not graph nodes). **This is exhaustive over the IK branches it
   tracks, not over all of them** (a 7-DOF arm has up to 16 per parameter value): branches no
   seed reaches are missed, so its "not reachable" is a statement about the tracked branches

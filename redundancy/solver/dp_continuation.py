@@ -3,6 +3,13 @@ kinematics given as a function (robot-free; the grids of :mod:`redundancy.scheme
 any chain but the planar 3R arm): per path point, per grid value of one joint, the IK branches
 found from the previous path point's nodes, from their neighbours and from random seeds.
 
+A branch's domain in the parameter moves with the path point. Where it grows into a value that
+another branch already holds, neither the previous path point's node (there is none on this
+branch) nor the fill of empty values (the value is not empty) seeds it, so every branch end is
+also tried one value on (``branch_out``). Without that, dp's default grid on seed-7 pose 038
+lost the witness's branch for 5 path points and found 0.0076 m where the witness keeps 0.0408
+m; with it, 0.0409 m (1.3x the time: 22.4 s against 17.5 s; 1.1-1.6x on five other pose problems).
+
 The solves come in batches wherever none depends on another (a layer's nodes seeded from the
 previous path point's, the fill of empty grid values one neighbour deep at a time, the random
 seeds of a layer, a refinement round): ``newton`` takes a batch of seeds.
@@ -57,12 +64,33 @@ class BranchLayer:
         self.origins.insert(g, [])
 
 
-def _far(a: list[np.ndarray], b: list[np.ndarray], joints: JointSpace, spacing: float) -> bool:
-    """Whether some node of ``a`` or ``b`` has no node of the other within ``spacing``."""
-    d = np.array(b)[None, :, :] - np.array(a)[:, None, :]
-    d[..., joints.circular] = wrap(d[..., joints.circular])
-    d = np.abs(d).max(axis=2)
-    return bool(d.min(axis=1).max() > spacing or d.min(axis=0).max() > spacing)
+def neighbour_gaps(slots: list[list[np.ndarray]], joints: JointSpace):
+    """For each pair of neighbouring grid values (g, g + 1): ``(forward, backward, filled)``.
+    forward[g, i] (G-1, C; C the most nodes a value has): the distance (rad, max norm, circular
+    joints wrapped) from node i of value g to the nearest node of value g + 1; backward[g, i]:
+    from node i of g + 1 to the nearest of g; NaN where there is no node i, inf where the
+    other value has no node. filled[g]: both values have nodes."""
+    G, C = len(slots), max((len(slot) for slot in slots), default=0)
+    nodes = np.full((G, max(C, 1), len(joints.q0)), np.nan)
+    for g, slot in enumerate(slots):
+        if slot:
+            nodes[g, :len(slot)] = slot
+    d = nodes[1:, None, :, :] - nodes[:-1, :, None, :]  # (G-1, nodes of g, nodes of g+1, nv)
+    if joints.any_circular:
+        d[..., joints.circular] = wrap(d[..., joints.circular])
+    d = np.abs(d).max(axis=3)  # NaN where either node is missing
+    missing = np.isnan(d)
+    forward = np.where(missing, np.inf, d).min(axis=2)
+    backward = np.where(missing, np.inf, d).min(axis=1)
+    exists = ~np.isnan(nodes[:, :, 0])
+    forward[~exists[:-1]] = np.nan
+    backward[~exists[1:]] = np.nan
+    return forward, backward, exists[:-1].any(axis=1) & exists[1:].any(axis=1)
+
+
+def _largest(gaps: np.ndarray) -> np.ndarray:
+    """Per row, the largest gap of an existing node (-inf for none)."""
+    return np.where(np.isnan(gaps), -np.inf, gaps).max(axis=1)
 
 
 def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, points: int, *,
@@ -130,8 +158,10 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
         below ``finest``, at most ``cap`` values), seeding the new values from both sides."""
         for _ in range(rounds):
             v, slots = layer.values, layer.slots
-            far = [g for g in range(len(v) - 1) if v[g + 1] - v[g] > 1.5 * finest
-                   and slots[g] and slots[g + 1] and _far(slots[g], slots[g + 1], joints, spacing)]
+            forward, backward, filled = neighbour_gaps(slots, joints)
+            # both values filled, and some node of one with no node of the other within spacing
+            gap = np.fmax(_largest(forward), _largest(backward))
+            far = [int(g) for g in np.flatnonzero(filled & (gap > spacing)) if v[g + 1] - v[g] > 1.5 * finest]
             if not far or len(v) + len(far) > cap:
                 return
             nearby = [slots[g] + slots[g + 1] for g in far]
@@ -150,6 +180,23 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
                 seeded(layer, k, [(g, start) for g in todo for start in layer.slots[g - step]])
                 todo = [g + step for g in todo if layer.slots[g] and 0 <= g + step < G and not layer.slots[g + step]]
 
+    def branch_out(layer, k):
+        """Extend each branch end by one value: a node with no node of the neighbouring value
+        within ``2 spacing`` (the refinement leaves a branch's neighbouring nodes closer) is
+        seeded there, both sides in one batch; a node new there (its branch's domain grew
+        into a value another branch holds, which ``fill`` leaves alone) is swept on."""
+        slots = layer.slots
+        forward, backward, filled = neighbour_gaps(slots, joints)
+        ends_forward = np.argwhere(filled[:, None] & (forward > 2 * spacing))
+        ends_backward = np.argwhere(filled[:, None] & (backward > 2 * spacing))
+        jobs = [(g + 1, slots[g][i], 1) for g, i in ends_forward] + [(g, slots[g + 1][i], -1) for g, i in ends_backward]
+        if not jobs:
+            return
+        found = solve_many([q for _, q, _ in jobs], k, [layer.values[g] for g, _, _ in jobs])
+        for (g, _, d), q in zip(jobs, found):
+            if q is not None and layer.add(g, q, joints, max_branches):
+                sweep(layer, k, g, q, d)
+
     layer = BranchLayer(values)
     explore(layer, 0, seeds, joints.q0, int(np.argmin(np.abs(values - joints.q0[j]))))
     refine(layer, 0)
@@ -161,6 +208,7 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
         nodes = [(g, q, o) for g, slot in enumerate(prev.slots) for q, o in zip(slot, prev.origins[g])]
         seeded(layer, k, [(g, predict(q, o)) for g, q, o in nodes], [q for _, q, _ in nodes])
         fill(layer, k)
+        branch_out(layer, k)  # branches whose domain grew into a value another branch holds
         explore(layer, k, reseeds)  # branches that enter the limits mid-path
         refine(layer, k)
         layers.append(layer)
