@@ -15,7 +15,7 @@ import redundancy
 from redundancy.bench.cppflow import cppflow_check
 from redundancy.schemes.dp_ik import HeldJointIK
 from redundancy.schemes.dp_oracle import solve_dp
-from redundancy.solver.dp_core import maximin_path, step_costs
+from redundancy.solver.dp_core import banded_step_costs, maximin_path, step_costs
 
 from helpers import CONFIGS, planar_problem, read_config
 
@@ -83,6 +83,26 @@ def test_maximin_path_checks_shapes_and_reports_the_break():
     costs = [np.zeros((1, 2)), np.full((2, 2), np.inf), np.zeros((2, 1))]
     result = maximin_path([np.zeros(1), np.zeros(2), np.zeros(2), np.zeros(1)], costs)
     assert not result.feasible and result.break_layer == 2
+
+
+@pytest.mark.parametrize("block", [1, 5, 64])
+def test_banded_step_costs_equal_the_dense_ones(block):
+    """On rows sorted on joint 1 (a circular joint 2 among the others), the banded costs are
+    the dense ones, value for value; unsorted rows fall back to the dense computation."""
+    rng = np.random.default_rng(5)
+    a, b = rng.uniform(-3, 3, size=(70, 3)), rng.uniform(-3, 3, size=(90, 3))
+    a, b = a[np.argsort(a[:, 1])], b[np.argsort(b[:, 1])]
+    b[:, 0] = a[rng.integers(len(a), size=len(b)), 0] + rng.normal(0, 0.1, len(b))  # some edges
+    b[:, 2] = a[rng.integers(len(a), size=len(b)), 2] + rng.normal(0, 0.1, len(b))
+    circular = np.array([False, False, True])
+    for max_step in (0.05, 0.5, 10.0):
+        dense = step_costs(a, b, max_step=max_step, circular=circular)
+        banded = banded_step_costs(a, b, 1, max_step=max_step, circular=circular, block=block)
+        np.testing.assert_array_equal(banded, dense)
+    assert 0 < np.isfinite(step_costs(a, b, max_step=0.5, circular=circular)).sum() < len(a) * len(b) / 3
+    shuffled = a[rng.permutation(len(a))]
+    np.testing.assert_array_equal(banded_step_costs(shuffled, b, 1, max_step=0.5, circular=circular),
+                                  step_costs(shuffled, b, max_step=0.5, circular=circular))
 
 
 def test_step_costs_wrap_circular_joints():

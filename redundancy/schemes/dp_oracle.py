@@ -47,17 +47,18 @@ are circular (steps wrapped into [-pi, pi], node values kept within pi of q0, th
 unwrapped from q0 and checked against the limits afterwards: ``joint_limit_violation``).
 
 The clearance of a node is the smallest signed distance (coal, GJK tolerance 1e-9) over the
-problem's (link, obstacle) pairs, with moving obstacles placed at c(t_k). The search
-(:func:`redundancy.solver.dp_core.maximin_path`) maximises the minimum clearance along the path and,
-among the motions within ``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} -
-q_k|^2``. Between path points nothing is checked (as for every scheme of this package).
+problem's (link, obstacle) pairs, with moving obstacles placed at c(t_k). Edges are
+computed within the joint step of the parameter joint only (``banded_step_costs``: a
+continuation layer is sorted on it). The search (:func:`redundancy.solver.dp_core.maximin_path`)
+maximises the minimum clearance along the path and, among the motions within
+``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} - q_k|^2``. Between path points nothing is checked (as for every scheme of this package).
 
 Every motion of the graph is a real one (nodes on the path points: to rounding in closed form,
-to 1e-10 reach and 1e-10 rad by Newton; inside the limits; steps within ``max_joint_step``), so ``best_clearance`` is a certified lower bound on the best
-minimum clearance achievable at the path points; the grid (and, for the continuation, the
-branches tracked) keep it from being an upper bound: ``reachable(d) == False`` means "not with
-this graph". Finer grids usually, not always, give more (the continuation grids of two
-resolutions are not nested).
+to 1e-10 reach and 1e-10 rad by Newton; inside the limits; steps within ``max_joint_step``), so
+``best_clearance`` is a certified lower bound on the best minimum clearance achievable at the
+path points; the grid (and, for the continuation, the branches tracked) keep it from being an
+upper bound: ``reachable(d) == False`` means "not with this graph". Finer grids usually, not
+always, give more (the continuation grids of two resolutions are not nested).
 """
 
 from __future__ import annotations
@@ -69,7 +70,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..solver.dp_continuation import continuation_layers, parameter_grid
-from ..solver.dp_core import TWO_PI, JointSpace, maximin_path, planar_layer, step_costs, wrap
+from ..solver.dp_core import (TWO_PI, JointSpace, banded_step_costs, maximin_path, planar_layer, step_costs,
+                              wrap)
 from .dp_ik import HeldJointIK
 
 __all__ = ["DPSolution", "solve_dp", "node_clearance", "planar_geometry"]
@@ -289,7 +291,10 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     def costs(k):  # M_k x M_{k+1}: kept from the first pass to the second where small, else computed per pass
         if kept is not None and k in kept:
             return kept.pop(k)
-        cost = step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular)
+        if method == "continuation":  # the layers are sorted on the parameter joint j
+            cost = banded_step_costs(layers[k], layers[k + 1], j, max_step=step, circular=joints.circular)
+        else:
+            cost = step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular)
         if kept is not None:
             kept[k] = cost
         return cost

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MaximinPath", "maximin_path", "bottleneck_values", "step_costs", "JointSpace",
+__all__ = ["MaximinPath", "maximin_path", "bottleneck_values", "step_costs", "banded_step_costs", "JointSpace",
            "planar_ik", "planar_layer", "wrap"]
 
 TWO_PI = 2.0 * np.pi
@@ -151,6 +151,26 @@ def step_costs(a: np.ndarray, b: np.ndarray, *, max_step: float,
         d *= d
         cost += d
     cost[worst > max_step] = np.inf
+    return cost
+
+
+def banded_step_costs(a: np.ndarray, b: np.ndarray, joint: int, *, max_step: float,
+                      circular: np.ndarray | None = None, block: int = 64) -> np.ndarray:
+    """:func:`step_costs`, value for value, for ``a`` and ``b`` sorted (ascending) on a joint
+    that is not circular (dp's parameter joint): a pair further apart than ``max_step`` on it
+    has no edge, so each block of ``block`` rows of ``a`` is computed against the columns of
+    ``b`` within ``max_step`` of its rows only (the rest is inf). Unsorted input, or a circular
+    ``joint``: :func:`step_costs` itself."""
+    if ((circular is not None and circular[joint]) or np.any(np.diff(a[:, joint]) < 0)
+            or np.any(np.diff(b[:, joint]) < 0)):
+        return step_costs(a, b, max_step=max_step, circular=circular)
+    cost = np.full((len(a), len(b)), np.inf)
+    for start in range(0, len(a), block):
+        rows = slice(start, min(start + block, len(a)))
+        lo = int(np.searchsorted(b[:, joint], a[rows.start, joint] - max_step, side="left"))
+        hi = int(np.searchsorted(b[:, joint], a[rows.stop - 1, joint] + max_step, side="right"))
+        if hi > lo:
+            cost[rows, lo:hi] = step_costs(a[rows], b[lo:hi], max_step=max_step, circular=circular)
     return cost
 
 
