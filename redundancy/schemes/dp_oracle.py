@@ -30,8 +30,8 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   every branch end is tried one grid value on (a branch whose domain grew into a value another
   branch holds), and ``reseeds`` random configurations look for branches that enter the limits
   mid-path (each new branch is swept along the grid). Branches closer than 1e-6 rad (max norm)
-  are one; a branch is followed up to ``track_margin`` beyond the limits (its
-  nodes there are seeds, not graph nodes). **This is exhaustive over the IK branches it
+  are one; a branch is followed up to ``track_margin`` beyond the limits (its nodes there are
+  seeds, not graph nodes). **This is exhaustive over the IK branches it
   tracks, not over all of them** (a 7-DOF arm has up to 16 per parameter value): branches no
   seed reaches are missed, so its "not reachable" is a statement about the tracked branches
   only (on the Panda pose scene of ``tests/test_dp.py``, 32 seeds at k = 0 and 8 per path
@@ -51,7 +51,8 @@ problem's (link, obstacle) pairs, with moving obstacles placed at c(t_k). Edges 
 computed within the joint step of the parameter joint only (``banded_step_costs``: a
 continuation layer is sorted on it). The search (:func:`redundancy.solver.dp_core.maximin_path`)
 maximises the minimum clearance along the path and, among the motions within
-``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} - q_k|^2``. Between path points nothing is checked (as for every scheme of this package).
+``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} - q_k|^2``. Between path
+points nothing is checked (as for every scheme of this package).
 
 Every motion of the graph is a real one (nodes on the path points: to rounding in closed form,
 to 1e-10 reach and 1e-10 rad by Newton; inside the limits; steps within ``max_joint_step``), so
