@@ -336,9 +336,9 @@ def test_task_error_jacobian_matches_finite_differences(panda_pose):
 
 
 def test_batched_newton_rows_are_solved_each_on_its_own(panda_pose):
-    """One batch of Newton solves (five from nodes of the previous path point, which converge within
-    4 iterations; one from 2.5 rad away, which does not) gives, row by row, what each row gives
-    alone: the batch is only a faster loop."""
+    """One batch of Newton solves (five from nodes of the previous path point, which converge
+    within 4 iterations; one from 2.5 rad away, which does not) gives, row by row, what each row
+    gives alone: the batch is only a faster loop."""
     problem, solution = panda_pose
     task = HeldJointIK(problem)
     j = problem.robot.joint_names.index(solution.parameter)
