@@ -121,6 +121,11 @@ class SchemeSettings:
     #: processes the global scheme's attempts run in at once (redundancy.schemes.race); None:
     #: one per core; 1: one after another in the solving process (the same answer, later)
     start_processes: int | None = None
+    #: the global scheme's effort budget, in plain rollouts of the path (one with sensitivities
+    #: counts 4; every attempt on the race's one timeline, redundancy.schemes.race): past it no
+    #: shooting begins and the best so far is the answer. None: EFFORT_BUDGET where the product
+    #: chooses the weights (redundancy.schemes.defaults), else no budget
+    effort_budget: float | None = None
     joint_limits: JointLimitSettings | None = None
     shooting: ShootingSettings = field(default_factory=ShootingSettings)
     dp: DPSettings = field(default_factory=DPSettings)

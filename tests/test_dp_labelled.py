@@ -79,3 +79,24 @@ def test_a_target_dp_proves_out_of_reach_is_claimed_by_no_scheme(labelled):
             assert result.min_clearance <= dp.min_clearance + 1e-6 * problem.reach
     assert {"least-norm", "global-costate", "dp"} <= set(claimed)
     assert not any(claimed.values()), claimed
+
+
+def test_a_target_out_of_reach_ends_at_the_effort_budget_with_its_best(labelled):
+    """The minimal config with a small effort budget on a target dp proves out of reach: exit 4,
+    saying the budget was spent and the best clearance (dp's motion's, from the planar arm's dp
+    phase); every attempt that ran began before the budget, and those after it were not run."""
+    problem, dp, _ = labelled[6]
+    budget = 40.0
+    settings = dataclasses.replace(problem.settings, clearance_target=dp.min_clearance + RAISED_BY,
+                                   effort_budget=budget)
+    result = redundancy.solve(dataclasses.replace(problem, settings=settings))
+    status = result.status()
+    assert status.code == ExitCode.TARGET_NOT_MET
+    assert f"its effort budget of {budget:g} rollouts spent" in status.message and "\n" not in status.message
+    assert result.extra["effort"] >= budget and result.extra["effort_budget"] == budget
+    attempts = result.extra["attempts"]
+    ran = [a for a in attempts if "not run" not in a]
+    assert all(a["begun_at_effort"] < budget for a in ran)
+    assert len(ran) < len(attempts)
+    assert all("effort budget" in a["not run"] for a in attempts if "not run" in a)
+    assert dp.min_clearance - 0.05 <= result.min_clearance <= dp.min_clearance + 1e-6 * problem.reach

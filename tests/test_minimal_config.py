@@ -22,16 +22,18 @@ def test_the_rules_scale_with_reach_and_duration():
     bare = dataclasses.replace(planar.settings, Q=None, cost=None, clearance_target=None, influence_distance=None)
     settings, chosen = defaults.complete(bare, planar)
     L, T = planar.reach, planar.path.duration
-    assert L == pytest.approx(18.0) and chosen == ["Q", "clearance_target", "cost", "influence_distance"]
+    assert L == pytest.approx(18.0) and chosen == ["Q", "clearance_target", "cost", "effort_budget", "influence_distance"]
+    assert settings.effort_budget == defaults.EFFORT_BUDGET
     assert settings.Q == pytest.approx((100 / (L**2 * T**2),) * 2)
     assert settings.clearance_target == pytest.approx(0.18) and settings.influence_distance == pytest.approx(1.44)
     faster = dataclasses.replace(planar, path=dataclasses.replace(planar.path, dt=planar.path.dt / 2))
     assert defaults.complete(bare, faster)[0].Q[0] == pytest.approx(4 * settings.Q[0])
     given = dataclasses.replace(bare, clearance_target=1.0, cost="quadratic")
     kept, chosen = defaults.complete(given, planar)
-    assert kept.clearance_target == 1.0 and kept.cost == "quadratic" and chosen == ["Q"]
-    # a config that gives Q is taken as written (the thesis' scenes): only the cost is filled
+    assert kept.clearance_target == 1.0 and kept.cost == "quadratic" and chosen == ["Q", "effort_budget"]
+    # a config that gives Q is taken as written (the thesis' scenes): only the cost is filled, no budget
     assert make_scheme(planar).settings.Q == (650.0, 650.0) and make_scheme(planar).settings.cost == "quadratic"
+    assert make_scheme(planar).settings.effort_budget is None
 
 
 @pytest.mark.parametrize("name", ["panda_position/panda_position_003", "panda_position/panda_position_005"])

@@ -9,6 +9,7 @@ import dataclasses
 import pytest
 
 import redundancy
+from redundancy.schemes import defaults
 from redundancy.schemes.global_costate import GlobalCostate
 from redundancy.schemes.motion_start import ATTEMPT_BUDGET, DESCENT_BUDGET, MOTION_BUDGET, MOTION_START
 from redundancy.schemes.race import RACE_AFTER
@@ -204,6 +205,25 @@ def test_a_start_past_its_budget_gives_way_to_the_next_and_the_attempt_stops_pas
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
     assert "budget" in attempts[1]["stopped"] and attempts[1]["effort"] == ATTEMPT_BUDGET + 1
+
+
+@pytest.mark.parametrize("processes", [1, 2])
+def test_no_attempt_begins_past_the_solve_s_effort_budget(monkeypatch, processes):
+    """With an effort budget below the point where the widened start would begin (WIDENED_AT),
+    it and the second round are not run (the budget is why): the answer is the best of the
+    first attempt and the motion start, both begun at 0, and it says the effort it spent."""
+    problem = _problem(processes)
+    budget = RACE_AFTER - 10
+    problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings, effort_budget=budget))
+    _stand_ins(monkeypatch, problem)
+    result = redundancy.solve(problem)
+    attempts = result.extra["attempts"]
+    assert [a["start"] for a in attempts] == STARTS and not any(a["won"] for a in attempts)
+    assert all(f"the effort budget ({budget:g}) was spent" in a["not run"] for a in attempts[2:])
+    assert attempts[1]["effort"] == MOTION_MISS and attempts[0]["effort"] == 3 * RACE_AFTER
+    assert result.extra["effort"] == 3 * RACE_AFTER and result.extra["effort_budget"] == budget
+    unlimited = _raced(monkeypatch, processes)  # the chosen budget is far above this race: the widened one wins
+    assert unlimited.extra["attempts"][2]["won"] and unlimited.extra["effort_budget"] == defaults.EFFORT_BUDGET
 
 
 def test_a_first_attempt_that_meets_the_target_early_has_only_the_motion_start_beside_it(monkeypatch):

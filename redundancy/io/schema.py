@@ -318,6 +318,7 @@ class SchemeConfig(_Strict):
     growth: Annotated[float, BeforeValidator(_no_bool), Field(gt=1, allow_inf_nan=False)] | None = None
     max_weight_scale: Annotated[float, BeforeValidator(_no_bool), Field(ge=1, allow_inf_nan=False)] | None = None
     start_processes: PositiveInt | None = None  #: the global scheme's attempts at once; unset: one per core
+    effort_budget: Positive | None = None  #: plain rollouts the global scheme may spend; unset: chosen or none
     joint_limits: JointLimitsConfig | None = None
     shooting: ShootingConfig | None = None
     dp: DPConfig | None = None  #: the dp oracle's grid

@@ -164,7 +164,8 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
                         "iterations": 0, "rollouts": ran, "jacobian_rollouts": 0,
                         "min_clearance": trajectory_min_clearance(outcome.payload)})
         grown = active | (outcome.payload.clearance.min(axis=0) < s.influence_distance)  # came near
-        if active.all() or np.array_equal(grown, active):
+        spent = scheme.effort is not None and scheme.effort.spent()  # the solve's effort budget: no more rounds
+        if active.all() or np.array_equal(grown, active) or spent:
             break
         active = grown
         warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=scale)

@@ -32,8 +32,8 @@ from ..solver.results import Result, WarmStart
 from ..solver.shooting import ShootingReport
 
 __all__ = ["predict", "tangent", "min_clearance", "trajectory_min_clearance", "continuation_entry",
-           "attempt_label", "attempt_record", "attempt_variants", "fit_warm_start", "warm_savings", "Skipped",
-           "SameExtremal", "FirstSolutions", "check_seen",
+           "attempt_label", "attempt_record", "attempt_variants", "fit_warm_start", "warm_record", "warm_savings",
+           "Skipped", "SameExtremal", "FirstSolutions", "check_seen",
            "SAME_MOTION", "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
            "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
@@ -221,6 +221,13 @@ def fit_warm_start(warm_start, problem, size: int) -> tuple[WarmStart | None, di
         return None, {"used": False, "reason": f"its lambda0 has {lam.size} values (finite: "
                       f"{bool(np.all(np.isfinite(lam)))}), this costate {size}"}
     return dataclasses.replace(warm_start, lambda0=lam), {}
+
+
+def warm_record(scale: float, report: ShootingReport) -> dict:
+    """What a warm start's shooting at the weight scale ``scale`` did (``extra["warm_start"]``)."""
+    return {"used": True, "weight_scale": scale, "converged": bool(report.converged), "method": report.method,
+            "iterations": int(report.iterations), "newton_iterations": report.newton_iterations,
+            "rollouts": int(report.rollouts), "jacobian_rollouts": int(report.jacobian_rollouts)}
 
 
 def warm_savings(warm: WarmStart, extra: dict) -> dict:

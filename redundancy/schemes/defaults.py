@@ -18,7 +18,11 @@ are chosen, each from the problem's own scales, so that metres and the thesis' u
   1000x), its first shooting from least norm's first-order costate and its intermediate points
   to a loose tolerance (redundancy.schemes.continuation), costates only for the pairs that come
   within the influence distance (redundancy.schemes.active_set); the shooting by
-  ``newton-broyden`` (the exact Jacobian once, Broyden's updates after).
+  ``newton-broyden`` (the exact Jacobian once, Broyden's updates after);
+* ``effort_budget`` = EFFORT_BUDGET plain rollouts of the path over every attempt (each with
+  sensitivities counts 4; redundancy.schemes.race): past it no shooting begins, and a target
+  out of reach ends with exit 4 and the best so far rather than after every attempt's whole
+  continuation.
 
 Every key the config gives still overrides its rule.
 """
@@ -30,7 +34,7 @@ import math
 
 from ..settings import DEFAULT_SUBSTEPS, SchemeSettings
 
-__all__ = ["complete", "TARGET_FRACTION", "INFLUENCE_FRACTION", "WEIGHT_GAIN", "MIN_ROLLOUT_STEPS"]
+__all__ = ["complete", "TARGET_FRACTION", "INFLUENCE_FRACTION", "WEIGHT_GAIN", "MIN_ROLLOUT_STEPS", "EFFORT_BUDGET"]
 
 TARGET_FRACTION = 0.01  #: default clearance target, x reach
 INFLUENCE_FRACTION = 0.08  #: smallest influence distance, x reach
@@ -41,6 +45,11 @@ WEIGHT_GAIN = 100.0  #: Q x reach^2 x duration^2
 #: panda_position 001-003 against 4: the motion within 3 mrad, min clearance within 2e-4 m,
 #: the solve 1.3-2.9x faster
 MIN_ROLLOUT_STEPS = 100
+#: the solve's effort budget (plain rollouts on the race's timeline) where the product chooses:
+#: on 166 generated and shipped problems every solve met its target within a median of 17-28
+#: and at most 350 (seed-19 planar 039); CppFlow's panda__2cubes, out of the scheme's reach, ran
+#: its first attempt alone to 2887 (BENCHMARKS.md)
+EFFORT_BUDGET = 1000.0
 
 
 def complete(settings: SchemeSettings, problem) -> tuple[SchemeSettings, list[str]]:
@@ -65,5 +74,7 @@ def complete(settings: SchemeSettings, problem) -> tuple[SchemeSettings, list[st
     if settings.substeps is None and settings.integrator == "exact":
         # enough rollout steps, and no more: one per segment on a fine path
         chosen["substeps"] = min(DEFAULT_SUBSTEPS, max(1, math.ceil(MIN_ROLLOUT_STEPS / problem.path.segments)))
+    if settings.effort_budget is None:
+        chosen["effort_budget"] = EFFORT_BUDGET
     chosen["Q"] = (WEIGHT_GAIN / (reach**2 * max(duration, 1e-12) ** 2),) * len(problem.robot.point_rows)
     return dataclasses.replace(settings, **chosen), sorted(chosen)

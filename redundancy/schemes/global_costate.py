@@ -17,7 +17,8 @@ from .base import Progress, Scheme
 from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
                            TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS, FirstSolutions,
                            attempt_record, attempt_variants, check_seen, continuation_entry,
-                           first_order_costate, fit_warm_start, min_clearance, predict, tangent, warm_savings)
+                           first_order_costate, fit_warm_start, min_clearance, predict, tangent, warm_record,
+                           warm_savings)
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
 from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion
@@ -77,10 +78,9 @@ class GlobalCostate(Scheme):
         return {"Q": list(s.Q), "R": None if s.R is None else list(s.R), "cost": s.cost,
                 "influence_distance": s.influence_distance, "integrator": s.integrator, "substeps": s.steps_per_segment,
                 "method": sh.method, "sensitivities": sh.sensitivities if sh.method.startswith("newton") else None,
-                "tol": sh.tol, "max_iterations": sh.max_iterations,
-                "terminal_weight": s.terminal_weight, "clearance_target": s.clearance_target,
-                "joint_limits": None if self.limits is None else {"margin": self.limits.margin},
-                "chosen": self.chosen}
+                "tol": sh.tol, "max_iterations": sh.max_iterations, "terminal_weight": s.terminal_weight,
+                "clearance_target": s.clearance_target, "effort_budget": s.effort_budget,
+                "joint_limits": None if self.limits is None else {"margin": self.limits.margin}, "chosen": self.chosen}
 
     def costate_size(self, problem) -> int:
         return problem.proximity.size * len(problem.robot.point_rows)
@@ -179,7 +179,8 @@ class GlobalCostate(Scheme):
         distance widened by INFLUENCE_WIDENING (past folds where the first attempt ends: seed-7
         pose 032). Where none met it: lambda0 = 0 as the start (shipped planar 008), and
         DEFAULT_SUBSTEPS where fewer were chosen (seed-7 Panda 027). Where none meets it, the
-        best; ``attempts`` says what each tried and gave, ``attempt_won`` which won.
+        best; ``attempts`` says what each tried and gave, ``attempt_won`` which won. Past the
+        solve's ``effort_budget`` (race.Effort.spent) no shooting begins; ``effort`` says what it spent.
 
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
@@ -205,14 +206,14 @@ class GlobalCostate(Scheme):
 
         race = Race(attempt, variants, seen, cores=s.start_processes, unit_substeps=settings.steps_per_segment,
                     first_round=2 if variants and variants[0][1] == MOTION_START else 1,  # and the next
-                    budgets={MOTION_START: ATTEMPT_BUDGET})
-        scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen, effort=race.first_effort if variants else None)
+                    budgets={MOTION_START: ATTEMPT_BUDGET}, deadline=s.effort_budget)
+        scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen, effort=race.counted_effort)
         try:
             phase, missed = oracle_phase(scheme, problem) if warm is None and variants else (None, None)
             if phase is not None:  # dp's motion gave a start that met the target, before any other began
                 phase.wall_time_s = time.perf_counter() - start
-                return phase
-            records = missed.pop("continuation") if missed else []
+                return race.stamp(phase)
+            records, phase_missed = (missed.pop("continuation"), missed.pop("result")) if missed else ([], None)
             if warm is None:  # the motion start beside this one (a warm start is short: it waits, as the others)
                 race.begin()
             try:
@@ -225,12 +226,12 @@ class GlobalCostate(Scheme):
             except Outrun as exc:  # another start met the target before
                 result = str(exc)
             if not variants or not (race.started or race.offsets or result.extra["clearance_target_met"] is False):
-                return result
+                return race.stamp(result)
             outcomes = race.finish(problem, progress)
         finally:
             race.stop()
-        best = race.answer(result, outcomes, [("warm start" if warm else first, settings)]
-                           + [(begin, st) for st, begin in variants])
+        best = race.stamp(race.answer(result, outcomes, [("warm start" if warm else first, settings)]
+                                      + [(begin, st) for st, begin in variants], missed=phase_missed))
         best.extra["attempts"][:0] = [missed] if missed else []  # its effort is the first attempt's too
         if warm_start is not None:
             best.extra["warm_start"] = result.extra["warm_start"] if isinstance(result, Result) else note
@@ -255,6 +256,7 @@ class GlobalCostate(Scheme):
         history, warm_note = [], {}
         self.history_so_far = history
         first_iterations = FIRST_ITERATIONS if self.untuned else None  # a failing one: lower weights
+        spent = self.effort.spent if self.effort is not None else lambda: False  # the budget: no shooting begins
         if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
             warm_scale = float(warm.weight_scale) if target is not None else 1.0
             # with the previous solution's Jacobian: Broyden's updates from it (a plain rollout each)
@@ -262,10 +264,7 @@ class GlobalCostate(Scheme):
             report = self._shoot(problem, warm_scale, warm.lambda0, progress, max_iterations=WARM_ITERATIONS,
                                  jacobian=jacobian, method=None if jacobian is None else "newton-broyden")
             history.append(continuation_entry(warm_scale, report, "warm"))
-            warm_note = {"used": True, "weight_scale": warm_scale, "converged": bool(report.converged),
-                         "method": report.method, "iterations": int(report.iterations),
-                         "newton_iterations": report.newton_iterations, "rollouts": int(report.rollouts),
-                         "jacobian_rollouts": int(report.jacobian_rollouts)}
+            warm_note = warm_record(warm_scale, report)
             if report.converged:
                 start_scale = warm_scale
         if warm is None or not (report.converged or single):
@@ -283,7 +282,7 @@ class GlobalCostate(Scheme):
                 report = warm_report  # neither converged: the warm start's is the better iterate
         # with a target, a failed first shooting: lower weights (near least norm's extremal, lambda = 0 at Q = 0)
         while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12) \
-                and not single:
+                and not single and not spent():
             start_scale = next(v for v in START_SCALES if v < start_scale * (1 - 1e-12))
             report = self._shoot(problem, start_scale, guess * start_scale, progress,
                                  tol=self._loose(guess * start_scale), max_iterations=first_iterations)
@@ -299,7 +298,7 @@ class GlobalCostate(Scheme):
         aim = None if target is None else target + TANGENT_AIM * abs(target) + 1e-3 * problem.reach
         tangent_steps, longest = 0, TANGENT_MAX_STEP  # a step at most twice the last accepted one
         while target is not None and accepted and min_clearance(accepted[-1][1]) < target and not single \
-                and accepted[-1][0] < top - 1e-12 and tangent_steps < TANGENT_STEPS:
+                and accepted[-1][0] < top - 1e-12 and tangent_steps < TANGENT_STEPS and not spent():
             ell, last = accepted[-1]
             point = last.jacobian_point
             if point is None or not np.array_equal(point[0], last.lambda0):  # sensitivities at the solution
@@ -320,7 +319,7 @@ class GlobalCostate(Scheme):
                                      max_iterations=TANGENT_ITERATIONS, jacobian=point[1].residual_jacobian,
                                      tol=self._loose(last.lambda0 + delta * direction))
                 history.append(continuation_entry(scale, report, "tangent"))
-                if report.converged:
+                if report.converged or spent():
                     break
                 delta /= 2.0
             if not report.converged:
@@ -331,14 +330,14 @@ class GlobalCostate(Scheme):
                 best_scale, best = scale, report
         along_tangent = tangent_steps > 0  # then no bisection: the tangent aims just above the target
         while target is not None and accepted and min_clearance(accepted[-1][1]) < target and not single \
-                and accepted[-1][0] < top - 1e-12:
+                and accepted[-1][0] < top - 1e-12 and not spent():
             below = (float(np.exp(accepted[-1][0])), accepted[-1][1])
             trial_log = min(accepted[-1][0] + step, top)
             scale = float(np.exp(trial_log))
             tried = max(tried, scale)
             guess = predict(accepted, trial_log)
             report = self._shoot(problem, scale, guess, progress, max_iterations=STEP_ITERATIONS)
-            if not report.converged and s.shooting.line_search:
+            if not report.converged and s.shooting.line_search and not spent():
                 # past a valley of |residual| the globalised steps cannot cross: undamped Newton
                 history.append(continuation_entry(scale, report))
                 report = self._shoot(problem, scale, guess, progress, line_search=False,
@@ -360,6 +359,8 @@ class GlobalCostate(Scheme):
             # that reaches it: the smallest weights that meet the target
             low, high = below[0], best_scale
             for _ in range(s.refinements):
+                if spent():
+                    break
                 middle = float(np.sqrt(low * high))
                 trial = self._shoot(problem, middle, best.lambda0 * middle / best_scale, progress,
                                     max_iterations=STEP_ITERATIONS)
@@ -377,8 +378,7 @@ class GlobalCostate(Scheme):
                                outcome=best.outcome)
             history.append(continuation_entry(best_scale, best, "polish"))
         if best.outcome.payload is None:
-            raise NonFiniteRollout(f"{self.name}: no finite rollout from lambda0 = {guess.tolist()} "
-                                   f"({best.message})")
+            raise NonFiniteRollout(f"{self.name}: no finite rollout from lambda0 = {guess.tolist()} ({best.message})")
         extra = {"rollouts_total": sum(entry["rollouts"] for entry in history),
                  "jacobian_rollouts_total": sum(entry["jacobian_rollouts"] for entry in history)}
         extra |= {"warm_start": warm_note | warm_savings(warm, extra)} if warm is not None else {}

@@ -211,6 +211,8 @@ def motion_attempt(scheme, problem, seen=None):
         return result
 
     for local in MOTION_SCHEMES:
+        if _spent(effort):  # the solve's effort budget: no other start begins
+            break
         try:
             motion = local_motion(scheme, problem, local)
             start = motion_start(scheme, problem, motion, local.name)
@@ -220,7 +222,7 @@ def motion_attempt(scheme, problem, seen=None):
         result = shot(lambda: start, local.name, MOTION_BUDGET)
         if result is not None and result.extra["clearance_target_met"]:
             return _counted(result, effort)
-        if not descended:  # from the first motion that gave a start only
+        if not descended and not _spent(effort):  # from the first motion that gave a start only
             descended = True
             try:
                 result = shot(lambda: descended_start(scheme, problem, motion, start[2], f"{local.name}'s"),
@@ -231,10 +233,15 @@ def motion_attempt(scheme, problem, seen=None):
             if result is not None and result.extra["clearance_target_met"]:
                 return _counted(result, effort)
     if not results:  # no start, or every shooting stopped past its budget (the history says where)
-        if history:
-            raise OverBudget(f"stopped at effort {effort.value:g}: each shooting past its budget")
+        if history or _spent(effort):
+            raise OverBudget(f"stopped at effort {effort.value:g}: " + (
+                "the solve's effort budget spent" if _spent(effort) else "each shooting past its budget"))
         raise NoMotionStart("; ".join(reasons), *((effort.rollouts, effort.jacobian_rollouts) if effort else ()))
     return _counted(max(results, key=lambda r: (r.converged, r.min_clearance)), effort)
+
+
+def _spent(effort) -> bool:
+    return effort is not None and effort.spent()
 
 
 def _counted(result, effort):

@@ -91,7 +91,8 @@ def oracle_phase(scheme, problem) -> tuple:
     """The first attempt's first phase (GlobalCostate.solve): :func:`oracle_attempt` within
     ORACLE_BUDGET of ``scheme.effort``: (its Result, with ``attempts`` and ``attempt_won``, where it
     met the target; else None, and its record for ``attempts``, whose ``continuation`` leads the
-    history of the first attempt that follows). (None, None) where the start does not apply."""
+    history of the first attempt that follows and whose ``result`` is its Result, or None where it
+    stopped: the answer if no attempt does better). (None, None) where the start does not apply."""
     if not applies(scheme, problem):
         return None, None
     effort = scheme.effort
@@ -100,7 +101,7 @@ def oracle_phase(scheme, problem) -> tuple:
             result = oracle_attempt(scheme, problem)
     except (NoMotionStart, OverBudget) as exc:
         history = [{"weight_scale": None, "kind": "dp fit", "converged": False, "stopped": str(exc)}]
-        record = {"start": ORACLE_START, "stopped": str(exc)}
+        record, result = {"start": ORACLE_START, "stopped": str(exc)}, None
     else:
         history, record = result.extra["continuation"], attempt_record(result, ORACLE_START)
     record.update(effort=effort.value, begun_at_effort=0.0, won=False)
@@ -109,4 +110,4 @@ def oracle_phase(scheme, problem) -> tuple:
         result.extra.update(rollouts_total=effort.rollouts, jacobian_rollouts_total=effort.jacobian_rollouts,
                             attempts=[record], attempt_won=attempt_label(result, ORACLE_START))
         return result, None
-    return None, {**record, "continuation": history}
+    return None, {**record, "continuation": history, "result": result}

@@ -15,7 +15,10 @@ Each attempt has its place on one timeline of effort: it ends at ``offset + effo
 ``offset`` is the first attempt's effort when it began (0 for the first attempt and those beside
 it from the start). The answer is the one that meets the target first on that timeline (ties:
 the earlier attempt), and each stops as soon as it passes that point, since it can no longer win
-("stopped when one meets the target"), or passes its own budget.
+("stopped when one meets the target"), or passes its own budget. The solve's effort budget
+(``deadline``: SchemeSettings.effort_budget) is a point on the same timeline: past it no attempt
+begins, and a running one takes no further step (Effort.spent: its continuation ends with its
+best so far, after the shooting it is in), so a problem whose target is out of reach ends with exit 4 in bounded time.
 
 Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts, rollout by
 rollout (one with sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's
@@ -66,9 +69,10 @@ class Effort:
     ``offset + value``, where each attempt would end on one timeline."""
 
     def __init__(self, best, on_check=None, *, unit_substeps: int = 1, budget: float = math.inf,
-                 offset: float = 0.0, shown=None) -> None:
+                 offset: float = 0.0, shown=None, deadline: float = math.inf) -> None:
         self.best, self.on_check, self.unit_substeps = best, on_check, unit_substeps
         self.budget = budget  #: the effort after which the attempt stops (OverBudget) even unbeaten
+        self.deadline = deadline  #: the solve's effort budget, on the timeline: no shooting begins past it
         self.offset = offset
         self.shown = shown  #: a shared array of 3 where it shows (value, rollouts, jacobian rollouts)
         self.rollouts = self.jacobian_rollouts = 0
@@ -82,6 +86,10 @@ class Effort:
                          + f": another start met the target at {self.best.value:g}")
         if self.value > self.budget:
             raise OverBudget(f"stopped at effort {self.value:g}: past its budget of {self.budget:g}")
+
+    def spent(self) -> bool:
+        """The solve's effort budget is spent where this attempt stands on the timeline."""
+        return self.offset + self.value >= self.deadline
 
     @contextlib.contextmanager
     def phase(self, budget: float, *, alone: bool = False):
@@ -145,9 +153,11 @@ class Race:
     solution)."""
 
     def __init__(self, run_attempt, variants: list[tuple], seen, *, cores: int | None = None,
-                 unit_substeps: int = 1, first_round: int = 1, budgets: dict | None = None) -> None:
+                 unit_substeps: int = 1, first_round: int = 1, budgets: dict | None = None,
+                 deadline: float | None = None) -> None:
         self.run_attempt, self.variants, self.seen = run_attempt, variants, seen
         self.budgets = budgets or {}
+        self.deadline = math.inf if deadline is None else deadline  #: the solve's effort budget (Effort.deadline)
         self.context = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() \
             else None
         # where on the timeline an attempt met the target first, shared with the attempts' processes (a shared
@@ -168,7 +178,8 @@ class Race:
         self.first_round = first_round  #: the variants raced beside the first attempt; the others after
         self.started = False
         self.unit_substeps = unit_substeps  #: the first attempt's: effort's unit
-        self.first_effort = Effort(self.best, on_check=self._clock, unit_substeps=unit_substeps)
+        self.first_effort = Effort(self.best, on_check=self._clock, unit_substeps=unit_substeps,
+                                   deadline=self.deadline)
         self.after = RACE_AFTER  #: the first attempt's effort past which the rest of the first round begins
 
     def _clock(self, effort: float) -> None:
@@ -232,10 +243,13 @@ class Race:
         return self.variants[index][1] in self.budgets
 
     def _too_late(self, index: int) -> bool:
-        """Marks attempt ``index`` not run if another met the target before it began."""
-        if self.offsets[index] < self.best.value:
+        """Marks attempt ``index`` not run if another met the target before it began, or the
+        solve's effort budget was spent."""
+        if self.offsets[index] < min(self.best.value, self.deadline):
             return False
-        self.ended[index] = ("not run", "another start met the target before it began", 0, 0, 0.0, 0.0)
+        why = "another start met the target" if self.offsets[index] >= self.best.value else \
+            f"the effort budget ({self.deadline:g}) was spent"
+        self.ended[index] = ("not run", f"{why} before it began", 0, 0, 0.0, 0.0)
         return True
 
     def _collect(self, connection) -> None:
@@ -252,7 +266,8 @@ class Race:
         """Run one attempt: (kind, Result or message, rollouts, jacobian rollouts, effort, wall time s)."""
         settings, start = self.variants[index]
         effort = Effort(self.best, unit_substeps=self.unit_substeps, budget=self.budgets.get(start, math.inf),
-                        offset=self.offsets[index], shown=self.shown[index] if self.parallel else None)
+                        offset=self.offsets[index], shown=self.shown[index] if self.parallel else None,
+                        deadline=self.deadline)
         begin = time.perf_counter()
         rollouts = None  # the effort's counts, or (skipped) the attempt's own, its first-order rollout among them
         try:
@@ -332,10 +347,27 @@ class Race:
                 what.problem = problem
         return outcomes
 
-    def answer(self, first, outcomes: list[tuple], starts: list[tuple]):
+    @property
+    def counted_effort(self) -> Effort | None:
+        """The first attempt's effort where effort is counted (other attempts, or a budget), else None."""
+        return self.first_effort if self.variants or math.isfinite(self.deadline) else None
+
+    def stamp(self, result):
+        """``result`` with ``effort``: the furthest point on the timeline an attempt reached (what
+        the solve spent, plain rollouts) and ``effort_budget`` where it is finite; where effort is
+        not counted (a config that gives Q and no budget), ``result`` as it is."""
+        if self.counted_effort is not None:
+            ends = [self.offsets[i] + o[4] for i, o in self.ended.items() if o[0] != "not run"]
+            result.extra["effort"] = max([self.first_effort.value] + ends)
+            if math.isfinite(self.deadline):
+                result.extra["effort_budget"] = self.deadline
+        return result
+
+    def answer(self, first, outcomes: list[tuple], starts: list[tuple], *, missed=None):
         """The Result that won (or, where none met the target, the best: converged, then the
         largest clearance) from the first attempt's (``first``: its Result, or the Outrun message)
-        and the others' ``outcomes``; ``starts``: (start name, settings) of each attempt. Its
+        and the others' ``outcomes``, and ``missed`` (the dp phase's Result, short of the target:
+        redundancy.schemes.oracle_start); ``starts``: (start name, settings) of each attempt. Its
         ``extra``: ``attempts`` (what each tried and gave, its effort and where it began, whether it won),
         ``attempt_won``, and the rollouts of every attempt in ``rollouts_total``."""
         effort = self.first_effort
@@ -347,6 +379,9 @@ class Race:
         met = [(offsets[i] + efforts[i], i) for i, result in done.items() if result.extra["clearance_target_met"]]
         won = min(met)[1] if met else max(done, key=lambda i: (done[i].converged, done[i].min_clearance))
         best, records = done[won], []
+        if not met and missed is not None and (missed.converged, missed.min_clearance) > (best.converged,
+                                                                                          best.min_clearance):
+            best = missed
         for i, (kind, what, *_) in enumerate(every):
             begin, settings = starts[i]
             record = attempt_record(what, begin) if kind == "done" else {

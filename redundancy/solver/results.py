@@ -9,6 +9,7 @@ For a planner: the arrays ``times``, ``q``, ``qdot``, ``clearance`` (with ``pair
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -236,6 +237,8 @@ class Result:
             e = self.extra
             where = (f" at weight scale {e['weight_scale']:.4g} (tried up to {e['weight_scale_tried']:.4g})"
                      if "weight_scale" in e else "")
+            if e.get("effort", 0.0) >= e.get("effort_budget", math.inf):
+                where += f"; its effort budget of {e['effort_budget']:g} rollouts spent"
             return Status(ExitCode.TARGET_NOT_MET, f"clearance target {e['clearance_target']:g} not reached: "
                           f"best min clearance {self.min_clearance:.4g}{where}")
         return Status(ExitCode.OK)
