@@ -81,6 +81,7 @@ def test_an_unreachable_target_exits_4_and_says_so(tmp_path, scene_file, capsys)
     err = capsys.readouterr().err
     assert code == 4
     assert "clearance target 5 not reached" in err and len(err.strip().splitlines()) == 1
+    assert "`--scheme dp` says whether the target is reachable" in err  # one redundant DOF: the oracle applies
     summary = json.loads((out / "summary.json").read_text())
     assert summary["clearance_target_met"] is False and summary["min_clearance"] < 5.0
     assert summary["weight_scale_tried"] == 4.0

@@ -130,8 +130,12 @@ def _solve(problem, scheme, *, quiet: bool):
 def _verdict(problem, result, where: str) -> int:
     """The result's status as the exit code, with its reason on stderr."""
     status = result.status()
+    hint = ""
+    if status.code == ExitCode.TARGET_NOT_MET and result.scheme_name != "dp" \
+            and problem.robot.nv - len(problem.robot.task_rows) == 1:  # the oracle applies
+        hint = "; one redundant DOF: `--scheme dp` says whether the target is reachable at all"
     if not status.ok:
-        print(f"error: {problem.name}: {status.message} ({where})", file=sys.stderr)
+        print(f"error: {problem.name}: {status.message}{hint} ({where})", file=sys.stderr)
     return int(status.code)
 
 

@@ -46,8 +46,8 @@ WEIGHT_GAIN = 100.0  #: Q x reach^2 x duration^2
 #: the solve 1.3-2.9x faster
 MIN_ROLLOUT_STEPS = 100
 #: the solve's effort budget (plain rollouts on the race's timeline) where the product chooses:
-#: on 166 generated and shipped problems every solve met its target within a median of 17-28
-#: and at most 350 (seed-19 planar 039); CppFlow's panda__2cubes, out of the scheme's reach, ran
+#: on 236 generated and shipped problems every solve met its target within a median of 15-23
+#: and at most 315 (seed-19 planar 039); CppFlow's panda__2cubes, out of the scheme's reach, ran
 #: its first attempt alone to 2887 (BENCHMARKS.md)
 EFFORT_BUDGET = 1000.0
 

@@ -353,12 +353,14 @@ class Race:
         return self.first_effort if self.variants or math.isfinite(self.deadline) else None
 
     def stamp(self, result):
-        """``result`` with ``effort``: the furthest point on the timeline an attempt reached (what
-        the solve spent, plain rollouts) and ``effort_budget`` where it is finite; where effort is
-        not counted (a config that gives Q and no budget), ``result`` as it is."""
+        """``result`` with ``effort`` (plain rollouts): where on the timeline the answer ended, the
+        point where an attempt met the target first (the same on any cores and load), else the
+        furthest an attempt reached; and ``effort_budget`` where it is finite. Where effort is not
+        counted (a config that gives Q and no budget), ``result`` as it is."""
         if self.counted_effort is not None:
             ends = [self.offsets[i] + o[4] for i, o in self.ended.items() if o[0] != "not run"]
-            result.extra["effort"] = max([self.first_effort.value] + ends)
+            met = self.best.value
+            result.extra["effort"] = met if math.isfinite(met) else max([self.first_effort.value] + ends)
             if math.isfinite(self.deadline):
                 result.extra["effort_budget"] = self.deadline
         return result
