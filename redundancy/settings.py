@@ -123,7 +123,7 @@ class SchemeSettings:
     start_processes: int | None = None
     #: the global scheme's effort budget, in plain rollouts of the path (one with sensitivities
     #: counts 4; every attempt on the race's one timeline, redundancy.schemes.race): past it no
-    #: shooting begins and the best so far is the answer. None: EFFORT_BUDGET where the product
+    #: attempt begins or steps on, and the best so far is the answer. None: EFFORT_BUDGET where the product
     #: chooses the weights (redundancy.schemes.defaults), else no budget
     effort_budget: float | None = None
     joint_limits: JointLimitSettings | None = None

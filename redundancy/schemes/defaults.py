@@ -20,9 +20,9 @@ are chosen, each from the problem's own scales, so that metres and the thesis' u
   within the influence distance (redundancy.schemes.active_set); the shooting by
   ``newton-broyden`` (the exact Jacobian once, Broyden's updates after);
 * ``effort_budget`` = EFFORT_BUDGET plain rollouts of the path over every attempt (each with
-  sensitivities counts 4; redundancy.schemes.race): past it no shooting begins, and a target
-  out of reach ends with exit 4 and the best so far rather than after every attempt's whole
-  continuation.
+  sensitivities counts 4; redundancy.schemes.race): past it no attempt begins and none takes
+  a further step, so a target out of reach ends with exit 4 and the best so far rather than
+  after every attempt's whole continuation.
 
 Every key the config gives still overrides its rule.
 """

@@ -180,7 +180,7 @@ class GlobalCostate(Scheme):
         pose 032). Where none met it: lambda0 = 0 as the start (shipped planar 008), and
         DEFAULT_SUBSTEPS where fewer were chosen (seed-7 Panda 027). Where none meets it, the
         best; ``attempts`` says what each tried and gave, ``attempt_won`` which won. Past the
-        solve's ``effort_budget`` (race.Effort.spent) no shooting begins; ``effort`` says what it spent.
+        ``effort_budget`` (race.Effort.spent) none begins or steps on; ``effort``: where it ended.
 
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
@@ -256,7 +256,7 @@ class GlobalCostate(Scheme):
         history, warm_note = [], {}
         self.history_so_far = history
         first_iterations = FIRST_ITERATIONS if self.untuned else None  # a failing one: lower weights
-        spent = self.effort.spent if self.effort is not None else lambda: False  # the budget: no shooting begins
+        spent = self.effort.spent if self.effort is not None else lambda: False  # the budget: no further step
         if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
             warm_scale = float(warm.weight_scale) if target is not None else 1.0
             # with the previous solution's Jacobian: Broyden's updates from it (a plain rollout each)

@@ -18,7 +18,8 @@ the earlier attempt), and each stops as soon as it passes that point, since it c
 ("stopped when one meets the target"), or passes its own budget. The solve's effort budget
 (``deadline``: SchemeSettings.effort_budget) is a point on the same timeline: past it no attempt
 begins, and a running one takes no further step (Effort.spent: its continuation ends with its
-best so far, after the shooting it is in), so a problem whose target is out of reach ends with exit 4 in bounded time.
+best so far, after the shooting it is in), so a problem whose target is out of reach ends with
+exit 4 in bounded time.
 
 Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts, rollout by
 rollout (one with sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's
@@ -72,7 +73,7 @@ class Effort:
                  offset: float = 0.0, shown=None, deadline: float = math.inf) -> None:
         self.best, self.on_check, self.unit_substeps = best, on_check, unit_substeps
         self.budget = budget  #: the effort after which the attempt stops (OverBudget) even unbeaten
-        self.deadline = deadline  #: the solve's effort budget, on the timeline: no shooting begins past it
+        self.deadline = deadline  #: the solve's effort budget, on the timeline: no further step past it
         self.offset = offset
         self.shown = shown  #: a shared array of 3 where it shows (value, rollouts, jacobian rollouts)
         self.rollouts = self.jacobian_rollouts = 0

@@ -52,8 +52,14 @@ class BranchLayer:
 
     def add(self, g: int, q: np.ndarray, joints: JointSpace, cap: int, origin=None) -> bool:
         slot = self.slots[g]
-        if len(slot) >= cap or any(joints.distance(q, other) < DEDUPE for other in slot):
+        if len(slot) >= cap:
             return False
+        if slot:  # a node within DEDUPE of one already there (JointSpace.distance to each, at once)
+            d = np.asarray(slot) - q
+            if joints.any_circular:
+                d[:, joints.circular] = wrap(d[:, joints.circular])
+            if np.abs(d).max(axis=1).min() < DEDUPE:
+                return False
         slot.append(q)
         self.origins[g].append(origin)
         return True
