@@ -318,3 +318,30 @@ def test_an_attempt_with_a_budget_takes_no_core_of_its_own(budgets, running):
         assert len(race.running) == running and len(race.queue) == 2 - running
     finally:
         race.stop()
+
+
+def test_past_the_effort_budget_the_continuation_takes_no_further_step():
+    """A real continuation (shipped planar 006, a target out of reach) with its Effort's budget
+    spent after the first shooting: no tangent or further step, only the answer's polish to the
+    tolerance and the check over every pair; with no budget it steps on. Both answers are whole
+    (converged, on the path), the budgeted one after far less effort."""
+    from redundancy.schemes import make_scheme
+    from redundancy.schemes.race import Effort, _Unshared
+
+    from pathlib import Path
+
+    problem = redundancy.load(Path(__file__).resolve().parent.parent / "configs" / "problems" / "planar_position"
+                              / "planar_position_006.yaml")
+    problem = dataclasses.replace(problem, settings=dataclasses.replace(
+        problem.settings, clearance_target=3.0, max_weight_scale=30.0))
+    base = make_scheme(problem)
+    kinds, efforts = {}, {}
+    for deadline in (1.0, float("inf")):
+        scheme = GlobalCostate(base.settings, limits=base.limits, chosen=base.chosen,
+                               effort=Effort(_Unshared(), deadline=deadline))
+        result = scheme._continuation(problem, None)
+        assert result.converged and not result.off_path_points() and result.extra["clearance_target_met"] is False
+        kinds[deadline] = [entry["kind"] for entry in result.extra["continuation"]]
+        efforts[deadline] = scheme.effort.value
+    assert kinds[1.0] == ["first order", "step", "polish", "every pair"]
+    assert kinds[float("inf")].count("step") > 1 and efforts[1.0] < efforts[float("inf")] / 2
