@@ -44,11 +44,10 @@ def test_dp_labels_the_shipped_set_feasible_as_constructed(labelled):
     assert all(feasible for _, _, feasible in labelled)
 
 
-#: the problems the minimal config is solved on here: all but planar_position_008, which takes
-#: 41 s (the suite's budget); the whole set is swept in BENCHMARKS.md, 12/12, 008 met on its
-#: second attempt, from lambda0 = 0 (from the first-order start its continuation ends at 0.18:
-#: the good motion passes the ball on the other side)
-SOLVED_HERE = tuple(f"planar_position_{i:03d}" for i in range(12) if i != 8)
+#: the problems the minimal config is solved on here: the whole set (planar_position_008, left
+#: out while it took 41 s from the zero start in the second round, is met by the dp phase in
+#: about 0.5 s: redundancy.schemes.oracle_start)
+SOLVED_HERE = tuple(f"planar_position_{i:03d}" for i in range(12))
 
 
 def test_the_minimal_config_reaches_the_feasible(labelled):
