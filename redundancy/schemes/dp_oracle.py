@@ -306,9 +306,7 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     chosen = np.array([layers[k][i] for k, i in enumerate(best.nodes)])
     trajectory = chosen.copy()
     for k in range(N):  # unwrap the circular joints from q0
-        d = chosen[k + 1] - trajectory[k]
-        d[joints.circular] = wrap(d[joints.circular])
-        trajectory[k + 1] = trajectory[k] + d
+        trajectory[k + 1] = trajectory[k] + joints.difference(trajectory[k], chosen[k + 1])
     violation = float(np.max(np.maximum(joints.lower - trajectory, trajectory - joints.upper).clip(0.0)))
     clearance = np.array([layer_clearance[k][i] for k, i in enumerate(best.nodes)])
     return DPSolution(True, trajectory, best.bottleneck, float(clearance.min()), clearance, best.cost,

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dp_core import TWO_PI, JointSpace, wrap
+from .dp_core import TWO_PI, JointSpace
 
 __all__ = ["parameter_grid", "BranchLayer", "continuation_layers", "DEDUPE"]
 
@@ -54,12 +54,8 @@ class BranchLayer:
         slot = self.slots[g]
         if len(slot) >= cap:
             return False
-        if slot:  # a node within DEDUPE of one already there (JointSpace.distance to each, at once)
-            d = np.asarray(slot) - q
-            if joints.any_circular:
-                d[:, joints.circular] = wrap(d[:, joints.circular])
-            if np.abs(d).max(axis=1).min() < DEDUPE:
-                return False
+        if slot and np.abs(joints.difference(q, np.asarray(slot))).max(axis=1).min() < DEDUPE:
+            return False  # within DEDUPE (max norm) of a node already there
         slot.append(q)
         self.origins[g].append(origin)
         return True
@@ -81,9 +77,7 @@ def neighbour_gaps(slots: list[list[np.ndarray]], joints: JointSpace):
     for g, slot in enumerate(slots):
         if slot:
             nodes[g, :len(slot)] = slot
-    d = nodes[1:, None, :, :] - nodes[:-1, :, None, :]  # (G-1, nodes of g, nodes of g+1, nv)
-    if joints.any_circular:
-        d[..., joints.circular] = wrap(d[..., joints.circular])
+    d = joints.difference(nodes[:-1, :, None, :], nodes[1:, None, :, :])  # (G-1, nodes of g, of g+1, nv)
     d = np.abs(d).max(axis=3)  # NaN where either node is missing
     missing = np.isnan(d)
     forward = np.where(missing, np.inf, d).min(axis=2)
@@ -127,12 +121,7 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
 
     def predict(q, origin):
         """The seed one path point on: q continued by its last step (where it has one)."""
-        if origin is None:
-            return q
-        d = q - origin
-        if joints.any_circular:
-            d[joints.circular] = wrap(d[joints.circular])
-        return q + d
+        return q if origin is None else q + joints.difference(origin, q)
 
     def sweep(layer, k, g_start, q_start, direction):
         q, g = q_start, g_start + direction

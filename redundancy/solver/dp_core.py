@@ -208,11 +208,13 @@ class JointSpace:
     def inside(self, q: np.ndarray, margin: float = 1e-12) -> np.ndarray:
         return np.all((q >= self.lower - margin) & (q <= self.upper + margin), axis=-1)
 
-    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
+    def difference(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``b - a`` (broadcast, joints last) with the circular joints' entries wrapped into
+        [-pi, pi): the shortest joint step from a to b."""
         d = b - a
         if self.any_circular:
-            d[self.circular] = wrap(d[self.circular])
-        return float(np.abs(d).max())
+            d[..., self.circular] = wrap(d[..., self.circular])
+        return d
 
 
 def planar_ik(geometry, tip: np.ndarray, phi: np.ndarray):
@@ -252,15 +254,14 @@ def planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: "JointSpace
         if abs(c) <= 1.0:
             extra += [alpha + np.arccos(c), alpha - np.arccos(c)]
     phi = np.unique(np.r_[phi, start + np.mod(np.asarray(extra) - start, TWO_PI)])
-    circular, cap = joints.circular, 4 * len(phi)
+    cap = 4 * len(phi)
     ring = np.r_[phi, start + TWO_PI]  # the last interval closes the turn
     q, valid = planar_ik(geometry, tip, ring)
     q = joints.normalise(q)
     for _ in range(rounds):
         if len(ring) - 1 >= cap:
             break
-        d = np.diff(q, axis=0)
-        d[..., circular] = wrap(d[..., circular])
+        d = joints.difference(q[:-1], q[1:])
         far = np.flatnonzero(np.any((np.abs(d).max(axis=2) > spacing) & valid[:-1] & valid[1:], axis=1))
         if not far.size:
             break
