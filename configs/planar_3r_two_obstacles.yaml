@@ -11,6 +11,7 @@ robot:
 obstacles:
   - {name: ball, shape: sphere, center: [6.0, 5.5, 0.0], radius: 1.5}
   - {name: block, shape: box, center: [4.0, 4.0, 0.0], size: [1.0, 1.0, 1.0]}
+limits: off                      # the thesis' pseudo-time (0.5 per ms): no joint limit applies
 path:
   type: line
   step: [-0.5, 0.0, 0.0]

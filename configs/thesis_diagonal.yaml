@@ -9,6 +9,7 @@ robot:
   collidable_links: [link2]
 obstacles:
   - {name: ball, shape: sphere, center: [6.0, 5.5, 0.0], radius: 1.5}
+limits: off                      # the thesis' pseudo-time (0.5 per ms): no joint limit applies
 path:
   type: line
   step: [-0.35355339059327373, 0.35355339059327373, 0.0]

@@ -23,17 +23,18 @@ from .errors import (ConfigError, ExitCode, InfeasibleStep, ModelError, NonFinit
 from .io.build import load
 from .model import build as _build
 from .model.build import obstacle
+from .model.limits import MotionLimits
 from .model.obstacles import LinearMotion, Motion, WaypointMotion
 from .model.problem import Problem
 from .schemes.base import Progress
 from .schemes.global_costate import GlobalCostate
-from .settings import (DirectSettings, DPSettings, JointLimitSettings, LocalSettings, SchemeSettings,
+from .settings import (DirectSettings, DPSettings, LocalSettings, SchemeSettings,
                        ShootingSettings)
 from .solver.evaluate import step_state
 from .solver.results import Result, Status, WarmStart
 
 __all__ = ["load", "problem", "obstacle", "solve", "step_state", "Problem", "Result", "Status", "WarmStart",
-           "SchemeSettings", "ShootingSettings", "JointLimitSettings", "LocalSettings", "DirectSettings",
+           "SchemeSettings", "ShootingSettings", "LocalSettings", "DirectSettings", "MotionLimits",
            "DPSettings", "Motion", "LinearMotion", "WaypointMotion", "schemes", "RedundancyError",
            "ConfigError", "ModelError", "SolveError", "NonFiniteRollout", "InfeasibleStep", "ExitCode",
            "__version__"]

@@ -23,6 +23,8 @@ class ExitCode(IntEnum):
     TARGET_NOT_MET = 4  #: a clearance target was not reached within the weight limit
     PATH_NOT_FOLLOWED = 5  #: a path point could not be reached, or the rollout went non-finite
     OUT_OF_TOLERANCE = 6  #: `reproduce`: a value differs from the thesis beyond tolerance
+    COLLISION = 7  #: the motion touches an obstacle or the robot itself (a clearance <= 0)
+    LIMITS_VIOLATED = 8  #: the motion leaves a joint's position, speed, acceleration or step limit
 
 
 class RedundancyError(Exception):

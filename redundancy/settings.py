@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-__all__ = ["SchemeSettings", "ShootingSettings", "JointLimitSettings", "DPSettings", "LocalSettings",
+__all__ = ["SchemeSettings", "ShootingSettings", "DPSettings", "LocalSettings",
            "DirectSettings", "INTEGRATORS", "COSTS", "SHOOTING_METHODS", "SENSITIVITIES", "DIRECT_INITS",
            "DEFAULT_SUBSTEPS"]
 
@@ -48,13 +48,6 @@ class ShootingSettings:
 
 
 @dataclass(frozen=True, kw_only=True)
-class JointLimitSettings:
-    """Keep every joint ``margin`` (rad or m) inside its limits by a null-space correction."""
-
-    margin: float = 0.01
-
-
-@dataclass(frozen=True, kw_only=True)
 class DPSettings:
     """The grid of the ``dp`` oracle (redundancy.schemes.dp_oracle.solve_dp)."""
 
@@ -79,7 +72,6 @@ class LocalSettings:
     damping_threshold: float | None = None
     #: model units per rad: the damping mu at a singular Jacobian; None: 0.02 L
     max_damping: float | None = None
-    velocity_limits: bool = False  #: qp-dampers: also bound each step by the URDF's velocity limits
     #: qp-dampers: rad (m for prismatic joints) each joint may move in one step, a trust region
     #: for the dampers' linearisation
     max_step: float = 0.3
@@ -126,7 +118,6 @@ class SchemeSettings:
     #: attempt begins or steps on, and the best so far is the answer. None: EFFORT_BUDGET where the product
     #: chooses the weights (redundancy.schemes.defaults), else no budget
     effort_budget: float | None = None
-    joint_limits: JointLimitSettings | None = None
     shooting: ShootingSettings = field(default_factory=ShootingSettings)
     dp: DPSettings = field(default_factory=DPSettings)
     local: LocalSettings = field(default_factory=LocalSettings)

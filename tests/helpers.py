@@ -21,9 +21,11 @@ def read_config(name: str) -> dict:
 
 
 def planar_config(*, q0_deg=(35, 325, 68), center=(6.0, 5.5, 0.0), step=(-0.5, 0.0, 0.0), segments=19,
-                  dt=0.001, links=("link2",), obstacles=None, scheme=None, **robot) -> dict:
-    """A planar 3R scene like the thesis' horizontal run, with any part replaced."""
+                  dt=0.001, links=("link2",), obstacles=None, scheme=None, motion_limits=False, **robot) -> dict:
+    """A planar 3R scene like the thesis' horizontal run, with any part replaced (``motion_limits``:
+    the config's ``limits:``, off as the thesis' pseudo-time has them)."""
     data = read_config("thesis_horizontal")
+    data["limits"] = motion_limits
     data["robot"].update(q0_deg=list(q0_deg), collidable_links=list(links), **robot)
     data["obstacles"] = obstacles or [{"name": "ball", "shape": "sphere", "center": list(center), "radius": 1.5}]
     data["path"].update(step=list(step), segments=segments, dt=dt)

@@ -47,10 +47,11 @@ def test_run_writes_the_trajectory_summary_and_figures(tmp_path, capsys):
 
 def test_scheme_override(tmp_path, capsys):
     out = tmp_path / "ln"
-    code, _, _ = run_cli(["run", "thesis_horizontal", "--scheme", "least-norm", "--out", out], capsys)
-    assert code == 0
+    code, _, err = run_cli(["run", "thesis_horizontal", "--scheme", "least-norm", "--out", out], capsys)
+    assert code == 7 and "collision" in err  # least norm passes link 2 through the ball: never exit 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scheme"] == "least-norm" and summary["min_clearance"] < 0
+    assert summary["passed"] is False and summary["checks"]["failed"] == ["clearance"]
     header = (out / "trajectory.csv").read_text().splitlines()[0]
     assert "lambda" not in header
 
@@ -58,7 +59,7 @@ def test_scheme_override(tmp_path, capsys):
 def test_a_second_run_replaces_the_first_as_a_whole(tmp_path, capsys):
     out = tmp_path / "out"
     assert run_cli(["run", "thesis_vertical", "--out", out], capsys)[0] == 0
-    assert run_cli(["run", "thesis_vertical", "--scheme", "least-norm", "--out", out], capsys)[0] == 0
+    assert run_cli(["run", "thesis_vertical", "--scheme", "least-norm", "--out", out], capsys)[0] == 7  # a collision
     assert json.loads((out / "summary.json").read_text())["scheme"] == "least-norm"
     assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no staging folders left
 

@@ -132,7 +132,7 @@ def test_a_scheme_that_cannot_run_is_listed_not_fatal(scene_file, tmp_path, caps
     assert cells[:3] == ["dp", "n/a", "2"] and cells[-1].startswith("n/a: dp needs exactly one redundant DOF")
     by = {r["scheme"]: r for r in rows(out / "compare.csv")}
     assert by["dp"]["exit_code"] == "2" and by["dp"]["success"] == "false" and by["dp"]["min_clearance"] == ""
-    assert by["least-norm"]["exit_code"] == "0" and by["least-norm"]["min_clearance"] != ""
+    assert by["least-norm"]["exit_code"] == "7" and by["least-norm"]["min_clearance"] != ""  # through the ball
     assert (out / "clearance.png").is_file()
 
 

@@ -18,6 +18,7 @@ from redundancy.model.obstacles import sphere
 from redundancy.model.proximity import Proximity
 from redundancy.model.urdf import load_robot
 from redundancy.solver.evaluate import Evaluator
+from redundancy.solver.limits import SPEED_MARGIN
 from redundancy.solver.rollout import rollout
 from redundancy.schemes import GlobalCostate, make_scheme
 
@@ -155,25 +156,39 @@ def step_map(problem, scheme, state_at):
     return f
 
 
-@pytest.mark.parametrize("limits", [False, True], ids=["free", "limit-active"])
+@pytest.mark.parametrize("limits", ["free", "limit-active", "speed-active"])
 def test_one_step_jacobian(limits):
-    robot_extra = {"limits": {"joint3": [0.5, 1.3]}} if limits else {}
-    scheme_extra = {"joint_limits": {"margin": 0.01}} if limits else {}
-    problem = planar_problem(scheme=scheme_extra, **robot_extra)
+    """d(q+, lambda+)/d(q, lambda) of one step against central differences: free, with a
+    position limit held, and with a speed bound held (the saturation's bound moves with q)."""
+    robot_extra = {"limits": {"joint3": [0.5, 1.3]}} if limits == "limit-active" else {}
+    motion = {"margin": 0.01, "speed": False, "max_joint_step_deg": False} if limits == "limit-active" else False
+    lam = np.array([12.0, -30.0])
+    if limits == "speed-active":  # the fastest joint bounded at 0.9 x its free step
+        free = planar_problem()
+        evaluate = Evaluator(free, derivatives=False)
+        dq, _ = make_scheme(free).dynamics(free).step(evaluate(0, 0.0, free.path.dt, free.q0, free.path.targets[1]), lam)
+        bound, top = 0.9 * np.abs(dq).max(), int(np.argmax(np.abs(dq)))
+        velocity = np.full(3, np.inf)
+        velocity[top] = bound / (free.path.dt * (1.0 - SPEED_MARGIN))
+        motion = {"max_joint_step_deg": False, "margin": 0.0}
+    problem = planar_problem(motion_limits=motion, **robot_extra)
+    if limits == "speed-active":
+        problem = dataclasses.replace(problem, limits=dataclasses.replace(problem.limits, velocity=velocity))
     scheme = make_scheme(problem).dynamics(problem)
     evaluate = Evaluator(problem, derivatives=True)
     target = problem.path.targets[1]
     q0 = problem.q0 + np.array([0.0, 0.0, 0.0])
-    lam = np.array([12.0, -30.0])
 
     def state_at(q):
         return evaluate(0, 0.0, problem.path.dt, q, target)
 
     f = step_map(problem, scheme, state_at)
     x0 = np.concatenate([q0, lam])
-    if limits:
-        dq, _ = scheme.step(state_at(q0), lam)
+    dq, _ = scheme.step(state_at(q0), lam)
+    if limits == "limit-active":
         assert (q0 + dq)[2] == pytest.approx(1.3 - 0.01)  # the correction is active here
+    if limits == "speed-active":
+        assert abs(dq[top]) == pytest.approx(bound, rel=1e-9)  # held at its speed bound
     Fqq, Fql, Flq = scheme.step_jacobian(state_at(q0), lam)
     analytic = np.block([[Fqq, Fql], [Flq, np.eye(2)]])
     np.testing.assert_allclose(analytic, central(f, x0), atol=1e-6 * max(1.0, np.abs(analytic).max()))

@@ -84,7 +84,10 @@ def test_direct_costs_no_more_than_global_costate_on_the_thesis_path(integrator)
     costate = make_scheme(problem).solve(problem)
     assert costate.converged
     direct = _direct(problem)
-    assert direct.status().ok, direct.status().message
+    assert direct.converged, direct.status().message
+    # the thesis' cost rewards distance only on average: its cheaper optimum enters the ball at the
+    # path's end, which the verdict reports (a collision, exit 7), as it does for the extremal's
+    assert direct.status().code in (ExitCode.OK, ExitCode.COLLISION)
     gap = costate.extra["cost"] - direct.extra["cost"]
     print(f"{integrator}: J(global-costate) {costate.extra['cost']:.6g}, J(direct) {direct.extra['cost']:.6g}, "
           f"gap {gap:.4g} ({gap / abs(costate.extra['cost']):.2%}), {direct.extra['iterations']} iterations")

@@ -102,7 +102,7 @@ def test_the_joint_limit_correction_rechecks_the_joints_it_moves():
     dq = np.array([0.3, 0.0, 0.0])  # joint 0 to 1.2 (above); joint 1 stays at -0.95 (inside)
     one_pass = dq - N[:, [0]] @ (np.linalg.pinv(N[[0]][:, [0]]) @ [0.2])
     assert (q + one_pass)[1] < -1.0  # what the one-pass correction did
-    corrected = guard.correct(q, dq, N)
+    corrected = guard.correct(q, dq, N, 0.01)  # no speed bound: h does not matter
     after = q + corrected
     assert np.all(after <= guard.upper + 1e-12) and np.all(after >= guard.lower - 1e-12), after
     np.testing.assert_allclose(after[:2], [1.0, -1.0], atol=1e-12)

@@ -50,7 +50,9 @@ def test_the_local_schemes_are_registered():
 def test_thesis_horizontal_as_configured_is_followed_and_clearer_than_least_norm(name):
     _, base = solved("thesis_horizontal", "least-norm")
     problem, result = solved("thesis_horizontal", name)
-    assert result.status().code == ExitCode.OK, result.status().message  # one-step: its lag is its model
+    # one-step: its lag is its model; a motion that still touches the ball is a collision, exit 7
+    assert result.status().code == (ExitCode.OK if result.min_clearance > 0 else ExitCode.COLLISION), \
+        result.status().message
     assert base.min_clearance < -1.0  # least norm drives link 2 deep into the ball
     assert result.min_clearance > base.min_clearance + 0.5, result.min_clearance
 
@@ -60,11 +62,12 @@ def test_thesis_horizontal_exact_tracks_the_path_and_clears_the_ball(name, scene
     config = thesis_exact(scene_file)
     _, base = solved(config, "least-norm")
     problem, result = solved(config, name)
-    assert result.status().ok, result.status().message
     assert result.max_tracking_error <= 1e-12 * problem.reach
     if name == "task-priority":  # Chiaverini's N J_o# executes the second task only partly here
+        assert result.status().code == ExitCode.COLLISION, result.status().message  # still in the ball
         assert result.min_clearance > base.min_clearance + 1.0, result.min_clearance
     else:
+        assert result.status().ok, result.status().message
         assert result.min_clearance > 0.1, result.min_clearance  # least norm: -1.39
 
 
@@ -178,7 +181,8 @@ def test_the_qp_step_meets_the_task_and_its_dampers():
 def test_an_infeasible_qp_is_reported_with_its_step_not_relaxed(scene_file):
     """The thesis' pseudo-time (1 ms per segment) with the URDF's 10 rad/s: no step fits."""
     data = read_config("thesis_horizontal")
-    data["scheme"] = {"name": "qp-dampers", "local": {"velocity_limits": True}}
+    data["limits"] = {}  # every limit on
+    data["scheme"] = {"name": "qp-dampers"}
     config = scene_file(data)
     problem = load(config)
     with pytest.raises(InfeasibleStep, match=r"path point 0 .*joint bounds .*exclude the task step"):
@@ -187,7 +191,8 @@ def test_an_infeasible_qp_is_reported_with_its_step_not_relaxed(scene_file):
 
 def test_an_infeasible_qp_exits_5_with_one_line(scene_file, tmp_path, capsys):
     data = read_config("thesis_horizontal")
-    data["scheme"] = {"name": "qp-dampers", "local": {"velocity_limits": True}}
+    data["limits"] = {}  # every limit on
+    data["scheme"] = {"name": "qp-dampers"}
     code = main(["run", str(scene_file(data)), "--out", str(tmp_path / "out"), "--quiet", "--no-figures"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == ExitCode.PATH_NOT_FOLLOWED
@@ -208,7 +213,8 @@ def test_joint_limits_are_kept(name, scene_file):
     rising = q[:, j].max() - q[0, j] > q[0, j] - q[:, j].min()
     bound = q[0, j] + 0.7 * (q[:, j].max() - q[0, j] if rising else q[:, j].min() - q[0, j])
     data["robot"]["limits"] = {f"joint{j + 1}": [-4 * np.pi, float(bound)] if rising else [float(bound), 4 * np.pi]}
-    data["scheme"] = {"name": name, "integrator": "exact", "joint_limits": {"margin": 0.0}}
+    data["scheme"] = {"name": name, "integrator": "exact"}
+    data["limits"] = {"margin": 0.0, "speed": False, "max_joint_step_deg": False}  # position limits alone
     problem = load(scene_file(data, "limited.yaml"))
     result = make_scheme(problem).solve(problem)
     assert result.status().ok, result.status().message
@@ -252,7 +258,7 @@ def test_the_trust_region_turns_a_swing_through_the_ball_into_a_reported_step(sc
                                           ({"stopping_distance": 3.0, "influence_distance": 2.0},
                                            "scheme.local.stopping_distance"),
                                           ({"influence_distance": 0.1}, "scheme.local.influence_distance"),
-                                          ({"velocity_limits": "yes please"}, "scheme.local.velocity_limits"),
+                                          ({"max_step": "yes please"}, "scheme.local.max_step"),
                                           ({"max_step": 0.0}, "scheme.local.max_step"),
                                           ({"gains": 1.0}, "scheme.local.gains")])
 def test_a_bad_local_setting_is_one_line_naming_it(local, field, scene_file, tmp_path, capsys):
@@ -283,9 +289,11 @@ def test_local_settings_reach_the_scales(scene_file):
 @pytest.mark.parametrize("name", LOCAL)
 def test_redundancy_run_with_each_local_scheme(name, tmp_path):
     out = tmp_path / name
-    assert main(["run", "thesis_horizontal", "--scheme", name, "--no-figures", "--out", str(out), "--quiet"]) == 0
+    code = main(["run", "thesis_horizontal", "--scheme", name, "--no-figures", "--out", str(out), "--quiet"])
     summary = json.loads((out / "summary.json").read_text())
     _, result = solved("thesis_horizontal", name)
+    assert code == int(result.status().code) and code in (0, 7)  # 7: task-priority still touches the ball
+    assert summary["passed"] is (code == 0)
     assert summary["scheme"] == name
     assert summary["min_clearance"] == pytest.approx(result.min_clearance, abs=1e-12)
     assert summary["settings"]["local"]["gain"] > 0

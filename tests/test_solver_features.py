@@ -109,8 +109,9 @@ def test_joint_limits_are_held_in_the_null_space(scheme):
     within limit - margin and the tip still follows the path exactly."""
     settings = {"clearance_target": 0.05} if scheme == "global-costate" else {}
     free = redundancy.solve(planar_problem(limits={"joint3": [0.5, 1.9]}, scheme=settings), scheme=scheme)
-    guarded = redundancy.solve(planar_problem(limits={"joint3": [0.5, 1.9]},
-                                              scheme={**settings, "joint_limits": {"margin": 0.01}}), scheme=scheme)
+    guarded = redundancy.solve(planar_problem(limits={"joint3": [0.5, 1.9]}, scheme=settings,
+                                              motion_limits={"margin": 0.01, "speed": False,
+                                                             "max_joint_step_deg": False}), scheme=scheme)
     if scheme == "least-norm":
         assert free.summary()["joint_limit_violation"] > 0.3
     assert guarded.summary()["joint_limit_violation"] == 0.0

@@ -14,6 +14,7 @@ robot:
   ik: {seeds: 64, seed: 0}
 obstacles:
   - {name: cube, shape: box, center: [0.0, 0.2, 0.7], size: [0.25, 0.25, 0.25]}
+limits: {margin: 0.01}           # and the Panda's speed, acceleration and 7 deg step limits
 path:
   type: line
   start: [0.45, 0.5421984559194368, 0.7885155964931997]
@@ -24,7 +25,6 @@ path:
 scheme:
   name: global-costate
   clearance_target: 0.02
-  joint_limits: {margin: 0.01}
   # for `--scheme dp` only (the oracle's default is 360): its grid refines itself to 1.75 deg,
   # and 36 values meet CppFlow's criteria within 10 s (BENCHMARKS.md)
   dp: {resolution: 36}

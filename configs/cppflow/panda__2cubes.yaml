@@ -15,6 +15,7 @@ robot:
 obstacles:
   - {name: cube_low, shape: box, center: [0.2, 0.3, 0.4], size: [0.15, 0.15, 0.15]}
   - {name: cube_high, shape: box, center: [-0.25, 0.3, 0.75], size: [0.15, 0.15, 0.15]}
+limits: {margin: 0.01}           # and the Panda's speed, acceleration and 7 deg step limits
 path:
   type: line
   start: [0.45, 0.54, 0.79]
@@ -25,7 +26,6 @@ path:
 scheme:
   name: global-costate
   clearance_target: 0.02
-  joint_limits: {margin: 0.01}
   # for `--scheme dp` only (the oracle's default is 360): its grid refines itself to 1.75 deg,
   # and 36 values meet CppFlow's criteria within 10 s (BENCHMARKS.md)
   dp: {resolution: 36}

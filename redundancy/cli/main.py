@@ -9,9 +9,12 @@
     redundancy sweep SET_DIR --schemes a,b --workers N --out DIR [--timeout S] [--engine local|ray]
     redundancy scoreboard DIR... --out DIR
     redundancy compare CONFIG [--schemes a,b,...] [--out DIR]
+    redundancy check CONFIG TRAJECTORY.csv [--criteria problem|cppflow] [--json FILE]
 
-Exit codes are :class:`redundancy.errors.ExitCode`: 0 ok, 2 bad input, 3 not converged,
-4 clearance target not met, 5 path not followed, 6 reproduction out of tolerance, 1 a bug. User mistakes print one line, never a traceback.
+Exit codes are :class:`redundancy.errors.ExitCode`: 0 every check passes, 2 bad input, 3 not
+converged, 4 clearance target not met, 5 path not followed, 6 reproduction out of tolerance,
+7 collision (an obstacle or the robot itself), 8 a joint limit violated (position, speed,
+acceleration, step), 1 a bug. User mistakes print one line, never a traceback.
 """
 
 from __future__ import annotations
@@ -65,10 +68,12 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-pink", action="store_true", help="skip pink's rows")
 
     from ..problems import add_commands
+    from .check import add_command as add_check
     from .compare import add_command as add_compare
 
     add_commands(sub)  # redundancy problems generate ..., redundancy sweep ..., redundancy scoreboard ...
     add_compare(sub)
+    add_check(sub)
     return parser
 
 
@@ -103,6 +108,10 @@ def main(argv: list[str] | None = None) -> int:
             from .compare import command as compare
 
             return compare(args)
+        if args.command == "check":
+            from .check import command as check
+
+            return check(args)
         if args.command == "bench":
             from ..bench.scenes import command
 

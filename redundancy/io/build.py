@@ -119,7 +119,8 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
                                   "starts at the hand's placement at q0)", field="path.start")
         problem = build.problem(robot=robot, q0=q0, path=_path(scene.path, robot, q0), obstacles=obstacles,
                                 collidable_links=rc.collidable_links, settings=scheme_config.to_settings(),
-                                name=scene.name or (source.stem if source else "scene"), source=source)
+                                name=scene.name or (source.stem if source else "scene"), source=source,
+                                motion_limits="off" if scene.limits is False else scene.limits.arguments())
         make_scheme(problem)  # validates the scheme's sizes against the robot now
         return problem
     except ConfigError as exc:

@@ -13,13 +13,12 @@ import numpy as np
 import pinocchio as pin
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from ..settings import (DirectSettings, DPSettings, JointLimitSettings, LocalSettings, SchemeSettings,
-                        ShootingSettings)
+from ..settings import DirectSettings, DPSettings, LocalSettings, SchemeSettings, ShootingSettings
 
 __all__ = [
     "SceneConfig", "RobotConfig", "IKConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
     "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig", "PolylinePathConfig",
-    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "JointLimitsConfig", "LocalConfig", "DirectConfig",
+    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "LimitsConfig", "LocalConfig", "DirectConfig",
     "TAGGED_MEMBERS",
 ]
 
@@ -251,13 +250,35 @@ class ShootingConfig(_Strict):
         return ShootingSettings(**given)
 
 
-class JointLimitsConfig(_Strict):
-    """Keep joints inside their limits by a null-space correction (:mod:`redundancy.solver.limits`)."""
+class LimitsConfig(_Strict):
+    """``limits:`` what the robot can run (:mod:`redundancy.model.limits`): every scheme keeps
+    them and the verdict checks them; ``limits: off`` (or false) for none (the thesis' scenes)."""
 
-    margin: NonNegative | None = None  #: rad
+    margin: NonNegative | None = None  #: rad kept inside the position limits (default 0.01)
+    speed_scale: Positive | None = None  #: x the URDF's velocity limits (default 1)
+    speed: bool = True  #: false: no speed limit
+    #: rad/s^2, one per joint or joint name -> value; false: none; default: the datasheet's, where known
+    acceleration: list[Positive] | dict[str, Positive] | Literal[False] | None = None
+    #: degrees per path point (default 7, CppFlow's); false: none
+    max_joint_step_deg: Positive | Literal[False] | None = None
+    self_collision: bool = True  #: check and avoid the robot's self pairs (robot.srdf)
 
-    def to_settings(self) -> JointLimitSettings:
-        return JointLimitSettings(**self.model_dump(exclude_none=True))
+    def arguments(self) -> dict:
+        """The keyword arguments of :func:`redundancy.model.limits.motion_limits`."""
+        out: dict = {"self_collision": self.self_collision}
+        if self.margin is not None:
+            out["margin"] = float(self.margin)
+        if not self.speed:
+            out["speed_scale"] = None
+        elif self.speed_scale is not None:
+            out["speed_scale"] = float(self.speed_scale)
+        if self.acceleration is not None:
+            out["acceleration"] = self.acceleration
+        if self.max_joint_step_deg is False:
+            out["max_step_deg"] = None
+        elif self.max_joint_step_deg is not None:
+            out["max_step_deg"] = float(self.max_joint_step_deg)
+        return out
 
 
 class DPConfig(_Strict):
@@ -282,7 +303,6 @@ class LocalConfig(_Strict):
     stopping_distance: NonNegative | None = None  #: d_s, model units (< d_i: checked by make_scheme)
     damping_threshold: Positive | None = None  #: model units per rad
     max_damping: Positive | None = None  #: model units per rad
-    velocity_limits: bool | None = None  #: qp-dampers: bound steps by the URDF's velocity limits
     max_step: Positive | None = None  #: qp-dampers: rad per step and joint (trust region)
 
     def to_settings(self) -> LocalSettings:
@@ -319,11 +339,18 @@ class SchemeConfig(_Strict):
     max_weight_scale: Annotated[float, BeforeValidator(_no_bool), Field(ge=1, allow_inf_nan=False)] | None = None
     start_processes: PositiveInt | None = None  #: the global scheme's attempts at once; unset: one per core
     effort_budget: Positive | None = None  #: plain rollouts the global scheme may spend; unset: chosen or none
-    joint_limits: JointLimitsConfig | None = None
     shooting: ShootingConfig | None = None
     dp: DPConfig | None = None  #: the dp oracle's grid
     local: LocalConfig | None = None  #: the local schemes' obstacle terms
     direct: DirectConfig | None = None  #: the direct scheme's optimiser
+
+    @model_validator(mode="before")
+    @classmethod
+    def _moved(cls, data):
+        if isinstance(data, dict) and "joint_limits" in data:
+            raise ValueError("scheme.joint_limits is gone: joint limits hold by default; set the margin "
+                             "as limits.margin (or turn every limit off with limits: off)")
+        return data
 
     @model_validator(mode="after")
     def _known(self) -> "SchemeConfig":
@@ -341,7 +368,7 @@ class SchemeConfig(_Strict):
         for key in ("Q", "R"):
             if key in given:
                 given[key] = tuple(given[key])
-        for key in ("joint_limits", "shooting", "dp", "local", "direct"):
+        for key in ("shooting", "dp", "local", "direct"):
             if key in given:
                 given[key] = given[key].to_settings()
         return SchemeSettings(**given)
@@ -355,6 +382,8 @@ class SceneConfig(_Strict):
     robot: RobotConfig
     obstacles: list[ObstacleConfig] = []
     path: PathConfig
+    #: what the robot can run; false (``off``): no limits (default: every limit on)
+    limits: LimitsConfig | Literal[False] = LimitsConfig()
     scheme: SchemeConfig
     #: free-form metadata (a generated problem's seed, its witness clearance, ...)
     meta: dict[str, Any] | None = None

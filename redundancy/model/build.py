@@ -23,6 +23,7 @@ from ..errors import ConfigError
 from ..kinematics.state import KinematicState
 from ..settings import SchemeSettings
 from ..tolerances import TOLERANCES
+from .limits import MotionLimits, motion_limits
 from .obstacles import SHAPES, LinearMotion, Motion, Obstacle, WaypointMotion, make_obstacle
 from .paths import TaskPath, task_path
 from .problem import Problem
@@ -140,6 +141,7 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
             locked_joints: Sequence[str] | Mapping[str, float] = (), meshes: str | None = None,
             limits: Mapping[str, Sequence[float]] | None = None,
             package_dirs: Sequence[Path | str] = (), name: str = "problem",
+            motion_limits: MotionLimits | Mapping[str, Any] | str | None = None,
             source: Path | None = None) -> Problem:
     """A checked :class:`Problem` from a planner's objects.
 
@@ -154,8 +156,11 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
     ``collidable_links``: default every link with collision geometry. ``meshes`` (``convex``,
     the default, or ``raw``), ``locked_joints``, ``limits``, ``package_dirs``: as
     :func:`make_robot`. ``settings``: the frozen scheme settings (default
-    :class:`SchemeSettings()`: global costate, weights chosen). ``source``: the config file,
-    when a config built it."""
+    :class:`SchemeSettings()`: global costate, weights chosen). ``motion_limits``: what the robot
+    can run (redundancy.model.limits): None for the robot's defaults (every limit on), a
+    mapping of :func:`~redundancy.model.limits.motion_limits`'s options (``speed_scale``,
+    ``acceleration``, ``max_step_deg``, ``margin``, ``self_collision``), a MotionLimits, or
+    ``"off"``. ``source``: the config file, when a config built it."""
     poses = _poses(path)
     if isinstance(robot, RobotModel):
         extra = {k: v for k, v in dict(end_effector=end_effector, task=task, locked_joints=locked_joints or None,
@@ -185,7 +190,8 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
     _check_start_on_path(model, q, task_path_)
     proximity = Proximity(model, items, links=collidable_links)
     out = Problem(name=name, robot=model, obstacles=tuple(items), proximity=proximity, path=task_path_, q0=q,
-                  settings=SchemeSettings() if settings is None else settings, source=source)
+                  settings=SchemeSettings() if settings is None else settings, source=source,
+                  limits=_motion_limits(model, motion_limits))
     if not isinstance(out.settings, SchemeSettings):
         raise ConfigError(f"expected SchemeSettings, got {type(out.settings).__name__}", field="settings")
     out.check_start()
@@ -217,6 +223,26 @@ def make_obstacles(obstacles: Sequence[Obstacle | Mapping]) -> list[Obstacle]:
 
 
 # --- helpers -----------------------------------------------------------------------------------
+def _motion_limits(robot: RobotModel, given) -> MotionLimits:
+    if given is None:
+        return motion_limits(robot)
+    if isinstance(given, MotionLimits):
+        if given.lower.shape != (robot.nq,):
+            raise ConfigError(f"limits for {given.lower.size} joints, the robot has {robot.nq}", field="motion_limits")
+        return given
+    if isinstance(given, str):
+        if given != "off":
+            raise ConfigError(f"expected 'off', a mapping or a MotionLimits, got {given!r}", field="motion_limits")
+        return MotionLimits.off(robot.nq)
+    if not isinstance(given, Mapping):
+        raise ConfigError(f"expected 'off', a mapping or a MotionLimits, got {type(given).__name__}",
+                          field="motion_limits")
+    try:
+        return motion_limits(robot, **dict(given))
+    except TypeError as exc:
+        raise ConfigError(str(exc), field="motion_limits") from None
+
+
 def _point(value, key: str) -> np.ndarray:
     try:
         v = np.asarray(value, dtype=float)

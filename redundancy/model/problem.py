@@ -1,9 +1,11 @@
-"""A problem: the robot, the obstacles and their collidable pairs, the path, q0 and the scheme
-settings. Schemes solve problems; configs build them (:func:`redundancy.load`), and so can code.
+"""A problem: the robot, the obstacles and their collidable pairs, the path, q0, what the robot
+can run (its motion limits) and the scheme settings. Schemes solve problems; configs build them
+(:func:`redundancy.load`), and so can code.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -13,6 +15,7 @@ from ..errors import ConfigError
 from ..kinematics.state import KinematicState
 from ..settings import SchemeSettings
 from ..tolerances import TOLERANCES
+from .limits import MotionLimits, motion_limits
 from .obstacles import Obstacle
 from .paths import TaskPath
 from .proximity import Proximity
@@ -33,6 +36,8 @@ class Problem:
     q0: np.ndarray
     settings: SchemeSettings = field(default_factory=SchemeSettings)
     source: Path | None = None  #: the config file it came from, if any
+    #: what the robot can run (redundancy.model.limits); None: the robot's, by its defaults
+    limits: MotionLimits | None = None
     #: J_e singular values below this (model units per rad) switch on damping (see linalg);
     #: default TOLERANCES.singular_threshold x reach
     singular_threshold: float = 0.0
@@ -41,10 +46,24 @@ class Problem:
     max_damping: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.limits is None:
+            self.limits = motion_limits(self.robot)
         if self.singular_threshold <= 0.0:
             self.singular_threshold = TOLERANCES.singular_threshold * self.reach
         if self.max_damping <= 0.0:
             self.max_damping = TOLERANCES.max_damping * self.reach
+
+    def checked(self) -> "Problem":
+        """This problem with the pairs the verdict checks (redundancy.solver.checks): every link
+        with collision geometry against every obstacle, whatever ``collidable_links`` says (a
+        robot cannot pass any link through an obstacle), and the robot's self pairs."""
+        checked = self.__dict__.get("_checked")
+        if checked is None:
+            proximity = Proximity(self.robot, self.obstacles)
+            same = [p.label for p in proximity.pairs] == [p.label for p in self.proximity.pairs]
+            checked = self if same else dataclasses.replace(self, proximity=proximity)
+            self.__dict__["_checked"] = checked
+        return checked
 
     @property
     def reach(self) -> float:

@@ -45,7 +45,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError, ExitCode, SolveError
-from .robots import DEFAULT_TARGET, DEPTH_DRAW, DEPTH_RANGE, FLOOR_HEIGHT, INTERIOR, LIMIT_MARGIN, MODES, NULL_AMPLITUDE, PATH_CLEARANCE, Q0_MARGIN, RADIUS_RANGE, ROBOTS, RobotSpec, SIGMA_MIN, SPHERE_TRIES, START_CLEARANCE, WITNESS_TRIES
+from ..solver.checks import check_motion
+from .robots import WITNESS_SHRINK, WITNESS_SHRINKS, DEFAULT_TARGET, DEPTH_DRAW, DEPTH_RANGE, FLOOR_HEIGHT, INTERIOR, LIMIT_MARGIN, MODES, NULL_AMPLITUDE, PATH_CLEARANCE, Q0_MARGIN, RADIUS_RANGE, ROBOTS, RobotSpec, SIGMA_MIN, SPHERE_TRIES, START_CLEARANCE, WITNESS_TRIES
 from ..io.build import load
 from ..schemes import make_scheme
 from .scene_text import _num, _repo_root, _robot_block, _scene_text, _urdf_entry
@@ -89,6 +90,24 @@ def _ee_point(model: pin.Model, frame: int, q: np.ndarray) -> np.ndarray:
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
     return data.oMf[frame].translation.copy()
+
+
+def _executable_witness(problem, q0, amplitudes, direction):
+    """(witness, J_e's smallest singular value along it) within every limit of the problem's
+    verdict (redundancy.solver.checks: joint limits, speed, acceleration, step, self clearance,
+    on the obstacle-free candidate), the amplitudes shrunk by WITNESS_SHRINK where a speed,
+    acceleration or step limit is left; (None, inf) if none is."""
+    for _ in range(WITNESS_SHRINKS + 1):
+        q_w, sigma = witness_motion(problem, q0=q0, amplitudes=amplitudes, direction=direction)
+        if q_w is None:
+            return None, sigma
+        failed = {c.name for c in check_motion(problem, q_w).failed()}
+        if not failed:
+            return q_w, sigma
+        if not failed <= {"speed", "acceleration", "step"}:
+            return None, sigma
+        amplitudes = amplitudes * WITNESS_SHRINK
+    return None, math.inf
 
 
 class _Generator:
@@ -226,7 +245,7 @@ class _Generator:
             for _ in range(WITNESS_TRIES):
                 amplitudes = rng.uniform(-NULL_AMPLITUDE, NULL_AMPLITUDE, size=MODES)
                 direction = rng.normal(size=self.model.nv)
-                q_w, sigma = witness_motion(problem, q0=q0, amplitudes=amplitudes, direction=direction)
+                q_w, sigma = _executable_witness(problem, q0, amplitudes, direction)
                 if q_w is None or sigma < SIGMA_MIN * reach:
                     continue
                 witnesses += 1

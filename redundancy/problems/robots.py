@@ -32,16 +32,16 @@ ROBOTS = {
     "panda": RobotSpec("panda", "panda_hand_tcp",
                        ("panda_link3", "panda_link4", "panda_link5", "panda_link6", "panda_link7",
                         "panda_hand"),
-                       scale=1.0, path_length=0.3, segments=100, duration=2.0,
+                       scale=1.0, path_length=0.3, segments=100, duration=1.0,
                        tasks=("position", "pose"), example_robot_data="panda_collision",
                        locked_joints=("panda_finger_joint1", "panda_finger_joint2")),
     "kinova": RobotSpec("kinova", "end_effector_link",
                         ("half_arm_1_link", "half_arm_2_link", "forearm_link",
                          "spherical_wrist_1_link", "spherical_wrist_2_link", "bracelet_link"),
-                        scale=1.0, path_length=0.3, segments=100, duration=2.0,
+                        scale=1.0, path_length=0.3, segments=100, duration=1.0,
                         tasks=("position", "pose"), urdf="kinova_gen3_7dof.urdf"),
     "planar": RobotSpec("planar", "tip", ("link2", "link3"), scale=15.0, path_length=4.5,
-                        segments=18, duration=2.0, tasks=("position",), planar=True,
+                        segments=18, duration=1.0, tasks=("position",), planar=True,
                         urdf="planar_3r.urdf"),
 }
 
@@ -64,3 +64,7 @@ NEWTON_TOL = 1e-12  #: x reach
 NEWTON_ITERATIONS = 50
 SPHERE_TRIES = 80  #: sphere placements per witness
 WITNESS_TRIES = 3  #: witnesses per start
+#: a witness that leaves a speed, acceleration or step limit is tried again with its null-space
+#: amplitudes times WITNESS_SHRINK, up to WITNESS_SHRINKS times
+WITNESS_SHRINK = 0.5
+WITNESS_SHRINKS = 3

@@ -12,10 +12,11 @@ is a temporary folder under ``DIR/.jobs`` removed after the job, or with ``keep_
 sweep keeps its rows; a rerun with the same DIR skips the jobs recorded there (resume) and
 rewrites the table sorted by (problem, scheme), ``DIR/summary.json`` and ``DIR/scoreboard.png``
 (success rate against median solve time per scheme). ``DIR/sweep.log``
-gets one line per job run. A job succeeds when its exit code is 0, its minimum clearance is at
-least the problem's clearance target (``meta.clearance_target``, else ``scheme.clearance_target``,
-else 0), its path was followed (summary's ``path_followed``) and, when the scheme keeps joint
-limits, ``joint_limit_violation`` is 0.
+gets one line per job run. A job succeeds when its exit code is 0, its verdict passed (summary's
+``passed``: every check of redundancy.solver.checks, tracking, clearance, self clearance, joint
+limits, speed, acceleration, step) and its minimum clearance is at least the problem's clearance
+target (``meta.clearance_target``, else ``scheme.clearance_target``, else 0): the same target for
+every scheme of the sweep, also those not told it. ``failed_checks`` names the checks that failed.
 """
 
 from __future__ import annotations
@@ -33,20 +34,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import yaml
 
 from ..errors import ConfigError
 from .engines import EngineSession, check_engine, run_jobs
+from .table import COLUMNS, TIME_COLUMNS, csv_cell, read_table, summarize, write_table
 
 __all__ = ["COLUMNS", "TIME_COLUMNS", "Job", "find_problems", "clearance_target", "succeeded", "run_job",
            "sweep", "read_table", "summarize", "failed_row", "csv_cell"]
 
-COLUMNS = ("problem", "scheme", "exit_code", "success", "min_clearance", "clearance_target",
-           "max_tracking_error", "joint_limit_violation", "iterations", "rollouts", "solve_time_s",
-           "wall_time_s", "error")
-#: the columns that vary from run to run (s)
-TIME_COLUMNS = ("solve_time_s", "wall_time_s")
 TIMEOUT_EXIT = -1
 
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
@@ -192,8 +188,14 @@ def _run(job: Job, out: Path, *, timeout: float | None, env: dict[str, str] | No
     if isinstance(summary, dict):
         clearance = summary.get("min_clearance", None)
         row["min_clearance"] = math.inf if clearance is None else _float(clearance)
-        for key in ("max_tracking_error", "joint_limit_violation"):
+        for key in ("max_tracking_error", "joint_limit_violation", "min_self_clearance"):
             row[key] = _float(summary.get(key))
+        checks = summary.get("checks") if isinstance(summary.get("checks"), dict) else {}
+        for key, check in (("max_speed_ratio", "speed"), ("max_acceleration_ratio", "acceleration"),
+                           ("max_joint_step", "step")):
+            row[key] = _float((checks.get(check) or {}).get("value"))
+        failed = checks.get("failed")
+        row["failed_checks"] = " ".join(failed) if isinstance(failed, list) else None
         for key in ("iterations", "rollouts"):
             value = summary.get(key)
             row[key] = int(value) if isinstance(value, int) and not isinstance(value, bool) else None
@@ -205,106 +207,12 @@ def _run(job: Job, out: Path, *, timeout: float | None, env: dict[str, str] | No
 
 
 def succeeded(exit_code: int, summary: dict, clearance_target: float) -> bool:
-    """A run's success: exit code 0, minimum clearance (None in summary.json: no obstacle, inf)
-    at least ``clearance_target``, its path followed and, when it keeps joint limits, no
-    ``joint_limit_violation``."""
+    """A run's success: exit code 0, its verdict passed (summary's ``passed``), its path followed
+    and its minimum clearance (None in summary.json: no obstacle, inf) at least ``clearance_target``."""
     clearance = summary.get("min_clearance", None)
     clearance = math.inf if clearance is None else _float(clearance)
-    settings = summary.get("settings") if isinstance(summary.get("settings"), dict) else {}
-    limits_asked = settings.get("joint_limits") is not None
-    return bool(exit_code == 0 and clearance is not None and clearance >= clearance_target
-                and summary.get("path_followed") is True
-                and (not limits_asked or _float(summary.get("joint_limit_violation")) == 0.0))
-
-
-# --- the table --------------------------------------------------------------------------------
-def csv_cell(value) -> str:
-    """A value as results.csv writes it: empty for None, true/false, repr of finite floats."""
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
-    return " ".join(str(value).split())
-
-
-def read_table(path: Path) -> dict[tuple[str, str], dict[str, str]]:
-    """The rows recorded in a results.csv (as strings) by (problem, scheme); rows cut short (a
-    sweep killed while writing) are dropped, so their jobs run again."""
-    if not path.is_file():
-        return {}
-    with path.open(newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header is None:
-            return {}
-        if tuple(header) != COLUMNS:
-            raise ConfigError(f"{path} has other columns than a sweep's ({', '.join(COLUMNS)}); "
-                              "use another --out", field="--out")
-        rows = {}
-        for values in reader:
-            if len(values) != len(COLUMNS) or not values[0] or not values[1]:
-                continue
-            try:
-                int(values[2])
-            except ValueError:
-                continue
-            row = dict(zip(COLUMNS, values))
-            rows[(row["problem"], row["scheme"])] = row
-    return rows
-
-
-def _write_table(path: Path, rows: dict[tuple[str, str], dict]) -> None:
-    """The whole table, sorted by (problem, scheme), replacing the file at once."""
-    staging = path.with_name(f".{path.name}.partial")
-    with staging.open("w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(COLUMNS)
-        for key in sorted(rows):
-            writer.writerow([csv_cell(rows[key][c]) for c in COLUMNS])
-    os.replace(staging, path)
-
-
-def _number(text: str) -> float | None:
-    try:
-        return float(text) if text != "" else None
-    except ValueError:
-        return None
-
-
-def summarize(rows: dict[tuple[str, str], dict]) -> dict:
-    """Per scheme: jobs, successes, success rate, exit codes, median and p90 solve time (s) and,
-    with least-norm rows, the median solve time over the median least-norm solve time of the
-    same problems."""
-    table = {k: {c: csv_cell(v) if not isinstance(v, str) else v for c, v in r.items()} for k, r in rows.items()}
-    schemes = sorted({s for _, s in table})
-    times = {s: {p: _number(r["solve_time_s"]) for (p, sc), r in table.items() if sc == s} for s in schemes}
-    out = {}
-    for s in schemes:
-        mine = [r for (p, sc), r in table.items() if sc == s]
-        successes = sum(r["success"] == "true" for r in mine)
-        codes: dict[str, int] = {}
-        for r in mine:
-            codes[r["exit_code"]] = codes.get(r["exit_code"], 0) + 1
-        solve = [t for t in times[s].values() if t is not None]
-        entry = {
-            "jobs": len(mine), "successes": successes,
-            "success_rate": successes / len(mine) if mine else None,
-            "exit_codes": dict(sorted(codes.items(), key=lambda kv: int(kv[0]))),
-            "median_solve_time_s": float(np.median(solve)) if solve else None,
-            "p90_solve_time_s": float(np.percentile(solve, 90)) if solve else None,
-        }
-        if "least-norm" in times:
-            common = [p for p, t in times[s].items()
-                      if t is not None and times["least-norm"].get(p) is not None]
-            if common:
-                base = float(np.median([times["least-norm"][p] for p in common]))
-                mine_median = float(np.median([times[s][p] for p in common]))
-                entry["median_solve_time_vs_least_norm"] = mine_median / base if base > 0 else None
-                entry["problems_compared"] = len(common)
-        out[s] = entry
-    return out
+    return bool(exit_code == 0 and summary.get("passed") is True and clearance is not None
+                and clearance >= clearance_target and summary.get("path_followed") is True)
 
 
 # --- the sweep --------------------------------------------------------------------------------
@@ -358,7 +266,7 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
     pending = [job for job in jobs if job.key not in rows]
     session = EngineSession(engine, address, active=bool(pending))  # Ray: connected now, or an error
     out.mkdir(parents=True, exist_ok=True)
-    _write_table(table_path, rows)  # clean: a line cut short by a kill is gone before appending
+    write_table(table_path, rows)  # clean: a line cut short by a kill is gone before appending
     # a Ray worker makes its own environment (its node's package and interpreter)
     kwargs = {"out": out, "timeout": timeout, "keep_runs": keep_runs,
               "env": _environment() if engine == "local" else None}
@@ -382,7 +290,7 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
         if pending:
             run_jobs(pending, run_job, kwargs, on_row=record, failed=failed_row, engine=engine,
                      workers=workers, address=address)
-    _write_table(table_path, rows)
+    write_table(table_path, rows)
     try:
         (out / ".jobs").rmdir()  # the jobs' scratch folders, all removed
     except OSError:

@@ -38,10 +38,7 @@ def make_scheme(problem, name: str | None = None) -> Scheme:
         raise ConfigError(f"unknown scheme {name!r}; use one of {', '.join(SCHEMES)}", field="scheme.name")
     if name != settings.name:
         settings = dataclasses.replace(settings, name=name)
-    limits = None
-    if settings.joint_limits is not None:
-        robot = problem.robot
-        limits = JointLimitGuard(robot.lower_limits.copy(), robot.upper_limits.copy(), settings.joint_limits.margin)
+    limits = JointLimitGuard.for_limits(problem.limits, problem.path.dt)  # None: ``limits: off``
     if name == DynamicProgramming.name:
         redundant = problem.robot.nv - len(problem.robot.task_rows)
         if redundant != 1:

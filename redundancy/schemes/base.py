@@ -46,8 +46,7 @@ class Scheme(ABC):
     def record(self) -> dict:
         """The settings this scheme used, for summary.json."""
         s = self.settings
-        return {"integrator": s.integrator, "substeps": s.steps_per_segment,
-                "joint_limits": None if self.limits is None else {"margin": self.limits.margin}}
+        return {"integrator": s.integrator, "substeps": s.steps_per_segment}
 
     def path_tolerance(self, problem) -> float | None:
         """Tracking error accepted at a path point: TOLERANCES.path_followed x reach with the

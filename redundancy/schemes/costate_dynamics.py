@@ -54,7 +54,7 @@ class CostateDynamics:
             self.controls.append((alpha, inv.null_projector, state.proximity))
         dq = inv.pinv @ state.error + state.dt * (inv.null_projector @ alpha)
         if self.limits is not None:
-            dq = self.limits.correct(state.q, dq, inv.null_projector)
+            dq = self.limits.correct(state.q, dq, inv.null_projector, state.dt)
         rate = self.cost.rate(state.proximity, self.rows, self.Q)
         if self.hessians is not None:
             self.hessians.append((Jk * self.R_inv) @ Jk.T)
@@ -79,7 +79,7 @@ class CostateDynamics:
         if self.limits is not None:
             dq = inv.pinv @ state.error + h * (inv.null_projector @ z)
             Fqq, Fql = self.limits.correction_jacobian(state.q, dq, inv.null_projector,
-                                                       der.null_projector, Fqq, Fql)
+                                                       der.null_projector, Fqq, Fql, h)
         Flq = h * self.cost.rate_derivative(state.proximity, der.pairs, rows, self.Q).reshape(-1, n)
         return Fqq, Fql, Flq
 

@@ -65,7 +65,6 @@ class Direct(Scheme):
                 "clearance_target": s.clearance_target, "optimizer": "L-BFGS-B",
                 "max_iterations": d.max_iterations, "tol": d.tol, "gradient_tol": d.gradient_tol,
                 "memory": d.memory, "init": d.init,
-                "joint_limits": None if self.limits is None else {"margin": self.limits.margin},
                 "chosen": self.chosen}
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:

@@ -24,8 +24,10 @@ __all__ = ["DynamicProgramming"]
 class DynamicProgramming(Scheme):
     """Dynamic programming over the self-motion (Ferrentino et al.'s DP redundancy resolution):
     ``max over motions of min_k clearance(q_k)``, then ``min sum_k |q_{k+1} - q_k|^2``, over
-    nodes exactly on the path, inside the joint limits, joined where max_i |dq_i| <= the step
-    bound (``scheme.dp``: resolution, max_joint_step_deg, parameter_joint)."""
+    nodes exactly on the path, inside the joint limits, joined where every joint's change is
+    within its step bound (the problem's step and speed limits at the path's timing, and
+    ``scheme.dp``: resolution, max_joint_step_deg, parameter_joint). Its graph cannot hold an
+    acceleration limit (it couples three path points): the verdict checks it and says where."""
 
     name = "dp"
 

@@ -42,7 +42,10 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
 
 Nodes outside the joint limits are dropped. The start is the problem's q0 alone (layer 0 has
 the one node q0), so the oracle answers "reachable from the given start". Consecutive nodes are
-joined when ``max_i |dq_i| <= max_joint_step``; joints whose limits span a full turn or more
+joined when every joint's change is within its step bound (:func:`step_bounds`: the problem's
+step and speed limits at the path's timing, the bounds every scheme keeps, so dp and the other
+schemes agree on what is feasible; acceleration couples three path points and is left to the
+verdict); joints whose limits span a full turn or more
 are circular (steps wrapped into [-pi, pi], node values kept within pi of q0, the trajectory
 unwrapped from q0 and checked against the limits afterwards: ``joint_limit_violation``).
 
@@ -75,7 +78,7 @@ from ..solver.dp_core import (TWO_PI, JointSpace, banded_step_costs, maximin_pat
                               wrap)
 from .dp_ik import HeldJointIK
 
-__all__ = ["DPSolution", "solve_dp", "node_clearance", "planar_geometry"]
+__all__ = ["DPSolution", "solve_dp", "step_bounds", "node_clearance", "planar_geometry"]
 
 DEFAULT_STEP_ARM = np.radians(7.0)  #: default max_joint_step for the continuation method (rad)
 DEFAULT_STEP_PLANAR = np.radians(15.0)  #: default max_joint_step for the planar arm (rad)
@@ -102,7 +105,7 @@ class DPSolution:
     method: str  #: "planar" (closed form) or "continuation"
     parameter: str  #: "phi" (planar) or the parameter joint's name
     resolution: int
-    max_joint_step: float  #: rad
+    max_joint_step: float  #: rad, the largest of the joints' step bounds
     clearance_tolerance: float
     joint_limit_violation: float  #: rad, largest excursion of the trajectory beyond its limits
     wall_time_s: float
@@ -120,9 +123,11 @@ class DPSolution:
 
 # --- clearance ---------------------------------------------------------------------------------
 class _Clearance:
-    """Own GeometryData over the problem's geometry model; min signed distance over the pairs."""
+    """Own GeometryData over the geometry model of the pairs the verdict checks (every link with
+    every obstacle, and the self pairs: Problem.checked); min signed distance over them."""
 
     def __init__(self, problem) -> None:
+        problem = problem.checked()
         self.model = problem.robot.model
         self.data = self.model.createData()
         gm = problem.proximity.geometry_model
@@ -158,7 +163,7 @@ class _Clearance:
 
 
 def node_clearance(problem, q: np.ndarray, t: float = 0.0) -> float:
-    """The smallest signed distance (model units) over the problem's pairs at q and time t."""
+    """The smallest signed distance (model units) over the checked pairs at q and time t."""
     return _Clearance(problem)(np.asarray(q, dtype=float), t)
 
 
@@ -188,6 +193,22 @@ def planar_geometry(problem):
 
 
 # --- the oracle --------------------------------------------------------------------------------
+def step_bounds(problem, max_joint_step: float | None, default: float) -> np.ndarray:
+    """The largest change of each joint between path points (rad): with the problem's limits
+    on, min(its step bound, its speed limit x dt) (redundancy.model.limits: the bounds every
+    scheme keeps), and ``max_joint_step`` below that if given; with ``limits: off``,
+    ``max_joint_step`` or ``default`` for every joint."""
+    limits = problem.limits
+    if not limits.enforced:
+        return np.full(problem.robot.nv, default if max_joint_step is None else float(max_joint_step))
+    bounds = limits.step_speed(problem.path.dt) * problem.path.dt
+    if max_joint_step is not None:
+        bounds = np.minimum(bounds, float(max_joint_step))
+    if not np.all(np.isfinite(bounds)):
+        bounds = np.where(np.isfinite(bounds), bounds, default)
+    return bounds
+
+
 def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = None,
              parameter_joint: str | None = None, clearance_tolerance: float | None = None,
              node_spacing: float | None = None, seeds: int = 8, reseeds: int = 2,
@@ -197,12 +218,13 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
 
     ``resolution``: grid values of the redundancy parameter per path point (planar: phi over
     one turn, 360 -> 1 deg; continuation: the parameter joint's range). ``max_joint_step``
-    (rad): the largest joint change between consecutive path points (default 15 deg for the
-    planar arm, 7 deg otherwise). ``parameter_joint``: the joint whose value parameterises the
+    (rad): the largest joint change between consecutive path points, below the problem's own
+    bounds (:func:`step_bounds`: its step and speed limits; with ``limits: off``, default 15 deg
+    for the planar arm, 7 deg otherwise). ``parameter_joint``: the joint whose value parameterises the
     self-motion (forces the continuation method, also on the planar arm; default: best
     conditioned at q0). ``clearance_tolerance`` (model units, default 1e-6 reach): motions
     within it of the best minimum clearance count as optimal, and the one with the least
-    ``sum |dq|^2`` is returned. ``node_spacing`` (rad, default max_joint_step / 4): the grid
+    ``sum |dq|^2`` is returned. ``node_spacing`` (rad, default the largest step bound / 4): the grid
     is refined towards neighbouring nodes this close. ``seeds``, ``reseeds``,
     ``max_branches``, ``track_margin``: continuation only, the random start configurations at
     k = 0 and at every later path point, the branches kept per grid value, and how far (rad)
@@ -237,8 +259,8 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     tol = 1e-6 * reach if clearance_tolerance is None else float(clearance_tolerance)
     planar = planar_geometry(problem)
     geometry = planar if parameter_joint is None else None
-    default_step = DEFAULT_STEP_ARM if planar is None else DEFAULT_STEP_PLANAR
-    step = default_step if max_joint_step is None else float(max_joint_step)
+    bounds = step_bounds(problem, max_joint_step, DEFAULT_STEP_ARM if planar is None else DEFAULT_STEP_PLANAR)
+    step = float(bounds.max())
     spacing = step / 4.0 if node_spacing is None else float(node_spacing)
     layers, params, branches = [joints.q0[None, :].copy()], [], []
     if geometry is not None:
@@ -293,9 +315,9 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
         if kept is not None and k in kept:
             return kept.pop(k)
         if method == "continuation":  # the layers are sorted on the parameter joint j
-            cost = banded_step_costs(layers[k], layers[k + 1], j, max_step=step, circular=joints.circular)
+            cost = banded_step_costs(layers[k], layers[k + 1], j, max_step=bounds, circular=joints.circular)
         else:
-            cost = step_costs(layers[k], layers[k + 1], max_step=step, circular=joints.circular)
+            cost = step_costs(layers[k], layers[k + 1], max_step=bounds, circular=joints.circular)
         if kept is not None:
             kept[k] = cost
         return cost

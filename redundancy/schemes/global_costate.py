@@ -16,7 +16,7 @@ from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
 from .base import Progress, Scheme
 from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
                            TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS, FirstSolutions,
-                           attempt_record, attempt_variants, check_seen, continuation_entry,
+                           attempt_variants, check_seen, continuation_entry,
                            first_order_costate, fit_warm_start, min_clearance, predict, tangent, warm_record,
                            warm_savings)
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
@@ -79,8 +79,7 @@ class GlobalCostate(Scheme):
                 "influence_distance": s.influence_distance, "integrator": s.integrator, "substeps": s.steps_per_segment,
                 "method": sh.method, "sensitivities": sh.sensitivities if sh.method.startswith("newton") else None,
                 "tol": sh.tol, "max_iterations": sh.max_iterations, "terminal_weight": s.terminal_weight,
-                "clearance_target": s.clearance_target, "effort_budget": s.effort_budget,
-                "joint_limits": None if self.limits is None else {"margin": self.limits.margin}, "chosen": self.chosen}
+                "clearance_target": s.clearance_target, "effort_budget": s.effort_budget, "chosen": self.chosen}
 
     def costate_size(self, problem) -> int:
         return problem.proximity.size * len(problem.robot.point_rows)

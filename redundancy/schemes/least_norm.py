@@ -23,5 +23,5 @@ class LeastNorm(Scheme):
     def step(self, state: StepState, costate: np.ndarray | None) -> tuple[np.ndarray, None]:
         dq = state.inverse.pinv @ state.error
         if self.limits is not None:
-            dq = self.limits.correct(state.q, dq, state.inverse.null_projector)
+            dq = self.limits.correct(state.q, dq, state.inverse.null_projector, state.dt, state.previous)
         return dq, None

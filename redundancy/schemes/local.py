@@ -68,13 +68,12 @@ class LocalScales:
     damping_threshold: float  #: eps, model units per rad
     max_damping: float  #: mu_max, model units per rad
     reach: float  #: L
-    velocity_limits: bool
     max_step: float  #: rad per step and joint (qp-dampers)
 
     def record(self) -> dict:
         return {"gain": self.gain, "influence_distance": self.influence, "stopping_distance": self.stopping,
                 "damping_threshold": self.damping_threshold, "max_damping": self.max_damping,
-                "velocity_limits": self.velocity_limits, "max_step": self.max_step}
+                "max_step": self.max_step}
 
 
 def local_scales(settings: SchemeSettings, problem, default_gain: float) -> tuple[LocalScales, list[str]]:
@@ -99,7 +98,7 @@ def local_scales(settings: SchemeSettings, problem, default_gain: float) -> tupl
         influence=float(influence), stopping=float(stopping),
         damping_threshold=s.damping_threshold if s.damping_threshold is not None else THRESHOLD_FRACTION * reach,
         max_damping=s.max_damping if s.max_damping is not None else DAMPING_FRACTION * reach,
-        reach=float(reach), velocity_limits=bool(s.velocity_limits), max_step=float(s.max_step))
+        reach=float(reach), max_step=float(s.max_step))
     return scales, chosen
 
 
@@ -168,7 +167,7 @@ class LocalScheme(Scheme):
     def _limited(self, state: StepState, dq: np.ndarray) -> np.ndarray:
         """dq kept inside the joint limits by the null-space correction, when limits are set."""
         if self.limits is not None:
-            return self.limits.correct(state.q, dq, state.inverse.null_projector)
+            return self.limits.correct(state.q, dq, state.inverse.null_projector, state.dt, state.previous)
         return dq
 
     def _potential_step(self, state: StepState) -> np.ndarray:

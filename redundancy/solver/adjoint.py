@@ -89,7 +89,7 @@ class NullSpaceDynamics:
     def _dq(self, state: StepState, alpha: np.ndarray) -> np.ndarray:
         inv = state.inverse
         dq = inv.pinv @ state.error + state.dt * (inv.null_projector @ alpha)
-        return dq if self.limits is None else self.limits.correct(state.q, dq, inv.null_projector)
+        return dq if self.limits is None else self.limits.correct(state.q, dq, inv.null_projector, state.dt)
 
     def step(self, state: StepState, costate):
         self.values.append(self.cost.value(state.proximity, self.rows, self.Q))
@@ -106,7 +106,8 @@ class NullSpaceDynamics:
         Fqa = h * inv.null_projector
         if self.limits is not None:
             dq = inv.pinv @ state.error + h * (inv.null_projector @ alpha)
-            Fqq, Fqa = self.limits.correction_jacobian(state.q, dq, inv.null_projector, der.null_projector, Fqq, Fqa)
+            Fqq, Fqa = self.limits.correction_jacobian(state.q, dq, inv.null_projector, der.null_projector, Fqq, Fqa,
+                                                       state.dt)
         self.jacobians.append(Fqq)
         self.controls.append(Fqa)
         self.gradients.append(self.cost.gradient(state.proximity, der.pairs, self.rows, self.Q))

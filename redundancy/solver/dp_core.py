@@ -129,12 +129,14 @@ def maximin_path(clearance: Sequence[np.ndarray], costs, *, tol: float = 0.0) ->
     return MaximinPath(True, nodes, best, float(D[end]))
 
 
-def step_costs(a: np.ndarray, b: np.ndarray, *, max_step: float,
+def step_costs(a: np.ndarray, b: np.ndarray, *, max_step: float | np.ndarray,
                circular: np.ndarray | None = None) -> np.ndarray:
     """(M_a, M_b) edge costs ``sum_i dq_i^2`` (rad^2) between configurations ``a`` (M_a, n) and
-    ``b`` (M_b, n), ``np.inf`` where ``max_i |dq_i| > max_step`` (rad); ``dq = b - a``, wrapped
-    into [-pi, pi] on the ``circular`` joints (a bool mask)."""
+    ``b`` (M_b, n), ``np.inf`` where ``max_i |dq_i| > max_step`` (rad; per joint where
+    ``max_step`` is an array: ``max_i |dq_i| / max_step_i > 1``); ``dq = b - a``, wrapped into
+    [-pi, pi] on the ``circular`` joints (a bool mask)."""
     n = a.shape[1]
+    per_joint = np.ndim(max_step) > 0
     cost = np.zeros((len(a), len(b)))
     worst = np.zeros((len(a), len(b)))
     d = np.empty((len(a), len(b)))
@@ -147,14 +149,16 @@ def step_costs(a: np.ndarray, b: np.ndarray, *, max_step: float,
             scratch *= 2.0 * np.pi
             d -= scratch
         np.abs(d, out=scratch)
+        if per_joint:
+            scratch *= 1.0 / max_step[i]
         np.maximum(worst, scratch, out=worst)
         d *= d
         cost += d
-    cost[worst > max_step] = np.inf
+    cost[worst > (1.0 if per_joint else max_step)] = np.inf
     return cost
 
 
-def banded_step_costs(a: np.ndarray, b: np.ndarray, joint: int, *, max_step: float,
+def banded_step_costs(a: np.ndarray, b: np.ndarray, joint: int, *, max_step: float | np.ndarray,
                       circular: np.ndarray | None = None, block: int = 64) -> np.ndarray:
     """:func:`step_costs`, value for value, for ``a`` and ``b`` sorted (ascending) on a joint
     that is not circular (dp's parameter joint): a pair further apart than ``max_step`` on it
@@ -165,10 +169,11 @@ def banded_step_costs(a: np.ndarray, b: np.ndarray, joint: int, *, max_step: flo
             or np.any(np.diff(b[:, joint]) < 0)):
         return step_costs(a, b, max_step=max_step, circular=circular)
     cost = np.full((len(a), len(b)), np.inf)
+    window = float(max_step[joint]) if np.ndim(max_step) > 0 else max_step
     for start in range(0, len(a), block):
         rows = slice(start, min(start + block, len(a)))
-        lo = int(np.searchsorted(b[:, joint], a[rows.start, joint] - max_step, side="left"))
-        hi = int(np.searchsorted(b[:, joint], a[rows.stop - 1, joint] + max_step, side="right"))
+        lo = int(np.searchsorted(b[:, joint], a[rows.start, joint] - window, side="left"))
+        hi = int(np.searchsorted(b[:, joint], a[rows.stop - 1, joint] + window, side="right"))
         if hi > lo:
             cost[rows, lo:hi] = step_costs(a[rows], b[lo:hi], max_step=max_step, circular=circular)
     return cost

@@ -49,6 +49,9 @@ class StepState:
     inverse: PseudoInverse  #: J_e+, null-space projector, s_min
     proximity: ProximitySnapshot
     derivatives: StepDerivatives | None = None  #: only when sensitivities are propagated
+    #: the joint displacement of the rollout's previous step (None at the first): what a
+    #: scheme's acceleration bound measures from
+    previous: np.ndarray | None = None
 
 
 class Evaluator:
@@ -60,8 +63,10 @@ class Evaluator:
         self.state = KinematicState(problem.robot)
         self.kinematics = KinematicDerivatives(problem.robot.model) if derivatives else None
 
-    def __call__(self, k, t, dt, q, target, rotation=None, *, updated: bool = False) -> StepState:
-        """The state at q; ``updated``: the kinematic state is already at q (skip the update)."""
+    def __call__(self, k, t, dt, q, target, rotation=None, *, updated: bool = False,
+                 previous: np.ndarray | None = None) -> StepState:
+        """The state at q; ``updated``: the kinematic state is already at q (skip the update);
+        ``previous``: the rollout's previous joint displacement."""
         problem, state = self.problem, self.state
         if not updated:
             state.update(q)
@@ -72,7 +77,7 @@ class Evaluator:
                                  max_damping=problem.max_damping)
         derivatives = self._derivatives(J, inverse, snapshot, t) if self.kinematics else None
         error = state.task_error(target, rotation)
-        return StepState(k, t, dt, q, x, target, error, J, inverse, snapshot, derivatives)
+        return StepState(k, t, dt, q, x, target, error, J, inverse, snapshot, derivatives, previous)
 
     def task_error(self, q, target, rotation=None) -> np.ndarray:
         """The task error to ``target`` alone (the kinematic state is then at q)."""

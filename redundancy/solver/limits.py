@@ -1,18 +1,35 @@
-"""Joint position limits kept by a correction in the null space of J_e.
+"""Joint position, speed and acceleration limits kept by a saturation in the null space of J_e.
 
-After a scheme's step proposes q+ = q + dq, the joints A that would leave the band
-[lower + margin, upper - margin] are brought back to it by the smallest null-space motion
-(saturation in the null space, as Flacco, De Luca and Khatib 2012):
+After a scheme's step of h seconds proposes q+ = q + dq, every joint must end in its box
+
+    lo = max(min(lower + margin, q), q - s),   hi = min(max(upper - margin, q), q + s),
+    s = (1 - SPEED_MARGIN) v h
+
+(v the speed bound: the joint's velocity limit, or the step bound at the path's timing,
+redundancy.model.limits; a joint already outside the band, a start within the margin, may stay
+but not go further out); given the previous step's displacement dq-, also within
+``q + dq- +- (1 - SPEED_MARGIN) a h^2`` (a the acceleration limit) where that meets the box. The
+joints A that would leave their box are brought back to it by the smallest null-space motion
+(SNS, saturation in the null space: Flacco, De Luca and Khatib, ICRA 2012)
 
     dq <- dq - N[:, A] N[A, A]^+ p_A,    p_A = q+_A - bound_A
 
 so the end-effector task is not disturbed. The correction moves other joints too: any that it
-pushes out of the band joins A, held at the bound it crossed, and the correction is made again
-from the proposed dq, until no joint leaves the band (at most n passes). If a limited joint has no null-space freedom
-(N[A, A] ~ 0) the path itself needs it beyond its limit: the violation stays and is reported
-(``joint_limit_violation`` in summary.json), never hidden. For the sensitivities, with
-K = N[:, A] N[A, A]^-1 and the active set held fixed, the corrected q+ has the Jacobian
-``(I - K E_A) dq+/dq - (dN[:, A] - K dN[A, A]) N[A, A]^-1 p_A`` (E_A selects rows A).
+pushes out of its box joins A, held at the bound it crossed, and the correction is made again
+from the proposed dq, until no joint leaves its box (at most n passes). If a limited joint has
+no null-space freedom (N[A, A] ~ 0) the path itself needs it beyond its bound: the violation
+stays and the verdict reports it (redundancy.solver.checks), never hidden.
+
+Why a saturation for the global scheme: its rollout with the saturation is the map the shooting
+solves, and the saturation has an exact Jacobian for a fixed active set (below), so the
+residual lambda(t1) and Newton's Jacobian stay exact; a penalty on joint speed would change the
+control law of eq. (25) and only discourage, not bound, the speed. With K = N[:, A] N[A, A]^-1,
+E_A the rows A and E_s the rows of A held at a speed bound (which moves with q), the corrected
+q+ has the Jacobian ``(I - K E_A) dq+/dq + K E_s - (dN[:, A] - K dN[A, A]) N[A, A]^-1 p_A``
+with respect to q and ``(I - K E_A) dq+/dlambda`` with respect to lambda. The acceleration
+bound would make the step depend on the previous one, a state the shooting's sensitivities do
+not carry: the global scheme's steps are given none (its null-space velocity, from a continuous
+costate, is smooth), and the verdict checks its acceleration.
 """
 
 from __future__ import annotations
@@ -21,42 +38,105 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["JointLimitGuard", "limit_violation"]
+__all__ = ["JointLimitGuard", "limit_violation", "SPEED_MARGIN"]
+
+#: fraction of the speed bound kept free: the projection onto the path point (exact integrator)
+#: adds a small row-space step after the saturated ones
+SPEED_MARGIN = 0.02
 
 
 @dataclass(frozen=True, eq=False)
 class JointLimitGuard:
     lower: np.ndarray  #: rad
     upper: np.ndarray  #: rad
-    margin: float  #: rad kept from each limit
+    margin: float  #: rad kept from each position limit
+    speed: np.ndarray | None = None  #: rad/s per joint (inf: none); None: no speed bound
+    #: rad/s^2 per joint (inf: none); None: none. Kept only where the step is given the previous
+    #: displacement (the local schemes'), see the module docstring
+    acceleration: np.ndarray | None = None
 
-    def _active(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray):
-        """(A, p_A, corrected dq): the active set, the excursions of q + dq beyond the bounds
-        A is held at, and the corrected step (see the module docstring)."""
+    @classmethod
+    def for_limits(cls, limits, dt: float) -> "JointLimitGuard | None":
+        """The guard of a problem's MotionLimits (redundancy.model.limits) on a path of ``dt``
+        seconds per segment; None when the limits are off."""
+        if not limits.enforced:
+            return None
+        speed, acceleration = limits.step_speed(dt), limits.acceleration
+        return cls(limits.lower.copy(), limits.upper.copy(), limits.margin,
+                   speed if np.isfinite(speed).any() else None,
+                   acceleration.copy() if np.isfinite(acceleration).any() else None)
+
+    def box(self, q: np.ndarray, h: float, previous: np.ndarray | None):
+        """(lo, hi, lo_moves, hi_moves): the box of q+ and whether each bound moves with q (a
+        speed or acceleration bound)."""
+        # a joint already outside the band (a start within the margin) may stay, not go further
+        lo = np.minimum(self.lower + self.margin, q)
+        hi = np.maximum(self.upper - self.margin, q)
+        lo_moves = hi_moves = np.zeros(len(q), dtype=bool)
+        if self.speed is not None:
+            s = (1.0 - SPEED_MARGIN) * self.speed * h
+            lo_moves, hi_moves = q - s > lo, q + s < hi
+            lo, hi = np.where(lo_moves, q - s, lo), np.where(hi_moves, q + s, hi)
+        if self.acceleration is not None and previous is not None:
+            # the step may change by a h^2 from the previous one, where that box meets the others
+            a = (1.0 - SPEED_MARGIN) * self.acceleration * h * h
+            lo_a, hi_a = q + previous - a, q + previous + a
+            fits = (lo_a <= hi) & (hi_a >= lo)
+            raise_lo, lower_hi = fits & (lo_a > lo), fits & (hi_a < hi)
+            lo, hi = np.where(raise_lo, lo_a, lo), np.where(lower_hi, hi_a, hi)
+            lo_moves, hi_moves = lo_moves | raise_lo, hi_moves | lower_hi
+        return lo, hi, lo_moves, hi_moves
+
+    def _active(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float, previous=None):
+        """(A, p_A, corrected dq, A's bounds that move with q): see the module docstring."""
         nxt = q + dq
-        low, high = self.lower + self.margin, self.upper - self.margin
+        low, high, low_moves, high_moves = self.box(q, h, previous)
         bound = np.full(len(q), np.nan)  # the bound each active joint is held at
+        moves = np.zeros(len(q), dtype=bool)
         corrected = dq
         for _ in range(len(q)):
             after = q + corrected
-            new = np.flatnonzero(np.isnan(bound) & ((after < low) | (after > high)))
+            below, above = after < low, after > high
+            new = np.flatnonzero(np.isnan(bound) & (below | above))
             if new.size == 0:
                 break
-            bound[new] = np.where(after[new] < low[new], low[new], high[new])
+            bound[new] = np.where(below[new], low[new], high[new])
+            moves[new] = np.where(below[new], low_moves[new], high_moves[new])
             active = np.flatnonzero(~np.isnan(bound))
             p = nxt[active] - bound[active]
             inner = np.linalg.pinv(null_projector[np.ix_(active, active)], rcond=1e-9)
             corrected = dq - null_projector[:, active] @ (inner @ p)
         active = np.flatnonzero(~np.isnan(bound))
-        return active, nxt[active] - bound[active], corrected
+        return active, nxt[active] - bound[active], corrected, moves[active]
 
-    def correct(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray) -> np.ndarray:
-        """dq corrected so that q + dq stays in the band, by the smallest null-space motion."""
-        return self._active(q, dq, null_projector)[2]
+    def correct(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float,
+                previous: np.ndarray | None = None) -> np.ndarray:
+        """dq of a step of ``h`` seconds corrected so that q + dq stays in its box (with
+        ``previous``, the previous step's displacement: also within the acceleration bound of
+        it), by the smallest null-space motion."""
+        corrected = self._active(q, dq, null_projector, h, previous)[2]
+        low, high, _, _ = self.box(q, h, previous)
+        after = q + corrected
+        if np.any(after < low - 1e-12) or np.any(after > high + 1e-12):
+            # more joints at a bound than the null space can hold them with: the smallest
+            # null-space change of the proposed step into the box, where one exists
+            return self._projected(q, dq, null_projector, low, high, corrected)
+        return corrected
 
-    def correction_jacobian(self, q, dq, null_projector, d_null_projector, dq_jacobian, dq_costate):
+    @staticmethod
+    def _projected(q, dq, null_projector, low, high, fallback):
+        """argmin |x|, dq + x in the box, x in the null space of J_e (x = N y): a QP, or
+        ``fallback`` where the box admits none (the task forces the violation)."""
+        from .qp import solve_qp
+
+        n = len(q)
+        row_space = np.eye(n) - null_projector  # x in the null space: (I - N) x = 0
+        x = solve_qp(np.eye(n), row_space, np.zeros(n), None, None, low - q - dq, high - q - dq)
+        return fallback if x is None else dq + null_projector @ x
+
+    def correction_jacobian(self, q, dq, null_projector, d_null_projector, dq_jacobian, dq_costate, h: float):
         """The Jacobians (wrt q and wrt lambda) of q + corrected dq, from those of q + dq."""
-        active, p_active, _ = self._active(q, dq, null_projector)
+        active, p_active, _, moves = self._active(q, dq, null_projector, h)
         if active.size == 0:
             return dq_jacobian, dq_costate
         N, dN = null_projector, d_null_projector
@@ -68,7 +148,10 @@ class JointLimitGuard:
         # d/dq_i of N[:, A] N[A, A]^-1 p_A at fixed p_A: (dN_i[:, A] - K dN_i[A, A]) m
         moving = np.einsum("ina,a->ni", dN[:, :, active], m) \
             - K @ np.einsum("iba,a->bi", dN[:, active][:, :, active], m)
-        return G @ dq_jacobian - moving, G @ dq_costate
+        jacobian = G @ dq_jacobian - moving
+        if moves.any():  # a speed bound q_a +- s moves with q_a
+            jacobian[:, active[moves]] += K[:, moves]
+        return jacobian, G @ dq_costate
 
 
 def limit_violation(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:

@@ -1,8 +1,10 @@
 """Results: a solved trajectory with its summary, as tidy data.
 
 ``Result.summary()`` is what ``summary.json`` holds; ``Result.table()`` the columns of
-``trajectory.csv`` (one row per path point); ``Result.status()`` the verdict (the exit code of
-``run``, ``view`` and a sweep's row alike). Writing them is :mod:`redundancy.io.output`'s job.
+``trajectory.csv`` (one row per path point); ``Result.verdict`` every check a robot needs
+(redundancy.solver.checks: tracking, clearance, self clearance, joint limits, speed,
+acceleration, step); ``Result.status()`` the exit code it comes to (of ``run``, ``view`` and a
+sweep's row alike). Writing them is :mod:`redundancy.io.output`'s job.
 For a planner: the arrays ``times``, ``q``, ``qdot``, ``clearance`` (with ``pair_labels``),
 ``costate``; ``to_dict()`` (JSON types, no file); :class:`WarmStart` to seed the next solve.
 """
@@ -15,23 +17,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ExitCode
+from .checks import Status, Verdict, check_motion
 from .limits import limit_violation
 from .rollout import Trajectory
 from .shooting import ShootingReport
 
 __all__ = ["Result", "Status", "WarmStart"]
-
-
-@dataclass(frozen=True)
-class Status:
-    """The verdict on a result: the exit code and, unless OK, one line saying why."""
-
-    code: ExitCode
-    message: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.code == ExitCode.OK
 
 
 @dataclass(eq=False)
@@ -111,6 +102,18 @@ class Result:
         return float(c.min()) if c.size else float("inf")
 
     @property
+    def verdict(self) -> Verdict:
+        """Every check of the motion (redundancy.solver.checks), against the problem's limits,
+        the scheme's path tolerance and clearance target; computed once."""
+        verdict = self.__dict__.get("_verdict")
+        if verdict is None:
+            target = self.extra.get("clearance_target", self.problem.settings.clearance_target)
+            verdict = check_motion(self.problem, self.trajectory.q, path_tolerance=self.path_tolerance,
+                                   clearance_target=target)
+            self.__dict__["_verdict"] = verdict
+        return verdict
+
+    @property
     def max_tracking_error(self) -> float:
         """Largest position tracking error along the path, model units."""
         return float(self.trajectory.tracking_error.max())
@@ -147,14 +150,23 @@ class Result:
         return None if err is None else float(err.max())
 
     def clearance_by_obstacle(self) -> dict[str, np.ndarray]:
-        """Clearance to each obstacle along the path: the minimum over its pairs."""
-        problem = self.problem
+        """Clearance to each obstacle along the path: the minimum over every link (the pairs the
+        verdict checks, whatever the scheme pushed)."""
+        arrays = self.verdict.arrays
+        pairs, clearance = arrays["pairs"], arrays["clearance"]
         out = {}
-        for oi, obstacle in enumerate(problem.obstacles):
-            cols = [i for i, p in enumerate(problem.proximity.pairs) if p.obstacle_index == oi]
-            out[obstacle.name] = (self.trajectory.clearance[:, cols].min(axis=1) if cols
+        for oi, obstacle in enumerate(self.problem.obstacles):
+            cols = [i for i, p in enumerate(pairs) if getattr(p, "kind", "obstacle") == "obstacle"
+                    and p.obstacle_index == oi]
+            out[obstacle.name] = (clearance[:, cols].min(axis=1) if cols
                                   else np.full(len(self.trajectory.times), np.inf))
         return out
+
+    def self_clearance(self) -> np.ndarray | None:
+        """(N+1,) the smallest clearance between the robot's self pairs, or None without any."""
+        arrays = self.verdict.arrays
+        cols = [i for i, p in enumerate(arrays["pairs"]) if getattr(p, "kind", "obstacle") == "self"]
+        return arrays["clearance"][:, cols].min(axis=1) if cols else None
 
     def costate_labels(self) -> list[str]:
         axes = [("x", "y", "z")[i] for i in self.problem.robot.point_rows]
@@ -172,10 +184,14 @@ class Result:
         cols["tracking_error"] = tr.tracking_error
         if tr.orientation_error is not None:
             cols["orientation_error"] = tr.orientation_error
-        cols["min_clearance"] = (tr.clearance.min(axis=1) if tr.clearance.size
+        by_obstacle = self.clearance_by_obstacle()
+        cols["min_clearance"] = (np.min(list(by_obstacle.values()), axis=0) if by_obstacle
                                  else np.full(len(tr.times), np.inf))
-        for name, values in self.clearance_by_obstacle().items():
+        for name, values in by_obstacle.items():
             cols[f"clearance_{name}"] = values
+        self_clearance = self.self_clearance()
+        if self_clearance is not None:
+            cols["self_clearance"] = self_clearance
         if tr.costate is not None:
             for j, label in enumerate(self.costate_labels()):
                 cols[label] = tr.costate[:, j]
@@ -199,9 +215,12 @@ class Result:
             "terminal_costate_norm": float(sh.terminal_costate_norm) if sh else 0.0,
             "terminal_residual_norm": float(sh.residual_norm) if sh else 0.0,
             "residual_history": [float(r) for r in sh.residual_norms] if sh else [],
-            "min_clearance": _finite_or_none(self.min_clearance),
+            "passed": self.verdict.passed,
+            "checks": self.verdict.record(),
+            "min_clearance": _finite_or_none(self.verdict["clearance"].value),
             "min_clearance_by_obstacle": {k: _finite_or_none(float(v.min()))
                                           for k, v in self.clearance_by_obstacle().items()},
+            "min_self_clearance": _finite_or_none(self.verdict["self_clearance"].value),
             "max_tracking_error": self.max_tracking_error,
             "max_tracking_error_relative": self.max_tracking_error / self.problem.reach,
             "joint_limit_violation": self.joint_limit_violation,
@@ -215,14 +234,17 @@ class Result:
             "pairs": list(self.problem.pair_labels),
             "collision_geometry": self.problem.robot.collision_geometry_kinds(),
             "settings": self.settings,
+            "limits": self.problem.limits.record(),
             "wall_time_s": float(self.wall_time_s),
         }
         out.update(self.extra)
         return out
 
     def status(self) -> Status:
-        """The verdict, in this order: a shooting that did not converge (exit 3), a path point
-        not reached (5), a clearance target not met (4), else OK (0)."""
+        """The exit code, in this order: a shooting that did not converge (exit 3), a path
+        point not reached (5), a collision with an obstacle or the robot itself (7), a joint
+        limit, speed, acceleration or step bound violated (8), a clearance target not met (4),
+        else OK (0): 0 only when every check of the verdict passes."""
         if not self.converged:
             message = (self.shooting.message if self.shooting is not None
                        else self.extra.get("optimizer_message", "not converged"))
@@ -233,14 +255,19 @@ class Result:
             return Status(ExitCode.PATH_NOT_FOLLOWED,
                           f"{len(off)} path point(s) not reached, the worst point {worst['step']} by "
                           f"{worst['distance']:.4g} (singular or out of reach)")
-        if self.extra.get("clearance_target_met") is False:
+        status = self.verdict.status()
+        if status.code not in (ExitCode.OK, ExitCode.TARGET_NOT_MET):
+            return status
+        if self.extra.get("clearance_target_met") is False or status.code == ExitCode.TARGET_NOT_MET:
             e = self.extra
             where = (f" at weight scale {e['weight_scale']:.4g} (tried up to {e['weight_scale_tried']:.4g})"
                      if "weight_scale" in e else "")
             if e.get("effort", 0.0) >= e.get("effort_budget", math.inf):
                 where += f"; its effort budget of {e['effort_budget']:g} rollouts spent"
-            return Status(ExitCode.TARGET_NOT_MET, f"clearance target {e['clearance_target']:g} not reached: "
-                          f"best min clearance {self.min_clearance:.4g}{where}")
+            clearance = self.verdict["clearance"]
+            target = e.get("clearance_target", clearance.bound)
+            return Status(ExitCode.TARGET_NOT_MET, f"clearance target {target:g} not reached: "
+                          f"best min clearance {clearance.value:.4g}{where}")
         return Status(ExitCode.OK)
 
 
@@ -311,5 +338,5 @@ def _plain(value):
     return value
 
 
-def _finite_or_none(value: float):
-    return float(value) if np.isfinite(value) else None
+def _finite_or_none(value: float | None):
+    return float(value) if value is not None and np.isfinite(value) else None

@@ -177,6 +177,7 @@ def _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, p
     h = dt / substeps
 
     state = evaluate(0, 0.0, h, q, targets[min(1, n_points - 1)], rotation(min(1, n_points - 1)))
+    dq = None  # the previous step's displacement, for the schemes' acceleration bounds
     ee_position = evaluate.state.ee_placement.translation  # a view: updated with the state
     for k in range(n_points):
         recorder.record(k, state, ee_position, costate)  # the kinematic state is at q
@@ -189,12 +190,12 @@ def _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, p
             if s > 0:
                 fraction = (s + 1) / substeps
                 target = start + fraction * (end - start)
-                state = evaluate(k, (k + s / substeps) * dt, h, q, target, rotation(k, fraction))
+                state = evaluate(k, (k + s / substeps) * dt, h, q, target, rotation(k, fraction), previous=dq)
             elif substeps > 1:
                 target = start + (end - start) / substeps
                 error = evaluate.state.task_error(target, rotation(k, 1.0 / substeps))  # still at q
                 state = StepState(k, state.t, h, q, state.x, target, error, state.jacobian,
-                                  state.inverse, state.proximity, state.derivatives)
+                                  state.inverse, state.proximity, state.derivatives, dq)
             dq, nxt = dynamics.step(state, costate)
             if S is not None:
                 Fqq, Fql, Flq = dynamics.step_jacobian(state, costate)
@@ -214,7 +215,7 @@ def _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, p
             raise NonFiniteRollout(f"the joint values became non-finite on the way to path point {k + 1}")
         following = min(k + 2, n_points - 1)
         state = evaluate(k + 1, (k + 1) * dt, h, q, targets[following], rotation(following),
-                         updated=updated)
+                         updated=updated, previous=dq)
     sensitivity = Sensitivity(*S) if S is not None else None
     return RolloutResult(recorder.trajectory(problem), state, sensitivity)
 
