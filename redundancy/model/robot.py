@@ -2,7 +2,8 @@
 
 It is a description, fixed once loaded (:func:`redundancy.model.urdf.load_robot`): kinematic
 model, geometry, the end-effector frame, which rows of the frame's 6D motion the task holds
-(``x, y, z`` then optionally ``rx, ry, rz``), the joint limits and the reach. It holds no
+(``x, y, z`` then optionally ``rx, ry, rz``), the joint limits, the reach and the link pairs
+checked for self-collision (:mod:`redundancy.model.self_collision`). It holds no
 kinematic data: evaluating at a configuration is :class:`redundancy.kinematics.state.KinematicState`'s
 job, one per consumer.
 """
@@ -18,6 +19,7 @@ import pinocchio as pin
 
 from ..errors import ModelError
 from ..tolerances import TOLERANCES
+from .self_collision import geometry_links
 
 __all__ = ["RobotModel", "TASK_AXES", "ORIENTATION_AXES", "MESH_MODES"]
 
@@ -45,6 +47,12 @@ class RobotModel:
     #: () -> GeometryModel: loads the visual geometry on first use (its meshes are slow to read)
     visual_loader: Callable[[], pin.GeometryModel | None] | None = field(default=None, repr=False)
     _visual_model: pin.GeometryModel | None = field(default=None, init=False, repr=False)
+    #: where :attr:`self_pairs` come from: an SRDF file path, "example-robot-data", "generated"
+    #: or "none"
+    srdf: str = "none"
+    #: the self pairs, or a () -> pairs that makes them on first use (a generated list)
+    self_pairs_source: tuple | Callable[[], tuple] = field(default=(), repr=False)
+    _self_pairs: tuple | None = field(default=None, init=False, repr=False)
     ee_frame_id: int = field(init=False)
     #: indices of the task rows among TASK_AXES
     task_rows: np.ndarray = field(init=False, repr=False)
@@ -91,6 +99,25 @@ class RobotModel:
             joint = self.model.parents[joint]
         self.chain = tuple(reversed(chain))
         self.reach = _reach(self.model, self.ee_frame_id, self.chain)
+        if not callable(self.self_pairs_source):
+            self._self_pairs = self._checked_pairs(self.self_pairs_source)
+
+    @property
+    def self_pairs(self) -> tuple[tuple[str, str], ...]:
+        """Pairs of links checked for self-collision: both with collision geometry, in model
+        order (:mod:`redundancy.model.self_collision`; a generated list is made on first use)."""
+        if self._self_pairs is None:
+            self._self_pairs = self._checked_pairs(self.self_pairs_source())
+        return self._self_pairs
+
+    def _checked_pairs(self, pairs) -> tuple[tuple[str, str], ...]:
+        links = self.collision_links
+        out = tuple((str(a), str(b)) for a, b in pairs)
+        for i, (a, b) in enumerate(out):
+            if a == b or a not in links or b not in links:
+                raise ModelError(f"self pair ({a!r}, {b!r}) must name two different links with collision "
+                                 f"geometry: {', '.join(links)}", field=f"robot.self_pairs[{i}]")
+        return out
 
     @property
     def has_orientation(self) -> bool:
@@ -138,12 +165,7 @@ class RobotModel:
     @property
     def collision_links(self) -> list[str]:
         """Links (body frames) that carry collision geometry, in model order."""
-        names: list[str] = []
-        for geom in self.collision_model.geometryObjects:
-            name = self.model.frames[geom.parentFrame].name
-            if name not in names:
-                names.append(name)
-        return names
+        return geometry_links(self.model, self.collision_model)
 
     def check_configuration(self, q: np.ndarray, *, field: str = "robot.q0") -> None:
         """Raise ModelError if q has the wrong size, is not finite or leaves the joint limits."""

@@ -13,7 +13,9 @@ not used: ``panda_collision``'s halves its capsules). Then, in this order:
   sphere contained in a capsule of the same link is dropped (URDFs write a capsule as a cylinder
   and two end spheres);
 * meshes become their convex hulls (``meshes="convex"``, the default: 0.2-0.3 us a distance
-  query instead of 10-25 us for the raw triangles), or stay raw (``meshes="raw"``).
+  query instead of 10-25 us for the raw triangles), or stay raw (``meshes="raw"``);
+* the link pairs checked for self-collision come from an SRDF (given, beside the URDF, or
+  example-robot-data's) or are generated (:mod:`redundancy.model.self_collision`).
 
 A cylinder of radius 0 is then a segment, the thesis' model of a link.
 """
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import coal
@@ -30,8 +33,10 @@ import pinocchio as pin
 
 from ..errors import ModelError
 from .robot import MESH_MODES, RobotModel
+from .self_collision import (DEFAULT_SAMPLES, DEFAULT_SEED, adjacent_pairs, disabled_pairs, geometry_links,
+                             resolve_self_pairs)
 
-__all__ = ["load_robot", "robot_from_models", "CONTINUOUS_LIMIT"]
+__all__ = ["load_robot", "robot_from_models", "generate_srdf", "CONTINUOUS_LIMIT"]
 
 #: Limits given to a continuous joint once loaded as a revolute one (rad).
 CONTINUOUS_LIMIT = 2.0 * np.pi
@@ -48,49 +53,34 @@ def load_robot(
     locked_joints: Sequence[str] | Mapping[str, float] = (),
     meshes: str = "convex",
     limits: Mapping[str, Sequence[float]] | None = None,
+    srdf: Path | str | None = "auto",
+    self_collision: bool = True,
 ) -> RobotModel:
     """Load a robot from a URDF file, a URDF text or an example-robot-data name (exactly one).
 
     ``locked_joints``: names (fixed at 0 clamped into their limits) or names -> values (rad or
     m). ``meshes``: ``"convex"`` (hulls, the default) or ``"raw"``. ``limits``: joint name ->
-    (lower, upper) replacing the URDF's position limits (rad or m). See the module docstring."""
-    if sum(x is not None for x in (urdf, example_robot_data, urdf_text)) != 1:
-        raise ModelError("give exactly one of robot.urdf and robot.example_robot_data", field="robot")
+    (lower, upper) replacing the URDF's position limits (rad or m). ``srdf``: the SRDF whose
+    disabled pairs are not checked for self-collision; ``"auto"``: the URDF's stem + ``.srdf``
+    beside it, else example-robot-data's SRDF for its robots, else a generated list; None: a
+    generated list (:mod:`redundancy.model.self_collision`). ``self_collision=False``: no self
+    pairs. See the module docstring."""
     if meshes not in MESH_MODES:
         raise ModelError(f"must be one of {list(MESH_MODES)} (got {meshes!r})", field="robot.meshes")
-    text = None
-    if urdf_text is not None:
-        text = urdf_text.encode()
-        path, dirs, source = Path("<URDF text>"), [Path(p) for p in package_dirs], "URDF text"
-        name = None
-    elif urdf is not None:
-        path, dirs = Path(urdf), [Path(p) for p in package_dirs]
-        if not path.is_file():
-            raise ModelError(f"URDF file not found: {path}", field="robot.urdf")
-        name, source = path.stem, str(path)
-    else:
-        path, dirs = _example_robot_data_urdf(str(example_robot_data))
-        name, source = str(example_robot_data), f"example-robot-data {example_robot_data!r}"
-    xml = _read_urdf(path, validate=example_robot_data is None, text=text)
-    if name is None:
-        from lxml import etree
-        name = etree.fromstring(xml.encode()).get("name") or "robot"
-    if text is None:
-        dirs = [*dirs, path.parent]  # relative mesh paths resolve from the URDF's folder
-    dirs = [str(p) for p in dirs]
-    try:
-        model = pin.buildModelFromXML(xml)
-        collision = pin.buildGeomFromUrdfString(model, xml, pin.COLLISION, package_dirs=dirs)
-    except (ValueError, RuntimeError) as exc:
-        raise ModelError(f"cannot load URDF {path}: {exc}", field="robot.urdf") from None
+    src = _load_source(urdf=urdf, example_robot_data=example_robot_data, urdf_text=urdf_text,
+                       package_dirs=package_dirs)
+    model, xml, dirs = src.model, src.xml, src.dirs
     locked = _locked_values(model, locked_joints)
-    reduced_model, collision = _lock(model, collision, locked)
+    reduced_model, collision = _lock(model, src.collision, locked)
     _cylinders_to_capsules(collision)
     _drop_spheres_inside_capsules(collision)
     if meshes == "convex":
         _meshes_to_convex_hulls(collision)
     if limits:
         _set_limits(reduced_model, limits)
+    where, pairs = resolve_self_pairs((model, src.collision), (reduced_model, collision), srdf=srdf,
+                                      self_collision=self_collision, beside=src.beside,
+                                      example_robot_data=src.example_srdf)
 
     def visual() -> pin.GeometryModel | None:
         try:
@@ -99,9 +89,75 @@ def load_robot(
             return None
         return _lock(model, geometry, locked)[1]
 
-    return RobotModel(name=name, model=reduced_model, collision_model=collision,
-                      end_effector=end_effector, task=tuple(task), source=source,
-                      locked_joints=locked, meshes=meshes, visual_loader=visual)
+    return RobotModel(name=src.name, model=reduced_model, collision_model=collision,
+                      end_effector=end_effector, task=tuple(task), source=src.source,
+                      locked_joints=locked, meshes=meshes, visual_loader=visual, srdf=where,
+                      self_pairs_source=pairs)
+
+
+@dataclass(frozen=True, eq=False)
+class _Source:
+    """A URDF read and built: the Pinocchio model and collision geometry before any change."""
+
+    name: str
+    source: str
+    xml: str
+    dirs: list[str]
+    model: pin.Model
+    collision: pin.GeometryModel
+    robot_name: str  #: the URDF's <robot name>
+    beside: Path | None  #: the URDF's stem + .srdf, for a file
+    example_srdf: Path | None  #: example-robot-data's SRDF of the robot, if it names one
+
+
+def _load_source(*, urdf, example_robot_data, urdf_text, package_dirs) -> _Source:
+    """Read and build exactly one of a URDF file, text or example-robot-data name."""
+    from lxml import etree
+
+    if sum(x is not None for x in (urdf, example_robot_data, urdf_text)) != 1:
+        raise ModelError("give exactly one of robot.urdf and robot.example_robot_data", field="robot")
+    text, beside, example_srdf = None, None, None
+    if urdf_text is not None:
+        text = urdf_text.encode()
+        path, dirs, source = Path("<URDF text>"), [Path(p) for p in package_dirs], "URDF text"
+        name = None
+    elif urdf is not None:
+        path, dirs = Path(urdf), [Path(p) for p in package_dirs]
+        if not path.is_file():
+            raise ModelError(f"URDF file not found: {path}", field="robot.urdf")
+        name, source, beside = path.stem, str(path), path.with_suffix(".srdf")
+    else:
+        path, dirs, example_srdf = _example_robot_data_urdf(str(example_robot_data))
+        name, source = str(example_robot_data), f"example-robot-data {example_robot_data!r}"
+    xml = _read_urdf(path, validate=example_robot_data is None, text=text)
+    robot_name = etree.fromstring(xml.encode()).get("name") or "robot"
+    if text is None:
+        dirs = [*dirs, path.parent]  # relative mesh paths resolve from the URDF's folder
+    dirs = [str(p) for p in dirs]
+    try:
+        model = pin.buildModelFromXML(xml)
+        collision = pin.buildGeomFromUrdfString(model, xml, pin.COLLISION, package_dirs=dirs)
+    except (ValueError, RuntimeError) as exc:
+        raise ModelError(f"cannot load URDF {path}: {exc}", field="robot.urdf") from None
+    return _Source(name or robot_name, source, xml, dirs, model, collision, robot_name, beside, example_srdf)
+
+
+def generate_srdf(*, urdf: Path | None = None, example_robot_data: str | None = None,
+                  package_dirs: Sequence[Path] = (), samples: int = DEFAULT_SAMPLES,
+                  seed: int = DEFAULT_SEED) -> tuple[str, list[str], list[tuple[str, str, str]]]:
+    """(the URDF's robot name, its links with collision geometry, its disabled pairs (link1,
+    link2, reason)) by MoveIt's method
+    (:func:`redundancy.model.self_collision.disabled_pairs`), on the geometry as
+    :func:`load_robot` makes it (capsules, convex hulls), no joint locked."""
+    src = _load_source(urdf=urdf, example_robot_data=example_robot_data, urdf_text=None,
+                       package_dirs=package_dirs)
+    collision = src.collision
+    _cylinders_to_capsules(collision)
+    _drop_spheres_inside_capsules(collision)
+    _meshes_to_convex_hulls(collision)
+    adjacent = adjacent_pairs(src.model, collision)
+    disabled = disabled_pairs(src.model, collision, adjacent=adjacent, samples=samples, seed=seed)
+    return src.robot_name, geometry_links(src.model, collision), disabled
 
 
 def _read_urdf(path: Path, *, validate: bool, text: bytes | None = None) -> str:
@@ -154,8 +210,9 @@ def _validate(path: Path, root, text: bytes) -> None:
         raise ModelError(f"{path} is not a valid URDF: {robot.errors[0]}", field="robot.urdf")
 
 
-def _example_robot_data_urdf(name: str) -> tuple[Path, list[Path]]:
-    """The URDF file example-robot-data's loader ``name`` reads, and its package folder."""
+def _example_robot_data_urdf(name: str) -> tuple[Path, list[Path], Path | None]:
+    """The URDF file example-robot-data's loader ``name`` reads, its package folder and the
+    SRDF file the loader names (None if it names none)."""
     from example_robot_data import robots_loader
 
     loader = robots_loader.ROBOTS.get(name)
@@ -168,7 +225,10 @@ def _example_robot_data_urdf(name: str) -> tuple[Path, list[Path]]:
                          field="robot.example_robot_data")
     relative = Path(loader.path) / loader.urdf_subpath / loader.urdf_filename
     root = Path(robots_loader.getModelPath(str(relative)))
-    return (root / relative).resolve(), [(root / ".." / "..").resolve()]
+    srdf = None
+    if getattr(loader, "srdf_filename", ""):
+        srdf = (root / loader.path / loader.srdf_subpath / loader.srdf_filename).resolve()
+    return (root / relative).resolve(), [(root / ".." / "..").resolve()], srdf
 
 
 def _set_limits(model: pin.Model, limits: Mapping[str, Sequence[float]], *, field: str = "robot.limits") -> None:
@@ -271,9 +331,12 @@ def robot_from_models(
     meshes: str = "convex",
     limits: Mapping[str, Sequence[float]] | None = None,
     name: str | None = None,
+    srdf: Path | str | None = "auto",
+    self_collision: bool = True,
 ) -> RobotModel:
     """A robot from a Pinocchio model and its collision geometry, as a planner holds them (copied,
-    never changed): ``locked_joints``, ``meshes`` and ``limits`` as :func:`load_robot`; the
+    never changed): ``locked_joints``, ``meshes``, ``limits``, ``srdf`` and ``self_collision``
+    as :func:`load_robot` (``"auto"`` finds no file here: the self pairs are generated); the
     geometry is used as given otherwise (no cylinder is turned into a capsule). Every joint
     must have one coordinate per velocity (``nq == nv``: load continuous joints from the URDF)."""
     if not isinstance(model, pin.Model) or not isinstance(collision_model, pin.GeometryModel):
@@ -285,13 +348,15 @@ def robot_from_models(
         odd = [model.names[j] for j in range(1, model.njoints) if model.nqs[j] != model.nvs[j]]
         raise ModelError(f"joints {', '.join(odd)} have nq != nv (continuous or free joints): load the "
                          "robot from its URDF, which makes continuous joints revolute", field="robot")
-    model, collision = pin.Model(model), collision_model.copy()
+    model, full = pin.Model(model), collision_model.copy()
     locked = _locked_values(model, locked_joints)
-    reduced_model, collision = _lock(model, collision, locked)
+    reduced_model, collision = _lock(model, full, locked)
     if meshes == "convex":
         _meshes_to_convex_hulls(collision)
     if limits:
         _set_limits(reduced_model, limits)
+    where, pairs = resolve_self_pairs((model, full), (reduced_model, collision), srdf=srdf,
+                                      self_collision=self_collision)
     return RobotModel(name=name or model.name or "robot", model=reduced_model, collision_model=collision,
                       end_effector=end_effector, task=tuple(task), source="pin.Model",
-                      locked_joints=locked, meshes=meshes)
+                      locked_joints=locked, meshes=meshes, srdf=where, self_pairs_source=pairs)
