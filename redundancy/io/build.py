@@ -110,7 +110,8 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
                            locked_joints=rc.locked_joints, meshes=rc.meshes, limits=rc.limits)
         obstacles = build.make_obstacles([_obstacle(oc) for oc in scene.obstacles])
         if rc.q0 == "ik":
-            q0 = _start_by_ik(rc, scene.path, robot, Proximity(robot, obstacles, links=rc.collidable_links))
+            proximity = Proximity(robot, obstacles, links=rc.collidable_links, self_pairs=())
+            q0 = _start_by_ik(rc, scene.path, robot, proximity)
         else:
             q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
             robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")

@@ -183,7 +183,7 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
         raise ConfigError(f"the TaskPath has {task_path_.targets.shape[1]} columns, the task "
                           f"[{', '.join(model.task)}] {len(model.task)}", field="path")
     _check_start_on_path(model, q, task_path_)
-    proximity = Proximity(model, items, links=collidable_links)
+    proximity = Proximity(model, items, links=collidable_links, self_pairs=())  # self pairs: not yet used
     out = Problem(name=name, robot=model, obstacles=tuple(items), proximity=proximity, path=task_path_, q0=q,
                   settings=SchemeSettings() if settings is None else settings, source=source)
     if not isinstance(out.settings, SchemeSettings):

@@ -1,4 +1,4 @@
-"""Collidable points: (collidable link, obstacle) pairs through coal distance queries.
+"""Collidable points: (collidable link, obstacle) pairs and self pairs through coal distance queries.
 
 For each pair, coal gives the robot-side witness point x_k (the point of the link closest to the
 obstacle: the thesis' collidable point, eqs. 12-15), the clearance (signed distance from the
@@ -12,12 +12,19 @@ Obstacles of any shape (sphere, box, capsule, cylinder) give their witness point
 the snapshot's ``center`` stays the obstacle's centre c(t), the point the thesis cost measures
 from. A moving obstacle is placed at c(t) for the time t of each query.
 
+A self pair (link a, link b) (:attr:`RobotModel.self_pairs`, after the obstacle pairs) is the
+same query between two links: a's witness point x_a, b's x_b, the normal from a to b, and the
+relative Jacobian ``J_a(x_a) - J_b(x_b)`` of the two body-fixed points, so that
+``d clearance / dq = -normal^T (J_a - J_b)`` and every formula written for obstacle pairs holds;
+the snapshot's ``center`` of a self pair is x_b (``witness - center = x_a - x_b``).
+
 With radius-0 links and a sphere of radius R the thesis' state constraint (eq. 16) is
 ``G = R^2 - |x_k - c|^2 = R^2 - (clearance + R)^2``: G < 0 exactly when clearance > 0.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -43,13 +50,15 @@ def distance_request() -> coal.DistanceRequest:
 
 @dataclass(frozen=True)
 class Pair:
-    """One (collidable link, obstacle) pair and the geometry pairs that make it up."""
+    """One (collidable link, obstacle) pair, or one self pair (link a, link b), and the geometry
+    pairs that make it up."""
 
-    link: str
-    obstacle: str
-    obstacle_index: int
-    #: indices into the geometry model's collision pairs, one per collision geometry of the link
+    link: str  #: the collidable link; of a self pair, link a
+    obstacle: str  #: the obstacle's name; of a self pair, link b
+    obstacle_index: int  #: index into the obstacles; -1 for a self pair
+    #: indices into the geometry model's collision pairs, one per pair of geometries
     collision_pairs: tuple[int, ...]
+    kind: str = "obstacle"  #: "obstacle" or "self"
 
     @property
     def label(self) -> str:
@@ -58,16 +67,23 @@ class Pair:
 
 @dataclass(frozen=True)
 class ProximitySnapshot:
-    """The pairs at one configuration and time; arrays indexed by pair."""
+    """The pairs at one configuration and time; arrays indexed by pair. For a self pair (a, b)
+    the robot-side entries are link a's, the obstacle-side ones link b's: ``center`` is b's
+    witness point and ``jacobian`` the relative J_a(x_a) - J_b(x_b), so that
+    ``d clearance / dq = -normal^T jacobian`` for both kinds."""
 
     clearance: np.ndarray  #: (P,) model units, < 0 in penetration
     witness: np.ndarray  #: (P, 3) robot-side witness points x_k, world
     obstacle_witness: np.ndarray  #: (P, 3) obstacle-side witness points, world
-    normal: np.ndarray  #: (P, 3) unit normals from the robot to the obstacle
-    center: np.ndarray  #: (P, 3) obstacle centres c(t)
-    jacobian: np.ndarray  #: (P, 3, nv) Jacobians of the body-fixed points at x_k
+    normal: np.ndarray  #: (P, 3) unit normals from the robot to the obstacle (from a to b)
+    center: np.ndarray  #: (P, 3) obstacle centres c(t); of a self pair, b's witness point
+    jacobian: np.ndarray  #: (P, 3, nv) Jacobians of the body-fixed points at x_k (self: relative)
     joint: np.ndarray  #: (P,) joint whose body carries the witness point
     geometry: np.ndarray  #: (P,) index of the link geometry nearest the obstacle
+    #: (P,) joint whose body carries the obstacle-side witness point: 0 (the world) for obstacles
+    other_joint: np.ndarray | None = None
+    #: (P,) geometry index of the obstacle-side witness point (the obstacle's, or link b's)
+    other_geometry: np.ndarray | None = None
 
 
 def clearance_gradients(snapshot: ProximitySnapshot) -> np.ndarray:
@@ -76,82 +92,140 @@ def clearance_gradients(snapshot: ProximitySnapshot) -> np.ndarray:
 
 
 class Proximity:
-    """Builds the robot-obstacle collision pairs once and evaluates them per step."""
+    """Builds the robot-obstacle and self collision pairs once and evaluates them per step."""
 
     def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle], *,
-                 links: Sequence[str] | None = None, only: Sequence[str] | None = None) -> None:
+                 links: Sequence[str] | None = None, only: Sequence[str] | None = None,
+                 self_pairs: Sequence[tuple[str, str]] | None = None) -> None:
         """Pairs of every link in ``links`` (default: all with collision geometry) with every
-        obstacle, in that order; with ``only``, just the pairs with these labels ("link-obstacle")."""
+        obstacle, in that order, then the ``self_pairs`` (link a, link b) (default:
+        ``robot.self_pairs``; ``()`` for none); with ``only``, just the pairs with these labels
+        ("link-obstacle", "a-b")."""
         self.robot = robot
         self.obstacles = tuple(obstacles)
+        self.links = tuple(self._checked_links(robot, links))
+        wanted = robot.self_pairs if self_pairs is None else self_pairs
+        self.self_pairs = tuple(p for p in self._checked_self_pairs(robot, wanted)
+                                if only is None or f"{p[0]}-{p[1]}" in only)
+        # The geometry model: the robot's collision geometry plus the obstacles, fixed to the
+        # universe. GeometryData must be created after every pair is added (see notes).
+        gm = robot.collision_model.copy()
+        self._obstacle_geometry_ids = [self._add_obstacle(gm, ob) for ob in self.obstacles]
+        geometry = {}
+        for gid, geom in enumerate(robot.collision_model.geometryObjects):
+            geometry.setdefault(robot.model.frames[geom.parentFrame].name, []).append((gid, geom.parentJoint))
+        pairs, joints, other_joints = self._obstacle_pairs(gm, geometry, only)
+        self.obstacle_count = len(pairs)
+        for a, b in self.self_pairs:
+            indices = []
+            for (ga, _), (gb, _) in itertools.product(geometry[a], geometry[b]):
+                gm.addCollisionPair(pin.CollisionPair(ga, gb))  # a first: p1 on a, normal a -> b
+                indices.append(len(gm.collisionPairs) - 1)
+            pairs.append(Pair(a, b, -1, tuple(indices), kind="self"))
+            joints.append(geometry[a][0][1])
+            other_joints.append(geometry[b][0][1])
+        self.pairs = tuple(pairs)
+        labels = [p.label for p in pairs]
+        if len(set(labels)) < len(labels):
+            twice = next(label for label in labels if labels.count(label) > 1)
+            raise ModelError(f"pair label {twice!r} is both an obstacle pair and a self pair: an obstacle "
+                             "is named like a link", field="obstacles")
+        self.pair_joints = np.array(joints, dtype=int)
+        self.pair_other_joints = np.array(other_joints, dtype=int)
+        self.pair_obstacles = np.array([p.obstacle_index for p in pairs], dtype=int)
+        #: which pairs are robot-obstacle pairs (the first obstacle_count) and which self pairs
+        self.obstacle_mask = np.arange(len(pairs)) < self.obstacle_count
+        self.self_mask = ~self.obstacle_mask
+        self.geometry_model = gm
+        self.geometry_data = pin.GeometryData(gm)
+        for request in self.geometry_data.distanceRequests:  # see distance_request()
+            request.gjk_tolerance = request.epa_tolerance = TOLERANCES.distance
+        self._prepare_evaluation()
+        #: a request for one-off queries at the same tolerance (redundancy.kinematics.derivatives)
+        self.request = distance_request()
+
+    @staticmethod
+    def _checked_links(robot: RobotModel, links: Sequence[str] | None) -> Sequence[str]:
         available = robot.collision_links
         if links is None:
-            links = available
+            return available
         for i, link in enumerate(links):
             if link not in available:
                 hint = (f"links with collision geometry: {', '.join(available)}" if available
                         else "the model has no collision geometry")
                 raise ModelError(f"unknown or geometry-less link {link!r}; {hint}",
                                  field=f"robot.collidable_links[{i}]")
-        self.links = tuple(links)
+        return links
 
-        # The geometry model: the robot's collision geometry plus the obstacles, fixed to the
-        # universe. GeometryData must be created after every pair is added (see notes).
-        gm = robot.collision_model.copy()
-        self._obstacle_geometry_ids = []
-        for obstacle in self.obstacles:
-            if gm.existGeometryName(obstacle.name):
-                raise ModelError(f"obstacle name {obstacle.name!r} is also a robot geometry name",
-                                 field="obstacles")
-            geom = pin.GeometryObject(obstacle.name, 0, 0, obstacle.placement(0.0), obstacle.geometry)
-            self._obstacle_geometry_ids.append(gm.addGeometryObject(geom))
-        robot_geometry = {link: [] for link in self.links}
-        for gid, geom in enumerate(robot.collision_model.geometryObjects):
-            link = robot.model.frames[geom.parentFrame].name
-            if link in robot_geometry:
-                robot_geometry[link].append((gid, geom.parentJoint))
+    @staticmethod
+    def _checked_self_pairs(robot: RobotModel, pairs) -> list[tuple[str, str]]:
+        available = robot.collision_links
+        out = []
+        for i, pair in enumerate(pairs):
+            a, b = pair
+            if a == b or a not in available or b not in available:
+                raise ModelError(f"self pair ({a!r}, {b!r}) must name two different links with "
+                                 f"collision geometry: {', '.join(available)}", field=f"self_pairs[{i}]")
+            out.append((a, b))
+        return out
+
+    @staticmethod
+    def _add_obstacle(gm: pin.GeometryModel, obstacle: Obstacle) -> int:
+        if gm.existGeometryName(obstacle.name):
+            raise ModelError(f"obstacle name {obstacle.name!r} is also a robot geometry name",
+                             field="obstacles")
+        return gm.addGeometryObject(pin.GeometryObject(obstacle.name, 0, 0, obstacle.placement(0.0),
+                                                       obstacle.geometry))
+
+    def _obstacle_pairs(self, gm, geometry, only):
+        """(pairs, joints, other joints) of every (link, obstacle), link-major."""
         pairs, joints = [], []
         for link in self.links:
             for oi, (obstacle, oid) in enumerate(zip(self.obstacles, self._obstacle_geometry_ids)):
                 if only is not None and f"{link}-{obstacle.name}" not in only:
                     continue
                 indices = []
-                for gid, joint in robot_geometry[link]:
+                for gid, joint in geometry[link]:
                     gm.addCollisionPair(pin.CollisionPair(gid, oid))  # robot first: p1 on the robot
                     indices.append(len(gm.collisionPairs) - 1)
                 pairs.append(Pair(link, obstacle.name, oi, tuple(indices)))
-                joints.append(robot_geometry[link][0][1])
-        self.pairs = tuple(pairs)
-        self.pair_joints = np.array(joints, dtype=int)
-        self.pair_obstacles = np.array([p.obstacle_index for p in pairs], dtype=int)
-        self.geometry_model = gm
-        self.geometry_data = pin.GeometryData(gm)
-        for request in self.geometry_data.distanceRequests:  # see distance_request()
-            request.gjk_tolerance = request.epa_tolerance = TOLERANCES.distance
+                joints.append(geometry[link][0][1])
+        return pairs, joints, [0] * len(pairs)
+
+    def _support_masks(self, joints) -> np.ndarray:
+        """(len(joints), nv): 1 on the velocity columns of the joints supporting each joint's body."""
+        model = self.robot.model
+        masks = np.zeros((len(joints), self.robot.nv))
+        for i, j in enumerate(joints):
+            for s in model.supports[int(j)]:
+                if s > 0:
+                    v = model.idx_vs[s]
+                    masks[i, v:v + model.nvs[s]] = 1.0
+        return masks
+
+    def _prepare_evaluation(self) -> None:
+        """The constant arrays of :meth:`compute`."""
+        n, gm = self.obstacle_count, self.geometry_model
         #: (geometry id, obstacle) of the obstacles that move: placed at c(t) per query
         self._moving = [(gid, ob) for gid, ob in zip(self._obstacle_geometry_ids, self.obstacles)
                         if ob.moving]
         self._moving_index = [(gid, i) for i, (gid, ob) in
                               enumerate(zip(self._obstacle_geometry_ids, self.obstacles)) if ob.moving]
         #: per pair, 1 on the velocity columns of the joints supporting its link, else 0
-        self._pair_masks = np.zeros((len(pairs), robot.nv))
-        for i, j in enumerate(joints):
-            for s in robot.model.supports[int(j)]:
-                if s > 0:
-                    v = robot.model.idx_vs[s]
-                    self._pair_masks[i, v:v + robot.model.nvs[s]] = 1.0
+        self._pair_masks = self._support_masks(self.pair_joints)
         self._row_masks = self._pair_masks[:, None, :]  # (P, 1, nv), for the (P, 3, nv) J_k
+        #: the same for link b of the self pairs, (S, 1, nv)
+        self._other_row_masks = self._support_masks(self.pair_other_joints[n:])[:, None, :]
         # J_ang x p row by row: row r = J[a_r] p[b_r] - J[c_r] p[d_r] (rows 3-5 of J: wx, wy, wz)
         self._cross_rows = (np.array([4, 5, 3]), np.array([5, 3, 4]))
         self._cross_second, self._cross_first = np.array([2, 0, 1]), np.array([1, 2, 0])
         self._static_centers = (np.array([ob.center_at(0.0) for ob in self.obstacles]).reshape(-1, 3)
-                                [self.pair_obstacles])
-        self._pair_indices = [p.collision_pairs for p in pairs]
+                                [self.pair_obstacles[:n]])
+        self._pair_indices = [p.collision_pairs for p in self.pairs]
         #: the distance results, one per collision pair: coal rewrites them in place per query
         self._results = list(self.geometry_data.distanceResults)
         self._robot_geometry = np.array([cp.first for cp in gm.collisionPairs], dtype=int)
-        #: a request for one-off queries at the same tolerance (redundancy.kinematics.derivatives)
-        self.request = distance_request()
+        self._other_geometry = np.array([cp.second for cp in gm.collisionPairs], dtype=int)
 
     @property
     def size(self) -> int:
@@ -159,7 +233,8 @@ class Proximity:
 
     def restricted(self, labels: Sequence[str]) -> "Proximity":
         """The same scene with only the pairs labelled ``labels`` (in this one's order)."""
-        return Proximity(self.robot, self.obstacles, links=self.links, only=tuple(labels))
+        return Proximity(self.robot, self.obstacles, links=self.links, only=tuple(labels),
+                         self_pairs=self.self_pairs)
 
     def compute(self, state, t: float = 0.0) -> ProximitySnapshot:
         """Distances, witness points, normals and point Jacobians at the configuration of
@@ -172,14 +247,15 @@ class Proximity:
             for gid, i in self._moving_index:
                 gd.oMg[gid] = pin.SE3(self.obstacles[i].rotation, centers[i])  # = placement(t)
         pin.computeDistances(gm, gd)
-        P = len(self.pairs)
+        P, n = len(self.pairs), self.obstacle_count
         if P == 0:
             empty = np.empty((0, 3))
+            none = np.empty(0, dtype=int)
             return ProximitySnapshot(np.empty(0), empty, empty, empty, empty,
-                                     np.empty((0, 3, robot.nv)), self.pair_joints,
-                                     np.empty(0, dtype=int))
+                                     np.empty((0, 3, robot.nv)), self.pair_joints, none,
+                                     self.pair_other_joints, none)
         results = self._results
-        chosen = []  # per pair, the distance result of its link geometry nearest the obstacle
+        chosen = []  # per pair, the distance result of its geometry pair nearest
         best_pairs = []
         for indices in self._pair_indices:
             best = indices[0]
@@ -198,17 +274,22 @@ class Proximity:
         normal = np.array([res.normal for res in chosen])
         geometry = self._robot_geometry[best_pairs]
         if self._moving:
-            center = np.array(centers).reshape(-1, 3)[self.pair_obstacles]
+            center = np.array(centers).reshape(-1, 3)[self.pair_obstacles[:n]]
         else:
             center = self._static_centers.copy()
-        # J_k: the world Jacobian data.J (spatial velocity at the world origin) moved to x_k,
-        # J_lin + J_ang x x_k column by column, on the columns of the joints that move the link:
-        # rows (x, y, z) of J_lin + (wy pz - wz py, wz px - wx pz, wx py - wy px), all at once.
-        Jw = data.J
-        first, second = self._cross_rows
-        p_first = witness.take(self._cross_second, axis=1)[:, :, None]
-        p_second = witness.take(self._cross_first, axis=1)[:, :, None]
-        jacobian = (Jw[:3] + (Jw.take(first, axis=0) * p_first
-                              - Jw.take(second, axis=0) * p_second)) * self._row_masks
+        jacobian = self._point_jacobians(data.J, witness, self._row_masks)
+        if n < P:  # self pairs: centre at b's witness point, J_a(x_a) - J_b(x_b)
+            center = np.concatenate([center, obstacle_witness[n:]])
+            jacobian[n:] -= self._point_jacobians(data.J, obstacle_witness[n:], self._other_row_masks)
         return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
-                                 self.pair_joints, geometry)
+                                 self.pair_joints, geometry, self.pair_other_joints,
+                                 self._other_geometry[best_pairs])
+
+    def _point_jacobians(self, Jw: np.ndarray, points: np.ndarray, row_masks: np.ndarray) -> np.ndarray:
+        """(len(points), 3, nv): the world Jacobian data.J (spatial velocity at the world origin)
+        moved to each point, J_lin + J_ang x p column by column, on the columns of the joints
+        that move its body: rows (x, y, z) of J_lin + (wy pz - wz py, wz px - wx pz, wx py - wy px)."""
+        first, second = self._cross_rows
+        p_first = points.take(self._cross_second, axis=1)[:, :, None]
+        p_second = points.take(self._cross_first, axis=1)[:, :, None]
+        return (Jw[:3] + (Jw.take(first, axis=0) * p_first - Jw.take(second, axis=0) * p_second)) * row_masks
