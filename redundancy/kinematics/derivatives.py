@@ -13,7 +13,7 @@ of 1-DOF joints with world twists S_j (the columns of Pinocchio's WORLD Jacobian
 Collidable points slide along their link as q changes: for capsule and sphere links against
 sphere obstacles the slide has a closed form (closest point on a segment); for other shapes it
 comes from central differences of the coal query under the link's rigid motion exp(h S_i).
-All of it is checked against finite differences in tests/test_derivatives.py.
+Self pairs (link a, link b) have their own module (:mod:`.self_pair_derivatives`). All of it is checked against finite differences in tests/test_derivatives.py.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ..errors import ModelError
 from .linalg import PseudoInverse
+from .self_pair_derivatives import self_pair_derivatives
 
 __all__ = ["KinematicDerivatives", "PairDerivatives", "pseudo_inverse_derivatives", "pair_derivatives"]
 
@@ -175,25 +176,41 @@ def pseudo_inverse_derivatives(J: np.ndarray, dJ: np.ndarray, inverse: PseudoInv
 class PairDerivatives:
     """Per pair, derivatives with respect to q (last axis) of the collidable point and its pair."""
 
-    witness: np.ndarray  #: (P, 3, nv) d x_k / dq, sliding included
+    witness: np.ndarray  #: (P, 3, nv) d x_k / dq, sliding included; self pairs: d(x_a - x_b)/dq
     clearance: np.ndarray  #: (P, nv) d clearance / dq
-    away: np.ndarray  #: (P, 3, nv) d n/dq, n the unit vector from the obstacle to the robot
-    jacobian: np.ndarray  #: (P, nv, 3, nv) d J_k / dq_i, sliding included
+    #: (P, 3, nv) d n/dq, n the unit vector from the obstacle to the robot (self: from b to a)
+    away: np.ndarray
+    #: (P, nv, 3, nv) d J_k / dq_i, sliding included; self pairs: d(J_a(x_a) - J_b(x_b))/dq_i
+    jacobian: np.ndarray
 
 
 def pair_derivatives(proximity, snapshot, kinematics: KinematicDerivatives, S: np.ndarray,
                      dS: np.ndarray, t: float, *, step: float = 1e-6) -> PairDerivatives:
-    """Derivatives of every pair of ``snapshot`` (taken at the current robot data)."""
+    """Derivatives of every pair of ``snapshot`` (taken at the current robot data): the
+    obstacle pairs here, the self pairs (after them) by
+    :func:`redundancy.kinematics.self_pair_derivatives.self_pair_derivatives`."""
+    count = proximity.obstacle_count
+    obstacle = _obstacle_pair_derivatives(proximity, snapshot, kinematics, S, dS, t, step, count)
+    if count == proximity.size:
+        return obstacle
+    rows = np.arange(count, proximity.size)
+    own = self_pair_derivatives(proximity, snapshot, kinematics, S, dS, rows,
+                                lambda gid: _link_shape(proximity, gid), _placements(proximity), step=step)
+    parts = (obstacle.witness, obstacle.clearance, obstacle.away, obstacle.jacobian)
+    return PairDerivatives(*(np.concatenate([a, b]) for a, b in zip(parts, own)))
+
+
+def _obstacle_pair_derivatives(proximity, snapshot, kinematics, S, dS, t, step, P) -> PairDerivatives:
+    """Derivatives of the first ``P`` pairs of ``snapshot``: the robot-obstacle pairs."""
     n = S.shape[1]
-    P = proximity.size
     d_witness = np.empty((P, 3, n))
     d_clear = np.empty((P, n))
     d_away = np.empty((P, 3, n))
     if P == 0:
         return PairDerivatives(d_witness, d_clear, d_away, np.empty((0, n, 3, n)))
-    masks = kinematics.supports(snapshot.joint)
-    shapes = [_link_shape(proximity, int(g)) for g in snapshot.geometry]
-    closed = [i for i, (shape, pair) in enumerate(zip(shapes, proximity.pairs))
+    masks = kinematics.supports(snapshot.joint[:P])
+    shapes = [_link_shape(proximity, int(g)) for g in snapshot.geometry[:P]]
+    closed = [i for i, (shape, pair) in enumerate(zip(shapes, proximity.pairs[:P]))
               if shape[0] is not None and proximity.obstacles[pair.obstacle_index].shape == "sphere"]
     if len(closed) == P:
         d_witness, d_clear, d_away = _capsule_sphere(proximity, kinematics, S, masks, closed, shapes,
@@ -205,7 +222,7 @@ def pair_derivatives(proximity, snapshot, kinematics: KinematicDerivatives, S: n
         exp6, poses = {}, {}  # exp(+-h S_i) per column and obstacle poses, shared by the pairs
         placements = _placements(proximity)
         request = proximity.request  # the proximity's distance tolerance, not coal's default
-        for i, pair in enumerate(proximity.pairs):
+        for i, pair in enumerate(proximity.pairs[:P]):
             if i in closed:
                 continue
             gid = int(snapshot.geometry[i])
@@ -218,7 +235,7 @@ def pair_derivatives(proximity, snapshot, kinematics: KinematicDerivatives, S: n
                 exp6=exp6, obstacle_pose=pose, request=request)
     # J_k's columns move with the body and with the slide of x_k along it: the velocity of the
     # point per column is dx_k/dq (J_k + slide)
-    d_jac = kinematics.point_jacobian_derivatives(S, dS, masks, snapshot.witness, d_witness)
+    d_jac = kinematics.point_jacobian_derivatives(S, dS, masks, snapshot.witness[:P], d_witness)
     return PairDerivatives(d_witness, d_clear, d_away, d_jac)
 
 
