@@ -4,6 +4,7 @@ settings. Schemes solve problems; configs build them (:func:`redundancy.load`), 
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -68,14 +69,38 @@ class Problem:
                               field="path")
 
     def check_start(self) -> None:
-        """Raise ConfigError if an obstacle overlaps the robot at q0 (clearance <= 0)."""
-        if not self.proximity.size:
-            return
-        snapshot = self.proximity.compute(KinematicState(self.robot, self.q0), 0.0)
-        worst = int(np.argmin(snapshot.clearance))
-        if snapshot.clearance[worst] <= 0.0:
-            pair = self.proximity.pairs[worst]
-            raise ConfigError(
-                f"obstacle {pair.obstacle!r} overlaps link {pair.link!r} at the start "
-                f"configuration (clearance {snapshot.clearance[worst]:.4g})",
-                field=f"obstacles[{pair.obstacle_index}]")
+        """Raise ConfigError if an obstacle overlaps the robot at q0 (clearance <= 0), or the
+        two links of a self pair do (the robot's :attr:`~RobotModel.self_pairs` and the
+        proximity's, whether or not the scheme avoids them)."""
+        state = KinematicState(self.robot, self.q0)
+        count = self.proximity.obstacle_count
+        if count:
+            snapshot = self.proximity.compute(state, 0.0)
+            worst = int(np.argmin(snapshot.clearance[:count]))
+            if snapshot.clearance[worst] <= 0.0:
+                pair = self.proximity.pairs[worst]
+                raise ConfigError(
+                    f"obstacle {pair.obstacle!r} overlaps link {pair.link!r} at the start "
+                    f"configuration (clearance {snapshot.clearance[worst]:.4g})",
+                    field=f"obstacles[{pair.obstacle_index}]")
+        own = _self_proximity(self.robot, self.proximity.self_pairs)
+        if own.size:
+            clearance = own.compute(state, 0.0).clearance
+            worst = int(np.argmin(clearance))
+            if clearance[worst] <= 0.0:
+                a, b = own.self_pairs[worst]
+                raise ConfigError(f"links {a!r} and {b!r} overlap at the start configuration "
+                                  f"(self-collision, clearance {clearance[worst]:.4g})", field="robot.q0")
+
+
+#: per robot, the Proximity of its self pairs alone (keyed by the pairs), for check_start
+_SELF_PROXIMITY: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _self_proximity(robot: RobotModel, extra: tuple[tuple[str, str], ...]) -> Proximity:
+    """A Proximity of ``robot.self_pairs`` and ``extra`` (no obstacle), made once per robot."""
+    pairs = robot.self_pairs + tuple(p for p in extra if p not in robot.self_pairs)
+    cache = _SELF_PROXIMITY.setdefault(robot, {})
+    if pairs not in cache:
+        cache[pairs] = Proximity(robot, (), links=(), self_pairs=pairs)
+    return cache[pairs]
