@@ -9,6 +9,7 @@
     redundancy sweep SET_DIR --schemes a,b --workers N --out DIR [--timeout S] [--engine local|ray]
     redundancy scoreboard DIR... --out DIR
     redundancy compare CONFIG [--schemes a,b,...] [--out DIR]
+    redundancy srdf URDF --out FILE [--samples N] [--seed S] [--package-dir D ...]
 
 Exit codes are :class:`redundancy.errors.ExitCode`: 0 ok, 2 bad input, 3 not converged,
 4 clearance target not met, 5 path not followed, 6 reproduction out of tolerance, 1 a bug. User mistakes print one line, never a traceback.
@@ -66,9 +67,11 @@ def _parser() -> argparse.ArgumentParser:
 
     from ..problems import add_commands
     from .compare import add_command as add_compare
+    from .srdf import add_command as add_srdf
 
     add_commands(sub)  # redundancy problems generate ..., redundancy sweep ..., redundancy scoreboard ...
     add_compare(sub)
+    add_srdf(sub)
     return parser
 
 
@@ -103,6 +106,10 @@ def main(argv: list[str] | None = None) -> int:
             from .compare import command as compare
 
             return compare(args)
+        if args.command == "srdf":
+            from .srdf import command as srdf
+
+            return srdf(args)
         if args.command == "bench":
             from ..bench.scenes import command
 
