@@ -226,6 +226,7 @@ class Proximity:
         self._results = list(self.geometry_data.distanceResults)
         self._robot_geometry = np.array([cp.first for cp in gm.collisionPairs], dtype=int)
         self._other_geometry = np.array([cp.second for cp in gm.collisionPairs], dtype=int)
+        self._obstacle_geometry = self._other_geometry[[p.collision_pairs[0] for p in self.pairs]]
 
     @property
     def size(self) -> int:
@@ -278,12 +279,13 @@ class Proximity:
         else:
             center = self._static_centers.copy()
         jacobian = self._point_jacobians(data.J, witness, self._row_masks)
+        other_geometry = self._obstacle_geometry  # an obstacle pair's second geometry: the obstacle
         if n < P:  # self pairs: centre at b's witness point, J_a(x_a) - J_b(x_b)
             center = np.concatenate([center, obstacle_witness[n:]])
             jacobian[n:] -= self._point_jacobians(data.J, obstacle_witness[n:], self._other_row_masks)
+            other_geometry = self._other_geometry[best_pairs]
         return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
-                                 self.pair_joints, geometry, self.pair_other_joints,
-                                 self._other_geometry[best_pairs])
+                                 self.pair_joints, geometry, self.pair_other_joints, other_geometry)
 
     def _point_jacobians(self, Jw: np.ndarray, points: np.ndarray, row_masks: np.ndarray) -> np.ndarray:
         """(len(points), 3, nv): the world Jacobian data.J (spatial velocity at the world origin)
