@@ -98,7 +98,7 @@ def pair_case(which, request):
     else:
         obstacles = [sphere("ball", np.array([0.45, 0.25, 0.45]), 0.08)]
         links = ["panda_link4", "panda_link5", "panda_link6"]  # meshes: rigid-motion differences
-    return robot, q, Proximity(robot, obstacles, links=links)
+    return robot, q, Proximity(robot, obstacles, links=links, self_pairs=())
 
 
 @pytest.mark.parametrize("which", ["planar", "panda"])

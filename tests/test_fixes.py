@@ -73,7 +73,7 @@ def test_rigid_motion_derivatives_use_the_proximity_distance_tolerance_and_match
                        locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
     q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     obstacle = box("shelf", [0.45, 0.25, 0.45], [0.1, 0.12, 0.08], rotation=pin.rpy.rpyToMatrix(0.3, 0.2, 0.1))
-    prox = Proximity(robot, [obstacle], links=["panda_link5", "panda_link6", "panda_link7"])
+    prox = Proximity(robot, [obstacle], links=["panda_link5", "panda_link6", "panda_link7"], self_pairs=())
     kin, state = KinematicDerivatives(robot.model), state_of(robot)
     recording = _RecordingCoal(derivatives.coal)
     monkeypatch.setattr(derivatives, "coal", recording)

@@ -42,11 +42,12 @@ def test_a_moving_obstacle_is_queried_where_it_is_at_time_t(panda, make):
     """Proximity.compute(t) of a moving obstacle equals that of a static one placed at c(t);
     the snapshot's centre is c(t)."""
     motion = LinearMotion(np.array([-0.1, 0.05, 0.2]))
-    moving = Proximity(panda, [make(motion)])
+    moving = Proximity(panda, [make(motion)], self_pairs=())
     state_of(panda).update(READY)
     for t in (0.0, 0.7, 1.5):
         static = Proximity(panda, [make(None).__class__(**{**make(None).__dict__,
-                                                           "center": make(motion).center_at(t)})])
+                                                           "center": make(motion).center_at(t)})],
+                           self_pairs=())
         a, b = moving.compute(state_of(moving.robot), t), static.compute(state_of(static.robot), 0.0)
         np.testing.assert_allclose(a.clearance, b.clearance, atol=1e-9)
         np.testing.assert_allclose(a.witness, b.witness, atol=1e-7)

@@ -121,7 +121,7 @@ def test_point_jacobians_and_distance_gradients_match_finite_differences(which, 
     spheres, boxes, capsules and cylinders."""
     robot = request.getfixturevalue(which)
     links = ["panda_link3", "panda_link4", "panda_link5", "panda_link6", "panda_link7", "panda_hand"]
-    prox = Proximity(robot, OBSTACLES, links=links)
+    prox = Proximity(robot, OBSTACLES, links=links, self_pairs=())
     h, h_clear = 1e-6, 1e-4
     checked = 0
     for q in configurations(robot, n=3, seed=4):

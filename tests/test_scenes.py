@@ -26,7 +26,7 @@ def test_every_config_has_a_claim_tested_here_or_in_the_thesis_tables():
 
 def clearance_all_links(problem, trajectory) -> dict[str, float]:
     """Min clearance per obstacle along a trajectory, over every link with geometry."""
-    prox = Proximity(problem.robot, problem.obstacles)
+    prox = Proximity(problem.robot, problem.obstacles, self_pairs=())
     worst = {o.name: np.inf for o in problem.obstacles}
     for t, q in zip(trajectory.times, trajectory.q):
         state_of(problem.robot).update(q)
