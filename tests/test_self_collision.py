@@ -187,12 +187,27 @@ def test_the_relative_jacobian_moves_the_witness_difference_and_the_clearance(ca
     assert checked == 60
 
 
-@pytest.mark.parametrize("name", ["panda_collision", "panda"], ids=["capsules-closed-form", "convex-differences"])
+def with_spheres():
+    """panda_collision with link0 and the hand made spheres: sphere-sphere, sphere-capsule and
+    capsule-sphere self pairs."""
+    src = _load_source(urdf=None, example_robot_data="panda_collision", urdf_text=None, package_dirs=())
+    for g in src.collision.geometryObjects:
+        if isinstance(g.geometry, coal.Cylinder):
+            g.geometry = coal.Capsule(g.geometry.radius, 2 * g.geometry.halfLength)
+        if g.name.startswith(("panda_link0", "panda_hand")):
+            g.geometry = coal.Sphere(0.08)
+    return robot_from_models(src.model, src.collision, end_effector="panda_hand_tcp", task=["x", "y", "z"],
+                             locked_joints=FINGERS, srdf=src.example_srdf)
+
+
+@pytest.mark.parametrize("name", ["panda_collision", "spheres", "panda"],
+                         ids=["capsules-closed-form", "spheres-closed-form", "convex-differences"])
 def test_self_pair_derivatives_match_central_differences(name, capsules):
     """d(x_a - x_b)/dq, d clearance/dq, d(-n)/dq and d(J_a - J_b)/dq_i of every self pair
-    (capsules: the closed form; convex hulls: differences of coal), and the obstacle pair's
-    derivatives unchanged by the self pairs beside it."""
-    robot = capsules if name == "panda_collision" else panda(name)
+    (capsules and spheres: the closed form; convex hulls: differences of coal), and the
+    obstacle pair's derivatives unchanged by the self pairs beside it."""
+    robot = {"panda_collision": lambda: capsules, "spheres": with_spheres, "panda": lambda: panda(name)}[name]()
+    assert ("panda_link0", "panda_hand") in robot.self_pairs  # two spheres in the "spheres" case
     obstacles = [sphere("ball", [0.4, 0.2, 0.5], 0.05)]
     prox = Proximity(robot, obstacles, links=["panda_link6"])
     plain = Proximity(robot, obstacles, links=["panda_link6"], self_pairs=())

@@ -42,7 +42,9 @@ def self_pair_derivatives(proximity, snapshot, kin, S, dS, rows, shapes, placeme
     closed = np.array([sa[0] is not None and sb[0] is not None for sa, sb in zip(shape_a, shape_b)], dtype=bool)
     if closed.any():
         k = np.flatnonzero(closed)
-        frames = np.array([[placements[int(ga[i])].homogeneous, placements[int(gb[i])].homogeneous] for i in k])
+        ids = np.stack([ga[k], gb[k]], axis=1)  # (G, 2) geometry ids, each placement read once
+        unique, where = np.unique(ids, return_inverse=True)
+        frames = np.array([placements[int(g)].homogeneous for g in unique])[where.reshape(ids.shape)]
         half = np.array([[shape_a[i][0], shape_b[i][0]] for i in k])
         radius = np.array([[shape_a[i][1], shape_b[i][1]] for i in k])
         dpa[k], dpb[k], dd[k], dn[k] = _capsule_capsule(kin, S, frames, half, radius, masks_a[k], masks_b[k])
@@ -55,14 +57,11 @@ def self_pair_derivatives(proximity, snapshot, kin, S, dS, rows, shapes, placeme
     return dpa - dpb, dd, -dn, d_jac
 
 
-def _dot(x, y):
-    return (x * y).sum(axis=-1)
-
-
-def _closest_parameters(u, v, w, segment_a, segment_b):
-    """(s, t) of the closest points a0 + s u, b0 + t v of two segments (w = a0 - b0), clamped
-    into [0, 1] (Ericson, Real-Time Collision Detection 5.1.9); a segment of length 0 keeps 0."""
-    uu, vv, uv, c, f = _dot(u, u), _dot(v, v), _dot(u, v), _dot(u, w), _dot(v, w)
+def _closest_parameters(gram, segment_a, segment_b):
+    """(s, t) of the closest points a0 + s u, b0 + t v of two segments, clamped into [0, 1]
+    (Ericson, Real-Time Collision Detection 5.1.9), from the Gram matrices of (u, v, a0 - b0);
+    a segment of length 0 keeps 0."""
+    uu, vv, uv, c, f = gram[:, 0, 0], gram[:, 1, 1], gram[:, 0, 1], gram[:, 0, 2], gram[:, 1, 2]
     uu_, vv_ = np.where(segment_a, uu, 1.0), np.where(segment_b, vv, 1.0)
     denom = uu * vv - uv * uv
     general = denom > 1e-12 * uu_ * vv_  # not parallel
@@ -81,43 +80,45 @@ def _capsule_capsule(kin, S, frames, half, radius, masks_a, masks_b):
     ``frames`` (G, 2, 4, 4) the world placements of geometries a and b, ``half`` and
     ``radius`` (G, 2) their half lengths (0 for a sphere) and radii."""
     G = len(frames)
-    origin, axis = frames[:, :, :3, 3], frames[:, :, :3, 2] * half[:, :, None]  # (G, 2, 3)
-    ends = np.stack([origin - axis, origin + axis], axis=2)  # (G, side, end, 3)
-    masks = np.repeat(np.stack([masks_a, masks_b], axis=1), 2, axis=1).reshape(4 * G, -1)
-    J = kin.point_jacobians(S, masks, ends.reshape(4 * G, 3)).reshape(G, 2, 2, 3, -1)
-    a0, b0 = ends[:, 0, 0], ends[:, 1, 0]
-    u, v = ends[:, 0, 1] - a0, ends[:, 1, 1] - b0
-    Ja0, Jb0 = J[:, 0, 0], J[:, 1, 0]
-    du, dv = J[:, 0, 1] - Ja0, J[:, 1, 1] - Jb0
+    axis = frames[:, :, :3, 2] * half[:, :, None]  # (G, side, 3)
+    start = frames[:, :, :3, 3] - axis  # a0, b0
+    ends = np.concatenate([start, start + 2.0 * axis], axis=1).reshape(4 * G, 3)  # a0, b0, a1, b1
+    masks = np.concatenate([masks_a, masks_b, masks_a, masks_b], axis=1).reshape(4 * G, -1)
+    J = kin.point_jacobians(S, masks, ends).reshape(G, 2, 2, 3, -1)  # (G, end, side, 3, nv)
+    Ja0, Jb0 = J[:, 0, 0], J[:, 0, 1]
+    du, dv = J[:, 1, 0] - Ja0, J[:, 1, 1] - Jb0
+    u, v = 2.0 * axis[:, 0], 2.0 * axis[:, 1]
+    X = np.stack([u, v, start[:, 0] - start[:, 1]], axis=1)  # rows u, v, w = a0 - b0
+    gram = X @ X.transpose(0, 2, 1)
     segment_a, segment_b = half[:, 0] > 0.0, half[:, 1] > 0.0
-    s, t = _closest_parameters(u, v, a0 - b0, segment_a, segment_b)
-    e = a0 + s[:, None] * u - b0 - t[:, None] * v  # c_a - c_b
-    g = Ja0 + s[:, None, None] * du - Jb0 - t[:, None, None] * dv  # d(c_a - c_b) at fixed s, t
-    rs = -(np.einsum("gi,gin->gn", e, du) + np.einsum("gi,gin->gn", u, g))
-    rt = -(np.einsum("gi,gin->gn", e, dv) + np.einsum("gi,gin->gn", v, g))
-    ds, dt = _parameter_rates(u, v, s, t, segment_a, segment_b, rs, rt)
+    s, t = _closest_parameters(gram, segment_a, segment_b)
+    e = X[:, 2] + s[:, None] * u - t[:, None] * v  # c_a - c_b
+    g = Ja0 - Jb0 + s[:, None, None] * du - t[:, None, None] * dv  # d(c_a - c_b) at fixed s, t
+    ed = e[:, None, :] @ np.concatenate([du, dv], axis=2)  # (e.du, e.dv)
+    uvg = X[:, :2] @ g  # (u.g, v.g)
+    n = S.shape[1]
+    rs, rt = -(ed[:, 0, :n] + uvg[:, 0]), -(ed[:, 0, n:] + uvg[:, 1])
+    ds, dt = _parameter_rates(gram, s, t, segment_a, segment_b, rs, rt)
     dca = Ja0 + s[:, None, None] * du + u[:, :, None] * ds[:, None, :]
     dcb = Jb0 + t[:, None, None] * dv + v[:, :, None] * dt[:, None, :]
-    delta = -e
-    rho = np.sqrt(_dot(delta, delta))
-    normal = delta / rho[:, None]
+    rho = np.sqrt((e * e).sum(axis=1))
+    normal = -e / rho[:, None]  # (c_b - c_a) / |c_b - c_a|
     d_delta = dcb - dca
-    along = np.einsum("gi,gin->gn", normal, d_delta)
+    along = (normal[:, None, :] @ d_delta)[:, 0]
     dn = (d_delta - normal[:, :, None] * along[:, None, :]) / rho[:, None, None]
     return dca + radius[:, 0, None, None] * dn, dcb - radius[:, 1, None, None] * dn, along, dn
 
 
-def _parameter_rates(u, v, s, t, segment_a, segment_b, rs, rt):
+def _parameter_rates(gram, s, t, segment_a, segment_b, rs, rt):
     """(ds, dt) per column from  uu ds - uv dt = rs,  uv ds - vv dt = rt  on the free
     parameters (strictly inside their segment); a clamped parameter has rate 0."""
-    uu, vv, uv = _dot(u, u), _dot(v, v), _dot(u, v)
-    free_s = segment_a & (s > 0.0) & (s < 1.0)
-    free_t = segment_b & (t > 0.0) & (t < 1.0)
-    both = (free_s & free_t)[:, None]
-    det = np.where(free_s & free_t, uv * uv - uu * vv, 1.0)[:, None]
-    uu_, vv_ = np.where(free_s, uu, 1.0)[:, None], np.where(free_t, vv, 1.0)[:, None]
-    ds = np.where(both, (-vv[:, None] * rs + uv[:, None] * rt) / det, rs / uu_) * free_s[:, None]
-    dt = np.where(both, (uu[:, None] * rt - uv[:, None] * rs) / det, -rt / vv_) * free_t[:, None]
+    uu, vv, uv = gram[:, 0, 0, None], gram[:, 1, 1, None], gram[:, 0, 1, None]
+    free_s = (segment_a & (s > 0.0) & (s < 1.0))[:, None]
+    free_t = (segment_b & (t > 0.0) & (t < 1.0))[:, None]
+    both = free_s & free_t
+    det = np.where(both, uv * uv - uu * vv, 1.0)
+    ds = np.where(both, (uv * rt - vv * rs) / det, rs / np.where(free_s, uu, 1.0)) * free_s
+    dt = np.where(both, (uu * rt - uv * rs) / det, -rt / np.where(free_t, vv, 1.0)) * free_t
     return ds, dt
 
 
