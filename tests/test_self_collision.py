@@ -51,7 +51,8 @@ def test_example_robot_data_srdf_on_the_panda_keeps_20_pairs(capsules):
     assert capsules.srdf == "example-robot-data" and len(capsules.collision_links) == 11
     low = [f"panda_link{i}" for i in range(3)]
     high = ["panda_link5", "panda_link6", "panda_link7", "panda_hand", "panda_leftfinger", "panda_rightfinger"]
-    expected = {*itertools.product(low, high), ("panda_link5", "panda_leftfinger"), ("panda_link5", "panda_rightfinger")}
+    expected = {*itertools.product(low, high), ("panda_link5", "panda_leftfinger"),
+                ("panda_link5", "panda_rightfinger")}
     assert len(capsules.self_pairs) == 20 and set(capsules.self_pairs) == expected
     order = capsules.collision_links
     assert all(order.index(a) < order.index(b) for a, b in capsules.self_pairs)  # model order
@@ -169,8 +170,8 @@ def test_the_relative_jacobian_moves_the_witness_difference_and_the_clearance(ca
         state = state_of(capsules).update(q)
         snap = prox.compute(state, 0.0)
         oMi = state.data.oMi
-        local = [(oMi[int(snap.joint[i])].actInv(snap.witness[i]), oMi[int(snap.other_joint[i])].actInv(snap.obstacle_witness[i]))
-                 for i in range(prox.size)]
+        local = [(oMi[int(snap.joint[i])].actInv(snap.witness[i]),
+                  oMi[int(snap.other_joint[i])].actInv(snap.obstacle_witness[i])) for i in range(prox.size)]
 
         def difference(x):
             data = state_of(capsules).update(x).data

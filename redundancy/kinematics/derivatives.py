@@ -13,7 +13,9 @@ of 1-DOF joints with world twists S_j (the columns of Pinocchio's WORLD Jacobian
 Collidable points slide along their link as q changes: for capsule and sphere links against
 sphere obstacles the slide has a closed form (closest point on a segment); for other shapes it
 comes from central differences of the coal query under the link's rigid motion exp(h S_i).
-Self pairs (link a, link b) have their own module (:mod:`.self_pair_derivatives`). All of it is checked against finite differences in tests/test_derivatives.py.
+Self pairs (link a, link b) have their own module (:mod:`.self_pair_derivatives`). All of it
+is checked against finite differences in tests/test_derivatives.py and
+tests/test_self_collision.py.
 """
 
 from __future__ import annotations
