@@ -15,9 +15,9 @@ limits, then each non-adjacent pair is disabled as
 and the rest is checked ("in collision": coal's collision test on any pair of the two links'
 geometries). Both verdicts can drop a pair that does collide: "Never" one that collides only
 in a region the samples miss, "Default" one that collides only near the default configuration
-(the capsule Panda's fingers touch link5 there, at its joint 6 limit). The adjacency is read from the model before joints are
-locked (``pin.buildReducedModel`` merges links and leaves broken frame parents); the names
-that survive the locking are used.
+(the capsule Panda's fingers touch link5 there, joint 6 at 0 near its lower limit). The
+adjacency is read from the model before joints are locked (``pin.buildReducedModel`` merges
+links and leaves broken frame parents); the names that survive the locking are used.
 """
 
 from __future__ import annotations
