@@ -10,6 +10,7 @@
     redundancy scoreboard DIR... --out DIR
     redundancy compare CONFIG [--schemes a,b,...] [--out DIR]
     redundancy check CONFIG TRAJECTORY.csv [--criteria problem|cppflow] [--json FILE]
+    redundancy srdf URDF --out FILE [--samples N] [--seed S] [--package-dir D ...]
 
 Exit codes are :class:`redundancy.errors.ExitCode`: 0 every check passes, 2 bad input, 3 not
 converged, 4 clearance target not met, 5 path not followed, 6 reproduction out of tolerance,
@@ -70,10 +71,12 @@ def _parser() -> argparse.ArgumentParser:
     from ..problems import add_commands
     from .check import add_command as add_check
     from .compare import add_command as add_compare
+    from .srdf import add_command as add_srdf
 
     add_commands(sub)  # redundancy problems generate ..., redundancy sweep ..., redundancy scoreboard ...
     add_compare(sub)
     add_check(sub)
+    add_srdf(sub)
     return parser
 
 
@@ -112,6 +115,10 @@ def main(argv: list[str] | None = None) -> int:
             from .check import command as check
 
             return check(args)
+        if args.command == "srdf":
+            from .srdf import command as srdf
+
+            return srdf(args)
         if args.command == "bench":
             from ..bench.scenes import command
 

@@ -67,6 +67,9 @@ class RobotConfig(_Strict):
     #: joints removed from the model: names (fixed at 0, clamped into their limits) or name: value
     locked_joints: list[str] | dict[str, Number] = []
     meshes: Literal["convex", "raw"] = "convex"  #: mesh collision geometry: convex hulls or raw
+    #: SRDF whose disabled pairs are not checked for self-collision, relative to the config;
+    #: default: the URDF's stem + .srdf beside it, else example-robot-data's, else generated
+    srdf: str | None = None
     ik: IKConfig | None = None  #: with ``q0: ik``: how the start is searched (redundancy.model.ik)
 
     @model_validator(mode="after")

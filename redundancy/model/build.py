@@ -106,14 +106,15 @@ def obstacle(shape: str, *, name: str, center: Sequence[float] | None = None,
 def make_robot(source: RobotSource, *, end_effector: str, task: Sequence[str] = ("x", "y", "z"),
           locked_joints: Sequence[str] | Mapping[str, float] = (), meshes: str = "convex",
           limits: Mapping[str, Sequence[float]] | None = None,
-          package_dirs: Sequence[Path | str] = ()) -> RobotModel:
+          package_dirs: Sequence[Path | str] = (), srdf: Path | str | None = "auto") -> RobotModel:
     """A :class:`RobotModel` from ``source``: a URDF file (a ``Path``, or a ``str`` naming an
     existing file or ending in ``.urdf``), a URDF text (a ``str`` starting with ``<``), an
     example-robot-data name (``"panda_collision"``), or a ``(pin.Model, pin.GeometryModel)``
     pair. ``end_effector``: a frame; ``task``: rows among x, y, z, rx, ry, rz; the others as
-    :func:`redundancy.model.urdf.load_robot` (joint values in rad or m)."""
+    :func:`redundancy.model.urdf.load_robot` (joint values in rad or m; ``srdf``: the self pairs'
+    SRDF, ``"auto"`` to find one or generate them)."""
     options = dict(end_effector=end_effector, task=tuple(task), locked_joints=locked_joints, meshes=meshes,
-                   limits=limits)
+                   limits=limits, srdf=srdf)
     if isinstance(source, RobotModel):
         raise ConfigError("already a RobotModel: pass it to problem(robot=...) as it is", field="robot")
     if isinstance(source, tuple):
@@ -188,10 +189,12 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
         raise ConfigError(f"the TaskPath has {task_path_.targets.shape[1]} columns, the task "
                           f"[{', '.join(model.task)}] {len(model.task)}", field="path")
     _check_start_on_path(model, q, task_path_)
-    proximity = Proximity(model, items, links=collidable_links)
+    limits = _motion_limits(model, motion_limits)
+    # every scheme sees the robot's self pairs, after the link-obstacle pairs (redundancy.model.proximity)
+    proximity = Proximity(model, items, links=collidable_links,
+                          self_pairs=model.self_pairs if limits.self_collision else ())
     out = Problem(name=name, robot=model, obstacles=tuple(items), proximity=proximity, path=task_path_, q0=q,
-                  settings=SchemeSettings() if settings is None else settings, source=source,
-                  limits=_motion_limits(model, motion_limits))
+                  settings=SchemeSettings() if settings is None else settings, source=source, limits=limits)
     if not isinstance(out.settings, SchemeSettings):
         raise ConfigError(f"expected SchemeSettings, got {type(out.settings).__name__}", field="settings")
     out.check_start()

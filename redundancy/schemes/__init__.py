@@ -53,11 +53,11 @@ def make_scheme(problem, name: str | None = None) -> Scheme:
             raise ConfigError(f"must be >= 2 (got {settings.dp.resolution})", field="scheme.dp.resolution")
     if name == GlobalCostate.name:
         settings, chosen = complete(settings, problem)
-        _check_costate(problem, settings)
+        _check_costate(problem, settings, chosen)
         return GlobalCostate(settings, limits=limits, chosen=chosen)
     if name == Direct.name:  # the same cost as global-costate, so the same settings
         settings, chosen = complete(settings, problem)
-        _check_costate(problem, settings)
+        _check_costate(problem, settings, chosen)
         _check_direct(settings)
         return Direct(settings, limits=limits, chosen=chosen)
     scheme = SCHEMES[name](settings, limits=limits)
@@ -75,7 +75,7 @@ def _check_direct(settings) -> None:
         raise ConfigError(f"unknown init {d.init!r}; use zero or global-costate", field="scheme.direct.init")
 
 
-def _check_costate(problem, settings) -> None:
+def _check_costate(problem, settings, chosen) -> None:
     p, nv = len(problem.robot.point_rows), problem.robot.nv
     if len(settings.Q) != p:
         axes = ", ".join("xyz"[i] for i in problem.robot.point_rows)
@@ -86,7 +86,8 @@ def _check_costate(problem, settings) -> None:
     if settings.cost == "bounded" and not (settings.influence_distance or 0) > 0:
         raise ConfigError("cost: bounded needs influence_distance > 0 (model units)", field="scheme.influence_distance")
     sh = settings.shooting
-    size = problem.proximity.size * p
+    # the pairs the costate pushes (GlobalCostate.pushed): with Q given, the link-obstacle pairs
+    size = (problem.proximity.size if "Q" in chosen else problem.proximity.obstacle_count) * p
     if size == 0:
         raise ConfigError(f"{settings.name} needs at least one obstacle and one collidable link", field="obstacles")
     if sh.lambda0 is not None and len(sh.lambda0) != size:

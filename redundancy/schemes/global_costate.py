@@ -81,6 +81,17 @@ class GlobalCostate(Scheme):
                 "tol": sh.tol, "max_iterations": sh.max_iterations, "terminal_weight": s.terminal_weight,
                 "clearance_target": s.clearance_target, "effort_budget": s.effort_budget, "chosen": self.chosen}
 
+    def pushed(self, problem):
+        """``problem`` over the pairs this scheme's costate pushes: every pair where the library
+        chose the weights (the bounded cost; the active set keeps those that come near), the
+        link-obstacle pairs alone where Q is given (Q1 weighs x_k - c of an obstacle, eq. 19; the
+        robot's self pairs are then checked by the verdict, not pushed)."""
+        proximity = problem.proximity
+        if self.untuned or not proximity.self_mask.any():
+            return problem
+        labels = [p.label for p in proximity.pairs[:proximity.obstacle_count]]
+        return dataclasses.replace(problem, proximity=proximity.restricted(labels))
+
     def costate_size(self, problem) -> int:
         return problem.proximity.size * len(problem.robot.point_rows)
 
@@ -187,6 +198,7 @@ class GlobalCostate(Scheme):
         ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts every
         attempt's (``jacobian_rollouts_total``: with sensitivities, about 4 plain ones each)."""
         start = time.perf_counter()
+        problem = self.pushed(problem)
         warm, note = fit_warm_start(warm_start, problem, self.costate_size(problem))
         s = settings = self.settings
         if (warm is not None and warm.influence_distance and "influence_distance" in self.chosen
