@@ -15,7 +15,7 @@ LAYERS = [
     {"errors", "tolerances", "settings", "compat"},
     {"kinematics"},
     {"model"},
-    {"solver"},
+    {"solver", "retime"},  # retime: a solved joint path's timing under speed and acceleration limits
     {"schemes"},  # dp_oracle beside the schemes it labels
     {"io"},
     {"viz", "reproduction", "bench", "problems", "horizon"},
