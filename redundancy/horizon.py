@@ -152,13 +152,15 @@ class Controller:
 
     def __init__(self, problem: Problem, *, horizon_s: float | None = None,
                  period_s: float | None = None, tol: float | None = None) -> None:
-        self.problem = problem
+        scheme = make_scheme(problem, "global-costate")
+        # the pairs its costate pushes, as GlobalCostate.solve: the self pairs too where untuned
+        self.problem = problem.with_self_pairs() if scheme.untuned else problem
         #: |lambda(t1) - lambda_f| a warm re-solve stops at (None until the first solve sets
         #: the default)
         self.tol = None if tol is None else float(tol)
         self.horizon, self.period = horizon_segments(problem, horizon_s=horizon_s, period_s=period_s)
         # the weights chosen once, on the whole path (defaults scale with the path's duration)
-        self.settings = make_scheme(problem, "global-costate").settings
+        self.settings = scheme.settings
         self._seen: dict[str, tuple[float, np.ndarray]] = {}  # name -> last observation (t, c)
         self._previous: HorizonStep | None = None
         self._weights: tuple | None = None

@@ -24,7 +24,7 @@ import numpy as np
 
 from .errors import ConfigError, ExitCode, SolveError
 
-__all__ = ["Retimed", "retime"]
+__all__ = ["Retimed", "retime", "LIMIT_TOLERANCE"]
 
 GRID_INTERVALS = 200  #: TOPP-RA's grid intervals along the path at the least (each step its share)
 #: relative excess of a limit allowed between grid points, which TOPP-RA does not see (on a curved

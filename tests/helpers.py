@@ -10,6 +10,8 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
+#: generated sets frozen before the executable-motion limits, with ``limits: off`` (tests/data/README.md)
+SETS = ROOT / "tests" / "data" / "sets"
 
 
 def read_config(name: str) -> dict:

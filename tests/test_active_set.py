@@ -14,9 +14,9 @@ from redundancy.kinematics.state import KinematicState
 from redundancy.schemes import make_scheme
 from redundancy.schemes.active_set import PairsJoin, costate_rows, embed, embed_jacobian, pair_watch
 
-from helpers import CONFIGS
+from helpers import CONFIGS, SETS
 
-PROBLEM = CONFIGS / "problems" / "panda_position" / "panda_position_000.yaml"
+PROBLEM = SETS / "panda_position" / "panda_position_000.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -114,7 +114,7 @@ def test_where_every_pair_is_active_the_shootings_rollout_is_the_check():
     own; a fresh rollout from the answer's lambda(t0) gives the same residual, motion and cost."""
     from redundancy.schemes.costate_motion import own_cost
 
-    problem = redundancy.load(CONFIGS / "problems" / "planar_position" / "planar_position_004.yaml")
+    problem = redundancy.load(SETS / "planar_position" / "planar_position_004.yaml")
     result = redundancy.solve(problem)
     assert result.extra["clearance_target_met"] and len(result.extra["active_pairs"]) == problem.proximity.size
     check = result.extra["continuation"][-1]

@@ -115,13 +115,14 @@ def test_step_costs_wrap_circular_joints():
 
 # --- independent re-evaluation ----------------------------------------------------------------
 class _Check:
-    """Own pinocchio and coal data: end-effector error and clearance of a configuration."""
+    """Own pinocchio and coal data: end-effector error and clearance of a configuration (over the
+    pairs dp and the verdict judge: every link against every obstacle, and the self pairs)."""
 
     def __init__(self, problem):
         self.problem = problem
         self.model = problem.robot.model
         self.data = self.model.createData()
-        self.gm = problem.proximity.geometry_model
+        self.gm = problem.checked().proximity.geometry_model
         self.gd = pin.GeometryData(self.gm)
         for request in self.gd.distanceRequests:
             request.gjk_tolerance = 1e-9
@@ -143,7 +144,7 @@ class _Check:
             self.gd.oMg[self.gm.getGeometryId(ob.name)] = pin.SE3(ob.rotation, ob.center_at(t))
         pin.computeDistances(self.gm, self.gd)
         return min(self.gd.distanceResults[i].min_distance
-                   for pair in self.problem.proximity.pairs for i in pair.collision_pairs)
+                   for pair in self.problem.checked().proximity.pairs for i in pair.collision_pairs)
 
 
 def _inside_limits(problem, q):
@@ -378,7 +379,7 @@ def test_dp_follows_a_branch_into_a_value_another_branch_holds():
     another branch holds; without trying every branch end one value on, dp lost it there and
     found 0.0076 m. Now its best is at least the witness's, and the witness is near its nodes
     at every path point."""
-    problem = redundancy.load(DATA / "panda_pose_038.yaml")
+    problem = redundancy.load(DATA / "panda_pose_038.yaml")  # generated before the limits: limits off
     witness = np.load(DATA / "panda_pose_038.witness.npy")
     solution = solve_dp(problem)
     meta = yaml.safe_load((DATA / "panda_pose_038.yaml").read_text())["meta"]

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 import redundancy
+
+from helpers import SETS
 from redundancy.schemes import defaults, make_scheme
 
-SHIPPED = Path(__file__).resolve().parent.parent / "configs" / "problems"
+SHIPPED = SETS  # frozen before the limits: the minimal config's mechanisms on known instances
 
 
 def test_the_rules_scale_with_reach_and_duration():

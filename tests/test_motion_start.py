@@ -15,16 +15,16 @@ from redundancy.schemes import make_scheme
 from redundancy.schemes.continuation import FIRST_ORDER_SCALE, first_order_costate
 from redundancy.schemes.motion_start import MOTION_START, NoMotionStart, fitted_start, motion_start
 
-from helpers import CONFIGS
+from helpers import CONFIGS, SETS
 
-PROBLEM = CONFIGS / "problems" / "planar_position" / "planar_position_000.yaml"
+PROBLEM = SETS / "planar_position" / "planar_position_000.yaml"
 
 
 def _one_step_problem(terminal_weight: float = 0.0):
     """Shipped planar 000 with the one-step integrator (each step ``dq = J_e+ e + h N alpha``, so
     a rollout's null-space velocity is eq. 32's push exactly) and no joint-limit guard."""
     problem = redundancy.load(PROBLEM)
-    settings = dataclasses.replace(problem.settings, integrator="one-step", joint_limits=None,
+    settings = dataclasses.replace(problem.settings, integrator="one-step",
                                    terminal_weight=terminal_weight)
     return dataclasses.replace(problem, settings=settings)
 
@@ -66,7 +66,7 @@ def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(mon
     from redundancy.schemes import oracle_start
 
     monkeypatch.setattr(oracle_start, "applies", lambda scheme, problem: False)
-    problem = redundancy.load(CONFIGS / "problems" / "planar_position" / "planar_position_004.yaml")
+    problem = redundancy.load(SETS / "planar_position" / "planar_position_004.yaml")
     problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
                                                                          start_processes=processes))
     raced = redundancy.solve(problem)
@@ -86,7 +86,7 @@ def test_an_attempt_from_the_motion_start_whose_shooting_misses_ends_there():
     """Shipped planar 008: Maciejewski-Klein's motion hits the ball, and the shooting from its
     start converges to an extremal that still does: the attempt ends with that shooting (no
     tangent, no steps, no lower scales), short of the target."""
-    problem = redundancy.load(CONFIGS / "problems" / "planar_position" / "planar_position_008.yaml")
+    problem = redundancy.load(SETS / "planar_position" / "planar_position_008.yaml")
     scheme = make_scheme(problem)
     start = motion_start(scheme, problem)
     result = scheme._continuation(problem, None, first=start)

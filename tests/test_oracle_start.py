@@ -7,19 +7,17 @@ from __future__ import annotations
 import pytest
 
 import redundancy
+
+from helpers import SETS
 from redundancy.schemes import make_scheme
 from redundancy.schemes.oracle_start import INFLUENCE_PER_CLEARANCE, ORACLE_START, applies, oracle_attempt
 
 
 @pytest.fixture(scope="module")
-def seed17_001(tmp_path_factory):
-    """Generated planar problem 001 of seed 17: least norm drives link 2 into the ball; dp keeps
-    2.2 of clearance, passing the ball on the other side."""
-    from redundancy.problems.generate import generate_set
-
-    out = tmp_path_factory.mktemp("planar17")
-    generate_set(robot="planar", count=2, seed=17, out=out)
-    return redundancy.load(out / "planar_position_001.yaml")
+def seed17_001():
+    """Generated planar problem 001 of seed 17 (frozen, limits off: tests/data/README.md): least
+    norm drives link 2 into the ball; dp keeps 2.2 of clearance, passing the ball on the other side."""
+    return redundancy.load(SETS / "planar_seed17" / "planar_position_001.yaml")
 
 
 def test_the_dp_start_meets_the_target_where_the_local_motions_stay_on_least_norm_s_side(seed17_001):
@@ -52,10 +50,7 @@ def test_the_dp_start_applies_only_where_the_product_chose_and_dp_is_in_closed_f
     assert not applies(make_scheme(given), given)
     thesis = redundancy.load("thesis_vertical")
     assert not applies(make_scheme(thesis), thesis)
-    from pathlib import Path
-
-    pose = redundancy.load(Path(__file__).resolve().parent.parent / "configs" / "problems" / "panda_pose"
-                           / "panda_pose_000.yaml")
+    pose = redundancy.load(SETS / "panda_pose" / "panda_pose_000.yaml")
     assert not applies(make_scheme(pose), pose)
 
 

@@ -55,7 +55,7 @@ def thesis_in_code(center=(6.0, 5.5, 0.0), **settings) -> redundancy.Problem:
     return redundancy.problem(robot=PLANAR_URDF, end_effector="tip", task=["x", "y"], q0=q0, path=points,
                               dt=0.001, collidable_links=["link2"],
                               obstacles=[redundancy.obstacle("sphere", name="ball", center=center, radius=1.5)],
-                              settings=redundancy.SchemeSettings(**scheme))
+                              settings=redundancy.SchemeSettings(**scheme), motion_limits="off")
 
 
 def panda_in_code(shift=(0.0, 0.0, 0.0), *, robot="panda_collision") -> redundancy.Problem:

@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 import redundancy
+from redundancy.solver.checks import check_motion
 from redundancy.cli import main
 from redundancy.problems.generate import ROBOTS
 from redundancy.problems.sweep import COLUMNS, TIME_COLUMNS, summarize
@@ -168,6 +169,14 @@ def _check_set(folder: Path, count: int) -> tuple[list[float], list[float]]:
         reach = problem.robot.reach
         assert _tracking(problem, qs) <= 1e-9 * reach  # on every path point
         assert np.all(qs >= problem.robot.lower_limits) and np.all(qs <= problem.robot.upper_limits)
+        # within the robot's speed, step and acceleration limits at the path's timing (measured
+        # here), and clear of itself (the verdict's self pairs)
+        limits, dt = problem.limits, problem.path.dt
+        assert problem.path.duration == pytest.approx(1.0) and limits.enforced
+        steps = np.abs(np.diff(qs, axis=0))
+        assert np.all(steps <= limits.velocity * dt * (1 + 1e-9)) and np.all(steps <= limits.max_step * (1 + 1e-9))
+        assert np.all(np.abs(np.diff(qs, n=2, axis=0)) <= limits.acceleration * dt**2 * (1 + 1e-9))
+        assert check_motion(problem, qs)["self_clearance"].passed
         (ball,) = raw["obstacles"]
         w = _witness_clearance(problem, qs, ball)
         assert w >= target and abs(w - meta["witness_min_clearance"]) <= 1e-5 * scale
@@ -200,9 +209,9 @@ def test_sweep_table_same_with_one_or_two_workers(planar_set, swept, tmp_path):
     assert without_times(rows(one / "results.csv")) == without_times(table)
     assert [(r["problem"], r["scheme"]) for r in table] == [("planar_position_000", "least-norm"),
                                                            ("planar_position_001", "least-norm")]
-    for r in table:  # least norm runs fine and hits the sphere: exit 0, no success
+    for r in table:  # least norm runs fine and hits the sphere: exit 7, a collision, no success
         meta = yaml.safe_load((planar_set / f"{r['problem']}.yaml").read_text())["meta"]
-        assert r["exit_code"] == "0" and r["success"] == "false" and r["error"] == ""
+        assert r["exit_code"] == "7" and r["success"] == "false" and r["failed_checks"] == "clearance"
         assert float(r["min_clearance"]) == pytest.approx(meta["least_norm_min_clearance"], abs=1e-6)
         assert float(r["clearance_target"]) == meta["clearance_target"]
     summary = json.loads((swept / "summary.json").read_text())["schemes"]["least-norm"]

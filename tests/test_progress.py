@@ -17,9 +17,11 @@ from helpers import read_config
 
 
 def slow_scene(scene_file):
-    """The thesis' horizontal path cut into 600 segments with Newton shooting: about 2 s."""
+    """The thesis' horizontal path cut into 600 segments with Newton shooting, the ball 0.2 higher
+    (at the thesis' place this resolution ends link 2 inside it): about 2 s."""
     data = read_config("thesis_horizontal")
     data["path"].update(step=[-9.5 / 600, 0.0, 0.0], segments=600, dt=0.019 / 600)
+    data["obstacles"][0]["center"] = [6.0, 5.7, 0.0]
     data["scheme"]["shooting"]["method"] = "newton"
     return scene_file(data, "slow.yaml")
 

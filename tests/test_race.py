@@ -14,6 +14,8 @@ from redundancy.schemes.global_costate import GlobalCostate
 from redundancy.schemes.motion_start import ATTEMPT_BUDGET, DESCENT_BUDGET, MOTION_BUDGET, MOTION_START
 from redundancy.schemes.race import RACE_AFTER
 
+from helpers import SETS
+
 #: (widened influence distance, zero start, substeps, the fitted start's kind) -> (rollouts, meets the target)
 PLAN = {(False, False, 1, None): (3 * RACE_AFTER, False),  # the first attempt: long, and it misses
         (False, False, 1, "maciejewski-klein"): (RACE_AFTER // 4, False),  # the start fitted to a local motion: a quick miss
@@ -285,7 +287,7 @@ def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_ans
     from redundancy.schemes import make_scheme
     from redundancy.schemes.motion_start import motion_attempt
 
-    config = Path(__file__).resolve().parent.parent / "configs" / "problems" / "panda_pose" / "panda_pose_003.yaml"
+    config = SETS / "panda_pose" / "panda_pose_003.yaml"
     problem = redundancy.load(config)
     raced = redundancy.solve(dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
                                                                                       start_processes=2)))
@@ -328,10 +330,7 @@ def test_past_the_effort_budget_the_continuation_takes_no_further_step():
     from redundancy.schemes import make_scheme
     from redundancy.schemes.race import Effort, _Unshared
 
-    from pathlib import Path
-
-    problem = redundancy.load(Path(__file__).resolve().parent.parent / "configs" / "problems" / "planar_position"
-                              / "planar_position_006.yaml")
+    problem = redundancy.load(SETS / "planar_position" / "planar_position_006.yaml")
     problem = dataclasses.replace(problem, settings=dataclasses.replace(
         problem.settings, clearance_target=3.0, max_weight_scale=30.0))
     base = make_scheme(problem)

@@ -16,7 +16,9 @@ import yaml
 from redundancy.cli import main
 from redundancy.problems.sweep import TIME_COLUMNS
 
-SHIPPED = Path(__file__).resolve().parent.parent / "configs" / "problems" / "planar_position"
+from helpers import SETS
+
+SHIPPED = SETS / "planar_position"
 PROBLEMS = ("planar_position_000", "planar_position_001")
 SCHEMES = "least-norm,dp"
 

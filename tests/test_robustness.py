@@ -86,6 +86,7 @@ def test_the_panda_with_its_wrist_aligned(tmp_path, scene_file, capsys):
                   "q0": [-1.9494, 1.7628, -0.9288, -0.467, 0.0, 1.2181, 1.3602]},
         "obstacles": [],
         "path": {"type": "line", "step": [0.0, 0.0, 0.002], "segments": 20, "duration": 1.0},
+        "limits": False,  # q0 has joint 2 at its upper limit, which the task pushes past: the singular J_e alone here
         "scheme": {"name": "least-norm", "integrator": "exact"},
     }
     out = tmp_path / "out"

@@ -54,9 +54,9 @@ def test_panda_line_sphere_summary_json_least_norm_collides_global_costate_clear
     """The issue's headline: summary.json shows least-norm min clearance < 0 and global costate
     > 0, tracking error < 1e-4 m, converged."""
     out = {}
-    for scheme in ("least-norm", "global-costate"):
+    for scheme, code in (("least-norm", 7), ("global-costate", 0)):  # 7: least norm's collision
         folder = tmp_path / scheme
-        assert main(["run", "panda_line_sphere", "--scheme", scheme, "--out", str(folder), "--quiet"]) == 0
+        assert main(["run", "panda_line_sphere", "--scheme", scheme, "--out", str(folder), "--quiet"]) == code
         out[scheme] = json.loads((folder / "summary.json").read_text())
     capsys.readouterr()
     ln, gc = out["least-norm"], out["global-costate"]
@@ -100,12 +100,12 @@ def test_kinova_shelf(solved):
     problem, ln = solved("kinova_shelf", "least-norm")
     _, gc = solved("kinova_shelf")
     assert problem.robot.nv == 7 and problem.robot.collision_geometry_kinds() == {"capsule": 8}
-    ln_by = {k: v.min() for k, v in ln.clearance_by_obstacle().items()}
-    assert ln_by["post"] < -0.02 and ln_by["lower_board"] > 0.1 and ln_by["upper_board"] > 0.05
+    ln_by = {k: v.min() for k, v in ln.clearance_by_obstacle().items()}  # every link's
+    assert ln_by["post"] < -0.02 and ln_by["lower_board"] > 0.05 and ln_by["upper_board"] > 0.05
     assert gc.converged and gc.shooting.iterations <= 8
     assert gc.max_tracking_error < 1e-4
-    gc_by = {k: v.min() for k, v in gc.clearance_by_obstacle().items()}
-    assert gc_by["lower_board"] > 0.1 and gc_by["upper_board"] > 0.05 and gc_by["post"] > 0.005
+    gc_by = {k: v.min() for k, v in gc.clearance_by_obstacle().items()}  # every link's
+    assert gc_by["lower_board"] > 0.05 and gc_by["upper_board"] > 0.05 and gc_by["post"] > 0.005
     assert min(clearance_all_links(problem, gc.trajectory).values()) > 0
     thesis_cost = dataclasses.replace(problem.settings, cost="quadratic", Q=(4.0, 4.0, 4.0))
     thesis = redundancy.solve(dataclasses.replace(problem, settings=thesis_cost))

@@ -16,7 +16,7 @@ from redundancy.io.schema import SceneConfig
 from redundancy.schemes import GlobalCostate, make_scheme
 from redundancy.solver.shooting import RolloutOutcome, shoot
 
-from helpers import ROOT, costate_scheme, read_config
+from helpers import ROOT, costate_scheme, read_config, SETS
 
 
 @pytest.fixture
@@ -208,7 +208,7 @@ def test_broyden_reaches_newtons_solution_with_fewer_rollouts_with_sensitivities
     """On the thesis' horizontal path (exact integrator) and a shipped Panda problem, Broyden's
     updates reach the lambda(t0) exact Newton reaches, running fewer rollouts with sensitivities."""
     for problem in (redundancy.load("thesis_horizontal"),
-                    redundancy.load(ROOT / "configs" / "problems" / "panda_position" / "panda_position_004.yaml")):
+                    redundancy.load(SETS / "panda_position" / "panda_position_004.yaml")):
         scheme = make_scheme(problem)
         run = scheme.residual_map(problem)
         counts = {}

@@ -65,8 +65,8 @@ def test_clearance_target_is_reached_or_reported_unreachable(case, tmp_path, sce
     assert summary["min_clearance"] == pytest.approx(clearance)  # what it claims is what it wrote
     if summary["clearance_target_met"]:
         assert code == 0 and clearance >= 0.1
-    else:
-        assert code == 4 and clearance < 0.1
+    else:  # short of the target: exit 4, or 7 where its best still touches the ball
+        assert code == (4 if clearance > 0 else 7) and clearance < 0.1
         assert summary["weight_scale_tried"] >= summary["weight_scale"]
     scales = [h["weight_scale"] for h in summary["continuation"]]
     assert scales[0] == 1.0 and max(scales) <= 64.0

@@ -59,7 +59,7 @@ def arm_pixels_inside_the_circle(png) -> tuple[int, int]:
 def test_arm_png_shows_the_arm_passing_the_obstacle(tmp_path, capsys):
     gc, ln = tmp_path / "gc", tmp_path / "ln"
     assert run(["run", "thesis_horizontal", "--out", gc, "--quiet"], capsys)[0] == 0
-    assert run(["run", "thesis_horizontal", "--scheme", "least-norm", "--out", ln, "--quiet"], capsys)[0] == 0
+    assert run(["run", "thesis_horizontal", "--scheme", "least-norm", "--out", ln, "--quiet"], capsys)[0] == 7
     gc_inside, gc_arm = arm_pixels_inside_the_circle(gc / "arm.png")
     ln_inside, ln_arm = arm_pixels_inside_the_circle(ln / "arm.png")
     print(f"arm pixels inside the circle: global-costate {gc_inside} of {gc_arm}, "
@@ -78,7 +78,7 @@ def test_run_writes_every_figure_of_a_costate_scheme_and_fewer_for_least_norm(tm
     for name in names:
         with Image.open(tmp_path / "gc" / name) as image:
             assert image.size[0] <= 700 and image.size[1] <= 700, (name, image.size)
-    assert run(["run", "thesis_vertical", "--scheme", "least-norm", "--out", tmp_path / "ln"], capsys)[0] == 0
+    assert run(["run", "thesis_vertical", "--scheme", "least-norm", "--out", tmp_path / "ln"], capsys)[0] == 7
     assert {p.name for p in (tmp_path / "ln").iterdir()} == \
         {"trajectory.csv", "summary.json", "arm.png", "clearance.png", "joints.png"}
 

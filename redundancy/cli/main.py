@@ -1,7 +1,7 @@
 """The ``redundancy`` command: thin over the library.
 
     redundancy run CONFIG [--out DIR] [--scheme NAME] [--html FILE] [--no-figures] [--quiet]
-                          [--horizon H --period P]
+                          [--horizon H --period P] [--retime]
     redundancy view CONFIG [--scheme NAME] [--geometry KIND] [--duration S] [--open]
     redundancy reproduce thesis [--out DIR] [--quiet]
     redundancy bench [--quick] [--out FILE] [--scenes NAME ...] [--no-pink]
@@ -21,6 +21,7 @@ acceleration, step), 1 a bug. User mistakes print one line, never a traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -44,6 +45,9 @@ def _parser() -> argparse.ArgumentParser:
                           "(default with --period: half the path's duration)")
     run.add_argument("--period", type=float, metavar="P",
                      help="re-solve every P s (default with --horizon: a twentieth of the path's duration)")
+    run.add_argument("--retime", action="store_true",
+                     help="retime the solved motion time-optimally under the speed and acceleration limits "
+                          "(as path.timing: free): trajectory_timed.csv, its duration in summary.json")
     _view_options(run)
     run.add_argument("--no-figures", action="store_true", help="write trajectory.csv and summary.json only")
     run.add_argument("--quiet", action="store_true", help="no progress bar, no summary on stdout")
@@ -161,6 +165,8 @@ def _run(args) -> int:
 
     _check_view_options(args)
     problem = load(args.config, scheme=args.scheme)
+    if args.retime:
+        problem = dataclasses.replace(problem, path=dataclasses.replace(problem.path, timing="free"))
     scheme = make_scheme(problem)
     out = args.out or Path("results") / problem.name
     if args.horizon is not None or args.period is not None:
@@ -183,6 +189,9 @@ def _run(args) -> int:
               f"{clearance}, max tracking error {s['max_tracking_error']:.3g}"
               + (f", shooting {s['shooting_method']}: {s['iterations']} iterations, "
                  f"|lambda(t1)| {s['terminal_costate_norm']:.3g}" if result.shooting and "horizon" not in s else ""))
+        if s.get("retiming"):
+            print(f"retimed under the speed and acceleration limits: {s['retiming']['duration_s']:.4g} s "
+                  f"(the path's own timing: {problem.path.duration:.4g} s)")
         if "horizon" in s:
             h = s["horizon"]
             print(f"moving horizon {h['horizon_s']:g} s every {h['period_s']:g} s: {h['resolves']} re-solves "
@@ -217,8 +226,12 @@ def _write_run(result, destination: Path, *, figures: bool = True) -> list[str]:
 
     with staged_directory(destination) as stage:
         write_csv(stage / "trajectory.csv", result.table())
-        write_json(stage / "summary.json", result.summary())
-        return ["trajectory.csv", "summary.json", *(run_figures(result, stage) if figures else [])]
+        summary = result.summary()  # with path.timing: free, the retimed motion too
+        timed = ["trajectory_timed.csv"] if result.retimed is not None else []
+        if timed:
+            write_csv(stage / timed[0], result.retimed.table())
+        write_json(stage / "summary.json", summary)
+        return ["trajectory.csv", *timed, "summary.json", *(run_figures(result, stage) if figures else [])]
 
 
 def _view(args) -> int:

@@ -12,6 +12,7 @@ relative to the config file. A config argument that is not a file may name a bui
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -198,8 +199,9 @@ def _path(pc, robot, q0: np.ndarray) -> paths_module.TaskPath:
     if rotation is not None and not robot.has_orientation:
         raise ConfigError(f"the task [{', '.join(robot.task)}] has no orientation rows (rx, ry, rz)",
                           field="path.rotation" if pc.rotation is not None else "path.rotation_deg")
-    return paths_module.task_path(points, position_rows=position_rows, dt=pc.step_time,
+    path = paths_module.task_path(points, position_rows=position_rows, dt=pc.step_time,
                                   start_rotation=start.rotation if robot.has_orientation else None,
                                   rotation=rotation)
+    return dataclasses.replace(path, timing=pc.timing) if pc.timing != "fixed" else path
 
 

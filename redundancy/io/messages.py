@@ -9,6 +9,7 @@ from typing import Annotated, Any, Union
 from pydantic import BaseModel, ValidationError
 
 from ..errors import ConfigError
+from . import schema
 from .schema import TAGGED_MEMBERS, SceneConfig
 
 __all__ = ["one_line"]
@@ -18,11 +19,16 @@ _TAGS = {typing.get_args(member.model_fields[key].annotation)[0]
          for member in TAGGED_MEMBERS for key in ("shape", "type") if key in member.model_fields}
 
 
+#: the schema's model class names, as pydantic inserts them into the locations of plain unions
+_MODELS = {name for name, obj in vars(schema).items() if isinstance(obj, type) and issubclass(obj, BaseModel)}
+
+
 def one_line(exc: ValidationError, *, source: str | None = None, prefix: str | None = None) -> ConfigError:
     err = exc.errors(include_url=False)[0]
     raw = err["loc"]
     loc = [p for i, p in enumerate(raw) if not (p in _TAGS and i < len(raw) - 1)]
-    loc = [p for p in loc if not (isinstance(p, str) and p.startswith("function-"))]
+    # pydantic names the member of a plain union it tried (``limits.LimitsConfig.margin``)
+    loc = [p for p in loc if not (isinstance(p, str) and (p.startswith(("function-", "literal[")) or p in _MODELS))]
     field = ""
     for p in loc:
         field += f"[{p}]" if isinstance(p, int) else (f".{p}" if field else str(p))

@@ -165,6 +165,9 @@ class _PathBase(_Strict):
     segments: PositiveInt
     dt: Positive | None = None  #: s per segment
     duration: Positive | None = None  #: or s for the whole path
+    #: ``fixed``: the times are the task's (default); ``free``: a nominal timing for the solve,
+    #: the motion then retimed under the speed and acceleration limits (TOPP-RA)
+    timing: Literal["fixed", "free"] = "fixed"
     #: pose tasks: world rotation vector turned over the path (rad); default: orientation held
     rotation: Vector3 | None = None
     rotation_deg: Vector3 | None = None  #: or in degrees

@@ -190,9 +190,8 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
                           f"[{', '.join(model.task)}] {len(model.task)}", field="path")
     _check_start_on_path(model, q, task_path_)
     limits = _motion_limits(model, motion_limits)
-    # every scheme sees the robot's self pairs, after the link-obstacle pairs (redundancy.model.proximity)
-    proximity = Proximity(model, items, links=collidable_links,
-                          self_pairs=model.self_pairs if limits.self_collision else ())
+    # the link-obstacle pairs; a scheme that pushes self pairs too asks for them (Problem.with_self_pairs)
+    proximity = Proximity(model, items, links=collidable_links, self_pairs=())
     out = Problem(name=name, robot=model, obstacles=tuple(items), proximity=proximity, path=task_path_, q0=q,
                   settings=SchemeSettings() if settings is None else settings, source=source, limits=limits)
     if not isinstance(out.settings, SchemeSettings):

@@ -33,11 +33,15 @@ __all__ = ["TaskPath", "line", "line_points", "polyline_points", "arc_points", "
 @dataclass(frozen=True, eq=False)
 class TaskPath:
     """Desired task coordinates ``targets[k]`` (N+1 x m) at times ``k * dt`` (s); for a pose
-    task also the desired orientations ``rotations[k]`` (N+1 x 3 x 3, world)."""
+    task also the desired orientations ``rotations[k]`` (N+1 x 3 x 3, world). ``timing``:
+    ``fixed``, the times are the task's; ``free``, they are a nominal timing for the solve and
+    the motion is retimed under the robot's speed and acceleration limits after it
+    (redundancy.retime)."""
 
     targets: np.ndarray
     dt: float
     rotations: np.ndarray | None = None
+    timing: str = "fixed"
 
     @property
     def segments(self) -> int:

@@ -54,6 +54,19 @@ class Problem:
         if self.max_damping <= 0.0:
             self.max_damping = TOLERANCES.max_damping * self.reach
 
+    def with_self_pairs(self) -> "Problem":
+        """This problem with the robot's self pairs after its link-obstacle pairs (with
+        ``limits.self_collision``): for the schemes that push them apart (the local schemes; the
+        global scheme where the library chooses the weights)."""
+        pairs = self.robot.self_pairs if self.limits.self_collision else ()
+        if not pairs or self.proximity.self_pairs:
+            return self
+        cached = self.__dict__.get("_with_self_pairs")
+        if cached is None:
+            proximity = Proximity(self.robot, self.obstacles, links=self.proximity.links, self_pairs=pairs)
+            cached = self.__dict__["_with_self_pairs"] = dataclasses.replace(self, proximity=proximity)
+        return cached
+
     def checked(self) -> "Problem":
         """This problem with the pairs the verdict checks (redundancy.solver.checks): every link
         with collision geometry against every obstacle, whatever ``collidable_links`` says (a

@@ -213,7 +213,8 @@ class _Generator:
         spec = self.spec
         rng = np.random.default_rng([self.seed, index])
         name = f"{spec.name}_{self.task}_{index:03d}"
-        rejected = dict.fromkeys(("hand path below z = 0.1", "path out of reach", "least norm off the path, "
+        rejected = dict.fromkeys(("hand path below z = 0.1", "path out of reach or start in self-collision",
+                                  "least norm off the path, "
                                   "its limits or singular", "witness off its limits or singular",
                                   "no sphere met the rules"), 0)
         reasons = list(rejected)
@@ -226,7 +227,7 @@ class _Generator:
                 continue
             try:
                 problem = self._load(q0, step, name="candidate")
-            except ConfigError:  # a path point beyond the reach
+            except ConfigError:  # a path point beyond the reach, or a start in self-collision
                 rejected[reasons[1]] += 1
                 continue
             reach = self.reach

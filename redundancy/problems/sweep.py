@@ -123,6 +123,7 @@ def _one_line(stderr: str) -> str:
     lines = [line.strip() for line in stderr.splitlines() if line.strip()]
     errors = [line for line in lines if line.startswith("error:")]
     line = (errors or lines or [""])[-1]
+    line = re.sub(r" \(results written to [^)]*\)$", "", line)  # the job's scratch folder: no part of why
     return line[:400]
 
 

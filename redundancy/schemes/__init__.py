@@ -86,8 +86,7 @@ def _check_costate(problem, settings, chosen) -> None:
     if settings.cost == "bounded" and not (settings.influence_distance or 0) > 0:
         raise ConfigError("cost: bounded needs influence_distance > 0 (model units)", field="scheme.influence_distance")
     sh = settings.shooting
-    # the pairs the costate pushes (GlobalCostate.pushed): with Q given, the link-obstacle pairs
-    size = (problem.proximity.size if "Q" in chosen else problem.proximity.obstacle_count) * p
+    size = problem.proximity.size * p  # the link-obstacle pairs (GlobalCostate.pushed adds self pairs where untuned)
     if size == 0:
         raise ConfigError(f"{settings.name} needs at least one obstacle and one collidable link", field="obstacles")
     if sh.lambda0 is not None and len(sh.lambda0) != size:

@@ -71,7 +71,7 @@ class Direct(Scheme):
         start = time.perf_counter()
         s, d = self.settings, self.settings.direct
         costate = GlobalCostate(s, limits=self.limits, chosen=self.chosen)
-        problem = costate.pushed(problem)
+        problem = problem.with_self_pairs() if costate.untuned else problem  # as GlobalCostate.solve
         reference, scale = None, 1.0
         n_steps, nv = step_count(problem, integrator=s.integrator, substeps=s.steps_per_segment), problem.robot.nv
         alphas0 = np.zeros((n_steps, nv))

@@ -81,17 +81,6 @@ class GlobalCostate(Scheme):
                 "tol": sh.tol, "max_iterations": sh.max_iterations, "terminal_weight": s.terminal_weight,
                 "clearance_target": s.clearance_target, "effort_budget": s.effort_budget, "chosen": self.chosen}
 
-    def pushed(self, problem):
-        """``problem`` over the pairs this scheme's costate pushes: every pair where the library
-        chose the weights (the bounded cost; the active set keeps those that come near), the
-        link-obstacle pairs alone where Q is given (Q1 weighs x_k - c of an obstacle, eq. 19; the
-        robot's self pairs are then checked by the verdict, not pushed)."""
-        proximity = problem.proximity
-        if self.untuned or not proximity.self_mask.any():
-            return problem
-        labels = [p.label for p in proximity.pairs[:proximity.obstacle_count]]
-        return dataclasses.replace(problem, proximity=proximity.restricted(labels))
-
     def costate_size(self, problem) -> int:
         return problem.proximity.size * len(problem.robot.point_rows)
 
@@ -179,18 +168,13 @@ class GlobalCostate(Scheme):
 
     def solve(self, problem, *, progress: Progress | None = None,
               warm_start: Result | WarmStart | None = None) -> Result:
-        """The continuation below, and where the product chose settings, more attempts with
-        what it chose (not what was given), raced over the cores (redundancy.schemes.race): the
-        one that meets the target first on the race's timeline of effort wins. On the planar
-        arm this one begins with the start fitted to dp's motion (oracle_start.oracle_phase:
-        where it meets the target, nothing else runs). Beside this one from its start (or the
-        phase's end): the start fitted to Maciejewski-Klein's motion (motion_start.motion_attempt:
-        the side a local scheme passes on: seed-11 planar 010). After RACE_AFTER: the influence
-        distance widened by INFLUENCE_WIDENING (past folds where the first attempt ends: seed-7
-        pose 032). Where none met it: lambda0 = 0 as the start (shipped planar 008), and
-        DEFAULT_SUBSTEPS where fewer were chosen (seed-7 Panda 027). Where none meets it, the
-        best; ``attempts`` says what each tried and gave, ``attempt_won`` which won. Past the
-        ``effort_budget`` (race.Effort.spent) none begins or steps on; ``effort``: where it ended.
+        """The continuation below and, where the library chose the settings, more attempts that
+        change only what it chose, raced over the cores (redundancy.schemes.race; the first to
+        meet the target on the race's timeline of effort wins): on the planar arm a start fitted
+        to dp's motion first (oracle_start), a start fitted to a local scheme's motion
+        (motion_start), the influence distance widened by INFLUENCE_WIDENING, then lambda0 = 0
+        and DEFAULT_SUBSTEPS. Where none meets it, the best; ``attempts`` says what each tried
+        and gave, ``attempt_won`` which won; past the ``effort_budget`` none begins or steps on.
 
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
@@ -198,7 +182,9 @@ class GlobalCostate(Scheme):
         ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts every
         attempt's (``jacobian_rollouts_total``: with sensitivities, about 4 plain ones each)."""
         start = time.perf_counter()
-        problem = self.pushed(problem)
+        # the robot's self pairs are pushed where the library chose the weights (the bounded cost, its
+        # active set); where Q is given it weighs x_k - c of an obstacle (eq. 19): they are only checked
+        problem = problem.with_self_pairs() if self.untuned else problem
         warm, note = fit_warm_start(warm_start, problem, self.costate_size(problem))
         s = settings = self.settings
         if (warm is not None and warm.influence_distance and "influence_distance" in self.chosen

@@ -147,7 +147,7 @@ class LocalScheme(Scheme):
         """One rollout of :meth:`step` (with the scales of ``problem``); with a clearance
         target, whether the minimum clearance met it."""
         scheme = self if self.scales is not None else self.for_problem(problem)
-        result = Scheme.solve(scheme, problem, progress=progress)
+        result = Scheme.solve(scheme, problem.with_self_pairs(), progress=progress)  # they push self pairs too
         target = self.settings.clearance_target
         if target is not None:
             result.extra.update({"clearance_target": target, "clearance_target_met": result.min_clearance >= target})

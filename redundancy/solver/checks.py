@@ -141,11 +141,14 @@ class Verdict:
 
 
 def check_motion(problem, q: np.ndarray, *, criteria: str = "problem", path_tolerance: float | None = -1.0,
-                 clearance_target: float | None = -1.0) -> Verdict:
+                 clearance_target: float | None = -1.0, times: np.ndarray | None = None) -> Verdict:
     """The verdict on joint values ``q`` ((N+1) x nq, one row per path point, rad) of ``problem``.
     ``path_tolerance`` (model units) and ``clearance_target``: the problem's (the exact
     integrator's TOLERANCES.path_followed x reach; its scheme's target) unless given (None: not
-    checked, e.g. a one-step integrator's lag)."""
+    checked, e.g. a one-step integrator's lag). ``times`` ((N+1,) s, non-decreasing): when the
+    motion passes the path points, for a retimed one (``path.timing: free``); speed and
+    acceleration are then measured on those times (interval averages, which a motion within
+    its limits keeps within them), default the path's."""
     if criteria not in CRITERIA:
         raise ConfigError(f"unknown criteria {criteria!r}; use one of {', '.join(CRITERIA)}", field="--criteria")
     q = np.asarray(q, dtype=float)
@@ -180,9 +183,10 @@ def check_motion(problem, q: np.ndarray, *, criteria: str = "problem", path_tole
     steps = np.diff(q, axis=0)
     speed_bound = None if cpp or not limits.enforced else limits.velocity
     step_bound = _CPPFLOW["step"] if cpp else (limits.max_step if limits.enforced else np.inf)
-    checks.append(_ratio_check("speed", np.abs(steps) / dt, speed_bound, names, "segment",
-                               "x the speed limit", problem, q, forced=True))
-    checks.append(_ratio_check("acceleration", np.abs(np.diff(q, n=2, axis=0)) / dt**2,
+    speed, acceleration = _rates(steps, np.full(len(steps), dt) if times is None else np.diff(times))
+    checks.append(_ratio_check("speed", speed, speed_bound, names, "segment", "x the speed limit",
+                               problem, q, forced=times is None))
+    checks.append(_ratio_check("acceleration", acceleration,
                                None if cpp or not limits.enforced else limits.acceleration, names, "point",
                                "x the acceleration limit", problem, q, offset=1))
     checks.append(_step_check(np.abs(steps), step_bound, names, problem, q, strict=cpp))
@@ -190,6 +194,18 @@ def check_motion(problem, q: np.ndarray, *, criteria: str = "problem", path_tole
 
 
 # --- the checks -------------------------------------------------------------------------------
+def _rates(steps: np.ndarray, intervals: np.ndarray):
+    """|speed| per segment and |acceleration| per inner point of the motion taken as linear
+    between path points passed after ``intervals`` (s): ``|dq_k| / h_k`` and
+    ``2 |v_k+1 - v_k| / (h_k + h_k+1)`` (zero-length intervals, a point repeated, move nothing)."""
+    h = intervals[:, None]
+    velocity = np.divide(steps, h, out=np.zeros_like(steps), where=h > 0)
+    spans = (h[1:] + h[:-1])
+    acceleration = np.divide(2.0 * np.diff(velocity, axis=0), spans, out=np.zeros_like(velocity[1:]),
+                             where=spans > 0)
+    return np.abs(velocity), np.abs(acceleration)
+
+
 def _tracking(trajectory, bound) -> Check:
     error = trajectory.tracking_error
     k = int(np.argmax(error))

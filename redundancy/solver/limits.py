@@ -66,17 +66,22 @@ class JointLimitGuard:
                    speed if np.isfinite(speed).any() else None,
                    acceleration.copy() if np.isfinite(acceleration).any() else None)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_band", (self.lower + self.margin, self.upper - self.margin))
+        object.__setattr__(self, "_speed", None if self.speed is None else (1.0 - SPEED_MARGIN) * self.speed)
+
     def box(self, q: np.ndarray, h: float, previous: np.ndarray | None):
         """(lo, hi, lo_moves, hi_moves): the box of q+ and whether each bound moves with q (a
         speed or acceleration bound)."""
         # a joint already outside the band (a start within the margin) may stay, not go further
-        lo = np.minimum(self.lower + self.margin, q)
-        hi = np.maximum(self.upper - self.margin, q)
+        lo = np.minimum(self._band[0], q)
+        hi = np.maximum(self._band[1], q)
         lo_moves = hi_moves = np.zeros(len(q), dtype=bool)
-        if self.speed is not None:
-            s = (1.0 - SPEED_MARGIN) * self.speed * h
-            lo_moves, hi_moves = q - s > lo, q + s < hi
-            lo, hi = np.where(lo_moves, q - s, lo), np.where(hi_moves, q + s, hi)
+        if self._speed is not None:
+            s = self._speed * h
+            below, above = q - s, q + s
+            lo_moves, hi_moves = below > lo, above < hi
+            lo, hi = np.maximum(lo, below), np.minimum(hi, above)
         if self.acceleration is not None and previous is not None:
             # the step may change by a h^2 from the previous one, where that box meets the others
             a = (1.0 - SPEED_MARGIN) * self.acceleration * h * h
@@ -87,10 +92,11 @@ class JointLimitGuard:
             lo_moves, hi_moves = lo_moves | raise_lo, hi_moves | lower_hi
         return lo, hi, lo_moves, hi_moves
 
-    def _active(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float, previous=None):
+    def _active(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float, previous=None,
+                box=None):
         """(A, p_A, corrected dq, A's bounds that move with q): see the module docstring."""
         nxt = q + dq
-        low, high, low_moves, high_moves = self.box(q, h, previous)
+        low, high, low_moves, high_moves = box or self.box(q, h, previous)
         bound = np.full(len(q), np.nan)  # the bound each active joint is held at
         moves = np.zeros(len(q), dtype=bool)
         corrected = dq
@@ -114,8 +120,12 @@ class JointLimitGuard:
         """dq of a step of ``h`` seconds corrected so that q + dq stays in its box (with
         ``previous``, the previous step's displacement: also within the acceleration bound of
         it), by the smallest null-space motion."""
-        corrected = self._active(q, dq, null_projector, h, previous)[2]
-        low, high, _, _ = self.box(q, h, previous)
+        box = self.box(q, h, previous)
+        low, high = box[0], box[1]
+        after = q + dq
+        if not ((after < low).any() or (after > high).any()):  # inside: nothing to correct
+            return dq
+        corrected = self._active(q, dq, null_projector, h, previous, box)[2]
         after = q + corrected
         if np.any(after < low - 1e-12) or np.any(after > high + 1e-12):
             # more joints at a bound than the null space can hold them with: the smallest

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ExitCode
+from ..errors import ConfigError, ExitCode
 from .checks import Status, Verdict, check_motion
 from .limits import limit_violation
 from .rollout import Trajectory
@@ -108,10 +108,33 @@ class Result:
         verdict = self.__dict__.get("_verdict")
         if verdict is None:
             target = self.extra.get("clearance_target", self.problem.settings.clearance_target)
+            timed = self.retimed
             verdict = check_motion(self.problem, self.trajectory.q, path_tolerance=self.path_tolerance,
-                                   clearance_target=target)
+                                   clearance_target=target, times=None if timed is None else timed.path_points_times)
             self.__dict__["_verdict"] = verdict
         return verdict
+
+    @property
+    def retimed(self):
+        """With ``path.timing: free``, the motion retimed time-optimally under the problem's
+        speed and acceleration limits (redundancy.retime.Retimed: TOPP-RA, the path kept), else
+        None; computed once."""
+        if self.problem.path.timing != "free":
+            return None
+        retimed = self.__dict__.get("_retimed")
+        if retimed is None:
+            from ..retime import LIMIT_TOLERANCE, retime
+
+            limits = self.problem.limits
+            if not limits.enforced or not np.isfinite(limits.velocity).any():
+                raise ConfigError("path.timing: free retimes under the speed limits, and this problem has "
+                                  "none (limits: off, or no velocity in the URDF)", field="path.timing")
+            inside = 1.0 - 2.0 * LIMIT_TOLERANCE  # TOPP-RA may exceed a limit by its tolerance between grid points
+            retimed = retime(self.trajectory.q, velocity_limits=inside * limits.velocity,
+                             acceleration_limits=inside * limits.acceleration
+                             if np.isfinite(limits.acceleration).any() else None)
+            self.__dict__["_retimed"] = retimed
+        return retimed
 
     @property
     def max_tracking_error(self) -> float:
@@ -235,6 +258,8 @@ class Result:
             "collision_geometry": self.problem.robot.collision_geometry_kinds(),
             "settings": self.settings,
             "limits": self.problem.limits.record(),
+            "timing": self.problem.path.timing,
+            "retiming": None if self.retimed is None else self.retimed.record(),
             "wall_time_s": float(self.wall_time_s),
         }
         out.update(self.extra)

@@ -14,6 +14,7 @@ robot:
   collidable_links: [panda_link3, panda_link4, panda_link5, panda_link6, panda_link7, panda_hand]
 obstacles:
   - {name: ball, shape: sphere, center: [-0.0504, 0.1449, 0.4836], radius: 0.0558}
+limits: off  # generated before the executable-motion limits (tests/data/README.md)
 path:
   type: line
   step: [-0.000421201, -0.001625703, -0.002485896]
