@@ -6,16 +6,21 @@ they were checked against (pyproject.toml pins the same ranges).
   numpy 1.26-2.4. Elsewhere, ``np.linalg.eigh`` (same results, slower).
 * meshcat's server-side scene tree (``meshcat.servers.tree``) and the page its server builds for
   ``static_html``, so that a page can be recorded with no server; checked on meshcat 0.3.2.
+* coal's distance between a shape and an ``OcTree`` gives the octree's witness point first and
+  the normal from the octree, whatever the order of the arguments (coal 3.0.3):
+  :func:`octree_distance_swapped` probes it once, so that a coal that changes it is read right.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from importlib.metadata import version
 
 import numpy as np
 
-__all__ = ["eigh", "SceneTree", "find_node", "walk", "MESHCAT_PAGE", "MESHCAT_VERSIONS", "NUMPY_VERSIONS"]
+__all__ = ["eigh", "octree_distance_swapped", "SceneTree", "find_node", "walk", "MESHCAT_PAGE",
+           "MESHCAT_VERSIONS", "NUMPY_VERSIONS"]
 
 #: versions these were checked against: [first, last] major.minor
 NUMPY_VERSIONS = ("1.26", "2.4")
@@ -42,6 +47,19 @@ def eigh(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if _umath_linalg is None or matrix.dtype != np.float64 or not math.isfinite(matrix.trace()):
         return np.linalg.eigh(matrix)  # its errors (non-finite input) as before
     return _umath_linalg.eigh_lo(matrix, signature="d->dd")
+
+
+@functools.cache
+def octree_distance_swapped() -> bool:
+    """Whether ``coal.distance(shape, T1, octree, T2, ...)`` gives the octree's witness point as
+    point 1 and the normal from the octree to the shape (coal 3.0.3 does): a sphere of radius
+    0.1 at x = 1 against the one cell [0, 0.1]^3 of an octree, queried sphere first."""
+    import coal
+
+    result = coal.DistanceResult()
+    coal.distance(coal.Sphere(0.1), coal.Transform3s(np.eye(3), np.array([1.0, 0.0, 0.0])),
+                  coal.makeOctree(np.zeros((1, 3)), 0.1), coal.Transform3s(), coal.DistanceRequest(), result)
+    return bool(result.getNearestPoint1()[0] < 0.5)
 
 
 if not _within(version("meshcat"), MESHCAT_VERSIONS):  # pragma: no cover

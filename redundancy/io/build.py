@@ -109,7 +109,9 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
                            end_effector=rc.end_effector, task=rc.task,
                            locked_joints=rc.locked_joints, meshes=rc.meshes, limits=rc.limits,
                            srdf=_relative(rc.srdf, base_dir) if rc.srdf else "auto")
-        obstacles = build.make_obstacles([_obstacle(oc) for oc in scene.obstacles])
+        obstacles = build.make_obstacles([_obstacle(oc, base_dir) for oc in scene.obstacles])
+        if scene.world is not None:
+            obstacles += _world(scene.world, base_dir, taken={ob.name for ob in obstacles})
         if rc.q0 == "ik":
             proximity = Proximity(robot, obstacles, links=rc.collidable_links, self_pairs=())
             q0 = _start_by_ik(rc, scene.path, robot, proximity)
@@ -156,11 +158,26 @@ def _relative(path: str, base_dir: Path) -> Path:
     return p if p.is_absolute() else base_dir / p
 
 
-def _obstacle(oc) -> dict:
-    """The arguments of :func:`redundancy.model.build.obstacle` for one obstacle of a config."""
-    sizes = {k: getattr(oc, k) for k in ("radius", "size", "length") if hasattr(oc, k)}
+def _obstacle(oc, base_dir: Path) -> dict:
+    """The arguments of :func:`redundancy.model.build.obstacle` for one obstacle of a config
+    (a file relative to the config's folder)."""
+    keys = ("radius", "size", "length", "file", "scale", "mode", "decompose", "concavity", "resolution")
+    sizes = {k: getattr(oc, k) for k in keys if getattr(oc, k, None) is not None}
+    if "file" in sizes:
+        sizes["file"] = _relative(sizes["file"], base_dir)
     return {"shape": oc.shape, "name": oc.name, "center": np.array(oc.center, dtype=float),
             "rotation": oc.rotation(), "motion": oc.motion.model_dump() if oc.motion else None, **sizes}
+
+
+def _world(wc, base_dir: Path, *, taken: set[str]) -> list:
+    """The obstacles of ``world:`` (a cell's URDF), their names checked against ``taken``."""
+    obstacles = build.world_obstacles(_relative(wc.urdf, base_dir), meshes=wc.meshes,
+                                      package_dirs=[_relative(p, base_dir) for p in wc.package_dirs])
+    twice = sorted(taken & {ob.name for ob in obstacles})
+    if twice:
+        raise ConfigError(f"the world's links {', '.join(twice)} are named like obstacles of the config",
+                          field="world.urdf")
+    return obstacles
 
 
 def _path(pc, robot, q0: np.ndarray) -> paths_module.TaskPath:

@@ -10,36 +10,22 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
-import pinocchio as pin
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import BeforeValidator, Field, model_validator
 
 from ..settings import DirectSettings, DPSettings, LocalSettings, SchemeSettings, ShootingSettings
+from .fields import Name, NonNegative, Number, Positive, PositiveInt, Vector3  # noqa: F401 (re-exported)
+from .fields import Strict as _Strict
+from .fields import no_bool as _no_bool
+from .obstacle_schema import (OBSTACLE_MEMBERS, BoxConfig, CapsuleConfig, CylinderConfig, LinearMotionConfig,
+                              MeshConfig, ObstacleConfig, PointsConfig, SphereConfig, WaypointMotionConfig,
+                              WorldConfig)
 
 __all__ = [
     "SceneConfig", "RobotConfig", "IKConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
-    "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig", "PolylinePathConfig",
-    "ArcPathConfig", "SchemeConfig", "ShootingConfig", "LimitsConfig", "LocalConfig", "DirectConfig",
+    "MeshConfig", "PointsConfig", "WorldConfig", "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig",
+    "PolylinePathConfig", "ArcPathConfig", "SchemeConfig", "ShootingConfig", "LimitsConfig", "LocalConfig", "DirectConfig",
     "TAGGED_MEMBERS",
 ]
-
-
-# --- field types ------------------------------------------------------------------------------
-def _no_bool(value: Any) -> Any:
-    if isinstance(value, bool):
-        raise ValueError(f"expected a number, got {value!r}")
-    return value
-
-
-Number = Annotated[float, BeforeValidator(_no_bool), Field(allow_inf_nan=False)]
-NonNegative = Annotated[float, BeforeValidator(_no_bool), Field(ge=0, allow_inf_nan=False)]
-Positive = Annotated[float, BeforeValidator(_no_bool), Field(gt=0, allow_inf_nan=False)]
-PositiveInt = Annotated[int, BeforeValidator(_no_bool), Field(gt=0)]
-Vector3 = Annotated[list[Number], Field(min_length=3, max_length=3)]
-Name = Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 # --- the schema -------------------------------------------------------------------------------
@@ -82,83 +68,6 @@ class RobotConfig(_Strict):
             raise ValueError("ik settings need q0: ik")
         return self
 
-
-class LinearMotionConfig(_Strict):
-    """c(t) = center + velocity t."""
-
-    type: Literal["linear"]
-    velocity: Vector3  #: model units per second
-
-
-class WaypointMotionConfig(_Strict):
-    """c(t) piecewise linear from ``center`` at t = 0 through ``points`` at ``times``."""
-
-    type: Literal["waypoints"]
-    times: Annotated[list[Positive], Field(min_length=1)]  #: s, increasing
-    points: Annotated[list[Vector3], Field(min_length=1)]  #: world, one per time
-
-    @model_validator(mode="after")
-    def _consistent(self) -> "WaypointMotionConfig":
-        if len(self.times) != len(self.points):
-            raise ValueError(f"{len(self.times)} times but {len(self.points)} points")
-        if any(b <= a for a, b in zip(self.times, self.times[1:])):
-            raise ValueError(f"times must increase (got {self.times})")
-        return self
-
-
-MotionConfig = Annotated[Union[LinearMotionConfig, WaypointMotionConfig], Field(discriminator="type")]
-
-
-class _ObstacleBase(_Strict):
-    name: Name
-    center: Vector3  #: world, at t = 0
-    rpy: Vector3 | None = None  #: orientation, roll-pitch-yaw (rad), default none
-    rpy_deg: Vector3 | None = None  #: or in degrees
-    motion: MotionConfig | None = None  #: default: static
-
-    @model_validator(mode="after")
-    def _one_of(self):
-        if self.rpy is not None and self.rpy_deg is not None:
-            raise ValueError("give at most one of rpy (radians) and rpy_deg (degrees)")
-        return self
-
-    def rotation(self) -> np.ndarray:
-        rpy = np.radians(self.rpy_deg) if self.rpy_deg is not None else np.asarray(self.rpy or [0, 0, 0], float)
-        return pin.rpy.rpyToMatrix(*rpy)
-
-
-class SphereConfig(_ObstacleBase):
-    """A sphere obstacle (the thesis' obstacle with its safety zone)."""
-
-    shape: Literal["sphere"]
-    radius: Positive
-
-
-class BoxConfig(_ObstacleBase):
-    """A box: full edge lengths along its own x, y, z."""
-
-    shape: Literal["box"]
-    size: Annotated[list[Positive], Field(min_length=3, max_length=3)]
-
-
-class CapsuleConfig(_ObstacleBase):
-    """A capsule along its z axis: ``length`` between the centres of its end caps."""
-
-    shape: Literal["capsule"]
-    radius: Positive
-    length: Positive
-
-
-class CylinderConfig(_ObstacleBase):
-    """A cylinder along its z axis."""
-
-    shape: Literal["cylinder"]
-    radius: Positive
-    length: Positive
-
-
-ObstacleConfig = Annotated[Union[SphereConfig, BoxConfig, CapsuleConfig, CylinderConfig],
-                           Field(discriminator="shape")]
 
 
 class _PathBase(_Strict):
@@ -378,12 +287,13 @@ class SchemeConfig(_Strict):
 
 
 class SceneConfig(_Strict):
-    """A whole scene: robot, obstacles, path and scheme."""
+    """A whole scene: robot, obstacles (and a cell's ``world``), path and scheme."""
 
     name: str | None = None
     description: str | None = None
     robot: RobotConfig
     obstacles: list[ObstacleConfig] = []
+    world: WorldConfig | None = None  #: a cell's URDF: its fixed collision geometry as obstacles
     path: PathConfig
     #: what the robot can run; false (``off``): no limits (default: every limit on)
     limits: LimitsConfig | Literal[False] = LimitsConfig()
@@ -393,5 +303,4 @@ class SceneConfig(_Strict):
 
 
 #: the members of the tagged unions (obstacle shapes, path types, motions), for messages
-TAGGED_MEMBERS = (SphereConfig, BoxConfig, CapsuleConfig, CylinderConfig, LinePathConfig,
-                  PolylinePathConfig, ArcPathConfig, LinearMotionConfig, WaypointMotionConfig)
+TAGGED_MEMBERS = (*OBSTACLE_MEMBERS, LinePathConfig, PolylinePathConfig, ArcPathConfig)

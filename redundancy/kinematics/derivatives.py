@@ -11,8 +11,9 @@ of 1-DOF joints with world twists S_j (the columns of Pinocchio's WORLD Jacobian
   (the damping mu^2, when on, is held constant).
 
 Collidable points slide along their link as q changes: for capsule and sphere links against
-sphere obstacles the slide has a closed form (closest point on a segment); for other shapes it
-comes from central differences of the coal query under the link's rigid motion exp(h S_i).
+sphere obstacles the slide has a closed form (closest point on a segment); for other shapes
+(boxes, meshes, a decomposed mesh's nearest piece, octrees) it comes from central differences
+of the coal query under the link's rigid motion exp(h S_i).
 Self pairs (link a, link b) have their own module (:mod:`.self_pair_derivatives`). All of it
 is checked against finite differences in tests/test_derivatives.py and
 tests/test_self_collision.py.
@@ -27,6 +28,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from ..compat import octree_distance_swapped
 from ..errors import ModelError
 from .linalg import PseudoInverse
 from .self_pair_derivatives import self_pair_derivatives
@@ -232,9 +234,10 @@ def _obstacle_pair_derivatives(proximity, snapshot, kinematics, S, dS, t, step, 
             pose = poses.get(pair.obstacle_index)
             if pose is None:
                 pose = poses[pair.obstacle_index] = coal.Transform3s(obstacle.rotation, obstacle.center_at(t))
+            piece = proximity.geometry_model.geometryObjects[int(snapshot.other_geometry[i])].geometry
             d_witness[i], d_clear[i], d_away[i] = _by_rigid_motion(
                 kinematics, S, int(snapshot.joint[i]), placements[gid], shapes[i][2], obstacle, t, step,
-                exp6=exp6, obstacle_pose=pose, request=request)
+                exp6=exp6, obstacle_pose=pose, request=request, obstacle_geometry=piece)
     # J_k's columns move with the body and with the slide of x_k along it: the velocity of the
     # point per column is dx_k/dq (J_k + slide)
     d_jac = kinematics.point_jacobian_derivatives(S, dS, masks, snapshot.witness[:P], d_witness)
@@ -314,10 +317,14 @@ def _placements(proximity) -> list:
     return views[1]
 
 
-def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h, *, request, exp6=None, obstacle_pose=None):
+def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h, *, request, exp6=None, obstacle_pose=None,
+                     obstacle_geometry=None):
     """Central differences of the coal query (``request``: its tolerances) with the link moved
     rigidly by exp(+-h S_i); ``exp6`` caches the motions per column across calls,
-    ``obstacle_pose`` is the obstacle's placement at t."""
+    ``obstacle_pose`` is the obstacle's placement at t, ``obstacle_geometry`` the piece queried
+    (default ``obstacle.geometry``)."""
+    other = obstacle.geometry if obstacle_geometry is None else obstacle_geometry
+    swapped = isinstance(other, coal.OcTree) and octree_distance_swapped()  # octree's point first
     n = S.shape[1]
     mask = kin.support(joint)
     T_obstacle = (coal.Transform3s(obstacle.rotation, obstacle.center_at(t)) if obstacle_pose is None
@@ -334,11 +341,10 @@ def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h, *, request, exp6=
         for side, E in enumerate(motions):
             M = E * oMg
             result = coal.DistanceResult()
-            coal.distance(geom, coal.Transform3s(M.rotation, M.translation), obstacle.geometry,
-                          T_obstacle, request, result)
-            points[side, c] = result.getNearestPoint1()
+            coal.distance(geom, coal.Transform3s(M.rotation, M.translation), other, T_obstacle, request, result)
+            points[side, c] = result.getNearestPoint2() if swapped else result.getNearestPoint1()
             distances[side, c] = result.min_distance
-            normals[side, c] = result.normal
+            normals[side, c] = -result.normal if swapped else result.normal
     dx, dd, dn = np.zeros((3, n)), np.zeros(n), np.zeros((3, n))
     dx[:, columns] = ((points[0] - points[1]) / (2 * h)).T
     dd[columns] = (distances[0] - distances[1]) / (2 * h)

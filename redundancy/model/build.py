@@ -4,7 +4,8 @@ A planner holds a robot (a URDF file or text, an example-robot-data name, a Pino
 its collision geometry), obstacles it perceives, a Cartesian path (positions, or poses as
 ``x, y, z, qw, qx, qy, qz`` rows, CppFlow's CSV order, or ``pin.SE3``) with its times, and a
 start configuration. :func:`problem` turns them into a checked :class:`Problem`;
-:func:`obstacle` makes one obstacle with its motion. The YAML loader
+:func:`obstacle` makes one obstacle with its motion (a primitive shape, a mesh or a point
+cloud), :func:`world_obstacles` those of a cell's URDF. The YAML loader
 (:mod:`redundancy.io.build`) translates a config into the same calls. Every mistake is a
 :class:`~redundancy.errors.ConfigError` (or ModelError) naming the argument.
 """
@@ -24,14 +25,17 @@ from ..kinematics.state import KinematicState
 from ..settings import SchemeSettings
 from ..tolerances import TOLERANCES
 from .limits import MotionLimits, motion_limits
-from .obstacles import SHAPES, LinearMotion, Motion, Obstacle, WaypointMotion, make_obstacle
+from .obstacle_files import mesh_obstacle, points_obstacle
+from .obstacle_files import world_obstacles as _world_obstacles
+from .obstacles import FILE_SHAPES, SHAPES, LinearMotion, Motion, Obstacle, WaypointMotion, make_obstacle
 from .paths import TaskPath, task_path
 from .problem import Problem
 from .proximity import Proximity
 from .robot import ORIENTATION_AXES, RobotModel
 from .urdf import load_robot, robot_from_models
 
-__all__ = ["problem", "obstacle", "make_obstacles", "make_robot", "FunctionMotion", "RobotSource", "PathInput"]
+__all__ = ["problem", "obstacle", "world_obstacles", "make_obstacles", "make_robot", "FunctionMotion",
+           "RobotSource", "PathInput"]
 
 #: what ``robot=`` accepts (see :func:`make_robot`)
 RobotSource = Union[str, Path, tuple, RobotModel]
@@ -57,16 +61,25 @@ class FunctionMotion(Motion):
 def obstacle(shape: str, *, name: str, center: Sequence[float] | None = None,
              radius: float | None = None, size: Sequence[float] | None = None,
              length: float | None = None, rotation: np.ndarray | None = None,
-             motion: Motion | Callable[[float], Any] | Mapping | None = None) -> Obstacle:
+             motion: Motion | Callable[[float], Any] | Mapping | None = None, file: str | Path | None = None,
+             mode: str | None = None, decompose: bool | None = None, scale: float | Sequence[float] | None = None,
+             concavity: float | None = None, points: np.ndarray | None = None,
+             resolution: float | None = None) -> Obstacle:
     """One obstacle: ``shape`` one of ``sphere`` (``radius``), ``box`` (``size``: full edge
     lengths along its axes), ``capsule`` and ``cylinder`` (``radius``, ``length`` along its z),
-    all in model units; ``center`` (3,) world position at t = 0; ``rotation`` (3 x 3, world from
-    obstacle; default identity). ``motion``: None (static), a :class:`Motion`, a callable
-    c(t) -> (3,) world position of the centre at t (s) (``center`` then defaults to c(0)), or a
-    mapping as in a config: ``{"type": "linear", "velocity": v}`` (model units/s, c = center +
-    v t) or ``{"type": "waypoints", "times": [...], "points": [...]}`` (s, world points)."""
-    if shape not in SHAPES:
-        raise ConfigError(f"unknown shape {shape!r}; use one of {', '.join(SHAPES)}", field="shape")
+    all in model units; ``mesh`` (``file`` STL, OBJ, DAE or PLY; ``mode`` convex (default),
+    decomposed (or ``decompose=True``; CoACD's ``concavity``) or raw; ``scale``, a number or 3)
+    and ``points`` (``points`` (N, 3) or ``file`` .npy or .ply; ``resolution`` of the octree):
+    see :mod:`redundancy.model.obstacle_files`. ``center`` (3,) world position at t = 0 (of a
+    mesh or points, where their own origin goes; default the world origin); ``rotation``
+    (3 x 3, world from obstacle; default identity). ``motion``: None (static), a
+    :class:`Motion`, a callable c(t) -> (3,) world position of the centre at t (s) (``center``
+    then defaults to c(0)), or a mapping as in a config: ``{"type": "linear", "velocity": v}``
+    (model units/s, c = center + v t) or ``{"type": "waypoints", "times": [...], "points":
+    [...]}`` (s, world points)."""
+    if shape not in (*SHAPES, *FILE_SHAPES):
+        raise ConfigError(f"unknown shape {shape!r}; use one of {', '.join((*SHAPES, *FILE_SHAPES))}",
+                          field="shape")
     if not isinstance(name, str) or not name:
         raise ConfigError("an obstacle needs a non-empty name", field="name")
     if callable(motion) and not isinstance(motion, Motion):
@@ -76,6 +89,8 @@ def obstacle(shape: str, *, name: str, center: Sequence[float] | None = None,
             center = c0
         elif not np.allclose(_point(center, "center"), _point(c0, "motion"), rtol=0.0, atol=1e-12):
             raise ConfigError(f"center {list(center)} is not c(0) = {list(c0)} of the motion", field="center")
+    if center is None and shape in FILE_SHAPES:
+        center = np.zeros(3)
     if center is None:
         raise ConfigError("give the centre (or a motion c(t))", field="center")
     c = _point(center, "center")
@@ -84,23 +99,46 @@ def obstacle(shape: str, *, name: str, center: Sequence[float] | None = None,
     elif motion is not None and not isinstance(motion, Motion):
         raise ConfigError(f"expected a Motion, a callable c(t) or a mapping, got {type(motion).__name__}",
                           field="motion")
-    sizes = {"sphere": ("radius",), "box": ("size",), "capsule": ("radius", "length"),
-             "cylinder": ("radius", "length")}[shape]
-    given = {"radius": radius, "size": size, "length": length}
-    for key, value in given.items():
-        if key in sizes:
-            values = np.atleast_1d(np.asarray(value if value is not None else np.nan, dtype=float))
-            if values.size != (3 if key == "size" else 1) or not np.all(np.isfinite(values) & (values > 0)):
-                raise ConfigError(f"a {shape} needs {key} > 0 ({'3 values' if key == 'size' else 'a number'}), "
-                                  f"got {value!r}", field=key)
-        elif value is not None:
-            raise ConfigError(f"a {shape} has no {key} (it takes {', '.join(sizes)})", field=key)
     if rotation is not None:
         rotation = np.asarray(rotation, dtype=float)
         if rotation.shape != (3, 3) or not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9):
             raise ConfigError("rotation must be a 3 x 3 rotation matrix", field="rotation")
-    return make_obstacle(shape, name, c, rotation=rotation, motion=motion, radius=radius, size=size,
-                         length=length)
+    given = {"radius": radius, "size": size, "length": length, "file": file, "mode": mode,
+             "decompose": decompose, "scale": scale, "concavity": concavity, "points": points,
+             "resolution": resolution}
+    takes = _SHAPE_KEYS[shape]
+    for key, value in given.items():
+        if value is not None and key not in takes:
+            raise ConfigError(f"a {shape} has no {key} (it takes {', '.join(takes)})", field=key)
+    placed = dict(center=c, rotation=rotation, motion=motion)
+    if shape == "mesh":
+        if file is None:
+            raise ConfigError("a mesh needs its file (STL, OBJ, DAE or PLY)", field="file")
+        return mesh_obstacle(name, file=file, mode=mode, decompose=decompose,
+                             scale=1.0 if scale is None else scale, concavity=concavity, **placed)
+    if shape == "points":
+        return points_obstacle(name, points=points, file=file, resolution=resolution, **placed)
+    for key in takes:
+        value = given[key]
+        values = np.atleast_1d(np.asarray(value if value is not None else np.nan, dtype=float))
+        if values.size != (3 if key == "size" else 1) or not np.all(np.isfinite(values) & (values > 0)):
+            raise ConfigError(f"a {shape} needs {key} > 0 ({'3 values' if key == 'size' else 'a number'}), "
+                              f"got {value!r}", field=key)
+    return make_obstacle(shape, name, **placed, radius=radius, size=size, length=length)
+
+
+#: the keys each shape takes besides its placement and motion
+_SHAPE_KEYS = {"sphere": ("radius",), "box": ("size",), "capsule": ("radius", "length"),
+               "cylinder": ("radius", "length"), "mesh": ("file", "mode", "decompose", "scale", "concavity"),
+               "points": ("points", "file", "resolution")}
+
+
+def world_obstacles(urdf: str | Path, *, package_dirs: Sequence[Path | str] = (),
+                    meshes: str = "convex") -> list[Obstacle]:
+    """The static obstacles of a cell's URDF: one per collision geometry fixed to the world,
+    named by its link (``link_k`` when a link has several), meshes as convex hulls (or
+    ``meshes="raw"``); see :func:`redundancy.model.obstacle_files.world_obstacles`."""
+    return _world_obstacles(urdf, package_dirs=[Path(p) for p in package_dirs], meshes=meshes)
 
 
 def make_robot(source: RobotSource, *, end_effector: str, task: Sequence[str] = ("x", "y", "z"),

@@ -3,7 +3,13 @@
 The thesis models an obstacle with its safety zone as a sphere of radius R about a centre c
 (eq. 13); ``c`` is what the thesis cost ``(x_k - c)^T Q (x_k - c)`` (eq. 19) measures from. For
 every shape, c is the origin of its placement (the centre of a sphere, box, capsule or
-cylinder); the witness points of the distance queries use the whole shape.
+cylinder; for a mesh or a point cloud the origin of its file's coordinates, placed at
+``center``); the witness points of the distance queries use the whole shape, and the
+``bounded`` cost measures from its surface (the clearance).
+
+An obstacle may be made of several coal geometries, its ``pieces`` (a mesh's convex
+decomposition), all in its frame: the distance to the obstacle is that to its nearest piece.
+Meshes, point clouds (octrees) and a cell's URDF are loaded by :mod:`.obstacle_files`.
 
 A moving obstacle keeps its orientation and moves its centre, c(t):
 
@@ -25,10 +31,12 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Obstacle", "Motion", "LinearMotion", "WaypointMotion", "SHAPES",
+__all__ = ["Obstacle", "Motion", "LinearMotion", "WaypointMotion", "SHAPES", "FILE_SHAPES",
            "sphere", "box", "capsule", "cylinder", "make_obstacle"]
 
 SHAPES = ("sphere", "box", "capsule", "cylinder")
+#: shapes read from files (redundancy.model.obstacle_files)
+FILE_SHAPES = ("mesh", "points")
 
 
 class Motion:
@@ -76,7 +84,9 @@ class WaypointMotion(Motion):
 @dataclass(frozen=True, eq=False)
 class Obstacle:
     """A named coal shape placed at ``center`` (world coordinates at t = 0, model units) with
-    ``rotation``; ``motion`` None for a static obstacle."""
+    ``rotation``; ``motion`` None for a static obstacle. ``pieces``: the geometries queried
+    (default ``(geometry,)``); with several, ``geometry`` is a shape that holds them all (the
+    convex hull of a decomposed mesh)."""
 
     name: str
     shape: str
@@ -88,6 +98,11 @@ class Obstacle:
     #: sizes as given (radius, size, length), for the record and for drawing
     sizes: dict = field(default_factory=dict)
     motion: Motion | None = None
+    pieces: tuple = ()
+
+    def __post_init__(self) -> None:
+        if not self.pieces:
+            object.__setattr__(self, "pieces", (self.geometry,))
 
     @property
     def moving(self) -> bool:

@@ -7,10 +7,13 @@ robot to the obstacle. Pinocchio gives J_k, the Jacobian of the body-fixed point
 that coincides with x_k (thesis eq. 15). The clearance decreases at the rate
 ``d clearance / dq = -normal^T J_k``.
 
-A link with several collision geometries uses, at each instant, the one nearest the obstacle.
-Obstacles of any shape (sphere, box, capsule, cylinder) give their witness points through coal;
-the snapshot's ``center`` stays the obstacle's centre c(t), the point the thesis cost measures
-from. A moving obstacle is placed at c(t) for the time t of each query.
+A link with several collision geometries uses, at each instant, the one nearest the obstacle,
+and an obstacle of several pieces (a decomposed mesh) its piece nearest the link: a pair is the
+nearest of its geometry pairs. Obstacles of any shape (sphere, box, capsule, cylinder, mesh,
+octree) give their witness points through coal (an octree's come swapped: put back, see
+:func:`redundancy.compat.octree_distance_swapped`); the snapshot's ``center`` stays the
+obstacle's centre c(t), the point the thesis cost measures from. A moving obstacle is placed at
+c(t) for the time t of each query.
 
 A self pair (link a, link b) (:attr:`RobotModel.self_pairs`, after the obstacle pairs) is the
 same query between two links: a's witness point x_a, b's x_b, the normal from a to b, and the
@@ -32,6 +35,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from ..compat import octree_distance_swapped
 from ..errors import ModelError
 from ..tolerances import TOLERANCES
 from .obstacles import Obstacle
@@ -110,7 +114,8 @@ class Proximity:
         # The geometry model: the robot's collision geometry plus the obstacles, fixed to the
         # universe. GeometryData must be created after every pair is added (see notes).
         gm = robot.collision_model.copy()
-        self._obstacle_geometry_ids = [self._add_obstacle(gm, ob) for ob in self.obstacles]
+        #: per obstacle, the geometry ids of its pieces in :attr:`geometry_model`
+        self.obstacle_geometry_ids = [self._add_obstacle(gm, ob) for ob in self.obstacles]
         geometry = {}
         for gid, geom in enumerate(robot.collision_model.geometryObjects):
             geometry.setdefault(robot.model.frames[geom.parentFrame].name, []).append((gid, geom.parentJoint))
@@ -170,22 +175,27 @@ class Proximity:
         return out
 
     @staticmethod
-    def _add_obstacle(gm: pin.GeometryModel, obstacle: Obstacle) -> int:
-        if gm.existGeometryName(obstacle.name):
-            raise ModelError(f"obstacle name {obstacle.name!r} is also a robot geometry name",
-                             field="obstacles")
-        return gm.addGeometryObject(pin.GeometryObject(obstacle.name, 0, 0, obstacle.placement(0.0),
-                                                       obstacle.geometry))
+    def _add_obstacle(gm: pin.GeometryModel, obstacle: Obstacle) -> tuple[int, ...]:
+        """The obstacle's pieces fixed to the universe: named as the obstacle, or
+        ``name/piece<k>`` for several."""
+        pieces = obstacle.pieces
+        names = [obstacle.name] if len(pieces) == 1 else [f"{obstacle.name}/piece{k}" for k in range(len(pieces))]
+        ids = []
+        for name, piece in zip(names, pieces):
+            if gm.existGeometryName(name):
+                raise ModelError(f"obstacle name {name!r} is also a robot geometry name", field="obstacles")
+            ids.append(gm.addGeometryObject(pin.GeometryObject(name, 0, 0, obstacle.placement(0.0), piece)))
+        return tuple(ids)
 
     def _obstacle_pairs(self, gm, geometry, only):
         """(pairs, joints, other joints) of every (link, obstacle), link-major."""
         pairs, joints = [], []
         for link in self.links:
-            for oi, (obstacle, oid) in enumerate(zip(self.obstacles, self._obstacle_geometry_ids)):
+            for oi, (obstacle, oids) in enumerate(zip(self.obstacles, self.obstacle_geometry_ids)):
                 if only is not None and f"{link}-{obstacle.name}" not in only:
                     continue
                 indices = []
-                for gid, joint in geometry[link]:
+                for (gid, _), oid in itertools.product(geometry[link], oids):
                     gm.addCollisionPair(pin.CollisionPair(gid, oid))  # robot first: p1 on the robot
                     indices.append(len(gm.collisionPairs) - 1)
                 pairs.append(Pair(link, obstacle.name, oi, tuple(indices)))
@@ -206,11 +216,9 @@ class Proximity:
     def _prepare_evaluation(self) -> None:
         """The constant arrays of :meth:`compute`."""
         n, gm = self.obstacle_count, self.geometry_model
-        #: (geometry id, obstacle) of the obstacles that move: placed at c(t) per query
-        self._moving = [(gid, ob) for gid, ob in zip(self._obstacle_geometry_ids, self.obstacles)
-                        if ob.moving]
-        self._moving_index = [(gid, i) for i, (gid, ob) in
-                              enumerate(zip(self._obstacle_geometry_ids, self.obstacles)) if ob.moving]
+        #: (geometry id, obstacle index) of every piece of the obstacles that move: placed at c(t) per query
+        self._moving = [(gid, i) for i, (ids, ob) in enumerate(zip(self.obstacle_geometry_ids, self.obstacles))
+                        if ob.moving for gid in ids]
         #: per pair, 1 on the velocity columns of the joints supporting its link, else 0
         self._pair_masks = self._support_masks(self.pair_joints)
         self._row_masks = self._pair_masks[:, None, :]  # (P, 1, nv), for the (P, 3, nv) J_k
@@ -226,7 +234,11 @@ class Proximity:
         self._results = list(self.geometry_data.distanceResults)
         self._robot_geometry = np.array([cp.first for cp in gm.collisionPairs], dtype=int)
         self._other_geometry = np.array([cp.second for cp in gm.collisionPairs], dtype=int)
-        self._obstacle_geometry = self._other_geometry[[p.collision_pairs[0] for p in self.pairs]]
+        #: per collision pair: coal gives its points and normal octree first (put back in compute)
+        swaps = octree_distance_swapped()
+        self._swapped = np.array([swaps and isinstance(gm.geometryObjects[cp.second].geometry, coal.OcTree)
+                                  for cp in gm.collisionPairs], dtype=bool)
+        self._any_swapped = bool(self._swapped.any())
 
     @property
     def size(self) -> int:
@@ -245,7 +257,7 @@ class Proximity:
         pin.updateGeometryPlacements(model, data, gm, gd)
         if self._moving:  # c(t) once per obstacle, for its placement and the snapshot
             centers = [ob.center_at(t) for ob in self.obstacles]
-            for gid, i in self._moving_index:
+            for gid, i in self._moving:
                 gd.oMg[gid] = pin.SE3(self.obstacles[i].rotation, centers[i])  # = placement(t)
         pin.computeDistances(gm, gd)
         P, n = len(self.pairs), self.obstacle_count
@@ -273,17 +285,19 @@ class Proximity:
         witness = np.array([res.getNearestPoint1() for res in chosen])
         obstacle_witness = np.array([res.getNearestPoint2() for res in chosen])
         normal = np.array([res.normal for res in chosen])
+        if self._any_swapped and (swapped := self._swapped[best_pairs]).any():
+            witness[swapped], obstacle_witness[swapped] = obstacle_witness[swapped], witness[swapped].copy()
+            normal[swapped] *= -1.0
         geometry = self._robot_geometry[best_pairs]
         if self._moving:
             center = np.array(centers).reshape(-1, 3)[self.pair_obstacles[:n]]
         else:
             center = self._static_centers.copy()
         jacobian = self._point_jacobians(data.J, witness, self._row_masks)
-        other_geometry = self._obstacle_geometry  # an obstacle pair's second geometry: the obstacle
+        other_geometry = self._other_geometry[best_pairs]  # the obstacle's nearest piece, or link b's
         if n < P:  # self pairs: centre at b's witness point, J_a(x_a) - J_b(x_b)
             center = np.concatenate([center, obstacle_witness[n:]])
             jacobian[n:] -= self._point_jacobians(data.J, obstacle_witness[n:], self._other_row_masks)
-            other_geometry = self._other_geometry[best_pairs]
         return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
                                  self.pair_joints, geometry, self.pair_other_joints, other_geometry)
 

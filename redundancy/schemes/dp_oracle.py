@@ -140,7 +140,8 @@ class _Clearance:
         self.groups = [list(p.collision_pairs) for p in problem.proximity.pairs]
         #: the problem's pairs are all the model's: computeDistances returns the nearest's index
         self.every_pair = sorted(i for g in self.groups for i in g) == list(range(len(gm.collisionPairs)))
-        self.obstacles = [(gm.getGeometryId(ob.name), ob) for ob in problem.obstacles]
+        self.obstacles = [(gid, ob) for ob, ids in zip(problem.obstacles, problem.proximity.obstacle_geometry_ids)
+                          for gid in ids]  # every piece of each obstacle
 
     def __call__(self, q: np.ndarray, t: float) -> float:
         return float(self.layer(q[None, :], t)[0])

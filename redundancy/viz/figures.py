@@ -21,9 +21,11 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, Polygon
 
 from ..kinematics.state import KinematicState
+from ..model.obstacle_files import geometry_points
+from ..model.obstacles import FILE_SHAPES
 
 __all__ = ["arm_figure", "clearance_figure", "min_clearance_figure", "joints_figure", "costate_figure",
            "residual_figure", "run_figures", "draw_arm", "draw_clearance", "draw_min_clearance", "draw_joints", "draw_costate",
@@ -66,7 +68,10 @@ def _save(fig: Figure, path: Path | None) -> Figure:
 def draw_arm(ax, result, *, title: str | None = None) -> None:
     """The arm at every path point (at most :data:`MAX_ARMS` of them; x-y plane, a top view for 3D robots), with the obstacles and
     the path, as the thesis' figures 9-14: start A, end B, the obstacle's circle (its safety
-    zone). A moving obstacle is drawn at the start (filled) and the end (dashed outline)."""
+    zone). A moving obstacle is drawn at the start (filled) and the end (dashed outline). A mesh
+    or a point cloud is drawn as the x-y footprint of each piece queried (its convex hull's
+    outline: a raw mesh's filled in, a point cloud's with its cells' centres); other shapes as
+    a cross at their centre."""
     problem, tr = result.problem, result.trajectory
     robot = problem.robot
     n = len(tr.times)
@@ -88,6 +93,13 @@ def draw_arm(ax, result, *, title: str | None = None) -> None:
             if np.linalg.norm(c1 - c0) > 1e-9 * max(1.0, radius):
                 ax.add_patch(Circle((c1[0], c1[1]), radius, fill=False, color="tab:red",
                                         lw=1.0, ls="--"))
+        elif obstacle.shape in FILE_SHAPES and (outlines := _footprints(obstacle, t0)):
+            for outline in outlines:
+                ax.add_patch(Polygon(outline, closed=True, fill=True, color="tab:red", alpha=0.25))
+                ax.add_patch(Polygon(outline, closed=True, fill=False, color="tab:red", lw=1.0))
+            if obstacle.shape == "points":  # the centres of the occupied cells
+                cells = _placed(obstacle, t0, np.asarray(obstacle.geometry.toBoxes()).reshape(-1, 6)[:, :3])
+                ax.plot(cells[:, 0], cells[:, 1], ".", color="tab:red", ms=1.0)
         else:
             ax.plot(c0[0], c0[1], "x", color="tab:red", ms=8)
         if np.linalg.norm(c1 - c0) > 0:
@@ -105,6 +117,27 @@ def draw_arm(ax, result, *, title: str | None = None) -> None:
     ax.set_ylabel("y")
     ax.grid(True, alpha=0.3)
     ax.set_title(title or f"{problem.name}: {result_label(result)}", fontsize=10)
+
+
+def _footprints(obstacle, t: float) -> list[np.ndarray]:
+    """The x-y outline (convex hull) of each piece of ``obstacle`` placed at time t; [] when
+    they are all flat in x-y (a degenerate hull)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    out = []
+    for piece in obstacle.pieces:
+        xy = _placed(obstacle, t, geometry_points(piece))[:, :2]
+        try:
+            out.append(xy[ConvexHull(xy).vertices])
+        except (QhullError, ValueError):
+            continue
+    return out
+
+
+def _placed(obstacle, t: float, points: np.ndarray) -> np.ndarray:
+    """Points (N, 3) of the obstacle's frame in the world at time t."""
+    placement = obstacle.placement(t)
+    return points @ placement.rotation.T + placement.translation
 
 
 def _desired_positions(result) -> np.ndarray:

@@ -1,7 +1,9 @@
 """The meshcat scene of a result, and its animation.
 
 It shows the robot (its visual or collision geometry, through Pinocchio's ``MeshcatVisualizer``),
-the obstacles (their coal shapes, translucent: the safety zone the clearance is measured to),
+the obstacles (their coal shapes as queried, translucent: the safety zone the clearance is
+measured to; a mesh as its hull, its convex pieces or its triangles, a point cloud as the cubes
+of its octree's occupied cells),
 the desired end-effector path, and, per (link, obstacle) pair, the collidable point on the link,
 the nearest point on the obstacle and the shortest-distance segment between them. The animation
 plays the trajectory with all of these moving; obstacles follow ``Obstacle.placement(t)``.
@@ -20,6 +22,7 @@ import math
 import warnings
 from dataclasses import dataclass
 
+import coal
 import meshcat.geometry as mg
 import meshcat.transformations as mtf
 import numpy as np
@@ -28,6 +31,7 @@ from meshcat.animation import Animation
 
 from ..errors import ConfigError
 from ..kinematics.state import KinematicState
+from ..model.obstacle_files import geometry_points
 
 __all__ = ["GEOMETRIES", "Frames", "MeshcatScene", "sample_frames", "default_playback_s"]
 
@@ -89,6 +93,19 @@ def sample_frames(result, *, substeps: int = 1) -> Frames:
             obstacle_points[i] = snap.obstacle_witness
             clearance[i] = snap.clearance
     return Frames(t, q, robot_points, obstacle_points, clearance, s)
+
+
+def _meshcat_shape(name: str, geometry):
+    """The meshcat geometry of a coal geometry (Pinocchio's loaders), None if unsupported."""
+    from pinocchio.visualize.meshcat_visualizer import loadMesh, loadOctree, loadPrimitive
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        if isinstance(geometry, coal.OcTree):
+            return loadOctree(geometry)
+        if isinstance(geometry, coal.BVHModelBase):
+            return loadMesh(geometry)
+        return loadPrimitive(pin.GeometryObject(name, 0, 0, pin.SE3.Identity(), geometry))
 
 
 def _material(color: int, *, opacity: float = 1.0, wireframe: bool = False):
@@ -168,17 +185,16 @@ class MeshcatScene:
         return self
 
     def _draw_obstacle(self, obstacle) -> None:
-        from pinocchio.visualize.meshcat_visualizer import loadPrimitive
-
-        geom = pin.GeometryObject(obstacle.name, 0, 0, pin.SE3.Identity(), obstacle.geometry)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            shape = loadPrimitive(geom)
+        """Each piece of the obstacle (``piece<k>`` under its node when it has several)."""
         node = self.vis[f"{ROOT}/obstacles/{obstacle.name}"]
-        if shape is None:
-            shape = mg.Sphere(0.03 * self.scale)  # an unsupported shape: a marker at its placement
-        node["zone"].set_object(shape, _material(_OBSTACLE_COLOR, opacity=0.35))
-        node["outline"].set_object(shape, _material(_OBSTACLE_COLOR, opacity=0.6, wireframe=True))
+        pieces = obstacle.pieces
+        for k, piece in enumerate(pieces):
+            shape = _meshcat_shape(obstacle.name, piece)
+            if shape is None:
+                shape = mg.Sphere(0.03 * self.scale)  # an unsupported shape: a marker at its placement
+            where = node if len(pieces) == 1 else node[f"piece{k}"]
+            where["zone"].set_object(shape, _material(_OBSTACLE_COLOR, opacity=0.35))
+            where["outline"].set_object(shape, _material(_OBSTACLE_COLOR, opacity=0.6, wireframe=True))
 
     def _draw_path(self) -> None:
         from .figures import _desired_positions
@@ -223,10 +239,11 @@ class MeshcatScene:
         pts = []
         t0, t1 = float(self.frames.t[0]), float(self.frames.t[-1])
         for obstacle in self.result.problem.obstacles:
+            local = np.vstack([geometry_points(piece) for piece in obstacle.pieces])
             for t in (t0, t1):
-                c = np.asarray(obstacle.placement(t).translation)
-                r = getattr(obstacle, "radius", None) or 0.0
-                pts.extend([c - r, c + r])
+                placement = obstacle.placement(t)
+                world = local @ placement.rotation.T + placement.translation
+                pts.extend([world.min(axis=0), world.max(axis=0)])
         return pts
 
     # --- placing ------------------------------------------------------------------------------
