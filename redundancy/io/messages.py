@@ -16,12 +16,26 @@ __all__ = ["one_line"]
 #: discriminator values pydantic inserts into error locations: the tags of the tagged unions
 _TAGS = {typing.get_args(member.model_fields[key].annotation)[0]
          for member in TAGGED_MEMBERS for key in ("shape", "type") if key in member.model_fields}
+#: the fields that hold a tagged union: a tag follows them in a location (after a list index)
+_UNION_FIELDS = {name for model in (SceneConfig, *TAGGED_MEMBERS) for name, info in model.model_fields.items()
+                 if info.discriminator or "discriminator=" in repr(info.annotation)}
+
+
+def _without_tags(raw) -> list:
+    """The location without the tags pydantic inserts after a tagged union's field (a tag may
+    also be a field's name: ``points`` is a shape and a waypoint motion's key)."""
+    out = []
+    for i, part in enumerate(raw):
+        before = raw[i - 2] if i >= 2 and isinstance(raw[i - 1], int) else (raw[i - 1] if i else None)
+        if not (part in _TAGS and before in _UNION_FIELDS):
+            out.append(part)
+    return out
 
 
 def one_line(exc: ValidationError, *, source: str | None = None, prefix: str | None = None) -> ConfigError:
     err = exc.errors(include_url=False)[0]
     raw = err["loc"]
-    loc = [p for i, p in enumerate(raw) if not (p in _TAGS and i < len(raw) - 1)]
+    loc = _without_tags(raw)
     loc = [p for p in loc if not (isinstance(p, str) and p.startswith("function-"))]
     field = ""
     for p in loc:
