@@ -139,6 +139,44 @@ def test_a_box_mesh_as_its_hull_is_the_box_scaled_turned_and_placed(files, probe
         assert box_signed_distance(s.obstacle_witness[:1], center, rotation, size)[0] == pytest.approx(0, abs=1e-6)
 
 
+@pytest.mark.parametrize("suffix", ["obj", "dae", "ply"])
+def test_every_mesh_format_gives_the_same_obstacle(files, probe, suffix):
+    """The unit box as OBJ, DAE (trimesh through pycollada) and PLY: the STL's distances."""
+    trimesh.creation.box([1.0, 1.0, 1.0]).export(files / f"unit_box.{suffix}")
+    positions = samples(30, -0.6, 0.6, seed=13)
+    given = [redundancy.obstacle("mesh", name=s, file=files / f"unit_box.{s}", scale=0.5) for s in ("stl", suffix)]
+    clearance, _ = probe_snapshots(probe, given, positions)
+    np.testing.assert_allclose(clearance[:, 1], clearance[:, 0], atol=1e-9)
+    np.testing.assert_allclose(clearance[:, 0], box_signed_distance(positions, 0, np.eye(3), [0.5] * 3) - PROBE_RADIUS,
+                               atol=1e-6)
+
+
+def test_a_moving_decomposed_mesh_moves_every_piece(files, probe):
+    """A decomposed mesh with a motion is queried at c(t) with all its pieces (as a static one
+    placed there), in the proximity and in dp's clearance."""
+    from redundancy.model.obstacles import LinearMotion
+    from redundancy.schemes.dp_oracle import node_clearance
+
+    motion = LinearMotion(np.array([0.1, -0.2, 0.05]))
+    moving = redundancy.obstacle("mesh", name="ell", file=files / "l.obj", mode="decomposed", motion=motion)
+    positions = samples(20, [-0.1, -0.3, -0.1], [0.5, 0.4, 0.3], seed=17)
+    for t in (0.0, 0.8):
+        static = redundancy.obstacle("mesh", name="ell", file=files / "l.obj", mode="decomposed",
+                                     center=motion.offset(t))
+        prox_moving, prox_static = Proximity(probe, [moving], self_pairs=()), Proximity(probe, [static], self_pairs=())
+        for p in positions:
+            a = prox_moving.compute(state_of(probe).update(p), t).clearance
+            b = prox_static.compute(state_of(probe).update(p), 0.0).clearance
+            np.testing.assert_allclose(a, b, atol=1e-12)
+    problem = redundancy.problem(robot=probe, q0=[0.0, -0.5, 0.0], path=[[0.0, -0.5, 0.0], [0.0, -0.6, 0.0]], dt=1.0,
+                                 obstacles=[moving], motion_limits="off")
+    far = node_clearance(problem, np.array([0.0, -0.5, 0.0]), 0.0)
+    for t in (0.0, 2.0):  # at t = 2 the L has moved 0.4 towards -y: dp sees it closer
+        truth = Proximity(probe, [moving], self_pairs=()).compute(state_of(probe).update(np.array([0.0, -0.5, 0.0])), t).clearance.min()
+        assert node_clearance(problem, np.array([0.0, -0.5, 0.0]), t) == pytest.approx(truth, abs=1e-9)
+    assert node_clearance(problem, np.array([0.0, -0.5, 0.0]), 2.0) < far - 0.1
+
+
 def test_raw_triangles_give_the_distance_to_the_surface(files, probe):
     """mode raw of the non-convex L: the exact distance to its triangles (brute force), also in
     its notch, where its convex hull reads penetration."""
