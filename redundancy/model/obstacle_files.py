@@ -65,15 +65,14 @@ def mesh_obstacle(name: str, *, file, center, rotation=None, motion: Motion | No
     factors = _scale(scale)
     path = _file(file)
     vertices, faces = read_mesh(path)
-    if mode == "raw":
-        geometry, pieces = _bvh(vertices * factors, faces), ()
-    else:
-        geometry, pieces = _hull(vertices * factors, faces), ()
-    if mode == "decomposed":
+    # a decomposed mesh keeps its hull as the shape that holds every piece
+    geometry = _bvh(vertices * factors, faces) if mode == "raw" else _hull(vertices * factors, faces)
+    pieces: tuple = ()
+    if mode == "decomposed":  # decomposed in the file's coordinates (the cache's), then scaled: still convex
         parts = decomposition(path, vertices, faces, concavity=DEFAULT_CONCAVITY if concavity is None else concavity)
         pieces = tuple(_hull(v * factors, f) for v, f in parts)
     sizes = {"file": str(path), "mode": mode, "scale": factors.tolist(), "pieces": max(len(pieces), 1)}
-    return Obstacle(name=name, shape="mesh", geometry=geometry, center=center,
+    return Obstacle(name=name, shape="mesh", geometry=geometry, center=np.asarray(center, dtype=float),
                     rotation=np.eye(3) if rotation is None else rotation, sizes=sizes, motion=motion,
                     pieces=pieces)
 
@@ -94,7 +93,7 @@ def points_obstacle(name: str, *, resolution, center, points=None, file=None, ro
         cloud = _cloud(points, what="points", field="points")
     sizes["points"] = len(cloud)
     octree = coal.makeOctree(np.ascontiguousarray(cloud, dtype=float), resolution)
-    return Obstacle(name=name, shape="points", geometry=octree, center=center,
+    return Obstacle(name=name, shape="points", geometry=octree, center=np.asarray(center, dtype=float),
                     rotation=np.eye(3) if rotation is None else rotation, sizes=sizes, motion=motion)
 
 
