@@ -34,15 +34,15 @@ DIRECT_INITS = ("zero", "global-costate")
 class ShootingSettings:
     """How lambda(t0) is found (redundancy.solver.shooting)."""
 
-    #: None: the product's choice (redundancy.schemes.defaults): newton where the config gives
-    #: the weights Q, newton-broyden where it leaves them to the product
+    #: None: the library's choice (redundancy.schemes.defaults): newton where the config gives
+    #: the weights Q, newton-broyden where it leaves them to the library
     method: Literal["influence", "newton", "newton-watchdog", "newton-broyden"] | None = None
     sensitivities: Literal["exact", "finite-difference"] = "exact"
     tol: float = 1e-10  #: on |lambda(t1) - lambda_f|
     max_iterations: int = 50
     fd_step: float = 1e-6  #: relative finite-difference step
     line_search: bool = True  #: backtracking on |residual| (newton)
-    #: first guess; None: zeros, or least norm's first-order costate where the product chose the
+    #: first guess; None: zeros, or least norm's first-order costate where the library chose the
     #: weights (redundancy.schemes.continuation.first_order_costate)
     lambda0: tuple[float, ...] | None = None
 
@@ -115,7 +115,7 @@ class SchemeSettings:
     start_processes: int | None = None
     #: the global scheme's effort budget, in plain rollouts of the path (one with sensitivities
     #: counts 4; every attempt on the race's one timeline, redundancy.schemes.race): past it no
-    #: attempt begins or steps on, and the best so far is the answer. None: EFFORT_BUDGET where the product
+    #: attempt begins or steps on, and the best so far is the answer. None: EFFORT_BUDGET where the library
     #: chooses the weights (redundancy.schemes.defaults), else no budget
     effort_budget: float | None = None
     shooting: ShootingSettings = field(default_factory=ShootingSettings)

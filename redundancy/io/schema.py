@@ -34,7 +34,10 @@ Number = Annotated[float, BeforeValidator(_no_bool), Field(allow_inf_nan=False)]
 NonNegative = Annotated[float, BeforeValidator(_no_bool), Field(ge=0, allow_inf_nan=False)]
 Positive = Annotated[float, BeforeValidator(_no_bool), Field(gt=0, allow_inf_nan=False)]
 PositiveInt = Annotated[int, BeforeValidator(_no_bool), Field(gt=0)]
+AboveOne = Annotated[float, BeforeValidator(_no_bool), Field(gt=1, allow_inf_nan=False)]
+AtLeastOne = Annotated[float, BeforeValidator(_no_bool), Field(ge=1, allow_inf_nan=False)]
 Vector3 = Annotated[list[Number], Field(min_length=3, max_length=3)]
+Quaternion = Annotated[list[Number], Field(min_length=4, max_length=4)]
 Name = Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")]
 
 
@@ -46,31 +49,31 @@ class _Strict(BaseModel):
 class IKConfig(_Strict):
     """``robot.ik``: the random seeds of the start search (see :mod:`redundancy.model.ik`)."""
 
-    seeds: PositiveInt = 64  #: random postures tried
-    seed: Annotated[int, BeforeValidator(_no_bool), Field(ge=0)] = 0  #: of numpy's generator
-    margin: NonNegative = 0.01  #: rad kept inside every joint limit
+    seeds: PositiveInt = Field(64, description="random postures tried")
+    seed: Annotated[int, BeforeValidator(_no_bool), Field(ge=0)] = Field(0, description="of numpy's generator")
+    margin: NonNegative = Field(0.01, description="rad each iterate keeps inside every joint limit")
 
 
 class RobotConfig(_Strict):
     """``robot:`` the model, its end-effector and task rows, the start configuration."""
 
-    urdf: str | None = None  #: path to a URDF, relative to the config file
-    example_robot_data: str | None = None  #: or a robot name from example-robot-data
-    package_dirs: list[str] = []  #: where ``package://`` mesh paths are found
-    end_effector: Annotated[str, Field(min_length=1)]  #: frame name
-    task: Annotated[list[str], Field(min_length=1)]  #: rows among x, y, z (then rx, ry, rz)
-    q0: list[Number] | Literal["ik"] | None = None  #: rad, or ``ik``: found from the path's start pose
-    q0_deg: list[Number] | None = None  #: degrees
-    collidable_links: Annotated[list[str], Field(min_length=1)] | None = None  #: default: all
-    #: replace joint position limits: {joint name: [lower, upper]} in rad
-    limits: dict[str, Annotated[list[Number], Field(min_length=2, max_length=2)]] | None = None
-    #: joints removed from the model: names (fixed at 0, clamped into their limits) or name: value
-    locked_joints: list[str] | dict[str, Number] = []
-    meshes: Literal["convex", "raw"] = "convex"  #: mesh collision geometry: convex hulls or raw
-    #: SRDF whose disabled pairs are not checked for self-collision, relative to the config;
-    #: default: the URDF's stem + .srdf beside it, else example-robot-data's, else generated
-    srdf: str | None = None
-    ik: IKConfig | None = None  #: with ``q0: ik``: how the start is searched (redundancy.model.ik)
+    urdf: str | None = Field(None, description="path to a URDF, relative to the config file")
+    example_robot_data: str | None = Field(None, description="or a robot name from example-robot-data")
+    package_dirs: list[str] = Field([], description="where ``package://`` mesh paths are found")
+    end_effector: Annotated[str, Field(min_length=1)] = Field(description="a frame of the model")
+    task: Annotated[list[str], Field(min_length=1)] = Field(description="rows among x, y, z (then rx, ry, rz)")
+    q0: list[Number] | Literal["ik"] | None = Field(None, description="rad, or ``ik``: from the path's start pose")
+    q0_deg: list[Number] | None = Field(None, description="or the start in degrees")
+    collidable_links: Annotated[list[str], Field(min_length=1)] | None = Field(
+        None, description="links paired with the obstacles; default: every link with collision geometry")
+    limits: dict[str, Annotated[list[Number], Field(min_length=2, max_length=2)]] | None = Field(
+        None, description="replace joint position limits: {joint name: [lower, upper]} in rad")
+    locked_joints: list[str] | dict[str, Number] = Field([], description="joints removed from the model: "
+                                                         "names (fixed at 0, clamped into their limits) or name: value")
+    meshes: Literal["convex", "raw"] = Field("convex", description="mesh collision geometry: convex hulls or raw")
+    srdf: str | None = Field(None, description="SRDF whose disabled pairs are not checked for self-collision "
+                             "(relative path); default: beside the URDF, else example-robot-data's, else generated")
+    ik: IKConfig | None = Field(None, description="with ``q0: ik``: how the start is searched")
 
     @model_validator(mode="after")
     def _one_of(self) -> "RobotConfig":
@@ -86,16 +89,16 @@ class RobotConfig(_Strict):
 class LinearMotionConfig(_Strict):
     """c(t) = center + velocity t."""
 
-    type: Literal["linear"]
-    velocity: Vector3  #: model units per second
+    type: Literal["linear"] = Field(description="the motion's kind")
+    velocity: Vector3 = Field(description="world, model units per second")
 
 
 class WaypointMotionConfig(_Strict):
     """c(t) piecewise linear from ``center`` at t = 0 through ``points`` at ``times``."""
 
-    type: Literal["waypoints"]
-    times: Annotated[list[Positive], Field(min_length=1)]  #: s, increasing
-    points: Annotated[list[Vector3], Field(min_length=1)]  #: world, one per time
+    type: Literal["waypoints"] = Field(description="the motion's kind")
+    times: Annotated[list[Positive], Field(min_length=1)] = Field(description="s, increasing")
+    points: Annotated[list[Vector3], Field(min_length=1)] = Field(description="world, one per time; held after")
 
     @model_validator(mode="after")
     def _consistent(self) -> "WaypointMotionConfig":
@@ -110,11 +113,11 @@ MotionConfig = Annotated[Union[LinearMotionConfig, WaypointMotionConfig], Field(
 
 
 class _ObstacleBase(_Strict):
-    name: Name
-    center: Vector3  #: world, at t = 0
-    rpy: Vector3 | None = None  #: orientation, roll-pitch-yaw (rad), default none
-    rpy_deg: Vector3 | None = None  #: or in degrees
-    motion: MotionConfig | None = None  #: default: static
+    name: Name = Field(description="names the obstacle in columns and messages")
+    center: Vector3 = Field(description="world, at t = 0")
+    rpy: Vector3 | None = Field(None, description="orientation, roll-pitch-yaw (rad), default none")
+    rpy_deg: Vector3 | None = Field(None, description="or in degrees")
+    motion: MotionConfig | None = Field(None, description="the centre's motion c(t); default: static")
 
     @model_validator(mode="after")
     def _one_of(self):
@@ -130,31 +133,31 @@ class _ObstacleBase(_Strict):
 class SphereConfig(_ObstacleBase):
     """A sphere obstacle (the thesis' obstacle with its safety zone)."""
 
-    shape: Literal["sphere"]
-    radius: Positive
+    shape: Literal["sphere"] = Field(description="the obstacle's shape")
+    radius: Positive = Field(description="model units")
 
 
 class BoxConfig(_ObstacleBase):
     """A box: full edge lengths along its own x, y, z."""
 
-    shape: Literal["box"]
-    size: Annotated[list[Positive], Field(min_length=3, max_length=3)]
+    shape: Literal["box"] = Field(description="the obstacle's shape")
+    size: Annotated[list[Positive], Field(min_length=3, max_length=3)] = Field(description="full edges, model units")
 
 
 class CapsuleConfig(_ObstacleBase):
     """A capsule along its z axis: ``length`` between the centres of its end caps."""
 
-    shape: Literal["capsule"]
-    radius: Positive
-    length: Positive
+    shape: Literal["capsule"] = Field(description="the obstacle's shape")
+    radius: Positive = Field(description="model units")
+    length: Positive = Field(description="between the end caps' centres, model units")
 
 
 class CylinderConfig(_ObstacleBase):
     """A cylinder along its z axis."""
 
-    shape: Literal["cylinder"]
-    radius: Positive
-    length: Positive
+    shape: Literal["cylinder"] = Field(description="the obstacle's shape")
+    radius: Positive = Field(description="model units")
+    length: Positive = Field(description="along its z axis, model units")
 
 
 ObstacleConfig = Annotated[Union[SphereConfig, BoxConfig, CapsuleConfig, CylinderConfig],
@@ -162,16 +165,15 @@ ObstacleConfig = Annotated[Union[SphereConfig, BoxConfig, CapsuleConfig, Cylinde
 
 
 class _PathBase(_Strict):
-    segments: PositiveInt
-    dt: Positive | None = None  #: s per segment
-    duration: Positive | None = None  #: or s for the whole path
-    #: pose tasks: world rotation vector turned over the path (rad); default: orientation held
-    rotation: Vector3 | None = None
-    rotation_deg: Vector3 | None = None  #: or in degrees
-    #: the path's first position (world), required with ``q0: ik``; else it starts at the hand
-    start: Vector3 | None = None
-    #: with ``q0: ik`` on a pose task: the first orientation, a unit quaternion (w, x, y, z)
-    start_orientation: Annotated[list[Number], Field(min_length=4, max_length=4)] | None = None
+    segments: PositiveInt = Field(description="path segments; one more path points")
+    dt: Positive | None = Field(None, description="s per segment")
+    duration: Positive | None = Field(None, description="or s for the whole path")
+    rotation: Vector3 | None = Field(None, description="pose tasks: world rotation vector over the path, rad")
+    rotation_deg: Vector3 | None = Field(None, description="or in degrees")
+    start: Vector3 | None = Field(None, description="the path's first position (world), required with ``q0: ik``; "
+                                  "else it starts at the hand")
+    start_orientation: Quaternion | None = Field(None, description="with ``q0: ik`` on a pose task: the first "
+                                                 "orientation, a unit quaternion (w, x, y, z)")
 
     @model_validator(mode="after")
     def _one_of(self):
@@ -194,9 +196,9 @@ class _PathBase(_Strict):
 class LinePathConfig(_PathBase):
     """A straight line: ``step`` per segment, or to ``end``."""
 
-    type: Literal["line"]
-    step: Vector3 | None = None  #: displacement per segment, world coordinates
-    end: Vector3 | None = None  #: or the end point, world coordinates
+    type: Literal["line"] = Field(description="the path's kind")
+    step: Vector3 | None = Field(None, description="displacement per segment, world coordinates")
+    end: Vector3 | None = Field(None, description="or the end point, world coordinates")
 
     @model_validator(mode="after")
     def _step_or_end(self):
@@ -208,18 +210,18 @@ class LinePathConfig(_PathBase):
 class PolylinePathConfig(_PathBase):
     """Straight legs from the start through ``waypoints`` (world coordinates)."""
 
-    type: Literal["polyline"]
-    waypoints: Annotated[list[Vector3], Field(min_length=1)]
+    type: Literal["polyline"] = Field(description="the path's kind")
+    waypoints: Annotated[list[Vector3], Field(min_length=1)] = Field(description="world; each one a path point")
 
 
 class ArcPathConfig(_PathBase):
     """A rotation of the start point by ``angle`` about ``axis`` through ``center``."""
 
-    type: Literal["arc"]
-    center: Vector3
-    axis: Vector3
-    angle: Number | None = None  #: rad, right hand rule about axis
-    angle_deg: Number | None = None  #: or degrees
+    type: Literal["arc"] = Field(description="the path's kind")
+    center: Vector3 = Field(description="a point of the axis, world")
+    axis: Vector3 = Field(description="the rotation axis, world, not zero")
+    angle: Number | None = Field(None, description="rad, right hand rule about axis")
+    angle_deg: Number | None = Field(None, description="or degrees")
 
     @model_validator(mode="after")
     def _angle(self):
@@ -238,13 +240,14 @@ class ShootingConfig(_Strict):
     """How lambda(t0) is found (see :mod:`redundancy.solver.shooting`); unset keys take the
     defaults of :class:`~redundancy.settings.ShootingSettings`."""
 
-    method: Literal["influence", "newton", "newton-watchdog", "newton-broyden"] | None = None
-    sensitivities: Literal["exact", "finite-difference"] | None = None  #: newton's Jacobian
-    tol: Positive | None = None  #: on |lambda(t1) - lambda_f|
-    max_iterations: PositiveInt | None = None
-    fd_step: Positive | None = None  #: relative finite-difference step
-    line_search: bool | None = None  #: backtracking on |residual| (newton)
-    lambda0: list[Number] | None = None  #: first guess; default zeros
+    method: Literal["influence", "newton", "newton-watchdog", "newton-broyden"] | None = Field(
+        None, description="the update of lambda(t0); default: newton where Q is given, else newton-broyden")
+    sensitivities: Literal["exact", "finite-difference"] | None = Field(None, description="newton's Jacobian")
+    tol: Positive | None = Field(None, description="on |lambda(t1) - lambda_f|")
+    max_iterations: PositiveInt | None = Field(None, description="iterations before it stops unconverged")
+    fd_step: Positive | None = Field(None, description="relative finite-difference step")
+    line_search: bool | None = Field(None, description="backtracking on |residual| (newton)")
+    lambda0: list[Number] | None = Field(None, description="first guess; default zeros (or first order)")
 
     def to_settings(self) -> ShootingSettings:
         given = {k: v for k, v in self.model_dump(exclude_none=True).items()}
@@ -257,14 +260,13 @@ class LimitsConfig(_Strict):
     """``limits:`` what the robot can run (:mod:`redundancy.model.limits`): every scheme keeps
     them and the verdict checks them; ``limits: off`` (or false) for none (the thesis' scenes)."""
 
-    margin: NonNegative | None = None  #: rad kept inside the position limits (default 0.01)
-    speed_scale: Positive | None = None  #: x the URDF's velocity limits (default 1)
-    speed: bool = True  #: false: no speed limit
-    #: rad/s^2, one per joint or joint name -> value; false: none; default: the datasheet's, where known
-    acceleration: list[Positive] | dict[str, Positive] | Literal[False] | None = None
-    #: degrees per path point (default 7, CppFlow's); false: none
-    max_joint_step_deg: Positive | Literal[False] | None = None
-    self_collision: bool = True  #: check and avoid the robot's self pairs (robot.srdf)
+    margin: NonNegative | None = Field(None, description="rad kept inside the position limits")
+    speed_scale: Positive | None = Field(None, description="x the URDF's velocity limits")
+    speed: bool = Field(True, description="false: no speed limit")
+    acceleration: list[Positive] | dict[str, Positive] | Literal[False] | None = Field(
+        None, description="rad/s^2, one per joint or joint name -> value; false: none; default: the datasheet's")
+    max_joint_step_deg: Positive | Literal[False] | None = Field(None, description="deg per path point; false: none")
+    self_collision: bool = Field(True, description="check and avoid the robot's self pairs (robot.srdf)")
 
     def arguments(self) -> dict:
         """The keyword arguments of :func:`redundancy.model.limits.motion_limits`."""
@@ -287,9 +289,9 @@ class LimitsConfig(_Strict):
 class DPConfig(_Strict):
     """The ``dp`` oracle's grid (:class:`~redundancy.settings.DPSettings`)."""
 
-    resolution: PositiveInt | None = None
-    max_joint_step_deg: Positive | None = None  #: degrees between path points
-    parameter_joint: str | None = None
+    resolution: PositiveInt | None = Field(None, description="values of the self-motion parameter per path point")
+    max_joint_step_deg: Positive | None = Field(None, description="degrees between path points")
+    parameter_joint: str | None = Field(None, description="the joint that parametrises the self-motion")
 
     def to_settings(self) -> DPSettings:
         given = self.model_dump(exclude_none=True)
@@ -301,12 +303,12 @@ class DPConfig(_Strict):
 class LocalConfig(_Strict):
     """The local schemes' obstacle terms (:class:`~redundancy.settings.LocalSettings`)."""
 
-    gain: Positive | None = None  #: 1/s
-    influence_distance: Positive | None = None  #: d_i, model units
-    stopping_distance: NonNegative | None = None  #: d_s, model units (< d_i: checked by make_scheme)
-    damping_threshold: Positive | None = None  #: model units per rad
-    max_damping: Positive | None = None  #: model units per rad
-    max_step: Positive | None = None  #: qp-dampers: rad per step and joint (trust region)
+    gain: Positive | None = Field(None, description="1/s, the rate of the obstacle term")
+    influence_distance: Positive | None = Field(None, description="d_i, model units: farther pairs are ignored")
+    stopping_distance: NonNegative | None = Field(None, description="d_s, model units (< d_i)")
+    damping_threshold: Positive | None = Field(None, description="eps of the damped inverses, model units per rad")
+    max_damping: Positive | None = Field(None, description="mu_max of the damped inverses, model units per rad")
+    max_step: Positive | None = Field(None, description="qp-dampers: rad per step and joint (trust region)")
 
     def to_settings(self) -> LocalSettings:
         return LocalSettings(**self.model_dump(exclude_none=True))
@@ -315,11 +317,11 @@ class LocalConfig(_Strict):
 class DirectConfig(_Strict):
     """The ``direct`` scheme's optimiser (:class:`~redundancy.settings.DirectSettings`)."""
 
-    max_iterations: PositiveInt | None = None
-    tol: Positive | None = None  #: relative decrease of the cost per iteration
-    gradient_tol: Positive | None = None  #: on the scaled gradient, relative to |J|
-    memory: PositiveInt | None = None  #: L-BFGS correction pairs
-    init: Literal["zero", "global-costate"] | None = None  #: alpha = 0 or the costate's extremal
+    max_iterations: PositiveInt | None = Field(None, description="L-BFGS-B iterations")
+    tol: Positive | None = Field(None, description="relative decrease of the cost per iteration")
+    gradient_tol: Positive | None = Field(None, description="on the scaled gradient, relative to |J|")
+    memory: PositiveInt | None = Field(None, description="L-BFGS correction pairs")
+    init: Literal["zero", "global-costate"] | None = Field(None, description="alpha = 0 or the costate's extremal")
 
     def to_settings(self) -> DirectSettings:
         return DirectSettings(**self.model_dump(exclude_none=True))
@@ -329,23 +331,23 @@ class SchemeConfig(_Strict):
     """``scheme:`` which redundancy resolution, its weights, integrator and options; unset keys
     take the defaults of :class:`~redundancy.settings.SchemeSettings`."""
 
-    name: str
-    Q: Annotated[list[Positive], Field(min_length=1)] | None = None  #: diag of Q1, per row of x_k
-    R: Annotated[list[Positive], Field(min_length=1)] | None = None  #: diag of R1, per joint
-    cost: Literal["quadratic", "bounded"] | None = None  #: see redundancy.solver.costs
-    influence_distance: Positive | None = None  #: d_i of the bounded cost, model units
-    integrator: Literal["one-step", "exact"] | None = None  #: see redundancy.solver.rollout
-    substeps: PositiveInt | None = None  #: steps per path segment with the exact integrator
-    terminal_weight: NonNegative | None = None  #: s
-    clearance_target: Number | None = None  #: raise the weights until min clearance >= this
-    growth: Annotated[float, BeforeValidator(_no_bool), Field(gt=1, allow_inf_nan=False)] | None = None
-    max_weight_scale: Annotated[float, BeforeValidator(_no_bool), Field(ge=1, allow_inf_nan=False)] | None = None
-    start_processes: PositiveInt | None = None  #: the global scheme's attempts at once; unset: one per core
-    effort_budget: Positive | None = None  #: plain rollouts the global scheme may spend; unset: chosen or none
-    shooting: ShootingConfig | None = None
-    dp: DPConfig | None = None  #: the dp oracle's grid
-    local: LocalConfig | None = None  #: the local schemes' obstacle terms
-    direct: DirectConfig | None = None  #: the direct scheme's optimiser
+    name: str = Field(description="the scheme, one of redundancy.schemes.SCHEMES")
+    Q: Annotated[list[Positive], Field(min_length=1)] | None = Field(None, description="diag of Q1, per row of x_k")
+    R: Annotated[list[Positive], Field(min_length=1)] | None = Field(None, description="diag of R1, per joint (ones)")
+    cost: Literal["quadratic", "bounded"] | None = Field(None, description="the state cost (redundancy.solver.costs)")
+    influence_distance: Positive | None = Field(None, description="d_i of the bounded cost, model units")
+    integrator: Literal["one-step", "exact"] | None = Field(None, description="see redundancy.solver.rollout")
+    substeps: PositiveInt | None = Field(None, description="steps per path segment with the exact integrator")
+    terminal_weight: NonNegative | None = Field(None, description="s: terminal cost h = w l(x_k(t1))")
+    clearance_target: Number | None = Field(None, description="raise the weights until min clearance >= this")
+    growth: AboveOne | None = Field(None, description="weight factor per fixed continuation step")
+    max_weight_scale: AtLeastOne | None = Field(None, description="the continuation gives up beyond this scale")
+    start_processes: PositiveInt | None = Field(None, description="the global scheme's attempts at once")
+    effort_budget: Positive | None = Field(None, description="plain rollouts the global scheme may spend")
+    shooting: ShootingConfig | None = Field(None, description="how lambda(t0) is found")
+    dp: DPConfig | None = Field(None, description="the dp oracle's grid")
+    local: LocalConfig | None = Field(None, description="the local schemes' obstacle terms")
+    direct: DirectConfig | None = Field(None, description="the direct scheme's optimiser")
 
     @model_validator(mode="before")
     @classmethod
@@ -380,16 +382,15 @@ class SchemeConfig(_Strict):
 class SceneConfig(_Strict):
     """A whole scene: robot, obstacles, path and scheme."""
 
-    name: str | None = None
-    description: str | None = None
-    robot: RobotConfig
-    obstacles: list[ObstacleConfig] = []
-    path: PathConfig
-    #: what the robot can run; false (``off``): no limits (default: every limit on)
-    limits: LimitsConfig | Literal[False] = LimitsConfig()
-    scheme: SchemeConfig
-    #: free-form metadata (a generated problem's seed, its witness clearance, ...)
-    meta: dict[str, Any] | None = None
+    name: str | None = Field(None, description="the scene's name; default: the file's stem")
+    description: str | None = Field(None, description="what the scene is, in words")
+    robot: RobotConfig = Field(description="the robot, its end-effector and task, the start")
+    obstacles: list[ObstacleConfig] = Field([], description="each paired with every collidable link")
+    path: PathConfig = Field(description="the end-effector's path, from its position at q0")
+    limits: LimitsConfig | Literal[False] = Field(LimitsConfig(), description="what the robot can run; false "
+                                                  "(``off``): no limits (default: every limit on)")
+    scheme: SchemeConfig = Field(description="the redundancy resolution and its settings")
+    meta: dict[str, Any] | None = Field(None, description="free-form metadata (a generated problem's seed, ...)")
 
 
 #: the members of the tagged unions (obstacle shapes, path types, motions), for messages
