@@ -105,4 +105,4 @@ def _sentence(text: str) -> str:
 def _escape(text: str) -> str:
     parts = re.split(r"(`+[^`]*`+)", " ".join(text.split()))
     return "".join(p if p.startswith("`") else
-                   p.replace("|", "\\|").replace("<", "&lt;").replace(">", "&gt;") for p in parts)
+                   p.replace("|", "\\|").replace("<", "&lt;") for p in parts)

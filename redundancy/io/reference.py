@@ -309,4 +309,4 @@ def _cell(text: str) -> str:
     """One table cell: one line, pipes escaped outside code spans."""
     parts = re.split(r"(`+[^`]*`+)", " ".join(text.split()))
     return "".join(p if p.startswith("`") else
-                   p.replace("|", "\\|").replace("<", "&lt;").replace(">", "&gt;") for p in parts)
+                   p.replace("|", "\\|").replace("<", "&lt;") for p in parts)
