@@ -8,6 +8,8 @@
   of ``tests/test_architecture.py``) and the thesis reproduction's cases and tolerances
   (:mod:`redundancy.reproduction`). An unknown NAME fails the build.
 * ``benchmarks.md`` is the repository's ``BENCHMARKS.md`` itself, with the images it shows.
+* The equations, ``\\( .. \\)`` and ``\\[ .. \\]`` in the pages, become MathML at build time
+  (latex2mathml): the browser renders them, with no script and nothing fetched.
 
 The package is imported from this repository (its root first on ``sys.path``), whatever is
 installed.
@@ -16,6 +18,7 @@ installed.
 from __future__ import annotations
 
 import ast
+import html as htmllib
 import posixpath
 import re
 import sys
@@ -36,6 +39,7 @@ with warnings.catch_warnings():
 if Path(redundancy.__file__).resolve().parent != ROOT / "redundancy":
     raise PluginError(f"redundancy imported from {redundancy.__file__}, not from {ROOT}")
 
+MATH = re.compile(r'<(span|div) class="arithmatex">(.*?)</\1>', re.DOTALL)
 MARKER = re.compile(r"^<!--\s*generated:\s*([\w-]+)\s*-->\s*$", re.MULTILINE)
 #: files of the repository shown on the site as they are: (file, page)
 COPIED = (("BENCHMARKS.md", "benchmarks.md"),)
@@ -143,6 +147,23 @@ def on_files(files, config):
             if not re.match(r"^[a-z]+:|^/", link) and files.get_file_from_path(link) is None:
                 files.append(File.generated(config, link, abs_src_path=str(ROOT / link)))
     return files
+
+
+def on_page_content(html, page, config, files):
+    """The equations (pymdownx.arithmatex's spans and divs) as MathML, rendered by the browser
+    itself: no script, nothing fetched."""
+    from latex2mathml.converter import convert
+
+    def mathml(match: re.Match) -> str:
+        tex = htmllib.unescape(match.group(2)).strip()
+        block = match.group(1) == "div"
+        tex = tex.removeprefix("\\[" if block else "\\(").removesuffix("\\]" if block else "\\)")
+        try:
+            return convert(tex.strip(), display="block" if block else "inline")
+        except Exception as exc:  # noqa: BLE001  (the converter's own errors: report the page and the TeX)
+            raise PluginError(f"{page.file.src_uri}: cannot convert {tex!r} to MathML: {exc}") from None
+
+    return MATH.sub(mathml, html)
 
 
 def on_page_markdown(markdown, page, config, files):

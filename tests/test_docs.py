@@ -11,16 +11,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import Literal, Union
+from typing import Annotated, Literal, Union
 
 import pytest
 import yaml
 from pydantic import BaseModel, Field
-from typing_extensions import Annotated
 
 from redundancy.cli import reference as cli_reference
 from redundancy.io import reference, schema
@@ -137,6 +135,8 @@ def test_the_site_builds_strict(tmp_path):
     benchmarks = (site / "benchmarks" / "index.html").read_text()
     assert "Benchmarks" in benchmarks and (site / "benchmarks" / "scoreboard.png").exists()
     assert not list(site.rglob("*.py")), "the hooks are not published"
+    concepts = (site / "concepts" / "index.html").read_text()
+    assert "<math" in concepts and "arithmatex" not in concepts  # equations as MathML, no script
 
 
 def _broken_site(tmp_path: Path, pages: dict[str, str]) -> Path:
@@ -172,10 +172,3 @@ def test_a_missing_reference_fails_the_build(tmp_path, page):
     done = _build(config, tmp_path / "site")
     assert done.returncode != 0
     assert "no_such_module" in done.stderr or "no-such-block" in done.stderr
-
-
-@needs_site
-def test_the_hooks_import_the_package_from_this_tree():
-    text = (ROOT / "docs" / "hooks.py").read_text()
-    assert "sys.path.insert(0, str(ROOT))" in text
-    assert shutil.which("mkdocs") or True  # the build itself runs `python -m mkdocs`
