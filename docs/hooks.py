@@ -65,7 +65,7 @@ def exit_codes(page) -> str:
 
 
 def schemes(page) -> str:
-    """Every registered scheme: its page, its class and the first line of its docstring."""
+    """Every registered scheme: its page, the first paragraph of its module's docstring, its class."""
     import inspect
 
     from redundancy.schemes import SCHEMES
@@ -73,8 +73,7 @@ def schemes(page) -> str:
     lines = ["| scheme | what it is | class |", "|---|---|---|"]
     for name, cls in SCHEMES.items():
         first = " ".join((inspect.getdoc(sys.modules[cls.__module__]) or "").split("\n\n")[0].split())
-        lines.append(f"| [`{name}`]({_link(page, f'schemes/{name}.md')}) | {_md(first)} | "
-                     f"`{cls.__module__}.{cls.__name__}` |")
+        lines.append(f"| [`{name}`]({_link(page, f'schemes/{name}.md')}) | {_md(first)} | `{cls.__name__}` |")
     return "\n".join(lines) + "\n"
 
 
