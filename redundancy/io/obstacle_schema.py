@@ -21,16 +21,16 @@ __all__ = ["LinearMotionConfig", "WaypointMotionConfig", "MotionConfig", "Sphere
 class LinearMotionConfig(_Strict):
     """c(t) = center + velocity t."""
 
-    type: Literal["linear"]
-    velocity: Vector3  #: model units per second
+    type: Literal["linear"] = Field(description="the motion's kind")
+    velocity: Vector3 = Field(description="world, model units per second")
 
 
 class WaypointMotionConfig(_Strict):
     """c(t) piecewise linear from ``center`` at t = 0 through ``points`` at ``times``."""
 
-    type: Literal["waypoints"]
-    times: Annotated[list[Positive], Field(min_length=1)]  #: s, increasing
-    points: Annotated[list[Vector3], Field(min_length=1)]  #: world, one per time
+    type: Literal["waypoints"] = Field(description="the motion's kind")
+    times: Annotated[list[Positive], Field(min_length=1)] = Field(description="s, increasing")
+    points: Annotated[list[Vector3], Field(min_length=1)] = Field(description="world, one per time; held after")
 
     @model_validator(mode="after")
     def _consistent(self) -> "WaypointMotionConfig":
@@ -45,11 +45,11 @@ MotionConfig = Annotated[Union[LinearMotionConfig, WaypointMotionConfig], Field(
 
 
 class _ObstacleBase(_Strict):
-    name: Name
-    center: Vector3  #: world, at t = 0
-    rpy: Vector3 | None = None  #: orientation, roll-pitch-yaw (rad), default none
-    rpy_deg: Vector3 | None = None  #: or in degrees
-    motion: MotionConfig | None = None  #: default: static
+    name: Name = Field(description="names the obstacle in columns and messages")
+    center: Vector3 = Field(description="world, at t = 0")
+    rpy: Vector3 | None = Field(None, description="orientation, roll-pitch-yaw (rad), default none")
+    rpy_deg: Vector3 | None = Field(None, description="or in degrees")
+    motion: MotionConfig | None = Field(None, description="the centre's motion c(t); default: static")
 
     @model_validator(mode="after")
     def _one_of(self):
@@ -65,31 +65,31 @@ class _ObstacleBase(_Strict):
 class SphereConfig(_ObstacleBase):
     """A sphere obstacle (the thesis' obstacle with its safety zone)."""
 
-    shape: Literal["sphere"]
-    radius: Positive
+    shape: Literal["sphere"] = Field(description="the obstacle's shape")
+    radius: Positive = Field(description="model units")
 
 
 class BoxConfig(_ObstacleBase):
     """A box: full edge lengths along its own x, y, z."""
 
-    shape: Literal["box"]
-    size: Annotated[list[Positive], Field(min_length=3, max_length=3)]
+    shape: Literal["box"] = Field(description="the obstacle's shape")
+    size: Annotated[list[Positive], Field(min_length=3, max_length=3)] = Field(description="full edges, model units")
 
 
 class CapsuleConfig(_ObstacleBase):
     """A capsule along its z axis: ``length`` between the centres of its end caps."""
 
-    shape: Literal["capsule"]
-    radius: Positive
-    length: Positive
+    shape: Literal["capsule"] = Field(description="the obstacle's shape")
+    radius: Positive = Field(description="model units")
+    length: Positive = Field(description="between the end caps' centres, model units")
 
 
 class CylinderConfig(_ObstacleBase):
     """A cylinder along its z axis."""
 
-    shape: Literal["cylinder"]
-    radius: Positive
-    length: Positive
+    shape: Literal["cylinder"] = Field(description="the obstacle's shape")
+    radius: Positive = Field(description="model units")
+    length: Positive = Field(description="along its z axis, model units")
 
 
 #: a file, relative to the config
@@ -102,13 +102,16 @@ class MeshConfig(_ObstacleBase):
     decomposition (``mode: decomposed`` or ``decompose: true``; CoACD's ``concavity``) or its
     raw triangles (``mode: raw``)."""
 
-    shape: Literal["mesh"]
-    center: Vector3 = [0.0, 0.0, 0.0]
-    file: FilePath
-    scale: Positive | Annotated[list[Positive], Field(min_length=3, max_length=3)] = 1.0  #: file -> model units
-    mode: Literal["convex", "decomposed", "raw"] | None = None
-    decompose: bool | None = None  #: true: mode decomposed
-    concavity: Annotated[float, Field(gt=0, le=1)] | None = None  #: CoACD's threshold (decomposed)
+    shape: Literal["mesh"] = Field(description="the obstacle's shape")
+    center: Vector3 = Field([0.0, 0.0, 0.0], description="world, the file's origin at t = 0")
+    file: FilePath = Field(description="STL, OBJ, DAE or PLY, relative to the config")
+    scale: Positive | Annotated[list[Positive], Field(min_length=3, max_length=3)] = Field(
+        1.0, description="file units -> model units, one factor or one per axis")
+    mode: Literal["convex", "decomposed", "raw"] | None = Field(
+        None, description="its convex hull (default), a convex decomposition (CoACD) or the raw triangles")
+    decompose: bool | None = Field(None, description="true: mode decomposed")
+    concavity: Annotated[float, Field(gt=0, le=1)] | None = Field(
+        None, description="CoACD's concavity threshold (mode decomposed; default 0.05)")
 
     @model_validator(mode="after")
     def _decomposed(self) -> "MeshConfig":
@@ -123,10 +126,10 @@ class PointsConfig(_ObstacleBase):
     """A point cloud from ``file`` (.npy N x 3, or .ply) as an octree of cells of
     ``resolution`` (model units), its file's origin at ``center`` (default the world origin)."""
 
-    shape: Literal["points"]
-    center: Vector3 = [0.0, 0.0, 0.0]
-    file: FilePath
-    resolution: Positive
+    shape: Literal["points"] = Field(description="the obstacle's shape")
+    center: Vector3 = Field([0.0, 0.0, 0.0], description="world, the file's origin at t = 0")
+    file: FilePath = Field(description=".npy (N x 3) or .ply points, relative to the config")
+    resolution: Positive = Field(description="octree cell size, model units")
 
 
 ObstacleConfig = Annotated[Union[SphereConfig, BoxConfig, CapsuleConfig, CylinderConfig, MeshConfig, PointsConfig],
@@ -137,9 +140,9 @@ class WorldConfig(_Strict):
     """``world:`` a cell's URDF: every collision geometry fixed to the world is a static
     obstacle named by its link."""
 
-    urdf: FilePath
-    package_dirs: list[str] = []  #: where ``package://`` mesh paths are found
-    meshes: Literal["convex", "raw"] = "convex"  #: mesh geometry as convex hulls (default) or raw
+    urdf: FilePath = Field(description="the cell's URDF, relative to the config")
+    package_dirs: list[str] = Field([], description="where ``package://`` mesh paths are found")
+    meshes: Literal["convex", "raw"] = Field("convex", description="mesh geometry as convex hulls (default) or raw")
 
 
 #: the obstacle members of the tagged unions, for messages
