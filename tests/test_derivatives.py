@@ -156,13 +156,26 @@ def step_map(problem, scheme, state_at):
     return f
 
 
-@pytest.mark.parametrize("limits", ["free", "limit-active", "speed-active"])
+@pytest.mark.parametrize("limits", ["free", "limit-active", "speed-active", "brake-active"])
 def test_one_step_jacobian(limits):
     """d(q+, lambda+)/d(q, lambda) of one step against central differences: free, with a
-    position limit held, and with a speed bound held (the saturation's bound moves with q)."""
+    position limit held, with a speed bound held (the saturation's bound moves with q), and
+    with the braking bound near a limit held (its bound moves with q by 1 - a h / v)."""
     robot_extra = {"limits": {"joint3": [0.5, 1.3]}} if limits == "limit-active" else {}
     motion = {"margin": 0.01, "speed": False, "max_joint_step_deg": False} if limits == "limit-active" else False
     lam = np.array([12.0, -30.0])
+    if limits == "brake-active":  # the joint freest in the null space braking at half its free step
+        free = planar_problem()
+        state = Evaluator(free, derivatives=False)(0, 0.0, free.path.dt, free.q0, free.path.targets[1])
+        raw, _ = make_scheme(free).dynamics(free).step(state, lam)
+        top = int(np.argmax(np.abs(np.diag(state.inverse.null_projector))))
+        a, h = (1.0 - SPEED_MARGIN) * 5000.0, free.path.dt
+        brake = 0.5 * abs(raw[top])
+        distance = brake**2 / (2 * a * h * h)  # sqrt(2 a d) h = brake, and d > brake: braking binds
+        bound = free.q0[top] + np.sign(raw[top]) * distance
+        lower, upper = (free.q0[top] - 1.0, bound) if raw[top] > 0 else (bound, free.q0[top] + 1.0)
+        robot_extra = {"limits": {f"joint{top + 1}": [float(lower), float(upper)]}}
+        motion = {"margin": 0.0, "speed": False, "max_joint_step_deg": False, "acceleration": [5000.0] * 3}
     if limits == "speed-active":  # the fastest joint bounded at 0.9 x its free step
         free = planar_problem()
         evaluate = Evaluator(free, derivatives=False)
@@ -187,6 +200,8 @@ def test_one_step_jacobian(limits):
     dq, _ = scheme.step(state_at(q0), lam)
     if limits == "limit-active":
         assert (q0 + dq)[2] == pytest.approx(1.3 - 0.01)  # the correction is active here
+    if limits == "brake-active":  # held at the braking speed sqrt(2 a d), short of the limit
+        assert abs(dq[top]) == pytest.approx(brake, rel=1e-6) and brake < distance
     if limits == "speed-active":
         assert abs(dq[top]) == pytest.approx(bound, rel=1e-9)  # held at its speed bound
     Fqq, Fql, Flq = scheme.step_jacobian(state_at(q0), lam)

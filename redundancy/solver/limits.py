@@ -7,8 +7,10 @@ After a scheme's step of h seconds proposes q+ = q + dq, every joint must end in
 
 (v the speed bound: the joint's velocity limit, or the step bound at the path's timing,
 redundancy.model.limits; a joint already outside the band, a start within the margin, may stay
-but not go further out); given the previous step's displacement dq-, also within
-``q + dq- +- (1 - SPEED_MARGIN) a h^2`` (a the acceleration limit) where that meets the box. The
+but not go further out). With an acceleration limit a, a joint also moves towards a limit at
+most at the braking speed ``sqrt(2 a d)`` (d its distance to the band), so that it arrives at
+rest, not at full speed; and given the previous step's displacement dq-, within
+``q + dq- +- a h^2`` where that meets the box (each bound at 1 - SPEED_MARGIN of its limit). The
 joints A that would leave their box are brought back to it by the smallest null-space motion
 (SNS, saturation in the null space: Flacco, De Luca and Khatib, ICRA 2012)
 
@@ -24,12 +26,13 @@ Why a saturation for the global scheme: its rollout with the saturation is the m
 solves, and the saturation has an exact Jacobian for a fixed active set (below), so the
 residual lambda(t1) and Newton's Jacobian stay exact; a penalty on joint speed would change the
 control law of eq. (25) and only discourage, not bound, the speed. With K = N[:, A] N[A, A]^-1,
-E_A the rows A and E_s the rows of A held at a speed bound (which moves with q), the corrected
-q+ has the Jacobian ``(I - K E_A) dq+/dq + K E_s - (dN[:, A] - K dN[A, A]) N[A, A]^-1 p_A``
-with respect to q and ``(I - K E_A) dq+/dlambda`` with respect to lambda. The acceleration
-bound would make the step depend on the previous one, a state the shooting's sensitivities do
-not carry: the global scheme's steps are given none (its null-space velocity, from a continuous
-costate, is smooth), and the verdict checks its acceleration.
+E_A the rows A and S = diag(d bound_a / dq_a) (0 for a position limit, 1 for a speed bound
+q_a +- s, 1 - a h / v for the braking one), the corrected q+ has the Jacobian
+``(I - K E_A) dq+/dq + K S E_A - (dN[:, A] - K dN[A, A]) N[A, A]^-1 p_A`` with respect to q
+and ``(I - K E_A) dq+/dlambda`` with respect to lambda. The bound from the previous step would
+make a step depend on the one before, a state the shooting's sensitivities do not carry: the
+global scheme's steps are given none (its null-space velocity, from a continuous costate, is
+smooth), and the verdict checks its acceleration.
 """
 
 from __future__ import annotations
@@ -67,38 +70,47 @@ class JointLimitGuard:
                    acceleration.copy() if np.isfinite(acceleration).any() else None)
 
     def __post_init__(self) -> None:
+        kept = 1.0 - SPEED_MARGIN
         object.__setattr__(self, "_band", (self.lower + self.margin, self.upper - self.margin))
-        object.__setattr__(self, "_speed", None if self.speed is None else (1.0 - SPEED_MARGIN) * self.speed)
+        object.__setattr__(self, "_speed", None if self.speed is None else kept * self.speed)
+        object.__setattr__(self, "_acceleration", None if self.acceleration is None else kept * self.acceleration)
 
     def box(self, q: np.ndarray, h: float, previous: np.ndarray | None):
-        """(lo, hi, lo_moves, hi_moves): the box of q+ and whether each bound moves with q (a
-        speed or acceleration bound)."""
+        """(lo, hi, lo_slope, hi_slope): the box of q+ and d(bound)/dq of each joint's bound (0 for
+        a position limit, 1 for a speed or acceleration bound, 1 - a h / v for a braking one)."""
         # a joint already outside the band (a start within the margin) may stay, not go further
         lo = np.minimum(self._band[0], q)
         hi = np.maximum(self._band[1], q)
-        lo_moves = hi_moves = np.zeros(len(q), dtype=bool)
+        lo_slope, hi_slope = np.zeros(len(q)), np.zeros(len(q))
         if self._speed is not None:
             s = self._speed * h
-            below, above = q - s, q + s
-            lo_moves, hi_moves = below > lo, above < hi
-            lo, hi = np.maximum(lo, below), np.minimum(hi, above)
-        if self.acceleration is not None and previous is not None:
-            # the step may change by a h^2 from the previous one, where that box meets the others
-            a = (1.0 - SPEED_MARGIN) * self.acceleration * h * h
-            lo_a, hi_a = q + previous - a, q + previous + a
-            fits = (lo_a <= hi) & (hi_a >= lo)
-            raise_lo, lower_hi = fits & (lo_a > lo), fits & (hi_a < hi)
-            lo, hi = np.where(raise_lo, lo_a, lo), np.where(lower_hi, hi_a, hi)
-            lo_moves, hi_moves = lo_moves | raise_lo, hi_moves | lower_hi
-        return lo, hi, lo_moves, hi_moves
+            lo, lo_slope = _tighter(lo, lo_slope, q - s, 1.0, below=True)
+            hi, hi_slope = _tighter(hi, hi_slope, q + s, 1.0, below=False)
+        if self._acceleration is not None:
+            # braking: towards a limit at most the speed v = sqrt(2 a d) that stops it there (d the
+            # distance left), so that a joint reaches its limit at rest, not at full speed
+            a = self._acceleration
+            v_hi = np.sqrt(2.0 * a * np.maximum(self._band[1] - q, 0.0))
+            v_lo = np.sqrt(2.0 * a * np.maximum(q - self._band[0], 0.0))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lo, lo_slope = _tighter(lo, lo_slope, q - v_lo * h, 1.0 - a * h / v_lo, below=True)
+                hi, hi_slope = _tighter(hi, hi_slope, q + v_hi * h, 1.0 - a * h / v_hi, below=False)
+            if previous is not None:
+                # the step may change by a h^2 from the previous one, where that box meets the others
+                da = a * h * h
+                lo_a, hi_a = q + previous - da, q + previous + da
+                fits = (lo_a <= hi) & (hi_a >= lo)
+                lo, lo_slope = _tighter(lo, lo_slope, np.where(fits, lo_a, -np.inf), 1.0, below=True)
+                hi, hi_slope = _tighter(hi, hi_slope, np.where(fits, hi_a, np.inf), 1.0, below=False)
+        return lo, hi, lo_slope, hi_slope
 
     def _active(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float, previous=None,
                 box=None):
-        """(A, p_A, corrected dq, A's bounds that move with q): see the module docstring."""
+        """(A, p_A, corrected dq, d(bound)/dq of A's bounds): see the module docstring."""
         nxt = q + dq
-        low, high, low_moves, high_moves = box or self.box(q, h, previous)
+        low, high, low_slope, high_slope = box or self.box(q, h, previous)
         bound = np.full(len(q), np.nan)  # the bound each active joint is held at
-        moves = np.zeros(len(q), dtype=bool)
+        slope = np.zeros(len(q))
         corrected = dq
         for _ in range(len(q)):
             after = q + corrected
@@ -107,13 +119,13 @@ class JointLimitGuard:
             if new.size == 0:
                 break
             bound[new] = np.where(below[new], low[new], high[new])
-            moves[new] = np.where(below[new], low_moves[new], high_moves[new])
+            slope[new] = np.where(below[new], low_slope[new], high_slope[new])
             active = np.flatnonzero(~np.isnan(bound))
             p = nxt[active] - bound[active]
             inner = np.linalg.pinv(null_projector[np.ix_(active, active)], rcond=1e-9)
             corrected = dq - null_projector[:, active] @ (inner @ p)
         active = np.flatnonzero(~np.isnan(bound))
-        return active, nxt[active] - bound[active], corrected, moves[active]
+        return active, nxt[active] - bound[active], corrected, slope[active]
 
     def correct(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float,
                 previous: np.ndarray | None = None) -> np.ndarray:
@@ -146,7 +158,7 @@ class JointLimitGuard:
 
     def correction_jacobian(self, q, dq, null_projector, d_null_projector, dq_jacobian, dq_costate, h: float):
         """The Jacobians (wrt q and wrt lambda) of q + corrected dq, from those of q + dq."""
-        active, p_active, _, moves = self._active(q, dq, null_projector, h)
+        active, p_active, _, slope = self._active(q, dq, null_projector, h)
         if active.size == 0:
             return dq_jacobian, dq_costate
         N, dN = null_projector, d_null_projector
@@ -159,9 +171,15 @@ class JointLimitGuard:
         moving = np.einsum("ina,a->ni", dN[:, :, active], m) \
             - K @ np.einsum("iba,a->bi", dN[:, active][:, :, active], m)
         jacobian = G @ dq_jacobian - moving
-        if moves.any():  # a speed bound q_a +- s moves with q_a
-            jacobian[:, active[moves]] += K[:, moves]
+        jacobian[:, active] += K * slope  # a bound that moves with q_a: p_A's d/dq_a loses its slope
         return jacobian, G @ dq_costate
+
+
+def _tighter(bound, slope, other, other_slope, *, below: bool):
+    """The tighter of two bounds per joint (the larger of two lower ones, the smaller of two
+    upper ones) and the slope of the one kept."""
+    take = other > bound if below else other < bound
+    return np.where(take, other, bound), np.where(take, other_slope, slope)
 
 
 def limit_violation(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
