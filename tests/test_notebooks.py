@@ -119,7 +119,9 @@ def test_from_a_planner_notebook(tmp_path):
     assert key["waypoints"] == 200 and key["segments"] == 60  # the CSV read; a short stretch of it
     assert key["least_norm_ball_clearance"] < -0.02  # blind, the elbow meets the ball where it stops
     assert key["horizon_min_clearance"] > 0.0  # the moving horizon keeps both obstacles clear
-    assert key["horizon_max_hand_error"] < 1e-9  # plain Pinocchio: the hand on the CSV's poses
+    assert key["horizon_max_hand_error"] < 1e-9  # plain Pinocchio: the hand on the CSV's positions
+    # the verdict on the played motion: all but the acceleration where one plan hands over to the next
+    assert set(key["horizon_failed_checks"]) <= {"acceleration"}
     assert key["max_joint_step_deg"] < 7.0  # CppFlow's criterion
     assert key["resolves"] == 12 and key["converged"]
     assert key["methods"][0] == "newton" and "newton-broyden" in key["methods"][1:]
