@@ -1,7 +1,8 @@
 # The Panda (example-robot-data's panda_collision, rebuilt from its URDF: capsules) moves its hand
 # 0.4 m along +y in a straight line, in 2 s. A sphere sits where the least-norm motion sweeps the
-# forearm and wrist through it (least-norm min clearance about -0.105 m); the global costate scheme
-# keeps links 5-7 clear of it along the whole path (about +0.045 m), tracking the line to < 1e-4 m.
+# forearm and wrist through it (least-norm min clearance about -0.105 m); the global costate scheme,
+# a costate per capsule of links 5-7, keeps them clear of it along the whole path (about +0.09 m),
+# tracking the line to < 1e-4 m, within the Panda's limits.
 name: panda_line_sphere
 robot:
   example_robot_data: panda_collision

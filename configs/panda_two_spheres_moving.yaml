@@ -2,7 +2,7 @@
 # forearm and wrist while the hand moves 0.4 m along +y in 2 s (the path of panda_line_sphere).
 # Least norm runs links 5 and 6 into both (min clearance about -0.067 m); the global costate
 # scheme, whose costate integrates Q (x_k - c(t)) against the spheres' future positions, keeps
-# every link clear of both along the whole path (about +0.075 m).
+# every link clear of both along the whole path (about +0.11 m).
 name: panda_two_spheres_moving
 robot:
   example_robot_data: panda_collision

@@ -21,9 +21,10 @@ PROBLEM = SETS / "panda_position" / "panda_position_000.yaml"
 
 @pytest.fixture(scope="module")
 def solved():
+    """The first attempt's continuation on the active pairs (the race's other attempts aside)."""
     problem = redundancy.load(PROBLEM)
     scheme = make_scheme(problem)
-    return problem, scheme, scheme.solve(problem)
+    return problem, scheme, scheme._continuation(problem, None)
 
 
 def test_a_restricted_proximity_gives_the_same_pairs():

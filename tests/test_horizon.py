@@ -144,4 +144,4 @@ def test_cli_reports_a_re_solve_that_did_not_converge(tmp_path, capsys):
     assert summary["converged"] is False and h["not_converged_at_s"][0] == 0.0
     assert h["resolves"] == 4 and h["median_resolve_in_rollouts"] > 0
     lines = (out / "trajectory.csv").read_text().splitlines()
-    assert len(lines) == 102 and "lambda_panda_link5_falling_x" in lines[0]
+    assert len(lines) == 102 and "lambda_panda_link5#0_falling_x" in lines[0]

@@ -182,7 +182,9 @@ def test_the_answer_is_polished_to_the_shooting_tolerance():
     result = redundancy.solve(problem)
     history = result.extra["continuation"]
     assert result.status().ok and history[0]["kind"] == "first order"
-    assert history[-2]["kind"] == "polish" and history[-2]["converged"] and history[-1]["kind"] == "every pair"
+    assert history[-1]["kind"] == "every pair" and history[-2]["converged"]
+    # a polish follows a loose intermediate answer (one that stopped within the tol needs none)
+    assert history[-2]["kind"] in ("polish", "step")
     assert result.shooting.residual_norm <= problem.settings.shooting.tol
     # and from its own lambda(t0), a fresh rollout gives the same residual, within the tol
     again = make_scheme(problem).residual_map(problem, scale=result.extra["weight_scale"])(result.lambda0, False)

@@ -66,7 +66,7 @@ MOVING = {
                    "motion": {"type": "waypoints", "times": [0.6, 1.2, 2.0],
                               "points": [[0.127, 0.321, 1.0], [0.127, 0.321, 0.692], [0.127, 0.321, 0.6]]}}],
     "path": {"type": "line", "end": [0.307, 0.4, 0.487], "segments": 50, "duration": 2.0},
-    "scheme": {"name": "global-costate", "Q": [2.5, 2.5, 2.5],
+    "scheme": {"name": "global-costate", "Q": [1.5, 1.5, 1.5],  # a costate per capsule: links 5 and 7 have two
                "shooting": {"method": "newton", "tol": 1e-10, "max_iterations": 20}},
 }
 

@@ -228,8 +228,10 @@ def test_to_dict_is_json_and_round_trips_the_arrays(panda_yaml):
     arrays = back["arrays"]
     for name in ("times", "q", "qdot", "clearance", "costate"):
         assert np.array_equal(np.array(arrays[name]), getattr(result, name)), name
-    assert arrays["pairs"] == result.pair_labels == ["panda_link5-ball", "panda_link6-ball", "panda_link7-ball"]
-    assert len(arrays["costate_labels"]) == result.costate.shape[1] == 9
+    # a link of two capsules is a pair of each (links 5 and 7)
+    assert arrays["pairs"] == result.pair_labels == ["panda_link5#0-ball", "panda_link5#1-ball", "panda_link6-ball",
+                                                      "panda_link7#0-ball", "panda_link7#1-ball"]
+    assert len(arrays["costate_labels"]) == result.costate.shape[1] == 15
     assert back["summary"]["iterations"] == result.shooting.iterations
     assert np.array_equal(np.array(back["summary"]["lambda0"]), result.lambda0)
 

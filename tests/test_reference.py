@@ -1,5 +1,5 @@
-"""Every built-in scene gives the numbers it gave before the layered layout (commit a68a60e,
-stored in tests/data/builtin_trajectories.npz by tests/data/make_reference.py): the same joint
+"""Every built-in scene gives the numbers stored in tests/data/builtin_trajectories.npz by
+tests/data/make_reference.py (tests/data/README.md says when they were recorded): the same joint
 trajectory, clearances, costate, lambda(t0) and shooting counts, for least norm and the global
 costate scheme. Bit for bit on this machine but for planar_3r_two_obstacles, whose box pairs'
 derivatives now use the proximity's distance tolerance (1e-9) instead of coal's default

@@ -89,7 +89,7 @@ def test_panda_two_moving_spheres(solved):
     assert min(by_obstacle.values()) > 0.03, by_obstacle
     assert gc.max_tracking_error < 1e-4
     # the recorded centres are c(t): the spheres moved 0.4 m in 2 s
-    centers = gc.trajectory.center[:, problem.pair_labels.index("panda_link5-falling")]
+    centers = gc.trajectory.center[:, problem.pair_labels.index("panda_link5#0-falling")]
     np.testing.assert_allclose(centers[-1] - centers[0], [0, 0, -0.4], atol=1e-12)
 
 

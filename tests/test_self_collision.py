@@ -132,7 +132,7 @@ def test_self_distances_match_coal_on_the_two_geometries(capsules):
     obstacles = [sphere("ball", [0.4, 0.2, 0.5], 0.05)]
     prox, plain = Proximity(capsules, obstacles), Proximity(capsules, obstacles, self_pairs=())
     n = prox.obstacle_count
-    assert n == plain.size == 11 and prox.size == n + 20
+    assert n == plain.size == 13 and prox.size == n + 20  # one pair per capsule: links 5 and 7 have two
     assert prox.obstacle_mask.sum() == n and prox.self_mask[n:].all()
     geometry = {}
     for g in capsules.collision_model.geometryObjects:
@@ -228,7 +228,7 @@ def test_self_pair_derivatives_match_central_differences(name, capsules):
                                    atol=1e-7)
         alone = pair_derivatives(plain, snap(q, plain), kin, S, kin.twist_derivatives(S), 0.0)
         for field in ("witness", "clearance", "away", "jacobian"):
-            assert np.array_equal(getattr(der, field)[:1], getattr(alone, field))
+            assert np.array_equal(getattr(der, field)[:plain.size], getattr(alone, field))
 
 
 # --- the generated list against example-robot-data's ------------------------------------------
@@ -311,8 +311,8 @@ def test_a_start_in_self_collision_is_refused_naming_the_two_links(capsules):
 
 def test_restricted_keeps_both_kinds_and_labels_stay_unique(capsules):
     prox = Proximity(capsules, [sphere("ball", [0.4, 0.2, 0.5], 0.05)])
-    part = prox.restricted(["panda_link5-ball", "panda_link0-panda_hand"])
-    assert [(p.label, p.kind) for p in part.pairs] == [("panda_link5-ball", "obstacle"),
+    part = prox.restricted(["panda_link5#1-ball", "panda_link0-panda_hand"])
+    assert [(p.label, p.kind) for p in part.pairs] == [("panda_link5#1-ball", "obstacle"),
                                                        ("panda_link0-panda_hand", "self")]
     snap = part.compute(state_of(capsules).update(READY), 0.0)
     full = prox.compute(state_of(capsules).update(READY), 0.0)

@@ -115,7 +115,8 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
             obstacles += _world(scene.world, base_dir, taken={ob.name for ob in obstacles})
         if rc.q0 == "ik":
             proximity = Proximity(robot, obstacles, links=rc.collidable_links, self_pairs=())
-            q0 = _start_by_ik(rc, scene.path, robot, proximity)
+            q0 = _start_by_ik(rc, scene.path, robot, proximity,
+                              self_collision=scene.limits is not False and scene.limits.self_collision)
         else:
             q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
             robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")
@@ -132,7 +133,7 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
         raise exc.located(source=src) from None
 
 
-def _start_by_ik(rc, pc, robot, proximity) -> np.ndarray:
+def _start_by_ik(rc, pc, robot, proximity, *, self_collision: bool) -> np.ndarray:
     """q0 from the path's first pose (``q0: ik``, the rule of redundancy.model.ik)."""
     if pc.start is None:
         raise ConfigError("q0: ik needs the path's first position", field="path.start")
@@ -151,7 +152,7 @@ def _start_by_ik(rc, pc, robot, proximity) -> np.ndarray:
     ik = rc.ik or IKConfig()
     start = np.asarray(pc.start, dtype=float)
     return start_by_ik(robot, proximity, start[robot.point_rows], rotation, seeds=ik.seeds, seed=ik.seed,
-                       margin=ik.margin).q0
+                       margin=ik.margin, self_collision=self_collision).q0
 
 
 def _relative(path: str, base_dir: Path) -> Path:

@@ -7,8 +7,8 @@ generator with ``seed``, so the start is reproducible):
 1. damped least squares on the task rows, ``dq = J_e^T (J_e J_e^T + mu^2 I)^-1 e`` with
    ``mu = 1e-3 x reach``, each iterate clamped ``margin`` inside the limits, until
    ``|e| <= TOLERANCES.projection x reach`` (positions; rotation rows in rad);
-2. keep the converged postures that are ``margin`` inside the limits and clear every obstacle
-   (clearance > 0 on every collidable pair);
+2. keep the converged postures that are ``margin`` inside the limits, clear every obstacle
+   (clearance > 0 on every collidable pair) and clear of the robot itself (its self pairs);
 3. of those, the one with the largest minimum clearance (ties: the first drawn).
 
 No seed meeting all three is a ConfigError naming ``robot.q0``.
@@ -50,10 +50,12 @@ class IKStart:
 
 def start_by_ik(robot: RobotModel, proximity: Proximity, position: np.ndarray,
                 rotation: np.ndarray | None = None, *, seeds: int = 64, seed: int = 0,
-                margin: float = 0.01) -> IKStart:
+                margin: float = 0.01, self_collision: bool = True) -> IKStart:
     """The start posture whose end-effector is at ``position`` (task position rows, model
-    units) with ``rotation`` (3 x 3, pose tasks), by the rule of this module's docstring."""
+    units) with ``rotation`` (3 x 3, pose tasks), by the rule of this module's docstring
+    (``self_collision``: refuse postures where the robot's self pairs overlap)."""
     rng = np.random.default_rng(seed)
+    own = Proximity(robot, (), links=(), self_pairs=robot.self_pairs) if self_collision and robot.self_pairs else None
     lower, upper = robot.lower_limits + margin, robot.upper_limits - margin
     if np.any(lower > upper):
         raise ConfigError(f"a joint range is narrower than twice the margin {margin}", field="robot.q0")
@@ -74,7 +76,7 @@ def start_by_ik(robot: RobotModel, proximity: Proximity, position: np.ndarray,
             continue
         converged += 1
         clearance = proximity.compute(state, 0.0).clearance if proximity.size else np.array([np.inf])
-        if clearance.min() <= 0.0:
+        if clearance.min() <= 0.0 or (own is not None and own.compute(state, 0.0).clearance.min() <= 0.0):
             continue
         admissible += 1
         if best is None or clearance.min() > best[1]:

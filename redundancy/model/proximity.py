@@ -27,6 +27,7 @@ With radius-0 links and a sphere of radius R the thesis' state constraint (eq. 1
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -63,10 +64,17 @@ class Pair:
     #: indices into the geometry model's collision pairs, one per pair of geometries
     collision_pairs: tuple[int, ...]
     kind: str = "obstacle"  #: "obstacle" or "self"
+    #: of a link with several collision geometries, which one (its k-th): each is a pair of its own
+    part: int | None = None
+
+    @property
+    def robot_side(self) -> str:
+        """The link, or ``link#k`` for the k-th geometry of a link with several."""
+        return self.link if self.part is None else f"{self.link}#{self.part}"
 
     @property
     def label(self) -> str:
-        return f"{self.link}-{self.obstacle}"
+        return f"{self.robot_side}-{self.obstacle}"
 
 
 @dataclass(frozen=True)
@@ -188,18 +196,26 @@ class Proximity:
         return tuple(ids)
 
     def _obstacle_pairs(self, gm, geometry, only):
-        """(pairs, joints, other joints) of every (link, obstacle), link-major."""
+        """(pairs, joints, other joints) of every (link geometry, obstacle), link-major: a link
+        with several collision geometries makes one pair of each (``part``), so that no pair's
+        witness point jumps from one geometry to another (its push would jump with it: a kink
+        in the motion); an obstacle of several pieces (a decomposed mesh) stays one pair, its
+        nearest piece taken."""
         pairs, joints = [], []
         for link in self.links:
-            for oi, (obstacle, oids) in enumerate(zip(self.obstacles, self.obstacle_geometry_ids)):
-                if only is not None and f"{link}-{obstacle.name}" not in only:
-                    continue
-                indices = []
-                for (gid, _), oid in itertools.product(geometry[link], oids):
-                    gm.addCollisionPair(pin.CollisionPair(gid, oid))  # robot first: p1 on the robot
-                    indices.append(len(gm.collisionPairs) - 1)
-                pairs.append(Pair(link, obstacle.name, oi, tuple(indices)))
-                joints.append(geometry[link][0][1])
+            parts = geometry[link]
+            for k, (gid, joint) in enumerate(parts):
+                part = k if len(parts) > 1 else None
+                for oi, (obstacle, oids) in enumerate(zip(self.obstacles, self.obstacle_geometry_ids)):
+                    pair = Pair(link, obstacle.name, oi, (), part=part)
+                    if only is not None and pair.label not in only:
+                        continue
+                    indices = []
+                    for oid in oids:
+                        gm.addCollisionPair(pin.CollisionPair(gid, oid))  # robot first: p1 on the robot
+                        indices.append(len(gm.collisionPairs) - 1)
+                    pairs.append(dataclasses.replace(pair, collision_pairs=tuple(indices)))
+                    joints.append(joint)
         return pairs, joints, [0] * len(pairs)
 
     def _support_masks(self, joints) -> np.ndarray:

@@ -120,10 +120,11 @@ def min_clearance(report: ShootingReport) -> float:
 
 
 def trajectory_min_clearance(trajectory) -> float:
-    """The smallest clearance along a Trajectory; -inf for None (no finite rollout), inf without pairs."""
+    """The smallest clearance along a Trajectory as the clearance target counts it (a self pair
+    with the target added: it is held above 0); -inf for None (no finite rollout), inf without pairs."""
     if trajectory is None:
         return float("-inf")
-    c = trajectory.clearance
+    c = trajectory.target_clearance
     return float(c.min()) if c.size else float("inf")
 
 

@@ -154,7 +154,7 @@ class GlobalCostate(Scheme):
                 residual_jacobian = sens.costate - (d_lam_f @ sens.q if d_lam_f is not None else 0.0)
             if with_tangent:  # d residual / d log s (lambda_f grows with the weights too), d min clearance
                 residual_jacobian, d_residual = residual_jacobian[:, :size], residual_jacobian[:, size] - lam_f
-                clearance = out.trajectory.clearance
+                clearance = out.trajectory.target_clearance
                 if clearance.size:
                     k, j = np.unravel_index(np.argmin(clearance), clearance.shape)
                     S_q, gradients = along[k]

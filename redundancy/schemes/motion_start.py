@@ -237,7 +237,7 @@ def motion_attempt(scheme, problem, seen=None):
             raise OverBudget(f"stopped at effort {effort.value:g}: " + (
                 "the solve's effort budget spent" if _spent(effort) else "each shooting past its budget"))
         raise NoMotionStart("; ".join(reasons), *((effort.rollouts, effort.jacobian_rollouts) if effort else ()))
-    return _counted(max(results, key=lambda r: (r.converged, r.min_clearance)), effort)
+    return _counted(max(results, key=lambda r: (r.converged, trajectory_min_clearance(r.trajectory))), effort)
 
 
 def _spent(effort) -> bool:

@@ -40,7 +40,7 @@ import time
 import traceback
 
 from ..errors import NonFiniteRollout
-from .continuation import Skipped, attempt_label, attempt_record
+from .continuation import Skipped, attempt_label, attempt_record, trajectory_min_clearance
 
 __all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
 
@@ -380,10 +380,12 @@ class Race:
         offsets = [0.0] + [self.offsets.get(i) for i in range(len(outcomes))]  # None: never queued
         done = {i: o[1] for i, o in enumerate(every) if o[0] == "done"}
         met = [(offsets[i] + efforts[i], i) for i, result in done.items() if result.extra["clearance_target_met"]]
-        won = min(met)[1] if met else max(done, key=lambda i: (done[i].converged, done[i].min_clearance))
+        def rank(result):  # converged first, then the clearance as the target counts it
+            return result.converged, trajectory_min_clearance(result.trajectory)
+
+        won = min(met)[1] if met else max(done, key=lambda i: rank(done[i]))
         best, records = done[won], []
-        if not met and missed is not None and (missed.converged, missed.min_clearance) > (best.converged,
-                                                                                          best.min_clearance):
+        if not met and missed is not None and rank(missed) > rank(best):
             best = missed
         for i, (kind, what, *_) in enumerate(every):
             begin, settings = starts[i]

@@ -193,7 +193,7 @@ class Result:
 
     def costate_labels(self) -> list[str]:
         axes = [("x", "y", "z")[i] for i in self.problem.robot.point_rows]
-        return [f"lambda_{p.link}_{p.obstacle}_{a}" for p in self.problem.proximity.pairs for a in axes]
+        return [f"lambda_{p.robot_side}_{p.obstacle}_{a}" for p in self.problem.proximity.pairs for a in axes]
 
     # --- tidy data ----------------------------------------------------------------------------
     def table(self) -> dict[str, np.ndarray]:
@@ -280,10 +280,8 @@ class Result:
             return Status(ExitCode.PATH_NOT_FOLLOWED,
                           f"{len(off)} path point(s) not reached, the worst point {worst['step']} by "
                           f"{worst['distance']:.4g} (singular or out of reach)")
-        status = self.verdict.status()
-        if status.code not in (ExitCode.OK, ExitCode.TARGET_NOT_MET):
-            return status
-        if self.extra.get("clearance_target_met") is False or status.code == ExitCode.TARGET_NOT_MET:
+        status = self.verdict.status()  # the judge: not the scheme's own claim (clearance_target_met)
+        if status.code == ExitCode.TARGET_NOT_MET:
             e = self.extra
             where = (f" at weight scale {e['weight_scale']:.4g} (tried up to {e['weight_scale_tried']:.4g})"
                      if "weight_scale" in e else "")
@@ -293,7 +291,7 @@ class Result:
             target = e.get("clearance_target", clearance.bound)
             return Status(ExitCode.TARGET_NOT_MET, f"clearance target {target:g} not reached: "
                           f"best min clearance {clearance.value:.4g}{where}")
-        return Status(ExitCode.OK)
+        return status
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -64,6 +64,14 @@ class Trajectory:
     position_columns: np.ndarray | None = None
     #: (N+1, 3, 3) desired orientations of a pose task, else None
     rotations: np.ndarray | None = None
+    #: (P,) what each pair's clearance counts for against a scheme's clearance target: 0 for a
+    #: link-obstacle pair, the target for a self pair (held above 0 only, as the verdict asks)
+    clearance_offset: np.ndarray | None = None
+
+    @property
+    def target_clearance(self) -> np.ndarray:
+        """(N+1, P) the clearance as a clearance target counts it (``clearance_offset`` added)."""
+        return self.clearance if self.clearance_offset is None else self.clearance + self.clearance_offset
 
     @property
     def tracking_error(self) -> np.ndarray:
@@ -129,10 +137,13 @@ class _Recorder:
             self.costate[k] = costate
 
     def trajectory(self, problem) -> Trajectory:
-        path = problem.path
+        path, proximity, target = problem.path, problem.proximity, problem.settings.clearance_target
+        offset = None
+        if target is not None and proximity.self_mask.any():
+            offset = np.where(proximity.self_mask, float(target), 0.0)
         return Trajectory(path.times, self.q, self.x, path.targets.copy(), self.ee, self.clearance,
                           self.witness, self.center, self.s_min, self.costate,
-                          problem.robot.position_columns, path.rotations)
+                          problem.robot.position_columns, path.rotations, offset)
 
 
 def _orientations(rotations):
