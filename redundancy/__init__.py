@@ -22,6 +22,7 @@ from .errors import (ConfigError, ExitCode, InfeasibleStep, ModelError, NonFinit
                      SolveError)
 from .io.build import load
 from .model import build as _build
+from .model.build import make_robot as robot
 from .model.build import obstacle
 from .model.limits import MotionLimits
 from .model.obstacles import LinearMotion, Motion, WaypointMotion
@@ -33,7 +34,7 @@ from .settings import (DirectSettings, DPSettings, LocalSettings, SchemeSettings
 from .solver.evaluate import step_state
 from .solver.results import Result, Status, WarmStart
 
-__all__ = ["load", "problem", "obstacle", "solve", "step_state", "Problem", "Result", "Status", "WarmStart",
+__all__ = ["load", "problem", "robot", "obstacle", "solve", "step_state", "Problem", "Result", "Status", "WarmStart",
            "SchemeSettings", "ShootingSettings", "LocalSettings", "DirectSettings", "MotionLimits",
            "DPSettings", "Motion", "LinearMotion", "WaypointMotion", "schemes", "RedundancyError",
            "ConfigError", "ModelError", "SolveError", "NonFiniteRollout", "InfeasibleStep", "ExitCode",

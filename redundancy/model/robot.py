@@ -119,6 +119,13 @@ class RobotModel:
                                  f"geometry: {', '.join(links)}", field=f"robot.self_pairs[{i}]")
         return out
 
+    def placement(self, q, frame: str | None = None) -> pin.SE3:
+        """The world placement of ``frame`` (default: the end-effector) at joint values ``q``
+        (rad): where a path that starts at q must start."""
+        from ..kinematics.state import KinematicState
+
+        return KinematicState(self, np.asarray(q, dtype=float)).placement(frame)
+
     @property
     def has_orientation(self) -> bool:
         """Whether the task holds the end-effector orientation (rows rx, ry, rz)."""
