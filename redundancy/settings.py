@@ -111,7 +111,8 @@ class SchemeSettings:
     max_weight_scale: float = 1e3  #: the continuation gives up beyond this scale
     refinements: int = 4  #: bisections of the scale once the target is met
     #: processes the global scheme's attempts run in at once (redundancy.schemes.race); None:
-    #: one per core; 1: one after another in the solving process (the same answer, later)
+    #: one after another in the solving process (the library's default; the command line uses
+    #: one per core where the config leaves it unset); the same answer either way, later
     start_processes: int | None = None
     #: the global scheme's effort budget, in plain rollouts of the path (one with sensitivities
     #: counts 4; every attempt on the race's one timeline, redundancy.schemes.race): past it no

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 from pathlib import Path
 
@@ -136,6 +137,15 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def _on_every_core(problem):
+    """The problem with the global scheme's attempts raced on every core, unless its config says
+    how many (``scheme.start_processes``; the library's default is 1, in the calling process)."""
+    if problem.settings.start_processes is not None:
+        return problem
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return dataclasses.replace(problem, settings=dataclasses.replace(problem.settings, start_processes=cores))
+
+
 def _solve(problem, scheme, *, quiet: bool):
     """Solve with a progress bar (shown on a terminal for solves longer than about a second)."""
     from .progress import ProgressBar
@@ -164,7 +174,7 @@ def _run(args) -> int:
     from ..schemes import make_scheme
 
     _check_view_options(args)
-    problem = load(args.config, scheme=args.scheme)
+    problem = _on_every_core(load(args.config, scheme=args.scheme))
     if args.retime:
         problem = dataclasses.replace(problem, path=dataclasses.replace(problem.path, timing="free"))
     scheme = make_scheme(problem)
@@ -242,7 +252,7 @@ def _view(args) -> int:
     if args.duration is not None and not args.duration >= 0:
         raise ConfigError(f"must be >= 0 seconds (got {args.duration})", field="--duration")
     _check_view_options(args)
-    problem = load(args.config, scheme=args.scheme)
+    problem = _on_every_core(load(args.config, scheme=args.scheme))
     scheme = make_scheme(problem)
     result = _solve(problem, scheme, quiet=args.quiet)
     with LiveView(result, geometry=args.geometry, playback_s=args.playback) as live:

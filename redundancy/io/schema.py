@@ -251,7 +251,8 @@ class SchemeConfig(_Strict):
     clearance_target: Number | None = Field(None, description="raise the weights until min clearance >= this")
     growth: AboveOne | None = Field(None, description="weight factor per fixed continuation step")
     max_weight_scale: AtLeastOne | None = Field(None, description="the continuation gives up beyond this scale")
-    start_processes: PositiveInt | None = Field(None, description="the global scheme's attempts at once")
+    start_processes: PositiveInt | None = Field(None, description="the global scheme's attempts at once, each in a process; "
+                                                "default: one per core from the command line, 1 in the library")
     effort_budget: Positive | None = Field(None, description="plain rollouts the global scheme may spend")
     shooting: ShootingConfig | None = Field(None, description="how lambda(t0) is found")
     dp: DPConfig | None = Field(None, description="the dp oracle's grid")

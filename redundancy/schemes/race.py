@@ -25,7 +25,9 @@ Effort is counted, not timed: plain-rollout equivalents of the shootings' rollou
 rollout (one with sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's
 substeps k times). So the answer does not depend on the cores or the machine's load; with one
 core (or without fork) the attempts run one after another in this process, to the same answer,
-only later.
+only later. That is the library's default (``start_processes`` unset: a planner calling
+``redundancy.solve`` in a loop gets no processes); the command line races on every core. An
+attempt's process ends with the solving process, however that ends (killed, interrupted).
 """
 
 from __future__ import annotations
@@ -51,6 +53,8 @@ __all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFF
 RACE_AFTER = 40
 #: a rollout with sensitivities, in plain rollouts (about 4 on a 7-DOF arm: BENCHMARKS.md)
 JACOBIAN_EFFORT = 4
+#: s between an attempt's process's looks at whether the solving process is still there
+WATCHDOG_PERIOD = 0.2
 
 
 class Outrun(Exception):
@@ -164,9 +168,7 @@ class Race:
         # where on the timeline an attempt met the target first, shared with the attempts' processes (a shared
         # value costs about 0.2 ms to make: not for a solve with no other attempts)
         self.best = multiprocessing.Value("d", math.inf) if variants else _Unshared()
-        if cores is None:
-            cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-        self.cores = cores
+        self.cores = 1 if cores is None else cores  # the library's default: in the calling process
         # a daemonic process (a multiprocessing pool's worker) may not have children
         self.parallel = (self.context is not None and self.cores > 1 and len(variants) > 0
                          and not multiprocessing.current_process().daemon)
@@ -182,6 +184,7 @@ class Race:
         self.first_effort = Effort(self.best, on_check=self._clock, unit_substeps=unit_substeps,
                                    deadline=self.deadline)
         self.after = RACE_AFTER  #: the first attempt's effort past which the rest of the first round begins
+        self.parent = os.getpid()  #: the solving process: an attempt's process ends when it does
 
     def _clock(self, effort: float) -> None:
         if not self.started and effort > self.after:
@@ -285,6 +288,7 @@ class Race:
         return kind, what, *rollouts, effort.value, time.perf_counter() - begin
 
     def _child(self, index: int, connection) -> None:
+        _die_with_parent(self.parent)
         try:
             outcome = self._attempt(index)
             if outcome[0] == "done":
@@ -398,3 +402,27 @@ class Race:
         best.extra["attempts"] = records
         best.extra["attempt_won"] = attempt_label(best, starts[won][0]) if met else None
         return best
+
+
+def _die_with_parent(parent: int) -> None:
+    """End this attempt's process when the solving process ends, however it ends (SIGKILL too):
+    Linux's parent-death signal where it has one, and everywhere a watchdog thread that exits
+    once the parent is gone (the process is re-parented: its parent pid changes)."""
+    import signal
+    import threading
+
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # it died before the signal was asked for
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(WATCHDOG_PERIOD)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="parent-watchdog").start()
