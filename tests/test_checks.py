@@ -217,3 +217,32 @@ def _write(data: dict, folder=None):
     path = folder / "scene.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
+
+
+def test_retiming_writes_a_timed_trajectory_within_the_limits(tmp_path, capsys):
+    """``run --retime``: trajectory_timed.csv, its duration in summary.json, and the verdict's
+    speed and acceleration on the retimed times; measured here from the CSV, independently."""
+    out = tmp_path / "out"
+    assert main(["run", "panda_line_sphere", "--retime", "--out", str(out), "--no-figures", "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["timing"] == "free" and 0 < summary["retiming"]["duration_s"] < 2.0  # faster than the path's 2 s
+    rows = np.genfromtxt(out / "trajectory_timed.csv", delimiter=",", names=True)
+    t = rows["t"]
+    q = np.column_stack([rows[f"q{i}"] for i in range(1, 8)])
+    limits = redundancy.load("panda_line_sphere").limits
+    dt = np.diff(t)
+    moving = dt > 1e-12
+    speed = np.abs(np.diff(q, axis=0))[moving] / dt[moving, None]
+    assert np.all(speed <= limits.velocity * (1 + 1e-6)) and speed.max() / limits.velocity.max() > 0.3
+    assert summary["checks"]["speed"]["passed"] and summary["checks"]["acceleration"]["passed"]
+
+
+def test_the_moving_horizon_as_written_is_no_silent_collision(tmp_path):
+    """panda_two_spheres_moving under the moving horizon with its own weights goes into a sphere:
+    the played motion is judged like any other, never exit 0 while it collides."""
+    out = tmp_path / "horizon"
+    code = main(["run", "panda_two_spheres_moving", "--horizon", "0.5", "--period", "0.05", "--out", str(out),
+                 "--no-figures", "--quiet"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["min_clearance"] > 0 or code != 0
+    assert (code == 0) == summary["passed"]

@@ -1,4 +1,4 @@
-"""Matplotlib figures of results: the arm along the path, clearance per pair, joint angles, the
+"""Matplotlib figures of results: the arm along the path, clearance per obstacle, joint angles, the
 costate and the shooting residual per iteration.
 
 Every figure takes one result or several: ``arm_figure`` puts several side by side, the others
@@ -165,16 +165,19 @@ def arm_figure(results, path: Path | None = None, *, titles: Sequence[str] | Non
 
 # --- along the path ---------------------------------------------------------------------------
 def draw_clearance(ax, results) -> None:
-    """Clearance of each (link, obstacle) pair along the path (< 0: the link is inside)."""
+    """Clearance to each obstacle along the path, the minimum over every link (< 0: a link is
+    inside), and the robot's clearance to itself (its self pairs), as the verdict measures them."""
     results = _as_list(results)
     for i, (result, label) in enumerate(zip(results, _labels(results))):
-        tr = result.trajectory
-        k = np.arange(len(tr.times))
-        for j, pair in enumerate(result.problem.pair_labels):
-            name = pair if len(results) == 1 else f"{label}, {pair}"
-            # colour: the pair; line style: the result (as in the joint and costate figures)
-            ax.plot(k, tr.clearance[:, j], _LINESTYLES[i % 4], marker="o", ms=2.5, lw=1.2,
-                    color=f"C{j % 10}", label=name)
+        curves = dict(result.clearance_by_obstacle())
+        own = result.self_clearance()
+        if own is not None:
+            curves["self"] = own
+        k = np.arange(len(result.trajectory.times))
+        for j, (name, values) in enumerate(curves.items()):
+            # colour: the obstacle; line style: the result (as in the joint and costate figures)
+            ax.plot(k, values, _LINESTYLES[i % 4], marker="o", ms=2.5, lw=1.2, color=f"C{j % 10}",
+                    label=name if len(results) == 1 else f"{label}, {name}")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xlabel("path point k")
     ax.set_ylabel("clearance (model units)")
@@ -217,10 +220,14 @@ def _panel(draw, results, title: str, path: Path | None) -> Figure:
     return _save(fig, path)
 
 
+def _or_inf(value):
+    return float("inf") if value is None else value
+
+
 def clearance_figure(results, path: Path | None = None) -> Figure:
     results = _as_list(results)
-    mins = ", ".join(f"{r.min_clearance:.3g}" for r in results)
-    return _panel(draw_clearance, results, f"clearance per pair (min {mins})", path)
+    mins = ", ".join(f"{_or_inf(r.verdict['clearance'].value):.3g}" for r in results)
+    return _panel(draw_clearance, results, f"clearance per obstacle (min {mins})", path)
 
 
 def _scene_title(results: list) -> str:
