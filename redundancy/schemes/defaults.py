@@ -45,7 +45,7 @@ WEIGHT_GAIN = 100.0  #: Q x reach^2 x duration^2
 #: panda_position 001-003 against 4: the motion within 3 mrad, min clearance within 2e-4 m,
 #: the solve 1.3-2.9x faster
 MIN_ROLLOUT_STEPS = 100
-#: the solve's effort budget (plain rollouts on the race's timeline) where the product chooses:
+#: the solve's effort budget (plain rollouts on the race's timeline) where the library chooses:
 #: on 236 generated and shipped problems every solve met its target within a median of 15-23
 #: and at most 315 (seed-19 planar 039); CppFlow's panda__2cubes, out of the scheme's reach, ran
 #: its first attempt alone to 2887 (BENCHMARKS.md)

@@ -56,7 +56,7 @@ NODE_EFFORT = 0.2
 
 
 def applies(scheme, problem) -> bool:
-    """Whether the start is tried: the product chose the weights and the influence distance, a
+    """Whether the start is tried: the library chose the weights and the influence distance, a
     clearance target is given, no lambda0, and dp's self-motion is in closed form."""
     s = scheme.settings
     return (scheme.untuned and "influence_distance" in scheme.chosen and s.clearance_target is not None

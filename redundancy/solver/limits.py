@@ -43,9 +43,10 @@ import numpy as np
 
 __all__ = ["JointLimitGuard", "limit_violation", "SPEED_MARGIN"]
 
-#: fraction of the speed bound kept free: the projection onto the path point (exact integrator)
-#: adds a small row-space step after the saturated ones
-SPEED_MARGIN = 0.02
+#: fraction of a speed or acceleration bound kept free: the projection onto the path point
+#: (exact integrator) adds a row-space step after the saturated ones, up to a few percent of
+#: them where a local scheme's null-space push is strong
+SPEED_MARGIN = 0.05
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,195 @@
+"""BENCHMARKS.md from a clean checkout: ``python benchmarks/report.py [--work DIR] [--render-only]``.
+
+In order, into ``--work`` (default ``results/benchmarks``; what exists there already is kept,
+so an interrupted run resumes):
+
+1. the generated problem sets of ``SETS`` (``redundancy problems generate``, seeds stated);
+2. a sweep of each over ``SCHEMES`` (and dp on the planar arm: its labels), judged by the verdict;
+3. CppFlow's two Panda problems by the global scheme and dp, with CppFlow's criteria and ours;
+4. ``redundancy bench``: the per-step figures and pink on the same Panda scene;
+
+then BENCHMARKS.md, stamped with the commit, the machine and how long the run took. The whole run
+takes about 3 hours on the 2-core machine (the sets about 40 minutes, the sweeps 2 hours).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+#: (folder, robot, task, problems, seed)
+SETS = [("panda_position", "panda", "position", 50, 41), ("kinova_position", "kinova", "position", 50, 41),
+        ("planar_position", "planar", "position", 50, 41), ("panda_pose", "panda", "pose", 20, 43)]
+SCHEMES = "least-norm,global-costate,qp-dampers,gradient-projection"
+CPPFLOW = ("panda__1cube", "panda__2cubes")
+
+
+def _redundancy(*args: str) -> int:
+    return subprocess.run([sys.executable, "-m", "redundancy", *args], cwd=ROOT).returncode
+
+
+def generate_and_sweep(work: Path) -> None:
+    for name, robot, task, count, seed in SETS:
+        folder = work / "sets" / name
+        if not (folder / "index.json").is_file():
+            _redundancy("problems", "generate", "--robot", robot, "--task", task, "--count", str(count),
+                        "--seed", str(seed), "--out", str(folder), "--max-attempts", "1000", "--quiet")
+        schemes = SCHEMES + (",dp" if robot == "planar" else "")
+        _redundancy("sweep", str(folder), "--schemes", schemes, "--workers", "2", "--timeout", "600",
+                    "--out", str(work / "sweeps" / name), "--quiet")
+
+
+def cppflow(work: Path) -> None:
+    out = work / "cppflow.json"
+    if out.is_file():
+        return
+    import redundancy
+    from redundancy.solver.checks import check_motion
+
+    rows = []
+    for name in CPPFLOW:
+        for scheme in ("global-costate", "dp"):
+            problem = redundancy.load(ROOT / "configs" / "cppflow" / f"{name}.yaml", scheme=scheme)
+            start = time.perf_counter()
+            try:
+                result = redundancy.solve(problem)
+            except redundancy.SolveError as exc:
+                rows.append({"problem": name, "scheme": scheme, "exit_code": int(exc.exit_code), "error": str(exc),
+                             "wall_time_s": time.perf_counter() - start})
+                continue
+            cpp = check_motion(problem, result.q, criteria="cppflow")
+            rows.append({"problem": name, "scheme": scheme, "exit_code": int(result.status().code),
+                         "wall_time_s": time.perf_counter() - start, "cppflow_passed": cpp.passed,
+                         "cppflow_failed": [c.name for c in cpp.failed()], "failed": [c.name for c in result.verdict.failed()],
+                         "min_clearance": result.verdict["clearance"].value,
+                         "max_joint_step_deg": float(np.degrees(cpp["step"].value))})
+    out.write_text(json.dumps(rows, indent=2) + "\n")
+
+
+def bench(work: Path) -> None:
+    if not (work / "bench.json").is_file():
+        _redundancy("bench", "--out", str(work / "bench.json"))
+
+
+# --- the report ------------------------------------------------------------------------------
+def _rows(sweep: Path) -> dict[str, dict[str, dict]]:
+    import csv
+
+    table: dict[str, dict[str, dict]] = {}
+    with (sweep / "results.csv").open() as f:
+        for row in csv.DictReader(f):
+            table.setdefault(row["scheme"], {})[row["problem"]] = row
+    return table
+
+
+def _time(row) -> float | None:
+    return float(row["solve_time_s"]) if row.get("solve_time_s") else None
+
+
+def set_table(name: str, work: Path) -> list[str]:
+    rows = _rows(work / "sweeps" / name)
+    least = {p: _time(r) for p, r in rows.get("least-norm", {}).items()}
+    lines = ["| scheme | passed | exit codes | failed checks | median solve (s) | x least norm: median | p90 |",
+             "|---|---:|---|---|---:|---:|---:|"]
+    for scheme in sorted(rows, key=lambda s: (s != "global-costate", s)):
+        mine = rows[scheme]
+        passed = sum(r["success"] == "true" for r in mine.values())
+        codes: dict[str, int] = {}
+        failed: dict[str, int] = {}
+        for r in mine.values():
+            codes[r["exit_code"]] = codes.get(r["exit_code"], 0) + 1
+            for check in r["failed_checks"].split():
+                failed[check] = failed.get(check, 0) + 1
+        times = [t for t in (_time(r) for r in mine.values()) if t is not None]
+        ratios = [_time(r) / least[p] for p, r in mine.items() if _time(r) and least.get(p)]
+        lines.append(f"| {scheme} | {passed}/{len(mine)} | "
+                     + ", ".join(f"{k}: {v}" for k, v in sorted(codes.items(), key=lambda kv: int(kv[0])))
+                     + " | " + (", ".join(f"{k} {v}" for k, v in sorted(failed.items())) or "-")
+                     + f" | {np.median(times):.3g} | {np.median(ratios):.3g} | {np.percentile(ratios, 90):.3g} |")
+    return lines
+
+
+def dp_labels(name: str, work: Path) -> list[str]:
+    """The planar set labelled by dp: a problem is feasible where dp's motion meets its target."""
+    rows = _rows(work / "sweeps" / name)
+    if "dp" not in rows:
+        return []
+    feasible = {p for p, r in rows["dp"].items() if r["success"] == "true" or "acceleration" == r["failed_checks"]}
+    lines = [f"dp labels {len(feasible)} of {len(rows['dp'])} feasible (its motion keeps the target within the "
+             "step and speed bounds; its graph cannot hold acceleration)."]
+    for scheme in ("global-costate", "qp-dampers", "gradient-projection"):
+        mine = rows.get(scheme, {})
+        on = sum(mine[p]["success"] == "true" for p in feasible if p in mine)
+        off = sum(r["success"] == "true" for p, r in mine.items() if p not in feasible)
+        lines.append(f"- {scheme}: passes {on} of the {len(feasible)} feasible; of the others it passes {off}.")
+    return lines
+
+
+def render(work: Path, seconds: float | None) -> str:
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    import os
+
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    out = ["# Benchmarks", "",
+           f"Today's state, at commit `{commit}` on {machine} (`python benchmarks/report.py`"
+           + (f", {seconds / 3600:.1f} h" if seconds else "") + "). Speed is measured here, never asserted in "
+           "tests; the machine has slow phases, so the figures that matter are ratios taken in one run.", "",
+           "## Generated problem sets, judged by the verdict", "",
+           "Each set by `redundancy problems generate` (feasible by construction: a witness motion within every "
+           "limit keeps the clearance target), 1 s paths, only `clearance_target` in the scheme, every limit on "
+           "(the URDF's position and speed, the datasheet's acceleration, 7 degrees a step, no self-collision). "
+           "A job passes when every check of the verdict passes. Solve time against least norm's on the same "
+           "problem in the same sweep (`--workers 2`).", ""]
+    for name, robot, task, count, seed in SETS:
+        if not (work / "sweeps" / name / "results.csv").is_file():
+            continue
+        out += [f"### {robot} {task}, {count} problems, seed {seed}", "", *set_table(name, work), ""]
+        out += [line for line in dp_labels(name, work)] + ([""] if dp_labels(name, work) else [])
+    cpp = work / "cppflow.json"
+    if cpp.is_file():
+        out += ["## CppFlow's Panda problems", "", "| problem | scheme | exit | CppFlow's criteria | our verdict fails | "
+                "min clearance (m) | largest step (deg) | s |", "|---|---|---:|---|---|---:|---:|---:|"]
+        for r in json.loads(cpp.read_text()):
+            if "error" in r:
+                out.append(f"| {r['problem']} | {r['scheme']} | {r['exit_code']} | - | {r['error'][:60]} | | | "
+                           f"{r['wall_time_s']:.1f} |")
+                continue
+            out.append(f"| {r['problem']} | {r['scheme']} | {r['exit_code']} | "
+                       f"{'pass' if r['cppflow_passed'] else 'fail: ' + ', '.join(r['cppflow_failed'])} | "
+                       f"{', '.join(r['failed']) or '-'} | {r['min_clearance']:.4f} | {r['max_joint_step_deg']:.2f} | "
+                       f"{r['wall_time_s']:.1f} |")
+        out.append("")
+    if (work / "bench.json").is_file():
+        sys.path.insert(0, str(ROOT))
+        from redundancy.bench.scenes import format_table
+
+        out += ["## The hot path (`redundancy bench`)", "", format_table(json.loads((work / "bench.json").read_text())), ""]
+    return "\n".join(out).rstrip() + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--work", type=Path, default=ROOT / "results" / "benchmarks")
+    parser.add_argument("--render-only", action="store_true", help="write BENCHMARKS.md from what --work holds")
+    args = parser.parse_args(argv)
+    start = time.perf_counter()
+    if not args.render_only:
+        generate_and_sweep(args.work)
+        cppflow(args.work)
+        bench(args.work)
+    text = render(args.work, None if args.render_only else time.perf_counter() - start)
+    (ROOT / "BENCHMARKS.md").write_text(text)
+    print(f"wrote {ROOT / 'BENCHMARKS.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
