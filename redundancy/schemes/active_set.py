@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import NonFiniteRollout
 from ..kinematics.state import KinematicState
+from ..solver.costs import pair_influence
 from ..solver.results import Result, WarmStart
 from ..solver.shooting import RolloutOutcome
 from .costate_motion import own_cost, recorded_motion
@@ -76,12 +77,14 @@ class PairsJoin(Exception):
         self.report, self.scale, self.near = report, scale, near
 
 
-def pair_watch(problem, active: np.ndarray, distance: float):
+def pair_watch(problem, active: np.ndarray, distance: float | np.ndarray):
     """watch(report, scale): raises PairsJoin when the report's motion brings a pair outside
-    ``active`` within ``distance`` (its clearance at every path point, by distance queries)."""
+    ``active`` within ``distance`` (one, or one per pair; its clearance at every path point, by
+    distance queries)."""
     outside = [label for label, a in zip(problem.pair_labels, active) if not a]
     if not outside:
         return None
+    distance = np.broadcast_to(np.asarray(distance, dtype=float), active.shape)[~active]
     proximity, state = problem.proximity.restricted(outside), KinematicState(problem.robot)
 
     def watch(report, scale: float) -> None:
@@ -130,7 +133,8 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
         settings = s if given is None else dataclasses.replace(s, shooting=dataclasses.replace(
             s.shooting, lambda0=tuple(given[index])))
         sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen, effort=scheme.effort,
-                                  watch=pair_watch(problem, active, s.influence_distance))
+                                  watch=pair_watch(problem, active, pair_influence(problem.proximity,
+                                                                                   s.influence_distance)))
         sub_scheme.recording = bool(active.all())  # then the shooting's last rollout is the check below
         round_first = (first_order[index], None, *fitted) if given is None and warm is None else None
         try:
@@ -163,7 +167,8 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
         history.append({"weight_scale": scale, "converged": bool(result.converged), "kind": "every pair",
                         "iterations": 0, "rollouts": ran, "jacobian_rollouts": 0,
                         "min_clearance": trajectory_min_clearance(outcome.payload)})
-        grown = active | (outcome.payload.clearance.min(axis=0) < s.influence_distance)  # came near
+        near = outcome.payload.clearance.min(axis=0) < pair_influence(problem.proximity, s.influence_distance)
+        grown = active | near  # came within d_i
         spent = scheme.effort is not None and scheme.effort.spent()  # the solve's effort budget: no more rounds
         if active.all() or np.array_equal(grown, active) or spent:
             break

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import NonFiniteRollout
 from ..solver.adjoint import CostEvaluation, evaluate_cost
-from ..solver.costs import make_cost
+from ..solver.costs import make_cost, pair_influence
 from ..solver.results import Result, WarmStart
 from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
@@ -89,8 +89,9 @@ class GlobalCostate(Scheme):
         s = self.settings
         R = np.ones(problem.robot.nv) if s.R is None else np.asarray(s.R, dtype=float)
         Q = np.asarray(s.Q, dtype=float)
+        influence = None if s.influence_distance is None else pair_influence(problem.proximity, s.influence_distance)
         return CostateDynamics(problem.robot, Q if scale == 1.0 else scale * Q, 1.0 / R,
-                               make_cost(s.cost, influence_distance=s.influence_distance),
+                               make_cost(s.cost, influence_distance=influence),
                                self.limits, hessians, controls=[] if self.recording else None)
 
     def controls(self, problem, lambda0: np.ndarray, *, scale: float = 1.0, cheapest: bool = True) -> np.ndarray:

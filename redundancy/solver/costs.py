@@ -9,7 +9,8 @@ d_j the clearance:
 ``quadratic`` ``l_j = 1/2 (R^2 - (x_kj - c_j)^T Q1 (x_kj - c_j))`` (eq. 19);
              ``lambda_j' = -Q1 (x_kj - c_j)`` (eq. 26). It rewards distance without bound, so far
              links keep pushing.
-``bounded``  ``l_j = q/(3 d_i) (d_i - d_j)_+^3`` with an influence distance d_i (model units);
+``bounded``  ``l_j = q/(3 d_i) (d_i - d_j)_+^3`` with an influence distance d_i (model units; a
+             self pair's SELF_INFLUENCE_FRACTION of a link-obstacle pair's);
              ``lambda_j' = -Q1 (d_i - d_j)_+^2 / d_i n_j``: zero beyond d_i, C^1 at d_i, and of
              magnitude q d_i at contact (q the entries of Q1).
 
@@ -29,7 +30,7 @@ from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["CostModel", "QuadraticCost", "BoundedCost", "make_cost"]
+__all__ = ["CostModel", "QuadraticCost", "BoundedCost", "make_cost", "pair_influence", "SELF_INFLUENCE_FRACTION"]
 
 
 class CostModel:
@@ -73,9 +74,9 @@ class QuadraticCost(CostModel):
         return np.einsum("pr,prn->n", self.rate(snapshot, rows, Q), derivatives.witness[:, rows, :])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BoundedCost(CostModel):
-    influence_distance: float  #: d_i, model units
+    influence_distance: float | np.ndarray  #: d_i, model units: one, or one per pair (P,)
     name: ClassVar[str] = "bounded"
 
     def _magnitude(self, clearance):
@@ -103,18 +104,33 @@ class BoundedCost(CostModel):
 
     def value(self, snapshot, rows, Q):
         inside = np.maximum(self.influence_distance - snapshot.clearance, 0.0)
-        return self._weight(Q) * float(np.sum(inside**3)) / (3.0 * self.influence_distance)
+        return self._weight(Q) * float(np.sum(inside**3 / (3.0 * self.influence_distance)))
 
     def gradient(self, snapshot, derivatives, rows, Q):
         phi, _ = self._magnitude(snapshot.clearance)
         return -self._weight(Q) * (phi @ derivatives.clearance)
 
 
-def make_cost(name: str, *, influence_distance: float | None = None) -> CostModel:
+def make_cost(name: str, *, influence_distance: float | np.ndarray | None = None) -> CostModel:
+    """The cost ``name``; ``influence_distance``: the bounded cost's d_i, one or one per pair."""
     if name == "quadratic":
         return QuadraticCost()
     if name == "bounded":
-        if influence_distance is None or influence_distance <= 0:
+        if influence_distance is None or not np.all(np.asarray(influence_distance) > 0):
             raise ValueError("the bounded cost needs influence_distance > 0")
-        return BoundedCost(float(influence_distance))
+        d = np.asarray(influence_distance, dtype=float)
+        return BoundedCost(float(d) if d.ndim == 0 else d)
     raise ValueError(f"unknown cost {name!r}")
+
+
+#: a self pair's influence distance, x the link-obstacle pairs': two links of the robot are
+#: pushed apart only where they come really near (they are held above 0, not to a target)
+SELF_INFLUENCE_FRACTION = 0.25
+
+
+def pair_influence(proximity, influence_distance: float) -> float | np.ndarray:
+    """d_i per pair of ``proximity``: ``influence_distance`` for a link-obstacle pair,
+    SELF_INFLUENCE_FRACTION of it for a self pair (a scalar where there are none)."""
+    if not proximity.self_mask.any():
+        return influence_distance
+    return np.where(proximity.self_mask, SELF_INFLUENCE_FRACTION * influence_distance, influence_distance)
