@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -142,6 +143,7 @@ def render(work: Path, seconds: float | None) -> str:
            f"Today's state, at commit `{commit}` on {machine} (`python benchmarks/report.py`"
            + (f", {seconds / 3600:.1f} h" if seconds else "") + "). Speed is measured here, never asserted in "
            "tests; the machine has slow phases, so the figures that matter are ratios taken in one run.", "",
+           "![every scheme's pass rate against its median solve time, per set](benchmarks/scoreboard.png)", "",
            "## Generated problem sets, judged by the verdict", "",
            "Each set by `redundancy problems generate` (feasible by construction: a witness motion within every "
            "limit keeps the clearance target), 1 s paths, only `clearance_target` in the scheme, every limit on "
@@ -185,6 +187,10 @@ def main(argv=None) -> int:
         generate_and_sweep(args.work)
         cppflow(args.work)
         bench(args.work)
+    sweeps = [str(work) for work in sorted((args.work / "sweeps").glob("*")) if (work / "summary.json").is_file()]
+    if sweeps:  # the figure BENCHMARKS.md shows: every set's success rate against its solve time
+        _redundancy("scoreboard", *sweeps, "--out", str(args.work / "scoreboard"), "--quiet")
+        shutil.copyfile(args.work / "scoreboard" / "scoreboard.png", ROOT / "benchmarks" / "scoreboard.png")
     text = render(args.work, None if args.render_only else time.perf_counter() - start)
     (ROOT / "BENCHMARKS.md").write_text(text)
     print(f"wrote {ROOT / 'BENCHMARKS.md'}")
