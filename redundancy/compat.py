@@ -2,8 +2,9 @@
 they were checked against (pyproject.toml pins the same ranges).
 
 * numpy's ``linalg._umath_linalg.eigh_lo``: the LAPACK kernel behind ``np.linalg.eigh`` without
-  its per-call wrapper (11 us instead of 19 us for a pseudo-inverse of a 3 x 7 J_e); checked on
-  numpy 1.26-2.4. Elsewhere, ``np.linalg.eigh`` (same results, slower).
+  its per-call wrapper, whose checks take about 40 % of the time of a small pseudo-inverse (a
+  3 x 7 J_e, at every step); checked on numpy 1.26-2.4. Elsewhere, ``np.linalg.eigh`` (same
+  results, slower).
 * meshcat's server-side scene tree (``meshcat.servers.tree``) and the page its server builds for
   ``static_html``, so that a page can be recorded with no server; checked on meshcat 0.3.2.
 * coal's distance between a shape and an ``OcTree`` gives the octree's witness point first and

@@ -57,8 +57,8 @@ PERIOD_FRACTION = 0.05  #: default P, x the path's duration (at least one segmen
 #: hidden until it happens) or ``motion`` (the obstacles' true motion models)
 REVEALS = ("positions", "motion")
 #: a warm re-solve's tol, relative to |lambda(t0)|: it commands only one period and is redone
-#: a period later (on panda_two_spheres_moving, against the scene's 1e-10, the played joints
-#: move by 4e-8 rad and the clearance by 1e-8 m, and extending re-solves take 4 rollouts, not 6)
+#: a period later, so a tighter tol barely moves the played joints and clearance and costs
+#: rollouts at every re-solve (the figures: BENCHMARKS.md, tests/test_horizon.py)
 RESOLVE_TOL = 1e-6
 BROYDEN_UPDATES = 10  #: updates a warm re-solve may make before the scheme's solve takes over
 
@@ -242,8 +242,8 @@ class Controller:
         if report is None:  # cold, or Broyden failed: the scheme's own solve
             result, more_iterations, more_rollouts = solve_once(problem)
             iterations, rollouts = iterations + more_iterations, rollouts + more_rollouts
-            # the next warm re-solve starts from a fresh exact J (measured: 1 + 3 rollouts,
-            # against 7 plain ones from this solve's J, of the same cost)
+            # the next warm re-solve starts from a fresh exact J (one rollout with sensitivities,
+            # then Broyden's updates: fewer rollouts than Broyden's updates from this solve's J)
             report, self._jacobian = result.shooting, None
             if self.tol is None:
                 self.tol = max(problem.settings.shooting.tol,

@@ -1,6 +1,7 @@
 """Issue 9, point 2: Newton's globalisation. A monotone backtracking line search stalls in valleys
 of |residual| (non-zero local minima, J near singular) where undamped Newton converges; the
-watchdog of redundancy.shooting keeps full steps there and goes back when they do not pay off."""
+watchdog of redundancy.solver.shooting keeps full steps there and goes back when they do not pay
+off."""
 
 from __future__ import annotations
 

@@ -4,8 +4,8 @@ cell's URDF.
 A mesh (STL, OBJ, DAE, PLY: read by trimesh; ``scale`` per axis; placed at ``center`` with a
 rotation, its file's origin at ``center``) is queried as
 
-* ``convex`` (the default): its convex hull, a ``coal.Convex``. Fast (0.2-0.3 us a query against
-  a capsule) with a gradient continuous along the motion, but a non-convex mesh is filled in: a
+* ``convex`` (the default): its convex hull, a ``coal.Convex``. Fast (one GJK query against a
+  capsule) with a gradient continuous along the motion, but a non-convex mesh is filled in: a
   bowl or an arch becomes a solid;
 * ``decomposed``: a convex decomposition by CoACD (Wei et al., SIGGRAPH 2022), one obstacle of
   several convex pieces, each the hull of a part of the mesh: its distance is that to the
@@ -13,9 +13,9 @@ rotation, its file's origin at ``center``) is queried as
   the mesh's concavities to CoACD's ``concavity`` threshold (relative to the mesh's size). The
   pieces are cached beside the file as ``<file>.coacd.npz``, keyed by the file's SHA-256 and the
   parameters (not written where the folder is read-only: then decomposed on each load);
-* ``raw``: its triangles, a ``coal.BVHModelOBBRSS``: the surface itself, exact but 10-100 times
-  slower, its gradient jumps across edges, and a link wholly inside a closed mesh reads as
-  clear (the distance is to the surface, not to a solid).
+* ``raw``: its triangles, a ``coal.BVHModelOBBRSS``: the surface itself, exact but far slower
+  (benchmarks/obstacle_queries.py), its gradient jumps across edges, and a link wholly inside a
+  closed mesh reads as clear (the distance is to the surface, not to a solid).
 
 A point cloud (``.npy`` N x 3, or ``.ply``) becomes a ``coal.OcTree`` of cubic cells of
 ``resolution`` (model units): the distances are to its occupied cells, within ``resolution *

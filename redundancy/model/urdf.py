@@ -12,8 +12,9 @@ not used: ``panda_collision``'s halves its capsules). Then, in this order:
 * every cylinder becomes the capsule of the same radius and length (URDF has no capsule), and a
   sphere contained in a capsule of the same link is dropped (URDFs write a capsule as a cylinder
   and two end spheres);
-* meshes become their convex hulls (``meshes="convex"``, the default: 0.2-0.3 us a distance
-  query instead of 10-25 us for the raw triangles), or stay raw (``meshes="raw"``);
+* meshes become their convex hulls (``meshes="convex"``, the default: a distance query on a
+  hull costs far less than one on the raw triangles, benchmarks/obstacle_queries.py), or stay
+  raw (``meshes="raw"``);
 * the link pairs checked for self-collision come from an SRDF (given, beside the URDF, or
   example-robot-data's) or are generated (:mod:`redundancy.model.self_collision`).
 

@@ -38,7 +38,7 @@ ACTIVE_ROUNDS = 3
 
 
 def applies(scheme, problem) -> bool:
-    """Where the product chose the weights and the cost is bounded (its pairs far from their
+    """Where the library chose the weights and the cost is bounded (its pairs far from their
     obstacles have no costate); configs that give Q solve over every pair, as written."""
     s = scheme.settings
     return scheme.untuned and s.cost == "bounded" and problem.proximity.size > 1

@@ -16,8 +16,8 @@ shooting that fails is tried once more with undamped Newton (it crosses valleys 
 the line search stops in), then its step is halved (down to growth^(1/16)); an easy one (<= 4
 iterations) lengthens the step; until the minimum clearance reaches the target or the scale
 ``max_weight_scale``. Then ``refinements`` bisections find the smallest scale that still
-meets it (not after a tangent step, which aims just above the target; where the product chose
-the weights, not past a bisection whose shooting fails). Where the product chose the
+meets it (not after a tangent step, which aims just above the target; where the library chose
+the weights, not past a bisection whose shooting fails). Where the library chose the
 weights, costates only for the pairs that come near (redundancy.schemes.active_set).
 """
 
@@ -44,13 +44,14 @@ TANGENT_STEPS = 6
 #: iterations a tangent step's shooting gets: a prediction that needs more is a poor one, and a
 #: half step (a better prediction) is cheaper than more iterations
 TANGENT_ITERATIONS = 12
-#: iterations of a first shooting where the product chose the weights: one that needs more is
-#: better tried at lower weights (START_SCALES) than run to the limit (seed-7 Panda 012: 50
-#: failed iterations at Q x 1, 223 rollouts, then 7 at x 0.25)
+#: iterations of a first shooting where the library chose the weights: one that needs more is
+#: better tried at lower weights (START_SCALES) than run to the limit (a shooting that fails at
+#: scale 1 can spend hundreds of rollouts there, while one at a quarter of the scale may
+#: converge in a few)
 FIRST_ITERATIONS = 15
 TANGENT_MIN_STEP, TANGENT_MAX_STEP = float(np.log(1.2)), float(np.log(10.0))
 TANGENT_AIM = 0.1
-#: where the product chose the weights, the first shooting and the tangent steps stop at
+#: where the library chose the weights, the first shooting and the tangent steps stop at
 #: |residual| <= this x |lambda0| (their points only lead on; the one that meets the target is
 #: then polished to the scheme's tol): 1e-6 moves the next prediction far less than its own error
 INTERMEDIATE_TOL = 1e-6
@@ -155,7 +156,7 @@ def attempt_label(result, start: str) -> str:
 def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str,
                      motion: str | None = None) -> list[tuple]:
     """The attempts beside the first, as (settings, start), in the order they start
-    (redundancy.schemes.race): only what the product chose changes (GlobalCostate.solve): the
+    (redundancy.schemes.race): only what the library chose changes (GlobalCostate.solve): the
     start fitted to a local scheme's motion (named ``motion``: redundancy.schemes.motion_start),
     the influence distance x ``widening``, lambda0 = 0 as the start, DEFAULT_SUBSTEPS where fewer
     were chosen; ``first`` names the usual start."""

@@ -41,14 +41,14 @@ INFLUENCE_FRACTION = 0.08  #: smallest influence distance, x reach
 INFLUENCE_PER_TARGET = 3.0  #: influence distance, x clearance target (if larger)
 WEIGHT_GAIN = 100.0  #: Q x reach^2 x duration^2
 #: rollout steps along the path the chosen ``substeps`` give at least (at most DEFAULT_SUBSTEPS
-#: per segment): one per segment on the generated 100-segment paths. Measured on
-#: panda_position 001-003 against 4: the motion within 3 mrad, min clearance within 2e-4 m,
-#: the solve 1.3-2.9x faster
+#: per segment): one per segment on 100-segment paths, where the motion stays within a few mrad
+#: and its minimum clearance within a few 1e-4 m of those at DEFAULT_SUBSTEPS, at a quarter of
+#: the rollout steps (the solve times: BENCHMARKS.md)
 MIN_ROLLOUT_STEPS = 100
-#: the solve's effort budget (plain rollouts on the race's timeline) where the product chooses:
-#: on 236 generated and shipped problems every solve met its target within a median of 15-23
-#: and at most 315 (seed-19 planar 039); CppFlow's panda__2cubes, out of the scheme's reach, ran
-#: its first attempt alone to 2887 (BENCHMARKS.md)
+#: the solve's effort budget (plain rollouts on the race's timeline) where the library chooses:
+#: a few times what the slowest solve that meets its target spends, and a fraction of what an
+#: attempt at a target out of the scheme's reach runs to (the figures: BENCHMARKS.md,
+#: benchmarks/efforts.py)
 EFFORT_BUDGET = 1000.0
 
 

@@ -5,8 +5,8 @@ on the path, by damped Newton on the task error (position error and world rotati
 
 A batch of seeds is iterated together (one Pinocchio call per row, the linear algebra stacked):
 a layer's nodes are seeded from the previous path point's, so the continuation's solves come in
-batches of hundreds, where numpy's per-call overhead on 6 x 6 systems cost more than the
-kinematics did one solve at a time.
+batches of hundreds; one solve at a time, numpy's per-call overhead on 6 x 6 systems would cost
+more than the kinematics.
 """
 
 from __future__ import annotations

@@ -24,21 +24,20 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   batched over a layer's seeds) by continuation (redundancy.solver.dp_continuation): at k = 0
   from q0 and from ``seeds`` random configurations, each swept along the grid from its
   neighbour's solution; at k + 1 each node is seeded from the node of the same grid value at k,
-  continued by its last step where it has one (``q_k + (q_k - q_{k-1})``: 3.1 Newton
-  evaluations a node instead of 4.1 on CppFlow's ``panda__2cubes``, the same graph to 3e-8 rad
-  on five pose problems), grid values left empty are filled from their neighbours at k + 1,
-  every branch end is tried one grid value on (a branch whose domain grew into a value another
-  branch holds), and ``reseeds`` random configurations look for branches that enter the limits
-  mid-path (each new branch is swept along the grid). Branches closer than 1e-6 rad (max norm)
-  are one; a branch is followed up to ``track_margin`` beyond the limits (its nodes there are
-  seeds, not graph nodes). **This is exhaustive over the IK branches it
-  tracks, not over all of them** (a 7-DOF arm has up to 16 per parameter value): branches no
-  seed reaches are missed, so its "not reachable" is a statement about the tracked branches
-  only (on the Panda pose scene of ``tests/test_dp.py``, 32 seeds at k = 0 and 8 per path
-  point instead of 8 and 2 add 0.1-3 % nodes, where the refinement differs, and the same best
-  clearance). As for the planar arm, the grid of each path point is halved (up to 3 times,
-  up to 4 times as many values) where neighbouring nodes are more than ``node_spacing``
-  apart; the values added stay for the later path points.
+  continued by its last step where it has one (``q_k + (q_k - q_{k-1})``: a first-order
+  prediction, fewer Newton evaluations a node than from q_k, to the same graph: BENCHMARKS.md),
+  grid values left empty are filled from their neighbours at k + 1, every branch end is tried
+  one grid value on (a branch whose domain grew into a value another branch holds), and
+  ``reseeds`` random configurations look for branches that enter the limits mid-path (each new
+  branch is swept along the grid). Branches closer than 1e-6 rad (max norm) are one; a branch is
+  followed up to ``track_margin`` beyond the limits (its nodes there are seeds, not graph
+  nodes). **This is exhaustive over the IK branches it tracks, not over all of them** (a 7-DOF
+  arm has up to 16 per parameter value): branches no seed reaches are missed, so its "not
+  reachable" is a statement about the tracked branches only (four times the default ``seeds``
+  and ``reseeds`` add a few nodes where the refinement differs and no branch that changes the
+  best clearance: ``tests/test_dp.py``). As for the planar arm, the grid of each path point is
+  halved (up to 3 times, up to 4 times as many values) where neighbouring nodes are more than
+  ``node_spacing`` apart; the values added stay for the later path points.
 
 Nodes outside the joint limits are dropped. The start is the problem's q0 alone (layer 0 has
 the one node q0), so the oracle answers "reachable from the given start". Consecutive nodes are

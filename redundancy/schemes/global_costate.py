@@ -33,8 +33,8 @@ START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
 #: Newton iterations allowed a continuation step (the first shooting has max_iterations): one
 #: that needs more is better split into shorter steps
 STEP_ITERATIONS = 25
-#: updates a warm start gets before the cold start takes over (issue 12: 5-7 Broyden updates after
-#: a 1 cm move; one that stalls in a valley is better started afresh)
+#: updates a warm start gets before the cold start takes over (one from a problem a little way
+#: off converges in a few Broyden updates; one that stalls in a valley is better started afresh)
 WARM_ITERATIONS = 10
 #: a second attempt with the influence distance times this, when the first misses the target
 #: and the distance was chosen (redundancy.schemes.defaults)
@@ -55,7 +55,7 @@ class GlobalCostate(Scheme):
 
     With ``clearance_target`` the weights are raised along a continuation in log scale, first
     along the tangent of the curve of extremals, then in fixed steps (redundancy.schemes.continuation
-    says how); where the product chose the weights, costates only for the pairs that come near
+    says how); where the library chose the weights, costates only for the pairs that come near
     (redundancy.schemes.active_set).
     """
 
@@ -67,7 +67,7 @@ class GlobalCostate(Scheme):
         if self.settings.Q is None or self.settings.cost is None or self.settings.shooting.method is None:
             raise ValueError("GlobalCostate needs complete settings: build it with make_scheme(problem)")
         self.chosen = list(chosen or [])  #: the settings chosen by redundancy.schemes.defaults
-        self.untuned = "Q" in self.chosen  #: the product chose the weights: the untuned path's rules
+        self.untuned = "Q" in self.chosen  #: the library chose the weights: the untuned path's rules
         self.watch = watch  #: watch(report, scale) on each converged shooting (schemes.active_set)
         self.effort = effort  #: the attempt's effort, counted at each shooting (schemes.race)
         self.history_so_far: list[dict] = []  #: the running continuation's record, as it grows
@@ -393,5 +393,5 @@ class GlobalCostate(Scheme):
         return result
 
     def _loose(self, lambda0: np.ndarray) -> float | None:
-        """A step's tol where the product chose the weights (INTERMEDIATE_TOL); else None."""
+        """A step's tol where the library chose the weights (INTERMEDIATE_TOL); else None."""
         return INTERMEDIATE_TOL * float(np.linalg.norm(lambda0)) if self.untuned else None

@@ -15,32 +15,30 @@ own null-space velocity ``v_k = N_k (q_{k+1} - q_k) / h``:
     s = sum_k u_k . v_k / sum_k u_k . u_k,        lambda0 = s G_0
 
 The attempt from these starts (:func:`motion_attempt`) is one shooting at s from s G_0
-(GlobalCostate._continuation's ``single``), with no continuation after it (where one ran, on
-seed-7 planar 009, about 650 rollouts went in vain). Where that shooting does not meet the
-target within MOTION_BUDGET, the descended start follows (:func:`descended_start`):
-DESCENT_ITERATIONS L-BFGS iterations on the scheme's own cost at s Q (redundancy.solver.descent,
-the exact gradient by the adjoint sweep) from the motion's controls ``alpha_i = v_k``, the same
-fit on the motion they lead to, and one shooting from that. A local motion is seldom near an
-extremal; a few descent steps bring it near one of the cost, whose fit is then a start the
-shooting converges from (seed-13 pose 017: the first shooting does not converge in 15
-iterations; after the descent, the fit's scale is 84 instead of 19, and the shooting converges
-in 4 to 0.058 m, target 0.02; seed-13 pose 009 and 018, seed-7 planar 003, 004, 005, 019 the same).
+(GlobalCostate._continuation's ``single``), with no continuation after it (where the start
+leads to the target, its first shooting meets it; a continuation after one that misses runs
+long in vain). Where that shooting does not meet the target within MOTION_BUDGET, the
+descended start follows (:func:`descended_start`): DESCENT_ITERATIONS L-BFGS iterations on the
+scheme's own cost at s Q (redundancy.solver.descent, the exact gradient by the adjoint sweep)
+from the motion's controls ``alpha_i = v_k``, the same fit on the motion they lead to, and one
+shooting from that. A local motion is seldom near an extremal; a few descent steps bring it
+near one of the cost, whose fit is then a start the shooting converges from where the fit to
+the local motion itself gives one it does not (its scale s may differ much from that fit's).
 
-The motion need not meet the target itself (seed-7 planar 017: Maciejewski-Klein's motion
-keeps 0.15, the shooting from its start 0.49, target 0.3). No start where the push and the
-motion's velocity are far from parallel over the whole path, ``cos(u, v) = u.v / (|u| |v|) <
-MIN_COSINE`` (s <= 0 among them: the costate would push against what the motion did, as on
-CppFlow's ``panda__2cubes``; 0.33 to 0.98 on ten shipped and generated problems checked); where
-the motion never comes within the influence distance (G = 0); or where it has no null-space
-part (v = 0: least norm's motion).
+The motion need not meet the target itself: it gives the side of each obstacle and the scale,
+and the shooting from its start goes on to an extremal, which may keep more clearance than the
+motion. No start where the push and the motion's velocity are far from parallel over the whole
+path, ``cos(u, v) = u.v / (|u| |v|) < MIN_COSINE`` (s <= 0 among them: the costate would push
+against what the motion did; the fits that lead to extremals have cosines of about 0.3 to 1);
+where the motion never comes within the influence distance (G = 0); or where it has no
+null-space part (v = 0: least norm's motion).
 
 The motions are those of MOTION_SCHEMES, in turn: Maciejewski and Klein's first (a local
 scheme that steps away from the nearest obstacle passes it on the side the link is already on,
-which is often not the side the first-order costate leads to: seed-11 planar 010, which no
-other start solves; seed-7 planar 011: 22 s from the first-order costate, 0.9 s with this
-start in the race), the descended start from it, then gradient projection's (seed-17 pose 009
-and 018, seed-7 planar 010, 012 and 016: Maciejewski-Klein's gives no start or its shootings
-miss, gradient projection's meets the target).
+which is often not the side the first-order costate leads to, so that this start solves
+problems the others do not, or far sooner), the descended start from it, then gradient
+projection's (where Maciejewski-Klein's gives no start or its shootings miss, gradient
+projection's, which follows the clearance's gradient, may still lead to the target).
 """
 
 from __future__ import annotations
@@ -65,28 +63,25 @@ __all__ = ["MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", 
 
 #: the local schemes whose motions the starts are fitted to, in turn: Maciejewski-Klein's steps
 #: away from the nearest obstacle on the side the link is on; gradient projection's follows the
-#: clearance's gradient in the null space (seed-17 pose 009: Maciejewski-Klein's motion stays at
-#: least norm's -0.038 m and gives no start; gradient projection's keeps 0.070 m, and the shooting
-#: from its start meets the target in 11 plain-rollout equivalents)
+#: clearance's gradient in the null space, and gives a start where Maciejewski-Klein's motion
+#: stays at least norm's (v = 0) and gives none
 MOTION_SCHEMES = (MaciejewskiKlein, GradientProjection)
 #: the start's name in ``attempts``
 MOTION_START = "local motion"
 #: the effort (redundancy.schemes.race) after which the attempt from this start stops: its one
-#: shooting meets the target (plain-rollout equivalents: 18 on seed-7 planar 011, 26 on seed-11
-#: planar 010 and seed-7 pose 032, 67 on seed-7 planar 001) or not, and a longer attempt only
-#: holds back the widened start on two cores
+#: shooting meets the target within a few tens of plain-rollout equivalents or not at all
+#: (BENCHMARKS.md), and a longer attempt only holds back the widened start on two cores
 MOTION_BUDGET = 2 * RACE_AFTER
 #: the effort after MOTION_BUDGET the descended start may spend (its descent, about 10-20
-#: rollouts with the adjoint sweep, and its one shooting: 85 on seed-13 pose 017, 34-67 on the
-#: seed-7 planar set)
+#: rollouts with the adjoint sweep, and its one shooting; the figures: BENCHMARKS.md)
 DESCENT_BUDGET = 3 * RACE_AFTER
 #: the attempt's whole budget: each motion's shooting and the descended start's
 ATTEMPT_BUDGET = len(MOTION_SCHEMES) * MOTION_BUDGET + DESCENT_BUDGET
-#: L-BFGS iterations of the descended start (5, 10 and 40 all lead seed-13 pose 017 to a start
-#: whose shooting meets the target)
+#: L-BFGS iterations of the descended start: a few, since the descent need only bring the motion
+#: near an extremal for the shooting from its fit to converge (more iterations cost rollouts)
 DESCENT_ITERATIONS = 5
-#: and the most rollouts with their sweeps it may take, line searches included (seed-17 pose 018
-#: took 47 for 5 iterations)
+#: and the most rollouts with their sweeps it may take, line searches included (a line search
+#: may take several rollouts an iteration: this bounds the descent's effort)
 DESCENT_EVALUATIONS = 4 * DESCENT_ITERATIONS
 #: the least cosine between the push and the motion (the fit's quality) that gives a start
 MIN_COSINE = 0.1

@@ -4,21 +4,20 @@ with a position task, whose self-motion is in closed form (redundancy.schemes.dp
 dp on a coarse grid (ORACLE_RESOLUTION values of the last link's angle, nodes refined to
 ORACLE_SPACING apart) gives the motion from q0 with the largest minimum clearance c*, on the side
 of the obstacle where that is (the first-order costate and the local schemes start from least
-norm's side: seed-17 planar 001, where every other start stays at -0.47 to -0.59 and dp keeps
-2.24). The start is motion_start.fitted_start's on that motion, lambda0 = s G_0, with the
+norm's side, and may all stay inside the obstacle where a motion on its other side keeps
+clear). The start is motion_start.fitted_start's on that motion, lambda0 = s G_0, with the
 influence distance widened to ``max(INFLUENCE_PER_CLEARANCE x c*, the chosen one)``: dp's motion
-keeps every link c* from the obstacle, so within the chosen distance the costate along it is
-often zero (001: c* 2.24, chosen 1.44); then one shooting (GlobalCostate._continuation's
+keeps every link c* from the obstacle, so where c* exceeds the chosen distance the costate along
+it is zero and the fit gives no start; then one shooting (GlobalCostate._continuation's
 ``single``), which is the attempt's answer or none is.
 
-On the generated and shipped planar sets (142 problems, seeds 7, 11, 13, 17, 19) this one
-shooting met the target on 137, with 6-9 rollouts on most. It is the first attempt's first phase
-(GlobalCostate.solve): where it misses, within ORACLE_BUDGET, the usual first attempt follows
-and the race begins there.
+On the planar sets this one shooting meets the target on most problems, in a few rollouts
+(BENCHMARKS.md). It is the first attempt's first phase (GlobalCostate.solve): where it misses,
+within ORACLE_BUDGET, the usual first attempt follows and the race begins there.
 
 dp's work is charged to the effort (redundancy.schemes.race) by its nodes: NODE_EFFORT plain
-rollout steps each (0.12-0.24 on the seed-7 and shipped planar sets; 4.6-8.2 least-norm rollouts
-for 1500-3500 nodes on 18 segments).
+rollout steps each (a node, its clearance and its edges, costs a fraction of a rollout step;
+the measured ratio: BENCHMARKS.md).
 """
 
 from __future__ import annotations
@@ -40,23 +39,23 @@ ORACLE_START = "dp motion"
 #: grid values of the last link's angle per path point (5 deg; the oracle's own default is 360)
 ORACLE_RESOLUTION = 72
 #: the nodes' spacing (rad) after refinement (the oracle's default: a quarter of the joint step,
-#: 3.75 deg); 15 deg lost seed-17 planar 010, which 7.5 meets
+#: 3.75 deg): coarser, for a cheaper dp; twice as coarse again, 15 deg, loses motions that 7.5
+#: finds (BENCHMARKS.md)
 ORACLE_SPACING = np.radians(7.5)
-#: the influence distance for the fit and the shooting, over dp's minimum clearance. The phase
-#: alone on 142 planar problems (seeds 7, 11, 13, 17, 19 and shipped) met the target with 3: 131,
-#: 4.5: 137, 5: 137, 6: 136; chosen in the middle of that flat range (and 2: 17, 1.5: 12 of the 20
-#: of seed 17, with dp's full grid, where 3 met 18)
+#: the influence distance for the fit and the shooting, over dp's minimum clearance: the share
+#: of planar problems the phase alone solves is flat from 4.5 to 6 and lower at 3 and below;
+#: chosen in the middle of the flat range (the table: BENCHMARKS.md)
 INFLUENCE_PER_CLEARANCE = 5.0
-#: the effort (plain rollouts) after which the phase stops, dp's charge included. Alone, the
-#: phase met the target on 137 of the 142 planar problems: with 10-21 on 128, 22-63 on 9; the 5
-#: that missed stopped at 15-109. No other attempt begins within it (Race.begin after it)
+#: the effort (plain rollouts) after which the phase stops, dp's charge included: above what the
+#: phase spends where it meets the target, so that only one that misses is cut short
+#: (BENCHMARKS.md). No other attempt begins within it (Race.begin after it)
 ORACLE_BUDGET = 2 * RACE_AFTER
 #: dp's charge per node, in plain rollout steps
 NODE_EFFORT = 0.2
 
 
 def applies(scheme, problem) -> bool:
-    """Whether the start is tried: the product chose the weights and the influence distance, a
+    """Whether the start is tried: the library chose the weights and the influence distance, a
     clearance target is given, no lambda0, and dp's self-motion is in closed form."""
     s = scheme.settings
     return (scheme.untuned and "influence_distance" in scheme.chosen and s.clearance_target is not None

@@ -32,9 +32,9 @@ class QPDampers(LocalScheme):
     v the speed bound with the step bound at the path's timing, a the acceleration limit, each
     (1 - SPEED_MARGIN) of its value, as the other schemes keep them); with ``limits: off`` only the
     trust region bounds a step. The trust region keeps the dampers' linearisation honest:
-    without it a QP can swing a link through an obstacle between two path points (planar problem
-    8 of the shipped set: 1.3 rad in one step, the clearance between the points -0.64). An
-    acceleration bound that the others exclude is dropped for that step (the verdict reports it).
+    without it a QP can take a step far beyond the linearisation and swing a link through an
+    obstacle between two path points, where no clearance is checked. An acceleration bound that
+    the others exclude is dropped for that step (the verdict reports it).
 
     Solved with daqp through qpsolvers. A QP without a solution raises
     :class:`~redundancy.errors.InfeasibleStep` naming the path segment, the time and which

@@ -2,14 +2,13 @@
 
 GlobalCostate.solve's first attempt runs in the solving process. The others
 (redundancy.schemes.continuation.attempt_variants) each run in a process of their own (forked),
-as many at a time as ``cores`` (an attempt with a budget beside them: it is short, and the next
-start does not wait for it: seed-11 pose 000 and 002, 5.3 and 5.9 s while the widened start
-waited for the motion start's 80, 2.0 s beside it):
+as many at a time as ``cores``; an attempt with a budget takes no core of its own (it is short,
+and the next start need not wait for it):
 - the first round: the attempts with a budget (``budgets``: the start fitted to a local scheme's
-  motion, which leads straight to a good extremal or not at all) begin with the first attempt
-  (seed-13 pose: that start meets the target on 15 of 20 in 10-20 plain rollouts, the first
-  attempt's median about 25); the others (the influence distance widened) once the first
-  attempt has spent more than RACE_AFTER without ending, or when it ends short of the target;
+  motion, which leads straight to a good extremal, often in fewer rollouts than the first
+  attempt, or not at all) begin with the first attempt; the others (the influence distance
+  widened) once the first attempt has spent more than RACE_AFTER without ending, or when it
+  ends short of the target;
 - only where none met it, the second round (lambda0 = 0 as the start, more substeps).
 Each attempt has its place on one timeline of effort: it ends at ``offset + effort``, where
 ``offset`` is the first attempt's effort when it began (0 for the first attempt and those beside
@@ -23,9 +22,9 @@ exit 4 in bounded time.
 
 Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts, rollout by
 rollout (one with sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's
-substeps k times). So the answer does not depend on the cores or the machine's load; with one
-core (or without fork) the attempts run one after another in this process, to the same answer,
-only later. That is the library's default (``start_processes`` unset: a planner calling
+substeps k times). So the answer depends neither on the cores nor on the machine's load; with
+one core (or without fork) the attempts run one after another in this process, to the same
+answer, only later: the library's default (``start_processes`` unset: a planner calling
 ``redundancy.solve`` in a loop gets no processes); the command line races on every core. An
 attempt's process ends with the solving process, however that ends (killed, interrupted).
 """
@@ -47,9 +46,9 @@ from .continuation import Skipped, attempt_label, attempt_record, trajectory_min
 __all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
 
 #: the first attempt's effort (plain-rollout equivalents) after which the others start beside
-#: it: a median solve of the generated sets spends 20-30; the slow ones, whose first attempt ends
-#: at a fold while a widened influence meets the target in a few seconds (seed-7 pose 032: 56 s
-#: and 0.7 s), spend hundreds
+#: it: above what a typical solve spends, so that most end before the others begin, and far
+#: below the hundreds spent by a first attempt whose continuation ends at a fold, where the
+#: widened influence distance often meets the target quickly (the figures: BENCHMARKS.md)
 RACE_AFTER = 40
 #: a rollout with sensitivities, in plain rollouts (about 4 on a 7-DOF arm: BENCHMARKS.md)
 JACOBIAN_EFFORT = 4
@@ -166,7 +165,7 @@ class Race:
         self.context = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() \
             else None
         # where on the timeline an attempt met the target first, shared with the attempts' processes (a shared
-        # value costs about 0.2 ms to make: not for a solve with no other attempts)
+        # value takes a lock and shared memory to make: not for a solve with no other attempts)
         self.best = multiprocessing.Value("d", math.inf) if variants else _Unshared()
         self.cores = 1 if cores is None else cores  # the library's default: in the calling process
         # a daemonic process (a multiprocessing pool's worker) may not have children

@@ -6,9 +6,9 @@ found from the previous path point's nodes, from their neighbours and from rando
 A branch's domain in the parameter moves with the path point. Where it grows into a value that
 another branch already holds, neither the previous path point's node (there is none on this
 branch) nor the fill of empty values (the value is not empty) seeds it, so every branch end is
-also tried one value on (``branch_out``). Without that, dp's default grid on seed-7 pose 038
-lost the witness's branch for 5 path points and found 0.0076 m where the witness keeps 0.0408
-m; with it, 0.0409 m (1.3x the time: 22.4 s against 17.5 s; 1.1-1.6x on five other pose problems).
+also tried one value on (``branch_out``). Without that, the graph can miss, for some path
+points, the branch the best motion runs on, so that dp reports far less clearance than a known
+motion keeps; the extra solves cost a modest share of dp's time (BENCHMARKS.md).
 
 The solves come in batches wherever none depends on another (a layer's nodes seeded from the
 previous path point's, the fill of empty grid values one neighbour deep at a time, the random

@@ -26,7 +26,7 @@ Methods
         lambda0 <- lambda0 - a d,   a = 1, 1/2, ... until |r(lambda0 - a d)| < (1 - 1e-4 a) |r|
 
     Where the search would cut the step below ``a = 1/8`` (a valley of |r| in which damped
-    steps stall, issue 9) the full step is kept instead ("relaxed") and so are up to
+    steps stall) the full step is kept instead ("relaxed") and so are up to
     ``WATCHDOG_STEPS - 1`` more full steps, whatever |r| does. If none of them brings
     |r| < (1 - 1e-4) |r_c| of the checkpoint c (the point where the search was left) or one meets
     a non-finite rollout or a singular J, the iteration goes back to c and resumes its search
@@ -47,7 +47,7 @@ Methods
     kept while |r'| <= BROYDEN_DECREASE |r|. Where a step does not, B is refreshed by one
     rollout with sensitivities at lambda0 and the step retried, backtracked as ``newton``'s line
     search if it must be, down to a = 1/8 (and B updated along it); where none of those decreases
-    |r| (a valley: shorter steps stall there, planar seed-7 000), ``newton`` (its watchdog) goes on.
+    |r| (a valley: shorter steps stall there), ``newton`` (its watchdog) goes on.
 
 Every update is named in ``ShootingReport.steps``: "full", "damped a", "relaxed", "restart a",
 "broyden" (a quasi-Newton step), "refresh" (a new exact J, no update).

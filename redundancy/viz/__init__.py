@@ -1,1 +1,1 @@
-"""Seeing results: matplotlib figures (and, later, meshcat views)."""
+"""Seeing results: matplotlib figures and meshcat views (live, or one self-contained HTML page)."""
