@@ -45,8 +45,9 @@ TANGENT_STEPS = 6
 #: half step (a better prediction) is cheaper than more iterations
 TANGENT_ITERATIONS = 12
 #: iterations of a first shooting where the library chose the weights: one that needs more is
-#: better tried at lower weights (START_SCALES) than run to the limit (seed-7 Panda 012: 50
-#: failed iterations at Q x 1, 223 rollouts, then 7 at x 0.25)
+#: better tried at lower weights (START_SCALES) than run to the limit (a shooting that fails at
+#: scale 1 can spend hundreds of rollouts there, while one at a quarter of the scale may
+#: converge in a few)
 FIRST_ITERATIONS = 15
 TANGENT_MIN_STEP, TANGENT_MAX_STEP = float(np.log(1.2)), float(np.log(10.0))
 TANGENT_AIM = 0.1

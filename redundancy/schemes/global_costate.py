@@ -33,8 +33,8 @@ START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
 #: Newton iterations allowed a continuation step (the first shooting has max_iterations): one
 #: that needs more is better split into shorter steps
 STEP_ITERATIONS = 25
-#: updates a warm start gets before the cold start takes over (issue 12: 5-7 Broyden updates after
-#: a 1 cm move; one that stalls in a valley is better started afresh)
+#: updates a warm start gets before the cold start takes over (one from a problem a little way
+#: off converges in a few Broyden updates; one that stalls in a valley is better started afresh)
 WARM_ITERATIONS = 10
 #: a second attempt with the influence distance times this, when the first misses the target
 #: and the distance was chosen (redundancy.schemes.defaults)

@@ -2,14 +2,13 @@
 
 GlobalCostate.solve's first attempt runs in the solving process. The others
 (redundancy.schemes.continuation.attempt_variants) each run in a process of their own (forked),
-as many at a time as ``cores`` (an attempt with a budget beside them: it is short, and the next
-start does not wait for it: seed-11 pose 000 and 002, 5.3 and 5.9 s while the widened start
-waited for the motion start's 80, 2.0 s beside it):
+as many at a time as ``cores``; an attempt with a budget takes no core of its own (it is short,
+and the next start need not wait for it):
 - the first round: the attempts with a budget (``budgets``: the start fitted to a local scheme's
-  motion, which leads straight to a good extremal or not at all) begin with the first attempt
-  (seed-13 pose: that start meets the target on 15 of 20 in 10-20 plain rollouts, the first
-  attempt's median about 25); the others (the influence distance widened) once the first
-  attempt has spent more than RACE_AFTER without ending, or when it ends short of the target;
+  motion, which leads straight to a good extremal, often in fewer rollouts than the first
+  attempt, or not at all) begin with the first attempt; the others (the influence distance
+  widened) once the first attempt has spent more than RACE_AFTER without ending, or when it
+  ends short of the target;
 - only where none met it, the second round (lambda0 = 0 as the start, more substeps).
 Each attempt has its place on one timeline of effort: it ends at ``offset + effort``, where
 ``offset`` is the first attempt's effort when it began (0 for the first attempt and those beside
@@ -21,18 +20,16 @@ begins, and a running one takes no further step (Effort.spent: its continuation 
 best so far, after the shooting it is in), so a problem whose target is out of reach ends with
 exit 4 in bounded time.
 
-Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts, rollout by
-rollout (one with sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's
-substeps k times). So the answer does not depend on the cores or the machine's load; with one
-core (or without fork) the attempts run one after another in this process, to the same answer,
-only later. That is the library's default (``start_processes`` unset: a planner calling
-``redundancy.solve`` in a loop gets no processes); the command line races on every core. An
-attempt's process ends with the solving process, however that ends (killed, interrupted).
+Effort is counted, not timed: plain-rollout equivalents of the shootings' rollouts (one with
+sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's substeps k times), so
+the answer depends neither on the cores nor on the load. With one core (the library's default,
+``start_processes`` unset; the command line races on every core) the attempts run one after
+another in this process, to the same answer, later; an attempt's process ends with the solving
+process, however that ends (redundancy.schemes.attempt_process).
 """
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import math
 import multiprocessing
@@ -42,113 +39,17 @@ import time
 import traceback
 
 from ..errors import NonFiniteRollout
+from .attempt_process import die_with_parent
 from .continuation import Skipped, attempt_label, attempt_record, trajectory_min_clearance
+from .effort import JACOBIAN_EFFORT, Effort, Outrun, OverBudget, _Unshared  # noqa: F401 (re-exported)
 
 __all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
 
 #: the first attempt's effort (plain-rollout equivalents) after which the others start beside
-#: it: a median solve of the generated sets spends 20-30; the slow ones, whose first attempt ends
-#: at a fold while a widened influence meets the target in a few seconds (seed-7 pose 032: 56 s
-#: and 0.7 s), spend hundreds
+#: it: above what a typical solve spends, so that most end before the others begin, and far
+#: below the hundreds spent by a first attempt whose continuation ends at a fold, where the
+#: widened influence distance often meets the target quickly (the figures: BENCHMARKS.md)
 RACE_AFTER = 40
-#: a rollout with sensitivities, in plain rollouts (about 4 on a 7-DOF arm: BENCHMARKS.md)
-JACOBIAN_EFFORT = 4
-#: s between an attempt's process's looks at whether the solving process is still there
-WATCHDOG_PERIOD = 0.2
-
-
-class Outrun(Exception):
-    """An attempt's effort passed that of an attempt that met the target: it cannot win."""
-
-
-class OverBudget(Outrun):
-    """An attempt's effort passed its budget (or its phase's: :meth:`Effort.phase`)."""
-
-
-class Effort:
-    """One attempt's effort, counted rollout by rollout (GlobalCostate._shoot runs its rollouts
-    through :meth:`counted`), which raises Outrun once it passes ``best`` (a shared value: the
-    earliest point on the timeline where an attempt met the target); before each rollout it calls
-    ``on_check(effort)``, the race's clock. ``offset``: the first attempt's effort when this
-    one began (0 for the first and for those that begin beside it); the race compares
-    ``offset + value``, where each attempt would end on one timeline."""
-
-    def __init__(self, best, on_check=None, *, unit_substeps: int = 1, budget: float = math.inf,
-                 offset: float = 0.0, shown=None, deadline: float = math.inf) -> None:
-        self.best, self.on_check, self.unit_substeps = best, on_check, unit_substeps
-        self.budget = budget  #: the effort after which the attempt stops (OverBudget) even unbeaten
-        self.deadline = deadline  #: the solve's effort budget, on the timeline: no further step past it
-        self.offset = offset
-        self.shown = shown  #: a shared array of 3 where it shows (value, rollouts, jacobian rollouts)
-        self.rollouts = self.jacobian_rollouts = 0
-        self.value = 0.0  #: plain rollouts at ``unit_substeps`` substeps per segment
-
-    def _check(self) -> None:
-        if self.shown is not None:
-            self.shown[:] = (self.value, self.rollouts, self.jacobian_rollouts)
-        if self.offset + self.value > self.best.value:
-            raise Outrun(f"stopped at effort {self.value:g}" + (f" (begun at {self.offset:g})" if self.offset else "")
-                         + f": another start met the target at {self.best.value:g}")
-        if self.value > self.budget:
-            raise OverBudget(f"stopped at effort {self.value:g}: past its budget of {self.budget:g}")
-
-    def spent(self) -> bool:
-        """The solve's effort budget is spent where this attempt stands on the timeline."""
-        return self.offset + self.value >= self.deadline
-
-    @contextlib.contextmanager
-    def phase(self, budget: float, *, alone: bool = False):
-        """Within it, OverBudget once ``budget`` more effort is spent (a part of the attempt);
-        ``alone``: the race's clock is not told, so no other attempt begins within it."""
-        whole, clock = self.budget, self.on_check
-        self.budget = min(whole, self.value + budget)
-        self.on_check = None if alone else clock
-        try:
-            yield
-        finally:
-            self.budget, self.on_check = whole, clock
-
-    def counted(self, run, *, substeps: int):
-        """``run(lambda0, jacobian)`` (a shooting's rollout, ``substeps`` per segment) that
-        counts each call first."""
-        def counted_run(lambda0, jacobian: bool):
-            self.count(jacobian=jacobian, substeps=substeps)
-            return run(lambda0, jacobian)
-        return counted_run
-
-    def count(self, *, jacobian: bool, substeps: int) -> None:
-        """Count one rollout (``substeps`` per segment; ``jacobian``: with sensitivities, or with
-        an adjoint sweep), first telling the race's clock."""
-        if self.on_check is not None:
-            self.on_check(self.value)
-        self.rollouts += 1
-        self.jacobian_rollouts += bool(jacobian)
-        self.value += (JACOBIAN_EFFORT if jacobian else 1) * substeps / self.unit_substeps
-        self._check()
-
-    def charge(self, plain: float) -> None:
-        """Count work done outside the shooting's rollouts, in plain rollouts (a start's own)."""
-        self.rollouts += int(plain)
-        self.value += plain
-        self._check()
-
-    def settle(self, result) -> None:
-        """At the end of the attempt: where it ends becomes the one to beat if it met the target."""
-        # the lock only where it may lower the value: the race ends an attempt past it (Race._cull)
-        if result.extra.get("clearance_target_met") and self.offset + self.value < self.best.value:
-            with self.best.get_lock():
-                self.best.value = min(self.best.value, self.offset + self.value)
-
-
-class _Unshared:
-    """The best effort where no other attempt runs: a plain value, its lock a no-op."""
-
-    value = math.inf
-
-    def get_lock(self):
-        return contextlib.nullcontext()
-
-
 class Race:
     """The attempts after the first: ``run_attempt(settings, start, effort, seen) -> Result`` runs
     one (its continuation over the problem); ``variants``: (settings, start name) in order;
@@ -166,7 +67,7 @@ class Race:
         self.context = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() \
             else None
         # where on the timeline an attempt met the target first, shared with the attempts' processes (a shared
-        # value costs about 0.2 ms to make: not for a solve with no other attempts)
+        # value takes a lock and shared memory to make: not for a solve with no other attempts)
         self.best = multiprocessing.Value("d", math.inf) if variants else _Unshared()
         self.cores = 1 if cores is None else cores  # the library's default: in the calling process
         # a daemonic process (a multiprocessing pool's worker) may not have children
@@ -288,7 +189,7 @@ class Race:
         return kind, what, *rollouts, effort.value, time.perf_counter() - begin
 
     def _child(self, index: int, connection) -> None:
-        _die_with_parent(self.parent)
+        die_with_parent(self.parent)
         try:
             outcome = self._attempt(index)
             if outcome[0] == "done":
@@ -403,26 +304,3 @@ class Race:
         best.extra["attempt_won"] = attempt_label(best, starts[won][0]) if met else None
         return best
 
-
-def _die_with_parent(parent: int) -> None:
-    """End this attempt's process when the solving process ends, however it ends (SIGKILL too):
-    Linux's parent-death signal where it has one, and everywhere a watchdog thread that exits
-    once the parent is gone (the process is re-parented: its parent pid changes)."""
-    import signal
-    import threading
-
-    try:
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-    if os.getppid() != parent:  # it died before the signal was asked for
-        os._exit(1)
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(WATCHDOG_PERIOD)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True, name="parent-watchdog").start()
