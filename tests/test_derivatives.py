@@ -204,9 +204,43 @@ def test_one_step_jacobian(limits):
         assert abs(dq[top]) == pytest.approx(brake, rel=1e-6) and brake < distance
     if limits == "speed-active":
         assert abs(dq[top]) == pytest.approx(bound, rel=1e-9)  # held at its speed bound
-    Fqq, Fql, Flq = scheme.step_jacobian(state_at(q0), lam)
+    Fqq, Fql, Flq, Fqp = scheme.step_jacobian(state_at(q0), lam)
+    assert Fqp is None  # no step before this one: no bound from it
     analytic = np.block([[Fqq, Fql], [Flq, np.eye(2)]])
     np.testing.assert_allclose(analytic, central(f, x0), atol=1e-6 * max(1.0, np.abs(analytic).max()))
+
+
+def test_one_step_jacobian_with_the_acceleration_bound_from_the_previous_step():
+    """With an acceleration limit a step stays within q + dq- +- a h^2 of the previous step
+    dq-: held there, d(q+, lambda+)/d(q, lambda) and d q+ / d dq- against central differences
+    (the bound moves with q and with dq- by 1)."""
+    free = planar_problem()
+    lam, h = np.array([12.0, -30.0]), free.path.dt
+    state = Evaluator(free, derivatives=False)(0, 0.0, h, free.q0, free.path.targets[1])
+    raw, _ = make_scheme(free).dynamics(free).step(state, lam)
+    top = int(np.argmax(np.abs(np.diag(state.inverse.null_projector))))
+    previous = 0.3 * raw
+    change = 0.2 * abs(raw[top])  # the step may differ from the previous by this: 0.5 raw, not raw
+    acceleration = [1e9] * 3
+    acceleration[top] = change / ((1.0 - SPEED_MARGIN) * h * h)
+    problem = planar_problem(motion_limits={"margin": 0.0, "speed": False, "max_joint_step_deg": False,
+                                            "acceleration": acceleration})
+    scheme = make_scheme(problem).dynamics(problem)
+    evaluate = Evaluator(problem, derivatives=True)
+
+    def state_at(q, before=previous):
+        return evaluate(0, 0.0, h, q, problem.path.targets[1], previous=before)
+
+    dq, _ = scheme.step(state_at(problem.q0), lam)
+    assert dq[top] == pytest.approx(previous[top] + np.sign(raw[top]) * change, rel=1e-9)
+    Fqq, Fql, Flq, Fqp = scheme.step_jacobian(state_at(problem.q0), lam)
+    f = step_map(problem, scheme, state_at)
+    analytic = np.block([[Fqq, Fql], [Flq, np.eye(2)]])
+    scale = max(1.0, np.abs(analytic).max())
+    np.testing.assert_allclose(analytic, central(f, np.concatenate([problem.q0, lam])), atol=1e-6 * scale)
+    to_previous = central(lambda before: problem.q0 + scheme.step(state_at(problem.q0, before), lam)[0], previous)
+    assert np.abs(to_previous).max() > 0.1  # the step moves with the previous one
+    np.testing.assert_allclose(Fqp, to_previous, atol=1e-6)
 
 
 ROLLOUT_CASES = {
@@ -216,6 +250,10 @@ ROLLOUT_CASES = {
     "terminal weight": dict(center=(5.0, 5.8, 0.0), scheme={"cost": "bounded", "influence_distance": 0.5,
                                                             "Q": [20000, 20000], "terminal_weight": 0.002}),
     "two pairs": dict(links=("link2", "link3"), scheme={"Q": [300, 300]}),
+    # the second joint (the freest in the null space) held at its acceleration bound on the
+    # first steps: each step depends on the one before
+    "acceleration bound": dict(motion_limits={"margin": 0.0, "speed": False, "max_joint_step_deg": False,
+                                              "acceleration": [1e9, 6000.0, 1e9]}, scheme={"substeps": 3}),
 }
 
 

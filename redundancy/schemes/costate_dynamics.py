@@ -54,14 +54,15 @@ class CostateDynamics:
             self.controls.append((alpha, inv.null_projector, state.proximity))
         dq = inv.pinv @ state.error + state.dt * (inv.null_projector @ alpha)
         if self.limits is not None:
-            dq = self.limits.correct(state.q, dq, inv.null_projector, state.dt)
+            dq = self.limits.correct(state.q, dq, inv.null_projector, state.dt, state.previous)
         rate = self.cost.rate(state.proximity, self.rows, self.Q)
         if self.hessians is not None:
             self.hessians.append((Jk * self.R_inv) @ Jk.T)
         return dq, costate + state.dt * rate.reshape(-1)
 
     def step_jacobian(self, state: StepState, costate: np.ndarray):
-        """d(dq, lambda')/d(q, lambda): (dq'/dq, dq'/dlambda, dlambda'/dq); dlambda'/dlambda = I."""
+        """d(q+, lambda')/d(q, lambda, dq-): (dq+/dq, dq+/dlambda, dlambda'/dq, dq+/d(previous step)
+        or None); dlambda'/dlambda = I."""
         Jk, rows = self.stacked_jacobian(state), self.rows
         inv, der, h = state.inverse, state.derivatives, state.dt
         n = state.q.size
@@ -76,12 +77,13 @@ class CostateDynamics:
         Fqq = (np.eye(n) + (der.pinv @ state.error).T + inv.pinv @ d_error
                + h * ((der.null_projector @ z).T + inv.null_projector @ dz.T))
         Fql = h * (inv.null_projector @ (self.R_inv[:, None] * Jk.T))
+        Fqp = None
         if self.limits is not None:
             dq = inv.pinv @ state.error + h * (inv.null_projector @ z)
-            Fqq, Fql = self.limits.correction_jacobian(state.q, dq, inv.null_projector,
-                                                       der.null_projector, Fqq, Fql, h)
+            Fqq, Fql, Fqp = self.limits.correction_jacobian(state.q, dq, inv.null_projector,
+                                                            der.null_projector, Fqq, Fql, h, state.previous)
         Flq = h * self.cost.rate_derivative(state.proximity, der.pairs, rows, self.Q).reshape(-1, n)
-        return Fqq, Fql, Flq
+        return Fqq, Fql, Flq, Fqp
 
     def terminal(self, final: StepState, weight: float, size: int):
         """lambda_f = -w dl/dx_k(t1) (eq. A.1-4b with h = w l) and, when derivatives are there,

@@ -106,8 +106,8 @@ class NullSpaceDynamics:
         Fqa = h * inv.null_projector
         if self.limits is not None:
             dq = inv.pinv @ state.error + h * (inv.null_projector @ alpha)
-            Fqq, Fqa = self.limits.correction_jacobian(state.q, dq, inv.null_projector, der.null_projector, Fqq, Fqa,
-                                                       state.dt)
+            Fqq, Fqa, _ = self.limits.correction_jacobian(state.q, dq, inv.null_projector, der.null_projector, Fqq,
+                                                          Fqa, state.dt)  # its steps keep no bound from the last
         self.jacobians.append(Fqq)
         self.controls.append(Fqa)
         self.gradients.append(self.cost.gradient(state.proximity, der.pairs, self.rows, self.Q))

@@ -20,7 +20,9 @@ so the end-effector task is not disturbed. The correction moves other joints too
 pushes out of its box joins A, held at the bound it crossed, and the correction is made again
 from the proposed dq, until no joint leaves its box (at most n passes). If a limited joint has
 no null-space freedom (N[A, A] ~ 0) the path itself needs it beyond its bound: the violation
-stays and the verdict reports it (redundancy.solver.checks), never hidden.
+stays and the verdict reports it (redundancy.solver.checks), never hidden. The acceleration
+bound gives way first: where the joints cannot all be held within it, the step keeps the box of
+position and speed alone, and then that box at 1 - SPEED_MARGIN / 10 of the limits.
 
 Why a saturation for the global scheme: its rollout with the saturation is the map the shooting
 solves, and the saturation has an exact Jacobian for a fixed active set (below), so the
@@ -29,10 +31,9 @@ control law of eq. (25) and only discourage, not bound, the speed. With K = N[:,
 E_A the rows A and S = diag(d bound_a / dq_a) (0 for a position limit, 1 for a speed bound
 q_a +- s, 1 - a h / v for the braking one), the corrected q+ has the Jacobian
 ``(I - K E_A) dq+/dq + K S E_A - (dN[:, A] - K dN[A, A]) N[A, A]^-1 p_A`` with respect to q
-and ``(I - K E_A) dq+/dlambda`` with respect to lambda. The bound from the previous step would
-make a step depend on the one before, a state the shooting's sensitivities do not carry: the
-global scheme's steps are given none (its null-space velocity, from a continuous costate, is
-smooth), and the verdict checks its acceleration.
+and ``(I - K E_A) dq+/dlambda`` with respect to lambda; the bound from the previous step dq-
+makes a step depend on the one before, ``K D E_A`` with respect to dq- (D = 1 on those bounds),
+which the rollout carries in its sensitivities (redundancy.solver.rollout).
 """
 
 from __future__ import annotations
@@ -55,8 +56,8 @@ class JointLimitGuard:
     upper: np.ndarray  #: rad
     margin: float  #: rad kept from each position limit
     speed: np.ndarray | None = None  #: rad/s per joint (inf: none); None: no speed bound
-    #: rad/s^2 per joint (inf: none); None: none. Kept only where the step is given the previous
-    #: displacement (the local schemes'), see the module docstring
+    #: rad/s^2 per joint (inf: none); None: none. The braking speed near a position limit, and
+    #: the bound from the previous step where a step is given it (see the module docstring)
     acceleration: np.ndarray | None = None
 
     @classmethod
@@ -71,26 +72,27 @@ class JointLimitGuard:
                    acceleration.copy() if np.isfinite(acceleration).any() else None)
 
     def __post_init__(self) -> None:
-        kept = 1.0 - SPEED_MARGIN
         object.__setattr__(self, "_band", (self.lower + self.margin, self.upper - self.margin))
-        object.__setattr__(self, "_speed", None if self.speed is None else kept * self.speed)
-        object.__setattr__(self, "_acceleration", None if self.acceleration is None else kept * self.acceleration)
 
-    def box(self, q: np.ndarray, h: float, previous: np.ndarray | None):
+    def box(self, q: np.ndarray, h: float, previous: np.ndarray | None, *, with_previous: bool = False,
+            kept: float = 1.0 - SPEED_MARGIN):
         """(lo, hi, lo_slope, hi_slope): the box of q+ and d(bound)/dq of each joint's bound (0 for
-        a position limit, 1 for a speed or acceleration bound, 1 - a h / v for a braking one)."""
+        a position limit, 1 for a speed or acceleration bound, 1 - a h / v for a braking one),
+        the speed and acceleration bounds at ``kept`` of their limits; ``with_previous``: also
+        (lo_prev, hi_prev), d(bound)/d(previous step): 1 for the bound from it, else 0."""
         # a joint already outside the band (a start within the margin) may stay, not go further
         lo = np.minimum(self._band[0], q)
         hi = np.maximum(self._band[1], q)
         lo_slope, hi_slope = np.zeros(len(q)), np.zeros(len(q))
-        if self._speed is not None:
-            s = self._speed * h
+        if self.speed is not None:
+            s = kept * self.speed * h
             lo, lo_slope = _tighter(lo, lo_slope, q - s, 1.0, below=True)
             hi, hi_slope = _tighter(hi, hi_slope, q + s, 1.0, below=False)
-        if self._acceleration is not None:
+        lo_prev, hi_prev = np.zeros(len(q)), np.zeros(len(q))
+        if self.acceleration is not None:
             # braking: towards a limit at most the speed v = sqrt(2 a d) that stops it there (d the
             # distance left), so that a joint reaches its limit at rest, not at full speed
-            a = self._acceleration
+            a = kept * self.acceleration
             v_hi = np.sqrt(2.0 * a * np.maximum(self._band[1] - q, 0.0))
             v_lo = np.sqrt(2.0 * a * np.maximum(q - self._band[0], 0.0))
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -98,20 +100,23 @@ class JointLimitGuard:
                 hi, hi_slope = _tighter(hi, hi_slope, q + v_hi * h, 1.0 - a * h / v_hi, below=False)
             if previous is not None:
                 # the step may change by a h^2 from the previous one, where that box meets the others
-                da = a * h * h
-                lo_a, hi_a = q + previous - da, q + previous + da
+                lo_a, hi_a = q + previous - a * h * h, q + previous + a * h * h
                 fits = (lo_a <= hi) & (hi_a >= lo)
-                lo, lo_slope = _tighter(lo, lo_slope, np.where(fits, lo_a, -np.inf), 1.0, below=True)
-                hi, hi_slope = _tighter(hi, hi_slope, np.where(fits, hi_a, np.inf), 1.0, below=False)
+                lo_a, hi_a = np.where(fits, lo_a, -np.inf), np.where(fits, hi_a, np.inf)
+                lo_prev, hi_prev = (lo_a > lo).astype(float), (hi_a < hi).astype(float)
+                lo, lo_slope = _tighter(lo, lo_slope, lo_a, 1.0, below=True)
+                hi, hi_slope = _tighter(hi, hi_slope, hi_a, 1.0, below=False)
+        if with_previous:
+            return lo, hi, lo_slope, hi_slope, lo_prev, hi_prev
         return lo, hi, lo_slope, hi_slope
 
-    def _active(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float, previous=None,
-                box=None):
-        """(A, p_A, corrected dq, d(bound)/dq of A's bounds): see the module docstring."""
+    def _active(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, box):
+        """(A, p_A, corrected dq, d(bound)/dq and d(bound)/d(previous) of A's bounds) in ``box``
+        (:meth:`box` with_previous): see the module docstring."""
         nxt = q + dq
-        low, high, low_slope, high_slope = box or self.box(q, h, previous)
+        low, high, low_slope, high_slope, low_prev, high_prev = box
         bound = np.full(len(q), np.nan)  # the bound each active joint is held at
-        slope = np.zeros(len(q))
+        slope, by_previous = np.zeros(len(q)), np.zeros(len(q))
         corrected = dq
         for _ in range(len(q)):
             after = q + corrected
@@ -121,47 +126,64 @@ class JointLimitGuard:
                 break
             bound[new] = np.where(below[new], low[new], high[new])
             slope[new] = np.where(below[new], low_slope[new], high_slope[new])
+            by_previous[new] = np.where(below[new], low_prev[new], high_prev[new])
             active = np.flatnonzero(~np.isnan(bound))
             p = nxt[active] - bound[active]
             inner = np.linalg.pinv(null_projector[np.ix_(active, active)], rcond=1e-9)
             corrected = dq - null_projector[:, active] @ (inner @ p)
         active = np.flatnonzero(~np.isnan(bound))
-        return active, nxt[active] - bound[active], corrected, slope[active]
+        return active, nxt[active] - bound[active], corrected, slope[active], by_previous[active]
 
     def correct(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float,
                 previous: np.ndarray | None = None) -> np.ndarray:
         """dq of a step of ``h`` seconds corrected so that q + dq stays in its box (with
         ``previous``, the previous step's displacement: also within the acceleration bound of
         it), by the smallest null-space motion."""
-        box = self.box(q, h, previous)
-        low, high = box[0], box[1]
-        after = q + dq
-        if not ((after < low).any() or (after > high).any()):  # inside: nothing to correct
-            return dq
-        corrected = self._active(q, dq, null_projector, h, previous, box)[2]
-        after = q + corrected
-        if np.any(after < low - 1e-12) or np.any(after > high + 1e-12):
+        return self._resolve(q, dq, null_projector, h, previous)[0]
+
+    def _resolve(self, q, dq, null_projector, h: float, previous):
+        """(corrected dq, the active set of :meth:`_active` it was made with). The boxes in turn,
+        until the null space holds every joint in one: with the acceleration bound from the
+        previous step; without it (the task forces that acceleration); with the speed and
+        acceleration bounds at 1 - SPEED_MARGIN / 10 of their limits (the task needs nearly all
+        of them; a little is kept for the projection onto the path). Where no box holds, the last correction: the task forces the violation."""
+        tries = [(previous, 1.0 - SPEED_MARGIN)] if previous is not None else []
+        tries += [(None, 1.0 - SPEED_MARGIN), (None, 1.0 - SPEED_MARGIN / 10)]
+        for before, kept in tries:
+            box = self.box(q, h, before, with_previous=True, kept=kept)
+            low, high = box[0], box[1]
+            after = q + dq
+            if not ((after < low).any() or (after > high).any()):  # inside: nothing to correct
+                return dq, self._active(q, dq, null_projector, box)
+            active = self._active(q, dq, null_projector, box)
+            after = q + active[2]
+            if not (np.any(after < low - 1e-12) or np.any(after > high + 1e-12)):
+                return active[2], active
             # more joints at a bound than the null space can hold them with: the smallest
             # null-space change of the proposed step into the box, where one exists
-            return self._projected(q, dq, null_projector, low, high, corrected)
-        return corrected
+            projected = self._projected(q, dq, null_projector, low, high)
+            if projected is not None:
+                return projected, active
+        return active[2], active
 
     @staticmethod
-    def _projected(q, dq, null_projector, low, high, fallback):
-        """argmin |x|, dq + x in the box, x in the null space of J_e (x = N y): a QP, or
-        ``fallback`` where the box admits none (the task forces the violation)."""
+    def _projected(q, dq, null_projector, low, high):
+        """dq + x, argmin |x| with dq + x in the box and x in the null space of J_e (x = N y): a
+        QP; None where the box admits none."""
         from .qp import solve_qp
 
         n = len(q)
         row_space = np.eye(n) - null_projector  # x in the null space: (I - N) x = 0
         x = solve_qp(np.eye(n), row_space, np.zeros(n), None, None, low - q - dq, high - q - dq)
-        return fallback if x is None else dq + null_projector @ x
+        return None if x is None else dq + null_projector @ x
 
-    def correction_jacobian(self, q, dq, null_projector, d_null_projector, dq_jacobian, dq_costate, h: float):
-        """The Jacobians (wrt q and wrt lambda) of q + corrected dq, from those of q + dq."""
-        active, p_active, _, slope = self._active(q, dq, null_projector, h)
+    def correction_jacobian(self, q, dq, null_projector, d_null_projector, dq_jacobian, dq_costate, h: float,
+                            previous: np.ndarray | None = None):
+        """The Jacobians of q + corrected dq with respect to q, to lambda and to the previous
+        step (None where no bound comes from it), from those of q + dq."""
+        active, p_active, _, slope, by_previous = self._resolve(q, dq, null_projector, h, previous)[1]
         if active.size == 0:
-            return dq_jacobian, dq_costate
+            return dq_jacobian, dq_costate, None
         N, dN = null_projector, d_null_projector
         inner = np.linalg.pinv(N[np.ix_(active, active)], rcond=1e-9)
         K = N[:, active] @ inner
@@ -173,7 +195,11 @@ class JointLimitGuard:
             - K @ np.einsum("iba,a->bi", dN[:, active][:, :, active], m)
         jacobian = G @ dq_jacobian - moving
         jacobian[:, active] += K * slope  # a bound that moves with q_a: p_A's d/dq_a loses its slope
-        return jacobian, G @ dq_costate
+        to_previous = None
+        if by_previous.any():  # the bound q_a + dq-_a +- a h^2 moves with the previous step
+            to_previous = np.zeros((len(q), len(q)))
+            to_previous[:, active] = K * by_previous
+        return jacobian, G @ dq_costate, to_previous
 
 
 def _tighter(bound, slope, other, other_slope, *, below: bool):

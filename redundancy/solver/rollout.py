@@ -19,7 +19,8 @@ Integrators (:data:`redundancy.settings.INTEGRATORS`):
 
 With ``sensitivities=True`` the rollout also propagates the variational equations of this
 discrete system, S_q = dq/dlambda0 and S_l = dlambda/dlambda0 (S_q = 0, S_l = I at t0), with
-each step's Jacobian from the dynamics (``step_jacobian``) and the derivatives of
+each step's Jacobian from the dynamics (``step_jacobian``; where a step's bound comes from the
+previous step, an acceleration limit, also through d(previous dq)/dlambda0) and the derivatives of
 :mod:`redundancy.kinematics.derivatives`; with a list ``projections`` as well, each segment's
 projection Jacobian d q(after) / d q(before) is appended to it (None where no Newton step was
 taken, and with one-step), for the adjoint sweep of :mod:`redundancy.solver.adjoint`.
@@ -184,6 +185,7 @@ def _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, p
     if sensitivities:
         columns = costate.size + (1 if scale_column else 0)
         S = (np.zeros((problem.robot.nv, columns)), np.eye(costate.size, columns))
+        S_step = np.zeros((problem.robot.nv, columns))  # d(the previous step's dq)/d lambda0
     recorder = _Recorder(problem, None if costate is None else costate.size)
     h = dt / substeps
 
@@ -209,8 +211,12 @@ def _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, p
                                   state.inverse, state.proximity, state.derivatives, dq)
             dq, nxt = dynamics.step(state, costate)
             if S is not None:
-                Fqq, Fql, Flq = dynamics.step_jacobian(state, costate)
-                S = (Fqq @ S[0] + Fql @ S[1], Flq @ S[0] + S[1])
+                Fqq, Fql, Flq, *previous = dynamics.step_jacobian(state, costate)
+                S_q = Fqq @ S[0] + Fql @ S[1]
+                if previous and previous[0] is not None:  # the step's bound from the one before
+                    S_q = S_q + previous[0] @ S_step
+                S_step = S_q - S[0]  # d(this step's dq)/d lambda0
+                S = (S_q, Flq @ S[0] + S[1])
                 if scale_column:
                     S[1][:, -1] += nxt - costate
             q = q + dq
