@@ -13,6 +13,7 @@ import redundancy
 
 from helpers import SETS
 from redundancy.schemes import defaults, make_scheme
+from redundancy.solver.checks import Verdict
 
 SHIPPED = SETS  # frozen before the limits: the minimal config's mechanisms on known instances
 
@@ -78,7 +79,10 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
             return result
         seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None,
                      options.get("first") is not None))
-        result.extra["clearance_target_met"] = self.settings.shooting.lambda0 is not None  # the zero start meets
+        met = self.settings.shooting.lambda0 is not None  # the zero start meets the target, by every check
+        result.extra["clearance_target_met"] = met
+        if met:
+            result.__dict__["_verdict"] = Verdict(())  # no check fails
         return result
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
@@ -137,8 +141,11 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     def continuation(self, problem, progress, warm=None, **options):  # a stand-in: the attempts' order is the point
         seen.append((self.settings.influence_distance, self.settings.steps_per_segment))
         met = self.settings.steps_per_segment == DEFAULT_SUBSTEPS
-        return dataclasses.replace(motion, settings=self.record(), extra={
+        result = dataclasses.replace(motion, settings=self.record(), extra={
             "clearance_target_met": met, "rollouts_total": 1, "jacobian_rollouts_total": 0, "continuation": []})
+        if met:
+            result.__dict__["_verdict"] = Verdict(())  # the one that meets passes every check
+        return result
 
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)

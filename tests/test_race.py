@@ -13,6 +13,7 @@ from redundancy.schemes import defaults
 from redundancy.schemes.global_costate import GlobalCostate
 from redundancy.schemes.motion_start import ATTEMPT_BUDGET, DESCENT_BUDGET, MOTION_BUDGET, MOTION_START
 from redundancy.schemes.race import RACE_AFTER
+from redundancy.solver.checks import Verdict
 
 from helpers import SETS
 
@@ -46,9 +47,12 @@ def _stand_in(motion, d):
         run = self.effort.counted(lambda lambda0, jacobian: None, substeps=s.steps_per_segment)
         for _ in range(rollouts):
             run(None, False)
-        return dataclasses.replace(motion, settings=self.record(), extra={
+        result = dataclasses.replace(motion, settings=self.record(), extra={
             "clearance_target_met": met, "rollouts_total": rollouts + (FIT if first else 0),
             "jacobian_rollouts_total": 0, "continuation": [first[1]] if first else []})
+        if met:
+            result.__dict__["_verdict"] = Verdict(())  # the one that meets passes every check
+        return result
 
     return continuation
 
@@ -199,8 +203,13 @@ def test_a_start_past_its_budget_gives_way_to_the_next_and_the_attempt_stops_pas
     result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (2 * MOTION_BUDGET, True)})
     attempts = result.extra["attempts"]
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
-    assert attempts[1]["clearance_target_met"] is False
-    assert attempts[1]["effort"] == FIT + MOTION_BUDGET + 1 + DESCENT + RACE_AFTER // 4 + FIT + RACE_AFTER // 4
+    motion, widened = attempts[1], attempts[2]
+    missed = FIT + MOTION_BUDGET + 1 + DESCENT + RACE_AFTER // 4 + FIT + RACE_AFTER // 4
+    if processes == 1 or "stopped" not in motion:  # ran to its end
+        assert motion["clearance_target_met"] is False and motion["effort"] == missed
+    else:  # raced: stopped past the point where the widened one met the target (if that ended first)
+        assert "another start met the target" in motion["stopped"]
+        assert widened["begun_at_effort"] + widened["effort"] < motion["effort"] <= missed
     result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (2 * MOTION_BUDGET, True),
                                              (False, False, 1, "descended"): (4 * DESCENT_BUDGET, True),
                                              (False, False, 1, "gradient-projection"): (2 * MOTION_BUDGET, True)})

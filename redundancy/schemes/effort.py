@@ -7,10 +7,17 @@ from __future__ import annotations
 import contextlib
 import math
 
-__all__ = ["Effort", "Outrun", "OverBudget", "JACOBIAN_EFFORT"]
+__all__ = ["Effort", "Outrun", "OverBudget", "JACOBIAN_EFFORT", "meets_target"]
 
 #: a rollout with sensitivities, in plain rollouts (about 4 on a 7-DOF arm: BENCHMARKS.md)
 JACOBIAN_EFFORT = 4
+
+
+def meets_target(result) -> bool:
+    """Whether an attempt's Result ends the race: it met the clearance target and its motion
+    passes every check of the verdict (limits, speed, acceleration, self clearance:
+    redundancy.solver.checks), so that a start whose motion the robot cannot run does not win."""
+    return bool(result.extra.get("clearance_target_met")) and result.verdict.passed
 
 
 class Outrun(Exception):
@@ -91,7 +98,7 @@ class Effort:
     def settle(self, result) -> None:
         """At the end of the attempt: where it ends becomes the one to beat if it met the target."""
         # the lock only where it may lower the value: the race ends an attempt past it (Race._cull)
-        if result.extra.get("clearance_target_met") and self.offset + self.value < self.best.value:
+        if self.offset + self.value < self.best.value and meets_target(result):
             with self.best.get_lock():
                 self.best.value = min(self.best.value, self.offset + self.value)
 

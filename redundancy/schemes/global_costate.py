@@ -24,7 +24,7 @@ from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion
 from .motion_start import ATTEMPT_BUDGET, MOTION_START, motion_attempt
 from .oracle_start import oracle_phase
-from .race import Outrun, Race
+from .race import Outrun, Race, meets_target
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING", "WARM_ITERATIONS"]
 
@@ -223,7 +223,7 @@ class GlobalCostate(Scheme):
                     result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
             except Outrun as exc:  # another start met the target before
                 result = str(exc)
-            if not variants or not (race.started or race.offsets or result.extra["clearance_target_met"] is False):
+            if not variants or not (race.started or race.offsets or not meets_target(result)):
                 return race.stamp(result)
             outcomes = race.finish(problem, progress)
         finally:

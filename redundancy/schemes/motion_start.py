@@ -55,7 +55,7 @@ from ..solver.rollout import states_along
 from .continuation import Skipped, trajectory_min_clearance
 from .gradient_projection import GradientProjection
 from .maciejewski_klein import MaciejewskiKlein
-from .race import OverBudget, RACE_AFTER
+from .race import OverBudget, RACE_AFTER, meets_target
 
 __all__ = ["MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "ATTEMPT_BUDGET", "DESCENT_ITERATIONS",
            "DESCENT_EVALUATIONS", "MIN_COSINE", "FIT_ROLLOUTS", "NoMotionStart", "fitted_start", "local_motion",
@@ -215,7 +215,7 @@ def motion_attempt(scheme, problem, seen=None):
             reasons.append(str(exc))
             continue
         result = shot(lambda: start, local.name, MOTION_BUDGET)
-        if result is not None and result.extra["clearance_target_met"]:
+        if result is not None and meets_target(result):
             return _counted(result, effort)
         if not descended and not _spent(effort):  # from the first motion that gave a start only
             descended = True
@@ -225,14 +225,15 @@ def motion_attempt(scheme, problem, seen=None):
             except NoMotionStart as exc:
                 reasons.append(str(exc))
                 continue
-            if result is not None and result.extra["clearance_target_met"]:
+            if result is not None and meets_target(result):
                 return _counted(result, effort)
     if not results:  # no start, or every shooting stopped past its budget (the history says where)
         if history or _spent(effort):
             raise OverBudget(f"stopped at effort {effort.value:g}: " + (
                 "the solve's effort budget spent" if _spent(effort) else "each shooting past its budget"))
         raise NoMotionStart("; ".join(reasons), *((effort.rollouts, effort.jacobian_rollouts) if effort else ()))
-    return _counted(max(results, key=lambda r: (r.converged, trajectory_min_clearance(r.trajectory))), effort)
+    return _counted(max(results, key=lambda r: (r.converged, r.verdict.passed, trajectory_min_clearance(r.trajectory))),
+                    effort)
 
 
 def _spent(effort) -> bool:

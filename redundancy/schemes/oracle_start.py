@@ -29,7 +29,7 @@ import numpy as np
 from .continuation import attempt_label, attempt_record
 from .dp_oracle import planar_geometry, solve_dp
 from .motion_start import NoMotionStart, fitted_start
-from .race import RACE_AFTER, OverBudget
+from .race import RACE_AFTER, OverBudget, meets_target
 
 __all__ = ["ORACLE_START", "ORACLE_RESOLUTION", "ORACLE_SPACING", "INFLUENCE_PER_CLEARANCE", "ORACLE_BUDGET",
            "NODE_EFFORT", "applies", "oracle_attempt", "oracle_phase"]
@@ -104,7 +104,7 @@ def oracle_phase(scheme, problem) -> tuple:
     else:
         history, record = result.extra["continuation"], attempt_record(result, ORACLE_START)
     record.update(effort=effort.value, begun_at_effort=0.0, won=False)
-    if record.get("clearance_target_met"):
+    if result is not None and meets_target(result):
         record["won"] = True
         result.extra.update(rollouts_total=effort.rollouts, jacobian_rollouts_total=effort.jacobian_rollouts,
                             attempts=[record], attempt_won=attempt_label(result, ORACLE_START))

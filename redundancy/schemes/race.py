@@ -41,7 +41,7 @@ import traceback
 from ..errors import NonFiniteRollout
 from .attempt_process import die_with_parent
 from .continuation import Skipped, attempt_label, attempt_record, trajectory_min_clearance
-from .effort import JACOBIAN_EFFORT, Effort, Outrun, OverBudget, _Unshared  # noqa: F401 (re-exported)
+from .effort import JACOBIAN_EFFORT, Effort, Outrun, OverBudget, _Unshared, meets_target  # noqa: F401 (re-exported)
 
 __all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
 
@@ -284,9 +284,9 @@ class Race:
         efforts = [o[4] for o in every]
         offsets = [0.0] + [self.offsets.get(i) for i in range(len(outcomes))]  # None: never queued
         done = {i: o[1] for i, o in enumerate(every) if o[0] == "done"}
-        met = [(offsets[i] + efforts[i], i) for i, result in done.items() if result.extra["clearance_target_met"]]
-        def rank(result):  # converged first, then the clearance as the target counts it
-            return result.converged, trajectory_min_clearance(result.trajectory)
+        met = [(offsets[i] + efforts[i], i) for i, result in done.items() if meets_target(result)]
+        def rank(result):  # converged first, then every check passed, then the clearance as the target counts it
+            return result.converged, result.verdict.passed, trajectory_min_clearance(result.trajectory)
 
         won = min(met)[1] if met else max(done, key=lambda i: rank(done[i]))
         best, records = done[won], []
