@@ -6,7 +6,8 @@ so an interrupted run resumes):
 1. the generated problem sets of ``SETS`` (``redundancy problems generate``, seeds stated);
 2. a sweep of each over ``SCHEMES`` (and dp on the planar arm: its labels), judged by the verdict;
 3. CppFlow's two Panda problems by the global scheme and dp, with CppFlow's criteria and ours;
-4. ``redundancy bench``: the per-step figures and pink on the same Panda scene;
+4. ``benchmarks/clutter.py``: one scene with 1, 10 and 100 obstacles;
+5. ``redundancy bench``: the per-step figures and pink on the same Panda scene;
 
 then BENCHMARKS.md, stamped with the commit, the machine and how long the run took. The whole run
 takes about 3 hours on the 2-core machine (the sets about 40 minutes, the sweeps 2 hours).
@@ -73,6 +74,12 @@ def cppflow(work: Path) -> None:
                          "min_clearance": result.verdict["clearance"].value,
                          "max_joint_step_deg": float(np.degrees(cpp["step"].value))})
     out.write_text(json.dumps(rows, indent=2) + "\n")
+
+
+def clutter(work: Path) -> None:
+    if not (work / "clutter.json").is_file():
+        subprocess.run([sys.executable, str(ROOT / "benchmarks" / "clutter.py"), "--out", str(work / "clutter.json")],
+                       cwd=ROOT, check=True)
 
 
 def bench(work: Path) -> None:
@@ -169,6 +176,15 @@ def render(work: Path, seconds: float | None) -> str:
                        f"{', '.join(r['failed']) or '-'} | {r['min_clearance']:.4f} | {r['max_joint_step_deg']:.2f} | "
                        f"{r['wall_time_s']:.1f} |")
         out.append("")
+    if (work / "clutter.json").is_file():
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        from clutter import table
+
+        out += ["## Many obstacles (`benchmarks/clutter.py`)", "",
+                "`panda_line_sphere` with only the clearance target and extra spheres: pairs that no configuration "
+                "brings within the margin are left out of the queries (`redundancy/model/reach.py`); pairs within "
+                "reach are queried at every step. Solve time against the one-obstacle scene's in the same round.", "",
+                *table(json.loads((work / "clutter.json").read_text())), ""]
     if (work / "bench.json").is_file():
         sys.path.insert(0, str(ROOT))
         from redundancy.bench.scenes import format_table
@@ -186,6 +202,7 @@ def main(argv=None) -> int:
     if not args.render_only:
         generate_and_sweep(args.work)
         cppflow(args.work)
+        clutter(args.work)
         bench(args.work)
     sweeps = [str(work) for work in sorted((args.work / "sweeps").glob("*")) if (work / "summary.json").is_file()]
     if sweeps:  # the figure BENCHMARKS.md shows: every set's success rate against its solve time

@@ -119,7 +119,7 @@ def sub_problem(problem: Problem, *, start: int, end: int, q0: np.ndarray,
     rotations = None if path.rotations is None else path.rotations[k0:k1 + 1]
     sub_path = TaskPath(targets=path.targets[k0:k1 + 1], dt=path.dt, rotations=rotations)
     proximity = Proximity(problem.robot, obstacles, links=problem.proximity.links,
-                          self_pairs=problem.proximity.self_pairs)
+                          self_pairs=problem.proximity.self_pairs, reach_margin=problem.proximity.reach_margin)
     return dataclasses.replace(problem, name=f"{problem.name}@{k0}", obstacles=obstacles,
                                proximity=proximity, path=sub_path, q0=np.array(q0, dtype=float),
                                settings=settings)

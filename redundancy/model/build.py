@@ -31,6 +31,7 @@ from .obstacles import FILE_SHAPES, SHAPES, LinearMotion, Motion, Obstacle, Wayp
 from .paths import TaskPath, task_path
 from .problem import Problem
 from .proximity import Proximity
+from .reach import reach_margin
 from .robot import ORIENTATION_AXES, RobotModel
 from .urdf import load_robot, robot_from_models
 
@@ -228,12 +229,15 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
                           f"[{', '.join(model.task)}] {len(model.task)}", field="path")
     _check_start_on_path(model, q, task_path_)
     limits = _motion_limits(model, motion_limits)
-    # the link-obstacle pairs; a scheme that pushes self pairs too asks for them (Problem.with_self_pairs)
-    proximity = Proximity(model, items, links=collidable_links, self_pairs=())
+    settings = SchemeSettings() if settings is None else settings
+    if not isinstance(settings, SchemeSettings):
+        raise ConfigError(f"expected SchemeSettings, got {type(settings).__name__}", field="settings")
+    # the link-obstacle pairs within reach; a scheme that pushes self pairs too asks for them
+    # (Problem.with_self_pairs)
+    proximity = Proximity(model, items, links=collidable_links, self_pairs=(),
+                          reach_margin=reach_margin(settings, model.reach))
     out = Problem(name=name, robot=model, obstacles=tuple(items), proximity=proximity, path=task_path_, q0=q,
-                  settings=SchemeSettings() if settings is None else settings, source=source, limits=limits)
-    if not isinstance(out.settings, SchemeSettings):
-        raise ConfigError(f"expected SchemeSettings, got {type(out.settings).__name__}", field="settings")
+                  settings=settings, source=source, limits=limits)
     out.check_start()
     out.check_path()
     return out

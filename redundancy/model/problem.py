@@ -63,7 +63,8 @@ class Problem:
             return self
         cached = self.__dict__.get("_with_self_pairs")
         if cached is None:
-            proximity = Proximity(self.robot, self.obstacles, links=self.proximity.links, self_pairs=pairs)
+            proximity = Proximity(self.robot, self.obstacles, links=self.proximity.links, self_pairs=pairs,
+                                  reach_margin=self.proximity.reach_margin)
             cached = self.__dict__["_with_self_pairs"] = dataclasses.replace(self, proximity=proximity)
         return cached
 
@@ -74,7 +75,8 @@ class Problem:
         checked = self.__dict__.get("_checked")
         if checked is None:
             proximity = Proximity(self.robot, self.obstacles,
-                                  self_pairs=self.robot.self_pairs if self.limits.self_collision else ())
+                                  self_pairs=self.robot.self_pairs if self.limits.self_collision else (),
+                                  reach_margin=self.proximity.reach_margin)
             same = [p.label for p in proximity.pairs] == [p.label for p in self.proximity.pairs]
             checked = self if same else dataclasses.replace(self, proximity=proximity)
             self.__dict__["_checked"] = checked

@@ -21,6 +21,10 @@ relative Jacobian ``J_a(x_a) - J_b(x_b)`` of the two body-fixed points, so that
 ``d clearance / dq = -normal^T (J_a - J_b)`` and every formula written for obstacle pairs holds;
 the snapshot's ``center`` of a self pair is x_b (``witness - center = x_a - x_b``).
 
+Pairs that no configuration brings within a margin (``reach_margin``) are left out when the
+proximity is built (:mod:`redundancy.model.reach`): obstacles the arm cannot reach cost nothing
+per step.
+
 With radius-0 links and a sphere of radius R the thesis' state constraint (eq. 16) is
 ``G = R^2 - |x_k - c|^2 = R^2 - (clearance + R)^2``: G < 0 exactly when clearance > 0.
 """
@@ -40,6 +44,7 @@ from ..compat import octree_distance_swapped
 from ..errors import ModelError
 from ..tolerances import TOLERANCES
 from .obstacles import Obstacle
+from .reach import out_of_reach
 from .robot import RobotModel
 
 __all__ = ["Pair", "Proximity", "ProximitySnapshot", "clearance_gradients", "distance_request"]
@@ -108,14 +113,19 @@ class Proximity:
 
     def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle], *,
                  links: Sequence[str] | None = None, only: Sequence[str] | None = None,
-                 self_pairs: Sequence[tuple[str, str]] | None = None) -> None:
+                 self_pairs: Sequence[tuple[str, str]] | None = None, reach_margin: float | None = None) -> None:
         """Pairs of every link in ``links`` (default: all with collision geometry) with every
         obstacle, in that order, then the ``self_pairs`` (link a, link b) (default:
         ``robot.self_pairs``; ``()`` for none); with ``only``, just the pairs with these labels
-        ("link-obstacle", "a-b")."""
+        ("link-obstacle", "a-b"); with ``reach_margin`` (model units), without the link-obstacle
+        pairs whose clearance exceeds it at every configuration (:mod:`redundancy.model.reach`)."""
         self.robot = robot
         self.obstacles = tuple(obstacles)
         self.links = tuple(self._checked_links(robot, links))
+        self.reach_margin = reach_margin
+        #: labels of the link-obstacle pairs left out: out of reach by more than reach_margin
+        self.out_of_reach: tuple[str, ...] = ()
+        self._far = set() if reach_margin is None else out_of_reach(robot, self.obstacles, self.links, reach_margin)
         wanted = robot.self_pairs if self_pairs is None else self_pairs
         self.self_pairs = tuple(p for p in self._checked_self_pairs(robot, wanted)
                                 if only is None or f"{p[0]}-{p[1]}" in only)
@@ -210,6 +220,9 @@ class Proximity:
                     pair = Pair(link, obstacle.name, oi, (), part=part)
                     if only is not None and pair.label not in only:
                         continue
+                    if (link, obstacle.name) in self._far:
+                        self.out_of_reach += (pair.label,)
+                        continue
                     indices = []
                     for oid in oids:
                         gm.addCollisionPair(pin.CollisionPair(gid, oid))  # robot first: p1 on the robot
@@ -263,7 +276,7 @@ class Proximity:
     def restricted(self, labels: Sequence[str]) -> "Proximity":
         """The same scene with only the pairs labelled ``labels`` (in this one's order)."""
         return Proximity(self.robot, self.obstacles, links=self.links, only=tuple(labels),
-                         self_pairs=self.self_pairs)
+                         self_pairs=self.self_pairs, reach_margin=self.reach_margin)
 
     def compute(self, state, t: float = 0.0) -> ProximitySnapshot:
         """Distances, witness points, normals and point Jacobians at the configuration of

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 from ..errors import ConfigError
+from ..model.reach import reach_margin
 from ..solver.limits import JointLimitGuard
 from .base import Progress, Scheme
 from .defaults import complete
@@ -85,6 +86,12 @@ def _check_costate(problem, settings, chosen) -> None:
         raise ConfigError(f"expected {nv} values (one per joint), got {len(settings.R)}", field="scheme.R")
     if settings.cost == "bounded" and not (settings.influence_distance or 0) > 0:
         raise ConfigError("cost: bounded needs influence_distance > 0 (model units)", field="scheme.influence_distance")
+    if problem.proximity.out_of_reach:  # left out by the settings the problem was built with (model.reach)
+        needed = reach_margin(settings, problem.reach)
+        if needed is None or needed > problem.proximity.reach_margin:
+            raise ConfigError(f"{len(problem.proximity.out_of_reach)} pairs were left out of this problem as out "
+                              "of reach, and these settings act farther (the quadratic cost from any distance): "
+                              "build the problem with them", field="scheme.cost" if needed is None else "scheme")
     sh = settings.shooting
     size = problem.proximity.size * p  # the link-obstacle pairs (GlobalCostate.pushed adds self pairs where untuned)
     if size == 0:

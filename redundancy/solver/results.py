@@ -255,6 +255,8 @@ class Result:
             "min_singular_value_step": int(np.argmin(smin)),
             "steps": int(tr.steps),
             "pairs": list(self.problem.pair_labels),
+            # link-obstacle pairs left out, farther than the margin at every configuration (model.reach)
+            "pairs_out_of_reach": len(self.problem.proximity.out_of_reach),
             "collision_geometry": self.problem.robot.collision_geometry_kinds(),
             "settings": self.settings,
             "limits": self.problem.limits.record(),
