@@ -18,10 +18,12 @@ from helpers import state_of
 
 THESIS = {"thesis_horizontal", "thesis_vertical", "thesis_diagonal"}  # claims: test_thesis_tables
 SCENES = ["panda_line_sphere", "panda_two_spheres_moving", "kinova_shelf", "planar_3r_two_obstacles"]
+#: scenes whose obstacles come from files (configs/scenes/): claims in tests/test_real_scenes.py
+FILE_SCENES = {"panda_table_shelf", "kinova_bin", "panda_point_cloud"}
 
 
 def test_every_config_has_a_claim_tested_here_or_in_the_thesis_tables():
-    assert set(builtin_configs()) == THESIS | set(SCENES)
+    assert set(builtin_configs()) == THESIS | set(SCENES) | FILE_SCENES
 
 
 def clearance_all_links(problem, trajectory) -> dict[str, float]:

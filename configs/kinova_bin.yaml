@@ -1,0 +1,22 @@
+# A 7-DOF Kinova Gen3 (urdf/kinova_gen3_7dof.urdf, as in kinova_shelf) in a work cell given as a
+# URDF (world: scenes/bin_cell.urdf, made by scenes/make_scene_files.py): a table and, on it, a
+# bin of a floor and four walls 0.28 m tall, every link fixed, each box an obstacle named by its
+# link. The hand starts level, pointing along +x, above the bin's near wall, and moves 0.32 m
+# down into the bin (to 0.12 m above the table) in 2 s. Least norm turns the hand down by about
+# 38 degrees and lowers the wrist onto the near wall (spherical_wrist_1_link, min clearance about
+# -0.033 m, exit 7). The global scheme with only a clearance target turns it down by about 63
+# degrees, the wrist over the wall, and passes every check (min clearance about +0.033 m, to the
+# near wall; about 4 s on one core).
+name: kinova_bin
+robot:
+  urdf: ../urdf/kinova_gen3_7dof.urdf
+  end_effector: end_effector_link
+  task: [x, y, z]
+  q0_deg: [0, 15, 180, -130, 0, 55, 90]
+world: {urdf: scenes/bin_cell.urdf}
+path:
+  type: line
+  end: [0.5, 0.0, 0.12]
+  segments: 100
+  duration: 2.0
+scheme: {name: global-costate, clearance_target: 0.02}
