@@ -4,7 +4,7 @@ trajectory, clearances, costate, lambda(t0) and shooting counts, for least norm 
 costate scheme. Bit for bit on this machine but for planar_3r_two_obstacles, whose box pairs'
 derivatives now use the proximity's distance tolerance (1e-9) instead of coal's default
 (1e-6): its trajectory moves by 2e-14 rad; the bound below is 1e-12 (rad, and relative for the
-costate; 1e-10 on scenes with a box, whose GJK distance can move by 1e-11)."""
+costate; 1e-10 on scenes with a box, a mesh or a point cloud, whose GJK distance can move by 1e-11)."""
 
 from __future__ import annotations
 
@@ -26,9 +26,10 @@ def test_builtin_scene_gives_the_stored_numbers(scene, scheme):
     key = f"{scene}__{scheme}"
     tr = result.trajectory
     # a box's distance comes from GJK at the proximity's tolerance (1e-9): its last digits can
-    # move (1e-11, seen with the order tests run in), and the shooting's solution with them;
-    # every other shape is closed form
-    tol = 1e-10 if any(ob.shape == "box" for ob in result.problem.obstacles) else 1e-12
+    # move (1e-11, seen with the order tests run in), and the shooting's solution with them; so
+    # do a mesh's (convex pieces) and a point cloud's (its octree's cells: boxes); every other
+    # shape is closed form
+    tol = 1e-10 if any(ob.shape in ("box", "mesh", "points") for ob in result.problem.obstacles) else 1e-12
     np.testing.assert_allclose(tr.q, REFERENCE[f"{key}__q"], rtol=0, atol=tol)
     np.testing.assert_allclose(tr.clearance, REFERENCE[f"{key}__clearance"], rtol=0, atol=tol)
     if scheme == "global-costate":

@@ -1,8 +1,12 @@
-"""Record tests/data/builtin_trajectories.npz (see tests/data/README.md)."""
-import numpy as np, redundancy, time
+"""Record tests/data/builtin_trajectories.npz (see tests/data/README.md): every built-in scene, or
+only the scenes named on the command line (the others' stored values kept)."""
+import sys, numpy as np, redundancy, time
+from pathlib import Path
 from redundancy.io.build import builtin_configs
-out = {}
-for name in builtin_configs():
+FILE = Path("tests/data/builtin_trajectories.npz")
+names = sys.argv[1:] or list(builtin_configs())
+out = {k: v for k, v in np.load(FILE).items() if k.split("__")[0] not in names} if sys.argv[1:] else {}
+for name in names:
     p = redundancy.load(name)
     for scheme in ("least-norm", "global-costate"):
         t = time.time()
@@ -15,4 +19,4 @@ for name in builtin_configs():
             out[key + "__lambda0"] = r.shooting.lambda0
             out[key + "__counts"] = np.array([r.shooting.iterations, r.shooting.rollouts])
         print(key, r.trajectory.q.shape, round(time.time()-t,2), r.min_clearance)
-np.savez_compressed("tests/data/builtin_trajectories.npz", **out)
+np.savez_compressed(FILE, **out)
