@@ -12,11 +12,11 @@ robot:
   urdf: ../urdf/kinova_gen3_7dof.urdf
   end_effector: end_effector_link
   task: [x, y, z]
-  q0_deg: [0, 15, 180, -130, 0, 55, 90]
-world: {urdf: scenes/bin_cell.urdf}
+  q0_deg: [0, 15, 180, -130, 0, 55, 90]   # the hand at (0.457, 0.0, 0.434), pointing along +x
+world: {urdf: scenes/bin_cell.urdf}      # obstacles: table, bin_floor, bin_wall_near/far/left/right
 path:
   type: line
-  end: [0.5, 0.0, 0.12]
+  end: [0.5, 0.0, 0.12]                   # inside the bin: its walls 0.28 m tall, at x 0.32-0.68 m
   segments: 100
   duration: 2.0
 scheme: {name: global-costate, clearance_target: 0.02}

@@ -18,7 +18,7 @@ obstacles:
   - {name: post, shape: points, file: scenes/post.npy, resolution: 0.03, center: [0.127, 0.321, 0.0]}
 path:
   type: line
-  end: [0.307, 0.4, 0.487]
+  end: [0.307, 0.4, 0.487]   # from the hand's start (0.307, 0.0, 0.487)
   segments: 100
   duration: 2.0
 scheme: {name: global-costate, clearance_target: 0.02}
