@@ -2,12 +2,12 @@
 beside itself):
 
 - ``shelf.obj``: a shelf (two sides, a bottom, a middle board, a top and a back) as one
-  watertight triangle mesh, the union of its boards (trimesh with manifold3d). Its origin is the
-  middle of its bottom front edge, x into the shelf, z up (m). Non-convex: its convex hull fills
-  the compartments (configs/panda_table_shelf.yaml loads it with ``mode: decomposed``; the
+  watertight triangle mesh, the union of its boards (trimesh's boolean union with manifold3d, a
+  package this script needs and the library does not). Its origin is the middle of its bottom
+  front edge, x into the shelf, z up (m). Non-convex: its convex hull fills the compartments (configs/panda_table_shelf.yaml loads it with ``mode: decomposed``; the
   decomposition is cached beside it as ``shelf.obj.coacd.npz``, made by loading that scene);
-- ``bin_cell.urdf``: a work cell of fixed links (a table and a bin of a floor and four walls, as
-  boxes) for configs/kinova_bin.yaml's ``world:``;
+- ``bin_cell.urdf``: a work cell of fixed links (a table, its top at z = 0, and on it a bin of a
+  floor and four walls 0.28 m tall, as boxes) for configs/kinova_bin.yaml's ``world:``;
 - ``post.npy``: 2000 points sampled on the surface of a cylinder (a post, radius 5 cm, 0.8 m
   tall, its origin at the centre of its base) for configs/panda_point_cloud.yaml.
 
@@ -33,7 +33,8 @@ MIDDLE_BOARD_Z = 0.30  # its bottom face, above the shelf's bottom
 def board(low, high) -> trimesh.Trimesh:
     """A box from corner ``low`` to corner ``high``."""
     low, high = np.asarray(low, float), np.asarray(high, float)
-    return trimesh.creation.box(extents=high - low, transform=trimesh.transformations.translation_matrix(0.5 * (low + high)))
+    center = trimesh.transformations.translation_matrix(0.5 * (low + high))
+    return trimesh.creation.box(extents=high - low, transform=center)
 
 
 def shelf() -> trimesh.Trimesh:
