@@ -4,8 +4,9 @@ beside itself):
 - ``shelf.obj``: a shelf (two sides, a bottom, a middle board, a top and a back) as one
   watertight triangle mesh, the union of its boards (trimesh's boolean union with manifold3d, a
   package this script needs and the library does not). Its origin is the middle of its bottom
-  front edge, x into the shelf, z up (m). Non-convex: its convex hull fills the compartments (configs/panda_table_shelf.yaml loads it with ``mode: decomposed``; the
-  decomposition is cached beside it as ``shelf.obj.coacd.npz``, made by loading that scene);
+  front edge, x into the shelf, z up (m). Non-convex: its convex hull fills the compartments
+  (configs/panda_table_shelf.yaml loads it with ``mode: decomposed``; the decomposition is
+  cached beside it as ``shelf.obj.coacd.npz``, made by loading that scene);
 - ``bin_cell.urdf``: a work cell of fixed links (a table, its top at z = 0, and on it a bin of a
   floor and four walls 0.28 m tall, as boxes) for configs/kinova_bin.yaml's ``world:``;
 - ``post.npy``: 2000 points sampled on the surface of a cylinder (a post, radius 5 cm, 0.8 m
