@@ -6,7 +6,7 @@
 # 38 degrees and lowers the wrist onto the near wall (spherical_wrist_1_link, min clearance about
 # -0.033 m, exit 7). The global scheme with only a clearance target turns it down by about 63
 # degrees, the wrist over the wall, and passes every check (min clearance about +0.033 m, to the
-# near wall; about 4 s on one core).
+# near wall; the solve about 2.6 s on one core, 1.7 s in `redundancy run` racing on two).
 name: kinova_bin
 robot:
   urdf: ../urdf/kinova_gen3_7dof.urdf

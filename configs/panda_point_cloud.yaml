@@ -6,7 +6,8 @@
 # reads as a clearance of about -0.023 m (a cloud of a surface is a shell of cells, so an octree's
 # penetration is at most about a cell deep; exit 7). The global scheme with only a clearance
 # target keeps every link clear of the cells and passes every check (min clearance about
-# +0.037 m; about 35 s on one core: an octree query costs more than a primitive's).
+# +0.037 m; the solve about 15 s on one core, 8 s in `redundancy run` racing on two: an octree
+# query costs more than a primitive's).
 name: panda_point_cloud
 robot:
   example_robot_data: panda_collision

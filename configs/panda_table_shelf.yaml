@@ -9,7 +9,8 @@
 # compartment. Least norm tilts the hand forward by about 40 degrees on the way in, not enough:
 # link 7 runs into the top board (min clearance about -0.048 m, exit 7). The global scheme with
 # only a clearance target tilts it by about 63 degrees and passes every check (min clearance about
-# +0.068 m, to the raw triangles too; about 4 s on one core).
+# +0.068 m, to the raw triangles too; the solve about 2.5 s on one core, 1.3 s in `redundancy run`
+# racing on two).
 name: panda_table_shelf
 robot:
   example_robot_data: panda_collision
