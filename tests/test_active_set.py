@@ -128,3 +128,35 @@ def test_where_every_pair_is_active_the_shootings_rollout_is_the_check():
     np.testing.assert_array_equal(fresh.residual, result.shooting.outcome.residual)
     np.testing.assert_array_equal(fresh.payload.q, result.trajectory.q)
     assert own_cost(wide, problem, result.shooting.lambda0, scale) == (result.extra["cost"], result.extra["cost_eq31"])
+
+
+def test_the_round_over_every_pair_starts_from_the_last_solution(monkeypatch, solved):
+    """Past ACTIVE_ROUNDS the last round takes every pair, from the costate of the last round's
+    solution put in place over every pair (here the first round ends by a pair joining, so that
+    solution is over more pairs than the round's, and fewer than every pair)."""
+    import redundancy.schemes.active_set as active_set
+
+    problem, scheme, result = solved
+    real, joined = active_set.pair_watch, []
+
+    def watch_once(problem, active, distance):
+        inner = real(problem, active, distance)
+
+        def watch(report, scale):
+            if not joined and report.converged:
+                near = active.copy()
+                near[np.flatnonzero(~active)[0]] = True  # one more pair joins
+                joined.append(int(near.sum()))
+                raise PairsJoin(report, scale, near)
+            if inner is not None:
+                inner(report, scale)
+
+        return watch
+
+    monkeypatch.setattr(active_set, "ACTIVE_ROUNDS", 1)
+    monkeypatch.setattr(active_set, "pair_watch", watch_once)
+    fresh = make_scheme(problem)
+    answer = fresh._continuation(problem, None)
+    assert joined and joined[0] < problem.proximity.size
+    assert answer.extra["active_rounds"] == 2 and len(answer.extra["active_pairs"]) == problem.proximity.size
+    assert answer.converged and answer.shooting.lambda0.size == fresh.costate_size(problem)

@@ -127,6 +127,8 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
     for round_ in range(1, ACTIVE_ROUNDS + 2):
         if round_ > ACTIVE_ROUNDS:
             active = np.ones(P, dtype=bool)
+            if warm is not None:  # the last solution's costate, now over every pair
+                warm = WarmStart(lambda0=warm_full, weight_scale=warm.weight_scale)
         index = costate_rows(active, rows)
         labels = [label for label, a in zip(problem.pair_labels, active) if a]
         sub = problem if active.all() else dataclasses.replace(problem, proximity=problem.proximity.restricted(labels))
@@ -149,8 +151,8 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
             history += done
             for key, kind in (("rollouts_total", "rollouts"), ("jacobian_rollouts_total", "jacobian_rollouts")):
                 extra_rollouts[key] += sum(entry[kind] for entry in done)
-            lambda0, active = embed(join.report.lambda0, active, rows), join.near
-            warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=join.scale)
+            warm_full, active = embed(join.report.lambda0, active, rows), join.near
+            warm = WarmStart(lambda0=warm_full[costate_rows(active, rows)], weight_scale=join.scale)
             continue
         history += result.extra.get("continuation", [])
         for key in extra_rollouts:
@@ -172,7 +174,7 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
         spent = scheme.effort is not None and scheme.effort.spent()  # the solve's effort budget: no more rounds
         if active.all() or np.array_equal(grown, active) or spent:
             break
-        active = grown
+        active, warm_full = grown, lambda0
         warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=scale)
     if outcome.payload is None:  # then the continuation over every pair answers, as without the set
         return scheme._continuation(problem, progress, every_pair=True, first=first)
