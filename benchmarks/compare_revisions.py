@@ -29,6 +29,7 @@ def worker(scenes: list[str], number: int) -> None:
     """Print one JSON line of figures (us per path point; solve in ms) for this revision."""
     import copy
     import time
+    from functools import partial  # each job's rollout bound to this scene's objects
 
     import numpy as np
 
@@ -61,25 +62,25 @@ def worker(scenes: list[str], number: int) -> None:
         least = make_scheme(problem, "least-norm")
         if layered:
             dynamics, s = scheme.dynamics(problem), problem.settings
-            jobs = {"least-norm step": (lambda: rollout(problem, least, integrator="one-step"), number),
-                    "costate step, one-step": (lambda: rollout(problem, dynamics, integrator="one-step",
-                                                               costate0=lambda0), number),
-                    "costate point, exact": (lambda: rollout(problem, dynamics, integrator="exact",
-                                                             substeps=s.substeps, costate0=lambda0), number),
-                    "sensitivities point": (lambda: rollout(problem, dynamics, integrator=s.integrator,
-                                                            substeps=s.steps_per_segment, costate0=lambda0,
-                                                            sensitivities=True), max(1, number // 2))}
+            jobs = {"least-norm step": (partial(rollout, problem, least, integrator="one-step"), number),
+                    "costate step, one-step": (partial(rollout, problem, dynamics, integrator="one-step",
+                                                       costate0=lambda0), number),
+                    "costate point, exact": (partial(rollout, problem, dynamics, integrator="exact",
+                                                     substeps=s.substeps, costate0=lambda0), number),
+                    "sensitivities point": (partial(rollout, problem, dynamics, integrator=s.integrator,
+                                                    substeps=s.steps_per_segment, costate0=lambda0,
+                                                    sensitivities=True), max(1, number // 2))}
         else:
             least.integrator, least.substeps = "thesis", 1
             thesis, exact = copy.copy(scheme), copy.copy(scheme)
             thesis.integrator, thesis.substeps = "thesis", 1
             exact.integrator, exact.substeps = "exact", problem.scheme.substeps
             own = scheme
-            jobs = {"least-norm step": (lambda: rollout(problem, least), number),
-                    "costate step, one-step": (lambda: rollout(problem, thesis, costate0=lambda0), number),
-                    "costate point, exact": (lambda: rollout(problem, exact, costate0=lambda0), number),
-                    "sensitivities point": (lambda: rollout(problem, own, costate0=lambda0,
-                                                            sensitivities=True), max(1, number // 2))}
+            jobs = {"least-norm step": (partial(rollout, problem, least), number),
+                    "costate step, one-step": (partial(rollout, problem, thesis, costate0=lambda0), number),
+                    "costate point, exact": (partial(rollout, problem, exact, costate0=lambda0), number),
+                    "sensitivities point": (partial(rollout, problem, own, costate0=lambda0,
+                                                    sensitivities=True), max(1, number // 2))}
         for fn, _ in jobs.values():
             fn()  # warm-up
         figures = {row: median(fn, n) * 1e6 / segments for row, (fn, n) in jobs.items()}

@@ -14,8 +14,8 @@ import pstats
 import numpy as np
 
 import redundancy
-from redundancy.solver.rollout import rollout
 from redundancy.schemes import make_scheme
+from redundancy.solver.rollout import rollout
 
 
 def main() -> None:
@@ -30,7 +30,8 @@ def main() -> None:
     scheme = make_scheme(problem)
     lambda0 = np.asarray(scheme.solve(problem).shooting.lambda0)
     dynamics = scheme.dynamics(problem)
-    options = {"integrator": args.integrator or problem.settings.integrator, "substeps": scheme.settings.steps_per_segment,
+    options = {"integrator": args.integrator or problem.settings.integrator,
+               "substeps": scheme.settings.steps_per_segment,
                "costate0": lambda0, "sensitivities": args.sensitivities}
     rollout(problem, dynamics, **options)  # warm-up
     profile = cProfile.Profile()

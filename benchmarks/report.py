@@ -69,7 +69,8 @@ def cppflow(work: Path) -> None:
             cpp = check_motion(problem, result.q, criteria="cppflow")
             rows.append({"problem": name, "scheme": scheme, "exit_code": int(result.status().code),
                          "wall_time_s": time.perf_counter() - start, "cppflow_passed": cpp.passed,
-                         "cppflow_failed": [c.name for c in cpp.failed()], "failed": [c.name for c in result.verdict.failed()],
+                         "cppflow_failed": [c.name for c in cpp.failed()],
+                         "failed": [c.name for c in result.verdict.failed()],
                          "min_clearance": result.verdict["clearance"].value,
                          "max_joint_step_deg": float(np.degrees(cpp["step"].value))})
     out.write_text(json.dumps(rows, indent=2) + "\n")
@@ -135,7 +136,8 @@ def dp_labels(name: str, work: Path) -> list[str]:
 
 
 def render(work: Path, seconds: float | None) -> str:
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip()
     import os
 
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
@@ -157,7 +159,8 @@ def render(work: Path, seconds: float | None) -> str:
         out += [line for line in dp_labels(name, work)] + ([""] if dp_labels(name, work) else [])
     cpp = work / "cppflow.json"
     if cpp.is_file():
-        out += ["## CppFlow's Panda problems", "", "| problem | scheme | exit | CppFlow's criteria | our verdict fails | "
+        out += ["## CppFlow's Panda problems", "",
+                "| problem | scheme | exit | CppFlow's criteria | our verdict fails | "
                 "min clearance (m) | largest step (deg) | s |", "|---|---|---:|---|---|---:|---:|---:|"]
         for r in json.loads(cpp.read_text()):
             if "error" in r:
@@ -173,7 +176,8 @@ def render(work: Path, seconds: float | None) -> str:
         sys.path.insert(0, str(ROOT))
         from redundancy.bench.scenes import format_table
 
-        out += ["## The hot path (`redundancy bench`)", "", format_table(json.loads((work / "bench.json").read_text())), ""]
+        out += ["## The hot path (`redundancy bench`)", "",
+                format_table(json.loads((work / "bench.json").read_text())), ""]
     return "\n".join(out).rstrip() + "\n"
 
 

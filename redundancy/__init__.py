@@ -18,19 +18,16 @@ from __future__ import annotations
 import functools
 
 from . import schemes
-from .errors import (ConfigError, ExitCode, InfeasibleStep, ModelError, NonFiniteRollout, RedundancyError,
-                     SolveError)
+from .errors import ConfigError, ExitCode, InfeasibleStep, ModelError, NonFiniteRollout, RedundancyError, SolveError
 from .io.build import load
 from .model import build as _build
-from .model.build import make_robot as robot
-from .model.build import obstacle
+from .model.build import make_robot as robot, obstacle
 from .model.limits import MotionLimits
 from .model.obstacles import LinearMotion, Motion, WaypointMotion
 from .model.problem import Problem
 from .schemes.base import Progress
 from .schemes.global_costate import GlobalCostate
-from .settings import (DirectSettings, DPSettings, LocalSettings, SchemeSettings,
-                       ShootingSettings)
+from .settings import DirectSettings, DPSettings, LocalSettings, SchemeSettings, ShootingSettings
 from .solver.evaluate import step_state
 from .solver.results import Result, Status, WarmStart
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from enum import IntEnum
 
-__all__ = ["ExitCode", "RedundancyError", "ConfigError", "ModelError", "SolveError", "NonFiniteRollout", "InfeasibleStep"]
+__all__ = ["ExitCode", "RedundancyError", "ConfigError", "ModelError", "SolveError", "NonFiniteRollout",
+           "InfeasibleStep"]
 
 
 class ExitCode(IntEnum):
@@ -52,7 +53,7 @@ class ConfigError(RedundancyError):
         parts = [p for p in (self.source, self.field) if p]
         return ": ".join([*parts, self.message])
 
-    def located(self, *, source: str | None = None, prefix: str | None = None) -> "ConfigError":
+    def located(self, *, source: str | None = None, prefix: str | None = None) -> ConfigError:
         """The same error with the file it came from and/or a field prefix added."""
         field = self.field
         if prefix:

@@ -71,8 +71,9 @@ class Retimed:
         return cols
 
 
-def retime(q: np.ndarray, *, velocity_limits: np.ndarray, acceleration_limits: np.ndarray | None,
-           sample_period: float | None = None) -> Retimed:
+def retime(  # long: one pass: the checks, the merged waypoints, TOPP-RA and its grid refinements, the samples
+        q: np.ndarray, *, velocity_limits: np.ndarray, acceleration_limits: np.ndarray | None,
+        sample_period: float | None = None) -> Retimed:
     """The time-optimal rest-to-rest motion along the path through ``q`` ((N+1, nq) rad) with
     |qdot_j| <= ``velocity_limits`` (nq,) rad/s and |qddot_j| <= ``acceleration_limits`` (nq,)
     rad/s^2 (None: no acceleration limit; an infinite entry: none for that joint), sampled

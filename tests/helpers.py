@@ -5,7 +5,6 @@ from __future__ import annotations
 import weakref
 from pathlib import Path
 
-
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -38,12 +37,13 @@ def planar_config(*, q0_deg=(35, 325, 68), center=(6.0, 5.5, 0.0), step=(-0.5, 0
 
 def planar_problem(**kwargs):
     """The Problem of :func:`planar_config` (through the config pipeline)."""
-    from redundancy.io.build import build_problem; from redundancy.io.schema import SceneConfig
+    from redundancy.io.build import build_problem
+    from redundancy.io.schema import SceneConfig
 
     return build_problem(SceneConfig.model_validate(planar_config(**kwargs)), base_dir=ROOT)
 
 
-_STATES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_STATES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def state_of(robot):

@@ -6,11 +6,12 @@ from __future__ import annotations
 import numpy as np
 
 from redundancy.model import paths
-from redundancy.settings import SchemeSettings
 from redundancy.model.obstacles import sphere
 from redundancy.model.problem import Problem
 from redundancy.model.proximity import Proximity
 from redundancy.model.urdf import load_robot
+from redundancy.settings import SchemeSettings
+
 from helpers import forward
 
 Q0 = np.array([0.0, -0.4, 0.0, -2.2, 0.0, 1.8, 0.8, 0.02, 0.02])

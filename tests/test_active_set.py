@@ -14,7 +14,7 @@ from redundancy.kinematics.state import KinematicState
 from redundancy.schemes import make_scheme
 from redundancy.schemes.active_set import PairsJoin, costate_rows, embed, embed_jacobian, pair_watch
 
-from helpers import CONFIGS, SETS
+from helpers import SETS
 
 PROBLEM = SETS / "panda_position" / "panda_position_000.yaml"
 

@@ -1,14 +1,28 @@
 """The layout keeps its layers: no import cycle (module- or function-level), each layer imports
-only from the layers below it, no library module imports the CLI, no module over 400 lines."""
+only from the layers below it, no library module imports the CLI. The code passes ruff's lint
+(pyproject.toml's [tool.ruff]: each function's complexity, branches and statements bounded),
+and every function over MAX_FUNCTION_LINES lines of code says why on its def line."""
 
 from __future__ import annotations
 
 import ast
+import importlib.util
+import re
+import subprocess
+import sys
 from pathlib import Path
+
+import pytest
 
 import redundancy
 
 PACKAGE = Path(redundancy.__file__).resolve().parent
+ROOT = Path(__file__).resolve().parent.parent
+LINTED = ("redundancy", "tests", "benchmarks")  # the trees ruff checks, from the repository root
+#: a function's code (its docstring aside) longer than this says why on its def line
+MAX_FUNCTION_LINES = 60
+#: that reason: ruff's size rules suppressed (C901, PLR0912, PLR0915) with the why, or ``# long: why``
+REASON = re.compile(r"#\s*(?:noqa:[A-Z0-9,\s]*\b(?:C901|PLR0912|PLR0915)\b[A-Z0-9,\s]*|long:\s*)[^\W\d].{9,}")
 
 #: lower first; a module may import its own layer and the layers below
 LAYERS = [
@@ -119,9 +133,40 @@ def test_no_library_module_imports_the_cli():
     assert not bad
 
 
-def test_no_module_over_400_lines():
-    long = {name: n for name, path in modules().items() if (n := len(path.read_text().splitlines())) > 400}
-    assert not long, long
+def test_ruff_passes():
+    """``ruff check redundancy tests benchmarks``, configured by pyproject.toml, finds nothing."""
+    if not all((ROOT / tree).is_dir() for tree in LINTED) or not (ROOT / "pyproject.toml").is_file():
+        pytest.skip("not a source checkout")
+    if importlib.util.find_spec("ruff") is None:
+        pytest.skip("ruff is not installed (the test extra: pip install '.[test]')")
+    run = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", *LINTED], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+
+
+def long_functions(source: str) -> list[tuple[int, str, int]]:
+    """(def line, name, lines of code) of each function whose code after its docstring runs over
+    MAX_FUNCTION_LINES lines and whose def line gives no REASON."""
+    lines = source.splitlines()
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        body = node.body
+        first = body[1] if len(body) > 1 and ast.get_docstring(node, clean=False) is not None else body[0]
+        length = node.end_lineno - first.lineno + 1
+        if length > MAX_FUNCTION_LINES and not REASON.search(lines[node.lineno - 1]):
+            found.append((node.lineno, node.name, length))
+    return found
+
+
+def test_every_long_function_says_why():
+    """No function of more than MAX_FUNCTION_LINES lines of code without its reason on its def line."""
+    trees = [ROOT / tree for tree in LINTED if (ROOT / tree).is_dir()] or [PACKAGE]
+    bad = [f"{path.relative_to(tree.parent)}:{line} {name} ({length} lines)"
+           for tree in trees for path in sorted(tree.rglob("*.py"))
+           for line, name, length in long_functions(path.read_text())]
+    assert not bad, bad
 
 
 def test_the_checker_sees_function_level_imports_and_cycles(tmp_path):
@@ -132,3 +177,15 @@ def test_the_checker_sees_function_level_imports_and_cycles(tmp_path):
     assert layer("viz.mod") < layer("cli.main")
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": set()}) == []
+
+
+def test_the_length_check_sees_a_long_function_and_its_reason():
+    """61 lines of code after a docstring are too long without a reason on the def line; 60 are not."""
+    body = '    """A docstring\n    over two lines."""\n' + "    x = 1\n" * MAX_FUNCTION_LINES
+    assert long_functions("def f():\n" + body) == []
+    assert long_functions("def f():\n" + body + "    return x\n") == [(1, "f", MAX_FUNCTION_LINES + 1)]
+    for reason in ("# long: one loop whose state is shared", "# noqa: PLR0915  one loop whose state is shared",
+                   "# noqa: C901, PLR0912  one loop whose state is shared"):
+        assert long_functions(f"def f():  {reason}\n" + body + "    return x\n") == [], reason
+    for none in ("# long:", "# noqa: PLR0915", "# noqa: E501  a line that is long", "# a comment long enough"):
+        assert long_functions(f"def f():  {none}\n" + body + "    return x\n") != [], none

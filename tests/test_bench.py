@@ -7,6 +7,7 @@ import json
 
 from redundancy.bench import pink as pink_bench, scenes as bench
 from redundancy.cli import main
+
 from helpers import forward
 
 

@@ -12,12 +12,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from helpers import planar_config
 from redundancy.bench.compare import COLUMNS, SUMMARY_KEYS, scheme_names
 from redundancy.cli import main
 from redundancy.schemes import SCHEMES
 from redundancy.solver.results import Result
 from redundancy.solver.rollout import Trajectory
+
+from helpers import planar_config
 
 SCHEMES_TRIED = ("least-norm", "dp", "global-costate")
 

@@ -11,16 +11,16 @@ import pinocchio as pin
 import pytest
 
 import redundancy
-from redundancy.solver.costs import BoundedCost, QuadraticCost
 from redundancy.kinematics.derivatives import KinematicDerivatives, pair_derivatives, pseudo_inverse_derivatives
 from redundancy.kinematics.linalg import pseudo_inverse
 from redundancy.model.obstacles import sphere
 from redundancy.model.proximity import Proximity
 from redundancy.model.urdf import load_robot
+from redundancy.schemes import GlobalCostate, make_scheme
+from redundancy.solver.costs import BoundedCost, QuadraticCost
 from redundancy.solver.evaluate import Evaluator
 from redundancy.solver.limits import SPEED_MARGIN
 from redundancy.solver.rollout import rollout
-from redundancy.schemes import GlobalCostate, make_scheme
 
 from helpers import planar_problem, state_of
 
@@ -179,7 +179,8 @@ def test_one_step_jacobian(limits):
     if limits == "speed-active":  # the fastest joint bounded at 0.9 x its free step
         free = planar_problem()
         evaluate = Evaluator(free, derivatives=False)
-        dq, _ = make_scheme(free).dynamics(free).step(evaluate(0, 0.0, free.path.dt, free.q0, free.path.targets[1]), lam)
+        dq, _ = make_scheme(free).dynamics(free).step(
+            evaluate(0, 0.0, free.path.dt, free.q0, free.path.targets[1]), lam)
         bound, top = 0.9 * np.abs(dq).max(), int(np.argmax(np.abs(dq)))
         velocity = np.full(3, np.inf)
         velocity[top] = bound / (free.path.dt * (1.0 - SPEED_MARGIN))

@@ -14,7 +14,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 import pytest
 import yaml
@@ -58,7 +58,7 @@ def test_the_check_finds_a_field_without_description():
 
     class Root(BaseModel):
         name: str = Field(description="the name")
-        parts: list[Annotated[Union[A, B], Field(discriminator="kind")]] = Field([], description="parts")
+        parts: list[Annotated[A | B, Field(discriminator="kind")]] = Field([], description="parts")
 
     assert reference.undocumented(Root) == ["parts[] (kind: b).count"]
     text = reference.render(Root)

@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 import yaml
 
-from helpers import read_config
 from redundancy.cli.main import main
 from redundancy.errors import ConfigError
 from redundancy.horizon import RESOLVE_TOL, Controller, horizon_segments, run_horizon, sub_problem
 from redundancy.io.build import load
 from redundancy.model.obstacles import LinearMotion
 from redundancy.schemes import make_scheme
+
+from helpers import read_config
 
 SCENE = "panda_two_spheres_moving"
 

@@ -88,7 +88,8 @@ def test_the_view_command_serves_a_live_page_until_interrupted(tmp_path):
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         line = proc.stdout.readline().strip()
-        assert line.startswith("meshcat: http://127.0.0.1:"), (line, proc.stderr.read() if proc.poll() is not None else "")
+        assert line.startswith("meshcat: http://127.0.0.1:"), (
+            line, proc.stderr.read() if proc.poll() is not None else "")
         url = line.split(" ", 1)[1]
         wait_until_served(url)
         # a Chromium that opens the live page in its first moments can hang (seen under pytest's

@@ -8,7 +8,8 @@ import pinocchio as pin
 import pytest
 
 import redundancy
-from helpers import state_of, forward
+
+from helpers import forward, state_of
 
 L1 = 6.0
 CENTER = np.array([6.0, 5.5])
@@ -100,7 +101,8 @@ def test_collidable_point_is_the_foot_of_the_perpendicular(problem, q):
     np.testing.assert_allclose(snap.witness[0, :2], foot, atol=1e-9)
     assert abs(snap.witness[0, 2]) < 1e-12
     joint = int(snap.joint[0])
-    assert np.linalg.norm(snap.witness[0] - state_of(problem.robot).data.oMi[joint].translation) == pytest.approx(lk, abs=1e-9)
+    joint_origin = state_of(problem.robot).data.oMi[joint].translation
+    assert np.linalg.norm(snap.witness[0] - joint_origin) == pytest.approx(lk, abs=1e-9)
     # thesis eq. 49: J_k with l_k
     s1, c1 = np.sin(q[0]), np.cos(q[0])
     s12, c12 = np.sin(q[0] + q[1]), np.cos(q[0] + q[1])

@@ -20,7 +20,7 @@ from redundancy.schemes import SCHEMES, make_scheme
 from redundancy.schemes.local import clearance_gradients, damped_inverse, local_scales, ramp
 from redundancy.solver.evaluate import step_state
 
-from helpers import CONFIGS, read_config, SETS
+from helpers import SETS, read_config
 
 LOCAL = ["damped-least-squares", "gradient-projection", "maciejewski-klein", "task-priority", "qp-dampers"]
 _SOLVED: dict = {}
@@ -222,7 +222,8 @@ def test_joint_limits_are_kept(name, scene_file):
     assert result.verdict["joint_limits"].passed and result.verdict["tracking_position"].passed
     assert result.status().code in (ExitCode.OK, ExitCode.COLLISION), result.status().message
     assert result.joint_limit_violation <= 1e-9 * abs(bound)
-    assert np.abs(result.trajectory.q[:, j] - bound).min() < 1e-3  # it held the joint at the bound (within the projection)
+    # it held the joint at the bound (within the projection)
+    assert np.abs(result.trajectory.q[:, j] - bound).min() < 1e-3
 
 
 @pytest.mark.parametrize("name", LOCAL)

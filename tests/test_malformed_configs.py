@@ -12,12 +12,11 @@ import tempfile
 from pathlib import Path
 
 import yaml
-from hypothesis import HealthCheck, assume, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from redundancy.cli import main
-from redundancy.io.build import load
 from redundancy.errors import ConfigError
+from redundancy.io.build import load
 
 from helpers import CONFIGS, read_config
 

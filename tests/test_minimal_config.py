@@ -4,16 +4,15 @@ influence distance are chosen from the problem's scales (redundancy.schemes.defa
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import redundancy
-
-from helpers import SETS
 from redundancy.schemes import defaults, make_scheme
 from redundancy.solver.checks import Verdict
+
+from helpers import SETS
 
 SHIPPED = SETS  # frozen before the limits: the minimal config's mechanisms on known instances
 
@@ -25,7 +24,8 @@ def test_the_rules_scale_with_reach_and_duration():
     bare = dataclasses.replace(planar.settings, Q=None, cost=None, clearance_target=None, influence_distance=None)
     settings, chosen = defaults.complete(bare, planar)
     L, T = planar.reach, planar.path.duration
-    assert L == pytest.approx(18.0) and chosen == ["Q", "clearance_target", "cost", "effort_budget", "influence_distance"]
+    assert L == pytest.approx(18.0)
+    assert chosen == ["Q", "clearance_target", "cost", "effort_budget", "influence_distance"]
     assert settings.effort_budget == defaults.EFFORT_BUDGET
     assert settings.Q == pytest.approx((100 / (L**2 * T**2),) * 2)
     assert settings.clearance_target == pytest.approx(0.18) and settings.influence_distance == pytest.approx(1.44)
@@ -60,8 +60,8 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
     start after it, then gradient projection's), then, where the influence distance was chosen,
     with it doubled, then from lambda0 = 0 (not least norm's first-order costate), and keeps the
     attempt that meets the target; with an influence distance given, it is not widened and there
-    is no dp start (every explicit key overrides). One process here (start_processes 1): the stand-in records the attempts in this
-    process; tests/test_race.py races them."""
+    is no dp start (every explicit key overrides). One process here (start_processes 1): the
+    stand-in records the attempts in this process; tests/test_race.py races them."""
     from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
     from redundancy.schemes.motion_start import MOTION_START
     from redundancy.schemes.oracle_start import ORACLE_START
@@ -88,7 +88,8 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
     monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
     result = redundancy.solve(problem)
     dp, d = seen[0][0], seen[1][0]
-    assert seen == [(dp, True, True), (d, True, False), (d, True, True), (d, True, True), (d, True, True),  # the local motions' three
+    # dp's start, the first, then (d, True, True) three times: the local motions' three
+    assert seen == [(dp, True, True), (d, True, False), (d, True, True), (d, True, True), (d, True, True),
                     (pytest.approx(INFLUENCE_WIDENING * d), True, False), (d, False, False)]
     attempts = result.extra["attempts"]
     assert [a["start"] for a in attempts] == [ORACLE_START, "first order", MOTION_START, "first order", "zero"]
@@ -177,7 +178,8 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
         assert solved.converged
         gaps.append(np.linalg.norm(solved.lambda0 / s - guess) / np.linalg.norm(guess))
     assert gaps[1] < 0.2 * gaps[0] and gaps[1] < 1e-2, gaps
-    print(f"relative gap of lambda0(s) / s to the first-order costate: {gaps[0]:.2e} at s = 1e-2, {gaps[1]:.2e} at 1e-3")
+    print(f"relative gap of lambda0(s) / s to the first-order costate: {gaps[0]:.2e} at s = 1e-2, "
+          f"{gaps[1]:.2e} at 1e-3")
 
 
 def test_the_answer_is_polished_to_the_shooting_tolerance():

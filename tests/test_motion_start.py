@@ -15,7 +15,7 @@ from redundancy.schemes import make_scheme
 from redundancy.schemes.continuation import FIRST_ORDER_SCALE, first_order_costate
 from redundancy.schemes.motion_start import MOTION_START, NoMotionStart, fitted_start, motion_start
 
-from helpers import CONFIGS, SETS
+from helpers import SETS
 
 PROBLEM = SETS / "planar_position" / "planar_position_000.yaml"
 

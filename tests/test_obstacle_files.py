@@ -26,6 +26,7 @@ from redundancy.model.proximity import Proximity
 from redundancy.model.urdf import load_robot
 from redundancy.viz import figures, static_page
 from redundancy.viz.meshcat_scene import MeshcatScene
+
 from helpers import state_of
 
 READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
@@ -172,7 +173,8 @@ def test_a_moving_decomposed_mesh_moves_every_piece(files, probe):
                                  obstacles=[moving], motion_limits="off")
     far = node_clearance(problem, np.array([0.0, -0.5, 0.0]), 0.0)
     for t in (0.0, 2.0):  # at t = 2 the L has moved 0.4 towards -y: dp sees it closer
-        truth = Proximity(probe, [moving], self_pairs=()).compute(state_of(probe).update(np.array([0.0, -0.5, 0.0])), t).clearance.min()
+        proximity = Proximity(probe, [moving], self_pairs=())
+        truth = proximity.compute(state_of(probe).update(np.array([0.0, -0.5, 0.0])), t).clearance.min()
         assert node_clearance(problem, np.array([0.0, -0.5, 0.0]), t) == pytest.approx(truth, abs=1e-9)
     assert node_clearance(problem, np.array([0.0, -0.5, 0.0]), 2.0) < far - 0.1
 
@@ -372,7 +374,8 @@ def test_pair_derivatives_on_file_obstacles_match_central_differences(files, pan
 CELL = """<robot name="cell"><link name="world"/>
 <link name="table"><collision><origin xyz="0.5 0 0.2"/><geometry><box size="1 0.8 0.04"/></geometry></collision>
 <collision><origin xyz="0.5 0.3 0.0"/><geometry><cylinder radius="0.02" length="0.4"/></geometry></collision></link>
-<link name="bin"><collision><origin xyz="0 0 0.1" rpy="0 0 0.5"/><geometry><mesh filename="unit_box.stl" scale="0.2 0.3 0.1"/></geometry></collision></link>
+<link name="bin"><collision><origin xyz="0 0 0.1" rpy="0 0 0.5"/>
+<geometry><mesh filename="unit_box.stl" scale="0.2 0.3 0.1"/></geometry></collision></link>
 <link name="lamp"><collision><geometry><sphere radius="0.05"/></geometry></collision></link>
 <link name="arm"><collision><geometry><sphere radius="0.05"/></geometry></collision></link>
 <joint name="j1" type="fixed"><parent link="world"/><child link="table"/><origin xyz="-0.5 0 -0.5"/></joint>
@@ -463,7 +466,8 @@ BAD = {
     "NaN points": ({**POINTS, "file": "nan.npy"}, "obstacles[1].file", "nan.npy"),
     "garbage npy": ({**POINTS, "file": "garbage.npy"}, "obstacles[1].file", "garbage.npy"),
     "unknown suffix": ({**POINTS, "file": "cloud.txt"}, "obstacles[1].file", "cloud.txt"),
-    "decompose and mode": ({**MESH, "file": "garbage.stl", "mode": "raw", "decompose": True}, "obstacles[1]", "contradicts"),
+    "decompose and mode": ({**MESH, "file": "garbage.stl", "mode": "raw", "decompose": True}, "obstacles[1]",
+                           "contradicts"),
     "no resolution": ({"name": "p", "shape": "points", "file": "flat.npy"}, "obstacles[1].resolution", "missing"),
     "missing world": ("world", "world.urdf", "nowhere.urdf"),
     "world mesh missing": ("broken", "world.urdf", "missing.stl"),
@@ -561,7 +565,8 @@ def test_file_obstacles_are_drawn_in_meshcat_and_in_the_arm_figure(files, tmp_pa
         return umsgpack.unpackb(node.object)["object"]["geometries"][0]
 
     assert drawn("ball", "zone")["type"] == "BufferGeometry"
-    assert {f"piece{k}" for k in range(len(result.problem.obstacles[1].pieces))} <= set(tree["meshcat"]["redundancy"]["obstacles"]["ell"].keys())
+    assert ({f"piece{k}" for k in range(len(result.problem.obstacles[1].pieces))}
+            <= set(tree["meshcat"]["redundancy"]["obstacles"]["ell"].keys()))
     assert drawn("ell", "piece0", "zone")["type"] == "BufferGeometry"
     cells = len(result.problem.obstacles[2].geometry.toBoxes())
     positions = drawn("cloud", "zone")["data"]["attributes"]["position"]["array"]  # float32, packed

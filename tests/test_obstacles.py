@@ -8,10 +8,12 @@ import pinocchio as pin
 import pytest
 
 import redundancy
-from redundancy.io.build import build_problem; from redundancy.io.schema import SceneConfig
+from redundancy.io.build import build_problem
+from redundancy.io.schema import SceneConfig
 from redundancy.model.obstacles import LinearMotion, WaypointMotion, box, capsule, sphere
 from redundancy.model.proximity import Proximity
 from redundancy.model.urdf import load_robot
+
 from helpers import state_of
 
 READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
@@ -52,7 +54,8 @@ def test_a_moving_obstacle_is_queried_where_it_is_at_time_t(panda, make):
         np.testing.assert_allclose(a.clearance, b.clearance, atol=1e-9)
         np.testing.assert_allclose(a.witness, b.witness, atol=1e-7)
         np.testing.assert_allclose(a.center, np.tile(make(motion).center_at(t), (a.center.shape[0], 1)))
-    assert not np.allclose(moving.compute(state_of(moving.robot), 0.0).clearance, moving.compute(state_of(moving.robot), 1.5).clearance)
+    assert not np.allclose(moving.compute(state_of(moving.robot), 0.0).clearance,
+                           moving.compute(state_of(moving.robot), 1.5).clearance)
 
 
 MOVING = {

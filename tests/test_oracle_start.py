@@ -7,10 +7,10 @@ from __future__ import annotations
 import pytest
 
 import redundancy
-
-from helpers import SETS
 from redundancy.schemes import make_scheme
 from redundancy.schemes.oracle_start import INFLUENCE_PER_CLEARANCE, ORACLE_START, applies, oracle_attempt
+
+from helpers import SETS
 
 
 @pytest.fixture(scope="module")

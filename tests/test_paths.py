@@ -8,8 +8,9 @@ import pinocchio as pin
 import pytest
 
 import redundancy
+from redundancy.io.build import build_problem
+from redundancy.io.schema import SceneConfig
 from redundancy.model import paths
-from redundancy.io.build import build_problem; from redundancy.io.schema import SceneConfig
 
 READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 

@@ -18,8 +18,8 @@ import pinocchio as pin
 import pytest
 
 import redundancy
-from redundancy.model import build
 from redundancy.io.build import _builtin_root
+from redundancy.model import build
 
 ROOT = _builtin_root()
 PLANAR_URDF = ROOT / "urdf" / "planar_3r.urdf"
@@ -67,7 +67,8 @@ def panda_in_code(shift=(0.0, 0.0, 0.0), *, robot="panda_collision") -> redundan
         robot=robot, end_effector="panda_hand_tcp", locked_joints=FINGERS, q0=PANDA_Q0, path=points,
         times=np.linspace(0.0, 2.0, 101), obstacles=[ball],
         collidable_links=["panda_link5", "panda_link6", "panda_link7"],
-        settings=redundancy.SchemeSettings(Q=(4, 4, 4), shooting=redundancy.ShootingSettings(method="newton", max_iterations=30)))
+        settings=redundancy.SchemeSettings(Q=(4, 4, 4),
+                                           shooting=redundancy.ShootingSettings(method="newton", max_iterations=30)))
 
 
 def moved(problem: redundancy.Problem, shift) -> redundancy.Problem:

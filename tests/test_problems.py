@@ -15,10 +15,10 @@ import pytest
 import yaml
 
 import redundancy
-from redundancy.solver.checks import check_motion
 from redundancy.cli import main
 from redundancy.problems.generate import ROBOTS
 from redundancy.problems.sweep import COLUMNS, TIME_COLUMNS, summarize
+from redundancy.solver.checks import check_motion
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "configs" / "problems"
@@ -72,7 +72,8 @@ def test_generation_is_reproducible(tmp_path):
 
 def test_generation_gives_up_clearly_after_its_attempts(tmp_path, capsys):
     # problem 0 of seed 1 takes 2 starts (configs/problems/planar_position: meta.attempts)
-    assert yaml.safe_load((SHIPPED / "planar_position" / "planar_position_000.yaml").read_text())["meta"]["attempts"] == 2
+    shipped = yaml.safe_load((SHIPPED / "planar_position" / "planar_position_000.yaml").read_text())
+    assert shipped["meta"]["attempts"] == 2
     assert cli("problems", "generate", "--robot", "planar", "--count", 1, "--seed", 1, "--max-attempts", 1,
                "--out", tmp_path) == 3
     err = capsys.readouterr().err.strip()

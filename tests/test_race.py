@@ -19,7 +19,8 @@ from helpers import SETS
 
 #: (widened influence distance, zero start, substeps, the fitted start's kind) -> (rollouts, meets the target)
 PLAN = {(False, False, 1, None): (3 * RACE_AFTER, False),  # the first attempt: long, and it misses
-        (False, False, 1, "maciejewski-klein"): (RACE_AFTER // 4, False),  # the start fitted to a local motion: a quick miss
+        # the start fitted to a local motion: a quick miss
+        (False, False, 1, "maciejewski-klein"): (RACE_AFTER // 4, False),
         (False, False, 1, "descended"): (RACE_AFTER // 4, False),  # and the one after a descent from that motion
         (False, False, 1, "gradient-projection"): (RACE_AFTER // 4, False),  # and the one fitted to another
         (True, False, 1, None): (RACE_AFTER // 2, True),  # the widened one meets
@@ -125,7 +126,8 @@ def test_the_widened_start_races_the_first_and_the_first_to_meet_the_target_wins
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
     assert result.settings["influence_distance"] == pytest.approx(2 * attempts[0]["influence_distance"])
     motion, widened = attempts[1], attempts[2]
-    assert motion["effort"] == MOTION_MISS and motion["begun_at_effort"] == 0 and motion["clearance_target_met"] is False
+    assert motion["effort"] == MOTION_MISS and motion["begun_at_effort"] == 0
+    assert motion["clearance_target_met"] is False
     assert widened["effort"] == RACE_AFTER // 2 and widened["begun_at_effort"] == WIDENED_AT
     assert "not run" in attempts[3] and "not run" in attempts[4]
     first = attempts[0]
@@ -291,7 +293,6 @@ def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_ans
     minute): raced over 2 processes, the start fitted to Maciejewski-Klein's motion, beside the
     first attempt from its start, meets the target first, and the answer is that attempt's own:
     the same motion and weight scale as the attempt run alone, in this process."""
-    from pathlib import Path
 
     from redundancy.schemes import make_scheme
     from redundancy.schemes.motion_start import motion_attempt

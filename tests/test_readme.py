@@ -28,7 +28,8 @@ def test_the_readme_is_short_and_opens_with_the_two_commands():
     lines = README.splitlines()
     assert len(lines) <= 200
     commands = [line for line in lines[:6] if line.startswith("python3 -m venv")]
-    assert len(commands) == 2 and commands[0].endswith("redundancy run thesis_horizontal --out results/thesis_horizontal")
+    assert len(commands) == 2
+    assert commands[0].endswith("redundancy run thesis_horizontal --out results/thesis_horizontal")
     ci = (ROOT / ".ci" / "run").read_text()
     assert "pip install --quiet '.[test]'" in ci and "pytest -q" in ci and commands[1].endswith("pytest -q")
 

@@ -137,8 +137,8 @@ def test_a_joint_without_limits_does_not_bound_the_motion():
 
 
 def test_duration_scales_with_the_limits():
-    """Speed limits only: halving them doubles the time (to 1e-6: toppra's tolerances are absolute). Both: v / 2 and a / 4 is the same motion
-    slowed down twice (t -> 2 t)."""
+    """Speed limits only: halving them doubles the time (to 1e-6: toppra's tolerances are
+    absolute). Both: v / 2 and a / 4 is the same motion slowed down twice (t -> 2 t)."""
     q = panda_path(seed=5, points=31)
     fast = retime(q, velocity_limits=PANDA_VELOCITY, acceleration_limits=None)
     slow = retime(q, velocity_limits=PANDA_VELOCITY / 2, acceleration_limits=None)

@@ -14,6 +14,7 @@ from redundancy.errors import ModelError
 from redundancy.model.obstacles import box, capsule, cylinder, sphere
 from redundancy.model.proximity import Proximity
 from redundancy.model.urdf import load_robot
+
 from helpers import state_of
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -81,7 +82,7 @@ def test_pose_task_jacobian_matches_finite_differences(panda):
     for q in configurations(panda):
         state_of(panda).update(q)
         J = state_of(panda).task_jacobian().copy()
-        p0, R0 = state_of(panda).ee_position(), state_of(panda).ee_rotation()
+        R0 = state_of(panda).ee_rotation()
         h = 1e-6
         fd = np.empty((6, 7))
         for i, e in enumerate(np.eye(7)):
@@ -182,17 +183,23 @@ def edit(path, value):
 BAD_3D = {
     "unknown robot name": (edit(["robot", "example_robot_data"], "pandaa"), "robot.example_robot_data", "pandaa"),
     "unknown frame": (edit(["robot", "end_effector"], "gripper"), "robot.end_effector", "gripper"),
-    "unknown locked joint": (edit(["robot", "locked_joints"], ["panda_finger_joint9"]), "robot.locked_joints[0]", "panda_finger_joint9"),
-    "locked value outside limits": (edit(["robot", "locked_joints"], {"panda_finger_joint1": 0.5}), "robot.locked_joints.panda_finger_joint1", "outside"),
+    "unknown locked joint": (edit(["robot", "locked_joints"], ["panda_finger_joint9"]), "robot.locked_joints[0]",
+                             "panda_finger_joint9"),
+    "locked value outside limits": (edit(["robot", "locked_joints"], {"panda_finger_joint1": 0.5}),
+                                    "robot.locked_joints.panda_finger_joint1", "outside"),
     "unknown link": (edit(["robot", "collidable_links"], ["panda_link9"]), "robot.collidable_links[0]", "panda_link9"),
     "q0 wrong length": (edit(["robot", "q0"], READY.tolist() + [0.0, 0.0]), "robot.q0", "expected 7 values"),
-    "q0 outside limits": (edit(["robot", "q0"], [0.0, -0.785, 0.0, 0.5, 0.0, 1.571, 0.785]), "robot.q0", "panda_joint4"),
+    "q0 outside limits": (edit(["robot", "q0"], [0.0, -0.785, 0.0, 0.5, 0.0, 1.571, 0.785]), "robot.q0",
+                          "panda_joint4"),
     "obstacle on the start": (edit(["obstacles", 0, "center"], [0.307, 0.0, 0.6]), "obstacles[0]", "overlaps"),
     "partial orientation task": (edit(["robot", "task"], ["x", "y", "z", "rz"]), "robot.task", "rx, ry, rz"),
     "rotation without orientation rows": (edit(["path", "rotation"], [0, 0, 0.3]), "path.rotation", "no orientation"),
     "unknown mesh mode": (edit(["robot", "meshes"], "hull"), "robot.meshes", "hull"),
-    "waypoint times not increasing": (edit(["obstacles", 0, "motion"], {"type": "waypoints", "times": [1.0, 0.5], "points": [[1, 1, 1], [1, 1, 2]]}), "obstacles[0].motion", "increase"),
-    "box of two sizes": (edit(["obstacles", 0], {"name": "b", "shape": "box", "center": [1, 1, 1], "size": [0.1, 0.2]}), "obstacles[0].size", "expected 3"),
+    "waypoint times not increasing": (edit(["obstacles", 0, "motion"], {"type": "waypoints", "times": [1.0, 0.5],
+                                                                        "points": [[1, 1, 1], [1, 1, 2]]}),
+                                      "obstacles[0].motion", "increase"),
+    "box of two sizes": (edit(["obstacles", 0], {"name": "b", "shape": "box", "center": [1, 1, 1], "size": [0.1, 0.2]}),
+                         "obstacles[0].size", "expected 3"),
     "dt and duration": (edit(["path", "dt"], 0.1), "path", "exactly one of dt"),
 }
 

@@ -14,6 +14,7 @@ import redundancy
 from redundancy.cli import main
 from redundancy.io.build import builtin_configs
 from redundancy.model.proximity import Proximity
+
 from helpers import state_of
 
 THESIS = {"thesis_horizontal", "thesis_vertical", "thesis_diagonal"}  # claims: test_thesis_tables

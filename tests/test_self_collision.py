@@ -173,7 +173,7 @@ def test_the_relative_jacobian_moves_the_witness_difference_and_the_clearance(ca
         local = [(oMi[int(snap.joint[i])].actInv(snap.witness[i]),
                   oMi[int(snap.other_joint[i])].actInv(snap.obstacle_witness[i])) for i in range(prox.size)]
 
-        def difference(x):
+        def difference(x, snap=snap, local=local):  # this configuration's pairs (called with x only)
             data = state_of(capsules).update(x).data
             return np.array([data.oMi[int(snap.joint[i])].act(a) - data.oMi[int(snap.other_joint[i])].act(b)
                              for i, (a, b) in enumerate(local)])

@@ -7,6 +7,7 @@ import pytest
 
 import redundancy
 from redundancy.solver.shooting import RolloutOutcome, influence_matrices, shoot
+
 from helpers import costate_scheme
 
 
@@ -71,7 +72,8 @@ def test_line_search_keeps_a_poor_jacobian_from_diverging():
 
     def run(lam0, jacobian=False):
         r = np.tanh(lam0 - 1.0)
-        return RolloutOutcome(r, residual_jacobian=np.diag(0.1 / np.cosh(np.clip(lam0 - 1.0, -50, 50)) ** 2) if jacobian else None)
+        jac = np.diag(0.1 / np.cosh(np.clip(lam0 - 1.0, -50, 50)) ** 2) if jacobian else None
+        return RolloutOutcome(r, residual_jacobian=jac)
 
     plain = shoot(run, np.zeros(1), method="newton", line_search=False, max_iterations=20)
     searched = shoot(run, np.zeros(1), method="newton", line_search=True, max_iterations=60)

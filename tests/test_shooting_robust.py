@@ -17,7 +17,7 @@ from redundancy.io.schema import SceneConfig
 from redundancy.schemes import GlobalCostate, make_scheme
 from redundancy.solver.shooting import RolloutOutcome, shoot
 
-from helpers import ROOT, costate_scheme, read_config, SETS
+from helpers import ROOT, SETS, costate_scheme, read_config
 
 
 @pytest.fixture
@@ -76,7 +76,8 @@ def test_arctan_undamped_newton_diverges_the_watchdog_goes_back_and_converges(x0
     assert watchdog.steps[:4] == ["relaxed"] * shooting.WATCHDOG_STEPS + [watchdog.steps[3]]
     assert watchdog.steps[3].startswith("restart")
     print(f"arctan from {x0}: backtracking {searched.iterations} iterations ({searched.rollouts} rollouts), "
-          f"newton {newton.iterations} ({newton.rollouts}), newton-watchdog {watchdog.iterations} ({watchdog.rollouts})")
+          f"newton {newton.iterations} ({newton.rollouts}), "
+          f"newton-watchdog {watchdog.iterations} ({watchdog.rollouts})")
 
 
 def test_a_non_finite_rollout_is_never_kept_as_a_full_step():
@@ -214,7 +215,7 @@ def test_broyden_reaches_newtons_solution_with_fewer_rollouts_with_sensitivities
         run = scheme.residual_map(problem)
         counts = {}
 
-        def counted(method):
+        def counted(method, run=run, scheme=scheme, problem=problem, counts=counts):  # called with method only
             calls = []
 
             def rollout(lam, jacobian):

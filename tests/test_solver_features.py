@@ -47,7 +47,8 @@ TARGET_CASES = {
     "thesis start, exact integration": dict(),
     "vertical path, higher ball": dict(q0_deg=(35, 320, 90), center=(6.0, 6.0, 0.0), step=(0.0, 0.5, 0.0), segments=8),
     "diagonal path, ball to the right": dict(center=(7.0, 5.0, 0.0), step=(-0.4, 0.2, 0.0), segments=16),
-    "other start, diagonal up-left": dict(q0_deg=(30, 330, 60), center=(6.5, 4.5, 0.0), step=(-0.3, 0.3, 0.0), segments=14),
+    "other start, diagonal up-left": dict(q0_deg=(30, 330, 60), center=(6.5, 4.5, 0.0), step=(-0.3, 0.3, 0.0),
+                                          segments=14),
 }
 
 

@@ -9,9 +9,9 @@ import json
 from dataclasses import dataclass
 
 import matplotlib.pyplot as plt
-from matplotlib.colors import rgb_to_hsv
 import numpy as np
 import pytest
+from matplotlib.colors import rgb_to_hsv
 from PIL import Image
 
 import redundancy
@@ -20,6 +20,7 @@ from redundancy.errors import ConfigError
 from redundancy.model.obstacles import Obstacle
 from redundancy.viz import figures, static_page
 from redundancy.viz.meshcat_scene import MeshcatScene, sample_frames
+
 from helpers import costate_scheme, state_of
 
 
@@ -124,7 +125,8 @@ def test_frames_are_exact_kinematics_with_the_witness_points(horizontal):
     # between path points the witness point is that of the interpolated configuration
     robot = result.problem.robot
     state_of(robot).update(frames.q[4])
-    np.testing.assert_allclose(result.problem.proximity.compute(state_of(result.problem.proximity.robot), frames.t[4]).witness,
+    proximity = result.problem.proximity
+    np.testing.assert_allclose(proximity.compute(state_of(proximity.robot), frames.t[4]).witness,
                                frames.robot_points[4], atol=1e-12)
 
 

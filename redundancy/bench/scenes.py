@@ -207,8 +207,8 @@ def write(report: dict, path: Path) -> None:
 def command(*, quick: bool = False, out: Path | None = None, scenes: Sequence[str] | None = None,
             pink: bool = True) -> int:
     """``redundancy bench``: measure, print the table, write ``out``; the exit code."""
-    from ..io.build import builtin_configs
     from ..errors import ConfigError, ExitCode
+    from ..io.build import builtin_configs
 
     scenes = list(scenes or SCENES)
     known = builtin_configs()

@@ -47,7 +47,7 @@ class ProgressBar:
     def close(self) -> None:
         self.bar.close()
 
-    def __enter__(self) -> "ProgressBar":
+    def __enter__(self) -> ProgressBar:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -22,8 +22,7 @@ from pydantic import ValidationError
 
 from ..errors import ConfigError
 from ..kinematics.state import KinematicState
-from ..model import paths as paths_module
-from ..model import build
+from ..model import build, paths as paths_module
 from ..model.ik import start_by_ik
 from ..model.problem import Problem
 from ..model.proximity import Proximity

@@ -56,7 +56,8 @@ def one_line(exc: ValidationError, *, source: str | None = None, prefix: str | N
         expected = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
         exact = _fixed_length(loc)
         got = ctx.get("actual_length", len(value) if hasattr(value, "__len__") else "?")
-        message = f"expected {exact or ('at least ' if kind == 'too_short' else 'at most ') + str(expected)} values, got {got}"
+        bound = exact or ('at least ' if kind == 'too_short' else 'at most ') + str(expected)
+        message = f"expected {bound} values, got {got}"
     elif kind == "greater_than":
         message = f"must be > {ctx.get('gt')} (got {value!r})"
     elif kind == "literal_error":

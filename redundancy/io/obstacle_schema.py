@@ -5,7 +5,7 @@ file shapes mean: :mod:`redundancy.model.obstacle_files`."""
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -33,7 +33,7 @@ class WaypointMotionConfig(_Strict):
     points: Annotated[list[Vector3], Field(min_length=1)] = Field(description="world, one per time; held after")
 
     @model_validator(mode="after")
-    def _consistent(self) -> "WaypointMotionConfig":
+    def _consistent(self) -> WaypointMotionConfig:
         if len(self.times) != len(self.points):
             raise ValueError(f"{len(self.times)} times but {len(self.points)} points")
         if any(b <= a for a, b in zip(self.times, self.times[1:])):
@@ -41,7 +41,7 @@ class WaypointMotionConfig(_Strict):
         return self
 
 
-MotionConfig = Annotated[Union[LinearMotionConfig, WaypointMotionConfig], Field(discriminator="type")]
+MotionConfig = Annotated[LinearMotionConfig | WaypointMotionConfig, Field(discriminator="type")]
 
 
 class _ObstacleBase(_Strict):
@@ -114,7 +114,7 @@ class MeshConfig(_ObstacleBase):
         None, description="CoACD's concavity threshold (mode decomposed; default 0.05)")
 
     @model_validator(mode="after")
-    def _decomposed(self) -> "MeshConfig":
+    def _decomposed(self) -> MeshConfig:
         if self.decompose is not None and (self.mode == "decomposed") != self.decompose and self.mode is not None:
             raise ValueError(f"decompose: {str(self.decompose).lower()} contradicts mode: {self.mode}")
         if self.concavity is not None and not (self.decompose or self.mode == "decomposed"):
@@ -132,7 +132,7 @@ class PointsConfig(_ObstacleBase):
     resolution: Positive = Field(description="octree cell size, model units")
 
 
-ObstacleConfig = Annotated[Union[SphereConfig, BoxConfig, CapsuleConfig, CylinderConfig, MeshConfig, PointsConfig],
+ObstacleConfig = Annotated[SphereConfig | BoxConfig | CapsuleConfig | CylinderConfig | MeshConfig | PointsConfig,
                            Field(discriminator="shape")]
 
 

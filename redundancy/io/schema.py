@@ -7,24 +7,44 @@ error into one line naming the field. ``SchemeConfig.to_settings()`` gives the f
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
 from ..settings import DirectSettings, DPSettings, LocalSettings, SchemeSettings, ShootingSettings
-from .fields import (AboveOne, AtLeastOne, Name, NonNegative, Number, Positive, PositiveInt,  # noqa: F401
-                     Quaternion, Vector3)
-from .fields import Strict as _Strict
-from .fields import no_bool as _no_bool
-from .obstacle_schema import (OBSTACLE_MEMBERS, BoxConfig, CapsuleConfig, CylinderConfig, LinearMotionConfig,
-                              MeshConfig, ObstacleConfig, PointsConfig, SphereConfig, WaypointMotionConfig,
-                              WorldConfig)
+from .fields import (  # noqa: F401
+    AboveOne,
+    AtLeastOne,
+    Name,
+    NonNegative,
+    Number,
+    Positive,
+    PositiveInt,
+    Quaternion,
+    Strict as _Strict,
+    Vector3,
+    no_bool as _no_bool,
+)
+from .obstacle_schema import (
+    OBSTACLE_MEMBERS,
+    BoxConfig,
+    CapsuleConfig,
+    CylinderConfig,
+    LinearMotionConfig,
+    MeshConfig,
+    ObstacleConfig,
+    PointsConfig,
+    SphereConfig,
+    WaypointMotionConfig,
+    WorldConfig,
+)
 
 __all__ = [
     "SceneConfig", "RobotConfig", "IKConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
     "MeshConfig", "PointsConfig", "WorldConfig", "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig",
-    "PolylinePathConfig", "ArcPathConfig", "SchemeConfig", "ShootingConfig", "LimitsConfig", "LocalConfig", "DirectConfig",
+    "PolylinePathConfig", "ArcPathConfig", "SchemeConfig", "ShootingConfig", "LimitsConfig", "LocalConfig",
+    "DirectConfig",
     "TAGGED_MEMBERS",
 ]
 
@@ -60,7 +80,7 @@ class RobotConfig(_Strict):
     ik: IKConfig | None = Field(None, description="with ``q0: ik``: how the start is searched")
 
     @model_validator(mode="after")
-    def _one_of(self) -> "RobotConfig":
+    def _one_of(self) -> RobotConfig:
         if (self.urdf is None) == (self.example_robot_data is None):
             raise ValueError("give exactly one of urdf and example_robot_data")
         if (self.q0 is None) == (self.q0_deg is None):
@@ -141,7 +161,7 @@ class ArcPathConfig(_PathBase):
         return self
 
 
-PathConfig = Annotated[Union[LinePathConfig, PolylinePathConfig, ArcPathConfig],
+PathConfig = Annotated[LinePathConfig | PolylinePathConfig | ArcPathConfig,
                        Field(discriminator="type")]
 
 
@@ -251,8 +271,9 @@ class SchemeConfig(_Strict):
     clearance_target: Number | None = Field(None, description="raise the weights until min clearance >= this")
     growth: AboveOne | None = Field(None, description="weight factor per fixed continuation step")
     max_weight_scale: AtLeastOne | None = Field(None, description="the continuation gives up beyond this scale")
-    start_processes: PositiveInt | None = Field(None, description="the global scheme's attempts at once, each in a process; "
-                                                "default: one per core from the command line, 1 in the library")
+    start_processes: PositiveInt | None = Field(None, description=(
+        "the global scheme's attempts at once, each in a process; "
+        "default: one per core from the command line, 1 in the library"))
     effort_budget: Positive | None = Field(None, description="plain rollouts the global scheme may spend")
     shooting: ShootingConfig | None = Field(None, description="how lambda(t0) is found")
     dp: DPConfig | None = Field(None, description="the dp oracle's grid")
@@ -268,7 +289,7 @@ class SchemeConfig(_Strict):
         return data
 
     @model_validator(mode="after")
-    def _known(self) -> "SchemeConfig":
+    def _known(self) -> SchemeConfig:
         from ..schemes import SCHEMES
 
         if self.name not in SCHEMES:

@@ -245,7 +245,7 @@ def _obstacle_pair_derivatives(proximity, snapshot, kinematics, S, dS, t, step, 
 
 
 #: per Proximity: its link geometries by id (:func:`_link_shape`) and placements (:func:`_placements`)
-_CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _link_shape(proximity, gid: int):

@@ -32,7 +32,7 @@ class KinematicState:
         if q is not None:
             self.update(q)
 
-    def update(self, q: np.ndarray) -> "KinematicState":
+    def update(self, q: np.ndarray) -> KinematicState:
         """Forward kinematics, joint Jacobians (``data.J``) and frame placements at q."""
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -25,8 +25,7 @@ from ..kinematics.state import KinematicState
 from ..settings import SchemeSettings
 from ..tolerances import TOLERANCES
 from .limits import MotionLimits, motion_limits
-from .obstacle_files import mesh_obstacle, points_obstacle
-from .obstacle_files import world_obstacles as _world_obstacles
+from .obstacle_files import mesh_obstacle, points_obstacle, world_obstacles as _world_obstacles
 from .obstacles import FILE_SHAPES, SHAPES, LinearMotion, Motion, Obstacle, WaypointMotion, make_obstacle
 from .paths import TaskPath, task_path
 from .problem import Problem
@@ -38,9 +37,9 @@ __all__ = ["problem", "obstacle", "world_obstacles", "make_obstacles", "make_rob
            "RobotSource", "PathInput"]
 
 #: what ``robot=`` accepts (see :func:`make_robot`)
-RobotSource = Union[str, Path, tuple, RobotModel]
+RobotSource = str | Path | tuple | RobotModel
 #: what ``path=`` accepts (see :func:`problem`)
-PathInput = Union[np.ndarray, Sequence, TaskPath]
+PathInput = np.ndarray | Sequence | TaskPath
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,6 +81,34 @@ def obstacle(shape: str, *, name: str, center: Sequence[float] | None = None,
                           field="shape")
     if not isinstance(name, str) or not name:
         raise ConfigError("an obstacle needs a non-empty name", field="name")
+    placed = _placement(shape, center, rotation, motion)
+    given = {"radius": radius, "size": size, "length": length, "file": file, "mode": mode,
+             "decompose": decompose, "scale": scale, "concavity": concavity, "points": points,
+             "resolution": resolution}
+    takes = _SHAPE_KEYS[shape]
+    for key, value in given.items():
+        if value is not None and key not in takes:
+            raise ConfigError(f"a {shape} has no {key} (it takes {', '.join(takes)})", field=key)
+    if shape == "mesh":
+        if file is None:
+            raise ConfigError("a mesh needs its file (STL, OBJ, DAE or PLY)", field="file")
+        return mesh_obstacle(name, file=file, mode=mode, decompose=decompose,
+                             scale=1.0 if scale is None else scale, concavity=concavity, **placed)
+    if shape == "points":
+        return points_obstacle(name, points=points, file=file, resolution=resolution, **placed)
+    for key in takes:
+        value = given[key]
+        values = np.atleast_1d(np.asarray(value if value is not None else np.nan, dtype=float))
+        if values.size != (3 if key == "size" else 1) or not np.all(np.isfinite(values) & (values > 0)):
+            raise ConfigError(f"a {shape} needs {key} > 0 ({'3 values' if key == 'size' else 'a number'}), "
+                              f"got {value!r}", field=key)
+    return make_obstacle(shape, name, **placed, radius=radius, size=size, length=length)
+
+
+def _placement(shape: str, center, rotation, motion) -> dict:
+    """:func:`obstacle`'s ``center``, ``rotation`` and ``motion`` checked and resolved (a callable
+    motion wrapped, the centre defaulting to c(0), or the origin for a mesh or points; a mapping
+    made a Motion): the keywords that place the obstacle."""
     if callable(motion) and not isinstance(motion, Motion):
         motion = FunctionMotion(motion)
         c0 = motion.position(0.0)
@@ -103,28 +130,7 @@ def obstacle(shape: str, *, name: str, center: Sequence[float] | None = None,
         rotation = np.asarray(rotation, dtype=float)
         if rotation.shape != (3, 3) or not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9):
             raise ConfigError("rotation must be a 3 x 3 rotation matrix", field="rotation")
-    given = {"radius": radius, "size": size, "length": length, "file": file, "mode": mode,
-             "decompose": decompose, "scale": scale, "concavity": concavity, "points": points,
-             "resolution": resolution}
-    takes = _SHAPE_KEYS[shape]
-    for key, value in given.items():
-        if value is not None and key not in takes:
-            raise ConfigError(f"a {shape} has no {key} (it takes {', '.join(takes)})", field=key)
-    placed = dict(center=c, rotation=rotation, motion=motion)
-    if shape == "mesh":
-        if file is None:
-            raise ConfigError("a mesh needs its file (STL, OBJ, DAE or PLY)", field="file")
-        return mesh_obstacle(name, file=file, mode=mode, decompose=decompose,
-                             scale=1.0 if scale is None else scale, concavity=concavity, **placed)
-    if shape == "points":
-        return points_obstacle(name, points=points, file=file, resolution=resolution, **placed)
-    for key in takes:
-        value = given[key]
-        values = np.atleast_1d(np.asarray(value if value is not None else np.nan, dtype=float))
-        if values.size != (3 if key == "size" else 1) or not np.all(np.isfinite(values) & (values > 0)):
-            raise ConfigError(f"a {shape} needs {key} > 0 ({'3 values' if key == 'size' else 'a number'}), "
-                              f"got {value!r}", field=key)
-    return make_obstacle(shape, name, **placed, radius=radius, size=size, length=length)
+    return dict(center=c, rotation=rotation, motion=motion)
 
 
 #: the keys each shape takes besides its placement and motion

@@ -60,7 +60,7 @@ class MotionLimits:
     sources: dict = field(default_factory=dict)
 
     @classmethod
-    def off(cls, nq: int) -> "MotionLimits":
+    def off(cls, nq: int) -> MotionLimits:
         """No limits at all (``limits: off``)."""
         inf = np.full(nq, np.inf)
         return cls(-inf, inf, inf, inf, np.inf, 0.0, enforced=False, self_collision=False,
@@ -88,7 +88,8 @@ def _per_joint(values, names: Sequence[str], *, field: str) -> np.ndarray:
     if isinstance(values, Mapping):
         unknown = [k for k in values if k not in names]
         if unknown:
-            raise ConfigError(f"unknown joint {unknown[0]!r}; joints: {', '.join(names)}", field=f"{field}.{unknown[0]}")
+            raise ConfigError(f"unknown joint {unknown[0]!r}; joints: {', '.join(names)}",
+                              field=f"{field}.{unknown[0]}")
         out = np.array([float(values.get(n, np.inf)) for n in names])
     else:
         out = np.asarray(values, dtype=float).reshape(-1)

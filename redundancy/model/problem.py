@@ -54,7 +54,7 @@ class Problem:
         if self.max_damping <= 0.0:
             self.max_damping = TOLERANCES.max_damping * self.reach
 
-    def with_self_pairs(self) -> "Problem":
+    def with_self_pairs(self) -> Problem:
         """This problem with the robot's self pairs after its link-obstacle pairs (with
         ``limits.self_collision``): for the schemes that push them apart (the local schemes; the
         global scheme where the library chooses the weights)."""
@@ -67,7 +67,7 @@ class Problem:
             cached = self.__dict__["_with_self_pairs"] = dataclasses.replace(self, proximity=proximity)
         return cached
 
-    def checked(self) -> "Problem":
+    def checked(self) -> Problem:
         """This problem with the pairs the verdict checks (redundancy.solver.checks): every link
         with collision geometry against every obstacle, whatever ``collidable_links`` says (a
         robot cannot pass any link through an obstacle), and the robot's self pairs."""
@@ -127,7 +127,7 @@ class Problem:
 
 
 #: per robot, the Proximity of its self pairs alone (keyed by the pairs), for check_start
-_SELF_PROXIMITY: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_SELF_PROXIMITY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _self_proximity(robot: RobotModel, extra: tuple[tuple[str, str], ...]) -> Proximity:

@@ -260,7 +260,7 @@ class Proximity:
     def size(self) -> int:
         return len(self.pairs)
 
-    def restricted(self, labels: Sequence[str]) -> "Proximity":
+    def restricted(self, labels: Sequence[str]) -> Proximity:
         """The same scene with only the pairs labelled ``labels`` (in this one's order)."""
         return Proximity(self.robot, self.obstacles, links=self.links, only=tuple(labels),
                          self_pairs=self.self_pairs)

@@ -34,8 +34,14 @@ import pinocchio as pin
 
 from ..errors import ModelError
 from .robot import MESH_MODES, RobotModel
-from .self_collision import (DEFAULT_SAMPLES, DEFAULT_SEED, adjacent_pairs, disabled_pairs, geometry_links,
-                             resolve_self_pairs)
+from .self_collision import (
+    DEFAULT_SAMPLES,
+    DEFAULT_SEED,
+    adjacent_pairs,
+    disabled_pairs,
+    geometry_links,
+    resolve_self_pairs,
+)
 
 __all__ = ["load_robot", "robot_from_models", "generate_srdf", "CONTINUOUS_LIMIT"]
 

@@ -18,7 +18,6 @@ import sys
 import time
 from pathlib import Path
 
-
 from .engines import ENGINES
 from .generate import ROBOTS, GeneratedProblem, generate_set
 from .sweep import COLUMNS, sweep

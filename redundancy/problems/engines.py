@@ -68,7 +68,7 @@ class EngineSession:
         self.ray = import_ray() if engine == "ray" and active else None
         self.started = self.ray is not None and _connect(self.ray, address)
 
-    def __enter__(self) -> "EngineSession":
+    def __enter__(self) -> EngineSession:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -45,10 +45,30 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError, ExitCode, SolveError
-from ..solver.checks import check_motion
-from .robots import WITNESS_SHRINK, WITNESS_SHRINKS, DEFAULT_TARGET, DEPTH_DRAW, DEPTH_RANGE, FLOOR_HEIGHT, INTERIOR, LIMIT_MARGIN, MODES, NULL_AMPLITUDE, PATH_CLEARANCE, Q0_MARGIN, RADIUS_RANGE, ROBOTS, RobotSpec, SIGMA_MIN, SPHERE_TRIES, START_CLEARANCE, WITNESS_TRIES
 from ..io.build import load
 from ..schemes import make_scheme
+from ..solver.checks import check_motion
+from .robots import (
+    DEFAULT_TARGET,
+    DEPTH_DRAW,
+    DEPTH_RANGE,
+    FLOOR_HEIGHT,
+    INTERIOR,
+    LIMIT_MARGIN,
+    MODES,
+    NULL_AMPLITUDE,
+    PATH_CLEARANCE,
+    Q0_MARGIN,
+    RADIUS_RANGE,
+    ROBOTS,
+    SIGMA_MIN,
+    SPHERE_TRIES,
+    START_CLEARANCE,
+    WITNESS_SHRINK,
+    WITNESS_SHRINKS,
+    WITNESS_TRIES,
+    RobotSpec,
+)
 from .scene_text import _num, _repo_root, _robot_block, _scene_text, _urdf_entry
 from .witness import _min_singular_value, link_capsules, segment_distance, witness_motion
 

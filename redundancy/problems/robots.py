@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+
 @dataclass(frozen=True)
 class RobotSpec:
     """One robot the generator knows: its YAML ``robot:`` block and its path's size."""

@@ -58,7 +58,7 @@ def scoreboard_figure(sets: Mapping[str, Mapping[str, dict]], path: Path | None 
     colour = {s: f"C{i % 10}" for i, s in enumerate(schemes)}
     several = len(sets) > 1  # then colours and markers are told apart by the legend
     drawn = []
-    for i, (label, entries) in enumerate(sets.items()):
+    for i, entries in enumerate(sets.values()):
         marker = _MARKERS[i % len(_MARKERS)]
         for scheme, e in sorted(entries.items()):
             median, rate = e.get("median_solve_time_s"), e.get("success_rate")

@@ -2,7 +2,8 @@
 
 Each job runs ``python -m redundancy run CONFIG --scheme S --out JOB_DIR --quiet --no-figures`` in its own
 process (a pool of ``workers`` threads keeps that many running, or Ray tasks on a cluster:
-:mod:`redundancy.problems.engines`), so a crash, a hang or a change of the library's internals cannot take the sweep down: the exit code
+:mod:`redundancy.problems.engines`), so a crash, a hang or a change of the library's internals
+cannot take the sweep down: the exit code
 comes from the command (0 ok, 2 bad input, 3 not converged, 4 clearance target not met, 5 path
 not followed, 1 a bug or a crash, -1 timed out) and the figures from its summary.json. JOB_DIR
 is a temporary folder under ``DIR/.jobs`` removed after the job, or with ``keep_runs``

@@ -7,13 +7,13 @@ import dataclasses
 from ..errors import ConfigError
 from ..solver.limits import JointLimitGuard
 from .base import Progress, Scheme
+from .damped_least_squares import DampedLeastSquares
 from .defaults import complete
 from .direct import Direct
 from .dp import DynamicProgramming
 from .global_costate import GlobalCostate
-from .least_norm import LeastNorm
-from .damped_least_squares import DampedLeastSquares
 from .gradient_projection import GradientProjection
+from .least_norm import LeastNorm
 from .local import LocalScheme
 from .maciejewski_klein import MaciejewskiKlein
 from .qp_dampers import QPDampers

@@ -27,9 +27,15 @@ from ..kinematics.state import KinematicState
 from ..solver.costs import pair_influence
 from ..solver.results import Result, WarmStart
 from ..solver.shooting import RolloutOutcome
+from .continuation import (
+    FIRST_ORDER_SCALE,
+    SameExtremal,
+    continuation_entry,
+    first_order_costate,
+    min_clearance,
+    trajectory_min_clearance,
+)
 from .costate_motion import own_cost, recorded_motion
-from .continuation import (FIRST_ORDER_SCALE, SameExtremal, continuation_entry, first_order_costate, min_clearance,
-                           trajectory_min_clearance)
 
 __all__ = ["ACTIVE_ROUNDS", "PairsJoin", "applies", "costate_rows", "embed", "embed_jacobian", "pair_watch",
            "continuation_on_active_pairs"]
@@ -102,7 +108,8 @@ def pair_watch(problem, active: np.ndarray, distance: float | np.ndarray):
     return watch
 
 
-def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=None) -> Result:
+def continuation_on_active_pairs(  # long: one loop over the rounds, which carry the pairs, warm start, history, counts
+        scheme, problem, progress, seen=None, first=None) -> Result:
     """GlobalCostate's continuation (scheme._continuation) on the active pairs, checked over
     every pair, as a Result of ``problem`` (lambda(t0) and the trajectory over every pair).
     ``extra["active_pairs"]``: the labels of the pairs that carried costates;
@@ -129,13 +136,7 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
             active = np.ones(P, dtype=bool)
         index = costate_rows(active, rows)
         labels = [label for label, a in zip(problem.pair_labels, active) if a]
-        sub = problem if active.all() else dataclasses.replace(problem, proximity=problem.proximity.restricted(labels))
-        settings = s if given is None else dataclasses.replace(s, shooting=dataclasses.replace(
-            s.shooting, lambda0=tuple(given[index])))
-        sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen, effort=scheme.effort,
-                                  watch=pair_watch(problem, active, pair_influence(problem.proximity,
-                                                                                   s.influence_distance)))
-        sub_scheme.recording = bool(active.all())  # then the shooting's last rollout is the check below
+        sub, sub_scheme = _round(scheme, problem, active, labels, None if given is None else given[index])
         round_first = (first_order[index], None, *fitted) if given is None and warm is None else None
         try:
             result = sub_scheme._continuation(sub, progress, warm, first=round_first, every_pair=True,
@@ -188,6 +189,20 @@ def continuation_on_active_pairs(scheme, problem, progress, seen=None, first=Non
     if s.clearance_target is not None:
         full.extra["clearance_target_met"] = bool(result.converged and min_clearance(report) >= s.clearance_target)
     return full
+
+
+def _round(scheme, problem, active: np.ndarray, labels: list, given: np.ndarray | None):
+    """A round's problem on the ``active`` pairs (``labels``) and its scheme: ``scheme``'s settings
+    (with ``given``, lambda(t0) on those pairs), watched for the other pairs coming near."""
+    s = scheme.settings
+    sub = problem if active.all() else dataclasses.replace(problem, proximity=problem.proximity.restricted(labels))
+    settings = s if given is None else dataclasses.replace(s, shooting=dataclasses.replace(
+        s.shooting, lambda0=tuple(given)))
+    sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen, effort=scheme.effort,
+                              watch=pair_watch(problem, active, pair_influence(problem.proximity,
+                                                                               s.influence_distance)))
+    sub_scheme.recording = bool(active.all())  # then the shooting's last rollout is the check below
+    return sub, sub_scheme
 
 
 def _every_pair(scheme, problem, lambda0: np.ndarray, scale: float) -> tuple[RolloutOutcome, tuple | None]:

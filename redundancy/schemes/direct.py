@@ -14,7 +14,8 @@ says how far the costate's extremal is from a (local) optimum of its own cost.
 
 Why L-BFGS-B (scipy, through redundancy.solver.descent): the problem is unconstrained in alpha
 (the rollout keeps the task; the joint-limit correction, when asked for, is part of the
-rollout), its gradient is exact and cheap by the adjoint sweep of :mod:`redundancy.solver.adjoint` (one rollout with derivatives,
+rollout), its gradient is exact and cheap by the adjoint sweep of :mod:`redundancy.solver.adjoint`
+(one rollout with derivatives,
 one backward sweep), and its Hessian is dense through the rollout. ipopt (casadi or cyipopt)
 would see the same callbacks (the ``pin`` wheel has no pinocchio.casadi and coal distances
 are not symbolic) and brings its strength, constraints, to a problem without any; crocoddyl's

@@ -73,8 +73,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..solver.dp_continuation import continuation_layers, parameter_grid
-from ..solver.dp_core import (TWO_PI, JointSpace, banded_step_costs, maximin_path, planar_layer, step_costs,
-                              wrap)
+from ..solver.dp_core import TWO_PI, JointSpace, banded_step_costs, maximin_path, planar_layer, step_costs, wrap
 from .dp_ik import HeldJointIK
 
 __all__ = ["DPSolution", "solve_dp", "step_bounds", "node_clearance", "planar_geometry"]
@@ -209,10 +208,58 @@ def step_bounds(problem, max_joint_step: float | None, default: float) -> np.nda
     return bounds
 
 
-def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = None,
-             parameter_joint: str | None = None, clearance_tolerance: float | None = None,
-             node_spacing: float | None = None, seeds: int = 8, reseeds: int = 2,
-             max_branches: int = 8, track_margin: float = 0.5) -> DPSolution:
+def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution: int, spacing: float):
+    """:func:`solve_dp`'s layers on the planar arm, over phi: (layers, their phi, their branch),
+    layer 0 = {q0}."""
+    layers, params, branches = [joints.q0[None, :].copy()], [], []
+    betas = geometry[2]
+    theta = np.cumsum(geometry[3] + joints.q0)
+    phi0 = theta[2] + betas[2]
+    phi = phi0 + TWO_PI * np.arange(resolution) / resolution
+    params.append(np.array([phi0]))
+    branches.append(np.array([1 if wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
+    for k in range(1, len(targets)):
+        q, ph, br = planar_layer(geometry, targets[k, :2], phi, joints, spacing)
+        layers.append(q), params.append(ph), branches.append(br)
+    return layers, params, branches
+
+
+def _branch_layers(problem, joints: JointSpace, parameter_joint: str | None, resolution: int, spacing: float, *,
+                   seeds: int, reseeds: int, max_branches: int, track_margin: float):
+    """:func:`solve_dp`'s layers by continuation over the parameter joint j: (j, its name, layers,
+    their q[j], their branch), layer 0 = {q0}, the nodes beyond the joint limits dropped."""
+    robot = problem.robot
+    nv, N = robot.model.nv, len(problem.path.targets) - 1
+    layers, params, branches = [joints.q0[None, :].copy()], [], []
+    task = HeldJointIK(problem)
+    names = robot.joint_names
+    if parameter_joint is None:
+        j = task.best_conditioned_joint(joints.q0)
+    elif parameter_joint in names:
+        j = names.index(parameter_joint)
+    else:
+        raise ValueError(f"unknown joint {parameter_joint!r}; joints: {', '.join(names)}")
+    parameter = names[j]
+    values = parameter_grid(joints, j, resolution)
+    grid = continuation_layers(task.newton, joints, j, values, N + 1, seeds=seeds,
+                               reseeds=reseeds, max_branches=max_branches,
+                               track_margin=track_margin, spacing=spacing)
+    params.append(np.array([joints.q0[j]]))
+    branches.append(np.array([0]))
+    for layer in grid[1:]:
+        qs = np.array([q for slot in layer.slots for q in slot]).reshape(-1, nv)
+        ps = np.array([value for value, slot in zip(layer.values, layer.slots) for _ in slot])
+        bs = np.array([b for slot in layer.slots for b in range(len(slot))], dtype=int)
+        inside = joints.inside(qs)
+        layers.append(qs[inside]), params.append(ps[inside]), branches.append(bs[inside])
+    return j, parameter, layers, params, branches
+
+
+def solve_dp(  # long: the checks, the layers and their clearances, the two passes sharing kept step costs
+        problem, *, resolution: int = 360, max_joint_step: float | None = None,
+        parameter_joint: str | None = None, clearance_tolerance: float | None = None,
+        node_spacing: float | None = None, seeds: int = 8, reseeds: int = 2,
+        max_branches: int = 8, track_margin: float = 0.5) -> DPSolution:
     """The motion along the problem's path, from q0, that maximises the minimum clearance, by
     dynamic programming over the discretised self-motion (see the module docstring).
 
@@ -262,41 +309,14 @@ def solve_dp(problem, *, resolution: int = 360, max_joint_step: float | None = N
     bounds = step_bounds(problem, max_joint_step, DEFAULT_STEP_ARM if planar is None else DEFAULT_STEP_PLANAR)
     step = float(bounds.max())
     spacing = step / 4.0 if node_spacing is None else float(node_spacing)
-    layers, params, branches = [joints.q0[None, :].copy()], [], []
     if geometry is not None:
         method, parameter = "planar", "phi"
-        betas = geometry[2]
-        theta = np.cumsum(geometry[3] + joints.q0)
-        phi0 = theta[2] + betas[2]
-        phi = phi0 + TWO_PI * np.arange(resolution) / resolution
-        params.append(np.array([phi0]))
-        branches.append(np.array([1 if wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
-        for k in range(1, N + 1):
-            q, ph, br = planar_layer(geometry, targets[k, :2], phi, joints, spacing)
-            layers.append(q), params.append(ph), branches.append(br)
+        layers, params, branches = _planar_layers(geometry, joints, targets, resolution, spacing)
     else:
         method = "continuation"
-        task = HeldJointIK(problem)
-        names = robot.joint_names
-        if parameter_joint is None:
-            j = task.best_conditioned_joint(joints.q0)
-        elif parameter_joint in names:
-            j = names.index(parameter_joint)
-        else:
-            raise ValueError(f"unknown joint {parameter_joint!r}; joints: {', '.join(names)}")
-        parameter = names[j]
-        values = parameter_grid(joints, j, resolution)
-        grid = continuation_layers(task.newton, joints, j, values, N + 1, seeds=seeds,
-                                   reseeds=reseeds, max_branches=max_branches,
-                                   track_margin=track_margin, spacing=spacing)
-        params.append(np.array([joints.q0[j]]))
-        branches.append(np.array([0]))
-        for layer in grid[1:]:
-            qs = np.array([q for slot in layer.slots for q in slot]).reshape(-1, nv)
-            ps = np.array([value for value, slot in zip(layer.values, layer.slots) for _ in slot])
-            bs = np.array([b for slot in layer.slots for b in range(len(slot))], dtype=int)
-            inside = joints.inside(qs)
-            layers.append(qs[inside]), params.append(ps[inside]), branches.append(bs[inside])
+        j, parameter, layers, params, branches = _branch_layers(
+            problem, joints, parameter_joint, resolution, spacing, seeds=seeds, reseeds=reseeds,
+            max_branches=max_branches, track_margin=track_margin)
     clear = _Clearance(problem)
     layer_clearance = [clear.layer(layer, times[k]) for k, layer in enumerate(layers)]
     sizes = np.array([len(layer) for layer in layers])

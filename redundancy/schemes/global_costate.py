@@ -13,20 +13,37 @@ from ..solver.costs import make_cost, pair_influence
 from ..solver.results import Result, WarmStart
 from ..solver.rollout import rollout
 from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
-from .base import Progress, Scheme
-from .continuation import (FIRST_ITERATIONS, FIRST_ORDER_SCALE, INTERMEDIATE_TOL, TANGENT_AIM,
-                           TANGENT_ITERATIONS, TANGENT_MAX_STEP, TANGENT_MIN_STEP, TANGENT_STEPS, FirstSolutions,
-                           attempt_variants, check_seen, continuation_entry,
-                           first_order_costate, fit_warm_start, min_clearance, predict, tangent, warm_record,
-                           warm_savings)
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
+from .base import Progress, Scheme
+from .continuation import (
+    FIRST_ITERATIONS,
+    FIRST_ORDER_SCALE,
+    INTERMEDIATE_TOL,
+    TANGENT_AIM,
+    TANGENT_ITERATIONS,
+    TANGENT_MAX_STEP,
+    TANGENT_MIN_STEP,
+    TANGENT_STEPS,
+    FirstSolutions,
+    attempt_variants,
+    check_seen,
+    continuation_entry,
+    first_order_costate,
+    fit_warm_start,
+    min_clearance,
+    predict,
+    tangent,
+    warm_record,
+    warm_savings,
+)
 from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion
 from .motion_start import ATTEMPT_BUDGET, MOTION_START, motion_attempt
 from .oracle_start import oracle_phase
 from .race import Outrun, Race, meets_target
 
-__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING", "WARM_ITERATIONS"]
+__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
+           "WARM_ITERATIONS"]
 
 #: with a clearance target, the weight scales tried in turn when the shooting at 1 fails
 START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
@@ -236,7 +253,7 @@ class GlobalCostate(Scheme):
         best.wall_time_s = time.perf_counter() - start
         return best
 
-    def _continuation(self, problem, progress: Progress | None, warm: WarmStart | None = None, *,
+    def _continuation(self, problem, progress: Progress | None, warm: WarmStart | None = None, *,  # noqa: C901, PLR0912, PLR0915  one continuation: its stages (warm, first, lower scales, tangent, fixed steps, bisection, polish) share its history and best and accepted solutions; split, each would take and return them all
                       first: tuple | None = None, every_pair: bool = False, with_cost: bool = True,
                       seen: FirstSolutions | None = None, single: bool = False) -> Result:
         """The continuation over ``problem``'s pairs if ``every_pair``, else over its active set

@@ -47,8 +47,8 @@ from ..solver.results import Result
 from .base import Progress, Scheme
 
 __all__ = ["LocalScales", "LocalScheme", "local_scales", "clearance_gradients", "ramp", "damped_inverse",
-           "STOPPING_FRACTION", "STOPPING_PER_TARGET", "INFLUENCE_FRACTION", "INFLUENCE_PER_STOPPING", "THRESHOLD_FRACTION",
-           "DAMPING_FRACTION"]
+           "STOPPING_FRACTION", "STOPPING_PER_TARGET", "INFLUENCE_FRACTION", "INFLUENCE_PER_STOPPING",
+           "THRESHOLD_FRACTION", "DAMPING_FRACTION"]
 
 STOPPING_FRACTION = 0.01  #: default stopping distance without a clearance target, x reach
 STOPPING_PER_TARGET = 1.25  #: default stopping distance, x clearance target
@@ -132,7 +132,7 @@ class LocalScheme(Scheme):
         self.scales = scales
         self.chosen = list(chosen or [])
 
-    def for_problem(self, problem) -> "LocalScheme":
+    def for_problem(self, problem) -> LocalScheme:
         """The same scheme with its scales resolved for ``problem``."""
         scales, chosen = local_scales(self.settings, problem, self.GAIN)
         return type(self)(self.settings, limits=self.limits, scales=scales, chosen=chosen)

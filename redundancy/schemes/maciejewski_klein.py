@@ -19,7 +19,8 @@ class MaciejewskiKlein(LocalScheme):
     point Jacobian and u = -n the unit vector from the obstacle to it. Its specified step
     ``alpha_o u`` moves it away by ``alpha_o = r d_i`` per step of h seconds, r = min(gain h, 1)
     (gain defaults to 5 / T: the influence distance 5 times over the path's duration T); the term
-    also cancels the point's motion that the task step causes. The homogeneous gain ``alpha_h`` grows as the clearance d falls, as
+    also cancels the point's motion that the task step causes. The homogeneous gain ``alpha_h``
+    grows as the clearance d falls, as
     the paper asks (zero beyond an influence distance, full near the obstacle): 0 beyond d_i, 1
     within the stopping distance d_s, and between them a smooth step, this library's choice
     (redundancy.schemes.local.ramp). ``[J_o N]#`` is the damped inverse (per singular value,

@@ -55,7 +55,7 @@ from ..solver.rollout import states_along
 from .continuation import Skipped, trajectory_min_clearance
 from .gradient_projection import GradientProjection
 from .maciejewski_klein import MaciejewskiKlein
-from .race import OverBudget, RACE_AFTER, meets_target
+from .race import RACE_AFTER, OverBudget, meets_target
 
 __all__ = ["MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "ATTEMPT_BUDGET", "DESCENT_ITERATIONS",
            "DESCENT_EVALUATIONS", "MIN_COSINE", "FIT_ROLLOUTS", "NoMotionStart", "fitted_start", "local_motion",
@@ -214,14 +214,15 @@ def motion_attempt(scheme, problem, seen=None):
         except NoMotionStart as exc:
             reasons.append(str(exc))
             continue
-        result = shot(lambda: start, local.name, MOTION_BUDGET)
+        result = shot(lambda: start, local.name, MOTION_BUDGET)  # noqa: B023  shot() calls it at once
         if result is not None and meets_target(result):
             return _counted(result, effort)
         if not descended and not _spent(effort):  # from the first motion that gave a start only
             descended = True
             try:
-                result = shot(lambda: descended_start(scheme, problem, motion, start[2], f"{local.name}'s"),
-                              f"{local.name}, descended", DESCENT_BUDGET)
+                result = shot(lambda: descended_start(
+                    scheme, problem, motion, start[2], f"{local.name}'s"),  # noqa: B023  shot() calls it at once
+                    f"{local.name}, descended", DESCENT_BUDGET)
             except NoMotionStart as exc:
                 reasons.append(str(exc))
                 continue
@@ -243,7 +244,8 @@ def _spent(effort) -> bool:
 def _counted(result, effort):
     """``result`` with the attempt's rollouts (every shooting's, and the starts' own) where counted."""
     if effort is not None:
-        result.extra["rollouts_total"], result.extra["jacobian_rollouts_total"] = effort.rollouts, effort.jacobian_rollouts
+        result.extra["rollouts_total"] = effort.rollouts
+        result.extra["jacobian_rollouts_total"] = effort.jacobian_rollouts
     return result
 
 

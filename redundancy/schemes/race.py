@@ -297,7 +297,8 @@ class Race:
             record = attempt_record(what, begin) if kind == "done" else {
                 "start": begin, "influence_distance": settings.influence_distance,
                 "substeps": settings.steps_per_segment, kind: what}
-            records.append({**record, "effort": efforts[i], "begun_at_effort": offsets[i], "won": i == won and bool(met)})
+            records.append({**record, "effort": efforts[i], "begun_at_effort": offsets[i],
+                            "won": i == won and bool(met)})
         for key, column in (("rollouts_total", 2), ("jacobian_rollouts_total", 3)):
             best.extra[key] = sum(o[1].extra[key] if o[0] == "done" else o[column] for o in every)
         best.extra["attempts"] = records

@@ -20,7 +20,8 @@ class TaskPriority(LocalScheme):
     The second task is the clearance of every pair j within the influence distance d_i: J_o has
     the rows g_j = -n_j^T J_kj (clearance gradients) and its step raises each clearance towards
     d_i, ``dx_o,j = r (d_i - d_j)`` per step of h seconds, r = min(gain h, 1) (gain defaults to
-    50 / T, T the path's duration). ``J_o#`` is the damped inverse of redundancy.schemes.local.damped_inverse (eps, mu_max). Joint limits:
+    50 / T, T the path's duration). ``J_o#`` is the damped inverse of
+    redundancy.schemes.local.damped_inverse (eps, mu_max). Joint limits:
     the null-space correction.
     """
 

@@ -19,7 +19,8 @@ just N alpha): any other part of alpha adds to J and not to the motion, and the 
 none. The global costate scheme is one such motion, with ``alpha_i = R1^-1 J_k(q_i)^T lambda_i``
 (eq. 31), whose part in the row space of J_e the projection removes: its cost is
 :func:`evaluate_cost` of those alphas made cheapest, the same function as the direct scheme's
-(eq. 31's own alphas cost more for the same motion: reported beside it). The gradient is the discrete adjoint (Bryson and Ho 1975, sec. 2.2), backwards from
+(eq. 31's own alphas cost more for the same motion: reported beside it). The gradient is the
+discrete adjoint (Bryson and Ho 1975, sec. 2.2), backwards from
 ``p_N = w dl/dq(q_N)``:
 
     p <- P_k^T p                                         (each projection, last first)

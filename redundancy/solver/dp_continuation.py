@@ -93,7 +93,7 @@ def _largest(gaps: np.ndarray) -> np.ndarray:
     return np.where(np.isnan(gaps), -np.inf, gaps).max(axis=1)
 
 
-def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, points: int, *,
+def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, points: int, *,  # noqa: C901, PLR0915  its nested steps (explore, sweep, refine, fill, branch out) share newton, the joint space and one seeded rng; the loop over the path points is short
                         seeds: int, reseeds: int, max_branches: int, track_margin: float,
                         spacing: float, rounds: int = 3, rng_seed: int = 0) -> list[BranchLayer]:
     """The self-motion at path points k = 0..points-1 by continuation (see :mod:`redundancy.schemes.dp_oracle`):

@@ -243,7 +243,7 @@ def planar_ik(geometry, tip: np.ndarray, phi: np.ndarray):
     return q, valid
 
 
-def planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: "JointSpace", spacing: float,
+def planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: JointSpace, spacing: float,
                   rounds: int = 12):
     """Nodes of one path point: (q (M, 3), phi (M,), elbow sign (M,)). The grid ``phi`` (one
     turn from phi[0]) gets the values where the elbow is straight or folded (the ends of the

@@ -13,8 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinematics.derivatives import (KinematicDerivatives, PairDerivatives, pair_derivatives,
-                                      pseudo_inverse_derivatives)
+from ..kinematics.derivatives import KinematicDerivatives, PairDerivatives, pair_derivatives, pseudo_inverse_derivatives
 from ..kinematics.linalg import PseudoInverse, pseudo_inverse
 from ..kinematics.state import KinematicState, task_error_jacobian
 from ..model.proximity import ProximitySnapshot

@@ -61,7 +61,7 @@ class JointLimitGuard:
     acceleration: np.ndarray | None = None
 
     @classmethod
-    def for_limits(cls, limits, dt: float) -> "JointLimitGuard | None":
+    def for_limits(cls, limits, dt: float) -> JointLimitGuard | None:
         """The guard of a problem's MotionLimits (redundancy.model.limits) on a path of ``dt``
         seconds per segment; None when the limits are off."""
         if not limits.enforced:
@@ -146,7 +146,8 @@ class JointLimitGuard:
         until the null space holds every joint in one: with the acceleration bound from the
         previous step; without it (the task forces that acceleration); with the speed and
         acceleration bounds at 1 - SPEED_MARGIN / 10 of their limits (the task needs nearly all
-        of them; a little is kept for the projection onto the path). Where no box holds, the last correction: the task forces the violation."""
+        of them; a little is kept for the projection onto the path). Where no box holds, the last
+        correction: the task forces the violation."""
         tries = [(previous, 1.0 - SPEED_MARGIN)] if previous is not None else []
         tries += [(None, 1.0 - SPEED_MARGIN), (None, 1.0 - SPEED_MARGIN / 10)]
         for before, kept in tries:

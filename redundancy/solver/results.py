@@ -30,7 +30,7 @@ class Result:
     """One scheme's solution of one problem."""
 
     scheme_name: str
-    problem: "object"  #: the Problem solved (kept for labels and drawing)
+    problem: object  #: the Problem solved (kept for labels and drawing)
     trajectory: Trajectory
     converged: bool
     #: largest tracking error accepted at a path point (model units); None: the integrator's
@@ -315,7 +315,7 @@ class WarmStart:
     jacobian: np.ndarray | None = None
 
     @classmethod
-    def from_result(cls, result: "Result", *, time: float = 0.0) -> "WarmStart":
+    def from_result(cls, result: Result, *, time: float = 0.0) -> WarmStart:
         """From a solved ``result``: its costate at ``time`` (s) (linear between path points;
         default t0, its lambda(t0)), weight scale and influence distance. A planner re-solving
         from a later point of the same motion passes that point's time."""

@@ -172,8 +172,9 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
                         scale_column, along)
 
 
-def _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, projections, scale_column,
-             along) -> RolloutResult:
+def _rollout(  # long: the rollout's one loop over the path points and substeps: the hot path, kept inline
+        problem, dynamics, integrator, substeps, costate0, sensitivities, projections, scale_column,
+        along) -> RolloutResult:
     targets, dt = problem.path.targets, problem.path.dt
     n_points = len(targets)
     substeps = substeps if integrator == "exact" else 1

@@ -61,8 +61,8 @@ planar cases, so the global scheme asks for ``newton`` with a terminal cost.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -159,7 +159,7 @@ def influence_matrices(costate_hessians: np.ndarray, dt: float) -> tuple[np.ndar
     return Px, Pp
 
 
-def shoot(
+def shoot(  # noqa: C901, PLR0912, PLR0915  one damped Newton loop: the watchdog's checkpoint, the line search, the best iterate and the counts are its shared state
     rollout: Callable[[np.ndarray, bool], RolloutOutcome],
     lambda0: np.ndarray,
     *,
@@ -177,7 +177,8 @@ def shoot(
 
     ``rollout(lambda0, jacobian)`` runs one rollout; with ``jacobian=True`` it must fill
     ``residual_jacobian`` (used by newton with exact sensitivities, asked for at full steps and
-    at the points it accepts: the shorter line-search trials run without it). Stops when |residual| <= ``tol`` (converged), after ``max_iterations`` updates,
+    at the points it accepts: the shorter line-search trials run without it). Stops when
+    |residual| <= ``tol`` (converged), after ``max_iterations`` updates,
     or when a rollout or an update is not finite or J singular (not converged; under the
     watchdog it goes back to the checkpoint instead); the report carries the best iterate.
     ``fd_step`` is the relative finite-difference step. ``jacobian``: the first B of ``newton-broyden``
@@ -294,7 +295,7 @@ def shoot(
                           jacobian_rollouts)
 
 
-def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, fd_step, line_search,
+def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, fd_step, line_search,  # noqa: PLR0915  one quasi-Newton loop sharing B, the iterate and the counts, and its hand-over to newton
              progress, outcome=None) -> ShootingReport:
     """Method ``newton-broyden`` (module docstring): quasi-Newton steps while they halve
     |residual|, then ``newton`` from the last point if a fresh exact step does not."""
@@ -369,7 +370,8 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
         # a valley of |r| (no step down to 1/8 decreases it): the globalised Newton (its watchdog) takes over
         rest = shoot(rollout, lam, method="newton", sensitivities=sensitivities, tol=tol, outcome=outcome,
                      max_iterations=max_iterations - iteration, fd_step=fd_step, line_search=line_search,
-                     progress=None if progress is None else (lambda i, n: progress(iteration + i, n)))
+                     progress=None if progress is None else (
+                         lambda i, n: progress(iteration + i, n)))  # noqa: B023  called within this shoot()
         best = rest if rest.residual_norm <= norm or not np.isfinite(norm) else None
         return ShootingReport(
             "newton-broyden", rest.converged, iteration + rest.iterations,

@@ -28,8 +28,8 @@ from ..model.obstacle_files import geometry_points
 from ..model.obstacles import FILE_SHAPES
 
 __all__ = ["arm_figure", "clearance_figure", "min_clearance_figure", "joints_figure", "costate_figure",
-           "residual_figure", "run_figures", "draw_arm", "draw_clearance", "draw_min_clearance", "draw_joints", "draw_costate",
-           "draw_residual", "result_label", "DPI"]
+           "residual_figure", "run_figures", "draw_arm", "draw_clearance", "draw_min_clearance", "draw_joints",
+           "draw_costate", "draw_residual", "result_label", "DPI"]
 
 #: at most this many configurations of the arm in one panel (the thesis draws every path point)
 MAX_ARMS = 60
@@ -66,7 +66,8 @@ def _save(fig: Figure, path: Path | None) -> Figure:
 
 # --- the arm ----------------------------------------------------------------------------------
 def draw_arm(ax, result, *, title: str | None = None) -> None:
-    """The arm at every path point (at most :data:`MAX_ARMS` of them; x-y plane, a top view for 3D robots), with the obstacles and
+    """The arm at every path point (at most :data:`MAX_ARMS` of them; x-y plane, a top view for 3D
+    robots), with the obstacles and
     the path, as the thesis' figures 9-14: start A, end B, the obstacle's circle (its safety
     zone). A moving obstacle is drawn at the start (filled) and the end (dashed outline). A mesh
     or a point cloud is drawn as the x-y footprint of each piece queried (its convex hull's

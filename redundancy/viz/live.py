@@ -59,7 +59,7 @@ class LiveView:
         with contextlib.suppress(Exception):
             self.vis.window.zmq_socket.close(linger=0)
 
-    def __enter__(self) -> "LiveView":
+    def __enter__(self) -> LiveView:
         return self
 
     def __exit__(self, *exc) -> None:

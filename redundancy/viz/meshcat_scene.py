@@ -161,7 +161,7 @@ class MeshcatScene:
         self.robot_root = f"{ROOT}/robot"
 
     # --- drawing ------------------------------------------------------------------------------
-    def draw(self) -> "MeshcatScene":
+    def draw(self) -> MeshcatScene:
         """Load every object and place it at the first frame; set the camera."""
         vis, viz, problem = self.vis, self.viz, self.result.problem
         vis[ROOT].delete()

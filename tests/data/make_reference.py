@@ -1,6 +1,11 @@
 """Record tests/data/builtin_trajectories.npz (see tests/data/README.md)."""
-import numpy as np, redundancy, time
+import time
+
+import numpy as np
+
+import redundancy
 from redundancy.io.build import builtin_configs
+
 out = {}
 for name in builtin_configs():
     p = redundancy.load(name)
