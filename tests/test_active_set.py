@@ -47,6 +47,7 @@ def test_embedding_puts_the_active_pairs_rows_in_place():
     assert J[3, 9] == 2.0 and J[0, 0] == 1.0 and J[0, 3] == 0.0 and J.shape == (12, 12)
 
 
+@pytest.mark.slow
 def test_the_active_set_gives_the_extremal_over_every_pair(solved):
     """The answer on the active pairs, checked over every pair: the pairs left out stay beyond the
     influence distance all along (so their cost and costate are zero), the residual over every
@@ -70,6 +71,7 @@ def test_the_active_set_gives_the_extremal_over_every_pair(solved):
     assert result.extra["cost"] == pytest.approx(every.extra["cost"], rel=1e-8)
 
 
+@pytest.mark.slow
 def test_a_pair_that_comes_near_joins(solved):
     """The watch measures the other pairs' clearance along a shooting's motion by its own distance
     queries: within the influence distance none comes near (the answer's), within a distance just
@@ -85,6 +87,7 @@ def test_a_pair_that_comes_near_joins(solved):
     assert join.value.scale == 2.0 and join.value.near.sum() > active.sum()
 
 
+@pytest.mark.slow
 def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
     """continuation.check_seen: an attempt's first solution is recorded; the same motion at the
     same weights in a later attempt raises SameExtremal with the rollouts so far (not within the
@@ -109,6 +112,7 @@ def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
     assert len(seen.earlier) == 2 and len(seen.current) == 2
 
 
+@pytest.mark.slow
 def test_where_every_pair_is_active_the_shootings_rollout_is_the_check():
     """Shipped planar 004's dp phase widens the influence distance past both pairs: the round's
     shooting records its motion (``recording``), so the check over every pair runs no rollout of its

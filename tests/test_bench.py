@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from redundancy.bench import pink as pink_bench, scenes as bench
 from redundancy.cli import main
 
 from helpers import forward
 
 
+@pytest.mark.slow
 def test_bench_quick_writes_its_rows(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--scenes", "thesis_horizontal", "--out", str(out)]) == 0

@@ -25,6 +25,7 @@ def panda():
     return problem, redundancy.solve(problem)
 
 
+@pytest.mark.slow
 def test_a_solution_passes_every_check_and_says_so(panda):
     problem, result = panda
     verdict = result.verdict
@@ -116,6 +117,7 @@ def test_limits_off_check_no_limit_and_the_thesis_keeps_its_tables():
     assert result.status().ok
 
 
+@pytest.mark.slow
 def test_redundancy_check_reproduces_a_runs_verdict(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", "panda_line_sphere", "--out", str(out), "--no-figures", "--quiet"]) == 0
@@ -195,6 +197,7 @@ def test_limits_from_the_config_replace_the_defaults():
     assert limits.max_step == pytest.approx(np.radians(2.0))
 
 
+@pytest.mark.slow
 def test_the_global_scheme_holds_a_lowered_speed_limit():
     """panda_line_sphere at half the URDF's speed limits: the saturation in the null space keeps
     every joint within them (it needed 0.33 of the full limits) and the verdict agrees."""
@@ -219,6 +222,7 @@ def _write(data: dict, folder=None):
     return path
 
 
+@pytest.mark.slow
 def test_retiming_writes_a_timed_trajectory_within_the_limits(tmp_path, capsys):
     """``run --retime``: trajectory_timed.csv, its duration in summary.json, and the verdict's
     speed and acceleration on the retimed times; measured here from the CSV, independently."""
@@ -237,6 +241,7 @@ def test_retiming_writes_a_timed_trajectory_within_the_limits(tmp_path, capsys):
     assert summary["checks"]["speed"]["passed"] and summary["checks"]["acceleration"]["passed"]
 
 
+@pytest.mark.slow
 def test_the_moving_horizon_as_written_is_no_silent_collision(tmp_path):
     """panda_two_spheres_moving under the moving horizon with its own weights goes into a sphere:
     the played motion is judged like any other, never exit 0 while it collides."""

@@ -21,6 +21,7 @@ def run_cli(args, capsys):
     return code, captured.out, captured.err
 
 
+@pytest.mark.slow
 def test_run_writes_the_trajectory_summary_and_figures(tmp_path, capsys):
     out = tmp_path / "out"
     code, stdout, _ = run_cli(["run", "thesis_horizontal", "--out", out], capsys)
@@ -56,6 +57,7 @@ def test_scheme_override(tmp_path, capsys):
     assert "lambda" not in header
 
 
+@pytest.mark.slow
 def test_a_second_run_replaces_the_first_as_a_whole(tmp_path, capsys):
     out = tmp_path / "out"
     assert run_cli(["run", "thesis_vertical", "--out", out], capsys)[0] == 0
@@ -64,6 +66,7 @@ def test_a_second_run_replaces_the_first_as_a_whole(tmp_path, capsys):
     assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no staging folders left
 
 
+@pytest.mark.slow
 def test_not_converged_says_so_and_exits_3(tmp_path, capsys, scene_file):
     data = read_config("thesis_horizontal")
     data["scheme"]["shooting"]["max_iterations"] = 2
@@ -177,6 +180,7 @@ def test_the_installed_command_prints_no_traceback(tmp_path, scene_file):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_reproduce_thesis_prints_the_tables_and_iteration_counts(tmp_path, capsys):
     out = tmp_path / "thesis"
     code, stdout, _ = run_cli(["reproduce", "thesis", "--out", out], capsys)

@@ -48,6 +48,7 @@ def runs(tmp_path_factory) -> dict[str, tuple[int, Path]]:
             for s in SCHEMES_TRIED}
 
 
+@pytest.mark.slow
 def test_compare_table_is_what_run_writes(compared, runs):
     assert sorted(p.name for p in compared.iterdir()) == ["clearance.png", "compare.csv", "compare.md"]
     table = rows(compared / "compare.csv")
@@ -77,6 +78,7 @@ def test_compare_table_is_what_run_writes(compared, runs):
         assert image.size[0] <= 650 and image.size[1] > 100
 
 
+@pytest.mark.slow
 def test_joint_speed_integral_against_the_dp_oracle_and_the_csv(runs):
     """The dp oracle's own secondary cost is sum |dq|^2 over its graph's edges: on a path of
     uniform dt it is int |qdot|^2 dt x dt; and the integral recomputed from trajectory.csv."""

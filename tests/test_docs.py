@@ -122,6 +122,7 @@ def _build(config: Path, out: Path) -> subprocess.CompletedProcess:
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 @needs_site
 def test_the_site_builds_strict(tmp_path):
     done = _build(CONFIG, tmp_path / "site")
@@ -157,6 +158,7 @@ def _broken_site(tmp_path: Path, pages: dict[str, str]) -> Path:
     return config
 
 
+@pytest.mark.slow
 @needs_site
 def test_a_broken_link_or_anchor_fails_the_build(tmp_path):
     config = _broken_site(tmp_path, {"index.md": "# Home\n\n[gone](nowhere.md) and [no anchor](#nowhere)\n"})
@@ -165,6 +167,7 @@ def test_a_broken_link_or_anchor_fails_the_build(tmp_path):
     assert "nowhere.md" in done.stderr and "#nowhere" in done.stderr
 
 
+@pytest.mark.slow
 @needs_site
 @pytest.mark.parametrize("page", ["::: redundancy.no_such_module\n", "<!-- generated: no-such-block -->\n"])
 def test_a_missing_reference_fails_the_build(tmp_path, page):

@@ -222,6 +222,7 @@ def test_planar_dp_beats_the_costate_scheme_on_every_planar_scene(scene):
     assert solution.best_clearance >= costate.min_clearance - 0.1
 
 
+@pytest.mark.slow
 def test_planar_graph_hardly_depends_on_the_resolution(horizontal):
     problem, fine = horizontal
     for resolution in (90, 720):
@@ -230,6 +231,7 @@ def test_planar_graph_hardly_depends_on_the_resolution(horizontal):
         assert solution.cost == pytest.approx(0.151, rel=0.02)
 
 
+@pytest.mark.slow
 def test_planar_continuation_agrees_with_the_closed_form(horizontal):
     problem, closed = horizontal
     for joint in ("joint1", "joint2"):
@@ -280,6 +282,7 @@ def panda_pose(tmp_path_factory):
     return problem, solve_dp(problem, resolution=120)
 
 
+@pytest.mark.slow
 def test_panda_pose_nodes_meet_the_pose_inside_the_limits(panda_pose):
     problem, solution = panda_pose
     assert solution.method == "continuation" and solution.parameter in problem.robot.joint_names
@@ -293,6 +296,7 @@ def test_panda_pose_nodes_meet_the_pose_inside_the_limits(panda_pose):
     assert max(len(np.unique(np.round(p, 9))) for p in solution.layer_parameter) > 60
 
 
+@pytest.mark.slow
 def test_panda_pose_motion(panda_pose):
     problem, solution = panda_pose
     assert solution.feasible
@@ -311,6 +315,7 @@ def test_panda_pose_motion(panda_pose):
         assert solution.best_clearance >= redundancy.solve(problem, scheme=scheme).min_clearance - 0.01
 
 
+@pytest.mark.slow
 def test_panda_pose_more_seeds_find_no_more_branches(panda_pose):
     problem, solution = panda_pose
     more = solve_dp(problem, resolution=120, seeds=32, reseeds=8)
@@ -319,6 +324,7 @@ def test_panda_pose_more_seeds_find_no_more_branches(panda_pose):
     assert more.best_clearance == pytest.approx(solution.best_clearance, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_task_error_jacobian_matches_finite_differences(panda_pose):
     """de/dq of the batched task error (position rows, then log3(R_des R^T) with Jlog3) against
     central differences, at configurations away from the path (rotation errors up to ~1 rad)."""
@@ -336,6 +342,7 @@ def test_task_error_jacobian_matches_finite_differences(panda_pose):
         np.testing.assert_allclose(D[:, :, i], fd, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_batched_newton_rows_are_solved_each_on_its_own(panda_pose):
     """One batch of Newton solves (five from nodes of the previous path point, which converge
     within 4 iterations; one from 2.5 rad away, which does not) gives, row by row, what each row
@@ -355,6 +362,7 @@ def test_batched_newton_rows_are_solved_each_on_its_own(panda_pose):
     np.testing.assert_allclose(batch[solved, j], values[solved], rtol=0, atol=0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, clearance", [("panda__1cube", 0.0594), ("panda__2cubes", 0.0203)])
 def test_dp_meets_cppflows_criteria_at_the_configs_grid(name, clearance):
     """configs/cppflow/*.yaml with ``--scheme dp`` (36 grid values): the motion meets CppFlow's
@@ -373,6 +381,7 @@ def test_dp_meets_cppflows_criteria_at_the_configs_grid(name, clearance):
     assert check.min_clearance_m == pytest.approx(clearance, abs=1e-4)
 
 
+@pytest.mark.slow
 def test_dp_follows_a_branch_into_a_value_another_branch_holds():
     """Seed-7 pose problem 038 (tests/data/dp, generated): its witness motion keeps 0.0408 m.
     With dp's default grid the witness's branch grows, for five path points, into grid values
@@ -389,6 +398,7 @@ def test_dp_follows_a_branch_into_a_value_another_branch_holds():
     assert np.degrees(max(nearest)) < 2.0
 
 
+@pytest.mark.slow
 def test_panda_pose_dp_clears_a_ball_both_schemes_hit(tmp_path):
     """The ball moved 5 cm towards -x and 6 cm up, radius 4 cm: least norm and the costate
     scheme (whose push the held orientation leaves little room for) go 4.5 cm into it; the
@@ -441,6 +451,7 @@ def test_planar_closed_form_reads_offsets_from_the_model():
         assert np.abs(data.oMf[frame].translation[:2] - tip).max() < 1e-9
 
 
+@pytest.mark.slow
 def test_dp_as_a_scheme_from_the_command_line(tmp_path, scene_file, capsys):
     """``--scheme dp`` runs the oracle like any scheme: its motion, recorded at every path point,
     on the path; with a target beyond its best clearance it exits 4 and says so."""

@@ -18,6 +18,8 @@ import redundancy
 from redundancy.errors import ExitCode, SolveError
 from redundancy.schemes import SCHEMES
 
+pytestmark = pytest.mark.slow  # every test a dp labelling or a solve of a shipped set
+
 SET = Path(__file__).resolve().parent.parent / "configs" / "problems" / "planar_position"
 PROBLEMS = sorted(SET.glob("*.yaml"))
 RAISED_BY = 0.3  #: planar units above dp's best: the infeasible variants' target

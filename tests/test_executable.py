@@ -11,6 +11,8 @@ from redundancy.errors import ExitCode, SolveError
 
 from helpers import read_config
 
+pytestmark = pytest.mark.slow
+
 
 def _fast_turn(scene_file):
     """The planar 3R arm, link 2 collidable, q0 (28, 321, 89) deg, a ball at (6.8, 4.2) of radius

@@ -33,6 +33,7 @@ def hidden(scene):
     return run_horizon(scene, reveal="positions", measure=False)
 
 
+@pytest.mark.slow
 def test_hidden_motion_keeps_every_pair_clear_and_the_hand_on_the_path(scene, hidden):
     h = hidden.extra["horizon"]
     assert (h["horizon_segments"], h["period_segments"], h["resolves"]) == (50, 5, 20)
@@ -47,12 +48,14 @@ def test_hidden_motion_keeps_every_pair_clear_and_the_hand_on_the_path(scene, hi
         np.testing.assert_allclose(hidden.trajectory.center[k], true, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_least_norm_on_the_same_scene_collides(scene, hidden):
     least_norm = make_scheme(scene, "least-norm").solve(scene)
     assert least_norm.min_clearance < 0.0 < hidden.min_clearance
     np.testing.assert_allclose(least_norm.trajectory.q[0], hidden.trajectory.q[0])
 
 
+@pytest.mark.slow
 def test_warm_re_solves_cost_at_most_five_rollouts(hidden):
     h = hidden.extra["horizon"]
     per = h["per_resolve"]
@@ -72,6 +75,7 @@ def test_warm_re_solves_cost_at_most_five_rollouts(hidden):
     assert tail and all(p["rollouts"] == 1 for p in tail)
 
 
+@pytest.mark.slow
 def test_the_re_solve_tolerance_changes_the_motion_by_nothing_that_matters(scene, hidden):
     """Against re-solves to the scene's own 1e-10: the played joints within 1e-6 rad, the
     clearance within 1e-6 m (measured: 4e-8 rad, 1e-8 m)."""
@@ -130,6 +134,7 @@ def test_cli_bad_values_are_one_line(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_cli_reports_a_re_solve_that_did_not_converge(tmp_path, capsys):
     data = read_config(SCENE)
     data["scheme"]["shooting"]["max_iterations"] = 1  # the first, cold re-solve cannot converge

@@ -21,6 +21,8 @@ from redundancy.viz.meshcat_scene import MeshcatScene
 
 from browser import SIZE, changed_pixels, screenshot, wait_until_served
 
+pytestmark = pytest.mark.slow  # Chromium on the pages
+
 PIXELS = SIZE[0] * SIZE[1]
 
 

@@ -101,6 +101,7 @@ def test_path_start_without_ik_is_refused(tmp_path):
     assert error.value.field == "path.start"
 
 
+@pytest.mark.slow
 def test_cppflow_start_holds_the_pose():
     """configs/cppflow/panda__1cube.yaml: the IK start is on the first pose, in the limits, clear;
     from it least norm hits the cube and gradient projection meets CppFlow's criteria."""

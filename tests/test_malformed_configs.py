@@ -11,6 +11,7 @@ import io
 import tempfile
 from pathlib import Path
 
+import pytest
 import yaml
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
@@ -19,6 +20,8 @@ from redundancy.errors import ConfigError
 from redundancy.io.build import load
 
 from helpers import CONFIGS, read_config
+
+pytestmark = pytest.mark.slow
 
 BASES = [read_config(p.stem) for p in sorted(CONFIGS.glob("*.yaml"))]
 

@@ -17,6 +17,7 @@ from helpers import SETS
 SHIPPED = SETS  # frozen before the limits: the minimal config's mechanisms on known instances
 
 
+@pytest.mark.slow
 def test_the_rules_scale_with_reach_and_duration():
     """Q = 100 / (L^2 T^2), d_i = max(3 target, 0.08 L), target 1 % of L: halving the path's
     duration quadruples Q; the thesis arm (L = 18) and the Panda get their own scales."""
@@ -39,6 +40,7 @@ def test_the_rules_scale_with_reach_and_duration():
     assert make_scheme(planar).settings.effort_budget is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["panda_position/panda_position_003", "panda_position/panda_position_005"])
 def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
     problem = redundancy.load(SHIPPED / f"{name}.yaml")
@@ -53,6 +55,7 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
           f"weight scale {result.extra['weight_scale']:.3g}, {result.wall_time_s:.1f} s")
 
 
+@pytest.mark.slow
 def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(monkeypatch):
     """On the planar arm the first attempt begins with the start fitted to dp's motion (at its own
     influence distance: redundancy.schemes.oracle_start). When it and the continuation miss the
@@ -118,6 +121,7 @@ def test_the_chosen_substeps_give_100_rollout_steps():
     assert "substeps" not in scheme.chosen and scheme.settings.steps_per_segment == 3
 
 
+@pytest.mark.slow
 def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chosen(monkeypatch):
     """Where the chosen substeps (1, on a 100-segment path), dp's start, the motion start, the
     widened influence distance and the zero start all miss, a fifth attempt runs at DEFAULT_SUBSTEPS
@@ -182,6 +186,7 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
           f"{gaps[1]:.2e} at 1e-3")
 
 
+@pytest.mark.slow
 def test_the_answer_is_polished_to_the_shooting_tolerance():
     """The first shooting and the tangent steps stop at 1e-6 |lambda0| (INTERMEDIATE_TOL); the
     one that meets the target is then shot on to ``shooting.tol``: the result's residual is

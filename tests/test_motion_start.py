@@ -56,6 +56,7 @@ def test_least_norm_s_motion_gives_no_start():
         fitted_start(scheme, problem, motion.q)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("processes", [1, 2])
 def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(monkeypatch, processes):
     """Shipped planar 004: the first-order costate's continuation is long (about 80 plain-rollout
@@ -97,6 +98,7 @@ def test_an_attempt_from_the_motion_start_whose_shooting_misses_ends_there():
     assert result.extra["weight_scale"] == start[2]
 
 
+@pytest.mark.slow
 def test_where_the_motion_start_s_shooting_fails_the_descended_start_meets_the_target():
     """Shipped planar 000: the shooting from the start fitted to Maciejewski-Klein's motion does
     not converge; five L-BFGS iterations on the scheme's cost from that motion lead to a motion

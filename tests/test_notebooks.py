@@ -13,6 +13,8 @@ from nbclient import NotebookClient
 
 from helpers import ROOT
 
+pytestmark = pytest.mark.slow  # the notebooks executed
+
 NOTEBOOKS = ROOT / "notebooks"
 
 

@@ -523,6 +523,7 @@ def test_the_api_names_the_argument_at_fault(files):
 
 
 # --- solves and drawing -----------------------------------------------------------------------
+@pytest.mark.slow
 def test_a_panda_passes_a_mesh_obstacle_with_the_global_scheme(files, panda):
     """panda_line_sphere's ball as an icosphere mesh, mappings through redundancy.problem: the
     least-norm motion runs into it, the global scheme with only a clearance target clears it;

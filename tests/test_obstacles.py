@@ -74,6 +74,7 @@ MOVING = {
 }
 
 
+@pytest.mark.slow
 def test_the_motion_is_used_holding_the_obstacle_static_gives_a_wrong_answer(tmp_path):
     """With c(t) in the costate the arm clears the moving ball. Held static at its start, the
     same ball yields another trajectory, which believes itself clear but runs into the real,

@@ -12,6 +12,8 @@ from redundancy.schemes.oracle_start import INFLUENCE_PER_CLEARANCE, ORACLE_STAR
 
 from helpers import SETS
 
+pytestmark = pytest.mark.slow  # each test on one dp-started solve (a module fixture)
+
 
 @pytest.fixture(scope="module")
 def seed17_001():

@@ -93,6 +93,7 @@ def same_trajectory(a: redundancy.Result, b: redundancy.Result) -> None:
 
 
 # --- 1. problems in code ------------------------------------------------------------------------
+@pytest.mark.slow
 def test_thesis_in_code_equals_its_yaml():
     from_yaml = redundancy.solve(redundancy.load("thesis_horizontal"))
     in_code = redundancy.solve(thesis_in_code())
@@ -100,6 +101,7 @@ def test_thesis_in_code_equals_its_yaml():
     assert in_code.converged and from_yaml.shooting.iterations == in_code.shooting.iterations
 
 
+@pytest.mark.slow
 def test_panda_in_code_equals_its_yaml(panda_yaml):
     """The same settings, path, obstacles and q0; the global scheme's rollouts from the YAML's
     converged lambda(t0) (no Newton step needed) are the same bit for bit."""
@@ -116,6 +118,7 @@ def test_panda_in_code_equals_its_yaml(panda_yaml):
     same_trajectory(results[1], from_yaml)
 
 
+@pytest.mark.slow
 def test_moving_spheres_in_code_equal_their_yaml():
     """panda_two_spheres_moving's spheres as mappings with the config's keys: the same scene (least
     norm's rollout, bit for bit)."""
@@ -222,6 +225,7 @@ def test_mistakes_are_one_line_errors_naming_the_argument(change, field, words):
 
 
 # --- 2. results as arrays -----------------------------------------------------------------------
+@pytest.mark.slow
 def test_to_dict_is_json_and_round_trips_the_arrays(panda_yaml):
     _, result = panda_yaml
     text = json.dumps(result.to_dict(), allow_nan=False)
@@ -237,6 +241,7 @@ def test_to_dict_is_json_and_round_trips_the_arrays(panda_yaml):
     assert np.array_equal(np.array(back["summary"]["lambda0"]), result.lambda0)
 
 
+@pytest.mark.slow
 def test_qdot_moves_the_hand_at_the_path_speed(panda_yaml):
     """J_e(q_k) qdot_k = xdot_e: the line's 0.4 m in 2 s (along y), at every interior point (the
     central differences' error is second order in the 0.02 s step)."""
@@ -261,6 +266,7 @@ def panda_moving_yaml():
     return problem, redundancy.solve(problem)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scene", ["panda_yaml", "panda_moving_yaml"])
 @pytest.mark.parametrize("shift", [[0.01, 0.0, 0.0], [0.0, 0.0, 0.01]], ids=["x", "z"])
 def test_warm_start_after_the_obstacles_move_1cm(scene, shift, request):

@@ -59,6 +59,7 @@ def _files(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
+@pytest.mark.slow
 def test_generation_is_reproducible(tmp_path):
     for robot in ("planar", "panda"):
         a, b, c = (tmp_path / robot / n for n in "abc")
@@ -193,11 +194,13 @@ def test_shipped_sets_are_feasible_by_construction(name):
     _check_set(SHIPPED / name, SETS[name])
 
 
+@pytest.mark.slow
 def test_generated_set_is_feasible_by_construction(planar_set):
     _check_set(planar_set, 2)
 
 
 # --- the sweep --------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_sweep_table_same_with_one_or_two_workers(planar_set, swept, tmp_path):
     one = tmp_path / "one"
     assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 1, "--out", one, "--keep-runs",
@@ -220,6 +223,7 @@ def test_sweep_table_same_with_one_or_two_workers(planar_set, swept, tmp_path):
     assert summary["median_solve_time_vs_least_norm"] == 1.0
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes(planar_set, swept, tmp_path):
     out = tmp_path / "resumed"
     shutil.copytree(swept, out)
@@ -238,6 +242,7 @@ def test_killed_sweep_resumes(planar_set, swept, tmp_path):
     assert len((out / "sweep.log").read_text().splitlines()) == len(log_before) + 1
 
 
+@pytest.mark.slow
 def test_timed_out_job_is_a_row(planar_set, tmp_path):
     out = tmp_path / "timeout"
     assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 2, "--timeout", 0.05,

@@ -17,6 +17,8 @@ import redundancy
 
 from helpers import SETS
 
+pytestmark = pytest.mark.slow  # raced solves in processes of their own
+
 PROBLEM = SETS / "panda_position" / "panda_position_000.yaml"
 
 

@@ -13,7 +13,11 @@ import sys
 import termios
 from concurrent.futures import ThreadPoolExecutor
 
+import pytest
+
 from helpers import read_config
+
+pytestmark = pytest.mark.slow  # solves on a pseudo-terminal
 
 
 def slow_scene(scene_file):

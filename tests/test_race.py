@@ -288,6 +288,7 @@ def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(
         assert "stopped" in first or first["effort"] == pytest.approx(phase + 3 * RACE_AFTER)
 
 
+@pytest.mark.slow
 def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_answer():
     """Shipped pose 003 (a 7-DOF pose task; its first attempt ends at a fold after about a
     minute): raced over 2 processes, the start fitted to Maciejewski-Klein's motion, beside the

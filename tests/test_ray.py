@@ -18,6 +18,8 @@ from redundancy.problems.sweep import TIME_COLUMNS
 
 from helpers import SETS
 
+pytestmark = pytest.mark.slow  # a local Ray instance
+
 SHIPPED = SETS / "planar_position"
 PROBLEMS = ("planar_position_000", "planar_position_001")
 SCHEMES = "least-norm,dp"

@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 
+import pytest
 import yaml
 
 import redundancy
@@ -34,6 +35,7 @@ def test_the_readme_is_short_and_opens_with_the_two_commands():
     assert "pip install --quiet '.[test]'" in ci and "pytest -q" in ci and commands[1].endswith("pytest -q")
 
 
+@pytest.mark.slow
 def test_the_yaml_example_solves_and_passes(tmp_path):
     path = tmp_path / "panda_reach.yaml"
     path.write_text(_block("yaml"))
@@ -44,6 +46,7 @@ def test_the_yaml_example_solves_and_passes(tmp_path):
     assert (tmp_path / "out" / "summary.json").is_file()
 
 
+@pytest.mark.slow
 def test_the_python_example_runs(capsys):
     namespace: dict = {}
     exec(compile(_block("python"), "README.md", "exec"), namespace)

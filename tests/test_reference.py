@@ -19,8 +19,13 @@ from redundancy.io.build import builtin_configs
 REFERENCE = np.load(Path(__file__).parent / "data" / "builtin_trajectories.npz")
 
 
-@pytest.mark.parametrize("scheme", ["least-norm", "global-costate"])
-@pytest.mark.parametrize("scene", sorted(builtin_configs()))
+#: the global scheme's solves of the 3D scenes are the slow ones (the quick loop keeps the rest)
+CASES = [pytest.param(scene, scheme, marks=[pytest.mark.slow] if scheme == "global-costate"
+                      and not scene.startswith(("thesis", "planar")) else [])
+         for scene in sorted(builtin_configs()) for scheme in ("least-norm", "global-costate")]
+
+
+@pytest.mark.parametrize("scene, scheme", CASES)
 def test_builtin_scene_gives_the_stored_numbers(scene, scheme):
     result = redundancy.solve(redundancy.load(scene), scheme=scheme)
     key = f"{scene}__{scheme}"

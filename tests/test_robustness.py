@@ -42,6 +42,7 @@ def stretch_config(margin, integrator):
                          scheme={"name": "least-norm", "integrator": integrator})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("integrator", ["one-step", "exact"])
 def test_a_path_into_the_stretched_out_posture_stays_finite_and_reports_it(integrator, tmp_path, scene_file, capsys):
     out = tmp_path / "out"
@@ -101,6 +102,7 @@ def test_the_panda_with_its_wrist_aligned(tmp_path, scene_file, capsys):
     assert "no obstacles" in stdout
 
 
+@pytest.mark.slow
 def test_a_diverging_shooting_stops_writes_its_best_iterate_and_exits_3(tmp_path, scene_file, capsys):
     """The thesis' update with a weight 30 times its own diverges: it stops at its iteration
     limit with the best lambda(t0) seen, the residual history and converged: false."""
@@ -121,6 +123,7 @@ def test_a_diverging_shooting_stops_writes_its_best_iterate_and_exits_3(tmp_path
     assert all_finite(rows)
 
 
+@pytest.mark.slow
 def test_the_same_config_gives_the_same_numbers_twice(tmp_path, capsys):
     outs = [tmp_path / "a", tmp_path / "b"]
     for out in outs:
@@ -136,6 +139,7 @@ def long_config(scene_file):
     return scene_file(planar_config(step=(-0.005, 0.0, 0.0), segments=2000), name="long.yaml")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "SIGINT"])
 def test_an_interrupted_run_leaves_the_previous_results_whole(sig, tmp_path, scene_file, capsys):
     out = tmp_path / "out"
@@ -166,6 +170,7 @@ def test_an_interrupted_run_leaves_the_previous_results_whole(sig, tmp_path, sce
         assert sorted(p.name for p in tmp_path.iterdir()) == ["long.yaml", "out"]
 
 
+@pytest.mark.slow
 def test_a_failure_while_writing_leaves_no_partial_folder(tmp_path, capsys, monkeypatch):
     """A figure that fails mid-write: the previous results stay, no staging folder is left."""
     out = tmp_path / "out"

@@ -51,6 +51,7 @@ def solved():
     return get
 
 
+@pytest.mark.slow
 def test_panda_line_sphere_summary_json_least_norm_collides_global_costate_clears(tmp_path, capsys):
     """The issue's headline: summary.json shows least-norm min clearance < 0 and global costate
     > 0, tracking error < 1e-4 m, converged."""
@@ -72,11 +73,13 @@ def test_panda_line_sphere_summary_json_least_norm_collides_global_costate_clear
     assert gc["max_orientation_error"] is None
 
 
+@pytest.mark.slow
 def test_panda_line_sphere_global_costate_clears_every_link(solved):
     problem, result = solved("panda_line_sphere")
     assert min(clearance_all_links(problem, result.trajectory).values()) > 0.02
 
 
+@pytest.mark.slow
 def test_panda_two_moving_spheres(solved):
     """Least norm runs into both moving spheres; the global costate scheme clears both with
     every link, tracking the line."""
@@ -94,6 +97,7 @@ def test_panda_two_moving_spheres(solved):
     np.testing.assert_allclose(centers[-1] - centers[0], [0, 0, -0.4], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_kinova_shelf(solved):
     """7 DOF, boxes: least norm hits the post, not the boards; the global costate with the
     bounded cost converges, tracks the line and clears the post and the boards with every link

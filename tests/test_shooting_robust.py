@@ -117,6 +117,7 @@ def stall_problem(integrator="exact", method="newton", line_search=True, q0_deg=
     return build_problem(SceneConfig.model_validate(data), base_dir=ROOT)
 
 
+@pytest.mark.slow
 def test_planar_stall_case_converges_with_the_exact_integrator(backtracking):
     stalled = redundancy.solve(stall_problem()).shooting
     assert not stalled.converged and stalled.residual_norm > 1.0  # stalls at |lambda(t1)| ~ 2.5
@@ -133,6 +134,7 @@ def test_planar_stall_case_converges_with_the_exact_integrator(backtracking):
           f"{report.iterations}/{report.rollouts}, newton-watchdog {watchdog.iterations}/{watchdog.rollouts}")
 
 
+@pytest.mark.slow
 def test_planar_stall_case_with_the_one_step_integrator_needs_about_undamped_newtons_iterations(backtracking):
     slow = redundancy.solve(stall_problem("one-step")).shooting
     # 35 iterations and 251 rollouts to converge on one machine; on an AVX2 one, rounding takes
@@ -160,6 +162,7 @@ STALLS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(STALLS))
 def test_variations_of_the_stall_case_converge(case):
     for method in ("newton", "newton-watchdog"):
@@ -189,6 +192,7 @@ def test_newton_on_the_thesis_paths_is_unchanged(config, integrator, monkeypatch
     np.testing.assert_array_equal(result.trajectory.q, before.trajectory.q)
 
 
+@pytest.mark.slow
 def test_newton_on_a_panda_scene_keeps_the_reference_iterates():
     """panda_line_sphere cuts its first step: newton keeps it (a >= 1/8), the reference numbers
     stay; newton-watchdog keeps the full step instead and reaches the same lambda(t0)."""
@@ -206,6 +210,7 @@ def test_newton_on_a_panda_scene_keeps_the_reference_iterates():
 
 
 # --- newton-broyden --------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_broyden_reaches_newtons_solution_with_fewer_rollouts_with_sensitivities():
     """On the thesis' horizontal path (exact integrator) and a shipped Panda problem, Broyden's
     updates reach the lambda(t0) exact Newton reaches, running fewer rollouts with sensitivities."""

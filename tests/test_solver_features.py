@@ -17,6 +17,7 @@ from helpers import planar_config, planar_problem, read_config
 THESIS = ["thesis_horizontal", "thesis_vertical", "thesis_diagonal"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config", THESIS)
 def test_exact_integrator_keeps_the_tip_on_the_path_and_the_link_clear(config, tmp_path, scene_file, capsys):
     """integrator: exact on the thesis paths. With the thesis' own weights exact integration
@@ -52,6 +53,7 @@ TARGET_CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(TARGET_CASES))
 def test_clearance_target_is_reached_or_reported_unreachable(case, tmp_path, scene_file):
     data = planar_config(**TARGET_CASES[case],
@@ -75,6 +77,7 @@ def test_clearance_target_is_reached_or_reported_unreachable(case, tmp_path, sce
           f"min clearance {clearance:.3f} (least-norm {ln.min_clearance:.3f}, Q=650 {base.min_clearance:.3f})")
 
 
+@pytest.mark.slow
 def test_an_unreachable_target_exits_4_and_says_so(tmp_path, scene_file, capsys):
     data = planar_config(scheme={"clearance_target": 5.0, "growth": 2.0, "max_weight_scale": 4.0})
     out = tmp_path / "out"

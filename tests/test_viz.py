@@ -57,6 +57,7 @@ def arm_pixels_inside_the_circle(png) -> tuple[int, int]:
     return int(np.count_nonzero(arm & inside)), int(np.count_nonzero(arm))
 
 
+@pytest.mark.slow
 def test_arm_png_shows_the_arm_passing_the_obstacle(tmp_path, capsys):
     gc, ln = tmp_path / "gc", tmp_path / "ln"
     assert run(["run", "thesis_horizontal", "--out", gc, "--quiet"], capsys)[0] == 0
@@ -70,6 +71,7 @@ def test_arm_png_shows_the_arm_passing_the_obstacle(tmp_path, capsys):
     assert ln_inside > 200  # the least-norm arm runs through it (thesis figure 9): the test can fail
 
 
+@pytest.mark.slow
 def test_run_writes_every_figure_of_a_costate_scheme_and_fewer_for_least_norm(tmp_path, capsys):
     code, stdout, _ = run(["run", "thesis_vertical", "--out", tmp_path / "gc"], capsys)
     assert code == 0
@@ -84,6 +86,7 @@ def test_run_writes_every_figure_of_a_costate_scheme_and_fewer_for_least_norm(tm
         {"trajectory.csv", "summary.json", "arm.png", "clearance.png", "joints.png"}
 
 
+@pytest.mark.slow
 def test_figures_take_several_results(tmp_path, horizontal):
     results = list(horizontal.values())
     figures.arm_figure(results[0], tmp_path / "one.png")
@@ -214,6 +217,7 @@ def test_view_serves_then_exits_after_its_duration(capsys):
     assert run(["view", "thesis_horizontal", "--duration", "-1"], capsys)[0] == 2
 
 
+@pytest.mark.slow
 def test_html_page_size_and_summary_untouched(tmp_path, capsys):
     page = tmp_path / "p.html"
     assert run(["run", "thesis_diagonal", "--out", tmp_path / "o", "--html", page, "--quiet"], capsys)[0] == 0
