@@ -159,6 +159,7 @@ def test_a_trajectory_of_the_wrong_length_is_refused(tmp_path, capsys):
     assert "3 rows" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cppflow_criteria_judge_steps_without_timing():
     """CppFlow's criteria: the 7 degree step and the hand's pose; no speed or acceleration."""
     problem = redundancy.load(CONFIGS / "cppflow" / "panda__1cube.yaml", scheme="least-norm")

@@ -169,6 +169,7 @@ def test_broken_urdf(tmp_path, capsys, scene_file):
     assert len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_the_installed_command_prints_no_traceback(tmp_path, scene_file):
     """The real process: stderr is exactly one line, the exit code 2."""
     data = read_config("thesis_horizontal")

@@ -69,6 +69,7 @@ def _direct(problem, **direct):
     return make_scheme(problem).solve(problem)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("integrator", ["one-step", "exact"])
 def test_direct_costs_no_more_than_global_costate_on_the_thesis_path(integrator):
     """thesis_horizontal (the planar 3R arm, the thesis' quadratic cost, Q = 650): from alpha = 0

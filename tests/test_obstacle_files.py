@@ -317,6 +317,7 @@ def configurations(robot, n, seed):
     return [READY + rng.uniform(-0.4, 0.4, robot.nq).clip(lo - READY, hi - READY) for _ in range(n)]
 
 
+@pytest.mark.slow
 def test_point_jacobians_and_clearance_gradients_on_file_obstacles(files, panda):
     """On the Panda's capsules against a hull, a decomposed mesh, a raw mesh and an octree: J_k
     is the Jacobian of the body-fixed point at x_k and d clearance / dq = -normal^T J_k."""
@@ -543,6 +544,7 @@ def test_a_panda_passes_a_mesh_obstacle_with_the_global_scheme(files, panda):
     assert summary["min_clearance_by_obstacle"]["ball"] == pytest.approx(gc.min_clearance)
 
 
+@pytest.mark.slow
 def test_file_obstacles_are_drawn_in_meshcat_and_in_the_arm_figure(files, tmp_path):
     """A hull, a decomposed mesh (a node per piece) and an octree (its cells) in the meshcat
     scene; the arm figure draws their footprints."""

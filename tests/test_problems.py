@@ -96,6 +96,7 @@ def _normalized(path: Path) -> str:
     return "\n".join(lines)
 
 
+@pytest.mark.slow
 def test_shipped_planar_set_is_what_its_command_writes(tmp_path):
     # configs/problems/README.md: --robot planar --count 12 --seed 1; problem i does not depend
     # on --count, so the first two are regenerated here
@@ -189,6 +190,7 @@ def _check_set(folder: Path, count: int) -> tuple[list[float], list[float]]:
     return least, witness
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(SETS))
 def test_shipped_sets_are_feasible_by_construction(name):
     _check_set(SHIPPED / name, SETS[name])
@@ -254,6 +256,7 @@ def test_timed_out_job_is_a_row(planar_set, tmp_path):
         assert r["error"] == "timeout after 0.05 s" and r["min_clearance"] == ""
 
 
+@pytest.mark.slow
 def test_failed_job_is_a_row_with_its_error(tmp_path):
     folder = tmp_path / "broken"
     folder.mkdir()

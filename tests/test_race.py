@@ -248,6 +248,7 @@ def test_a_first_attempt_that_meets_the_target_early_has_only_the_motion_start_b
     assert attempts[1]["effort"] == MOTION_MISS and all("not run" in a for a in attempts[2:])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("processes", [1, 2])
 def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(monkeypatch, processes):
     """On the planar arm the first attempt begins with the shooting from dp's motion (the real dp
@@ -333,6 +334,7 @@ def test_an_attempt_with_a_budget_takes_no_core_of_its_own(budgets, running):
         race.stop()
 
 
+@pytest.mark.slow
 def test_past_the_effort_budget_the_continuation_takes_no_further_step():
     """A real continuation (shipped planar 006, a target out of reach) with its Effort's budget
     spent after the first shooting: no tangent or further step, only the answer's polish to the

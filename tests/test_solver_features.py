@@ -106,6 +106,7 @@ def test_two_obstacles_and_two_collidable_links():
     assert result.max_tracking_error <= 1e-9 * problem.reach
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["least-norm", "global-costate"])
 def test_joint_limits_are_held_in_the_null_space(scheme):
     """The horizontal path drives joint 3 from 68 to 134 degrees; its upper limit is set to
