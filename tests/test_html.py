@@ -21,8 +21,6 @@ from redundancy.viz.meshcat_scene import MeshcatScene
 
 from browser import SIZE, changed_pixels, screenshot, wait_until_served
 
-pytestmark = pytest.mark.slow  # Chromium on the pages
-
 PIXELS = SIZE[0] * SIZE[1]
 
 
@@ -39,6 +37,7 @@ def hidden_scene_page(result) -> str:
     return static_page.synchronous_commands(vis.static_html())
 
 
+@pytest.mark.slow
 def test_saved_page_draws_the_robot_and_plays_the_motion(tmp_path, capsys, horizontal):
     page = tmp_path / "thesis.html"
     code = main(["run", "thesis_horizontal", "--out", str(tmp_path / "out"), "--html", str(page),
@@ -63,6 +62,7 @@ def test_saved_page_draws_the_robot_and_plays_the_motion(tmp_path, capsys, horiz
     assert changed_pixels(end, again) < 0.001 * PIXELS
 
 
+@pytest.mark.slow
 def test_a_panda_loaded_directly_is_drawn_and_moves(tmp_path):
     from panda_scene import panda_problem
 
@@ -81,6 +81,7 @@ def test_a_panda_loaded_directly_is_drawn_and_moves(tmp_path):
     assert changed_pixels(start, end) > 0.002 * PIXELS
 
 
+@pytest.mark.slow
 def test_the_view_command_serves_a_live_page_until_interrupted(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "redundancy", "view", "thesis_horizontal",
                              "--duration", "60", "--playback", "1", "--quiet"],

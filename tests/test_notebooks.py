@@ -13,8 +13,6 @@ from nbclient import NotebookClient
 
 from helpers import ROOT
 
-pytestmark = pytest.mark.slow  # the notebooks executed
-
 NOTEBOOKS = ROOT / "notebooks"
 
 
@@ -43,6 +41,7 @@ def test_committed_without_outputs(name):
             assert cell.outputs == [] and cell.execution_count is None, (name, cell.source[:60])
 
 
+@pytest.mark.slow
 def test_thesis_reproduction_notebook(tmp_path):
     book, key = execute("01_thesis_reproduction.ipynb", tmp_path)
     assert key["python"] == sys.executable  # the kernel is this environment's interpreter
@@ -63,6 +62,7 @@ def test_thesis_reproduction_notebook(tmp_path):
     assert sum("<caption" in h for h in outputs(book, "text/html")) == 6  # tables 1-6
 
 
+@pytest.mark.slow
 def test_panda_avoidance_notebook(tmp_path):
     book, key = execute("02_panda_avoidance.ipynb", tmp_path)
     assert key["python"] == sys.executable
@@ -95,6 +95,7 @@ def test_panda_avoidance_notebook(tmp_path):
         assert f"<title>{scene}: global-costate (newton)</title>" in view
 
 
+@pytest.mark.slow
 def test_compare_schemes_notebook(tmp_path):
     book, key = execute("03_compare_schemes.ipynb", tmp_path)
     assert key["python"] == sys.executable
@@ -115,6 +116,7 @@ def test_compare_schemes_notebook(tmp_path):
     assert any("<iframe srcdoc=" in h and "redundancyCommand(" in h for h in outputs(book, "text/html"))
 
 
+@pytest.mark.slow
 def test_from_a_planner_notebook(tmp_path):
     book, key = execute("04_from_a_planner.ipynb", tmp_path)
     assert key["python"] == sys.executable

@@ -17,8 +17,6 @@ import pytest
 
 from helpers import read_config
 
-pytestmark = pytest.mark.slow  # solves on a pseudo-terminal
-
 
 def slow_scene(scene_file):
     """The thesis' horizontal path cut into 600 segments with Newton shooting, the ball 0.2 higher
@@ -61,6 +59,7 @@ def run(config, out, *, tty: bool, quiet: bool) -> tuple[int, str]:
         os.close(master)
 
 
+@pytest.mark.slow
 def test_bar_on_a_terminal_only_and_not_when_quiet(tmp_path, scene_file):
     config = slow_scene(scene_file)
     cases = {"terminal": (True, False), "terminal --quiet": (True, True), "pipe": (False, False)}
@@ -77,6 +76,7 @@ def test_bar_on_a_terminal_only_and_not_when_quiet(tmp_path, scene_file):
     assert outcomes["pipe"][1] == ""
 
 
+@pytest.mark.slow
 def test_a_quick_solve_shows_no_bar_even_on_a_terminal(tmp_path):
     code, err = run("thesis_vertical", tmp_path / "out", tty=True, quiet=False)
     assert code == 0 and "lambda(t1)" not in err and err.strip() == ""

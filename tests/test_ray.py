@@ -18,8 +18,6 @@ from redundancy.problems.sweep import TIME_COLUMNS
 
 from helpers import SETS
 
-pytestmark = pytest.mark.slow  # a local Ray instance
-
 SHIPPED = SETS / "planar_position"
 PROBLEMS = ("planar_position_000", "planar_position_001")
 SCHEMES = "least-norm,dp"
@@ -70,6 +68,7 @@ def local_ray():
     ray.shutdown()
 
 
+@pytest.mark.slow
 def test_ray_gives_the_local_table_and_resumes(problem_set, local, local_ray, tmp_path):
     on_ray = tmp_path / "ray"
     assert cli("sweep", problem_set, "--schemes", SCHEMES, "--engine", "ray", "--out", on_ray, "--quiet") == 0
@@ -104,6 +103,7 @@ def test_an_address_needs_the_ray_engine(problem_set, tmp_path, capsys):
 
 
 # --- the scoreboard ---------------------------------------------------------------------------
+@pytest.mark.slow
 def test_scoreboard_of_sweeps(local, tmp_path, capsys):
     from PIL import Image
 
