@@ -35,8 +35,8 @@ def scenes(folder: Path) -> dict[str, Path]:
 
     def far(i):
         d = rng.normal(size=3)
-        return {"name": f"far{i}", "shape": "sphere", "center": (d / np.linalg.norm(d) * rng.uniform(3.0, 5.0)).tolist(),
-                "radius": 0.06}
+        center = d / np.linalg.norm(d) * rng.uniform(3.0, 5.0)
+        return {"name": f"far{i}", "shape": "sphere", "center": center.tolist(), "radius": 0.06}
 
     def near(i):
         import redundancy
@@ -100,7 +100,8 @@ def main(argv=None) -> int:
 
 def table(rows: dict) -> list[str]:
     """The rows as a Markdown table (BENCHMARKS.md)."""
-    lines = ["| obstacles | pairs queried | left out | passed | min clearance (m) | rollouts | solve (s) | x one obstacle |",
+    lines = ["| obstacles | pairs queried | left out | passed | min clearance (m) | rollouts | solve (s) "
+             "| x one obstacle |",
              "|---|---:|---:|---|---:|---:|---:|---:|"]
     for name, r in rows.items():
         lines.append(f"| {name} | {r['pairs']} | {r['pairs_out_of_reach']} | {'yes' if r['passed'] else 'no'} | "

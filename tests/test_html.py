@@ -37,6 +37,7 @@ def hidden_scene_page(result) -> str:
     return static_page.synchronous_commands(vis.static_html())
 
 
+@pytest.mark.slow
 def test_saved_page_draws_the_robot_and_plays_the_motion(tmp_path, capsys, horizontal):
     page = tmp_path / "thesis.html"
     code = main(["run", "thesis_horizontal", "--out", str(tmp_path / "out"), "--html", str(page),
@@ -61,6 +62,7 @@ def test_saved_page_draws_the_robot_and_plays_the_motion(tmp_path, capsys, horiz
     assert changed_pixels(end, again) < 0.001 * PIXELS
 
 
+@pytest.mark.slow
 def test_a_panda_loaded_directly_is_drawn_and_moves(tmp_path):
     from panda_scene import panda_problem
 
@@ -79,6 +81,7 @@ def test_a_panda_loaded_directly_is_drawn_and_moves(tmp_path):
     assert changed_pixels(start, end) > 0.002 * PIXELS
 
 
+@pytest.mark.slow
 def test_the_view_command_serves_a_live_page_until_interrupted(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "redundancy", "view", "thesis_horizontal",
                              "--duration", "60", "--playback", "1", "--quiet"],
@@ -88,7 +91,8 @@ def test_the_view_command_serves_a_live_page_until_interrupted(tmp_path):
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         line = proc.stdout.readline().strip()
-        assert line.startswith("meshcat: http://127.0.0.1:"), (line, proc.stderr.read() if proc.poll() is not None else "")
+        assert line.startswith("meshcat: http://127.0.0.1:"), (
+            line, proc.stderr.read() if proc.poll() is not None else "")
         url = line.split(" ", 1)[1]
         wait_until_served(url)
         # a Chromium that opens the live page in its first moments can hang (seen under pytest's

@@ -15,10 +15,10 @@ import pytest
 import yaml
 
 import redundancy
-from redundancy.solver.checks import check_motion
 from redundancy.cli import main
 from redundancy.problems.generate import ROBOTS
 from redundancy.problems.sweep import COLUMNS, TIME_COLUMNS, summarize
+from redundancy.solver.checks import check_motion
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "configs" / "problems"
@@ -59,6 +59,7 @@ def _files(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
+@pytest.mark.slow
 def test_generation_is_reproducible(tmp_path):
     for robot in ("planar", "panda"):
         a, b, c = (tmp_path / robot / n for n in "abc")
@@ -72,7 +73,8 @@ def test_generation_is_reproducible(tmp_path):
 
 def test_generation_gives_up_clearly_after_its_attempts(tmp_path, capsys):
     # problem 0 of seed 1 takes 2 starts (configs/problems/planar_position: meta.attempts)
-    assert yaml.safe_load((SHIPPED / "planar_position" / "planar_position_000.yaml").read_text())["meta"]["attempts"] == 2
+    shipped = yaml.safe_load((SHIPPED / "planar_position" / "planar_position_000.yaml").read_text())
+    assert shipped["meta"]["attempts"] == 2
     assert cli("problems", "generate", "--robot", "planar", "--count", 1, "--seed", 1, "--max-attempts", 1,
                "--out", tmp_path) == 3
     err = capsys.readouterr().err.strip()
@@ -94,6 +96,7 @@ def _normalized(path: Path) -> str:
     return "\n".join(lines)
 
 
+@pytest.mark.slow
 def test_shipped_planar_set_is_what_its_command_writes(tmp_path):
     # configs/problems/README.md: --robot planar --count 12 --seed 1; problem i does not depend
     # on --count, so the first two are regenerated here
@@ -187,16 +190,19 @@ def _check_set(folder: Path, count: int) -> tuple[list[float], list[float]]:
     return least, witness
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(SETS))
 def test_shipped_sets_are_feasible_by_construction(name):
     _check_set(SHIPPED / name, SETS[name])
 
 
+@pytest.mark.slow
 def test_generated_set_is_feasible_by_construction(planar_set):
     _check_set(planar_set, 2)
 
 
 # --- the sweep --------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_sweep_table_same_with_one_or_two_workers(planar_set, swept, tmp_path):
     one = tmp_path / "one"
     assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 1, "--out", one, "--keep-runs",
@@ -219,6 +225,7 @@ def test_sweep_table_same_with_one_or_two_workers(planar_set, swept, tmp_path):
     assert summary["median_solve_time_vs_least_norm"] == 1.0
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes(planar_set, swept, tmp_path):
     out = tmp_path / "resumed"
     shutil.copytree(swept, out)
@@ -237,6 +244,7 @@ def test_killed_sweep_resumes(planar_set, swept, tmp_path):
     assert len((out / "sweep.log").read_text().splitlines()) == len(log_before) + 1
 
 
+@pytest.mark.slow
 def test_timed_out_job_is_a_row(planar_set, tmp_path):
     out = tmp_path / "timeout"
     assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 2, "--timeout", 0.05,
@@ -248,6 +256,7 @@ def test_timed_out_job_is_a_row(planar_set, tmp_path):
         assert r["error"] == "timeout after 0.05 s" and r["min_clearance"] == ""
 
 
+@pytest.mark.slow
 def test_failed_job_is_a_row_with_its_error(tmp_path):
     folder = tmp_path / "broken"
     folder.mkdir()

@@ -68,6 +68,7 @@ def local_ray():
     ray.shutdown()
 
 
+@pytest.mark.slow
 def test_ray_gives_the_local_table_and_resumes(problem_set, local, local_ray, tmp_path):
     on_ray = tmp_path / "ray"
     assert cli("sweep", problem_set, "--schemes", SCHEMES, "--engine", "ray", "--out", on_ray, "--quiet") == 0
@@ -102,6 +103,7 @@ def test_an_address_needs_the_ray_engine(problem_set, tmp_path, capsys):
 
 
 # --- the scoreboard ---------------------------------------------------------------------------
+@pytest.mark.slow
 def test_scoreboard_of_sweeps(local, tmp_path, capsys):
     from PIL import Image
 

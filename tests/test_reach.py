@@ -17,6 +17,7 @@ from redundancy.model.proximity import Proximity
 from redundancy.model.reach import MARGIN_FRACTION, geometry_balls, obstacle_balls, out_of_reach, reach_margin
 from redundancy.model.urdf import load_robot
 from redundancy.schemes import make_scheme
+
 from helpers import CONFIGS, state_of
 
 ROBOTS = {
@@ -37,9 +38,9 @@ def test_every_pair_is_at_least_as_far_as_its_bound_at_random_configurations(nam
     for i in range(12):  # from inside the workspace to beyond it, three shapes
         direction = rng.normal(size=3)
         center = direction / np.linalg.norm(direction) * rng.uniform(0.3, 2.5)
-        make = (lambda c: sphere(f"s{i}", c, 0.05), lambda c: box(f"b{i}", c, [0.1, 0.3, 0.05]),
-                lambda c: capsule(f"c{i}", c, 0.04, 0.3))[i % 3]
-        obstacles.append(make(center))
+        shape = i % 3
+        obstacles.append(sphere(f"s{i}", center, 0.05) if shape == 0 else box(f"b{i}", center, [0.1, 0.3, 0.05])
+                         if shape == 1 else capsule(f"c{i}", center, 0.04, 0.3))
     proximity = Proximity(robot, obstacles, self_pairs=())
     balls = geometry_balls(robot)
     margin = 0.2

@@ -14,6 +14,7 @@ import redundancy
 from redundancy.cli import main
 from redundancy.io.build import builtin_configs
 from redundancy.model.proximity import Proximity
+
 from helpers import state_of
 
 THESIS = {"thesis_horizontal", "thesis_vertical", "thesis_diagonal"}  # claims: test_thesis_tables
@@ -52,6 +53,7 @@ def solved():
     return get
 
 
+@pytest.mark.slow
 def test_panda_line_sphere_summary_json_least_norm_collides_global_costate_clears(tmp_path, capsys):
     """The issue's headline: summary.json shows least-norm min clearance < 0 and global costate
     > 0, tracking error < 1e-4 m, converged."""
@@ -73,11 +75,13 @@ def test_panda_line_sphere_summary_json_least_norm_collides_global_costate_clear
     assert gc["max_orientation_error"] is None
 
 
+@pytest.mark.slow
 def test_panda_line_sphere_global_costate_clears_every_link(solved):
     problem, result = solved("panda_line_sphere")
     assert min(clearance_all_links(problem, result.trajectory).values()) > 0.02
 
 
+@pytest.mark.slow
 def test_panda_two_moving_spheres(solved):
     """Least norm runs into both moving spheres; the global costate scheme clears both with
     every link, tracking the line."""
@@ -95,6 +99,7 @@ def test_panda_two_moving_spheres(solved):
     np.testing.assert_allclose(centers[-1] - centers[0], [0, 0, -0.4], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_kinova_shelf(solved):
     """7 DOF, boxes: least norm hits the post, not the boards; the global costate with the
     bounded cost converges, tracks the line and clears the post and the boards with every link

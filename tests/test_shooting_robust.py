@@ -17,7 +17,7 @@ from redundancy.io.schema import SceneConfig
 from redundancy.schemes import GlobalCostate, make_scheme
 from redundancy.solver.shooting import RolloutOutcome, shoot
 
-from helpers import ROOT, costate_scheme, read_config, SETS
+from helpers import ROOT, SETS, costate_scheme, read_config
 
 
 @pytest.fixture
@@ -76,7 +76,8 @@ def test_arctan_undamped_newton_diverges_the_watchdog_goes_back_and_converges(x0
     assert watchdog.steps[:4] == ["relaxed"] * shooting.WATCHDOG_STEPS + [watchdog.steps[3]]
     assert watchdog.steps[3].startswith("restart")
     print(f"arctan from {x0}: backtracking {searched.iterations} iterations ({searched.rollouts} rollouts), "
-          f"newton {newton.iterations} ({newton.rollouts}), newton-watchdog {watchdog.iterations} ({watchdog.rollouts})")
+          f"newton {newton.iterations} ({newton.rollouts}), "
+          f"newton-watchdog {watchdog.iterations} ({watchdog.rollouts})")
 
 
 def test_a_non_finite_rollout_is_never_kept_as_a_full_step():
@@ -116,6 +117,7 @@ def stall_problem(integrator="exact", method="newton", line_search=True, q0_deg=
     return build_problem(SceneConfig.model_validate(data), base_dir=ROOT)
 
 
+@pytest.mark.slow
 def test_planar_stall_case_converges_with_the_exact_integrator(backtracking):
     stalled = redundancy.solve(stall_problem()).shooting
     assert not stalled.converged and stalled.residual_norm > 1.0  # stalls at |lambda(t1)| ~ 2.5
@@ -132,6 +134,7 @@ def test_planar_stall_case_converges_with_the_exact_integrator(backtracking):
           f"{report.iterations}/{report.rollouts}, newton-watchdog {watchdog.iterations}/{watchdog.rollouts}")
 
 
+@pytest.mark.slow
 def test_planar_stall_case_with_the_one_step_integrator_needs_about_undamped_newtons_iterations(backtracking):
     slow = redundancy.solve(stall_problem("one-step")).shooting
     # 35 iterations and 251 rollouts to converge on one machine; on an AVX2 one, rounding takes
@@ -159,6 +162,7 @@ STALLS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(STALLS))
 def test_variations_of_the_stall_case_converge(case):
     for method in ("newton", "newton-watchdog"):
@@ -188,6 +192,7 @@ def test_newton_on_the_thesis_paths_is_unchanged(config, integrator, monkeypatch
     np.testing.assert_array_equal(result.trajectory.q, before.trajectory.q)
 
 
+@pytest.mark.slow
 def test_newton_on_a_panda_scene_keeps_the_reference_iterates():
     """panda_line_sphere cuts its first step: newton keeps it (a >= 1/8), the reference numbers
     stay; newton-watchdog keeps the full step instead and reaches the same lambda(t0)."""
@@ -205,6 +210,7 @@ def test_newton_on_a_panda_scene_keeps_the_reference_iterates():
 
 
 # --- newton-broyden --------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_broyden_reaches_newtons_solution_with_fewer_rollouts_with_sensitivities():
     """On the thesis' horizontal path (exact integrator) and a shipped Panda problem, Broyden's
     updates reach the lambda(t0) exact Newton reaches, running fewer rollouts with sensitivities."""
@@ -214,7 +220,7 @@ def test_broyden_reaches_newtons_solution_with_fewer_rollouts_with_sensitivities
         run = scheme.residual_map(problem)
         counts = {}
 
-        def counted(method):
+        def counted(method, run=run, scheme=scheme, problem=problem, counts=counts):  # called with method only
             calls = []
 
             def rollout(lam, jacobian):

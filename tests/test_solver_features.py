@@ -17,6 +17,7 @@ from helpers import planar_config, planar_problem, read_config
 THESIS = ["thesis_horizontal", "thesis_vertical", "thesis_diagonal"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config", THESIS)
 def test_exact_integrator_keeps_the_tip_on_the_path_and_the_link_clear(config, tmp_path, scene_file, capsys):
     """integrator: exact on the thesis paths. With the thesis' own weights exact integration
@@ -47,10 +48,12 @@ TARGET_CASES = {
     "thesis start, exact integration": dict(),
     "vertical path, higher ball": dict(q0_deg=(35, 320, 90), center=(6.0, 6.0, 0.0), step=(0.0, 0.5, 0.0), segments=8),
     "diagonal path, ball to the right": dict(center=(7.0, 5.0, 0.0), step=(-0.4, 0.2, 0.0), segments=16),
-    "other start, diagonal up-left": dict(q0_deg=(30, 330, 60), center=(6.5, 4.5, 0.0), step=(-0.3, 0.3, 0.0), segments=14),
+    "other start, diagonal up-left": dict(q0_deg=(30, 330, 60), center=(6.5, 4.5, 0.0), step=(-0.3, 0.3, 0.0),
+                                          segments=14),
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(TARGET_CASES))
 def test_clearance_target_is_reached_or_reported_unreachable(case, tmp_path, scene_file):
     data = planar_config(**TARGET_CASES[case],
@@ -74,6 +77,7 @@ def test_clearance_target_is_reached_or_reported_unreachable(case, tmp_path, sce
           f"min clearance {clearance:.3f} (least-norm {ln.min_clearance:.3f}, Q=650 {base.min_clearance:.3f})")
 
 
+@pytest.mark.slow
 def test_an_unreachable_target_exits_4_and_says_so(tmp_path, scene_file, capsys):
     data = planar_config(scheme={"clearance_target": 5.0, "growth": 2.0, "max_weight_scale": 4.0})
     out = tmp_path / "out"
@@ -102,6 +106,7 @@ def test_two_obstacles_and_two_collidable_links():
     assert result.max_tracking_error <= 1e-9 * problem.reach
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["least-norm", "global-costate"])
 def test_joint_limits_are_held_in_the_null_space(scheme):
     """The horizontal path drives joint 3 from 68 to 134 degrees; its upper limit is set to

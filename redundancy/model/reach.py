@@ -97,7 +97,8 @@ def out_of_reach(robot: RobotModel, obstacles: Sequence[Obstacle], links: Sequen
             continue
         pieces = obstacle_balls(obstacle)
         for link in links:
-            gap = min(np.linalg.norm(balls[g][0] - c) - balls[g][1] - r for g in by_link.get(link, ()) for c, r in pieces)
+            gap = min(np.linalg.norm(balls[g][0] - c) - balls[g][1] - r
+                      for g in by_link.get(link, ()) for c, r in pieces)
             if gap > margin:
                 far.add((link, obstacle.name))
     return far

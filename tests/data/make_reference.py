@@ -1,8 +1,14 @@
 """Record tests/data/builtin_trajectories.npz (see tests/data/README.md): every built-in scene, or
 only the scenes named on the command line (the others' stored values kept)."""
-import sys, numpy as np, redundancy, time
+import sys
+import time
 from pathlib import Path
+
+import numpy as np
+
+import redundancy
 from redundancy.io.build import builtin_configs
+
 FILE = Path("tests/data/builtin_trajectories.npz")
 names = sys.argv[1:] or list(builtin_configs())
 out = {k: v for k, v in np.load(FILE).items() if k.split("__")[0] not in names} if sys.argv[1:] else {}
