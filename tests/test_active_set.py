@@ -134,6 +134,7 @@ def test_where_every_pair_is_active_the_shootings_rollout_is_the_check():
     assert own_cost(wide, problem, result.shooting.lambda0, scale) == (result.extra["cost"], result.extra["cost_eq31"])
 
 
+@pytest.mark.slow
 def test_the_round_over_every_pair_starts_from_the_last_solution(monkeypatch, solved):
     """Past ACTIVE_ROUNDS the last round takes every pair, from the costate of the last round's
     solution put in place over every pair (here the first round ends by a pair joining, so that

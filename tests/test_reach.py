@@ -27,6 +27,7 @@ ROBOTS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ROBOTS)
 def test_every_pair_is_at_least_as_far_as_its_bound_at_random_configurations(name):
     """At 200 random configurations inside the limits, coal's clearance of every (link geometry,
@@ -81,6 +82,7 @@ def _clutter(tmp_path, count: int, *, scheme: dict) -> redundancy.Problem:
     return redundancy.load(path)
 
 
+@pytest.mark.slow
 def test_far_obstacles_leave_the_queries_and_change_nothing(tmp_path):
     """99 spheres beyond reach: their pairs are left out (the proximity and the verdict's
     pairs are the one sphere's), summary.json counts them, and gradient projection's motion
@@ -97,6 +99,7 @@ def test_far_obstacles_leave_the_queries_and_change_nothing(tmp_path):
     assert b.summary()["pairs_out_of_reach"] == 99 * links and a.summary()["pairs_out_of_reach"] == 0
 
 
+@pytest.mark.slow
 def test_nothing_is_left_out_where_the_cost_acts_from_any_distance(tmp_path):
     """With Q given (the thesis' quadratic cost) every pair stays; a problem built without far
     pairs and then given the quadratic cost, or an influence distance past its margin, is

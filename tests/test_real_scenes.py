@@ -21,6 +21,8 @@ from redundancy.model.proximity import Proximity
 from redundancy.solver.checks import check_motion
 from redundancy.viz import static_page
 
+pytestmark = pytest.mark.slow  # each scene solved, and its page decoded
+
 SCENES = ["panda_table_shelf", "kinova_bin", "panda_point_cloud"]
 TARGET = 0.02  # the scenes' clearance target
 
