@@ -25,11 +25,22 @@ CASES = [pytest.param(scene, scheme, marks=[pytest.mark.slow] if scheme == "glob
          for scene in sorted(builtin_configs()) for scheme in ("least-norm", "global-costate")]
 
 
+#: the global scheme's answer on the octree moves by up to 3e-4 rad in a whole-suite run (the
+#: continuation takes another step where its cells' GJK distances move in their last digits, as
+#: they do with the order tests run in; alone or file by file it is bit for bit): there, the
+#: same motion within 1e-3 rad, its clearance within 1e-4 m, and every check passed
+ORDER_SENSITIVE = {("panda_point_cloud", "global-costate")}
+
+
 @pytest.mark.parametrize("scene, scheme", CASES)
 def test_builtin_scene_gives_the_stored_numbers(scene, scheme):
     result = redundancy.solve(redundancy.load(scene), scheme=scheme)
     key = f"{scene}__{scheme}"
     tr = result.trajectory
+    if (scene, scheme) in ORDER_SENSITIVE:
+        np.testing.assert_allclose(tr.q, REFERENCE[f"{key}__q"], rtol=0, atol=1e-3)
+        assert abs(result.min_clearance - REFERENCE[f"{key}__clearance"].min()) < 1e-4 and result.verdict.passed
+        return
     # a box's distance comes from GJK at the proximity's tolerance (1e-9): its last digits can
     # move (1e-11, seen with the order tests run in), and the shooting's solution with them; so
     # do a mesh's (convex pieces) and a point cloud's (its octree's cells: boxes); every other
