@@ -34,6 +34,19 @@ SCHEMES = "least-norm,global-costate,qp-dampers,gradient-projection"
 CPPFLOW = ("panda__1cube", "panda__2cubes")
 
 
+def _commit() -> str:
+    git = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True)
+    return git.stdout.strip()
+
+
+def _ran(work: Path, step: str) -> None:
+    """Record the commit ``step`` ran at in ``work/commits.json`` (the report says so where it differs)."""
+    path = work / "commits.json"
+    commits = json.loads(path.read_text()) if path.is_file() else {}
+    commits[step] = _commit()
+    path.write_text(json.dumps(commits, indent=2) + "\n")
+
+
 def _redundancy(*args: str) -> int:
     return subprocess.run([sys.executable, "-m", "redundancy", *args], cwd=ROOT).returncode
 
@@ -44,9 +57,11 @@ def generate_and_sweep(work: Path) -> None:
         if not (folder / "index.json").is_file():
             _redundancy("problems", "generate", "--robot", robot, "--task", task, "--count", str(count),
                         "--seed", str(seed), "--out", str(folder), "--max-attempts", "1000", "--quiet")
+            _ran(work, f"set {name}")
         schemes = SCHEMES + (",dp" if robot == "planar" else "")
         _redundancy("sweep", str(folder), "--schemes", schemes, "--workers", "2", "--timeout", "600",
                     "--out", str(work / "sweeps" / name), "--quiet")
+        _ran(work, f"sweep {name}")
 
 
 def cppflow(work: Path) -> None:
@@ -75,17 +90,20 @@ def cppflow(work: Path) -> None:
                          "min_clearance": result.verdict["clearance"].value,
                          "max_joint_step_deg": float(np.degrees(cpp["step"].value))})
     out.write_text(json.dumps(rows, indent=2) + "\n")
+    _ran(work, "cppflow")
 
 
 def clutter(work: Path) -> None:
     if not (work / "clutter.json").is_file():
         subprocess.run([sys.executable, str(ROOT / "benchmarks" / "clutter.py"), "--out", str(work / "clutter.json")],
                        cwd=ROOT, check=True)
+        _ran(work, "clutter")
 
 
 def bench(work: Path) -> None:
     if not (work / "bench.json").is_file():
         _redundancy("bench", "--out", str(work / "bench.json"))
+        _ran(work, "bench")
 
 
 # --- the report ------------------------------------------------------------------------------
@@ -143,15 +161,20 @@ def dp_labels(name: str, work: Path) -> list[str]:
 
 
 def render(work: Path, seconds: float | None) -> str:
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                            text=True).stdout.strip()
+    commit = _commit()
     import os
 
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     out = ["# Benchmarks", "",
            f"Today's state, at commit `{commit}` on {machine} (`python benchmarks/report.py`"
            + (f", {seconds / 3600:.1f} h" if seconds else "") + "). Speed is measured here, never asserted in "
-           "tests; the machine has slow phases, so the figures that matter are ratios taken in one run.", "",
+           "tests; the machine has slow phases, so the figures that matter are ratios taken in one run.", ""]
+    ran = json.loads((work / "commits.json").read_text()) if (work / "commits.json").is_file() else {}
+    earlier = {step: c for step, c in ran.items() if c != commit}
+    if earlier:
+        out += ["Steps run at an earlier commit (kept in `--work`): "
+                + "; ".join(f"{step} at `{c}`" for step, c in earlier.items()) + ".", ""]
+    out += [
            "![every scheme's pass rate against its median solve time, per set](benchmarks/scoreboard.png)", "",
            "## Generated problem sets, judged by the verdict", "",
            "Each set by `redundancy problems generate` (feasible by construction: a witness motion within every "
