@@ -67,7 +67,7 @@ def geometry_balls(robot: RobotModel) -> dict[int, tuple[np.ndarray, float]]:
             kind = model.joints[j].shortname()
             if i > 0:
                 reach += float(np.linalg.norm(model.jointPlacements[j].translation))
-            if kind.startswith("JointModelP"):  # prismatic, any axis
+            if kind.startswith("JointModelP") and not kind.startswith("JointModelPlanar"):  # prismatic, any axis
                 q = model.idx_qs[j]
                 reach += max(abs(float(model.lowerPositionLimit[q])), abs(float(model.upperPositionLimit[q])))
             elif not kind.startswith(_ROTATIONS):
