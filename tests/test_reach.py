@@ -133,3 +133,27 @@ def test_the_margin_follows_the_settings():
     assert reach_margin(dataclasses.replace(settings, influence_distance=0.5), 2.0) == pytest.approx(2.0)
     assert reach_margin(dataclasses.replace(settings, Q=(1.0,)), 2.0) is None
     assert reach_margin(dataclasses.replace(settings, Q=(1.0,), cost="bounded"), 2.0) == pytest.approx(1.0)
+
+
+def test_a_chain_with_a_planar_joint_is_unbounded(tmp_path):
+    """A planar joint translates without bound: the links after it keep every pair; a prismatic
+    joint adds its largest travel to the ball's radius."""
+    urdf = tmp_path / "planar_base.urdf"
+    link = ('<link name="{0}"><collision><geometry><sphere radius="0.05"/></geometry></collision>'
+            '<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+    urdf.write_text(f"""<robot name="r"><link name="world"/>{link.format("slider")}{link.format("base")}
+{link.format("arm")}{link.format("tip")}
+<joint name="slide" type="prismatic"><parent link="world"/><child link="slider"/><axis xyz="1 0 0"/>
+  <limit lower="-0.5" upper="2.0" effort="1" velocity="1"/></joint>
+<joint name="floor" type="planar"><parent link="slider"/><child link="base"/><axis xyz="0 0 1"/></joint>
+<joint name="turn" type="revolute"><parent link="base"/><child link="arm"/><origin xyz="0 0 0.3"/>
+  <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+<joint name="tip_joint" type="fixed"><parent link="arm"/><child link="tip"/><origin xyz="0.4 0 0"/></joint></robot>""")
+    robot = load_robot(urdf=str(urdf), end_effector="tip", task=["x", "y"])
+    balls = geometry_balls(robot)
+    by_link = {robot.model.frames[g.parentFrame].name: balls[i]
+               for i, g in enumerate(robot.collision_model.geometryObjects)}
+    assert by_link["slider"][1] == pytest.approx(2.0 + 0.05)  # the travel and the sphere
+    assert by_link["base"][1] == np.inf and by_link["arm"][1] == np.inf
+    far = out_of_reach(robot, [sphere("ball", [50.0, 0.0, 0.0], 0.1)], robot.collision_links, 0.5)
+    assert {link for link, _ in far} == {"slider"}
