@@ -150,6 +150,11 @@ def test_a_chain_with_a_planar_joint_is_unbounded(tmp_path):
   <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
 <joint name="tip_joint" type="fixed"><parent link="arm"/><child link="tip"/><origin xyz="0.4 0 0"/></joint></robot>""")
     robot = load_robot(urdf=str(urdf), end_effector="tip", task=["x", "y"])
+    model, planar = robot.model, robot.model.getJointId("floor")
+    low, high = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
+    q = model.idx_qs[planar]
+    low[q:q + 4], high[q:q + 4] = -1.0, 1.0  # finite limits do not bound a planar joint's reach here
+    model.lowerPositionLimit, model.upperPositionLimit = low, high
     balls = geometry_balls(robot)
     by_link = {robot.model.frames[g.parentFrame].name: balls[i]
                for i, g in enumerate(robot.collision_model.geometryObjects)}

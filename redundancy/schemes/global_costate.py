@@ -38,9 +38,10 @@ from .continuation import (
 )
 from .costate_dynamics import CostateDynamics
 from .costate_motion import motion_controls, own_cost, recorded_motion
+from .effort import meets_target
 from .motion_start import ATTEMPT_BUDGET, MOTION_START, motion_attempt
 from .oracle_start import oracle_phase
-from .race import Outrun, Race, meets_target
+from .race import Outrun, Race
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
            "WARM_ITERATIONS"]

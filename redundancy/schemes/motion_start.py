@@ -53,9 +53,10 @@ from ..solver.adjoint import step_count
 from ..solver.descent import descend
 from ..solver.rollout import states_along
 from .continuation import Skipped, trajectory_min_clearance
+from .effort import meets_target
 from .gradient_projection import GradientProjection
 from .maciejewski_klein import MaciejewskiKlein
-from .race import RACE_AFTER, OverBudget, meets_target
+from .race import RACE_AFTER, OverBudget
 
 __all__ = ["MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "ATTEMPT_BUDGET", "DESCENT_ITERATIONS",
            "DESCENT_EVALUATIONS", "MIN_COSINE", "FIT_ROLLOUTS", "NoMotionStart", "fitted_start", "local_motion",

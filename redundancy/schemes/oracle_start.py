@@ -28,8 +28,9 @@ import numpy as np
 
 from .continuation import attempt_label, attempt_record
 from .dp_oracle import planar_geometry, solve_dp
+from .effort import meets_target
 from .motion_start import NoMotionStart, fitted_start
-from .race import RACE_AFTER, OverBudget, meets_target
+from .race import RACE_AFTER, OverBudget
 
 __all__ = ["ORACLE_START", "ORACLE_RESOLUTION", "ORACLE_SPACING", "INFLUENCE_PER_CLEARANCE", "ORACLE_BUDGET",
            "NODE_EFFORT", "applies", "oracle_attempt", "oracle_phase"]

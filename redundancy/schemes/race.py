@@ -41,7 +41,7 @@ import traceback
 from ..errors import NonFiniteRollout
 from .attempt_process import die_with_parent
 from .continuation import Skipped, attempt_label, attempt_record, trajectory_min_clearance
-from .effort import JACOBIAN_EFFORT, Effort, Outrun, OverBudget, _Unshared, meets_target  # noqa: F401 (re-exported)
+from .effort import JACOBIAN_EFFORT, Effort, Outrun, OverBudget, _Unshared, meets_target  # noqa: F401 (Effort, Outrun, OverBudget, JACOBIAN_EFFORT re-exported)
 
 __all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
 
