@@ -1,7 +1,7 @@
 """Benchmark problems: generate feasible-by-construction sets, sweep schemes over them.
 
     redundancy problems generate --robot NAME --count N --seed S --out DIR [--task position|pose]
-                                 [--clearance-target D] [--max-attempts A]
+                                 [--scene sphere|clutter] [--clearance-target D] [--max-attempts A]
     redundancy sweep SET_DIR [--schemes least-norm,global-costate] [--workers N] --out DIR
                              [--timeout S] [--keep-runs] [--engine local|ray] [--address ADDR]
     redundancy scoreboard DIR... --out DIR
@@ -36,6 +36,9 @@ def add_commands(subparsers) -> None:
     gen.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the YAML files and index.json")
     gen.add_argument("--task", choices=["position", "pose"], default="position",
                      help="position rows, or a full pose (7-DOF arms; one redundant DOF)")
+    gen.add_argument("--scene", choices=["sphere", "clutter"], default="sphere",
+                     help="sphere: one sphere on a line (default); clutter: 3-8 obstacles of mixed shapes on a "
+                          "line, polyline or arc (7-DOF arms)")
     gen.add_argument("--clearance-target", type=float, metavar="D",
                      help="model units (default 0.02 m; 0.3 for the planar arm, 15 times larger)")
     gen.add_argument("--max-attempts", type=int, default=200, metavar="A",
@@ -80,10 +83,10 @@ def _generate(args) -> int:
     from tqdm import tqdm
 
     start = time.perf_counter()
-    with tqdm(total=args.count, desc=f"generate {args.robot} {args.task}", unit="problem",
+    with tqdm(total=args.count, desc=f"generate {args.robot} {args.scene} {args.task}", unit="problem",
               file=sys.stderr, disable=args.quiet or not sys.stderr.isatty()) as bar:
         problems = generate_set(robot=args.robot, count=args.count, seed=args.seed, out=args.out,
-                                task=args.task, clearance_target=args.clearance_target,
+                                task=args.task, scene=args.scene, clearance_target=args.clearance_target,
                                 max_attempts=args.max_attempts,
                                 progress=lambda done: bar.update(done - bar.n))
     if not args.quiet:

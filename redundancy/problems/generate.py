@@ -69,11 +69,14 @@ from .robots import (
     WITNESS_TRIES,
     RobotSpec,
 )
-from .scene_text import _num, _repo_root, _robot_block, _scene_text, _urdf_entry
+from .scene_text import _line_block, _num, _repo_root, _robot_block, _scene_text, _sphere_entry, _urdf_entry
 from .witness import _min_singular_value, link_capsules, segment_distance, witness_motion
 
 __all__ = ["ROBOTS", "RobotSpec", "GeneratedProblem", "generate_set", "witness_motion",
            "segment_distance", "link_capsules"]
+
+
+SCENES = ("sphere", "clutter")
 
 
 @dataclass(frozen=True)
@@ -130,6 +133,16 @@ def _executable_witness(problem, q0, amplitudes, direction):
     return None, math.inf
 
 
+@dataclass(frozen=True)
+class DrawnPath:
+    """A drawn hand path: its kind, its YAML ``path:`` block and its corner points (world)."""
+
+    kind: str  #: line, polyline or arc
+    lines: list[str]
+    points: np.ndarray  #: (M, 3) world: the one-sphere line's two ends, a clutter path's points
+    step: np.ndarray | None = None  #: a line's step per segment
+
+
 class _Generator:
     """Builds the problems of one set (one robot and task) into ``out``."""
 
@@ -140,7 +153,7 @@ class _Generator:
         self.urdf_out = _urdf_entry(spec, out)
         self.urdf_abs = ((_repo_root() / "urdf" / spec.urdf).resolve().as_posix()
                          if spec.urdf is not None else None)  # for the scratch files
-        base = self._load(None, np.array([-1e-3 * spec.scale, 0.0, 0.0]), name="base")
+        base = self._load(None, _line_block(spec, np.array([-1e-3 * spec.scale, 0.0, 0.0])), name="base")
         self.model = base.robot.model
         self.frame = base.robot.ee_frame_id
         self.reach = base.robot.reach
@@ -151,16 +164,17 @@ class _Generator:
             raise ConfigError(f"collidable links without geometry: {', '.join(unknown)}", field="--robot")
         self.collidable = np.isin(self.links, spec.collidable_links)
 
-    def _load(self, q0: np.ndarray | None, step: np.ndarray, *, name: str):
-        """The obstacle-free least-norm problem of (q0, step) through a scratch YAML; q0 None:
-        a start known to be valid (the ready poses of configs/, zeros for the planar arm)."""
+    def _load(self, q0: np.ndarray | None, path: list[str], *, name: str):
+        """The obstacle-free least-norm problem of q0 and the ``path:`` block's lines through a
+        scratch YAML; q0 None: a start known to be valid (the ready poses of configs/, zeros
+        for the planar arm)."""
         spec = self.spec
         if q0 is None:
             nq = 3 if spec.planar else 7
             q0 = {"panda": np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]),
                   "kinova": np.radians([0, 15, 180, -130, 0, 55, 90])}.get(spec.name, np.zeros(nq))
         text = _scene_text(lines_robot=_robot_block(spec, self.task, q0, self.urdf_abs), spec=spec,
-                           name=name, step=step, sphere=None, target=self.target, header=[],
+                           name=name, path=path, obstacles=[], target=self.target, header=[],
                            scheme="least-norm", meta=None, description=None)
         path = self.scratch / f"{name}.yaml"
         path.write_text(text)
@@ -228,63 +242,103 @@ class _Generator:
                 "witness_clearance": float(w.min()), "start_clearance": float(w[0].min()),
                 "path_clearance": path_clear}
 
+    #: why a start was rejected, counted in the error when none is left
+    REJECTIONS = ("hand path below z = 0.1", "path out of reach or start in self-collision",
+                  "least norm off the path, its limits or singular", "witness off its limits or singular",
+                  "no sphere met the rules")
+    PLACEMENTS = SPHERE_TRIES  #: obstacle placements tried per witness
+    OBSTACLES = "sphere"  #: what is placed, for messages
+    WITNESSES = WITNESS_TRIES  #: witnesses drawn per start
+
+    def _name(self, index: int) -> str:
+        return f"{self.spec.name}_{self.task}_{index:03d}"
+
+    def _draw_path(self, rng: np.random.Generator, q0: np.ndarray) -> DrawnPath | None:
+        """A straight path from the hand at q0; None if it passes below FLOOR_HEIGHT."""
+        spec = self.spec
+        step = _draw_step(spec, rng)
+        p0 = _ee_point(self.model, self.frame, q0)
+        p1 = p0 + spec.segments * step
+        if not spec.planar and min(p0[2], p1[2]) < FLOOR_HEIGHT:
+            return None
+        return DrawnPath("line", _line_block(spec, step), np.array([p0, p1]), step)
+
+    def _rejections(self) -> str:
+        """More on why, for the error when no problem is found."""
+        return ""
+
+    def _draw_amplitudes(self, rng: np.random.Generator) -> np.ndarray:
+        """The witness's sine-mode amplitudes, rad."""
+        return rng.uniform(-NULL_AMPLITUDE, NULL_AMPLITUDE, size=MODES)
+
+    def _motion(self, q: np.ndarray):
+        """What the placement reads of a joint trajectory: the link capsules' end points."""
+        return link_capsules(self.model, self.geometry, q)[:2]
+
+    def _place(self, rng, ln_motion, w_motion, path: DrawnPath, q_w: np.ndarray) -> dict | None:
+        return self._try_sphere(rng, ln_motion, w_motion, tuple(path.points))
+
+    def _least_norm(self, problem) -> np.ndarray | None:
+        """Least norm's joint trajectory, None unless it follows the path within the limits
+        (LIMIT_MARGIN), away from singularities (SIGMA_MIN)."""
+        reach = self.reach
+        ln = make_scheme(problem, "least-norm").solve(problem).trajectory
+        q_ln = np.asarray(ln.q)
+        lower = problem.robot.lower_limits + LIMIT_MARGIN
+        upper = problem.robot.upper_limits - LIMIT_MARGIN
+        if (not np.all(np.isfinite(q_ln)) or float(np.max(ln.tracking_error)) > 1e-9 * reach
+                or np.any(q_ln < lower) or np.any(q_ln > upper)
+                or _min_singular_value(problem, q_ln) < SIGMA_MIN * reach):
+            return None
+        return q_ln
+
     def problem(self, index: int) -> GeneratedProblem:
         """Problem ``index``: draw until every rule holds, write it, check it through the library."""
         spec = self.spec
         rng = np.random.default_rng([self.seed, index])
-        name = f"{spec.name}_{self.task}_{index:03d}"
-        rejected = dict.fromkeys(("hand path below z = 0.1", "path out of reach or start in self-collision",
-                                  "least norm off the path, "
-                                  "its limits or singular", "witness off its limits or singular",
-                                  "no sphere met the rules"), 0)
+        name = self._name(index)
+        rejected = dict.fromkeys(self.REJECTIONS, 0)
         reasons = list(rejected)
         for attempt in range(1, self.max_attempts + 1):
-            q0, step = _draw_start(spec, self.model, rng), _draw_step(spec, rng)
-            p0 = _ee_point(self.model, self.frame, q0)
-            p1 = p0 + spec.segments * step
-            if not spec.planar and min(p0[2], p1[2]) < FLOOR_HEIGHT:
+            q0 = _draw_start(spec, self.model, rng)
+            path = self._draw_path(rng, q0)
+            if path is None:
                 rejected[reasons[0]] += 1
                 continue
             try:
-                problem = self._load(q0, step, name="candidate")
+                problem = self._load(q0, path.lines, name="candidate")
             except ConfigError:  # a path point beyond the reach, or a start in self-collision
                 rejected[reasons[1]] += 1
                 continue
-            reach = self.reach
-            ln = make_scheme(problem, "least-norm").solve(problem).trajectory
-            q_ln = np.asarray(ln.q)
-            lower = problem.robot.lower_limits + LIMIT_MARGIN
-            upper = problem.robot.upper_limits - LIMIT_MARGIN
-            if (not np.all(np.isfinite(q_ln)) or float(np.max(ln.tracking_error)) > 1e-9 * reach
-                    or np.any(q_ln < lower) or np.any(q_ln > upper)
-                    or _min_singular_value(problem, q_ln) < SIGMA_MIN * reach):
+            q_ln = self._least_norm(problem)
+            if q_ln is None:
                 rejected[reasons[2]] += 1
                 continue
-            ln_caps = link_capsules(self.model, self.geometry, q_ln)[:2]
-            path_ends = (p0, p1)
+            ln_motion = self._motion(q_ln)
             witnesses = 0
-            for _ in range(WITNESS_TRIES):
-                amplitudes = rng.uniform(-NULL_AMPLITUDE, NULL_AMPLITUDE, size=MODES)
+            for _ in range(self.WITNESSES):
+                amplitudes = self._draw_amplitudes(rng)
                 direction = rng.normal(size=self.model.nv)
                 q_w, sigma = _executable_witness(problem, q0, amplitudes, direction)
-                if q_w is None or sigma < SIGMA_MIN * reach:
+                if q_w is None or sigma < SIGMA_MIN * self.reach:
                     continue
                 witnesses += 1
-                w_caps = link_capsules(self.model, self.geometry, q_w)[:2]
-                for _ in range(SPHERE_TRIES):
-                    found = self._try_sphere(rng, ln_caps, w_caps, path_ends)
+                w_motion = self._motion(q_w)
+                for _ in range(self.PLACEMENTS):
+                    found = self._place(rng, ln_motion, w_motion, path, q_w)
                     if found is None:
                         continue
-                    written = self._write(index, name, q0, step, found, q_w, attempt)
+                    written = self._write(index, name, q0, path, found, q_w, attempt)
                     if written is not None:
                         return written
             rejected[reasons[4] if witnesses else reasons[3]] += 1
         why = ", ".join(f"{n} {r}" for r, n in rejected.items() if n)
         raise SolveError(f"problem {index} of seed {self.seed} ({spec.name}, {self.task}): no start, "
-                         f"witness and sphere met every rule in {self.max_attempts} attempts ({why}); "
+                         f"witness and {self.OBSTACLES} met every rule in {self.max_attempts} attempts ({why}"
+                         f"{self._rejections()}); "
                          "raise --max-attempts or try another seed", exit_code=ExitCode.NOT_CONVERGED)
 
-    def _text(self, index, name, q0, step, found, attempts, least_norm) -> tuple[str, dict]:
+    def _text(self, index, name, q0, path, found, attempts, least_norm) -> tuple[str, dict]:
         """The YAML text of a problem and its metadata, with least norm's clearance given."""
         spec, s = self.spec, self.spec.scale
         unit = "m" if s == 1.0 else "model units"
@@ -315,17 +369,18 @@ class _Generator:
         description = (f"random {self.task} problem {index} of seed {self.seed}: the least-norm motion "
                        f"hits the sphere, a witness motion clears it by {found['witness_clearance']:.3g}")
         text = _scene_text(lines_robot=_robot_block(spec, self.task, q0, self.urdf_out), spec=spec,
-                           name=name, step=step, sphere=(found["center"], found["radius"]),
+                           name=name, path=path.lines,
+                           obstacles=[_sphere_entry("ball", found["center"], found["radius"])],
                            target=self.target, header=header, scheme="global-costate", meta=meta,
                            description=description)
         return text, meta
 
-    def _write(self, index, name, q0, step, found, q_w, attempts) -> GeneratedProblem | None:
+    def _write(self, index, name, q0, path, found, q_w, attempts) -> GeneratedProblem | None:
         """Write the YAML and the witness, then check them through the library: least norm's
         minimum clearance as it measures it (the value written) must agree with ours (1e-6
         scale) and lie in the depth range; None (files removed) if not."""
         s = self.spec.scale
-        text, meta = self._text(index, name, q0, step, found, attempts, found["least_norm_clearance"])
+        text, meta = self._text(index, name, q0, path, found, attempts, found["least_norm_clearance"])
         yaml_path, witness_path = self.out / f"{name}.yaml", self.out / f"{name}.witness.npy"
         yaml_path.write_text(text)
         np.save(witness_path, np.ascontiguousarray(q_w, dtype=np.float64))
@@ -337,16 +392,18 @@ class _Generator:
             witness_path.unlink()
             return None
         if _num(measured, 6) != _num(found["least_norm_clearance"], 6):
-            text, meta = self._text(index, name, q0, step, found, attempts, measured)
+            text, meta = self._text(index, name, q0, path, found, attempts, measured)
             yaml_path.write_text(text)
         return GeneratedProblem(name, yaml_path, witness_path, meta)
 
 
 def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: str = "position",
-                 clearance_target: float | None = None, max_attempts: int = 200,
+                 scene: str = "sphere", clearance_target: float | None = None, max_attempts: int = 200,
                  progress=None) -> list[GeneratedProblem]:
     """Write ``count`` problems of ``robot`` ('panda', 'kinova', 'planar') and ``task``
-    ('position', 'pose': the 7-DOF arms only) into ``out`` with ``index.json``.
+    ('position', 'pose': the 7-DOF arms only) into ``out`` with ``index.json``. ``scene``:
+    ``sphere``, one sphere on a straight path (this module), or ``clutter``, 3-8 obstacles of
+    mixed shapes on a line, polyline or arc path (redundancy.problems.clutter; 7-DOF arms).
 
     ``clearance_target``: model units (default 0.02 m for the arms, 0.3 for the planar arm:
     0.02 times its scale). ``max_attempts``: starts drawn per problem before giving up
@@ -357,6 +414,10 @@ def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: st
     if task not in spec.tasks:
         raise ConfigError(f"task {task!r} is not available for {robot} (use {', '.join(spec.tasks)})",
                           field="--task")
+    if scene not in SCENES:
+        raise ConfigError(f"unknown scene {scene!r}; use one of {', '.join(SCENES)}", field="--scene")
+    if scene == "clutter" and spec.planar:
+        raise ConfigError(f"clutter scenes are for the 7-DOF arms, not {robot}", field="--scene")
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ConfigError(f"must be a positive integer (got {count!r})", field="--count")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -376,15 +437,20 @@ def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: st
     out.mkdir(parents=True, exist_ok=True)
     problems = []
     with tempfile.TemporaryDirectory(prefix="redundancy-generate-") as scratch:
-        generator = _Generator(spec, task, seed=seed, target=target, out=out,
-                               max_attempts=max_attempts, scratch=Path(scratch))
+        if scene == "clutter":
+            from .clutter import ClutterGenerator as generator_class
+        else:
+            generator_class = _Generator
+        generator = generator_class(spec, task, seed=seed, target=target, out=out,
+                                    max_attempts=max_attempts, scratch=Path(scratch))
         for index in range(count):
             problems.append(generator.problem(index))
             if progress is not None:
                 progress(index + 1)
     index_doc = {
         "generator": "redundancy problems generate",
-        "robot": robot, "task": task, "seed": seed, "count": count,
+        "robot": robot, "task": task, **({} if scene == "sphere" else {"scene": scene}), "seed": seed,
+        "count": count,
         "clearance_target": target,
         "units": "m" if spec.scale == 1.0 else "model units",
         "problems": [{"name": p.name, "file": p.yaml_path.name, "witness": p.witness_path.name,

@@ -62,21 +62,33 @@ def _robot_block(spec: RobotSpec, task: str, q0: np.ndarray, urdf: str | None) -
     return lines
 
 
-def _scene_text(*, lines_robot: list[str], spec: RobotSpec, name: str, step: np.ndarray,
-                sphere: tuple[np.ndarray, float] | None, target: float, header: list[str],
+def _line_block(spec: RobotSpec, step: np.ndarray) -> list[str]:
+    """The ``path:`` block of a line of ``spec.segments`` segments of ``step``."""
+    return ["  type: line", f"  step: {_vec(step, 9)}"] + _timing(spec)
+
+
+def _timing(spec: RobotSpec) -> list[str]:
+    return [f"  segments: {spec.segments}", f"  duration: {_num(spec.duration, 3)}"]
+
+
+def _sphere_entry(name: str, center: np.ndarray, radius: float) -> str:
+    return f"  - {{name: {name}, shape: sphere, center: {_vec(center, 4)}, radius: {_num(radius, 4)}}}"
+
+
+def _scene_text(*, lines_robot: list[str], spec: RobotSpec, name: str, path: list[str],
+                obstacles: list[str], target: float, header: list[str],
                 scheme: str, meta: dict[str, Any] | None, description: str | None) -> str:
+    """The YAML text; ``path`` the ``path:`` block's lines, ``obstacles`` the entries of
+    ``obstacles:`` (one line each, none: no obstacle)."""
     lines = [f"# {h}" if h else "#" for h in header]
     lines.append(f"name: {name}")
     if description:
         lines.append(f"description: {json.dumps(description)}")
     lines += lines_robot
     lines.append(f"  collidable_links: {_names(spec.collidable_links)}")
-    if sphere is not None:
-        center, radius = sphere
-        lines += ["obstacles:",
-                  f"  - {{name: ball, shape: sphere, center: {_vec(center, 4)}, radius: {_num(radius, 4)}}}"]
-    lines += ["path:", "  type: line", f"  step: {_vec(step, 9)}", f"  segments: {spec.segments}",
-              f"  duration: {_num(spec.duration, 3)}", "scheme:", f"  name: {scheme}"]
+    if obstacles:
+        lines += ["obstacles:", *obstacles]
+    lines += ["path:", *path, "scheme:", f"  name: {scheme}"]
     if scheme != "least-norm":
         lines.append(f"  clearance_target: {_num(target, 6)}")
     if meta:
