@@ -104,7 +104,7 @@ def test_shipped_clutter_sets_are_feasible_by_construction(name):
 
 
 def test_shipped_clutter_sets_mix_shapes_and_paths():
-    assert {"panda_clutter_position", "kinova_clutter_position", "kinova_clutter_pose"} <= set(CLUTTER_SETS)
+    assert {"panda_clutter_position", "panda_clutter_pose", "kinova_clutter_position"} <= set(CLUTTER_SETS)
     shapes, kinds = set(), set()
     for name in CLUTTER_SETS:
         for entry in json.loads((SHIPPED / name / "index.json").read_text())["problems"]:
@@ -116,13 +116,19 @@ def test_shipped_clutter_sets_mix_shapes_and_paths():
 
 
 @pytest.mark.slow
-def test_clutter_generation_is_reproducible_and_feasible(tmp_path):
-    a, b = tmp_path / "a", tmp_path / "b"
-    for out in (a, b):
-        assert cli("problems", "generate", "--scene", "clutter", "--robot", "panda", "--count", 1,
-                   "--seed", 61, "--out", out, "--quiet") == 0
-    assert {p.name: p.read_bytes() for p in a.iterdir()} == {p.name: p.read_bytes() for p in b.iterdir()}
-    _check_clutter_set(a)
+def test_shipped_clutter_problem_is_what_its_command_writes(tmp_path):
+    # configs/problems/README.md: --scene clutter --robot panda --count 3 --seed 61; problem i does
+    # not depend on --count, so the first is regenerated here
+    assert cli("problems", "generate", "--scene", "clutter", "--robot", "panda", "--count", 1, "--seed", 61,
+               "--out", tmp_path, "--quiet") == 0
+    shipped = SHIPPED / "panda_clutter_position"
+    written = sorted(p.name for p in tmp_path.iterdir() if p.name != "index.json")
+    assert written == sorted(p.name for p in shipped.iterdir() if p.name.startswith("panda_clutter_position_000"))
+    for name in written:
+        if name.endswith(".npy"):  # the same motion to rounding (numpy builds differ in the last bit)
+            np.testing.assert_allclose(np.load(tmp_path / name), np.load(shipped / name), rtol=0, atol=1e-12)
+        else:
+            assert (tmp_path / name).read_bytes() == (shipped / name).read_bytes(), name
 
 
 def test_clutter_on_the_planar_arm_is_a_one_line_error(tmp_path, capsys):
