@@ -1,5 +1,5 @@
-"""Matplotlib figures of results: the arm along the path, clearance per obstacle, joint angles, the
-costate and the shooting residual per iteration.
+"""Matplotlib figures of results: the arm along the path, three views of a 3D arm at its closest
+approach, clearance per obstacle, joint angles, the costate and the shooting residual per iteration.
 
 Every figure takes one result or several: ``arm_figure`` puts several side by side, the others
 overlay them in one axes with a label per result (scheme, shooting method, scene when they
@@ -26,10 +26,11 @@ from matplotlib.patches import Circle, Polygon
 from ..kinematics.state import KinematicState
 from ..model.obstacle_files import geometry_points
 from ..model.obstacles import FILE_SHAPES
+from . import views
 
-__all__ = ["arm_figure", "clearance_figure", "min_clearance_figure", "joints_figure", "costate_figure",
-           "residual_figure", "run_figures", "draw_arm", "draw_clearance", "draw_min_clearance", "draw_joints",
-           "draw_costate", "draw_residual", "result_label", "DPI"]
+__all__ = ["arm_figure", "views_figure", "clearance_figure", "min_clearance_figure", "joints_figure",
+           "costate_figure", "residual_figure", "run_figures", "draw_arm", "draw_clearance", "draw_min_clearance",
+           "draw_joints", "draw_costate", "draw_residual", "result_label", "DPI"]
 
 #: at most this many configurations of the arm in one panel (the thesis draws every path point)
 MAX_ARMS = 60
@@ -162,6 +163,49 @@ def arm_figure(results, path: Path | None = None, *, titles: Sequence[str] | Non
     for i, (ax, result) in enumerate(zip(axes[0], results)):
         draw_arm(ax, result, title=titles[i] if titles else None)
     return _save(fig, path)
+
+
+# --- three views of a 3D arm ------------------------------------------------------------------
+def views_figure(result, path: Path | None = None) -> Figure:
+    """A 3D arm in three orthographic views (columns: front x-z, side y-z, top x-y), at the start,
+    the closest approach (the path point of the smallest link-obstacle clearance the verdict
+    measures) and the end (rows), one scale throughout: every link's collision geometry and every
+    obstacle drawn as its silhouette (:mod:`redundancy.viz.views`), the desired hand path dashed,
+    the nearest link and obstacle highlighted with the shortest segment between them, and the
+    clearance in each row's title. Without a link-obstacle pair the middle row is the middle
+    path point."""
+    tr = result.trajectory
+    last = len(tr.times) - 1
+    closest = views.closest_step(result)
+    rows = [("start", 0), ("closest approach", closest) if closest is not None else ("midway", last // 2),
+            ("end", last)]
+    desired = _desired_positions(result)
+    fig = Figure(figsize=(8.6, 9.2), dpi=DPI, layout="constrained")
+    fig.suptitle(f"{result.problem.name}: {result_label(result)}", fontsize=11)
+    grid = fig.subplots(3, 3, sharex="col", sharey="col")  # a column: one view, one extent
+    extents = []  # per row and view, the (2, 2) corners drawn
+    for axes, (label, k) in zip(grid, rows):
+        scene = views.instant(result, k)
+        extents.append([views.draw_view(ax, scene, view, desired=desired) for ax, view in zip(axes, views.VIEWS)])
+        axes[1].set_title(_row_title(label, scene), fontsize=10)
+    for ax in grid[:-1].flat:  # a column's x axis is labelled once, at the bottom
+        ax.set_xlabel("")
+    corners = np.array(extents)  # (row, view, low/high, across/up)
+    low, high = corners[:, :, 0].min(axis=0), corners[:, :, 1].max(axis=0)
+    half = 0.53 * float((high - low).max())  # one scale in every panel: the widest extent, 6% margin
+    for ax, (cx, cy) in zip(grid[0], 0.5 * (low + high)):
+        ax.set_xlim(cx - half, cx + half)
+        ax.set_ylim(cy - half, cy + half)
+    if path is not None:
+        fig.savefig(path, dpi=DPI)
+    return fig
+
+
+def _row_title(label: str, scene) -> str:
+    where = f"{label}: path point {scene.k}, t = {scene.t:.3g} s"
+    if scene.clearance is None:
+        return f"{where}, no link-obstacle pair"
+    return f"{where}, clearance {scene.clearance:.4g} ({scene.pair})"
 
 
 # --- along the path ---------------------------------------------------------------------------
@@ -319,12 +363,13 @@ def residual_figure(results, path: Path | None = None) -> Figure:
 def run_figures(result, folder: Path) -> list[str]:
     """The figures of one run, written into ``folder``; returns their file names.
 
-    ``arm.png``, ``clearance.png`` and ``joints.png`` always; ``costate.png`` for costate schemes
-    and ``residual.png`` when the scheme shoots.
+    ``arm.png`` (:func:`arm_figure` for a planar arm, :func:`views_figure` for a 3D one),
+    ``clearance.png`` and ``joints.png`` always; ``costate.png`` for costate schemes and
+    ``residual.png`` when the scheme shoots.
     """
     folder = Path(folder)
     names = ["arm.png", "clearance.png", "joints.png"]
-    arm_figure(result, folder / "arm.png")
+    (arm_figure if views.planar(result) else views_figure)(result, folder / "arm.png")
     clearance_figure(result, folder / "clearance.png")
     joints_figure(result, folder / "joints.png")
     if result.trajectory.costate is not None:
