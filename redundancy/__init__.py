@@ -63,5 +63,7 @@ def solve(problem: Problem, *, scheme: str | None = None, warm_start: Result | W
     if isinstance(solver, GlobalCostate):
         return solver.solve(problem, progress=progress, warm_start=warm_start)
     result = solver.solve(problem, progress=progress)
-    result.extra["warm_start"] = {"used": False, "reason": f"{solver.name} has no costate"}
+    reason = "a free start (q0: free) solves each start cold" if problem.free_starts and solver.name != "dp" \
+        else f"{solver.name} has no costate"
+    result.extra["warm_start"] = {"used": False, "reason": reason}
     return result

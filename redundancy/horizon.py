@@ -122,7 +122,7 @@ def sub_problem(problem: Problem, *, start: int, end: int, q0: np.ndarray,
                           self_pairs=problem.proximity.self_pairs, reach_margin=problem.proximity.reach_margin)
     return dataclasses.replace(problem, name=f"{problem.name}@{k0}", obstacles=obstacles,
                                proximity=proximity, path=sub_path, q0=np.array(q0, dtype=float),
-                               settings=settings)
+                               settings=settings, free_starts=())
 
 
 def warm_settings(settings, *, lambda0: np.ndarray | None, weights: tuple | None):
@@ -283,6 +283,9 @@ def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: f
     of the same horizon, timed right after it."""
     if reveal not in REVEALS:
         raise ConfigError(f"unknown reveal {reveal!r}; use one of {', '.join(REVEALS)}", field="reveal")
+    if problem.free_starts:
+        raise ConfigError("the moving horizon runs from a fixed start: give q0 (or q0: ik), not q0: free",
+                          field="robot.q0")
     start = time.perf_counter()
     controller = Controller(problem, horizon_s=horizon_s, period_s=period_s, tol=tol)
     moving = [ob for ob in problem.obstacles if ob.moving] if reveal == "positions" else []

@@ -199,6 +199,8 @@ def _run(args) -> int:
               f"{clearance}, max tracking error {s['max_tracking_error']:.3g}"
               + (f", shooting {s['shooting_method']}: {s['iterations']} iterations, "
                  f"|lambda(t1)| {s['terminal_costate_norm']:.3g}" if result.shooting and "horizon" not in s else ""))
+        if "free_start" in s:
+            print(_free_start_line(s["free_start"]))
         if s.get("retiming"):
             print(f"retimed under the speed and acceleration limits: {s['retiming']['duration_s']:.4g} s "
                   f"(the path's own timing: {problem.path.duration:.4g} s)")
@@ -209,6 +211,16 @@ def _run(args) -> int:
                   f"{h['median_resolve_time_s']:.3g} s = {h['median_resolve_in_rollouts']:.3g} least-norm rollouts")
         print(f"wrote {out}/{', '.join(names)}" + (f" and {args.html}" if args.html else ""))
     return _verdict(problem, result, f"results written to {out}")
+
+
+def _free_start_line(record: dict) -> str:
+    """The start a free start (``q0: free``) took, in a line."""
+    q0 = "[" + ", ".join(f"{v:.4f}" for v in record["q0"]) + "]"
+    if "start" not in record:  # dp: every start at once
+        return f"free start: q0 = {q0} rad, of {record['tried']} IK solutions of the first pose in dp's graph"
+    which = "passed" if record["passed"] else "none passed: the best"
+    return (f"free start: q0 = {q0} rad, start {record['start']} of {record['tried']} tried "
+            f"({record['starts']} found; {which})")
 
 
 def _run_horizon(problem, args):

@@ -23,7 +23,7 @@ from pydantic import ValidationError
 from ..errors import ConfigError
 from ..kinematics.state import KinematicState
 from ..model import build, paths as paths_module
-from ..model.ik import start_by_ik
+from ..model.ik import start_by_ik, starts_by_ik
 from ..model.problem import Problem
 from ..model.proximity import Proximity
 from ..model.urdf import load_robot
@@ -112,34 +112,38 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
         obstacles = build.make_obstacles([_obstacle(oc, base_dir) for oc in scene.obstacles])
         if scene.world is not None:
             obstacles += _world(scene.world, base_dir, taken={ob.name for ob in obstacles})
-        if rc.q0 == "ik":
+        starts = None
+        if rc.q0 in ("ik", "free"):
             proximity = Proximity(robot, obstacles, links=rc.collidable_links, self_pairs=())
-            q0 = _start_by_ik(rc, scene.path, robot, proximity,
-                              self_collision=scene.limits is not False and scene.limits.self_collision)
+            q0, *rest = _starts_by_ik(rc, scene.path, robot, proximity,
+                                      self_collision=scene.limits is not False and scene.limits.self_collision)
+            starts = rest if rc.q0 == "free" else None
         else:
             q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
             robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")
             if scene.path.start is not None or scene.path.start_orientation is not None:
-                raise ConfigError("path.start and path.start_orientation go with q0: ik (else the path "
+                raise ConfigError("path.start and path.start_orientation go with q0: ik or free (else the path "
                                   "starts at the hand's placement at q0)", field="path.start")
         problem = build.problem(robot=robot, q0=q0, path=_path(scene.path, robot, q0), obstacles=obstacles,
                                 collidable_links=rc.collidable_links, settings=scheme_config.to_settings(),
                                 name=scene.name or (source.stem if source else "scene"), source=source,
-                                motion_limits="off" if scene.limits is False else scene.limits.arguments())
+                                motion_limits="off" if scene.limits is False else scene.limits.arguments(),
+                                starts=starts)
         make_scheme(problem)  # validates the scheme's sizes against the robot now
         return problem
     except ConfigError as exc:
         raise exc.located(source=src) from None
 
 
-def _start_by_ik(rc, pc, robot, proximity, *, self_collision: bool) -> np.ndarray:
-    """q0 from the path's first pose (``q0: ik``, the rule of redundancy.model.ik)."""
+def _starts_by_ik(rc, pc, robot, proximity, *, self_collision: bool) -> list[np.ndarray]:
+    """The starts from the path's first pose, by the rule of redundancy.model.ik: ``q0: ik``'s
+    one, or ``q0: free``'s (the first is ``q0: ik``'s)."""
     if pc.start is None:
-        raise ConfigError("q0: ik needs the path's first position", field="path.start")
+        raise ConfigError(f"q0: {rc.q0} needs the path's first position", field="path.start")
     rotation = None
     if robot.has_orientation:
         if pc.start_orientation is None:
-            raise ConfigError("q0: ik on a pose task needs the first orientation (w, x, y, z)",
+            raise ConfigError(f"q0: {rc.q0} on a pose task needs the first orientation (w, x, y, z)",
                               field="path.start_orientation")
         w, x, y, z = pc.start_orientation
         if abs(np.linalg.norm(pc.start_orientation) - 1.0) > 1e-6:
@@ -149,9 +153,11 @@ def _start_by_ik(rc, pc, robot, proximity, *, self_collision: bool) -> np.ndarra
         raise ConfigError(f"the task [{', '.join(robot.task)}] has no orientation rows",
                           field="path.start_orientation")
     ik = rc.ik or IKConfig()
-    start = np.asarray(pc.start, dtype=float)
-    return start_by_ik(robot, proximity, start[robot.point_rows], rotation, seeds=ik.seeds, seed=ik.seed,
-                       margin=ik.margin, self_collision=self_collision).q0
+    start = np.asarray(pc.start, dtype=float)[robot.point_rows]
+    options = dict(seeds=ik.seeds, seed=ik.seed, margin=ik.margin, self_collision=self_collision)
+    if rc.q0 == "ik":
+        return [start_by_ik(robot, proximity, start, rotation, **options).q0]
+    return list(starts_by_ik(robot, proximity, start, rotation, count=ik.starts, **options).q0s)
 
 
 def _relative(path: str, base_dir: Path) -> Path:

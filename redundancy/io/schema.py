@@ -51,11 +51,14 @@ __all__ = [
 
 # --- the schema -------------------------------------------------------------------------------
 class IKConfig(_Strict):
-    """``robot.ik``: the random seeds of the start search (see :mod:`redundancy.model.ik`)."""
+    """``robot.ik``: the start search (see :mod:`redundancy.model.ik`): its random seeds and, with
+    ``q0: free``, how many starts are tried."""
 
     seeds: PositiveInt = Field(64, description="random postures tried")
     seed: Annotated[int, BeforeValidator(_no_bool), Field(ge=0)] = Field(0, description="of numpy's generator")
     margin: NonNegative = Field(0.01, description="rad each iterate keeps inside every joint limit")
+    starts: PositiveInt = Field(4, description="with ``q0: free``: the most distinct starts the solve tries, "
+                                "the clearest first (dp takes any IK solution)")
 
 
 class RobotConfig(_Strict):
@@ -66,7 +69,9 @@ class RobotConfig(_Strict):
     package_dirs: list[str] = Field([], description="where ``package://`` mesh paths are found")
     end_effector: Annotated[str, Field(min_length=1)] = Field(description="a frame of the model")
     task: Annotated[list[str], Field(min_length=1)] = Field(description="rows among x, y, z (then rx, ry, rz)")
-    q0: list[Number] | Literal["ik"] | None = Field(None, description="rad, or ``ik``: from the path's start pose")
+    q0: list[Number] | Literal["ik", "free"] | None = Field(
+        None, description="rad, or ``ik``: from the path's start pose, or ``free``: the solve chooses among "
+        "IK solutions of it")
     q0_deg: list[Number] | None = Field(None, description="or the start in degrees")
     collidable_links: Annotated[list[str], Field(min_length=1)] | None = Field(
         None, description="links paired with the obstacles; default: every link with collision geometry")
@@ -77,16 +82,18 @@ class RobotConfig(_Strict):
     meshes: Literal["convex", "raw"] = Field("convex", description="mesh collision geometry: convex hulls or raw")
     srdf: str | None = Field(None, description="SRDF whose disabled pairs are not checked for self-collision "
                              "(relative path); default: beside the URDF, else example-robot-data's, else generated")
-    ik: IKConfig | None = Field(None, description="with ``q0: ik``: how the start is searched")
+    ik: IKConfig | None = Field(None, description="with ``q0: ik`` or ``free``: how the start is searched")
 
     @model_validator(mode="after")
     def _one_of(self) -> RobotConfig:
         if (self.urdf is None) == (self.example_robot_data is None):
             raise ValueError("give exactly one of urdf and example_robot_data")
         if (self.q0 is None) == (self.q0_deg is None):
-            raise ValueError("give exactly one of q0 (radians, or ik) and q0_deg (degrees)")
-        if self.ik is not None and self.q0 != "ik":
-            raise ValueError("ik settings need q0: ik")
+            raise ValueError("give exactly one of q0 (radians, ik or free) and q0_deg (degrees)")
+        if self.ik is not None and self.q0 not in ("ik", "free"):
+            raise ValueError("ik settings need q0: ik or q0: free")
+        if self.ik is not None and "starts" in self.ik.model_fields_set and self.q0 != "free":
+            raise ValueError("ik.starts needs q0: free (q0: ik takes the one clearest start)")
         return self
 
 
@@ -99,10 +106,10 @@ class _PathBase(_Strict):
                                              "under the speed and acceleration limits (TOPP-RA)")
     rotation: Vector3 | None = Field(None, description="pose tasks: world rotation vector over the path, rad")
     rotation_deg: Vector3 | None = Field(None, description="or in degrees")
-    start: Vector3 | None = Field(None, description="the path's first position (world), required with ``q0: ik``; "
-                                  "else it starts at the hand")
-    start_orientation: Quaternion | None = Field(None, description="with ``q0: ik`` on a pose task: the first "
-                                                 "orientation, a unit quaternion (w, x, y, z)")
+    start: Vector3 | None = Field(None, description="the path's first position (world), required with ``q0: ik`` "
+                                  "or ``free``; else it starts at the hand")
+    start_orientation: Quaternion | None = Field(None, description="with ``q0: ik`` or ``free`` on a pose task: the "
+                                                 "first orientation, a unit quaternion (w, x, y, z)")
 
     @model_validator(mode="after")
     def _one_of(self):

@@ -188,7 +188,7 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
             limits: Mapping[str, Sequence[float]] | None = None,
             package_dirs: Sequence[Path | str] = (), name: str = "problem",
             motion_limits: MotionLimits | Mapping[str, Any] | str | None = None,
-            source: Path | None = None) -> Problem:
+            source: Path | None = None, starts: Sequence[Sequence[float]] | None = None) -> Problem:
     """A checked :class:`Problem` from a planner's objects.
 
     ``robot``: see :func:`make_robot`, or a :class:`RobotModel` already loaded (e.g. a previous
@@ -206,7 +206,10 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
     can run (redundancy.model.limits): None for the robot's defaults (every limit on), a
     mapping of :func:`~redundancy.model.limits.motion_limits`'s options (``speed_scale``,
     ``acceleration``, ``max_step_deg``, ``margin``, ``self_collision``), a MotionLimits, or
-    ``"off"``. ``source``: the config file, when a config built it."""
+    ``"off"``. ``source``: the config file, when a config built it. ``starts``: a free start
+    (``q0: free``): more start configurations (nq,) on path point 0, each collision-free, that the
+    solve may take instead of q0, tried after it in this order (redundancy.schemes.free_start;
+    ``dp`` takes any IK solution of path point 0); None: the start is q0."""
     poses = _poses(path)
     if isinstance(robot, RobotModel):
         extra = {k: v for k, v in dict(end_effector=end_effector, task=task, locked_joints=locked_joints or None,
@@ -246,7 +249,21 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
                   settings=settings, source=source, limits=limits)
     out.check_start()
     out.check_path()
+    if starts is not None:
+        out.free_starts = (q, *(_free_start(out, start, f"starts[{i}]") for i, start in enumerate(starts)))
     return out
+
+
+def _free_start(problem: Problem, start, field: str) -> np.ndarray:
+    """One of ``starts`` checked like q0: a configuration inside the limits, on path point 0, clear."""
+    q = np.array(start, dtype=float).reshape(-1)
+    problem.robot.check_configuration(q, field=field)
+    try:
+        _check_start_on_path(problem.robot, q, problem.path)
+        problem.with_start(q).check_start()
+    except ConfigError as exc:
+        raise ConfigError(exc.message, field=field) from None
+    return q
 
 
 def make_obstacles(obstacles: Sequence[Obstacle | Mapping]) -> list[Obstacle]:

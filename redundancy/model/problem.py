@@ -45,6 +45,9 @@ class Problem:
     #: the damping mu reached at a singular J_e (model units per rad); default
     #: TOLERANCES.max_damping x reach
     max_damping: float = 0.0
+    #: a free start (``q0: free``): the start configurations the solve may take, each on path
+    #: point 0, q0 the first (redundancy.schemes.free_start); empty: the start is q0
+    free_starts: tuple[np.ndarray, ...] = ()
 
     def __post_init__(self) -> None:
         if self.limits is None:
@@ -53,6 +56,10 @@ class Problem:
             self.singular_threshold = TOLERANCES.singular_threshold * self.reach
         if self.max_damping <= 0.0:
             self.max_damping = TOLERANCES.max_damping * self.reach
+
+    def with_start(self, q0: np.ndarray) -> Problem:
+        """This problem from the start ``q0`` (one of :attr:`free_starts`), the start fixed."""
+        return dataclasses.replace(self, q0=np.array(q0, dtype=float), free_starts=())
 
     def with_self_pairs(self) -> Problem:
         """This problem with the robot's self pairs after its link-obstacle pairs (with

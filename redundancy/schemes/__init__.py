@@ -12,6 +12,7 @@ from .damped_least_squares import DampedLeastSquares
 from .defaults import complete
 from .direct import Direct
 from .dp import DynamicProgramming
+from .free_start import FreeStart
 from .global_costate import GlobalCostate
 from .gradient_projection import GradientProjection
 from .least_norm import LeastNorm
@@ -22,7 +23,7 @@ from .task_priority import TaskPriority
 
 __all__ = ["Scheme", "Progress", "LeastNorm", "GlobalCostate", "DynamicProgramming", "Direct", "LocalScheme",
            "DampedLeastSquares", "GradientProjection", "MaciejewskiKlein", "TaskPriority", "QPDampers",
-           "SCHEMES", "make_scheme"]
+           "FreeStart", "SCHEMES", "make_scheme"]
 
 #: every scheme by its config name
 SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LeastNorm, GlobalCostate, DynamicProgramming, Direct,
@@ -32,7 +33,16 @@ SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LeastNorm, GlobalC
 
 def make_scheme(problem, name: str | None = None) -> Scheme:
     """The scheme ``name`` (default: the problem's) built from the problem's settings, with
-    their sizes checked against the robot."""
+    their sizes checked against the robot; with a free start (``problem.free_starts``), solved
+    from each start in turn (:class:`FreeStart`), except ``dp``, whose first layer is free."""
+    scheme = _fixed_start_scheme(problem, name)
+    if problem.free_starts and scheme.name != DynamicProgramming.name:
+        return FreeStart(scheme, lambda fixed: _fixed_start_scheme(fixed, scheme.name))
+    return scheme
+
+
+def _fixed_start_scheme(problem, name: str | None) -> Scheme:
+    """:func:`make_scheme`'s scheme from the problem's q0."""
     settings = problem.settings
     name = name or settings.name
     if name not in SCHEMES:

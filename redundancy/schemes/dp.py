@@ -1,6 +1,7 @@
 """``dp``: the exhaustive oracle for one redundant DOF, as a scheme (redundancy.schemes.dp_oracle).
 
-It finds, over the discretised self-motion, the motion from q0 that maximises the minimum
+It finds, over the discretised self-motion, the motion from q0 (with ``q0: free``, from any
+start on path point 0: ``extra["free_start"]`` says which) that maximises the minimum
 clearance along the path (and among those the least sum |dq|^2), so it answers whether a
 clearance target is reachable at all (up to grid resolution and, on 7-DOF arms, the IK branches
 it tracks). The result is that motion, recorded at every path point like any rollout; with a
@@ -19,6 +20,9 @@ from .base import Progress, Scheme
 from .dp_oracle import DPSolution, solve_dp
 
 __all__ = ["DynamicProgramming"]
+
+#: how a free start is chosen, for the record (``extra["free_start"]``)
+BY = "dp's first layer: every IK solution of path point 0 in its graph"
 
 
 class DynamicProgramming(Scheme):
@@ -40,21 +44,27 @@ class DynamicProgramming(Scheme):
         """The oracle's whole answer (graph sizes, best clearance, where the graph breaks)."""
         d = self.settings.dp
         return solve_dp(problem, resolution=d.resolution, max_joint_step=d.max_joint_step,
-                        parameter_joint=d.parameter_joint)
+                        parameter_joint=d.parameter_joint, starts=problem.free_starts or None)
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
         start = time.perf_counter()
         solution = self.oracle(problem)
+        free = bool(problem.free_starts)
         if not solution.feasible:
-            raise SolveError(f"dp: no motion from q0 reaches path point {solution.break_point} with joint "
-                             f"steps <= {solution.max_joint_step:.4g} rad (grid of {solution.resolution})",
-                             exit_code=ExitCode.TARGET_NOT_MET)
+            raise SolveError(f"dp: no motion from {'any start' if free else 'q0'} reaches path point "
+                             f"{solution.break_point} with joint steps <= {solution.max_joint_step:.4g} rad "
+                             f"(grid of {solution.resolution})", exit_code=ExitCode.TARGET_NOT_MET)
+        if free:  # the start its motion took
+            problem = problem.with_start(solution.trajectory[0])
         result = Result(self.name, problem, replay(problem, solution.trajectory), converged=True,
                         path_tolerance=TOLERANCES.path_followed * problem.reach,
                         wall_time_s=time.perf_counter() - start, settings=self.record())
         result.extra.update({"dp_method": solution.method, "dp_parameter": solution.parameter,
                              "dp_best_clearance": solution.best_clearance,
                              "dp_nodes": int(solution.grid_sizes.sum()), "dp_cost": solution.cost})
+        if free:
+            result.extra["free_start"] = {"q0": problem.q0.tolist(), "tried": int(solution.grid_sizes[0]),
+                                          "by": BY}
         target = self.settings.clearance_target
         if target is not None:
             result.extra.update({"clearance_target": target,

@@ -40,7 +40,10 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   ``node_spacing`` apart; the values added stay for the later path points.
 
 Nodes outside the joint limits are dropped. The start is the problem's q0 alone (layer 0 has
-the one node q0), so the oracle answers "reachable from the given start". Consecutive nodes are
+the one node q0), so the oracle answers "reachable from the given start"; with a free start
+(``starts``: ``q0: free``) layer 0 holds every node of path point 0 (the continuation's also
+seeded from those starts), so it answers "reachable from some start" and its motion begins at
+the start it took. Consecutive nodes are
 joined when every joint's change is within its step bound (:func:`step_bounds`: the problem's
 step and speed limits at the path's timing, the bounds every scheme keeps, so dp and the other
 schemes agree on what is feasible; acceleration couples three path points and is left to the
@@ -89,7 +92,7 @@ KEPT_EDGES = 4_000_000
 class DPSolution:
     """The result of :func:`solve_dp`. Clearances in model units, joint values in rad."""
 
-    feasible: bool  #: False: no motion joins q0 to the last path point
+    feasible: bool  #: False: no motion joins the start (q0, or a free start's layer 0) to the last path point
     #: (N+1, nv) the motion (circular joints unwrapped from q0); None if infeasible
     trajectory: np.ndarray | None
     #: the best minimum clearance over all motions of the graph (-inf if infeasible)
@@ -98,8 +101,8 @@ class DPSolution:
     min_clearance: float
     clearance: np.ndarray | None  #: (N+1,) clearance at each path point of the motion
     cost: float  #: sum_k |q_{k+1} - q_k|^2 of the motion (rad^2)
-    grid_sizes: np.ndarray  #: (N+1,) nodes per path point in the graph (1 at k = 0: q0)
-    break_point: int | None  #: infeasible: the first path point no motion from q0 reaches
+    grid_sizes: np.ndarray  #: (N+1,) nodes per path point in the graph (1 at k = 0: q0, unless the start is free)
+    break_point: int | None  #: infeasible: the first path point no motion from the start reaches
     method: str  #: "planar" (closed form) or "continuation"
     parameter: str  #: "phi" (planar) or the parameter joint's name
     resolution: int
@@ -208,9 +211,10 @@ def step_bounds(problem, max_joint_step: float | None, default: float) -> np.nda
     return bounds
 
 
-def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution: int, spacing: float):
+def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution: int, spacing: float, *,
+                   free: bool = False):
     """:func:`solve_dp`'s layers on the planar arm, over phi: (layers, their phi, their branch),
-    layer 0 = {q0}."""
+    layer 0 = {q0}, or (``free``) the whole self-motion at path point 0."""
     layers, params, branches = [joints.q0[None, :].copy()], [], []
     betas = geometry[2]
     theta = np.cumsum(geometry[3] + joints.q0)
@@ -218,6 +222,8 @@ def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution
     phi = phi0 + TWO_PI * np.arange(resolution) / resolution
     params.append(np.array([phi0]))
     branches.append(np.array([1 if wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
+    if free:
+        layers[0], params[0], branches[0] = planar_layer(geometry, targets[0, :2], phi, joints, spacing)
     for k in range(1, len(targets)):
         q, ph, br = planar_layer(geometry, targets[k, :2], phi, joints, spacing)
         layers.append(q), params.append(ph), branches.append(br)
@@ -225,12 +231,12 @@ def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution
 
 
 def _branch_layers(problem, joints: JointSpace, parameter_joint: str | None, resolution: int, spacing: float, *,
-                   seeds: int, reseeds: int, max_branches: int, track_margin: float):
+                   seeds: int, reseeds: int, max_branches: int, track_margin: float, starts=None):
     """:func:`solve_dp`'s layers by continuation over the parameter joint j: (j, its name, layers,
-    their q[j], their branch), layer 0 = {q0}, the nodes beyond the joint limits dropped."""
+    their q[j], their branch), layer 0 = {q0} (or, with ``starts``, the continuation's nodes of
+    path point 0, explored from them too), the nodes beyond the joint limits dropped."""
     robot = problem.robot
     nv, N = robot.model.nv, len(problem.path.targets) - 1
-    layers, params, branches = [joints.q0[None, :].copy()], [], []
     task = HeldJointIK(problem)
     names = robot.joint_names
     if parameter_joint is None:
@@ -243,10 +249,11 @@ def _branch_layers(problem, joints: JointSpace, parameter_joint: str | None, res
     values = parameter_grid(joints, j, resolution)
     grid = continuation_layers(task.newton, joints, j, values, N + 1, seeds=seeds,
                                reseeds=reseeds, max_branches=max_branches,
-                               track_margin=track_margin, spacing=spacing)
-    params.append(np.array([joints.q0[j]]))
-    branches.append(np.array([0]))
-    for layer in grid[1:]:
+                               track_margin=track_margin, spacing=spacing, starts=starts or ())
+    fixed = starts is None  # layer 0 = {q0}; else the continuation's, as every later one
+    layers, params, branches = ([joints.q0[None, :].copy()], [np.array([joints.q0[j]])], [np.array([0])]) if fixed \
+        else ([], [], [])
+    for layer in grid[1 if fixed else 0:]:
         qs = np.array([q for slot in layer.slots for q in slot]).reshape(-1, nv)
         ps = np.array([value for value, slot in zip(layer.values, layer.slots) for _ in slot])
         bs = np.array([b for slot in layer.slots for b in range(len(slot))], dtype=int)
@@ -259,7 +266,7 @@ def solve_dp(  # long: the checks, the layers and their clearances, the two pass
         problem, *, resolution: int = 360, max_joint_step: float | None = None,
         parameter_joint: str | None = None, clearance_tolerance: float | None = None,
         node_spacing: float | None = None, seeds: int = 8, reseeds: int = 2,
-        max_branches: int = 8, track_margin: float = 0.5) -> DPSolution:
+        max_branches: int = 8, track_margin: float = 0.5, starts=None) -> DPSolution:
     """The motion along the problem's path, from q0, that maximises the minimum clearance, by
     dynamic programming over the discretised self-motion (see the module docstring).
 
@@ -276,17 +283,20 @@ def solve_dp(  # long: the checks, the layers and their clearances, the two pass
     ``max_branches``, ``track_margin``: continuation only, the random start configurations at
     k = 0 and at every later path point, the branches kept per grid value, and how far (rad)
     beyond the joint limits a branch is still tracked (as a seed, not a node) in case it comes
-    back. Returns a :class:`DPSolution` (infeasible, with ``break_point``, if no motion joins
-    q0 to the last path point); raises ValueError for a problem without exactly one redundant
-    DOF or an unknown ``parameter_joint``.
+    back. ``starts``: a free start (configurations on path point 0, q0 among them): layer 0 is
+    every node of path point 0, not q0 alone, and the motion begins at the node it takes. Returns
+    a :class:`DPSolution` (infeasible, with ``break_point``, if no motion joins the start to the
+    last path point); raises ValueError for a problem without exactly one redundant DOF or an
+    unknown ``parameter_joint``.
 
     The planar default step, 15 deg, is about what the thesis' own motions take (its global
     costate scheme steps up to 7.2, 15.3 and 11.5 deg on its horizontal, vertical and diagonal
     paths; the first segment of the horizontal path cannot be done below about 6.5 deg).
 
-    Recurrence (layers k = 0..N, layer 0 = {q0}; c = node clearance)::
+    Recurrence (layers k = 0..N, layer 0 = {q0} or, with ``starts``, path point 0's nodes; c = node
+    clearance)::
 
-        b_0 = c(q0),   b_{k+1}(j) = min(c_{k+1}(j), max_{i: |q_j - q_i|_inf <= step} b_k(i))
+        b_0(i) = c_0(i),   b_{k+1}(j) = min(c_{k+1}(j), max_{i: |q_j - q_i|_inf <= step} b_k(i))
         V* = max_j b_N(j);  then least sum |dq|^2 over motions through nodes with c >= V* - tol
     """
     started = time.perf_counter()
@@ -311,12 +321,13 @@ def solve_dp(  # long: the checks, the layers and their clearances, the two pass
     spacing = step / 4.0 if node_spacing is None else float(node_spacing)
     if geometry is not None:
         method, parameter = "planar", "phi"
-        layers, params, branches = _planar_layers(geometry, joints, targets, resolution, spacing)
+        layers, params, branches = _planar_layers(geometry, joints, targets, resolution, spacing,
+                                                  free=starts is not None)
     else:
         method = "continuation"
         j, parameter, layers, params, branches = _branch_layers(
             problem, joints, parameter_joint, resolution, spacing, seeds=seeds, reseeds=reseeds,
-            max_branches=max_branches, track_margin=track_margin)
+            max_branches=max_branches, track_margin=track_margin, starts=starts)
     clear = _Clearance(problem)
     layer_clearance = [clear.layer(layer, times[k]) for k, layer in enumerate(layers)]
     sizes = np.array([len(layer) for layer in layers])

@@ -43,13 +43,21 @@ from .attempt_process import die_with_parent
 from .continuation import Skipped, attempt_label, attempt_record, trajectory_min_clearance
 from .effort import JACOBIAN_EFFORT, Effort, Outrun, OverBudget, _Unshared, meets_target  # noqa: F401 (Effort, Outrun, OverBudget, JACOBIAN_EFFORT re-exported)
 
-__all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT"]
+__all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT", "rank"]
 
 #: the first attempt's effort (plain-rollout equivalents) after which the others start beside
 #: it: above what a typical solve spends, so that most end before the others begin, and far
 #: below the hundreds spent by a first attempt whose continuation ends at a fold, where the
 #: widened influence distance often meets the target quickly (the figures: BENCHMARKS.md)
 RACE_AFTER = 40
+
+
+def rank(result) -> tuple:
+    """The order of results where none met the target (the larger the better): converged first,
+    then every check of the verdict passed, then the clearance as the target counts it."""
+    return result.converged, result.verdict.passed, trajectory_min_clearance(result.trajectory)
+
+
 class Race:
     """The attempts after the first: ``run_attempt(settings, start, effort, seen) -> Result`` runs
     one (its continuation over the problem); ``variants``: (settings, start name) in order;
@@ -285,9 +293,6 @@ class Race:
         offsets = [0.0] + [self.offsets.get(i) for i in range(len(outcomes))]  # None: never queued
         done = {i: o[1] for i, o in enumerate(every) if o[0] == "done"}
         met = [(offsets[i] + efforts[i], i) for i, result in done.items() if meets_target(result)]
-        def rank(result):  # converged first, then every check passed, then the clearance as the target counts it
-            return result.converged, result.verdict.passed, trajectory_min_clearance(result.trajectory)
-
         won = min(met)[1] if met else max(done, key=lambda i: rank(done[i]))
         best, records = done[won], []
         if not met and missed is not None and rank(missed) > rank(best):

@@ -95,11 +95,12 @@ def _largest(gaps: np.ndarray) -> np.ndarray:
 
 def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, points: int, *,  # noqa: C901, PLR0915  its nested steps (explore, sweep, refine, fill, branch out) share newton, the joint space and one seeded rng; the loop over the path points is short
                         seeds: int, reseeds: int, max_branches: int, track_margin: float,
-                        spacing: float, rounds: int = 3, rng_seed: int = 0) -> list[BranchLayer]:
+                        spacing: float, rounds: int = 3, rng_seed: int = 0, starts=()) -> list[BranchLayer]:
     """The self-motion at path points k = 0..points-1 by continuation (see :mod:`redundancy.schemes.dp_oracle`):
     ``newton(seeds, k, j, values)`` returns, per row of ``seeds`` (B, nv), the configuration
     with q[j] = values[b] on path point k nearest to seeds[b] (a NaN row where there is none);
-    ``values`` is the initial grid of q[j]."""
+    ``values`` is the initial grid of q[j]. Path point 0 is explored from q0, then from
+    ``starts`` (configurations on it: a free start's), then from ``seeds`` random ones."""
     N = points - 1
     finest = (values[1] - values[0]) / 2 ** rounds if len(values) > 1 else np.inf
     cap = 4 * len(values)
@@ -135,10 +136,10 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
     lo = np.where(joints.circular, joints.q0 - np.pi, joints.lower)
     hi = np.where(joints.circular, joints.q0 + np.pi, joints.upper)
 
-    def explore(layer, k, count, start=None, g=None):
-        """``count`` random seeds (after ``start`` at ``g``), each new branch swept both ways.
-        The seeds' own solves are one batch: none depends on the sweeps before it."""
-        jobs = [] if start is None else [(g, start)]
+    def explore(layer, k, count, jobs=()):
+        """``count`` random seeds (after the (grid index, start) ``jobs``), each new branch swept
+        both ways. The seeds' own solves are one batch: none depends on the sweeps before it."""
+        jobs = list(jobs)
         for _ in range(count):
             start = rng.uniform(lo, hi)
             jobs.append((int(rng.integers(len(layer.values))), start))
@@ -193,7 +194,7 @@ def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, 
                 sweep(layer, k, g, q, d)
 
     layer = BranchLayer(values)
-    explore(layer, 0, seeds, joints.q0, int(np.argmin(np.abs(values - joints.q0[j]))))
+    explore(layer, 0, seeds, [(int(np.argmin(np.abs(values - q[j]))), q) for q in (joints.q0, *starts)])
     refine(layer, 0)
     layers = [layer]
     for k in range(1, N + 1):

@@ -1,0 +1,29 @@
+# CppFlow's panda__1cube with the start left free, as CppFlow leaves it (q0: free): the solve
+# chooses among IK solutions of the first pose (redundancy.model.ik: up to `starts` distinct ones
+# from 64 random seeds, the clearest first, each solved in turn until one passes; dp takes any
+# IK solution in its graph). The scene is panda__1cube.yaml's.
+name: panda__1cube_free
+description: "CppFlow's (the start free) panda__1cube: hold the pose along a 0.9 m line past a cube"
+robot:
+  example_robot_data: panda                   # its meshes as convex hulls, as CppFlow checks meshes
+  locked_joints: [panda_finger_joint1, panda_finger_joint2]
+  end_effector: panda_hand
+  task: [x, y, z, rx, ry, rz]
+  q0: free
+  ik: {seeds: 64, seed: 0, starts: 4}
+obstacles:
+  - {name: cube, shape: box, center: [0.0, 0.2, 0.7], size: [0.25, 0.25, 0.25]}
+limits: {margin: 0.01}           # and the Panda's speed, acceleration and 7 deg step limits
+path:
+  type: line
+  start: [0.45, 0.5421984559194368, 0.7885155964931997]
+  start_orientation: [1.0, 0.0, 0.0, 0.0]
+  end: [-0.45, 0.5421984559194368, 0.7885155964931997]
+  segments: 199
+  duration: 10.0
+scheme:
+  name: global-costate
+  clearance_target: 0.02
+  # for `--scheme dp` only (the oracle's default is 360): its grid refines itself to 1.75 deg,
+  # and 36 values meet CppFlow's criteria within 10 s (BENCHMARKS.md)
+  dp: {resolution: 36}
