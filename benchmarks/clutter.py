@@ -1,13 +1,17 @@
 """The cost of obstacles: one Panda scene with 1, 10 and 100 obstacles, all but one beyond the
-arm's reach (left out: redundancy.model.reach), and with 10 within reach but off the path
-(queried every step). ``python benchmarks/clutter.py [--out FILE.json] [--rounds N]``.
+arm's reach (left out: redundancy.model.reach), with 10 within reach but off the path, and with
+10 within reach and clear of the arm. ``python benchmarks/clutter.py [--out FILE.json]
+[--rounds N] [--only NAME ...]``.
 
 The scene is configs/panda_line_sphere.yaml with only ``clearance_target: 0.02`` in the
 scheme; the extra spheres (radius 0.06 m) are drawn with seed 5: the far ones 3-5 m from the
 world origin, the near ones 0.45-0.8 m from the shoulder and at least 0.35 m from every path
-point. Each scene is solved by the global scheme in this process (one attempt after another),
-the scenes in turn for ``--rounds`` rounds; the table gives the median solve time of each
-against the one-obstacle scene's in the same round.
+point (one of them, near8, lies by link 6's sweep: the solve must push the arm off it too),
+the clear ones as the near ones and also at least 0.25 m from every link along least norm's
+motion (twice the widened influence distance: they never carry a costate, and cost only the
+queries that watch them). Each scene is solved by the global scheme in this process (one
+attempt after another), the scenes in turn for ``--rounds`` rounds; the table gives the median
+solve time of each against the one-obstacle scene's in the same round.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ def scenes(folder: Path) -> dict[str, Path]:
         center = d / np.linalg.norm(d) * rng.uniform(3.0, 5.0)
         return {"name": f"far{i}", "shape": "sphere", "center": center.tolist(), "radius": 0.06}
 
-    def near(i):
+    def near(i, name="near", clear=None):
         import redundancy
 
         while True:
@@ -46,19 +50,23 @@ def scenes(folder: Path) -> dict[str, Path]:
             c = shoulder + d / np.linalg.norm(d) * rng.uniform(0.45, 0.8)
             if c[2] < 0.1 or np.min(np.linalg.norm(path - c, axis=1)) < 0.35:
                 continue
-            sphere = {"name": f"near{i}", "shape": "sphere", "center": c.tolist(), "radius": 0.06}
+            sphere = {"name": f"{name}{i}", "shape": "sphere", "center": c.tolist(), "radius": 0.06}
             probe = folder / "probe.yaml"
             probe.write_text(yaml.safe_dump(dict(base, obstacles=[sphere])))
             try:
-                redundancy.load(probe)  # clear of the arm at the start
+                problem = redundancy.load(probe)  # clear of the arm at the start
             except redundancy.RedundancyError:
                 continue
+            if clear is not None:  # and of every link along least norm's motion
+                if redundancy.solve(problem, scheme="least-norm").verdict["clearance"].value < clear:
+                    continue
             return sphere
 
     made = {}
     for name, extra in (("1", []), ("10 (9 beyond reach)", [far(i) for i in range(9)]),
                         ("100 (99 beyond reach)", [far(i) for i in range(99)]),
-                        ("10 (9 within reach, off the path)", [near(i) for i in range(9)])):
+                        ("10 (9 within reach, off the path)", [near(i) for i in range(9)]),
+                        ("10 (9 within reach, clear of the arm)", [near(i, "clear", 0.25) for i in range(9)])):
         config = dict(base, name="clutter", obstacles=base["obstacles"] + extra)
         made[name] = folder / f"clutter_{len(made)}.yaml"
         made[name].write_text(yaml.safe_dump(config, sort_keys=False))
@@ -69,12 +77,15 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--only", nargs="*", help="the scenes to solve (their names; the one-obstacle scene always)")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     import redundancy
 
     with tempfile.TemporaryDirectory() as tmp:
         files = scenes(Path(tmp))
+        if args.only:
+            files = {name: path for name, path in files.items() if name == "1" or name in args.only}
         problems = {name: redundancy.load(path) for name, path in files.items()}
         times: dict[str, list[float]] = {name: [] for name in problems}
         rows = {}

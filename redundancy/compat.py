@@ -10,6 +10,12 @@ they were checked against (pyproject.toml pins the same ranges).
 * coal's distance between a shape and an ``OcTree`` gives the octree's witness point first and
   the normal from the octree, whatever the order of the arguments (coal 3.0.3):
   :func:`octree_distance_swapped` probes it once, so that a coal that changes it is read right.
+* coal's EPA (coal 3.0.3, at an EPA tolerance of 1e-9) can fail on a cylinder, a capsule deep
+  inside one near its axis: every face of its polytope is dropped and the distance comes back
+  -DBL_MAX (witness points +-DBL_MAX / 2). An answer no two such shapes can give (below
+  -:func:`deepest_penetration`, or not finite) is queried again at EPA_FALLBACK's looser
+  tolerances (:func:`distance_checked`; redundancy.model.distance_queries does the same in a
+  GeometryData, its cached GJK guess reset).
 """
 
 from __future__ import annotations
@@ -20,8 +26,8 @@ from importlib.metadata import version
 
 import numpy as np
 
-__all__ = ["eigh", "octree_distance_swapped", "SceneTree", "find_node", "walk", "MESHCAT_PAGE",
-           "MESHCAT_VERSIONS", "NUMPY_VERSIONS"]
+__all__ = ["eigh", "octree_distance_swapped", "deepest_penetration", "distance_checked", "EPA_FALLBACK",
+           "SceneTree", "find_node", "walk", "MESHCAT_PAGE", "MESHCAT_VERSIONS", "NUMPY_VERSIONS"]
 
 #: versions these were checked against: [first, last] major.minor
 NUMPY_VERSIONS = ("1.26", "2.4")
@@ -61,6 +67,43 @@ def octree_distance_swapped() -> bool:
     coal.distance(coal.Sphere(0.1), coal.Transform3s(np.eye(3), np.array([1.0, 0.0, 0.0])),
                   coal.makeOctree(np.zeros((1, 3)), 0.1), coal.Transform3s(), coal.DistanceRequest(), result)
     return bool(result.getNearestPoint1()[0] < 0.5)
+
+
+#: EPA tolerances (model units) an impossible answer is queried again at, in turn
+EPA_FALLBACK = (1e-8, 1e-7, 1e-6, 1e-5)
+
+
+def deepest_penetration(first, second) -> float:
+    """The most two shapes can penetrate (model units): the sum of their bounding spheres' radii
+    (coal's local AABB spheres): a translation by that much separates the spheres, so the shapes."""
+    for shape in (first, second):
+        shape.computeLocalAABB()
+    return float(first.aabb_radius) + float(second.aabb_radius)
+
+
+def distance_checked(first, placement1, second, placement2, request, result, *, distance: float | None = None) -> float:
+    """``coal.distance`` with the fallback of the module docstring: an impossible answer is
+    queried again at the EPA_FALLBACK tolerances (a fresh request each: no cached guess);
+    ``distance``: coal's answer, already in ``result`` (then only a fallback is queried)."""
+    import coal
+
+    if distance is None:
+        distance = coal.distance(first, placement1, second, placement2, request, result)
+    if distance >= 0.0:
+        return distance
+    floor = -deepest_penetration(first, second)
+    for tolerance in EPA_FALLBACK:
+        if distance >= floor:
+            return distance
+        retry = coal.DistanceRequest()
+        retry.gjk_tolerance, retry.epa_tolerance = request.gjk_tolerance, tolerance
+        result.clear()  # a result keeps the least distance it has seen: -DBL_MAX
+        distance = coal.distance(first, placement1, second, placement2, retry, result)
+    if distance >= floor:
+        return distance
+    from .errors import SolveError
+
+    raise SolveError(f"coal's distance query failed at every EPA tolerance tried ({distance:g})")
 
 
 if not _within(version("meshcat"), MESHCAT_VERSIONS):  # pragma: no cover

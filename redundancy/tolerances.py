@@ -28,6 +28,9 @@ class Tolerances:
     #: coal's GJK and EPA tolerance in every distance query (model units): at coal's default
     #: 1e-6 distance noise reaches finite differences and shooting at 1e-3 relative
     distance: float = 1e-9
+    #: the broad phase leaves a pair unqueried only where its lower bound clears what its caller
+    #: needs by this x reach (coal's distances carry its tolerance)
+    broad_phase: float = 1e-6
     #: a configuration counts as inside its joint limits within this (rad or m)
     joint_limit: float = 1e-12
     #: a path point counts as within reach up to this fraction of the reach

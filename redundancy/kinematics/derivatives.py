@@ -28,7 +28,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ..compat import octree_distance_swapped
+from ..compat import distance_checked, octree_distance_swapped
 from ..errors import ModelError
 from .linalg import PseudoInverse
 from .self_pair_derivatives import self_pair_derivatives
@@ -341,7 +341,10 @@ def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h, *, request, exp6=
         for side, E in enumerate(motions):
             M = E * oMg
             result = coal.DistanceResult()
-            coal.distance(geom, coal.Transform3s(M.rotation, M.translation), other, T_obstacle, request, result)
+            placement = coal.Transform3s(M.rotation, M.translation)
+            distance = coal.distance(geom, placement, other, T_obstacle, request, result)
+            if distance < 0.0:  # coal's EPA may have failed (redundancy.compat)
+                distance_checked(geom, placement, other, T_obstacle, request, result, distance=distance)
             points[side, c] = result.getNearestPoint2() if swapped else result.getNearestPoint1()
             distances[side, c] = result.min_distance
             normals[side, c] = -result.normal if swapped else result.normal

@@ -23,6 +23,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from ..compat import distance_checked
+
 __all__ = ["self_pair_derivatives"]
 
 
@@ -134,8 +136,10 @@ def _by_rigid_motion(S, oMa, oMb, geom_a, geom_b, mask_a, mask_b, h, request):
             Ma = E * oMa if mask_a[i] else oMa
             Mb = E * oMb if mask_b[i] else oMb
             result = coal.DistanceResult()
-            coal.distance(geom_a, coal.Transform3s(Ma.rotation, Ma.translation), geom_b,
-                          coal.Transform3s(Mb.rotation, Mb.translation), request, result)
+            pa, pb = coal.Transform3s(Ma.rotation, Ma.translation), coal.Transform3s(Mb.rotation, Mb.translation)
+            distance = coal.distance(geom_a, pa, geom_b, pb, request, result)
+            if distance < 0.0:  # coal's EPA may have failed (redundancy.compat)
+                distance_checked(geom_a, pa, geom_b, pb, request, result, distance=distance)
             values[side, c] = np.concatenate([result.getNearestPoint1(), result.getNearestPoint2(),
                                               [result.min_distance], result.normal])
     rate = np.zeros((10, n))

@@ -64,7 +64,7 @@ class Problem:
         cached = self.__dict__.get("_with_self_pairs")
         if cached is None:
             proximity = Proximity(self.robot, self.obstacles, links=self.proximity.links, self_pairs=pairs,
-                                  reach_margin=self.proximity.reach_margin)
+                                  reach_margin=self.proximity.reach_margin, broad_phase=self.proximity.broad_phase)
             cached = self.__dict__["_with_self_pairs"] = dataclasses.replace(self, proximity=proximity)
         return cached
 
@@ -76,7 +76,7 @@ class Problem:
         if checked is None:
             proximity = Proximity(self.robot, self.obstacles,
                                   self_pairs=self.robot.self_pairs if self.limits.self_collision else (),
-                                  reach_margin=self.proximity.reach_margin)
+                                  reach_margin=self.proximity.reach_margin, broad_phase=self.proximity.broad_phase)
             same = [p.label for p in proximity.pairs] == [p.label for p in self.proximity.pairs]
             checked = self if same else dataclasses.replace(self, proximity=proximity)
             self.__dict__["_checked"] = checked

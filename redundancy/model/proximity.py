@@ -23,7 +23,12 @@ the snapshot's ``center`` of a self pair is x_b (``witness - center = x_a - x_b`
 
 Pairs that no configuration brings within a margin (``reach_margin``) are left out when the
 proximity is built (:mod:`redundancy.model.reach`): obstacles the arm cannot reach cost nothing
-per step.
+per step. Within reach, the queries run where their caller needs them
+(:mod:`redundancy.model.distance_queries`): :meth:`Proximity.compute` with ``beyond`` (a local
+scheme's influence distance) takes witness points and Jacobians only of the pairs nearer than
+that, and :meth:`Proximity.clearances` (the verdict, the active set's watch) no witness points at
+all; costly pairs (meshes' triangles, octrees, many pieces) left out by the broad phase read
+their lower bound. An impossible answer of coal (its EPA fails on a cylinder) is queried again.
 
 With radius-0 links and a sphere of radius R the thesis' state constraint (eq. 16) is
 ``G = R^2 - |x_k - c|^2 = R^2 - (clearance + R)^2``: G < 0 exactly when clearance > 0.
@@ -43,6 +48,7 @@ import pinocchio as pin
 from ..compat import octree_distance_swapped
 from ..errors import ModelError
 from ..tolerances import TOLERANCES
+from .distance_queries import DistanceQueries
 from .obstacles import Obstacle
 from .reach import out_of_reach
 from .robot import RobotModel
@@ -113,16 +119,19 @@ class Proximity:
 
     def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle], *,
                  links: Sequence[str] | None = None, only: Sequence[str] | None = None,
-                 self_pairs: Sequence[tuple[str, str]] | None = None, reach_margin: float | None = None) -> None:
+                 self_pairs: Sequence[tuple[str, str]] | None = None, reach_margin: float | None = None,
+                 broad_phase: bool = True) -> None:
         """Pairs of every link in ``links`` (default: all with collision geometry) with every
         obstacle, in that order, then the ``self_pairs`` (link a, link b) (default:
         ``robot.self_pairs``; ``()`` for none); with ``only``, just the pairs with these labels
         ("link-obstacle", "a-b"); with ``reach_margin`` (model units), without the link-obstacle
-        pairs whose clearance exceeds it at every configuration (:mod:`redundancy.model.reach`)."""
+        pairs whose clearance exceeds it at every configuration (:mod:`redundancy.model.reach`);
+        ``broad_phase`` False: every costly pair is queried at every step (module docstring)."""
         self.robot = robot
         self.obstacles = tuple(obstacles)
         self.links = tuple(self._checked_links(robot, links))
         self.reach_margin = reach_margin
+        self.broad_phase = broad_phase
         #: labels of the link-obstacle pairs left out: out of reach by more than reach_margin
         self.out_of_reach: tuple[str, ...] = ()
         self._far = set() if reach_margin is None else out_of_reach(robot, self.obstacles, self.links, reach_margin)
@@ -259,8 +268,13 @@ class Proximity:
         self._static_centers = (np.array([ob.center_at(0.0) for ob in self.obstacles]).reshape(-1, 3)
                                 [self.pair_obstacles[:n]])
         self._pair_indices = [p.collision_pairs for p in self.pairs]
+        self._first_pairs = np.array([ix[0] for ix in self._pair_indices], dtype=int)
+        self._queries = DistanceQueries(gm, self.geometry_data, self._pair_indices, moving=[g for g, _ in self._moving],
+                                        margin=TOLERANCES.broad_phase * self.robot.reach, broad_phase=self.broad_phase)
         #: the distance results, one per collision pair: coal rewrites them in place per query
-        self._results = list(self.geometry_data.distanceResults)
+        self._results = self._queries.results
+        #: per pair, the obstacle it is with, or one group past the obstacles for every self pair
+        self.groups = np.where(self.obstacle_mask, self.pair_obstacles, len(self.obstacles))
         self._robot_geometry = np.array([cp.first for cp in gm.collisionPairs], dtype=int)
         self._other_geometry = np.array([cp.second for cp in gm.collisionPairs], dtype=int)
         #: per collision pair: coal gives its points and normal octree first (put back in compute)
@@ -276,19 +290,17 @@ class Proximity:
     def restricted(self, labels: Sequence[str]) -> Proximity:
         """The same scene with only the pairs labelled ``labels`` (in this one's order)."""
         return Proximity(self.robot, self.obstacles, links=self.links, only=tuple(labels),
-                         self_pairs=self.self_pairs, reach_margin=self.reach_margin)
+                         self_pairs=self.self_pairs, reach_margin=self.reach_margin, broad_phase=self.broad_phase)
 
-    def compute(self, state, t: float = 0.0) -> ProximitySnapshot:
+    def compute(self, state, t: float = 0.0, *, beyond: float | np.ndarray | None = None) -> ProximitySnapshot:
         """Distances, witness points, normals and point Jacobians at the configuration of
-        ``state`` (a :class:`~redundancy.kinematics.state.KinematicState`, updated) and time t (s)."""
-        robot, gm, gd = self.robot, self.geometry_model, self.geometry_data
-        model, data = robot.model, state.data  # data.J from state.update (computeJointJacobians)
-        pin.updateGeometryPlacements(model, data, gm, gd)
-        if self._moving:  # c(t) once per obstacle, for its placement and the snapshot
-            centers = [ob.center_at(t) for ob in self.obstacles]
-            for gid, i in self._moving:
-                gd.oMg[gid] = pin.SE3(self.obstacles[i].rotation, centers[i])  # = placement(t)
-        pin.computeDistances(gm, gd)
+        ``state`` (a :class:`~redundancy.kinematics.state.KinematicState`, updated) and time t (s).
+        ``beyond`` (model units; one, or one per pair): the caller has no use for a pair at or
+        above this clearance (a local scheme's influence distance): such a pair's clearance is
+        exact, or a lower bound above it for a costly pair the broad phase left out, and its
+        witness points are NaN, its normal and Jacobian 0 (it pushes nothing)."""
+        robot, data = self.robot, state.data  # data.J from state.update (computeJointJacobians)
+        centers = self._place(state, t)
         P, n = len(self.pairs), self.obstacle_count
         if P == 0:
             empty = np.empty((0, 3))
@@ -296,39 +308,73 @@ class Proximity:
             return ProximitySnapshot(np.empty(0), empty, empty, empty, empty,
                                      np.empty((0, 3, robot.nv)), self.pair_joints, none,
                                      self.pair_other_joints, none)
+        clearance, nearest, _ = self._queries.run(beyond=beyond)
+        near = None if beyond is None else np.flatnonzero(clearance < beyond)
+        best_pairs = nearest if near is None else [nearest[p] for p in near]
         results = self._results
-        chosen = []  # per pair, the distance result of its geometry pair nearest
-        best_pairs = []
-        for indices in self._pair_indices:
-            best = indices[0]
-            res = results[best]
-            if len(indices) > 1:
-                nearest = res.min_distance
-                for c in indices[1:]:
-                    other = results[c]
-                    if other.min_distance < nearest:
-                        best, res, nearest = c, other, other.min_distance
-            chosen.append(res)
-            best_pairs.append(best)
-        clearance = np.array([res.min_distance for res in chosen])
+        chosen = [results[c] for c in best_pairs]  # per pair, the distance result of its geometry pair nearest
         witness = np.array([res.getNearestPoint1() for res in chosen])
         obstacle_witness = np.array([res.getNearestPoint2() for res in chosen])
         normal = np.array([res.normal for res in chosen])
         if self._any_swapped and (swapped := self._swapped[best_pairs]).any():
             witness[swapped], obstacle_witness[swapped] = obstacle_witness[swapped], witness[swapped].copy()
             normal[swapped] *= -1.0
-        geometry = self._robot_geometry[best_pairs]
         if self._moving:
             center = np.array(centers).reshape(-1, 3)[self.pair_obstacles[:n]]
         else:
             center = self._static_centers.copy()
-        jacobian = self._point_jacobians(data.J, witness, self._row_masks)
-        other_geometry = self._other_geometry[best_pairs]  # the obstacle's nearest piece, or link b's
-        if n < P:  # self pairs: centre at b's witness point, J_a(x_a) - J_b(x_b)
+        if near is None:
+            jacobian = self._point_jacobians(data.J, witness, self._row_masks)
+            if n < P:  # self pairs: centre at b's witness point, J_a(x_a) - J_b(x_b)
+                jacobian[n:] -= self._point_jacobians(data.J, obstacle_witness[n:], self._other_row_masks)
+        else:  # the pairs beyond: no points, no push
+            witness, obstacle_witness, normal, jacobian, best_pairs = self._only(near, witness, obstacle_witness,
+                                                                                 normal, best_pairs, data.J)
+        if n < P:
             center = np.concatenate([center, obstacle_witness[n:]])
-            jacobian[n:] -= self._point_jacobians(data.J, obstacle_witness[n:], self._other_row_masks)
+        geometry = self._robot_geometry[best_pairs]
+        other_geometry = self._other_geometry[best_pairs]  # the obstacle's nearest piece, or link b's
         return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
                                  self.pair_joints, geometry, self.pair_other_joints, other_geometry)
+
+    def _only(self, near: np.ndarray, witness, obstacle_witness, normal, best_pairs, Jw):
+        """The snapshot's arrays over every pair from those of the pairs ``near`` (the others: NaN
+        points, zero normal and Jacobian, their first collision pair)."""
+        P, n = len(self.pairs), self.obstacle_count
+        shape = (P, 3)
+        witness = _scattered(np.full(shape, np.nan), near, witness.reshape(-1, 3))
+        obstacle_witness = _scattered(np.full(shape, np.nan), near, obstacle_witness.reshape(-1, 3))
+        normal = _scattered(np.zeros(shape), near, normal.reshape(-1, 3))
+        jacobian = np.zeros((P, 3, self.robot.nv))
+        jacobian[near] = self._point_jacobians(Jw, witness[near], self._row_masks[near])
+        own = near[near >= n]  # self pairs: J_a(x_a) - J_b(x_b)
+        jacobian[own] -= self._point_jacobians(Jw, obstacle_witness[own], self._other_row_masks[own - n])
+        best = _scattered(self._first_pairs.copy(), near, np.asarray(best_pairs, dtype=int))
+        return witness, obstacle_witness, normal, jacobian, best
+
+    def clearances(self, state, t: float = 0.0, *, beyond: float | np.ndarray | None = None,
+                   groups: np.ndarray | None = None) -> np.ndarray:
+        """(P,) the clearance of every pair at the configuration of ``state`` and time t (s), model
+        units, as :meth:`compute` gives it, without witness points or Jacobians. With ``beyond``
+        (one, or one per pair: below it every value is exact) or ``groups`` ((P,) int labels, e.g.
+        :attr:`groups`: each obstacle's pairs, the self pairs: each group's least value is exact),
+        a costly pair the broad phase rules out reads its lower bound
+        (:mod:`redundancy.model.distance_queries`)."""
+        self._place(state, t)
+        if not self.pairs:
+            return np.empty(0)
+        return self._queries.run(beyond=beyond, groups=groups)[0]
+
+    def _place(self, state, t: float) -> list | None:
+        """The geometry placements at ``state`` and time t; the obstacle centres c(t) if any moves."""
+        gm, gd = self.geometry_model, self.geometry_data
+        pin.updateGeometryPlacements(self.robot.model, state.data, gm, gd)
+        if not self._moving:
+            return None
+        centers = [ob.center_at(t) for ob in self.obstacles]  # c(t) once per obstacle
+        for gid, i in self._moving:
+            gd.oMg[gid] = pin.SE3(self.obstacles[i].rotation, centers[i])  # = placement(t)
+        return centers
 
     def _point_jacobians(self, Jw: np.ndarray, points: np.ndarray, row_masks: np.ndarray) -> np.ndarray:
         """(len(points), 3, nv): the world Jacobian data.J (spatial velocity at the world origin)
@@ -338,3 +384,9 @@ class Proximity:
         p_first = points.take(self._cross_second, axis=1)[:, :, None]
         p_second = points.take(self._cross_first, axis=1)[:, :, None]
         return (Jw[:3] + (Jw.take(first, axis=0) * p_first - Jw.take(second, axis=0) * p_second)) * row_masks
+
+
+def _scattered(into: np.ndarray, rows, values: np.ndarray) -> np.ndarray:
+    """``into`` with ``values`` at ``rows`` (``into`` is written)."""
+    into[rows] = values
+    return into

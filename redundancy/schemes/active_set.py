@@ -98,8 +98,8 @@ def pair_watch(problem, active: np.ndarray, distance: float | np.ndarray):
         if not report.converged or trajectory is None:
             return
         closest = np.full(len(outside), np.inf)
-        for t, q in zip(trajectory.times, trajectory.q):
-            closest = np.minimum(closest, proximity.compute(state.update(q), t).clearance)
+        for t, q in zip(trajectory.times, trajectory.q):  # exact below the distance, which is all that counts
+            closest = np.minimum(closest, proximity.clearances(state.update(q), t, beyond=distance))
         if np.any(closest < distance):
             near = active.copy()
             near[~active] = closest < distance

@@ -43,6 +43,12 @@ class Scheme(ABC):
         """Joint displacement from path point k to k + 1 (and the next costate, if any)."""
         raise NotImplementedError(f"{type(self).__name__} has no local step")
 
+    def ignores_beyond(self) -> float | None:
+        """The clearance (model units) at and above which this scheme's step leaves a pair alone,
+        so its rollout need not query such a pair exactly (redundancy.solver.rollout); None: a
+        pair may count at any clearance."""
+        return None
+
     def record(self) -> dict:
         """The settings this scheme used, for summary.json."""
         s = self.settings
@@ -57,6 +63,7 @@ class Scheme(ABC):
         """One rollout of :meth:`step` along the path."""
         start = time.perf_counter()
         s = self.settings
-        trajectory = rollout(problem, self, integrator=s.integrator, substeps=s.steps_per_segment).trajectory
+        trajectory = rollout(problem, self, integrator=s.integrator, substeps=s.steps_per_segment,
+                             beyond=self.ignores_beyond()).trajectory
         return Result(self.name, problem, trajectory, converged=True, path_tolerance=self.path_tolerance(problem),
                       wall_time_s=time.perf_counter() - start, settings=self.record())

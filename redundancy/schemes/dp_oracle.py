@@ -72,8 +72,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from ..model.distance_queries import DistanceQueries
 from ..solver.dp_continuation import continuation_layers, parameter_grid
 from ..solver.dp_core import TWO_PI, JointSpace, banded_step_costs, maximin_path, planar_layer, step_costs, wrap
+from ..tolerances import TOLERANCES
 from .dp_ik import HeldJointIK
 
 __all__ = ["DPSolution", "solve_dp", "step_bounds", "node_clearance", "planar_geometry"]
@@ -122,42 +124,39 @@ class DPSolution:
 # --- clearance ---------------------------------------------------------------------------------
 class _Clearance:
     """Own GeometryData over the geometry model of the pairs the verdict checks (every link with
-    every obstacle, and the self pairs: Problem.checked); min signed distance over them."""
+    every obstacle, and the self pairs: Problem.checked); min signed distance over them (exact;
+    costly pairs where the broad phase cannot rule them out: redundancy.model.distance_queries)."""
 
     def __init__(self, problem) -> None:
         problem = problem.checked()
+        proximity = problem.proximity
         self.model = problem.robot.model
         self.data = self.model.createData()
-        gm = problem.proximity.geometry_model
+        gm = proximity.geometry_model
         self.gm = gm
         self.gd = pin.GeometryData(gm)  # after every pair exists
         for request in self.gd.distanceRequests:
             request.gjk_tolerance = 1e-9
-        for i in range(len(gm.collisionPairs)):
-            self.gd.activateCollisionPair(i)
-        self.groups = [list(p.collision_pairs) for p in problem.proximity.pairs]
-        #: the problem's pairs are all the model's: computeDistances returns the nearest's index
-        self.every_pair = sorted(i for g in self.groups for i in g) == list(range(len(gm.collisionPairs)))
-        self.obstacles = [(gid, ob) for ob, ids in zip(problem.obstacles, problem.proximity.obstacle_geometry_ids)
+        self.obstacles = [(gid, ob) for ob, ids in zip(problem.obstacles, proximity.obstacle_geometry_ids)
                           for gid in ids]  # every piece of each obstacle
+        self.queries = DistanceQueries(gm, self.gd, [p.collision_pairs for p in proximity.pairs],
+                                       moving=[gid for gid, ob in self.obstacles if ob.moving],
+                                       margin=TOLERANCES.broad_phase * problem.reach, broad_phase=proximity.broad_phase)
 
     def __call__(self, q: np.ndarray, t: float) -> float:
         return float(self.layer(q[None, :], t)[0])
 
     def layer(self, qs: np.ndarray, t: float) -> np.ndarray:
         """The clearance at each of ``qs`` (M, nq), all at time ``t`` (the obstacles placed once)."""
-        if not self.groups:
+        if not self.queries.size:
             return np.full(len(qs), np.inf)
         placed = [(gid, ob.placement(t)) for gid, ob in self.obstacles]
-        pairs = [i for group in self.groups for i in group]
         out = np.empty(len(qs))
         for n, q in enumerate(qs):
             pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, q)
             for gid, placement in placed:
                 self.gd.oMg[gid] = placement
-            nearest = pin.computeDistances(self.gm, self.gd)
-            results = self.gd.distanceResults
-            out[n] = results[nearest].min_distance if self.every_pair else min(results[i].min_distance for i in pairs)
+            out[n] = self.queries.least()
         return out
 
 

@@ -153,6 +153,10 @@ class LocalScheme(Scheme):
             result.extra.update({"clearance_target": target, "clearance_target_met": result.min_clearance >= target})
         return result
 
+    def ignores_beyond(self) -> float | None:
+        """The influence distance d_i: every local step leaves a pair at d >= d_i alone."""
+        return self._scales().influence
+
     # --- for the steps ------------------------------------------------------------------------
     def _scales(self) -> LocalScales:
         if self.scales is None:

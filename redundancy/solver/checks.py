@@ -104,7 +104,8 @@ class Verdict:
 
     checks: tuple[Check, ...]
     criteria: str = "problem"
-    arrays: dict = field(default_factory=dict, repr=False)  #: clearances of every pair checked
+    #: clearances of every pair checked (a costly pair above its obstacle's least and the target: a lower bound)
+    arrays: dict = field(default_factory=dict, repr=False)
 
     @property
     def passed(self) -> bool:
@@ -162,20 +163,25 @@ def check_motion(problem, q: np.ndarray, *, criteria: str = "problem", path_tole
         path_tolerance = TOLERANCES.path_followed * problem.reach
     if clearance_target == -1.0:
         clearance_target = problem.settings.clearance_target
-    from .rollout import replay  # the replay evaluates the pairs the verdict checks
+    from .rollout import replay_clearances  # the replay evaluates the pairs the verdict checks
 
     checked = problem.checked()
-    trajectory = replay(checked, q)
     cpp = criteria == "cppflow"
+    # exact: every clearance below the bound a check lists, and each obstacle's least and the self pairs' least
+    # at every path point (trajectory.csv's columns); a costly pair above both may read a lower bound
+    floor = 0.0 if cpp or clearance_target is None else float(clearance_target)
+    proximity = checked.proximity
+    trajectory = replay_clearances(checked, q, beyond=np.where(proximity.obstacle_mask, floor, 0.0),
+                                   groups=proximity.groups)
     limits = problem.limits
     dt = problem.path.dt
     checks = [_tracking(trajectory, _CPPFLOW["position"] if cpp else path_tolerance),
               _orientation(trajectory, _CPPFLOW["rotation"] if cpp else
                            (None if path_tolerance is None else TOLERANCES.path_followed))]
-    obstacle, self_ = _pair_columns(checked.proximity)
-    checks.append(_clearance("clearance", trajectory, checked.proximity, obstacle,
+    obstacle, self_ = _pair_columns(proximity)
+    checks.append(_clearance("clearance", trajectory, proximity, obstacle,
                              None if cpp else clearance_target, applies=True))
-    checks.append(_clearance("self_clearance", trajectory, checked.proximity, self_, None,
+    checks.append(_clearance("self_clearance", trajectory, proximity, self_, None,
                              applies=bool(self_.size)))
     enforced = limits.enforced or cpp
     names = problem.robot.joint_names
@@ -190,7 +196,7 @@ def check_motion(problem, q: np.ndarray, *, criteria: str = "problem", path_tole
                                None if cpp or not limits.enforced else limits.acceleration, names, "point",
                                "x the acceleration limit", problem, q, offset=1))
     checks.append(_step_check(np.abs(steps), step_bound, names, problem, q, strict=cpp))
-    return Verdict(tuple(checks), criteria, {"clearance": trajectory.clearance, "pairs": checked.proximity.pairs})
+    return Verdict(tuple(checks), criteria, {"clearance": trajectory.clearance, "pairs": proximity.pairs})
 
 
 # --- the checks -------------------------------------------------------------------------------

@@ -63,14 +63,15 @@ class Evaluator:
         self.kinematics = KinematicDerivatives(problem.robot.model) if derivatives else None
 
     def __call__(self, k, t, dt, q, target, rotation=None, *, updated: bool = False,
-                 previous: np.ndarray | None = None) -> StepState:
+                 previous: np.ndarray | None = None, beyond: float | None = None) -> StepState:
         """The state at q; ``updated``: the kinematic state is already at q (skip the update);
-        ``previous``: the rollout's previous joint displacement."""
+        ``previous``: the rollout's previous joint displacement; ``beyond``: the clearance above
+        which the step has no use for a pair (Proximity.compute: it may read a lower bound)."""
         problem, state = self.problem, self.state
         if not updated:
             state.update(q)
         x = state.task_position()
-        snapshot = problem.proximity.compute(state, t)
+        snapshot = problem.proximity.compute(state, t, beyond=beyond)
         J = state.task_jacobian()
         inverse = pseudo_inverse(J, singular_threshold=problem.singular_threshold,
                                  max_damping=problem.max_damping)

@@ -63,7 +63,8 @@ class Result:
 
     @property
     def clearance(self) -> np.ndarray:
-        """(N+1, P) clearance of each (link, obstacle) pair, model units; columns ``pair_labels``."""
+        """(N+1, P) clearance of each (link, obstacle) pair, model units; columns ``pair_labels`` (a
+        costly pair a local scheme had no use for: a lower bound, redundancy.model.distance_queries)."""
         return self.trajectory.clearance
 
     @property

@@ -25,6 +25,13 @@ previous step, an acceleration limit, also through d(previous dq)/dlambda0) and 
 projection Jacobian d q(after) / d q(before) is appended to it (None where no Newton step was
 taken, and with one-step), for the adjoint sweep of :mod:`redundancy.solver.adjoint`.
 
+With ``beyond`` (model units: the clearance at and above which the dynamics leave a pair alone,
+a local scheme's influence distance) a step takes witness points and Jacobians only of the pairs
+nearer than both that and the smallest clearance recorded so far (Proximity.compute; the others'
+witness points are NaN), and a costly pair (redundancy.model.distance_queries) whose broad-phase
+lower bound exceeds both records that bound: the motion and the trajectory's minimum clearance
+are those of every pair queried in full.
+
 With ``scale_column=True`` the sensitivities get one more column, d/d(log s) of the costate
 schemes' weights Q = s Q0: the costate step lambda' = lambda + h s Q0 l_x depends on log s as
 d lambda'/d log s = lambda' - lambda at fixed (q, lambda), which forces the column; with a list
@@ -40,11 +47,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import NonFiniteRollout
+from ..kinematics.state import KinematicState
 from ..model.proximity import clearance_gradients
 from ..tolerances import TOLERANCES
 from .evaluate import Evaluator, StepState
 
-__all__ = ["Trajectory", "Sensitivity", "RolloutResult", "rollout", "replay", "states_along"]
+__all__ = ["Trajectory", "Sensitivity", "RolloutResult", "rollout", "replay", "replay_clearances", "states_along"]
 
 
 @dataclass(eq=False)
@@ -56,8 +64,9 @@ class Trajectory:
     x: np.ndarray  #: (N+1, m) task coordinates reached
     targets: np.ndarray  #: (N+1, m) desired task coordinates
     ee_position: np.ndarray  #: (N+1, 3)
-    clearance: np.ndarray  #: (N+1, P) per pair, model units
-    witness: np.ndarray  #: (N+1, P, 3) collidable points x_k
+    #: (N+1, P) per pair, model units (a costly pair a local scheme had no use for: a lower bound)
+    clearance: np.ndarray
+    witness: np.ndarray  #: (N+1, P, 3) collidable points x_k (NaN where a local scheme took none)
     center: np.ndarray  #: (N+1, P, 3) obstacle centres c(t)
     min_singular_value: np.ndarray  #: (N+1,) of J_e
     costate: np.ndarray | None  #: (N+1, dim) for costate schemes
@@ -125,6 +134,9 @@ class _Recorder:
         self.center = np.empty((n, P, 3))
         self.s_min = np.empty(n)
         self.costate = None if costate_size is None else np.empty((n, costate_size))
+        #: Trajectory.clearance_offset: what each pair's clearance counts for against a clearance target
+        self.offset = _clearance_offset(problem)
+        self._closest = self._counted = np.inf  # the least clearance recorded so far, raw and so counted
 
     def record(self, k: int, state: StepState, ee_position: np.ndarray, costate) -> None:
         self.q[k] = state.q
@@ -138,13 +150,33 @@ class _Recorder:
             self.costate[k] = costate
 
     def trajectory(self, problem) -> Trajectory:
-        path, proximity, target = problem.path, problem.proximity, problem.settings.clearance_target
-        offset = None
-        if target is not None and proximity.self_mask.any():
-            offset = np.where(proximity.self_mask, float(target), 0.0)
+        path = problem.path
         return Trajectory(path.times, self.q, self.x, path.targets.copy(), self.ee, self.clearance,
                           self.witness, self.center, self.s_min, self.costate,
-                          problem.robot.position_columns, path.rotations, offset)
+                          problem.robot.position_columns, path.rotations, self.offset)
+
+    def needed(self, k: int, beyond: float | None) -> float | np.ndarray | None:
+        """The clearance below which every pair must be exact after path point k, given that the
+        dynamics leave pairs alone from ``beyond`` on (None: at no clearance): the trajectory's
+        minimum clearance, raw and as a clearance target counts it, stays that of the pairs
+        queried (None: every pair is)."""
+        row = self.clearance[k]
+        if beyond is None or not row.size:
+            return None
+        self._closest = min(self._closest, float(row.min()))
+        needed = max(beyond, self._closest)
+        if self.offset is None:
+            return needed
+        self._counted = min(self._counted, float((row + self.offset).min()))
+        return np.maximum(needed, self._counted - self.offset)
+
+
+def _clearance_offset(problem) -> np.ndarray | None:
+    """Trajectory.clearance_offset of ``problem``: the clearance target on the self pairs, or None."""
+    proximity, target = problem.proximity, problem.settings.clearance_target
+    if target is not None and proximity.self_mask.any():
+        return np.where(proximity.self_mask, float(target), 0.0)
+    return None
 
 
 def _orientations(rotations):
@@ -161,20 +193,22 @@ def _orientations(rotations):
 
 def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: np.ndarray | None = None,
             sensitivities: bool = False, projections: list | None = None, scale_column: bool = False,
-            along: list | None = None) -> RolloutResult:
+            along: list | None = None, beyond: float | None = None) -> RolloutResult:
     """Run ``dynamics.step`` along ``problem.path`` from ``problem.q0`` with ``integrator``
     (``substeps`` steps per segment with ``exact``); record the trajectory (and propagate the
-    sensitivities to lambda0, with ``dynamics.step_jacobian``; ``scale_column`` and ``along``: see
-    the module docstring). Overflow on a wild lambda0 is not printed: non-finite joint values
-    raise NonFiniteRollout, non-finite sensitivities make the shooting's update not finite."""
+    sensitivities to lambda0, with ``dynamics.step_jacobian``; ``scale_column``, ``along`` and
+    ``beyond``: see the module docstring). Overflow on a wild lambda0 is not printed: non-finite
+    joint values raise NonFiniteRollout, non-finite sensitivities make the shooting's update not finite."""
+    if beyond is not None and sensitivities:
+        raise ValueError("beyond leaves pairs unqueried, and the sensitivities need every pair's derivatives")
     with np.errstate(over="ignore", invalid="ignore"):
         return _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, projections,
-                        scale_column, along)
+                        scale_column, along, beyond)
 
 
 def _rollout(  # long: the rollout's one loop over the path points and substeps: the hot path, kept inline
         problem, dynamics, integrator, substeps, costate0, sensitivities, projections, scale_column,
-        along) -> RolloutResult:
+        along, beyond) -> RolloutResult:
     targets, dt = problem.path.targets, problem.path.dt
     n_points = len(targets)
     substeps = substeps if integrator == "exact" else 1
@@ -190,11 +224,13 @@ def _rollout(  # long: the rollout's one loop over the path points and substeps:
     recorder = _Recorder(problem, None if costate is None else costate.size)
     h = dt / substeps
 
+    needed = None  # the clearance beyond which no pair is wanted exactly (None: every pair is)
     state = evaluate(0, 0.0, h, q, targets[min(1, n_points - 1)], rotation(min(1, n_points - 1)))
     dq = None  # the previous step's displacement, for the schemes' acceleration bounds
     ee_position = evaluate.state.ee_placement.translation  # a view: updated with the state
     for k in range(n_points):
         recorder.record(k, state, ee_position, costate)  # the kinematic state is at q
+        needed = recorder.needed(k, beyond)
         if along is not None and S is not None:
             along.append((S[0].copy(), clearance_gradients(state.proximity)))
         if k == n_points - 1:
@@ -204,7 +240,8 @@ def _rollout(  # long: the rollout's one loop over the path points and substeps:
             if s > 0:
                 fraction = (s + 1) / substeps
                 target = start + fraction * (end - start)
-                state = evaluate(k, (k + s / substeps) * dt, h, q, target, rotation(k, fraction), previous=dq)
+                state = evaluate(k, (k + s / substeps) * dt, h, q, target, rotation(k, fraction), previous=dq,
+                                 beyond=needed)
             elif substeps > 1:
                 target = start + (end - start) / substeps
                 error = evaluate.state.task_error(target, rotation(k, 1.0 / substeps))  # still at q
@@ -233,7 +270,7 @@ def _rollout(  # long: the rollout's one loop over the path points and substeps:
             raise NonFiniteRollout(f"the joint values became non-finite on the way to path point {k + 1}")
         following = min(k + 2, n_points - 1)
         state = evaluate(k + 1, (k + 1) * dt, h, q, targets[following], rotation(following),
-                         updated=updated, previous=dq)
+                         updated=updated, previous=dq, beyond=needed)
     sensitivity = Sensitivity(*S) if S is not None else None
     return RolloutResult(recorder.trajectory(problem), state, sensitivity)
 
@@ -281,3 +318,24 @@ def replay(problem, qs: np.ndarray) -> Trajectory:
     for state in states_along(problem, qs, evaluate):
         recorder.record(state.k, state, ee_position, None)
     return recorder.trajectory(problem)
+
+
+def replay_clearances(problem, qs: np.ndarray, *, beyond: float | np.ndarray | None = None,
+                      groups: np.ndarray | None = None) -> Trajectory:
+    """The Trajectory of ``qs`` ((N+1) x nq) as :func:`replay` records it, for a check of its
+    tracking and clearances alone: the task coordinates and every pair's clearance
+    (Proximity.clearances with ``beyond`` and ``groups``), no witness points, centres or
+    singular values of J_e (NaN)."""
+    qs = np.asarray(qs, dtype=float)
+    path, proximity = problem.path, problem.proximity
+    state = KinematicState(problem.robot)
+    n = len(qs)
+    x, ee, clearance = np.empty((n, path.targets.shape[1])), np.empty((n, 3)), np.empty((n, proximity.size))
+    for k, q in enumerate(qs):
+        state.update(q)
+        x[k], ee[k] = state.task_position(), state.ee_placement.translation
+        clearance[k] = proximity.clearances(state, k * path.dt, beyond=beyond, groups=groups)
+    unknown = np.full((n, proximity.size, 3), np.nan)
+    return Trajectory(path.times, qs.copy(), x, path.targets.copy(), ee, clearance, unknown, unknown.copy(),
+                      np.full(n, np.nan), None, problem.robot.position_columns, path.rotations,
+                      _clearance_offset(problem))
