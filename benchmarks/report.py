@@ -6,7 +6,7 @@ so an interrupted run resumes):
 1. the generated problem sets of ``SETS`` (``redundancy problems generate``, seeds stated);
 2. a sweep of each over ``SCHEMES`` (and dp on the planar arm: its labels), judged by the verdict;
 3. CppFlow's two Panda problems by the global scheme and dp, with CppFlow's criteria and ours;
-4. ``benchmarks/clutter.py``: one scene with 1, 10 and 100 obstacles;
+4. ``benchmarks/clutter.py``: one scene with 1, 10 and 100 obstacles, within reach or beyond;
 5. ``redundancy bench``: the per-step figures and pink on the same Panda scene;
 
 then BENCHMARKS.md, stamped with the commit, the machine and how long the run took. The whole run
@@ -208,8 +208,11 @@ def render(work: Path, seconds: float | None) -> str:
 
         out += ["## Many obstacles (`benchmarks/clutter.py`)", "",
                 "`panda_line_sphere` with only the clearance target and extra spheres: pairs that no configuration "
-                "brings within the margin are left out of the queries (`redundancy/model/reach.py`); pairs within "
-                "reach are queried at every step. Solve time against the one-obstacle scene's in the same round.", "",
+                "brings within the margin are left out of the queries (`redundancy/model/reach.py`); within reach, "
+                "pairs with no costate are watched by their clearances alone (`redundancy/model/distance_queries.py`)."
+                " The spheres off the path include one by link 6's sweep (a harder solve); those clear of the arm "
+                "never come within the influence distance. Solve time against the one-obstacle scene's in the same "
+                "round.", "",
                 *table(json.loads((work / "clutter.json").read_text())), ""]
     if (work / "bench.json").is_file():
         sys.path.insert(0, str(ROOT))

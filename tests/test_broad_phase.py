@@ -55,24 +55,22 @@ def every_shape():
 @pytest.mark.parametrize("name", ROBOTS)
 def test_bounds_bracket_coal_at_random_configurations(name):
     """At 40 random configurations, every pair's lower bound (where it is positive: the only
-    place it is used) is at most coal's clearance and its upper bound at least it, for the link
-    geometries (capsules; convex hulls and boxes; the Kinova's capsules) against every shape and
-    each other (the self pairs); and the bounds are close where both sides are round."""
+    place it is used) is at most coal's clearance, for the link geometries (capsules; convex
+    hulls and boxes; the Kinova's capsules) against every shape and each other (the self pairs);
+    where both sides are round (capsules, spheres) it is the clearance itself."""
     robot = load_robot(task=["x", "y", "z"], **ROBOTS[name])
     proximity = Proximity(robot, every_shape(), broad_phase=False)
     broad = BroadPhase(proximity.geometry_model, proximity.geometry_data, [p.collision_pairs for p in proximity.pairs])
     state, rng = KinematicState(robot), np.random.default_rng(1)
-    used = slack = 0
+    used = 0
     for _ in range(40):
         q = robot.lower_limits + (robot.upper_limits - robot.lower_limits) * rng.uniform(0.05, 0.95, robot.nq)
         q = np.where(np.isfinite(q), q, rng.uniform(-np.pi, np.pi, robot.nq))  # the Kinova's continuous joints
         clearance = proximity.compute(state.update(q)).clearance
-        lower, upper = broad.bounds()
+        lower = broad.bounds()
         positive = lower > 0.0
         assert np.all(lower[positive] <= clearance[positive] + 1e-12)
-        assert np.all(upper >= clearance - 1e-12)
         used += positive.sum()
-        slack = max(slack, np.max(np.where(np.isfinite(upper), upper - clearance, 0.0)))
     assert used > 40 * proximity.size // 4  # most pairs are apart, and bounded
     if name == "panda capsules":  # capsules against spheres and capsules: closed form, so tight
         round_ = [i for i, p in enumerate(proximity.pairs) if p.kind == "self"
@@ -164,11 +162,13 @@ def test_the_verdict_is_the_same_with_pairs_left_out(clutter):
 
 def test_clearances_are_exact_below_beyond_and_dp_nodes_exact(clutter):
     """Proximity.clearances with ``beyond`` (the active set's watch) is exact below it and at
-    least it elsewhere; dp's node clearance (the least over every checked pair) is exact."""
+    least it elsewhere; dp's node clearance (the least over every checked pair) is exact, also
+    where least norm's motion runs a link into the box (a negative least)."""
     proximity, exact = clutter.proximity, without_leaving_out(clutter)
     state, rng = KinematicState(clutter.robot), np.random.default_rng(4)
-    for _ in range(10):
-        q = clutter.q0 + rng.normal(scale=0.3, size=clutter.robot.nq)
+    through = redundancy.solve(clutter, scheme="least-norm").trajectory.q[::10]
+    assert node_clearance(clutter, through[np.argmin([node_clearance(clutter, q) for q in through])]) < 0.0
+    for q in [*through, *(clutter.q0 + rng.normal(scale=0.3, size=(10, clutter.robot.nq)))]:
         full = exact.proximity.clearances(state.update(q))
         some = proximity.clearances(state.update(q), beyond=0.1)
         np.testing.assert_array_equal(some[full < 0.1], full[full < 0.1])

@@ -1,6 +1,6 @@
-"""The broad phase: bounds on a pair's clearance at one step, from bounding volumes placed by the kinematics.
+"""The broad phase: a lower bound on a pair's clearance at one step, from bounding volumes placed by the kinematics.
 
-Every geometry is held by simple volumes in its own frame (model units):
+Every geometry is held by two simple volumes in its own frame (model units):
 
 * a *rounded segment* (a segment a-b grown by a radius r): a sphere's centre and radius, a
   capsule's axis and radius, a cylinder's axis and radius, a box's longest axis grown by the
@@ -11,33 +11,23 @@ Every geometry is held by simple volumes in its own frame (model units):
   AABB (a cylinder's is (R, R, L/2)).
 
 Two spheres or capsules are apart by the distance between their segments less both radii
-(closed form: :func:`segment_distances`), which bounds their clearance from below and above at
-once. For any other pair one side is sampled: K points p_k evenly spaced on its segment (spacing
-|ab| / (K - 1)), measured against the other side's box in that box's frame,
-``dist(p, box) = |max(|p - c| - h, 0)|``. Along the segment that distance is 1-Lipschitz in arc
-length, so
+(closed form: :func:`segment_distances`): their clearance itself. For any other pair one side is
+sampled, K points p_k evenly spaced on its segment (spacing |ab| / (K - 1)), and measured against
+the other side's box in that box's frame, ``dist(p, box) = |max(|p - c| - h, 0)|``. Along the
+segment that distance is 1-Lipschitz in arc length, so
 
     lower = min_k dist(p_k, box) - r - rho - |ab| / (2 (K - 1))
 
 bounds the distance between the volumes, and so between the shapes, from below wherever it is
 positive (the volumes are then apart; a value <= 0 bounds nothing and is never used to leave a
-pair out). The sampled side is the one whose segment loses less (a sphere's nothing). Where the
-sampled segment grown by r_in lies in its shape (a sphere's, capsule's, cylinder's or box's, r_in
-the sphere's or capsule's radius, else 0) and an inner rounded box lies in the other (a sphere,
-capsule or box itself; a cylinder's box of half extents (R / sqrt 2, R / sqrt 2, L / 2); a
-mesh's, convex's or octree's point nearest its AABB's centre: a vertex, an occupied cell's
-centre), a ball about each p_k lies in one shape and that box in the other, so
-
-    upper = min_k dist(p_k, inner box) - r_in - rho_in
-
-bounds the signed distance from above (elsewhere upper = inf). A pair of several geometry pairs
-(an obstacle's pieces) takes the least of each bound over them.
+pair out). The side sampled is the one whose segment loses less (a sphere's nothing). A pair of
+several geometry pairs (an obstacle's pieces) takes the least bound over them.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import coal
 import numpy as np
@@ -60,72 +50,47 @@ class Volumes:
     center: np.ndarray  #: the box's centre
     half: np.ndarray  #: h, its half extents
     rho: float = 0.0  #: its radius
-    #: the radius the segment grown by lies in the shape, or None where it does not
-    inner_radius: float | None = None
-    inner_center: np.ndarray | None = None  #: the inner box, in the shape (None: none)
-    inner_half: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    inner_rho: float = 0.0
+    thickness: float = 0.0  #: how far the shape itself reaches about the segment (a sphere's, capsule's radius)
     bounded: bool = True  #: False for a shape with no finite AABB (a half space): its pairs always stay
 
     @property
     def sampling_loss(self) -> float:
         """What sampling this segment costs a lower bound, beyond the shape's own thickness."""
-        return float(np.linalg.norm(self.b - self.a)) / (2 * (SAMPLES - 1)) + self.radius - (self.inner_radius or 0.0)
+        return float(np.linalg.norm(self.b - self.a)) / (2 * (SAMPLES - 1)) + self.radius - self.thickness
 
 
 def volumes(geometry: coal.CollisionGeometry) -> Volumes:
     """The bounding volumes of a coal shape, in its frame."""
     if isinstance(geometry, coal.Sphere):
         r = float(geometry.radius)
-        return Volumes(_ZERO, _ZERO, r, _ZERO, _ZERO, r, r, _ZERO, _ZERO, r)
+        return Volumes(_ZERO, _ZERO, r, _ZERO, _ZERO, r, r)
     if isinstance(geometry, coal.Capsule):
         r, axis = float(geometry.radius), np.array([0.0, 0.0, float(geometry.halfLength)])
-        return Volumes(-axis, axis, r, _ZERO, axis, r, r, _ZERO, axis, r)
+        return Volumes(-axis, axis, r, _ZERO, axis, r, r)
     if isinstance(geometry, coal.Cylinder):
         r, hl = float(geometry.radius), float(geometry.halfLength)
         axis = np.array([0.0, 0.0, hl])
-        return Volumes(-axis, axis, r, _ZERO, np.array([r, r, hl]), 0.0, 0.0, _ZERO,
-                       np.array([r / np.sqrt(2.0), r / np.sqrt(2.0), hl]))
+        return Volumes(-axis, axis, r, _ZERO, np.array([r, r, hl]))
     if isinstance(geometry, coal.Box):
-        half = np.asarray(geometry.halfSide, dtype=float)
-        return _box_volumes(_ZERO, half, inner=True)
+        return _box_volumes(_ZERO, np.asarray(geometry.halfSide, dtype=float))
     geometry.computeLocalAABB()
     low, high = np.asarray(geometry.aabb_local.min_, dtype=float), np.asarray(geometry.aabb_local.max_, dtype=float)
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(np.abs(high - low) < 1e300)):
         return Volumes(_ZERO, _ZERO, 0.0, _ZERO, _ZERO, bounded=False)
-    out = _box_volumes(0.5 * (low + high), 0.5 * (high - low), inner=False)
-    points = _shape_points(geometry)
-    if points is not None and len(points):  # in the shape: its point nearest the box's centre, a box of no size
-        out.inner_center, out.inner_half = points[np.argmin(np.linalg.norm(points - out.center, axis=1))], _ZERO
-    return out
+    return _box_volumes(0.5 * (low + high), 0.5 * (high - low))
 
 
-def _box_volumes(center: np.ndarray, half: np.ndarray, *, inner: bool) -> Volumes:
-    """A box's volumes: its longest axis grown by the half diagonal of the others; itself (the
-    box's own, ``inner``: the segment and the box lie in the shape)."""
+def _box_volumes(center: np.ndarray, half: np.ndarray) -> Volumes:
+    """A box's volumes: its longest axis grown by the half diagonal of the others; itself."""
     longest = int(np.argmax(half))
     axis = np.zeros(3)
     axis[longest] = half[longest]
-    across = float(np.linalg.norm(np.delete(half, longest)))
-    return Volumes(center - axis, center + axis, across, center, half, 0.0, 0.0 if inner else None,
-                   center if inner else None, half)
-
-
-def _shape_points(geometry) -> np.ndarray | None:
-    """(V, 3) points of a mesh (its vertices), a convex (its points) or an octree (its occupied
-    cells' centres), in its frame; None for another shape."""
-    if isinstance(geometry, coal.BVHModelBase):
-        return np.asarray(geometry.vertices(), dtype=float).reshape(-1, 3)
-    if isinstance(geometry, coal.ConvexBase):
-        return np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
-    if isinstance(geometry, coal.OcTree):
-        return np.asarray(geometry.toBoxes(), dtype=float).reshape(-1, 6)[:, :3]
-    return None
+    return Volumes(center - axis, center + axis, float(np.linalg.norm(np.delete(half, longest))), center, half)
 
 
 class BroadPhase:
-    """Bounds per pair at the placements of one GeometryData ``geometry_data`` of
-    ``geometry_model``; ``pairs``: per pair, the indices of its collision pairs (the bounds take
+    """Lower bounds per pair at the placements of one GeometryData ``geometry_data`` of
+    ``geometry_model``; ``pairs``: per pair, the indices of its collision pairs (the bound takes
     the least over them); ``moving``: the ids of geometries fixed to the world whose placement the
     caller sets per query (moving obstacles): read from the data, as the robot's are, at each
     :meth:`bounds`."""
@@ -146,10 +111,8 @@ class BroadPhase:
         dynamic = set(moving) | {g for g in ids if int(objects[g].parentJoint) > 0}
         self._dynamic = np.array([index[g] for g in ids if g in dynamic], dtype=int)
         self._views = [geometry_data.oMg[g] for g in ids if g in dynamic]  # views into the data
-        #: per geometry, its segment's ends and its boxes' centres as homogeneous columns, its frame's
-        self._points = np.array([np.column_stack([np.append(v, 1.0) for v in
-                                                  (s.a, s.b, s.center, s.center if s.inner_center is None
-                                                   else s.inner_center)]) for s in shapes])
+        #: per geometry, its segment's ends and its box's centre as homogeneous columns, its frame's
+        self._points = np.array([np.column_stack([np.append(v, 1.0) for v in (s.a, s.b, s.center)]) for s in shapes])
         radius = np.array([s.radius for s in shapes])
         first_ = np.array([index[g] for g in first], dtype=int)
         second_ = np.array([index[g] for g in second], dtype=int)
@@ -168,46 +131,36 @@ class BroadPhase:
         self._boxed_ids = (x, y)
         self._steps = np.linspace(0.0, 1.0, SAMPLES)
         spacing = np.linalg.norm(self._points[:, :3, 1] - self._points[:, :3, 0], axis=1) / (2 * (SAMPLES - 1))
-        inner_radius = np.array([s.inner_radius or 0.0 for s in shapes])
-        rho, inner_rho = np.array([s.rho for s in shapes]), np.array([s.inner_rho for s in shapes])
-        segment_in = np.array([s.inner_radius is not None for s in shapes], dtype=bool)
-        box_in = np.array([s.inner_center is not None for s in shapes], dtype=bool)
+        rho = np.array([s.rho for s in shapes])
         bounded = np.array([s.bounded for s in shapes], dtype=bool)
         self._half = np.array([s.half for s in shapes]).reshape(-1, 3)[y].T[:, :, None]  # (3, B, 1)
-        self._inner_half = np.array([s.inner_half for s in shapes]).reshape(-1, 3)[y].T[:, :, None]
-        self._below = radius[x] + rho[y] + spacing[x]
-        # where either side holds no inner volume the upper bound is inf (nearest - (-inf))
-        self._above = np.where(segment_in[x] & box_in[y], inner_radius[x] + inner_rho[y], -np.inf)
+        self._offset = radius[x] + rho[y] + spacing[x]
         self._unbounded = self._boxed[~(bounded[x] & bounded[y])]
         self._geometry_pairs = len(first_)
 
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper), (P,) model units: bounds on each pair's clearance at the data's
-        current placements (``lower`` holds where it is > 0; ``upper`` may be inf)."""
+    def bounds(self) -> np.ndarray:
+        """(P,) model units: a lower bound on each pair's clearance at the data's current
+        placements, where it is positive."""
         frames = self._frames
         if self._views:
             frames = frames.copy()
             frames[self._dynamic] = [view.homogeneous for view in self._views]
-        world = (frames @ self._points)[:, :3, :].transpose(2, 1, 0)  # (4 points, 3 axes, N): a, b, box centres
-        lower, upper = np.empty(self._geometry_pairs), np.empty(self._geometry_pairs)
+        world = (frames @ self._points)[:, :3, :].transpose(2, 1, 0)  # (3 points, 3 axes, N): a, b, box centre
+        lower = np.empty(self._geometry_pairs)
         if self._round.size:
             f, g = self._round_ids
-            d = segment_distances(world[0][:, f], world[1][:, f], world[0][:, g], world[1][:, g]) - self._round_radius
-            lower[self._round] = upper[self._round] = d
+            lower[self._round] = (segment_distances(world[0][:, f], world[1][:, f], world[0][:, g], world[1][:, g])
+                                  - self._round_radius)
         if self._boxed.size:
             x, y = self._boxed_ids
             a, ab = world[0][:, x], world[1][:, x] - world[0][:, x]
             # the sampled segment in the measured box's frame: u + s v, s in [0, 1]
-            u, u_inner, v = np.einsum("bji,kjb->kib", frames[y, :3, :3],
-                                      np.stack([a - world[2][:, y], a - world[3][:, y], ab]))
-            along = v[:, :, None] * self._steps
-            outside = np.maximum(np.abs(u[:, :, None] + along) - self._half, 0.0)  # (3, B, K)
-            lower[self._boxed] = np.sqrt((outside * outside).sum(axis=0)).min(axis=1) - self._below
-            outside = np.maximum(np.abs(u_inner[:, :, None] + along) - self._inner_half, 0.0)
-            upper[self._boxed] = np.sqrt((outside * outside).sum(axis=0)).min(axis=1) - self._above
+            u, v = np.einsum("bji,kjb->kib", frames[y, :3, :3], np.stack([a - world[2][:, y], ab]))
+            outside = np.maximum(np.abs(u[:, :, None] + v[:, :, None] * self._steps) - self._half, 0.0)  # (3, B, K)
+            lower[self._boxed] = np.sqrt((outside * outside).sum(axis=0)).min(axis=1) - self._offset
             if self._unbounded.size:
                 lower[self._unbounded] = -np.inf
-        return np.minimum.reduceat(lower, self._starts), np.minimum.reduceat(upper, self._starts)
+        return np.minimum.reduceat(lower, self._starts)
 
 
 def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:

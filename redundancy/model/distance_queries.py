@@ -11,11 +11,12 @@ cost COSTLY_COST or more, in convex queries: a BVH or octree side counts BVH_COS
 geometry pair 1) stay switched off in the data and run one by one, and where the caller says
 what it needs (``beyond``: below this clearance it needs every value exactly; ``groups``: of
 these pairs it needs only the least), only where the broad phase
-(:mod:`redundancy.model.broad_phase`) cannot rule them out: a costly pair whose lower bound
-exceeds, by the margin, ``beyond`` and the least clearance its group can have (the exact
-clearance of its cheap pairs, the upper bounds of its costly ones) is not queried and reads that
-lower bound. The broad phase is built only where the costly pairs' estimate reaches
-BROAD_PHASE_COST (its own cost per step, in the same units). A costly pair left out keeps the
+(:mod:`redundancy.model.broad_phase`) cannot rule them out: least lower bound first, a costly
+pair whose bound exceeds, by the margin, 0, ``beyond`` and the least clearance found so far in
+its group (its cheap pairs' exact values, then the costly ones queried) is not queried and reads
+that bound. So every value below ``beyond`` and every group's least is exact. The broad phase
+is built only where the costly pairs' estimate reaches BROAD_PHASE_COST (its own cost per step,
+in the same units). A costly pair left out keeps the
 GJK warm start of its last query, so its later answers can move in their last digits (within
 coal's tolerance); the cheap pairs' answers never change.
 
@@ -113,40 +114,41 @@ class DistanceQueries:
         clearance[self._cheap] = values
         for p, c in zip(self._cheap, best):
             nearest[p] = c
-        far = None
         if self.broad is not None and (beyond is not None or groups is not None):
-            far = self._left_out(clearance, beyond, groups)
-        for p in self.costly if far is None else self.costly[~far[self.costly]]:
-            distances = [self._query(c) for c in self.pairs[p]]
-            k = int(np.argmin(distances))
-            clearance[p], nearest[p] = distances[k], self.pairs[p][k]
-        return clearance, nearest, far
+            return clearance, nearest, self._bounded(clearance, nearest, beyond, groups)
+        for p in self.costly:
+            self._exact(p, clearance, nearest)
+        return clearance, nearest, None
 
-    def _left_out(self, clearance: np.ndarray, beyond, groups) -> np.ndarray | None:
-        """(P,) the costly pairs whose lower bound clears ``beyond`` and the least of their group
-        (the cheap pairs' values in ``clearance``, the costly ones' upper bounds), their lower
-        bound written into ``clearance``; None where there is none."""
-        lower, upper = self.broad.bounds()
+    def _bounded(self, clearance: np.ndarray, nearest: list, beyond, groups) -> np.ndarray | None:
+        """The costly pairs queried, least lower bound first, where the bound does not clear, by
+        the margin, 0, ``beyond`` and the least clearance found so far in their group (its cheap
+        pairs' to begin with); the others read their bound (written into ``clearance``). (P,)
+        which were left out, or None."""
+        lower = self.broad.bounds()
         limit = np.zeros(self.costly.size)
         if beyond is not None:
             limit = np.maximum(np.broadcast_to(beyond, (self.size,))[self.costly], 0.0)
+        least = None
         if groups is not None:
             least = np.full(int(groups.max()) + 1, np.inf)
             np.minimum.at(least, groups[self._cheap], clearance[self._cheap])
-            np.minimum.at(least, groups[self.costly], upper)
-            limit = np.maximum(limit, least[groups[self.costly]])
-        out = lower > limit + self.margin
-        if not out.any():
-            return None
         far = np.zeros(self.size, dtype=bool)
-        far[self.costly[out]] = True
-        clearance[self.costly[out]] = lower[out]
-        return far
+        for i in np.argsort(lower, kind="stable"):
+            p = int(self.costly[i])
+            bar = limit[i] if least is None else max(limit[i], least[groups[p]])
+            if lower[i] > bar + self.margin:
+                far[p], clearance[p] = True, lower[i]
+                continue
+            self._exact(p, clearance, nearest)
+            if least is not None:
+                least[groups[p]] = min(least[groups[p]], clearance[p])
+        return far if far.any() else None
 
     def least(self) -> float:
         """The least clearance over every pair (model units, exact; inf without pairs): the
-        cheap pairs' through computeDistances' nearest, the costly ones where the broad phase
-        cannot rule them out."""
+        cheap pairs' through computeDistances' nearest, the costly ones least lower bound first
+        until the bound clears 0 and the least found."""
         nearest = pin.computeDistances(self.geometry_model, self.geometry_data) if self._cheap_pairs else None
         least = np.inf
         if nearest is not None and nearest < len(self.results):
@@ -155,13 +157,18 @@ class DistanceQueries:
                 least = float(self._cheap_nearest()[0].min())
         if not self.costly.size:
             return float(least)
-        wanted = self.costly
-        if self.broad is not None:
-            lower, upper = self.broad.bounds()
-            wanted = self.costly[lower <= min(least, float(upper.min())) + self.margin]
-        for p in wanted:
-            least = min(least, min(self._query(c) for c in self.pairs[p]))
+        lower = self.broad.bounds() if self.broad is not None else np.full(self.costly.size, -np.inf)
+        for i in np.argsort(lower, kind="stable"):
+            if lower[i] > max(least, 0.0) + self.margin:  # the rest lie farther
+                break
+            least = min(least, min(self._query(c) for c in self.pairs[int(self.costly[i])]))
         return float(least)
+
+    def _exact(self, p: int, clearance: np.ndarray, nearest: list) -> None:
+        """Costly pair ``p`` queried, geometry pair by geometry pair, into ``clearance`` and ``nearest``."""
+        distances = [self._query(c) for c in self.pairs[p]]
+        k = int(np.argmin(distances))
+        clearance[p], nearest[p] = distances[k], self.pairs[p][k]
 
     def _cheap_nearest(self) -> tuple[np.ndarray, list]:
         """(clearance, collision pair nearest) of each cheap pair after computeDistances, any

@@ -53,7 +53,11 @@ from .obstacles import Obstacle
 from .reach import out_of_reach
 from .robot import RobotModel
 
-__all__ = ["Pair", "Proximity", "ProximitySnapshot", "clearance_gradients", "distance_request"]
+__all__ = ["Pair", "Proximity", "ProximitySnapshot", "clearance_gradients", "distance_request", "FEW_LEFT_OUT"]
+
+#: with fewer pairs than this beyond a caller's use, :meth:`Proximity.compute` takes every pair's
+#: witness points (sorting them out costs more than it saves)
+FEW_LEFT_OUT = 8
 
 
 def distance_request() -> coal.DistanceRequest:
@@ -310,6 +314,8 @@ class Proximity:
                                      self.pair_other_joints, none)
         clearance, nearest, _ = self._queries.run(beyond=beyond)
         near = None if beyond is None else np.flatnonzero(clearance < beyond)
+        if near is not None and P - near.size < FEW_LEFT_OUT:  # taking every pair's points costs less
+            near = None
         best_pairs = nearest if near is None else [nearest[p] for p in near]
         results = self._results
         chosen = [results[c] for c in best_pairs]  # per pair, the distance result of its geometry pair nearest
@@ -346,9 +352,11 @@ class Proximity:
         obstacle_witness = _scattered(np.full(shape, np.nan), near, obstacle_witness.reshape(-1, 3))
         normal = _scattered(np.zeros(shape), near, normal.reshape(-1, 3))
         jacobian = np.zeros((P, 3, self.robot.nv))
-        jacobian[near] = self._point_jacobians(Jw, witness[near], self._row_masks[near])
-        own = near[near >= n]  # self pairs: J_a(x_a) - J_b(x_b)
-        jacobian[own] -= self._point_jacobians(Jw, obstacle_witness[own], self._other_row_masks[own - n])
+        if near.size:
+            jacobian[near] = self._point_jacobians(Jw, witness[near], self._row_masks[near])
+            own = near[near >= n]  # self pairs: J_a(x_a) - J_b(x_b)
+            if own.size:
+                jacobian[own] -= self._point_jacobians(Jw, obstacle_witness[own], self._other_row_masks[own - n])
         best = _scattered(self._first_pairs.copy(), near, np.asarray(best_pairs, dtype=int))
         return witness, obstacle_witness, normal, jacobian, best
 
