@@ -49,7 +49,7 @@ class ShootingSettings:
 
 @dataclass(frozen=True, kw_only=True)
 class DPSettings:
-    """The grid of the ``dp`` oracle (redundancy.schemes.dp_oracle.solve_dp)."""
+    """The grid of the ``dp`` oracle (redundancy.schemes.dp.oracle.solve_dp)."""
 
     resolution: int = 360  #: values of the self-motion parameter per path point
     max_joint_step: float | None = None  #: rad between path points; None: 15 deg planar, 7 deg else

@@ -30,7 +30,7 @@ LAYERS = [
     {"kinematics"},
     {"model"},
     {"solver", "retime"},  # retime: a solved joint path's timing under speed and acceleration limits
-    {"schemes"},  # dp_oracle beside the schemes it labels
+    {"schemes"},  # the dp oracle (schemes/dp/) beside the schemes it labels
     {"io"},
     {"viz", "reproduction", "bench", "problems", "horizon"},
     {"cli", "__init__", "__main__"},

@@ -21,7 +21,7 @@ from redundancy.model.obstacles import box, capsule, cylinder, sphere
 from redundancy.model.proximity import Proximity
 from redundancy.model.urdf import load_robot
 from redundancy.schemes import make_scheme
-from redundancy.schemes.dp_oracle import node_clearance
+from redundancy.schemes.dp.oracle import node_clearance
 from redundancy.solver.checks import check_motion
 from redundancy.solver.rollout import rollout
 

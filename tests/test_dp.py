@@ -13,9 +13,9 @@ import yaml
 
 import redundancy
 from redundancy.bench.cppflow import cppflow_check
-from redundancy.schemes.dp_ik import HeldJointIK
-from redundancy.schemes.dp_oracle import solve_dp
-from redundancy.solver.dp_core import banded_step_costs, maximin_path, step_costs
+from redundancy.schemes.dp.graph import banded_step_costs, maximin_path, step_costs
+from redundancy.schemes.dp.ik import HeldJointIK
+from redundancy.schemes.dp.oracle import solve_dp
 
 from helpers import CONFIGS, planar_problem, read_config
 
@@ -426,8 +426,8 @@ def test_planar_closed_form_reads_offsets_from_the_model():
     """Link lengths, angle offsets and a base offset from the joint and frame placements."""
     from types import SimpleNamespace
 
-    from redundancy.schemes.dp_oracle import planar_geometry
-    from redundancy.solver.dp_core import planar_ik
+    from redundancy.schemes.dp.graph import planar_ik
+    from redundancy.schemes.dp.oracle import planar_geometry
 
     model = pin.Model()
     placements = [pin.SE3(pin.utils.rotate("z", 0.3), np.array([0.5, -0.2, 0.1])),

@@ -15,7 +15,7 @@ from redundancy.cli import main
 from redundancy.errors import ConfigError, ExitCode, SolveError
 from redundancy.kinematics.state import KinematicState
 from redundancy.model.ik import DISTINCT, start_by_ik
-from redundancy.schemes.dp_oracle import node_clearance, solve_dp
+from redundancy.schemes.dp.oracle import node_clearance, solve_dp
 
 from helpers import CONFIGS, read_config
 

@@ -156,7 +156,7 @@ def test_a_moving_decomposed_mesh_moves_every_piece(files, probe):
     """A decomposed mesh with a motion is queried at c(t) with all its pieces (as a static one
     placed there), in the proximity and in dp's clearance."""
     from redundancy.model.obstacles import LinearMotion
-    from redundancy.schemes.dp_oracle import node_clearance
+    from redundancy.schemes.dp.oracle import node_clearance
 
     motion = LinearMotion(np.array([0.1, -0.2, 0.05]))
     moving = redundancy.obstacle("mesh", name="ell", file=files / "l.obj", mode="decomposed", motion=motion)

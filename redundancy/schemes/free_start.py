@@ -6,7 +6,7 @@ that start with the start fixed; the first whose result passes every check (exit
 the path followed, the verdict passed, the clearance target met) is the answer. Where none does,
 the best by the race's ranking (redundancy.schemes.race.rank; ties: the earlier start) is, with
 its non-zero exit. One after another in a fixed order, so the answer is the same on every run.
-``dp`` needs no attempts: its first layer is free (redundancy.schemes.dp_oracle).
+``dp`` needs no attempts: its first layer is free (redundancy.schemes.dp.oracle).
 
 ``extra["free_start"]``: the start taken (``q0``, rad; ``start``, its place in the order, from 1),
 how many were ``tried`` of how many ``starts``, whether it ``passed``, and each attempt's start,

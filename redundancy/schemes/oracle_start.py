@@ -1,5 +1,5 @@
 """A start for the global scheme fitted to ``dp``'s motion, where dp is cheap: the planar 3R arm
-with a position task, whose self-motion is in closed form (redundancy.schemes.dp_oracle).
+with a position task, whose self-motion is in closed form (redundancy.schemes.dp.oracle).
 
 dp on a coarse grid (ORACLE_RESOLUTION values of the last link's angle, nodes refined to
 ORACLE_SPACING apart) gives the motion from q0 with the largest minimum clearance c*, on the side
@@ -27,7 +27,7 @@ import dataclasses
 import numpy as np
 
 from .continuation import attempt_label, attempt_record
-from .dp_oracle import planar_geometry, solve_dp
+from .dp.oracle import planar_geometry, solve_dp
 from .effort import meets_target
 from .motion_start import NoMotionStart, fitted_start
 from .race import RACE_AFTER, OverBudget

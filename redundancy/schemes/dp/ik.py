@@ -1,4 +1,4 @@
-"""The inverse kinematics of the dp oracle's continuation (redundancy.schemes.dp_oracle): on
+"""The inverse kinematics of the dp oracle's continuation (redundancy.schemes.dp.oracle): on
 path point k, the configuration with one joint held at a grid value that puts the end-effector
 on the path, by damped Newton on the task error (position error and world rotation vector
 ``log3(R_des R^T)``, the LOCAL_WORLD_ALIGNED frame Jacobian, the exact ``Jlog3`` correction).

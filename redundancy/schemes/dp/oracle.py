@@ -20,8 +20,8 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   (``parameter_joint``; default: the joint whose Jacobian column, removed, leaves the m x m
   Jacobian at q0 best conditioned), ``resolution`` values over its limits (through q0's
   value); the other m joints are solved by damped Newton on the task error
-  (redundancy.schemes.dp_ik: position error and world rotation vector ``log3(R_des R^T)``,
-  batched over a layer's seeds) by continuation (redundancy.solver.dp_continuation): at k = 0
+  (redundancy.schemes.dp.ik: position error and world rotation vector ``log3(R_des R^T)``,
+  batched over a layer's seeds) by continuation (redundancy.schemes.dp.continuation): at k = 0
   from q0 and from ``seeds`` random configurations, each swept along the grid from its
   neighbour's solution; at k + 1 each node is seeded from the node of the same grid value at k,
   continued by its last step where it has one (``q_k + (q_k - q_{k-1})``: a first-order
@@ -54,7 +54,7 @@ unwrapped from q0 and checked against the limits afterwards: ``joint_limit_viola
 The clearance of a node is the smallest signed distance (coal, GJK tolerance 1e-9) over the
 problem's (link, obstacle) pairs, with moving obstacles placed at c(t_k). Edges are
 computed within the joint step of the parameter joint only (``banded_step_costs``: a
-continuation layer is sorted on it). The search (:func:`redundancy.solver.dp_core.maximin_path`)
+continuation layer is sorted on it). The search (:func:`redundancy.schemes.dp.graph.maximin_path`)
 maximises the minimum clearance along the path and, among the motions within
 ``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} - q_k|^2``. Between path
 points nothing is checked (as for every scheme of this package).
@@ -75,11 +75,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ..model.distance_queries import DistanceQueries
-from ..solver.dp_continuation import continuation_layers, parameter_grid
-from ..solver.dp_core import TWO_PI, JointSpace, banded_step_costs, maximin_path, planar_layer, step_costs, wrap
-from ..tolerances import TOLERANCES
-from .dp_ik import HeldJointIK
+from ...model.distance_queries import DistanceQueries
+from ...tolerances import TOLERANCES
+from .continuation import continuation_layers, parameter_grid
+from .graph import TWO_PI, JointSpace, banded_step_costs, maximin_path, planar_layer, step_costs, wrap
+from .ik import HeldJointIK
 
 __all__ = ["DPSolution", "solve_dp", "step_bounds", "node_clearance", "planar_geometry"]
 

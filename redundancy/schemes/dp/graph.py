@@ -1,8 +1,8 @@
-"""Robot-free core of the dynamic-programming oracle (:mod:`redundancy.schemes.dp_oracle`): a
+"""Robot-free core of the dynamic-programming oracle (:mod:`redundancy.schemes.dp.oracle`): a
 layered graph, one layer of nodes per path point, searched exactly for the motion that maximises
 its minimum clearance and, among those, minimises its summed squared joint steps; the joint space
 its nodes live in, and the planar 3R closed form of the self-motion (the continuation of an IK
-given as a function: :mod:`redundancy.solver.dp_continuation`), in numpy only.
+given as a function: :mod:`redundancy.schemes.dp.continuation`), in numpy only.
 
 The graph: layer k = 0..N holds M_k nodes, node i of layer k has clearance ``c_k[i]`` (model
 units); an edge joins node i of layer k to node j of layer k+1 when ``cost_k[i, j]`` is finite

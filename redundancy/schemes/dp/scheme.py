@@ -1,4 +1,4 @@
-"""``dp``: the exhaustive oracle for one redundant DOF, as a scheme (redundancy.schemes.dp_oracle).
+"""``dp``: the exhaustive oracle for one redundant DOF, as a scheme (redundancy.schemes.dp.oracle).
 
 It finds, over the discretised self-motion, the motion from q0 (with ``q0: free``, from any
 start on path point 0: ``extra["free_start"]`` says which) that maximises the minimum
@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import time
 
-from ..errors import ExitCode, SolveError
-from ..solver.results import Result
-from ..solver.rollout import replay
-from ..tolerances import TOLERANCES
-from .base import Progress, Scheme
-from .dp_oracle import DPSolution, solve_dp
+from ...errors import ExitCode, SolveError
+from ...solver.results import Result
+from ...solver.rollout import replay
+from ...tolerances import TOLERANCES
+from ..base import Progress, Scheme
+from .oracle import DPSolution, solve_dp
 
 __all__ = ["DynamicProgramming"]
 

@@ -1,5 +1,5 @@
 """The self-motion of one redundant DOF at every path point by continuation of an inverse
-kinematics given as a function (robot-free; the grids of :mod:`redundancy.schemes.dp_oracle` for
+kinematics given as a function (robot-free; the grids of :mod:`redundancy.schemes.dp.oracle` for
 any chain but the planar 3R arm): per path point, per grid value of one joint, the IK branches
 found from the previous path point's nodes, from their neighbours and from random seeds.
 
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dp_core import TWO_PI, JointSpace
+from .graph import TWO_PI, JointSpace
 
 __all__ = ["parameter_grid", "BranchLayer", "continuation_layers", "DEDUPE"]
 
@@ -96,7 +96,7 @@ def _largest(gaps: np.ndarray) -> np.ndarray:
 def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, points: int, *,  # noqa: C901, PLR0915  its nested steps (explore, sweep, refine, fill, branch out) share newton, the joint space and one seeded rng; the loop over the path points is short
                         seeds: int, reseeds: int, max_branches: int, track_margin: float,
                         spacing: float, rounds: int = 3, rng_seed: int = 0, starts=()) -> list[BranchLayer]:
-    """The self-motion at path points k = 0..points-1 by continuation (see :mod:`redundancy.schemes.dp_oracle`):
+    """The self-motion at path points k = 0..points-1 by continuation (see :mod:`redundancy.schemes.dp.oracle`):
     ``newton(seeds, k, j, values)`` returns, per row of ``seeds`` (B, nv), the configuration
     with q[j] = values[b] on path point k nearest to seeds[b] (a NaN row where there is none);
     ``values`` is the initial grid of q[j]. Path point 0 is explored from q0, then from
