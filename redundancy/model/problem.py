@@ -45,6 +45,9 @@ class Problem:
     #: the damping mu reached at a singular J_e (model units per rad); default
     #: TOLERANCES.max_damping x reach
     max_damping: float = 0.0
+    #: a free start (``q0: free``): the start configurations the solve may take, each on path
+    #: point 0, q0 the first (redundancy.schemes.free_start); empty: the start is q0
+    free_starts: tuple[np.ndarray, ...] = ()
 
     def __post_init__(self) -> None:
         if self.limits is None:
@@ -53,6 +56,10 @@ class Problem:
             self.singular_threshold = TOLERANCES.singular_threshold * self.reach
         if self.max_damping <= 0.0:
             self.max_damping = TOLERANCES.max_damping * self.reach
+
+    def with_start(self, q0: np.ndarray) -> Problem:
+        """This problem from the start ``q0`` (one of :attr:`free_starts`), the start fixed."""
+        return dataclasses.replace(self, q0=np.array(q0, dtype=float), free_starts=())
 
     def with_self_pairs(self) -> Problem:
         """This problem with the robot's self pairs after its link-obstacle pairs (with
@@ -64,7 +71,7 @@ class Problem:
         cached = self.__dict__.get("_with_self_pairs")
         if cached is None:
             proximity = Proximity(self.robot, self.obstacles, links=self.proximity.links, self_pairs=pairs,
-                                  reach_margin=self.proximity.reach_margin)
+                                  reach_margin=self.proximity.reach_margin, broad_phase=self.proximity.broad_phase)
             cached = self.__dict__["_with_self_pairs"] = dataclasses.replace(self, proximity=proximity)
         return cached
 
@@ -76,7 +83,7 @@ class Problem:
         if checked is None:
             proximity = Proximity(self.robot, self.obstacles,
                                   self_pairs=self.robot.self_pairs if self.limits.self_collision else (),
-                                  reach_margin=self.proximity.reach_margin)
+                                  reach_margin=self.proximity.reach_margin, broad_phase=self.proximity.broad_phase)
             same = [p.label for p in proximity.pairs] == [p.label for p in self.proximity.pairs]
             checked = self if same else dataclasses.replace(self, proximity=proximity)
             self.__dict__["_checked"] = checked

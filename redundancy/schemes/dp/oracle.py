@@ -20,8 +20,8 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   (``parameter_joint``; default: the joint whose Jacobian column, removed, leaves the m x m
   Jacobian at q0 best conditioned), ``resolution`` values over its limits (through q0's
   value); the other m joints are solved by damped Newton on the task error
-  (redundancy.schemes.dp_ik: position error and world rotation vector ``log3(R_des R^T)``,
-  batched over a layer's seeds) by continuation (redundancy.solver.dp_continuation): at k = 0
+  (redundancy.schemes.dp.ik: position error and world rotation vector ``log3(R_des R^T)``,
+  batched over a layer's seeds) by continuation (redundancy.schemes.dp.continuation): at k = 0
   from q0 and from ``seeds`` random configurations, each swept along the grid from its
   neighbour's solution; at k + 1 each node is seeded from the node of the same grid value at k,
   continued by its last step where it has one (``q_k + (q_k - q_{k-1})``: a first-order
@@ -40,7 +40,10 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   ``node_spacing`` apart; the values added stay for the later path points.
 
 Nodes outside the joint limits are dropped. The start is the problem's q0 alone (layer 0 has
-the one node q0), so the oracle answers "reachable from the given start". Consecutive nodes are
+the one node q0), so the oracle answers "reachable from the given start"; with a free start
+(``starts``: ``q0: free``) layer 0 holds every node of path point 0 (the continuation's also
+seeded from those starts), so it answers "reachable from some start" and its motion begins at
+the start it took. Consecutive nodes are
 joined when every joint's change is within its step bound (:func:`step_bounds`: the problem's
 step and speed limits at the path's timing, the bounds every scheme keeps, so dp and the other
 schemes agree on what is feasible; acceleration couples three path points and is left to the
@@ -51,7 +54,7 @@ unwrapped from q0 and checked against the limits afterwards: ``joint_limit_viola
 The clearance of a node is the smallest signed distance (coal, GJK tolerance 1e-9) over the
 problem's (link, obstacle) pairs, with moving obstacles placed at c(t_k). Edges are
 computed within the joint step of the parameter joint only (``banded_step_costs``: a
-continuation layer is sorted on it). The search (:func:`redundancy.solver.dp_core.maximin_path`)
+continuation layer is sorted on it). The search (:func:`redundancy.schemes.dp.graph.maximin_path`)
 maximises the minimum clearance along the path and, among the motions within
 ``clearance_tolerance`` of the best, minimises ``sum_k |q_{k+1} - q_k|^2``. Between path
 points nothing is checked (as for every scheme of this package).
@@ -72,9 +75,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ..solver.dp_continuation import continuation_layers, parameter_grid
-from ..solver.dp_core import TWO_PI, JointSpace, banded_step_costs, maximin_path, planar_layer, step_costs, wrap
-from .dp_ik import HeldJointIK
+from ...model.distance_queries import DistanceQueries
+from ...tolerances import TOLERANCES
+from .continuation import continuation_layers, parameter_grid
+from .graph import TWO_PI, JointSpace, banded_step_costs, maximin_path, planar_layer, step_costs, wrap
+from .ik import HeldJointIK
 
 __all__ = ["DPSolution", "solve_dp", "step_bounds", "node_clearance", "planar_geometry"]
 
@@ -89,7 +94,7 @@ KEPT_EDGES = 4_000_000
 class DPSolution:
     """The result of :func:`solve_dp`. Clearances in model units, joint values in rad."""
 
-    feasible: bool  #: False: no motion joins q0 to the last path point
+    feasible: bool  #: False: no motion joins the start (q0, or a free start's layer 0) to the last path point
     #: (N+1, nv) the motion (circular joints unwrapped from q0); None if infeasible
     trajectory: np.ndarray | None
     #: the best minimum clearance over all motions of the graph (-inf if infeasible)
@@ -98,8 +103,8 @@ class DPSolution:
     min_clearance: float
     clearance: np.ndarray | None  #: (N+1,) clearance at each path point of the motion
     cost: float  #: sum_k |q_{k+1} - q_k|^2 of the motion (rad^2)
-    grid_sizes: np.ndarray  #: (N+1,) nodes per path point in the graph (1 at k = 0: q0)
-    break_point: int | None  #: infeasible: the first path point no motion from q0 reaches
+    grid_sizes: np.ndarray  #: (N+1,) nodes per path point in the graph (1 at k = 0: q0, unless the start is free)
+    break_point: int | None  #: infeasible: the first path point no motion from the start reaches
     method: str  #: "planar" (closed form) or "continuation"
     parameter: str  #: "phi" (planar) or the parameter joint's name
     resolution: int
@@ -122,42 +127,39 @@ class DPSolution:
 # --- clearance ---------------------------------------------------------------------------------
 class _Clearance:
     """Own GeometryData over the geometry model of the pairs the verdict checks (every link with
-    every obstacle, and the self pairs: Problem.checked); min signed distance over them."""
+    every obstacle, and the self pairs: Problem.checked); min signed distance over them (exact;
+    costly pairs where the broad phase cannot rule them out: redundancy.model.distance_queries)."""
 
     def __init__(self, problem) -> None:
         problem = problem.checked()
+        proximity = problem.proximity
         self.model = problem.robot.model
         self.data = self.model.createData()
-        gm = problem.proximity.geometry_model
+        gm = proximity.geometry_model
         self.gm = gm
         self.gd = pin.GeometryData(gm)  # after every pair exists
         for request in self.gd.distanceRequests:
             request.gjk_tolerance = 1e-9
-        for i in range(len(gm.collisionPairs)):
-            self.gd.activateCollisionPair(i)
-        self.groups = [list(p.collision_pairs) for p in problem.proximity.pairs]
-        #: the problem's pairs are all the model's: computeDistances returns the nearest's index
-        self.every_pair = sorted(i for g in self.groups for i in g) == list(range(len(gm.collisionPairs)))
-        self.obstacles = [(gid, ob) for ob, ids in zip(problem.obstacles, problem.proximity.obstacle_geometry_ids)
+        self.obstacles = [(gid, ob) for ob, ids in zip(problem.obstacles, proximity.obstacle_geometry_ids)
                           for gid in ids]  # every piece of each obstacle
+        self.queries = DistanceQueries(gm, self.gd, [p.collision_pairs for p in proximity.pairs],
+                                       moving=[gid for gid, ob in self.obstacles if ob.moving],
+                                       margin=TOLERANCES.broad_phase * problem.reach, broad_phase=proximity.broad_phase)
 
     def __call__(self, q: np.ndarray, t: float) -> float:
         return float(self.layer(q[None, :], t)[0])
 
     def layer(self, qs: np.ndarray, t: float) -> np.ndarray:
         """The clearance at each of ``qs`` (M, nq), all at time ``t`` (the obstacles placed once)."""
-        if not self.groups:
+        if not self.queries.size:
             return np.full(len(qs), np.inf)
         placed = [(gid, ob.placement(t)) for gid, ob in self.obstacles]
-        pairs = [i for group in self.groups for i in group]
         out = np.empty(len(qs))
         for n, q in enumerate(qs):
             pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, q)
             for gid, placement in placed:
                 self.gd.oMg[gid] = placement
-            nearest = pin.computeDistances(self.gm, self.gd)
-            results = self.gd.distanceResults
-            out[n] = results[nearest].min_distance if self.every_pair else min(results[i].min_distance for i in pairs)
+            out[n] = self.queries.least()
         return out
 
 
@@ -208,9 +210,10 @@ def step_bounds(problem, max_joint_step: float | None, default: float) -> np.nda
     return bounds
 
 
-def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution: int, spacing: float):
+def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution: int, spacing: float, *,
+                   free: bool = False):
     """:func:`solve_dp`'s layers on the planar arm, over phi: (layers, their phi, their branch),
-    layer 0 = {q0}."""
+    layer 0 = {q0}, or (``free``) the whole self-motion at path point 0."""
     layers, params, branches = [joints.q0[None, :].copy()], [], []
     betas = geometry[2]
     theta = np.cumsum(geometry[3] + joints.q0)
@@ -218,6 +221,8 @@ def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution
     phi = phi0 + TWO_PI * np.arange(resolution) / resolution
     params.append(np.array([phi0]))
     branches.append(np.array([1 if wrap(theta[1] + betas[1] - theta[0] - betas[0]) >= 0 else -1]))
+    if free:
+        layers[0], params[0], branches[0] = planar_layer(geometry, targets[0, :2], phi, joints, spacing)
     for k in range(1, len(targets)):
         q, ph, br = planar_layer(geometry, targets[k, :2], phi, joints, spacing)
         layers.append(q), params.append(ph), branches.append(br)
@@ -225,12 +230,12 @@ def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution
 
 
 def _branch_layers(problem, joints: JointSpace, parameter_joint: str | None, resolution: int, spacing: float, *,
-                   seeds: int, reseeds: int, max_branches: int, track_margin: float):
+                   seeds: int, reseeds: int, max_branches: int, track_margin: float, starts=None):
     """:func:`solve_dp`'s layers by continuation over the parameter joint j: (j, its name, layers,
-    their q[j], their branch), layer 0 = {q0}, the nodes beyond the joint limits dropped."""
+    their q[j], their branch), layer 0 = {q0} (or, with ``starts``, the continuation's nodes of
+    path point 0, explored from them too), the nodes beyond the joint limits dropped."""
     robot = problem.robot
     nv, N = robot.model.nv, len(problem.path.targets) - 1
-    layers, params, branches = [joints.q0[None, :].copy()], [], []
     task = HeldJointIK(problem)
     names = robot.joint_names
     if parameter_joint is None:
@@ -243,10 +248,11 @@ def _branch_layers(problem, joints: JointSpace, parameter_joint: str | None, res
     values = parameter_grid(joints, j, resolution)
     grid = continuation_layers(task.newton, joints, j, values, N + 1, seeds=seeds,
                                reseeds=reseeds, max_branches=max_branches,
-                               track_margin=track_margin, spacing=spacing)
-    params.append(np.array([joints.q0[j]]))
-    branches.append(np.array([0]))
-    for layer in grid[1:]:
+                               track_margin=track_margin, spacing=spacing, starts=starts or ())
+    fixed = starts is None  # layer 0 = {q0}; else the continuation's, as every later one
+    layers, params, branches = ([joints.q0[None, :].copy()], [np.array([joints.q0[j]])], [np.array([0])]) if fixed \
+        else ([], [], [])
+    for layer in grid[1 if fixed else 0:]:
         qs = np.array([q for slot in layer.slots for q in slot]).reshape(-1, nv)
         ps = np.array([value for value, slot in zip(layer.values, layer.slots) for _ in slot])
         bs = np.array([b for slot in layer.slots for b in range(len(slot))], dtype=int)
@@ -259,7 +265,7 @@ def solve_dp(  # long: the checks, the layers and their clearances, the two pass
         problem, *, resolution: int = 360, max_joint_step: float | None = None,
         parameter_joint: str | None = None, clearance_tolerance: float | None = None,
         node_spacing: float | None = None, seeds: int = 8, reseeds: int = 2,
-        max_branches: int = 8, track_margin: float = 0.5) -> DPSolution:
+        max_branches: int = 8, track_margin: float = 0.5, starts=None) -> DPSolution:
     """The motion along the problem's path, from q0, that maximises the minimum clearance, by
     dynamic programming over the discretised self-motion (see the module docstring).
 
@@ -276,17 +282,20 @@ def solve_dp(  # long: the checks, the layers and their clearances, the two pass
     ``max_branches``, ``track_margin``: continuation only, the random start configurations at
     k = 0 and at every later path point, the branches kept per grid value, and how far (rad)
     beyond the joint limits a branch is still tracked (as a seed, not a node) in case it comes
-    back. Returns a :class:`DPSolution` (infeasible, with ``break_point``, if no motion joins
-    q0 to the last path point); raises ValueError for a problem without exactly one redundant
-    DOF or an unknown ``parameter_joint``.
+    back. ``starts``: a free start (configurations on path point 0, q0 among them): layer 0 is
+    every node of path point 0, not q0 alone, and the motion begins at the node it takes. Returns
+    a :class:`DPSolution` (infeasible, with ``break_point``, if no motion joins the start to the
+    last path point); raises ValueError for a problem without exactly one redundant DOF or an
+    unknown ``parameter_joint``.
 
     The planar default step, 15 deg, is about what the thesis' own motions take (its global
     costate scheme steps up to 7.2, 15.3 and 11.5 deg on its horizontal, vertical and diagonal
     paths; the first segment of the horizontal path cannot be done below about 6.5 deg).
 
-    Recurrence (layers k = 0..N, layer 0 = {q0}; c = node clearance)::
+    Recurrence (layers k = 0..N, layer 0 = {q0} or, with ``starts``, path point 0's nodes; c = node
+    clearance)::
 
-        b_0 = c(q0),   b_{k+1}(j) = min(c_{k+1}(j), max_{i: |q_j - q_i|_inf <= step} b_k(i))
+        b_0(i) = c_0(i),   b_{k+1}(j) = min(c_{k+1}(j), max_{i: |q_j - q_i|_inf <= step} b_k(i))
         V* = max_j b_N(j);  then least sum |dq|^2 over motions through nodes with c >= V* - tol
     """
     started = time.perf_counter()
@@ -311,12 +320,13 @@ def solve_dp(  # long: the checks, the layers and their clearances, the two pass
     spacing = step / 4.0 if node_spacing is None else float(node_spacing)
     if geometry is not None:
         method, parameter = "planar", "phi"
-        layers, params, branches = _planar_layers(geometry, joints, targets, resolution, spacing)
+        layers, params, branches = _planar_layers(geometry, joints, targets, resolution, spacing,
+                                                  free=starts is not None)
     else:
         method = "continuation"
         j, parameter, layers, params, branches = _branch_layers(
             problem, joints, parameter_joint, resolution, spacing, seeds=seeds, reseeds=reseeds,
-            max_branches=max_branches, track_margin=track_margin)
+            max_branches=max_branches, track_margin=track_margin, starts=starts)
     clear = _Clearance(problem)
     layer_clearance = [clear.layer(layer, times[k]) for k, layer in enumerate(layers)]
     sizes = np.array([len(layer) for layer in layers])
