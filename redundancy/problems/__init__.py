@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 
 from .engines import ENGINES
-from .generate import ROBOTS, GeneratedProblem, generate_set
+from .generate import ROBOTS, GeneratedProblem
+from .sets import generate_set
 from .sweep import COLUMNS, sweep
 
 __all__ = ["add_commands", "command", "generate_set", "sweep", "ROBOTS", "COLUMNS", "GeneratedProblem"]
