@@ -110,10 +110,7 @@ def start_by_ik(robot: RobotModel, proximity: Proximity, position: np.ndarray,
     (``self_collision``: refuse postures where the robot's self pairs overlap)."""
     found, converged = _admissible(robot, proximity, position, rotation, seeds=seeds, seed=seed, margin=margin,
                                    self_collision=self_collision)
-    best = found[0]
-    for item in found[1:]:
-        if item[1] > best[1]:
-            best = item
+    best = max(found, key=lambda item: item[1])  # the first of the clearest
     return IKStart(best[0], best[2], best[1], converged, len(found), seeds)
 
 
