@@ -4,7 +4,7 @@
 
 For each of ``configs/cppflow/panda__1cube.yaml`` and ``panda__2cubes.yaml`` and each scheme:
 the solve time (s; the problem's load and its IK start excluded), exit status, the worst value
-of each criterion (redundancy.bench.cppflow) and whether all hold. One least-norm rollout of the
+of each criterion (redundancy.harness.cppflow) and whether all hold. One least-norm rollout of the
 same path is timed too, for the ratio.
 """
 
@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import redundancy
-from redundancy.bench.cppflow import cppflow_check
+from redundancy.harness.cppflow import cppflow_check
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -216,7 +216,7 @@ def render(work: Path, seconds: float | None) -> str:
                 *table(json.loads((work / "clutter.json").read_text())), ""]
     if (work / "bench.json").is_file():
         sys.path.insert(0, str(ROOT))
-        from redundancy.bench.scenes import format_table
+        from redundancy.harness.scenes import format_table
 
         out += ["## The hot path (`redundancy bench`)", "",
                 format_table(json.loads((work / "bench.json").read_text())), ""]

@@ -1,6 +1,6 @@
 """The benchmark of BENCHMARKS.md: ``python benchmarks/run.py [--quick] [--out FILE]``.
 
-The same as ``redundancy bench`` (see redundancy/bench/scenes.py for what each row measures).
+The same as ``redundancy bench`` (see redundancy/harness/scenes.py for what each row measures).
 """
 
 import sys

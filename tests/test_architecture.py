@@ -32,7 +32,7 @@ LAYERS = [
     {"solver", "retime"},  # retime: a solved joint path's timing under speed and acceleration limits
     {"schemes"},  # the dp oracle (schemes/dp/) beside the schemes it labels
     {"io"},
-    {"viz", "reproduction", "bench", "problems", "horizon"},
+    {"viz", "reproduction", "harness", "horizon"},
     {"cli", "__init__", "__main__"},
 ]
 

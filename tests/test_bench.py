@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from redundancy.bench import pink as pink_bench, scenes as bench
 from redundancy.cli import main
+from redundancy.harness import pink as pink_bench, scenes as bench
 
 from helpers import forward
 

@@ -1,4 +1,4 @@
-"""Clutter problem sets (redundancy.problems.clutter): 3-8 obstacles of mixed shapes on line,
+"""Clutter problem sets (redundancy.harness.clutter): 3-8 obstacles of mixed shapes on line,
 polyline and arc paths, two or more hit by least norm, and a witness that passes the verdict;
 every claim checked here through the library and coal, not through the generator's numbers."""
 
@@ -15,9 +15,9 @@ import yaml
 
 import redundancy
 from redundancy.cli import main
+from redundancy.harness.clutter import HIT_COUNT, OBSTACLE_COUNT, _lowest
 from redundancy.model.obstacle_files import geometry_points, mesh_obstacle
 from redundancy.model.obstacles import make_obstacle
-from redundancy.problems.clutter import HIT_COUNT, OBSTACLE_COUNT, _lowest
 from redundancy.solver.checks import check_motion
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from redundancy.bench.compare import COLUMNS, SUMMARY_KEYS, scheme_names
 from redundancy.cli import main
+from redundancy.cli.compare import COLUMNS, SUMMARY_KEYS, scheme_names
 from redundancy.schemes import SCHEMES
 from redundancy.solver.results import Result
 from redundancy.solver.rollout import Trajectory

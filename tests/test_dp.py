@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 import redundancy
-from redundancy.bench.cppflow import cppflow_check
+from redundancy.harness.cppflow import cppflow_check
 from redundancy.schemes.dp.graph import banded_step_costs, maximin_path, step_costs
 from redundancy.schemes.dp.ik import HeldJointIK
 from redundancy.schemes.dp.oracle import solve_dp

@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 import redundancy
-from redundancy.bench.cppflow import cppflow_check
 from redundancy.cli import main
 from redundancy.errors import ConfigError, ExitCode, SolveError
+from redundancy.harness.cppflow import cppflow_check
 from redundancy.kinematics.state import KinematicState
 from redundancy.model.ik import DISTINCT, start_by_ik
 from redundancy.schemes.dp.oracle import node_clearance, solve_dp

@@ -8,9 +8,9 @@ import pytest
 import yaml
 
 import redundancy
-from redundancy.bench.cppflow import cppflow_check
 from redundancy.cli import main
 from redundancy.errors import ConfigError
+from redundancy.harness.cppflow import cppflow_check
 from redundancy.kinematics.state import KinematicState
 from redundancy.model.ik import start_by_ik
 from redundancy.tolerances import TOLERANCES

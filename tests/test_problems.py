@@ -1,4 +1,4 @@
-"""Generated problem sets (redundancy.problems): reproducible, feasible by construction, and the
+"""Generated problem sets (redundancy.harness): reproducible, feasible by construction, and the
 sweep over them: the same table with 1 or 2 workers, resumable, every job a row."""
 
 from __future__ import annotations
@@ -16,8 +16,10 @@ import yaml
 
 import redundancy
 from redundancy.cli import main
-from redundancy.problems.generate import ROBOTS
-from redundancy.problems.sweep import COLUMNS, TIME_COLUMNS, summarize
+from redundancy.harness.generate import ROBOTS
+from redundancy.harness.sweep import COLUMNS, TIME_COLUMNS, Job, failed_row, summarize, sweep
+from redundancy.harness.table import write_table
+from redundancy.io import output
 from redundancy.solver.checks import check_motion
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -267,6 +269,72 @@ def test_failed_job_is_a_row_with_its_error(tmp_path):
     assert r["problem"] == "bad" and r["exit_code"] == "2" and r["success"] == "false"
     assert r["error"].startswith("error: ") and "\n" not in r["error"]
     assert json.loads((out / "summary.json").read_text())["schemes"]["least-norm"]["exit_codes"] == {"2": 1}
+
+
+class _CutWrite:
+    """A file whose write of JSON stops halfway with an error, as a kill or a full disk would."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stream.close()
+
+    def write(self, data: bytes) -> int:
+        if data.startswith(b"{"):
+            self.stream.write(data[: len(data) // 2])
+            self.stream.flush()
+            raise OSError(28, "No space left on device")
+        return self.stream.write(data)
+
+
+def _swept_set(tmp_path: Path) -> tuple[Path, Path]:
+    """A one-problem set and a sweep folder that has already recorded its one job (nothing to run)."""
+    folder = tmp_path / "set"
+    folder.mkdir()
+    (folder / "p.yaml").write_text("meta: {clearance_target: 0.25}\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    job = Job("p", "least-norm", folder / "p.yaml", 0.25)
+    write_table(out / "results.csv", {job.key: failed_row(job, "recorded earlier")})
+    return folder, out
+
+
+@pytest.mark.parametrize("before", [None, '{"jobs": 7}\n'])
+def test_a_sweep_cut_while_writing_its_summary_leaves_the_previous_one(before, tmp_path, monkeypatch):
+    """summary.json is written whole or not at all: a write cut halfway leaves the previous file
+    (or none), never half a JSON document, and no staging file behind."""
+    folder, out = _swept_set(tmp_path)
+    whole = sweep(folder, schemes="least-norm", out=out, figure=False, show_progress=False)
+    assert (whole["jobs"], whole["jobs_run"]) == (1, 0)  # the set up runs no job: only the writing is tested
+    assert json.loads((out / "summary.json").read_text())["schemes"]["least-norm"]["exit_codes"] == {"1": 1}
+    if before is None:
+        (out / "summary.json").unlink()
+    else:
+        (out / "summary.json").write_text(before)
+    table = (out / "results.csv").read_bytes()
+
+    fdopen, write_bytes = output.os.fdopen, Path.write_bytes
+    monkeypatch.setattr(output.os, "fdopen", lambda *a, **k: _CutWrite(fdopen(*a, **k)))
+
+    def cut_text(path, text, *args, **kwargs):  # a write in place, cut the same way
+        write_bytes(path, text.encode()[: len(text) // 2])
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_text", cut_text)
+    with pytest.raises(OSError, match="No space left"):
+        sweep(folder, schemes="least-norm", out=out, figure=False, show_progress=False)
+    monkeypatch.undo()
+    if before is None:
+        assert not (out / "summary.json").exists()
+    else:
+        assert (out / "summary.json").read_text() == before
+    assert (out / "results.csv").read_bytes() == table
+    kept = {"results.csv", "sweep.log"} | ({"summary.json"} if before else set())
+    assert {p.name for p in out.iterdir()} == kept  # no staging file left behind
 
 
 def test_summary_per_scheme():

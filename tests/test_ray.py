@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from redundancy.cli import main
-from redundancy.problems.sweep import TIME_COLUMNS
+from redundancy.harness.sweep import TIME_COLUMNS
 
 from helpers import SETS
 
@@ -107,8 +107,8 @@ def test_an_address_needs_the_ray_engine(problem_set, tmp_path, capsys):
 def test_scoreboard_of_sweeps(local, tmp_path, capsys):
     from PIL import Image
 
-    from redundancy.problems.scoreboard import read_summaries, scoreboard_figure
-    from redundancy.problems.sweep import summarize
+    from redundancy.harness.scoreboard import read_summaries, scoreboard_figure
+    from redundancy.harness.sweep import summarize
 
     with Image.open(local / "scoreboard.png") as image:
         assert image.size[0] <= 650

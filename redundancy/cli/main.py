@@ -67,17 +67,12 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", type=Path, default=Path("results/thesis"), help="output folder")
     rep.add_argument("--quiet", action="store_true", help="print only the verdict")
 
-    bench = sub.add_parser("bench", help="time the per-step hot path and solves (and pink) on the built-in scenes")
-    bench.add_argument("--quick", action="store_true", help="one call per figure: a smoke run, not figures")
-    bench.add_argument("--out", type=Path, metavar="FILE", help="write the report: JSON (.json) or Markdown")
-    bench.add_argument("--scenes", nargs="+", metavar="NAME", help="built-in scenes (default: the four benchmarked)")
-    bench.add_argument("--no-pink", action="store_true", help="skip pink's rows")
-
-    from ..problems import add_commands
     from .check import add_command as add_check
     from .compare import add_command as add_compare
+    from .harness import add_bench_command, add_commands
     from .srdf import add_command as add_srdf
 
+    add_bench_command(sub)
     add_commands(sub)  # redundancy problems generate ..., redundancy sweep ..., redundancy scoreboard ...
     add_compare(sub)
     add_check(sub)
@@ -108,8 +103,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "view":
             return _view(args)
-        if args.command in ("problems", "sweep", "scoreboard"):
-            from ..problems import command
+        if args.command in ("bench", "problems", "sweep", "scoreboard"):
+            from .harness import command
 
             return command(args)
         if args.command == "compare":
@@ -124,10 +119,6 @@ def main(argv: list[str] | None = None) -> int:
             from .srdf import command as srdf
 
             return srdf(args)
-        if args.command == "bench":
-            from ..bench.scenes import command
-
-            return command(quick=args.quick, out=args.out, scenes=args.scenes, pink=not args.no_pink)
         return _reproduce(args)
     except RedundancyError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -65,9 +65,10 @@ def _cell(value) -> str:
     return repr(float(value))
 
 
-def write_json(path: Path, payload: Mapping) -> None:
-    """JSON without NaN or infinity (a non-finite number is a bug, and raises)."""
-    Path(path).write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
+def write_json(path: Path, payload: Mapping) -> Path:
+    """JSON without NaN or infinity (a non-finite number is a bug, and raises), written whole or
+    not at all (:func:`write_file`)."""
+    return write_file(path, json.dumps(payload, indent=2, allow_nan=False) + "\n")
 
 
 def write_file(path: Path, data: bytes | str) -> Path:

@@ -1,5 +1,5 @@
 """The robots the problem generator knows, and the rules every generated problem meets (arm
-units; see redundancy.problems.generate)."""
+units; see redundancy.harness.generate)."""
 
 from __future__ import annotations
 

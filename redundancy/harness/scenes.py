@@ -16,7 +16,7 @@ ratios of one run compare figures taken in the same phases. Rows, per scene:
                             rollouts of its integrator
 
 and on ``panda_line_sphere`` pink's differential IK on the same robot, path and sphere
-(:mod:`redundancy.bench.pink`), timed in the same rounds, the ratios there being ours / pink's.
+(:mod:`redundancy.harness.pink`), timed in the same rounds, the ratios there being ours / pink's.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ import numpy as np
 
 from .row import Row
 
-__all__ = ["SCENES", "Row", "measure_scene", "run", "format_table"]
+__all__ = ["SCENES", "Row", "measure_scene", "run", "format_table", "write"]
 
 #: the built-in scenes measured by default
 SCENES = ("panda_line_sphere", "panda_two_spheres_moving", "kinova_shelf", "thesis_horizontal")
@@ -202,32 +202,3 @@ def write(report: dict, path: Path) -> None:
         path.write_text(f"`{report['command']}` on {m['nproc']} cores, Python {m['python']}, "
                         f"numpy {m['numpy']}, pinocchio {m['pinocchio']}, pink {m['pink']}\n\n"
                         + format_table(report) + "\n")
-
-
-def command(*, quick: bool = False, out: Path | None = None, scenes: Sequence[str] | None = None,
-            pink: bool = True) -> int:
-    """``redundancy bench``: measure, print the table, write ``out``; the exit code."""
-    from ..errors import ConfigError, ExitCode
-    from ..io.build import builtin_configs
-
-    scenes = list(scenes or SCENES)
-    known = builtin_configs()
-    for i, name in enumerate(scenes):
-        if name not in known:
-            raise ConfigError(f"unknown built-in scene {name!r}; scenes: {', '.join(known)}",
-                              field=f"--scenes[{i}]")
-    if out is not None and Path(out).is_dir():
-        raise ConfigError(f"{out} is a folder; give a file name such as bench.json", field="--out")
-    report = run(quick=quick, scenes=scenes, pink=pink)
-    m = report["machine"]
-    print(f"{report['command']}: {m['nproc']} cores, Python {m['python']}, numpy {m['numpy']}, "
-          f"pinocchio {m['pinocchio']}, pink {m['pink']}; min of medians over {report['repeats']} "
-          f"rounds of {report['number']} calls")
-    print(format_table(report))
-    if out is not None:
-        try:
-            write(report, Path(out))
-        except OSError as exc:
-            raise ConfigError(f"cannot write {out}: {exc.strerror or exc}", field="--out") from None
-        print(f"wrote {out}")
-    return int(ExitCode.OK)

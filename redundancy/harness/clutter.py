@@ -1,7 +1,7 @@
 """Clutter problems: 3-8 obstacles of mixed shapes around a line, polyline or arc path, two or
 more of them hit by least norm, feasible by construction (``--scene clutter``).
 
-Built as the one-sphere problems (redundancy.problems.generate: the start, least norm, the
+Built as the one-sphere problems (redundancy.harness.generate: the start, least norm, the
 witness), with these differences:
 
 1. the hand's path is a line, a polyline of two legs (bent by 4-8 deg: a sharper corner at

@@ -1,6 +1,6 @@
 """A problem set written: ``count`` problems of one robot, task and scene into a folder, with
-``index.json`` (the one-sphere problems: redundancy.problems.generate; clutter:
-redundancy.problems.clutter)."""
+``index.json`` (the one-sphere problems: redundancy.harness.generate; clutter:
+redundancy.harness.clutter)."""
 
 from __future__ import annotations
 
@@ -22,8 +22,8 @@ def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: st
                  progress=None) -> list[GeneratedProblem]:
     """Write ``count`` problems of ``robot`` ('panda', 'kinova', 'planar') and ``task``
     ('position', 'pose': the 7-DOF arms only) into ``out`` with ``index.json``. ``scene``:
-    ``sphere``, one sphere on a straight path (redundancy.problems.generate), or ``clutter``, 3-8 obstacles of
-    mixed shapes on a line, polyline or arc path (redundancy.problems.clutter; 7-DOF arms).
+    ``sphere``, one sphere on a straight path (redundancy.harness.generate), or ``clutter``, 3-8 obstacles of
+    mixed shapes on a line, polyline or arc path (redundancy.harness.clutter; 7-DOF arms).
 
     ``clearance_target``: model units (default 0.02 m for the arms, 0.3 for the planar arm:
     0.02 times its scale). ``max_attempts``: starts drawn per problem before giving up

@@ -2,7 +2,7 @@
 
 Each job runs ``python -m redundancy run CONFIG --scheme S --out JOB_DIR --quiet --no-figures`` in its own
 process (a pool of ``workers`` threads keeps that many running, or Ray tasks on a cluster:
-:mod:`redundancy.problems.engines`), so a crash, a hang or a change of the library's internals
+:mod:`redundancy.harness.engines`), so a crash, a hang or a change of the library's internals
 cannot take the sweep down: the exit code
 comes from the command (0 ok, 2 bad input, 3 not converged, 4 clearance target not met, 5 path
 not followed, 1 a bug or a crash, -1 timed out) and the figures from its summary.json. JOB_DIR
@@ -38,6 +38,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import ConfigError
+from ..io.output import write_json
 from .engines import EngineSession, check_engine, run_jobs
 from .table import COLUMNS, TIME_COLUMNS, csv_cell, read_table, summarize, write_table
 
@@ -246,8 +247,8 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
     ``keep_runs``: keep each job's outputs in ``out/runs/<problem>/<scheme>``.
     ``engine``: ``local`` (threads here; ``workers`` None: one per CPU) or ``ray`` (Ray tasks
     at ``address``; ``workers`` None: as many as the cluster runs), see
-    :mod:`redundancy.problems.engines`; the same rows either way.
-    ``figure``: also write ``out/scoreboard.png`` (:mod:`redundancy.problems.scoreboard`).
+    :mod:`redundancy.harness.engines`; the same rows either way.
+    ``figure``: also write ``out/scoreboard.png`` (:mod:`redundancy.harness.scoreboard`).
     Returns the summary (per scheme, see :func:`summarize`) with the count of jobs run now.
     ``show_progress``: a tqdm bar on stderr (default: when stderr is a terminal)."""
     names = _schemes(schemes)
@@ -300,7 +301,7 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
     summary = {"set": str(Path(set_dir)), "jobs": len(rows), "jobs_run": len(pending),
                "sweep_time_s": time.perf_counter() - start, "engine": engine, "workers": workers,
                "timeout_s": timeout, "schemes": summarize(rows)}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    write_json(out / "summary.json", summary)  # whole or not at all: a kill leaves the previous one
     if figure:
         from .scoreboard import scoreboard_figure
 

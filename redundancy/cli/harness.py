@@ -1,14 +1,15 @@
-"""Benchmark problems: generate feasible-by-construction sets, sweep schemes over them.
+"""The benchmark harness's commands (:mod:`redundancy.harness`), thin over it.
 
+    redundancy bench [--quick] [--out FILE] [--scenes NAME ...] [--no-pink]
     redundancy problems generate --robot NAME --count N --seed S --out DIR [--task position|pose]
                                  [--scene sphere|clutter] [--clearance-target D] [--max-attempts A]
     redundancy sweep SET_DIR [--schemes least-norm,global-costate] [--workers N] --out DIR
                              [--timeout S] [--keep-runs] [--engine local|ray] [--address ADDR]
     redundancy scoreboard DIR... --out DIR
 
-:func:`add_commands` registers both on the ``redundancy`` command's subparsers and
-:func:`command` runs them (exit codes as the command's: 0 ok, 2 bad input, 3 a problem that
-could not be generated within its attempts).
+:func:`add_bench_command` and :func:`add_commands` register them on the ``redundancy``
+command's subparsers and :func:`command` runs them (exit codes as the command's: 0 ok, 2 bad
+input, 3 a problem that could not be generated within its attempts).
 """
 
 from __future__ import annotations
@@ -18,12 +19,21 @@ import sys
 import time
 from pathlib import Path
 
-from .engines import ENGINES
-from .generate import ROBOTS, GeneratedProblem
-from .sets import generate_set
-from .sweep import COLUMNS, sweep
+from ..harness.engines import ENGINES
+from ..harness.robots import ROBOTS
 
-__all__ = ["add_commands", "command", "generate_set", "sweep", "ROBOTS", "COLUMNS", "GeneratedProblem"]
+__all__ = ["add_bench_command", "add_commands", "command"]
+
+
+def add_bench_command(subparsers) -> None:
+    """Add ``bench`` to an argparse subparsers object."""
+    bench = subparsers.add_parser("bench", help="time the per-step hot path and solves (and pink) on the built-in "
+                                                "scenes")
+    bench.add_argument("--quick", action="store_true", help="one call per figure: a smoke run, not figures")
+    bench.add_argument("--out", type=Path, metavar="FILE", help="write the report: JSON (.json) or Markdown")
+    bench.add_argument("--scenes", nargs="+", metavar="NAME", help="built-in scenes (default: the four benchmarked)")
+    bench.add_argument("--no-pink", action="store_true", help="skip pink's rows")
+    bench.set_defaults(harness_run=_bench)
 
 
 def add_commands(subparsers) -> None:
@@ -45,7 +55,7 @@ def add_commands(subparsers) -> None:
     gen.add_argument("--max-attempts", type=int, default=200, metavar="A",
                      help="starts drawn per problem before giving up (default 200)")
     gen.add_argument("--quiet", action="store_true", help="print nothing on success")
-    gen.set_defaults(problems_run=_generate)
+    gen.set_defaults(harness_run=_generate)
 
     sw = subparsers.add_parser("sweep", help="run schemes over a problem set in parallel: results.csv, summary.json")
     sw.add_argument("set_dir", type=Path, metavar="SET_DIR", help="a folder of problems (index.json or *.yaml)")
@@ -64,24 +74,58 @@ def add_commands(subparsers) -> None:
     sw.add_argument("--keep-runs", action="store_true",
                     help="keep each job's outputs (trajectory.csv, summary.json, figures) in DIR/runs/")
     sw.add_argument("--quiet", action="store_true", help="print nothing on success")
-    sw.set_defaults(problems_run=_sweep)
+    sw.set_defaults(harness_run=_sweep)
 
     board = subparsers.add_parser("scoreboard", help="combine sweeps' summary.json into one figure and table")
     board.add_argument("dirs", type=Path, nargs="+", metavar="DIR", help="sweep folders (each with summary.json)")
     board.add_argument("--out", type=Path, required=True, metavar="DIR",
                        help="folder for scoreboard.png and scoreboard.md")
     board.add_argument("--quiet", action="store_true", help="print nothing on success")
-    board.set_defaults(problems_run=_scoreboard)
+    board.set_defaults(harness_run=_scoreboard)
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run the subcommand parsed by a parser built with :func:`add_commands`; the exit code
-    (errors are the command line's to report: redundancy.cli.main)."""
-    return args.problems_run(args)
+    """Run the command parsed by a parser built with :func:`add_bench_command` or
+    :func:`add_commands`; the exit code (errors are the command line's to report:
+    redundancy.cli.main)."""
+    return args.harness_run(args)
+
+
+def _bench(args) -> int:
+    """``redundancy bench``: measure (:func:`redundancy.harness.scenes.run`), print the table,
+    write ``--out``."""
+    from ..errors import ConfigError, ExitCode
+    from ..harness.scenes import SCENES, format_table, run, write
+    from ..io.build import builtin_configs
+
+    scenes = list(args.scenes or SCENES)
+    known = builtin_configs()
+    for i, name in enumerate(scenes):
+        if name not in known:
+            raise ConfigError(f"unknown built-in scene {name!r}; scenes: {', '.join(known)}",
+                              field=f"--scenes[{i}]")
+    out = args.out
+    if out is not None and Path(out).is_dir():
+        raise ConfigError(f"{out} is a folder; give a file name such as bench.json", field="--out")
+    report = run(quick=args.quick, scenes=scenes, pink=not args.no_pink)
+    m = report["machine"]
+    print(f"{report['command']}: {m['nproc']} cores, Python {m['python']}, numpy {m['numpy']}, "
+          f"pinocchio {m['pinocchio']}, pink {m['pink']}; min of medians over {report['repeats']} "
+          f"rounds of {report['number']} calls")
+    print(format_table(report))
+    if out is not None:
+        try:
+            write(report, Path(out))
+        except OSError as exc:
+            raise ConfigError(f"cannot write {out}: {exc.strerror or exc}", field="--out") from None
+        print(f"wrote {out}")
+    return int(ExitCode.OK)
 
 
 def _generate(args) -> int:
     from tqdm import tqdm
+
+    from ..harness.sets import generate_set
 
     start = time.perf_counter()
     with tqdm(total=args.count, desc=f"generate {args.robot} {args.scene} {args.task}", unit="problem",
@@ -101,6 +145,8 @@ def _generate(args) -> int:
 
 
 def _sweep(args) -> int:
+    from ..harness.sweep import sweep
+
     summary = sweep(args.set_dir, schemes=args.schemes, workers=args.workers, out=args.out,
                     timeout=args.timeout, keep_runs=args.keep_runs, engine=args.engine, address=args.address)
     if not args.quiet:
@@ -116,7 +162,7 @@ def _sweep(args) -> int:
 
 
 def _scoreboard(args) -> int:
-    from .scoreboard import write_scoreboard
+    from ..harness.scoreboard import write_scoreboard
 
     written = write_scoreboard(args.dirs, args.out)
     if not args.quiet:

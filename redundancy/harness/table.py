@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import csv
 import math
-import os
+from io import StringIO
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..io.output import write_file
 
 __all__ = ["COLUMNS", "TIME_COLUMNS", "csv_cell", "read_table", "write_table", "summarize"]
 
@@ -60,14 +61,13 @@ def read_table(path: Path) -> dict[tuple[str, str], dict[str, str]]:
 
 
 def write_table(path: Path, rows: dict[tuple[str, str], dict]) -> None:
-    """The whole table, sorted by (problem, scheme), replacing the file at once."""
-    staging = path.with_name(f".{path.name}.partial")
-    with staging.open("w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(COLUMNS)
-        for key in sorted(rows):
-            writer.writerow([csv_cell(rows[key][c]) for c in COLUMNS])
-    os.replace(staging, path)
+    """The whole table, sorted by (problem, scheme), replacing the file at once (:func:`write_file`)."""
+    text = StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(COLUMNS)
+    for key in sorted(rows):
+        writer.writerow([csv_cell(rows[key][c]) for c in COLUMNS])
+    write_file(path, text.getvalue())
 
 
 def _number(text: str) -> float | None:

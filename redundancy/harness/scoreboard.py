@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ..errors import ConfigError
+from ..io.output import write_file
 from ..viz.figures import DPI
 
 __all__ = ["read_summaries", "scoreboard_figure", "scoreboard_markdown", "write_scoreboard"]
@@ -26,7 +27,7 @@ _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 def read_summaries(dirs: Sequence[str | Path]) -> dict[str, dict]:
     """Per set label (the swept set's folder name, else the sweep folder's name): the per-scheme
-    entries of ``DIR/summary.json`` (:func:`redundancy.problems.sweep.summarize`)."""
+    entries of ``DIR/summary.json`` (:func:`redundancy.harness.sweep.summarize`)."""
     if not dirs:
         raise ConfigError("give at least one sweep folder", field="DIRS")
     sets: dict[str, dict] = {}
@@ -120,5 +121,5 @@ def write_scoreboard(dirs: Sequence[str | Path], out: str | Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     figure, table = out / "scoreboard.png", out / "scoreboard.md"
     scoreboard_figure(sets, figure)
-    table.write_text(scoreboard_markdown(sets))
+    write_file(table, scoreboard_markdown(sets))
     return [figure, table]
