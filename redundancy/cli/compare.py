@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import ConfigError, ExitCode, RedundancyError
-from ..harness.sweep import clearance_target, csv_cell, succeeded
+from ..harness.sweep import clearance_target, csv_cell, scheme_list, succeeded
 from ..io.build import load, resolve_config
 from ..schemes import SCHEMES, make_scheme
 
@@ -77,10 +77,7 @@ def scheme_names(schemes: str | Sequence[str] | None = None) -> list[str]:
     order, each once; an unknown name is a one-line error naming ``--schemes``."""
     if schemes is None:
         return list(SCHEMES)
-    names = [s.strip() for s in (schemes.split(",") if isinstance(schemes, str) else schemes)]
-    names = list(dict.fromkeys(s for s in names if s))
-    if not names:
-        raise ConfigError("give at least one scheme name", field="--schemes")
+    names = scheme_list(schemes)
     unknown = [s for s in names if s not in SCHEMES]
     if unknown:
         raise ConfigError(f"unknown scheme{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}; "

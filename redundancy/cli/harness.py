@@ -20,7 +20,8 @@ import time
 from pathlib import Path
 
 from ..harness.engines import ENGINES
-from ..harness.robots import ROBOTS
+from ..harness.generate import SCENES as PROBLEM_SCENES
+from ..harness.robots import DEFAULT_TARGET, MAX_ATTEMPTS, ROBOTS
 
 __all__ = ["add_bench_command", "add_commands", "command"]
 
@@ -47,13 +48,15 @@ def add_commands(subparsers) -> None:
     gen.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the YAML files and index.json")
     gen.add_argument("--task", choices=["position", "pose"], default="position",
                      help="position rows, or a full pose (7-DOF arms; one redundant DOF)")
-    gen.add_argument("--scene", choices=["sphere", "clutter"], default="sphere",
+    gen.add_argument("--scene", choices=PROBLEM_SCENES, default="sphere",
                      help="sphere: one sphere on a line (default); clutter: 3-8 obstacles of mixed shapes on a "
                           "line, polyline or arc (7-DOF arms)")
+    planar = ROBOTS["planar"].scale
     gen.add_argument("--clearance-target", type=float, metavar="D",
-                     help="model units (default 0.02 m; 0.3 for the planar arm, 15 times larger)")
-    gen.add_argument("--max-attempts", type=int, default=200, metavar="A",
-                     help="starts drawn per problem before giving up (default 200)")
+                     help=f"model units (default {DEFAULT_TARGET:g} m; {DEFAULT_TARGET * planar:g} for the planar "
+                          f"arm, {planar:g} times larger)")
+    gen.add_argument("--max-attempts", type=int, default=MAX_ATTEMPTS, metavar="A",
+                     help=f"starts drawn per problem before giving up (default {MAX_ATTEMPTS})")
     gen.add_argument("--quiet", action="store_true", help="print nothing on success")
     gen.set_defaults(harness_run=_generate)
 

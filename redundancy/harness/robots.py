@@ -55,6 +55,7 @@ RADIUS_RANGE = (0.04, 0.08)  #: sphere radius
 INTERIOR = (0.15, 0.85)  #: least norm's deepest point lies in this fraction of the path
 FLOOR_HEIGHT = 0.1  #: arms: the hand's path stays this high above z = 0
 DEFAULT_TARGET = 0.02  #: clearance target
+MAX_ATTEMPTS = 200  #: starts drawn per problem before giving up
 # the motions
 Q0_MARGIN = 0.1  #: fraction of each joint range kept free at q0
 LIMIT_MARGIN = 0.01  #: rad the witness and least norm keep from the limits

@@ -12,13 +12,13 @@ from pathlib import Path
 from ..errors import ConfigError
 from .clutter import ClutterGenerator
 from .generate import SCENES, GeneratedProblem, _Generator
-from .robots import DEFAULT_TARGET, PATH_CLEARANCE, ROBOTS
+from .robots import DEFAULT_TARGET, MAX_ATTEMPTS, PATH_CLEARANCE, ROBOTS
 
 __all__ = ["generate_set"]
 
 
 def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: str = "position",
-                 scene: str = "sphere", clearance_target: float | None = None, max_attempts: int = 200,
+                 scene: str = "sphere", clearance_target: float | None = None, max_attempts: int = MAX_ATTEMPTS,
                  progress=None) -> list[GeneratedProblem]:
     """Write ``count`` problems of ``robot`` ('panda', 'kinova', 'planar') and ``task``
     ('position', 'pose': the 7-DOF arms only) into ``out`` with ``index.json``. ``scene``:

@@ -32,6 +32,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,7 +44,7 @@ from .engines import EngineSession, check_engine, run_jobs
 from .table import COLUMNS, TIME_COLUMNS, csv_cell, read_table, summarize, write_table
 
 __all__ = ["COLUMNS", "TIME_COLUMNS", "Job", "find_problems", "clearance_target", "succeeded", "run_job",
-           "sweep", "read_table", "summarize", "failed_row", "csv_cell"]
+           "sweep", "read_table", "summarize", "failed_row", "csv_cell", "scheme_list"]
 
 TIMEOUT_EXIT = -1
 
@@ -219,15 +220,24 @@ def succeeded(exit_code: int, summary: dict, clearance_target: float) -> bool:
 
 
 # --- the sweep --------------------------------------------------------------------------------
-def _schemes(schemes) -> list[str]:
+def scheme_list(schemes: str | Sequence[str]) -> list[str]:
+    """The scheme names in ``schemes`` (comma-separated or a list), in order, each once; none at
+    all is a one-line error naming ``--schemes``."""
     names = [s.strip() for s in (schemes.split(",") if isinstance(schemes, str) else schemes)]
-    names = [s for s in names if s]
+    names = list(dict.fromkeys(s for s in names if s))
     if not names:
         raise ConfigError("give at least one scheme name", field="--schemes")
+    return names
+
+
+def _schemes(schemes) -> list[str]:
+    """The sweep's schemes: any name a ``redundancy run --scheme`` may be given (an unknown one
+    is each job's exit code 2)."""
+    names = scheme_list(schemes)
     for name in names:
         if not _NAME.match(name):
             raise ConfigError(f"not a scheme name: {name!r}", field="--schemes")
-    return list(dict.fromkeys(names))
+    return names
 
 
 def failed_row(job: Job, message: str) -> dict:
