@@ -1,7 +1,7 @@
 """The effort each solve of a problem set spends with no effort budget: where to set the default.
 
 The global scheme's effort (plain rollouts of the path on the race's one timeline, a rollout with
-sensitivities counted as 4: redundancy.schemes.race) is counted, not timed, so it is the same on
+sensitivities counted as 4: redundancy.schemes.costate.race) is counted, not timed, so it is the same on
 any machine and under any load. This solves every problem of a set with ``effort_budget`` lifted
 (1e12) and writes one row per problem: exit code, whether the target was met, min clearance,
 ``effort`` (summary.json's: the furthest point an attempt reached) and the attempt that won.

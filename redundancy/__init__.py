@@ -26,7 +26,7 @@ from .model.limits import MotionLimits
 from .model.obstacles import LinearMotion, Motion, WaypointMotion
 from .model.problem import Problem
 from .schemes.base import Progress
-from .schemes.global_costate import GlobalCostate
+from .schemes.costate import GlobalCostate
 from .settings import DirectSettings, DPSettings, LocalSettings, SchemeSettings, ShootingSettings
 from .solver.evaluate import step_state
 from .solver.results import Result, Status, WarmStart

@@ -43,7 +43,7 @@ class ShootingSettings:
     fd_step: float = 1e-6  #: relative finite-difference step
     line_search: bool = True  #: backtracking on |residual| (newton)
     #: first guess; None: zeros, or least norm's first-order costate where the library chose the
-    #: weights (redundancy.schemes.continuation.first_order_costate)
+    #: weights (redundancy.schemes.costate.continuation.first_order_costate)
     lambda0: tuple[float, ...] | None = None
 
 
@@ -110,12 +110,12 @@ class SchemeSettings:
     growth: float = 1.5  #: weight factor per continuation step
     max_weight_scale: float = 1e3  #: the continuation gives up beyond this scale
     refinements: int = 4  #: bisections of the scale once the target is met
-    #: processes the global scheme's attempts run in at once (redundancy.schemes.race); None:
+    #: processes the global scheme's attempts run in at once (redundancy.schemes.costate.race); None:
     #: one after another in the solving process (the library's default; the command line uses
     #: one per core where the config leaves it unset); the same answer either way, later
     start_processes: int | None = None
     #: the global scheme's effort budget, in plain rollouts of the path (one with sensitivities
-    #: counts 4; every attempt on the race's one timeline, redundancy.schemes.race): past it no
+    #: counts 4; every attempt on the race's one timeline, redundancy.schemes.costate.race): past it no
     #: attempt begins or steps on, and the best so far is the answer. None: EFFORT_BUDGET where the library
     #: chooses the weights (redundancy.schemes.defaults), else no budget
     effort_budget: float | None = None

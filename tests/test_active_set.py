@@ -1,4 +1,4 @@
-"""The global scheme's active set of pairs (redundancy.schemes.active_set): costates only for the
+"""The global scheme's active set of pairs (redundancy.schemes.costate.active_set): costates only for the
 pairs that come within the influence distance, the same extremal as over every pair, and a pair
 that comes near joins."""
 
@@ -12,7 +12,7 @@ import pytest
 import redundancy
 from redundancy.kinematics.state import KinematicState
 from redundancy.schemes import make_scheme
-from redundancy.schemes.active_set import PairsJoin, costate_rows, embed, embed_jacobian, pair_watch
+from redundancy.schemes.costate.active_set import PairsJoin, costate_rows, embed, embed_jacobian, pair_watch
 
 from helpers import SETS
 
@@ -92,7 +92,7 @@ def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
     """continuation.check_seen: an attempt's first solution is recorded; the same motion at the
     same weights in a later attempt raises SameExtremal with the rollouts so far (not within the
     same attempt); another motion, or the same at other weights, is recorded beside it."""
-    from redundancy.schemes.continuation import SAME_MOTION, FirstSolutions, SameExtremal, check_seen
+    from redundancy.schemes.costate.continuation import SAME_MOTION, FirstSolutions, SameExtremal, check_seen
 
     _, _, result = solved
     seen, history = FirstSolutions(), [{"rollouts": 5, "jacobian_rollouts": 1}, {"rollouts": 2, "jacobian_rollouts": 0}]
@@ -117,7 +117,7 @@ def test_where_every_pair_is_active_the_shootings_rollout_is_the_check():
     """Shipped planar 004's dp phase widens the influence distance past both pairs: the round's
     shooting records its motion (``recording``), so the check over every pair runs no rollout of its
     own; a fresh rollout from the answer's lambda(t0) gives the same residual, motion and cost."""
-    from redundancy.schemes.costate_motion import own_cost
+    from redundancy.schemes.costate.motion import own_cost
 
     problem = redundancy.load(SETS / "planar_position" / "planar_position_004.yaml")
     result = redundancy.solve(problem)
@@ -139,7 +139,7 @@ def test_the_round_over_every_pair_starts_from_the_last_solution(monkeypatch, so
     """Past ACTIVE_ROUNDS the last round takes every pair, from the costate of the last round's
     solution put in place over every pair (here the first round ends by a pair joining, so that
     solution is over more pairs than the round's, and fewer than every pair)."""
-    import redundancy.schemes.active_set as active_set
+    import redundancy.schemes.costate.active_set as active_set
 
     problem, scheme, result = solved
     real, joined = active_set.pair_watch, []

@@ -39,12 +39,12 @@ def test_a_solve_error_other_than_non_finite_is_not_turned_into_an_infinite_resi
     """Before: every SolveError inside a shooting rollout became an infinite residual (and the
     line search backed off with its message lost). Now only a non-finite rollout does."""
     problem = redundancy.load("thesis_vertical")
-    from redundancy.schemes import global_costate
+    from redundancy.schemes.costate import scheme
 
     def failing(*args, **kwargs):
         raise SolveError("path point 3 not reached", exit_code=ExitCode.PATH_NOT_FOLLOWED)
 
-    monkeypatch.setattr(global_costate, "rollout", failing)
+    monkeypatch.setattr(scheme, "rollout", failing)
     with pytest.raises(SolveError, match="path point 3 not reached") as info:
         redundancy.solve(problem)
     assert info.value.exit_code == ExitCode.PATH_NOT_FOLLOWED

@@ -58,16 +58,16 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
 @pytest.mark.slow
 def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(monkeypatch):
     """On the planar arm the first attempt begins with the start fitted to dp's motion (at its own
-    influence distance: redundancy.schemes.oracle_start). When it and the continuation miss the
+    influence distance: redundancy.schemes.costate.dp_start). When it and the continuation miss the
     target, the scheme tries from the start fitted to Maciejewski-Klein's motion (the descended
     start after it, then gradient projection's), then, where the influence distance was chosen,
     with it doubled, then from lambda0 = 0 (not least norm's first-order costate), and keeps the
     attempt that meets the target; with an influence distance given, it is not widened and there
     is no dp start (every explicit key overrides). One process here (start_processes 1): the
     stand-in records the attempts in this process; tests/test_race.py races them."""
-    from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
-    from redundancy.schemes.motion_start import MOTION_START
-    from redundancy.schemes.oracle_start import ORACLE_START
+    from redundancy.schemes.costate.dp_start import ORACLE_START
+    from redundancy.schemes.costate.scheme import INFLUENCE_WIDENING, GlobalCostate
+    from redundancy.schemes.costate.starts import MOTION_START
 
     problem = redundancy.load("thesis_vertical")
     bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5,
@@ -78,7 +78,7 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
 
     def continuation(self, problem, progress, warm=None, **options):
         result = real(self, problem, progress, warm, **options)
-        if options.get("every_pair"):  # the active set's own rounds (redundancy.schemes.active_set)
+        if options.get("every_pair"):  # the active set's own rounds (redundancy.schemes.costate.active_set)
             return result
         seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None,
                      options.get("first") is not None))
@@ -130,7 +130,7 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     above)."""
     import numpy as np
 
-    from redundancy.schemes.global_costate import INFLUENCE_WIDENING, GlobalCostate
+    from redundancy.schemes.costate.scheme import INFLUENCE_WIDENING, GlobalCostate
     from redundancy.settings import DEFAULT_SUBSTEPS
 
     problem = redundancy.load("thesis_vertical")
@@ -166,7 +166,7 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
     """The continuation's start, ``-r(0; s) / s`` at s = 1e-6: lambda(t0) solved by the shooting
     at small weight scales s (independently, from zero, to the scheme's tol) is s times it, to
     first order: the relative gap shrinks in proportion to s."""
-    from redundancy.schemes.continuation import FIRST_ORDER_SCALE, first_order_costate
+    from redundancy.schemes.costate.continuation import FIRST_ORDER_SCALE, first_order_costate
     problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
     scheme = make_scheme(problem)
     size = scheme.costate_size(problem)
@@ -191,7 +191,7 @@ def test_the_answer_is_polished_to_the_shooting_tolerance():
     """The first shooting and the tangent steps stop at 1e-6 |lambda0| (INTERMEDIATE_TOL); the
     one that meets the target is then shot on to ``shooting.tol``: the result's residual is
     within it, and ``continuation`` says so (a ``polish`` entry, the first one ``first order``;
-    after it the check over every pair, redundancy.schemes.active_set)."""
+    after it the check over every pair, redundancy.schemes.costate.active_set)."""
     problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
     result = redundancy.solve(problem)
     history = result.extra["continuation"]

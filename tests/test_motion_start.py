@@ -1,4 +1,4 @@
-"""The global scheme's start fitted to another scheme's motion (redundancy.schemes.motion_start):
+"""The global scheme's start fitted to another scheme's motion (redundancy.schemes.costate.starts):
 on an extremal of the scheme itself the fit gives back that extremal's weight scale and
 lambda(t0); a motion without a null-space part gives no start; where it gives one, the solve's
 attempt from it is the one shooting from that start, won or not."""
@@ -12,8 +12,8 @@ import pytest
 
 import redundancy
 from redundancy.schemes import make_scheme
-from redundancy.schemes.continuation import FIRST_ORDER_SCALE, first_order_costate
-from redundancy.schemes.motion_start import MOTION_START, NoMotionStart, fitted_start, motion_start
+from redundancy.schemes.costate.continuation import FIRST_ORDER_SCALE, first_order_costate
+from redundancy.schemes.costate.starts import MOTION_START, NoMotionStart, fitted_start, motion_start
 
 from helpers import SETS
 
@@ -64,7 +64,7 @@ def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(mon
     it wins, on one process or raced over two, and the answer is the continuation from that
     start alone (the same motion and weight scale), its record led by the fit. (Without the dp
     phase, which meets the target before either: tests/test_oracle_start.py.)"""
-    from redundancy.schemes import oracle_start
+    from redundancy.schemes.costate import dp_start as oracle_start
 
     monkeypatch.setattr(oracle_start, "applies", lambda scheme, problem: False)
     problem = redundancy.load(SETS / "planar_position" / "planar_position_004.yaml")
@@ -104,7 +104,7 @@ def test_where_the_motion_start_s_shooting_fails_the_descended_start_meets_the_t
     not converge; five L-BFGS iterations on the scheme's cost from that motion lead to a motion
     whose fit gives a start, and the one shooting from it converges and meets the target. The
     attempt's answer is that one, its record led by both starts'."""
-    from redundancy.schemes.motion_start import DESCENT_EVALUATIONS, DESCENT_ITERATIONS, motion_attempt
+    from redundancy.schemes.costate.starts import DESCENT_EVALUATIONS, DESCENT_ITERATIONS, motion_attempt
 
     problem = redundancy.load(PROBLEM)
     scheme = make_scheme(problem)

@@ -1,4 +1,4 @@
-"""The start fitted to dp's motion (redundancy.schemes.oracle_start): on the planar arm it leads the
+"""The start fitted to dp's motion (redundancy.schemes.costate.dp_start): on the planar arm it leads the
 first attempt, and it meets the target where the good motion passes the obstacle on the side no
 other start reaches."""
 
@@ -8,7 +8,7 @@ import pytest
 
 import redundancy
 from redundancy.schemes import make_scheme
-from redundancy.schemes.oracle_start import INFLUENCE_PER_CLEARANCE, ORACLE_START, applies, oracle_attempt
+from redundancy.schemes.costate.dp_start import INFLUENCE_PER_CLEARANCE, ORACLE_START, applies, oracle_attempt
 
 from helpers import SETS
 

@@ -1,4 +1,4 @@
-"""The global scheme's attempts raced over processes (redundancy.schemes.race), in two rounds:
+"""The global scheme's attempts raced over processes (redundancy.schemes.costate.race), in two rounds:
 the attempt that meets the target with the least effort wins, whatever the processes; one
 outrun stops."""
 
@@ -10,9 +10,9 @@ import pytest
 
 import redundancy
 from redundancy.schemes import defaults
-from redundancy.schemes.global_costate import GlobalCostate
-from redundancy.schemes.motion_start import ATTEMPT_BUDGET, DESCENT_BUDGET, MOTION_BUDGET, MOTION_START
-from redundancy.schemes.race import RACE_AFTER
+from redundancy.schemes.costate.race import RACE_AFTER
+from redundancy.schemes.costate.scheme import GlobalCostate
+from redundancy.schemes.costate.starts import ATTEMPT_BUDGET, DESCENT_BUDGET, MOTION_BUDGET, MOTION_START
 from redundancy.solver.checks import Verdict
 
 from helpers import SETS
@@ -27,7 +27,7 @@ PLAN = {(False, False, 1, None): (3 * RACE_AFTER, False),  # the first attempt: 
         (False, True, 1, None): (RACE_AFTER // 4, True),  # the zero start meets
         (False, False, 4, None): (2 * RACE_AFTER, True),  # more substeps: meets, with more effort
         "dp fit": (RACE_AFTER // 4, False)}  # the first attempt's dp phase (where it applies): a quick miss
-#: the motion start's own effort (its motion and the fit), and the descent's (redundancy.schemes.motion_start)
+#: the motion start's own effort (its motion and the fit), and the descent's (redundancy.schemes.costate.starts)
 FIT, DESCENT = 2, 3
 #: the motion attempt's effort when its three starts miss as PLAN says
 MOTION_MISS = FIT + RACE_AFTER // 4 + DESCENT + RACE_AFTER // 4 + FIT + RACE_AFTER // 4
@@ -59,7 +59,7 @@ def _stand_in(motion, d):
 
 
 def _local_motion(scheme, problem, local):
-    """A stand-in for redundancy.schemes.motion_start.local_motion: its effort, no motion."""
+    """A stand-in for redundancy.schemes.costate.starts.local_motion: its effort, no motion."""
     scheme.effort.charge(FIT)
 
 
@@ -75,9 +75,10 @@ def _descended_start(scheme, *args):
 
 
 def _stand_ins(monkeypatch, problem, oracle: bool = False):
-    """The stand-ins; without ``oracle``, no dp phase (redundancy.schemes.oracle_start) leads the
+    """The stand-ins; without ``oracle``, no dp phase (redundancy.schemes.costate.dp_start) leads the
     first attempt."""
-    from redundancy.schemes import make_scheme, motion_start, oracle_start
+    from redundancy.schemes import make_scheme
+    from redundancy.schemes.costate import dp_start as oracle_start, starts as motion_start
 
     d = make_scheme(problem, "global-costate").settings.influence_distance
     motion = redundancy.solve(problem, scheme="least-norm")
@@ -260,7 +261,7 @@ def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(
     import math
 
     from redundancy.schemes import make_scheme
-    from redundancy.schemes.oracle_start import INFLUENCE_PER_CLEARANCE, ORACLE_BUDGET, ORACLE_START
+    from redundancy.schemes.costate.dp_start import INFLUENCE_PER_CLEARANCE, ORACLE_BUDGET, ORACLE_START
 
     result = _raced(monkeypatch, processes, {"dp fit": (RACE_AFTER // 4, True)}, oracle=True)
     assert [a["start"] for a in result.extra["attempts"]] == [ORACLE_START]
@@ -297,7 +298,7 @@ def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_ans
     the same motion and weight scale as the attempt run alone, in this process."""
 
     from redundancy.schemes import make_scheme
-    from redundancy.schemes.motion_start import motion_attempt
+    from redundancy.schemes.costate.starts import motion_attempt
 
     config = SETS / "panda_pose" / "panda_pose_003.yaml"
     problem = redundancy.load(config)
@@ -318,8 +319,8 @@ def test_an_attempt_with_a_budget_takes_no_core_of_its_own(budgets, running):
     the widened one both start at once; without the budget, only the first of them does."""
     import threading
 
-    from redundancy.schemes.continuation import FirstSolutions
-    from redundancy.schemes.race import Race
+    from redundancy.schemes.costate.continuation import FirstSolutions
+    from redundancy.schemes.costate.race import Race
 
     settings = _problem(2).settings
     release = threading.Event()  # never set: the children wait until stopped
@@ -341,7 +342,7 @@ def test_past_the_effort_budget_the_continuation_takes_no_further_step():
     tolerance and the check over every pair; with no budget it steps on. Both answers are whole
     (converged, on the path), the budgeted one after far less effort."""
     from redundancy.schemes import make_scheme
-    from redundancy.schemes.race import Effort, _Unshared
+    from redundancy.schemes.costate.race import Effort, _Unshared
 
     problem = redundancy.load(SETS / "planar_position" / "planar_position_006.yaml")
     problem = dataclasses.replace(problem, settings=dataclasses.replace(

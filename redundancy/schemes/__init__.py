@@ -8,12 +8,12 @@ from ..errors import ConfigError
 from ..model.reach import reach_margin
 from ..solver.limits import JointLimitGuard
 from .base import Progress, Scheme
+from .costate import GlobalCostate
 from .damped_least_squares import DampedLeastSquares
 from .defaults import complete
 from .direct import Direct
 from .dp import DynamicProgramming
 from .free_start import FreeStart
-from .global_costate import GlobalCostate
 from .gradient_projection import GradientProjection
 from .least_norm import LeastNorm
 from .local import LocalScheme

@@ -16,11 +16,11 @@ are chosen, each from the problem's own scales, so that metres and the thesis' u
   segment (1 on a 100-segment path; 4 on the planar sets' 18 segments);
 * the continuation on the weight scale from there (along its tangent, then growth 1.5, up to
   1000x), its first shooting from least norm's first-order costate and its intermediate points
-  to a loose tolerance (redundancy.schemes.continuation), costates only for the pairs that come
-  within the influence distance (redundancy.schemes.active_set); the shooting by
+  to a loose tolerance (redundancy.schemes.costate.continuation), costates only for the pairs that come
+  within the influence distance (redundancy.schemes.costate.active_set); the shooting by
   ``newton-broyden`` (the exact Jacobian once, Broyden's updates after);
 * ``effort_budget`` = EFFORT_BUDGET plain rollouts of the path over every attempt (each with
-  sensitivities counts 4; redundancy.schemes.race): past it no attempt begins and none takes
+  sensitivities counts 4; redundancy.schemes.costate.race): past it no attempt begins and none takes
   a further step, so a target out of reach ends with exit 4 and the best so far rather than
   after every attempt's whole continuation.
 

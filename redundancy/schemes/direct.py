@@ -41,7 +41,7 @@ from ..solver.adjoint import step_count
 from ..solver.descent import descend
 from ..solver.results import Result
 from .base import Progress, Scheme
-from .global_costate import GlobalCostate
+from .costate import GlobalCostate
 
 __all__ = ["Direct"]
 

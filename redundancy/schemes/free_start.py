@@ -4,7 +4,7 @@ The starts (``Problem.free_starts``: IK solutions of path point 0, the clearest 
 distinct: redundancy.model.ik) are tried one after another, each a whole solve of the scheme from
 that start with the start fixed; the first whose result passes every check (exit 0: converged,
 the path followed, the verdict passed, the clearance target met) is the answer. Where none does,
-the best by the race's ranking (redundancy.schemes.race.rank; ties: the earlier start) is, with
+the best by the race's ranking (redundancy.schemes.costate.race.rank; ties: the earlier start) is, with
 its non-zero exit. One after another in a fixed order, so the answer is the same on every run.
 ``dp`` needs no attempts: its first layer is free (redundancy.schemes.dp.oracle).
 
@@ -22,7 +22,7 @@ from collections.abc import Callable
 from ..errors import SolveError
 from ..solver.results import Result
 from .base import Progress, Scheme
-from .race import rank
+from .costate.race import rank
 
 __all__ = ["FreeStart", "BY"]
 

@@ -7,14 +7,14 @@ import time
 
 import numpy as np
 
-from ..errors import NonFiniteRollout
-from ..solver.adjoint import CostEvaluation, evaluate_cost
-from ..solver.costs import make_cost, pair_influence
-from ..solver.results import Result, WarmStart
-from ..solver.rollout import rollout
-from ..solver.shooting import RolloutOutcome, ShootingReport, shoot
+from ...errors import NonFiniteRollout
+from ...solver.adjoint import CostEvaluation, evaluate_cost
+from ...solver.costs import make_cost, pair_influence
+from ...solver.results import Result, WarmStart
+from ...solver.rollout import rollout
+from ...solver.shooting import RolloutOutcome, ShootingReport, shoot
+from ..base import Progress, Scheme
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
-from .base import Progress, Scheme
 from .continuation import (
     FIRST_ITERATIONS,
     FIRST_ORDER_SCALE,
@@ -36,12 +36,12 @@ from .continuation import (
     warm_record,
     warm_savings,
 )
-from .costate_dynamics import CostateDynamics
-from .costate_motion import motion_controls, own_cost, recorded_motion
+from .dp_start import oracle_phase
+from .dynamics import CostateDynamics
 from .effort import meets_target
-from .motion_start import ATTEMPT_BUDGET, MOTION_START, motion_attempt
-from .oracle_start import oracle_phase
+from .motion import motion_controls, own_cost, recorded_motion
 from .race import Outrun, Race
+from .starts import ATTEMPT_BUDGET, MOTION_START, motion_attempt
 
 __all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
            "WARM_ITERATIONS"]
@@ -72,9 +72,9 @@ class GlobalCostate(Scheme):
     redundancy.solver.rollout); lambda(t0) comes from :func:`redundancy.solver.shooting.shoot`.
 
     With ``clearance_target`` the weights are raised along a continuation in log scale, first
-    along the tangent of the curve of extremals, then in fixed steps (redundancy.schemes.continuation
+    along the tangent of the curve of extremals, then in fixed steps (redundancy.schemes.costate.continuation
     says how); where the library chose the weights, costates only for the pairs that come near
-    (redundancy.schemes.active_set).
+    (redundancy.schemes.costate.active_set).
     """
 
     name = "global-costate"
@@ -86,8 +86,8 @@ class GlobalCostate(Scheme):
             raise ValueError("GlobalCostate needs complete settings: build it with make_scheme(problem)")
         self.chosen = list(chosen or [])  #: the settings chosen by redundancy.schemes.defaults
         self.untuned = "Q" in self.chosen  #: the library chose the weights: the untuned path's rules
-        self.watch = watch  #: watch(report, scale) on each converged shooting (schemes.active_set)
-        self.effort = effort  #: the attempt's effort, counted at each shooting (schemes.race)
+        self.watch = watch  #: watch(report, scale) on each converged shooting (schemes.costate.active_set)
+        self.effort = effort  #: the attempt's effort, counted at each shooting (schemes.costate.race)
         self.history_so_far: list[dict] = []  #: the running continuation's record, as it grows
         self.recording = False  #: each rollout's dynamics record its motion (RolloutOutcome.motion)
 
@@ -137,7 +137,7 @@ class GlobalCostate(Scheme):
         if progress is not None and hasattr(progress, "describe") and s.clearance_target is not None:
             progress.describe(f"{problem.name} {self.name} Q x{scale:.3g}")
         run = self.residual_map(problem, scale=scale)
-        if self.effort is not None:  # counted rollout by rollout (schemes.race)
+        if self.effort is not None:  # counted rollout by rollout (schemes.costate.race)
             run = self.effort.counted(run, substeps=s.steps_per_segment)
         report = shoot(run, guess, method=method or sh.method,
                        sensitivities=sh.sensitivities, tol=sh.tol if tol is None else max(tol, sh.tol),
@@ -188,7 +188,7 @@ class GlobalCostate(Scheme):
     def solve(self, problem, *, progress: Progress | None = None,
               warm_start: Result | WarmStart | None = None) -> Result:
         """The continuation below and, where the library chose the settings, more attempts that
-        change only what it chose, raced over the cores (redundancy.schemes.race; the first to
+        change only what it chose, raced over the cores (redundancy.schemes.costate.race; the first to
         meet the target on the race's timeline of effort wins): on the planar arm a start fitted
         to dp's motion first (oracle_start), a start fitted to a local scheme's motion
         (motion_start), the influence distance widened by INFLUENCE_WIDENING, then lambda0 = 0
@@ -234,7 +234,7 @@ class GlobalCostate(Scheme):
                 race.begin()
             try:
                 result = scheme._continuation(problem, progress, warm, seen=None if warm else seen)
-                if records:  # the dp phase's (redundancy.schemes.oracle_start), before it
+                if records:  # the dp phase's (redundancy.schemes.costate.dp_start), before it
                     result.extra["continuation"] = records + result.extra["continuation"]
                 race.first_effort.settle(result)
                 if warm_start is not None:
@@ -258,9 +258,9 @@ class GlobalCostate(Scheme):
                       first: tuple | None = None, every_pair: bool = False, with_cost: bool = True,
                       seen: FirstSolutions | None = None, single: bool = False) -> Result:
         """The continuation over ``problem``'s pairs if ``every_pair``, else over its active set
-        (redundancy.schemes.active_set) where that applies; ``first``: (lambda0 / scale, its record
+        (redundancy.schemes.costate.active_set) where that applies; ``first``: (lambda0 / scale, its record
         or None[, scale]), the first-order costate when already known, or a start at its own
-        scale (redundancy.schemes.motion_start), which is ``single``: its first shooting (or the
+        scale (redundancy.schemes.costate.starts), which is ``single``: its first shooting (or the
         warm one) is the answer or none is, with no lower START_SCALES, no cold start, no steps;
         ``with_cost``: the cost reported; ``seen``: the solve's first solutions (check_seen)."""
         single = single or (first is not None and len(first) > 2)

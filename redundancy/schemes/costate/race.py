@@ -1,7 +1,7 @@
 """Several starts raced over the cores: the global scheme's attempts, the first one and the others.
 
 GlobalCostate.solve's first attempt runs in the solving process. The others
-(redundancy.schemes.continuation.attempt_variants) each run in a process of their own (forked),
+(redundancy.schemes.costate.continuation.attempt_variants) each run in a process of their own (forked),
 as many at a time as ``cores``; an attempt with a budget takes no core of its own (it is short,
 and the next start need not wait for it):
 - the first round: the attempts with a budget (``budgets``: the start fitted to a local scheme's
@@ -25,7 +25,7 @@ sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's subst
 the answer depends neither on the cores nor on the load. With one core (the library's default,
 ``start_processes`` unset; the command line races on every core) the attempts run one after
 another in this process, to the same answer, later; an attempt's process ends with the solving
-process, however that ends (redundancy.schemes.attempt_process).
+process, however that ends (redundancy.schemes.costate.attempt_process).
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ import os
 import time
 import traceback
 
-from ..errors import NonFiniteRollout
+from ...errors import NonFiniteRollout
 from .attempt_process import die_with_parent
 from .continuation import Skipped, attempt_label, attempt_record, trajectory_min_clearance
 from .effort import JACOBIAN_EFFORT, Effort, Outrun, OverBudget, _Unshared, meets_target  # noqa: F401 (Effort, Outrun, OverBudget, JACOBIAN_EFFORT re-exported)
@@ -114,7 +114,7 @@ class Race:
 
     def begin(self) -> None:
         """The budgeted attempts of the first round begin beside the first attempt, at its effort
-        now (0 at its start; after a phase of its own: redundancy.schemes.oracle_start), and the
+        now (0 at its start; after a phase of its own: redundancy.schemes.costate.dp_start), and the
         rest of the round RACE_AFTER later."""
         self.after = self.first_effort.value + RACE_AFTER
         self._queue([i for i in range(min(self.first_round, len(self.variants))) if self._budgeted(i)],
@@ -283,7 +283,7 @@ class Race:
         """The Result that won (or, where none met the target, the best: converged, then the
         largest clearance) from the first attempt's (``first``: its Result, or the Outrun message)
         and the others' ``outcomes``, and ``missed`` (the dp phase's Result, short of the target:
-        redundancy.schemes.oracle_start); ``starts``: (start name, settings) of each attempt. Its
+        redundancy.schemes.costate.dp_start); ``starts``: (start name, settings) of each attempt. Its
         ``extra``: ``attempts`` (what each tried and gave, its effort and where it began, whether it won),
         ``attempt_won``, and the rollouts of every attempt in ``rollouts_total``."""
         effort = self.first_effort

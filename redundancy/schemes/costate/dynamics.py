@@ -1,5 +1,5 @@
 """One rollout step of the global scheme at fixed weights, and its Jacobian for the exact
-sensitivities (the dynamics :class:`~redundancy.schemes.global_costate.GlobalCostate` shoots on)."""
+sensitivities (the dynamics :class:`~redundancy.schemes.costate.scheme.GlobalCostate` shoots on)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import dataclasses
 
 import numpy as np
 
-from ..kinematics.state import task_error_jacobian
-from ..solver.costs import CostModel
-from ..solver.evaluate import StepState
+from ...kinematics.state import task_error_jacobian
+from ...solver.costs import CostModel
+from ...solver.evaluate import StepState
 
 __all__ = ["CostateDynamics"]
 
@@ -25,7 +25,7 @@ class CostateDynamics:
     With ``hessians`` a list, each step appends A_k = J_k R1^-1 J_k^T (eqs. 66-68) for the
     influence-matrix shooting; with ``controls`` a list, each step appends its
     (alpha = R1^-1 J_k^T lambda (eq. 31), N, proximity snapshot), for the scheme's cost
-    (redundancy.schemes.costate_motion: l(q_i) from the snapshot, when asked)."""
+    (redundancy.schemes.costate.motion: l(q_i) from the snapshot, when asked)."""
 
     robot: object  #: the RobotModel (task rows, for d(task error)/dq)
     Q: np.ndarray  #: diag of Q1 in force, per row of x_k

@@ -1,4 +1,4 @@
-"""An attempt's effort on the race's one timeline (redundancy.schemes.race): plain-rollout
+"""An attempt's effort on the race's one timeline (redundancy.schemes.costate.race): plain-rollout
 equivalents counted rollout by rollout, the point past which an attempt cannot win, and the
 solve's effort budget on the same timeline."""
 

@@ -3,7 +3,7 @@ scale under which the extremal's push best matches what a local baseline did.
 
 Along a motion q_k (one configuration per path point, h the segment's duration in s), the
 costate at unit weight scale, with the motion held and lambda(t1) = 0 (eqs. 23 and 26, as
-:class:`~redundancy.schemes.costate_dynamics.CostateDynamics` discretises them; with a terminal
+:class:`~redundancy.schemes.costate.dynamics.CostateDynamics` discretises them; with a terminal
 weight w, lambda(t1) = -w dl/dx_k(q_N) is added), is
 
     G_k = -h sum_{i >= k} dl/dx_k(q_i)
@@ -48,14 +48,14 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import ConfigError, NonFiniteRollout, SolveError
-from ..solver.adjoint import step_count
-from ..solver.descent import descend
-from ..solver.rollout import states_along
+from ...errors import ConfigError, NonFiniteRollout, SolveError
+from ...solver.adjoint import step_count
+from ...solver.descent import descend
+from ...solver.rollout import states_along
+from ..gradient_projection import GradientProjection
+from ..maciejewski_klein import MaciejewskiKlein
 from .continuation import Skipped, trajectory_min_clearance
 from .effort import meets_target
-from .gradient_projection import GradientProjection
-from .maciejewski_klein import MaciejewskiKlein
 from .race import RACE_AFTER, OverBudget
 
 __all__ = ["MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", "ATTEMPT_BUDGET", "DESCENT_ITERATIONS",
@@ -69,7 +69,7 @@ __all__ = ["MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET", "DESCENT_BUDGET", 
 MOTION_SCHEMES = (MaciejewskiKlein, GradientProjection)
 #: the start's name in ``attempts``
 MOTION_START = "local motion"
-#: the effort (redundancy.schemes.race) after which the attempt from this start stops: its one
+#: the effort (redundancy.schemes.costate.race) after which the attempt from this start stops: its one
 #: shooting meets the target within a few tens of plain-rollout equivalents or not at all
 #: (BENCHMARKS.md), and a longer attempt only holds back the widened start on two cores
 MOTION_BUDGET = 2 * RACE_AFTER

@@ -1,5 +1,5 @@
 """An attempt's process lives no longer than the solving process that forked it, however that
-ends (SIGKILL included): the race's children (redundancy.schemes.race) call
+ends (SIGKILL included): the race's children (redundancy.schemes.costate.race) call
 :func:`die_with_parent` first."""
 
 from __future__ import annotations

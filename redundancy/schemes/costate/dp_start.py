@@ -15,7 +15,7 @@ On the planar sets this one shooting meets the target on most problems, in a few
 (BENCHMARKS.md). It is the first attempt's first phase (GlobalCostate.solve): where it misses,
 within ORACLE_BUDGET, the usual first attempt follows and the race begins there.
 
-dp's work is charged to the effort (redundancy.schemes.race) by its nodes: NODE_EFFORT plain
+dp's work is charged to the effort (redundancy.schemes.costate.race) by its nodes: NODE_EFFORT plain
 rollout steps each (a node, its clearance and its edges, costs a fraction of a rollout step;
 the measured ratio: BENCHMARKS.md).
 """
@@ -26,11 +26,11 @@ import dataclasses
 
 import numpy as np
 
+from ..dp.oracle import planar_geometry, solve_dp
 from .continuation import attempt_label, attempt_record
-from .dp.oracle import planar_geometry, solve_dp
 from .effort import meets_target
-from .motion_start import NoMotionStart, fitted_start
 from .race import RACE_AFTER, OverBudget
+from .starts import NoMotionStart, fitted_start
 
 __all__ = ["ORACLE_START", "ORACLE_RESOLUTION", "ORACLE_SPACING", "INFLUENCE_PER_CLEARANCE", "ORACLE_BUDGET",
            "NODE_EFFORT", "applies", "oracle_attempt", "oracle_phase"]

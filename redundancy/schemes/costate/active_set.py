@@ -22,11 +22,11 @@ import time
 
 import numpy as np
 
-from ..errors import NonFiniteRollout
-from ..kinematics.state import KinematicState
-from ..solver.costs import pair_influence
-from ..solver.results import Result, WarmStart
-from ..solver.shooting import RolloutOutcome
+from ...errors import NonFiniteRollout
+from ...kinematics.state import KinematicState
+from ...solver.costs import pair_influence
+from ...solver.results import Result, WarmStart
+from ...solver.shooting import RolloutOutcome
 from .continuation import (
     FIRST_ORDER_SCALE,
     SameExtremal,
@@ -35,7 +35,7 @@ from .continuation import (
     min_clearance,
     trajectory_min_clearance,
 )
-from .costate_motion import own_cost, recorded_motion
+from .motion import own_cost, recorded_motion
 
 __all__ = ["ACTIVE_ROUNDS", "PairsJoin", "applies", "costate_rows", "embed", "embed_jacobian", "pair_watch",
            "continuation_on_active_pairs"]
@@ -116,7 +116,7 @@ def continuation_on_active_pairs(  # long: one loop over the rounds, which carry
     ``extra["active_rounds"]``: the continuations run. ``seen``: as GlobalCostate._continuation's
     (each round's first solution is checked against it); ``first``: (lambda0 / scale over every
     pair, its record, scale), a start other than least norm's first-order costate
-    (redundancy.schemes.motion_start): the set starts as its pairs, and each round is ``single``
+    (redundancy.schemes.costate.starts): the set starts as its pairs, and each round is ``single``
     (GlobalCostate._continuation)."""
     start = time.perf_counter()
     s, rows = scheme.settings, len(problem.robot.point_rows)
@@ -208,7 +208,7 @@ def _round(scheme, problem, active: np.ndarray, labels: list, given: np.ndarray 
 
 def _every_pair(scheme, problem, lambda0: np.ndarray, scale: float) -> tuple[RolloutOutcome, tuple | None]:
     """The rollout from ``lambda0`` over every pair, as the shooting sees it, and as the scheme's
-    cost takes it (redundancy.schemes.costate_motion); a non-finite one has no payload."""
+    cost takes it (redundancy.schemes.costate.motion); a non-finite one has no payload."""
     try:
         out, dynamics = motion = recorded_motion(scheme, problem, lambda0, scale)
     except NonFiniteRollout as exc:

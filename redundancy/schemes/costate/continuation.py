@@ -2,7 +2,7 @@
 the tangent of the curve of extremals) or to first order from least norm, the minimum clearance
 of a shooting, its record, the attempts after a missed target and the check that one does not
 repeat another, the warm start that fits a problem, and the constants that pace the
-continuation (redundancy.schemes.global_costate runs it).
+continuation (redundancy.schemes.costate.scheme runs it).
 
 With ``clearance_target`` the weights are raised along a continuation in log scale (from
 the first of START_SCALES whose shooting converges). First along its tangent (up to
@@ -18,7 +18,7 @@ iterations) lengthens the step; until the minimum clearance reaches the target o
 ``max_weight_scale``. Then ``refinements`` bisections find the smallest scale that still
 meets it (not after a tangent step, which aims just above the target; where the library chose
 the weights, not past a bisection whose shooting fails). Where the library chose the
-weights, costates only for the pairs that come near (redundancy.schemes.active_set).
+weights, costates only for the pairs that come near (redundancy.schemes.costate.active_set).
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ import dataclasses
 
 import numpy as np
 
-from ..settings import DEFAULT_SUBSTEPS
-from ..solver.results import Result, WarmStart
-from ..solver.shooting import ShootingReport
+from ...settings import DEFAULT_SUBSTEPS
+from ...solver.results import Result, WarmStart
+from ...solver.shooting import ShootingReport
 
 __all__ = ["predict", "tangent", "min_clearance", "trajectory_min_clearance", "continuation_entry",
            "attempt_label", "attempt_record", "attempt_variants", "fit_warm_start", "warm_record", "warm_savings",
@@ -156,8 +156,8 @@ def attempt_label(result, start: str) -> str:
 def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str,
                      motion: str | None = None) -> list[tuple]:
     """The attempts beside the first, as (settings, start), in the order they start
-    (redundancy.schemes.race): only what the library chose changes (GlobalCostate.solve): the
-    start fitted to a local scheme's motion (named ``motion``: redundancy.schemes.motion_start),
+    (redundancy.schemes.costate.race): only what the library chose changes (GlobalCostate.solve): the
+    start fitted to a local scheme's motion (named ``motion``: redundancy.schemes.costate.starts),
     the influence distance x ``widening``, lambda0 = 0 as the start, DEFAULT_SUBSTEPS where fewer
     were chosen; ``first`` names the usual start."""
     variants = []

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import NonFiniteRollout
-from ..solver.adjoint import discrete_cost, least_cost_control
-from ..solver.rollout import rollout
+from ...errors import NonFiniteRollout
+from ...solver.adjoint import discrete_cost, least_cost_control
+from ...solver.rollout import rollout
 
 __all__ = ["recorded_motion", "motion_controls", "own_cost"]
 
