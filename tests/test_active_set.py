@@ -12,7 +12,8 @@ import pytest
 import redundancy
 from redundancy.kinematics.state import KinematicState
 from redundancy.schemes import make_scheme
-from redundancy.schemes.costate.active_set import PairsJoin, costate_rows, embed, embed_jacobian, pair_watch
+from redundancy.schemes.costate.active_set import costate_rows, embed, embed_jacobian, pair_watch
+from redundancy.schemes.costate.signals import PairsJoin
 
 from helpers import SETS
 
@@ -24,7 +25,7 @@ def solved():
     """The first attempt's continuation on the active pairs (the race's other attempts aside)."""
     problem = redundancy.load(PROBLEM)
     scheme = make_scheme(problem)
-    return problem, scheme, scheme._continuation(problem, None)
+    return problem, scheme, scheme.continuation(problem, None)
 
 
 def test_a_restricted_proximity_gives_the_same_pairs():
@@ -64,7 +65,7 @@ def test_the_active_set_gives_the_extremal_over_every_pair(solved):
     scale = result.extra["weight_scale"]
     fresh = scheme.residual_map(problem, scale=scale)(result.shooting.lambda0, False)
     assert np.linalg.norm(fresh.residual) <= 2 * scheme.settings.shooting.tol
-    every = scheme._continuation(problem, None, every_pair=True)
+    every = scheme.continuation(problem, None, every_pair=True)
     assert every.extra["weight_scale"] == pytest.approx(scale, rel=1e-9)
     assert np.abs(every.shooting.lambda0 - result.shooting.lambda0).max() < 1e-8
     assert np.abs(every.trajectory.q - result.trajectory.q).max() < 1e-8
@@ -92,7 +93,8 @@ def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
     """continuation.check_seen: an attempt's first solution is recorded; the same motion at the
     same weights in a later attempt raises SameExtremal with the rollouts so far (not within the
     same attempt); another motion, or the same at other weights, is recorded beside it."""
-    from redundancy.schemes.costate.continuation import SAME_MOTION, FirstSolutions, SameExtremal, check_seen
+    from redundancy.schemes.costate.continuation import SAME_MOTION, FirstSolutions, check_seen
+    from redundancy.schemes.costate.signals import SameExtremal
 
     _, _, result = solved
     seen, history = FirstSolutions(), [{"rollouts": 5, "jacobian_rollouts": 1}, {"rollouts": 2, "jacobian_rollouts": 0}]
@@ -161,7 +163,7 @@ def test_the_round_over_every_pair_starts_from_the_last_solution(monkeypatch, so
     monkeypatch.setattr(active_set, "ACTIVE_ROUNDS", 1)
     monkeypatch.setattr(active_set, "pair_watch", watch_once)
     fresh = make_scheme(problem)
-    answer = fresh._continuation(problem, None)
+    answer = fresh.continuation(problem, None)
     assert joined and joined[0] < problem.proximity.size
     assert answer.extra["active_rounds"] == 2 and len(answer.extra["active_pairs"]) == problem.proximity.size
     assert answer.converged and answer.shooting.lambda0.size == fresh.costate_size(problem)

@@ -48,7 +48,7 @@ def test_dp_labels_the_shipped_set_feasible_as_constructed(labelled):
 
 #: the problems the minimal config is solved on here: the whole set (planar_position_008, left
 #: out while it took 41 s from the zero start in the second round, is met by the dp phase in
-#: about 0.5 s: redundancy.schemes.costate.dp_start)
+#: about 0.5 s: redundancy.schemes.costate.starts)
 SOLVED_HERE = tuple(f"planar_position_{i:03d}" for i in range(12))
 
 

@@ -58,23 +58,22 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
 @pytest.mark.slow
 def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(monkeypatch):
     """On the planar arm the first attempt begins with the start fitted to dp's motion (at its own
-    influence distance: redundancy.schemes.costate.dp_start). When it and the continuation miss the
+    influence distance: redundancy.schemes.costate.starts). When it and the continuation miss the
     target, the scheme tries from the start fitted to Maciejewski-Klein's motion (the descended
     start after it, then gradient projection's), then, where the influence distance was chosen,
     with it doubled, then from lambda0 = 0 (not least norm's first-order costate), and keeps the
     attempt that meets the target; with an influence distance given, it is not widened and there
     is no dp start (every explicit key overrides). One process here (start_processes 1): the
     stand-in records the attempts in this process; tests/test_race.py races them."""
-    from redundancy.schemes.costate.dp_start import ORACLE_START
     from redundancy.schemes.costate.scheme import INFLUENCE_WIDENING, GlobalCostate
-    from redundancy.schemes.costate.starts import MOTION_START
+    from redundancy.schemes.costate.starts import MOTION_START, ORACLE_START
 
     problem = redundancy.load("thesis_vertical")
     bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5,
                                start_processes=1)
     problem = dataclasses.replace(problem, settings=bare)
     seen = []
-    real = GlobalCostate._continuation
+    real = GlobalCostate.continuation
 
     def continuation(self, problem, progress, warm=None, **options):
         result = real(self, problem, progress, warm, **options)
@@ -88,7 +87,7 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
             result.__dict__["_verdict"] = Verdict(())  # no check fails
         return result
 
-    monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
+    monkeypatch.setattr(GlobalCostate, "continuation", continuation)
     result = redundancy.solve(problem)
     dp, d = seen[0][0], seen[1][0]
     # dp's start, the first, then (d, True, True) three times: the local motions' three
@@ -152,7 +151,7 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
             result.__dict__["_verdict"] = Verdict(())  # the one that meets passes every check
         return result
 
-    monkeypatch.setattr(GlobalCostate, "_continuation", continuation)
+    monkeypatch.setattr(GlobalCostate, "continuation", continuation)
     result = redundancy.solve(problem)
     dp, d = seen[0][0], seen[1][0]
     assert seen == [(dp, 1), (d, 1), (d, 1), (d, 1), (d, 1),  # dp's start, the first, the local motions' three
@@ -166,7 +165,7 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
     """The continuation's start, ``-r(0; s) / s`` at s = 1e-6: lambda(t0) solved by the shooting
     at small weight scales s (independently, from zero, to the scheme's tol) is s times it, to
     first order: the relative gap shrinks in proportion to s."""
-    from redundancy.schemes.costate.continuation import FIRST_ORDER_SCALE, first_order_costate
+    from redundancy.schemes.costate.starts import FIRST_ORDER_SCALE, first_order_costate
     problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
     scheme = make_scheme(problem)
     size = scheme.costate_size(problem)
@@ -178,7 +177,7 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
     assert entry["min_clearance"] == pytest.approx(least_norm.min_clearance, abs=1e-6)  # least norm's motion
     gaps = []
     for s in (1e-2, 1e-3):
-        solved = scheme._shoot(problem, s, np.zeros(size), None)
+        solved = scheme.shoot(problem, s, np.zeros(size), None)
         assert solved.converged
         gaps.append(np.linalg.norm(solved.lambda0 / s - guess) / np.linalg.norm(guess))
     assert gaps[1] < 0.2 * gaps[0] and gaps[1] < 1e-2, gaps

@@ -12,8 +12,14 @@ import pytest
 
 import redundancy
 from redundancy.schemes import make_scheme
-from redundancy.schemes.costate.continuation import FIRST_ORDER_SCALE, first_order_costate
-from redundancy.schemes.costate.starts import MOTION_START, NoMotionStart, fitted_start, motion_start
+from redundancy.schemes.costate.signals import NoMotionStart
+from redundancy.schemes.costate.starts import (
+    FIRST_ORDER_SCALE,
+    MOTION_START,
+    first_order_costate,
+    fitted_start,
+    motion_start,
+)
 
 from helpers import SETS
 
@@ -39,7 +45,7 @@ def test_the_fit_gives_back_an_extremal_s_own_weight_scale_and_costate(scale, te
     scheme = make_scheme(problem)
     guess, _ = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE,
                                    scheme.costate_size(problem))
-    report = scheme._shoot(problem, scale, scale * guess, None)
+    report = scheme.shoot(problem, scale, scale * guess, None)
     assert report.converged and np.any(report.lambda0 != 0.0)
     G0, fitted = fitted_start(scheme, problem, report.outcome.payload.q)
     assert fitted == pytest.approx(scale, rel=1e-8)
@@ -64,9 +70,9 @@ def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(mon
     it wins, on one process or raced over two, and the answer is the continuation from that
     start alone (the same motion and weight scale), its record led by the fit. (Without the dp
     phase, which meets the target before either: tests/test_oracle_start.py.)"""
-    from redundancy.schemes.costate import dp_start as oracle_start
+    from redundancy.schemes.costate import starts
 
-    monkeypatch.setattr(oracle_start, "applies", lambda scheme, problem: False)
+    monkeypatch.setattr(starts, "oracle_applies", lambda scheme, problem: False)
     problem = redundancy.load(SETS / "planar_position" / "planar_position_004.yaml")
     problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
                                                                          start_processes=processes))
@@ -77,7 +83,7 @@ def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(mon
     assert efforts[MOTION_START] < efforts["first order"]
     scheme = make_scheme(problem)
     start = motion_start(scheme, problem)
-    alone = scheme._continuation(problem, None, first=start)
+    alone = scheme.continuation(problem, None, first=start)
     assert alone.extra["continuation"][0] == start[1] and start[1]["kind"] == "motion fit"
     assert alone.extra["continuation"][1]["weight_scale"] == start[2] > 0
     assert abs(raced.q - alone.q).max() < 1e-12 and raced.extra["weight_scale"] == alone.extra["weight_scale"]
@@ -90,7 +96,7 @@ def test_an_attempt_from_the_motion_start_whose_shooting_misses_ends_there():
     problem = redundancy.load(SETS / "planar_position" / "planar_position_008.yaml")
     scheme = make_scheme(problem)
     start = motion_start(scheme, problem)
-    result = scheme._continuation(problem, None, first=start)
+    result = scheme.continuation(problem, None, first=start)
     kinds = [entry["kind"] for entry in result.extra["continuation"]]
     assert result.converged and result.extra["clearance_target_met"] is False
     assert result.min_clearance < problem.settings.clearance_target
@@ -108,7 +114,7 @@ def test_where_the_motion_start_s_shooting_fails_the_descended_start_meets_the_t
 
     problem = redundancy.load(PROBLEM)
     scheme = make_scheme(problem)
-    plain = scheme._continuation(problem, None, first=motion_start(scheme, problem))
+    plain = scheme.continuation(problem, None, first=motion_start(scheme, problem))
     assert not plain.converged and plain.min_clearance < problem.settings.clearance_target
     result = motion_attempt(make_scheme(problem), problem)
     assert result.extra["fit"] == "maciejewski-klein, descended" and result.converged

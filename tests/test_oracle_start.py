@@ -1,4 +1,4 @@
-"""The start fitted to dp's motion (redundancy.schemes.costate.dp_start): on the planar arm it leads the
+"""The start fitted to dp's motion (redundancy.schemes.costate.starts): on the planar arm it leads the
 first attempt, and it meets the target where the good motion passes the obstacle on the side no
 other start reaches."""
 
@@ -8,7 +8,7 @@ import pytest
 
 import redundancy
 from redundancy.schemes import make_scheme
-from redundancy.schemes.costate.dp_start import INFLUENCE_PER_CLEARANCE, ORACLE_START, applies, oracle_attempt
+from redundancy.schemes.costate.starts import INFLUENCE_PER_CLEARANCE, ORACLE_START, oracle_applies, oracle_attempt
 
 from helpers import SETS
 
@@ -46,14 +46,14 @@ def test_the_dp_start_applies_only_where_the_product_chose_and_dp_is_in_closed_f
     start would change it), not on a 7-DOF arm (dp by continuation takes about a minute there)."""
     import dataclasses
 
-    assert applies(make_scheme(seed17_001), seed17_001)
+    assert oracle_applies(make_scheme(seed17_001), seed17_001)
     given = dataclasses.replace(seed17_001, settings=dataclasses.replace(seed17_001.settings,
                                                                            influence_distance=1.5))
-    assert not applies(make_scheme(given), given)
+    assert not oracle_applies(make_scheme(given), given)
     thesis = redundancy.load("thesis_vertical")
-    assert not applies(make_scheme(thesis), thesis)
+    assert not oracle_applies(make_scheme(thesis), thesis)
     pose = redundancy.load(SETS / "panda_pose" / "panda_pose_000.yaml")
-    assert not applies(make_scheme(pose), pose)
+    assert not oracle_applies(make_scheme(pose), pose)
 
 
 def test_the_dp_start_alone_is_the_phase_s_answer(seed17_001):

@@ -75,19 +75,19 @@ def _descended_start(scheme, *args):
 
 
 def _stand_ins(monkeypatch, problem, oracle: bool = False):
-    """The stand-ins; without ``oracle``, no dp phase (redundancy.schemes.costate.dp_start) leads the
+    """The stand-ins; without ``oracle``, no dp phase (redundancy.schemes.costate.starts) leads the
     first attempt."""
     from redundancy.schemes import make_scheme
-    from redundancy.schemes.costate import dp_start as oracle_start, starts as motion_start
+    from redundancy.schemes.costate import starts
 
     d = make_scheme(problem, "global-costate").settings.influence_distance
     motion = redundancy.solve(problem, scheme="least-norm")
-    monkeypatch.setattr(GlobalCostate, "_continuation", _stand_in(motion, d))
-    monkeypatch.setattr(motion_start, "local_motion", _local_motion)
-    monkeypatch.setattr(motion_start, "motion_start", _motion_start)
-    monkeypatch.setattr(motion_start, "descended_start", _descended_start)
+    monkeypatch.setattr(GlobalCostate, "continuation", _stand_in(motion, d))
+    monkeypatch.setattr(starts, "local_motion", _local_motion)
+    monkeypatch.setattr(starts, "motion_start", _motion_start)
+    monkeypatch.setattr(starts, "descended_start", _descended_start)
     if not oracle:
-        monkeypatch.setattr(oracle_start, "applies", lambda scheme, problem: False)
+        monkeypatch.setattr(starts, "oracle_applies", lambda scheme, problem: False)
 
 
 STARTS = ["first order", MOTION_START, "first order", "zero", "first order"]
@@ -261,7 +261,7 @@ def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(
     import math
 
     from redundancy.schemes import make_scheme
-    from redundancy.schemes.costate.dp_start import INFLUENCE_PER_CLEARANCE, ORACLE_BUDGET, ORACLE_START
+    from redundancy.schemes.costate.starts import INFLUENCE_PER_CLEARANCE, ORACLE_BUDGET, ORACLE_START
 
     result = _raced(monkeypatch, processes, {"dp fit": (RACE_AFTER // 4, True)}, oracle=True)
     assert [a["start"] for a in result.extra["attempts"]] == [ORACLE_START]
@@ -342,7 +342,7 @@ def test_past_the_effort_budget_the_continuation_takes_no_further_step():
     tolerance and the check over every pair; with no budget it steps on. Both answers are whole
     (converged, on the path), the budgeted one after far less effort."""
     from redundancy.schemes import make_scheme
-    from redundancy.schemes.costate.race import Effort, _Unshared
+    from redundancy.schemes.costate.effort import Effort, _Unshared
 
     problem = redundancy.load(SETS / "planar_position" / "planar_position_006.yaml")
     problem = dataclasses.replace(problem, settings=dataclasses.replace(
@@ -352,7 +352,7 @@ def test_past_the_effort_budget_the_continuation_takes_no_further_step():
     for deadline in (1.0, float("inf")):
         scheme = GlobalCostate(base.settings, limits=base.limits, chosen=base.chosen,
                                effort=Effort(_Unshared(), deadline=deadline))
-        result = scheme._continuation(problem, None)
+        result = scheme.continuation(problem, None)
         assert result.converged and not result.off_path_points() and result.extra["clearance_target_met"] is False
         kinds[deadline] = [entry["kind"] for entry in result.extra["continuation"]]
         efforts[deadline] = scheme.effort.value

@@ -27,17 +27,13 @@ from ...kinematics.state import KinematicState
 from ...solver.costs import pair_influence
 from ...solver.results import Result, WarmStart
 from ...solver.shooting import RolloutOutcome
-from .continuation import (
-    FIRST_ORDER_SCALE,
-    SameExtremal,
-    continuation_entry,
-    first_order_costate,
-    min_clearance,
-    trajectory_min_clearance,
-)
+from .continuation import Continuation
+from .history import continuation_entry, min_clearance, trajectory_min_clearance
 from .motion import own_cost, recorded_motion
+from .signals import PairsJoin, SameExtremal
+from .starts import FIRST_ORDER_SCALE, first_order_costate
 
-__all__ = ["ACTIVE_ROUNDS", "PairsJoin", "applies", "costate_rows", "embed", "embed_jacobian", "pair_watch",
+__all__ = ["ACTIVE_ROUNDS", "applies", "costate_rows", "embed", "embed_jacobian", "pair_watch",
            "continuation_on_active_pairs"]
 
 #: rounds of the active set (a continuation, then the check over every pair) before every pair joins
@@ -74,15 +70,6 @@ def embed_jacobian(jacobian: np.ndarray | None, active: np.ndarray, rows: int) -
     return full
 
 
-class PairsJoin(Exception):
-    """Raised by the watch (GlobalCostate's ``watch``) at a converged shooting whose motion brings
-    pairs outside the set within the influence distance: where the continuation resumes."""
-
-    def __init__(self, report, scale: float, near: np.ndarray) -> None:
-        super().__init__("pairs came within the influence distance")
-        self.report, self.scale, self.near = report, scale, near
-
-
 def pair_watch(problem, active: np.ndarray, distance: float | np.ndarray):
     """watch(report, scale): raises PairsJoin when the report's motion brings a pair outside
     ``active`` within ``distance`` (one, or one per pair; its clearance at every path point, by
@@ -110,14 +97,14 @@ def pair_watch(problem, active: np.ndarray, distance: float | np.ndarray):
 
 def continuation_on_active_pairs(  # long: one loop over the rounds, which carry the pairs, warm start, history, counts
         scheme, problem, progress, seen=None, first=None) -> Result:
-    """GlobalCostate's continuation (scheme._continuation) on the active pairs, checked over
+    """GlobalCostate's continuation (redundancy.schemes.costate.continuation) on the active pairs, checked over
     every pair, as a Result of ``problem`` (lambda(t0) and the trajectory over every pair).
     ``extra["active_pairs"]``: the labels of the pairs that carried costates;
-    ``extra["active_rounds"]``: the continuations run. ``seen``: as GlobalCostate._continuation's
+    ``extra["active_rounds"]``: the continuations run. ``seen``: as GlobalCostate.continuation's
     (each round's first solution is checked against it); ``first``: (lambda0 / scale over every
     pair, its record, scale), a start other than least norm's first-order costate
     (redundancy.schemes.costate.starts): the set starts as its pairs, and each round is ``single``
-    (GlobalCostate._continuation)."""
+    (Continuation)."""
     start = time.perf_counter()
     s, rows = scheme.settings, len(problem.robot.point_rows)
     size, P = scheme.costate_size(problem), problem.proximity.size
@@ -128,7 +115,7 @@ def continuation_on_active_pairs(  # long: one loop over the rounds, which carry
     if given is not None:
         active |= np.any(given.reshape(P, rows) != 0.0, axis=1)
     if not active.any():  # least norm never comes within d_i: every pair, as without the set
-        return scheme._continuation(problem, progress, every_pair=True, seen=seen)
+        return scheme.continuation(problem, progress, every_pair=True, seen=seen)
     history, warm, warm_full = ([entry] if entry else []), None, None  # warm_full: its lambda0 over every pair
     extra_rollouts = {"rollouts_total": entry["rollouts"] if entry else 0, "jacobian_rollouts_total": 0}
     for round_ in range(1, ACTIVE_ROUNDS + 2):
@@ -139,15 +126,16 @@ def continuation_on_active_pairs(  # long: one loop over the rounds, which carry
         labels = [label for label, a in zip(problem.pair_labels, active) if a]
         sub, sub_scheme = _round(scheme, problem, active, labels, None if given is None else given[index])
         round_first = (first_order[index], None, *fitted) if given is None and warm is None else None
+        continuation = Continuation(sub_scheme, sub, progress, warm, first=round_first, with_cost=False, seen=seen,
+                                    single=bool(fitted))
         try:
-            result = sub_scheme._continuation(sub, progress, warm, first=round_first, every_pair=True,
-                                              with_cost=False, seen=seen, single=bool(fitted))
+            result = continuation.run()
         except SameExtremal as same:  # with the rollouts run here
             same.rollouts += extra_rollouts["rollouts_total"]
             same.jacobian_rollouts += extra_rollouts["jacobian_rollouts_total"]
             raise
         except PairsJoin as join:  # on with the pairs that came near, from that solution
-            done = sub_scheme.history_so_far + [continuation_entry(join.scale, join.report, "pairs join")]
+            done = continuation.history + [continuation_entry(join.scale, join.report, "pairs join")]
             history += done
             for key, kind in (("rollouts_total", "rollouts"), ("jacobian_rollouts_total", "jacobian_rollouts")):
                 extra_rollouts[key] += sum(entry[kind] for entry in done)
@@ -159,8 +147,8 @@ def continuation_on_active_pairs(  # long: one loop over the rounds, which carry
             extra_rollouts[key] += result.extra[key]
         lambda0 = embed(result.shooting.lambda0, active, rows)
         scale = float(result.extra.get("weight_scale", 1.0))
-        outcome, ran = result.shooting.outcome, 0  # the check, and the cost's rollout: the shooting's own
-        motion = outcome.motion
+        # the check, and the cost's rollout: the shooting's own
+        outcome, ran, motion = result.shooting.outcome, 0, result.shooting.outcome.motion
         if motion is None:  # a round on some of the pairs: one rollout over every pair
             (outcome, motion), ran = _every_pair(scheme, problem, lambda0, scale), 1
         if outcome.payload is None:  # not finite over every pair (the same motion should not be)
@@ -177,7 +165,7 @@ def continuation_on_active_pairs(  # long: one loop over the rounds, which carry
         active, warm_full = grown, lambda0
         warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=scale)
     if outcome.payload is None:  # then the continuation over every pair answers, as without the set
-        return scheme._continuation(problem, progress, every_pair=True, first=first)
+        return scheme.continuation(problem, progress, every_pair=True, first=first)
     report = dataclasses.replace(result.shooting, lambda0=lambda0, jacobian_point=None,  # motion used: dropped
                                  outcome=dataclasses.replace(outcome, motion=None),
                                  broyden_jacobian=embed_jacobian(result.shooting.jacobian_at_solution, active, rows))
@@ -199,10 +187,11 @@ def _round(scheme, problem, active: np.ndarray, labels: list, given: np.ndarray 
     sub = problem if active.all() else dataclasses.replace(problem, proximity=problem.proximity.restricted(labels))
     settings = s if given is None else dataclasses.replace(s, shooting=dataclasses.replace(
         s.shooting, lambda0=tuple(given)))
+    # over every pair, the shooting's last rollout records its motion: it is the check over every pair
     sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen, effort=scheme.effort,
                               watch=pair_watch(problem, active, pair_influence(problem.proximity,
-                                                                               s.influence_distance)))
-    sub_scheme.recording = bool(active.all())  # then the shooting's last rollout is the check below
+                                                                               s.influence_distance)),
+                              recording=bool(active.all()))
     return sub, sub_scheme
 
 

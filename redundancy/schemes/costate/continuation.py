@@ -1,42 +1,65 @@
-"""The continuation's pieces: lambda0 predicted along the weight scale (by extrapolation or along
-the tangent of the curve of extremals) or to first order from least norm, the minimum clearance
-of a shooting, its record, the attempts after a missed target and the check that one does not
-repeat another, the warm start that fits a problem, and the constants that pace the
-continuation (redundancy.schemes.costate.scheme runs it).
+"""The global scheme's continuation in the weight scale s (the weights s Q): from a start, its
+shootings raise s until the minimum clearance of the extremal reaches ``clearance_target``.
 
-With ``clearance_target`` the weights are raised along a continuation in log scale (from
-the first of START_SCALES whose shooting converges). First along its tangent (up to
-TANGENT_STEPS): at a solution, ``J dlambda0/dlog s = -dr/dlog s`` and d(min clearance)/dlog s
-from one rollout with sensitivities (redundancy.solver.rollout's scale column), a Newton step
-on min clearance = target (+ TANGENT_AIM) gives the next scale and the predicted lambda0, and
-the shooting starts from that J (``newton-broyden``); a failed shooting halves the step, and a
-step is at most twice the last accepted one. Where the tangent stops short, fixed steps of
-``growth``, each from lambda0 / scale extrapolated linearly from the last two solutions; a
-shooting that fails is tried once more with undamped Newton (it crosses valleys of |residual|
-the line search stops in), then its step is halved (down to growth^(1/16)); an easy one (<= 4
-iterations) lengthens the step; until the minimum clearance reaches the target or the scale
-``max_weight_scale``. Then ``refinements`` bisections find the smallest scale that still
-meets it (not after a tangent step, which aims just above the target; where the library chose
-the weights, not past a bisection whose shooting fails). Where the library chose the
-weights, costates only for the pairs that come near (redundancy.schemes.costate.active_set).
+The stages, each a method of :class:`Continuation`, share its history, its accepted solutions
+(log s, the converged shooting) and its best one:
+
+1. **warm start**: from a previous solution's lambda(t0), at its weight scale (WARM_ITERATIONS
+   Broyden updates from its Jacobian); if that fails, the cold start follows;
+2. **first solve**: from the start (redundancy.schemes.costate.starts: the first-order costate
+   where the library chose the weights, or a fitted start at its own scale) at s = 1, stopping
+   at FIRST_ITERATIONS where the library chose the weights;
+3. **lower start scales**: with a target, a failed first shooting is tried at the lower scales
+   of START_SCALES (near least norm's extremal: lambda = 0 at Q = 0);
+4. **tangent predictor** (up to TANGENT_STEPS): at a solution, ``J dlambda0/dlog s = -dr/dlog s``
+   and d(min clearance)/dlog s from one rollout with sensitivities (redundancy.solver.rollout's
+   scale column); a Newton step on min clearance = target (+ TANGENT_AIM) gives the next scale
+   and the predicted lambda0, and the shooting starts from that J (``newton-broyden``); a failed
+   shooting halves the step, and a step is at most twice the last accepted one;
+5. **fixed steps**: where the tangent stops short, steps of ``growth``, each from lambda0 / s
+   extrapolated linearly in log s from the last two solutions; a shooting that fails is tried
+   once more with undamped Newton (it crosses valleys of |residual| the line search stops in),
+   then its step is halved (down to growth^(1/16)); an easy one (<= 4 iterations) lengthens the
+   step; until the minimum clearance reaches the target or s reaches ``max_weight_scale``;
+6. **bisection**: ``refinements`` bisections in log s find the smallest scale that still meets
+   the target (not after a tangent step, which aims just above it; where the library chose the
+   weights, not past a bisection whose shooting fails);
+7. **polish**: an answer shot to a loose tolerance (INTERMEDIATE_TOL) is shot on to the scheme's.
+
+A start at its own scale is ``single``: its first shooting (or the warm one) is the answer or
+none is, with no lower start scales, no cold start and no steps. Past the solve's effort budget
+(Effort.spent) no stage takes a further shooting. Where the library chose the weights the
+continuation runs over the active set of pairs (redundancy.schemes.costate.active_set).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 
-from ...settings import DEFAULT_SUBSTEPS
+from ...errors import NonFiniteRollout
 from ...solver.results import Result, WarmStart
 from ...solver.shooting import ShootingReport
+from .history import continuation_entry, min_clearance
+from .motion import own_cost
+from .signals import SameExtremal
+from .starts import FIRST_ORDER_SCALE, first_order_costate
 
-__all__ = ["predict", "tangent", "min_clearance", "trajectory_min_clearance", "continuation_entry",
-           "attempt_label", "attempt_record", "attempt_variants", "fit_warm_start", "warm_record", "warm_savings",
-           "Skipped", "SameExtremal", "FirstSolutions", "check_seen",
-           "SAME_MOTION", "first_order_costate", "INTERMEDIATE_TOL", "FIRST_ORDER_SCALE", "FIRST_ITERATIONS",
-           "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP", "TANGENT_MAX_STEP", "TANGENT_AIM"]
+__all__ = ["Continuation", "FirstSolutions", "check_seen", "predict", "tangent", "fit_warm_start", "warm_record",
+           "warm_savings", "START_SCALES", "STEP_ITERATIONS", "WARM_ITERATIONS", "FIRST_ITERATIONS",
+           "INTERMEDIATE_TOL", "SAME_MOTION", "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP",
+           "TANGENT_MAX_STEP", "TANGENT_AIM"]
 
+#: with a clearance target, the weight scales tried in turn when the shooting at 1 fails
+START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
+#: Newton iterations allowed a continuation step (the first shooting has max_iterations): one
+#: that needs more is better split into shorter steps
+STEP_ITERATIONS = 25
+#: updates a warm start gets before the cold start takes over (one from a problem a little way
+#: off converges in a few Broyden updates; one that stalls in a valley is better started afresh)
+WARM_ITERATIONS = 10
 #: the tangent continuation: its steps at most (before the fixed steps take over), each step
 #: in log scale within [MIN, MAX], aimed at min clearance = target + AIM |target| (+ 0.1 % of
 #: the reach): a little above the target, so that a step that lands slightly short is rare
@@ -45,9 +68,7 @@ TANGENT_STEPS = 6
 #: half step (a better prediction) is cheaper than more iterations
 TANGENT_ITERATIONS = 12
 #: iterations of a first shooting where the library chose the weights: one that needs more is
-#: better tried at lower weights (START_SCALES) than run to the limit (a shooting that fails at
-#: scale 1 can spend hundreds of rollouts there, while one at a quarter of the scale may
-#: converge in a few)
+#: better tried at lower weights (START_SCALES) than run to the limit
 FIRST_ITERATIONS = 15
 TANGENT_MIN_STEP, TANGENT_MAX_STEP = float(np.log(1.2)), float(np.log(10.0))
 TANGENT_AIM = 0.1
@@ -55,29 +76,252 @@ TANGENT_AIM = 0.1
 #: |residual| <= this x |lambda0| (their points only lead on; the one that meets the target is
 #: then polished to the scheme's tol): 1e-6 moves the next prediction far less than its own error
 INTERMEDIATE_TOL = 1e-6
-#: the weight scale at which the first-order costate is read off (the map is linear there)
-FIRST_ORDER_SCALE = 1e-6
-
-
 #: two first solutions at the same weights whose motions differ by at most this (rad, or m for
 #: prismatic joints) anywhere are the same extremal (both shot to INTERMEDIATE_TOL: they differ
 #: by about 1e-6 rad; extremals on either side of an obstacle, or at other substeps, by 1e-3 or more)
 SAME_MOTION = 1e-4
 
 
-class Skipped(Exception):
-    """An attempt that ends before its continuation (why in the message), with the rollouts it ran."""
+class Continuation:
+    """One continuation of ``scheme`` (a GlobalCostate) over ``problem``'s pairs, by the stages of
+    the module docstring; :meth:`run` gives its Result. ``warm``: a WarmStart that fits the
+    problem; ``first``: (lambda0 / scale, its record or None[, scale]), the first-order costate
+    when already known, or a start at its own scale, which makes it ``single``; ``with_cost``: the
+    cost reported; ``seen``: the solve's first solutions (:func:`check_seen`)."""
 
-    def __init__(self, message: str, rollouts: int = 0, jacobian_rollouts: int = 0) -> None:
-        super().__init__(message)
-        self.rollouts, self.jacobian_rollouts = rollouts, jacobian_rollouts
+    def __init__(self, scheme, problem, progress=None, warm: WarmStart | None = None, *, first: tuple | None = None,
+                 with_cost: bool = True, seen: FirstSolutions | None = None, single: bool = False) -> None:
+        s = scheme.settings
+        self.scheme, self.problem, self.progress, self.warm = scheme, problem, progress, warm
+        self.first, self.with_cost, self.seen = first, with_cost, seen
+        self.single = single or (first is not None and len(first) > 2)
+        self.target = s.clearance_target  #: the clearance target (model units), or None
+        self.began = time.perf_counter()
+        lambda0 = s.shooting.lambda0
+        #: lambda0 / scale: the start, and later the fixed steps' prediction
+        self.guess = np.zeros(scheme.costate_size(problem)) if lambda0 is None else np.asarray(lambda0, dtype=float)
+        self.start_scale = 1.0  #: the scale of the first solve (the warm start's where it converged)
+        self.history: list[dict] = []  #: the record (redundancy.schemes.costate.history), as it grows
+        self.warm_note: dict = {}  #: what the warm start's shooting did (``extra["warm_start"]``)
+        self.accepted: list[tuple[float, ShootingReport]] = []  #: (log scale, converged shooting)
+        self.best_scale, self.best = 1.0, None  #: the best solution so far and its scale
+        self.below = None  #: (scale, report): the largest scale known short of the target
+        self.tried = 1.0  #: the largest scale tried
+        self.top = np.log(s.max_weight_scale)  #: the largest log scale
+        #: the tangent's aim: min clearance a little above the target
+        self.aim = None if self.target is None else self.target + TANGENT_AIM * abs(self.target) + 1e-3 * problem.reach
 
+    def run(self) -> Result:
+        """The continuation's stages in turn, and its Result."""
+        report = self.lower_start_scales(self.first_solve(self.warm_start()))
+        check_seen(self.seen, self.start_scale, report, self.history)
+        self.best_scale, self.best = self.start_scale, report
+        self.accepted = [(np.log(self.start_scale), report)] if report.converged else []
+        self.tried = max(1.0, self.start_scale)
+        along_tangent = self.tangent_predictor() > 0  # then no bisection: the tangent aims just above the target
+        self.fixed_steps()
+        if self.reached() and self.below is not None and not along_tangent:
+            self.bisection()
+        self.polish()
+        return self.result()
 
-class SameExtremal(Skipped):
-    """An attempt's first solution is an earlier attempt's: the same continuation would follow."""
+    def warm_start(self) -> ShootingReport | None:
+        """The shooting from the warm start (None without one), at its weight scale with a target:
+        Broyden's updates from its Jacobian where it has one (a plain rollout each)."""
+        warm = self.warm
+        if warm is None:
+            return None
+        scale = float(warm.weight_scale) if self.target is not None else 1.0
+        jacobian = warm.jacobian if np.shape(warm.jacobian) == (warm.lambda0.size,) * 2 else None
+        report = self.scheme.shoot(self.problem, scale, warm.lambda0, self.progress, max_iterations=WARM_ITERATIONS,
+                                   jacobian=jacobian, method=None if jacobian is None else "newton-broyden")
+        self.history.append(continuation_entry(scale, report, "warm"))
+        self.warm_note = warm_record(scale, report)
+        if report.converged:
+            self.start_scale = scale
+        return report
 
-    def __init__(self, rollouts: int, jacobian_rollouts: int) -> None:
-        super().__init__("the first solution is an earlier attempt's", rollouts, jacobian_rollouts)
+    def first_solve(self, warm: ShootingReport | None) -> ShootingReport:
+        """The first shooting from the start, unless the warm one converged (or is ``single``'s
+        answer); without a target, the better iterate of the two where neither converged."""
+        if warm is not None and (warm.converged or self.single):
+            return warm
+        if self.scheme.settings.shooting.lambda0 is None and self.scheme.untuned:  # the first order, or a start's
+            self.guess, entry, *fitted = self.first or first_order_costate(
+                self.scheme.residual_map(self.problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, self.guess.size)
+            self.history += [entry] if entry else []
+            self.start_scale = fitted[0] if fitted else self.start_scale
+        report = self._shoot_start()
+        if warm is not None and not report.converged and self.target is None \
+                and warm.residual_norm < report.residual_norm:
+            return warm  # neither converged: the warm start's is the better iterate
+        return report
+
+    def lower_start_scales(self, report: ShootingReport) -> ShootingReport:
+        """With a target, a failed first shooting again at each lower scale of START_SCALES in turn."""
+        while self.target is not None and not report.converged and self.start_scale > START_SCALES[-1] * (1 + 1e-12) \
+                and not self.single and not self._spent():
+            self.start_scale = next(v for v in START_SCALES if v < self.start_scale * (1 - 1e-12))
+            report = self._shoot_start()
+        return report
+
+    def tangent_predictor(self) -> int:
+        """Steps along the tangent of the curve of extremals (Newton on min clearance = aim in log
+        scale) while the last solution is short of the target: how many were taken."""
+        steps, longest = 0, TANGENT_MAX_STEP  # a step at most twice the last accepted one
+        while self._short_of_target() and steps < TANGENT_STEPS and not self._spent():
+            delta = self._tangent_step(longest)
+            if delta is None:
+                break
+            steps, longest = steps + 1, min(TANGENT_MAX_STEP, 2.0 * delta)
+        return steps
+
+    def fixed_steps(self) -> None:
+        """Steps of ``growth`` in log scale from the last solution, each from the linear
+        extrapolation of lambda0 / scale, while it is short of the target."""
+        growth = np.log(self.scheme.settings.growth)
+        step, smallest = growth, growth / 16
+        while self._short_of_target() and not self._spent():
+            self.below = (float(np.exp(self.accepted[-1][0])), self.accepted[-1][1])
+            trial_log = min(self.accepted[-1][0] + step, self.top)
+            scale = float(np.exp(trial_log))
+            self.tried = max(self.tried, scale)
+            self.guess = predict(self.accepted, trial_log)
+            report = self._step(scale, self.guess)
+            if report.converged:
+                self._accept(trial_log, scale, report)
+                if report.iterations <= 4:  # easy: take longer steps
+                    step = min(1.5 * step, 2.0 * growth)
+            else:  # a shooting that fails at a step too long: halve it, from the last solution
+                step /= 2.0
+                if step < smallest:
+                    break
+
+    def bisection(self) -> None:
+        """Bisect in log scale between the last scale short of the target and the first that
+        reaches it: the smallest weights that meet the target."""
+        s = self.scheme.settings
+        low, high = self.below[0], self.best_scale
+        for _ in range(s.refinements):
+            if self._spent():
+                break
+            middle = float(np.sqrt(low * high))
+            trial = self.scheme.shoot(self.problem, middle, self.best.lambda0 * middle / self.best_scale,
+                                      self.progress, max_iterations=STEP_ITERATIONS)
+            self.history.append(continuation_entry(middle, trial))
+            if trial.converged and min_clearance(trial) >= self.target:
+                high, self.best_scale, self.best = middle, middle, trial
+            elif not trial.converged and self.scheme.untuned:  # the curve is hard here: keep what meets it
+                break
+            else:
+                low = middle
+
+    def polish(self) -> None:
+        """A loose intermediate solution (INTERMEDIATE_TOL) that became the answer, shot on to the tolerance."""
+        best = self.best
+        if self.target is not None and best.converged and best.residual_norm > self.scheme.settings.shooting.tol:
+            self.best = self.scheme.shoot(self.problem, self.best_scale, best.lambda0, self.progress,
+                                          method="newton-broyden", jacobian=best.jacobian_at_solution,
+                                          max_iterations=STEP_ITERATIONS, outcome=best.outcome)
+            self.history.append(continuation_entry(self.best_scale, self.best, "polish"))
+
+    def reached(self) -> bool:
+        """The best solution meets the clearance target."""
+        return self.target is not None and self.best.converged and min_clearance(self.best) >= self.target
+
+    def result(self) -> Result:
+        """The best solution as a Result: ``extra`` with the rollouts, and with a target whether it
+        was met, the weight scale, the largest tried, the weights and the continuation's record."""
+        scheme, problem, best = self.scheme, self.problem, self.best
+        if best.outcome.payload is None:
+            raise NonFiniteRollout(f"{scheme.name}: no finite rollout from lambda0 = {self.guess.tolist()} "
+                                   f"({best.message})")
+        extra = {"rollouts_total": sum(entry["rollouts"] for entry in self.history),
+                 "jacobian_rollouts_total": sum(entry["jacobian_rollouts"] for entry in self.history)}
+        extra |= {"warm_start": self.warm_note | warm_savings(self.warm, extra)} if self.warm is not None else {}
+        if self.target is not None:
+            extra |= {"clearance_target": self.target, "clearance_target_met": bool(self.reached()),
+                      "weight_scale": float(self.best_scale), "weight_scale_tried": float(self.tried),
+                      "weights": (self.best_scale * np.asarray(scheme.settings.Q)).tolist(),
+                      "continuation": self.history}
+        result = Result(scheme.name, problem, best.outcome.payload, converged=best.converged,
+                        path_tolerance=scheme.path_tolerance(problem), shooting=best,
+                        wall_time_s=time.perf_counter() - self.began, settings=scheme.record())
+        result.extra.update(extra)
+        if self.with_cost:
+            result.extra["cost"], result.extra["cost_eq31"] = own_cost(scheme, problem, best.lambda0, self.best_scale)
+        return result
+
+    def _shoot_start(self) -> ShootingReport:
+        """The shooting at the start scale from the start, recorded."""
+        scale, guess = self.start_scale, self.guess * self.start_scale
+        iterations = FIRST_ITERATIONS if self.scheme.untuned else None  # a failing one: lower weights
+        report = self.scheme.shoot(self.problem, scale, guess, self.progress, tol=self._loose(guess),
+                                   max_iterations=iterations)
+        self.history.append(continuation_entry(scale, report))
+        return report
+
+    def _tangent_step(self, longest: float) -> float | None:
+        """One step along the tangent from the last solution, at most ``longest`` in log scale
+        (halved where its shooting fails): its length, None where the tangent gives no step."""
+        ell, last = self.accepted[-1]
+        point = last.jacobian_point
+        if point is None or not np.array_equal(point[0], last.lambda0):  # sensitivities at the solution
+            outcome = self.scheme.residual_map(self.problem, scale=float(np.exp(ell)))(last.lambda0, True)
+            last.jacobian_point = point = (last.lambda0, outcome)
+            self.history.append({**continuation_entry(float(np.exp(ell)), last, "sensitivities"),
+                                 "iterations": 0, "rollouts": 1, "jacobian_rollouts": 1})
+        tangent_ = tangent(last)
+        if tangent_ is None or not tangent_[1] > 0:  # the clearance does not grow with the weights here
+            return None
+        direction, slope = tangent_
+        self.below = (float(np.exp(ell)), last)
+        delta = min(float(np.clip((self.aim - min_clearance(last)) / slope, TANGENT_MIN_STEP, longest)),
+                    self.top - ell)
+        for _ in range(3):  # a shooting that fails: half the step along the same tangent
+            scale = float(np.exp(ell + delta))
+            self.tried = max(self.tried, scale)
+            guess = last.lambda0 + delta * direction
+            report = self.scheme.shoot(self.problem, scale, guess, self.progress, max_iterations=TANGENT_ITERATIONS,
+                                       jacobian=point[1].residual_jacobian, tol=self._loose(guess))
+            self.history.append(continuation_entry(scale, report, "tangent"))
+            if report.converged or self._spent():
+                break
+            delta /= 2.0
+        if not report.converged:
+            return None
+        self._accept(ell + delta, scale, report)
+        return delta
+
+    def _step(self, scale: float, guess: np.ndarray) -> ShootingReport:
+        """A fixed step's shooting at ``scale`` from ``guess``; where it fails with the line
+        search, again with undamped Newton (past a valley of |residual| the line search cannot cross)."""
+        report = self.scheme.shoot(self.problem, scale, guess, self.progress, max_iterations=STEP_ITERATIONS)
+        if not report.converged and self.scheme.settings.shooting.line_search and not self._spent():
+            self.history.append(continuation_entry(scale, report))
+            report = self.scheme.shoot(self.problem, scale, guess, self.progress, line_search=False,
+                                       max_iterations=STEP_ITERATIONS)
+        self.history.append(continuation_entry(scale, report))
+        return report
+
+    def _accept(self, log_scale: float, scale: float, report: ShootingReport) -> None:
+        """A converged step: the next to go on from, and the best if it keeps more clearance."""
+        self.accepted.append((log_scale, report))
+        if min_clearance(report) > min_clearance(self.best) or not self.best.converged:
+            self.best_scale, self.best = scale, report
+
+    def _short_of_target(self) -> bool:
+        """With a target, the last solution is short of it below the largest scale (and not ``single``)."""
+        return (self.target is not None and bool(self.accepted) and min_clearance(self.accepted[-1][1]) < self.target
+                and not self.single and self.accepted[-1][0] < self.top - 1e-12)
+
+    def _spent(self) -> bool:
+        """The solve's effort budget is spent (Effort.spent): no further shooting."""
+        return self.scheme.effort is not None and self.scheme.effort.spent()
+
+    def _loose(self, lambda0: np.ndarray) -> float | None:
+        """A step's tol where the library chose the weights (INTERMEDIATE_TOL); else None."""
+        return INTERMEDIATE_TOL * float(np.linalg.norm(lambda0)) if self.scheme.untuned else None
 
 
 class FirstSolutions:
@@ -115,65 +359,6 @@ def predict(accepted: list, trial_log: float) -> np.ndarray:
     return np.exp(trial_log) * g1
 
 
-def min_clearance(report: ShootingReport) -> float:
-    """The smallest clearance along the report's trajectory; -inf when no rollout was finite."""
-    return trajectory_min_clearance(report.outcome.payload)
-
-
-def trajectory_min_clearance(trajectory) -> float:
-    """The smallest clearance along a Trajectory as the clearance target counts it (a self pair
-    with the target added: it is held above 0); -inf for None (no finite rollout), inf without pairs."""
-    if trajectory is None:
-        return float("-inf")
-    c = trajectory.target_clearance
-    return float(c.min()) if c.size else float("inf")
-
-
-def continuation_entry(scale: float, report: ShootingReport, kind: str = "step") -> dict:
-    clearance = min_clearance(report)
-    return {"weight_scale": float(scale), "converged": bool(report.converged), "kind": kind,
-            "iterations": int(report.iterations), "rollouts": int(report.rollouts),
-            "jacobian_rollouts": int(report.jacobian_rollouts),
-            "min_clearance": clearance if np.isfinite(clearance) else None}
-
-
-def attempt_record(result, start: str) -> dict:
-    """What one attempt of the global scheme's solve tried (from ``start``: "first order",
-    "zero", "warm start", "lambda0 given") and gave (``extra["attempts"]``)."""
-    return {"start": start,
-            "influence_distance": result.settings["influence_distance"], "substeps": result.settings["substeps"],
-            "clearance_target_met": result.extra["clearance_target_met"], "converged": result.converged,
-            "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s,
-            **({"fit": result.extra["fit"]} if "fit" in result.extra else {})}
-
-
-def attempt_label(result, start: str) -> str:
-    """``extra["attempt_won"]``: the winning attempt's start and the settings its answer used."""
-    return (f"{start}, influence distance {result.settings['influence_distance']:.4g}, "
-            f"{result.settings['substeps']} substeps")
-
-
-def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str,
-                     motion: str | None = None) -> list[tuple]:
-    """The attempts beside the first, as (settings, start), in the order they start
-    (redundancy.schemes.costate.race): only what the library chose changes (GlobalCostate.solve): the
-    start fitted to a local scheme's motion (named ``motion``: redundancy.schemes.costate.starts),
-    the influence distance x ``widening``, lambda0 = 0 as the start, DEFAULT_SUBSTEPS where fewer
-    were chosen; ``first`` names the usual start."""
-    variants = []
-    if motion is not None and "Q" in chosen and settings.shooting.lambda0 is None:
-        variants.append((settings, motion))
-    if "influence_distance" in chosen:
-        wider = widening * settings.influence_distance
-        variants.append((dataclasses.replace(settings, influence_distance=wider), first))
-    if "Q" in chosen and settings.shooting.lambda0 is None:
-        variants.append((dataclasses.replace(settings, shooting=dataclasses.replace(
-            settings.shooting, lambda0=(0.0,) * size)), "zero"))
-    if "substeps" in chosen and settings.steps_per_segment < DEFAULT_SUBSTEPS:
-        variants.append((dataclasses.replace(settings, substeps=DEFAULT_SUBSTEPS), first))
-    return variants
-
-
 def tangent(report: ShootingReport) -> tuple[np.ndarray, float] | None:
     """(d lambda0 / d log s, d min clearance / d log s) along the curve of extremals r(lambda0,
     log s) = 0 at the report's solution: ``J dlambda0 = -dr/dlog s`` and ``dg = g_s + g_lambda
@@ -191,20 +376,6 @@ def tangent(report: ShootingReport) -> tuple[np.ndarray, float] | None:
     if not (np.all(np.isfinite(direction)) and np.isfinite(slope)):
         return None
     return direction, slope
-
-
-def first_order_costate(residual_map, scale: float, size: int) -> tuple[np.ndarray, dict]:
-    """lambda(t0) at the weights Q to first order in them, ``-r(0; s) / s`` at a small weight
-    scale s (``residual_map`` runs at s; at s = 0 the costate is constant and J = I), i.e.
-    ``-int_t0^t1 dl/dx_k dt`` along least norm's motion (eq. 26 with the motion held): one
-    plain rollout. With its continuation record (zero where the rollout is not finite)."""
-    zero = np.zeros(size)
-    outcome = residual_map(zero, False)
-    guess = -np.asarray(outcome.residual) / scale
-    clearance = trajectory_min_clearance(outcome.payload)
-    entry = {"weight_scale": float(scale), "converged": True, "kind": "first order", "iterations": 0,
-             "rollouts": 1, "jacobian_rollouts": 0, "min_clearance": clearance if np.isfinite(clearance) else None}
-    return (guess, entry) if np.all(np.isfinite(guess)) else (zero, entry)
 
 
 def fit_warm_start(warm_start, problem, size: int) -> tuple[WarmStart | None, dict]:

@@ -7,7 +7,9 @@ from __future__ import annotations
 import contextlib
 import math
 
-__all__ = ["Effort", "Outrun", "OverBudget", "JACOBIAN_EFFORT", "meets_target"]
+from .signals import Outrun, OverBudget
+
+__all__ = ["Effort", "JACOBIAN_EFFORT", "meets_target"]
 
 #: a rollout with sensitivities, in plain rollouts (about 4 on a 7-DOF arm: BENCHMARKS.md)
 JACOBIAN_EFFORT = 4
@@ -20,16 +22,8 @@ def meets_target(result) -> bool:
     return bool(result.extra.get("clearance_target_met")) and result.verdict.passed
 
 
-class Outrun(Exception):
-    """An attempt's effort passed that of an attempt that met the target: it cannot win."""
-
-
-class OverBudget(Outrun):
-    """An attempt's effort passed its budget (or its phase's: :meth:`Effort.phase`)."""
-
-
 class Effort:
-    """One attempt's effort, counted rollout by rollout (GlobalCostate._shoot runs its rollouts
+    """One attempt's effort, counted rollout by rollout (GlobalCostate.shoot runs its rollouts
     through :meth:`counted`), which raises Outrun once it passes ``best`` (a shared value: the
     earliest point on the timeline where an attempt met the target); before each rollout it calls
     ``on_check(effort)``, the race's clock. ``offset``: the first attempt's effort when this

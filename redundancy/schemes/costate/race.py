@@ -31,6 +31,7 @@ process, however that ends (redundancy.schemes.costate.attempt_process).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import multiprocessing
 import multiprocessing.connection
@@ -39,17 +40,75 @@ import time
 import traceback
 
 from ...errors import NonFiniteRollout
+from ...settings import DEFAULT_SUBSTEPS
+from ...solver.results import Result
 from .attempt_process import die_with_parent
-from .continuation import Skipped, attempt_label, attempt_record, trajectory_min_clearance
-from .effort import JACOBIAN_EFFORT, Effort, Outrun, OverBudget, _Unshared, meets_target  # noqa: F401 (Effort, Outrun, OverBudget, JACOBIAN_EFFORT re-exported)
+from .effort import Effort, _Unshared, meets_target
+from .history import trajectory_min_clearance
+from .signals import Outrun, Skipped
 
-__all__ = ["Effort", "Outrun", "OverBudget", "Race", "RACE_AFTER", "JACOBIAN_EFFORT", "rank"]
+__all__ = ["Attempt", "Race", "RACE_AFTER", "rank", "attempt_variants", "attempt_record", "attempt_label"]
 
 #: the first attempt's effort (plain-rollout equivalents) after which the others start beside
 #: it: above what a typical solve spends, so that most end before the others begin, and far
 #: below the hundreds spent by a first attempt whose continuation ends at a fold, where the
 #: widened influence distance often meets the target quickly (the figures: BENCHMARKS.md)
 RACE_AFTER = 40
+
+
+@dataclasses.dataclass(frozen=True)
+class Attempt:
+    """One attempt of the race: what it started from and how it ended (sent from an attempt's
+    process to the solving one)."""
+
+    start: str  #: its start ("first order", "zero", "warm start", MOTION_START, ...)
+    settings: object  #: the SchemeSettings it ran with
+    #: "done" (``result`` holds its answer), "stopped" (outrun or past a budget), "skipped" (the
+    #: same extremal as an earlier attempt's, or no such start), "not finite", "not run", "error"
+    status: str
+    why: str = ""  #: why it ended without a result (for "error": the traceback in its process)
+    result: Result | None = None
+    rollouts: int = 0  #: the rollouts it ran, plain and with sensitivities
+    jacobian_rollouts: int = 0  #: those with sensitivities
+    effort: float = 0.0  #: plain-rollout equivalents (redundancy.schemes.costate.effort)
+    wall_time_s: float | None = None  #: s from its start to its end (None: the first attempt's, in its Result)
+
+
+def attempt_record(result, start: str) -> dict:
+    """What one attempt of the global scheme's solve tried (from ``start``: "first order",
+    "zero", "warm start", "lambda0 given") and gave (``extra["attempts"]``)."""
+    return {"start": start,
+            "influence_distance": result.settings["influence_distance"], "substeps": result.settings["substeps"],
+            "clearance_target_met": result.extra["clearance_target_met"], "converged": result.converged,
+            "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s,
+            **({"fit": result.extra["fit"]} if "fit" in result.extra else {})}
+
+
+def attempt_label(result, start: str) -> str:
+    """``extra["attempt_won"]``: the winning attempt's start and the settings its answer used."""
+    return (f"{start}, influence distance {result.settings['influence_distance']:.4g}, "
+            f"{result.settings['substeps']} substeps")
+
+
+def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str,
+                     motion: str | None = None) -> list[tuple]:
+    """The attempts beside the first, as (settings, start), in the order they start
+    (redundancy.schemes.costate.race): only what the library chose changes (GlobalCostate.solve): the
+    start fitted to a local scheme's motion (named ``motion``: redundancy.schemes.costate.starts),
+    the influence distance x ``widening``, lambda0 = 0 as the start, DEFAULT_SUBSTEPS where fewer
+    were chosen; ``first`` names the usual start."""
+    variants = []
+    if motion is not None and "Q" in chosen and settings.shooting.lambda0 is None:
+        variants.append((settings, motion))
+    if "influence_distance" in chosen:
+        wider = widening * settings.influence_distance
+        variants.append((dataclasses.replace(settings, influence_distance=wider), first))
+    if "Q" in chosen and settings.shooting.lambda0 is None:
+        variants.append((dataclasses.replace(settings, shooting=dataclasses.replace(
+            settings.shooting, lambda0=(0.0,) * size)), "zero"))
+    if "substeps" in chosen and settings.steps_per_segment < DEFAULT_SUBSTEPS:
+        variants.append((dataclasses.replace(settings, substeps=DEFAULT_SUBSTEPS), first))
+    return variants
 
 
 def rank(result) -> tuple:
@@ -81,7 +140,8 @@ class Race:
         # a daemonic process (a multiprocessing pool's worker) may not have children
         self.parallel = (self.context is not None and self.cores > 1 and len(variants) > 0
                          and not multiprocessing.current_process().daemon)
-        self.queue, self.running, self.ended = [], {}, {}  # index; {connection: (index, process)}; index: outcome
+        self.queue, self.running = [], {}  # index; {connection: (index, process)}
+        self.ended: dict[int, Attempt] = {}  #: index: how that attempt ended
         self.offsets: dict[int, float] = {}  #: index: the first attempt's effort when that attempt began
         self.seen_for: dict[int, object] = {}  #: index: the FirstSolutions it is told
         # each running attempt's effort so far (Effort.shown), where the race can end it
@@ -114,7 +174,7 @@ class Race:
 
     def begin(self) -> None:
         """The budgeted attempts of the first round begin beside the first attempt, at its effort
-        now (0 at its start; after a phase of its own: redundancy.schemes.costate.dp_start), and the
+        now (0 at its start; after a phase of its own: redundancy.schemes.costate.starts), and the
         rest of the round RACE_AFTER later."""
         self.after = self.first_effort.value + RACE_AFTER
         self._queue([i for i in range(min(self.first_round, len(self.variants))) if self._budgeted(i)],
@@ -162,7 +222,7 @@ class Race:
             return False
         why = "another start met the target" if self.offsets[index] >= self.best.value else \
             f"the effort budget ({self.deadline:g}) was spent"
-        self.ended[index] = ("not run", f"{why} before it began", 0, 0, 0.0, 0.0)
+        self.ended[index] = self._outcome(index, "not run", why=f"{why} before it began")
         return True
 
     def _collect(self, connection) -> None:
@@ -170,13 +230,18 @@ class Race:
         try:
             self.ended[index] = connection.recv()
         except EOFError:
-            self.ended[index] = ("error", f"the process of attempt {index + 2} ended without a result "
-                                 f"(exit code {process.exitcode})", 0, 0, 0.0, 0.0)
+            self.ended[index] = self._outcome(index, "error", why=f"the process of attempt {index + 2} ended "
+                                              f"without a result (exit code {process.exitcode})")
         process.join()
         connection.close()
 
-    def _attempt(self, index: int) -> tuple:
-        """Run one attempt: (kind, Result or message, rollouts, jacobian rollouts, effort, wall time s)."""
+    def _outcome(self, index: int, status: str, **fields) -> Attempt:
+        """Attempt ``index``'s record (its start and settings), ended with ``status`` and ``fields``."""
+        settings, start = self.variants[index]
+        return Attempt(start, settings, status, **fields)
+
+    def _attempt(self, index: int) -> Attempt:
+        """Run one attempt, in this process or its own."""
         settings, start = self.variants[index]
         effort = Effort(self.best, unit_substeps=self.unit_substeps, budget=self.budgets.get(start, math.inf),
                         offset=self.offsets[index], shown=self.shown[index] if self.parallel else None,
@@ -186,24 +251,25 @@ class Race:
         try:
             result = self.run_attempt(settings, start, effort, copy.deepcopy(self.seen_for[index]))
             effort.settle(result)
-            kind, what = "done", result
+            status, ended = "done", {"result": result}
         except Outrun as exc:
-            kind, what = "stopped", str(exc)
+            status, ended = "stopped", {"why": str(exc)}
         except Skipped as exc:  # the same extremal as an earlier attempt's, or no such start
-            kind, what, rollouts = "skipped", str(exc), (exc.rollouts, exc.jacobian_rollouts)
+            status, ended, rollouts = "skipped", {"why": str(exc)}, (exc.rollouts, exc.jacobian_rollouts)
         except NonFiniteRollout as exc:
-            kind, what = "not finite", str(exc)
+            status, ended = "not finite", {"why": str(exc)}
         rollouts = rollouts or (effort.rollouts, effort.jacobian_rollouts)
-        return kind, what, *rollouts, effort.value, time.perf_counter() - begin
+        return self._outcome(index, status, **ended, rollouts=rollouts[0], jacobian_rollouts=rollouts[1],
+                             effort=effort.value, wall_time_s=time.perf_counter() - begin)
 
     def _child(self, index: int, connection) -> None:
         die_with_parent(self.parent)
         try:
             outcome = self._attempt(index)
-            if outcome[0] == "done":
-                outcome[1].problem = None  # not sent back (the parent has it)
+            if outcome.result is not None:
+                outcome.result.problem = None  # not sent back (the parent has it)
         except BaseException:  # a bug: the parent raises it with this traceback
-            outcome = ("error", traceback.format_exc(), 0, 0, 0.0, 0.0)
+            outcome = self._outcome(index, "error", why=traceback.format_exc())
         connection.send(outcome)
         connection.close()
 
@@ -218,9 +284,10 @@ class Race:
                 connection.close()
                 del self.running[connection]
                 begun = f" (begun at {self.offsets[index]:g})" if self.offsets[index] else ""
-                self.ended[index] = ("stopped", f"stopped at effort {value:g}{begun}: another start met the target "
-                                     f"at {self.best.value:g}", int(rollouts), int(jacobian_rollouts), value,
-                                     time.perf_counter() - self.began[index])
+                self.ended[index] = self._outcome(
+                    index, "stopped", why=f"stopped at effort {value:g}{begun}: another start met the target at "
+                    f"{self.best.value:g}", rollouts=int(rollouts), jacobian_rollouts=int(jacobian_rollouts),
+                    effort=value, wall_time_s=time.perf_counter() - self.began[index])
 
     def stop(self) -> None:
         """End the attempts still running (after an error or an interrupt in the solving process)."""
@@ -230,7 +297,7 @@ class Race:
             connection.close()
         self.running, self.queue = {}, []
 
-    def finish(self, problem, progress=None) -> list[tuple]:
+    def finish(self, problem, progress=None) -> list[Attempt]:
         """Every attempt's outcome, in order (after the first attempt ended): waits for those running."""
         self.start()
         if progress is not None and hasattr(progress, "describe"):
@@ -239,7 +306,7 @@ class Race:
             if round_ == 2:
                 if math.isfinite(self.best.value):
                     break
-                ends = [self.first_effort.value] + [self.offsets[i] + self.ended[i][4] for i in self.offsets]
+                ends = [self.first_effort.value] + [self.offsets[i] + self.ended[i].effort for i in self.offsets]
                 self._queue(list(range(self.first_round, len(self.variants))), max(ends))
             if not self.parallel:
                 for index in self.queue:
@@ -252,13 +319,13 @@ class Race:
                 if self.running:
                     for connection in multiprocessing.connection.wait(list(self.running), timeout=1.0):
                         self._collect(connection)
-        not_run = ("not run", "a start of the first round met the target", 0, 0, 0.0, 0.0)
-        outcomes = [self.ended.get(index, not_run) for index in range(len(self.variants))]
-        for kind, what, *_ in outcomes:
-            if kind == "error":
-                raise RuntimeError(f"an attempt of the global scheme failed in its process:\n{what}")
-            if kind == "done" and what.problem is None:
-                what.problem = problem
+        outcomes = [self.ended.get(index) or self._outcome(index, "not run", why="a start of the first round met "
+                                                           "the target") for index in range(len(self.variants))]
+        for outcome in outcomes:
+            if outcome.status == "error":
+                raise RuntimeError(f"an attempt of the global scheme failed in its process:\n{outcome.why}")
+            if outcome.status == "done" and outcome.result.problem is None:
+                outcome.result.problem = problem
         return outcomes
 
     @property
@@ -272,41 +339,44 @@ class Race:
         furthest an attempt reached; and ``effort_budget`` where it is finite. Where effort is not
         counted (a config that gives Q and no budget), ``result`` as it is."""
         if self.counted_effort is not None:
-            ends = [self.offsets[i] + o[4] for i, o in self.ended.items() if o[0] != "not run"]
+            ends = [self.offsets[i] + o.effort for i, o in self.ended.items() if o.status != "not run"]
             met = self.best.value
             result.extra["effort"] = met if math.isfinite(met) else max([self.first_effort.value] + ends)
             if math.isfinite(self.deadline):
                 result.extra["effort_budget"] = self.deadline
         return result
 
-    def answer(self, first, outcomes: list[tuple], starts: list[tuple], *, missed=None):
+    def first_attempt(self, outcome, start: str, settings) -> Attempt:
+        """The first attempt's record: ``outcome`` its Result, or the Outrun message where it
+        stopped; its counts are the first attempt's effort's."""
+        effort, done = self.first_effort, isinstance(outcome, Result)
+        return Attempt(start, settings, "done" if done else "stopped", why="" if done else outcome,
+                       result=outcome if done else None, rollouts=effort.rollouts,
+                       jacobian_rollouts=effort.jacobian_rollouts, effort=effort.value)
+
+    def answer(self, attempts: list[Attempt], *, missed=None):
         """The Result that won (or, where none met the target, the best: converged, then the
-        largest clearance) from the first attempt's (``first``: its Result, or the Outrun message)
-        and the others' ``outcomes``, and ``missed`` (the dp phase's Result, short of the target:
-        redundancy.schemes.costate.dp_start); ``starts``: (start name, settings) of each attempt. Its
-        ``extra``: ``attempts`` (what each tried and gave, its effort and where it began, whether it won),
-        ``attempt_won``, and the rollouts of every attempt in ``rollouts_total``."""
-        effort = self.first_effort
-        every = [("done" if not isinstance(first, str) else "stopped", first, effort.rollouts,
-                  effort.jacobian_rollouts, effort.value, None)] + list(outcomes)
-        efforts = [o[4] for o in every]
-        offsets = [0.0] + [self.offsets.get(i) for i in range(len(outcomes))]  # None: never queued
-        done = {i: o[1] for i, o in enumerate(every) if o[0] == "done"}
-        met = [(offsets[i] + efforts[i], i) for i, result in done.items() if meets_target(result)]
+        largest clearance) of ``attempts`` (the first attempt's, :meth:`first_attempt`, then the
+        others' from :meth:`finish`), and ``missed`` (the dp phase's Result, short of the target:
+        redundancy.schemes.costate.starts). Its ``extra``: ``attempts`` (what each tried and gave,
+        its effort and where it began, whether it won), ``attempt_won``, and the rollouts of every
+        attempt in ``rollouts_total``."""
+        offsets = [0.0] + [self.offsets.get(i) for i in range(len(attempts) - 1)]  # None: never queued
+        done = {i: a.result for i, a in enumerate(attempts) if a.status == "done"}
+        met = [(offsets[i] + attempts[i].effort, i) for i, result in done.items() if meets_target(result)]
         won = min(met)[1] if met else max(done, key=lambda i: rank(done[i]))
         best, records = done[won], []
         if not met and missed is not None and rank(missed) > rank(best):
             best = missed
-        for i, (kind, what, *_) in enumerate(every):
-            begin, settings = starts[i]
-            record = attempt_record(what, begin) if kind == "done" else {
-                "start": begin, "influence_distance": settings.influence_distance,
-                "substeps": settings.steps_per_segment, kind: what}
-            records.append({**record, "effort": efforts[i], "begun_at_effort": offsets[i],
+        for i, a in enumerate(attempts):
+            record = attempt_record(a.result, a.start) if a.status == "done" else {
+                "start": a.start, "influence_distance": a.settings.influence_distance,
+                "substeps": a.settings.steps_per_segment, a.status: a.why}
+            records.append({**record, "effort": a.effort, "begun_at_effort": offsets[i],
                             "won": i == won and bool(met)})
-        for key, column in (("rollouts_total", 2), ("jacobian_rollouts_total", 3)):
-            best.extra[key] = sum(o[1].extra[key] if o[0] == "done" else o[column] for o in every)
+        for key, counted in (("rollouts_total", "rollouts"), ("jacobian_rollouts_total", "jacobian_rollouts")):
+            best.extra[key] = sum(a.result.extra[key] if a.status == "done" else getattr(a, counted)
+                                  for a in attempts)
         best.extra["attempts"] = records
-        best.extra["attempt_won"] = attempt_label(best, starts[won][0]) if met else None
+        best.extra["attempt_won"] = attempt_label(best, attempts[won].start) if met else None
         return best
-

@@ -15,45 +15,16 @@ from ...solver.rollout import rollout
 from ...solver.shooting import RolloutOutcome, ShootingReport, shoot
 from ..base import Progress, Scheme
 from .active_set import applies as active_set_applies, continuation_on_active_pairs
-from .continuation import (
-    FIRST_ITERATIONS,
-    FIRST_ORDER_SCALE,
-    INTERMEDIATE_TOL,
-    TANGENT_AIM,
-    TANGENT_ITERATIONS,
-    TANGENT_MAX_STEP,
-    TANGENT_MIN_STEP,
-    TANGENT_STEPS,
-    FirstSolutions,
-    attempt_variants,
-    check_seen,
-    continuation_entry,
-    first_order_costate,
-    fit_warm_start,
-    min_clearance,
-    predict,
-    tangent,
-    warm_record,
-    warm_savings,
-)
-from .dp_start import oracle_phase
+from .continuation import Continuation, FirstSolutions, fit_warm_start
 from .dynamics import CostateDynamics
 from .effort import meets_target
-from .motion import motion_controls, own_cost, recorded_motion
-from .race import Outrun, Race
-from .starts import ATTEMPT_BUDGET, MOTION_START, motion_attempt
+from .motion import motion_controls, recorded_motion
+from .race import Race, attempt_variants
+from .signals import Outrun
+from .starts import ATTEMPT_BUDGET, MOTION_START, motion_attempt, oracle_phase
 
-__all__ = ["GlobalCostate", "CostateDynamics", "START_SCALES", "STEP_ITERATIONS", "INFLUENCE_WIDENING",
-           "WARM_ITERATIONS"]
+__all__ = ["GlobalCostate", "INFLUENCE_WIDENING"]
 
-#: with a clearance target, the weight scales tried in turn when the shooting at 1 fails
-START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
-#: Newton iterations allowed a continuation step (the first shooting has max_iterations): one
-#: that needs more is better split into shorter steps
-STEP_ITERATIONS = 25
-#: updates a warm start gets before the cold start takes over (one from a problem a little way
-#: off converges in a few Broyden updates; one that stalls in a valley is better started afresh)
-WARM_ITERATIONS = 10
 #: a second attempt with the influence distance times this, when the first misses the target
 #: and the distance was chosen (redundancy.schemes.defaults)
 INFLUENCE_WIDENING = 2.0
@@ -75,21 +46,23 @@ class GlobalCostate(Scheme):
     along the tangent of the curve of extremals, then in fixed steps (redundancy.schemes.costate.continuation
     says how); where the library chose the weights, costates only for the pairs that come near
     (redundancy.schemes.costate.active_set).
+
+    ``watch(report, scale)`` is called at each converged shooting (the active set's); ``effort``:
+    the attempt's effort, counted at each shooting (redundancy.schemes.costate.race);
+    ``recording``: each rollout's dynamics record its motion (RolloutOutcome.motion). Each is
+    fixed when the scheme is built.
     """
 
     name = "global-costate"
 
     def __init__(self, settings=None, *, limits=None, chosen: list[str] | None = None, watch=None,
-                 effort=None) -> None:
+                 effort=None, recording: bool = False) -> None:
         super().__init__(settings, limits=limits)
         if self.settings.Q is None or self.settings.cost is None or self.settings.shooting.method is None:
             raise ValueError("GlobalCostate needs complete settings: build it with make_scheme(problem)")
         self.chosen = list(chosen or [])  #: the settings chosen by redundancy.schemes.defaults
         self.untuned = "Q" in self.chosen  #: the library chose the weights: the untuned path's rules
-        self.watch = watch  #: watch(report, scale) on each converged shooting (schemes.costate.active_set)
-        self.effort = effort  #: the attempt's effort, counted at each shooting (schemes.costate.race)
-        self.history_so_far: list[dict] = []  #: the running continuation's record, as it grows
-        self.recording = False  #: each rollout's dynamics record its motion (RolloutOutcome.motion)
+        self.watch, self.effort, self.recording = watch, effort, recording
 
     def record(self) -> dict:
         s, sh = self.settings, self.settings.shooting
@@ -128,9 +101,12 @@ class GlobalCostate(Scheme):
                              integrator=s.integrator, substeps=s.steps_per_segment,
                              terminal_weight=s.terminal_weight, limits=self.limits, gradient=gradient)
 
-    def _shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
-               line_search: bool | None = None, max_iterations: int | None = None, jacobian: np.ndarray | None = None,
-               method: str | None = None, tol: float | None = None, outcome=None) -> ShootingReport:
+    def shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
+              line_search: bool | None = None, max_iterations: int | None = None, jacobian: np.ndarray | None = None,
+              method: str | None = None, tol: float | None = None, outcome=None) -> ShootingReport:
+        """One shooting (redundancy.solver.shooting.shoot) at the weights ``scale`` x Q from
+        ``guess``, with the settings' options unless given (``max_iterations`` and ``tol`` bound
+        by the settings'), its rollouts counted in ``effort``, watched by ``watch``."""
         s, sh = self.settings, self.settings.shooting
         line_search = sh.line_search if line_search is None else line_search
         max_iterations = sh.max_iterations if max_iterations is None else min(max_iterations, sh.max_iterations)
@@ -190,8 +166,8 @@ class GlobalCostate(Scheme):
         """The continuation below and, where the library chose the settings, more attempts that
         change only what it chose, raced over the cores (redundancy.schemes.costate.race; the first to
         meet the target on the race's timeline of effort wins): on the planar arm a start fitted
-        to dp's motion first (oracle_start), a start fitted to a local scheme's motion
-        (motion_start), the influence distance widened by INFLUENCE_WIDENING, then lambda0 = 0
+        to dp's motion first (starts.oracle_phase), a start fitted to a local scheme's motion
+        (starts.motion_attempt), the influence distance widened by INFLUENCE_WIDENING, then lambda0 = 0
         and DEFAULT_SUBSTEPS. Where none meets it, the best; ``attempts`` says what each tried
         and gave, ``attempt_won`` which won; past the ``effort_budget`` none begins or steps on.
 
@@ -218,7 +194,7 @@ class GlobalCostate(Scheme):
             other = GlobalCostate(settings_, limits=self.limits, chosen=self.chosen, effort=effort)
             if begin == MOTION_START:
                 return motion_attempt(other, problem, seen_)
-            return other._continuation(problem, None, seen=seen_)
+            return other.continuation(problem, None, seen=seen_)
 
         race = Race(attempt, variants, seen, cores=s.start_processes, unit_substeps=settings.steps_per_segment,
                     first_round=2 if variants and variants[0][1] == MOTION_START else 1,  # and the next
@@ -233,8 +209,8 @@ class GlobalCostate(Scheme):
             if warm is None:  # the motion start beside this one (a warm start is short: it waits, as the others)
                 race.begin()
             try:
-                result = scheme._continuation(problem, progress, warm, seen=None if warm else seen)
-                if records:  # the dp phase's (redundancy.schemes.costate.dp_start), before it
+                result = scheme.continuation(problem, progress, warm, seen=None if warm else seen)
+                if records:  # the dp phase's (redundancy.schemes.costate.starts), before it
                     result.extra["continuation"] = records + result.extra["continuation"]
                 race.first_effort.settle(result)
                 if warm_start is not None:
@@ -246,171 +222,26 @@ class GlobalCostate(Scheme):
             outcomes = race.finish(problem, progress)
         finally:
             race.stop()
-        best = race.stamp(race.answer(result, outcomes, [("warm start" if warm else first, settings)]
-                                      + [(begin, st) for st, begin in variants], missed=phase_missed))
+        attempts = [race.first_attempt(result, "warm start" if warm else first, settings), *outcomes]
+        best = race.stamp(race.answer(attempts, missed=phase_missed))
         best.extra["attempts"][:0] = [missed] if missed else []  # its effort is the first attempt's too
         if warm_start is not None:
             best.extra["warm_start"] = result.extra["warm_start"] if isinstance(result, Result) else note
         best.wall_time_s = time.perf_counter() - start
         return best
 
-    def _continuation(self, problem, progress: Progress | None, warm: WarmStart | None = None, *,  # noqa: C901, PLR0912, PLR0915  one continuation: its stages (warm, first, lower scales, tangent, fixed steps, bisection, polish) share its history and best and accepted solutions; split, each would take and return them all
-                      first: tuple | None = None, every_pair: bool = False, with_cost: bool = True,
-                      seen: FirstSolutions | None = None, single: bool = False) -> Result:
-        """The continuation over ``problem``'s pairs if ``every_pair``, else over its active set
-        (redundancy.schemes.costate.active_set) where that applies; ``first``: (lambda0 / scale, its record
-        or None[, scale]), the first-order costate when already known, or a start at its own
-        scale (redundancy.schemes.costate.starts), which is ``single``: its first shooting (or the
-        warm one) is the answer or none is, with no lower START_SCALES, no cold start, no steps;
-        ``with_cost``: the cost reported; ``seen``: the solve's first solutions (check_seen)."""
-        single = single or (first is not None and len(first) > 2)
+    def continuation(self, problem, progress: Progress | None = None, warm: WarmStart | None = None, *,
+                     first: tuple | None = None, every_pair: bool = False, with_cost: bool = True,
+                     seen: FirstSolutions | None = None, single: bool = False) -> Result:
+        """The continuation (redundancy.schemes.costate.continuation.Continuation) over
+        ``problem``'s pairs if ``every_pair``, else over its active set
+        (redundancy.schemes.costate.active_set) where that applies. ``warm``: a WarmStart that
+        fits the problem; ``first``: (lambda0 / scale, its record or None[, scale]), the
+        first-order costate when already known, or a start at its own scale
+        (redundancy.schemes.costate.starts), which is ``single``: its first shooting (or the warm
+        one) is the answer or none is; ``with_cost``: the cost reported; ``seen``: the solve's
+        first solutions (redundancy.schemes.costate.continuation.check_seen)."""
         if not every_pair and warm is None and active_set_applies(self, problem):
             return continuation_on_active_pairs(self, problem, progress, seen, first=first)
-        start, s = time.perf_counter(), self.settings
-        lambda0, target, start_scale = s.shooting.lambda0, s.clearance_target, 1.0
-        guess = np.zeros(self.costate_size(problem)) if lambda0 is None else np.asarray(lambda0, dtype=float)
-        history, warm_note = [], {}
-        self.history_so_far = history
-        first_iterations = FIRST_ITERATIONS if self.untuned else None  # a failing one: lower weights
-        spent = self.effort.spent if self.effort is not None else lambda: False  # the budget: no further step
-        if warm is not None:  # from the previous solution: its lambda0 and (with a target) its scale
-            warm_scale = float(warm.weight_scale) if target is not None else 1.0
-            # with the previous solution's Jacobian: Broyden's updates from it (a plain rollout each)
-            jacobian = warm.jacobian if np.shape(warm.jacobian) == (warm.lambda0.size,) * 2 else None
-            report = self._shoot(problem, warm_scale, warm.lambda0, progress, max_iterations=WARM_ITERATIONS,
-                                 jacobian=jacobian, method=None if jacobian is None else "newton-broyden")
-            history.append(continuation_entry(warm_scale, report, "warm"))
-            warm_note = warm_record(warm_scale, report)
-            if report.converged:
-                start_scale = warm_scale
-        if warm is None or not (report.converged or single):
-            warm_report = report if warm is not None else None
-            if lambda0 is None and self.untuned:  # the costate to first order in the weights, or a start's
-                guess, entry, *fitted = first or first_order_costate(
-                    self.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, guess.size)
-                history += [entry] if entry else []
-                start_scale = fitted[0] if fitted else start_scale
-            report = self._shoot(problem, start_scale, guess * start_scale, progress,
-                                 tol=self._loose(guess * start_scale), max_iterations=first_iterations)
-            history.append(continuation_entry(start_scale, report))
-            if warm_report is not None and not report.converged and target is None \
-                    and warm_report.residual_norm < report.residual_norm:
-                report = warm_report  # neither converged: the warm start's is the better iterate
-        # with a target, a failed first shooting: lower weights (near least norm's extremal, lambda = 0 at Q = 0)
-        while target is not None and not report.converged and start_scale > START_SCALES[-1] * (1 + 1e-12) \
-                and not single and not spent():
-            start_scale = next(v for v in START_SCALES if v < start_scale * (1 - 1e-12))
-            report = self._shoot(problem, start_scale, guess * start_scale, progress,
-                                 tol=self._loose(guess * start_scale), max_iterations=first_iterations)
-            history.append(continuation_entry(start_scale, report))
-        check_seen(seen, start_scale, report, history)
-        best_scale, best = start_scale, report
-        accepted = [(np.log(start_scale), report)] if report.converged else []  # (log scale, report)
-        below, tried = None, max(1.0, start_scale)  # the largest scale known short of the target; the largest tried
-        step, smallest = np.log(s.growth), np.log(s.growth) / 16
-        top = np.log(s.max_weight_scale)
-        # first along the tangent of the curve of extremals, Newton on min clearance = aim in
-        # log scale; where it stops short, the fixed steps below go on from its last solution
-        aim = None if target is None else target + TANGENT_AIM * abs(target) + 1e-3 * problem.reach
-        tangent_steps, longest = 0, TANGENT_MAX_STEP  # a step at most twice the last accepted one
-        while target is not None and accepted and min_clearance(accepted[-1][1]) < target and not single \
-                and accepted[-1][0] < top - 1e-12 and tangent_steps < TANGENT_STEPS and not spent():
-            ell, last = accepted[-1]
-            point = last.jacobian_point
-            if point is None or not np.array_equal(point[0], last.lambda0):  # sensitivities at the solution
-                outcome = self.residual_map(problem, scale=float(np.exp(ell)))(last.lambda0, True)
-                last.jacobian_point = point = (last.lambda0, outcome)
-                history.append({**continuation_entry(float(np.exp(ell)), last, "sensitivities"),
-                                "iterations": 0, "rollouts": 1, "jacobian_rollouts": 1})
-            tangent_ = tangent(last)
-            if tangent_ is None or not tangent_[1] > 0:  # the clearance does not grow with the weights here
-                break
-            direction, slope = tangent_
-            below = (float(np.exp(ell)), last)
-            delta = min(float(np.clip((aim - min_clearance(last)) / slope, TANGENT_MIN_STEP, longest)), top - ell)
-            for _ in range(3):  # a shooting that fails: half the step along the same tangent
-                scale = float(np.exp(ell + delta))
-                tried = max(tried, scale)
-                report = self._shoot(problem, scale, last.lambda0 + delta * direction, progress,
-                                     max_iterations=TANGENT_ITERATIONS, jacobian=point[1].residual_jacobian,
-                                     tol=self._loose(last.lambda0 + delta * direction))
-                history.append(continuation_entry(scale, report, "tangent"))
-                if report.converged or spent():
-                    break
-                delta /= 2.0
-            if not report.converged:
-                break
-            tangent_steps, longest = tangent_steps + 1, min(TANGENT_MAX_STEP, 2.0 * delta)
-            accepted.append((ell + delta, report))
-            if min_clearance(report) > min_clearance(best) or not best.converged:
-                best_scale, best = scale, report
-        along_tangent = tangent_steps > 0  # then no bisection: the tangent aims just above the target
-        while target is not None and accepted and min_clearance(accepted[-1][1]) < target and not single \
-                and accepted[-1][0] < top - 1e-12 and not spent():
-            below = (float(np.exp(accepted[-1][0])), accepted[-1][1])
-            trial_log = min(accepted[-1][0] + step, top)
-            scale = float(np.exp(trial_log))
-            tried = max(tried, scale)
-            guess = predict(accepted, trial_log)
-            report = self._shoot(problem, scale, guess, progress, max_iterations=STEP_ITERATIONS)
-            if not report.converged and s.shooting.line_search and not spent():
-                # past a valley of |residual| the globalised steps cannot cross: undamped Newton
-                history.append(continuation_entry(scale, report))
-                report = self._shoot(problem, scale, guess, progress, line_search=False,
-                                     max_iterations=STEP_ITERATIONS)
-            history.append(continuation_entry(scale, report))
-            if report.converged:
-                accepted.append((trial_log, report))
-                if min_clearance(report) > min_clearance(best) or not best.converged:
-                    best_scale, best = scale, report
-                if report.iterations <= 4:  # easy: take longer steps
-                    step = min(1.5 * step, 2.0 * np.log(s.growth))
-            else:  # a shooting that fails at a step too long: halve it, from the last solution
-                step /= 2.0
-                if step < smallest:
-                    break
-        reached = target is not None and best.converged and min_clearance(best) >= target
-        if reached and below is not None and not along_tangent:
-            # bisect (in log scale) between the last scale short of the target and the first
-            # that reaches it: the smallest weights that meet the target
-            low, high = below[0], best_scale
-            for _ in range(s.refinements):
-                if spent():
-                    break
-                middle = float(np.sqrt(low * high))
-                trial = self._shoot(problem, middle, best.lambda0 * middle / best_scale, progress,
-                                    max_iterations=STEP_ITERATIONS)
-                history.append(continuation_entry(middle, trial))
-                if trial.converged and min_clearance(trial) >= target:
-                    high, best_scale, best = middle, middle, trial
-                elif not trial.converged and self.untuned:  # the curve is hard here: keep what meets it
-                    break
-                else:
-                    low = middle
-        if target is not None and best.converged and best.residual_norm > s.shooting.tol:
-            # a loose intermediate solution (INTERMEDIATE_TOL) became the answer: on to the tolerance
-            best = self._shoot(problem, best_scale, best.lambda0, progress, method="newton-broyden",
-                               jacobian=best.jacobian_at_solution, max_iterations=STEP_ITERATIONS,
-                               outcome=best.outcome)
-            history.append(continuation_entry(best_scale, best, "polish"))
-        if best.outcome.payload is None:
-            raise NonFiniteRollout(f"{self.name}: no finite rollout from lambda0 = {guess.tolist()} ({best.message})")
-        extra = {"rollouts_total": sum(entry["rollouts"] for entry in history),
-                 "jacobian_rollouts_total": sum(entry["jacobian_rollouts"] for entry in history)}
-        extra |= {"warm_start": warm_note | warm_savings(warm, extra)} if warm is not None else {}
-        if target is not None:
-            met = best.converged and min_clearance(best) >= target
-            extra |= {"clearance_target": target, "clearance_target_met": bool(met),
-                     "weight_scale": float(best_scale), "weight_scale_tried": float(tried),
-                     "weights": (best_scale * np.asarray(s.Q)).tolist(), "continuation": history}
-        result = Result(self.name, problem, best.outcome.payload, converged=best.converged,
-                        path_tolerance=self.path_tolerance(problem), shooting=best,
-                        wall_time_s=time.perf_counter() - start, settings=self.record())
-        result.extra.update(extra)
-        if with_cost:
-            result.extra["cost"], result.extra["cost_eq31"] = own_cost(self, problem, best.lambda0, best_scale)
-        return result
-
-    def _loose(self, lambda0: np.ndarray) -> float | None:
-        """A step's tol where the library chose the weights (INTERMEDIATE_TOL); else None."""
-        return INTERMEDIATE_TOL * float(np.linalg.norm(lambda0)) if self.untuned else None
+        return Continuation(self, problem, progress, warm, first=first, with_cost=with_cost, seen=seen,
+                            single=single).run()
