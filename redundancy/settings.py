@@ -43,7 +43,7 @@ class ShootingSettings:
     fd_step: float = 1e-6  #: relative finite-difference step
     line_search: bool = True  #: backtracking on |residual| (newton)
     #: first guess; None: zeros, or least norm's first-order costate where the library chose the
-    #: weights (redundancy.schemes.costate.continuation.first_order_costate)
+    #: weights (redundancy.schemes.costate.starts.first_order_costate)
     lambda0: tuple[float, ...] | None = None
 
 

@@ -1,7 +1,7 @@
 """Several starts raced over the cores: the global scheme's attempts, the first one and the others.
 
 GlobalCostate.solve's first attempt runs in the solving process. The others
-(redundancy.schemes.costate.continuation.attempt_variants) each run in a process of their own (forked),
+(:func:`attempt_variants`) each run in a process of their own (forked),
 as many at a time as ``cores``; an attempt with a budget takes no core of its own (it is short,
 and the next start need not wait for it):
 - the first round: the attempts with a budget (``budgets``: the start fitted to a local scheme's
@@ -25,7 +25,8 @@ sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's subst
 the answer depends neither on the cores nor on the load. With one core (the library's default,
 ``start_processes`` unset; the command line races on every core) the attempts run one after
 another in this process, to the same answer, later; an attempt's process ends with the solving
-process, however that ends (redundancy.schemes.costate.attempt_process).
+process, however that ends (redundancy.schemes.costate.attempt_process). How each attempt ended
+is an :class:`Attempt` record; :meth:`Race.answer` picks the answer from them.
 """
 
 from __future__ import annotations
