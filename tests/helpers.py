@@ -70,3 +70,36 @@ def costate_scheme(problem, **shooting):
     base = make_scheme(problem, "global-costate")
     settings = dataclasses.replace(base.settings, shooting=dataclasses.replace(base.settings.shooting, **shooting))
     return GlobalCostate(settings, limits=base.limits)
+
+
+class _CutStream:
+    """A file whose write of data starting with ``starting`` stops halfway with an error, as a
+    kill or a full disk would; the halves written go to ``halves``."""
+
+    def __init__(self, stream, starting: bytes, halves: list[bytes]):
+        self.stream, self.starting, self.halves = stream, starting, halves
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stream.close()
+
+    def write(self, data: bytes) -> int:
+        if data.startswith(self.starting):
+            self.stream.write(data[: len(data) // 2])
+            self.stream.flush()
+            self.halves.append(data[: len(data) // 2])
+            raise OSError(28, "No space left on device")
+        return self.stream.write(data)
+
+
+def cut_writes(monkeypatch, *, starting: bytes = b"") -> list[bytes]:
+    """Make each write through ``os.fdopen`` (as :func:`redundancy.files.write_file` writes) of
+    data starting with ``starting`` stop halfway with OSError 28; the list of the halves written,
+    filled as writes are cut."""
+    import os
+
+    fdopen, halves = os.fdopen, []
+    monkeypatch.setattr(os, "fdopen", lambda *a, **k: _CutStream(fdopen(*a, **k), starting, halves))
+    return halves

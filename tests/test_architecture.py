@@ -26,7 +26,7 @@ REASON = re.compile(r"#\s*(?:noqa:[A-Z0-9,\s]*\b(?:C901|PLR0912|PLR0915)\b[A-Z0-
 
 #: lower first; a module may import its own layer and the layers below
 LAYERS = [
-    {"errors", "tolerances", "settings", "compat"},
+    {"errors", "tolerances", "settings", "compat", "files"},  # files: one file written whole or not at all
     {"kinematics"},
     {"model"},
     {"solver", "retime"},  # retime: a solved joint path's timing under speed and acceleration limits

@@ -19,8 +19,9 @@ from redundancy.cli import main
 from redundancy.harness.generate import ROBOTS
 from redundancy.harness.sweep import COLUMNS, TIME_COLUMNS, Job, failed_row, summarize, sweep
 from redundancy.harness.table import write_table
-from redundancy.io import output
 from redundancy.solver.checks import check_motion
+
+from helpers import cut_writes
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "configs" / "problems"
@@ -271,24 +272,30 @@ def test_failed_job_is_a_row_with_its_error(tmp_path):
     assert json.loads((out / "summary.json").read_text())["schemes"]["least-norm"]["exit_codes"] == {"2": 1}
 
 
-class _CutWrite:
-    """A file whose write of JSON stops halfway with an error, as a kill or a full disk would."""
+def test_a_job_killed_while_writing_leaves_no_staging_folder_in_the_kept_runs(tmp_path, monkeypatch):
+    """With --keep-runs a job killed by its timeout while writing leaves its run's staging folder
+    (io.output's staged_directory) in runs/<problem>/; the sweep removes it, and only it: another
+    scheme's run of the same problem may be writing beside it."""
+    from redundancy.harness import sweep as sweep_module
+    from redundancy.io.output import staged_directory
 
-    def __init__(self, stream):
-        self.stream = stream
+    other = tmp_path / "runs" / "p" / ".dp.partial-writing"  # another scheme's, still being written
+    other.mkdir(parents=True)
+    kept, stages = [], []
 
-    def __enter__(self):
-        return self
+    def killed(command, **kwargs):  # the job's `redundancy run`, killed inside its staged writing
+        writing = staged_directory(Path(command[command.index("--out") + 1]))
+        stages.append(writing.__enter__())
+        kept.append(writing)  # never exited, as a killed process never exits it
+        (stages[-1] / "summary.json").write_text("{")
+        raise sweep_module.subprocess.TimeoutExpired(command, kwargs["timeout"])
 
-    def __exit__(self, *exc):
-        self.stream.close()
-
-    def write(self, data: bytes) -> int:
-        if data.startswith(b"{"):
-            self.stream.write(data[: len(data) // 2])
-            self.stream.flush()
-            raise OSError(28, "No space left on device")
-        return self.stream.write(data)
+    monkeypatch.setattr(sweep_module.subprocess, "run", killed)
+    job = Job("p", "least-norm", tmp_path / "p.yaml", 0.25)
+    row = sweep_module.run_job(job, out=tmp_path, timeout=0.5, keep_runs=True)
+    assert row["error"] == "timeout after 0.5 s" and len(stages) == 1
+    assert stages[0].parent == other.parent and not stages[0].exists()
+    assert [p.name for p in other.parent.iterdir()] == [other.name]
 
 
 def _swept_set(tmp_path: Path) -> tuple[Path, Path]:
@@ -317,8 +324,8 @@ def test_a_sweep_cut_while_writing_its_summary_leaves_the_previous_one(before, t
         (out / "summary.json").write_text(before)
     table = (out / "results.csv").read_bytes()
 
-    fdopen, write_bytes = output.os.fdopen, Path.write_bytes
-    monkeypatch.setattr(output.os, "fdopen", lambda *a, **k: _CutWrite(fdopen(*a, **k)))
+    write_bytes = Path.write_bytes
+    halves = cut_writes(monkeypatch, starting=b"{")  # JSON only: results.csv is written whole
 
     def cut_text(path, text, *args, **kwargs):  # a write in place, cut the same way
         write_bytes(path, text.encode()[: len(text) // 2])
@@ -335,6 +342,7 @@ def test_a_sweep_cut_while_writing_its_summary_leaves_the_previous_one(before, t
     assert (out / "results.csv").read_bytes() == table
     kept = {"results.csv", "sweep.log"} | ({"summary.json"} if before else set())
     assert {p.name for p in out.iterdir()} == kept  # no staging file left behind
+    assert len(halves) == 1 and halves[0].startswith(b"{")  # the summary's write was the one cut
 
 
 def test_summary_per_scheme():

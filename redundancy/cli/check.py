@@ -76,8 +76,8 @@ def read_trajectory(path: Path, joint_names: list[str], times: np.ndarray) -> np
 
 
 def command(args) -> int:
+    from ..files import write_file
     from ..io.build import load
-    from ..io.output import write_file
     from ..solver.checks import check_motion
 
     problem = load(args.config)

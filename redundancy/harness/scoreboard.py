@@ -9,6 +9,7 @@ no point; the table still lists it.
 
 from __future__ import annotations
 
+import io
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -17,7 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ..errors import ConfigError
-from ..io.output import write_file
+from ..files import write_file
 from ..viz.figures import DPI
 
 __all__ = ["read_summaries", "scoreboard_figure", "scoreboard_markdown", "write_scoreboard"]
@@ -52,7 +53,7 @@ def read_summaries(dirs: Sequence[str | Path]) -> dict[str, dict]:
 def scoreboard_figure(sets: Mapping[str, Mapping[str, dict]], path: Path | None = None) -> Figure:
     """Success rate (%) against median solve time (s, log scale): a point per scheme and set,
     labelled with the scheme's name (several sets: colour the scheme, marker the set, in the
-    legend); writes a PNG at ``path`` (if given) and returns the figure."""
+    legend); writes a PNG at ``path`` (if given; whole or not at all) and returns the figure."""
     fig = Figure(figsize=(6.5, 4.2), dpi=DPI)
     ax = fig.subplots()
     schemes = sorted({s for entries in sets.values() for s in entries})
@@ -88,7 +89,9 @@ def scoreboard_figure(sets: Mapping[str, Mapping[str, dict]], path: Path | None 
                  fontsize=10)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=DPI)
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=DPI)
+        write_file(path, png.getvalue())
     return fig
 
 

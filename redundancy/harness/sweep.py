@@ -39,6 +39,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import ConfigError
+from ..files import leftover_staging
 from ..io.output import write_json
 from .engines import EngineSession, check_engine, run_jobs
 from .table import COLUMNS, TIME_COLUMNS, csv_cell, read_table, summarize, write_table
@@ -145,7 +146,7 @@ def run_job(job: Job, *, out: Path, timeout: float | None = None, keep_runs: boo
         try:
             return _run(job, job_dir, timeout=timeout, env=env)
         finally:
-            for staging in job_dir.parent.glob(f".{job.scheme}.partial-*"):  # left by a timeout
+            for staging in leftover_staging(job_dir.parent, job.scheme):  # left by a timeout
                 shutil.rmtree(staging, ignore_errors=True)
     (out / ".jobs").mkdir(parents=True, exist_ok=True)
     scratch = Path(tempfile.mkdtemp(prefix=f"{job.problem}.{job.scheme}.", dir=out / ".jobs"))

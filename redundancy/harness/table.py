@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
-from ..io.output import write_file
+from ..files import write_file
 
 __all__ = ["COLUMNS", "TIME_COLUMNS", "csv_cell", "read_table", "write_table", "summarize"]
 

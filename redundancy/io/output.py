@@ -2,7 +2,8 @@
 
 Everything a command writes goes first into a staging folder beside the destination, which is
 renamed into place only when complete; an interrupted run leaves the previous results (or
-none), never a truncated CSV or JSON passed off as whole.
+none), never a truncated CSV or JSON passed off as whole. One file alone is written the same way
+by :func:`redundancy.files.write_file`.
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["staged_directory", "write_csv", "write_json", "write_file"]
+from ..files import staging_prefix, umask, write_file
+
+__all__ = ["staged_directory", "write_csv", "write_json"]
 
 
 @contextlib.contextmanager
@@ -26,7 +29,7 @@ def staged_directory(destination: Path) -> Iterator[Path]:
     """Yield an empty staging folder; on success it replaces ``destination`` as a whole."""
     destination = Path(destination)
     destination.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{destination.name}.partial-", dir=destination.parent))
+    stage = Path(tempfile.mkdtemp(prefix=staging_prefix(destination.name), dir=destination.parent))
     try:
         yield stage
     except BaseException:
@@ -36,16 +39,10 @@ def staged_directory(destination: Path) -> Iterator[Path]:
     if destination.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{destination.name}.old-", dir=destination.parent))
         os.rename(destination, old / destination.name)
-    os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes it private; results are not
+    os.chmod(stage, 0o777 & ~umask())  # mkdtemp makes it private; results are not
     os.rename(stage, destination)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def write_csv(path: Path, columns: Mapping[str, np.ndarray]) -> None:
@@ -67,23 +64,6 @@ def _cell(value) -> str:
 
 def write_json(path: Path, payload: Mapping) -> Path:
     """JSON without NaN or infinity (a non-finite number is a bug, and raises), written whole or
-    not at all (:func:`write_file`)."""
+    not at all (:func:`redundancy.files.write_file`)."""
     return write_file(path, json.dumps(payload, indent=2, allow_nan=False) + "\n")
 
-
-def write_file(path: Path, data: bytes | str) -> Path:
-    """Write one file whole or not at all: a temporary file beside it, renamed into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    payload = data.encode("utf-8") if isinstance(data, str) else data
-    handle, temp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(payload)
-        os.chmod(temp, 0o666 & ~_umask())  # mkstemp makes it private; results are not
-        os.replace(temp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temp)
-        raise
-    return path

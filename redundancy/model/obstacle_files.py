@@ -28,7 +28,9 @@ by its link (``link_k`` when a link has several), meshes as convex hulls (or raw
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import io
 import os
 from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
@@ -39,6 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError
+from ..files import write_file
 from .obstacles import Motion, Obstacle, box, capsule, cylinder, sphere
 from .urdf import _read_urdf  # the robot loader's checked reading of a URDF, shared
 
@@ -307,15 +310,14 @@ def _read_cache(cache: Path, key: str):
 
 
 def _write_cache(cache: Path, key: str, pieces) -> None:
+    """The pieces into ``cache`` (one .npz), whole or not at all; a folder that cannot be written
+    leaves no cache."""
     counts = np.array([[len(v), len(f)] for v, f in pieces], dtype=np.int64)
-    temporary = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
-    try:
-        with open(temporary, "wb") as handle:
-            np.savez(handle, key=np.array(key), counts=counts, vertices=np.vstack([v for v, _ in pieces]),
-                     faces=np.vstack([f for _, f in pieces]))
-        os.replace(temporary, cache)
-    except OSError:  # a read-only folder: no cache
-        temporary.unlink(missing_ok=True)
+    buffer = io.BytesIO()
+    np.savez(buffer, key=np.array(key), counts=counts, vertices=np.vstack([v for v, _ in pieces]),
+             faces=np.vstack([f for _, f in pieces]))
+    with contextlib.suppress(OSError):  # a read-only folder: no cache
+        write_file(cache, buffer.getvalue())
 
 
 def _urdf_obstacle(name: str, geom: pin.GeometryObject, *, meshes: str, where: Path) -> Obstacle:

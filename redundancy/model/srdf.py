@@ -8,13 +8,12 @@ end-effectors of a MoveIt SRDF are ignored.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr
 
 from ..errors import ModelError
+from ..files import write_file
 
 __all__ = ["read_disabled", "srdf_text", "write_srdf"]
 
@@ -58,20 +57,5 @@ def srdf_text(robot_name: str, disabled: Sequence[tuple[str, str, str]], *, comm
 
 def write_srdf(path: Path | str, robot_name: str, disabled: Sequence[tuple[str, str, str]], *,
                comment: str | None = None) -> Path:
-    """Write :func:`srdf_text` to ``path``, whole or not at all (a temporary file beside it,
-    renamed into place)."""
-    path = Path(path)
-    text = srdf_text(robot_name, disabled, comment=comment).encode()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(text)
-        mask = os.umask(0o022)
-        os.umask(mask)
-        os.chmod(temp, 0o666 & ~mask)  # mkstemp makes it private
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
-    return path
+    """Write :func:`srdf_text` to ``path``, whole or not at all (:func:`redundancy.files.write_file`)."""
+    return write_file(path, srdf_text(robot_name, disabled, comment=comment))

@@ -154,7 +154,7 @@ def page_html(result, *, geometry: str = "visual", playback_s: float | None = No
 
 def save_html(result, path: Path, **options) -> Path:
     """Write :func:`page_html` to ``path`` whole or not at all; returns the path."""
-    from ..io.output import write_file
+    from ..files import write_file
 
     return write_file(Path(path), page_html(result, **options))
 
