@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from ..harness.engines import ENGINES
-from ..harness.generate import SCENES as PROBLEM_SCENES
+from ..harness.generate import SCENE_KINDS
 from ..harness.robots import DEFAULT_TARGET, MAX_ATTEMPTS, ROBOTS
 
 __all__ = ["add_bench_command", "add_commands", "command"]
@@ -48,7 +48,7 @@ def add_commands(subparsers) -> None:
     gen.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the YAML files and index.json")
     gen.add_argument("--task", choices=["position", "pose"], default="position",
                      help="position rows, or a full pose (7-DOF arms; one redundant DOF)")
-    gen.add_argument("--scene", choices=PROBLEM_SCENES, default="sphere",
+    gen.add_argument("--scene", choices=SCENE_KINDS, default="sphere",
                      help="sphere: one sphere on a line (default); clutter: 3-8 obstacles of mixed shapes on a "
                           "line, polyline or arc (7-DOF arms)")
     planar = ROBOTS["planar"].scale

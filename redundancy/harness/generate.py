@@ -73,7 +73,8 @@ __all__ = ["ROBOTS", "RobotSpec", "GeneratedProblem", "witness_motion",
            "segment_distance", "link_capsules"]
 
 
-SCENES = ("sphere", "clutter")
+#: the kinds of scene a generated set's problems have: one sphere on a line, or clutter
+SCENE_KINDS = ("sphere", "clutter")
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from .clutter import ClutterGenerator
-from .generate import SCENES, GeneratedProblem, _Generator
+from .generate import SCENE_KINDS, GeneratedProblem, _Generator
 from .robots import DEFAULT_TARGET, MAX_ATTEMPTS, PATH_CLEARANCE, ROBOTS
 
 __all__ = ["generate_set"]
@@ -34,8 +34,8 @@ def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: st
     if task not in spec.tasks:
         raise ConfigError(f"task {task!r} is not available for {robot} (use {', '.join(spec.tasks)})",
                           field="--task")
-    if scene not in SCENES:
-        raise ConfigError(f"unknown scene {scene!r}; use one of {', '.join(SCENES)}", field="--scene")
+    if scene not in SCENE_KINDS:
+        raise ConfigError(f"unknown scene {scene!r}; use one of {', '.join(SCENE_KINDS)}", field="--scene")
     if scene == "clutter" and spec.planar:
         raise ConfigError(f"clutter scenes are for the 7-DOF arms, not {robot}", field="--scene")
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
