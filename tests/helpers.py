@@ -103,3 +103,28 @@ def cut_writes(monkeypatch, *, starting: bytes = b"") -> list[bytes]:
     fdopen, halves = os.fdopen, []
     monkeypatch.setattr(os, "fdopen", lambda *a, **k: _CutStream(fdopen(*a, **k), starting, halves))
     return halves
+
+
+def witness_clearance(problem, qs, pieces) -> float:
+    """Smallest distance over the joint path ``qs`` between every robot geometry (all links with
+    geometry, not only the collidable ones) and the ``pieces`` ((coal geometry, its
+    ``coal.Transform3s`` in the world) each), by coal at the default request: a clearance measured
+    apart from the library's proximity code."""
+    import coal
+    import numpy as np
+    import pinocchio as pin
+
+    model, data = problem.robot.model, problem.robot.model.createData()
+    obstacles = {o.name for o in problem.obstacles}
+    robot_geoms = [g for g in problem.proximity.geometry_model.geometryObjects
+                   if g.name.split("/")[0] not in obstacles]
+    smallest = np.inf
+    for q in qs:
+        pin.forwardKinematics(model, data, q)
+        for g in robot_geoms:
+            m = data.oMi[g.parentJoint] * g.placement
+            tf = coal.Transform3s(m.rotation, m.translation)
+            for shape, tf_shape in pieces:
+                d = coal.distance(g.geometry, tf, shape, tf_shape, coal.DistanceRequest(), coal.DistanceResult())
+                smallest = min(smallest, d)
+    return float(smallest)

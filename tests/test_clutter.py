@@ -20,6 +20,8 @@ from redundancy.model.obstacle_files import geometry_points, mesh_obstacle
 from redundancy.model.obstacles import make_obstacle
 from redundancy.solver.checks import check_motion
 
+from helpers import witness_clearance
+
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "configs" / "problems"
 CLUTTER_SETS = sorted(p.name for p in SHIPPED.iterdir() if p.is_dir() and "clutter" in p.name)
@@ -29,24 +31,12 @@ def cli(*argv) -> int:
     return main([str(a) for a in argv])
 
 
-def _witness_clearance(problem, qs: np.ndarray, obstacle) -> float:
+def _obstacle_clearance(problem, qs: np.ndarray, obstacle) -> float:
     """Smallest clearance over the motion between every link with geometry and ``obstacle``
     (each of its pieces), by coal at the default request: the generator's rules measured anew."""
-    model, data = problem.robot.model, problem.robot.model.createData()
-    names = {o.name for o in problem.obstacles}
-    robot_geoms = [g for g in problem.proximity.geometry_model.geometryObjects if g.name.split("/")[0] not in names]
     placement = obstacle.placement()
     tf_o = coal.Transform3s(placement.rotation, placement.translation)
-    smallest = np.inf
-    for q in qs:
-        pin.forwardKinematics(model, data, q)
-        for g in robot_geoms:
-            m = data.oMi[g.parentJoint] * g.placement
-            tf = coal.Transform3s(m.rotation, m.translation)
-            for piece in obstacle.pieces:
-                d = coal.distance(g.geometry, tf, piece, tf_o, coal.DistanceRequest(), coal.DistanceResult())
-                smallest = min(smallest, d)
-    return float(smallest)
+    return witness_clearance(problem, qs, [(piece, tf_o) for piece in obstacle.pieces])
 
 
 def _check_clutter_set(folder: Path) -> dict[str, int]:
@@ -82,9 +72,9 @@ def _check_clutter_set(folder: Path) -> dict[str, int]:
         verdict = check_motion(problem, qs, clearance_target=target)
         assert verdict.passed, [c.name for c in verdict.failed()]  # tracking, limits, speed, ..., clearance
         for obstacle in problem.obstacles:
-            w = _witness_clearance(problem, qs, obstacle)
+            w = _obstacle_clearance(problem, qs, obstacle)
             assert w >= target - 1e-9
-            assert _witness_clearance(problem, qs[:1], obstacle) >= 0.03  # the start is clear
+            assert _obstacle_clearance(problem, qs[:1], obstacle) >= 0.03  # the start is clear
             assert _lowest(obstacle) >= -1e-9  # above the base plane
         hand = problem.path.targets[:, :3]
         for obstacle in problem.obstacles:

@@ -21,7 +21,7 @@ from redundancy.harness.sweep import COLUMNS, TIME_COLUMNS, Job, failed_row, sum
 from redundancy.harness.table import write_table
 from redundancy.solver.checks import check_motion
 
-from helpers import cut_writes
+from helpers import cut_writes, witness_clearance
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "configs" / "problems"
@@ -112,27 +112,14 @@ def test_shipped_planar_set_is_what_its_command_writes(tmp_path):
                                    np.load(SHIPPED / "planar_position" / f"{name}.witness.npy"), rtol=0, atol=1e-12)
 
 
-def _witness_clearance(problem, qs: np.ndarray, ball: dict) -> float:
-    """Minimum distance over the path from every robot geometry (all links, not only the
-    collidable ones) to the YAML's sphere ``ball``, by coal (independent of the generator's
-    capsule math)."""
-    model, gm = problem.robot.model, problem.proximity.geometry_model
-    data = model.createData()
-    shape = coal.Sphere(ball["radius"])
-    tf_obstacle = coal.Transform3s(np.eye(3), np.array(ball["center"], dtype=float))
-    robot_geoms = [g for g in gm.geometryObjects if g.name != ball["name"]]
-    assert len(robot_geoms) == len(gm.geometryObjects) - 1
-    smallest = np.inf
-    request = coal.DistanceRequest()
-    for q in qs:
-        pin.forwardKinematics(model, data, q)
-        for g in robot_geoms:
-            m = data.oMi[g.parentJoint] * g.placement
-            result = coal.DistanceResult()
-            d = coal.distance(g.geometry, coal.Transform3s(m.rotation, m.translation), shape, tf_obstacle,
-                              request, result)
-            smallest = min(smallest, d)
-    return float(smallest)
+def _ball_clearance(problem, qs: np.ndarray, ball: dict) -> float:
+    """Minimum distance over the path from every robot geometry to the YAML's sphere ``ball``, by
+    coal (independent of the generator's capsule math): the sphere built from the YAML itself."""
+    gm = problem.proximity.geometry_model
+    assert [g.name for g in gm.geometryObjects if g.name.split("/")[0] == ball["name"]] == [ball["name"]]
+    assert [o.name for o in problem.obstacles] == [ball["name"]]  # every other geometry is the robot's
+    sphere = (coal.Sphere(ball["radius"]), coal.Transform3s(np.eye(3), np.array(ball["center"], dtype=float)))
+    return witness_clearance(problem, qs, [sphere])
 
 
 def _tracking(problem, qs: np.ndarray) -> float:
@@ -184,9 +171,9 @@ def _check_set(folder: Path, count: int) -> tuple[list[float], list[float]]:
         assert np.all(np.abs(np.diff(qs, n=2, axis=0)) <= limits.acceleration * dt**2 * (1 + 1e-9))
         assert check_motion(problem, qs)["self_clearance"].passed
         (ball,) = raw["obstacles"]
-        w = _witness_clearance(problem, qs, ball)
+        w = _ball_clearance(problem, qs, ball)
         assert w >= target and abs(w - meta["witness_min_clearance"]) <= 1e-5 * scale
-        assert _witness_clearance(problem, qs[:1], ball) >= 0.03 * scale  # the start is clear
+        assert _ball_clearance(problem, qs[:1], ball) >= 0.03 * scale  # the start is clear
         assert ball["shape"] == "sphere" and 0.04 * scale <= ball["radius"] <= 0.08 * scale
         least.append(ln)
         witness.append(w)
