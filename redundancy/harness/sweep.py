@@ -259,8 +259,9 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
     ``engine``: ``local`` (threads here; ``workers`` None: one per CPU) or ``ray`` (Ray tasks
     at ``address``; ``workers`` None: as many as the cluster runs), see
     :mod:`redundancy.harness.engines`; the same rows either way.
-    ``figure``: also write ``out/scoreboard.png`` (:mod:`redundancy.harness.scoreboard`).
-    Returns the summary (per scheme, see :func:`summarize`) with the count of jobs run now.
+    ``figure``: also write ``out/scoreboard.png``, whole or not at all (:mod:`redundancy.harness.scoreboard`).
+    Returns the summary (per scheme, see :func:`summarize`) with ``jobs`` (every row) and
+    ``jobs_run`` (the jobs this call ran; the other rows come from the table).
     ``show_progress``: a tqdm bar on stderr (default: when stderr is a terminal)."""
     names = _schemes(schemes)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
