@@ -27,9 +27,14 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-#: (folder, robot, task, problems, seed)
-SETS = [("panda_position", "panda", "position", 50, 41), ("kinova_position", "kinova", "position", 50, 41),
-        ("planar_position", "planar", "position", 50, 41), ("panda_pose", "panda", "pose", 20, 43)]
+#: (folder, robot, task, problems, seed, scene): one sphere on a line, or clutter (3-8 obstacles of mixed
+#: shapes on a line, polyline or arc; redundancy.harness.clutter)
+SETS = [("panda_position", "panda", "position", 50, 41, "sphere"),
+        ("kinova_position", "kinova", "position", 50, 41, "sphere"),
+        ("planar_position", "planar", "position", 50, 41, "sphere"),
+        ("panda_pose", "panda", "pose", 20, 43, "sphere"),
+        ("panda_clutter_position", "panda", "position", 50, 61, "clutter"),
+        ("kinova_clutter_position", "kinova", "position", 50, 61, "clutter")]
 SCHEMES = "least-norm,global-costate,qp-dampers,gradient-projection"
 CPPFLOW = ("panda__1cube", "panda__2cubes")
 
@@ -52,11 +57,12 @@ def _redundancy(*args: str) -> int:
 
 
 def generate_and_sweep(work: Path) -> None:
-    for name, robot, task, count, seed in SETS:
+    for name, robot, task, count, seed, scene in SETS:
         folder = work / "sets" / name
         if not (folder / "index.json").is_file():
             _redundancy("problems", "generate", "--robot", robot, "--task", task, "--count", str(count),
-                        "--seed", str(seed), "--out", str(folder), "--max-attempts", "1000", "--quiet")
+                        "--seed", str(seed), "--scene", scene, "--out", str(folder), "--max-attempts", "1000",
+                        "--quiet")
             _ran(work, f"set {name}")
         schemes = SCHEMES + (",dp" if robot == "planar" else "")
         _redundancy("sweep", str(folder), "--schemes", schemes, "--workers", "2", "--timeout", "600",
@@ -182,10 +188,11 @@ def render(work: Path, seconds: float | None) -> str:
            "(the URDF's position and speed, the datasheet's acceleration, 7 degrees a step, no self-collision). "
            "A job passes when every check of the verdict passes. Solve time against least norm's on the same "
            "problem in the same sweep (`--workers 2`).", ""]
-    for name, robot, task, count, seed in SETS:
+    for name, robot, task, count, seed, scene in SETS:
         if not (work / "sweeps" / name / "results.csv").is_file():
             continue
-        out += [f"### {robot} {task}, {count} problems, seed {seed}", "", *set_table(name, work), ""]
+        where = "one sphere on a line" if scene == "sphere" else "clutter: 3-8 obstacles, line, polyline or arc"
+        out += [f"### {robot} {task}, {where}, {count} problems, seed {seed}", "", *set_table(name, work), ""]
         out += [line for line in dp_labels(name, work)] + ([""] if dp_labels(name, work) else [])
     cpp = work / "cppflow.json"
     if cpp.is_file():
