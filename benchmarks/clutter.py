@@ -97,7 +97,7 @@ def main(argv=None) -> int:
                 rows[name] = {"obstacles": len(problem.obstacles), "pairs": problem.proximity.size,
                               "pairs_out_of_reach": len(problem.proximity.out_of_reach),
                               "passed": result.verdict.passed, "min_clearance": result.min_clearance,
-                              "rollouts": result.extra.get("rollouts_total")}
+                              "rollouts": (result.totals.rollouts if result.totals else None)}
     one = np.array(times["1"])
     for name, row in rows.items():
         row["solve_s"] = float(np.median(times[name]))

@@ -40,9 +40,9 @@ def main(argv=None) -> int:
             check = cppflow_check(result)
             row = {"problem": name, "scheme": scheme, "solve_time_s": solve, "least_norm_rollout_s": least_norm,
                    "vs_least_norm": solve / least_norm, "exit_code": int(result.status().code),
-                   "clearance_target_met": result.extra.get("clearance_target_met"),
-                   "rollouts": result.extra.get("rollouts_total"),
-                   "jacobian_rollouts": result.extra.get("jacobian_rollouts_total"),
+                   "clearance_target_met": (result.target.met if result.target else None),
+                   "rollouts": (result.totals.rollouts if result.totals else None),
+                   "jacobian_rollouts": (result.totals.jacobian_rollouts if result.totals else None),
                    **check.record()}
             rows.append(row)
             print(json.dumps(row), flush=True)

@@ -39,8 +39,9 @@ def main() -> None:
             settings = dataclasses.replace(problem.settings, effort_budget=1e12)
             start = time.perf_counter()
             result = redundancy.solve(dataclasses.replace(problem, settings=settings))
-            row = (problem.name, int(result.status().code), str(bool(result.extra.get("clearance_target_met"))).lower(),
-                   result.min_clearance, result.extra.get("effort"), result.extra.get("attempt_won"),
+            met, race = result.target is not None and result.target.met, result.race
+            row = (problem.name, int(result.status().code), str(bool(met)).lower(), result.min_clearance,
+                   race.effort if race else None, race.attempt_won if race else None,
                    round(time.perf_counter() - start, 3))
             writer.writerow(row)
             handle.flush()

@@ -55,10 +55,10 @@ def main(argv=None) -> int:
         solve = time.perf_counter() - start
         same = least_norm_time(problem, substeps, args.repeats)
         default = least_norm_time(problem, problem.settings.steps_per_segment, args.repeats)  # as configured
-        met = result.extra.get("clearance_target_met")
+        met = (result.target.met if result.target else None)
         row = {"problem": problem.name, "substeps": substeps, "met": met, "solve_s": solve,
-               "rollouts": result.extra.get("rollouts_total"),
-               "jacobian_rollouts": result.extra.get("jacobian_rollouts_total"),
+               "rollouts": (result.totals.rollouts if result.totals else None),
+               "jacobian_rollouts": (result.totals.jacobian_rollouts if result.totals else None),
                "least_norm_same_s": same, "least_norm_default_s": default,
                "vs_least_norm_same": solve / same, "vs_least_norm_default": solve / default}
         rows.append(row)

@@ -30,6 +30,7 @@ from .schemes.costate import GlobalCostate
 from .settings import DirectSettings, DPSettings, LocalSettings, SchemeSettings, ShootingSettings
 from .solver.evaluate import step_state
 from .solver.results import Result, Status, WarmStart
+from .solver.sections import WarmStartRecord
 
 __all__ = ["load", "problem", "robot", "obstacle", "solve", "step_state", "Problem", "Result", "Status", "WarmStart",
            "SchemeSettings", "ShootingSettings", "LocalSettings", "DirectSettings", "MotionLimits",
@@ -53,7 +54,7 @@ def solve(problem: Problem, *, scheme: str | None = None, warm_start: Result | W
 
     ``warm_start``: a previous Result (or a :class:`WarmStart`) of a problem with the same pairs,
     e.g. after an obstacle moved: the global costate scheme starts from its lambda(t0) (and, with
-    a clearance target, at its weight scale). ``result.extra["warm_start"]`` says whether it was
+    a clearance target, at its weight scale). ``result.warm_start`` says whether it was
     used and what it saved; other schemes have no costate and ignore it (so noted).
     ``progress(iteration, residual)`` is called by iterative solves. The Result's arrays are in
     the problem's units: times (s), q (rad), clearance (model units)."""
@@ -65,5 +66,5 @@ def solve(problem: Problem, *, scheme: str | None = None, warm_start: Result | W
     result = solver.solve(problem, progress=progress)
     reason = "a free start (q0: free) solves each start cold" if problem.free_starts and solver.name != "dp" \
         else f"{solver.name} has no costate"
-    result.extra["warm_start"] = {"used": False, "reason": reason}
+    result.warm_start = WarmStartRecord(used=False, reason=reason)
     return result

@@ -45,6 +45,7 @@ from .model.proximity import Proximity
 from .schemes import make_scheme
 from .solver.results import Result
 from .solver.rollout import replay
+from .solver.sections import ClearanceTargetRecord, HorizonRecord
 from .solver.shooting import ShootingReport, shoot
 
 __all__ = ["Controller", "HorizonStep", "run_horizon", "horizon_segments", "sub_problem",
@@ -137,7 +138,7 @@ def solve_once(problem: Problem) -> tuple[Result, int, int]:
     shooting of the continuation (``continuation`` entries) or the one shooting."""
     result = make_scheme(problem, "global-costate").solve(problem)
     sh = result.shooting
-    history = result.extra.get("continuation")
+    history = result.continuation
     if not history:
         return result, int(sh.iterations), int(sh.rollouts)
     return result, sum(e["iterations"] for e in history), sum(e["rollouts"] for e in history)
@@ -248,8 +249,8 @@ class Controller:
             if self.tol is None:
                 self.tol = max(problem.settings.shooting.tol,
                                RESOLVE_TOL * float(np.linalg.norm(report.lambda0)))
-            if "weights" in result.extra:  # the continuation's scale, for the next start
-                self._weights = tuple(result.extra["weights"])
+            if result.target is not None and result.target.weights is not None:  # the continuation's scale
+                self._weights = tuple(result.target.weights)
         trajectory = report.outcome.payload
         n = min(self.period, k1 - k0)
         step = HorizonStep(t=t, q=trajectory.q[1:n + 1].copy(), costate=trajectory.costate[:n + 1].copy(),
@@ -278,7 +279,7 @@ def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: f
                 on_step: Callable[[HorizonStep], None] | None = None) -> Result:
     """Run a :class:`Controller` along the whole path from q0, the obstacles revealed as
     ``reveal`` says (REVEALS); the Result is the commanded motion replayed against the true
-    obstacles, its ``extra["horizon"]`` the controller's figures: re-solves, their rollouts
+    obstacles, its ``horizon`` the controller's figures: re-solves, their rollouts
     and times and, with ``measure``, each re-solve's time over that of one least-norm rollout
     of the same horizon, timed right after it."""
     if reveal not in REVEALS:
@@ -330,10 +331,8 @@ def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: f
     result = Result("global-costate", problem, trajectory, converged=not failed,
                     path_tolerance=scheme.path_tolerance(problem), shooting=report,
                     wall_time_s=time.perf_counter() - start, settings=scheme.record())
-    result.extra.update({"iterations": sum(s.iterations for s in steps),
-                         "rollouts": sum(s.rollouts for s in steps), "horizon": horizon})
+    result.horizon = HorizonRecord(sum(s.iterations for s in steps), sum(s.rollouts for s in steps), horizon)
     target = controller.settings.clearance_target
     if target is not None:  # judged on the played motion against the true obstacles (exit 4)
-        result.extra.update({"clearance_target": target,
-                             "clearance_target_met": bool(result.min_clearance >= target)})
+        result.target = ClearanceTargetRecord(target, bool(result.min_clearance >= target))
     return result

@@ -55,21 +55,21 @@ def test_the_active_set_gives_the_extremal_over_every_pair(solved):
     pair (a fresh rollout) is within the tolerance, and the continuation over every pair from the
     same start reaches the same weights and motion."""
     problem, scheme, result = solved
-    assert result.extra["clearance_target_met"]
-    active = np.isin(problem.pair_labels, result.extra["active_pairs"])
+    assert result.target.met
+    active = np.isin(problem.pair_labels, result.active_set.pairs)
     assert 0 < active.sum() < active.size
     rows = len(problem.robot.point_rows)
     assert result.trajectory.clearance[:, ~active].min() >= scheme.settings.influence_distance
     outside = np.setdiff1d(np.arange(result.shooting.lambda0.size), costate_rows(active, rows))
     np.testing.assert_array_equal(result.shooting.lambda0[outside], 0.0)
-    scale = result.extra["weight_scale"]
+    scale = result.target.weight_scale
     fresh = scheme.residual_map(problem, scale=scale)(result.shooting.lambda0, False)
     assert np.linalg.norm(fresh.residual) <= 2 * scheme.settings.shooting.tol
     every = scheme.continuation(problem, None, every_pair=True)
-    assert every.extra["weight_scale"] == pytest.approx(scale, rel=1e-9)
+    assert every.target.weight_scale == pytest.approx(scale, rel=1e-9)
     assert np.abs(every.shooting.lambda0 - result.shooting.lambda0).max() < 1e-8
     assert np.abs(every.trajectory.q - result.trajectory.q).max() < 1e-8
-    assert result.extra["cost"] == pytest.approx(every.extra["cost"], rel=1e-8)
+    assert result.cost.cost == pytest.approx(every.cost.cost, rel=1e-8)
 
 
 @pytest.mark.slow
@@ -78,7 +78,7 @@ def test_a_pair_that_comes_near_joins(solved):
     queries: within the influence distance none comes near (the answer's), within a distance just
     past the nearest of them, exactly those pairs join."""
     problem, scheme, result = solved
-    active = np.isin(problem.pair_labels, result.extra["active_pairs"])
+    active = np.isin(problem.pair_labels, result.active_set.pairs)
     pair_watch(problem, active, scheme.settings.influence_distance)(result.shooting, 1.0)  # does not raise
     closest = result.trajectory.clearance.min(axis=0)
     distance = 1.01 * closest[~active].min()
@@ -123,17 +123,17 @@ def test_where_every_pair_is_active_the_shootings_rollout_is_the_check():
 
     problem = redundancy.load(SETS / "planar_position" / "planar_position_004.yaml")
     result = redundancy.solve(problem)
-    assert result.extra["clearance_target_met"] and len(result.extra["active_pairs"]) == problem.proximity.size
-    check = result.extra["continuation"][-1]
+    assert result.target.met and len(result.active_set.pairs) == problem.proximity.size
+    check = result.continuation[-1]
     assert check["kind"] == "every pair" and check["rollouts"] == 0
     scheme = make_scheme(problem)
     wide = type(scheme)(dataclasses.replace(scheme.settings, influence_distance=result.settings["influence_distance"]),
                         limits=scheme.limits, chosen=scheme.chosen)
-    scale = result.extra["weight_scale"]
+    scale = result.target.weight_scale
     fresh = wide.residual_map(problem, scale=scale)(result.shooting.lambda0, False)
     np.testing.assert_array_equal(fresh.residual, result.shooting.outcome.residual)
     np.testing.assert_array_equal(fresh.payload.q, result.trajectory.q)
-    assert own_cost(wide, problem, result.shooting.lambda0, scale) == (result.extra["cost"], result.extra["cost_eq31"])
+    assert own_cost(wide, problem, result.shooting.lambda0, scale) == (result.cost.cost, result.cost.eq31)
 
 
 @pytest.mark.slow
@@ -165,5 +165,5 @@ def test_the_round_over_every_pair_starts_from_the_last_solution(monkeypatch, so
     fresh = make_scheme(problem)
     answer = fresh.continuation(problem, None)
     assert joined and joined[0] < problem.proximity.size
-    assert answer.extra["active_rounds"] == 2 and len(answer.extra["active_pairs"]) == problem.proximity.size
+    assert answer.active_set.rounds == 2 and len(answer.active_set.pairs) == problem.proximity.size
     assert answer.converged and answer.shooting.lambda0.size == fresh.costate_size(problem)

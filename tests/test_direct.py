@@ -57,8 +57,8 @@ def test_the_costate_motion_is_a_point_of_the_direct_problem():
     replay, replay_literal = scheme.cost(problem, cheapest), scheme.cost(problem, literal)
     assert np.abs(replay.trajectory.q - result.trajectory.q).max() < 1e-12
     assert np.abs(replay_literal.trajectory.q - result.trajectory.q).max() < 1e-12
-    assert result.extra["cost"] == replay.cost
-    assert result.extra["cost_eq31"] == pytest.approx(replay_literal.cost, rel=1e-12)  # its terms summed apart
+    assert result.cost.cost == replay.cost
+    assert result.cost.eq31 == pytest.approx(replay_literal.cost, rel=1e-12)  # its terms summed apart
     assert replay_literal.cost > replay.cost and replay_literal.running == pytest.approx(replay.running, rel=1e-12)
 
 
@@ -89,11 +89,11 @@ def test_direct_costs_no_more_than_global_costate_on_the_thesis_path(integrator)
     # the thesis' cost rewards distance only on average: its cheaper optimum enters the ball at the
     # path's end, which the verdict reports (a collision, exit 7), as it does for the extremal's
     assert direct.status().code in (ExitCode.OK, ExitCode.COLLISION)
-    gap = costate.extra["cost"] - direct.extra["cost"]
-    print(f"{integrator}: J(global-costate) {costate.extra['cost']:.6g}, J(direct) {direct.extra['cost']:.6g}, "
-          f"gap {gap:.4g} ({gap / abs(costate.extra['cost']):.2%}), {direct.extra['iterations']} iterations")
-    assert direct.extra["cost"] <= costate.extra["cost"] + 1e-9 * abs(costate.extra["cost"])
-    assert direct.extra["cost"] < direct.extra["cost_initial"]
+    gap = costate.cost.cost - direct.cost.cost
+    print(f"{integrator}: J(global-costate) {costate.cost.cost:.6g}, J(direct) {direct.cost.cost:.6g}, "
+          f"gap {gap:.4g} ({gap / abs(costate.cost.cost):.2%}), {direct.descent.iterations} iterations")
+    assert direct.cost.cost <= costate.cost.cost + 1e-9 * abs(costate.cost.cost)
+    assert direct.cost.cost < direct.cost.initial
     if integrator == "exact":
         assert not direct.off_path_points() and direct.max_tracking_error <= 1e-9 * problem.reach
     else:  # the one-step closed loop lags as the costate scheme's does (< 0.11, the thesis' lag)
@@ -101,10 +101,10 @@ def test_direct_costs_no_more_than_global_costate_on_the_thesis_path(integrator)
     if integrator == "exact":
         return  # the start from the extremal once, on the thesis' own integrator
     warm = _direct(problem, init="global-costate")
-    assert warm.extra["cost_initial"] == pytest.approx(costate.extra["cost"], rel=1e-12)  # its start is the extremal
-    assert warm.extra["cost"] <= warm.extra["cost_initial"]
-    assert warm.extra["cost_gap"] == pytest.approx(costate.extra["cost"] - warm.extra["cost"], rel=1e-12)
-    assert warm.extra["cost"] == pytest.approx(direct.extra["cost"], rel=1e-6)  # the same optimum
+    assert warm.cost.initial == pytest.approx(costate.cost.cost, rel=1e-12)  # its start is the extremal
+    assert warm.cost.cost <= warm.cost.initial
+    assert warm.reference.gap == pytest.approx(costate.cost.cost - warm.cost.cost, rel=1e-12)
+    assert warm.cost.cost == pytest.approx(direct.cost.cost, rel=1e-6)  # the same optimum
 
 
 def test_a_stopped_optimisation_says_so():
@@ -112,7 +112,7 @@ def test_a_stopped_optimisation_says_so():
     result = _direct(problem, max_iterations=1)
     status = result.status()
     assert not result.converged and status.code == ExitCode.NOT_CONVERGED
-    assert "L-BFGS-B" in status.message and result.extra["iterations"] == 1
+    assert "L-BFGS-B" in status.message and result.descent.iterations == 1
 
 
 def test_the_yaml_mirror_and_its_errors(tmp_path):
@@ -149,7 +149,7 @@ def test_a_config_with_only_a_clearance_target_gives_direct_the_costate_weights(
         (costate.settings.Q, costate.settings.cost, costate.settings.influence_distance)
     result = direct.solve(problem)
     reference = costate.solve(problem)
-    assert result.extra["costate_weight_scale"] == reference.extra["weight_scale"]
-    assert result.extra["costate_cost"] == pytest.approx(reference.extra["cost"], rel=1e-12)
-    assert result.extra["cost"] <= reference.extra["cost"] + 1e-9 * abs(reference.extra["cost"])
-    assert "clearance_target_met" in result.extra
+    assert result.reference.weight_scale == reference.target.weight_scale
+    assert result.reference.cost == pytest.approx(reference.cost.cost, rel=1e-12)
+    assert result.cost.cost <= reference.cost.cost + 1e-9 * abs(reference.cost.cost)
+    assert result.target is not None

@@ -377,7 +377,7 @@ def test_dp_meets_cppflows_criteria_at_the_configs_grid(name, clearance):
     assert result.verdict.failed() == [] or [c.name for c in result.verdict.failed()] == ["acceleration"]
     # dp's graph bounds steps and speeds; acceleration couples three path points and only the
     # verdict checks it (exit 8 where its grid's kinks exceed the Panda's)
-    assert result.extra["clearance_target_met"] and result.status().code in (0, 8)
+    assert result.target.met and result.status().code in (0, 8)
     assert check.min_clearance_m == pytest.approx(clearance, abs=1e-4)
 
 

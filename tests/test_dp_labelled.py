@@ -94,8 +94,8 @@ def test_a_target_out_of_reach_ends_at_the_effort_budget_with_its_best(labelled)
     status = result.status()
     assert status.code == ExitCode.TARGET_NOT_MET
     assert f"its effort budget of {budget:g} rollouts spent" in status.message and "\n" not in status.message
-    assert result.extra["effort"] >= budget and result.extra["effort_budget"] == budget
-    attempts = result.extra["attempts"]
+    assert result.race.effort >= budget and result.race.effort_budget == budget
+    attempts = result.race.attempts
     ran = [a for a in attempts if "not run" not in a]
     assert all(a["begun_at_effort"] < budget for a in ran)
     assert len(ran) < len(attempts)

@@ -70,26 +70,26 @@ def test_the_first_start_collides_and_the_second_passes(tmp_path, capsys):
     first, second = (redundancy.solve(problem.with_start(q)) for q in problem.free_starts[:2])
     assert first.status().code == ExitCode.COLLISION and second.status().ok
     result = redundancy.solve(problem)
-    record = result.extra["free_start"]
-    assert [a["exit"] for a in record["attempts"]] == [7, 0]
-    assert record["start"] == 2 and record["tried"] == 2 and record["starts"] == 4 and record["passed"]
+    record = result.free_start
+    assert [a["exit"] for a in record.attempts] == [7, 0]
+    assert record.start == 2 and record.tried == 2 and record.starts == 4 and record.passed
     assert result.status().ok and np.array_equal(result.q, second.q)
-    assert np.array_equal(result.problem.q0, problem.free_starts[1]) and record["q0"] == result.q[0].tolist()
+    assert np.array_equal(result.problem.q0, problem.free_starts[1]) and record.q0 == result.q[0].tolist()
     assert on_first_pose(problem, result.q[0]) < 1e-9 * problem.reach
 
     assert main(["run", config, "--out", str(tmp_path / "out"), "--no-figures"]) == 0
     out = capsys.readouterr().out
     assert "free start: q0 = [" in out and "start 2 of 2 tried (4 found; passed)" in out
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["free_start"]["start"] == 2 and summary["free_start"]["q0"] == record["q0"]
+    assert summary["free_start"]["start"] == 2 and summary["free_start"]["q0"] == record.q0
 
 
 def test_a_free_start_is_deterministic(tmp_path):
     config = free_scene(tmp_path)
     one, two = (redundancy.solve(redundancy.load(config)) for _ in range(2))
     assert np.array_equal(one.q, two.q)
-    strip = [{k: v for k, v in a.items() if k != "wall_time_s"} for a in one.extra["free_start"]["attempts"]]
-    assert strip == [{k: v for k, v in a.items() if k != "wall_time_s"} for a in two.extra["free_start"]["attempts"]]
+    strip = [{k: v for k, v in a.items() if k != "wall_time_s"} for a in one.free_start.attempts]
+    assert strip == [{k: v for k, v in a.items() if k != "wall_time_s"} for a in two.free_start.attempts]
 
 
 def test_where_no_start_passes_the_best_is_the_answer_with_its_exit(tmp_path, capsys):
@@ -98,14 +98,14 @@ def test_where_no_start_passes_the_best_is_the_answer_with_its_exit(tmp_path, ca
     ball = {"name": "ball", "shape": "sphere", "center": [6.0, 5.5, 0.0], "radius": 1.5}
     config = free_scene(tmp_path, obstacles=[ball], step=-0.5)
     result = redundancy.solve(redundancy.load(config))
-    record = result.extra["free_start"]
-    clearances = [a["min_clearance"] for a in record["attempts"]]
-    assert record["tried"] == record["starts"] == 4 and not record["passed"]
-    assert all(a["exit"] == 7 for a in record["attempts"])
-    assert record["start"] == 1 + int(np.argmax(clearances)) and result.min_clearance == max(clearances)
+    record = result.free_start
+    clearances = [a["min_clearance"] for a in record.attempts]
+    assert record.tried == record.starts == 4 and not record.passed
+    assert all(a["exit"] == 7 for a in record.attempts)
+    assert record.start == 1 + int(np.argmax(clearances)) and result.min_clearance == max(clearances)
     assert result.status().code == ExitCode.COLLISION
     assert main(["run", config, "--out", str(tmp_path / "out"), "--no-figures"]) == 7
-    assert f"start {record['start']} of 4 tried (4 found; none passed: the best)" in capsys.readouterr().out
+    assert f"start {record.start} of 4 tried (4 found; none passed: the best)" in capsys.readouterr().out
 
 
 def test_dp_takes_its_first_layer_free(tmp_path):
@@ -115,12 +115,12 @@ def test_dp_takes_its_first_layer_free(tmp_path):
     problem = redundancy.load(free_scene(tmp_path), scheme="dp")
     fixed = solve_dp(problem.with_start(problem.q0), resolution=72)
     result = redundancy.solve(problem)
-    record = result.extra["free_start"]
-    assert record["tried"] > 1 and record["tried"] == solve_dp(problem, resolution=72, starts=()).grid_sizes[0]
-    assert result.extra["dp_best_clearance"] >= fixed.best_clearance - 1e-9
-    assert np.array_equal(result.problem.q0, result.q[0]) and record["q0"] == result.q[0].tolist()
+    record = result.free_start
+    assert record.tried > 1 and record.tried == solve_dp(problem, resolution=72, starts=()).grid_sizes[0]
+    assert result.dp.best_clearance >= fixed.best_clearance - 1e-9
+    assert np.array_equal(result.problem.q0, result.q[0]) and record.q0 == result.q[0].tolist()
     assert on_first_pose(problem, result.q[0]) < 1e-9 * problem.reach
-    assert result.verdict["clearance"].value == pytest.approx(result.extra["dp_best_clearance"], abs=1e-9)
+    assert result.verdict["clearance"].value == pytest.approx(result.dp.best_clearance, abs=1e-9)
     assert result.status().ok
 
 
@@ -132,7 +132,7 @@ def test_dp_continuation_finds_a_start_where_q0_has_no_motion(tmp_path):
         redundancy.solve(problem.with_start(problem.q0))
     assert error.value.exit_code == ExitCode.TARGET_NOT_MET
     result = redundancy.solve(problem)
-    assert result.extra["dp_method"] == "continuation" and result.extra["free_start"]["tried"] > 1
+    assert result.dp.method == "continuation" and result.free_start.tried > 1
     assert result.min_clearance > 0 and result.status().ok
     assert on_first_pose(problem, result.q[0]) < 1e-9 * problem.reach
 
@@ -195,7 +195,7 @@ def test_dp_with_a_free_start_meets_cppflows_criteria(name, clearance):
     result = redundancy.solve(problem)
     check = cppflow_check(result)
     assert check.passed, check
-    assert result.extra["clearance_target_met"] and result.status().code in (0, 8)  # 8: acceleration alone
+    assert result.target.met and result.status().code in (0, 8)  # 8: acceleration alone
     assert check.min_clearance_m == pytest.approx(clearance, abs=1e-4)
     pose = KinematicState(problem.robot, result.q[0])
     assert np.linalg.norm(pose.ee_position() - problem.path.targets[0, :3]) < 1e-9

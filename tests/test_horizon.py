@@ -35,7 +35,7 @@ def hidden(scene):
 
 @pytest.mark.slow
 def test_hidden_motion_keeps_every_pair_clear_and_the_hand_on_the_path(scene, hidden):
-    h = hidden.extra["horizon"]
+    h = hidden.horizon.figures
     assert (h["horizon_segments"], h["period_segments"], h["resolves"]) == (50, 5, 20)
     assert hidden.status().ok and h["resolves_converged"] == 20
     target = scene.settings.clearance_target
@@ -57,7 +57,7 @@ def test_least_norm_on_the_same_scene_collides(scene, hidden):
 
 @pytest.mark.slow
 def test_warm_re_solves_cost_at_most_five_rollouts(hidden):
-    h = hidden.extra["horizon"]
+    h = hidden.horizon.figures
     per = h["per_resolve"]
     assert per[0]["method"] == "newton"  # the first, cold: the scheme's own Newton
     assert all(p["method"] == "newton-broyden" for p in per[1:])  # warm: Broyden's updates, no fallback
@@ -80,7 +80,7 @@ def test_the_re_solve_tolerance_changes_the_motion_by_nothing_that_matters(scene
     """Against re-solves to the scene's own 1e-10: the played joints within 1e-6 rad, the
     clearance within 1e-6 m (measured: 4e-8 rad, 1e-8 m)."""
     strict = run_horizon(scene, reveal="positions", measure=False, tol=scene.settings.shooting.tol)
-    assert strict.extra["horizon"]["tol"] == scene.settings.shooting.tol < hidden.extra["horizon"]["tol"]
+    assert strict.horizon.figures["tol"] == scene.settings.shooting.tol < hidden.horizon.figures["tol"]
     assert np.abs(strict.q - hidden.q).max() < 1e-6
     assert np.abs(strict.trajectory.clearance - hidden.trajectory.clearance).max() < 1e-6
 

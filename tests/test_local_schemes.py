@@ -91,7 +91,7 @@ def test_a_clearance_target_is_reported(scene_file):
     data["scheme"] = {"name": "maciejewski-klein", "clearance_target": 5.0}  # beyond what it reaches
     problem = load(scene_file(data))
     result = make_scheme(problem).solve(problem)
-    assert result.extra["clearance_target_met"] is False
+    assert result.target.met is False
     assert result.status().code == ExitCode.TARGET_NOT_MET
 
 

@@ -11,6 +11,7 @@ import pytest
 import redundancy
 from redundancy.schemes import defaults, make_scheme
 from redundancy.solver.checks import Verdict
+from redundancy.solver.sections import ClearanceTargetRecord, RolloutTotals
 
 from helpers import SETS
 
@@ -52,7 +53,7 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
     least_norm = redundancy.solve(problem, scheme="least-norm")
     assert least_norm.min_clearance < 0  # the problem needed avoiding
     print(f"{name}: min clearance {result.min_clearance:.4f} m (least norm {least_norm.min_clearance:.4f}), "
-          f"weight scale {result.extra['weight_scale']:.3g}, {result.wall_time_s:.1f} s")
+          f"weight scale {result.target.weight_scale:.3g}, {result.wall_time_s:.1f} s")
 
 
 @pytest.mark.slow
@@ -82,7 +83,7 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
         seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None,
                      options.get("first") is not None))
         met = self.settings.shooting.lambda0 is not None  # the zero start meets the target, by every check
-        result.extra["clearance_target_met"] = met
+        result.target = dataclasses.replace(result.target, met=met)
         if met:
             result.__dict__["_verdict"] = Verdict(())  # no check fails
         return result
@@ -93,15 +94,15 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
     # dp's start, the first, then (d, True, True) three times: the local motions' three
     assert seen == [(dp, True, True), (d, True, False), (d, True, True), (d, True, True), (d, True, True),
                     (pytest.approx(INFLUENCE_WIDENING * d), True, False), (d, False, False)]
-    attempts = result.extra["attempts"]
+    attempts = result.race.attempts
     assert [a["start"] for a in attempts] == [ORACLE_START, "first order", MOTION_START, "first order", "zero"]
     assert [a["clearance_target_met"] for a in attempts] == [False, False, False, False, True]
     assert [a["won"] for a in attempts] == [False, False, False, False, True]
-    assert result.extra["attempt_won"].startswith("zero")
+    assert result.race.attempt_won.startswith("zero")
     assert result.settings["influence_distance"] == pytest.approx(d) and result.shooting.lambda0 is not None
     seen.clear()
     given = dataclasses.replace(problem, settings=dataclasses.replace(bare, influence_distance=2.0))
-    assert len(redundancy.solve(given).extra["attempts"]) == 3 and [i for i, *_ in seen] == [2.0] * 5
+    assert len(redundancy.solve(given).race.attempts) == 3 and [i for i, *_ in seen] == [2.0] * 5
 
 
 def test_the_chosen_substeps_give_100_rollout_steps():
@@ -145,8 +146,8 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     def continuation(self, problem, progress, warm=None, **options):  # a stand-in: the attempts' order is the point
         seen.append((self.settings.influence_distance, self.settings.steps_per_segment))
         met = self.settings.steps_per_segment == DEFAULT_SUBSTEPS
-        result = dataclasses.replace(motion, settings=self.record(), extra={
-            "clearance_target_met": met, "rollouts_total": 1, "jacobian_rollouts_total": 0, "continuation": []})
+        result = dataclasses.replace(motion, settings=self.record(), continuation=[], totals=RolloutTotals(1, 0),
+                                     target=ClearanceTargetRecord(problem.settings.clearance_target, met))
         if met:
             result.__dict__["_verdict"] = Verdict(())  # the one that meets passes every check
         return result
@@ -156,7 +157,7 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     dp, d = seen[0][0], seen[1][0]
     assert seen == [(dp, 1), (d, 1), (d, 1), (d, 1), (d, 1),  # dp's start, the first, the local motions' three
                     (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
-    assert [(a["substeps"], a["clearance_target_met"]) for a in result.extra["attempts"]] == \
+    assert [(a["substeps"], a["clearance_target_met"]) for a in result.race.attempts] == \
         [(1, False), (1, False), (1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
     assert result.settings["substeps"] == DEFAULT_SUBSTEPS
 
@@ -169,7 +170,8 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
     problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
     scheme = make_scheme(problem)
     size = scheme.costate_size(problem)
-    guess, entry = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, size)
+    start = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, size)
+    guess, entry = start.lambda0, start.record
     assert entry["kind"] == "first order" and entry["rollouts"] == 1 and np.linalg.norm(guess) > 0
     from redundancy.schemes import LeastNorm  # at the same rollout steps
     least_norm = LeastNorm(dataclasses.replace(problem.settings, name="least-norm",
@@ -193,12 +195,12 @@ def test_the_answer_is_polished_to_the_shooting_tolerance():
     after it the check over every pair, redundancy.schemes.costate.active_set)."""
     problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
     result = redundancy.solve(problem)
-    history = result.extra["continuation"]
+    history = result.continuation
     assert result.status().ok and history[0]["kind"] == "first order"
     assert history[-1]["kind"] == "every pair" and history[-2]["converged"]
     # a polish follows a loose intermediate answer (one that stopped within the tol needs none)
     assert history[-2]["kind"] in ("polish", "step")
     assert result.shooting.residual_norm <= problem.settings.shooting.tol
     # and from its own lambda(t0), a fresh rollout gives the same residual, within the tol
-    again = make_scheme(problem).residual_map(problem, scale=result.extra["weight_scale"])(result.lambda0, False)
+    again = make_scheme(problem).residual_map(problem, scale=result.target.weight_scale)(result.lambda0, False)
     assert np.linalg.norm(again.residual) <= problem.settings.shooting.tol

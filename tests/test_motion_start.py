@@ -43,8 +43,8 @@ def test_the_fit_gives_back_an_extremal_s_own_weight_scale_and_costate(scale, te
     shooting)."""
     problem = _one_step_problem(terminal_weight)
     scheme = make_scheme(problem)
-    guess, _ = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE,
-                                   scheme.costate_size(problem))
+    guess = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE,
+                                scheme.costate_size(problem)).lambda0
     report = scheme.shoot(problem, scale, scale * guess, None)
     assert report.converged and np.any(report.lambda0 != 0.0)
     G0, fitted = fitted_start(scheme, problem, report.outcome.payload.q)
@@ -78,15 +78,15 @@ def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(mon
                                                                          start_processes=processes))
     raced = redundancy.solve(problem)
     assert raced.status().ok and raced.min_clearance >= problem.settings.clearance_target
-    assert raced.extra["attempt_won"].startswith(MOTION_START)
-    efforts = {a["start"]: a["effort"] for a in raced.extra["attempts"][:2]}
+    assert raced.race.attempt_won.startswith(MOTION_START)
+    efforts = {a["start"]: a["effort"] for a in raced.race.attempts[:2]}
     assert efforts[MOTION_START] < efforts["first order"]
     scheme = make_scheme(problem)
     start = motion_start(scheme, problem)
     alone = scheme.continuation(problem, None, first=start)
-    assert alone.extra["continuation"][0] == start[1] and start[1]["kind"] == "motion fit"
-    assert alone.extra["continuation"][1]["weight_scale"] == start[2] > 0
-    assert abs(raced.q - alone.q).max() < 1e-12 and raced.extra["weight_scale"] == alone.extra["weight_scale"]
+    assert alone.continuation[0] == start.record and start.record["kind"] == "motion fit"
+    assert alone.continuation[1]["weight_scale"] == start.scale > 0
+    assert abs(raced.q - alone.q).max() < 1e-12 and raced.target.weight_scale == alone.target.weight_scale
 
 
 def test_an_attempt_from_the_motion_start_whose_shooting_misses_ends_there():
@@ -97,11 +97,11 @@ def test_an_attempt_from_the_motion_start_whose_shooting_misses_ends_there():
     scheme = make_scheme(problem)
     start = motion_start(scheme, problem)
     result = scheme.continuation(problem, None, first=start)
-    kinds = [entry["kind"] for entry in result.extra["continuation"]]
-    assert result.converged and result.extra["clearance_target_met"] is False
+    kinds = [entry["kind"] for entry in result.continuation]
+    assert result.converged and result.target.met is False
     assert result.min_clearance < problem.settings.clearance_target
     assert kinds[0] == "motion fit" and kinds.count("step") == 1 and not {"tangent", "sensitivities"} & set(kinds)
-    assert result.extra["weight_scale"] == start[2]
+    assert result.target.weight_scale == start.scale
 
 
 @pytest.mark.slow
@@ -117,11 +117,11 @@ def test_where_the_motion_start_s_shooting_fails_the_descended_start_meets_the_t
     plain = scheme.continuation(problem, None, first=motion_start(scheme, problem))
     assert not plain.converged and plain.min_clearance < problem.settings.clearance_target
     result = motion_attempt(make_scheme(problem), problem)
-    assert result.extra["fit"] == "maciejewski-klein, descended" and result.converged
-    assert result.extra["clearance_target_met"] and result.min_clearance >= problem.settings.clearance_target
-    kinds = [entry["kind"] for entry in result.extra["continuation"]]
+    assert result.fit == "maciejewski-klein, descended" and result.converged
+    assert result.target.met and result.min_clearance >= problem.settings.clearance_target
+    kinds = [entry["kind"] for entry in result.continuation]
     assert kinds[0] == "motion fit" and "descended fit" in kinds
-    descended = result.extra["continuation"][kinds.index("descended fit")]
+    descended = result.continuation[kinds.index("descended fit")]
     # L-BFGS's rollouts with their sweeps: at least one per iteration, and within the cap (+ its last point's)
     assert DESCENT_ITERATIONS < descended["rollouts"] <= DESCENT_EVALUATIONS + 1
-    assert result.extra["weight_scale"] == descended["weight_scale"] > 0
+    assert result.target.weight_scale == descended["weight_scale"] > 0

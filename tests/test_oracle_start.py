@@ -33,9 +33,9 @@ def test_the_dp_start_meets_the_target_where_the_local_motions_stay_on_least_nor
         assert redundancy.solve(problem, scheme=local).min_clearance < 0.0
     result = redundancy.solve(problem)
     assert result.status().ok, result.status().message
-    assert result.extra["clearance_target_met"] and result.min_clearance >= target
-    assert result.extra["attempt_won"].startswith(ORACLE_START) and len(result.extra["attempts"]) == 1
-    dp_fit = result.extra["continuation"][0]
+    assert result.target.met and result.min_clearance >= target
+    assert result.race.attempt_won.startswith(ORACLE_START) and len(result.race.attempts) == 1
+    dp_fit = result.continuation[0]
     assert dp_fit["kind"] == "dp fit" and dp_fit["min_clearance"] > 2.0
     assert result.settings["influence_distance"] == pytest.approx(INFLUENCE_PER_CLEARANCE * dp_fit["min_clearance"])
     assert result.max_tracking_error < 1e-9 * problem.reach
@@ -60,5 +60,5 @@ def test_the_dp_start_alone_is_the_phase_s_answer(seed17_001):
     """oracle_attempt run alone gives the solve's answer: the same motion."""
     alone = oracle_attempt(make_scheme(seed17_001), seed17_001)
     raced = redundancy.solve(seed17_001)
-    assert alone.extra["fit"] == ORACLE_START and alone.extra["clearance_target_met"]
+    assert alone.fit == ORACLE_START and alone.target.met
     assert abs(alone.q - raced.q).max() < 1e-12

@@ -281,20 +281,20 @@ def test_warm_start_after_the_obstacles_move_1cm(scene, shift, request):
     for step in (1, 2):
         shifted = moved(problem, step * np.asarray(shift))
         warm = redundancy.solve(shifted, warm_start=previous)
-        note = warm.extra["warm_start"]
-        assert warm.converged and note["used"] and note["converged"], note
+        note = warm.warm_start
+        assert warm.converged and note.used and note.converged, note
         assert warm.shooting.residual_norm <= problem.settings.shooting.tol
-        assert note["method"] == "newton-broyden" and note["newton_iterations"] <= 2, note
-        assert note["jacobian_rollouts"] <= 2
-        assert note["jacobian_rollouts_saved"] == (cold.extra["jacobian_rollouts_total"]
-                                                   - warm.extra["jacobian_rollouts_total"]) >= 4
-        assert note["rollouts"] <= cold.extra["rollouts_total"] + 2  # plain ones, about 4x cheaper
+        assert note.method == "newton-broyden" and note.newton_iterations <= 2, note
+        assert note.jacobian_rollouts <= 2
+        assert note.jacobian_rollouts_saved == (cold.totals.jacobian_rollouts
+                                                   - warm.totals.jacobian_rollouts) >= 4
+        assert note.rollouts <= cold.totals.rollouts + 2  # plain ones, about 4x cheaper
         assert warm.min_clearance > 0.0  # every pair still clear
         previous = warm
     # the same scene from the warm start's lambda0 alone (no Jacobian): Newton, as configured
     bare = redundancy.WarmStart(lambda0=cold.shooting.lambda0, pairs=tuple(cold.pair_labels))
     plain = redundancy.solve(moved(problem, shift), warm_start=bare)
-    assert plain.extra["warm_start"]["method"] == "newton" and plain.converged
+    assert plain.warm_start.method == "newton" and plain.converged
     assert plain.shooting.iterations < cold.shooting.iterations  # measured: 3-4 against 5-6
 
 
@@ -304,13 +304,13 @@ def test_warm_start_of_a_continuation_starts_at_its_weight_scale():
     other start begins beside a warm one: it is short)."""
     settings = dict(Q=None, R=None, clearance_target=0.3, shooting=redundancy.ShootingSettings())
     cold = redundancy.solve(thesis_in_code(**settings))
-    assert cold.extra["clearance_target_met"] and cold.extra["weight_scale"] != 1.0
+    assert cold.target.met and cold.target.weight_scale != 1.0
     warm = redundancy.solve(thesis_in_code(center=(6.0, 5.51, 0.0), **settings), warm_start=cold)
-    note = warm.extra["warm_start"]
-    assert note["used"] and note["converged"] and note["weight_scale"] == cold.extra["weight_scale"]
-    assert warm.extra["continuation"][0]["weight_scale"] == cold.extra["weight_scale"]
-    assert warm.extra["clearance_target_met"] and warm.min_clearance >= 0.3
-    assert note["rollouts_saved"] > 0 and "attempts" not in warm.extra
+    note = warm.warm_start
+    assert note.used and note.converged and note.weight_scale == cold.target.weight_scale
+    assert warm.continuation[0]["weight_scale"] == cold.target.weight_scale
+    assert warm.target.met and warm.min_clearance >= 0.3
+    assert note.rollouts_saved > 0 and (warm.race is None or warm.race.attempts is None)
 
 
 def test_a_warm_start_of_other_pairs_is_a_cold_start_with_a_note():
@@ -320,14 +320,14 @@ def test_a_warm_start_of_other_pairs_is_a_cold_start_with_a_note():
     problem = redundancy.problem(robot=problem.robot, q0=problem.q0, path=problem.path,
                                  obstacles=problem.obstacles, settings=problem.settings)  # every link: 3 pairs
     warm = redundancy.solve(problem, warm_start=previous)
-    assert warm.extra["warm_start"]["used"] is False and "pairs" in warm.extra["warm_start"]["reason"]
+    assert warm.warm_start.used is False and "pairs" in warm.warm_start.reason
     assert np.array_equal(warm.q, redundancy.solve(problem).q)
     later = redundancy.WarmStart.from_result(previous, time=previous.times[3])
     assert np.array_equal(later.lambda0, previous.costate[3]) and later.pairs == ("link2-ball",)
     middle = redundancy.WarmStart.from_result(previous, time=0.5 * (previous.times[3] + previous.times[4]))
     assert np.allclose(middle.lambda0, 0.5 * (previous.costate[3] + previous.costate[4]), rtol=1e-12, atol=0)
     least = redundancy.solve(problem, scheme="least-norm", warm_start=previous)
-    assert least.extra["warm_start"] == {"used": False, "reason": "least-norm has no costate"}
+    assert least.warm_start.summary()["warm_start"] == {"used": False, "reason": "least-norm has no costate"}
 
 
 # --- 4. keyword-only, typed, with units ---------------------------------------------------------

@@ -82,4 +82,4 @@ def test_the_library_solves_in_the_calling_process():
     before = _children(os.getpid())
     result = redundancy.solve(problem)
     assert result.converged and _children(os.getpid()) == before
-    assert result.extra["attempts"]  # several starts, one after another, in this process
+    assert result.race.attempts  # several starts, one after another, in this process

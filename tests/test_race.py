@@ -12,8 +12,9 @@ import redundancy
 from redundancy.schemes import defaults
 from redundancy.schemes.costate.race import RACE_AFTER
 from redundancy.schemes.costate.scheme import GlobalCostate
-from redundancy.schemes.costate.starts import ATTEMPT_BUDGET, DESCENT_BUDGET, MOTION_BUDGET, MOTION_START
+from redundancy.schemes.costate.starts import ATTEMPT_BUDGET, DESCENT_BUDGET, MOTION_BUDGET, MOTION_START, Start
 from redundancy.solver.checks import Verdict
+from redundancy.solver.sections import ClearanceTargetRecord, RolloutTotals
 
 from helpers import SETS
 
@@ -41,16 +42,17 @@ def _stand_in(motion, d):
 
     def continuation(self, problem, progress, warm=None, first=None, **options):
         s = self.settings
-        key = "dp fit" if first and first[1]["kind"] == "dp fit" else (
+        key = "dp fit" if first and first.record["kind"] == "dp fit" else (
             s.influence_distance > 1.5 * d, s.shooting.lambda0 is not None, s.steps_per_segment,
-            first[1]["kind"] if first else None)
+            first.record["kind"] if first else None)
         rollouts, met = PLAN[key]
         run = self.effort.counted(lambda lambda0, jacobian: None, substeps=s.steps_per_segment)
         for _ in range(rollouts):
             run(None, False)
-        result = dataclasses.replace(motion, settings=self.record(), extra={
-            "clearance_target_met": met, "rollouts_total": rollouts + (FIT if first else 0),
-            "jacobian_rollouts_total": 0, "continuation": [first[1]] if first else []})
+        result = dataclasses.replace(motion, settings=self.record(),
+                                     totals=RolloutTotals(rollouts + (FIT if first else 0), 0),
+                                     target=ClearanceTargetRecord(problem.settings.clearance_target, met),
+                                     continuation=[first.record] if first else [])
         if met:
             result.__dict__["_verdict"] = Verdict(())  # the one that meets passes every check
         return result
@@ -65,13 +67,13 @@ def _local_motion(scheme, problem, local):
 
 def _motion_start(scheme, problem, motion, name):
     """A stand-in for motion_start: a start named by the local scheme (PLAN's key)."""
-    return None, {"kind": name}, 1.0
+    return Start(None, {"kind": name}, 1.0)
 
 
 def _descended_start(scheme, *args):
     """A stand-in for descended_start: its effort, a start."""
     scheme.effort.charge(DESCENT)
-    return None, {"kind": "descended"}, 1.0
+    return Start(None, {"kind": "descended"}, 1.0)
 
 
 def _stand_ins(monkeypatch, problem, oracle: bool = False):
@@ -122,7 +124,7 @@ def test_the_widened_start_races_the_first_and_the_first_to_meet_the_target_wins
     round (the zero start, more substeps) is not run. One process (one attempt after another)
     and 2 or 4 (raced) give the same answer."""
     result = _raced(monkeypatch, processes)
-    attempts = result.extra["attempts"]
+    attempts = result.race.attempts
     assert [a["start"] for a in attempts] == STARTS
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
     assert result.settings["influence_distance"] == pytest.approx(2 * attempts[0]["influence_distance"])
@@ -137,7 +139,7 @@ def test_the_widened_start_races_the_first_and_the_first_to_meet_the_target_wins
     else:  # raced: stopped past the point where the widened one met the target, or (if that ended late) at its end
         assert RACE_AFTER < first["effort"] <= 3 * RACE_AFTER
         assert "stopped" in first or first["clearance_target_met"] is False
-    assert result.extra["rollouts_total"] == first["effort"] + MOTION_MISS + RACE_AFTER // 2
+    assert result.totals.rollouts == first["effort"] + MOTION_MISS + RACE_AFTER // 2
 
 
 @pytest.mark.parametrize("processes", [1, 2, 4])
@@ -147,9 +149,9 @@ def test_where_the_first_round_misses_the_second_races_and_the_first_to_meet_win
     effort wins; more substeps (each rollout counts 4) is stopped past that effort, or ends
     with more. The same answer on 1, 2 or 4 processes."""
     result = _raced(monkeypatch, processes, {(True, False, 1, None): (RACE_AFTER // 2, False)})
-    attempts = result.extra["attempts"]
+    attempts = result.race.attempts
     assert [a["won"] for a in attempts] == [False, False, False, True, False]
-    assert result.extra["attempt_won"].startswith("zero") and result.settings["substeps"] == 1
+    assert result.race.attempt_won.startswith("zero") and result.settings["substeps"] == 1
     assert [a.get("clearance_target_met") for a in attempts[:4]] == [False, False, False, True]
     assert attempts[3]["begun_at_effort"] == attempts[4]["begun_at_effort"] == 3 * RACE_AFTER  # the first's end
     winner, substeps = attempts[3]["effort"], attempts[4]
@@ -167,9 +169,9 @@ def test_the_motion_start_beside_the_first_attempt_wins_where_it_meets_the_targe
     past that point or ran to its end (on one process, or where the stand-in's empty rollouts
     outran the motion start's process), and the widened start is not run (or stopped at once)."""
     result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (RACE_AFTER // 4, True)})
-    attempts = result.extra["attempts"]
+    attempts = result.race.attempts
     assert [a["won"] for a in attempts] == [False, True, False, False, False]
-    assert result.extra["attempt_won"].startswith(MOTION_START) and attempts[1]["fit"] == "maciejewski-klein"
+    assert result.race.attempt_won.startswith(MOTION_START) and attempts[1]["fit"] == "maciejewski-klein"
     assert attempts[1]["effort"] == FIT + RACE_AFTER // 4
     widened, first = attempts[2], attempts[0]
     assert "not run" in widened or ("stopped" in widened and widened["effort"] <= 1)
@@ -188,12 +190,12 @@ def test_after_a_motion_start_that_misses_the_descended_start_then_the_next_moti
     tried in turn: the first that meets the target is the attempt's answer, its record led by
     the starts before it, its effort counting them all."""
     result = _raced(monkeypatch, processes, {(False, False, 1, meets): (RACE_AFTER // 4, True)})
-    attempts = result.extra["attempts"]
+    attempts = result.race.attempts
     assert [a["won"] for a in attempts] == [False, True, False, False, False]
     assert attempts[1]["effort"] == effort
     kinds = ["maciejewski-klein", "descended", "gradient-projection"]
     kinds = kinds[:kinds.index(meets) + 1]
-    assert [entry["kind"] for entry in result.extra["continuation"]] == kinds
+    assert [entry["kind"] for entry in result.continuation] == kinds
     assert attempts[1]["fit"] == {"descended": "maciejewski-klein, descended"}.get(meets, meets)
 
 
@@ -204,7 +206,7 @@ def test_a_start_past_its_budget_gives_way_to_the_next_and_the_attempt_stops_pas
     would need more than its budget, the attempt stops at its whole budget. The widened start
     wins both."""
     result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (2 * MOTION_BUDGET, True)})
-    attempts = result.extra["attempts"]
+    attempts = result.race.attempts
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
     motion, widened = attempts[1], attempts[2]
     missed = FIT + MOTION_BUDGET + 1 + DESCENT + RACE_AFTER // 4 + FIT + RACE_AFTER // 4
@@ -216,7 +218,7 @@ def test_a_start_past_its_budget_gives_way_to_the_next_and_the_attempt_stops_pas
     result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (2 * MOTION_BUDGET, True),
                                              (False, False, 1, "descended"): (4 * DESCENT_BUDGET, True),
                                              (False, False, 1, "gradient-projection"): (2 * MOTION_BUDGET, True)})
-    attempts = result.extra["attempts"]
+    attempts = result.race.attempts
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
     assert "budget" in attempts[1]["stopped"] and attempts[1]["effort"] == ATTEMPT_BUDGET + 1
 
@@ -231,20 +233,20 @@ def test_no_attempt_begins_past_the_solve_s_effort_budget(monkeypatch, processes
     problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings, effort_budget=budget))
     _stand_ins(monkeypatch, problem)
     result = redundancy.solve(problem)
-    attempts = result.extra["attempts"]
+    attempts = result.race.attempts
     assert [a["start"] for a in attempts] == STARTS and not any(a["won"] for a in attempts)
     assert all(f"the effort budget ({budget:g}) was spent" in a["not run"] for a in attempts[2:])
     assert attempts[1]["effort"] == MOTION_MISS and attempts[0]["effort"] == 3 * RACE_AFTER
-    assert result.extra["effort"] == 3 * RACE_AFTER and result.extra["effort_budget"] == budget
+    assert result.race.effort == 3 * RACE_AFTER and result.race.effort_budget == budget
     unlimited = _raced(monkeypatch, processes)  # the chosen budget is far above this race: the widened one wins
-    assert unlimited.extra["attempts"][2]["won"] and unlimited.extra["effort_budget"] == defaults.EFFORT_BUDGET
+    assert unlimited.race.attempts[2]["won"] and unlimited.race.effort_budget == defaults.EFFORT_BUDGET
 
 
 def test_a_first_attempt_that_meets_the_target_early_has_only_the_motion_start_beside_it(monkeypatch):
     """Within RACE_AFTER the first attempt that meets the target is the answer where the motion
     start (beside it from its start) misses; no other start begins."""
     result = _raced(monkeypatch, 2, {(False, False, 1, None): (RACE_AFTER, True)})
-    attempts = result.extra["attempts"]
+    attempts = result.race.attempts
     assert [a["won"] for a in attempts] == [True, False, False, False, False]
     assert attempts[1]["effort"] == MOTION_MISS and all("not run" in a for a in attempts[2:])
 
@@ -264,20 +266,20 @@ def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(
     from redundancy.schemes.costate.starts import INFLUENCE_PER_CLEARANCE, ORACLE_BUDGET, ORACLE_START
 
     result = _raced(monkeypatch, processes, {"dp fit": (RACE_AFTER // 4, True)}, oracle=True)
-    assert [a["start"] for a in result.extra["attempts"]] == [ORACLE_START]
-    assert result.extra["attempt_won"].startswith(ORACLE_START) and result.extra["fit"] == ORACLE_START
-    assert result.extra["continuation"][0]["kind"] == "dp fit"
-    phase = result.extra["attempts"][0]["effort"]
-    charge = result.extra["continuation"][0]["effort"]  # dp's, by its nodes
+    assert [a["start"] for a in result.race.attempts] == [ORACLE_START]
+    assert result.race.attempt_won.startswith(ORACLE_START) and result.fit == ORACLE_START
+    assert result.continuation[0]["kind"] == "dp fit"
+    phase = result.race.attempts[0]["effort"]
+    charge = result.continuation[0]["effort"]  # dp's, by its nodes
     assert phase == pytest.approx(charge + RACE_AFTER // 4) and charge > 0
     # the influence distance: INFLUENCE_PER_CLEARANCE x dp's minimum clearance, or the chosen one if larger
-    dp_clearance = result.extra["continuation"][0]["min_clearance"]
+    dp_clearance = result.continuation[0]["min_clearance"]
     assert result.settings["influence_distance"] == pytest.approx(
         max(INFLUENCE_PER_CLEARANCE * dp_clearance, make_scheme(_problem(1)).settings.influence_distance))
 
     for rollouts, met in ((RACE_AFTER + RACE_AFTER // 2, False), (3 * RACE_AFTER, True)):  # longer than RACE_AFTER
         result = _raced(monkeypatch, processes, {"dp fit": (rollouts, met)}, oracle=True)
-        attempts = result.extra["attempts"]
+        attempts = result.race.attempts
         assert [a["start"] for a in attempts] == [ORACLE_START] + STARTS
         assert [a["won"] for a in attempts] == [False, False, False, True, False, False]
         dp, first, motion, widened = attempts[:4]
@@ -306,11 +308,11 @@ def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_ans
                                                                                       start_processes=2)))
     assert raced.status().ok, raced.status().message
     assert raced.min_clearance >= problem.settings.clearance_target
-    won = [a for a in raced.extra["attempts"] if a["won"]]
-    assert len(won) == 1 and won[0]["start"] == MOTION_START and raced.extra["attempt_won"].startswith(MOTION_START)
+    won = [a for a in raced.race.attempts if a["won"]]
+    assert len(won) == 1 and won[0]["start"] == MOTION_START and raced.race.attempt_won.startswith(MOTION_START)
     alone = motion_attempt(make_scheme(problem), problem)
-    assert alone.extra["clearance_target_met"] and alone.extra["fit"] == won[0]["fit"]
-    assert abs(raced.q - alone.q).max() < 1e-12 and raced.extra["weight_scale"] == alone.extra["weight_scale"]
+    assert alone.target.met and alone.fit == won[0]["fit"]
+    assert abs(raced.q - alone.q).max() < 1e-12 and raced.target.weight_scale == alone.target.weight_scale
 
 
 @pytest.mark.parametrize("budgets, running", [({MOTION_START: MOTION_BUDGET}, 2), ({}, 1)])
@@ -353,8 +355,8 @@ def test_past_the_effort_budget_the_continuation_takes_no_further_step():
         scheme = GlobalCostate(base.settings, limits=base.limits, chosen=base.chosen,
                                effort=Effort(_Unshared(), deadline=deadline))
         result = scheme.continuation(problem, None)
-        assert result.converged and not result.off_path_points() and result.extra["clearance_target_met"] is False
-        kinds[deadline] = [entry["kind"] for entry in result.extra["continuation"]]
+        assert result.converged and not result.off_path_points() and result.target.met is False
+        kinds[deadline] = [entry["kind"] for entry in result.continuation]
         efforts[deadline] = scheme.effort.value
     assert kinds[1.0] == ["first order", "step", "polish", "every pair"]
     assert kinds[float("inf")].count("step") > 1 and efforts[1.0] < efforts[float("inf")] / 2

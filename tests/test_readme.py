@@ -53,6 +53,6 @@ def test_the_python_example_runs(capsys):
     result = namespace["result"]
     assert result.status().ok and result.verdict.passed
     assert result.verdict["clearance"].value >= 0.02 and result.q.shape == (101, 7)
-    assert namespace["again"].extra["warm_start"]["used"]
+    assert namespace["again"].warm_start.used
     assert "Status(code=<ExitCode.OK: 0>" in capsys.readouterr().out
     assert isinstance(result, redundancy.Result)

@@ -40,6 +40,7 @@ import numpy as np
 from ..solver.adjoint import step_count
 from ..solver.descent import descend
 from ..solver.results import Result
+from ..solver.sections import ClearanceTargetRecord, CostateComparison, CostRecord, DescentRecord
 from .base import Progress, Scheme
 from .costate import GlobalCostate
 
@@ -78,7 +79,7 @@ class Direct(Scheme):
         alphas0 = np.zeros((n_steps, nv))
         if d.init == "global-costate" or s.clearance_target is not None:
             reference = costate.solve(problem, progress=progress)
-            scale = float(reference.extra.get("weight_scale", 1.0))
+            scale = reference.weight_scale
             costate = GlobalCostate(dataclasses.replace(s, influence_distance=reference.settings["influence_distance"]),
                                     limits=self.limits, chosen=self.chosen)
             if d.init == "global-costate":
@@ -102,20 +103,16 @@ class Direct(Scheme):
         result = Result(self.name, problem, best.trajectory, converged=descent.converged,
                         path_tolerance=self.path_tolerance(problem), wall_time_s=time.perf_counter() - start,
                         settings=self.record())
-        result.extra.update({"cost": best.cost, "cost_running": best.running, "cost_control": best.control,
-                             "cost_terminal": best.terminal, "cost_initial": first.cost,
-                             "iterations": descent.iterations, "rollouts": descent.evaluations,
-                             "optimizer_message": f"L-BFGS-B: {descent.message}",
-                             "gradient_max": float(np.abs(best.gradient).max()) / root_h})
+        result.cost = CostRecord(best.cost, running=best.running, control=best.control, terminal=best.terminal,
+                                 initial=first.cost)
+        result.descent = DescentRecord(descent.iterations, descent.evaluations, f"L-BFGS-B: {descent.message}",
+                                       float(np.abs(best.gradient).max()) / root_h)
         if reference is not None:
-            ref = reference.extra.get("cost")
-            result.extra.update({"costate_cost": ref, "costate_converged": bool(reference.converged),
-                                 "costate_wall_time_s": reference.wall_time_s, "costate_weight_scale": scale,
-                                 "costate_min_clearance": reference.min_clearance})
-            if ref is not None:
-                result.extra.update({"cost_gap": ref - best.cost,
-                                     "cost_gap_relative": (ref - best.cost) / abs(ref) if ref else None})
+            ref = None if reference.cost is None else reference.cost.cost
+            result.reference = CostateComparison(
+                ref, bool(reference.converged), reference.wall_time_s, scale, reference.min_clearance,
+                gap=None if ref is None else ref - best.cost,
+                gap_relative=(ref - best.cost) / abs(ref) if ref else None)
         if s.clearance_target is not None:
-            result.extra.update({"clearance_target": s.clearance_target,
-                                 "clearance_target_met": bool(result.min_clearance >= s.clearance_target)})
+            result.target = ClearanceTargetRecord(s.clearance_target, bool(result.min_clearance >= s.clearance_target))
         return result

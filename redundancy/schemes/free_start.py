@@ -8,7 +8,8 @@ the best by the race's ranking (redundancy.schemes.costate.race.rank; ties: the 
 its non-zero exit. One after another in a fixed order, so the answer is the same on every run.
 ``dp`` needs no attempts: its first layer is free (redundancy.schemes.dp.oracle).
 
-``extra["free_start"]``: the start taken (``q0``, rad; ``start``, its place in the order, from 1),
+The Result's ``free_start`` (redundancy.solver.sections.FreeStartRecord): the start taken
+(``q0``, rad; ``start``, its place in the order, from 1),
 how many were ``tried`` of how many ``starts``, whether it ``passed``, and each attempt's start,
 exit code, minimum clearance and time.
 """
@@ -21,6 +22,7 @@ from collections.abc import Callable
 
 from ..errors import SolveError
 from ..solver.results import Result
+from ..solver.sections import FreeStartRecord
 from .base import Progress, Scheme
 from .costate.race import rank
 
@@ -72,8 +74,7 @@ class FreeStart(Scheme):
             raise SolveError(f"{failure} (from each of the {len(starts)} free starts)", exit_code=failure.exit_code)
         passed = [(i, r) for i, r in results if attempts[i]["exit"] == 0]
         index, best = passed[0] if passed else max(results, key=lambda item: (rank(item[1]), -item[0]))
-        best.extra["free_start"] = {"q0": best.problem.q0.tolist(), "tried": len(attempts), "by": BY,
-                                    "start": index + 1, "starts": len(starts), "passed": bool(passed),
-                                    "attempts": attempts}
+        best.free_start = FreeStartRecord(best.problem.q0.tolist(), len(attempts), BY, start=index + 1,
+                                          starts=len(starts), passed=bool(passed), attempts=attempts)
         best.wall_time_s = time.perf_counter() - begin  # every attempt's
         return best

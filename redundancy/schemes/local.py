@@ -44,6 +44,7 @@ from ..settings import SchemeSettings
 from ..solver.evaluate import StepState
 from ..solver.limits import JointLimitGuard
 from ..solver.results import Result
+from ..solver.sections import ClearanceTargetRecord
 from .base import Progress, Scheme
 
 __all__ = ["LocalScales", "LocalScheme", "local_scales", "clearance_gradients", "ramp", "damped_inverse",
@@ -150,7 +151,7 @@ class LocalScheme(Scheme):
         result = Scheme.solve(scheme, problem.with_self_pairs(), progress=progress)  # they push self pairs too
         target = self.settings.clearance_target
         if target is not None:
-            result.extra.update({"clearance_target": target, "clearance_target_met": result.min_clearance >= target})
+            result.target = ClearanceTargetRecord(target, result.min_clearance >= target)
         return result
 
     def ignores_beyond(self) -> float | None:

@@ -7,11 +7,12 @@ acceleration, step); ``Result.status()`` the exit code it comes to (of ``run``, 
 sweep's row alike). Writing them is :mod:`redundancy.io.output`'s job.
 For a planner: the arrays ``times``, ``q``, ``qdot``, ``clearance`` (with ``pair_labels``),
 ``costate``; ``to_dict()`` (JSON types, no file); :class:`WarmStart` to seed the next solve.
+What a scheme did beyond the motion is in typed sections (redundancy.solver.sections), None
+where the scheme has none.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +21,20 @@ from ..errors import ConfigError, ExitCode
 from .checks import Status, Verdict, check_motion
 from .limits import limit_violation
 from .rollout import Trajectory
+from .sections import (
+    SECTIONS,
+    ActiveSetRecord,
+    ClearanceTargetRecord,
+    CostateComparison,
+    CostRecord,
+    DescentRecord,
+    DPRecord,
+    FreeStartRecord,
+    HorizonRecord,
+    RaceRecord,
+    RolloutTotals,
+    WarmStartRecord,
+)
 from .shooting import ShootingReport
 
 __all__ = ["Result", "Status", "WarmStart"]
@@ -27,7 +42,9 @@ __all__ = ["Result", "Status", "WarmStart"]
 
 @dataclass(eq=False)
 class Result:
-    """One scheme's solution of one problem."""
+    """One scheme's solution of one problem. The sections (``totals`` to ``horizon``) are what
+    the scheme did beyond the motion, each None where it has none; ``summary()`` writes them in
+    the order the solve attached them (set them to something other than None)."""
 
     scheme_name: str
     problem: object  #: the Problem solved (kept for labels and drawing)
@@ -39,7 +56,36 @@ class Result:
     shooting: ShootingReport | None = None
     wall_time_s: float = 0.0
     settings: dict = field(default_factory=dict)  #: the scheme's settings, for the record
-    extra: dict = field(default_factory=dict)  #: scheme-specific figures for summary.json
+    totals: RolloutTotals | None = None  #: the rollouts of every shooting, start and attempt
+    warm_start: WarmStartRecord | None = None  #: what became of a warm start
+    target: ClearanceTargetRecord | None = None  #: the clearance target, met or not (and the weight scale)
+    #: the global scheme's continuation: one entry per shooting or start (redundancy.schemes.costate.history)
+    continuation: list[dict] | None = None
+    active_set: ActiveSetRecord | None = None  #: the pairs that carried costates
+    cost: CostRecord | None = None  #: the discrete cost of the motion
+    fit: str | None = None  #: the start the answer's shooting was fitted to (redundancy.schemes.costate.starts)
+    descent: DescentRecord | None = None  #: the direct scheme's optimizer
+    reference: CostateComparison | None = None  #: the direct scheme's answer against the global scheme's
+    race: RaceRecord | None = None  #: the global scheme's attempts and effort
+    free_start: FreeStartRecord | None = None  #: the start a free start took
+    dp: DPRecord | None = None  #: dp's graph search
+    horizon: HorizonRecord | None = None  #: the moving horizon's controller
+
+    def __setattr__(self, name: str, value) -> None:
+        attached = self.__dict__.setdefault("_attached", [])  # the sections' names, in order: summary() writes them so
+        if name in SECTIONS and value is not None and name not in attached:
+            attached.append(name)
+        object.__setattr__(self, name, value)
+
+    def adopt_sections(self, other: Result) -> None:
+        """``other``'s sections, attached in ``other``'s order."""
+        for name in other._attached:
+            setattr(self, name, getattr(other, name))
+
+    @property
+    def weight_scale(self) -> float:
+        """The weight scale s of the answer (the weights s Q: the global scheme's continuation), 1 without one."""
+        return 1.0 if self.target is None or self.target.weight_scale is None else float(self.target.weight_scale)
 
     # --- arrays, one row per path point ---------------------------------------------------------
     @property
@@ -108,7 +154,7 @@ class Result:
         the scheme's path tolerance and clearance target; computed once."""
         verdict = self.__dict__.get("_verdict")
         if verdict is None:
-            target = self.extra.get("clearance_target", self.problem.settings.clearance_target)
+            target = self.problem.settings.clearance_target if self.target is None else self.target.clearance
             timed = self.retimed
             verdict = check_motion(self.problem, self.trajectory.q, path_tolerance=self.path_tolerance,
                                    clearance_target=target, times=None if timed is None else timed.path_points_times)
@@ -265,7 +311,9 @@ class Result:
             "retiming": None if self.retimed is None else self.retimed.record(),
             "wall_time_s": float(self.wall_time_s),
         }
-        out.update(self.extra)
+        for name in self._attached:
+            section = getattr(self, name)
+            out.update(section.summary() if hasattr(section, "summary") else {name: section})
         return out
 
     def status(self) -> Status:
@@ -275,7 +323,7 @@ class Result:
         else OK (0): 0 only when every check of the verdict passes."""
         if not self.converged:
             message = (self.shooting.message if self.shooting is not None
-                       else self.extra.get("optimizer_message", "not converged"))
+                       else self.descent.message if self.descent is not None else "not converged")
             return Status(ExitCode.NOT_CONVERGED, f"{self.scheme_name} did not converge: {message}")
         off = self.off_path_points()
         if off:
@@ -285,13 +333,13 @@ class Result:
                           f"{worst['distance']:.4g} (singular or out of reach)")
         status = self.verdict.status()  # the judge: not the scheme's own claim (clearance_target_met)
         if status.code == ExitCode.TARGET_NOT_MET:
-            e = self.extra
-            where = (f" at weight scale {e['weight_scale']:.4g} (tried up to {e['weight_scale_tried']:.4g})"
-                     if "weight_scale" in e else "")
-            if e.get("effort", 0.0) >= e.get("effort_budget", math.inf):
-                where += f"; its effort budget of {e['effort_budget']:g} rollouts spent"
+            t, race = self.target, self.race
+            where = (f" at weight scale {t.weight_scale:.4g} (tried up to {t.weight_scale_tried:.4g})"
+                     if t is not None and t.weight_scale is not None else "")
+            if race is not None and race.effort_budget is not None and (race.effort or 0.0) >= race.effort_budget:
+                where += f"; its effort budget of {race.effort_budget:g} rollouts spent"
             clearance = self.verdict["clearance"]
-            target = e.get("clearance_target", clearance.bound)
+            target = clearance.bound if t is None else t.clearance
             return Status(ExitCode.TARGET_NOT_MET, f"clearance target {target:g} not reached: "
                           f"best min clearance {clearance.value:.4g}{where}")
         return status
@@ -332,12 +380,14 @@ class WarmStart:
             jacobian = None if jacobian is None else np.array(jacobian, dtype=float)
         else:
             lam = np.array([np.interp(time, tr.times, column) for column in tr.costate.T])
-        chain = result.extra.get("warm_start", {})  # a chain's first solve is the reference
-        cold, cold_jacobian = chain.get("reference_rollouts"), chain.get("reference_jacobian_rollouts")
-        total = result.extra.get("rollouts_total", result.shooting.rollouts if result.shooting else 1)
-        total_jacobian = result.extra.get("jacobian_rollouts_total",
-                                          result.shooting.jacobian_rollouts if result.shooting else 0)
-        return cls(lambda0=lam, weight_scale=float(result.extra.get("weight_scale", 1.0)),
+        chain = result.warm_start or WarmStartRecord()  # a chain's first solve is the reference
+        cold, cold_jacobian = chain.reference_rollouts, chain.reference_jacobian_rollouts
+        if result.totals is not None:
+            total, total_jacobian = result.totals.rollouts, result.totals.jacobian_rollouts
+        else:
+            total, total_jacobian = (result.shooting.rollouts, result.shooting.jacobian_rollouts) if result.shooting \
+                else (1, 0)
+        return cls(lambda0=lam, weight_scale=result.weight_scale,
                    pairs=tuple(result.pair_labels), influence_distance=result.settings.get("influence_distance"),
                    rollouts=int(cold or total), jacobian_rollouts=int(cold_jacobian or total_jacobian),
                    jacobian=jacobian)

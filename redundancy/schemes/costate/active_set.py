@@ -26,15 +26,16 @@ from ...errors import NonFiniteRollout
 from ...kinematics.state import KinematicState
 from ...solver.costs import pair_influence
 from ...solver.results import Result, WarmStart
+from ...solver.sections import ActiveSetRecord, CostRecord, RolloutTotals
 from ...solver.shooting import RolloutOutcome
 from .continuation import Continuation
 from .history import continuation_entry, min_clearance, trajectory_min_clearance
 from .motion import own_cost, recorded_motion
 from .signals import PairsJoin, SameExtremal
-from .starts import FIRST_ORDER_SCALE, first_order_costate
+from .starts import FIRST_ORDER_SCALE, Start, first_order_costate
 
 __all__ = ["ACTIVE_ROUNDS", "applies", "costate_rows", "embed", "embed_jacobian", "pair_watch",
-           "continuation_on_active_pairs"]
+           "ActiveSet"]
 
 #: rounds of the active set (a continuation, then the check over every pair) before every pair joins
 ACTIVE_ROUNDS = 3
@@ -95,89 +96,136 @@ def pair_watch(problem, active: np.ndarray, distance: float | np.ndarray):
     return watch
 
 
-def continuation_on_active_pairs(  # long: one loop over the rounds, which carry the pairs, warm start, history, counts
-        scheme, problem, progress, seen=None, first=None) -> Result:
-    """GlobalCostate's continuation (redundancy.schemes.costate.continuation) on the active pairs, checked over
-    every pair, as a Result of ``problem`` (lambda(t0) and the trajectory over every pair).
-    ``extra["active_pairs"]``: the labels of the pairs that carried costates;
-    ``extra["active_rounds"]``: the continuations run. ``seen``: as GlobalCostate.continuation's
-    (each round's first solution is checked against it); ``first``: (lambda0 / scale over every
-    pair, its record, scale), a start other than least norm's first-order costate
-    (redundancy.schemes.costate.starts): the set starts as its pairs, and each round is ``single``
-    (Continuation)."""
-    start = time.perf_counter()
-    s, rows = scheme.settings, len(problem.robot.point_rows)
-    size, P = scheme.costate_size(problem), problem.proximity.size
-    first_order, entry, *fitted = first or first_order_costate(
-        scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, size)
-    given = None if s.shooting.lambda0 is None else np.asarray(s.shooting.lambda0, dtype=float)
-    active = np.any(first_order.reshape(P, rows) != 0.0, axis=1)
-    if given is not None:
-        active |= np.any(given.reshape(P, rows) != 0.0, axis=1)
-    if not active.any():  # least norm never comes within d_i: every pair, as without the set
-        return scheme.continuation(problem, progress, every_pair=True, seen=seen)
-    history, warm, warm_full = ([entry] if entry else []), None, None  # warm_full: its lambda0 over every pair
-    extra_rollouts = {"rollouts_total": entry["rollouts"] if entry else 0, "jacobian_rollouts_total": 0}
-    for round_ in range(1, ACTIVE_ROUNDS + 2):
-        if round_ > ACTIVE_ROUNDS:  # every pair, from the last solution's costate put in place over every pair
-            active = np.ones(P, dtype=bool)
-            warm = None if warm is None else WarmStart(lambda0=warm_full, weight_scale=warm.weight_scale)
+class ActiveSet:
+    """GlobalCostate's continuation (redundancy.schemes.costate.continuation) on the active pairs,
+    checked over every pair, by the rounds of the module docstring; :meth:`run` gives its Result
+    of ``problem`` (lambda(t0) and the trajectory over every pair), whose ``active_set`` names the
+    pairs that carried costates and counts the rounds. ``seen``: as GlobalCostate.continuation's
+    (each round's first solution is checked against it); ``first``: a start other than least
+    norm's first-order costate (redundancy.schemes.costate.starts.Start, over every pair): the set
+    starts as its pairs, and each round is ``single`` (Continuation)."""
+
+    def __init__(self, scheme, problem, progress=None, seen=None, first: Start | None = None) -> None:
+        s = scheme.settings
+        self.scheme, self.problem, self.progress, self.seen, self.first = scheme, problem, progress, seen, first
+        self.began = time.perf_counter()
+        self.rows, P = len(problem.robot.point_rows), problem.proximity.size
+        #: the start over every pair (least norm's first-order costate unless ``first``)
+        self.start = first or first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE),
+                                                  FIRST_ORDER_SCALE, scheme.costate_size(problem))
+        self.given = None if s.shooting.lambda0 is None else np.asarray(s.shooting.lambda0, dtype=float)
+        self.active = np.any(self.start.lambda0.reshape(P, self.rows) != 0.0, axis=1)  #: the pairs with costates
+        if self.given is not None:
+            self.active |= np.any(self.given.reshape(P, self.rows) != 0.0, axis=1)
+        self.labels: list[str] = []  #: the active pairs' labels
+        record = self.start.record
+        self.history = [record] if record else []  #: the continuation's record over the rounds
+        self.rollouts = record["rollouts"] if record else 0  #: every round's rollouts and the checks'
+        self.jacobian_rollouts = 0  #: of them, those with sensitivities
+        self.warm: WarmStart | None = None  #: the next round's start, on its pairs
+        self.warm_full: np.ndarray | None = None  #: its lambda0 over every pair
+        self.round = 0  #: the rounds run
+        self.lambda0 = self.scale = self.outcome = self.motion = None  #: the last round's answer over every pair
+
+    def run(self) -> Result:
+        """The rounds until no pair joins (or ACTIVE_ROUNDS, then every pair), and the answer;
+        the continuation over every pair where least norm's motion never comes within d_i, or the
+        answer's motion is not finite over every pair."""
+        scheme, problem, progress = self.scheme, self.problem, self.progress
+        if not self.active.any():  # least norm never comes within d_i: every pair, as without the set
+            return scheme.continuation(problem, progress, every_pair=True, seen=self.seen)
+        last = None  # the last round's Result (the last round is over every pair: no pair joins it)
+        for round_ in range(1, ACTIVE_ROUNDS + 2):
+            self.round = round_
+            if round_ > ACTIVE_ROUNDS:  # every pair, from the last solution's costate put in place over every pair
+                self.active = np.ones(problem.proximity.size, dtype=bool)
+                self.warm = None if self.warm is None else WarmStart(lambda0=self.warm_full,
+                                                                      weight_scale=self.warm.weight_scale)
+            result = self.continuation_round()
+            if result is not None:
+                last = result
+                if not self.checked(result):
+                    break
+        if self.outcome.payload is None:  # then the continuation over every pair answers, as without the set
+            return scheme.continuation(problem, progress, every_pair=True, first=self.first)
+        return self.answer(last)
+
+    def continuation_round(self) -> Result | None:
+        """One round's continuation on the active pairs: its Result, or None where pairs joined
+        (the next round then starts from that solution, on them too)."""
+        active, rows = self.active, self.rows
         index = costate_rows(active, rows)
-        labels = [label for label, a in zip(problem.pair_labels, active) if a]
-        sub, sub_scheme = _round(scheme, problem, active, labels, None if given is None else given[index])
-        round_first = (first_order[index], None, *fitted) if given is None and warm is None else None
-        continuation = Continuation(sub_scheme, sub, progress, warm, first=round_first, with_cost=False, seen=seen,
-                                    single=bool(fitted))
+        self.labels = [label for label, a in zip(self.problem.pair_labels, active) if a]
+        sub, sub_scheme = _round(self.scheme, self.problem, active, self.labels,
+                                 None if self.given is None else self.given[index])
+        fitted = self.start.scale is not None
+        first = Start(self.start.lambda0[index], None, self.start.scale) \
+            if self.given is None and self.warm is None else None
+        continuation = Continuation(sub_scheme, sub, self.progress, self.warm, first=first, with_cost=False,
+                                    seen=self.seen, single=fitted)
         try:
-            result = continuation.run()
+            return continuation.run()
         except SameExtremal as same:  # with the rollouts run here
-            same.rollouts += extra_rollouts["rollouts_total"]
-            same.jacobian_rollouts += extra_rollouts["jacobian_rollouts_total"]
+            same.rollouts += self.rollouts
+            same.jacobian_rollouts += self.jacobian_rollouts
             raise
         except PairsJoin as join:  # on with the pairs that came near, from that solution
             done = continuation.history + [continuation_entry(join.scale, join.report, "pairs join")]
-            history += done
-            for key, kind in (("rollouts_total", "rollouts"), ("jacobian_rollouts_total", "jacobian_rollouts")):
-                extra_rollouts[key] += sum(entry[kind] for entry in done)
-            warm_full, active = embed(join.report.lambda0, active, rows), join.near
-            warm = WarmStart(lambda0=warm_full[costate_rows(active, rows)], weight_scale=join.scale)
-            continue
-        history += result.extra.get("continuation", [])
-        for key in extra_rollouts:
-            extra_rollouts[key] += result.extra[key]
-        lambda0 = embed(result.shooting.lambda0, active, rows)
-        scale = float(result.extra.get("weight_scale", 1.0))
+            self.history += done
+            self.rollouts += sum(entry["rollouts"] for entry in done)
+            self.jacobian_rollouts += sum(entry["jacobian_rollouts"] for entry in done)
+            self.warm_full, self.active = embed(join.report.lambda0, active, rows), join.near
+            self.warm = WarmStart(lambda0=self.warm_full[costate_rows(self.active, rows)], weight_scale=join.scale)
+            return None
+
+    def checked(self, result: Result) -> bool:
+        """The round's answer checked over every pair (the shooting's own rollout where it was over
+        every pair): whether another round follows, with the pairs that came within d_i."""
+        s, active = self.scheme.settings, self.active
+        self.history += result.continuation or []
+        self.rollouts += result.totals.rollouts
+        self.jacobian_rollouts += result.totals.jacobian_rollouts
+        self.lambda0, self.scale = embed(result.shooting.lambda0, active, self.rows), result.weight_scale
         # the check, and the cost's rollout: the shooting's own
         outcome, ran, motion = result.shooting.outcome, 0, result.shooting.outcome.motion
         if motion is None:  # a round on some of the pairs: one rollout over every pair
-            (outcome, motion), ran = _every_pair(scheme, problem, lambda0, scale), 1
+            (outcome, motion), ran = _every_pair(self.scheme, self.problem, self.lambda0, self.scale), 1
+        self.outcome, self.motion = outcome, motion
         if outcome.payload is None:  # not finite over every pair (the same motion should not be)
-            break
-        extra_rollouts["rollouts_total"] += ran
-        history.append({"weight_scale": scale, "converged": bool(result.converged), "kind": "every pair",
-                        "iterations": 0, "rollouts": ran, "jacobian_rollouts": 0,
-                        "min_clearance": trajectory_min_clearance(outcome.payload)})
-        near = outcome.payload.clearance.min(axis=0) < pair_influence(problem.proximity, s.influence_distance)
+            return False
+        self.rollouts += ran
+        self.history.append({"weight_scale": self.scale, "converged": bool(result.converged), "kind": "every pair",
+                             "iterations": 0, "rollouts": ran, "jacobian_rollouts": 0,
+                             "min_clearance": trajectory_min_clearance(outcome.payload)})
+        near = outcome.payload.clearance.min(axis=0) < pair_influence(self.problem.proximity, s.influence_distance)
         grown = active | near  # came within d_i
-        spent = scheme.effort is not None and scheme.effort.spent()  # the solve's effort budget: no more rounds
+        spent = self.scheme.effort is not None and self.scheme.effort.spent()  # the solve's effort budget: no more
         if active.all() or np.array_equal(grown, active) or spent:
-            break
-        active, warm_full = grown, lambda0
-        warm = WarmStart(lambda0=lambda0[costate_rows(active, rows)], weight_scale=scale)
-    if outcome.payload is None:  # then the continuation over every pair answers, as without the set
-        return scheme.continuation(problem, progress, every_pair=True, first=first)
-    report = dataclasses.replace(result.shooting, lambda0=lambda0, jacobian_point=None,  # motion used: dropped
-                                 outcome=dataclasses.replace(outcome, motion=None),
-                                 broyden_jacobian=embed_jacobian(result.shooting.jacobian_at_solution, active, rows))
-    full = Result(scheme.name, problem, outcome.payload, converged=result.converged,
-                  path_tolerance=scheme.path_tolerance(problem), shooting=report,
-                  wall_time_s=time.perf_counter() - start, settings=scheme.record())
-    full.extra.update(result.extra)
-    full.extra.update(extra_rollouts, continuation=history, active_pairs=labels, active_rounds=round_)
-    full.extra["cost"], full.extra["cost_eq31"] = own_cost(scheme, problem, lambda0, scale, motion)
-    if s.clearance_target is not None:
-        full.extra["clearance_target_met"] = bool(result.converged and min_clearance(report) >= s.clearance_target)
-    return full
+            return False
+        self.active, self.warm_full = grown, self.lambda0
+        self.warm = WarmStart(lambda0=self.lambda0[costate_rows(grown, self.rows)], weight_scale=self.scale)
+        return True
+
+    def answer(self, result: Result) -> Result:
+        """The last round's ``result`` over every pair: its sections, the rounds' totals and
+        record, the active set, the cost, and the target judged over every pair."""
+        scheme, problem, s = self.scheme, self.problem, self.scheme.settings
+        report = dataclasses.replace(result.shooting, lambda0=self.lambda0, jacobian_point=None,  # motion used: dropped
+                                     outcome=dataclasses.replace(self.outcome, motion=None),
+                                     broyden_jacobian=embed_jacobian(result.shooting.jacobian_at_solution,
+                                                                     self.active, self.rows))
+        full = Result(scheme.name, problem, self.outcome.payload, converged=result.converged,
+                      path_tolerance=scheme.path_tolerance(problem), shooting=report,
+                      wall_time_s=time.perf_counter() - self.began, settings=scheme.record())
+        full.adopt_sections(result)
+        full.totals = RolloutTotals(self.rollouts, self.jacobian_rollouts)
+        full.continuation = self.history
+        full.active_set = ActiveSetRecord(self.labels, self.round)
+        full.cost = CostRecord(*own_cost(scheme, problem, self.lambda0, self.scale, self.motion))
+        if s.clearance_target is not None:
+            full.target = dataclasses.replace(
+                full.target, met=bool(result.converged and min_clearance(report) >= s.clearance_target))
+        return full
 
 
 def _round(scheme, problem, active: np.ndarray, labels: list, given: np.ndarray | None):

@@ -41,11 +41,12 @@ import numpy as np
 
 from ...errors import NonFiniteRollout
 from ...solver.results import Result, WarmStart
+from ...solver.sections import ClearanceTargetRecord, CostRecord, RolloutTotals, WarmStartRecord
 from ...solver.shooting import ShootingReport
 from .history import continuation_entry, min_clearance
 from .motion import own_cost
 from .signals import SameExtremal
-from .starts import FIRST_ORDER_SCALE, first_order_costate
+from .starts import FIRST_ORDER_SCALE, Start, first_order_costate
 
 __all__ = ["Continuation", "FirstSolutions", "check_seen", "predict", "tangent", "fit_warm_start", "warm_record",
            "warm_savings", "START_SCALES", "STEP_ITERATIONS", "WARM_ITERATIONS", "FIRST_ITERATIONS",
@@ -85,16 +86,16 @@ SAME_MOTION = 1e-4
 class Continuation:
     """One continuation of ``scheme`` (a GlobalCostate) over ``problem``'s pairs, by the stages of
     the module docstring; :meth:`run` gives its Result. ``warm``: a WarmStart that fits the
-    problem; ``first``: (lambda0 / scale, its record or None[, scale]), the first-order costate
-    when already known, or a start at its own scale, which makes it ``single``; ``with_cost``: the
+    problem; ``first``: the first-order costate when already known, or a start at its own scale
+    (a Start with a ``scale``), which makes it ``single``; ``with_cost``: the
     cost reported; ``seen``: the solve's first solutions (:func:`check_seen`)."""
 
-    def __init__(self, scheme, problem, progress=None, warm: WarmStart | None = None, *, first: tuple | None = None,
+    def __init__(self, scheme, problem, progress=None, warm: WarmStart | None = None, *, first: Start | None = None,
                  with_cost: bool = True, seen: FirstSolutions | None = None, single: bool = False) -> None:
         s = scheme.settings
         self.scheme, self.problem, self.progress, self.warm = scheme, problem, progress, warm
         self.first, self.with_cost, self.seen = first, with_cost, seen
-        self.single = single or (first is not None and len(first) > 2)
+        self.single = single or (first is not None and first.scale is not None)
         self.target = s.clearance_target  #: the clearance target (model units), or None
         self.began = time.perf_counter()
         lambda0 = s.shooting.lambda0
@@ -102,7 +103,7 @@ class Continuation:
         self.guess = np.zeros(scheme.costate_size(problem)) if lambda0 is None else np.asarray(lambda0, dtype=float)
         self.start_scale = 1.0  #: the scale of the first solve (the warm start's where it converged)
         self.history: list[dict] = []  #: the record (redundancy.schemes.costate.history), as it grows
-        self.warm_note: dict = {}  #: what the warm start's shooting did (``extra["warm_start"]``)
+        self.warm_note: WarmStartRecord | None = None  #: what the warm start's shooting did
         self.accepted: list[tuple[float, ShootingReport]] = []  #: (log scale, converged shooting)
         self.best_scale, self.best = 1.0, None  #: the best solution so far and its scale
         self.below = None  #: (scale, report): the largest scale known short of the target
@@ -147,10 +148,11 @@ class Continuation:
         if warm is not None and (warm.converged or self.single):
             return warm
         if self.scheme.settings.shooting.lambda0 is None and self.scheme.untuned:  # the first order, or a start's
-            self.guess, entry, *fitted = self.first or first_order_costate(
+            start = self.first or first_order_costate(
                 self.scheme.residual_map(self.problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, self.guess.size)
-            self.history += [entry] if entry else []
-            self.start_scale = fitted[0] if fitted else self.start_scale
+            self.guess = start.lambda0
+            self.history += [start.record] if start.record else []
+            self.start_scale = start.scale if start.scale is not None else self.start_scale
         report = self._shoot_start()
         if warm is not None and not report.converged and self.target is None \
                 and warm.residual_norm < report.residual_norm:
@@ -230,26 +232,27 @@ class Continuation:
         return self.target is not None and self.best.converged and min_clearance(self.best) >= self.target
 
     def result(self) -> Result:
-        """The best solution as a Result: ``extra`` with the rollouts, and with a target whether it
-        was met, the weight scale, the largest tried, the weights and the continuation's record."""
+        """The best solution as a Result, with its rollout totals, the warm start's record, and with
+        a target whether it was met, the weight scale, the largest tried, the weights and the
+        continuation's record; with ``with_cost``, its cost."""
         scheme, problem, best = self.scheme, self.problem, self.best
         if best.outcome.payload is None:
             raise NonFiniteRollout(f"{scheme.name}: no finite rollout from lambda0 = {self.guess.tolist()} "
                                    f"({best.message})")
-        extra = {"rollouts_total": sum(entry["rollouts"] for entry in self.history),
-                 "jacobian_rollouts_total": sum(entry["jacobian_rollouts"] for entry in self.history)}
-        extra |= {"warm_start": self.warm_note | warm_savings(self.warm, extra)} if self.warm is not None else {}
-        if self.target is not None:
-            extra |= {"clearance_target": self.target, "clearance_target_met": bool(self.reached()),
-                      "weight_scale": float(self.best_scale), "weight_scale_tried": float(self.tried),
-                      "weights": (self.best_scale * np.asarray(scheme.settings.Q)).tolist(),
-                      "continuation": self.history}
         result = Result(scheme.name, problem, best.outcome.payload, converged=best.converged,
                         path_tolerance=scheme.path_tolerance(problem), shooting=best,
                         wall_time_s=time.perf_counter() - self.began, settings=scheme.record())
-        result.extra.update(extra)
+        result.totals = RolloutTotals(sum(entry["rollouts"] for entry in self.history),
+                                      sum(entry["jacobian_rollouts"] for entry in self.history))
+        if self.warm is not None:
+            result.warm_start = dataclasses.replace(self.warm_note, **warm_savings(self.warm, result.totals))
+        if self.target is not None:
+            result.target = ClearanceTargetRecord(self.target, bool(self.reached()), float(self.best_scale),
+                                                  float(self.tried),
+                                                  (self.best_scale * np.asarray(scheme.settings.Q)).tolist())
+            result.continuation = self.history
         if self.with_cost:
-            result.extra["cost"], result.extra["cost_eq31"] = own_cost(scheme, problem, best.lambda0, self.best_scale)
+            result.cost = CostRecord(*own_cost(scheme, problem, best.lambda0, self.best_scale))
         return result
 
     def _shoot_start(self) -> ShootingReport:
@@ -378,38 +381,39 @@ def tangent(report: ShootingReport) -> tuple[np.ndarray, float] | None:
     return direction, slope
 
 
-def fit_warm_start(warm_start, problem, size: int) -> tuple[WarmStart | None, dict]:
-    """The WarmStart to use and a note; (None, why not) when it does not fit ``problem``."""
+def fit_warm_start(warm_start, problem, size: int) -> tuple[WarmStart | None, WarmStartRecord]:
+    """The WarmStart to use and a note (empty: the continuation's warm shooting fills it); (None,
+    why not) when it does not fit ``problem``."""
     if warm_start is None:
-        return None, {}
+        return None, WarmStartRecord()
     if isinstance(warm_start, Result):
         if warm_start.trajectory.costate is None:
-            return None, {"used": False, "reason": f"a {warm_start.scheme_name} result has no costate"}
+            return None, WarmStartRecord(used=False, reason=f"a {warm_start.scheme_name} result has no costate")
         warm_start = WarmStart.from_result(warm_start)
     lam = np.asarray(warm_start.lambda0, dtype=float).reshape(-1)
     pairs = list(problem.pair_labels)
     if warm_start.pairs is not None and list(warm_start.pairs) != pairs:
-        return None, {"used": False, "reason": f"its pairs {list(warm_start.pairs)} are not these {pairs}"}
+        return None, WarmStartRecord(used=False, reason=f"its pairs {list(warm_start.pairs)} are not these {pairs}")
     if lam.size != size or not np.all(np.isfinite(lam)):
-        return None, {"used": False, "reason": f"its lambda0 has {lam.size} values (finite: "
-                      f"{bool(np.all(np.isfinite(lam)))}), this costate {size}"}
-    return dataclasses.replace(warm_start, lambda0=lam), {}
+        return None, WarmStartRecord(used=False, reason=f"its lambda0 has {lam.size} values (finite: "
+                                     f"{bool(np.all(np.isfinite(lam)))}), this costate {size}")
+    return dataclasses.replace(warm_start, lambda0=lam), WarmStartRecord()
 
 
-def warm_record(scale: float, report: ShootingReport) -> dict:
-    """What a warm start's shooting at the weight scale ``scale`` did (``extra["warm_start"]``)."""
-    return {"used": True, "weight_scale": scale, "converged": bool(report.converged), "method": report.method,
-            "iterations": int(report.iterations), "newton_iterations": report.newton_iterations,
-            "rollouts": int(report.rollouts), "jacobian_rollouts": int(report.jacobian_rollouts)}
+def warm_record(scale: float, report: ShootingReport) -> WarmStartRecord:
+    """What a warm start's shooting at the weight scale ``scale`` did."""
+    return WarmStartRecord(used=True, weight_scale=scale, converged=bool(report.converged), method=report.method,
+                           iterations=int(report.iterations), newton_iterations=report.newton_iterations,
+                           rollouts=int(report.rollouts), jacobian_rollouts=int(report.jacobian_rollouts))
 
 
-def warm_savings(warm: WarmStart, extra: dict) -> dict:
-    """The rollouts a warm-started solve (its ``extra`` totals) saved against the cold solve its
-    chain of warm starts began with, where ``warm`` says how many that took."""
+def warm_savings(warm: WarmStart, totals: RolloutTotals) -> dict:
+    """The rollouts a warm-started solve (its ``totals``) saved against the cold solve its chain
+    of warm starts began with, where ``warm`` says how many that took (WarmStartRecord's fields)."""
     note = {}
     for kind in ("rollouts", "jacobian_rollouts"):
         reference = getattr(warm, kind)
         if reference is not None:
             note[f"reference_{kind}"] = int(reference)
-            note[f"{kind}_saved"] = int(reference) - extra[f"{kind}_total"]
+            note[f"{kind}_saved"] = int(reference) - getattr(totals, kind)
     return note

@@ -19,7 +19,7 @@ def meets_target(result) -> bool:
     """Whether an attempt's Result ends the race: it met the clearance target and its motion
     passes every check of the verdict (limits, speed, acceleration, self clearance:
     redundancy.solver.checks), so that a start whose motion the robot cannot run does not win."""
-    return bool(result.extra.get("clearance_target_met")) and result.verdict.passed
+    return bool(result.target is not None and result.target.met) and result.verdict.passed
 
 
 class Effort:

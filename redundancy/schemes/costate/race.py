@@ -43,6 +43,7 @@ import traceback
 from ...errors import NonFiniteRollout
 from ...settings import DEFAULT_SUBSTEPS
 from ...solver.results import Result
+from ...solver.sections import RaceRecord, RolloutTotals
 from .attempt_process import die_with_parent
 from .effort import Effort, _Unshared, meets_target
 from .history import trajectory_min_clearance
@@ -77,16 +78,16 @@ class Attempt:
 
 def attempt_record(result, start: str) -> dict:
     """What one attempt of the global scheme's solve tried (from ``start``: "first order",
-    "zero", "warm start", "lambda0 given") and gave (``extra["attempts"]``)."""
+    "zero", "warm start", "lambda0 given") and gave (RaceRecord.attempts)."""
     return {"start": start,
             "influence_distance": result.settings["influence_distance"], "substeps": result.settings["substeps"],
-            "clearance_target_met": result.extra["clearance_target_met"], "converged": result.converged,
+            "clearance_target_met": result.target.met, "converged": result.converged,
             "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s,
-            **({"fit": result.extra["fit"]} if "fit" in result.extra else {})}
+            **({"fit": result.fit} if result.fit is not None else {})}
 
 
 def attempt_label(result, start: str) -> str:
-    """``extra["attempt_won"]``: the winning attempt's start and the settings its answer used."""
+    """RaceRecord.attempt_won: the winning attempt's start and the settings its answer used."""
     return (f"{start}, influence distance {result.settings['influence_distance']:.4g}, "
             f"{result.settings['substeps']} substeps")
 
@@ -342,9 +343,9 @@ class Race:
         if self.counted_effort is not None:
             ends = [self.offsets[i] + o.effort for i, o in self.ended.items() if o.status != "not run"]
             met = self.best.value
-            result.extra["effort"] = met if math.isfinite(met) else max([self.first_effort.value] + ends)
-            if math.isfinite(self.deadline):
-                result.extra["effort_budget"] = self.deadline
+            effort = met if math.isfinite(met) else max([self.first_effort.value] + ends)
+            result.race = dataclasses.replace(result.race or RaceRecord(), effort=effort,
+                                              effort_budget=self.deadline if math.isfinite(self.deadline) else None)
         return result
 
     def first_attempt(self, outcome, start: str, settings) -> Attempt:
@@ -359,9 +360,9 @@ class Race:
         """The Result that won (or, where none met the target, the best: converged, then the
         largest clearance) of ``attempts`` (the first attempt's, :meth:`first_attempt`, then the
         others' from :meth:`finish`), and ``missed`` (the dp phase's Result, short of the target:
-        redundancy.schemes.costate.starts). Its ``extra``: ``attempts`` (what each tried and gave,
-        its effort and where it began, whether it won), ``attempt_won``, and the rollouts of every
-        attempt in ``rollouts_total``."""
+        redundancy.schemes.costate.starts). Its ``race``: ``attempts`` (what each tried and gave,
+        its effort and where it began, whether it won) and ``attempt_won``; its ``totals``: the
+        rollouts of every attempt."""
         offsets = [0.0] + [self.offsets.get(i) for i in range(len(attempts) - 1)]  # None: never queued
         done = {i: a.result for i, a in enumerate(attempts) if a.status == "done"}
         met = [(offsets[i] + attempts[i].effort, i) for i, result in done.items() if meets_target(result)]
@@ -375,9 +376,8 @@ class Race:
                 "substeps": a.settings.steps_per_segment, a.status: a.why}
             records.append({**record, "effort": a.effort, "begun_at_effort": offsets[i],
                             "won": i == won and bool(met)})
-        for key, counted in (("rollouts_total", "rollouts"), ("jacobian_rollouts_total", "jacobian_rollouts")):
-            best.extra[key] = sum(a.result.extra[key] if a.status == "done" else getattr(a, counted)
-                                  for a in attempts)
-        best.extra["attempts"] = records
-        best.extra["attempt_won"] = attempt_label(best, attempts[won].start) if met else None
+        best.totals = RolloutTotals(*(sum(getattr(a.result.totals, kind) if a.status == "done" else getattr(a, kind)
+                                          for a in attempts) for kind in ("rollouts", "jacobian_rollouts")))
+        best.race = dataclasses.replace(best.race or RaceRecord(), attempts=records,
+                                        attempt_won=attempt_label(best, attempts[won].start) if met else None)
         return best

@@ -14,14 +14,14 @@ from ...solver.results import Result, WarmStart
 from ...solver.rollout import rollout
 from ...solver.shooting import RolloutOutcome, ShootingReport, shoot
 from ..base import Progress, Scheme
-from .active_set import applies as active_set_applies, continuation_on_active_pairs
+from .active_set import ActiveSet, applies as active_set_applies
 from .continuation import Continuation, FirstSolutions, fit_warm_start
 from .dynamics import CostateDynamics
 from .effort import meets_target
 from .motion import motion_controls, recorded_motion
 from .race import Race, attempt_variants
 from .signals import Outrun
-from .starts import ATTEMPT_BUDGET, MOTION_START, motion_attempt, oracle_phase
+from .starts import ATTEMPT_BUDGET, MOTION_START, Start, motion_attempt, oracle_phase
 
 __all__ = ["GlobalCostate", "INFLUENCE_WIDENING"]
 
@@ -174,8 +174,8 @@ class GlobalCostate(Scheme):
         ``warm_start`` (a previous result of a problem with the same pairs, or a WarmStart): the
         first shooting starts from its lambda(t0) and, with a clearance target, at its weight
         scale and influence distance; if that shooting fails, the cold start follows.
-        ``extra["warm_start"]`` says what was used, ``extra["rollouts_total"]`` counts every
-        attempt's (``jacobian_rollouts_total``: with sensitivities, about 4 plain ones each)."""
+        ``warm_start`` says what was used, ``totals`` counts every attempt's rollouts (its
+        ``jacobian_rollouts``: with sensitivities, about 4 plain ones each)."""
         start = time.perf_counter()
         # the robot's self pairs are pushed where the library chose the weights (the bounded cost, its
         # active set); where Q is given it weighs x_k - c of an obstacle (eq. 19): they are only checked
@@ -211,10 +211,10 @@ class GlobalCostate(Scheme):
             try:
                 result = scheme.continuation(problem, progress, warm, seen=None if warm else seen)
                 if records:  # the dp phase's (redundancy.schemes.costate.starts), before it
-                    result.extra["continuation"] = records + result.extra["continuation"]
+                    result.continuation = records + result.continuation
                 race.first_effort.settle(result)
                 if warm_start is not None:
-                    result.extra["warm_start"] = {**note, **result.extra.get("warm_start", {})}
+                    result.warm_start = note.over(result.warm_start)
             except Outrun as exc:  # another start met the target before
                 result = str(exc)
             if not variants or not (race.started or race.offsets or not meets_target(result)):
@@ -224,24 +224,23 @@ class GlobalCostate(Scheme):
             race.stop()
         attempts = [race.first_attempt(result, "warm start" if warm else first, settings), *outcomes]
         best = race.stamp(race.answer(attempts, missed=phase_missed))
-        best.extra["attempts"][:0] = [missed] if missed else []  # its effort is the first attempt's too
+        best.race.attempts[:0] = [missed] if missed else []  # its effort is the first attempt's too
         if warm_start is not None:
-            best.extra["warm_start"] = result.extra["warm_start"] if isinstance(result, Result) else note
+            best.warm_start = result.warm_start if isinstance(result, Result) else note
         best.wall_time_s = time.perf_counter() - start
         return best
 
     def continuation(self, problem, progress: Progress | None = None, warm: WarmStart | None = None, *,
-                     first: tuple | None = None, every_pair: bool = False, with_cost: bool = True,
+                     first: Start | None = None, every_pair: bool = False, with_cost: bool = True,
                      seen: FirstSolutions | None = None, single: bool = False) -> Result:
         """The continuation (redundancy.schemes.costate.continuation.Continuation) over
         ``problem``'s pairs if ``every_pair``, else over its active set
         (redundancy.schemes.costate.active_set) where that applies. ``warm``: a WarmStart that
-        fits the problem; ``first``: (lambda0 / scale, its record or None[, scale]), the
-        first-order costate when already known, or a start at its own scale
-        (redundancy.schemes.costate.starts), which is ``single``: its first shooting (or the warm
-        one) is the answer or none is; ``with_cost``: the cost reported; ``seen``: the solve's
+        fits the problem; ``first``: the first-order costate when already known, or a start at
+        its own scale (redundancy.schemes.costate.starts.Start), which is ``single``: its first
+        shooting (or the warm one) is the answer or none is; ``with_cost``: the cost reported; ``seen``: the solve's
         first solutions (redundancy.schemes.costate.continuation.check_seen)."""
         if not every_pair and warm is None and active_set_applies(self, problem):
-            return continuation_on_active_pairs(self, problem, progress, seen, first=first)
+            return ActiveSet(self, problem, progress, seen, first=first).run()
         return Continuation(self, problem, progress, warm, first=first, with_cost=with_cost, seen=seen,
                             single=single).run()

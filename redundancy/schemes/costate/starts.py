@@ -65,6 +65,7 @@ from ...errors import ConfigError, NonFiniteRollout, SolveError
 from ...solver.adjoint import step_count
 from ...solver.descent import descend
 from ...solver.rollout import states_along
+from ...solver.sections import RaceRecord, RolloutTotals
 from ..dp.oracle import planar_geometry, solve_dp
 from ..gradient_projection import GradientProjection
 from ..maciejewski_klein import MaciejewskiKlein
@@ -73,7 +74,7 @@ from .history import start_entry
 from .race import RACE_AFTER, attempt_label, attempt_record, rank
 from .signals import NoMotionStart, OverBudget
 
-__all__ = ["FIRST_ORDER_SCALE", "first_order_costate", "MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET",
+__all__ = ["Start", "FIRST_ORDER_SCALE", "first_order_costate", "MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET",
            "DESCENT_BUDGET", "ATTEMPT_BUDGET", "DESCENT_ITERATIONS", "DESCENT_EVALUATIONS", "MIN_COSINE",
            "FIT_ROLLOUTS", "fitted_start", "local_motion", "motion_start", "descended_start", "motion_attempt",
            "ORACLE_START", "ORACLE_RESOLUTION", "ORACLE_SPACING", "INFLUENCE_PER_CLEARANCE", "ORACLE_BUDGET",
@@ -129,7 +130,19 @@ ORACLE_BUDGET = 2 * RACE_AFTER
 NODE_EFFORT = 0.2
 
 
-def first_order_costate(residual_map, scale: float, size: int) -> tuple[np.ndarray, dict]:
+@dataclasses.dataclass(frozen=True)
+class Start:
+    """A continuation's start (redundancy.schemes.costate.continuation): lambda(t0) at unit weight
+    scale (lambda0 / scale, P p values), its continuation record (redundancy.schemes.costate.history;
+    None: none), and the weight scale its one shooting runs at (None: unit scale, the continuation
+    goes on from it; a fitted start's makes the continuation ``single``)."""
+
+    lambda0: np.ndarray
+    record: dict | None = None
+    scale: float | None = None
+
+
+def first_order_costate(residual_map, scale: float, size: int) -> Start:
     """lambda(t0) at the weights Q to first order in them, ``-r(0; s) / s`` at a small weight
     scale s (``residual_map`` runs at s; at s = 0 the costate is constant and J = I), i.e.
     ``-int_t0^t1 dl/dx_k dt`` along least norm's motion (eq. 26 with the motion held): one
@@ -138,7 +151,7 @@ def first_order_costate(residual_map, scale: float, size: int) -> tuple[np.ndarr
     outcome = residual_map(zero, False)
     guess = -np.asarray(outcome.residual) / scale
     entry = start_entry("first order", float(scale), 1, 0, outcome.payload)
-    return (guess, entry) if np.all(np.isfinite(guess)) else (zero, entry)
+    return Start(guess if np.all(np.isfinite(guess)) else zero, entry)
 
 
 def fitted_start(scheme, problem, qs: np.ndarray, name: str = "the") -> tuple[np.ndarray, float]:
@@ -183,16 +196,16 @@ def local_motion(scheme, problem, local=MaciejewskiKlein):
         raise NoMotionStart(f"{local.name}'s motion failed: {exc}", FIT_ROLLOUTS) from None
 
 
-def motion_start(scheme, problem, motion=None, name: str = MaciejewskiKlein.name) -> tuple[np.ndarray, dict, float]:
-    """The start ``(G_0, its continuation record, s)`` from the motion of ``problem`` by the local
+def motion_start(scheme, problem, motion=None, name: str = MaciejewskiKlein.name) -> Start:
+    """The start (G_0, its continuation record, s) from the motion of ``problem`` by the local
     scheme ``name`` (``motion``: that Trajectory, else :func:`local_motion`'s, Maciejewski-Klein's);
     NoMotionStart where it gives none."""
     motion = local_motion(scheme, problem) if motion is None else motion
     unit_costate, scale = fitted_start(scheme, problem, motion.q, f"{name}'s")
-    return unit_costate, start_entry("motion fit", scale, FIT_ROLLOUTS, 0, motion), scale
+    return Start(unit_costate, start_entry("motion fit", scale, FIT_ROLLOUTS, 0, motion), scale)
 
 
-def descended_start(scheme, problem, motion, scale: float, name: str = "the local") -> tuple[np.ndarray, dict, float]:
+def descended_start(scheme, problem, motion, scale: float, name: str = "the local") -> Start:
     """The start fitted, as :func:`motion_start`'s, to the motion DESCENT_ITERATIONS L-BFGS
     iterations on the scheme's cost at ``scale`` x Q (redundancy.solver.descent) lead to from
     ``motion``'s controls (its null-space velocity v_k on each step of segment k); each rollout
@@ -215,8 +228,8 @@ def descended_start(scheme, problem, motion, scale: float, name: str = "the loca
     except NonFiniteRollout as exc:
         raise NoMotionStart(f"the descent from {name} motion failed: {exc}", FIT_ROLLOUTS) from None
     unit_costate, fitted = fitted_start(scheme, problem, descent.best.trajectory.q, "the descended")
-    return unit_costate, start_entry("descended fit", fitted, descent.evaluations, descent.evaluations,
-                                descent.best.trajectory), fitted
+    return Start(unit_costate, start_entry("descended fit", fitted, descent.evaluations, descent.evaluations,
+                                           descent.best.trajectory), fitted)
 
 
 def motion_attempt(scheme, problem, seen=None):
@@ -240,11 +253,12 @@ def motion_attempt(scheme, problem, seen=None):
         except OverBudget as exc:
             if effort.value > effort.budget:  # past the attempt's own budget: it ends
                 raise
-            history = history + ([start[1]] if start else []) + [
-                {"weight_scale": start[2] if start else None, "kind": "step", "converged": False, "stopped": str(exc)}]
+            history = history + ([start.record] if start else []) + [
+                {"weight_scale": start.scale if start else None, "kind": "step", "converged": False,
+                 "stopped": str(exc)}]
             return None
-        result.extra.update(fit=fit, continuation=history + result.extra["continuation"])
-        history = result.extra["continuation"]
+        result.fit, result.continuation = fit, history + result.continuation
+        history = result.continuation
         results.append(result)
         return result
 
@@ -264,7 +278,7 @@ def motion_attempt(scheme, problem, seen=None):
             descended = True
             try:
                 result = shot(lambda: descended_start(
-                    scheme, problem, motion, start[2], f"{local.name}'s"),  # noqa: B023  shot() calls it at once
+                    scheme, problem, motion, start.scale, f"{local.name}'s"),  # noqa: B023  shot() calls it at once
                     f"{local.name}, descended", DESCENT_BUDGET)
             except NoMotionStart as exc:
                 reasons.append(str(exc))
@@ -287,8 +301,7 @@ def _spent(effort) -> bool:
 def _counted(result, effort):
     """``result`` with the attempt's rollouts (every shooting's, and the starts' own) where counted."""
     if effort is not None:
-        result.extra["rollouts_total"] = effort.rollouts
-        result.extra["jacobian_rollouts_total"] = effort.jacobian_rollouts
+        result.totals = RolloutTotals(effort.rollouts, effort.jacobian_rollouts)
     return result
 
 
@@ -319,8 +332,8 @@ def oracle_attempt(scheme, problem, seen=None):
     entry = {"weight_scale": scale, "converged": True, "kind": "dp fit", "iterations": 0, "rollouts": 0,
              "jacobian_rollouts": 0, "min_clearance": clearance, "dp_nodes": int(solution.grid_sizes.sum()),
              "effort": charge}
-    result = widened.continuation(problem, None, seen=seen, first=(unit_costate, entry, scale))
-    result.extra["fit"] = ORACLE_START
+    result = widened.continuation(problem, None, seen=seen, first=Start(unit_costate, entry, scale))
+    result.fit = ORACLE_START
     return result
 
 
@@ -340,11 +353,11 @@ def oracle_phase(scheme, problem) -> tuple:
         history = [{"weight_scale": None, "kind": "dp fit", "converged": False, "stopped": str(exc)}]
         record, result = {"start": ORACLE_START, "stopped": str(exc)}, None
     else:
-        history, record = result.extra["continuation"], attempt_record(result, ORACLE_START)
+        history, record = result.continuation, attempt_record(result, ORACLE_START)
     record.update(effort=effort.value, begun_at_effort=0.0, won=False)
     if result is not None and meets_target(result):
         record["won"] = True
-        result.extra.update(rollouts_total=effort.rollouts, jacobian_rollouts_total=effort.jacobian_rollouts,
-                            attempts=[record], attempt_won=attempt_label(result, ORACLE_START))
+        result.totals = RolloutTotals(effort.rollouts, effort.jacobian_rollouts)
+        result.race = RaceRecord(attempts=[record], attempt_won=attempt_label(result, ORACLE_START))
         return result, None
     return None, {**record, "continuation": history, "result": result}

@@ -1,7 +1,7 @@
 """``dp``: the exhaustive oracle for one redundant DOF, as a scheme (redundancy.schemes.dp.oracle).
 
 It finds, over the discretised self-motion, the motion from q0 (with ``q0: free``, from any
-start on path point 0: ``extra["free_start"]`` says which) that maximises the minimum
+start on path point 0: the Result's ``free_start`` says which) that maximises the minimum
 clearance along the path (and among those the least sum |dq|^2), so it answers whether a
 clearance target is reachable at all (up to grid resolution and, on 7-DOF arms, the IK branches
 it tracks). The result is that motion, recorded at every path point like any rollout; with a
@@ -15,6 +15,7 @@ import time
 from ...errors import ExitCode, SolveError
 from ...solver.results import Result
 from ...solver.rollout import replay
+from ...solver.sections import ClearanceTargetRecord, DPRecord, FreeStartRecord
 from ...tolerances import TOLERANCES
 from ..base import Progress, Scheme
 from .oracle import DPSolution, solve_dp
@@ -59,14 +60,11 @@ class DynamicProgramming(Scheme):
         result = Result(self.name, problem, replay(problem, solution.trajectory), converged=True,
                         path_tolerance=TOLERANCES.path_followed * problem.reach,
                         wall_time_s=time.perf_counter() - start, settings=self.record())
-        result.extra.update({"dp_method": solution.method, "dp_parameter": solution.parameter,
-                             "dp_best_clearance": solution.best_clearance,
-                             "dp_nodes": int(solution.grid_sizes.sum()), "dp_cost": solution.cost})
+        result.dp = DPRecord(solution.method, solution.parameter, solution.best_clearance,
+                             int(solution.grid_sizes.sum()), solution.cost)
         if free:
-            result.extra["free_start"] = {"q0": problem.q0.tolist(), "tried": int(solution.grid_sizes[0]),
-                                          "by": BY}
+            result.free_start = FreeStartRecord(problem.q0.tolist(), int(solution.grid_sizes[0]), BY)
         target = self.settings.clearance_target
         if target is not None:
-            result.extra.update({"clearance_target": target,
-                                 "clearance_target_met": bool(solution.reachable(target))})
+            result.target = ClearanceTargetRecord(target, bool(solution.reachable(target)))
         return result
