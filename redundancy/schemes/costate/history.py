@@ -1,4 +1,4 @@
-"""The continuation's record (``extra["continuation"]``): one entry per shooting or start, with
+"""The continuation's record (``Result.continuation``): one entry per shooting or start, with
 its weight scale, kind, iterations, rollouts and the minimum clearance of its motion as the
 clearance target counts it."""
 

@@ -22,7 +22,7 @@ from .oracle import DPSolution, solve_dp
 
 __all__ = ["DynamicProgramming"]
 
-#: how a free start is chosen, for the record (``extra["free_start"]``)
+#: how a free start is chosen, for the record (``Result.free_start``)
 BY = "dp's first layer: every IK solution of path point 0 in its graph"
 
 
