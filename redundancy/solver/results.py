@@ -44,7 +44,7 @@ __all__ = ["Result", "Status", "WarmStart"]
 class Result:
     """One scheme's solution of one problem. The sections (``totals`` to ``horizon``) are what
     the scheme did beyond the motion, each None where it has none; ``summary()`` writes them in
-    the order the solve attached them (set them to something other than None)."""
+    the order of ``SECTIONS``."""
 
     scheme_name: str
     problem: object  #: the Problem solved (kept for labels and drawing)
@@ -71,16 +71,11 @@ class Result:
     dp: DPRecord | None = None  #: dp's graph search
     horizon: HorizonRecord | None = None  #: the moving horizon's controller
 
-    def __setattr__(self, name: str, value) -> None:
-        attached = self.__dict__.setdefault("_attached", [])  # the sections' names, in order: summary() writes them so
-        if name in SECTIONS and value is not None and name not in attached:
-            attached.append(name)
-        object.__setattr__(self, name, value)
-
     def adopt_sections(self, other: Result) -> None:
-        """``other``'s sections, attached in ``other``'s order."""
-        for name in other._attached:
-            setattr(self, name, getattr(other, name))
+        """``other``'s sections (those it has) in place of this result's."""
+        for name in SECTIONS:
+            if getattr(other, name) is not None:
+                setattr(self, name, getattr(other, name))
 
     @property
     def weight_scale(self) -> float:
@@ -311,8 +306,10 @@ class Result:
             "retiming": None if self.retimed is None else self.retimed.record(),
             "wall_time_s": float(self.wall_time_s),
         }
-        for name in self._attached:
+        for name in SECTIONS:
             section = getattr(self, name)
+            if section is None:
+                continue
             out.update(section.summary() if hasattr(section, "summary") else {name: section})
         return out
 

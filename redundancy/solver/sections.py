@@ -2,8 +2,8 @@
 
 Each section is a frozen dataclass (None on a Result whose scheme has no such section) that
 renders its own keys of ``summary.json`` (``summary()``); :meth:`Result.summary
-<redundancy.solver.results.Result.summary>` writes the sections in the order the solve attached
-them. Lengths are in model units (m for a URDF in metres), angles in rad, efforts in
+<redundancy.solver.results.Result.summary>` writes them in the order of :data:`SECTIONS`.
+Lengths are in model units (m for a URDF in metres), angles in rad, efforts in
 plain-rollout equivalents (redundancy.schemes.costate.effort).
 """
 
