@@ -35,6 +35,7 @@ SETS = [("panda_position", "panda", "position", 50, 41, "sphere"),
         ("panda_pose", "panda", "pose", 20, 43, "sphere"),
         ("panda_clutter_position", "panda", "position", 50, 61, "clutter"),
         ("kinova_clutter_position", "kinova", "position", 50, 61, "clutter")]
+SCENE_TITLES = {"sphere": "one sphere on a line", "clutter": "clutter: 3-8 obstacles, line, polyline or arc"}
 SCHEMES = "least-norm,global-costate,qp-dampers,gradient-projection"
 CPPFLOW = ("panda__1cube", "panda__2cubes")
 
@@ -191,8 +192,8 @@ def render(work: Path, seconds: float | None) -> str:
     for name, robot, task, count, seed, scene in SETS:
         if not (work / "sweeps" / name / "results.csv").is_file():
             continue
-        where = "one sphere on a line" if scene == "sphere" else "clutter: 3-8 obstacles, line, polyline or arc"
-        out += [f"### {robot} {task}, {where}, {count} problems, seed {seed}", "", *set_table(name, work), ""]
+        out += [f"### {robot} {task}, {SCENE_TITLES[scene]}, {count} problems, seed {seed}", "",
+                *set_table(name, work), ""]
         out += [line for line in dp_labels(name, work)] + ([""] if dp_labels(name, work) else [])
     cpp = work / "cppflow.json"
     if cpp.is_file():
