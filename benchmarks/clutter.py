@@ -63,10 +63,13 @@ def scenes(folder: Path) -> dict[str, Path]:
             return sphere
 
     made = {}
-    for name, extra in (("1", []), ("10 (9 beyond reach)", [far(i) for i in range(9)]),
-                        ("100 (99 beyond reach)", [far(i) for i in range(99)]),
-                        ("10 (9 within reach, off the path)", [near(i) for i in range(9)]),
-                        ("10 (9 within reach, clear of the arm)", [near(i, "clear", 0.25) for i in range(9)])):
+    for name, extra in (
+        ("1", []),
+        ("10 (9 beyond reach)", [far(i) for i in range(9)]),
+        ("100 (99 beyond reach)", [far(i) for i in range(99)]),
+        ("10 (9 within reach, off the path)", [near(i) for i in range(9)]),
+        ("10 (9 within reach, clear of the arm)", [near(i, "clear", 0.25) for i in range(9)]),
+    ):
         config = dict(base, name="clutter", obstacles=base["obstacles"] + extra)
         made[name] = folder / f"clutter_{len(made)}.yaml"
         made[name].write_text(yaml.safe_dump(config, sort_keys=False))
@@ -94,10 +97,14 @@ def main(argv=None) -> int:
                 start = time.perf_counter()
                 result = redundancy.solve(problem)
                 times[name].append(time.perf_counter() - start)
-                rows[name] = {"obstacles": len(problem.obstacles), "pairs": problem.proximity.size,
-                              "pairs_out_of_reach": len(problem.proximity.out_of_reach),
-                              "passed": result.verdict.passed, "min_clearance": result.min_clearance,
-                              "rollouts": (result.totals.rollouts if result.totals else None)}
+                rows[name] = {
+                    "obstacles": len(problem.obstacles),
+                    "pairs": problem.proximity.size,
+                    "pairs_out_of_reach": len(problem.proximity.out_of_reach),
+                    "passed": result.verdict.passed,
+                    "min_clearance": result.min_clearance,
+                    "rollouts": (result.totals.rollouts if result.totals else None),
+                }
     one = np.array(times["1"])
     for name, row in rows.items():
         row["solve_s"] = float(np.median(times[name]))
@@ -111,12 +118,15 @@ def main(argv=None) -> int:
 
 def table(rows: dict) -> list[str]:
     """The rows as a Markdown table (BENCHMARKS.md)."""
-    lines = ["| obstacles | pairs queried | left out | passed | min clearance (m) | rollouts | solve (s) "
-             "| x one obstacle |",
-             "|---|---:|---:|---|---:|---:|---:|---:|"]
+    lines = [
+        "| obstacles | pairs queried | left out | passed | min clearance (m) | rollouts | solve (s) | x one obstacle |",
+        "|---|---:|---:|---|---:|---:|---:|---:|",
+    ]
     for name, r in rows.items():
-        lines.append(f"| {name} | {r['pairs']} | {r['pairs_out_of_reach']} | {'yes' if r['passed'] else 'no'} | "
-                     f"{r['min_clearance']:.4f} | {r['rollouts']} | {r['solve_s']:.2f} | {r['x_one_obstacle']:.2f} |")
+        lines.append(
+            f"| {name} | {r['pairs']} | {r['pairs_out_of_reach']} | {'yes' if r['passed'] else 'no'} | "
+            f"{r['min_clearance']:.4f} | {r['rollouts']} | {r['solve_s']:.2f} | {r['x_one_obstacle']:.2f} |"
+        )
     return lines
 
 

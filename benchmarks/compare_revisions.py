@@ -21,8 +21,7 @@ import tempfile
 from pathlib import Path
 
 SCENES = ("panda_line_sphere", "panda_two_spheres_moving", "kinova_shelf", "thesis_horizontal")
-ROWS = ("least-norm step", "costate step, one-step", "costate point, exact", "sensitivities point",
-        "global solve")
+ROWS = ("least-norm step", "costate step, one-step", "costate point, exact", "sensitivities point", "global solve")
 
 
 def worker(scenes: list[str], number: int) -> None:
@@ -38,9 +37,11 @@ def worker(scenes: list[str], number: int) -> None:
 
     try:  # the layered layout (issue 11): a scheme's dynamics, the integrator as an argument
         from redundancy.solver.rollout import rollout
+
         layered = True
     except ImportError:  # before it: the scheme object carries its integrator
         from redundancy.rollout import rollout
+
         layered = False
 
     def median(fn, n):
@@ -62,25 +63,44 @@ def worker(scenes: list[str], number: int) -> None:
         least = make_scheme(problem, "least-norm")
         if layered:
             dynamics, s = scheme.dynamics(problem), problem.settings
-            jobs = {"least-norm step": (partial(rollout, problem, least, integrator="one-step"), number),
-                    "costate step, one-step": (partial(rollout, problem, dynamics, integrator="one-step",
-                                                       costate0=lambda0), number),
-                    "costate point, exact": (partial(rollout, problem, dynamics, integrator="exact",
-                                                     substeps=s.substeps, costate0=lambda0), number),
-                    "sensitivities point": (partial(rollout, problem, dynamics, integrator=s.integrator,
-                                                    substeps=s.steps_per_segment, costate0=lambda0,
-                                                    sensitivities=True), max(1, number // 2))}
+            jobs = {
+                "least-norm step": (partial(rollout, problem, least, integrator="one-step"), number),
+                "costate step, one-step": (
+                    partial(rollout, problem, dynamics, integrator="one-step", costate0=lambda0),
+                    number,
+                ),
+                "costate point, exact": (
+                    partial(rollout, problem, dynamics, integrator="exact", substeps=s.substeps, costate0=lambda0),
+                    number,
+                ),
+                "sensitivities point": (
+                    partial(
+                        rollout,
+                        problem,
+                        dynamics,
+                        integrator=s.integrator,
+                        substeps=s.steps_per_segment,
+                        costate0=lambda0,
+                        sensitivities=True,
+                    ),
+                    max(1, number // 2),
+                ),
+            }
         else:
             least.integrator, least.substeps = "thesis", 1
             thesis, exact = copy.copy(scheme), copy.copy(scheme)
             thesis.integrator, thesis.substeps = "thesis", 1
             exact.integrator, exact.substeps = "exact", problem.scheme.substeps
             own = scheme
-            jobs = {"least-norm step": (partial(rollout, problem, least), number),
-                    "costate step, one-step": (partial(rollout, problem, thesis, costate0=lambda0), number),
-                    "costate point, exact": (partial(rollout, problem, exact, costate0=lambda0), number),
-                    "sensitivities point": (partial(rollout, problem, own, costate0=lambda0,
-                                                    sensitivities=True), max(1, number // 2))}
+            jobs = {
+                "least-norm step": (partial(rollout, problem, least), number),
+                "costate step, one-step": (partial(rollout, problem, thesis, costate0=lambda0), number),
+                "costate point, exact": (partial(rollout, problem, exact, costate0=lambda0), number),
+                "sensitivities point": (
+                    partial(rollout, problem, own, costate0=lambda0, sensitivities=True),
+                    max(1, number // 2),
+                ),
+            }
         for fn, _ in jobs.values():
             fn()  # warm-up
         figures = {row: median(fn, n) * 1e6 / segments for row, (fn, n) in jobs.items()}
@@ -92,8 +112,7 @@ def worker(scenes: list[str], number: int) -> None:
 def export(revision: str, folder: Path) -> Path:
     """The tree of ``revision`` in ``folder`` (git archive: the repository is not touched)."""
     folder.mkdir(parents=True)
-    archive = subprocess.run(["git", "archive", "--format=tar", revision], check=True,
-                             capture_output=True).stdout
+    archive = subprocess.run(["git", "archive", "--format=tar", revision], check=True, capture_output=True).stdout
     subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
     return folder
 
@@ -117,9 +136,20 @@ def main() -> None:
         for r in range(args.rounds):
             for rev, tree in trees.items():
                 done = subprocess.run(
-                    [sys.executable, str(Path(__file__).resolve()), "--worker", "--number",
-                     str(args.number), "--scenes", *args.scenes], capture_output=True, text=True,
-                    env={**os.environ, "PYTHONPATH": str(tree)}, cwd=tmp)
+                    [
+                        sys.executable,
+                        str(Path(__file__).resolve()),
+                        "--worker",
+                        "--number",
+                        str(args.number),
+                        "--scenes",
+                        *args.scenes,
+                    ],
+                    capture_output=True,
+                    text=True,
+                    env={**os.environ, "PYTHONPATH": str(tree)},
+                    cwd=tmp,
+                )
                 if done.returncode != 0:
                     sys.exit(f"worker for {rev} failed:\n{done.stderr}")
                 line = done.stdout
@@ -136,8 +166,9 @@ def main() -> None:
         for row in ROWS:
             ref = best[base][scene][row]
             unit = "ms" if row == "global solve" else "us"
-            cells = " | ".join(f"{best[rev][scene][row]:.4g} {unit} | {best[rev][scene][row] / ref:.3f}"
-                               for rev in args.revisions[1:])
+            cells = " | ".join(
+                f"{best[rev][scene][row]:.4g} {unit} | {best[rev][scene][row] / ref:.3f}" for rev in args.revisions[1:]
+            )
             print(f"| {scene} | {row} | {ref:.4g} {unit} | {cells} |")
 
 

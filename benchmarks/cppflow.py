@@ -38,12 +38,18 @@ def main(argv=None) -> int:
             result = redundancy.solve(problem, scheme=scheme)
             solve = time.perf_counter() - start
             check = cppflow_check(result)
-            row = {"problem": name, "scheme": scheme, "solve_time_s": solve, "least_norm_rollout_s": least_norm,
-                   "vs_least_norm": solve / least_norm, "exit_code": int(result.status().code),
-                   "clearance_target_met": (result.target.met if result.target else None),
-                   "rollouts": (result.totals.rollouts if result.totals else None),
-                   "jacobian_rollouts": (result.totals.jacobian_rollouts if result.totals else None),
-                   **check.record()}
+            row = {
+                "problem": name,
+                "scheme": scheme,
+                "solve_time_s": solve,
+                "least_norm_rollout_s": least_norm,
+                "vs_least_norm": solve / least_norm,
+                "exit_code": int(result.status().code),
+                "clearance_target_met": (result.target.met if result.target else None),
+                "rollouts": (result.totals.rollouts if result.totals else None),
+                "jacobian_rollouts": (result.totals.jacobian_rollouts if result.totals else None),
+                **check.record(),
+            }
             rows.append(row)
             print(json.dumps(row), flush=True)
     if args.out:

@@ -40,16 +40,24 @@ def main() -> None:
             start = time.perf_counter()
             result = redundancy.solve(dataclasses.replace(problem, settings=settings))
             met, race = result.target is not None and result.target.met, result.race
-            row = (problem.name, int(result.status().code), str(bool(met)).lower(), result.min_clearance,
-                   race.effort if race else None, race.attempt_won if race else None,
-                   round(time.perf_counter() - start, 3))
+            row = (
+                problem.name,
+                int(result.status().code),
+                str(bool(met)).lower(),
+                result.min_clearance,
+                race.effort if race else None,
+                race.attempt_won if race else None,
+                round(time.perf_counter() - start, 3),
+            )
             writer.writerow(row)
             handle.flush()
             rows.append(row)
             print(*row, sep="\t", flush=True)
     efforts = sorted(row[4] for row in rows)
-    print(f"{sum(row[1] == 0 for row in rows)}/{len(rows)} exit 0; effort median {statistics.median(efforts):.0f}, "
-          f"largest {efforts[-1]:.0f}")
+    print(
+        f"{sum(row[1] == 0 for row in rows)}/{len(rows)} exit 0; effort median {statistics.median(efforts):.0f}, "
+        f"largest {efforts[-1]:.0f}"
+    )
 
 
 if __name__ == "__main__":

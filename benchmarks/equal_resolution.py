@@ -55,17 +55,27 @@ def main(argv=None) -> int:
         solve = time.perf_counter() - start
         same = least_norm_time(problem, substeps, args.repeats)
         default = least_norm_time(problem, problem.settings.steps_per_segment, args.repeats)  # as configured
-        met = (result.target.met if result.target else None)
-        row = {"problem": problem.name, "substeps": substeps, "met": met, "solve_s": solve,
-               "rollouts": (result.totals.rollouts if result.totals else None),
-               "jacobian_rollouts": (result.totals.jacobian_rollouts if result.totals else None),
-               "least_norm_same_s": same, "least_norm_default_s": default,
-               "vs_least_norm_same": solve / same, "vs_least_norm_default": solve / default}
+        met = result.target.met if result.target else None
+        row = {
+            "problem": problem.name,
+            "substeps": substeps,
+            "met": met,
+            "solve_s": solve,
+            "rollouts": (result.totals.rollouts if result.totals else None),
+            "jacobian_rollouts": (result.totals.jacobian_rollouts if result.totals else None),
+            "least_norm_same_s": same,
+            "least_norm_default_s": default,
+            "vs_least_norm_same": solve / same,
+            "vs_least_norm_default": solve / default,
+        }
         rows.append(row)
-        print(f"{problem.name}: met {met}, {solve:.2f} s, {row['rollouts']} rollouts "
-              f"({row['jacobian_rollouts']} with sensitivities); least norm {same * 1e3:.1f} ms at "
-              f"{substeps} substeps, {default * 1e3:.1f} ms at its default: x{row['vs_least_norm_same']:.1f} "
-              f"and x{row['vs_least_norm_default']:.1f}", flush=True)
+        print(
+            f"{problem.name}: met {met}, {solve:.2f} s, {row['rollouts']} rollouts "
+            f"({row['jacobian_rollouts']} with sensitivities); least norm {same * 1e3:.1f} ms at "
+            f"{substeps} substeps, {default * 1e3:.1f} ms at its default: x{row['vs_least_norm_same']:.1f} "
+            f"and x{row['vs_least_norm_default']:.1f}",
+            flush=True,
+        )
     if not rows:
         print(f"no *.yaml in {args.set_dir}", file=sys.stderr)
         return 2
@@ -74,15 +84,24 @@ def main(argv=None) -> int:
             writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
             writer.writeheader()
             writer.writerows(rows)
-    median = {key: float(np.median([r[key] for r in rows]))
-              for key in ("solve_s", "least_norm_same_s", "least_norm_default_s", "vs_least_norm_same",
-                          "vs_least_norm_default")}
+    median = {
+        key: float(np.median([r[key] for r in rows]))
+        for key in (
+            "solve_s",
+            "least_norm_same_s",
+            "least_norm_default_s",
+            "vs_least_norm_same",
+            "vs_least_norm_default",
+        )
+    }
     p90 = float(np.percentile([r["vs_least_norm_same"] for r in rows], 90))
-    print(f"{len(rows)} problems, {sum(bool(r['met']) for r in rows)} met; median solve {median['solve_s']:.3f} s; "
-          f"least norm {median['least_norm_same_s'] * 1e3:.1f} ms at the same substeps, "
-          f"{median['least_norm_default_s'] * 1e3:.1f} ms at its default; median ratio "
-          f"x{median['vs_least_norm_same']:.1f} (same resolution, p90 x{p90:.1f}), "
-          f"x{median['vs_least_norm_default']:.1f} (least norm's default)")
+    print(
+        f"{len(rows)} problems, {sum(bool(r['met']) for r in rows)} met; median solve {median['solve_s']:.3f} s; "
+        f"least norm {median['least_norm_same_s'] * 1e3:.1f} ms at the same substeps, "
+        f"{median['least_norm_default_s'] * 1e3:.1f} ms at its default; median ratio "
+        f"x{median['vs_least_norm_same']:.1f} (same resolution, p90 x{p90:.1f}), "
+        f"x{median['vs_least_norm_default']:.1f} (least norm's default)"
+    )
     return 0
 
 

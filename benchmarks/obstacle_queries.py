@@ -40,8 +40,9 @@ def obstacles(folder: Path) -> dict:
     trimesh.creation.torus(0.12, 0.04, major_sections=64, minor_sections=16).export(folder / "torus.stl")
     l_prism().export(folder / "l.obj")
     rng = np.random.default_rng(0)
-    out = {"sphere (baseline: the call's own cost)": redundancy.obstacle("sphere", name="s", center=[0, 0, 0],
-                                                                         radius=0.1)}
+    out = {
+        "sphere (baseline: the call's own cost)": redundancy.obstacle("sphere", name="s", center=[0, 0, 0], radius=0.1)
+    }
     for mode in ("convex", "decomposed", "raw"):
         for name in ("ball", "l", "torus"):
             if name == "ball" and mode == "decomposed":
@@ -51,7 +52,8 @@ def obstacles(folder: Path) -> dict:
     for count, resolution in ((400, 0.02), (5000, 0.01)):
         cloud = rng.uniform(-0.1, 0.1, (count, 3))
         out[f"{count} points / {resolution} m octree"] = redundancy.obstacle(
-            "points", name="cloud", points=cloud, resolution=resolution)
+            "points", name="cloud", points=cloud, resolution=resolution
+        )
     return out
 
 
@@ -85,8 +87,9 @@ def main() -> None:
     placements = []
     for _ in range(200):  # 25-35 cm from the obstacles' centres, any orientation
         direction = rng.normal(size=3)
-        placements.append(pin.SE3(pin.exp3(rng.normal(size=3)),
-                                  direction / np.linalg.norm(direction) * rng.uniform(0.25, 0.35)))
+        placements.append(
+            pin.SE3(pin.exp3(rng.normal(size=3)), direction / np.linalg.norm(direction) * rng.uniform(0.25, 0.35))
+        )
     with tempfile.TemporaryDirectory() as folder:
         print("| obstacle | pieces | us per query |\n|---|---|---|")
         for name, obstacle in obstacles(Path(folder)).items():

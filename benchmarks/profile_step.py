@@ -30,9 +30,12 @@ def main() -> None:
     scheme = make_scheme(problem)
     lambda0 = np.asarray(scheme.solve(problem).shooting.lambda0)
     dynamics = scheme.dynamics(problem)
-    options = {"integrator": args.integrator or problem.settings.integrator,
-               "substeps": scheme.settings.steps_per_segment,
-               "costate0": lambda0, "sensitivities": args.sensitivities}
+    options = {
+        "integrator": args.integrator or problem.settings.integrator,
+        "substeps": scheme.settings.steps_per_segment,
+        "costate0": lambda0,
+        "sensitivities": args.sensitivities,
+    }
     rollout(problem, dynamics, **options)  # warm-up
     profile = cProfile.Profile()
     profile.enable()

@@ -29,12 +29,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 #: (folder, robot, task, problems, seed, scene): one sphere on a line, or clutter (3-8 obstacles of mixed
 #: shapes on a line, polyline or arc; redundancy.harness.clutter)
-SETS = [("panda_position", "panda", "position", 50, 41, "sphere"),
-        ("kinova_position", "kinova", "position", 50, 41, "sphere"),
-        ("planar_position", "planar", "position", 50, 41, "sphere"),
-        ("panda_pose", "panda", "pose", 20, 43, "sphere"),
-        ("panda_clutter_position", "panda", "position", 50, 61, "clutter"),
-        ("kinova_clutter_position", "kinova", "position", 50, 61, "clutter")]
+SETS = [
+    ("panda_position", "panda", "position", 50, 41, "sphere"),
+    ("kinova_position", "kinova", "position", 50, 41, "sphere"),
+    ("planar_position", "planar", "position", 50, 41, "sphere"),
+    ("panda_pose", "panda", "pose", 20, 43, "sphere"),
+    ("panda_clutter_position", "panda", "position", 50, 61, "clutter"),
+    ("kinova_clutter_position", "kinova", "position", 50, 61, "clutter"),
+]
 SCENE_TITLES = {"sphere": "one sphere on a line", "clutter": "clutter: 3-8 obstacles, line, polyline or arc"}
 SCHEMES = "least-norm,global-costate,qp-dampers,gradient-projection"
 CPPFLOW = ("panda__1cube", "panda__2cubes")
@@ -61,13 +63,40 @@ def generate_and_sweep(work: Path) -> None:
     for name, robot, task, count, seed, scene in SETS:
         folder = work / "sets" / name
         if not (folder / "index.json").is_file():
-            _redundancy("problems", "generate", "--robot", robot, "--task", task, "--count", str(count),
-                        "--seed", str(seed), "--scene", scene, "--out", str(folder), "--max-attempts", "1000",
-                        "--quiet")
+            _redundancy(
+                "problems",
+                "generate",
+                "--robot",
+                robot,
+                "--task",
+                task,
+                "--count",
+                str(count),
+                "--seed",
+                str(seed),
+                "--scene",
+                scene,
+                "--out",
+                str(folder),
+                "--max-attempts",
+                "1000",
+                "--quiet",
+            )
             _ran(work, f"set {name}")
         schemes = SCHEMES + (",dp" if robot == "planar" else "")
-        _redundancy("sweep", str(folder), "--schemes", schemes, "--workers", "2", "--timeout", "600",
-                    "--out", str(work / "sweeps" / name), "--quiet")
+        _redundancy(
+            "sweep",
+            str(folder),
+            "--schemes",
+            schemes,
+            "--workers",
+            "2",
+            "--timeout",
+            "600",
+            "--out",
+            str(work / "sweeps" / name),
+            "--quiet",
+        )
         _ran(work, f"sweep {name}")
 
 
@@ -86,24 +115,41 @@ def cppflow(work: Path) -> None:
             try:
                 result = redundancy.solve(problem)
             except redundancy.SolveError as exc:
-                rows.append({"problem": name, "scheme": scheme, "exit_code": int(exc.exit_code), "error": str(exc),
-                             "wall_time_s": time.perf_counter() - start})
+                rows.append(
+                    {
+                        "problem": name,
+                        "scheme": scheme,
+                        "exit_code": int(exc.exit_code),
+                        "error": str(exc),
+                        "wall_time_s": time.perf_counter() - start,
+                    }
+                )
                 continue
             cpp = check_motion(problem, result.q, criteria="cppflow")
-            rows.append({"problem": name, "scheme": scheme, "exit_code": int(result.status().code),
-                         "wall_time_s": time.perf_counter() - start, "cppflow_passed": cpp.passed,
-                         "cppflow_failed": [c.name for c in cpp.failed()],
-                         "failed": [c.name for c in result.verdict.failed()],
-                         "min_clearance": result.verdict["clearance"].value,
-                         "max_joint_step_deg": float(np.degrees(cpp["step"].value))})
+            rows.append(
+                {
+                    "problem": name,
+                    "scheme": scheme,
+                    "exit_code": int(result.status().code),
+                    "wall_time_s": time.perf_counter() - start,
+                    "cppflow_passed": cpp.passed,
+                    "cppflow_failed": [c.name for c in cpp.failed()],
+                    "failed": [c.name for c in result.verdict.failed()],
+                    "min_clearance": result.verdict["clearance"].value,
+                    "max_joint_step_deg": float(np.degrees(cpp["step"].value)),
+                }
+            )
     out.write_text(json.dumps(rows, indent=2) + "\n")
     _ran(work, "cppflow")
 
 
 def clutter(work: Path) -> None:
     if not (work / "clutter.json").is_file():
-        subprocess.run([sys.executable, str(ROOT / "benchmarks" / "clutter.py"), "--out", str(work / "clutter.json")],
-                       cwd=ROOT, check=True)
+        subprocess.run(
+            [sys.executable, str(ROOT / "benchmarks" / "clutter.py"), "--out", str(work / "clutter.json")],
+            cwd=ROOT,
+            check=True,
+        )
         _ran(work, "clutter")
 
 
@@ -131,8 +177,10 @@ def _time(row) -> float | None:
 def set_table(name: str, work: Path) -> list[str]:
     rows = _rows(work / "sweeps" / name)
     least = {p: _time(r) for p, r in rows.get("least-norm", {}).items()}
-    lines = ["| scheme | passed | exit codes | failed checks | median solve (s) | x least norm: median | p90 |",
-             "|---|---:|---|---|---:|---:|---:|"]
+    lines = [
+        "| scheme | passed | exit codes | failed checks | median solve (s) | x least norm: median | p90 |",
+        "|---|---:|---|---|---:|---:|---:|",
+    ]
     for scheme in sorted(rows, key=lambda s: (s != "global-costate", s)):
         mine = rows[scheme]
         passed = sum(r["success"] == "true" for r in mine.values())
@@ -144,10 +192,13 @@ def set_table(name: str, work: Path) -> list[str]:
                 failed[check] = failed.get(check, 0) + 1
         times = [t for t in (_time(r) for r in mine.values()) if t is not None]
         ratios = [_time(r) / least[p] for p, r in mine.items() if _time(r) and least.get(p)]
-        lines.append(f"| {scheme} | {passed}/{len(mine)} | "
-                     + ", ".join(f"{k}: {v}" for k, v in sorted(codes.items(), key=lambda kv: int(kv[0])))
-                     + " | " + (", ".join(f"{k} {v}" for k, v in sorted(failed.items())) or "-")
-                     + f" | {np.median(times):.3g} | {np.median(ratios):.3g} | {np.percentile(ratios, 90):.3g} |")
+        lines.append(
+            f"| {scheme} | {passed}/{len(mine)} | "
+            + ", ".join(f"{k}: {v}" for k, v in sorted(codes.items(), key=lambda kv: int(kv[0])))
+            + " | "
+            + (", ".join(f"{k} {v}" for k, v in sorted(failed.items())) or "-")
+            + f" | {np.median(times):.3g} | {np.median(ratios):.3g} | {np.percentile(ratios, 90):.3g} |"
+        )
     return lines
 
 
@@ -157,8 +208,10 @@ def dp_labels(name: str, work: Path) -> list[str]:
     if "dp" not in rows:
         return []
     feasible = {p for p, r in rows["dp"].items() if r["success"] == "true" or "acceleration" == r["failed_checks"]}
-    lines = [f"dp labels {len(feasible)} of {len(rows['dp'])} feasible (its motion keeps the target within the "
-             "step and speed bounds; its graph cannot hold acceleration)."]
+    lines = [
+        f"dp labels {len(feasible)} of {len(rows['dp'])} feasible (its motion keeps the target within the "
+        "step and speed bounds; its graph cannot hold acceleration)."
+    ]
     for scheme in ("global-costate", "qp-dampers", "gradient-projection"):
         mine = rows.get(scheme, {})
         on = sum(mine[p]["success"] == "true" for p in feasible if p in mine)
@@ -172,62 +225,96 @@ def render(work: Path, seconds: float | None) -> str:
     import os
 
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    out = ["# Benchmarks", "",
-           f"Today's state, at commit `{commit}` on {machine} (`python benchmarks/report.py`"
-           + (f", {seconds / 3600:.1f} h" if seconds else "") + "). Speed is measured here, never asserted in "
-           "tests; the machine has slow phases, so the figures that matter are ratios taken in one run.", ""]
+    out = [
+        "# Benchmarks",
+        "",
+        f"Today's state, at commit `{commit}` on {machine} (`python benchmarks/report.py`"
+        + (f", {seconds / 3600:.1f} h" if seconds else "")
+        + "). Speed is measured here, never asserted in "
+        "tests; the machine has slow phases, so the figures that matter are ratios taken in one run.",
+        "",
+    ]
     ran = json.loads((work / "commits.json").read_text()) if (work / "commits.json").is_file() else {}
     earlier = {step: c for step, c in ran.items() if c != commit}
     if earlier:
-        out += ["Steps run at an earlier commit (kept in `--work`): "
-                + "; ".join(f"{step} at `{c}`" for step, c in earlier.items()) + ".", ""]
+        out += [
+            "Steps run at an earlier commit (kept in `--work`): "
+            + "; ".join(f"{step} at `{c}`" for step, c in earlier.items())
+            + ".",
+            "",
+        ]
     out += [
-           "![every scheme's pass rate against its median solve time, per set](benchmarks/scoreboard.png)", "",
-           "## Generated problem sets, judged by the verdict", "",
-           "Each set by `redundancy problems generate` (feasible by construction: a witness motion within every "
-           "limit keeps the clearance target), 1 s paths, only `clearance_target` in the scheme, every limit on "
-           "(the URDF's position and speed, the datasheet's acceleration, 7 degrees a step, no self-collision). "
-           "A job passes when every check of the verdict passes. Solve time against least norm's on the same "
-           "problem in the same sweep (`--workers 2`).", ""]
+        "![every scheme's pass rate against its median solve time, per set](benchmarks/scoreboard.png)",
+        "",
+        "## Generated problem sets, judged by the verdict",
+        "",
+        "Each set by `redundancy problems generate` (feasible by construction: a witness motion within every "
+        "limit keeps the clearance target), 1 s paths, only `clearance_target` in the scheme, every limit on "
+        "(the URDF's position and speed, the datasheet's acceleration, 7 degrees a step, no self-collision). "
+        "A job passes when every check of the verdict passes. Solve time against least norm's on the same "
+        "problem in the same sweep (`--workers 2`).",
+        "",
+    ]
     for name, robot, task, count, seed, scene in SETS:
         if not (work / "sweeps" / name / "results.csv").is_file():
             continue
-        out += [f"### {robot} {task}, {SCENE_TITLES[scene]}, {count} problems, seed {seed}", "",
-                *set_table(name, work), ""]
+        out += [
+            f"### {robot} {task}, {SCENE_TITLES[scene]}, {count} problems, seed {seed}",
+            "",
+            *set_table(name, work),
+            "",
+        ]
         out += [line for line in dp_labels(name, work)] + ([""] if dp_labels(name, work) else [])
     cpp = work / "cppflow.json"
     if cpp.is_file():
-        out += ["## CppFlow's Panda problems", "",
-                "| problem | scheme | exit | CppFlow's criteria | our verdict fails | "
-                "min clearance (m) | largest step (deg) | s |", "|---|---|---:|---|---|---:|---:|---:|"]
+        out += [
+            "## CppFlow's Panda problems",
+            "",
+            "| problem | scheme | exit | CppFlow's criteria | our verdict fails | "
+            "min clearance (m) | largest step (deg) | s |",
+            "|---|---|---:|---|---|---:|---:|---:|",
+        ]
         for r in json.loads(cpp.read_text()):
             if "error" in r:
-                out.append(f"| {r['problem']} | {r['scheme']} | {r['exit_code']} | - | {r['error'][:60]} | | | "
-                           f"{r['wall_time_s']:.1f} |")
+                out.append(
+                    f"| {r['problem']} | {r['scheme']} | {r['exit_code']} | - | {r['error'][:60]} | | | "
+                    f"{r['wall_time_s']:.1f} |"
+                )
                 continue
-            out.append(f"| {r['problem']} | {r['scheme']} | {r['exit_code']} | "
-                       f"{'pass' if r['cppflow_passed'] else 'fail: ' + ', '.join(r['cppflow_failed'])} | "
-                       f"{', '.join(r['failed']) or '-'} | {r['min_clearance']:.4f} | {r['max_joint_step_deg']:.2f} | "
-                       f"{r['wall_time_s']:.1f} |")
+            out.append(
+                f"| {r['problem']} | {r['scheme']} | {r['exit_code']} | "
+                f"{'pass' if r['cppflow_passed'] else 'fail: ' + ', '.join(r['cppflow_failed'])} | "
+                f"{', '.join(r['failed']) or '-'} | {r['min_clearance']:.4f} | {r['max_joint_step_deg']:.2f} | "
+                f"{r['wall_time_s']:.1f} |"
+            )
         out.append("")
     if (work / "clutter.json").is_file():
         sys.path.insert(0, str(ROOT / "benchmarks"))
         from clutter import table
 
-        out += ["## Many obstacles (`benchmarks/clutter.py`)", "",
-                "`panda_line_sphere` with only the clearance target and extra spheres: pairs that no configuration "
-                "brings within the margin are left out of the queries (`redundancy/model/reach.py`); within reach, "
-                "pairs with no costate are watched by their clearances alone (`redundancy/model/distance_queries.py`)."
-                " The spheres off the path include one by link 6's sweep (a harder solve); those clear of the arm "
-                "never come within the influence distance. Solve time against the one-obstacle scene's in the same "
-                "round.", "",
-                *table(json.loads((work / "clutter.json").read_text())), ""]
+        out += [
+            "## Many obstacles (`benchmarks/clutter.py`)",
+            "",
+            "`panda_line_sphere` with only the clearance target and extra spheres: pairs that no configuration "
+            "brings within the margin are left out of the queries (`redundancy/model/reach.py`); within reach, "
+            "pairs with no costate are watched by their clearances alone (`redundancy/model/distance_queries.py`)."
+            " The spheres off the path include one by link 6's sweep (a harder solve); those clear of the arm "
+            "never come within the influence distance. Solve time against the one-obstacle scene's in the same "
+            "round.",
+            "",
+            *table(json.loads((work / "clutter.json").read_text())),
+            "",
+        ]
     if (work / "bench.json").is_file():
         sys.path.insert(0, str(ROOT))
         from redundancy.harness.scenes import format_table
 
-        out += ["## The hot path (`redundancy bench`)", "",
-                format_table(json.loads((work / "bench.json").read_text())), ""]
+        out += [
+            "## The hot path (`redundancy bench`)",
+            "",
+            format_table(json.loads((work / "bench.json").read_text())),
+            "",
+        ]
     return "\n".join(out).rstrip() + "\n"
 
 

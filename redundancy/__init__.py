@@ -32,11 +32,36 @@ from .solver.evaluate import step_state
 from .solver.results import Result, Status, WarmStart
 from .solver.sections import WarmStartRecord
 
-__all__ = ["load", "problem", "robot", "obstacle", "solve", "step_state", "Problem", "Result", "Status", "WarmStart",
-           "SchemeSettings", "ShootingSettings", "LocalSettings", "DirectSettings", "MotionLimits",
-           "DPSettings", "Motion", "LinearMotion", "WaypointMotion", "schemes", "RedundancyError",
-           "ConfigError", "ModelError", "SolveError", "NonFiniteRollout", "InfeasibleStep", "ExitCode",
-           "__version__"]
+__all__ = [
+    "load",
+    "problem",
+    "robot",
+    "obstacle",
+    "solve",
+    "step_state",
+    "Problem",
+    "Result",
+    "Status",
+    "WarmStart",
+    "SchemeSettings",
+    "ShootingSettings",
+    "LocalSettings",
+    "DirectSettings",
+    "MotionLimits",
+    "DPSettings",
+    "Motion",
+    "LinearMotion",
+    "WaypointMotion",
+    "schemes",
+    "RedundancyError",
+    "ConfigError",
+    "ModelError",
+    "SolveError",
+    "NonFiniteRollout",
+    "InfeasibleStep",
+    "ExitCode",
+    "__version__",
+]
 
 __version__ = "0.1.0"
 
@@ -48,8 +73,13 @@ def problem(**arguments) -> Problem:
     return built
 
 
-def solve(problem: Problem, *, scheme: str | None = None, warm_start: Result | WarmStart | None = None,
-          progress: Progress | None = None) -> Result:
+def solve(
+    problem: Problem,
+    *,
+    scheme: str | None = None,
+    warm_start: Result | WarmStart | None = None,
+    progress: Progress | None = None,
+) -> Result:
     """Solve ``problem`` with its scheme, or with the scheme named ``scheme``.
 
     ``warm_start``: a previous Result (or a :class:`WarmStart`) of a problem with the same pairs,
@@ -64,7 +94,10 @@ def solve(problem: Problem, *, scheme: str | None = None, warm_start: Result | W
     if isinstance(solver, GlobalCostate):
         return solver.solve(problem, progress=progress, warm_start=warm_start)
     result = solver.solve(problem, progress=progress)
-    reason = "a free start (q0: free) solves each start cold" if problem.free_starts and solver.name != "dp" \
+    reason = (
+        "a free start (q0: free) solves each start cold"
+        if problem.free_starts and solver.name != "dp"
         else f"{solver.name} has no costate"
+    )
     result.warm_start = WarmStartRecord(used=False, reason=reason)
     return result

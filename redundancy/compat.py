@@ -26,8 +26,19 @@ from importlib.metadata import version
 
 import numpy as np
 
-__all__ = ["eigh", "octree_distance_swapped", "deepest_penetration", "distance_checked", "EPA_FALLBACK",
-           "SceneTree", "find_node", "walk", "MESHCAT_PAGE", "MESHCAT_VERSIONS", "NUMPY_VERSIONS"]
+__all__ = [
+    "eigh",
+    "octree_distance_swapped",
+    "deepest_penetration",
+    "distance_checked",
+    "EPA_FALLBACK",
+    "SceneTree",
+    "find_node",
+    "walk",
+    "MESHCAT_PAGE",
+    "MESHCAT_VERSIONS",
+    "NUMPY_VERSIONS",
+]
 
 #: versions these were checked against: [first, last] major.minor
 NUMPY_VERSIONS = ("1.26", "2.4")
@@ -64,8 +75,14 @@ def octree_distance_swapped() -> bool:
     import coal
 
     result = coal.DistanceResult()
-    coal.distance(coal.Sphere(0.1), coal.Transform3s(np.eye(3), np.array([1.0, 0.0, 0.0])),
-                  coal.makeOctree(np.zeros((1, 3)), 0.1), coal.Transform3s(), coal.DistanceRequest(), result)
+    coal.distance(
+        coal.Sphere(0.1),
+        coal.Transform3s(np.eye(3), np.array([1.0, 0.0, 0.0])),
+        coal.makeOctree(np.zeros((1, 3)), 0.1),
+        coal.Transform3s(),
+        coal.DistanceRequest(),
+        result,
+    )
     return bool(result.getNearestPoint1()[0] < 0.5)
 
 
@@ -107,8 +124,10 @@ def distance_checked(first, placement1, second, placement2, request, result, *, 
 
 
 if not _within(version("meshcat"), MESHCAT_VERSIONS):  # pragma: no cover
-    raise ImportError(f"redundancy's offline pages need meshcat {MESHCAT_VERSIONS[0]}.x "
-                      f"(installed: {version('meshcat')}); pyproject.toml pins it")
+    raise ImportError(
+        f"redundancy's offline pages need meshcat {MESHCAT_VERSIONS[0]}.x "
+        f"(installed: {version('meshcat')}); pyproject.toml pins it"
+    )
 from meshcat.servers.tree import SceneTree, find_node, walk  # noqa: E402
 
 #: the page meshcat's server answers ``get_scene`` with (meshcat/servers/zmqserver.py, 0.3.2);

@@ -10,8 +10,15 @@ from __future__ import annotations
 
 from enum import IntEnum
 
-__all__ = ["ExitCode", "RedundancyError", "ConfigError", "ModelError", "SolveError", "NonFiniteRollout",
-           "InfeasibleStep"]
+__all__ = [
+    "ExitCode",
+    "RedundancyError",
+    "ConfigError",
+    "ModelError",
+    "SolveError",
+    "NonFiniteRollout",
+    "InfeasibleStep",
+]
 
 
 class ExitCode(IntEnum):

@@ -48,9 +48,20 @@ from .solver.rollout import replay
 from .solver.sections import ClearanceTargetRecord, HorizonRecord
 from .solver.shooting import ShootingReport, shoot
 
-__all__ = ["Controller", "HorizonStep", "run_horizon", "horizon_segments", "sub_problem",
-           "warm_settings", "solve_once", "HORIZON_FRACTION", "PERIOD_FRACTION", "REVEALS",
-           "BROYDEN_UPDATES", "RESOLVE_TOL"]
+__all__ = [
+    "Controller",
+    "HorizonStep",
+    "run_horizon",
+    "horizon_segments",
+    "sub_problem",
+    "warm_settings",
+    "solve_once",
+    "HORIZON_FRACTION",
+    "PERIOD_FRACTION",
+    "REVEALS",
+    "BROYDEN_UPDATES",
+    "RESOLVE_TOL",
+]
 
 HORIZON_FRACTION = 0.5  #: default H, x the path's duration
 PERIOD_FRACTION = 0.05  #: default P, x the path's duration (at least one segment)
@@ -91,8 +102,9 @@ class _Shifted(Motion):
         return self.obstacle.center_at(self.t + s) - self.c
 
 
-def horizon_segments(problem: Problem, *, horizon_s: float | None = None,
-                     period_s: float | None = None) -> tuple[int, int]:
+def horizon_segments(
+    problem: Problem, *, horizon_s: float | None = None, period_s: float | None = None
+) -> tuple[int, int]:
     """(n_H, n_P): H and P (s) as whole path segments (defaults HORIZON_FRACTION and
     PERIOD_FRACTION of the path's duration); ConfigError naming ``horizon``/``period`` unless
     1 <= n_P <= n_H."""
@@ -107,29 +119,44 @@ def horizon_segments(problem: Problem, *, horizon_s: float | None = None,
     if n_P < 1:
         raise ConfigError(f"{P:g} s is shorter than one path segment ({path.dt:g} s)", field="period")
     if n_H < n_P:
-        raise ConfigError(f"{H:g} s ({n_H} segments) is shorter than the period {P:g} s "
-                          f"({n_P} segments)", field="horizon")
+        raise ConfigError(
+            f"{H:g} s ({n_H} segments) is shorter than the period {P:g} s ({n_P} segments)", field="horizon"
+        )
     return n_H, n_P
 
 
-def sub_problem(problem: Problem, *, start: int, end: int, q0: np.ndarray,
-                obstacles: tuple[Obstacle, ...], settings) -> Problem:
+def sub_problem(
+    problem: Problem, *, start: int, end: int, q0: np.ndarray, obstacles: tuple[Obstacle, ...], settings
+) -> Problem:
     """The path's points ``start``..``end`` from joints ``q0`` (rad), against ``obstacles``
     (their times from the sub-path's start, s), with ``settings``."""
     path, k0, k1 = problem.path, start, end
-    rotations = None if path.rotations is None else path.rotations[k0:k1 + 1]
-    sub_path = TaskPath(targets=path.targets[k0:k1 + 1], dt=path.dt, rotations=rotations)
-    proximity = Proximity(problem.robot, obstacles, links=problem.proximity.links,
-                          self_pairs=problem.proximity.self_pairs, reach_margin=problem.proximity.reach_margin)
-    return dataclasses.replace(problem, name=f"{problem.name}@{k0}", obstacles=obstacles,
-                               proximity=proximity, path=sub_path, q0=np.array(q0, dtype=float),
-                               settings=settings, free_starts=())
+    rotations = None if path.rotations is None else path.rotations[k0 : k1 + 1]
+    sub_path = TaskPath(targets=path.targets[k0 : k1 + 1], dt=path.dt, rotations=rotations)
+    proximity = Proximity(
+        problem.robot,
+        obstacles,
+        links=problem.proximity.links,
+        self_pairs=problem.proximity.self_pairs,
+        reach_margin=problem.proximity.reach_margin,
+    )
+    return dataclasses.replace(
+        problem,
+        name=f"{problem.name}@{k0}",
+        obstacles=obstacles,
+        proximity=proximity,
+        path=sub_path,
+        q0=np.array(q0, dtype=float),
+        settings=settings,
+        free_starts=(),
+    )
 
 
 def warm_settings(settings, *, lambda0: np.ndarray | None, weights: tuple | None):
     """``settings`` with the shooting started at ``lambda0`` and Q at ``weights`` (if given)."""
-    shooting = dataclasses.replace(settings.shooting,
-                                   lambda0=None if lambda0 is None else tuple(float(v) for v in lambda0))
+    shooting = dataclasses.replace(
+        settings.shooting, lambda0=None if lambda0 is None else tuple(float(v) for v in lambda0)
+    )
     return dataclasses.replace(settings, shooting=shooting, **({"Q": tuple(weights)} if weights else {}))
 
 
@@ -151,8 +178,14 @@ class Controller:
     of the first, cold solve, at least the scene's shooting tol; the first solve uses the
     scene's tol)."""
 
-    def __init__(self, problem: Problem, *, horizon_s: float | None = None,
-                 period_s: float | None = None, tol: float | None = None) -> None:
+    def __init__(
+        self,
+        problem: Problem,
+        *,
+        horizon_s: float | None = None,
+        period_s: float | None = None,
+        tol: float | None = None,
+    ) -> None:
         scheme = make_scheme(problem, "global-costate")
         # the pairs its costate pushes, as GlobalCostate.solve: the self pairs too where untuned
         self.problem = problem.with_self_pairs() if scheme.untuned else problem
@@ -172,8 +205,9 @@ class Controller:
     def dt(self) -> float:
         return self.problem.path.dt
 
-    def obstacles_seen(self, t: float, *, observed: Mapping[str, np.ndarray],
-                       velocities: Mapping[str, np.ndarray] | None = None) -> tuple[Obstacle, ...]:
+    def obstacles_seen(
+        self, t: float, *, observed: Mapping[str, np.ndarray], velocities: Mapping[str, np.ndarray] | None = None
+    ) -> tuple[Obstacle, ...]:
         """The obstacles as seen at t (s): observed ones at their centre, moving at the velocity
         given or estimated by finite difference of the last two observations (model units/s)."""
         out = []
@@ -181,8 +215,13 @@ class Controller:
             name = obstacle.name
             if name not in observed:
                 moving = obstacle.moving and t > 0
-                out.append(dataclasses.replace(obstacle, center=obstacle.center_at(t),
-                                               motion=_Shifted(obstacle, t) if moving else obstacle.motion))
+                out.append(
+                    dataclasses.replace(
+                        obstacle,
+                        center=obstacle.center_at(t),
+                        motion=_Shifted(obstacle, t) if moving else obstacle.motion,
+                    )
+                )
                 continue
             c = np.asarray(observed[name], dtype=float).reshape(3)
             if velocities is not None and name in velocities:
@@ -193,42 +232,65 @@ class Controller:
             else:
                 v = np.zeros(3)
             self._seen[name] = (t, c)
-            out.append(dataclasses.replace(obstacle, center=c,
-                                           motion=LinearMotion(v) if np.any(v) else None))
+            out.append(dataclasses.replace(obstacle, center=c, motion=LinearMotion(v) if np.any(v) else None))
         return tuple(out)
 
-    def step(self, q: np.ndarray, *, t: float, observed: Mapping[str, np.ndarray] | None = None,
-             velocities: Mapping[str, np.ndarray] | None = None) -> HorizonStep:
+    def step(
+        self,
+        q: np.ndarray,
+        *,
+        t: float,
+        observed: Mapping[str, np.ndarray] | None = None,
+        velocities: Mapping[str, np.ndarray] | None = None,
+    ) -> HorizonStep:
         """Re-solve from joints ``q`` (rad) at time ``t`` (s, a path point's time) with the
         obstacles ``observed`` now (name -> centre, model units; others as the problem models
         them); the joint positions at the next period's path points."""
         k0 = int(round(t / self.dt))
         N = self.problem.path.segments
         if not 0 <= k0 < N or abs(k0 * self.dt - t) > 1e-9 * max(1.0, abs(t)):
-            raise ConfigError(f"t = {t:g} s is not a path point's time before the path's end "
-                              f"({N} segments of {self.dt:g} s)", field="t")
+            raise ConfigError(
+                f"t = {t:g} s is not a path point's time before the path's end ({N} segments of {self.dt:g} s)",
+                field="t",
+            )
         q = np.asarray(q, dtype=float)
         if q.shape != self.problem.q0.shape:
             raise ConfigError(f"expected {self.problem.q0.size} joint values, got shape {q.shape}", field="q")
         unknown = sorted(set(observed or {}) - {ob.name for ob in self.problem.obstacles})
         if unknown:
-            raise ConfigError(f"unknown obstacle(s) {', '.join(unknown)}; the problem has "
-                              f"{', '.join(ob.name for ob in self.problem.obstacles)}", field="observed")
+            raise ConfigError(
+                f"unknown obstacle(s) {', '.join(unknown)}; the problem has "
+                f"{', '.join(ob.name for ob in self.problem.obstacles)}",
+                field="observed",
+            )
         start = time.perf_counter()
         k1 = min(k0 + self.horizon, N)
         obstacles = self.obstacles_seen(t, observed=observed or {}, velocities=velocities)
         previous = self._previous
         lambda0 = None if previous is None else previous.costate[-1]
-        problem = sub_problem(self.problem, start=k0, end=k1, q0=q, obstacles=obstacles,
-                              settings=warm_settings(self.settings, lambda0=lambda0, weights=self._weights))
+        problem = sub_problem(
+            self.problem,
+            start=k0,
+            end=k1,
+            q0=q,
+            obstacles=obstacles,
+            settings=warm_settings(self.settings, lambda0=lambda0, weights=self._weights),
+        )
         iterations = rollouts = 0
         report = None
         if previous is not None:  # warm: Broyden's updates from the previous horizon's Jacobian
             sh = problem.settings.shooting
-            report = shoot(make_scheme(problem, "global-costate").residual_map(problem), lambda0,
-                           method="newton-broyden", sensitivities=sh.sensitivities, tol=self.tol,
-                           max_iterations=BROYDEN_UPDATES, fd_step=sh.fd_step, line_search=sh.line_search,
-                           jacobian=self._jacobian)
+            report = shoot(
+                make_scheme(problem, "global-costate").residual_map(problem),
+                lambda0,
+                method="newton-broyden",
+                sensitivities=sh.sensitivities,
+                tol=self.tol,
+                max_iterations=BROYDEN_UPDATES,
+                fd_step=sh.fd_step,
+                line_search=sh.line_search,
+                jacobian=self._jacobian,
+            )
             self._jacobian = report.jacobian_at_solution
             iterations, rollouts = report.iterations, report.rollouts
             target = self.settings.clearance_target
@@ -237,8 +299,9 @@ class Controller:
                 # the scheme's solve from Broyden's best; its continuation raises the weights
                 # until the target is met, without bisecting back down (refinements 0)
                 settings = dataclasses.replace(problem.settings, refinements=0)
-                problem = dataclasses.replace(problem, settings=warm_settings(
-                    settings, lambda0=self._best(report, lambda0), weights=None))
+                problem = dataclasses.replace(
+                    problem, settings=warm_settings(settings, lambda0=self._best(report, lambda0), weights=None)
+                )
                 report = None
         if report is None:  # cold, or Broyden failed: the scheme's own solve
             result, more_iterations, more_rollouts = solve_once(problem)
@@ -247,17 +310,24 @@ class Controller:
             # then Broyden's updates: fewer rollouts than Broyden's updates from this solve's J)
             report, self._jacobian = result.shooting, None
             if self.tol is None:
-                self.tol = max(problem.settings.shooting.tol,
-                               RESOLVE_TOL * float(np.linalg.norm(report.lambda0)))
+                self.tol = max(problem.settings.shooting.tol, RESOLVE_TOL * float(np.linalg.norm(report.lambda0)))
             if result.target is not None and result.target.weights is not None:  # the continuation's scale
                 self._weights = tuple(result.target.weights)
         trajectory = report.outcome.payload
         n = min(self.period, k1 - k0)
-        step = HorizonStep(t=t, q=trajectory.q[1:n + 1].copy(), costate=trajectory.costate[:n + 1].copy(),
-                           converged=report.converged, iterations=iterations, rollouts=rollouts,
-                           wall_time_s=time.perf_counter() - start,
-                           predicted_min_clearance=float(trajectory.clearance.min()),
-                           report=report, trajectory=trajectory, problem=problem)
+        step = HorizonStep(
+            t=t,
+            q=trajectory.q[1 : n + 1].copy(),
+            costate=trajectory.costate[: n + 1].copy(),
+            converged=report.converged,
+            iterations=iterations,
+            rollouts=rollouts,
+            wall_time_s=time.perf_counter() - start,
+            predicted_min_clearance=float(trajectory.clearance.min()),
+            report=report,
+            trajectory=trajectory,
+            problem=problem,
+        )
         self._previous = step
         self.steps.append(step)
         return step
@@ -274,9 +344,16 @@ def _least_norm_rollout_s(problem: Problem) -> float:
     return time.perf_counter() - start
 
 
-def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: float | None = None,
-                reveal: str = "positions", measure: bool = True, tol: float | None = None,
-                on_step: Callable[[HorizonStep], None] | None = None) -> Result:
+def run_horizon(
+    problem: Problem,
+    *,
+    horizon_s: float | None = None,
+    period_s: float | None = None,
+    reveal: str = "positions",
+    measure: bool = True,
+    tol: float | None = None,
+    on_step: Callable[[HorizonStep], None] | None = None,
+) -> Result:
     """Run a :class:`Controller` along the whole path from q0, the obstacles revealed as
     ``reveal`` says (REVEALS); the Result is the commanded motion replayed against the true
     obstacles, its ``horizon`` the controller's figures: re-solves, their rollouts
@@ -285,8 +362,9 @@ def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: f
     if reveal not in REVEALS:
         raise ConfigError(f"unknown reveal {reveal!r}; use one of {', '.join(REVEALS)}", field="reveal")
     if problem.free_starts:
-        raise ConfigError("the moving horizon runs from a fixed start: give q0 (or q0: ik), not q0: free",
-                          field="robot.q0")
+        raise ConfigError(
+            "the moving horizon runs from a fixed start: give q0 (or q0: ik), not q0: free", field="robot.q0"
+        )
     start = time.perf_counter()
     controller = Controller(problem, horizon_s=horizon_s, period_s=period_s, tol=tol)
     moving = [ob for ob in problem.obstacles if ob.moving] if reveal == "positions" else []
@@ -308,29 +386,51 @@ def run_horizon(problem: Problem, *, horizon_s: float | None = None, period_s: f
     failed = [s for s in steps if not s.converged]
     # the report shown: the first re-solve's (or the first that did not converge), named
     first = (failed or steps)[0]
-    report = dataclasses.replace(first.report, method="moving horizon",
-                                 message=f"re-solve at t = {first.t:g} s: {first.report.message}")
+    report = dataclasses.replace(
+        first.report, method="moving horizon", message=f"re-solve at t = {first.t:g} s: {first.report.message}"
+    )
     times = [s.wall_time_s for s in steps]
     horizon = {
-        "horizon_s": controller.horizon * dt, "period_s": controller.period * dt,
-        "horizon_segments": controller.horizon, "period_segments": controller.period, "reveal": reveal,
+        "horizon_s": controller.horizon * dt,
+        "period_s": controller.period * dt,
+        "horizon_segments": controller.horizon,
+        "period_segments": controller.period,
+        "reveal": reveal,
         "tol": controller.tol,
-        "resolves": len(steps), "resolves_converged": len(steps) - len(failed),
+        "resolves": len(steps),
+        "resolves_converged": len(steps) - len(failed),
         "not_converged_at_s": [s.t for s in failed],
         "median_rollouts": float(statistics.median(s.rollouts for s in steps)),
         "max_rollouts": max(s.rollouts for s in steps),
         "median_iterations": float(statistics.median(s.iterations for s in steps)),
-        "median_resolve_time_s": statistics.median(times), "max_resolve_time_s": max(times),
+        "median_resolve_time_s": statistics.median(times),
+        "max_resolve_time_s": max(times),
         "median_resolve_in_rollouts": statistics.median(ratios) if ratios else None,
-        "per_resolve": [{"t": s.t, "converged": s.converged, "method": s.report.method,
-                         "iterations": s.iterations, "rollouts": s.rollouts, "wall_time_s": s.wall_time_s,
-                         "in_rollouts": ratios[i] if ratios else None,
-                         "predicted_min_clearance": s.predicted_min_clearance} for i, s in enumerate(steps)],
+        "per_resolve": [
+            {
+                "t": s.t,
+                "converged": s.converged,
+                "method": s.report.method,
+                "iterations": s.iterations,
+                "rollouts": s.rollouts,
+                "wall_time_s": s.wall_time_s,
+                "in_rollouts": ratios[i] if ratios else None,
+                "predicted_min_clearance": s.predicted_min_clearance,
+            }
+            for i, s in enumerate(steps)
+        ],
     }
     scheme = make_scheme(problem, "global-costate")
-    result = Result("global-costate", problem, trajectory, converged=not failed,
-                    path_tolerance=scheme.path_tolerance(problem), shooting=report,
-                    wall_time_s=time.perf_counter() - start, settings=scheme.record())
+    result = Result(
+        "global-costate",
+        problem,
+        trajectory,
+        converged=not failed,
+        path_tolerance=scheme.path_tolerance(problem),
+        shooting=report,
+        wall_time_s=time.perf_counter() - start,
+        settings=scheme.record(),
+    )
     result.horizon = HorizonRecord(sum(s.iterations for s in steps), sum(s.rollouts for s in steps), horizon)
     target = controller.settings.clearance_target
     if target is not None:  # judged on the played motion against the true obstacles (exit 4)

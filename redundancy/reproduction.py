@@ -18,8 +18,16 @@ import numpy as np
 from .io.build import load
 from .schemes import SCHEMES, make_scheme
 
-__all__ = ["CASES", "TOLERANCES", "reference_table", "reported_runs", "thesis_rows", "reproduce",
-           "Reproduction", "format_report"]
+__all__ = [
+    "CASES",
+    "TOLERANCES",
+    "reference_table",
+    "reported_runs",
+    "thesis_rows",
+    "reproduce",
+    "Reproduction",
+    "format_report",
+]
 
 #: (thesis path name, built-in config, least-norm table, global-costate table)
 CASES = (
@@ -127,17 +135,28 @@ def reproduce(*, methods: tuple[str, ...] = ("influence", "newton"), progress=No
         rep.tables.append(TableComparison(ln_table, path, "least-norm", thesis_rows(ln), reference_table(ln_table)))
         base = make_scheme(problem, "global-costate")
         for method in methods:
-            settings = dataclasses.replace(base.settings, shooting=dataclasses.replace(
-                base.settings.shooting, method=method))
+            settings = dataclasses.replace(
+                base.settings, shooting=dataclasses.replace(base.settings.shooting, method=method)
+            )
             gc = SCHEMES["global-costate"](settings, limits=base.limits).solve(problem, progress=progress)
             rep.results[(config, "global-costate", method)] = gc
             sh = gc.shooting
-            rep.shootings.append(ShootingComparison(
-                path, method, sh.converged, sh.iterations, sh.lambda0, reported[path]["lambda0"],
-                reported[path]["iterations"], sh.terminal_costate_norm))
+            rep.shootings.append(
+                ShootingComparison(
+                    path,
+                    method,
+                    sh.converged,
+                    sh.iterations,
+                    sh.lambda0,
+                    reported[path]["lambda0"],
+                    reported[path]["iterations"],
+                    sh.terminal_costate_norm,
+                )
+            )
             if method == methods[0]:
-                rep.tables.append(TableComparison(gc_table, path, "global-costate", thesis_rows(gc),
-                                                  reference_table(gc_table)))
+                rep.tables.append(
+                    TableComparison(gc_table, path, "global-costate", thesis_rows(gc), reference_table(gc_table))
+                )
     rep.tables.sort(key=lambda t: t.number)
     return rep
 
@@ -153,19 +172,25 @@ def format_report(rep: Reproduction) -> str:
             lines.append(f"{k:2d} " + "".join(f"{u:12.6f} {v:12.6f}" for u, v in zip(a, b)))
         d = t.deviation
         flag = "ok" if t.within_tolerance else "OUT OF TOLERANCE"
-        lines.append(f"   largest deviation: x,y {d['xy']:.2e} (tol {TOLERANCES['xy']:g}), "
-                     f"theta {d['theta_deg']:.2e} deg (tol {TOLERANCES['theta_deg']:g}), "
-                     f"G {d['G']:.2e} (tol {TOLERANCES['G']:g}): {flag}")
+        lines.append(
+            f"   largest deviation: x,y {d['xy']:.2e} (tol {TOLERANCES['xy']:g}), "
+            f"theta {d['theta_deg']:.2e} deg (tol {TOLERANCES['theta_deg']:g}), "
+            f"G {d['G']:.2e} (tol {TOLERANCES['G']:g}): {flag}"
+        )
         lines.append("")
     lines.append("Shooting on lambda(t0) (from lambda0 = 0):")
-    lines.append(f"{'path':>11} {'method':>7} {'iterations':>10} {'thesis':>7} {'lambda0':>26} "
-                 f"{'thesis lambda0':>26} {'rel. error':>10} {'|lambda(t1)|':>12}")
+    lines.append(
+        f"{'path':>11} {'method':>7} {'iterations':>10} {'thesis':>7} {'lambda0':>26} "
+        f"{'thesis lambda0':>26} {'rel. error':>10} {'|lambda(t1)|':>12}"
+    )
     for s in rep.shootings:
         lam = " ".join(f"{v:12.6f}" for v in s.lambda0)
         ref = " ".join(f"{v:12.5f}" for v in s.reported_lambda0)
         flag = "" if s.within_tolerance else "  OUT OF TOLERANCE"
-        lines.append(f"{s.path:>11} {s.method:>7} {s.iterations:>10d} {s.reported_iterations:>7d} "
-                     f"{lam:>26} {ref:>26} {s.lambda0_relative_error:10.2e} {s.terminal_costate_norm:12.2e}{flag}")
+        lines.append(
+            f"{s.path:>11} {s.method:>7} {s.iterations:>10d} {s.reported_iterations:>7d} "
+            f"{lam:>26} {ref:>26} {s.lambda0_relative_error:10.2e} {s.terminal_costate_norm:12.2e}{flag}"
+        )
     lines.append("")
     lines.append("all within tolerance" if rep.ok else "SOME VALUES ARE OUT OF TOLERANCE")
     return "\n".join(lines)

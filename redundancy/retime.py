@@ -57,11 +57,16 @@ class Retimed:
 
     def record(self) -> dict:
         """The figures for summary.json (plain JSON types)."""
-        return {"method": "toppra", "duration_s": self.duration_s, "samples": len(self.times),
-                "gridpoints": int(self.gridpoints), "max_speed_fraction": self.max_speed_fraction,
-                "max_acceleration_fraction": self.max_acceleration_fraction,
-                "max_deviation_from_waypoints_rad": self.max_deviation_from_waypoints_rad,
-                "max_waypoint_error_rad": self.max_waypoint_error_rad}
+        return {
+            "method": "toppra",
+            "duration_s": self.duration_s,
+            "samples": len(self.times),
+            "gridpoints": int(self.gridpoints),
+            "max_speed_fraction": self.max_speed_fraction,
+            "max_acceleration_fraction": self.max_acceleration_fraction,
+            "max_deviation_from_waypoints_rad": self.max_deviation_from_waypoints_rad,
+            "max_waypoint_error_rad": self.max_waypoint_error_rad,
+        }
 
     def table(self) -> dict[str, np.ndarray]:
         """write_csv's columns ``t, q1.., qdot1.., qddot1..``, a row per sample (q as in trajectory.csv)."""
@@ -72,8 +77,12 @@ class Retimed:
 
 
 def retime(  # long: one pass: the checks, the merged waypoints, TOPP-RA and its grid refinements, the samples
-        q: np.ndarray, *, velocity_limits: np.ndarray, acceleration_limits: np.ndarray | None,
-        sample_period: float | None = None) -> Retimed:
+    q: np.ndarray,
+    *,
+    velocity_limits: np.ndarray,
+    acceleration_limits: np.ndarray | None,
+    sample_period: float | None = None,
+) -> Retimed:
     """The time-optimal rest-to-rest motion along the path through ``q`` ((N+1, nq) rad) with
     |qdot_j| <= ``velocity_limits`` (nq,) rad/s and |qddot_j| <= ``acceleration_limits`` (nq,)
     rad/s^2 (None: no acceleration limit; an infinite entry: none for that joint), sampled
@@ -92,10 +101,10 @@ def retime(  # long: one pass: the checks, the merged waypoints, TOPP-RA and its
     vlim = _limits(velocity_limits, "velocity_limits", nq)
     no_alim = acceleration_limits is None
     alim = np.full(nq, math.inf) if no_alim else _limits(acceleration_limits, "acceleration_limits", nq)
-    if sample_period is not None and (isinstance(sample_period, bool)
-                                      or not 0 < _array(sample_period, "sample_period", 0) < math.inf):
-        raise ConfigError(f"must be a positive number of seconds, not {sample_period!r}",
-                          field="sample_period")
+    if sample_period is not None and (
+        isinstance(sample_period, bool) or not 0 < _array(sample_period, "sample_period", 0) < math.inf
+    ):
+        raise ConfigError(f"must be a positive number of seconds, not {sample_period!r}", field="sample_period")
     kept = [0]  # the points more than MERGE_DISTANCE from the last one kept; the others merge into it
     for k in range(1, len(q)):
         if np.linalg.norm(q[k] - q[kept[-1]]) > MERGE_DISTANCE:
@@ -105,17 +114,30 @@ def retime(  # long: one pass: the checks, the merged waypoints, TOPP-RA and its
     s_points = ss[np.searchsorted(kept, np.arange(len(q)), side="right") - 1]  # every given point's s
     if ss[-1] < MIN_LENGTH:  # no motion
         zeros = np.zeros((1, nq))
-        return Retimed(np.zeros(1), q[:1].copy(), zeros, zeros.copy(), np.zeros(len(q)), 0, 0.0,
-                       None if no_alim else 0.0, 0.0, float(np.max(np.abs(q - q[0]))))
+        return Retimed(
+            np.zeros(1),
+            q[:1].copy(),
+            zeros,
+            zeros.copy(),
+            np.zeros(len(q)),
+            0,
+            0.0,
+            None if no_alim else 0.0,
+            0.0,
+            float(np.max(np.abs(q - q[0]))),
+        )
     if not np.any((np.ptp(q, axis=0) > 0) & (np.isfinite(vlim) | np.isfinite(alim))):
-        raise ConfigError("no joint that moves has a finite speed or acceleration limit: "
-                          "the motion would take no time", field="velocity_limits")
+        raise ConfigError(
+            "no joint that moves has a finite speed or acceleration limit: the motion would take no time",
+            field="velocity_limits",
+        )
     try:
         import toppra.algorithm
         import toppra.constraint
     except ImportError:
-        raise ConfigError("toppra is not installed; pip install 'redundancy[retime]' (or 'toppra>=0.6.10')",
-                          field="retime") from None
+        raise ConfigError(
+            "toppra is not installed; pip install 'redundancy[retime]' (or 'toppra>=0.6.10')", field="retime"
+        ) from None
 
     path = toppra.SplineInterpolator(ss, waypoints)
     intervals = np.maximum(1, np.ceil(np.diff(ss) / ss[-1] * GRID_INTERVALS - 1e-9)).astype(int)
@@ -125,15 +147,16 @@ def retime(  # long: one pass: the checks, the merged waypoints, TOPP-RA and its
     if np.isfinite(alim).any():
         constraints.append(toppra.constraint.JointAccelerationConstraint(alim))
     for refinement in range(REFINEMENTS + 1):  # TOPP-RA, then bisect the grid intervals that overshoot
-        solver = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid,
-                                         parametrizer="ParametrizeConstAccel")
+        solver = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a zero speed: an infinite duration, below
             trajectory = solver.compute_trajectory(0.0, 0.0)
         if trajectory is None or not math.isfinite(trajectory.duration):
             why = solver.problem_data.return_code.value if trajectory is None else "a grid point is never left"
-            raise SolveError(f"TOPP-RA found no motion along the path under these limits ({why})",
-                             exit_code=ExitCode.PATH_NOT_FOLLOWED)
+            raise SolveError(
+                f"TOPP-RA found no motion along the path under these limits ({why})",
+                exit_code=ExitCode.PATH_NOT_FOLLOWED,
+            )
         sd = np.asarray(solver.problem_data.sd_vec, dtype=float)
         speed, accel = _fractions(path, grid, sd, vlim, alim)
         over = np.maximum(speed, accel) > 1 + LIMIT_TOLERANCE
@@ -142,9 +165,12 @@ def retime(  # long: one pass: the checks, the merged waypoints, TOPP-RA and its
         over &= np.diff(grid) > 4 * np.spacing(ss[-1])  # an interval that can still be halved
         if refinement == REFINEMENTS or not over.any():
             k = kept[np.searchsorted(ss, grid[np.argmax(np.maximum(speed, accel))], side="right") - 1]
-            raise SolveError(f"the limits are exceeded by {max(speed.max(), accel.max()) - 1:.2%} between "
-                             f"TOPP-RA's grid points after {refinement} refinements: the spline turns too "
-                             f"sharply near path point {k}", exit_code=ExitCode.PATH_NOT_FOLLOWED)
+            raise SolveError(
+                f"the limits are exceeded by {max(speed.max(), accel.max()) - 1:.2%} between "
+                f"TOPP-RA's grid points after {refinement} refinements: the spline turns too "
+                f"sharply near path point {k}",
+                exit_code=ExitCode.PATH_NOT_FOLLOWED,
+            )
         grid = np.sort(np.concatenate([grid, 0.5 * (grid[:-1] + grid[1:])[over]]))
 
     t_grid = np.concatenate([[0.0], np.cumsum(2 * np.diff(grid) / (sd[:-1] + sd[1:]))])  # as toppra's
@@ -158,9 +184,18 @@ def retime(  # long: one pass: the checks, the merged waypoints, TOPP-RA and its
     segment = np.column_stack([np.interp(between, ss, waypoints[:, j]) for j in range(nq)])
     deviation = float(np.max(np.abs(path(between) - segment)))
     waypoint_error = float(np.max(np.abs(trajectory(points_times, 0) - q)))
-    return Retimed(times, trajectory(times, 0), trajectory(times, 1), trajectory(times, 2), points_times,
-                   len(grid), float(speed.max()), None if no_alim else float(accel.max()),
-                   deviation, waypoint_error)
+    return Retimed(
+        times,
+        trajectory(times, 0),
+        trajectory(times, 1),
+        trajectory(times, 2),
+        points_times,
+        len(grid),
+        float(speed.max()),
+        None if no_alim else float(accel.max()),
+        deviation,
+        waypoint_error,
+    )
 
 
 def _fractions(path, grid: np.ndarray, sd: np.ndarray, vlim: np.ndarray, alim: np.ndarray):

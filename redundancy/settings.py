@@ -10,9 +10,19 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-__all__ = ["SchemeSettings", "ShootingSettings", "DPSettings", "LocalSettings",
-           "DirectSettings", "INTEGRATORS", "COSTS", "SHOOTING_METHODS", "SENSITIVITIES", "DIRECT_INITS",
-           "DEFAULT_SUBSTEPS"]
+__all__ = [
+    "SchemeSettings",
+    "ShootingSettings",
+    "DPSettings",
+    "LocalSettings",
+    "DirectSettings",
+    "INTEGRATORS",
+    "COSTS",
+    "SHOOTING_METHODS",
+    "SENSITIVITIES",
+    "DIRECT_INITS",
+    "DEFAULT_SUBSTEPS",
+]
 
 #: ``one-step``: one closed-loop step per path segment (the thesis' program, appendix C);
 #: ``exact``: ``substeps`` steps, then Newton onto the path point (see redundancy.solver.rollout)

@@ -16,9 +16,19 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-         "--disable-background-networking", "--no-first-run", "--disable-component-update",
-         "--disable-sync", "--disable-quic", "--hide-scrollbars", "--mute-audio"]
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--no-first-run",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-quic",
+    "--hide-scrollbars",
+    "--mute-audio",
+]
 SIZE = (640, 480)
 
 
@@ -40,15 +50,18 @@ def _install_chromium() -> None:
     if os.geteuid() != 0 or shutil.which("apt-get") is None:
         raise AssertionError("the browser tests need Chromium: run 'apt-get install -y chromium' as root")
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    for command in (["apt-get", "update", "-qq"],
-                    ["apt-get", "install", "-y", "-qq", "--no-install-recommends", "chromium"]):
+    for command in (
+        ["apt-get", "update", "-qq"],
+        ["apt-get", "install", "-y", "-qq", "--no-install-recommends", "chromium"],
+    ):
         proc = subprocess.run(command, capture_output=True, text=True, timeout=900, env=env)
         if proc.returncode != 0:
             raise AssertionError(f"{' '.join(command)} failed ({proc.returncode}): {proc.stderr[-1500:]}")
 
 
-def screenshot(url: str, out: Path, *, budget_ms: int = 3000, size=SIZE, timeout_s: float = 120,
-               attempts: int = 1) -> np.ndarray:
+def screenshot(
+    url: str, out: Path, *, budget_ms: int = 3000, size=SIZE, timeout_s: float = 120, attempts: int = 1
+) -> np.ndarray:
     """Open ``url``, let ``budget_ms`` of virtual time pass, save a PNG; return it as RGB uint8.
     ``attempts`` > 1 opens it again with a fresh profile when Chromium hangs past ``timeout_s``."""
     out = Path(out)
@@ -56,9 +69,19 @@ def screenshot(url: str, out: Path, *, budget_ms: int = 3000, size=SIZE, timeout
         with tempfile.TemporaryDirectory(prefix="chromium-profile-", ignore_cleanup_errors=True) as profile:
             try:
                 proc = subprocess.run(
-                    [chromium(), *FLAGS, f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
-                     f"--virtual-time-budget={budget_ms}", f"--screenshot={out}", url],
-                    capture_output=True, text=True, timeout=timeout_s)
+                    [
+                        chromium(),
+                        *FLAGS,
+                        f"--user-data-dir={profile}",
+                        f"--window-size={size[0]},{size[1]}",
+                        f"--virtual-time-budget={budget_ms}",
+                        f"--screenshot={out}",
+                        url,
+                    ],
+                    capture_output=True,
+                    text=True,
+                    timeout=timeout_s,
+                )
                 break
             except subprocess.TimeoutExpired:
                 if attempt == attempts - 1:

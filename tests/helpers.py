@@ -21,8 +21,19 @@ def read_config(name: str) -> dict:
     return data
 
 
-def planar_config(*, q0_deg=(35, 325, 68), center=(6.0, 5.5, 0.0), step=(-0.5, 0.0, 0.0), segments=19,
-                  dt=0.001, links=("link2",), obstacles=None, scheme=None, motion_limits=False, **robot) -> dict:
+def planar_config(
+    *,
+    q0_deg=(35, 325, 68),
+    center=(6.0, 5.5, 0.0),
+    step=(-0.5, 0.0, 0.0),
+    segments=19,
+    dt=0.001,
+    links=("link2",),
+    obstacles=None,
+    scheme=None,
+    motion_limits=False,
+    **robot,
+) -> dict:
     """A planar 3R scene like the thesis' horizontal run, with any part replaced (``motion_limits``:
     the config's ``limits:``, off as the thesis' pseudo-time has them)."""
     data = read_config("thesis_horizontal")
@@ -30,8 +41,14 @@ def planar_config(*, q0_deg=(35, 325, 68), center=(6.0, 5.5, 0.0), step=(-0.5, 0
     data["robot"].update(q0_deg=list(q0_deg), collidable_links=list(links), **robot)
     data["obstacles"] = obstacles or [{"name": "ball", "shape": "sphere", "center": list(center), "radius": 1.5}]
     data["path"].update(step=list(step), segments=segments, dt=dt)
-    data["scheme"] = {"name": "global-costate", "Q": [650, 650], "R": [1, 1, 1], "integrator": "exact",
-                      "shooting": {"method": "newton"}, **(scheme or {})}
+    data["scheme"] = {
+        "name": "global-costate",
+        "Q": [650, 650],
+        "R": [1, 1, 1],
+        "integrator": "exact",
+        "shooting": {"method": "newton"},
+        **(scheme or {}),
+    }
     return data
 
 
@@ -116,8 +133,7 @@ def witness_clearance(problem, qs, pieces) -> float:
 
     model, data = problem.robot.model, problem.robot.model.createData()
     obstacles = {o.name for o in problem.obstacles}
-    robot_geoms = [g for g in problem.proximity.geometry_model.geometryObjects
-                   if g.name.split("/")[0] not in obstacles]
+    robot_geoms = [g for g in problem.proximity.geometry_model.geometryObjects if g.name.split("/")[0] not in obstacles]
     smallest = np.inf
     for q in qs:
         pin.forwardKinematics(model, data, q)

@@ -23,5 +23,12 @@ def panda_problem(*, segments: int = 15) -> Problem:
     obstacles = (sphere("ball", start + np.array([0.0, 0.2, 0.25]), 0.06),)
     proximity = Proximity(robot, obstacles, links=["panda_link4", "panda_link5"], self_pairs=())
     path = paths.line(start, np.array([0.0, 0.3 / segments, 0.0]), segments=segments, dt=0.02)
-    return Problem(name="panda_demo", robot=robot, obstacles=obstacles, proximity=proximity,
-                   path=path, q0=Q0.copy(), settings=SchemeSettings(name="least-norm"))
+    return Problem(
+        name="panda_demo",
+        robot=robot,
+        obstacles=obstacles,
+        proximity=proximity,
+        path=path,
+        q0=Q0.copy(),
+        settings=SchemeSettings(name="least-norm"),
+    )

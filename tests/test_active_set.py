@@ -108,8 +108,9 @@ def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
     moved = result.trajectory.q.copy()
     moved[-1, 0] += 2 * SAME_MOTION
     shot = result.shooting
-    other = dataclasses.replace(shot, outcome=dataclasses.replace(
-        shot.outcome, payload=dataclasses.replace(result.trajectory, q=moved)))
+    other = dataclasses.replace(
+        shot, outcome=dataclasses.replace(shot.outcome, payload=dataclasses.replace(result.trajectory, q=moved))
+    )
     check_seen(seen, 1.0, other, history)
     assert len(seen.earlier) == 2 and len(seen.current) == 2
 
@@ -127,8 +128,11 @@ def test_where_every_pair_is_active_the_shootings_rollout_is_the_check():
     check = result.continuation[-1]
     assert check["kind"] == "every pair" and check["rollouts"] == 0
     scheme = make_scheme(problem)
-    wide = type(scheme)(dataclasses.replace(scheme.settings, influence_distance=result.settings["influence_distance"]),
-                        limits=scheme.limits, chosen=scheme.chosen)
+    wide = type(scheme)(
+        dataclasses.replace(scheme.settings, influence_distance=result.settings["influence_distance"]),
+        limits=scheme.limits,
+        chosen=scheme.chosen,
+    )
     scale = result.target.weight_scale
     fresh = wide.residual_map(problem, scale=scale)(result.shooting.lambda0, False)
     np.testing.assert_array_equal(fresh.residual, result.shooting.outcome.residual)

@@ -64,14 +64,17 @@ def imports(name: str, path: Path, known: set[str]) -> set[str]:
                 targets = ["__init__"]
                 stem = None
             elif node.module and node.module.startswith("redundancy."):
-                stem = node.module[len("redundancy."):]
+                stem = node.module[len("redundancy.") :]
             else:
                 continue
             if stem is not None:
                 targets = [f"{stem}.{a.name}" if stem else a.name for a in node.names] + [stem]
         elif isinstance(node, ast.Import):
-            targets = [a.name[len("redundancy."):] if a.name != "redundancy" else "__init__"
-                       for a in node.names if a.name == "redundancy" or a.name.startswith("redundancy.")]
+            targets = [
+                a.name[len("redundancy.") :] if a.name != "redundancy" else "__init__"
+                for a in node.names
+                if a.name == "redundancy" or a.name.startswith("redundancy.")
+            ]
         for target in targets:
             while target and target not in known:
                 target = target.rpartition(".")[0]
@@ -102,7 +105,7 @@ def find_cycle(g: dict[str, set[str]]) -> list[str]:
         state[node] = 1
         for nxt in sorted(g.get(node, ())):
             if state.get(nxt) == 1:
-                return stack[stack.index(nxt):] + [node, nxt] if nxt in stack else [node, nxt]
+                return stack[stack.index(nxt) :] + [node, nxt] if nxt in stack else [node, nxt]
             if nxt not in state and (found := visit(nxt, stack + [node])):
                 return found
         state[node] = 2
@@ -122,40 +125,59 @@ def test_no_import_cycle():
 
 
 def test_each_layer_imports_only_from_below():
-    bad = [f"{a} -> {b}" for a, targets in graph().items() for b in targets
-           if b != "__init__" and layer(b) > layer(a)]
+    bad = [f"{a} -> {b}" for a, targets in graph().items() for b in targets if b != "__init__" and layer(b) > layer(a)]
     assert not bad, bad
 
 
 def test_no_library_module_imports_the_cli():
-    bad = [a for a, targets in graph().items() if not a.startswith(("cli", "__main__")) and
-           any(t.startswith("cli") for t in targets)]
+    bad = [
+        a
+        for a, targets in graph().items()
+        if not a.startswith(("cli", "__main__")) and any(t.startswith("cli") for t in targets)
+    ]
     assert not bad
 
 
-def test_ruff_passes():
-    """``ruff check redundancy tests benchmarks``, configured by pyproject.toml, finds nothing."""
+def _ruff(*args: str) -> subprocess.CompletedProcess:
     if not all((ROOT / tree).is_dir() for tree in LINTED) or not (ROOT / "pyproject.toml").is_file():
         pytest.skip("not a source checkout")
     if importlib.util.find_spec("ruff") is None:
         pytest.skip("ruff is not installed (the test extra: pip install '.[test]')")
-    run = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", *LINTED], cwd=ROOT,
-                         capture_output=True, text=True)
+    return subprocess.run(
+        [sys.executable, "-m", "ruff", *args, "--no-cache", *LINTED], cwd=ROOT, capture_output=True, text=True
+    )
+
+
+def test_ruff_passes():
+    """``ruff check redundancy tests benchmarks``, configured by pyproject.toml, finds nothing."""
+    run = _ruff("check")
+    assert run.returncode == 0, run.stdout + run.stderr
+
+
+def test_the_code_is_formatted():
+    """``ruff format --check redundancy tests benchmarks``: the layout is the formatter's (ruff's
+    version pinned in pyproject.toml's test extra, so the layout does not move under CI)."""
+    run = _ruff("format", "--check")
     assert run.returncode == 0, run.stdout + run.stderr
 
 
 def long_functions(source: str) -> list[tuple[int, str, int]]:
     """(def line, name, lines of code) of each function whose code after its docstring runs over
-    MAX_FUNCTION_LINES lines and whose def line gives no REASON."""
+    MAX_FUNCTION_LINES lines and whose signature (its def line to the line before its body) gives
+    no REASON. A line of code is one on which a statement begins, so a call the formatter lays out
+    over several lines counts once: the measure does not change with the layout."""
     lines = source.splitlines()
     found = []
     for node in ast.walk(ast.parse(source)):
         if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
             continue
         body = node.body
-        first = body[1] if len(body) > 1 and ast.get_docstring(node, clean=False) is not None else body[0]
-        length = node.end_lineno - first.lineno + 1
-        if length > MAX_FUNCTION_LINES and not REASON.search(lines[node.lineno - 1]):
+        code = body[1:] if len(body) > 1 and ast.get_docstring(node, clean=False) is not None else body
+        length = len(
+            {inner.lineno for statement in code for inner in ast.walk(statement) if isinstance(inner, ast.stmt)}
+        )
+        signature = lines[node.lineno - 1 : body[0].lineno - 1]
+        if length > MAX_FUNCTION_LINES and not any(REASON.search(line) for line in signature):
             found.append((node.lineno, node.name, length))
     return found
 
@@ -163,9 +185,12 @@ def long_functions(source: str) -> list[tuple[int, str, int]]:
 def test_every_long_function_says_why():
     """No function of more than MAX_FUNCTION_LINES lines of code without its reason on its def line."""
     trees = [ROOT / tree for tree in LINTED if (ROOT / tree).is_dir()] or [PACKAGE]
-    bad = [f"{path.relative_to(tree.parent)}:{line} {name} ({length} lines)"
-           for tree in trees for path in sorted(tree.rglob("*.py"))
-           for line, name, length in long_functions(path.read_text())]
+    bad = [
+        f"{path.relative_to(tree.parent)}:{line} {name} ({length} lines)"
+        for tree in trees
+        for path in sorted(tree.rglob("*.py"))
+        for line, name, length in long_functions(path.read_text())
+    ]
     assert not bad, bad
 
 
@@ -184,8 +209,17 @@ def test_the_length_check_sees_a_long_function_and_its_reason():
     body = '    """A docstring\n    over two lines."""\n' + "    x = 1\n" * MAX_FUNCTION_LINES
     assert long_functions("def f():\n" + body) == []
     assert long_functions("def f():\n" + body + "    return x\n") == [(1, "f", MAX_FUNCTION_LINES + 1)]
-    for reason in ("# long: one loop whose state is shared", "# noqa: PLR0915  one loop whose state is shared",
-                   "# noqa: C901, PLR0912  one loop whose state is shared"):
+    for reason in (
+        "# long: one loop whose state is shared",
+        "# noqa: PLR0915  one loop whose state is shared",
+        "# noqa: C901, PLR0912  one loop whose state is shared",
+    ):
         assert long_functions(f"def f():  {reason}\n" + body + "    return x\n") == [], reason
     for none in ("# long:", "# noqa: PLR0915", "# noqa: E501  a line that is long", "# a comment long enough"):
         assert long_functions(f"def f():  {none}\n" + body + "    return x\n") != [], none
+    # the formatter's layout: a reason on any line of the signature; a call over many lines is one line
+    assert (
+        long_functions("def f(\n    a,  # long: one loop whose state is shared\n):\n" + body + "    return x\n") == []
+    )
+    call = "    y = g(\n" + "        1,\n" * 5 + "    )\n"
+    assert long_functions("def f():\n" + body[: -len("    x = 1\n")] + call) == []

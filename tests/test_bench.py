@@ -20,8 +20,13 @@ def test_bench_quick_writes_its_rows(tmp_path, capsys):
     report = json.loads(out.read_text())
     assert report["quick"] and report["machine"]["nproc"] >= 1 and report["machine"]["python"]
     rows = {r["what"]: r for r in report["rows"]}
-    assert set(rows) == {"least-norm step", "costate step, one-step", "costate point, exact",
-                         "sensitivities point", "global solve"}
+    assert set(rows) == {
+        "least-norm step",
+        "costate step, one-step",
+        "costate point, exact",
+        "sensitivities point",
+        "global solve",
+    }
     assert all(r["value"] > 0 and r["scene"] == "thesis_horizontal" for r in rows.values())
     assert rows["global solve"]["extra"]["converged"] is True
     assert rows["global solve"]["extra"]["rollouts"] >= rows["global solve"]["extra"]["iterations"]

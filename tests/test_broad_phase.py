@@ -41,15 +41,18 @@ def every_shape():
     """Spheres, boxes (a crate, a thin board), a capsule, a cylinder, a mesh as its hull, as
     convex pieces and as raw triangles, and a point cloud, about the arm's workspace."""
     post = np.load(CONFIGS / "scenes" / "post.npy")
-    return [sphere("ball", [0.45, 0.25, 0.55], 0.06), sphere("pebble", [-0.2, -0.3, 0.3], 0.02),
-            box("crate", [0.1, -0.45, 0.5], [0.2, 0.1, 0.3], rotation=TURN(0.3, 0.2, 0.5)),
-            box("board", [0.45, 0.15, 0.25], [0.6, 0.9, 0.02]),
-            capsule("bar", [-0.3, 0.3, 0.7], 0.03, 0.3, rotation=TURN(1.0, 0.0, 0.4)),
-            cylinder("can", [0.5, -0.2, 0.2], 0.05, 0.2, rotation=TURN(0.2, 0.5, 0.0)),
-            mesh_obstacle("hull", file=SHELF, center=[0.3, 0.5, 0.1], rotation=TURN(0.0, 0.0, 0.7)),
-            mesh_obstacle("pieces", file=SHELF, center=[-0.4, -0.3, 0.1], decompose=True),
-            mesh_obstacle("triangles", file=SHELF, center=[0.5, -0.5, 0.0], mode="raw"),
-            points_obstacle("post", resolution=0.02, center=[-0.5, 0.2, 0.0], points=post)]
+    return [
+        sphere("ball", [0.45, 0.25, 0.55], 0.06),
+        sphere("pebble", [-0.2, -0.3, 0.3], 0.02),
+        box("crate", [0.1, -0.45, 0.5], [0.2, 0.1, 0.3], rotation=TURN(0.3, 0.2, 0.5)),
+        box("board", [0.45, 0.15, 0.25], [0.6, 0.9, 0.02]),
+        capsule("bar", [-0.3, 0.3, 0.7], 0.03, 0.3, rotation=TURN(1.0, 0.0, 0.4)),
+        cylinder("can", [0.5, -0.2, 0.2], 0.05, 0.2, rotation=TURN(0.2, 0.5, 0.0)),
+        mesh_obstacle("hull", file=SHELF, center=[0.3, 0.5, 0.1], rotation=TURN(0.0, 0.0, 0.7)),
+        mesh_obstacle("pieces", file=SHELF, center=[-0.4, -0.3, 0.1], decompose=True),
+        mesh_obstacle("triangles", file=SHELF, center=[0.5, -0.5, 0.0], mode="raw"),
+        points_obstacle("post", resolution=0.02, center=[-0.5, 0.2, 0.0], points=post),
+    ]
 
 
 @pytest.mark.parametrize("name", ROBOTS)
@@ -73,8 +76,9 @@ def test_bounds_bracket_coal_at_random_configurations(name):
         used += positive.sum()
     assert used > 40 * proximity.size // 4  # most pairs are apart, and bounded
     if name == "panda capsules":  # capsules against spheres and capsules: closed form, so tight
-        round_ = [i for i, p in enumerate(proximity.pairs) if p.kind == "self"
-                  or p.obstacle in ("ball", "pebble", "bar")]
+        round_ = [
+            i for i, p in enumerate(proximity.pairs) if p.kind == "self" or p.obstacle in ("ball", "pebble", "bar")
+        ]
         np.testing.assert_allclose(lower[round_], clearance[round_], atol=1e-9)
 
 
@@ -98,9 +102,17 @@ def test_segment_distances_match_dense_sampling():
 def without_leaving_out(problem):
     """``problem`` with every pair queried at every step (no broad phase)."""
     p = problem.proximity
-    return dataclasses.replace(problem, proximity=Proximity(problem.robot, problem.obstacles, links=p.links,
-                                                            self_pairs=p.self_pairs, reach_margin=p.reach_margin,
-                                                            broad_phase=False))
+    return dataclasses.replace(
+        problem,
+        proximity=Proximity(
+            problem.robot,
+            problem.obstacles,
+            links=p.links,
+            self_pairs=p.self_pairs,
+            reach_margin=p.reach_margin,
+            broad_phase=False,
+        ),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -108,16 +120,26 @@ def clutter():
     """panda_line_sphere with the clearance target, spheres within reach but away from the arm,
     a box beside it and the point cloud of the post (costly: octree queries) behind it."""
     base = redundancy.load("panda_line_sphere")
-    extra = [sphere(f"near{i}", c, 0.06) for i, c in enumerate([[-0.4, 0.3, 0.6], [0.2, -0.55, 0.3],
-                                                                 [-0.35, -0.35, 0.7], [0.55, -0.3, 0.8]])]
-    extra += [box("crate", [0.45, -0.35, 0.25], [0.2, 0.2, 0.3]),
-              points_obstacle("post", resolution=0.02, center=[-0.45, 0.0, 0.0],
-                              points=np.load(CONFIGS / "scenes" / "post.npy"))]
+    extra = [
+        sphere(f"near{i}", c, 0.06)
+        for i, c in enumerate([[-0.4, 0.3, 0.6], [0.2, -0.55, 0.3], [-0.35, -0.35, 0.7], [0.55, -0.3, 0.8]])
+    ]
+    extra += [
+        box("crate", [0.45, -0.35, 0.25], [0.2, 0.2, 0.3]),
+        points_obstacle(
+            "post", resolution=0.02, center=[-0.45, 0.0, 0.0], points=np.load(CONFIGS / "scenes" / "post.npy")
+        ),
+    ]
     obstacles = base.obstacles + tuple(extra)
     settings = dataclasses.replace(base.settings, clearance_target=0.02)
-    problem = dataclasses.replace(base, obstacles=obstacles, settings=settings,
-                                  proximity=Proximity(base.robot, obstacles, links=base.proximity.links, self_pairs=(),
-                                                      reach_margin=base.proximity.reach_margin))
+    problem = dataclasses.replace(
+        base,
+        obstacles=obstacles,
+        settings=settings,
+        proximity=Proximity(
+            base.robot, obstacles, links=base.proximity.links, self_pairs=(), reach_margin=base.proximity.reach_margin
+        ),
+    )
     assert problem.proximity._queries.broad is not None  # the post's pairs are costly: the broad phase runs
     return problem
 
@@ -130,8 +152,12 @@ def test_local_schemes_move_the_same_with_pairs_left_out(clutter, scheme):
     solver = make_scheme(clutter, scheme)
     result = solver.solve(clutter)
     problem = result.problem  # with the self pairs the local schemes push
-    exact = rollout(without_leaving_out(problem), solver, integrator=solver.settings.integrator,
-                    substeps=solver.settings.steps_per_segment).trajectory
+    exact = rollout(
+        without_leaving_out(problem),
+        solver,
+        integrator=solver.settings.integrator,
+        substeps=solver.settings.steps_per_segment,
+    ).trajectory
     tr = result.trajectory
     np.testing.assert_array_equal(tr.q, exact.q)
     assert result.min_clearance == float(exact.clearance.min())
@@ -173,8 +199,11 @@ def test_clearances_are_exact_below_beyond_and_dp_nodes_exact(clutter):
         some = proximity.clearances(state.update(q), beyond=0.1)
         np.testing.assert_array_equal(some[full < 0.1], full[full < 0.1])
         assert np.all(some[full >= 0.1] >= 0.1) and np.all(some <= full + 1e-12)
-        assert node_clearance(clutter, q) == node_clearance(exact, q) == float(exact.checked().proximity.clearances(
-            state.update(q)).min())
+        assert (
+            node_clearance(clutter, q)
+            == node_clearance(exact, q)
+            == float(exact.checked().proximity.clearances(state.update(q)).min())
+        )
 
 
 def failing_cylinder(robot, link_geometry: str, radius: float, length: float):
@@ -192,9 +221,14 @@ def failing_cylinder(robot, link_geometry: str, radius: float, length: float):
     rng = np.random.default_rng(0)
     for _ in range(300):
         turn = pin.exp3(rng.normal(size=3))
-        answer = coal.distance(link, coal.Transform3s(placement.rotation, placement.translation),
-                               coal.Cylinder(radius, length), coal.Transform3s(turn, placement.translation),
-                               request, coal.DistanceResult())
+        answer = coal.distance(
+            link,
+            coal.Transform3s(placement.rotation, placement.translation),
+            coal.Cylinder(radius, length),
+            coal.Transform3s(turn, placement.translation),
+            request,
+            coal.DistanceResult(),
+        )
         if not answer > -1.0:
             return cylinder("drum", placement.translation.copy(), radius, length, rotation=turn), link, answer
     raise AssertionError("no turn found where coal's EPA fails")
@@ -227,6 +261,12 @@ def test_a_capsule_deep_inside_a_cylinder_reads_its_penetration():
     M = gd.oMg[gm.getGeometryId("panda_link7_0")]
     request = coal.DistanceRequest()
     request.gjk_tolerance = request.epa_tolerance = 1e-9
-    checked = distance_checked(link, coal.Transform3s(M.rotation, M.translation), drum.geometry,
-                               coal.Transform3s(drum.rotation, drum.center), request, coal.DistanceResult())
+    checked = distance_checked(
+        link,
+        coal.Transform3s(M.rotation, M.translation),
+        drum.geometry,
+        coal.Transform3s(drum.rotation, drum.center),
+        request,
+        coal.DistanceResult(),
+    )
     assert checked == pytest.approx(depth, abs=1e-6)

@@ -30,8 +30,16 @@ def test_a_solution_passes_every_check_and_says_so(panda):
     problem, result = panda
     verdict = result.verdict
     assert verdict.passed and result.status().code == ExitCode.OK
-    assert {c.name for c in verdict.checks} == {"tracking_position", "tracking_orientation", "clearance",
-                                                 "self_clearance", "joint_limits", "speed", "acceleration", "step"}
+    assert {c.name for c in verdict.checks} == {
+        "tracking_position",
+        "tracking_orientation",
+        "clearance",
+        "self_clearance",
+        "joint_limits",
+        "speed",
+        "acceleration",
+        "step",
+    }
     summary = result.summary()
     assert summary["passed"] is True and summary["checks"]["failed"] == []
     # the Panda's datasheet acceleration and the URDF's speed limits apply; self pairs are checked
@@ -52,14 +60,17 @@ def bare():
     return problem, redundancy.solve(problem).q
 
 
-@pytest.mark.parametrize("edit, failed, code", [
-    ("speed", {"speed"}, ExitCode.LIMITS_VIOLATED),
-    ("acceleration", {"acceleration"}, ExitCode.LIMITS_VIOLATED),
-    ("step", {"step"}, ExitCode.LIMITS_VIOLATED),
-    ("joint limit", {"joint_limits"}, ExitCode.LIMITS_VIOLATED),
-    ("self-collision", {"self_clearance"}, ExitCode.COLLISION),
-    ("off the path", {"tracking_position"}, ExitCode.PATH_NOT_FOLLOWED),
-])
+@pytest.mark.parametrize(
+    "edit, failed, code",
+    [
+        ("speed", {"speed"}, ExitCode.LIMITS_VIOLATED),
+        ("acceleration", {"acceleration"}, ExitCode.LIMITS_VIOLATED),
+        ("step", {"step"}, ExitCode.LIMITS_VIOLATED),
+        ("joint limit", {"joint_limits"}, ExitCode.LIMITS_VIOLATED),
+        ("self-collision", {"self_clearance"}, ExitCode.COLLISION),
+        ("off the path", {"tracking_position"}, ExitCode.PATH_NOT_FOLLOWED),
+    ],
+)
 def test_each_violated_criterion_is_named(bare, edit, failed, code):
     """Hand-made bad trajectories from an obstacle-free motion: the checks that fail are the
     ones made to, and the exit code is theirs."""
@@ -138,12 +149,15 @@ def test_redundancy_check_reproduces_a_runs_verdict(tmp_path, capsys):
     assert "clearance" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("text, needle", [
-    ("q1,q2\n0,0\n", "no columns q1..q7"),
-    ("", "is empty"),
-    ("1,2,3\n", "3 columns without a header"),
-    ("q1,q2,q3,q4,q5,q6,q7\n0,0,0,0,0,0,x\n", "not 7 numbers"),
-])
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("q1,q2\n0,0\n", "no columns q1..q7"),
+        ("", "is empty"),
+        ("1,2,3\n", "3 columns without a header"),
+        ("q1,q2,q3,q4,q5,q6,q7\n0,0,0,0,0,0,x\n", "not 7 numbers"),
+    ],
+)
 def test_a_bad_trajectory_file_is_one_line(tmp_path, capsys, text, needle):
     path = tmp_path / "bad.csv"
     path.write_text(text)
@@ -168,18 +182,22 @@ def test_cppflow_criteria_judge_steps_without_timing():
     assert verdict["speed"].bound is None and verdict["acceleration"].bound is None
     assert verdict["step"].bound == pytest.approx(np.radians(7.0))
     assert verdict["tracking_position"].bound == 1e-4 and verdict["tracking_orientation"].bound == pytest.approx(
-        np.radians(0.1))
+        np.radians(0.1)
+    )
     assert not verdict["clearance"].passed  # least norm hits the cube
 
 
-@pytest.mark.parametrize("limits, field", [
-    ({"speed_scale": 0}, "limits.speed_scale"),
-    ({"acceleration": [1, 2]}, "limits.acceleration"),
-    ({"acceleration": {"panda_joint9": 3.0}}, "limits.acceleration.panda_joint9"),
-    ({"max_joint_step_deg": -1}, "limits.max_joint_step_deg"),
-    ({"margin": -0.1}, "limits.margin"),
-    ({"speeds": 1}, "limits.speeds"),
-])
+@pytest.mark.parametrize(
+    "limits, field",
+    [
+        ({"speed_scale": 0}, "limits.speed_scale"),
+        ({"acceleration": [1, 2]}, "limits.acceleration"),
+        ({"acceleration": {"panda_joint9": 3.0}}, "limits.acceleration.panda_joint9"),
+        ({"max_joint_step_deg": -1}, "limits.max_joint_step_deg"),
+        ({"margin": -0.1}, "limits.margin"),
+        ({"speeds": 1}, "limits.speeds"),
+    ],
+)
 def test_a_bad_limit_is_one_line_naming_it(tmp_path, capsys, limits, field):
     data = read_config("panda_line_sphere")
     data["limits"] = limits
@@ -247,8 +265,20 @@ def test_the_moving_horizon_as_written_is_no_silent_collision(tmp_path):
     """panda_two_spheres_moving under the moving horizon with its own weights goes into a sphere:
     the played motion is judged like any other, never exit 0 while it collides."""
     out = tmp_path / "horizon"
-    code = main(["run", "panda_two_spheres_moving", "--horizon", "0.5", "--period", "0.05", "--out", str(out),
-                 "--no-figures", "--quiet"])
+    code = main(
+        [
+            "run",
+            "panda_two_spheres_moving",
+            "--horizon",
+            "0.5",
+            "--period",
+            "0.05",
+            "--out",
+            str(out),
+            "--no-figures",
+            "--quiet",
+        ]
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["min_clearance"] > 0 or code != 0
     assert (code == 0) == summary["passed"]

@@ -26,16 +26,43 @@ def test_run_writes_the_trajectory_summary_and_figures(tmp_path, capsys):
     out = tmp_path / "out"
     code, stdout, _ = run_cli(["run", "thesis_horizontal", "--out", out], capsys)
     assert code == 0
-    assert {p.name for p in out.iterdir()} == {"trajectory.csv", "summary.json", "arm.png", "clearance.png",
-                                               "joints.png", "costate.png", "residual.png"}
+    assert {p.name for p in out.iterdir()} == {
+        "trajectory.csv",
+        "summary.json",
+        "arm.png",
+        "clearance.png",
+        "joints.png",
+        "costate.png",
+        "residual.png",
+    }
     rows = list(csv.DictReader((out / "trajectory.csv").open()))
     assert len(rows) == 20
-    expected = ["step", "t", "q1", "q2", "q3", "ee_x", "ee_y", "ee_z", "min_clearance", "clearance_ball",
-                "lambda_link2_ball_x", "lambda_link2_ball_y"]
+    expected = [
+        "step",
+        "t",
+        "q1",
+        "q2",
+        "q3",
+        "ee_x",
+        "ee_y",
+        "ee_z",
+        "min_clearance",
+        "clearance_ball",
+        "lambda_link2_ball_x",
+        "lambda_link2_ball_y",
+    ]
     assert all(c in rows[0] for c in expected)
     summary = json.loads((out / "summary.json").read_text())
-    for key in ("scheme", "converged", "iterations", "lambda0", "terminal_costate_norm",
-                "min_clearance", "max_tracking_error", "wall_time_s"):
+    for key in (
+        "scheme",
+        "converged",
+        "iterations",
+        "lambda0",
+        "terminal_costate_norm",
+        "min_clearance",
+        "max_tracking_error",
+        "wall_time_s",
+    ):
         assert key in summary
     assert summary["converged"] is True and summary["scheme"] == "global-costate"
     assert summary["terminal_costate_norm"] <= 1e-10
@@ -174,8 +201,11 @@ def test_the_installed_command_prints_no_traceback(tmp_path, scene_file):
     """The real process: stderr is exactly one line, the exit code 2."""
     data = read_config("thesis_horizontal")
     data["obstacles"][0]["radius"] = -1
-    proc = subprocess.run([sys.executable, "-m", "redundancy", "run", str(scene_file(data)),
-                           "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "redundancy", "run", str(scene_file(data)), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "obstacles[0].radius" in proc.stderr
     assert not (tmp_path / "out").exists()

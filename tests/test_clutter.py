@@ -66,7 +66,8 @@ def _check_clutter_set(folder: Path) -> dict[str, int]:
         for name in hits:  # least norm collides by 1-4 cm with each hit
             assert -0.04 - 1e-9 <= by_obstacle[name] <= -0.01 + 1e-9
         assert [round(by_obstacle[o["name"]], 6) for o in obstacles] == pytest.approx(
-            meta["least_norm_clearances"], abs=1.01e-6)
+            meta["least_norm_clearances"], abs=1.01e-6
+        )
         qs = np.load(folder / meta["witness"])
         assert np.array_equal(qs[0], raw["robot"]["q0"])
         verdict = check_motion(problem, qs, clearance_target=target)
@@ -80,9 +81,18 @@ def _check_clutter_set(folder: Path) -> dict[str, int]:
         for obstacle in problem.obstacles:
             placement = obstacle.placement()
             tf_o = coal.Transform3s(placement.rotation, placement.translation)
-            near = min(coal.distance(coal.Sphere(1e-9), coal.Transform3s(np.eye(3), x), piece, tf_o,
-                                     coal.DistanceRequest(), coal.DistanceResult())
-                       for x in hand for piece in obstacle.pieces)
+            near = min(
+                coal.distance(
+                    coal.Sphere(1e-9),
+                    coal.Transform3s(np.eye(3), x),
+                    piece,
+                    tf_o,
+                    coal.DistanceRequest(),
+                    coal.DistanceResult(),
+                )
+                for x in hand
+                for piece in obstacle.pieces
+            )
             assert near >= 0.10 - 1e-6  # the hand's path stays 10 cm from every obstacle
     return seen
 
@@ -109,8 +119,24 @@ def test_shipped_clutter_sets_mix_shapes_and_paths():
 def test_shipped_clutter_problem_is_what_its_command_writes(tmp_path):
     # configs/problems/README.md: --scene clutter --robot panda --count 3 --seed 61; problem i does
     # not depend on --count, so the first is regenerated here
-    assert cli("problems", "generate", "--scene", "clutter", "--robot", "panda", "--count", 1, "--seed", 61,
-               "--out", tmp_path, "--quiet") == 0
+    assert (
+        cli(
+            "problems",
+            "generate",
+            "--scene",
+            "clutter",
+            "--robot",
+            "panda",
+            "--count",
+            1,
+            "--seed",
+            61,
+            "--out",
+            tmp_path,
+            "--quiet",
+        )
+        == 0
+    )
     shipped = SHIPPED / "panda_clutter_position"
     written = sorted(p.name for p in tmp_path.iterdir() if p.name != "index.json")
     assert written == sorted(p.name for p in shipped.iterdir() if p.name.startswith("panda_clutter_position_000"))
@@ -122,8 +148,23 @@ def test_shipped_clutter_problem_is_what_its_command_writes(tmp_path):
 
 
 def test_clutter_on_the_planar_arm_is_a_one_line_error(tmp_path, capsys):
-    assert cli("problems", "generate", "--scene", "clutter", "--robot", "planar", "--count", 1, "--seed", 0,
-               "--out", tmp_path) == 2
+    assert (
+        cli(
+            "problems",
+            "generate",
+            "--scene",
+            "clutter",
+            "--robot",
+            "planar",
+            "--count",
+            1,
+            "--seed",
+            0,
+            "--out",
+            tmp_path,
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "--scene:" in err and "\n" not in err
 
@@ -137,14 +178,17 @@ def test_lowest_point_against_the_shapes_points(shape, tmp_path):
         obj = tmp_path / "m.obj"
         v = rng.normal(size=(12, 3)) * 0.05
         from scipy.spatial import ConvexHull
+
         faces = ConvexHull(v).simplices
-        obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in v) + "".join(f"f {a + 1} {b + 1} {c + 1}\n"
-                                                                             for a, b, c in faces))
+        obj.write_text(
+            "".join(f"v {x} {y} {z}\n" for x, y, z in v) + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces)
+        )
         obstacle = mesh_obstacle("m", file=obj, center=center, rotation=rotation)
         brute = float((geometry_points(obstacle.geometry) @ rotation.T + center)[:, 2].min())
     else:
-        obstacle = make_obstacle(shape, "o", center, rotation=rotation, radius=0.04, length=0.1,
-                                 size=[0.05, 0.08, 0.11])
+        obstacle = make_obstacle(
+            shape, "o", center, rotation=rotation, radius=0.04, length=0.1, size=[0.05, 0.08, 0.11]
+        )
         # the surface sampled densely: points on the shape's boundary by coal's support of many directions
         dirs = rng.normal(size=(2000, 3))
         dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)

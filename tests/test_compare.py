@@ -43,9 +43,10 @@ def compared(tmp_path_factory) -> Path:
 def runs(tmp_path_factory) -> dict[str, tuple[int, Path]]:
     """(exit code, output folder) of ``redundancy run thesis_horizontal --scheme NAME``."""
     base = tmp_path_factory.mktemp("runs")
-    return {s: (cli("run", "thesis_horizontal", "--scheme", s, "--out", base / s, "--quiet", "--no-figures"),
-                base / s)
-            for s in SCHEMES_TRIED}
+    return {
+        s: (cli("run", "thesis_horizontal", "--scheme", s, "--out", base / s, "--quiet", "--no-figures"), base / s)
+        for s in SCHEMES_TRIED
+    }
 
 
 @pytest.mark.slow
@@ -93,16 +94,26 @@ def test_joint_speed_integral_against_the_dp_oracle_and_the_csv(runs):
         for a, b in zip(table, table[1:]):
             dq2 = sum((float(b[f"q{j}"]) - float(a[f"q{j}"])) ** 2 for j in (1, 2, 3))
             total += dq2 / (float(b["t"]) - float(a["t"]))
-        assert json.loads((folder / "summary.json").read_text())["joint_speed_integral"] == \
-            pytest.approx(total, rel=1e-12)
+        assert json.loads((folder / "summary.json").read_text())["joint_speed_integral"] == pytest.approx(
+            total, rel=1e-12
+        )
 
 
 def _result(times, q) -> Result:
     n = len(times)
     zeros = np.zeros((n, 2))
-    tr = Trajectory(times=np.asarray(times, float), q=np.asarray(q, float), x=zeros, targets=zeros,
-                    ee_position=np.zeros((n, 3)), clearance=np.zeros((n, 0)), witness=np.zeros((n, 0, 3)),
-                    center=np.zeros((n, 0, 3)), min_singular_value=np.ones(n), costate=None)
+    tr = Trajectory(
+        times=np.asarray(times, float),
+        q=np.asarray(q, float),
+        x=zeros,
+        targets=zeros,
+        ee_position=np.zeros((n, 3)),
+        clearance=np.zeros((n, 0)),
+        witness=np.zeros((n, 0, 3)),
+        center=np.zeros((n, 0, 3)),
+        min_singular_value=np.ones(n),
+        costate=None,
+    )
     return Result("test", None, tr, converged=True)
 
 
@@ -144,11 +155,14 @@ def test_default_schemes_are_the_registry():
     assert scheme_names(" dp, least-norm,dp ") == ["dp", "least-norm"]
 
 
-@pytest.mark.parametrize("argv, field", [
-    (["thesis_horizontal", "--schemes", "least-norm,nope"], "--schemes"),
-    (["thesis_horizontal", "--schemes", ","], "--schemes"),
-    (["no_such_scene"], "built-in scenes"),
-])
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["thesis_horizontal", "--schemes", "least-norm,nope"], "--schemes"),
+        (["thesis_horizontal", "--schemes", ","], "--schemes"),
+        (["no_such_scene"], "built-in scenes"),
+    ],
+)
 def test_bad_input_is_a_one_line_error(argv, field, tmp_path, capsys):
     out = tmp_path / "out"
     assert cli("compare", *argv, "--out", out) == 2

@@ -42,8 +42,9 @@ def panda():
 
 @pytest.fixture(scope="module")
 def planar():
-    robot = load_robot(urdf=redundancy.io.build._builtin_root() / "urdf" / "planar_3r.urdf",
-                       end_effector="tip", task=["x", "y"])
+    robot = load_robot(
+        urdf=redundancy.io.build._builtin_root() / "urdf" / "planar_3r.urdf", end_effector="tip", task=["x", "y"]
+    )
     return robot, np.radians([35.0, 325.0, 68.0])
 
 
@@ -74,8 +75,7 @@ def test_twist_and_point_jacobian_derivatives(which, request):
 @pytest.mark.parametrize("which", ["planar", "panda"])
 def test_task_jacobian_pseudo_inverse_and_null_projector_derivatives(which, request):
     robot, q = request.getfixturevalue(which)
-    problem = type("P", (), {"robot": robot, "proximity": None, "singular_threshold": 1e-9,
-                             "max_damping": 1e-9})()
+    problem = type("P", (), {"robot": robot, "proximity": None, "singular_threshold": 1e-9, "max_damping": 1e-9})()
     evaluator = Evaluator(problem, derivatives=True)
 
     def parts(qq):
@@ -117,8 +117,7 @@ def test_collidable_point_derivatives_include_the_slide(which, request):
     np.testing.assert_allclose(der.witness, central(lambda x: snap(x).witness, q), atol=1e-7)
     np.testing.assert_allclose(der.clearance, central(lambda x: snap(x).clearance, q), atol=1e-7)
     np.testing.assert_allclose(der.away, central(lambda x: -snap(x).normal, q), atol=1e-7)
-    np.testing.assert_allclose(der.jacobian.transpose(0, 2, 3, 1), central(lambda x: snap(x).jacobian, q),
-                               atol=1e-7)
+    np.testing.assert_allclose(der.jacobian.transpose(0, 2, 3, 1), central(lambda x: snap(x).jacobian, q), atol=1e-7)
     # the slide is real: x_k moves differently from the body-fixed point
     assert np.abs(der.witness - s.jacobian).max() > 1e-3
 
@@ -179,8 +178,9 @@ def test_one_step_jacobian(limits):
     if limits == "speed-active":  # the fastest joint bounded at 0.9 x its free step
         free = planar_problem()
         evaluate = Evaluator(free, derivatives=False)
-        dq, _ = make_scheme(free).dynamics(free).step(
-            evaluate(0, 0.0, free.path.dt, free.q0, free.path.targets[1]), lam)
+        dq, _ = (
+            make_scheme(free).dynamics(free).step(evaluate(0, 0.0, free.path.dt, free.q0, free.path.targets[1]), lam)
+        )
         bound, top = 0.9 * np.abs(dq).max(), int(np.argmax(np.abs(dq)))
         velocity = np.full(3, np.inf)
         velocity[top] = bound / (free.path.dt * (1.0 - SPEED_MARGIN))
@@ -224,8 +224,9 @@ def test_one_step_jacobian_with_the_acceleration_bound_from_the_previous_step():
     change = 0.2 * abs(raw[top])  # the step may differ from the previous by this: 0.5 raw, not raw
     acceleration = [1e9] * 3
     acceleration[top] = change / ((1.0 - SPEED_MARGIN) * h * h)
-    problem = planar_problem(motion_limits={"margin": 0.0, "speed": False, "max_joint_step_deg": False,
-                                            "acceleration": acceleration})
+    problem = planar_problem(
+        motion_limits={"margin": 0.0, "speed": False, "max_joint_step_deg": False, "acceleration": acceleration}
+    )
     scheme = make_scheme(problem).dynamics(problem)
     evaluate = Evaluator(problem, derivatives=True)
 
@@ -248,13 +249,17 @@ ROLLOUT_CASES = {
     "one-step integrator": dict(scheme={"integrator": "one-step"}),
     "exact integrator": dict(scheme={"integrator": "exact", "substeps": 3}),
     "bounded cost": dict(scheme={"cost": "bounded", "influence_distance": 1.0, "Q": [20000, 20000]}),
-    "terminal weight": dict(center=(5.0, 5.8, 0.0), scheme={"cost": "bounded", "influence_distance": 0.5,
-                                                            "Q": [20000, 20000], "terminal_weight": 0.002}),
+    "terminal weight": dict(
+        center=(5.0, 5.8, 0.0),
+        scheme={"cost": "bounded", "influence_distance": 0.5, "Q": [20000, 20000], "terminal_weight": 0.002},
+    ),
     "two pairs": dict(links=("link2", "link3"), scheme={"Q": [300, 300]}),
     # the second joint (the freest in the null space) held at its acceleration bound on the
     # first steps: each step depends on the one before
-    "acceleration bound": dict(motion_limits={"margin": 0.0, "speed": False, "max_joint_step_deg": False,
-                                              "acceleration": [1e9, 6000.0, 1e9]}, scheme={"substeps": 3}),
+    "acceleration bound": dict(
+        motion_limits={"margin": 0.0, "speed": False, "max_joint_step_deg": False, "acceleration": [1e9, 6000.0, 1e9]},
+        scheme={"substeps": 3},
+    ),
 }
 
 
@@ -267,8 +272,14 @@ def test_rollout_sensitivities_match_finite_differences_of_whole_rollouts(case):
     lam0 = np.tile([12.0, -30.0], problem.proximity.size) / problem.proximity.size
 
     def residual(lam, jacobian=False):
-        out = rollout(problem, dynamics, integrator=settings.integrator, substeps=settings.steps_per_segment,
-                      costate0=lam, sensitivities=jacobian)
+        out = rollout(
+            problem,
+            dynamics,
+            integrator=settings.integrator,
+            substeps=settings.steps_per_segment,
+            costate0=lam,
+            sensitivities=jacobian,
+        )
         lam_f, d_lam_f = dynamics.terminal(out.final_state, settings.terminal_weight, lam.size)
         r = out.trajectory.costate[-1] - lam_f
         if not jacobian:
@@ -285,12 +296,15 @@ def test_rollout_sensitivities_match_finite_differences_of_whole_rollouts(case):
 def test_exact_newton_converges_in_at_most_5_iterations(config):
     problem = redundancy.load(config)
     base = make_scheme(problem).settings
-    settings = dataclasses.replace(base, shooting=dataclasses.replace(base.shooting, method="newton",
-                                                                      sensitivities="exact"))
+    settings = dataclasses.replace(
+        base, shooting=dataclasses.replace(base.shooting, method="newton", sensitivities="exact")
+    )
     report = GlobalCostate(settings).solve(problem).shooting
     thesis = make_scheme(problem).solve(problem).shooting  # the config's method: influence
-    print(f"{config}: exact newton {report.iterations} iterations, {report.rollouts} rollouts; "
-          f"thesis {thesis.iterations} iterations")
+    print(
+        f"{config}: exact newton {report.iterations} iterations, {report.rollouts} rollouts; "
+        f"thesis {thesis.iterations} iterations"
+    )
     assert report.converged and report.terminal_costate_norm < 1e-10
     assert report.iterations <= 5
     np.testing.assert_allclose(report.lambda0, thesis.lambda0, rtol=1e-8)
@@ -307,8 +321,9 @@ def test_rollout_sensitivities_of_a_pose_task_on_the_panda():
     data["robot"]["collidable_links"] = ["panda_link6"]
     data["path"].update(segments=10, rotation_deg=[0.0, 0.0, 60.0])
     data["scheme"]["integrator"] = "one-step"
-    problem = redundancy.io.build.build_problem(redundancy.io.schema.SceneConfig.model_validate(data),
-                                              base_dir=path.parent)
+    problem = redundancy.io.build.build_problem(
+        redundancy.io.schema.SceneConfig.model_validate(data), base_dir=path.parent
+    )
     dynamics = make_scheme(problem).dynamics(problem)
     lam0 = np.array([0.3, -0.2, 0.1])
 

@@ -19,8 +19,15 @@ from redundancy.solver.limits import JointLimitGuard
 from helpers import planar_problem
 
 
-@pytest.mark.parametrize("integrator, cost, limited", [("exact", "quadratic", False), ("one-step", "quadratic", False),
-                                                       ("exact", "bounded", False), ("exact", "quadratic", True)])
+@pytest.mark.parametrize(
+    "integrator, cost, limited",
+    [
+        ("exact", "quadratic", False),
+        ("one-step", "quadratic", False),
+        ("exact", "bounded", False),
+        ("exact", "quadratic", True),
+    ],
+)
 def test_the_adjoint_gradient_equals_finite_differences(integrator, cost, limited):
     """dJ/dalpha by the backward sweep against central differences of whole rollouts, with a
     terminal weight, unequal R, the exact integrator's projection in the chain and (limited)
@@ -29,9 +36,15 @@ def test_the_adjoint_gradient_equals_finite_differences(integrator, cost, limite
     n = step_count(problem, integrator=integrator, substeps=4)
     alphas = np.random.default_rng(3).normal(size=(n, 3)) * 50.0
     limits = JointLimitGuard(np.radians([33.0, 300.0, 0.0]), np.radians([90.0, 360.0, 180.0]), 0.0) if limited else None
-    options = dict(Q=np.array([650.0, 650.0]) if cost == "quadratic" else np.array([5e4, 5e4]),
-                   R=np.array([1.0, 2.0, 3.0]), cost=make_cost(cost, influence_distance=2.0),
-                   integrator=integrator, substeps=4, terminal_weight=0.002, limits=limits)
+    options = dict(
+        Q=np.array([650.0, 650.0]) if cost == "quadratic" else np.array([5e4, 5e4]),
+        R=np.array([1.0, 2.0, 3.0]),
+        cost=make_cost(cost, influence_distance=2.0),
+        integrator=integrator,
+        substeps=4,
+        terminal_weight=0.002,
+        limits=limits,
+    )
     exact = evaluate_cost(problem, alphas, gradient=True, **options)
     assert exact.running != 0.0 and exact.terminal != 0.0  # every term is in the check
     if limited:
@@ -63,8 +76,9 @@ def test_the_costate_motion_is_a_point_of_the_direct_problem():
 
 
 def _direct(problem, **direct):
-    settings = dataclasses.replace(problem.settings, name="direct",
-                                   direct=dataclasses.replace(problem.settings.direct, **direct))
+    settings = dataclasses.replace(
+        problem.settings, name="direct", direct=dataclasses.replace(problem.settings.direct, **direct)
+    )
     problem = dataclasses.replace(problem, settings=settings)
     return make_scheme(problem).solve(problem)
 
@@ -79,8 +93,9 @@ def test_direct_costs_no_more_than_global_costate_on_the_thesis_path(integrator)
     problem = redundancy.load("thesis_horizontal")
     settings = problem.settings
     if integrator == "exact":  # the same extremal (lambda(t1) = 0), found in fewer rollouts
-        settings = dataclasses.replace(settings, integrator=integrator,
-                                       shooting=dataclasses.replace(settings.shooting, method="newton"))
+        settings = dataclasses.replace(
+            settings, integrator=integrator, shooting=dataclasses.replace(settings.shooting, method="newton")
+        )
     problem = dataclasses.replace(problem, settings=settings)
     costate = make_scheme(problem).solve(problem)
     assert costate.converged
@@ -90,8 +105,10 @@ def test_direct_costs_no_more_than_global_costate_on_the_thesis_path(integrator)
     # path's end, which the verdict reports (a collision, exit 7), as it does for the extremal's
     assert direct.status().code in (ExitCode.OK, ExitCode.COLLISION)
     gap = costate.cost.cost - direct.cost.cost
-    print(f"{integrator}: J(global-costate) {costate.cost.cost:.6g}, J(direct) {direct.cost.cost:.6g}, "
-          f"gap {gap:.4g} ({gap / abs(costate.cost.cost):.2%}), {direct.descent.iterations} iterations")
+    print(
+        f"{integrator}: J(global-costate) {costate.cost.cost:.6g}, J(direct) {direct.cost.cost:.6g}, "
+        f"gap {gap:.4g} ({gap / abs(costate.cost.cost):.2%}), {direct.descent.iterations} iterations"
+    )
     assert direct.cost.cost <= costate.cost.cost + 1e-9 * abs(costate.cost.cost)
     assert direct.cost.cost < direct.cost.initial
     if integrator == "exact":
@@ -118,8 +135,9 @@ def test_a_stopped_optimisation_says_so():
 def test_the_yaml_mirror_and_its_errors(tmp_path):
     from helpers import planar_config
 
-    data = planar_config(scheme={"name": "direct", "direct": {"init": "global-costate", "max_iterations": 40,
-                                                              "tol": 1e-9, "memory": 5}})
+    data = planar_config(
+        scheme={"name": "direct", "direct": {"init": "global-costate", "max_iterations": 40, "tol": 1e-9, "memory": 5}}
+    )
     path = tmp_path / "scene.yaml"
     path.write_text(yaml.safe_dump(data))
     settings = redundancy.load(path).settings
@@ -145,8 +163,11 @@ def test_a_config_with_only_a_clearance_target_gives_direct_the_costate_weights(
     problem = dataclasses.replace(problem, settings=bare)
     costate = make_scheme(problem, "global-costate")
     direct = make_scheme(problem, "direct")
-    assert (direct.settings.Q, direct.settings.cost, direct.settings.influence_distance) == \
-        (costate.settings.Q, costate.settings.cost, costate.settings.influence_distance)
+    assert (direct.settings.Q, direct.settings.cost, direct.settings.influence_distance) == (
+        costate.settings.Q,
+        costate.settings.cost,
+        costate.settings.influence_distance,
+    )
     result = direct.solve(problem)
     reference = costate.solve(problem)
     assert result.reference.weight_scale == reference.target.weight_scale

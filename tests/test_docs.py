@@ -32,15 +32,23 @@ needs_site = pytest.mark.skipif(not CONFIG.exists(), reason="no mkdocs.yml (an i
 # --- the schema's descriptions --------------------------------------------------------------
 def test_every_schema_field_has_a_description():
     missing = reference.undocumented()
-    assert not missing, ("schema fields without a description (give each Field(description=...) in "
-                         f"redundancy/io/schema.py): {', '.join(missing)}")
+    assert not missing, (
+        "schema fields without a description (give each Field(description=...) in "
+        f"redundancy/io/schema.py): {', '.join(missing)}"
+    )
 
 
 def test_the_walk_reaches_every_model_of_the_schema():
     """Every config model the schema defines is a section of the reference: none is missed by
     the walk, tagged unions' members included."""
-    defined = {cls for cls in vars(schema).values() if isinstance(cls, type) and issubclass(cls, BaseModel)
-               and cls.__module__ == schema.__name__ and not cls.__name__.startswith("_")}
+    defined = {
+        cls
+        for cls in vars(schema).values()
+        if isinstance(cls, type)
+        and issubclass(cls, BaseModel)
+        and cls.__module__ == schema.__name__
+        and not cls.__name__.startswith("_")
+    }
     reached = {s.model for s in reference.sections()}
     assert defined - reached == set()
     assert set(schema.TAGGED_MEMBERS) <= reached
@@ -48,6 +56,7 @@ def test_the_walk_reaches_every_model_of_the_schema():
 
 def test_the_check_finds_a_field_without_description():
     """A made-up schema: a field without description, at depth, in a member of a tagged union."""
+
     class A(BaseModel):
         kind: Literal["a"] = Field(description="tag")
         size: float = Field(description="m")
@@ -86,8 +95,9 @@ def test_the_config_reference_shows_the_settings_defaults():
 def test_the_cli_reference_lists_every_command_and_option():
     text = cli_reference.render()
     commands = cli_reference.commands()
-    assert {"redundancy run", "redundancy problems generate", "redundancy sweep", "redundancy check"} <= \
-        {prog for prog, _, _ in commands}
+    assert {"redundancy run", "redundancy problems generate", "redundancy sweep", "redundancy check"} <= {
+        prog for prog, _, _ in commands
+    }
     for prog, _, parser in commands:
         assert f"`{prog}`" in text
         for action in parser._actions:
@@ -108,9 +118,15 @@ def test_the_exit_codes_have_their_meanings():
 @needs_site
 def test_every_scheme_has_a_page_in_the_nav():
     nav = yaml.safe_load(CONFIG.read_text())["nav"]
-    pages = {p for section in nav if isinstance(section, dict) for value in section.values()
-             if isinstance(value, list) for item in value
-             for p in ([item] if isinstance(item, str) else item.values())}
+    pages = {
+        p
+        for section in nav
+        if isinstance(section, dict)
+        for value in section.values()
+        if isinstance(value, list)
+        for item in value
+        for p in ([item] if isinstance(item, str) else item.values())
+    }
     for name in SCHEMES:
         assert (ROOT / "docs" / "schemes" / f"{name}.md").exists(), name
         assert f"schemes/{name}.md" in pages, name
@@ -118,8 +134,14 @@ def test_every_scheme_has_a_page_in_the_nav():
 
 def _build(config: Path, out: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
-    return subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(config), "-d", str(out)],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(config), "-d", str(out)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 @pytest.mark.slow

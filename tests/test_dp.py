@@ -62,8 +62,12 @@ def test_maximin_path_agrees_with_brute_force(seed):
     clearance, costs = _random_graph(rng, levels=levels, edge_probability=0.4 if seed % 5 == 0 else 0.7)
     result = maximin_path(clearance, costs, tol=tol)
     on_demand = maximin_path(clearance, lambda k: costs[k], tol=tol)  # costs as a function
-    assert (on_demand.feasible, on_demand.bottleneck, on_demand.cost, on_demand.break_layer) == \
-        (result.feasible, result.bottleneck, result.cost, result.break_layer)
+    assert (on_demand.feasible, on_demand.bottleneck, on_demand.cost, on_demand.break_layer) == (
+        result.feasible,
+        result.bottleneck,
+        result.cost,
+        result.break_layer,
+    )
     assert np.array_equal(on_demand.nodes, result.nodes) or result.nodes is None
     best, cost, broken = _brute_force(clearance, costs, tol)
     assert result.feasible == (broken is None)
@@ -101,8 +105,10 @@ def test_banded_step_costs_equal_the_dense_ones(block):
         np.testing.assert_array_equal(banded, dense)
     assert 0 < np.isfinite(step_costs(a, b, max_step=0.5, circular=circular)).sum() < len(a) * len(b) / 3
     shuffled = a[rng.permutation(len(a))]
-    np.testing.assert_array_equal(banded_step_costs(shuffled, b, 1, max_step=0.5, circular=circular),
-                                  step_costs(shuffled, b, max_step=0.5, circular=circular))
+    np.testing.assert_array_equal(
+        banded_step_costs(shuffled, b, 1, max_step=0.5, circular=circular),
+        step_costs(shuffled, b, max_step=0.5, circular=circular),
+    )
 
 
 def test_step_costs_wrap_circular_joints():
@@ -143,8 +149,11 @@ class _Check:
         for ob in self.problem.obstacles:
             self.gd.oMg[self.gm.getGeometryId(ob.name)] = pin.SE3(ob.rotation, ob.center_at(t))
         pin.computeDistances(self.gm, self.gd)
-        return min(self.gd.distanceResults[i].min_distance
-                   for pair in self.problem.checked().proximity.pairs for i in pair.collision_pairs)
+        return min(
+            self.gd.distanceResults[i].min_distance
+            for pair in self.problem.checked().proximity.pairs
+            for i in pair.collision_pairs
+        )
 
 
 def _inside_limits(problem, q):
@@ -251,9 +260,17 @@ def test_planar_infeasible_when_steps_are_too_small(horizontal):
 
 
 def test_planar_moving_obstacle_is_placed_at_its_time():
-    problem = planar_problem(obstacles=[{"name": "ball", "shape": "sphere", "center": [6.0, 5.5, 0.0],
-                                         "radius": 1.5, "motion": {"type": "linear",
-                                                                   "velocity": [-200.0, 0.0, 0.0]}}])
+    problem = planar_problem(
+        obstacles=[
+            {
+                "name": "ball",
+                "shape": "sphere",
+                "center": [6.0, 5.5, 0.0],
+                "radius": 1.5,
+                "motion": {"type": "linear", "velocity": [-200.0, 0.0, 0.0]},
+            }
+        ]
+    )
     solution = solve_dp(problem, resolution=180)
     assert solution.feasible
     check = _Check(problem)
@@ -353,8 +370,9 @@ def test_batched_newton_rows_are_solved_each_on_its_own(panda_pose):
     seeds = np.concatenate([solution.layers[4][:5], solution.layers[4][:1] + 2.5])
     values = seeds[:, j] + np.array([0.0, 0.01, -0.01, 0.02, 0.0, 0.0])
     batch = task.newton(seeds, 5, j, values, iterations=4)
-    alone = np.concatenate([task.newton(seeds[b:b + 1], 5, j, values[b:b + 1], iterations=4)
-                            for b in range(len(seeds))])
+    alone = np.concatenate(
+        [task.newton(seeds[b : b + 1], 5, j, values[b : b + 1], iterations=4) for b in range(len(seeds))]
+    )
     np.testing.assert_allclose(batch, alone, rtol=0, atol=1e-12, equal_nan=True)
     solved = np.isfinite(batch).all(axis=1)
     assert solved.tolist() == [True] * 5 + [False] and np.isnan(batch[5]).all()
@@ -430,16 +448,18 @@ def test_planar_closed_form_reads_offsets_from_the_model():
     from redundancy.schemes.dp.oracle import planar_geometry
 
     model = pin.Model()
-    placements = [pin.SE3(pin.utils.rotate("z", 0.3), np.array([0.5, -0.2, 0.1])),
-                  pin.SE3(pin.utils.rotate("z", -0.7), np.array([4.0, 1.0, 0.0])),
-                  pin.SE3(pin.utils.rotate("z", 1.1), np.array([3.0, -0.5, 0.0]))]
+    placements = [
+        pin.SE3(pin.utils.rotate("z", 0.3), np.array([0.5, -0.2, 0.1])),
+        pin.SE3(pin.utils.rotate("z", -0.7), np.array([4.0, 1.0, 0.0])),
+        pin.SE3(pin.utils.rotate("z", 1.1), np.array([3.0, -0.5, 0.0])),
+    ]
     parent = 0
     for i, placement in enumerate(placements):
         parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"j{i}")
-    frame = model.addFrame(pin.Frame("tip", parent, 0, pin.SE3(np.eye(3), np.array([2.0, 0.4, 0.0])),
-                                     pin.FrameType.OP_FRAME))
-    problem = SimpleNamespace(robot=SimpleNamespace(model=model, task_rows=np.array([0, 1]),
-                                                    ee_frame_id=frame))
+    frame = model.addFrame(
+        pin.Frame("tip", parent, 0, pin.SE3(np.eye(3), np.array([2.0, 0.4, 0.0])), pin.FrameType.OP_FRAME)
+    )
+    problem = SimpleNamespace(robot=SimpleNamespace(model=model, task_rows=np.array([0, 1]), ee_frame_id=frame))
     geometry = planar_geometry(problem)
     assert geometry is not None
     data = model.createData()
@@ -471,11 +491,14 @@ def test_dp_as_a_scheme_from_the_command_line(tmp_path, scene_file, capsys):
     assert code == 4 and "clearance target 0.8 not reached" in err
 
 
-@pytest.mark.parametrize("scheme, field", [
-    ({"name": "dp"}, "scheme.name"),  # the Panda with a position task: 4 redundant DOF
-    ({"name": "dp", "dp": {"parameter_joint": "elbow"}}, "scheme.dp.parameter_joint"),
-    ({"name": "dp", "dp": {"resolution": 1}}, "scheme.dp.resolution"),
-])
+@pytest.mark.parametrize(
+    "scheme, field",
+    [
+        ({"name": "dp"}, "scheme.name"),  # the Panda with a position task: 4 redundant DOF
+        ({"name": "dp", "dp": {"parameter_joint": "elbow"}}, "scheme.dp.parameter_joint"),
+        ({"name": "dp", "dp": {"resolution": 1}}, "scheme.dp.resolution"),
+    ],
+)
 def test_dp_refuses_what_it_cannot_do_in_one_line(scheme, field, tmp_path, scene_file, capsys):
     from redundancy.cli import main
 

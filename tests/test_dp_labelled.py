@@ -54,8 +54,11 @@ SOLVED_HERE = tuple(f"planar_position_{i:03d}" for i in range(12))
 
 def test_the_minimal_config_reaches_the_feasible(labelled):
     by_name = {problem.name: (problem, feasible) for problem, _, feasible in labelled}
-    missed = [name for name in SOLVED_HERE
-              if not _met(redundancy.solve(by_name[name][0]), by_name[name][0].settings.clearance_target)]
+    missed = [
+        name
+        for name in SOLVED_HERE
+        if not _met(redundancy.solve(by_name[name][0]), by_name[name][0].settings.clearance_target)
+    ]
     assert all(by_name[name][1] for name in SOLVED_HERE) and not missed, missed
 
 
@@ -88,8 +91,9 @@ def test_a_target_out_of_reach_ends_at_the_effort_budget_with_its_best(labelled)
     phase); every attempt that ran began before the budget, and those after it were not run."""
     problem, dp, _ = labelled[6]
     budget = 40.0
-    settings = dataclasses.replace(problem.settings, clearance_target=dp.min_clearance + RAISED_BY,
-                                   effort_budget=budget)
+    settings = dataclasses.replace(
+        problem.settings, clearance_target=dp.min_clearance + RAISED_BY, effort_budget=budget
+    )
     result = redundancy.solve(dataclasses.replace(problem, settings=settings))
     status = result.status()
     assert status.code == ExitCode.TARGET_NOT_MET

@@ -23,8 +23,14 @@ def _fast_turn(scene_file):
     data["robot"].update(q0_deg=[28, 321, 89], collidable_links=["link2"])
     data["obstacles"] = [{"name": "ball", "shape": "sphere", "center": [6.8, 4.2, 0.0], "radius": 1.1}]
     data["path"] = {"type": "line", "step": [-0.3517, 0.3554, 0.0], "segments": 13, "dt": 0.002}
-    data["scheme"] = {"name": "global-costate", "Q": [700, 700], "R": [1, 1, 1], "integrator": "exact",
-                      "shooting": {"method": "newton"}, "clearance_target": 0.1}
+    data["scheme"] = {
+        "name": "global-costate",
+        "Q": [700, 700],
+        "R": [1, 1, 1],
+        "integrator": "exact",
+        "shooting": {"method": "newton"},
+        "clearance_target": 0.1,
+    }
     return redundancy.load(scene_file(data))
 
 

@@ -16,8 +16,12 @@ from redundancy.model.srdf import read_disabled, write_srdf
 from helpers import cut_writes
 
 PAIRS = [("panda_link0", "panda_link5", "Never"), ("panda_hand", "panda_link7", "Adjacent")]
-SETS = {"planar": {"least-norm": {"median_solve_time_s": 0.02, "success_rate": 0.5},
-                   "global-costate": {"median_solve_time_s": 1.5, "success_rate": 1.0}}}
+SETS = {
+    "planar": {
+        "least-norm": {"median_solve_time_s": 0.02, "success_rate": 0.5},
+        "global-costate": {"median_solve_time_s": 1.5, "success_rate": 1.0},
+    }
+}
 PIECES = [(np.eye(3, 3), np.array([[0, 1, 2]])), (np.ones((4, 3)), np.array([[0, 1, 2], [1, 2, 3]]))]
 
 #: each writer of one file, and a check that what it wrote is whole
@@ -56,8 +60,9 @@ def test_a_decomposition_cache_cut_midway_is_no_cache(tmp_path, monkeypatch):
     cache = tmp_path / "l.obj.coacd.npz"
     _write_cache(cache, "key-1", PIECES)
     read = _read_cache(cache, "key-1")
-    assert len(read) == 2 and all(np.array_equal(v, pv) and np.array_equal(f, pf)
-                                  for (v, f), (pv, pf) in zip(read, PIECES))
+    assert len(read) == 2 and all(
+        np.array_equal(v, pv) and np.array_equal(f, pf) for (v, f), (pv, pf) in zip(read, PIECES)
+    )
     cache.unlink()
     halves = cut_writes(monkeypatch)
     _write_cache(cache, "key-1", PIECES)
@@ -94,8 +99,9 @@ def test_leftover_staging_finds_the_staging_copies_of_files_and_folders(tmp_path
 
     seen = []
     replace = files.os.replace
-    monkeypatch.setattr(files.os, "replace", lambda a, b: (seen.extend(leftover_staging(tmp_path, "x.json")),
-                                                          replace(a, b)))
+    monkeypatch.setattr(
+        files.os, "replace", lambda a, b: (seen.extend(leftover_staging(tmp_path, "x.json")), replace(a, b))
+    )
     write_file(tmp_path / "x.json", "{}\n")
     monkeypatch.undo()
     assert [p.parent for p in seen] == [tmp_path] and not seen[0].exists()

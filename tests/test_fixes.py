@@ -25,8 +25,7 @@ from helpers import planar_config, state_of
 def test_a_first_rollout_that_goes_non_finite_exits_5_with_its_reason(scene_file, capsys):
     """Before: _continuation_entry read the clearance of the missing trajectory (AttributeError,
     exit 1 with a traceback). Now: exit 5, one line saying the rollout went non-finite."""
-    data = planar_config(scheme={"clearance_target": 0.1, "shooting": {"method": "newton",
-                                                                         "lambda0": [1e308, -1e308]}})
+    data = planar_config(scheme={"clearance_target": 0.1, "shooting": {"method": "newton", "lambda0": [1e308, -1e308]}})
     code = main(["run", str(scene_file(data)), "--out", str(scene_file(data).parent / "out"), "--quiet"])
     err = capsys.readouterr().err
     assert code == ExitCode.PATH_NOT_FOLLOWED, err
@@ -69,8 +68,12 @@ def test_rigid_motion_derivatives_use_the_proximity_distance_tolerance_and_match
     asks 1e-9), and no derivative test had a box obstacle. Panda capsules against a turned box:
     the derivatives match central differences of the whole query, and every query of the
     derivatives runs at TOLERANCES.distance."""
-    robot = load_robot(example_robot_data="panda_collision", end_effector="panda_hand", task=["x", "y", "z"],
-                       locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    robot = load_robot(
+        example_robot_data="panda_collision",
+        end_effector="panda_hand",
+        task=["x", "y", "z"],
+        locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
+    )
     q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     obstacle = box("shelf", [0.45, 0.25, 0.45], [0.1, 0.12, 0.08], rotation=pin.rpy.rpyToMatrix(0.3, 0.2, 0.1))
     prox = Proximity(robot, [obstacle], links=["panda_link5", "panda_link6", "panda_link7"], self_pairs=())
@@ -133,9 +136,11 @@ def test_reach_counts_prismatic_travel(tmp_path, scene_file):
     urdf.write_text(PRISMATIC_URDF)
     robot = load_robot(urdf=urdf, end_effector="tip", task=["x", "y"])
     assert robot.reach == pytest.approx(4.0)
-    data = {"robot": {"urdf": str(urdf), "end_effector": "tip", "task": ["x", "y"], "q0": [0.3, 0.2, 0.4]},
-            "path": {"type": "line", "end": [3.3, 0.6, 0.0], "segments": 20, "dt": 0.05},
-            "scheme": {"name": "least-norm"}}
+    data = {
+        "robot": {"urdf": str(urdf), "end_effector": "tip", "task": ["x", "y"], "q0": [0.3, 0.2, 0.4]},
+        "path": {"type": "line", "end": [3.3, 0.6, 0.0], "segments": 20, "dt": 0.05},
+        "scheme": {"name": "least-norm"},
+    }
     problem = redundancy.load(scene_file(data))
     assert np.linalg.norm(problem.path.targets[-1]) > 3.0  # beyond the neutral chain length
     result = redundancy.solve(problem)

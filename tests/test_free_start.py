@@ -28,8 +28,9 @@ def free_scene(tmp_path, *, obstacles=(BALL,), step=-0.25, scheme="least-norm", 
     """The planar 3R arm with every link collidable, its tip from START along -x, the start free."""
     config = read_config("thesis_horizontal")
     config["robot"].pop("q0_deg")
-    config["robot"].update(q0="free", collidable_links=["link1", "link2", "link3"],
-                           ik=ik or {"seeds": 16, "starts": 4}, **robot)
+    config["robot"].update(
+        q0="free", collidable_links=["link1", "link2", "link3"], ik=ik or {"seeds": 16, "starts": 4}, **robot
+    )
     config["path"] = {"type": "line", "start": START, "step": [step, 0.0, 0.0], "segments": 19, "dt": 0.001}
     config["obstacles"] = list(obstacles)
     config["scheme"] = {"name": scheme, "dp": {"resolution": 72, **(dp or {})}}
@@ -137,12 +138,15 @@ def test_dp_continuation_finds_a_start_where_q0_has_no_motion(tmp_path):
     assert on_first_pose(problem, result.q[0]) < 1e-9 * problem.reach
 
 
-@pytest.mark.parametrize("change, field", [
-    ({"path": {"start": [40.0, 0.0, 0.0]}}, "robot.q0"),  # out of reach: no seed reaches the first pose
-    ({"path": {"start": None}}, "path.start"),
-    ({"robot": {"q0": "ik"}}, "robot"),  # ik.starts goes with q0: free
-    ({"robot": {"ik": {"starts": 0}}}, "robot.ik.starts"),
-])
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"path": {"start": [40.0, 0.0, 0.0]}}, "robot.q0"),  # out of reach: no seed reaches the first pose
+        ({"path": {"start": None}}, "path.start"),
+        ({"robot": {"q0": "ik"}}, "robot"),  # ik.starts goes with q0: free
+        ({"robot": {"ik": {"starts": 0}}}, "robot.ik.starts"),
+    ],
+)
 def test_free_start_mistakes_are_one_line_errors(tmp_path, capsys, change, field):
     config = yaml.safe_load(open(free_scene(tmp_path)))
     for section, values in change.items():
@@ -174,8 +178,15 @@ def test_the_ik_block_goes_with_free_and_the_moving_horizon_refuses_it(tmp_path,
 def test_a_planner_gives_the_starts(tmp_path):
     """redundancy.problem(starts=...): the starts after q0, each checked like q0."""
     problem = redundancy.load(free_scene(tmp_path))
-    common = dict(robot=problem.robot, q0=problem.q0, path=problem.path, obstacles=problem.obstacles,
-                  collidable_links=["link1", "link2", "link3"], settings=problem.settings, motion_limits="off")
+    common = dict(
+        robot=problem.robot,
+        q0=problem.q0,
+        path=problem.path,
+        obstacles=problem.obstacles,
+        collidable_links=["link1", "link2", "link3"],
+        settings=problem.settings,
+        motion_limits="off",
+    )
     built = redundancy.problem(**common, starts=problem.free_starts[1:])
     assert all(np.array_equal(a, b) for a, b in zip(built.free_starts, problem.free_starts, strict=True))
     off_path = problem.free_starts[1] + 0.1

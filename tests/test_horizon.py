@@ -94,8 +94,9 @@ def test_velocity_is_the_finite_difference_of_what_was_seen(scene):
     later = controller.obstacles_seen(0.1, observed={"falling": falling.center_at(0.1)})
     np.testing.assert_allclose(later[0].motion.velocity, [0.0, 0.0, -0.2], atol=1e-12)
     np.testing.assert_allclose(later[0].center_at(0.5), falling.center_at(0.6), atol=1e-12)
-    given = controller.obstacles_seen(0.2, observed={"falling": falling.center_at(0.2)},
-                                     velocities={"falling": [0.1, 0, 0]})
+    given = controller.obstacles_seen(
+        0.2, observed={"falling": falling.center_at(0.2)}, velocities={"falling": [0.1, 0, 0]}
+    )
     np.testing.assert_allclose(given[0].center_at(1.0), falling.center_at(0.2) + [0.1, 0, 0])
 
 
@@ -106,9 +107,16 @@ def test_sub_problem_is_the_slice_of_the_path_from_now(scene):
     assert sub.path.dt == scene.path.dt and sub.proximity.size == scene.proximity.size
 
 
-@pytest.mark.parametrize("horizon, period, field", [(0.0, None, "horizon"), (None, -1.0, "period"),
-                                                   (0.1, 0.5, "horizon"), (1.0, 0.001, "period"),
-                                                   (float("nan"), None, "horizon")])
+@pytest.mark.parametrize(
+    "horizon, period, field",
+    [
+        (0.0, None, "horizon"),
+        (None, -1.0, "period"),
+        (0.1, 0.5, "horizon"),
+        (1.0, 0.001, "period"),
+        (float("nan"), None, "horizon"),
+    ],
+)
 def test_bad_horizon_or_period(scene, horizon, period, field):
     with pytest.raises(ConfigError) as error:
         horizon_segments(scene, horizon_s=horizon, period_s=period)
@@ -141,8 +149,9 @@ def test_cli_reports_a_re_solve_that_did_not_converge(tmp_path, capsys):
     config = tmp_path / "scene.yaml"
     config.write_text(yaml.safe_dump(data))
     out = tmp_path / "out"
-    code = main(["run", str(config), "--horizon", "0.5", "--period", "0.5", "--out", str(out),
-                 "--no-figures", "--quiet"])
+    code = main(
+        ["run", str(config), "--horizon", "0.5", "--period", "0.5", "--out", str(out), "--no-figures", "--quiet"]
+    )
     err = capsys.readouterr().err
     assert code == 3 and "re-solve at t = 0 s" in err
     summary = json.loads((out / "summary.json").read_text())

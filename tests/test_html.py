@@ -40,12 +40,13 @@ def hidden_scene_page(result) -> str:
 @pytest.mark.slow
 def test_saved_page_draws_the_robot_and_plays_the_motion(tmp_path, capsys, horizontal):
     page = tmp_path / "thesis.html"
-    code = main(["run", "thesis_horizontal", "--out", str(tmp_path / "out"), "--html", str(page),
-                 "--playback", "4", "--quiet"])
+    code = main(
+        ["run", "thesis_horizontal", "--out", str(tmp_path / "out"), "--html", str(page), "--playback", "4", "--quiet"]
+    )
     assert code == 0 and page.is_file()
     text = page.read_text()
     assert "<script src=" not in text and "<link" not in text  # nothing fetched: opens offline
-    assert "fetch(\"data:" not in text and text.count("redundancyCommand(\"") > 20  # synchronous
+    assert 'fetch("data:' not in text and text.count('redundancyCommand("') > 20  # synchronous
     background = tmp_path / "background.html"
     background.write_text(hidden_scene_page(horizontal))
     empty = screenshot(background.as_uri(), tmp_path / "background.png")
@@ -53,8 +54,7 @@ def test_saved_page_draws_the_robot_and_plays_the_motion(tmp_path, capsys, horiz
     end = screenshot(page.as_uri() + "?t=4", tmp_path / "t4.png")
     drawn_start, drawn_end = changed_pixels(start, empty), changed_pixels(end, empty)
     moved = changed_pixels(start, end)
-    print(f"pixels drawn: t=0 {drawn_start}, t=4 {drawn_end}; differing between them {moved} "
-          f"of {PIXELS}")
+    print(f"pixels drawn: t=0 {drawn_start}, t=4 {drawn_end}; differing between them {moved} of {PIXELS}")
     assert drawn_start > 0.01 * PIXELS and drawn_end > 0.01 * PIXELS
     assert moved > 0.003 * PIXELS
     # the same time twice gives the same picture: the difference above is the motion
@@ -75,24 +75,42 @@ def test_a_panda_loaded_directly_is_drawn_and_moves(tmp_path):
     empty = screenshot((tmp_path / "empty.html").as_uri(), tmp_path / "empty.png")
     start = screenshot(page.as_uri() + "?t=0", tmp_path / "p0.png")
     end = screenshot(page.as_uri() + "?t=3", tmp_path / "p3.png")
-    print(f"panda pixels drawn {changed_pixels(start, empty)}, moved {changed_pixels(start, end)}, "
-          f"page {page.stat().st_size} bytes")
+    print(
+        f"panda pixels drawn {changed_pixels(start, empty)}, moved {changed_pixels(start, end)}, "
+        f"page {page.stat().st_size} bytes"
+    )
     assert changed_pixels(start, empty) > 0.02 * PIXELS
     assert changed_pixels(start, end) > 0.002 * PIXELS
 
 
 @pytest.mark.slow
 def test_the_view_command_serves_a_live_page_until_interrupted(tmp_path):
-    proc = subprocess.Popen([sys.executable, "-m", "redundancy", "view", "thesis_horizontal",
-                             "--duration", "60", "--playback", "1", "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            # Ctrl-C's default: a pytest-xdist worker (or a shell without job
-                            # control) passes SIGINT on ignored, and Python then keeps it ignored
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "redundancy",
+            "view",
+            "thesis_horizontal",
+            "--duration",
+            "60",
+            "--playback",
+            "1",
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # Ctrl-C's default: a pytest-xdist worker (or a shell without job
+        # control) passes SIGINT on ignored, and Python then keeps it ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         line = proc.stdout.readline().strip()
         assert line.startswith("meshcat: http://127.0.0.1:"), (
-            line, proc.stderr.read() if proc.poll() is not None else "")
+            line,
+            proc.stderr.read() if proc.poll() is not None else "",
+        )
         url = line.split(" ", 1)[1]
         wait_until_served(url)
         # a Chromium that opens the live page in its first moments can hang (seen under pytest's

@@ -54,8 +54,9 @@ def test_the_start_is_the_clearest_admissible_seed_and_reproducible(tmp_path):
     clearances = []
     for n in range(1, 13):
         try:
-            clearances.append(start_by_ik(problem.robot, problem.proximity, np.array(START[:2]), seeds=n,
-                                          seed=3).clearance)
+            clearances.append(
+                start_by_ik(problem.robot, problem.proximity, np.array(START[:2]), seeds=n, seed=3).clearance
+            )
         except ConfigError:  # none of the first n admissible
             clearances.append(-np.inf)
     assert clearances == sorted(clearances)  # more seeds never give a less clear start
@@ -63,11 +64,14 @@ def test_the_start_is_the_clearest_admissible_seed_and_reproducible(tmp_path):
     assert start.admissible <= start.converged <= start.seeds == 12
 
 
-@pytest.mark.parametrize("changes, field", [
-    ({"path__start": None}, "path.start"),
-    ({"path__start_orientation": [1.0, 0.0, 0.0, 0.0]}, "path.start_orientation"),
-    ({"path__start": [40.0, 0.0, 0.0]}, "robot.q0"),  # out of reach: no seed converges
-])
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        ({"path__start": None}, "path.start"),
+        ({"path__start_orientation": [1.0, 0.0, 0.0, 0.0]}, "path.start_orientation"),
+        ({"path__start": [40.0, 0.0, 0.0]}, "robot.q0"),  # out of reach: no seed converges
+    ],
+)
 def test_ik_mistakes_are_one_line_errors(tmp_path, capsys, changes, field):
     config = ik_scene(tmp_path, **changes)
     with pytest.raises(ConfigError) as error:

@@ -32,8 +32,7 @@ def test_task_jacobian_matches_finite_differences(problem, q):
     state_of(robot).update(q)
     J = state_of(robot).task_jacobian().copy()
     h = 1e-6
-    fd = np.column_stack([(forward(robot, q + h * e) - forward(robot, q - h * e)) / (2 * h)
-                          for e in np.eye(3)])
+    fd = np.column_stack([(forward(robot, q + h * e) - forward(robot, q - h * e)) / (2 * h) for e in np.eye(3)])
     np.testing.assert_allclose(J, fd, atol=1e-7)
 
 
@@ -60,9 +59,13 @@ def test_collidable_point_jacobian_matches_finite_differences(problem, q):
     joint = int(snap.joint[0])
     local = state_of(robot).data.oMi[joint].actInv(snap.witness[0])
     h = 1e-6
-    fd = np.column_stack([(body_point_position(robot, q + h * e, joint, local)
-                           - body_point_position(robot, q - h * e, joint, local)) / (2 * h)
-                          for e in np.eye(3)])
+    fd = np.column_stack(
+        [
+            (body_point_position(robot, q + h * e, joint, local) - body_point_position(robot, q - h * e, joint, local))
+            / (2 * h)
+            for e in np.eye(3)
+        ]
+    )
     np.testing.assert_allclose(snap.jacobian[0], fd, atol=1e-7)
 
 

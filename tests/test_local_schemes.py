@@ -51,8 +51,9 @@ def test_thesis_horizontal_as_configured_is_followed_and_clearer_than_least_norm
     _, base = solved("thesis_horizontal", "least-norm")
     problem, result = solved("thesis_horizontal", name)
     # one-step: its lag is its model; a motion that still touches the ball is a collision, exit 7
-    assert result.status().code == (ExitCode.OK if result.min_clearance > 0 else ExitCode.COLLISION), \
+    assert result.status().code == (ExitCode.OK if result.min_clearance > 0 else ExitCode.COLLISION), (
         result.status().message
+    )
     assert base.min_clearance < -1.0  # least norm drives link 2 deep into the ball
     assert result.min_clearance > base.min_clearance + 0.5, result.min_clearance
 
@@ -100,16 +101,22 @@ def _clearances(problem, q):
     return problem.proximity.compute(KinematicState(problem.robot, q), 0.0).clearance.copy()
 
 
-@pytest.mark.parametrize("config, q", [("thesis_horizontal", np.radians([35.0, 325.0, 68.0])),
-                                       ("thesis_horizontal", np.radians([70.0, 300.0, 40.0])),
-                                       ("panda_line_sphere", np.array([0.3, -0.5, 0.2, -2.0, 0.4, 1.8, 0.5]))])
+@pytest.mark.parametrize(
+    "config, q",
+    [
+        ("thesis_horizontal", np.radians([35.0, 325.0, 68.0])),
+        ("thesis_horizontal", np.radians([70.0, 300.0, 40.0])),
+        ("panda_line_sphere", np.array([0.3, -0.5, 0.2, -2.0, 0.4, 1.8, 0.5])),
+    ],
+)
 def test_clearance_gradients_match_finite_differences(config, q):
     problem = redundancy.load(config)
     snapshot = problem.proximity.compute(KinematicState(problem.robot, q), 0.0)
     g = clearance_gradients(snapshot)
     eps = 1e-6
-    fd = np.array([(_clearances(problem, q + eps * e) - _clearances(problem, q - eps * e)) / (2 * eps)
-                   for e in np.eye(len(q))]).T
+    fd = np.array(
+        [(_clearances(problem, q + eps * e) - _clearances(problem, q - eps * e)) / (2 * eps) for e in np.eye(len(q))]
+    ).T
     assert np.abs(g).max() > 0.1
     np.testing.assert_allclose(g, fd, atol=1e-5 * np.abs(g).max())
 
@@ -257,14 +264,18 @@ def test_the_trust_region_turns_a_swing_through_the_ball_into_a_reported_step(sc
 
 
 # --- settings ---------------------------------------------------------------------------------
-@pytest.mark.parametrize("local, field", [({"gain": -1.0}, "scheme.local.gain"),
-                                          ({"influence_distance": 0}, "scheme.local.influence_distance"),
-                                          ({"stopping_distance": 3.0, "influence_distance": 2.0},
-                                           "scheme.local.stopping_distance"),
-                                          ({"influence_distance": 0.1}, "scheme.local.influence_distance"),
-                                          ({"max_step": "yes please"}, "scheme.local.max_step"),
-                                          ({"max_step": 0.0}, "scheme.local.max_step"),
-                                          ({"gains": 1.0}, "scheme.local.gains")])
+@pytest.mark.parametrize(
+    "local, field",
+    [
+        ({"gain": -1.0}, "scheme.local.gain"),
+        ({"influence_distance": 0}, "scheme.local.influence_distance"),
+        ({"stopping_distance": 3.0, "influence_distance": 2.0}, "scheme.local.stopping_distance"),
+        ({"influence_distance": 0.1}, "scheme.local.influence_distance"),
+        ({"max_step": "yes please"}, "scheme.local.max_step"),
+        ({"max_step": 0.0}, "scheme.local.max_step"),
+        ({"gains": 1.0}, "scheme.local.gains"),
+    ],
+)
 def test_a_bad_local_setting_is_one_line_naming_it(local, field, scene_file, tmp_path, capsys):
     data = read_config("thesis_horizontal")
     data["scheme"] = {"name": "gradient-projection", "local": local}
@@ -280,8 +291,10 @@ def test_a_bad_local_setting_is_one_line_naming_it(local, field, scene_file, tmp
 
 def test_local_settings_reach_the_scales(scene_file):
     data = read_config("thesis_horizontal")
-    data["scheme"] = {"name": "task-priority", "local": {"gain": 40.0, "influence_distance": 2.0,
-                                                         "stopping_distance": 0.5, "max_damping": 0.1}}
+    data["scheme"] = {
+        "name": "task-priority",
+        "local": {"gain": 40.0, "influence_distance": 2.0, "stopping_distance": 0.5, "max_damping": 0.1},
+    }
     problem = load(scene_file(data))
     sc, chosen = local_scales(problem.settings, problem, 1.0)
     assert (sc.gain, sc.influence, sc.stopping, sc.max_damping) == (40.0, 2.0, 0.5, 0.1)

@@ -26,9 +26,19 @@ pytestmark = pytest.mark.slow
 BASES = [read_config(p.stem) for p in sorted(CONFIGS.glob("*.yaml"))]
 
 WRONG_VALUES = st.one_of(
-    st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
-    st.text(max_size=12), st.builds(list), st.builds(dict), st.lists(st.integers(-3, 3), max_size=5),
-    st.just(-1.0), st.just(0.0), st.just("link9"), st.builds(lambda: [1.0, 2.0]), st.builds(lambda: {"x": 1}),
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**6), 10**6),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12),
+    st.builds(list),
+    st.builds(dict),
+    st.lists(st.integers(-3, 3), max_size=5),
+    st.just(-1.0),
+    st.just(0.0),
+    st.just("link9"),
+    st.builds(lambda: [1.0, 2.0]),
+    st.builds(lambda: {"x": 1}),
 )  # fresh containers per draw: a shared one mutated later would make the strategy flaky
 
 
@@ -83,8 +93,7 @@ def mutated_text(draw):
     return text
 
 
-@settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.filter_too_much,
-                                                                  HealthCheck.too_slow])
+@settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
 @given(text=mutated_text())
 def test_malformed_config_is_one_line_naming_the_field_exit_2(text):
     with tempfile.TemporaryDirectory() as folder:

@@ -52,8 +52,10 @@ def test_the_minimal_config_meets_its_target_on_shipped_problems(name):
     assert result.settings["cost"] == "bounded" and "Q" in result.settings["chosen"]
     least_norm = redundancy.solve(problem, scheme="least-norm")
     assert least_norm.min_clearance < 0  # the problem needed avoiding
-    print(f"{name}: min clearance {result.min_clearance:.4f} m (least norm {least_norm.min_clearance:.4f}), "
-          f"weight scale {result.target.weight_scale:.3g}, {result.wall_time_s:.1f} s")
+    print(
+        f"{name}: min clearance {result.min_clearance:.4f} m (least norm {least_norm.min_clearance:.4f}), "
+        f"weight scale {result.target.weight_scale:.3g}, {result.wall_time_s:.1f} s"
+    )
 
 
 @pytest.mark.slow
@@ -70,8 +72,9 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
     from redundancy.schemes.costate.starts import MOTION_START, ORACLE_START
 
     problem = redundancy.load("thesis_vertical")
-    bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5,
-                               start_processes=1)
+    bare = dataclasses.replace(
+        problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5, start_processes=1
+    )
     problem = dataclasses.replace(problem, settings=bare)
     seen = []
     real = GlobalCostate.continuation
@@ -80,8 +83,9 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
         result = real(self, problem, progress, warm, **options)
         if options.get("every_pair"):  # the active set's own rounds (redundancy.schemes.costate.active_set)
             return result
-        seen.append((self.settings.influence_distance, self.settings.shooting.lambda0 is None,
-                     options.get("first") is not None))
+        seen.append(
+            (self.settings.influence_distance, self.settings.shooting.lambda0 is None, options.get("first") is not None)
+        )
         met = self.settings.shooting.lambda0 is not None  # the zero start meets the target, by every check
         result.target = dataclasses.replace(result.target, met=met)
         if met:
@@ -92,8 +96,15 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
     result = redundancy.solve(problem)
     dp, d = seen[0][0], seen[1][0]
     # dp's start, the first, then (d, True, True) three times: the local motions' three
-    assert seen == [(dp, True, True), (d, True, False), (d, True, True), (d, True, True), (d, True, True),
-                    (pytest.approx(INFLUENCE_WIDENING * d), True, False), (d, False, False)]
+    assert seen == [
+        (dp, True, True),
+        (d, True, False),
+        (d, True, True),
+        (d, True, True),
+        (d, True, True),
+        (pytest.approx(INFLUENCE_WIDENING * d), True, False),
+        (d, False, False),
+    ]
     attempts = result.race.attempts
     assert [a["start"] for a in attempts] == [ORACLE_START, "first order", MOTION_START, "first order", "zero"]
     assert [a["clearance_target_met"] for a in attempts] == [False, False, False, False, True]
@@ -135,10 +146,18 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
 
     problem = redundancy.load("thesis_vertical")
     path = problem.path
-    fine = dataclasses.replace(path, targets=np.linspace(path.targets[0], path.targets[-1], 101),
-                               dt=path.duration / 100)
-    bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None,
-                               clearance_target=0.5, integrator="exact", start_processes=1)
+    fine = dataclasses.replace(
+        path, targets=np.linspace(path.targets[0], path.targets[-1], 101), dt=path.duration / 100
+    )
+    bare = dataclasses.replace(
+        problem.settings,
+        Q=None,
+        cost=None,
+        influence_distance=None,
+        clearance_target=0.5,
+        integrator="exact",
+        start_processes=1,
+    )
     problem = dataclasses.replace(problem, path=fine, settings=bare)
     seen = []
     motion = redundancy.solve(problem, scheme="least-norm")  # what each stand-in attempt returns
@@ -146,8 +165,13 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     def continuation(self, problem, progress, warm=None, **options):  # a stand-in: the attempts' order is the point
         seen.append((self.settings.influence_distance, self.settings.steps_per_segment))
         met = self.settings.steps_per_segment == DEFAULT_SUBSTEPS
-        result = dataclasses.replace(motion, settings=self.record(), continuation=[], totals=RolloutTotals(1, 0),
-                                     target=ClearanceTargetRecord(problem.settings.clearance_target, met))
+        result = dataclasses.replace(
+            motion,
+            settings=self.record(),
+            continuation=[],
+            totals=RolloutTotals(1, 0),
+            target=ClearanceTargetRecord(problem.settings.clearance_target, met),
+        )
         if met:
             result.__dict__["_verdict"] = Verdict(())  # the one that meets passes every check
         return result
@@ -155,10 +179,24 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
     monkeypatch.setattr(GlobalCostate, "continuation", continuation)
     result = redundancy.solve(problem)
     dp, d = seen[0][0], seen[1][0]
-    assert seen == [(dp, 1), (d, 1), (d, 1), (d, 1), (d, 1),  # dp's start, the first, the local motions' three
-                    (pytest.approx(INFLUENCE_WIDENING * d), 1), (d, 1), (d, DEFAULT_SUBSTEPS)]
-    assert [(a["substeps"], a["clearance_target_met"]) for a in result.race.attempts] == \
-        [(1, False), (1, False), (1, False), (1, False), (1, False), (DEFAULT_SUBSTEPS, True)]
+    assert seen == [
+        (dp, 1),
+        (d, 1),
+        (d, 1),
+        (d, 1),
+        (d, 1),  # dp's start, the first, the local motions' three
+        (pytest.approx(INFLUENCE_WIDENING * d), 1),
+        (d, 1),
+        (d, DEFAULT_SUBSTEPS),
+    ]
+    assert [(a["substeps"], a["clearance_target_met"]) for a in result.race.attempts] == [
+        (1, False),
+        (1, False),
+        (1, False),
+        (1, False),
+        (1, False),
+        (DEFAULT_SUBSTEPS, True),
+    ]
     assert result.settings["substeps"] == DEFAULT_SUBSTEPS
 
 
@@ -167,6 +205,7 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
     at small weight scales s (independently, from zero, to the scheme's tol) is s times it, to
     first order: the relative gap shrinks in proportion to s."""
     from redundancy.schemes.costate.starts import FIRST_ORDER_SCALE, first_order_costate
+
     problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
     scheme = make_scheme(problem)
     size = scheme.costate_size(problem)
@@ -174,8 +213,10 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
     guess, entry = start.lambda0, start.record
     assert entry["kind"] == "first order" and entry["rollouts"] == 1 and np.linalg.norm(guess) > 0
     from redundancy.schemes import LeastNorm  # at the same rollout steps
-    least_norm = LeastNorm(dataclasses.replace(problem.settings, name="least-norm",
-                                               substeps=scheme.settings.steps_per_segment)).solve(problem)
+
+    least_norm = LeastNorm(
+        dataclasses.replace(problem.settings, name="least-norm", substeps=scheme.settings.steps_per_segment)
+    ).solve(problem)
     assert entry["min_clearance"] == pytest.approx(least_norm.min_clearance, abs=1e-6)  # least norm's motion
     gaps = []
     for s in (1e-2, 1e-3):
@@ -183,8 +224,9 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
         assert solved.converged
         gaps.append(np.linalg.norm(solved.lambda0 / s - guess) / np.linalg.norm(guess))
     assert gaps[1] < 0.2 * gaps[0] and gaps[1] < 1e-2, gaps
-    print(f"relative gap of lambda0(s) / s to the first-order costate: {gaps[0]:.2e} at s = 1e-2, "
-          f"{gaps[1]:.2e} at 1e-3")
+    print(
+        f"relative gap of lambda0(s) / s to the first-order costate: {gaps[0]:.2e} at s = 1e-2, {gaps[1]:.2e} at 1e-3"
+    )
 
 
 @pytest.mark.slow

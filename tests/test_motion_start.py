@@ -30,8 +30,7 @@ def _one_step_problem(terminal_weight: float = 0.0):
     """Shipped planar 000 with the one-step integrator (each step ``dq = J_e+ e + h N alpha``, so
     a rollout's null-space velocity is eq. 32's push exactly) and no joint-limit guard."""
     problem = redundancy.load(PROBLEM)
-    settings = dataclasses.replace(problem.settings, integrator="one-step",
-                                   terminal_weight=terminal_weight)
+    settings = dataclasses.replace(problem.settings, integrator="one-step", terminal_weight=terminal_weight)
     return dataclasses.replace(problem, settings=settings)
 
 
@@ -43,8 +42,9 @@ def test_the_fit_gives_back_an_extremal_s_own_weight_scale_and_costate(scale, te
     shooting)."""
     problem = _one_step_problem(terminal_weight)
     scheme = make_scheme(problem)
-    guess = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE,
-                                scheme.costate_size(problem)).lambda0
+    guess = first_order_costate(
+        scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, scheme.costate_size(problem)
+    ).lambda0
     report = scheme.shoot(problem, scale, scale * guess, None)
     assert report.converged and np.any(report.lambda0 != 0.0)
     G0, fitted = fitted_start(scheme, problem, report.outcome.payload.q)
@@ -74,8 +74,7 @@ def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(mon
 
     monkeypatch.setattr(starts, "oracle_applies", lambda scheme, problem: False)
     problem = redundancy.load(SETS / "planar_position" / "planar_position_004.yaml")
-    problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
-                                                                         start_processes=processes))
+    problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings, start_processes=processes))
     raced = redundancy.solve(problem)
     assert raced.status().ok and raced.min_clearance >= problem.settings.clearance_target
     assert raced.race.attempt_won.startswith(MOTION_START)

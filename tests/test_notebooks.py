@@ -18,18 +18,22 @@ NOTEBOOKS = ROOT / "notebooks"
 
 def execute(name: str, tmp_path) -> tuple[nbformat.NotebookNode, dict]:
     book = nbformat.read(NOTEBOOKS / name, as_version=4)
-    client = NotebookClient(book, timeout=600, kernel_name="python3",
-                            resources={"metadata": {"path": str(tmp_path)}})
+    client = NotebookClient(book, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}})
     client.execute()  # raises CellExecutionError, with the cell and traceback, on any error
     cell = next(c for c in book.cells if "key-numbers" in c.metadata.get("tags", []))
     text = "".join(o.get("text", "") for o in cell.outputs if o.output_type == "stream")
     line = next(s for s in text.splitlines() if s.startswith("KEY NUMBERS "))
-    return book, json.loads(line[len("KEY NUMBERS "):])
+    return book, json.loads(line[len("KEY NUMBERS ") :])
 
 
 def outputs(book, mime: str) -> list[str]:
-    return [o["data"][mime] for c in book.cells if c.cell_type == "code"
-            for o in c.outputs if "data" in o and mime in o["data"]]
+    return [
+        o["data"][mime]
+        for c in book.cells
+        if c.cell_type == "code"
+        for o in c.outputs
+        if "data" in o and mime in o["data"]
+    ]
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")))
@@ -51,8 +55,11 @@ def test_thesis_reproduction_notebook(tmp_path):
         assert table["within_tolerance"], (number, table)
         assert table["theta_deg"] < 2e-3 and table["xy"] < 1e-3 and table["G"] < 1e-3
     shots = {(s["path"], s["method"]): s for s in key["shooting"]}
-    assert [shots[(p, "influence")]["iterations_thesis"] for p in ("horizontal", "vertical", "diagonal45")] \
-        == [45, 21, 18]
+    assert [shots[(p, "influence")]["iterations_thesis"] for p in ("horizontal", "vertical", "diagonal45")] == [
+        45,
+        21,
+        18,
+    ]
     for (path, method), s in shots.items():
         assert s["lambda0_relative_error"] < 1e-3, (path, method)
         assert s["iterations"] <= (6 if method == "newton" else 45), (path, method)

@@ -78,8 +78,9 @@ def probe():
 
 @pytest.fixture(scope="module")
 def panda():
-    return load_robot(example_robot_data="panda_collision", end_effector="panda_hand_tcp",
-                      task=["x", "y", "z"], locked_joints=FINGERS)
+    return load_robot(
+        example_robot_data="panda_collision", end_effector="panda_hand_tcp", task=["x", "y", "z"], locked_joints=FINGERS
+    )
 
 
 def probe_snapshots(probe, obstacles, positions):
@@ -127,8 +128,9 @@ def test_a_box_mesh_as_its_hull_is_the_box_scaled_turned_and_placed(files, probe
     """mode convex of a unit box with scale (0.2, 0.3, 0.1): the analytic box distance, outside
     and in penetration; the witness point on the probe and the obstacle's on the box."""
     rotation, center, size = pin.rpy.rpyToMatrix(0.3, -0.2, 0.7), np.array([0.4, -0.1, 0.3]), [0.2, 0.3, 0.1]
-    mesh = redundancy.obstacle("mesh", name="crate", file=files / "unit_box.stl", scale=size,
-                               center=center, rotation=rotation)
+    mesh = redundancy.obstacle(
+        "mesh", name="crate", file=files / "unit_box.stl", scale=size, center=center, rotation=rotation
+    )
     assert mesh.shape == "mesh" and isinstance(mesh.geometry, coal.Convex) and len(mesh.pieces) == 1
     positions = samples(150, center - 0.35, center + 0.35, seed=1)
     clearance, snaps = probe_snapshots(probe, [mesh], positions)
@@ -148,8 +150,9 @@ def test_every_mesh_format_gives_the_same_obstacle(files, probe, suffix):
     given = [redundancy.obstacle("mesh", name=s, file=files / f"unit_box.{s}", scale=0.5) for s in ("stl", suffix)]
     clearance, _ = probe_snapshots(probe, given, positions)
     np.testing.assert_allclose(clearance[:, 1], clearance[:, 0], atol=1e-9)
-    np.testing.assert_allclose(clearance[:, 0], box_signed_distance(positions, 0, np.eye(3), [0.5] * 3) - PROBE_RADIUS,
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        clearance[:, 0], box_signed_distance(positions, 0, np.eye(3), [0.5] * 3) - PROBE_RADIUS, atol=1e-6
+    )
 
 
 def test_a_moving_decomposed_mesh_moves_every_piece(files, probe):
@@ -162,15 +165,22 @@ def test_a_moving_decomposed_mesh_moves_every_piece(files, probe):
     moving = redundancy.obstacle("mesh", name="ell", file=files / "l.obj", mode="decomposed", motion=motion)
     positions = samples(20, [-0.1, -0.3, -0.1], [0.5, 0.4, 0.3], seed=17)
     for t in (0.0, 0.8):
-        static = redundancy.obstacle("mesh", name="ell", file=files / "l.obj", mode="decomposed",
-                                     center=motion.offset(t))
+        static = redundancy.obstacle(
+            "mesh", name="ell", file=files / "l.obj", mode="decomposed", center=motion.offset(t)
+        )
         prox_moving, prox_static = Proximity(probe, [moving], self_pairs=()), Proximity(probe, [static], self_pairs=())
         for p in positions:
             a = prox_moving.compute(state_of(probe).update(p), t).clearance
             b = prox_static.compute(state_of(probe).update(p), 0.0).clearance
             np.testing.assert_allclose(a, b, atol=1e-12)
-    problem = redundancy.problem(robot=probe, q0=[0.0, -0.5, 0.0], path=[[0.0, -0.5, 0.0], [0.0, -0.6, 0.0]], dt=1.0,
-                                 obstacles=[moving], motion_limits="off")
+    problem = redundancy.problem(
+        robot=probe,
+        q0=[0.0, -0.5, 0.0],
+        path=[[0.0, -0.5, 0.0], [0.0, -0.6, 0.0]],
+        dt=1.0,
+        obstacles=[moving],
+        motion_limits="off",
+    )
     far = node_clearance(problem, np.array([0.0, -0.5, 0.0]), 0.0)
     for t in (0.0, 2.0):  # at t = 2 the L has moved 0.4 towards -y: dp sees it closer
         proximity = Proximity(probe, [moving], self_pairs=())
@@ -186,8 +196,9 @@ def test_raw_triangles_give_the_distance_to_the_surface(files, probe):
     hull = redundancy.obstacle("mesh", name="hull", file=files / "l.obj")
     assert isinstance(raw.geometry, coal.BVHModelBase)
     mesh = l_prism()
-    positions = np.vstack([samples(120, [-0.15, -0.15, -0.1], [0.45, 0.45, 0.2], seed=2),
-                           [[0.17, 0.17, 0.05], [0.13, 0.22, 0.05]]])  # in the notch, inside the hull
+    positions = np.vstack(
+        [samples(120, [-0.15, -0.15, -0.1], [0.45, 0.45, 0.2], seed=2), [[0.17, 0.17, 0.05], [0.13, 0.22, 0.05]]]
+    )  # in the notch, inside the hull
     brute = point_triangle_distances(positions, mesh.triangles) - PROBE_RADIUS
     keep = brute > 0.002  # outside contact
     inside_solid = mesh.contains(positions)
@@ -203,8 +214,9 @@ def test_raw_triangles_give_the_distance_to_the_surface(files, probe):
 def test_the_hull_of_a_non_convex_mesh_is_its_convex_hull(files, probe):
     """mode convex of the L against brute force over the triangles of trimesh's convex hull."""
     hull_mesh = l_prism().convex_hull
-    obstacle = redundancy.obstacle("mesh", name="hull", file=files / "l.obj", center=[0.1, 0.0, 0.2],
-                                   rotation=pin.rpy.rpyToMatrix(0.0, 0.0, 0.5))
+    obstacle = redundancy.obstacle(
+        "mesh", name="hull", file=files / "l.obj", center=[0.1, 0.0, 0.2], rotation=pin.rpy.rpyToMatrix(0.0, 0.0, 0.5)
+    )
     positions = samples(100, [-0.3, -0.3, -0.1], [0.6, 0.6, 0.5], seed=5)
     local = (positions - [0.1, 0.0, 0.2]) @ pin.rpy.rpyToMatrix(0.0, 0.0, 0.5)
     outside = ~hull_mesh.contains(local)
@@ -227,8 +239,12 @@ def test_the_decomposition_lies_between_the_hull_and_the_mesh_and_is_near_the_me
     assert dec.sizes["mode"] == "decomposed" and len(dec.pieces) >= 2
     assert all(isinstance(p, coal.Convex) for p in dec.pieces)
     mesh = l_prism()
-    positions = np.vstack([samples(100, [-0.15, -0.15, -0.1], [0.45, 0.45, 0.2], seed=7),
-                           [[0.2, 0.2, 0.05], [0.16, 0.24, 0.05], [0.25, 0.15, 0.05]]])
+    positions = np.vstack(
+        [
+            samples(100, [-0.15, -0.15, -0.1], [0.45, 0.45, 0.2], seed=7),
+            [[0.2, 0.2, 0.05], [0.16, 0.24, 0.05], [0.25, 0.15, 0.05]],
+        ]
+    )
     clear = point_triangle_distances(positions, mesh.triangles) > PROBE_RADIUS + 0.002  # no contact
     positions = positions[clear & ~mesh.contains(positions)]
     clearance, snaps = probe_snapshots(probe, [dec, hull, raw], positions)
@@ -246,8 +262,16 @@ def test_the_decomposition_lies_between_the_hull_and_the_mesh_and_is_near_the_me
         each = []
         for piece in dec.pieces:
             result = coal.DistanceResult()
-            each.append(coal.distance(coal.Sphere(PROBE_RADIUS), coal.Transform3s(np.eye(3), p), piece,
-                                      coal.Transform3s(), request, result))
+            each.append(
+                coal.distance(
+                    coal.Sphere(PROBE_RADIUS),
+                    coal.Transform3s(np.eye(3), p),
+                    piece,
+                    coal.Transform3s(),
+                    request,
+                    result,
+                )
+            )
         assert snap.clearance[0] == pytest.approx(min(each), abs=1e-7)
         assert prox.compute(state_of(probe).update(p), 0.0).other_geometry[0] == ids[int(np.argmin(each))]
 
@@ -263,8 +287,10 @@ def test_the_decomposition_is_cached_beside_the_file_keyed_by_its_content(files,
     assert cache.is_file() and len(first) >= 2
     with np.load(cache) as data:
         key = str(data["key"])
-    tetrahedron = (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=float),
-                   np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
+    tetrahedron = (
+        np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=float),
+        np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]),
+    )
     np.savez(cache, key=np.array(key), counts=np.array([[4, 4]]), vertices=tetrahedron[0], faces=tetrahedron[1])
     again = decomposition(path, vertices, faces)
     assert len(again) == 1 and np.array_equal(again[0][0], tetrahedron[0])
@@ -300,14 +326,27 @@ def test_an_octree_is_within_its_resolution_of_the_points(files, probe, source):
 # --- gradients and derivatives ----------------------------------------------------------------
 def mesh_obstacles(files):
     return [
-        redundancy.obstacle("mesh", name="ball", file=files / "ball.stl", center=[0.45, 0.25, 0.55],
-                            rotation=pin.rpy.rpyToMatrix(0.2, 0.5, 0.1)),
-        redundancy.obstacle("mesh", name="ell", file=files / "l.obj", mode="decomposed", center=[0.1, -0.5, 0.4],
-                            rotation=pin.rpy.rpyToMatrix(0.4, 0.1, 0.3)),
-        redundancy.obstacle("mesh", name="raw", file=files / "ball.stl", mode="raw", center=[-0.35, 0.3, 0.6],
-                            scale=[1.5, 1.0, 0.8]),
-        redundancy.obstacle("points", name="cloud", file=files / "cloud.npy", resolution=0.02,
-                            center=[0.5, -0.25, 0.25]),
+        redundancy.obstacle(
+            "mesh",
+            name="ball",
+            file=files / "ball.stl",
+            center=[0.45, 0.25, 0.55],
+            rotation=pin.rpy.rpyToMatrix(0.2, 0.5, 0.1),
+        ),
+        redundancy.obstacle(
+            "mesh",
+            name="ell",
+            file=files / "l.obj",
+            mode="decomposed",
+            center=[0.1, -0.5, 0.4],
+            rotation=pin.rpy.rpyToMatrix(0.4, 0.1, 0.3),
+        ),
+        redundancy.obstacle(
+            "mesh", name="raw", file=files / "ball.stl", mode="raw", center=[-0.35, 0.3, 0.6], scale=[1.5, 1.0, 0.8]
+        ),
+        redundancy.obstacle(
+            "points", name="cloud", file=files / "cloud.npy", resolution=0.02, center=[0.5, -0.25, 0.25]
+        ),
     ]
 
 
@@ -339,8 +378,9 @@ def test_point_jacobians_and_clearance_gradients_on_file_obstacles(files, panda)
                 clear = [prox.compute(state_of(panda).update(q + s * h_clear * e), 0.0).clearance[i] for s in (1, -1)]
                 fd_clear[j] = (clear[0] - clear[1]) / (2 * h_clear)
             np.testing.assert_allclose(snap.jacobian[i], fd_point, atol=1e-7, err_msg=pair.label)
-            np.testing.assert_allclose(-snap.normal[i] @ snap.jacobian[i], fd_clear, rtol=1e-3, atol=5e-6,
-                                       err_msg=pair.label)
+            np.testing.assert_allclose(
+                -snap.normal[i] @ snap.jacobian[i], fd_clear, rtol=1e-3, atol=5e-6, err_msg=pair.label
+            )
             checked.add(pair.obstacle)
     assert checked == {"ball", "ell", "raw", "cloud"}
 
@@ -404,21 +444,38 @@ def test_a_cell_urdf_gives_a_static_obstacle_per_fixed_geometry_named_by_its_lin
     np.testing.assert_allclose(bin_.rotation, pin.rpy.rpyToMatrix(0, 0, 0.5), atol=1e-12)
     point = np.array([0.3, 0.2, -0.1])  # a sphere of 1 cm at point against the bin: the analytic box
     result = coal.DistanceResult()
-    d = coal.distance(coal.Sphere(0.01), coal.Transform3s(np.eye(3), point), bin_.geometry,
-                      coal.Transform3s(bin_.rotation, bin_.center), coal.DistanceRequest(), result)
-    assert d == pytest.approx(box_signed_distance(point[None], bin_.center, bin_.rotation, [0.2, 0.3, 0.1])[0] - 0.01,
-                              abs=1e-6)
-    assert isinstance({o.name: o for o in world_obstacles(files / "cell.urdf", meshes="raw")}["bin"].geometry,
-                      coal.BVHModelBase)
+    d = coal.distance(
+        coal.Sphere(0.01),
+        coal.Transform3s(np.eye(3), point),
+        bin_.geometry,
+        coal.Transform3s(bin_.rotation, bin_.center),
+        coal.DistanceRequest(),
+        result,
+    )
+    assert d == pytest.approx(
+        box_signed_distance(point[None], bin_.center, bin_.rotation, [0.2, 0.3, 0.1])[0] - 0.01, abs=1e-6
+    )
+    assert isinstance(
+        {o.name: o for o in world_obstacles(files / "cell.urdf", meshes="raw")}["bin"].geometry, coal.BVHModelBase
+    )
 
 
 def panda_scene(obstacles, **extra):
-    return {"robot": {"example_robot_data": "panda_collision", "locked_joints": FINGERS,
-                      "end_effector": "panda_hand_tcp", "task": ["x", "y", "z"], "q0": READY.tolist(),
-                      "collidable_links": ["panda_link5", "panda_link6", "panda_link7"]},
-            "obstacles": obstacles, "limits": False,
-            "path": {"type": "line", "end": [0.307, 0.4, 0.487], "segments": 40, "duration": 2.0},
-            "scheme": {"name": "global-costate", "clearance_target": 0.01}, **extra}
+    return {
+        "robot": {
+            "example_robot_data": "panda_collision",
+            "locked_joints": FINGERS,
+            "end_effector": "panda_hand_tcp",
+            "task": ["x", "y", "z"],
+            "q0": READY.tolist(),
+            "collidable_links": ["panda_link5", "panda_link6", "panda_link7"],
+        },
+        "obstacles": obstacles,
+        "limits": False,
+        "path": {"type": "line", "end": [0.307, 0.4, 0.487], "segments": 40, "duration": 2.0},
+        "scheme": {"name": "global-costate", "clearance_target": 0.01},
+        **extra,
+    }
 
 
 def write(folder, data, name="scene.yaml"):
@@ -431,8 +488,10 @@ def test_a_config_world_and_file_obstacles_relative_to_it(files):
     """world: {urdf} and shape mesh / points in a config, their files relative to it; a link
     named like an obstacle of the config is an error naming world.urdf."""
     (files / "cell.urdf").write_text(CELL)
-    obstacles = [{"name": "ball", "shape": "mesh", "file": "ball.stl", "center": [0.127, 0.321, 0.692]},
-                 {"name": "cloud", "shape": "points", "file": "cloud.npy", "resolution": 0.02, "center": [0.6, 0, 0.9]}]
+    obstacles = [
+        {"name": "ball", "shape": "mesh", "file": "ball.stl", "center": [0.127, 0.321, 0.692]},
+        {"name": "cloud", "shape": "points", "file": "cloud.npy", "resolution": 0.02, "center": [0.6, 0, 0.9]},
+    ]
     problem = load(write(files, panda_scene(obstacles, world={"urdf": "cell.urdf"})))
     assert [ob.name for ob in problem.obstacles] == ["ball", "cloud", "table_0", "table_1", "bin", "lamp"]
     assert {p.obstacle for p in problem.proximity.pairs if p.kind == "obstacle"} >= {"ball", "bin", "cloud"}
@@ -467,8 +526,11 @@ BAD = {
     "NaN points": ({**POINTS, "file": "nan.npy"}, "obstacles[1].file", "nan.npy"),
     "garbage npy": ({**POINTS, "file": "garbage.npy"}, "obstacles[1].file", "garbage.npy"),
     "unknown suffix": ({**POINTS, "file": "cloud.txt"}, "obstacles[1].file", "cloud.txt"),
-    "decompose and mode": ({**MESH, "file": "garbage.stl", "mode": "raw", "decompose": True}, "obstacles[1]",
-                           "contradicts"),
+    "decompose and mode": (
+        {**MESH, "file": "garbage.stl", "mode": "raw", "decompose": True},
+        "obstacles[1]",
+        "contradicts",
+    ),
     "no resolution": ({"name": "p", "shape": "points", "file": "flat.npy"}, "obstacles[1].resolution", "missing"),
     "missing world": ("world", "world.urdf", "nowhere.urdf"),
     "world mesh missing": ("broken", "world.urdf", "missing.stl"),
@@ -531,10 +593,15 @@ def test_a_panda_passes_a_mesh_obstacle_with_the_global_scheme(files, panda):
     both report finite clearances."""
     start = state_of(panda).update(READY).task_position()
     problem = redundancy.problem(
-        robot=panda, q0=READY, path=np.linspace(start, start + [0.0, 0.4, 0.0], 41), dt=0.05,
-        collidable_links=["panda_link5", "panda_link6", "panda_link7"], motion_limits="off",
+        robot=panda,
+        q0=READY,
+        path=np.linspace(start, start + [0.0, 0.4, 0.0], 41),
+        dt=0.05,
+        collidable_links=["panda_link5", "panda_link6", "panda_link7"],
+        motion_limits="off",
         obstacles=[{"shape": "mesh", "name": "ball", "file": files / "ball.stl", "center": [0.127, 0.321, 0.692]}],
-        settings=redundancy.SchemeSettings(clearance_target=0.01))
+        settings=redundancy.SchemeSettings(clearance_target=0.01),
+    )
     ln = redundancy.solve(problem, scheme="least-norm")
     gc = redundancy.solve(problem)
     assert np.isfinite(ln.min_clearance) and ln.min_clearance < -0.05
@@ -548,11 +615,23 @@ def test_a_panda_passes_a_mesh_obstacle_with_the_global_scheme(files, panda):
 def test_file_obstacles_are_drawn_in_meshcat_and_in_the_arm_figure(files, tmp_path):
     """A hull, a decomposed mesh (a node per piece) and an octree (its cells) in the meshcat
     scene; the arm figure draws their footprints."""
-    obstacles = [{"name": "ball", "shape": "mesh", "file": str(files / "ball.stl"), "center": [0.127, 0.321, 0.692]},
-                 {"name": "ell", "shape": "mesh", "file": str(files / "l.obj"), "mode": "decomposed",
-                  "center": [0.3, -0.4, 0.3]},
-                 {"name": "cloud", "shape": "points", "file": str(files / "cloud.npy"), "resolution": 0.02,
-                  "center": [0.5, 0.3, 0.2]}]
+    obstacles = [
+        {"name": "ball", "shape": "mesh", "file": str(files / "ball.stl"), "center": [0.127, 0.321, 0.692]},
+        {
+            "name": "ell",
+            "shape": "mesh",
+            "file": str(files / "l.obj"),
+            "mode": "decomposed",
+            "center": [0.3, -0.4, 0.3],
+        },
+        {
+            "name": "cloud",
+            "shape": "points",
+            "file": str(files / "cloud.npy"),
+            "resolution": 0.02,
+            "center": [0.5, 0.3, 0.2],
+        },
+    ]
     data = panda_scene(obstacles)
     data["path"]["segments"] = 4
     result = redundancy.solve(load(write(tmp_path, data)), scheme="least-norm")
@@ -568,8 +647,9 @@ def test_file_obstacles_are_drawn_in_meshcat_and_in_the_arm_figure(files, tmp_pa
         return umsgpack.unpackb(node.object)["object"]["geometries"][0]
 
     assert drawn("ball", "zone")["type"] == "BufferGeometry"
-    assert ({f"piece{k}" for k in range(len(result.problem.obstacles[1].pieces))}
-            <= set(tree["meshcat"]["redundancy"]["obstacles"]["ell"].keys()))
+    assert {f"piece{k}" for k in range(len(result.problem.obstacles[1].pieces))} <= set(
+        tree["meshcat"]["redundancy"]["obstacles"]["ell"].keys()
+    )
     assert drawn("ell", "piece0", "zone")["type"] == "BufferGeometry"
     cells = len(result.problem.obstacles[2].geometry.toBoxes())
     positions = drawn("cloud", "zone")["data"]["attributes"]["position"]["array"]  # float32, packed

@@ -31,15 +31,23 @@ def test_linear_and_waypoint_motions():
 
 @pytest.fixture(scope="module")
 def panda():
-    return load_robot(example_robot_data="panda_collision", end_effector="panda_hand_tcp",
-                      task=["x", "y", "z"], locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    return load_robot(
+        example_robot_data="panda_collision",
+        end_effector="panda_hand_tcp",
+        task=["x", "y", "z"],
+        locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
+    )
 
 
-@pytest.mark.parametrize("make", [
-    lambda m: sphere("o", [0.4, 0.3, 0.6], 0.05, motion=m),
-    lambda m: box("o", [0.4, 0.3, 0.6], [0.1, 0.2, 0.05], rotation=pin.rpy.rpyToMatrix(0.2, 0.4, 0.1), motion=m),
-    lambda m: capsule("o", [0.4, 0.3, 0.6], 0.03, 0.2, rotation=pin.rpy.rpyToMatrix(1.2, 0, 0), motion=m),
-], ids=["sphere", "box", "capsule"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda m: sphere("o", [0.4, 0.3, 0.6], 0.05, motion=m),
+        lambda m: box("o", [0.4, 0.3, 0.6], [0.1, 0.2, 0.05], rotation=pin.rpy.rpyToMatrix(0.2, 0.4, 0.1), motion=m),
+        lambda m: capsule("o", [0.4, 0.3, 0.6], 0.03, 0.2, rotation=pin.rpy.rpyToMatrix(1.2, 0, 0), motion=m),
+    ],
+    ids=["sphere", "box", "capsule"],
+)
 def test_a_moving_obstacle_is_queried_where_it_is_at_time_t(panda, make):
     """Proximity.compute(t) of a moving obstacle equals that of a static one placed at c(t);
     the snapshot's centre is c(t)."""
@@ -47,30 +55,48 @@ def test_a_moving_obstacle_is_queried_where_it_is_at_time_t(panda, make):
     moving = Proximity(panda, [make(motion)], self_pairs=())
     state_of(panda).update(READY)
     for t in (0.0, 0.7, 1.5):
-        static = Proximity(panda, [make(None).__class__(**{**make(None).__dict__,
-                                                           "center": make(motion).center_at(t)})],
-                           self_pairs=())
+        static = Proximity(
+            panda, [make(None).__class__(**{**make(None).__dict__, "center": make(motion).center_at(t)})], self_pairs=()
+        )
         a, b = moving.compute(state_of(moving.robot), t), static.compute(state_of(static.robot), 0.0)
         np.testing.assert_allclose(a.clearance, b.clearance, atol=1e-9)
         np.testing.assert_allclose(a.witness, b.witness, atol=1e-7)
         np.testing.assert_allclose(a.center, np.tile(make(motion).center_at(t), (a.center.shape[0], 1)))
-    assert not np.allclose(moving.compute(state_of(moving.robot), 0.0).clearance,
-                           moving.compute(state_of(moving.robot), 1.5).clearance)
+    assert not np.allclose(
+        moving.compute(state_of(moving.robot), 0.0).clearance, moving.compute(state_of(moving.robot), 1.5).clearance
+    )
 
 
 MOVING = {
-    "robot": {"example_robot_data": "panda_collision",
-              "locked_joints": ["panda_finger_joint1", "panda_finger_joint2"],
-              "end_effector": "panda_hand_tcp", "task": ["x", "y", "z"], "q0": READY.tolist(),
-              "collidable_links": ["panda_link5", "panda_link6", "panda_link7"]},
+    "robot": {
+        "example_robot_data": "panda_collision",
+        "locked_joints": ["panda_finger_joint1", "panda_finger_joint2"],
+        "end_effector": "panda_hand_tcp",
+        "task": ["x", "y", "z"],
+        "q0": READY.tolist(),
+        "collidable_links": ["panda_link5", "panda_link6", "panda_link7"],
+    },
     # starts beside the forearm on the -y side, goes up and over, and comes down beside the
     # wrist on the +y side at t = 1.2 s, where the least-norm wrist passes
-    "obstacles": [{"name": "ball", "shape": "sphere", "center": [0.127, -0.3, 0.692], "radius": 0.06,
-                   "motion": {"type": "waypoints", "times": [0.6, 1.2, 2.0],
-                              "points": [[0.127, 0.321, 1.0], [0.127, 0.321, 0.692], [0.127, 0.321, 0.6]]}}],
+    "obstacles": [
+        {
+            "name": "ball",
+            "shape": "sphere",
+            "center": [0.127, -0.3, 0.692],
+            "radius": 0.06,
+            "motion": {
+                "type": "waypoints",
+                "times": [0.6, 1.2, 2.0],
+                "points": [[0.127, 0.321, 1.0], [0.127, 0.321, 0.692], [0.127, 0.321, 0.6]],
+            },
+        }
+    ],
     "path": {"type": "line", "end": [0.307, 0.4, 0.487], "segments": 50, "duration": 2.0},
-    "scheme": {"name": "global-costate", "Q": [1.5, 1.5, 1.5],  # a costate per capsule: links 5 and 7 have two
-               "shooting": {"method": "newton", "tol": 1e-10, "max_iterations": 20}},
+    "scheme": {
+        "name": "global-costate",
+        "Q": [1.5, 1.5, 1.5],  # a costate per capsule: links 5 and 7 have two
+        "shooting": {"method": "newton", "tol": 1e-10, "max_iterations": 20},
+    },
 }
 
 

@@ -47,8 +47,7 @@ def test_the_dp_start_applies_only_where_the_product_chose_and_dp_is_in_closed_f
     import dataclasses
 
     assert oracle_applies(make_scheme(seed17_001), seed17_001)
-    given = dataclasses.replace(seed17_001, settings=dataclasses.replace(seed17_001.settings,
-                                                                           influence_distance=1.5))
+    given = dataclasses.replace(seed17_001, settings=dataclasses.replace(seed17_001.settings, influence_distance=1.5))
     assert not oracle_applies(make_scheme(given), given)
     thesis = redundancy.load("thesis_vertical")
     assert not oracle_applies(make_scheme(thesis), thesis)

@@ -34,24 +34,39 @@ def test_polyline_visits_every_waypoint_and_shares_segments_by_length():
 
 
 def test_arc_keeps_its_radius_and_turns_by_its_angle():
-    pts = paths.arc_points(np.array([1.0, 0, 0.5]), center=np.array([0, 0, 0.5]), axis=np.array([0, 0, 2.0]),
-                           angle=np.pi / 2, segments=10)
+    pts = paths.arc_points(
+        np.array([1.0, 0, 0.5]), center=np.array([0, 0, 0.5]), axis=np.array([0, 0, 2.0]), angle=np.pi / 2, segments=10
+    )
     np.testing.assert_allclose(np.linalg.norm(pts - [0, 0, 0.5], axis=1), 1.0)
     np.testing.assert_allclose(pts[-1], [0, 1, 0.5], atol=1e-15)
 
 
 def scene(path, task=("x", "y", "z", "rx", "ry", "rz")):
-    return {"robot": {"example_robot_data": "panda_collision",
-                      "locked_joints": ["panda_finger_joint1", "panda_finger_joint2"],
-                      "end_effector": "panda_hand_tcp", "task": list(task), "q0": READY},
-            "path": path, "scheme": {"name": "least-norm"}}
+    return {
+        "robot": {
+            "example_robot_data": "panda_collision",
+            "locked_joints": ["panda_finger_joint1", "panda_finger_joint2"],
+            "end_effector": "panda_hand_tcp",
+            "task": list(task),
+            "q0": READY,
+        },
+        "path": path,
+        "scheme": {"name": "least-norm"},
+    }
 
 
 def test_pose_path_turns_the_orientation_and_least_norm_follows_it(tmp_path):
     """An arc with the hand turning 30 degrees about z: position and orientation errors are
     reported apart, both small."""
-    path = {"type": "arc", "center": [0.2, 0.0, 0.487], "axis": [0, 0, 1], "angle_deg": 40,
-            "segments": 60, "duration": 3.0, "rotation_deg": [0, 0, 30]}
+    path = {
+        "type": "arc",
+        "center": [0.2, 0.0, 0.487],
+        "axis": [0, 0, 1],
+        "angle_deg": 40,
+        "segments": 60,
+        "duration": 3.0,
+        "rotation_deg": [0, 0, 30],
+    }
     problem = build_problem(SceneConfig.model_validate(scene(path)), base_dir=tmp_path)
     R = problem.path.rotations
     np.testing.assert_allclose(pin.log3(R[-1] @ R[0].T), [0, 0, np.radians(30)], atol=1e-12)

@@ -49,13 +49,25 @@ def thesis_in_code(center=(6.0, 5.5, 0.0), **settings) -> redundancy.Problem:
     """configs/thesis_horizontal.yaml, in code."""
     q0 = np.radians([35, 325, 68])
     points = planar_start(q0) + np.arange(20)[:, None] * np.array([-0.5, 0.0, 0.0])
-    scheme = dict(Q=(650, 650), R=(1, 1, 1), integrator="one-step",
-                  shooting=redundancy.ShootingSettings(method="influence", tol=1e-10, max_iterations=300))
+    scheme = dict(
+        Q=(650, 650),
+        R=(1, 1, 1),
+        integrator="one-step",
+        shooting=redundancy.ShootingSettings(method="influence", tol=1e-10, max_iterations=300),
+    )
     scheme.update(settings)
-    return redundancy.problem(robot=PLANAR_URDF, end_effector="tip", task=["x", "y"], q0=q0, path=points,
-                              dt=0.001, collidable_links=["link2"],
-                              obstacles=[redundancy.obstacle("sphere", name="ball", center=center, radius=1.5)],
-                              settings=redundancy.SchemeSettings(**scheme), motion_limits="off")
+    return redundancy.problem(
+        robot=PLANAR_URDF,
+        end_effector="tip",
+        task=["x", "y"],
+        q0=q0,
+        path=points,
+        dt=0.001,
+        collidable_links=["link2"],
+        obstacles=[redundancy.obstacle("sphere", name="ball", center=center, radius=1.5)],
+        settings=redundancy.SchemeSettings(**scheme),
+        motion_limits="off",
+    )
 
 
 def panda_in_code(shift=(0.0, 0.0, 0.0), *, robot="panda_collision") -> redundancy.Problem:
@@ -64,18 +76,31 @@ def panda_in_code(shift=(0.0, 0.0, 0.0), *, robot="panda_collision") -> redundan
     points = start + (np.arange(101) / 100)[:, None] * (np.array([0.307, 0.4, 0.487]) - start)
     ball = redundancy.obstacle("sphere", name="ball", center=np.array([0.127, 0.321, 0.692]) + shift, radius=0.06)
     return redundancy.problem(
-        robot=robot, end_effector="panda_hand_tcp", locked_joints=FINGERS, q0=PANDA_Q0, path=points,
-        times=np.linspace(0.0, 2.0, 101), obstacles=[ball],
+        robot=robot,
+        end_effector="panda_hand_tcp",
+        locked_joints=FINGERS,
+        q0=PANDA_Q0,
+        path=points,
+        times=np.linspace(0.0, 2.0, 101),
+        obstacles=[ball],
         collidable_links=["panda_link5", "panda_link6", "panda_link7"],
-        settings=redundancy.SchemeSettings(Q=(4, 4, 4),
-                                           shooting=redundancy.ShootingSettings(method="newton", max_iterations=30)))
+        settings=redundancy.SchemeSettings(
+            Q=(4, 4, 4), shooting=redundancy.ShootingSettings(method="newton", max_iterations=30)
+        ),
+    )
 
 
 def moved(problem: redundancy.Problem, shift) -> redundancy.Problem:
     """The same problem, every obstacle moved by ``shift`` (model units), robot reused."""
     obstacles = [dataclasses.replace(o, center=o.center + np.asarray(shift)) for o in problem.obstacles]
-    return redundancy.problem(robot=problem.robot, q0=problem.q0, path=problem.path, obstacles=obstacles,
-                              collidable_links=list(problem.proximity.links), settings=problem.settings)
+    return redundancy.problem(
+        robot=problem.robot,
+        q0=problem.q0,
+        path=problem.path,
+        obstacles=obstacles,
+        collidable_links=list(problem.proximity.links),
+        settings=problem.settings,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -111,8 +136,10 @@ def test_panda_in_code_equals_its_yaml(panda_yaml):
     assert np.array_equal(code.path.targets, problem.path.targets) and code.path.dt == problem.path.dt
     assert np.array_equal(code.q0, problem.q0) and code.pair_labels == problem.pair_labels
     at = dict(shooting=dataclasses.replace(problem.settings.shooting, lambda0=tuple(from_yaml.lambda0)))
-    results = [redundancy.solve(dataclasses.replace(p, settings=dataclasses.replace(p.settings, **at)))
-               for p in (code, problem)]
+    results = [
+        redundancy.solve(dataclasses.replace(p, settings=dataclasses.replace(p.settings, **at)))
+        for p in (code, problem)
+    ]
     assert results[0].shooting.iterations == 0 and results[0].converged
     same_trajectory(*results)
     same_trajectory(results[1], from_yaml)
@@ -125,12 +152,25 @@ def test_moving_spheres_in_code_equal_their_yaml():
     from_yaml = redundancy.load("panda_two_spheres_moving")
     start = panda_start()
     points = start + (np.arange(101) / 100)[:, None] * (np.array([0.307, 0.4, 0.487]) - start)
-    spheres = [{"shape": "sphere", "name": name, "center": [0.127, 0.321, z], "radius": 0.05,
-                "motion": {"type": "linear", "velocity": [0.0, 0.0, v]}}
-               for name, z, v in (("falling", 0.872, -0.2), ("rising", 0.412, 0.2))]
-    code = redundancy.problem(robot=from_yaml.robot, q0=PANDA_Q0, path=points, dt=0.02, obstacles=spheres,
-                              collidable_links=["panda_link5", "panda_link6", "panda_link7"],
-                              settings=from_yaml.settings)
+    spheres = [
+        {
+            "shape": "sphere",
+            "name": name,
+            "center": [0.127, 0.321, z],
+            "radius": 0.05,
+            "motion": {"type": "linear", "velocity": [0.0, 0.0, v]},
+        }
+        for name, z, v in (("falling", 0.872, -0.2), ("rising", 0.412, 0.2))
+    ]
+    code = redundancy.problem(
+        robot=from_yaml.robot,
+        q0=PANDA_Q0,
+        path=points,
+        dt=0.02,
+        obstacles=spheres,
+        collidable_links=["panda_link5", "panda_link6", "panda_link7"],
+        settings=from_yaml.settings,
+    )
     assert code.settings == from_yaml.settings
     same_trajectory(*(redundancy.solve(p, scheme="least-norm") for p in (code, from_yaml)))
 
@@ -146,10 +186,16 @@ def test_every_robot_source_gives_the_same_model():
             g.geometry = __import__("coal").Capsule(g.geometry.radius, 2 * g.geometry.halfLength)
     results = []
     for source in (PLANAR_URDF, PLANAR_URDF.read_text(), (model, geometry)):
-        problem = redundancy.problem(robot=source, end_effector="tip", task=["x", "y"], q0=q0, path=points,
-                                     dt=0.001, obstacles=[{"shape": "sphere", "name": "ball",
-                                                           "center": [6.0, 5.5, 0.0], "radius": 1.5}],
-                                     settings=redundancy.SchemeSettings(name="least-norm"))
+        problem = redundancy.problem(
+            robot=source,
+            end_effector="tip",
+            task=["x", "y"],
+            q0=q0,
+            path=points,
+            dt=0.001,
+            obstacles=[{"shape": "sphere", "name": "ball", "center": [6.0, 5.5, 0.0], "radius": 1.5}],
+            settings=redundancy.SchemeSettings(name="least-norm"),
+        )
         results.append(redundancy.solve(problem))
     for other in results[1:]:
         assert np.array_equal(other.q, results[0].q)
@@ -167,11 +213,19 @@ def test_poses_arrays_and_se3_lists_make_the_same_path():
     data = model.createData()
     pin.framesForwardKinematics(model, data, np.concatenate([q0, [0.0, 0.0]]))
     start = data.oMf[model.getFrameId("panda_hand_tcp")]
-    poses = [start * pin.SE3(pin.exp3(np.array([0.0, 0.0, 0.01 * k])), np.array([0.0, 0.002 * k, 0.0]))
-             for k in range(11)]
+    poses = [
+        start * pin.SE3(pin.exp3(np.array([0.0, 0.0, 0.01 * k])), np.array([0.0, 0.002 * k, 0.0])) for k in range(11)
+    ]
     rows = np.array([[*p.translation, *pin.Quaternion(p.rotation).coeffs()[[3, 0, 1, 2]]] for p in poses])
-    a = redundancy.problem(robot="panda_collision", end_effector="panda_hand_tcp", locked_joints=FINGERS, q0=q0,
-                           path=poses, dt=0.05, settings=redundancy.SchemeSettings(name="least-norm"))
+    a = redundancy.problem(
+        robot="panda_collision",
+        end_effector="panda_hand_tcp",
+        locked_joints=FINGERS,
+        q0=q0,
+        path=poses,
+        dt=0.05,
+        settings=redundancy.SchemeSettings(name="least-norm"),
+    )
     b = redundancy.problem(robot=a.robot, q0=q0, path=rows, dt=0.05, settings=a.settings)
     assert a.robot.task == ("x", "y", "z", "rx", "ry", "rz")
     assert np.allclose(a.path.targets, b.path.targets, rtol=0, atol=1e-12)
@@ -187,34 +241,63 @@ def test_a_callable_motion_is_the_motion_it_describes():
     c0, v = np.array([6.0, 5.5, 0.0]), np.array([-40.0, 30.0, 0.0])
     results = []
     for motion in (lambda t: c0 + v * t, {"type": "linear", "velocity": v}):
-        ball = redundancy.obstacle("sphere", name="ball", center=None if callable(motion) else c0, radius=1.5,
-                                   motion=motion)
-        problem = redundancy.problem(robot=PLANAR_URDF, end_effector="tip", task=["x", "y"], q0=q0, path=points,
-                                     dt=0.001, obstacles=[ball], settings=redundancy.SchemeSettings(name="least-norm"))
+        ball = redundancy.obstacle(
+            "sphere", name="ball", center=None if callable(motion) else c0, radius=1.5, motion=motion
+        )
+        problem = redundancy.problem(
+            robot=PLANAR_URDF,
+            end_effector="tip",
+            task=["x", "y"],
+            q0=q0,
+            path=points,
+            dt=0.001,
+            obstacles=[ball],
+            settings=redundancy.SchemeSettings(name="least-norm"),
+        )
         assert np.allclose(ball.center_at(0.019), c0 + 0.019 * v, rtol=0, atol=1e-12)
         results.append(redundancy.solve(problem))
     assert np.allclose(results[0].clearance, results[1].clearance, rtol=0, atol=1e-12)
     assert np.ptp(results[0].trajectory.center[:, 0, 0]) > 0.5  # it did move
 
 
-@pytest.mark.parametrize("change, field, words", [
-    (dict(path=lambda p: p + 0.01), "path", "path point 0"),
-    (dict(times=lambda t: t ** 1.1, dt=None), "times", "evenly spaced"),
-    (dict(obstacles=[{"shape": "sphere", "name": "ball", "center": [6, 5.5, 0], "radius": -1}]),
-     "obstacles[0].radius", "radius > 0"),
-    (dict(obstacles=[{"shape": "box", "name": "b", "center": [6, 5.5, 0], "radius": 1}]),
-     "obstacles[0].radius", "a box has no radius"),
-    (dict(q0=[0.1, 0.2]), "q0", "expected 3 values"),
-    (dict(obstacles=[{"shape": "sphere", "name": "ball", "center": "here", "radius": 1}]),
-     "obstacles[0].center", "3 finite numbers"),
-    (dict(end_effector="nope"), "robot.end_effector", "unknown frame"),
-    (dict(path=lambda p: np.hstack([p, np.tile([1.0, 0, 0, 0], (len(p), 1))])), "path", "poses given"),
-])
+@pytest.mark.parametrize(
+    "change, field, words",
+    [
+        (dict(path=lambda p: p + 0.01), "path", "path point 0"),
+        (dict(times=lambda t: t**1.1, dt=None), "times", "evenly spaced"),
+        (
+            dict(obstacles=[{"shape": "sphere", "name": "ball", "center": [6, 5.5, 0], "radius": -1}]),
+            "obstacles[0].radius",
+            "radius > 0",
+        ),
+        (
+            dict(obstacles=[{"shape": "box", "name": "b", "center": [6, 5.5, 0], "radius": 1}]),
+            "obstacles[0].radius",
+            "a box has no radius",
+        ),
+        (dict(q0=[0.1, 0.2]), "q0", "expected 3 values"),
+        (
+            dict(obstacles=[{"shape": "sphere", "name": "ball", "center": "here", "radius": 1}]),
+            "obstacles[0].center",
+            "3 finite numbers",
+        ),
+        (dict(end_effector="nope"), "robot.end_effector", "unknown frame"),
+        (dict(path=lambda p: np.hstack([p, np.tile([1.0, 0, 0, 0], (len(p), 1))])), "path", "poses given"),
+    ],
+)
 def test_mistakes_are_one_line_errors_naming_the_argument(change, field, words):
     q0 = np.radians([35, 325, 68])
     points = planar_start(q0) + np.arange(5)[:, None] * np.array([-0.5, 0.0, 0.0])
-    arguments = dict(robot=PLANAR_URDF, end_effector="tip", task=["x", "y"], q0=q0, path=points, dt=None,
-                     times=np.arange(5) * 0.001, settings=redundancy.SchemeSettings(name="least-norm"))
+    arguments = dict(
+        robot=PLANAR_URDF,
+        end_effector="tip",
+        task=["x", "y"],
+        q0=q0,
+        path=points,
+        dt=None,
+        times=np.arange(5) * 0.001,
+        settings=redundancy.SchemeSettings(name="least-norm"),
+    )
     for key, value in change.items():
         arguments[key] = value(arguments[key]) if callable(value) else value
     if "path" in change and "poses" in words:
@@ -234,8 +317,11 @@ def test_to_dict_is_json_and_round_trips_the_arrays(panda_yaml):
     for name in ("times", "q", "qdot", "clearance", "costate"):
         assert np.array_equal(np.array(arrays[name]), getattr(result, name)), name
     # a link of two capsules is a pair of each (links 5 and 7)
-    assert arrays["pairs"] == result.pair_labels == ["panda_link5#0-ball", "panda_link5#1-ball", "panda_link6-ball",
-                                                      "panda_link7#0-ball", "panda_link7#1-ball"]
+    assert (
+        arrays["pairs"]
+        == result.pair_labels
+        == ["panda_link5#0-ball", "panda_link5#1-ball", "panda_link6-ball", "panda_link7#0-ball", "panda_link7#1-ball"]
+    )
     assert len(arrays["costate_labels"]) == result.costate.shape[1] == 15
     assert back["summary"]["iterations"] == result.shooting.iterations
     assert np.array_equal(np.array(back["summary"]["lambda0"]), result.lambda0)
@@ -286,8 +372,7 @@ def test_warm_start_after_the_obstacles_move_1cm(scene, shift, request):
         assert warm.shooting.residual_norm <= problem.settings.shooting.tol
         assert note.method == "newton-broyden" and note.newton_iterations <= 2, note
         assert note.jacobian_rollouts <= 2
-        assert note.jacobian_rollouts_saved == (cold.totals.jacobian_rollouts
-                                                   - warm.totals.jacobian_rollouts) >= 4
+        assert note.jacobian_rollouts_saved == (cold.totals.jacobian_rollouts - warm.totals.jacobian_rollouts) >= 4
         assert note.rollouts <= cold.totals.rollouts + 2  # plain ones, about 4x cheaper
         assert warm.min_clearance > 0.0  # every pair still clear
         previous = warm
@@ -317,8 +402,9 @@ def test_a_warm_start_of_other_pairs_is_a_cold_start_with_a_note():
     cheap = dict(shooting=redundancy.ShootingSettings(method="newton"), integrator="one-step")
     previous = redundancy.solve(thesis_in_code(**cheap))
     problem = thesis_in_code(**cheap)
-    problem = redundancy.problem(robot=problem.robot, q0=problem.q0, path=problem.path,
-                                 obstacles=problem.obstacles, settings=problem.settings)  # every link: 3 pairs
+    problem = redundancy.problem(
+        robot=problem.robot, q0=problem.q0, path=problem.path, obstacles=problem.obstacles, settings=problem.settings
+    )  # every link: 3 pairs
     warm = redundancy.solve(problem, warm_start=previous)
     assert warm.warm_start.used is False and "pairs" in warm.warm_start.reason
     assert np.array_equal(warm.q, redundancy.solve(problem).q)
@@ -331,8 +417,18 @@ def test_a_warm_start_of_other_pairs_is_a_cold_start_with_a_note():
 
 
 # --- 4. keyword-only, typed, with units ---------------------------------------------------------
-@pytest.mark.parametrize("function", [redundancy.load, redundancy.solve, redundancy.step_state, redundancy.problem,
-                                      redundancy.obstacle, build.make_robot, redundancy.WarmStart.from_result])
+@pytest.mark.parametrize(
+    "function",
+    [
+        redundancy.load,
+        redundancy.solve,
+        redundancy.step_state,
+        redundancy.problem,
+        redundancy.obstacle,
+        build.make_robot,
+        redundancy.WarmStart.from_result,
+    ],
+)
 def test_public_functions_are_keyword_only_typed_and_state_units(function):
     parameters = list(inspect.signature(function).parameters.values())
     first = 0 if function in (redundancy.problem,) else 1

@@ -67,8 +67,10 @@ def test_generation_is_reproducible(tmp_path):
     for robot in ("planar", "panda"):
         a, b, c = (tmp_path / robot / n for n in "abc")
         for out, seed in ((a, 2), (b, 2), (c, 11)):
-            assert cli("problems", "generate", "--robot", robot, "--count", 1, "--seed", seed, "--out", out,
-                       "--quiet") == 0
+            assert (
+                cli("problems", "generate", "--robot", robot, "--count", 1, "--seed", seed, "--out", out, "--quiet")
+                == 0
+            )
         assert _files(a) == _files(b)  # byte-identical: YAML, witness and index.json
         assert _files(a).keys() == _files(c).keys()
         assert all(_files(a)[n] != _files(c)[n] for n in _files(a))
@@ -78,11 +80,30 @@ def test_generation_gives_up_clearly_after_its_attempts(tmp_path, capsys):
     # problem 0 of seed 1 takes 2 starts (configs/problems/planar_position: meta.attempts)
     shipped = yaml.safe_load((SHIPPED / "planar_position" / "planar_position_000.yaml").read_text())
     assert shipped["meta"]["attempts"] == 2
-    assert cli("problems", "generate", "--robot", "planar", "--count", 1, "--seed", 1, "--max-attempts", 1,
-               "--out", tmp_path) == 3
+    assert (
+        cli(
+            "problems",
+            "generate",
+            "--robot",
+            "planar",
+            "--count",
+            1,
+            "--seed",
+            1,
+            "--max-attempts",
+            1,
+            "--out",
+            tmp_path,
+        )
+        == 3
+    )
     err = capsys.readouterr().err.strip()
-    assert err.startswith("error: problem 0 of seed 1 (planar, position): no start, witness and sphere met "
-                          "every rule in 1 attempts (") and "\n" not in err
+    assert (
+        err.startswith(
+            "error: problem 0 of seed 1 (planar, position): no start, witness and sphere met every rule in 1 attempts ("
+        )
+        and "\n" not in err
+    )
     assert not list(tmp_path.glob("*.yaml"))
 
 
@@ -103,13 +124,18 @@ def _normalized(path: Path) -> str:
 def test_shipped_planar_set_is_what_its_command_writes(tmp_path):
     # configs/problems/README.md: --robot planar --count 12 --seed 1; problem i does not depend
     # on --count, so the first two are regenerated here
-    assert cli("problems", "generate", "--robot", "planar", "--count", 2, "--seed", 1, "--out", tmp_path,
-               "--quiet") == 0
+    assert (
+        cli("problems", "generate", "--robot", "planar", "--count", 2, "--seed", 1, "--out", tmp_path, "--quiet") == 0
+    )
     for name in ("planar_position_000", "planar_position_001"):
         assert _normalized(tmp_path / f"{name}.yaml") == _normalized(SHIPPED / "planar_position" / f"{name}.yaml")
         # the same motion to rounding: numpy builds differ in the last bit (4e-16 rad seen)
-        np.testing.assert_allclose(np.load(tmp_path / f"{name}.witness.npy"),
-                                   np.load(SHIPPED / "planar_position" / f"{name}.witness.npy"), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            np.load(tmp_path / f"{name}.witness.npy"),
+            np.load(SHIPPED / "planar_position" / f"{name}.witness.npy"),
+            rtol=0,
+            atol=1e-12,
+        )
 
 
 def _ball_clearance(problem, qs: np.ndarray, ball: dict) -> float:
@@ -195,16 +221,21 @@ def test_generated_set_is_feasible_by_construction(planar_set):
 @pytest.mark.slow
 def test_sweep_table_same_with_one_or_two_workers(planar_set, swept, tmp_path):
     one = tmp_path / "one"
-    assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 1, "--out", one, "--keep-runs",
-               "--quiet") == 0
-    assert sorted(p.parent.parent.name for p in one.glob("runs/*/least-norm/summary.json")) == \
-        ["planar_position_000", "planar_position_001"]
+    assert (
+        cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 1, "--out", one, "--keep-runs", "--quiet") == 0
+    )
+    assert sorted(p.parent.parent.name for p in one.glob("runs/*/least-norm/summary.json")) == [
+        "planar_position_000",
+        "planar_position_001",
+    ]
     assert sorted(p.name for p in swept.iterdir()) == ["results.csv", "scoreboard.png", "summary.json", "sweep.log"]
     table = rows(swept / "results.csv")
     assert list(table[0]) == list(COLUMNS)
     assert without_times(rows(one / "results.csv")) == without_times(table)
-    assert [(r["problem"], r["scheme"]) for r in table] == [("planar_position_000", "least-norm"),
-                                                           ("planar_position_001", "least-norm")]
+    assert [(r["problem"], r["scheme"]) for r in table] == [
+        ("planar_position_000", "least-norm"),
+        ("planar_position_001", "least-norm"),
+    ]
     for r in table:  # least norm runs fine and hits the sphere: exit 7, a collision, no success
         meta = yaml.safe_load((planar_set / f"{r['problem']}.yaml").read_text())["meta"]
         assert r["exit_code"] == "7" and r["success"] == "false" and r["failed_checks"] == "clearance"
@@ -224,7 +255,7 @@ def test_killed_sweep_resumes(planar_set, swept, tmp_path):
     (out / "results.csv").write_text("\n".join(whole[:2]) + "\n" + whole[2][:25])
     log_before = (out / "sweep.log").read_text().splitlines()
     assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 2, "--out", out, "--quiet") == 0
-    new = (out / "sweep.log").read_text().splitlines()[len(log_before):]
+    new = (out / "sweep.log").read_text().splitlines()[len(log_before) :]
     assert [line.split("\t")[:2] for line in new] == [["planar_position_001", "least-norm"]]
     assert without_times(rows(out / "results.csv")) == without_times(rows(swept / "results.csv"))
     summary = json.loads((out / "summary.json").read_text())
@@ -237,8 +268,10 @@ def test_killed_sweep_resumes(planar_set, swept, tmp_path):
 @pytest.mark.slow
 def test_timed_out_job_is_a_row(planar_set, tmp_path):
     out = tmp_path / "timeout"
-    assert cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 2, "--timeout", 0.05,
-               "--out", out, "--quiet") == 0
+    assert (
+        cli("sweep", planar_set, "--schemes", "least-norm", "--workers", 2, "--timeout", 0.05, "--out", out, "--quiet")
+        == 0
+    )
     table = rows(out / "results.csv")
     assert len(table) == 2
     for r in table:
@@ -336,10 +369,17 @@ def test_summary_per_scheme():
     def row(problem, scheme, success, t):
         return {"problem": problem, "scheme": scheme, "exit_code": 0, "success": success, "solve_time_s": t}
 
-    table = {(r["problem"], r["scheme"]): r for r in [
-        row("a", "least-norm", False, 1.0), row("b", "least-norm", False, 2.0), row("c", "least-norm", False, 3.0),
-        row("a", "global-costate", True, 2.0), row("b", "global-costate", True, 4.0),
-        row("c", "global-costate", False, 9.0)]}
+    table = {
+        (r["problem"], r["scheme"]): r
+        for r in [
+            row("a", "least-norm", False, 1.0),
+            row("b", "least-norm", False, 2.0),
+            row("c", "least-norm", False, 3.0),
+            row("a", "global-costate", True, 2.0),
+            row("b", "global-costate", True, 4.0),
+            row("c", "global-costate", False, 9.0),
+        ]
+    }
     s = summarize(table)
     gc = s["global-costate"]
     assert (gc["jobs"], gc["successes"]) == (3, 2) and gc["success_rate"] == pytest.approx(2 / 3)
@@ -348,17 +388,22 @@ def test_summary_per_scheme():
     assert s["least-norm"]["success_rate"] == 0.0
 
 
-@pytest.mark.parametrize("argv, field", [
-    (["problems", "generate", "--robot", "planar", "--task", "pose", "--count", 1, "--seed", 0], "--task"),
-    (["problems", "generate", "--robot", "panda", "--count", 0, "--seed", 0], "--count"),
-    (["problems", "generate", "--robot", "panda", "--count", 1, "--seed", -1], "--seed"),
-    (["problems", "generate", "--robot", "panda", "--count", 1, "--seed", 0, "--clearance-target", -0.1],
-     "--clearance-target"),
-    (["sweep", "nowhere", "--workers", 1], "SET_DIR"),
-    (["sweep", SHIPPED / "planar_position", "--workers", 0], "--workers"),
-    (["sweep", SHIPPED / "planar_position", "--timeout", 0], "--timeout"),
-    (["sweep", SHIPPED / "planar_position", "--schemes", ","], "--schemes"),
-])
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["problems", "generate", "--robot", "planar", "--task", "pose", "--count", 1, "--seed", 0], "--task"),
+        (["problems", "generate", "--robot", "panda", "--count", 0, "--seed", 0], "--count"),
+        (["problems", "generate", "--robot", "panda", "--count", 1, "--seed", -1], "--seed"),
+        (
+            ["problems", "generate", "--robot", "panda", "--count", 1, "--seed", 0, "--clearance-target", -0.1],
+            "--clearance-target",
+        ),
+        (["sweep", "nowhere", "--workers", 1], "SET_DIR"),
+        (["sweep", SHIPPED / "planar_position", "--workers", 0], "--workers"),
+        (["sweep", SHIPPED / "planar_position", "--timeout", 0], "--timeout"),
+        (["sweep", SHIPPED / "planar_position", "--schemes", ","], "--schemes"),
+    ],
+)
 def test_bad_arguments_are_one_line_errors(argv, field, tmp_path, capsys):
     assert cli(*argv, "--out", tmp_path / "out") == 2
     err = capsys.readouterr().err.strip()

@@ -58,9 +58,21 @@ def _raced(tmp_path) -> Path:
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc to find the attempt processes")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT], ids=["kill", "term", "ctrl-c"])
 def test_no_attempt_process_outlives_a_killed_solve(tmp_path, sig):
-    run = subprocess.Popen([sys.executable, "-m", "redundancy", "run", str(_raced(tmp_path)),
-                            "--out", str(tmp_path / "out"), "--quiet", "--no-figures"],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    run = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "redundancy",
+            "run",
+            str(_raced(tmp_path)),
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+            "--no-figures",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline, children = time.time() + 120, set()
         while not children and time.time() < deadline and run.poll() is None:

@@ -64,8 +64,10 @@ def test_bar_on_a_terminal_only_and_not_when_quiet(tmp_path, scene_file):
     config = slow_scene(scene_file)
     cases = {"terminal": (True, False), "terminal --quiet": (True, True), "pipe": (False, False)}
     with ThreadPoolExecutor(len(cases)) as pool:
-        futures = {name: pool.submit(run, config, tmp_path / name.replace(" ", "_"), tty=tty, quiet=quiet)
-                   for name, (tty, quiet) in cases.items()}
+        futures = {
+            name: pool.submit(run, config, tmp_path / name.replace(" ", "_"), tty=tty, quiet=quiet)
+            for name, (tty, quiet) in cases.items()
+        }
         outcomes = {name: f.result() for name, f in futures.items()}
     for name, (code, _) in outcomes.items():
         assert code == 0, (name, outcomes[name][1][-2000:])

@@ -19,15 +19,17 @@ from redundancy.solver.sections import ClearanceTargetRecord, RolloutTotals
 from helpers import SETS
 
 #: (widened influence distance, zero start, substeps, the fitted start's kind) -> (rollouts, meets the target)
-PLAN = {(False, False, 1, None): (3 * RACE_AFTER, False),  # the first attempt: long, and it misses
-        # the start fitted to a local motion: a quick miss
-        (False, False, 1, "maciejewski-klein"): (RACE_AFTER // 4, False),
-        (False, False, 1, "descended"): (RACE_AFTER // 4, False),  # and the one after a descent from that motion
-        (False, False, 1, "gradient-projection"): (RACE_AFTER // 4, False),  # and the one fitted to another
-        (True, False, 1, None): (RACE_AFTER // 2, True),  # the widened one meets
-        (False, True, 1, None): (RACE_AFTER // 4, True),  # the zero start meets
-        (False, False, 4, None): (2 * RACE_AFTER, True),  # more substeps: meets, with more effort
-        "dp fit": (RACE_AFTER // 4, False)}  # the first attempt's dp phase (where it applies): a quick miss
+PLAN = {
+    (False, False, 1, None): (3 * RACE_AFTER, False),  # the first attempt: long, and it misses
+    # the start fitted to a local motion: a quick miss
+    (False, False, 1, "maciejewski-klein"): (RACE_AFTER // 4, False),
+    (False, False, 1, "descended"): (RACE_AFTER // 4, False),  # and the one after a descent from that motion
+    (False, False, 1, "gradient-projection"): (RACE_AFTER // 4, False),  # and the one fitted to another
+    (True, False, 1, None): (RACE_AFTER // 2, True),  # the widened one meets
+    (False, True, 1, None): (RACE_AFTER // 4, True),  # the zero start meets
+    (False, False, 4, None): (2 * RACE_AFTER, True),  # more substeps: meets, with more effort
+    "dp fit": (RACE_AFTER // 4, False),
+}  # the first attempt's dp phase (where it applies): a quick miss
 #: the motion start's own effort (its motion and the fit), and the descent's (redundancy.schemes.costate.starts)
 FIT, DESCENT = 2, 3
 #: the motion attempt's effort when its three starts miss as PLAN says
@@ -42,17 +44,27 @@ def _stand_in(motion, d):
 
     def continuation(self, problem, progress, warm=None, first=None, **options):
         s = self.settings
-        key = "dp fit" if first and first.record["kind"] == "dp fit" else (
-            s.influence_distance > 1.5 * d, s.shooting.lambda0 is not None, s.steps_per_segment,
-            first.record["kind"] if first else None)
+        key = (
+            "dp fit"
+            if first and first.record["kind"] == "dp fit"
+            else (
+                s.influence_distance > 1.5 * d,
+                s.shooting.lambda0 is not None,
+                s.steps_per_segment,
+                first.record["kind"] if first else None,
+            )
+        )
         rollouts, met = PLAN[key]
         run = self.effort.counted(lambda lambda0, jacobian: None, substeps=s.steps_per_segment)
         for _ in range(rollouts):
             run(None, False)
-        result = dataclasses.replace(motion, settings=self.record(),
-                                     totals=RolloutTotals(rollouts + (FIT if first else 0), 0),
-                                     target=ClearanceTargetRecord(problem.settings.clearance_target, met),
-                                     continuation=[first.record] if first else [])
+        result = dataclasses.replace(
+            motion,
+            settings=self.record(),
+            totals=RolloutTotals(rollouts + (FIT if first else 0), 0),
+            target=ClearanceTargetRecord(problem.settings.clearance_target, met),
+            continuation=[first.record] if first else [],
+        )
         if met:
             result.__dict__["_verdict"] = Verdict(())  # the one that meets passes every check
         return result
@@ -109,10 +121,18 @@ def _problem(processes: int):
 
     problem = redundancy.load("thesis_vertical")
     path = problem.path
-    fine = dataclasses.replace(path, targets=np.linspace(path.targets[0], path.targets[-1], 101),
-                               dt=path.duration / 100)  # 100 segments: 1 substep chosen, so 3 more attempts
-    bare = dataclasses.replace(problem.settings, Q=None, cost=None, influence_distance=None, clearance_target=0.5,
-                               integrator="exact", start_processes=processes)
+    fine = dataclasses.replace(
+        path, targets=np.linspace(path.targets[0], path.targets[-1], 101), dt=path.duration / 100
+    )  # 100 segments: 1 substep chosen, so 3 more attempts
+    bare = dataclasses.replace(
+        problem.settings,
+        Q=None,
+        cost=None,
+        influence_distance=None,
+        clearance_target=0.5,
+        integrator="exact",
+        start_processes=processes,
+    )
     return dataclasses.replace(problem, path=fine, settings=bare)
 
 
@@ -181,10 +201,13 @@ def test_the_motion_start_beside_the_first_attempt_wins_where_it_meets_the_targe
 
 
 @pytest.mark.parametrize("processes", [1, 2])
-@pytest.mark.parametrize("meets, effort", [("descended", FIT + RACE_AFTER // 4 + DESCENT + RACE_AFTER // 4),
-                                           ("gradient-projection", MOTION_MISS)])
-def test_after_a_motion_start_that_misses_the_descended_start_then_the_next_motion_s_follow(monkeypatch, processes,
-                                                                                           meets, effort):
+@pytest.mark.parametrize(
+    "meets, effort",
+    [("descended", FIT + RACE_AFTER // 4 + DESCENT + RACE_AFTER // 4), ("gradient-projection", MOTION_MISS)],
+)
+def test_after_a_motion_start_that_misses_the_descended_start_then_the_next_motion_s_follow(
+    monkeypatch, processes, meets, effort
+):
     """The shooting from the start fitted to Maciejewski-Klein's motion misses; the one from the
     start after the descent from that motion, then the one fitted to gradient projection's, are
     tried in turn: the first that meets the target is the attempt's answer, its record led by
@@ -194,7 +217,7 @@ def test_after_a_motion_start_that_misses_the_descended_start_then_the_next_moti
     assert [a["won"] for a in attempts] == [False, True, False, False, False]
     assert attempts[1]["effort"] == effort
     kinds = ["maciejewski-klein", "descended", "gradient-projection"]
-    kinds = kinds[:kinds.index(meets) + 1]
+    kinds = kinds[: kinds.index(meets) + 1]
     assert [entry["kind"] for entry in result.continuation] == kinds
     assert attempts[1]["fit"] == {"descended": "maciejewski-klein, descended"}.get(meets, meets)
 
@@ -215,9 +238,15 @@ def test_a_start_past_its_budget_gives_way_to_the_next_and_the_attempt_stops_pas
     else:  # raced: stopped past the point where the widened one met the target (if that ended first)
         assert "another start met the target" in motion["stopped"]
         assert widened["begun_at_effort"] + widened["effort"] < motion["effort"] <= missed
-    result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (2 * MOTION_BUDGET, True),
-                                             (False, False, 1, "descended"): (4 * DESCENT_BUDGET, True),
-                                             (False, False, 1, "gradient-projection"): (2 * MOTION_BUDGET, True)})
+    result = _raced(
+        monkeypatch,
+        processes,
+        {
+            (False, False, 1, "maciejewski-klein"): (2 * MOTION_BUDGET, True),
+            (False, False, 1, "descended"): (4 * DESCENT_BUDGET, True),
+            (False, False, 1, "gradient-projection"): (2 * MOTION_BUDGET, True),
+        },
+    )
     attempts = result.race.attempts
     assert [a["won"] for a in attempts] == [False, False, True, False, False]
     assert "budget" in attempts[1]["stopped"] and attempts[1]["effort"] == ATTEMPT_BUDGET + 1
@@ -275,7 +304,8 @@ def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(
     # the influence distance: INFLUENCE_PER_CLEARANCE x dp's minimum clearance, or the chosen one if larger
     dp_clearance = result.continuation[0]["min_clearance"]
     assert result.settings["influence_distance"] == pytest.approx(
-        max(INFLUENCE_PER_CLEARANCE * dp_clearance, make_scheme(_problem(1)).settings.influence_distance))
+        max(INFLUENCE_PER_CLEARANCE * dp_clearance, make_scheme(_problem(1)).settings.influence_distance)
+    )
 
     for rollouts, met in ((RACE_AFTER + RACE_AFTER // 2, False), (3 * RACE_AFTER, True)):  # longer than RACE_AFTER
         result = _raced(monkeypatch, processes, {"dp fit": (rollouts, met)}, oracle=True)
@@ -304,8 +334,9 @@ def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_ans
 
     config = SETS / "panda_pose" / "panda_pose_003.yaml"
     problem = redundancy.load(config)
-    raced = redundancy.solve(dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
-                                                                                      start_processes=2)))
+    raced = redundancy.solve(
+        dataclasses.replace(problem, settings=dataclasses.replace(problem.settings, start_processes=2))
+    )
     assert raced.status().ok, raced.status().message
     assert raced.min_clearance >= problem.settings.clearance_target
     won = [a for a in raced.race.attempts if a["won"]]
@@ -326,8 +357,14 @@ def test_an_attempt_with_a_budget_takes_no_core_of_its_own(budgets, running):
 
     settings = _problem(2).settings
     release = threading.Event()  # never set: the children wait until stopped
-    race = Race(lambda *args: release.wait(60), [(settings, MOTION_START), (settings, "first order")],
-                FirstSolutions(), cores=2, first_round=2, budgets=budgets)
+    race = Race(
+        lambda *args: release.wait(60),
+        [(settings, MOTION_START), (settings, "first order")],
+        FirstSolutions(),
+        cores=2,
+        first_round=2,
+        budgets=budgets,
+    )
     try:
         assert race.parallel
         race.begin()  # the budgeted one at once, beside the first attempt
@@ -347,13 +384,15 @@ def test_past_the_effort_budget_the_continuation_takes_no_further_step():
     from redundancy.schemes.costate.effort import Effort, _Unshared
 
     problem = redundancy.load(SETS / "planar_position" / "planar_position_006.yaml")
-    problem = dataclasses.replace(problem, settings=dataclasses.replace(
-        problem.settings, clearance_target=3.0, max_weight_scale=30.0))
+    problem = dataclasses.replace(
+        problem, settings=dataclasses.replace(problem.settings, clearance_target=3.0, max_weight_scale=30.0)
+    )
     base = make_scheme(problem)
     kinds, efforts = {}, {}
     for deadline in (1.0, float("inf")):
-        scheme = GlobalCostate(base.settings, limits=base.limits, chosen=base.chosen,
-                               effort=Effort(_Unshared(), deadline=deadline))
+        scheme = GlobalCostate(
+            base.settings, limits=base.limits, chosen=base.chosen, effort=Effort(_Unshared(), deadline=deadline)
+        )
         result = scheme.continuation(problem, None)
         assert result.converged and not result.off_path_points() and result.target.met is False
         kinds[deadline] = [entry["kind"] for entry in result.continuation]

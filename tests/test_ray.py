@@ -114,8 +114,10 @@ def test_scoreboard_of_sweeps(local, tmp_path, capsys):
         assert image.size[0] <= 650
     other = tmp_path / "other"  # a second set: one scheme, half its jobs met the target
     other.mkdir()
-    rows = {(p, "dp"): {"problem": p, "scheme": "dp", "exit_code": 0, "success": ok, "solve_time_s": t}
-            for p, ok, t in (("a", True, 1.0), ("b", False, 3.0))}
+    rows = {
+        (p, "dp"): {"problem": p, "scheme": "dp", "exit_code": 0, "success": ok, "solve_time_s": t}
+        for p, ok, t in (("a", True, 1.0), ("b", False, 3.0))
+    }
     (other / "summary.json").write_text(json.dumps({"set": "configs/problems/other", "schemes": summarize(rows)}))
     out = tmp_path / "board"
     assert cli("scoreboard", local, other, "--out", out, "--quiet") == 0
@@ -129,10 +131,12 @@ def test_scoreboard_of_sweeps(local, tmp_path, capsys):
     sets = read_summaries([local, other])
     assert list(sets) == ["planar", "other"]
     ax = scoreboard_figure(sets).axes[0]
-    points = sorted((float(line.get_xdata()[0]), float(line.get_ydata()[0])) for line in ax.lines
-                    if len(line.get_xdata()))
-    expected = sorted([(mine["dp"]["median_solve_time_s"], 100.0), (mine["least-norm"]["median_solve_time_s"], 0.0),
-                       (2.0, 50.0)])
+    points = sorted(
+        (float(line.get_xdata()[0]), float(line.get_ydata()[0])) for line in ax.lines if len(line.get_xdata())
+    )
+    expected = sorted(
+        [(mine["dp"]["median_solve_time_s"], 100.0), (mine["least-norm"]["median_solve_time_s"], 0.0), (2.0, 50.0)]
+    )
     assert points == expected
     assert cli("scoreboard", tmp_path / "nowhere", "--out", out) == 2
     err = capsys.readouterr().err.strip()

@@ -21,8 +21,11 @@ from redundancy.schemes import make_scheme
 from helpers import CONFIGS, state_of
 
 ROBOTS = {
-    "panda": dict(example_robot_data="panda_collision", end_effector="panda_hand_tcp",
-                  locked_joints=["panda_finger_joint1", "panda_finger_joint2"]),
+    "panda": dict(
+        example_robot_data="panda_collision",
+        end_effector="panda_hand_tcp",
+        locked_joints=["panda_finger_joint1", "panda_finger_joint2"],
+    ),
     "kinova": dict(urdf=str(CONFIGS.parent / "urdf" / "kinova_gen3_7dof.urdf"), end_effector="end_effector_link"),
 }
 
@@ -40,8 +43,13 @@ def test_every_pair_is_at_least_as_far_as_its_bound_at_random_configurations(nam
         direction = rng.normal(size=3)
         center = direction / np.linalg.norm(direction) * rng.uniform(0.3, 2.5)
         shape = i % 3
-        obstacles.append(sphere(f"s{i}", center, 0.05) if shape == 0 else box(f"b{i}", center, [0.1, 0.3, 0.05])
-                         if shape == 1 else capsule(f"c{i}", center, 0.04, 0.3))
+        obstacles.append(
+            sphere(f"s{i}", center, 0.05)
+            if shape == 0
+            else box(f"b{i}", center, [0.1, 0.3, 0.05])
+            if shape == 1
+            else capsule(f"c{i}", center, 0.04, 0.3)
+        )
     proximity = Proximity(robot, obstacles, self_pairs=())
     balls = geometry_balls(robot)
     margin = 0.2
@@ -52,11 +60,18 @@ def test_every_pair_is_at_least_as_far_as_its_bound_at_random_configurations(nam
     low, high = np.maximum(low, -np.pi), np.minimum(high, np.pi)
     bounds = []
     for pair in proximity.pairs:
-        geometries = [g for g, geom in enumerate(robot.collision_model.geometryObjects)
-                      if robot.model.frames[geom.parentFrame].name == pair.link]
+        geometries = [
+            g
+            for g, geom in enumerate(robot.collision_model.geometryObjects)
+            if robot.model.frames[geom.parentFrame].name == pair.link
+        ]
         gid = geometries[0 if pair.part is None else pair.part]
-        bounds.append(min(np.linalg.norm(balls[gid][0] - c) - balls[gid][1] - r
-                          for c, r in obstacle_balls(obstacles[pair.obstacle_index])))
+        bounds.append(
+            min(
+                np.linalg.norm(balls[gid][0] - c) - balls[gid][1] - r
+                for c, r in obstacle_balls(obstacles[pair.obstacle_index])
+            )
+        )
     bounds = np.array(bounds)
     is_far = np.array([(p.link, p.obstacle) in far for p in proximity.pairs])
     closest = np.full(len(bounds), np.inf)
@@ -110,8 +125,10 @@ def test_nothing_is_left_out_where_the_cost_acts_from_any_distance(tmp_path):
     bounded = _clutter(tmp_path, 10, scheme={"name": "global-costate", "clearance_target": 0.02})
     assert bounded.proximity.out_of_reach
     make_scheme(bounded)  # its own settings act within the margin
-    for change, field in ((dict(Q=(4.0, 4.0, 4.0)), "scheme.cost"),
-                          (dict(cost="bounded", influence_distance=bounded.reach), "scheme")):
+    for change, field in (
+        (dict(Q=(4.0, 4.0, 4.0)), "scheme.cost"),
+        (dict(cost="bounded", influence_distance=bounded.reach), "scheme"),
+    ):
         changed = dataclasses.replace(bounded, settings=dataclasses.replace(bounded.settings, **change))
         with pytest.raises(ConfigError) as info:
             make_scheme(changed)
@@ -139,8 +156,10 @@ def test_a_chain_with_a_planar_joint_is_unbounded(tmp_path):
     """A planar joint translates without bound: the links after it keep every pair; a prismatic
     joint adds its largest travel to the ball's radius."""
     urdf = tmp_path / "planar_base.urdf"
-    link = ('<link name="{0}"><collision><geometry><sphere radius="0.05"/></geometry></collision>'
-            '<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+    link = (
+        '<link name="{0}"><collision><geometry><sphere radius="0.05"/></geometry></collision>'
+        '<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+    )
     urdf.write_text(f"""<robot name="r"><link name="world"/>{link.format("slider")}{link.format("base")}
 {link.format("arm")}{link.format("tip")}
 <joint name="slide" type="prismatic"><parent link="world"/><child link="slider"/><axis xyz="1 0 0"/>
@@ -153,11 +172,12 @@ def test_a_chain_with_a_planar_joint_is_unbounded(tmp_path):
     model, planar = robot.model, robot.model.getJointId("floor")
     low, high = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
     q = model.idx_qs[planar]
-    low[q:q + 4], high[q:q + 4] = -1.0, 1.0  # finite limits do not bound a planar joint's reach here
+    low[q : q + 4], high[q : q + 4] = -1.0, 1.0  # finite limits do not bound a planar joint's reach here
     model.lowerPositionLimit, model.upperPositionLimit = low, high
     balls = geometry_balls(robot)
-    by_link = {robot.model.frames[g.parentFrame].name: balls[i]
-               for i, g in enumerate(robot.collision_model.geometryObjects)}
+    by_link = {
+        robot.model.frames[g.parentFrame].name: balls[i] for i, g in enumerate(robot.collision_model.geometryObjects)
+    }
     assert by_link["slider"][1] == pytest.approx(2.0 + 0.05)  # the travel and the sphere
     assert by_link["base"][1] == np.inf and by_link["arm"][1] == np.inf
     far = out_of_reach(robot, [sphere("ball", [50.0, 0.0, 0.0], 0.1)], robot.collision_links, 0.5)

@@ -40,8 +40,22 @@ def test_the_yaml_example_solves_and_passes(tmp_path):
     path = tmp_path / "panda_reach.yaml"
     path.write_text(_block("yaml"))
     assert yaml.safe_load(path.read_text())["scheme"] == {"name": "global-costate", "clearance_target": 0.02}
-    code = subprocess.run([sys.executable, "-m", "redundancy", "run", str(path), "--out", str(tmp_path / "out"),
-                           "--quiet", "--no-figures"], capture_output=True, text=True, timeout=600)
+    code = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "redundancy",
+            "run",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+            "--no-figures",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert code.returncode == 0, code.stderr
     assert (tmp_path / "out" / "summary.json").is_file()
 

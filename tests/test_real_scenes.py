@@ -50,8 +50,9 @@ def assert_least_norm_collides_and_the_global_scheme_passes(solved, name, *, lea
     assert gc.verdict["clearance"].value >= TARGET
     for check in ("speed", "acceleration", "step", "joint_limits", "self_clearance"):
         assert gc.verdict[check].bound is not None and gc.verdict[check].passed, check
-    print(f"{name}: least norm {ln.min_clearance:.4f} m, global scheme {gc.min_clearance:.4f} m, "
-          f"{gc.wall_time_s:.1f} s")
+    print(
+        f"{name}: least norm {ln.min_clearance:.4f} m, global scheme {gc.min_clearance:.4f} m, {gc.wall_time_s:.1f} s"
+    )
     return problem, ln, gc
 
 
@@ -60,7 +61,8 @@ def test_panda_table_shelf(solved):
     least norm runs link 7 into the top board; its motion clears the raw triangles as well; as
     the convex hull the shelf fills the compartment the path ends in, and every motion collides."""
     problem, ln, gc = assert_least_norm_collides_and_the_global_scheme_passes(
-        solved, "panda_table_shelf", least_norm_below=-0.03)
+        solved, "panda_table_shelf", least_norm_below=-0.03
+    )
     shelf = next(ob for ob in problem.obstacles if ob.name == "shelf")
     assert shelf.shape == "mesh" and shelf.sizes["mode"] == "decomposed" and len(shelf.pieces) > 5
     assert ln.verdict["clearance"].where["pair"].startswith("panda_link7")
@@ -83,9 +85,16 @@ def test_kinova_bin(solved):
     """The cell URDF's fixed links are the obstacles, named by link; least norm lowers the
     wrist onto the bin's near wall, the global scheme passes over it."""
     problem, ln, gc = assert_least_norm_collides_and_the_global_scheme_passes(
-        solved, "kinova_bin", least_norm_below=-0.02)
-    assert {ob.name for ob in problem.obstacles} == {"table", "bin_floor", "bin_wall_near", "bin_wall_far",
-                                                     "bin_wall_left", "bin_wall_right"}
+        solved, "kinova_bin", least_norm_below=-0.02
+    )
+    assert {ob.name for ob in problem.obstacles} == {
+        "table",
+        "bin_floor",
+        "bin_wall_near",
+        "bin_wall_far",
+        "bin_wall_left",
+        "bin_wall_right",
+    }
     assert all(ob.shape == "box" and not ob.moving for ob in problem.obstacles)
     assert ln.verdict["clearance"].where["pair"].endswith("bin_wall_near")
     assert ln.clearance_by_obstacle()["bin_floor"].min() > TARGET  # the hand stays above the floor
@@ -95,7 +104,8 @@ def test_panda_point_cloud(solved):
     """Least norm swings the arm through the post (well inside the solid cylinder the points
     are sampled on; the octree of its surface reads less); the global scheme clears its cells."""
     problem, ln, gc = assert_least_norm_collides_and_the_global_scheme_passes(
-        solved, "panda_point_cloud", least_norm_below=-0.01)
+        solved, "panda_point_cloud", least_norm_below=-0.01
+    )
     post = problem.obstacles[0]
     assert post.shape == "points" and post.sizes["resolution"] == 0.03 and post.sizes["points"] == 2000
     assert cylinder_clearance(problem, ln.trajectory.q, post.center) < -0.05
@@ -144,8 +154,9 @@ def test_the_offline_page_draws_every_file_obstacle(solved, name):
         if command["type"] == "set_object" and "/redundancy/obstacles/" in command["path"]:
             drawn[command["path"].split("/redundancy/obstacles/", 1)[1]] = command["object"]["geometries"][0]
     for ob in problem.obstacles:
-        nodes = [f"{ob.name}/zone"] if len(ob.pieces) == 1 else [f"{ob.name}/piece{k}/zone"
-                                                                 for k in range(len(ob.pieces))]
+        nodes = (
+            [f"{ob.name}/zone"] if len(ob.pieces) == 1 else [f"{ob.name}/piece{k}/zone" for k in range(len(ob.pieces))]
+        )
         for node in nodes:
             assert node in drawn, (node, sorted(drawn))
             kind = {"box": "BoxGeometry"}.get(ob.shape, "BufferGeometry")

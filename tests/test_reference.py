@@ -20,9 +20,15 @@ REFERENCE = np.load(Path(__file__).parent / "data" / "builtin_trajectories.npz")
 
 
 #: the global scheme's solves of the 3D scenes are the slow ones (the quick loop keeps the rest)
-CASES = [pytest.param(scene, scheme, marks=[pytest.mark.slow] if scheme == "global-costate"
-                      and not scene.startswith(("thesis", "planar")) else [])
-         for scene in sorted(builtin_configs()) for scheme in ("least-norm", "global-costate")]
+CASES = [
+    pytest.param(
+        scene,
+        scheme,
+        marks=[pytest.mark.slow] if scheme == "global-costate" and not scene.startswith(("thesis", "planar")) else [],
+    )
+    for scene in sorted(builtin_configs())
+    for scheme in ("least-norm", "global-costate")
+]
 
 
 #: the global scheme's answer on the octree moves by up to 3e-4 rad in a whole-suite run (the

@@ -98,8 +98,10 @@ def test_passes_through_every_path_point():
     assert 0 < r.record()["max_deviation_from_waypoints_rad"] < 0.05
 
 
-@pytest.mark.parametrize("distance, v, a", [(1.0, 1.0, 1.0), (0.5, 1.0, 4.0), (3.0, 1.0, 1.0),
-                                            (0.1, 2.0, 1.0), (2.0, 2.175, 15.0), (1.0, 1.0, 100.0)])
+@pytest.mark.parametrize(
+    "distance, v, a",
+    [(1.0, 1.0, 1.0), (0.5, 1.0, 4.0), (3.0, 1.0, 1.0), (0.1, 2.0, 1.0), (2.0, 2.175, 15.0), (1.0, 1.0, 100.0)],
+)
 @pytest.mark.parametrize("points", [2, 11])
 def test_one_joint_time_matches_bang_bang(distance, v, a, points):
     """One joint rest to rest over D with limits v, a: the triangular (D < v^2/a) or trapezoidal
@@ -182,17 +184,37 @@ def test_without_refinement_the_limits_are_exceeded_between_grid_points(monkeypa
     assert caught.value.exit_code == ExitCode.PATH_NOT_FOLLOWED
 
 
-GOOD = {"q": np.outer(np.linspace(0, 1, 4), [1.0, 0.5]), "velocity_limits": [1.0, 1.0],
-        "acceleration_limits": [1.0, 1.0]}
+GOOD = {
+    "q": np.outer(np.linspace(0, 1, 4), [1.0, 0.5]),
+    "velocity_limits": [1.0, 1.0],
+    "acceleration_limits": [1.0, 1.0],
+}
 
 
-@pytest.mark.parametrize("name, value", [
-    ("q", [0.0, 1.0]), ("q", np.zeros((0, 2))), ("q", [[0.0, np.nan], [1.0, 1.0]]), ("q", [[0, 1], [1, np.inf]]),
-    ("q", "path"), ("velocity_limits", [1.0]), ("velocity_limits", [1.0, 0.0]), ("velocity_limits", [1.0, -2.0]),
-    ("velocity_limits", [1.0, np.nan]), ("velocity_limits", [[1.0, 1.0]]), ("acceleration_limits", [1.0, 1.0, 1.0]),
-    ("acceleration_limits", [-np.inf, 1.0]), ("sample_period", 0.0), ("sample_period", -1.0),
-    ("sample_period", math.nan), ("sample_period", math.inf), ("sample_period", "fast"), ("sample_period", True),
-    ("sample_period", [0.1])])
+@pytest.mark.parametrize(
+    "name, value",
+    [
+        ("q", [0.0, 1.0]),
+        ("q", np.zeros((0, 2))),
+        ("q", [[0.0, np.nan], [1.0, 1.0]]),
+        ("q", [[0, 1], [1, np.inf]]),
+        ("q", "path"),
+        ("velocity_limits", [1.0]),
+        ("velocity_limits", [1.0, 0.0]),
+        ("velocity_limits", [1.0, -2.0]),
+        ("velocity_limits", [1.0, np.nan]),
+        ("velocity_limits", [[1.0, 1.0]]),
+        ("acceleration_limits", [1.0, 1.0, 1.0]),
+        ("acceleration_limits", [-np.inf, 1.0]),
+        ("sample_period", 0.0),
+        ("sample_period", -1.0),
+        ("sample_period", math.nan),
+        ("sample_period", math.inf),
+        ("sample_period", "fast"),
+        ("sample_period", True),
+        ("sample_period", [0.1]),
+    ],
+)
 def test_bad_input_names_the_argument(name, value):
     with pytest.raises(ConfigError) as caught:
         retime(**{**GOOD, name: value})

@@ -24,14 +24,19 @@ READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 @pytest.fixture(scope="module")
 def panda():
     """The Panda with its mesh collision geometry (as convex hulls, the default)."""
-    return load_robot(example_robot_data="panda", end_effector="panda_hand_tcp",
-                      task=["x", "y", "z", "rx", "ry", "rz"], locked_joints=FINGERS)
+    return load_robot(
+        example_robot_data="panda",
+        end_effector="panda_hand_tcp",
+        task=["x", "y", "z", "rx", "ry", "rz"],
+        locked_joints=FINGERS,
+    )
 
 
 @pytest.fixture(scope="module")
 def panda_capsules():
-    return load_robot(example_robot_data="panda_collision", end_effector="panda_hand_tcp",
-                      task=["x", "y", "z"], locked_joints=FINGERS)
+    return load_robot(
+        example_robot_data="panda_collision", end_effector="panda_hand_tcp", task=["x", "y", "z"], locked_joints=FINGERS
+    )
 
 
 def test_locked_fingers_leave_seven_joints_in_model_and_geometry(panda):
@@ -45,8 +50,13 @@ def test_locked_fingers_leave_seven_joints_in_model_and_geometry(panda):
 
 def test_meshes_become_convex_hulls_by_default_and_stay_raw_on_request(panda):
     assert panda.collision_geometry_kinds() == {"convex": 9, "box": 8}
-    raw = load_robot(example_robot_data="panda", end_effector="panda_hand_tcp", task=["x", "y", "z"],
-                     locked_joints=FINGERS, meshes="raw")
+    raw = load_robot(
+        example_robot_data="panda",
+        end_effector="panda_hand_tcp",
+        task=["x", "y", "z"],
+        locked_joints=FINGERS,
+        meshes="raw",
+    )
     assert raw.collision_geometry_kinds() == {"mesh": 9, "box": 8}
 
 
@@ -63,8 +73,7 @@ def test_panda_collision_is_rebuilt_from_its_urdf_with_full_length_capsules(pand
 
 def test_kinova_from_example_robot_data_has_one_angle_per_joint():
     """Its continuous joints are loaded as revolute ones (+-2 pi), so q + dq stays valid."""
-    kinova = load_robot(example_robot_data="kinova", end_effector="j2s6s200_end_effector",
-                        task=["x", "y", "z"])
+    kinova = load_robot(example_robot_data="kinova", end_effector="j2s6s200_end_effector", task=["x", "y", "z"])
     assert kinova.nq == kinova.nv == 6
     assert kinova.lower_limits[0] == pytest.approx(-2 * np.pi)
     assert "convex" in kinova.collision_geometry_kinds()
@@ -157,9 +166,14 @@ def test_point_jacobians_and_distance_gradients_match_finite_differences(which, 
 
 
 PANDA_SCENE = {
-    "robot": {"example_robot_data": "panda_collision", "locked_joints": FINGERS,
-              "end_effector": "panda_hand_tcp", "task": ["x", "y", "z"], "q0": READY.tolist(),
-              "collidable_links": ["panda_link5", "panda_link6"]},
+    "robot": {
+        "example_robot_data": "panda_collision",
+        "locked_joints": FINGERS,
+        "end_effector": "panda_hand_tcp",
+        "task": ["x", "y", "z"],
+        "q0": READY.tolist(),
+        "collidable_links": ["panda_link5", "panda_link6"],
+    },
     "obstacles": [{"name": "ball", "shape": "sphere", "center": [0.127, 0.321, 0.692], "radius": 0.06}],
     "path": {"type": "line", "end": [0.307, 0.4, 0.487], "segments": 10, "duration": 2.0},
     "scheme": {"name": "least-norm"},
@@ -183,23 +197,37 @@ def edit(path, value):
 BAD_3D = {
     "unknown robot name": (edit(["robot", "example_robot_data"], "pandaa"), "robot.example_robot_data", "pandaa"),
     "unknown frame": (edit(["robot", "end_effector"], "gripper"), "robot.end_effector", "gripper"),
-    "unknown locked joint": (edit(["robot", "locked_joints"], ["panda_finger_joint9"]), "robot.locked_joints[0]",
-                             "panda_finger_joint9"),
-    "locked value outside limits": (edit(["robot", "locked_joints"], {"panda_finger_joint1": 0.5}),
-                                    "robot.locked_joints.panda_finger_joint1", "outside"),
+    "unknown locked joint": (
+        edit(["robot", "locked_joints"], ["panda_finger_joint9"]),
+        "robot.locked_joints[0]",
+        "panda_finger_joint9",
+    ),
+    "locked value outside limits": (
+        edit(["robot", "locked_joints"], {"panda_finger_joint1": 0.5}),
+        "robot.locked_joints.panda_finger_joint1",
+        "outside",
+    ),
     "unknown link": (edit(["robot", "collidable_links"], ["panda_link9"]), "robot.collidable_links[0]", "panda_link9"),
     "q0 wrong length": (edit(["robot", "q0"], READY.tolist() + [0.0, 0.0]), "robot.q0", "expected 7 values"),
-    "q0 outside limits": (edit(["robot", "q0"], [0.0, -0.785, 0.0, 0.5, 0.0, 1.571, 0.785]), "robot.q0",
-                          "panda_joint4"),
+    "q0 outside limits": (
+        edit(["robot", "q0"], [0.0, -0.785, 0.0, 0.5, 0.0, 1.571, 0.785]),
+        "robot.q0",
+        "panda_joint4",
+    ),
     "obstacle on the start": (edit(["obstacles", 0, "center"], [0.307, 0.0, 0.6]), "obstacles[0]", "overlaps"),
     "partial orientation task": (edit(["robot", "task"], ["x", "y", "z", "rz"]), "robot.task", "rx, ry, rz"),
     "rotation without orientation rows": (edit(["path", "rotation"], [0, 0, 0.3]), "path.rotation", "no orientation"),
     "unknown mesh mode": (edit(["robot", "meshes"], "hull"), "robot.meshes", "hull"),
-    "waypoint times not increasing": (edit(["obstacles", 0, "motion"], {"type": "waypoints", "times": [1.0, 0.5],
-                                                                        "points": [[1, 1, 1], [1, 1, 2]]}),
-                                      "obstacles[0].motion", "increase"),
-    "box of two sizes": (edit(["obstacles", 0], {"name": "b", "shape": "box", "center": [1, 1, 1], "size": [0.1, 0.2]}),
-                         "obstacles[0].size", "expected 3"),
+    "waypoint times not increasing": (
+        edit(["obstacles", 0, "motion"], {"type": "waypoints", "times": [1.0, 0.5], "points": [[1, 1, 1], [1, 1, 2]]}),
+        "obstacles[0].motion",
+        "increase",
+    ),
+    "box of two sizes": (
+        edit(["obstacles", 0], {"name": "b", "shape": "box", "center": [1, 1, 1], "size": [0.1, 0.2]}),
+        "obstacles[0].size",
+        "expected 3",
+    ),
     "dt and duration": (edit(["path", "dt"], 0.1), "path", "exactly one of dt"),
 }
 

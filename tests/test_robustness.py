@@ -37,9 +37,13 @@ def all_finite(rows, *, except_columns=()):
 def stretch_config(margin, integrator):
     """The planar arm (30, -30, -30 degrees: tip on the x axis) moving out to x = 18 - margin:
     the arm straightens, J_e loses rank at x = 18 (its reach)."""
-    return planar_config(q0_deg=(30, -30, -30), step=((STRETCH - margin) / 10, 0.0, 0.0), segments=10,
-                         obstacles=[{"name": "far", "shape": "sphere", "center": [-10.0, -10.0, 0.0], "radius": 1.0}],
-                         scheme={"name": "least-norm", "integrator": integrator})
+    return planar_config(
+        q0_deg=(30, -30, -30),
+        step=((STRETCH - margin) / 10, 0.0, 0.0),
+        segments=10,
+        obstacles=[{"name": "far", "shape": "sphere", "center": [-10.0, -10.0, 0.0], "radius": 1.0}],
+        scheme={"name": "least-norm", "integrator": integrator},
+    )
 
 
 @pytest.mark.slow
@@ -80,10 +84,13 @@ def test_the_panda_with_its_wrist_aligned(tmp_path, scene_file, capsys):
     """A pose task from a configuration where J_e (6 x 7) has rank 5 (joint 5 at 0 aligns the
     wrist axes; s_min 3e-7): damped, no NaN, the singular value and where it was reported."""
     data = {
-        "robot": {"example_robot_data": "panda_collision",
-                  "locked_joints": ["panda_finger_joint1", "panda_finger_joint2"],
-                  "end_effector": "panda_hand_tcp", "task": ["x", "y", "z", "rx", "ry", "rz"],
-                  "q0": [-1.9494, 1.7628, -0.9288, -0.467, 0.0, 1.2181, 1.3602]},
+        "robot": {
+            "example_robot_data": "panda_collision",
+            "locked_joints": ["panda_finger_joint1", "panda_finger_joint2"],
+            "end_effector": "panda_hand_tcp",
+            "task": ["x", "y", "z", "rx", "ry", "rz"],
+            "q0": [-1.9494, 1.7628, -0.9288, -0.467, 0.0, 1.2181, 1.3602],
+        },
         "obstacles": [],
         "path": {"type": "line", "step": [0.0, 0.0, 0.002], "segments": 20, "duration": 1.0},
         "limits": False,  # q0 has joint 2 at its upper limit, which the task pushes past: the singular J_e alone here
@@ -151,11 +158,16 @@ def test_an_interrupted_run_leaves_the_previous_results_whole(sig, tmp_path, sce
     # around its optional imports: a Ctrl-C that lands there is swallowed.
     # (Ctrl-C's handler restored and the signal unblocked: a child of a shell without job
     # control can inherit SIGINT ignored or blocked)
-    entry = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-             "signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT]); import yourdfpy; "
-             "from redundancy.cli import main; print('imported', flush=True); sys.exit(main(sys.argv[1:]))")
-    proc = subprocess.Popen([sys.executable, "-c", entry, "run", str(long_config(scene_file)),
-                             "--out", str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    entry = (
+        "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT]); import yourdfpy; "
+        "from redundancy.cli import main; print('imported', flush=True); sys.exit(main(sys.argv[1:]))"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", entry, "run", str(long_config(scene_file)), "--out", str(out), "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     assert proc.stdout.readline().strip() == b"imported"
     time.sleep(1.0)  # loaded and solving
     assert proc.poll() is None, proc.communicate()

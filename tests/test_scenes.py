@@ -64,9 +64,11 @@ def test_panda_line_sphere_summary_json_least_norm_collides_global_costate_clear
         out[scheme] = json.loads((folder / "summary.json").read_text())
     capsys.readouterr()
     ln, gc = out["least-norm"], out["global-costate"]
-    print(f"panda_line_sphere: least-norm {ln['min_clearance']:.4f} m, global-costate "
-          f"{gc['min_clearance']:.4f} m, tracking {gc['max_tracking_error']:.2e} m, "
-          f"{gc['iterations']} Newton iterations, {gc['wall_time_s']:.2f} s")
+    print(
+        f"panda_line_sphere: least-norm {ln['min_clearance']:.4f} m, global-costate "
+        f"{gc['min_clearance']:.4f} m, tracking {gc['max_tracking_error']:.2e} m, "
+        f"{gc['iterations']} Newton iterations, {gc['wall_time_s']:.2f} s"
+    )
     assert ln["min_clearance"] < -0.05
     assert gc["converged"] and gc["terminal_costate_norm"] <= 1e-10 and gc["iterations"] <= 8
     assert gc["min_clearance"] > 0.02

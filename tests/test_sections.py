@@ -22,13 +22,19 @@ def plain():
 
 def _tail(summary: dict) -> list[str]:
     keys = list(summary)
-    return keys[keys.index("wall_time_s") + 1:]
+    return keys[keys.index("wall_time_s") + 1 :]
 
 
 def _fresh(result):
     """A copy of ``result`` without its sections."""
-    return redundancy.Result(result.scheme_name, result.problem, result.trajectory, result.converged,
-                             path_tolerance=result.path_tolerance, settings=result.settings)
+    return redundancy.Result(
+        result.scheme_name,
+        result.problem,
+        result.trajectory,
+        result.converged,
+        path_tolerance=result.path_tolerance,
+        settings=result.settings,
+    )
 
 
 def test_sections_are_written_in_one_order_whatever_order_they_were_set_in(plain):
@@ -36,8 +42,11 @@ def test_sections_are_written_in_one_order_whatever_order_they_were_set_in(plain
     note = WarmStartRecord(used=False, reason="no costate")
     first.totals, first.warm_start, first.race = RolloutTotals(3, 1), note, RaceRecord(effort=4.0)
     second.race, second.warm_start, second.totals = RaceRecord(effort=4.0), note, RolloutTotals(3, 1)
-    assert _tail(first.summary()) == _tail(second.summary()) == [
-        "rollouts_total", "jacobian_rollouts_total", "warm_start", "effort"]
+    assert (
+        _tail(first.summary())
+        == _tail(second.summary())
+        == ["rollouts_total", "jacobian_rollouts_total", "warm_start", "effort"]
+    )
     assert first.summary()["warm_start"] == {"used": False, "reason": "no costate"}
     assert _tail(plain.summary()) == [] and plain.totals is None and plain.target is None
 
@@ -48,8 +57,15 @@ def test_a_section_set_again_takes_its_new_value(plain):
     result.race = RaceRecord(attempts=[], attempt_won=None)
     result.target = ClearanceTargetRecord(0.3, True, 2.0, 4.0, [1300.0, 1300.0])
     summary = result.summary()
-    assert _tail(summary) == ["clearance_target", "clearance_target_met", "weight_scale", "weight_scale_tried",
-                              "weights", "attempts", "attempt_won"]
+    assert _tail(summary) == [
+        "clearance_target",
+        "clearance_target_met",
+        "weight_scale",
+        "weight_scale_tried",
+        "weights",
+        "attempts",
+        "attempt_won",
+    ]
     assert summary["clearance_target_met"] is True and result.weight_scale == 2.0
     result.descent = DescentRecord(7, 9, "L-BFGS-B: converged", 1e-3)
     keys = list(result.summary())
@@ -67,8 +83,16 @@ def test_adopted_sections_replace_those_the_other_result_has(plain):
 
 def test_a_warm_note_under_a_record_is_the_record_written_over_it():
     note = WarmStartRecord(used=False, reason="its pairs differ")
-    record = WarmStartRecord(used=True, weight_scale=2.0, converged=True, method="newton-broyden", iterations=3,
-                             newton_iterations=1, rollouts=4, jacobian_rollouts=1)
+    record = WarmStartRecord(
+        used=True,
+        weight_scale=2.0,
+        converged=True,
+        method="newton-broyden",
+        iterations=3,
+        newton_iterations=1,
+        rollouts=4,
+        jacobian_rollouts=1,
+    )
     merged = {**note.summary()["warm_start"], **record.summary()["warm_start"]}  # as two dicts merge
     assert note.over(record).summary()["warm_start"] == merged
     assert list(note.over(record).summary()["warm_start"]) == list(merged)

@@ -30,8 +30,9 @@ PLANAR = ROOT / "urdf" / "planar_3r.urdf"
 
 
 def panda(name="panda_collision", **options):
-    return load_robot(example_robot_data=name, end_effector="panda_hand_tcp", task=["x", "y", "z"],
-                      locked_joints=FINGERS, **options)
+    return load_robot(
+        example_robot_data=name, end_effector="panda_hand_tcp", task=["x", "y", "z"], locked_joints=FINGERS, **options
+    )
 
 
 @pytest.fixture(scope="module")
@@ -51,8 +52,11 @@ def test_example_robot_data_srdf_on_the_panda_keeps_20_pairs(capsules):
     assert capsules.srdf == "example-robot-data" and len(capsules.collision_links) == 11
     low = [f"panda_link{i}" for i in range(3)]
     high = ["panda_link5", "panda_link6", "panda_link7", "panda_hand", "panda_leftfinger", "panda_rightfinger"]
-    expected = {*itertools.product(low, high), ("panda_link5", "panda_leftfinger"),
-                ("panda_link5", "panda_rightfinger")}
+    expected = {
+        *itertools.product(low, high),
+        ("panda_link5", "panda_leftfinger"),
+        ("panda_link5", "panda_rightfinger"),
+    }
     assert len(capsules.self_pairs) == 20 and set(capsules.self_pairs) == expected
     order = capsules.collision_links
     assert all(order.index(a) < order.index(b) for a, b in capsules.self_pairs)  # model order
@@ -66,8 +70,12 @@ def test_adjacent_links_are_never_checked_even_without_an_srdf_entry(tmp_path):
     write_srdf(empty, "panda", [])
     robot = panda(srdf=empty)
     assert robot.srdf == str(empty)
-    adjacent = {*((f"panda_link{i}", f"panda_link{i + 1}") for i in range(7)), ("panda_link7", "panda_hand"),
-                ("panda_hand", "panda_leftfinger"), ("panda_hand", "panda_rightfinger")}
+    adjacent = {
+        *((f"panda_link{i}", f"panda_link{i + 1}") for i in range(7)),
+        ("panda_link7", "panda_hand"),
+        ("panda_hand", "panda_leftfinger"),
+        ("panda_hand", "panda_rightfinger"),
+    }
     assert len(robot.self_pairs) == 55 - len(adjacent)
     assert not adjacent & set(robot.self_pairs)
     assert ("panda_leftfinger", "panda_rightfinger") in robot.self_pairs  # siblings, not adjacent
@@ -80,12 +88,16 @@ def test_unknown_links_in_an_srdf_are_ignored(tmp_path):
     assert len(pairs) == 44 and ("panda_link0", "panda_link5") not in pairs
 
 
-@pytest.mark.parametrize("text, says", [
-    (None, "cannot read SRDF"),
-    (b"<robot name='x'><disable_collisions link1='a'", "not valid XML"),
-    (b"<srdf/>", "expected <robot>"),
-    (b"<robot><disable_collisions link1='panda_link0'/></robot>", "needs link1 and link2"),
-], ids=["missing", "malformed", "root", "no-link2"])
+@pytest.mark.parametrize(
+    "text, says",
+    [
+        (None, "cannot read SRDF"),
+        (b"<robot name='x'><disable_collisions link1='a'", "not valid XML"),
+        (b"<srdf/>", "expected <robot>"),
+        (b"<robot><disable_collisions link1='panda_link0'/></robot>", "needs link1 and link2"),
+    ],
+    ids=["missing", "malformed", "root", "no-link2"],
+)
 def test_a_missing_or_malformed_srdf_is_one_line_naming_the_file(tmp_path, text, says):
     path = tmp_path / "bad.srdf"
     if text is not None:
@@ -149,8 +161,14 @@ def test_self_distances_match_coal_on_the_two_geometries(capsules):
             for ga, gb in itertools.product(geometry[pair.link], geometry[pair.obstacle]):
                 Ma, Mb = oMi[ga.parentJoint] * ga.placement, oMi[gb.parentJoint] * gb.placement
                 result = coal.DistanceResult()
-                coal.distance(ga.geometry, coal.Transform3s(Ma.rotation, Ma.translation), gb.geometry,
-                              coal.Transform3s(Mb.rotation, Mb.translation), request, result)
+                coal.distance(
+                    ga.geometry,
+                    coal.Transform3s(Ma.rotation, Ma.translation),
+                    gb.geometry,
+                    coal.Transform3s(Mb.rotation, Mb.translation),
+                    request,
+                    result,
+                )
                 if best is None or result.min_distance < best.min_distance:
                     best = result
             assert pair.kind == "self" and pair.obstacle_index == -1 and pair.label == f"{pair.link}-{pair.obstacle}"
@@ -170,13 +188,22 @@ def test_the_relative_jacobian_moves_the_witness_difference_and_the_clearance(ca
         state = state_of(capsules).update(q)
         snap = prox.compute(state, 0.0)
         oMi = state.data.oMi
-        local = [(oMi[int(snap.joint[i])].actInv(snap.witness[i]),
-                  oMi[int(snap.other_joint[i])].actInv(snap.obstacle_witness[i])) for i in range(prox.size)]
+        local = [
+            (
+                oMi[int(snap.joint[i])].actInv(snap.witness[i]),
+                oMi[int(snap.other_joint[i])].actInv(snap.obstacle_witness[i]),
+            )
+            for i in range(prox.size)
+        ]
 
         def difference(x, snap=snap, local=local):  # this configuration's pairs (called with x only)
             data = state_of(capsules).update(x).data
-            return np.array([data.oMi[int(snap.joint[i])].act(a) - data.oMi[int(snap.other_joint[i])].act(b)
-                             for i, (a, b) in enumerate(local)])
+            return np.array(
+                [
+                    data.oMi[int(snap.joint[i])].act(a) - data.oMi[int(snap.other_joint[i])].act(b)
+                    for i, (a, b) in enumerate(local)
+                ]
+            )
 
         def clearance(x):
             return prox.compute(state_of(capsules).update(x), 0.0).clearance
@@ -197,12 +224,21 @@ def with_spheres():
             g.geometry = coal.Capsule(g.geometry.radius, 2 * g.geometry.halfLength)
         if g.name.startswith(("panda_link0", "panda_hand")):
             g.geometry = coal.Sphere(0.08)
-    return robot_from_models(src.model, src.collision, end_effector="panda_hand_tcp", task=["x", "y", "z"],
-                             locked_joints=FINGERS, srdf=src.example_srdf)
+    return robot_from_models(
+        src.model,
+        src.collision,
+        end_effector="panda_hand_tcp",
+        task=["x", "y", "z"],
+        locked_joints=FINGERS,
+        srdf=src.example_srdf,
+    )
 
 
-@pytest.mark.parametrize("name", ["panda_collision", "spheres", "panda"],
-                         ids=["capsules-closed-form", "spheres-closed-form", "convex-differences"])
+@pytest.mark.parametrize(
+    "name",
+    ["panda_collision", "spheres", "panda"],
+    ids=["capsules-closed-form", "spheres-closed-form", "convex-differences"],
+)
 def test_self_pair_derivatives_match_central_differences(name, capsules):
     """d(x_a - x_b)/dq, d clearance/dq, d(-n)/dq and d(J_a - J_b)/dq_i of every self pair
     (capsules and spheres: the closed form; convex hulls: differences of coal), and the
@@ -224,11 +260,12 @@ def test_self_pair_derivatives_match_central_differences(name, capsules):
         np.testing.assert_allclose(der.witness, central(lambda x: snap(x).witness - snap(x).center, q), atol=1e-7)
         np.testing.assert_allclose(der.clearance, central(lambda x: snap(x).clearance, q), atol=1e-7)
         np.testing.assert_allclose(der.away, central(lambda x: -snap(x).normal, q), atol=1e-7)
-        np.testing.assert_allclose(der.jacobian.transpose(0, 2, 3, 1), central(lambda x: snap(x).jacobian, q),
-                                   atol=1e-7)
+        np.testing.assert_allclose(
+            der.jacobian.transpose(0, 2, 3, 1), central(lambda x: snap(x).jacobian, q), atol=1e-7
+        )
         alone = pair_derivatives(plain, snap(q, plain), kin, S, kin.twist_derivatives(S), 0.0)
         for field in ("witness", "clearance", "away", "jacobian"):
-            assert np.array_equal(getattr(der, field)[:plain.size], getattr(alone, field))
+            assert np.array_equal(getattr(der, field)[: plain.size], getattr(alone, field))
 
 
 # --- the generated list against example-robot-data's ------------------------------------------
@@ -248,13 +285,19 @@ def test_the_generated_panda_list_keeps_every_colliding_pair_example_robot_data_
     colliding = {p for p, hit in zip(candidates, collided) if hit}
     missed = (colliding & set(capsules.self_pairs)) - set(generated.self_pairs)
     src = _load_source(urdf=None, example_robot_data="panda_collision", urdf_text=None, package_dirs=())
-    reasons = {(a, b): r for a, b, r in disabled_pairs(capsules.model, capsules.collision_model,
-                                                         adjacent=adjacent_pairs(src.model, src.collision))}
+    reasons = {
+        (a, b): r
+        for a, b, r in disabled_pairs(
+            capsules.model, capsules.collision_model, adjacent=adjacent_pairs(src.model, src.collision)
+        )
+    }
     assert missed == {("panda_link5", "panda_leftfinger"), ("panda_link5", "panda_rightfinger")}
     assert {reasons[p] for p in missed} == {"Default"}
     extra = set(generated.self_pairs) - set(capsules.self_pairs)
-    print(f"generated keeps, panda.srdf disables: {sorted(extra)}; panda.srdf keeps, generated disables: "
-          f"{sorted((p, reasons[p]) for p in set(capsules.self_pairs) - set(generated.self_pairs))}")
+    print(
+        f"generated keeps, panda.srdf disables: {sorted(extra)}; panda.srdf keeps, generated disables: "
+        f"{sorted((p, reasons[p]) for p in set(capsules.self_pairs) - set(generated.self_pairs))}"
+    )
     assert extra and extra <= colliding  # what the capsules add really collides
 
 
@@ -281,8 +324,11 @@ def test_the_srdf_command_writes_a_file_that_loads_back_to_the_same_pairs(tmp_pa
     assert {r for _, _, r in read_disabled(out)} <= {"Adjacent", "Default", "Always", "Never"}
 
 
-@pytest.mark.parametrize("args", [["no/such.urdf"], ["no_such_robot"], [str(KINOVA), "--samples", "0"]],
-                         ids=["missing-file", "unknown-name", "no-samples"])
+@pytest.mark.parametrize(
+    "args",
+    [["no/such.urdf"], ["no_such_robot"], [str(KINOVA), "--samples", "0"]],
+    ids=["missing-file", "unknown-name", "no-samples"],
+)
 def test_bad_input_to_the_srdf_command_exits_2_with_one_line(tmp_path, capsys, args):
     out = tmp_path / "x.srdf"
     assert main(["srdf", *args, "--out", str(out)]) == 2
@@ -294,8 +340,11 @@ def test_bad_input_to_the_srdf_command_exits_2_with_one_line(tmp_path, capsys, a
 # --- the start ------------------------------------------------------------------------------
 def test_a_start_in_self_collision_is_refused_naming_the_two_links(capsules):
     prox = Proximity(capsules, ())
-    q = next(q for q in sample_configurations(capsules.model, 500, 3)
-             if prox.compute(state_of(capsules).update(q), 0.0).clearance.min() < -0.005)
+    q = next(
+        q
+        for q in sample_configurations(capsules.model, 500, 3)
+        if prox.compute(state_of(capsules).update(q), 0.0).clearance.min() < -0.005
+    )
     worst = prox.pairs[int(np.argmin(prox.compute(state_of(capsules).update(q), 0.0).clearance))]
     start = state_of(capsules).update(q).ee_position()
     path = np.array([start, start + [0.0, 0.0, 0.01]])
@@ -312,8 +361,10 @@ def test_a_start_in_self_collision_is_refused_naming_the_two_links(capsules):
 def test_restricted_keeps_both_kinds_and_labels_stay_unique(capsules):
     prox = Proximity(capsules, [sphere("ball", [0.4, 0.2, 0.5], 0.05)])
     part = prox.restricted(["panda_link5#1-ball", "panda_link0-panda_hand"])
-    assert [(p.label, p.kind) for p in part.pairs] == [("panda_link5#1-ball", "obstacle"),
-                                                       ("panda_link0-panda_hand", "self")]
+    assert [(p.label, p.kind) for p in part.pairs] == [
+        ("panda_link5#1-ball", "obstacle"),
+        ("panda_link0-panda_hand", "self"),
+    ]
     snap = part.compute(state_of(capsules).update(READY), 0.0)
     full = prox.compute(state_of(capsules).update(READY), 0.0)
     labels = [p.label for p in prox.pairs]

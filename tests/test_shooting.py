@@ -22,8 +22,9 @@ def linear_rollout(A, Q, c, x0, dt, N):
         for _ in range(N):
             x, lam = x + dt * A @ lam, lam - dt * Q @ (x - c)
             Sx, Sl = Sx + dt * A @ Sl, Sl - dt * Q @ Sx
-        return RolloutOutcome(lam, residual_jacobian=Sl if jacobian else None,
-                              costate_hessians=np.array([A] * N), dt=dt)
+        return RolloutOutcome(
+            lam, residual_jacobian=Sl if jacobian else None, costate_hessians=np.array([A] * N), dt=dt
+        )
 
     return run
 
@@ -52,8 +53,9 @@ def linear_case():
 def test_newton_solves_a_linear_problem_in_one_step_up_to_rounding(linear_case):
     Q = np.diag([30.0, 50.0])
     expected = closed_form_lambda0(Q=Q, **linear_case)
-    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton",
-                   sensitivities="finite-difference", tol=1e-10)
+    report = shoot(
+        linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton", sensitivities="finite-difference", tol=1e-10
+    )
     assert report.converged and report.iterations <= 2
     # the first step is exact but for the finite-difference rounding (~1e-16 |lambda| / h)
     assert report.residual_norms[1] < 1e-6 * report.residual_norms[0]
@@ -94,8 +96,7 @@ def test_thesis_influence_matches_finite_differences_of_the_linear_map(linear_ca
     A, dt, N = linear_case["A"], linear_case["dt"], linear_case["N"]
     run = linear_rollout(Q=np.eye(2), **linear_case)
     h = 1e-6
-    fd = np.column_stack([(run(h * e).residual - run(-h * e).residual) / (2 * h)
-                          for e in np.eye(2)])
+    fd = np.column_stack([(run(h * e).residual - run(-h * e).residual) / (2 * h) for e in np.eye(2)])
     _, Pp = influence_matrices(np.array([A] * N), dt)
     np.testing.assert_allclose(Pp, fd, atol=1e-8)
 
@@ -103,8 +104,7 @@ def test_thesis_influence_matches_finite_differences_of_the_linear_map(linear_ca
 def test_thesis_method_converges_linearly_when_q_is_near_identity(linear_case):
     Q = np.diag([1.2, 0.8])
     expected = closed_form_lambda0(Q=Q, **linear_case)
-    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="influence", tol=1e-10,
-                   max_iterations=500)
+    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="influence", tol=1e-10, max_iterations=500)
     assert report.converged and report.iterations > 5
     np.testing.assert_allclose(report.lambda0, expected, rtol=1e-8)
     ratios = np.array(report.residual_norms[1:]) / np.array(report.residual_norms[:-1])
@@ -115,8 +115,7 @@ def test_thesis_method_diverges_where_its_influence_matrices_are_poor(linear_cas
     """Its Pp omits Q1: with Q1 = 2 I on this system the iteration grows; Newton still converges."""
     Q = 2.0 * np.eye(2)
     thesis = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="influence", max_iterations=30)
-    newton = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton",
-                   sensitivities="finite-difference")
+    newton = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="newton", sensitivities="finite-difference")
     assert not thesis.converged and thesis.residual_norms[-1] > thesis.residual_norms[0]
     assert newton.converged
     np.testing.assert_allclose(newton.lambda0, closed_form_lambda0(Q=Q, **linear_case), rtol=1e-9)
@@ -124,8 +123,7 @@ def test_thesis_method_diverges_where_its_influence_matrices_are_poor(linear_cas
 
 def test_not_converged_is_reported_with_the_best_iterate(linear_case):
     Q = np.diag([30.0, 50.0])
-    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="influence", tol=1e-10,
-                   max_iterations=3)
+    report = shoot(linear_rollout(Q=Q, **linear_case), np.zeros(2), method="influence", tol=1e-10, max_iterations=3)
     assert not report.converged
     assert report.iterations == 3 and len(report.residual_norms) == 4
     assert report.terminal_costate_norm == pytest.approx(min(report.residual_norms))
@@ -147,8 +145,10 @@ def test_thesis_and_newton_agree_and_newton_needs_at_most_6_iterations(config):
     reports = {}
     for method in ("influence", "newton"):
         reports[method] = costate_scheme(problem, method=method).solve(problem).shooting
-    print(f"{config}: influence {reports['influence'].iterations} iterations, "
-          f"newton {reports['newton'].iterations} iterations")
+    print(
+        f"{config}: influence {reports['influence'].iterations} iterations, "
+        f"newton {reports['newton'].iterations} iterations"
+    )
     assert reports["influence"].converged and reports["newton"].converged
     assert reports["newton"].iterations <= 6
     np.testing.assert_allclose(reports["newton"].lambda0, reports["influence"].lambda0, rtol=1e-8, atol=1e-8)

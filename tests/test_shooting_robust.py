@@ -53,8 +53,10 @@ def test_backtracking_stalls_in_a_local_minimum_of_the_residual_where_the_watchd
         assert report.converged and report.lambda0 == pytest.approx([ROOT_CUBIC], abs=1e-10)
         assert report.iterations == plain.iterations  # the full steps of undamped Newton
         assert report.steps == ["full", "full", "relaxed", "relaxed", "relaxed", "full", "full", "full"]
-    print(f"cubic from 2: undamped {plain.iterations}, backtracking stalls at |r| = "
-          f"{stalled.residual_norm:.3f}, watchdog {report.iterations} iterations ({report.rollouts} rollouts)")
+    print(
+        f"cubic from 2: undamped {plain.iterations}, backtracking stalls at |r| = "
+        f"{stalled.residual_norm:.3f}, watchdog {report.iterations} iterations ({report.rollouts} rollouts)"
+    )
 
 
 @pytest.mark.parametrize("x0", [3.0, 10.0])
@@ -75,9 +77,11 @@ def test_arctan_undamped_newton_diverges_the_watchdog_goes_back_and_converges(x0
     assert newton.steps == searched.steps and newton.rollouts == searched.rollouts
     assert watchdog.steps[:4] == ["relaxed"] * shooting.WATCHDOG_STEPS + [watchdog.steps[3]]
     assert watchdog.steps[3].startswith("restart")
-    print(f"arctan from {x0}: backtracking {searched.iterations} iterations ({searched.rollouts} rollouts), "
-          f"newton {newton.iterations} ({newton.rollouts}), "
-          f"newton-watchdog {watchdog.iterations} ({watchdog.rollouts})")
+    print(
+        f"arctan from {x0}: backtracking {searched.iterations} iterations ({searched.rollouts} rollouts), "
+        f"newton {newton.iterations} ({newton.rollouts}), "
+        f"newton-watchdog {watchdog.iterations} ({watchdog.rollouts})"
+    )
 
 
 def test_a_non_finite_rollout_is_never_kept_as_a_full_step():
@@ -105,15 +109,21 @@ def test_the_watchdog_goes_back_when_its_full_steps_meet_a_singular_jacobian():
 
 
 # --- the planar 3R arm of issue 9 ---------------------------------------------------------------
-def stall_problem(integrator="exact", method="newton", line_search=True, q0_deg=(26, 323, 63),
-                  center=(6.4, 4.7), radius=1.2, Q=900):
+def stall_problem(
+    integrator="exact", method="newton", line_search=True, q0_deg=(26, 323, 63), center=(6.4, 4.7), radius=1.2, Q=900
+):
     data = read_config("thesis_horizontal")
     data["robot"]["q0_deg"] = list(q0_deg)
     data["obstacles"] = [{"name": "ball", "shape": "sphere", "center": [*center, 0.0], "radius": radius}]
     data["path"].update(step=[-0.2838, 0.4117, 0.0], segments=11, dt=0.0024)
-    data["scheme"] = {"name": "global-costate", "Q": [Q, Q], "R": [1, 1, 1], "cost": "quadratic",
-                      "integrator": integrator,
-                      "shooting": {"method": method, "line_search": line_search, "max_iterations": 50}}
+    data["scheme"] = {
+        "name": "global-costate",
+        "Q": [Q, Q],
+        "R": [1, 1, 1],
+        "cost": "quadratic",
+        "integrator": integrator,
+        "shooting": {"method": method, "line_search": line_search, "max_iterations": 50},
+    }
     return build_problem(SceneConfig.model_validate(data), base_dir=ROOT)
 
 
@@ -129,9 +139,11 @@ def test_planar_stall_case_converges_with_the_exact_integrator(backtracking):
         assert r.converged and r.terminal_costate_norm <= 1e-10
     np.testing.assert_allclose(report.lambda0, undamped.lambda0, rtol=1e-8)
     assert report.iterations <= undamped.iterations + 5 and watchdog.iterations <= undamped.iterations
-    print(f"planar stall, exact: backtracking stalls at {stalled.residual_norm:.2f} ({stalled.rollouts} "
-          f"rollouts), undamped {undamped.iterations}/{undamped.rollouts}, newton "
-          f"{report.iterations}/{report.rollouts}, newton-watchdog {watchdog.iterations}/{watchdog.rollouts}")
+    print(
+        f"planar stall, exact: backtracking stalls at {stalled.residual_norm:.2f} ({stalled.rollouts} "
+        f"rollouts), undamped {undamped.iterations}/{undamped.rollouts}, newton "
+        f"{report.iterations}/{report.rollouts}, newton-watchdog {watchdog.iterations}/{watchdog.rollouts}"
+    )
 
 
 @pytest.mark.slow
@@ -147,9 +159,11 @@ def test_planar_stall_case_with_the_one_step_integrator_needs_about_undamped_new
     assert report.converged and watchdog.converged
     assert report.iterations <= undamped.iterations + 3 and watchdog.iterations <= undamped.iterations
     assert report.rollouts < slow.rollouts / 5
-    print(f"planar stall, one-step integrator: backtracking {slow.iterations}/{slow.rollouts}, undamped "
-          f"{undamped.iterations}/{undamped.rollouts}, newton {report.iterations}/{report.rollouts}, "
-          f"newton-watchdog {watchdog.iterations}/{watchdog.rollouts}")
+    print(
+        f"planar stall, one-step integrator: backtracking {slow.iterations}/{slow.rollouts}, undamped "
+        f"{undamped.iterations}/{undamped.rollouts}, newton {report.iterations}/{report.rollouts}, "
+        f"newton-watchdog {watchdog.iterations}/{watchdog.rollouts}"
+    )
 
 
 # seeded variations of the stall case (numpy seed 0, see the report) where backtracking stalls
@@ -178,8 +192,9 @@ def test_newton_on_the_thesis_paths_is_unchanged(config, integrator, monkeypatch
     def solve():
         problem = redundancy.load(config)
         base = make_scheme(problem).settings
-        settings = dataclasses.replace(base, integrator=integrator,
-                                       shooting=dataclasses.replace(base.shooting, method="newton"))
+        settings = dataclasses.replace(
+            base, integrator=integrator, shooting=dataclasses.replace(base.shooting, method="newton")
+        )
         return GlobalCostate(settings).solve(problem)
 
     result = solve()
@@ -214,8 +229,10 @@ def test_newton_on_a_panda_scene_keeps_the_reference_iterates():
 def test_broyden_reaches_newtons_solution_with_fewer_rollouts_with_sensitivities():
     """On the thesis' horizontal path (exact integrator) and a shipped Panda problem, Broyden's
     updates reach the lambda(t0) exact Newton reaches, running fewer rollouts with sensitivities."""
-    for problem in (redundancy.load("thesis_horizontal"),
-                    redundancy.load(SETS / "panda_position" / "panda_position_004.yaml")):
+    for problem in (
+        redundancy.load("thesis_horizontal"),
+        redundancy.load(SETS / "panda_position" / "panda_position_004.yaml"),
+    ):
         scheme = make_scheme(problem)
         run = scheme.residual_map(problem)
         counts = {}
@@ -232,8 +249,10 @@ def test_broyden_reaches_newtons_solution_with_fewer_rollouts_with_sensitivities
             return report
 
         newton, broyden = counted("newton"), counted("newton-broyden")
-        print(f"{problem.name}: (with sensitivities, all) newton {counts['newton']}, "
-              f"broyden {counts['newton-broyden']}; steps {broyden.steps}")
+        print(
+            f"{problem.name}: (with sensitivities, all) newton {counts['newton']}, "
+            f"broyden {counts['newton-broyden']}; steps {broyden.steps}"
+        )
         assert newton.converged and broyden.converged and "broyden" in broyden.steps
         np.testing.assert_allclose(broyden.lambda0, newton.lambda0, rtol=1e-7, atol=1e-9 * np.abs(newton.lambda0).max())
         assert counts["newton-broyden"][0] < counts["newton"][0]

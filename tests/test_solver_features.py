@@ -38,8 +38,10 @@ def test_exact_integrator_keeps_the_tip_on_the_path_and_the_link_clear(config, t
     assert min(float(r["clearance_ball"]) for r in rows) > 0
     assert summary["clearance_target_met"] is True and summary["min_clearance"] >= 0.05
     assert 1.0 <= summary["weight_scale"] <= 1.5
-    print(f"{config}: weight scale {summary['weight_scale']:.3f}, min clearance "
-          f"{summary['min_clearance']:.4f}, tracking {summary['max_tracking_error']:.1e}")
+    print(
+        f"{config}: weight scale {summary['weight_scale']:.3f}, min clearance "
+        f"{summary['min_clearance']:.4f}, tracking {summary['max_tracking_error']:.1e}"
+    )
 
 
 # Planar cases where the thesis' weights (Q = 650) leave the link inside the zone: other start
@@ -48,16 +50,18 @@ TARGET_CASES = {
     "thesis start, exact integration": dict(),
     "vertical path, higher ball": dict(q0_deg=(35, 320, 90), center=(6.0, 6.0, 0.0), step=(0.0, 0.5, 0.0), segments=8),
     "diagonal path, ball to the right": dict(center=(7.0, 5.0, 0.0), step=(-0.4, 0.2, 0.0), segments=16),
-    "other start, diagonal up-left": dict(q0_deg=(30, 330, 60), center=(6.5, 4.5, 0.0), step=(-0.3, 0.3, 0.0),
-                                          segments=14),
+    "other start, diagonal up-left": dict(
+        q0_deg=(30, 330, 60), center=(6.5, 4.5, 0.0), step=(-0.3, 0.3, 0.0), segments=14
+    ),
 }
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", list(TARGET_CASES))
 def test_clearance_target_is_reached_or_reported_unreachable(case, tmp_path, scene_file):
-    data = planar_config(**TARGET_CASES[case],
-                         scheme={"clearance_target": 0.1, "growth": 2.0, "max_weight_scale": 64.0})
+    data = planar_config(
+        **TARGET_CASES[case], scheme={"clearance_target": 0.1, "growth": 2.0, "max_weight_scale": 64.0}
+    )
     ln = redundancy.solve(planar_problem(**TARGET_CASES[case]), scheme="least-norm")
     base = redundancy.solve(planar_problem(**TARGET_CASES[case]))
     assert ln.min_clearance < 0 and base.min_clearance < 0.1  # the thesis' weights fall short
@@ -73,8 +77,10 @@ def test_clearance_target_is_reached_or_reported_unreachable(case, tmp_path, sce
         assert summary["weight_scale_tried"] >= summary["weight_scale"]
     scales = [h["weight_scale"] for h in summary["continuation"]]
     assert scales[0] == 1.0 and max(scales) <= 64.0
-    print(f"{case}: met={summary['clearance_target_met']}, scale {summary['weight_scale']:.3g}, "
-          f"min clearance {clearance:.3f} (least-norm {ln.min_clearance:.3f}, Q=650 {base.min_clearance:.3f})")
+    print(
+        f"{case}: met={summary['clearance_target_met']}, scale {summary['weight_scale']:.3g}, "
+        f"min clearance {clearance:.3f} (least-norm {ln.min_clearance:.3f}, Q=650 {base.min_clearance:.3f})"
+    )
 
 
 @pytest.mark.slow
@@ -93,8 +99,10 @@ def test_an_unreachable_target_exits_4_and_says_so(tmp_path, scene_file, capsys)
 
 def test_two_obstacles_and_two_collidable_links():
     """A post at (4, 4), below the ball, that least-norm's link 2 also sweeps through."""
-    obstacles = [{"name": "ball", "shape": "sphere", "center": [6.0, 5.5, 0.0], "radius": 1.5},
-                 {"name": "post", "shape": "sphere", "center": [4.0, 4.0, 0.0], "radius": 0.5}]
+    obstacles = [
+        {"name": "ball", "shape": "sphere", "center": [6.0, 5.5, 0.0], "radius": 1.5},
+        {"name": "post", "shape": "sphere", "center": [4.0, 4.0, 0.0], "radius": 0.5},
+    ]
     problem = planar_problem(obstacles=obstacles, links=("link2", "link3"), scheme={"Q": [300, 300]})
     ln = redundancy.solve(problem, scheme="least-norm")
     result = redundancy.solve(problem)
@@ -114,9 +122,14 @@ def test_joint_limits_are_held_in_the_null_space(scheme):
     within limit - margin and the tip still follows the path exactly."""
     settings = {"clearance_target": 0.05} if scheme == "global-costate" else {}
     free = redundancy.solve(planar_problem(limits={"joint3": [0.5, 1.9]}, scheme=settings), scheme=scheme)
-    guarded = redundancy.solve(planar_problem(limits={"joint3": [0.5, 1.9]}, scheme=settings,
-                                              motion_limits={"margin": 0.01, "speed": False,
-                                                             "max_joint_step_deg": False}), scheme=scheme)
+    guarded = redundancy.solve(
+        planar_problem(
+            limits={"joint3": [0.5, 1.9]},
+            scheme=settings,
+            motion_limits={"margin": 0.01, "speed": False, "max_joint_step_deg": False},
+        ),
+        scheme=scheme,
+    )
     if scheme == "least-norm":
         assert free.summary()["joint_limit_violation"] > 0.3
     assert guarded.summary()["joint_limit_violation"] == 0.0

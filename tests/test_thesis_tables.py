@@ -9,8 +9,11 @@ import pytest
 import redundancy
 from redundancy import reproduction as thesis
 
-TABLES = {number: (config, scheme) for _, config, ln, gc in thesis.CASES
-          for number, scheme in ((ln, "least-norm"), (gc, "global-costate"))}
+TABLES = {
+    number: (config, scheme)
+    for _, config, ln, gc in thesis.CASES
+    for number, scheme in ((ln, "least-norm"), (gc, "global-costate"))
+}
 ROWS = [(n, k) for n in TABLES for k in range(len(thesis.reference_table(n)))]
 
 

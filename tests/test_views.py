@@ -73,8 +73,10 @@ def closed_form_clearance(result) -> np.ndarray:
     out = []
     for q, t in zip(tr.q, tr.times):
         c = BALL["center"] + BALL["velocity"] * t
-        gaps = [segment_distance(c, *capsule_ends(g.geometry, m)) - g.geometry.radius - BALL["radius"]
-                for g, m in zip(robot.collision_model.geometryObjects, placements(robot, q))]
+        gaps = [
+            segment_distance(c, *capsule_ends(g.geometry, m)) - g.geometry.radius - BALL["radius"]
+            for g, m in zip(robot.collision_model.geometryObjects, placements(robot, q))
+        ]
         out.append(min(gaps))
     return np.array(out)
 
@@ -101,8 +103,9 @@ def test_a_box_and_a_cylinder_project_to_their_rectangles_and_circles():
     np.testing.assert_allclose(np.sort(top, axis=0), np.sort(corners, axis=0), rtol=0, atol=1e-12)
     front = views.outline(coal.Box(0.2, 0.4, 0.6), box, FRONT)
     half_x = 0.1 * np.cos(np.pi / 6) + 0.2 * np.sin(np.pi / 6)
-    np.testing.assert_allclose([front.min(axis=0), front.max(axis=0)], [[1 - half_x, 2.7], [1 + half_x, 3.3]],
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        [front.min(axis=0), front.max(axis=0)], [[1 - half_x, 2.7], [1 + half_x, 3.3]], rtol=0, atol=1e-12
+    )
     upright = pin.SE3(np.eye(3), np.array([0.5, -0.2, 0.4]))
     cylinder = coal.Cylinder(0.1, 0.5)  # radius, full length
     top = views.outline(cylinder, upright, TOP)
@@ -110,14 +113,16 @@ def test_a_box_and_a_cylinder_project_to_their_rectangles_and_circles():
     for view in (FRONT, SIDE):
         side = views.outline(cylinder, upright, view)
         across = upright.translation[view.axes[0]]
-        np.testing.assert_allclose([side.min(axis=0), side.max(axis=0)],
-                                   [[across - 0.1, 0.15], [across + 0.1, 0.65]], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            [side.min(axis=0), side.max(axis=0)], [[across - 0.1, 0.15], [across + 0.1, 0.65]], rtol=0, atol=1e-12
+        )
         x, y = side[:, 0], side[:, 1]  # shoelace: the rectangle's area, 2 r x length
         assert 0.5 * abs(x @ np.roll(y, -1) - y @ np.roll(x, -1)) == pytest.approx(0.2 * 0.5, abs=1e-12)
     # lying along y: its front view (looking along y) is the circle
     lying = pin.SE3(pin.utils.rotate("x", np.pi / 2), np.array([0.5, -0.2, 0.4]))
-    np.testing.assert_allclose(np.linalg.norm(views.outline(cylinder, lying, FRONT) - [0.5, 0.4], axis=1),
-                               0.1, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.linalg.norm(views.outline(cylinder, lying, FRONT) - [0.5, 0.4], axis=1), 0.1, rtol=0, atol=1e-12
+    )
 
 
 def test_a_mesh_and_its_convex_piece_project_to_the_hull_of_their_vertices():
@@ -146,18 +151,24 @@ def test_an_octree_is_drawn_as_its_cells_squares_or_turned_cubes():
     np.testing.assert_allclose(cells.min(axis=1), boxes[:, :2] + where[:2] - 0.5 * boxes[:, 3:4], rtol=0, atol=1e-12)
     np.testing.assert_allclose(cells.max(axis=1), boxes[:, :2] + where[:2] + 0.5 * boxes[:, 3:4], rtol=0, atol=1e-12)
     xy = points[:, :2] + where[:2]  # every point lies in a drawn cell
-    inside = np.all((xy[:, None] >= cells.min(axis=1)[None] - 1e-12) & (xy[:, None] <= cells.max(axis=1)[None] + 1e-12),
-                    axis=2)
+    inside = np.all(
+        (xy[:, None] >= cells.min(axis=1)[None] - 1e-12) & (xy[:, None] <= cells.max(axis=1)[None] + 1e-12), axis=2
+    )
     assert inside.any(axis=1).all()
     # turned by 45 degrees about z: a cell's top view is a diamond, its front view s sqrt(2) wide
     turned = pin.SE3(pin.utils.rotate("z", np.pi / 4), where)
     centres = boxes[:, :3] @ turned.rotation.T + where
     top = views.cell_outlines(octree, turned, TOP)
-    np.testing.assert_allclose(np.abs(top - centres[:, None, :2]).sum(axis=2),
-                               np.repeat(boxes[:, 3:4] / np.sqrt(2), 4, axis=1), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.abs(top - centres[:, None, :2]).sum(axis=2),
+        np.repeat(boxes[:, 3:4] / np.sqrt(2), 4, axis=1),
+        rtol=0,
+        atol=1e-12,
+    )
     front = views.cell_outlines(octree, turned, FRONT)
-    np.testing.assert_allclose(front.max(axis=1) - front.min(axis=1),
-                               boxes[:, 3:4] * [np.sqrt(2), 1.0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        front.max(axis=1) - front.min(axis=1), boxes[:, 3:4] * [np.sqrt(2), 1.0], rtol=0, atol=1e-12
+    )
 
 
 # --- the figure of a Panda and a moving ball -------------------------------------------------------
@@ -177,8 +188,10 @@ def test_the_closest_approach_row_is_the_path_point_of_smallest_clearance(moving
     # highlighted: the capsule nearest the ball in closed form, and the ball
     robot = result.problem.robot
     c = BALL["center"] + BALL["velocity"] * result.trajectory.times[k]
-    gaps = [segment_distance(c, *capsule_ends(g.geometry, m)) - g.geometry.radius
-            for g, m in zip(robot.collision_model.geometryObjects, placements(robot, result.trajectory.q[k]))]
+    gaps = [
+        segment_distance(c, *capsule_ends(g.geometry, m)) - g.geometry.radius
+        for g, m in zip(robot.collision_model.geometryObjects, placements(robot, result.trajectory.q[k]))
+    ]
     nearest = robot.collision_model.geometryObjects[int(np.argmin(gaps))].name
     assert {g.name for g in scene.geometries if g.nearest} == {nearest, "ball"}
     assert {a.get_gid() for a in grid[1, 0].patches if a.get_linewidth() > 1.0} == {nearest, "ball"}
@@ -245,8 +258,11 @@ def test_mesh_links_are_the_hulls_of_their_vertices_placed_by_pinocchio():
     k = views.closest_step(result)
     grid = panels(figures.views_figure(result))
     for geom, placement in zip(robot.collision_model.geometryObjects, placements(robot, result.trajectory.q[k])):
-        local = (np.asarray(geom.geometry.points()).reshape(-1, 3) if isinstance(geom.geometry, coal.ConvexBase)
-                 else np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * geom.geometry.halfSide)
+        local = (
+            np.asarray(geom.geometry.points()).reshape(-1, 3)
+            if isinstance(geom.geometry, coal.ConvexBase)
+            else np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * geom.geometry.halfSide
+        )
         world = local @ placement.rotation.T + placement.translation
         for ax, view in zip(grid[1], views.VIEWS):
             assert_convex_hull(drawn(ax, geom.name).get_xy()[:-1], world[:, list(view.axes)], tol=1e-9)
@@ -270,8 +286,9 @@ def test_the_views_of_file_obstacles_are_written(scene, tmp_path):
             pieces = len(result.problem.obstacles[1].pieces)
             gids = {a.get_gid() for a in ax.patches}
             assert {"table", *(f"shelf/piece{k}" for k in range(pieces))} <= gids
-    nearest = {g.name.split("/")[0] for g in views.instant(result, worst.where["point"]).geometries
-               if g.nearest and g.obstacle}
+    nearest = {
+        g.name.split("/")[0] for g in views.instant(result, worst.where["point"]).geometries if g.nearest and g.obstacle
+    }
     assert nearest == {worst.where["pair"].rsplit("-", 1)[1]}
 
 

@@ -28,8 +28,11 @@ from helpers import costate_scheme, state_of
 def horizontal():
     problem = redundancy.load("thesis_horizontal")
     newton = costate_scheme(problem, method="newton")
-    return {"least-norm": redundancy.solve(problem, scheme="least-norm"),
-            "thesis": redundancy.solve(problem), "newton": newton.solve(problem)}
+    return {
+        "least-norm": redundancy.solve(problem, scheme="least-norm"),
+        "thesis": redundancy.solve(problem),
+        "newton": newton.solve(problem),
+    }
 
 
 def run(args, capsys):
@@ -64,8 +67,7 @@ def test_arm_png_shows_the_arm_passing_the_obstacle(tmp_path, capsys):
     assert run(["run", "thesis_horizontal", "--scheme", "least-norm", "--out", ln, "--quiet"], capsys)[0] == 7
     gc_inside, gc_arm = arm_pixels_inside_the_circle(gc / "arm.png")
     ln_inside, ln_arm = arm_pixels_inside_the_circle(ln / "arm.png")
-    print(f"arm pixels inside the circle: global-costate {gc_inside} of {gc_arm}, "
-          f"least-norm {ln_inside} of {ln_arm}")
+    print(f"arm pixels inside the circle: global-costate {gc_inside} of {gc_arm}, least-norm {ln_inside} of {ln_arm}")
     assert gc_arm > 5000 and ln_arm > 5000
     assert gc_inside == 0  # every drawn configuration stays outside the obstacle
     assert ln_inside > 200  # the least-norm arm runs through it (thesis figure 9): the test can fail
@@ -82,8 +84,13 @@ def test_run_writes_every_figure_of_a_costate_scheme_and_fewer_for_least_norm(tm
         with Image.open(tmp_path / "gc" / name) as image:
             assert image.size[0] <= 700 and image.size[1] <= 700, (name, image.size)
     assert run(["run", "thesis_vertical", "--scheme", "least-norm", "--out", tmp_path / "ln"], capsys)[0] == 7
-    assert {p.name for p in (tmp_path / "ln").iterdir()} == \
-        {"trajectory.csv", "summary.json", "arm.png", "clearance.png", "joints.png"}
+    assert {p.name for p in (tmp_path / "ln").iterdir()} == {
+        "trajectory.csv",
+        "summary.json",
+        "arm.png",
+        "clearance.png",
+        "joints.png",
+    }
 
 
 @pytest.mark.slow
@@ -129,8 +136,9 @@ def test_frames_are_exact_kinematics_with_the_witness_points(horizontal):
     robot = result.problem.robot
     state_of(robot).update(frames.q[4])
     proximity = result.problem.proximity
-    np.testing.assert_allclose(proximity.compute(state_of(proximity.robot), frames.t[4]).witness,
-                               frames.robot_points[4], atol=1e-12)
+    np.testing.assert_allclose(
+        proximity.compute(state_of(proximity.robot), frames.t[4]).witness, frames.robot_points[4], atol=1e-12
+    )
 
 
 def test_animation_moves_robot_pairs_and_lasts_the_playback(horizontal):
@@ -162,8 +170,14 @@ class MovingBall(Obstacle):
 def test_a_moving_obstacle_moves_in_the_animation(horizontal):
     result = horizontal["least-norm"]
     ball = result.problem.obstacles[0]
-    moving = MovingBall(name=ball.name, shape=ball.shape, geometry=ball.geometry, center=ball.center,
-                        radius=ball.radius, velocity=np.array([100.0, 0.0, 0.0]))  # 1.9 over the path
+    moving = MovingBall(
+        name=ball.name,
+        shape=ball.shape,
+        geometry=ball.geometry,
+        center=ball.center,
+        radius=ball.radius,
+        velocity=np.array([100.0, 0.0, 0.0]),
+    )  # 1.9 over the path
     problem = result.problem
     original = problem.obstacles
     problem.obstacles = (moving,)
@@ -195,11 +209,14 @@ def test_notebook_view_is_an_iframe_holding_the_page(horizontal):
 
 
 # --- the command line -----------------------------------------------------------------------
-@pytest.mark.parametrize("args, field", [
-    (["--playback", "0"], "--playback"),
-    (["--playback", "nan"], "--playback"),
-    (["--html", "{tmp}"], "--html"),
-])
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["--playback", "0"], "--playback"),
+        (["--playback", "nan"], "--playback"),
+        (["--html", "{tmp}"], "--html"),
+    ],
+)
 def test_bad_view_options_are_one_line(args, field, tmp_path, capsys):
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     out = tmp_path / "out"

@@ -22,13 +22,18 @@ __all__ = ["add_command", "command", "read_trajectory"]
 
 
 def add_command(subparsers) -> None:
-    check = subparsers.add_parser("check", help="judge a joint trajectory (ours or another planner's) by every "
-                                                "check a robot needs")
+    check = subparsers.add_parser(
+        "check", help="judge a joint trajectory (ours or another planner's) by every check a robot needs"
+    )
     check.add_argument("config", help="the scene's YAML config, or a built-in scene name")
     check.add_argument("trajectory", type=Path, help="CSV: one row per path point, columns q1..qn or joint names")
-    check.add_argument("--criteria", choices=["problem", "cppflow"], default="problem",
-                       help="problem: the scene's limits and tolerances (default); cppflow: CppFlow's "
-                            "(position < 0.1 mm, rotation < 0.1 deg, steps < 7 deg, no collision)")
+    check.add_argument(
+        "--criteria",
+        choices=["problem", "cppflow"],
+        default="problem",
+        help="problem: the scene's limits and tolerances (default); cppflow: CppFlow's "
+        "(position < 0.1 mm, rotation < 0.1 deg, steps < 7 deg, no collision)",
+    )
     check.add_argument("--json", type=Path, metavar="FILE", help="also write the verdict as JSON")
     check.add_argument("--quiet", action="store_true", help="print only the verdict's line")
 
@@ -51,16 +56,20 @@ def read_trajectory(path: Path, joint_names: list[str], times: np.ndarray) -> np
     if header is None:
         columns = list(range(n))
         if len(rows[0]) != n:
-            raise ConfigError(f"{path}: {len(rows[0])} columns without a header; expected {n} joint values "
-                              "(or a header naming q1..qn or the joints)", field="TRAJECTORY")
+            raise ConfigError(
+                f"{path}: {len(rows[0])} columns without a header; expected {n} joint values "
+                "(or a header naming q1..qn or the joints)",
+                field="TRAJECTORY",
+            )
     else:
         for names in ([f"q{i + 1}" for i in range(n)], joint_names):
             if all(name in header for name in names):
                 columns = [header.index(name) for name in names]
                 break
         else:
-            raise ConfigError(f"{path}: no columns q1..q{n} nor {', '.join(joint_names)} in the header",
-                              field="TRAJECTORY")
+            raise ConfigError(
+                f"{path}: no columns q1..q{n} nor {', '.join(joint_names)} in the header", field="TRAJECTORY"
+            )
     try:
         q = np.array([[float(row[c]) for c in columns] for row in body])
     except (ValueError, IndexError):
@@ -70,8 +79,9 @@ def read_trajectory(path: Path, joint_names: list[str], times: np.ndarray) -> np
     if header is not None and "t" in header:
         t = np.array([float(row[header.index("t")]) for row in body])
         if not np.allclose(t, times, rtol=0.0, atol=1e-9 * max(1.0, times[-1])):
-            raise ConfigError(f"{path}: its t column is not the path's times (dt {times[1] - times[0]:g} s)",
-                              field="TRAJECTORY")
+            raise ConfigError(
+                f"{path}: its t column is not the path's times (dt {times[1] - times[0]:g} s)", field="TRAJECTORY"
+            )
     return q
 
 
@@ -88,9 +98,12 @@ def command(args) -> int:
         for check in verdict.checks:
             print(check.line())
     word = "passes" if verdict.passed else "fails"
-    print(f"{problem.name}: {args.trajectory} {word} every check ({args.criteria} criteria)" if verdict.passed
-          else f"{problem.name}: {args.trajectory} {word}: {', '.join(c.name for c in verdict.failed())} "
-               f"(exit {int(status.code)})")
+    print(
+        f"{problem.name}: {args.trajectory} {word} every check ({args.criteria} criteria)"
+        if verdict.passed
+        else f"{problem.name}: {args.trajectory} {word}: {', '.join(c.name for c in verdict.failed())} "
+        f"(exit {int(status.code)})"
+    )
     if args.json is not None:
         try:
             write_file(args.json, json.dumps(verdict.record(), indent=2, allow_nan=False) + "\n")

@@ -28,16 +28,42 @@ from ..harness.sweep import clearance_target, csv_cell, scheme_list, succeeded
 from ..io.build import load, resolve_config
 from ..schemes import SCHEMES, make_scheme
 
-__all__ = ["COLUMNS", "Entry", "Comparison", "scheme_names", "compare", "format_table", "write_comparison",
-           "add_command", "command"]
+__all__ = [
+    "COLUMNS",
+    "Entry",
+    "Comparison",
+    "scheme_names",
+    "compare",
+    "format_table",
+    "write_comparison",
+    "add_command",
+    "command",
+]
 
 #: the columns of compare.csv, in order
-COLUMNS = ("scheme", "success", "exit_code", "min_clearance", "max_tracking_error", "joint_limit_violation",
-           "joint_speed_integral", "cost", "iterations", "solve_time_s", "note")
+COLUMNS = (
+    "scheme",
+    "success",
+    "exit_code",
+    "min_clearance",
+    "max_tracking_error",
+    "joint_limit_violation",
+    "joint_speed_integral",
+    "cost",
+    "iterations",
+    "solve_time_s",
+    "note",
+)
 #: the summary.json key of each numeric column
-SUMMARY_KEYS = {"min_clearance": "min_clearance", "max_tracking_error": "max_tracking_error",
-                "joint_limit_violation": "joint_limit_violation", "joint_speed_integral": "joint_speed_integral",
-                "cost": "cost", "iterations": "iterations", "solve_time_s": "wall_time_s"}
+SUMMARY_KEYS = {
+    "min_clearance": "min_clearance",
+    "max_tracking_error": "max_tracking_error",
+    "joint_limit_violation": "joint_limit_violation",
+    "joint_speed_integral": "joint_speed_integral",
+    "cost": "cost",
+    "iterations": "iterations",
+    "solve_time_s": "wall_time_s",
+}
 
 
 @dataclass(eq=False)
@@ -80,8 +106,11 @@ def scheme_names(schemes: str | Sequence[str] | None = None) -> list[str]:
     names = scheme_list(schemes)
     unknown = [s for s in names if s not in SCHEMES]
     if unknown:
-        raise ConfigError(f"unknown scheme{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}; "
-                          f"use any of {', '.join(SCHEMES)}", field="--schemes")
+        raise ConfigError(
+            f"unknown scheme{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}; "
+            f"use any of {', '.join(SCHEMES)}",
+            field="--schemes",
+        )
     return names
 
 
@@ -106,12 +135,19 @@ def _run(config: Path, scheme: str, target: float) -> Entry:
     except RedundancyError as exc:
         return Entry(scheme, _row(scheme, exit_code=int(exc.exit_code), note=" ".join(str(exc).split())))
     except Exception as exc:  # a bug in one scheme: its row says so, the others still run
-        return Entry(scheme, _row(scheme, exit_code=int(ExitCode.INTERNAL),
-                                  note=f"crashed: {type(exc).__name__}: {' '.join(str(exc).split())[:200]}"))
+        return Entry(
+            scheme,
+            _row(
+                scheme,
+                exit_code=int(ExitCode.INTERNAL),
+                note=f"crashed: {type(exc).__name__}: {' '.join(str(exc).split())[:200]}",
+            ),
+        )
     summary = result.summary()
     status = result.status()
-    row = _row(scheme, exit_code=int(status.code), note=status.message,
-               success=succeeded(int(status.code), summary, target))
+    row = _row(
+        scheme, exit_code=int(status.code), note=status.message, success=succeeded(int(status.code), summary, target)
+    )
     for column, key in SUMMARY_KEYS.items():
         value = summary.get(key)
         if column == "min_clearance" and value is None:
@@ -120,8 +156,12 @@ def _run(config: Path, scheme: str, target: float) -> Entry:
     return Entry(scheme, row, result)
 
 
-def compare(config: str | Path, *, schemes: str | Sequence[str] | None = None,
-            progress: Callable[[int, str], None] | None = None) -> Comparison:
+def compare(
+    config: str | Path,
+    *,
+    schemes: str | Sequence[str] | None = None,
+    progress: Callable[[int, str], None] | None = None,
+) -> Comparison:
     """Run ``schemes`` (default: every registered one) on the scene ``config`` (a YAML file or
     a built-in scene's name); ``progress(done, name)`` is called as each scheme starts, ``done``
     schemes before it."""
@@ -140,10 +180,19 @@ def compare(config: str | Path, *, schemes: str | Sequence[str] | None = None,
 
 
 # --- the table --------------------------------------------------------------------------------
-_HEADERS = {"scheme": "scheme", "success": "success", "exit_code": "exit", "min_clearance": "min clearance",
-            "max_tracking_error": "max tracking error", "joint_limit_violation": "limit violation (rad)",
-            "joint_speed_integral": "int qdot^2 dt (rad^2/s)", "cost": "cost", "iterations": "iterations",
-            "solve_time_s": "solve (s)", "note": "note"}
+_HEADERS = {
+    "scheme": "scheme",
+    "success": "success",
+    "exit_code": "exit",
+    "min_clearance": "min clearance",
+    "max_tracking_error": "max tracking error",
+    "joint_limit_violation": "limit violation (rad)",
+    "joint_speed_integral": "int qdot^2 dt (rad^2/s)",
+    "cost": "cost",
+    "iterations": "iterations",
+    "solve_time_s": "solve (s)",
+    "note": "note",
+}
 
 
 def _shown(column: str, value) -> str:
@@ -189,23 +238,29 @@ def write_comparison(comparison: Comparison, out: str | Path) -> list[str]:
         (stage / "compare.md").write_text(
             f"# {comparison.scene}: every scheme\n\n`redundancy compare {comparison.config.name}`{target}; "
             "the numbers are each `redundancy run --scheme NAME`'s summary.json (solve time: "
-            "`wall_time_s`, s).\n\n" + format_table(comparison) + "\n")
+            "`wall_time_s`, s).\n\n" + format_table(comparison) + "\n"
+        )
         names = ["compare.csv", "compare.md"]
         if comparison.results:
-            min_clearance_figure(comparison.results, stage / "clearance.png",
-                                 target=comparison.clearance_target or None)
+            min_clearance_figure(
+                comparison.results, stage / "clearance.png", target=comparison.clearance_target or None
+            )
             names.append("clearance.png")
     return names
 
 
 # --- the command line ------------------------------------------------------------------------
 def add_command(subparsers) -> None:
-    cmp = subparsers.add_parser("compare", help="run every scheme on one scene: one table (csv, md) and "
-                                                "one clearance figure")
+    cmp = subparsers.add_parser(
+        "compare", help="run every scheme on one scene: one table (csv, md) and one clearance figure"
+    )
     cmp.add_argument("config", help="a YAML config, or a built-in scene name (e.g. thesis_horizontal)")
-    cmp.add_argument("--schemes", metavar="A,B,...",
-                     help="comma-separated scheme names (default: every scheme; those that cannot run "
-                          "on the scene are listed as n/a)")
+    cmp.add_argument(
+        "--schemes",
+        metavar="A,B,...",
+        help="comma-separated scheme names (default: every scheme; those that cannot run "
+        "on the scene are listed as n/a)",
+    )
     cmp.add_argument("--out", type=Path, help="output folder (default: results/<scene>/compare)")
     cmp.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
 
@@ -215,8 +270,7 @@ def command(args) -> int:
 
     names = scheme_names(args.schemes)  # an unknown name fails before any solve
     with ProgressBar("compare", total=len(names), quiet=args.quiet, unit="scheme") as bar:
-        comparison = compare(args.config, schemes=names,
-                             progress=lambda done, name: bar.at(done, f"compare: {name}"))
+        comparison = compare(args.config, schemes=names, progress=lambda done, name: bar.at(done, f"compare: {name}"))
         bar.at(len(names))
     out = args.out or Path("results") / comparison.scene / "compare"
     written = write_comparison(comparison, out)

@@ -39,16 +39,31 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("config", help="a YAML config, or a built-in scene name (e.g. thesis_horizontal)")
     run.add_argument("--out", type=Path, help="output folder (default: results/<scene>)")
     run.add_argument("--scheme", help="override the config's scheme.name")
-    run.add_argument("--html", type=Path, metavar="FILE",
-                     help="also save the animation as one self-contained HTML page (opens offline)")
-    run.add_argument("--horizon", type=float, metavar="H",
-                     help="run the moving-horizon controller: re-solve over the next H s of the path "
-                          "(default with --period: half the path's duration)")
-    run.add_argument("--period", type=float, metavar="P",
-                     help="re-solve every P s (default with --horizon: a twentieth of the path's duration)")
-    run.add_argument("--retime", action="store_true",
-                     help="retime the solved motion time-optimally under the speed and acceleration limits "
-                          "(as path.timing: free): trajectory_timed.csv, its duration in summary.json")
+    run.add_argument(
+        "--html",
+        type=Path,
+        metavar="FILE",
+        help="also save the animation as one self-contained HTML page (opens offline)",
+    )
+    run.add_argument(
+        "--horizon",
+        type=float,
+        metavar="H",
+        help="run the moving-horizon controller: re-solve over the next H s of the path "
+        "(default with --period: half the path's duration)",
+    )
+    run.add_argument(
+        "--period",
+        type=float,
+        metavar="P",
+        help="re-solve every P s (default with --horizon: a twentieth of the path's duration)",
+    )
+    run.add_argument(
+        "--retime",
+        action="store_true",
+        help="retime the solved motion time-optimally under the speed and acceleration limits "
+        "(as path.timing: free): trajectory_timed.csv, its duration in summary.json",
+    )
     _view_options(run)
     run.add_argument("--no-figures", action="store_true", help="write trajectory.csv and summary.json only")
     run.add_argument("--quiet", action="store_true", help="no progress bar, no summary on stdout")
@@ -57,8 +72,9 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("config", help="a YAML config, or a built-in scene name")
     view.add_argument("--scheme", help="override the config's scheme.name")
     _view_options(view)
-    view.add_argument("--duration", type=float, metavar="S",
-                      help="serve for S seconds, then exit (default: until Ctrl-C)")
+    view.add_argument(
+        "--duration", type=float, metavar="S", help="serve for S seconds, then exit (default: until Ctrl-C)"
+    )
     view.add_argument("--open", action="store_true", help="open the viewer in a web browser")
     view.add_argument("--quiet", action="store_true", help="no progress bar; print only the URL")
 
@@ -81,11 +97,18 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _view_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--geometry", choices=["visual", "collision", "both"], default="visual",
-                        help="robot geometry shown in 3D (default: visual)")
-    parser.add_argument("--playback", type=float, metavar="S",
-                        help="length of the animation in seconds (default: the path's duration, "
-                             "at least 4 s)")
+    parser.add_argument(
+        "--geometry",
+        choices=["visual", "collision", "both"],
+        default="visual",
+        help="robot geometry shown in 3D (default: visual)",
+    )
+    parser.add_argument(
+        "--playback",
+        type=float,
+        metavar="S",
+        help="length of the animation in seconds (default: the path's duration, at least 4 s)",
+    )
 
 
 def _check_view_options(args) -> None:
@@ -152,8 +175,11 @@ def _verdict(problem, result, where: str) -> int:
     """The result's status as the exit code, with its reason on stderr."""
     status = result.status()
     hint = ""
-    if status.code == ExitCode.TARGET_NOT_MET and result.scheme_name != "dp" \
-            and problem.robot.nv - len(problem.robot.task_rows) == 1:  # the oracle applies
+    if (
+        status.code == ExitCode.TARGET_NOT_MET
+        and result.scheme_name != "dp"
+        and problem.robot.nv - len(problem.robot.task_rows) == 1
+    ):  # the oracle applies
         hint = "; one redundant DOF: `--scheme dp` says whether the target is reachable at all"
     if not status.ok:
         print(f"error: {problem.name}: {status.message}{hint} ({where})", file=sys.stderr)
@@ -186,20 +212,30 @@ def _run(args) -> int:
     s = result.summary()
     if not args.quiet:
         clearance = "no obstacles" if s["min_clearance"] is None else f"min clearance {s['min_clearance']:.6g}"
-        print(f"{problem.name}: {scheme.name}, {s['steps']} steps, "
-              f"{clearance}, max tracking error {s['max_tracking_error']:.3g}"
-              + (f", shooting {s['shooting_method']}: {s['iterations']} iterations, "
-                 f"|lambda(t1)| {s['terminal_costate_norm']:.3g}" if result.shooting and "horizon" not in s else ""))
+        print(
+            f"{problem.name}: {scheme.name}, {s['steps']} steps, "
+            f"{clearance}, max tracking error {s['max_tracking_error']:.3g}"
+            + (
+                f", shooting {s['shooting_method']}: {s['iterations']} iterations, "
+                f"|lambda(t1)| {s['terminal_costate_norm']:.3g}"
+                if result.shooting and "horizon" not in s
+                else ""
+            )
+        )
         if "free_start" in s:
             print(_free_start_line(s["free_start"]))
         if s.get("retiming"):
-            print(f"retimed under the speed and acceleration limits: {s['retiming']['duration_s']:.4g} s "
-                  f"(the path's own timing: {problem.path.duration:.4g} s)")
+            print(
+                f"retimed under the speed and acceleration limits: {s['retiming']['duration_s']:.4g} s "
+                f"(the path's own timing: {problem.path.duration:.4g} s)"
+            )
         if "horizon" in s:
             h = s["horizon"]
-            print(f"moving horizon {h['horizon_s']:g} s every {h['period_s']:g} s: {h['resolves']} re-solves "
-                  f"({h['resolves_converged']} converged), median {h['median_rollouts']:g} rollouts, "
-                  f"{h['median_resolve_time_s']:.3g} s = {h['median_resolve_in_rollouts']:.3g} least-norm rollouts")
+            print(
+                f"moving horizon {h['horizon_s']:g} s every {h['period_s']:g} s: {h['resolves']} re-solves "
+                f"({h['resolves_converged']} converged), median {h['median_rollouts']:g} rollouts, "
+                f"{h['median_resolve_time_s']:.3g} s = {h['median_resolve_in_rollouts']:.3g} least-norm rollouts"
+            )
         print(f"wrote {out}/{', '.join(names)}" + (f" and {args.html}" if args.html else ""))
     return _verdict(problem, result, f"results written to {out}")
 
@@ -210,8 +246,10 @@ def _free_start_line(record: dict) -> str:
     if "start" not in record:  # dp: every start at once
         return f"free start: q0 = {q0} rad, of {record['tried']} IK solutions of the first pose in dp's graph"
     which = "passed" if record["passed"] else "none passed: the best"
-    return (f"free start: q0 = {q0} rad, start {record['start']} of {record['tried']} tried "
-            f"({record['starts']} found; {which})")
+    return (
+        f"free start: q0 = {q0} rad, start {record['start']} of {record['tried']} tried "
+        f"({record['starts']} found; {which})"
+    )
 
 
 def _run_horizon(problem, args):
@@ -227,8 +265,12 @@ def _run_horizon(problem, args):
         raise ConfigError(exc.message, field=f"--{exc.field}") from None
     total = -(-problem.path.segments // period)
     with ProgressBar(f"{problem.name} moving horizon", total=total, unit="re-solve", quiet=args.quiet) as bar:
-        return run_horizon(problem, horizon_s=args.horizon, period_s=args.period,
-                           on_step=lambda step: bar(0, step.report.residual_norm))
+        return run_horizon(
+            problem,
+            horizon_s=args.horizon,
+            period_s=args.period,
+            on_step=lambda step: bar(0, step.report.residual_norm),
+        )
 
 
 def _write_run(result, destination: Path, *, figures: bool = True) -> list[str]:
@@ -261,9 +303,11 @@ def _view(args) -> int:
     with LiveView(result, geometry=args.geometry, playback_s=args.playback) as live:
         print(f"meshcat: {live.url}", flush=True)
         if not args.quiet:
-            print(f"{problem.name}: {scheme.name}, min clearance {result.min_clearance:.6g}; "
-                  + ("serving until Ctrl-C" if args.duration is None
-                     else f"serving for {args.duration:g} s"), flush=True)
+            print(
+                f"{problem.name}: {scheme.name}, min clearance {result.min_clearance:.6g}; "
+                + ("serving until Ctrl-C" if args.duration is None else f"serving for {args.duration:g} s"),
+                flush=True,
+            )
         if args.open:
             import webbrowser
 
@@ -296,17 +340,37 @@ def _reproduce(args) -> int:
         for (config, scheme, method), result in rep.results.items():
             if method in (None, "influence"):
                 figures.arm_figure(result, stage / f"arm_{config}_{scheme}.png")
-        write_json(stage / "summary.json", {
-            "ok": rep.ok,
-            "tolerances": thesis.TOLERANCES,
-            "tables": [{"table": t.number, "path": t.path, "scheme": t.scheme, **t.deviation,
-                        "within_tolerance": t.within_tolerance} for t in rep.tables],
-            "shooting": [{"path": s.path, "method": s.method, "converged": s.converged,
-                          "iterations": s.iterations, "iterations_thesis": s.reported_iterations,
-                          "lambda0": s.lambda0.tolist(), "lambda0_thesis": s.reported_lambda0.tolist(),
-                          "lambda0_relative_error": s.lambda0_relative_error,
-                          "terminal_costate_norm": s.terminal_costate_norm} for s in rep.shootings],
-        })
+        write_json(
+            stage / "summary.json",
+            {
+                "ok": rep.ok,
+                "tolerances": thesis.TOLERANCES,
+                "tables": [
+                    {
+                        "table": t.number,
+                        "path": t.path,
+                        "scheme": t.scheme,
+                        **t.deviation,
+                        "within_tolerance": t.within_tolerance,
+                    }
+                    for t in rep.tables
+                ],
+                "shooting": [
+                    {
+                        "path": s.path,
+                        "method": s.method,
+                        "converged": s.converged,
+                        "iterations": s.iterations,
+                        "iterations_thesis": s.reported_iterations,
+                        "lambda0": s.lambda0.tolist(),
+                        "lambda0_thesis": s.reported_lambda0.tolist(),
+                        "lambda0_relative_error": s.lambda0_relative_error,
+                        "terminal_costate_norm": s.terminal_costate_norm,
+                    }
+                    for s in rep.shootings
+                ],
+            },
+        )
     if not args.quiet:
         print(f"wrote {args.out}/report.txt, table_1..6.csv, summary.json, arm_*.png")
     return int(ExitCode.OK if rep.ok else ExitCode.OUT_OF_TOLERANCE)

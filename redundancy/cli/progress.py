@@ -15,15 +15,17 @@ DELAY_S = 1.0
 class ProgressBar:
     """A bar on shooting iterations (or any count); callable as a scheme's ``progress``."""
 
-    def __init__(self, description: str, *, total: int | None = None, quiet: bool = False,
-                 unit: str = "it", stream=None) -> None:
+    def __init__(
+        self, description: str, *, total: int | None = None, quiet: bool = False, unit: str = "it", stream=None
+    ) -> None:
         from tqdm import tqdm
 
         stream = sys.stderr if stream is None else stream
         isatty = getattr(stream, "isatty", None)
         self.enabled = not quiet and bool(isatty and isatty())
-        self.bar = tqdm(total=total, desc=description, unit=unit, delay=DELAY_S, leave=False,
-                        file=stream, disable=not self.enabled)
+        self.bar = tqdm(
+            total=total, desc=description, unit=unit, delay=DELAY_S, leave=False, file=stream, disable=not self.enabled
+        )
         self.figure = "|lambda(t1)|"  #: what the number shown is (the shooting's residual)
 
     def __call__(self, iteration: int, residual: float) -> None:

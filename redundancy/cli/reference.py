@@ -87,8 +87,7 @@ def exit_codes() -> list[tuple[int, str, str]]:
         match = re.match(r"^\s+(\w+)\s*=\s*\d+\s*(?:#:\s*(.*))?$", line)
         if match:
             comments[match.group(1)] = match.group(2) or ""
-    return [(int(code), code.name, comments.get(code.name) or code.name.lower().replace("_", " "))
-            for code in ExitCode]
+    return [(int(code), code.name, comments.get(code.name) or code.name.lower().replace("_", " ")) for code in ExitCode]
 
 
 def render_exit_codes() -> str:
@@ -104,5 +103,4 @@ def _sentence(text: str) -> str:
 
 def _escape(text: str) -> str:
     parts = re.split(r"(`+[^`]*`+)", " ".join(text.split()))
-    return "".join(p if p.startswith("`") else
-                   p.replace("|", "\\|").replace("<", "&lt;") for p in parts)
+    return "".join(p if p.startswith("`") else p.replace("|", "\\|").replace("<", "&lt;") for p in parts)

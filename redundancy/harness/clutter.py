@@ -212,8 +212,12 @@ class ClutterGenerator(_Generator):
             radius = rng.uniform(*ARC_RADIUS)
             center = np.round(p0 - radius * u, 6)
             angle = round(float(rng.choice([-1.0, 1.0]) * spec.path_length / radius), 6)
-            lines = ["  type: arc", f"  center: {_vec(center, 6)}", f"  axis: {_vec(axis, 6)}",
-                     f"  angle: {_num(angle, 6)}"] + _timing(spec)
+            lines = [
+                "  type: arc",
+                f"  center: {_vec(center, 6)}",
+                f"  axis: {_vec(axis, 6)}",
+                f"  angle: {_num(angle, 6)}",
+            ] + _timing(spec)
             points = arc_points(p0, center=center, axis=axis, angle=angle, segments=spec.segments)
         if points[:, 2].min() < FLOOR_HEIGHT:
             return None
@@ -238,8 +242,10 @@ class ClutterGenerator(_Generator):
         if tf_o is None:
             placement = obstacle.placement()
             tf_o = coal.Transform3s(placement.rotation, placement.translation)
-        return min(coal.distance(self.geoms[link], tf, piece, tf_o, self.request, coal.DistanceResult())
-                   for piece in obstacle.pieces)
+        return min(
+            coal.distance(self.geoms[link], tf, piece, tf_o, self.request, coal.DistanceResult())
+            for piece in obstacle.pieces
+        )
 
     def _table(self, obstacle: Obstacle, transforms) -> np.ndarray:
         """(K, G) clearance of every link to ``obstacle`` along a motion."""
@@ -250,8 +256,7 @@ class ClutterGenerator(_Generator):
     def _apart(self, a: Obstacle, b: Obstacle) -> float:
         pa, pb = a.placement(), b.placement()
         ta, tb = coal.Transform3s(pa.rotation, pa.translation), coal.Transform3s(pb.rotation, pb.translation)
-        return min(coal.distance(x, ta, y, tb, self.request, coal.DistanceResult())
-                   for x in a.pieces for y in b.pieces)
+        return min(coal.distance(x, ta, y, tb, self.request, coal.DistanceResult()) for x in a.pieces for y in b.pieces)
 
     # --- one obstacle ---------------------------------------------------------------------------
     def _shape(self, rng, shape: str, name: str):
@@ -284,10 +289,12 @@ class ClutterGenerator(_Generator):
         def entry(center):
             file = "file: FILE, " if mesh is not None else ""
             return f"  - {{name: {name}, shape: {shape}, {file}center: {_vec(center, 4)}, {sizes}}}"
+
         return build, entry, mesh
 
-    def _at_depth(self, build, link: int, tf: coal.Transform3s, p: np.ndarray, d: np.ndarray,
-                  depth: float) -> np.ndarray | None:
+    def _at_depth(
+        self, build, link: int, tf: coal.Transform3s, p: np.ndarray, d: np.ndarray, depth: float
+    ) -> np.ndarray | None:
         """The centre on p + s d (s >= 0) where the link at ``tf`` reads clearance -depth (bisection)."""
         lo, hi = 0.0, 0.5
         if self._distance(link, tf, build(p + hi * d)) < -depth:
@@ -311,8 +318,12 @@ class ClutterGenerator(_Generator):
         K = len(a_ln)
         lo, hi = math.ceil(INTERIOR[0] * (K - 1)), math.floor(INTERIOR[1] * (K - 1))
         cols = np.flatnonzero(self.collidable)
-        ks, gs, ts = (x.ravel() for x in np.meshgrid(np.arange(lo, hi + 1), cols,
-                                                    (np.arange(ROOM_POINTS) + 0.5) / ROOM_POINTS, indexing="ij"))
+        ks, gs, ts = (
+            x.ravel()
+            for x in np.meshgrid(
+                np.arange(lo, hi + 1), cols, (np.arange(ROOM_POINTS) + 0.5) / ROOM_POINTS, indexing="ij"
+            )
+        )
         points = a_ln[ks, gs] + ts[:, None] * (b_ln[ks, gs] - a_ln[ks, gs])
         # clearance of each point from each witness capsule's surface, (P, K * G)
         aw, bw = a_w.reshape(-1, 3), b_w.reshape(-1, 3)
@@ -328,8 +339,9 @@ class ClutterGenerator(_Generator):
         if not weights.sum() > 0:
             return None
         keep = near > 0
-        return _Room(ks[keep], gs[keep], points[keep], closest[np.arange(len(points)), nearest][keep],
-                     weights[keep], near[keep])
+        return _Room(
+            ks[keep], gs[keep], points[keep], closest[np.arange(len(points)), nearest][keep], weights[keep], near[keep]
+        )
 
     def _where(self, rng, room: _Room, ln_caps, *, hit: bool):
         """(step k, link g, point p on it, direction d) to place from: a point of ``room``
@@ -347,8 +359,9 @@ class ClutterGenerator(_Generator):
             return None
         return k, g, p, _unit(d)
 
-    def _try_obstacle(self, rng, name: str, hit: bool, ln_motion, w_motion, path: DrawnPath,
-                      placed: list[_Placed], room: _Room) -> _Placed | None:
+    def _try_obstacle(
+        self, rng, name: str, hit: bool, ln_motion, w_motion, path: DrawnPath, placed: list[_Placed], room: _Room
+    ) -> _Placed | None:
         """One obstacle drawn and placed, or None, with the rule it broke counted in
         ``self.obstacle_rejections``."""
         (ln_caps, ln_tfs), (_, w_tfs) = ln_motion, w_motion
@@ -356,16 +369,29 @@ class ClutterGenerator(_Generator):
         build, entry, mesh = self._shape(rng, shape, name)
         where = self._where(rng, room, ln_caps, hit=hit)
         depth = rng.uniform(*HIT_DEPTH_DRAW) if hit else -rng.uniform(*NEAR_DRAW)
-        center = None if where is None else self._at_depth(build, where[1], ln_tfs[where[0]][where[1]],
-                                                           where[2], where[3], depth)
+        center = (
+            None
+            if where is None
+            else self._at_depth(build, where[1], ln_tfs[where[0]][where[1]], where[2], where[3], depth)
+        )
         why = self._broken(hit, None if center is None else build(center), path, ln_tfs, w_tfs, placed)
         if isinstance(why, str):
             self.obstacle_rejections[why] += 1
             return None
         obstacle, (ln, w, path_clearance) = build(center), why
         worst_k, worst_g = np.unravel_index(np.argmin(np.where(self.collidable, ln, np.inf)), ln.shape)
-        return _Placed(obstacle, entry(center), hit, float(ln.min()), float(w.min()), float(w[0].min()),
-                       float(path_clearance), str(self.links[worst_g]), int(worst_k), mesh)
+        return _Placed(
+            obstacle,
+            entry(center),
+            hit,
+            float(ln.min()),
+            float(w.min()),
+            float(w[0].min()),
+            float(path_clearance),
+            str(self.links[worst_g]),
+            int(worst_k),
+            mesh,
+        )
 
     def _broken(self, hit: bool, obstacle: Obstacle | None, path: DrawnPath, ln_tfs, w_tfs, placed):
         """The rule ``obstacle`` breaks (a str), else (least norm's and the witness's (K, G)
@@ -404,8 +430,9 @@ class ClutterGenerator(_Generator):
         placement = obstacle.placement()
         tf_o = coal.Transform3s(placement.rotation, placement.translation)
         tf = coal.Transform3s(np.eye(3), np.asarray(x, dtype=float))
-        return min(coal.distance(shape, tf, piece, tf_o, self.request, coal.DistanceResult())
-                   for piece in obstacle.pieces)
+        return min(
+            coal.distance(shape, tf, piece, tf_o, self.request, coal.DistanceResult()) for piece in obstacle.pieces
+        )
 
     def _place(self, rng, ln_motion, w_motion, path: DrawnPath, q_w: np.ndarray) -> _Set | None:
         """A whole set: the count and the hits drawn, then each obstacle in turn (hits first);
@@ -421,8 +448,7 @@ class ClutterGenerator(_Generator):
         drawn = _Set()
         for j in range(count):
             for _ in range(OBSTACLE_TRIES):
-                found = self._try_obstacle(rng, f"o{j + 1}", j < hits, ln_motion, w_motion, path, drawn.obstacles,
-                                           room)
+                found = self._try_obstacle(rng, f"o{j + 1}", j < hits, ln_motion, w_motion, path, drawn.obstacles, room)
                 if found is not None:
                     drawn.obstacles.append(found)
                     room.taken(found.obstacle)
@@ -440,9 +466,15 @@ class ClutterGenerator(_Generator):
         spec = self.spec
         shapes = [o.obstacle.shape for o in found.obstacles]
         meta = {
-            "generator": "redundancy problems generate", "scene": "clutter",
-            "robot": spec.name, "task": self.task, "seed": self.seed, "index": index,
-            "path": path.kind, "obstacles": len(found.obstacles), "obstacles_hit": found.hits,
+            "generator": "redundancy problems generate",
+            "scene": "clutter",
+            "robot": spec.name,
+            "task": self.task,
+            "seed": self.seed,
+            "index": index,
+            "path": path.kind,
+            "obstacles": len(found.obstacles),
+            "obstacles_hit": found.hits,
             "clearance_target": float(self.target),
             "witness_min_clearance": min(o.witness for o in found.obstacles),
             "least_norm_min_clearance": float(min(least_norm)),
@@ -460,18 +492,32 @@ class ClutterGenerator(_Generator):
             f"A random start inside the joint limits, a {path.kind} hand path of {spec.path_length:g} m in "
             f"{spec.segments} segments ({spec.duration:g} s)",
             f"and {len(shapes)} obstacles ({', '.join(shapes)}): least norm drives "
-            + ", ".join(f"{o.least_norm_link} {-v:.3g} m into {o.obstacle.name}"
-                        for o, v in zip(hit, [least_norm[found.obstacles.index(o)] for o in hit], strict=True)) + ",",
+            + ", ".join(
+                f"{o.least_norm_link} {-v:.3g} m into {o.obstacle.name}"
+                for o, v in zip(hit, [least_norm[found.obstacles.index(o)] for o in hit], strict=True)
+            )
+            + ",",
             f"while a witness motion (on every path point, within every limit; {name}.witness.npy) keeps "
             f"{meta['witness_min_clearance']:.4g} m",
             f"(>= the target {self.target:g}) from all of them with every link: feasible by construction.",
         ]
         entries = [o.entry.replace("file: FILE", f"file: {name}.{o.obstacle.name}.obj") for o in found.obstacles]
-        description = (f"random clutter {self.task} problem {index} of seed {self.seed}: {len(shapes)} obstacles, "
-                       f"least norm hits {found.hits}, a witness clears all by {meta['witness_min_clearance']:.3g}")
-        text = _scene_text(lines_robot=_robot_block(spec, self.task, q0, self.urdf_out), spec=spec, name=name,
-                           path=path.lines, obstacles=entries, target=self.target, header=header,
-                           scheme="global-costate", meta=meta, description=description)
+        description = (
+            f"random clutter {self.task} problem {index} of seed {self.seed}: {len(shapes)} obstacles, "
+            f"least norm hits {found.hits}, a witness clears all by {meta['witness_min_clearance']:.3g}"
+        )
+        text = _scene_text(
+            lines_robot=_robot_block(spec, self.task, q0, self.urdf_out),
+            spec=spec,
+            name=name,
+            path=path.lines,
+            obstacles=entries,
+            target=self.target,
+            header=header,
+            scheme="global-costate",
+            meta=meta,
+            description=description,
+        )
         return text, meta
 
     def _write(self, index, name, q0, path, found: _Set, q_w, attempts) -> GeneratedProblem | None:

@@ -16,8 +16,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["CppFlowCheck", "cppflow_check", "MAX_POSITION_ERROR_M", "MAX_ROTATION_ERROR_DEG",
-           "MAX_JOINT_STEP_DEG"]
+__all__ = ["CppFlowCheck", "cppflow_check", "MAX_POSITION_ERROR_M", "MAX_ROTATION_ERROR_DEG", "MAX_JOINT_STEP_DEG"]
 
 MAX_POSITION_ERROR_M = 1e-4
 MAX_ROTATION_ERROR_DEG = 0.1
@@ -36,10 +35,13 @@ class CppFlowCheck:
 
     @property
     def passed(self) -> bool:
-        return (self.max_position_error_m < MAX_POSITION_ERROR_M
-                and self.max_rotation_error_deg < MAX_ROTATION_ERROR_DEG
-                and self.max_joint_step_deg < MAX_JOINT_STEP_DEG
-                and self.min_clearance_m > 0.0 and self.joint_limit_violation_rad == 0.0)
+        return (
+            self.max_position_error_m < MAX_POSITION_ERROR_M
+            and self.max_rotation_error_deg < MAX_ROTATION_ERROR_DEG
+            and self.max_joint_step_deg < MAX_JOINT_STEP_DEG
+            and self.min_clearance_m > 0.0
+            and self.joint_limit_violation_rad == 0.0
+        )
 
     def record(self) -> dict:
         return {**asdict(self), "passed": self.passed}
@@ -54,4 +56,5 @@ def cppflow_check(result) -> CppFlowCheck:
         max_rotation_error_deg=float(np.degrees(rotation.max())) if rotation is not None else 0.0,
         max_joint_step_deg=float(np.degrees(np.abs(np.diff(tr.q, axis=0))).max()),
         min_clearance_m=result.min_clearance,
-        joint_limit_violation_rad=result.joint_limit_violation)
+        joint_limit_violation_rad=result.joint_limit_violation,
+    )

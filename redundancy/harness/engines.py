@@ -26,8 +26,10 @@ def import_ray():
     try:
         import ray
     except ImportError:
-        raise ConfigError("Ray is not installed; install the extra: pip install 'redundancy[ray]' "
-                          "(or pip install 'ray>=2.9')", field="--engine") from None
+        raise ConfigError(
+            "Ray is not installed; install the extra: pip install 'redundancy[ray]' (or pip install 'ray>=2.9')",
+            field="--engine",
+        ) from None
     return ray
 
 
@@ -41,8 +43,17 @@ def check_engine(engine: str, address: str | None = None) -> None:
         import_ray()
 
 
-def run_jobs(jobs: Sequence, run: Callable, kwargs: dict, *, on_row: Callable, failed: Callable,
-             engine: str = "local", workers: int | None = None, address: str | None = None) -> None:
+def run_jobs(
+    jobs: Sequence,
+    run: Callable,
+    kwargs: dict,
+    *,
+    on_row: Callable,
+    failed: Callable,
+    engine: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+) -> None:
     """``on_row(job, run(job, **kwargs))`` for every job, as they end.
 
     ``local``: ``workers`` threads (default 1). ``ray``: one Ray task (1 CPU) per job, at most

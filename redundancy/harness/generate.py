@@ -69,8 +69,7 @@ from .robots import (
 from .scene_text import _line_block, _num, _repo_root, _robot_block, _scene_text, _sphere_entry, _urdf_entry
 from .witness import _min_singular_value, link_capsules, segment_distance, witness_motion
 
-__all__ = ["ROBOTS", "RobotSpec", "GeneratedProblem", "witness_motion",
-           "segment_distance", "link_capsules"]
+__all__ = ["ROBOTS", "RobotSpec", "GeneratedProblem", "witness_motion", "segment_distance", "link_capsules"]
 
 
 #: the kinds of scene a generated set's problems have: one sphere on a line, or clutter
@@ -144,13 +143,15 @@ class DrawnPath:
 class _Generator:
     """Builds the problems of one set (one robot and task) into ``out``."""
 
-    def __init__(self, spec: RobotSpec, task: str, *, seed: int, target: float, out: Path,
-                 max_attempts: int, scratch: Path) -> None:
+    def __init__(
+        self, spec: RobotSpec, task: str, *, seed: int, target: float, out: Path, max_attempts: int, scratch: Path
+    ) -> None:
         self.spec, self.task, self.seed, self.target, self.out = spec, task, seed, target, out
         self.max_attempts, self.scratch = max_attempts, scratch
         self.urdf_out = _urdf_entry(spec, out)
-        self.urdf_abs = ((_repo_root() / "urdf" / spec.urdf).resolve().as_posix()
-                         if spec.urdf is not None else None)  # for the scratch files
+        self.urdf_abs = (
+            (_repo_root() / "urdf" / spec.urdf).resolve().as_posix() if spec.urdf is not None else None
+        )  # for the scratch files
         base = self._load(None, _line_block(spec, np.array([-1e-3 * spec.scale, 0.0, 0.0])), name="base")
         self.model = base.robot.model
         self.frame = base.robot.ee_frame_id
@@ -169,11 +170,22 @@ class _Generator:
         spec = self.spec
         if q0 is None:
             nq = 3 if spec.planar else 7
-            q0 = {"panda": np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]),
-                  "kinova": np.radians([0, 15, 180, -130, 0, 55, 90])}.get(spec.name, np.zeros(nq))
-        text = _scene_text(lines_robot=_robot_block(spec, self.task, q0, self.urdf_abs), spec=spec,
-                           name=name, path=path, obstacles=[], target=self.target, header=[],
-                           scheme="least-norm", meta=None, description=None)
+            q0 = {
+                "panda": np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]),
+                "kinova": np.radians([0, 15, 180, -130, 0, 55, 90]),
+            }.get(spec.name, np.zeros(nq))
+        text = _scene_text(
+            lines_robot=_robot_block(spec, self.task, q0, self.urdf_abs),
+            spec=spec,
+            name=name,
+            path=path,
+            obstacles=[],
+            target=self.target,
+            header=[],
+            scheme="least-norm",
+            meta=None,
+            description=None,
+        )
         path = self.scratch / f"{name}.yaml"
         path.write_text(text)
         return load(path)
@@ -192,7 +204,7 @@ class _Generator:
         K = len(gap)
         steps = np.arange(K)
         gap[(steps < INTERIOR[0] * (K - 1)) | (steps > INTERIOR[1] * (K - 1))] = 0.0
-        weights = (gap ** 2).ravel()
+        weights = (gap**2).ravel()
         if not weights.sum() > 0:
             return None
         cols = np.flatnonzero(self.collidable)
@@ -235,15 +247,25 @@ class _Generator:
         worst = np.unravel_index(np.argmin(np.where(self.collidable, ln, np.inf)), ln.shape)
         if not INTERIOR[0] * (K - 1) <= worst[0] <= INTERIOR[1] * (K - 1):
             return None
-        return {"center": c, "radius": radius, "least_norm_link": str(self.links[worst[1]]),
-                "least_norm_step": int(worst[0]), "least_norm_clearance": ln_collidable,
-                "witness_clearance": float(w.min()), "start_clearance": float(w[0].min()),
-                "path_clearance": path_clear}
+        return {
+            "center": c,
+            "radius": radius,
+            "least_norm_link": str(self.links[worst[1]]),
+            "least_norm_step": int(worst[0]),
+            "least_norm_clearance": ln_collidable,
+            "witness_clearance": float(w.min()),
+            "start_clearance": float(w[0].min()),
+            "path_clearance": path_clear,
+        }
 
     #: why a start was rejected, counted in the error when none is left
-    REJECTIONS = ("hand path below z = 0.1", "path out of reach or start in self-collision",
-                  "least norm off the path, its limits or singular", "witness off its limits or singular",
-                  "no sphere met the rules")
+    REJECTIONS = (
+        "hand path below z = 0.1",
+        "path out of reach or start in self-collision",
+        "least norm off the path, its limits or singular",
+        "witness off its limits or singular",
+        "no sphere met the rules",
+    )
     PLACEMENTS = SPHERE_TRIES  #: obstacle placements tried per witness
     OBSTACLES = "sphere"  #: what is placed, for messages
     WITNESSES = WITNESS_TRIES  #: witnesses drawn per start
@@ -284,9 +306,13 @@ class _Generator:
         q_ln = np.asarray(ln.q)
         lower = problem.robot.lower_limits + LIMIT_MARGIN
         upper = problem.robot.upper_limits - LIMIT_MARGIN
-        if (not np.all(np.isfinite(q_ln)) or float(np.max(ln.tracking_error)) > 1e-9 * reach
-                or np.any(q_ln < lower) or np.any(q_ln > upper)
-                or _min_singular_value(problem, q_ln) < SIGMA_MIN * reach):
+        if (
+            not np.all(np.isfinite(q_ln))
+            or float(np.max(ln.tracking_error)) > 1e-9 * reach
+            or np.any(q_ln < lower)
+            or np.any(q_ln > upper)
+            or _min_singular_value(problem, q_ln) < SIGMA_MIN * reach
+        ):
             return None
         return q_ln
 
@@ -331,10 +357,13 @@ class _Generator:
                         return written
             rejected[reasons[4] if witnesses else reasons[3]] += 1
         why = ", ".join(f"{n} {r}" for r, n in rejected.items() if n)
-        raise SolveError(f"problem {index} of seed {self.seed} ({spec.name}, {self.task}): no start, "
-                         f"witness and {self.OBSTACLES} met every rule in {self.max_attempts} attempts ({why}"
-                         f"{self._rejections()}); "
-                         "raise --max-attempts or try another seed", exit_code=ExitCode.NOT_CONVERGED)
+        raise SolveError(
+            f"problem {index} of seed {self.seed} ({spec.name}, {self.task}): no start, "
+            f"witness and {self.OBSTACLES} met every rule in {self.max_attempts} attempts ({why}"
+            f"{self._rejections()}); "
+            "raise --max-attempts or try another seed",
+            exit_code=ExitCode.NOT_CONVERGED,
+        )
 
     def _text(self, index, name, q0, path, found, attempts, least_norm) -> tuple[str, dict]:
         """The YAML text of a problem and its metadata, with least norm's clearance given."""
@@ -342,7 +371,10 @@ class _Generator:
         unit = "m" if s == 1.0 else "model units"
         meta = {
             "generator": "redundancy problems generate",
-            "robot": spec.name, "task": self.task, "seed": self.seed, "index": index,
+            "robot": spec.name,
+            "task": self.task,
+            "seed": self.seed,
+            "index": index,
             "clearance_target": float(self.target),
             "witness_min_clearance": found["witness_clearance"],
             "least_norm_min_clearance": float(least_norm),
@@ -364,13 +396,22 @@ class _Generator:
             f"{found['witness_clearance']:.4g} {unit}",
             f"(>= the target {self.target:g}) from it with every link: feasible by construction.",
         ]
-        description = (f"random {self.task} problem {index} of seed {self.seed}: the least-norm motion "
-                       f"hits the sphere, a witness motion clears it by {found['witness_clearance']:.3g}")
-        text = _scene_text(lines_robot=_robot_block(spec, self.task, q0, self.urdf_out), spec=spec,
-                           name=name, path=path.lines,
-                           obstacles=[_sphere_entry("ball", found["center"], found["radius"])],
-                           target=self.target, header=header, scheme="global-costate", meta=meta,
-                           description=description)
+        description = (
+            f"random {self.task} problem {index} of seed {self.seed}: the least-norm motion "
+            f"hits the sphere, a witness motion clears it by {found['witness_clearance']:.3g}"
+        )
+        text = _scene_text(
+            lines_robot=_robot_block(spec, self.task, q0, self.urdf_out),
+            spec=spec,
+            name=name,
+            path=path.lines,
+            obstacles=[_sphere_entry("ball", found["center"], found["radius"])],
+            target=self.target,
+            header=header,
+            scheme="global-costate",
+            meta=meta,
+            description=description,
+        )
         return text, meta
 
     def _write(self, index, name, q0, path, found, q_w, attempts) -> GeneratedProblem | None:
@@ -384,8 +425,10 @@ class _Generator:
         np.save(witness_path, np.ascontiguousarray(q_w, dtype=np.float64))
         problem = load(yaml_path, scheme="least-norm")
         measured = float(np.min(make_scheme(problem).solve(problem).trajectory.clearance))
-        if not (-DEPTH_RANGE[1] * s - 1e-9 <= measured <= -DEPTH_RANGE[0] * s + 1e-9) or \
-                abs(measured - found["least_norm_clearance"]) > 1e-6 * s:
+        if (
+            not (-DEPTH_RANGE[1] * s - 1e-9 <= measured <= -DEPTH_RANGE[0] * s + 1e-9)
+            or abs(measured - found["least_norm_clearance"]) > 1e-6 * s
+        ):
             yaml_path.unlink()
             witness_path.unlink()
             return None

@@ -52,12 +52,14 @@ class PinkFollower:
         self.model = robot.model
         self.data = robot.model.createData()
         self.collision_model = _pair_geometry(problem) if barrier else None
-        self.collision_data = (pin.GeometryData(self.collision_model) if barrier else None)
+        self.collision_data = pin.GeometryData(self.collision_model) if barrier else None
         self.frame = robot.end_effector
-        self.tasks = [pink.FrameTask(self.frame, position_cost=1.0, orientation_cost=0.0),
-                      pink.PostureTask(cost=1e-3)]
-        self.barriers = ([SelfCollisionBarrier(n_collision_pairs=len(self.collision_model.collisionPairs),
-                                               d_min=0.02)] if barrier else [])
+        self.tasks = [pink.FrameTask(self.frame, position_cost=1.0, orientation_cost=0.0), pink.PostureTask(cost=1e-3)]
+        self.barriers = (
+            [SelfCollisionBarrier(n_collision_pairs=len(self.collision_model.collisionPairs), d_min=0.02)]
+            if barrier
+            else []
+        )
         self.limits = None if limits else []
         self.solver = solver()
         self.dt = float(problem.path.dt)
@@ -67,9 +69,13 @@ class PinkFollower:
         """Run the path once from q0; the configurations reached, (N+1, nq)."""
         pink, pin = self._pink, self._pin
         problem = self.problem
-        configuration = pink.Configuration(self.model, self.data, problem.q0.copy(),
-                                           collision_model=self.collision_model,
-                                           collision_data=self.collision_data)
+        configuration = pink.Configuration(
+            self.model,
+            self.data,
+            problem.q0.copy(),
+            collision_model=self.collision_model,
+            collision_data=self.collision_data,
+        )
         frame_task, posture = self.tasks
         posture.set_target(problem.q0)
         start = configuration.get_transform_frame_to_world(self.frame)
@@ -81,8 +87,15 @@ class PinkFollower:
             position = start.translation.copy()
             position[rows] = targets[k]
             frame_task.set_target(pin.SE3(start.rotation, position))
-            velocity = pink.solve_ik(configuration, self.tasks, self.dt, solver=self.solver,
-                                     limits=self.limits, barriers=self.barriers, safety_break=False)
+            velocity = pink.solve_ik(
+                configuration,
+                self.tasks,
+                self.dt,
+                solver=self.solver,
+                limits=self.limits,
+                barriers=self.barriers,
+                safety_break=False,
+            )
             configuration.integrate_inplace(velocity, self.dt)  # also updates the kinematics
             out[k] = configuration.q
         return out
@@ -90,9 +103,11 @@ class PinkFollower:
 
 def followers(problem) -> dict[str, PinkFollower]:
     """The pink variants measured: default limits, no limits, default limits + barrier."""
-    return {"plain": PinkFollower(problem, barrier=False),
-            "unlimited": PinkFollower(problem, barrier=False, limits=False),
-            "barrier": PinkFollower(problem, barrier=True)}
+    return {
+        "plain": PinkFollower(problem, barrier=False),
+        "unlimited": PinkFollower(problem, barrier=False, limits=False),
+        "barrier": PinkFollower(problem, barrier=True),
+    }
 
 
 def rows(name: str, problem, followers: dict, best: dict, *, least_norm_us: float, costate_us: float) -> list:
@@ -107,14 +122,37 @@ def rows(name: str, problem, followers: dict, best: dict, *, least_norm_us: floa
     clearance = _min_clearance(problem, guarded.follow())
     solver_name = guarded.solver
     return [
-        Row(name, "pink step (frame + posture)", us["plain"], "us", ln / us["plain"],
-            "ours: least-norm step / pink", {"solver": solver_name, "limits": "default"}),
-        Row(name, "pink step, no limits", us["unlimited"], "us", ln / us["unlimited"],
-            "ours: least-norm step / pink", {"solver": solver_name, "limits": "none"}),
-        Row(name, "pink step + collision barrier", us["barrier"], "us", cs / us["barrier"],
+        Row(
+            name,
+            "pink step (frame + posture)",
+            us["plain"],
+            "us",
+            ln / us["plain"],
+            "ours: least-norm step / pink",
+            {"solver": solver_name, "limits": "default"},
+        ),
+        Row(
+            name,
+            "pink step, no limits",
+            us["unlimited"],
+            "us",
+            ln / us["unlimited"],
+            "ours: least-norm step / pink",
+            {"solver": solver_name, "limits": "none"},
+        ),
+        Row(
+            name,
+            "pink step + collision barrier",
+            us["barrier"],
+            "us",
+            cs / us["barrier"],
             "ours: costate step, one-step / pink",
-            {"solver": solver_name, "pairs": len(guarded.collision_model.collisionPairs),
-             "min_clearance_m": round(clearance, 4)}),
+            {
+                "solver": solver_name,
+                "pairs": len(guarded.collision_model.collisionPairs),
+                "min_clearance_m": round(clearance, 4),
+            },
+        ),
     ]
 
 

@@ -14,6 +14,7 @@ from .robots import RobotSpec
 
 __all__ = []
 
+
 def _num(x: float, digits: int) -> str:
     """A YAML float with at most ``digits`` decimals (always with a '.', never '-0.0')."""
     s = f"{round(float(x), digits) + 0.0:.{digits}f}".rstrip("0")
@@ -57,8 +58,7 @@ def _robot_block(spec: RobotSpec, task: str, q0: np.ndarray, urdf: str | None) -
         lines.append(f"  urdf: {urdf}")
     if spec.locked_joints:
         lines.append(f"  locked_joints: {_names(spec.locked_joints)}")
-    lines += [f"  end_effector: {spec.end_effector}", f"  task: {_names(spec.task_rows(task))}",
-              f"  q0: {_vec(q0, 6)}"]
+    lines += [f"  end_effector: {spec.end_effector}", f"  task: {_names(spec.task_rows(task))}", f"  q0: {_vec(q0, 6)}"]
     return lines
 
 
@@ -75,9 +75,19 @@ def _sphere_entry(name: str, center: np.ndarray, radius: float) -> str:
     return f"  - {{name: {name}, shape: sphere, center: {_vec(center, 4)}, radius: {_num(radius, 4)}}}"
 
 
-def _scene_text(*, lines_robot: list[str], spec: RobotSpec, name: str, path: list[str],
-                obstacles: list[str], target: float, header: list[str],
-                scheme: str, meta: dict[str, Any] | None, description: str | None) -> str:
+def _scene_text(
+    *,
+    lines_robot: list[str],
+    spec: RobotSpec,
+    name: str,
+    path: list[str],
+    obstacles: list[str],
+    target: float,
+    header: list[str],
+    scheme: str,
+    meta: dict[str, Any] | None,
+    description: str | None,
+) -> str:
     """The YAML text; ``path`` the ``path:`` block's lines, ``obstacles`` the entries of
     ``obstacles:`` (one line each, none: no obstacle)."""
     lines = [f"# {h}" if h else "#" for h in header]

@@ -71,8 +71,7 @@ class _Interleaved:
         return self.best
 
 
-def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
-                  pink: bool = False) -> list[Row]:
+def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int, pink: bool = False) -> list[Row]:
     """The rows of one built-in scene (see the module docstring); with ``pink``, pink's rows
     too, timed in the same rounds."""
     from ..io.build import load
@@ -94,12 +93,17 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
 
     timer = _Interleaved()
     timer.add("least_norm", lambda: rollout(problem, least_norm, integrator="one-step"), number=number)
-    timer.add("one-step", lambda: rollout(problem, dynamics, integrator="one-step", costate0=lambda0),
-              number=number)
-    timer.add("exact", lambda: rollout(problem, dynamics, integrator="exact", substeps=substeps,
-                                       costate0=lambda0), number=number)
-    timer.add("sensitivities", lambda: rollout(problem, dynamics, **own, costate0=lambda0, sensitivities=True),
-              number=max(1, number // 2))
+    timer.add("one-step", lambda: rollout(problem, dynamics, integrator="one-step", costate0=lambda0), number=number)
+    timer.add(
+        "exact",
+        lambda: rollout(problem, dynamics, integrator="exact", substeps=substeps, costate0=lambda0),
+        number=number,
+    )
+    timer.add(
+        "sensitivities",
+        lambda: rollout(problem, dynamics, **own, costate0=lambda0, sensitivities=True),
+        number=max(1, number // 2),
+    )
     followers = None
     if pink:
         from . import pink as pink_bench
@@ -108,8 +112,7 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
         for key, follower in followers.items():
             timer.add(f"pink {key}", follower.follow, number=number)
     best = timer.run(repeats)
-    solve = min([first_solve] + [_timed(lambda: make_scheme(problem).solve(problem))
-                                 for _ in range(solve_repeats - 1)])
+    solve = min([first_solve] + [_timed(lambda: make_scheme(problem).solve(problem)) for _ in range(solve_repeats - 1)])
 
     us = 1e6 / segments
     ln = best["least_norm"] * us
@@ -119,16 +122,39 @@ def measure_scene(name: str, *, repeats: int, number: int, solve_repeats: int,
     rows = [
         Row(name, "least-norm step", ln, "us"),
         Row(name, "costate step, one-step", one_step, "us", one_step / ln, "least-norm step"),
-        Row(name, "costate point, exact", best["exact"] * us, "us", best["exact"] * us / ln,
-            "least-norm step", {"substeps": substeps}),
-        Row(name, "sensitivities point", best["sensitivities"] * us, "us",
-            best["sensitivities"] / plain_own, f"plain rollout, {scene_integrator}",
-            {"integrator": scene_integrator}),
-        Row(name, "global solve", solve * 1e3, "ms", solve / plain_own,
+        Row(
+            name,
+            "costate point, exact",
+            best["exact"] * us,
+            "us",
+            best["exact"] * us / ln,
+            "least-norm step",
+            {"substeps": substeps},
+        ),
+        Row(
+            name,
+            "sensitivities point",
+            best["sensitivities"] * us,
+            "us",
+            best["sensitivities"] / plain_own,
             f"plain rollout, {scene_integrator}",
-            {"iterations": int(shooting.iterations), "rollouts": int(shooting.rollouts),
-             "method": shooting.method, "converged": bool(shooting.converged),
-             "integrator": scene_integrator}),
+            {"integrator": scene_integrator},
+        ),
+        Row(
+            name,
+            "global solve",
+            solve * 1e3,
+            "ms",
+            solve / plain_own,
+            f"plain rollout, {scene_integrator}",
+            {
+                "iterations": int(shooting.iterations),
+                "rollouts": int(shooting.rollouts),
+                "method": shooting.method,
+                "converged": bool(shooting.converged),
+                "integrator": scene_integrator,
+            },
+        ),
     ]
     if followers is not None:
         rows += pink_bench.rows(name, problem, followers, best, least_norm_us=ln, costate_us=one_step)
@@ -147,10 +173,15 @@ def machine() -> dict:
     import numpy
     import pinocchio
 
-    info = {"nproc": os.cpu_count(), "python": platform.python_version(),
-            "platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-            "numpy": numpy.__version__, "pinocchio": pinocchio.__version__,
-            "coal": getattr(coal, "__version__", "?")}
+    info = {
+        "nproc": os.cpu_count(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "numpy": numpy.__version__,
+        "pinocchio": pinocchio.__version__,
+        "coal": getattr(coal, "__version__", "?"),
+    }
     try:
         import pink
 
@@ -160,8 +191,13 @@ def machine() -> dict:
     return info
 
 
-def run(*, quick: bool = False, scenes: Sequence[str] = SCENES, pink: bool = True,
-        log: Callable[[str], None] = lambda line: print(line, file=sys.stderr)) -> dict:
+def run(
+    *,
+    quick: bool = False,
+    scenes: Sequence[str] = SCENES,
+    pink: bool = True,
+    log: Callable[[str], None] = lambda line: print(line, file=sys.stderr),
+) -> dict:
     """Measure ``scenes`` (and pink on :data:`PINK_SCENE`): the report as a dict."""
     repeats, number, solve_repeats = (1, 1, 1) if quick else (7, 5, 3)
     rows: list[Row] = []
@@ -174,11 +210,15 @@ def run(*, quick: bool = False, scenes: Sequence[str] = SCENES, pink: bool = Tru
                 log("bench: pink is not installed (pip install 'redundancy[bench]'): pink rows skipped")
                 with_pink = False
         log(f"bench: {name}" + (" (and pink)" if with_pink else ""))
-        rows += measure_scene(name, repeats=repeats, number=number, solve_repeats=solve_repeats,
-                              pink=with_pink)
-    return {"command": "redundancy bench" + (" --quick" if quick else ""),
-            "quick": quick, "repeats": repeats, "number": number, "machine": machine(),
-            "rows": [asdict(r) for r in rows]}
+        rows += measure_scene(name, repeats=repeats, number=number, solve_repeats=solve_repeats, pink=with_pink)
+    return {
+        "command": "redundancy bench" + (" --quick" if quick else ""),
+        "quick": quick,
+        "repeats": repeats,
+        "number": number,
+        "machine": machine(),
+        "rows": [asdict(r) for r in rows],
+    }
 
 
 def format_table(report: dict) -> str:
@@ -187,8 +227,10 @@ def format_table(report: dict) -> str:
     for r in report["rows"]:
         ratio = "" if r["ratio"] is None else f"{r['ratio']:.3g}"
         counts = ", ".join(f"{k} {v}" for k, v in r["extra"].items())
-        lines.append(f"| {r['scene']} | {r['what']} | {r['value']:.4g} {r['unit']} | {ratio} | "
-                     f"{r['ratio_to'] or ''} | {counts} |")
+        lines.append(
+            f"| {r['scene']} | {r['what']} | {r['value']:.4g} {r['unit']} | {ratio} | "
+            f"{r['ratio_to'] or ''} | {counts} |"
+        )
     return "\n".join(lines)
 
 
@@ -199,6 +241,7 @@ def write(report: dict, path: Path) -> None:
         path.write_text(json.dumps(report, indent=2) + "\n")
     else:
         m = report["machine"]
-        path.write_text(f"`{report['command']}` on {m['nproc']} cores, Python {m['python']}, "
-                        f"numpy {m['numpy']}, pinocchio {m['pinocchio']}, pink {m['pink']}\n\n"
-                        + format_table(report) + "\n")
+        path.write_text(
+            f"`{report['command']}` on {m['nproc']} cores, Python {m['python']}, "
+            f"numpy {m['numpy']}, pinocchio {m['pinocchio']}, pink {m['pink']}\n\n" + format_table(report) + "\n"
+        )

@@ -68,8 +68,14 @@ def scoreboard_figure(sets: Mapping[str, Mapping[str, dict]], path: Path | None 
                 continue
             ax.plot(median, 100.0 * rate, marker, color=colour[scheme], ms=7, ls="none", alpha=0.85)
             if not several:
-                ax.annotate(scheme, (median, 100.0 * rate), textcoords="offset points", xytext=(5, 4),
-                            fontsize=8, color=colour[scheme])
+                ax.annotate(
+                    scheme,
+                    (median, 100.0 * rate),
+                    textcoords="offset points",
+                    xytext=(5, 4),
+                    fontsize=8,
+                    color=colour[scheme],
+                )
             drawn.append(median)
     if drawn:
         ax.set_xscale("log")
@@ -81,12 +87,13 @@ def scoreboard_figure(sets: Mapping[str, Mapping[str, dict]], path: Path | None 
     ax.grid(True, which="both", alpha=0.3)
     if several:
         handles = [Line2D([], [], color=colour[s], lw=4, label=s) for s in schemes]
-        handles += [Line2D([], [], marker=_MARKERS[i % len(_MARKERS)], color="0.3", ls="none", label=label)
-                    for i, label in enumerate(sets)]
+        handles += [
+            Line2D([], [], marker=_MARKERS[i % len(_MARKERS)], color="0.3", ls="none", label=label)
+            for i, label in enumerate(sets)
+        ]
         ax.legend(handles=handles, fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     names = list(sets)
-    ax.set_title("scoreboard: " + (", ".join(names) if len(names) <= 3 else f"{len(names)} problem sets"),
-                 fontsize=10)
+    ax.set_title("scoreboard: " + (", ".join(names) if len(names) <= 3 else f"{len(names)} problem sets"), fontsize=10)
     fig.tight_layout()
     if path is not None:
         png = io.BytesIO()
@@ -102,16 +109,22 @@ def _seconds(value) -> str:
 def scoreboard_markdown(sets: Mapping[str, Mapping[str, dict]]) -> str:
     """One row per (set, scheme): successes of jobs, success rate, median and p90 solve time (s)
     and the median against least-norm's on the same problems."""
-    lines = ["| set | scheme | successes | success rate | median solve (s) | p90 solve (s) | vs least-norm |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| set | scheme | successes | success rate | median solve (s) | p90 solve (s) | vs least-norm |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for label, entries in sets.items():
         for scheme, e in sorted(entries.items()):
             rate = e.get("success_rate")
             ratio = e.get("median_solve_time_vs_least_norm")
-            lines.append(f"| {label} | {scheme} | {e.get('successes', '-')}/{e.get('jobs', '-')} | "
-                         + ("-" if rate is None else f"{100 * rate:.0f} %") + " | "
-                         + f"{_seconds(e.get('median_solve_time_s'))} | {_seconds(e.get('p90_solve_time_s'))} | "
-                         + ("-" if ratio is None or scheme == "least-norm" else f"{ratio:.3g} x") + " |")
+            lines.append(
+                f"| {label} | {scheme} | {e.get('successes', '-')}/{e.get('jobs', '-')} | "
+                + ("-" if rate is None else f"{100 * rate:.0f} %")
+                + " | "
+                + f"{_seconds(e.get('median_solve_time_s'))} | {_seconds(e.get('p90_solve_time_s'))} | "
+                + ("-" if ratio is None or scheme == "least-norm" else f"{ratio:.3g} x")
+                + " |"
+            )
     return "\n".join(lines) + "\n"
 
 

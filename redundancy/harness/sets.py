@@ -17,9 +17,18 @@ from .robots import DEFAULT_TARGET, MAX_ATTEMPTS, PATH_CLEARANCE, ROBOTS
 __all__ = ["generate_set"]
 
 
-def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: str = "position",
-                 scene: str = "sphere", clearance_target: float | None = None, max_attempts: int = MAX_ATTEMPTS,
-                 progress=None) -> list[GeneratedProblem]:
+def generate_set(
+    *,
+    robot: str,
+    count: int,
+    seed: int,
+    out: str | Path,
+    task: str = "position",
+    scene: str = "sphere",
+    clearance_target: float | None = None,
+    max_attempts: int = MAX_ATTEMPTS,
+    progress=None,
+) -> list[GeneratedProblem]:
     """Write ``count`` problems of ``robot`` ('panda', 'kinova', 'planar') and ``task``
     ('position', 'pose': the 7-DOF arms only) into ``out`` with ``index.json``. ``scene``:
     ``sphere``, one sphere on a straight path (redundancy.harness.generate), or ``clutter``, 3-8 obstacles of
@@ -32,8 +41,7 @@ def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: st
         raise ConfigError(f"unknown robot {robot!r}; use one of {', '.join(ROBOTS)}", field="--robot")
     spec = ROBOTS[robot]
     if task not in spec.tasks:
-        raise ConfigError(f"task {task!r} is not available for {robot} (use {', '.join(spec.tasks)})",
-                          field="--task")
+        raise ConfigError(f"task {task!r} is not available for {robot} (use {', '.join(spec.tasks)})", field="--task")
     if scene not in SCENE_KINDS:
         raise ConfigError(f"unknown scene {scene!r}; use one of {', '.join(SCENE_KINDS)}", field="--scene")
     if scene == "clutter" and spec.planar:
@@ -46,11 +54,15 @@ def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: st
         raise ConfigError(f"must be a positive integer (got {max_attempts!r})", field="--max-attempts")
     target = DEFAULT_TARGET * spec.scale if clearance_target is None else float(clearance_target)
     if not (0.0 < target < math.inf):
-        raise ConfigError(f"must be a positive number of model units (got {clearance_target!r})",
-                          field="--clearance-target")
+        raise ConfigError(
+            f"must be a positive number of model units (got {clearance_target!r})", field="--clearance-target"
+        )
     if target > 0.5 * PATH_CLEARANCE * spec.scale:
-        raise ConfigError(f"{target:g} is above {0.5 * PATH_CLEARANCE * spec.scale:g}, half the hand "
-                          "path's clearance: the witness could not keep it", field="--clearance-target")
+        raise ConfigError(
+            f"{target:g} is above {0.5 * PATH_CLEARANCE * spec.scale:g}, half the hand "
+            "path's clearance: the witness could not keep it",
+            field="--clearance-target",
+        )
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out} exists and is not a folder", field="--out")
@@ -58,20 +70,25 @@ def generate_set(*, robot: str, count: int, seed: int, out: str | Path, task: st
     problems = []
     with tempfile.TemporaryDirectory(prefix="redundancy-generate-") as scratch:
         kind = ClutterGenerator if scene == "clutter" else _Generator
-        generator = kind(spec, task, seed=seed, target=target, out=out, max_attempts=max_attempts,
-                         scratch=Path(scratch))
+        generator = kind(
+            spec, task, seed=seed, target=target, out=out, max_attempts=max_attempts, scratch=Path(scratch)
+        )
         for index in range(count):
             problems.append(generator.problem(index))
             if progress is not None:
                 progress(index + 1)
     index_doc = {
         "generator": "redundancy problems generate",
-        "robot": robot, "task": task, **({} if scene == "sphere" else {"scene": scene}), "seed": seed,
+        "robot": robot,
+        "task": task,
+        **({} if scene == "sphere" else {"scene": scene}),
+        "seed": seed,
         "count": count,
         "clearance_target": target,
         "units": "m" if spec.scale == 1.0 else "model units",
-        "problems": [{"name": p.name, "file": p.yaml_path.name, "witness": p.witness_path.name,
-                      "meta": p.meta} for p in problems],
+        "problems": [
+            {"name": p.name, "file": p.yaml_path.name, "witness": p.witness_path.name, "meta": p.meta} for p in problems
+        ],
     }
     (out / "index.json").write_text(json.dumps(_rounded(index_doc), indent=2) + "\n")
     return problems

@@ -44,8 +44,21 @@ from ..io.output import write_json
 from .engines import EngineSession, check_engine, run_jobs
 from .table import COLUMNS, TIME_COLUMNS, csv_cell, read_table, summarize, write_table
 
-__all__ = ["COLUMNS", "TIME_COLUMNS", "Job", "find_problems", "clearance_target", "succeeded", "run_job",
-           "sweep", "read_table", "summarize", "failed_row", "csv_cell", "scheme_list"]
+__all__ = [
+    "COLUMNS",
+    "TIME_COLUMNS",
+    "Job",
+    "find_problems",
+    "clearance_target",
+    "succeeded",
+    "run_job",
+    "sweep",
+    "read_table",
+    "summarize",
+    "failed_row",
+    "csv_cell",
+    "scheme_list",
+]
 
 TIMEOUT_EXIT = -1
 
@@ -78,8 +91,11 @@ def clearance_target(config: Path) -> float:
         return 0.0
     for block in ("meta", "scheme"):
         value = raw.get(block)
-        if isinstance(value, dict) and isinstance(value.get("clearance_target"), (int, float)) \
-                and not isinstance(value.get("clearance_target"), bool):
+        if (
+            isinstance(value, dict)
+            and isinstance(value.get("clearance_target"), (int, float))
+            and not isinstance(value.get("clearance_target"), bool)
+        ):
             return float(value["clearance_target"])
     return 0.0
 
@@ -98,8 +114,9 @@ def find_problems(set_dir: str | Path) -> list[tuple[str, Path, float]]:
             raise ConfigError(f"malformed index.json ({exc})", field="SET_DIR", source=str(index)) from None
         missing = [f.name for f in files if not f.is_file()]
         if missing:
-            raise ConfigError(f"index.json lists missing files: {', '.join(missing)}", field="SET_DIR",
-                              source=str(index))
+            raise ConfigError(
+                f"index.json lists missing files: {', '.join(missing)}", field="SET_DIR", source=str(index)
+            )
     else:
         files = sorted(folder.glob("*.yaml"))
     if not files:
@@ -135,8 +152,9 @@ def _float(value) -> float | None:
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
 
 
-def run_job(job: Job, *, out: Path, timeout: float | None = None, keep_runs: bool = False,
-            env: dict[str, str] | None = None) -> dict:
+def run_job(
+    job: Job, *, out: Path, timeout: float | None = None, keep_runs: bool = False, env: dict[str, str] | None = None
+) -> dict:
     """Run one job as ``python -m redundancy run`` in the sweep folder ``out``; its row."""
     if keep_runs:
         job_dir = out / "runs" / job.problem / job.scheme
@@ -158,18 +176,35 @@ def run_job(job: Job, *, out: Path, timeout: float | None = None, keep_runs: boo
 
 def _run(job: Job, out: Path, *, timeout: float | None, env: dict[str, str] | None) -> dict:
     """The row of one ``redundancy run`` into ``out``: its exit code, stderr and summary.json."""
-    command = [sys.executable, "-m", "redundancy", "run", str(job.config), "--scheme", job.scheme,
-               "--out", str(out), "--quiet", "--no-figures"]
+    command = [
+        sys.executable,
+        "-m",
+        "redundancy",
+        "run",
+        str(job.config),
+        "--scheme",
+        job.scheme,
+        "--out",
+        str(out),
+        "--quiet",
+        "--no-figures",
+    ]
     row = {c: None for c in COLUMNS}
-    row.update(problem=job.problem, scheme=job.scheme, clearance_target=job.clearance_target,
-               success=False)
+    row.update(problem=job.problem, scheme=job.scheme, clearance_target=job.clearance_target, success=False)
     start = time.perf_counter()
     try:
-        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout,
-                              env=env or _environment(), stdin=subprocess.DEVNULL)
+        done = subprocess.run(
+            command,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            env=env or _environment(),
+            stdin=subprocess.DEVNULL,
+        )
     except subprocess.TimeoutExpired:
-        row.update(exit_code=TIMEOUT_EXIT, error=f"timeout after {timeout:g} s",
-                   wall_time_s=time.perf_counter() - start)
+        row.update(
+            exit_code=TIMEOUT_EXIT, error=f"timeout after {timeout:g} s", wall_time_s=time.perf_counter() - start
+        )
         return row
     except OSError as exc:
         row.update(exit_code=1, error=f"cannot start the job: {exc}", wall_time_s=time.perf_counter() - start)
@@ -177,8 +212,10 @@ def _run(job: Job, out: Path, *, timeout: float | None, env: dict[str, str] | No
     row["wall_time_s"] = time.perf_counter() - start
     code = done.returncode
     if code < 0:  # killed by a signal: a crash
-        row.update(exit_code=1, error=f"killed by signal {-code}" +
-                   (f": {_one_line(done.stderr)}" if done.stderr.strip() else ""))
+        row.update(
+            exit_code=1,
+            error=f"killed by signal {-code}" + (f": {_one_line(done.stderr)}" if done.stderr.strip() else ""),
+        )
     else:
         row["exit_code"] = code
         if code != 0:
@@ -196,8 +233,11 @@ def _run(job: Job, out: Path, *, timeout: float | None, env: dict[str, str] | No
         for key in ("max_tracking_error", "joint_limit_violation", "min_self_clearance"):
             row[key] = _float(summary.get(key))
         checks = summary.get("checks") if isinstance(summary.get("checks"), dict) else {}
-        for key, check in (("max_speed_ratio", "speed"), ("max_acceleration_ratio", "acceleration"),
-                           ("max_joint_step", "step")):
+        for key, check in (
+            ("max_speed_ratio", "speed"),
+            ("max_acceleration_ratio", "acceleration"),
+            ("max_joint_step", "step"),
+        ):
             row[key] = _float((checks.get(check) or {}).get("value"))
         failed = checks.get("failed")
         row["failed_checks"] = " ".join(failed) if isinstance(failed, list) else None
@@ -216,8 +256,13 @@ def succeeded(exit_code: int, summary: dict, clearance_target: float) -> bool:
     and its minimum clearance (None in summary.json: no obstacle, inf) at least ``clearance_target``."""
     clearance = summary.get("min_clearance", None)
     clearance = math.inf if clearance is None else _float(clearance)
-    return bool(exit_code == 0 and summary.get("passed") is True and clearance is not None
-                and clearance >= clearance_target and summary.get("path_followed") is True)
+    return bool(
+        exit_code == 0
+        and summary.get("passed") is True
+        and clearance is not None
+        and clearance >= clearance_target
+        and summary.get("path_followed") is True
+    )
 
 
 # --- the sweep --------------------------------------------------------------------------------
@@ -244,15 +289,31 @@ def _schemes(schemes) -> list[str]:
 def failed_row(job: Job, message: str) -> dict:
     """The row of a job that gave no result of its own (exit code 1, ``message`` as its error)."""
     row = {c: None for c in COLUMNS}
-    row.update(problem=job.problem, scheme=job.scheme, clearance_target=job.clearance_target,
-               success=False, exit_code=1, error=message, wall_time_s=0.0)
+    row.update(
+        problem=job.problem,
+        scheme=job.scheme,
+        clearance_target=job.clearance_target,
+        success=False,
+        exit_code=1,
+        error=message,
+        wall_time_s=0.0,
+    )
     return row
 
 
-def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: int | None = 1,
-          out: str | Path, timeout: float | None = None, keep_runs: bool = False,
-          show_progress: bool | None = None, engine: str = "local", address: str | None = None,
-          figure: bool = True) -> dict:
+def sweep(
+    set_dir: str | Path,
+    *,
+    schemes="least-norm,global-costate",
+    workers: int | None = 1,
+    out: str | Path,
+    timeout: float | None = None,
+    keep_runs: bool = False,
+    show_progress: bool | None = None,
+    engine: str = "local",
+    address: str | None = None,
+    figure: bool = True,
+) -> dict:
     """Run every (problem, scheme) job of ``set_dir`` not yet in ``out/results.csv``, ``workers``
     at a time (``timeout`` s each, default none); rewrite the table and ``out/summary.json``.
     ``keep_runs``: keep each job's outputs in ``out/runs/<problem>/<scheme>``.
@@ -283,36 +344,58 @@ def sweep(set_dir: str | Path, *, schemes="least-norm,global-costate", workers: 
     out.mkdir(parents=True, exist_ok=True)
     write_table(table_path, rows)  # clean: a line cut short by a kill is gone before appending
     # a Ray worker makes its own environment (its node's package and interpreter)
-    kwargs = {"out": out, "timeout": timeout, "keep_runs": keep_runs,
-              "env": _environment() if engine == "local" else None}
+    kwargs = {
+        "out": out,
+        "timeout": timeout,
+        "keep_runs": keep_runs,
+        "env": _environment() if engine == "local" else None,
+    }
     from tqdm import tqdm
 
     show = sys.stderr.isatty() if show_progress is None else show_progress
     start = time.perf_counter()
-    with session, tqdm(total=len(pending), desc="sweep", unit="job", file=sys.stderr, disable=not show) as bar, \
-            table_path.open("a", newline="") as table, log_path.open("a") as log:
+    with (
+        session,
+        tqdm(total=len(pending), desc="sweep", unit="job", file=sys.stderr, disable=not show) as bar,
+        table_path.open("a", newline="") as table,
+        log_path.open("a") as log,
+    ):
         writer = csv.writer(table)
 
         def record(job: Job, row: dict) -> None:
             rows[job.key] = row
             writer.writerow([csv_cell(row[c]) for c in COLUMNS])
             table.flush()
-            log.write(f"{row['problem']}\t{row['scheme']}\texit {row['exit_code']}\t"
-                      f"{row['wall_time_s']:.3f} s\n")
+            log.write(f"{row['problem']}\t{row['scheme']}\texit {row['exit_code']}\t{row['wall_time_s']:.3f} s\n")
             log.flush()
             bar.update(1)
 
         if pending:
-            run_jobs(pending, run_job, kwargs, on_row=record, failed=failed_row, engine=engine,
-                     workers=workers, address=address)
+            run_jobs(
+                pending,
+                run_job,
+                kwargs,
+                on_row=record,
+                failed=failed_row,
+                engine=engine,
+                workers=workers,
+                address=address,
+            )
     write_table(table_path, rows)
     try:
         (out / ".jobs").rmdir()  # the jobs' scratch folders, all removed
     except OSError:
         pass
-    summary = {"set": str(Path(set_dir)), "jobs": len(rows), "jobs_run": len(pending),
-               "sweep_time_s": time.perf_counter() - start, "engine": engine, "workers": workers,
-               "timeout_s": timeout, "schemes": summarize(rows)}
+    summary = {
+        "set": str(Path(set_dir)),
+        "jobs": len(rows),
+        "jobs_run": len(pending),
+        "sweep_time_s": time.perf_counter() - start,
+        "engine": engine,
+        "workers": workers,
+        "timeout_s": timeout,
+        "schemes": summarize(rows),
+    }
     write_json(out / "summary.json", summary)  # whole or not at all: a kill leaves the previous one
     if figure:
         from .scoreboard import scoreboard_figure

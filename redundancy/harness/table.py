@@ -15,10 +15,26 @@ from ..files import write_file
 
 __all__ = ["COLUMNS", "TIME_COLUMNS", "csv_cell", "read_table", "write_table", "summarize"]
 
-COLUMNS = ("problem", "scheme", "exit_code", "success", "failed_checks", "min_clearance", "clearance_target",
-           "min_self_clearance", "max_tracking_error", "joint_limit_violation", "max_speed_ratio",
-           "max_acceleration_ratio", "max_joint_step", "iterations", "rollouts", "solve_time_s", "wall_time_s",
-           "error")
+COLUMNS = (
+    "problem",
+    "scheme",
+    "exit_code",
+    "success",
+    "failed_checks",
+    "min_clearance",
+    "clearance_target",
+    "min_self_clearance",
+    "max_tracking_error",
+    "joint_limit_violation",
+    "max_speed_ratio",
+    "max_acceleration_ratio",
+    "max_joint_step",
+    "iterations",
+    "rollouts",
+    "solve_time_s",
+    "wall_time_s",
+    "error",
+)
 #: the columns that vary from run to run (s)
 TIME_COLUMNS = ("solve_time_s", "wall_time_s")
 
@@ -45,8 +61,9 @@ def read_table(path: Path) -> dict[tuple[str, str], dict[str, str]]:
         if header is None:
             return {}
         if tuple(header) != COLUMNS:
-            raise ConfigError(f"{path} has other columns than a sweep's ({', '.join(COLUMNS)}); "
-                              "use another --out", field="--out")
+            raise ConfigError(
+                f"{path} has other columns than a sweep's ({', '.join(COLUMNS)}); use another --out", field="--out"
+            )
         rows = {}
         for values in reader:
             if len(values) != len(COLUMNS) or not values[0] or not values[1]:
@@ -96,7 +113,8 @@ def summarize(rows: dict[tuple[str, str], dict]) -> dict:
                 failed[check] = failed.get(check, 0) + 1
         solve = [t for t in times[s].values() if t is not None]
         entry = {
-            "jobs": len(mine), "successes": successes,
+            "jobs": len(mine),
+            "successes": successes,
             "success_rate": successes / len(mine) if mine else None,
             "exit_codes": dict(sorted(codes.items(), key=lambda kv: int(kv[0]))),
             "failed_checks": dict(sorted(failed.items())),
@@ -104,8 +122,7 @@ def summarize(rows: dict[tuple[str, str], dict]) -> dict:
             "p90_solve_time_s": float(np.percentile(solve, 90)) if solve else None,
         }
         if "least-norm" in times:
-            common = [p for p, t in times[s].items()
-                      if t is not None and times["least-norm"].get(p) is not None]
+            common = [p for p, t in times[s].items() if t is not None and times["least-norm"].get(p) is not None]
             if common:
                 base = float(np.median([times["least-norm"][p] for p in common]))
                 mine_median = float(np.median([times[s][p] for p in common]))

@@ -14,6 +14,7 @@ from .robots import LIMIT_MARGIN, NEWTON_ITERATIONS, NEWTON_TOL
 
 __all__ = ["segment_distance", "link_capsules", "witness_motion"]
 
+
 # --- geometry ---------------------------------------------------------------------------------
 def segment_distance(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from the point c (3,) to the segments a-b (..., 3), model units."""
@@ -37,8 +38,11 @@ def link_capsules(model: pin.Model, geometry_model: pin.GeometryModel, qs: np.nd
         elif isinstance(shape, coal.Sphere):
             half.append(0.0)
         else:
-            raise ConfigError(f"link geometry {g.name!r} is a {type(shape).__name__}; the generator "
-                              "measures capsules and spheres only", field="--robot")
+            raise ConfigError(
+                f"link geometry {g.name!r} is a {type(shape).__name__}; the generator "
+                "measures capsules and spheres only",
+                field="--robot",
+            )
         radius.append(float(shape.radius))
         names.append(model.frames[g.parentFrame].name)
     data = model.createData()
@@ -76,8 +80,9 @@ def _null_displacement(amplitudes: np.ndarray, s: float) -> float:
     return float(np.sum(amplitudes * (1.0 - np.cos(i * math.pi * s)) / (i * math.pi)))
 
 
-def witness_motion(problem, *, q0: np.ndarray, amplitudes: np.ndarray, direction: np.ndarray,
-                   margin: float = LIMIT_MARGIN):
+def witness_motion(
+    problem, *, q0: np.ndarray, amplitudes: np.ndarray, direction: np.ndarray, margin: float = LIMIT_MARGIN
+):
     """A joint trajectory (N+1, nq) from ``q0`` on every path point of ``problem``, inside its joint limits
     (``margin`` rad), moving D(s) = sum a_i (1 - cos(i pi s)) / (i pi) rad along the null-space
     projection of ``direction`` (renormalised, carried from step to step); with J_e's smallest

@@ -73,8 +73,7 @@ def load_config(config: str | Path) -> tuple[SceneConfig, Path]:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"cannot read config: {exc}", source=str(path)) from None
     if not isinstance(raw, dict):
-        raise ConfigError("a config must be a mapping with keys robot, obstacles, path, scheme",
-                          source=str(path))
+        raise ConfigError("a config must be a mapping with keys robot, obstacles, path, scheme", source=str(path))
     try:
         return SceneConfig.model_validate(raw), path
     except ValidationError as exc:
@@ -90,8 +89,9 @@ def load(config: str | Path, *, scheme: str | None = None) -> Problem:
     return build_problem(scene, base_dir=path.parent, source=path, scheme=scheme)
 
 
-def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = None,
-                  scheme: str | None = None) -> Problem:
+def build_problem(
+    scene: SceneConfig, *, base_dir: Path, source: Path | None = None, scheme: str | None = None
+) -> Problem:
     """Turn a validated config into a Problem: load the robot, place obstacles, make the path."""
     src = str(source) if source else None
     try:
@@ -104,31 +104,52 @@ def build_problem(scene: SceneConfig, *, base_dir: Path, source: Path | None = N
                 raise one_line(exc, prefix="--scheme") from None
         rc = scene.robot
         urdf = _relative(rc.urdf, base_dir) if rc.urdf else None
-        robot = load_robot(urdf=urdf, example_robot_data=rc.example_robot_data,
-                           package_dirs=[_relative(p, base_dir) for p in rc.package_dirs],
-                           end_effector=rc.end_effector, task=rc.task,
-                           locked_joints=rc.locked_joints, meshes=rc.meshes, limits=rc.limits,
-                           srdf=_relative(rc.srdf, base_dir) if rc.srdf else "auto")
+        robot = load_robot(
+            urdf=urdf,
+            example_robot_data=rc.example_robot_data,
+            package_dirs=[_relative(p, base_dir) for p in rc.package_dirs],
+            end_effector=rc.end_effector,
+            task=rc.task,
+            locked_joints=rc.locked_joints,
+            meshes=rc.meshes,
+            limits=rc.limits,
+            srdf=_relative(rc.srdf, base_dir) if rc.srdf else "auto",
+        )
         obstacles = build.make_obstacles([_obstacle(oc, base_dir) for oc in scene.obstacles])
         if scene.world is not None:
             obstacles += _world(scene.world, base_dir, taken={ob.name for ob in obstacles})
         starts = None
         if rc.q0 in ("ik", "free"):
             proximity = Proximity(robot, obstacles, links=rc.collidable_links, self_pairs=())
-            q0, *rest = _starts_by_ik(rc, scene.path, robot, proximity,
-                                      self_collision=scene.limits is not False and scene.limits.self_collision)
+            q0, *rest = _starts_by_ik(
+                rc,
+                scene.path,
+                robot,
+                proximity,
+                self_collision=scene.limits is not False and scene.limits.self_collision,
+            )
             starts = rest if rc.q0 == "free" else None
         else:
             q0 = np.radians(rc.q0_deg) if rc.q0_deg is not None else np.asarray(rc.q0, dtype=float)
             robot.check_configuration(q0, field="robot.q0_deg" if rc.q0_deg is not None else "robot.q0")
             if scene.path.start is not None or scene.path.start_orientation is not None:
-                raise ConfigError("path.start and path.start_orientation go with q0: ik or free (else the path "
-                                  "starts at the hand's placement at q0)", field="path.start")
-        problem = build.problem(robot=robot, q0=q0, path=_path(scene.path, robot, q0), obstacles=obstacles,
-                                collidable_links=rc.collidable_links, settings=scheme_config.to_settings(),
-                                name=scene.name or (source.stem if source else "scene"), source=source,
-                                motion_limits="off" if scene.limits is False else scene.limits.arguments(),
-                                starts=starts)
+                raise ConfigError(
+                    "path.start and path.start_orientation go with q0: ik or free (else the path "
+                    "starts at the hand's placement at q0)",
+                    field="path.start",
+                )
+        problem = build.problem(
+            robot=robot,
+            q0=q0,
+            path=_path(scene.path, robot, q0),
+            obstacles=obstacles,
+            collidable_links=rc.collidable_links,
+            settings=scheme_config.to_settings(),
+            name=scene.name or (source.stem if source else "scene"),
+            source=source,
+            motion_limits="off" if scene.limits is False else scene.limits.arguments(),
+            starts=starts,
+        )
         make_scheme(problem)  # validates the scheme's sizes against the robot now
         return problem
     except ConfigError as exc:
@@ -143,15 +164,15 @@ def _starts_by_ik(rc, pc, robot, proximity, *, self_collision: bool) -> list[np.
     rotation = None
     if robot.has_orientation:
         if pc.start_orientation is None:
-            raise ConfigError(f"q0: {rc.q0} on a pose task needs the first orientation (w, x, y, z)",
-                              field="path.start_orientation")
+            raise ConfigError(
+                f"q0: {rc.q0} on a pose task needs the first orientation (w, x, y, z)", field="path.start_orientation"
+            )
         w, x, y, z = pc.start_orientation
         if abs(np.linalg.norm(pc.start_orientation) - 1.0) > 1e-6:
             raise ConfigError("must be a unit quaternion (w, x, y, z)", field="path.start_orientation")
         rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()
     elif pc.start_orientation is not None:
-        raise ConfigError(f"the task [{', '.join(robot.task)}] has no orientation rows",
-                          field="path.start_orientation")
+        raise ConfigError(f"the task [{', '.join(robot.task)}] has no orientation rows", field="path.start_orientation")
     ik = rc.ik or IKConfig()
     start = np.asarray(pc.start, dtype=float)[robot.point_rows]
     options = dict(seeds=ik.seeds, seed=ik.seed, margin=ik.margin, self_collision=self_collision)
@@ -172,18 +193,26 @@ def _obstacle(oc, base_dir: Path) -> dict:
     sizes = {k: getattr(oc, k) for k in keys if getattr(oc, k, None) is not None}
     if "file" in sizes:
         sizes["file"] = _relative(sizes["file"], base_dir)
-    return {"shape": oc.shape, "name": oc.name, "center": np.array(oc.center, dtype=float),
-            "rotation": oc.rotation(), "motion": oc.motion.model_dump() if oc.motion else None, **sizes}
+    return {
+        "shape": oc.shape,
+        "name": oc.name,
+        "center": np.array(oc.center, dtype=float),
+        "rotation": oc.rotation(),
+        "motion": oc.motion.model_dump() if oc.motion else None,
+        **sizes,
+    }
 
 
 def _world(wc, base_dir: Path, *, taken: set[str]) -> list:
     """The obstacles of ``world:`` (a cell's URDF), their names checked against ``taken``."""
-    obstacles = build.world_obstacles(_relative(wc.urdf, base_dir), meshes=wc.meshes,
-                                      package_dirs=[_relative(p, base_dir) for p in wc.package_dirs])
+    obstacles = build.world_obstacles(
+        _relative(wc.urdf, base_dir), meshes=wc.meshes, package_dirs=[_relative(p, base_dir) for p in wc.package_dirs]
+    )
     twice = sorted(taken & {ob.name for ob in obstacles})
     if twice:
-        raise ConfigError(f"the world's links {', '.join(twice)} are named like obstacles of the config",
-                          field="world.urdf")
+        raise ConfigError(
+            f"the world's links {', '.join(twice)} are named like obstacles of the config", field="world.urdf"
+        )
     return obstacles
 
 
@@ -197,14 +226,16 @@ def _path(pc, robot, q0: np.ndarray) -> paths_module.TaskPath:
     elif isinstance(pc, PolylinePathConfig):
         key = "path.waypoints"
         if pc.segments < len(pc.waypoints):
-            raise ConfigError(f"{pc.segments} segments for {len(pc.waypoints)} legs: need at least "
-                              "one per leg", field="path.segments")
+            raise ConfigError(
+                f"{pc.segments} segments for {len(pc.waypoints)} legs: need at least one per leg", field="path.segments"
+            )
         points = paths_module.polyline_points(p0, np.array(pc.waypoints), segments=pc.segments)
     else:
         key = "path.axis"
         angle = np.radians(pc.angle_deg) if pc.angle_deg is not None else float(pc.angle)
-        points = paths_module.arc_points(p0, center=np.array(pc.center), axis=np.array(pc.axis),
-                                         angle=angle, segments=pc.segments)
+        points = paths_module.arc_points(
+            p0, center=np.array(pc.center), axis=np.array(pc.axis), angle=angle, segments=pc.segments
+        )
     position_rows = list(robot.point_rows)
     for axis in range(3):
         if axis in position_rows:
@@ -220,11 +251,15 @@ def _path(pc, robot, q0: np.ndarray) -> paths_module.TaskPath:
             raise ConfigError(f"{detail} is not a task row of [{', '.join(robot.task)}]", field=key)
     rotation = pc.rotation_vector()
     if rotation is not None and not robot.has_orientation:
-        raise ConfigError(f"the task [{', '.join(robot.task)}] has no orientation rows (rx, ry, rz)",
-                          field="path.rotation" if pc.rotation is not None else "path.rotation_deg")
-    path = paths_module.task_path(points, position_rows=position_rows, dt=pc.step_time,
-                                  start_rotation=start.rotation if robot.has_orientation else None,
-                                  rotation=rotation)
+        raise ConfigError(
+            f"the task [{', '.join(robot.task)}] has no orientation rows (rx, ry, rz)",
+            field="path.rotation" if pc.rotation is not None else "path.rotation_deg",
+        )
+    path = paths_module.task_path(
+        points,
+        position_rows=position_rows,
+        dt=pc.step_time,
+        start_rotation=start.rotation if robot.has_orientation else None,
+        rotation=rotation,
+    )
     return dataclasses.replace(path, timing=pc.timing) if pc.timing != "fixed" else path
-
-

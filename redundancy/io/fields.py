@@ -8,8 +8,19 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
-__all__ = ["Number", "NonNegative", "Positive", "PositiveInt", "AboveOne", "AtLeastOne", "Vector3", "Quaternion",
-           "Name", "Strict", "no_bool"]
+__all__ = [
+    "Number",
+    "NonNegative",
+    "Positive",
+    "PositiveInt",
+    "AboveOne",
+    "AtLeastOne",
+    "Vector3",
+    "Quaternion",
+    "Name",
+    "Strict",
+    "no_bool",
+]
 
 
 def no_bool(value: Any) -> Any:

@@ -15,11 +15,19 @@ from .schema import TAGGED_MEMBERS, SceneConfig
 __all__ = ["one_line"]
 
 #: discriminator values pydantic inserts into error locations: the tags of the tagged unions
-_TAGS = {typing.get_args(member.model_fields[key].annotation)[0]
-         for member in TAGGED_MEMBERS for key in ("shape", "type") if key in member.model_fields}
+_TAGS = {
+    typing.get_args(member.model_fields[key].annotation)[0]
+    for member in TAGGED_MEMBERS
+    for key in ("shape", "type")
+    if key in member.model_fields
+}
 #: the fields that hold a tagged union: a tag follows them in a location (after a list index)
-_UNION_FIELDS = {name for model in (SceneConfig, *TAGGED_MEMBERS) for name, info in model.model_fields.items()
-                 if info.discriminator or "discriminator=" in repr(info.annotation)}
+_UNION_FIELDS = {
+    name
+    for model in (SceneConfig, *TAGGED_MEMBERS)
+    for name, info in model.model_fields.items()
+    if info.discriminator or "discriminator=" in repr(info.annotation)
+}
 
 
 def _without_tags(raw) -> list:
@@ -56,7 +64,7 @@ def one_line(exc: ValidationError, *, source: str | None = None, prefix: str | N
         expected = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
         exact = _fixed_length(loc)
         got = ctx.get("actual_length", len(value) if hasattr(value, "__len__") else "?")
-        bound = exact or ('at least ' if kind == 'too_short' else 'at most ') + str(expected)
+        bound = exact or ("at least " if kind == "too_short" else "at most ") + str(expected)
         message = f"expected {bound} values, got {got}"
     elif kind == "greater_than":
         message = f"must be > {ctx.get('gt')} (got {value!r})"

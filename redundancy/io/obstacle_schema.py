@@ -13,9 +13,20 @@ from pydantic import Field, model_validator
 
 from .fields import Name, Positive, Strict as _Strict, Vector3
 
-__all__ = ["LinearMotionConfig", "WaypointMotionConfig", "MotionConfig", "SphereConfig", "BoxConfig",
-           "CapsuleConfig", "CylinderConfig", "MeshConfig", "PointsConfig", "ObstacleConfig", "WorldConfig",
-           "OBSTACLE_MEMBERS"]
+__all__ = [
+    "LinearMotionConfig",
+    "WaypointMotionConfig",
+    "MotionConfig",
+    "SphereConfig",
+    "BoxConfig",
+    "CapsuleConfig",
+    "CylinderConfig",
+    "MeshConfig",
+    "PointsConfig",
+    "ObstacleConfig",
+    "WorldConfig",
+    "OBSTACLE_MEMBERS",
+]
 
 
 class LinearMotionConfig(_Strict):
@@ -106,12 +117,15 @@ class MeshConfig(_ObstacleBase):
     center: Vector3 = Field([0.0, 0.0, 0.0], description="world, the file's origin at t = 0")
     file: FilePath = Field(description="STL, OBJ, DAE or PLY, relative to the config")
     scale: Positive | Annotated[list[Positive], Field(min_length=3, max_length=3)] = Field(
-        1.0, description="file units -> model units, one factor or one per axis")
+        1.0, description="file units -> model units, one factor or one per axis"
+    )
     mode: Literal["convex", "decomposed", "raw"] | None = Field(
-        None, description="its convex hull (default), a convex decomposition (CoACD) or the raw triangles")
+        None, description="its convex hull (default), a convex decomposition (CoACD) or the raw triangles"
+    )
     decompose: bool | None = Field(None, description="true: mode decomposed")
     concavity: Annotated[float, Field(gt=0, le=1)] | None = Field(
-        None, description="CoACD's concavity threshold (mode decomposed; default 0.05)")
+        None, description="CoACD's concavity threshold (mode decomposed; default 0.05)"
+    )
 
     @model_validator(mode="after")
     def _decomposed(self) -> MeshConfig:
@@ -132,8 +146,9 @@ class PointsConfig(_ObstacleBase):
     resolution: Positive = Field(description="octree cell size, model units")
 
 
-ObstacleConfig = Annotated[SphereConfig | BoxConfig | CapsuleConfig | CylinderConfig | MeshConfig | PointsConfig,
-                           Field(discriminator="shape")]
+ObstacleConfig = Annotated[
+    SphereConfig | BoxConfig | CapsuleConfig | CylinderConfig | MeshConfig | PointsConfig, Field(discriminator="shape")
+]
 
 
 class WorldConfig(_Strict):
@@ -146,6 +161,13 @@ class WorldConfig(_Strict):
 
 
 #: the obstacle members of the tagged unions, for messages
-OBSTACLE_MEMBERS = (SphereConfig, BoxConfig, CapsuleConfig, CylinderConfig, MeshConfig, PointsConfig,
-                    LinearMotionConfig, WaypointMotionConfig)
-
+OBSTACLE_MEMBERS = (
+    SphereConfig,
+    BoxConfig,
+    CapsuleConfig,
+    CylinderConfig,
+    MeshConfig,
+    PointsConfig,
+    LinearMotionConfig,
+    WaypointMotionConfig,
+)

@@ -66,4 +66,3 @@ def write_json(path: Path, payload: Mapping) -> Path:
     """JSON without NaN or infinity (a non-finite number is a bug, and raises), written whole or
     not at all (:func:`redundancy.files.write_file`)."""
     return write_file(path, json.dumps(payload, indent=2, allow_nan=False) + "\n")
-

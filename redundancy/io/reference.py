@@ -39,8 +39,10 @@ DEFAULTS_FROM = {
     schema.LimitsConfig: _limits.motion_limits,
 }
 #: config key -> its name where the default lives, where the two differ
-RENAMED = {(schema.LimitsConfig, "max_joint_step_deg"): "max_step_deg",
-           (schema.DPConfig, "max_joint_step_deg"): "max_joint_step"}
+RENAMED = {
+    (schema.LimitsConfig, "max_joint_step_deg"): "max_step_deg",
+    (schema.DPConfig, "max_joint_step_deg"): "max_joint_step",
+}
 
 
 @dataclass(frozen=True)
@@ -91,8 +93,11 @@ def undocumented(root: type[BaseModel] = schema.SceneConfig) -> list[str]:
     missing = []
     for s in sections(root):
         where = s.path + (f" ({s.tag[0]}: {s.tag[1]})" if s.tag else "")
-        missing += [f"{where}.{name}" if where else name
-                    for name, info in s.model.model_fields.items() if not (info.description or "").strip()]
+        missing += [
+            f"{where}.{name}" if where else name
+            for name, info in s.model.model_fields.items()
+            if not (info.description or "").strip()
+        ]
     return missing
 
 
@@ -115,9 +120,19 @@ def render(root: type[BaseModel] = schema.SceneConfig, *, heading_level: int = 2
             if _is_list(info.annotation):
                 path += "[]"
             links = {m: anchors.get((m, path)) for m in _models(info.annotation)}
-            lines.append("| " + " | ".join(_cell(c) for c in (
-                f"`{name}`", type_text(info.annotation, info.metadata, links), _default(s.model, name, info),
-                plain(info.description or ""))) + " |")
+            lines.append(
+                "| "
+                + " | ".join(
+                    _cell(c)
+                    for c in (
+                        f"`{name}`",
+                        type_text(info.annotation, info.metadata, links),
+                        _default(s.model, name, info),
+                        plain(info.description or ""),
+                    )
+                )
+                + " |"
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -143,16 +158,24 @@ def type_text(annotation: Any, metadata: list | tuple = (), links: dict | None =
     if origin is list:
         inner = type_text(args[0], (), links) if args else "any"
         lo, hi = constraints.get("min_length"), constraints.get("max_length")
-        count = (f"{lo} " if lo is not None and lo == hi else
-                 f"{lo} or more " if lo else f"at most {hi} " if hi is not None else "")
+        count = (
+            f"{lo} "
+            if lo is not None and lo == hi
+            else f"{lo} or more "
+            if lo
+            else f"at most {hi} "
+            if hi is not None
+            else ""
+        )
         return f"list of {count}({inner})" if " " in inner else f"list of {count}{_plural(inner)}"
     if origin is dict:
         return f"mapping of {type_text(args[0], (), links)} to {type_text(args[1], (), links)}"
     if _is_model(annotation):
         link = links.get(annotation)
         return f"[mapping](#{link})" if link else "mapping"
-    base = {float: "number", int: "integer", str: "string", bool: "boolean", Any: "any"}.get(annotation,
-                                                                                        str(annotation))
+    base = {float: "number", int: "integer", str: "string", bool: "boolean", Any: "any"}.get(
+        annotation, str(annotation)
+    )
     if annotation is str and constraints.get("pattern"):
         base = "name (letters, digits, `_`, `-`, `.`)"
     elif annotation is str and constraints.get("min_length"):
@@ -209,9 +232,15 @@ def _discriminator(models: list) -> str | None:
     if len(models) < 2:
         return None
     common = set.intersection(*(set(m.model_fields) for m in models))
-    return next((k for k in sorted(common)
-                 if all(typing.get_origin(m.model_fields[k].annotation) is Literal for m in models)
-                 and len({_tag_value(m, k) for m in models}) == len(models)), None)  # one value each
+    return next(
+        (
+            k
+            for k in sorted(common)
+            if all(typing.get_origin(m.model_fields[k].annotation) is Literal for m in models)
+            and len({_tag_value(m, k) for m in models}) == len(models)
+        ),
+        None,
+    )  # one value each
 
 
 def _tag_value(model, key) -> str:
@@ -281,6 +310,7 @@ def _constants(text: str) -> str:
             if isinstance(getattr(module, name, None), (int, float)):
                 return f"{name} ({_yaml(getattr(module, name))})"
         return name
+
     return re.sub(r"\b[A-Z][A-Z0-9]*(?:_[A-Z0-9]+)+\b", value, text)
 
 
@@ -301,12 +331,12 @@ def _yaml(value) -> str:
 # --- text -------------------------------------------------------------------------------------
 def plain(text: str) -> str:
     """Docstring text as Markdown: Sphinx roles (``:class:`~a.B```) as code, ``B`` or ``a.B``."""
-    return re.sub(r":\w+:`(~?)([^`]+)`",
-                  lambda m: f"`{m.group(2).rsplit('.', 1)[-1] if m.group(1) else m.group(2)}`", text)
+    return re.sub(
+        r":\w+:`(~?)([^`]+)`", lambda m: f"`{m.group(2).rsplit('.', 1)[-1] if m.group(1) else m.group(2)}`", text
+    )
 
 
 def _cell(text: str) -> str:
     """One table cell: one line, pipes escaped outside code spans."""
     parts = re.split(r"(`+[^`]*`+)", " ".join(text.split()))
-    return "".join(p if p.startswith("`") else
-                   p.replace("|", "\\|").replace("<", "&lt;") for p in parts)
+    return "".join(p if p.startswith("`") else p.replace("|", "\\|").replace("<", "&lt;") for p in parts)

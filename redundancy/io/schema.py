@@ -41,9 +41,25 @@ from .obstacle_schema import (
 )
 
 __all__ = [
-    "SceneConfig", "RobotConfig", "IKConfig", "SphereConfig", "BoxConfig", "CapsuleConfig", "CylinderConfig",
-    "MeshConfig", "PointsConfig", "WorldConfig", "LinearMotionConfig", "WaypointMotionConfig", "LinePathConfig",
-    "PolylinePathConfig", "ArcPathConfig", "SchemeConfig", "ShootingConfig", "LimitsConfig", "LocalConfig",
+    "SceneConfig",
+    "RobotConfig",
+    "IKConfig",
+    "SphereConfig",
+    "BoxConfig",
+    "CapsuleConfig",
+    "CylinderConfig",
+    "MeshConfig",
+    "PointsConfig",
+    "WorldConfig",
+    "LinearMotionConfig",
+    "WaypointMotionConfig",
+    "LinePathConfig",
+    "PolylinePathConfig",
+    "ArcPathConfig",
+    "SchemeConfig",
+    "ShootingConfig",
+    "LimitsConfig",
+    "LocalConfig",
     "DirectConfig",
     "TAGGED_MEMBERS",
 ]
@@ -57,8 +73,11 @@ class IKConfig(_Strict):
     seeds: PositiveInt = Field(64, description="random postures tried")
     seed: Annotated[int, BeforeValidator(_no_bool), Field(ge=0)] = Field(0, description="of numpy's generator")
     margin: NonNegative = Field(0.01, description="rad each iterate keeps inside every joint limit")
-    starts: PositiveInt = Field(4, description="with ``q0: free``: the most distinct starts the solve tries, "
-                                "the clearest first (dp takes any IK solution)")
+    starts: PositiveInt = Field(
+        4,
+        description="with ``q0: free``: the most distinct starts the solve tries, "
+        "the clearest first (dp takes any IK solution)",
+    )
 
 
 class RobotConfig(_Strict):
@@ -70,18 +89,26 @@ class RobotConfig(_Strict):
     end_effector: Annotated[str, Field(min_length=1)] = Field(description="a frame of the model")
     task: Annotated[list[str], Field(min_length=1)] = Field(description="rows among x, y, z (then rx, ry, rz)")
     q0: list[Number] | Literal["ik", "free"] | None = Field(
-        None, description="rad, or ``ik``: from the path's start pose, or ``free``: the solve chooses among "
-        "IK solutions of it")
+        None,
+        description="rad, or ``ik``: from the path's start pose, or ``free``: the solve chooses among "
+        "IK solutions of it",
+    )
     q0_deg: list[Number] | None = Field(None, description="or the start in degrees")
     collidable_links: Annotated[list[str], Field(min_length=1)] | None = Field(
-        None, description="links paired with the obstacles; default: every link with collision geometry")
+        None, description="links paired with the obstacles; default: every link with collision geometry"
+    )
     limits: dict[str, Annotated[list[Number], Field(min_length=2, max_length=2)]] | None = Field(
-        None, description="replace joint position limits: {joint name: [lower, upper]} in rad")
-    locked_joints: list[str] | dict[str, Number] = Field([], description="joints removed from the model: "
-                                                         "names (fixed at 0, clamped into their limits) or name: value")
+        None, description="replace joint position limits: {joint name: [lower, upper]} in rad"
+    )
+    locked_joints: list[str] | dict[str, Number] = Field(
+        [], description="joints removed from the model: names (fixed at 0, clamped into their limits) or name: value"
+    )
     meshes: Literal["convex", "raw"] = Field("convex", description="mesh collision geometry: convex hulls or raw")
-    srdf: str | None = Field(None, description="SRDF whose disabled pairs are not checked for self-collision "
-                             "(relative path); default: beside the URDF, else example-robot-data's, else generated")
+    srdf: str | None = Field(
+        None,
+        description="SRDF whose disabled pairs are not checked for self-collision "
+        "(relative path); default: beside the URDF, else example-robot-data's, else generated",
+    )
     ik: IKConfig | None = Field(None, description="with ``q0: ik`` or ``free``: how the start is searched")
 
     @model_validator(mode="after")
@@ -101,15 +128,23 @@ class _PathBase(_Strict):
     segments: PositiveInt = Field(description="path segments; one more path points")
     dt: Positive | None = Field(None, description="s per segment")
     duration: Positive | None = Field(None, description="or s for the whole path")
-    timing: Literal["fixed", "free"] = Field("fixed", description="``fixed``: the times are the task's; "
-                                             "``free``: a nominal timing for the solve, the motion then retimed "
-                                             "under the speed and acceleration limits (TOPP-RA)")
+    timing: Literal["fixed", "free"] = Field(
+        "fixed",
+        description="``fixed``: the times are the task's; "
+        "``free``: a nominal timing for the solve, the motion then retimed "
+        "under the speed and acceleration limits (TOPP-RA)",
+    )
     rotation: Vector3 | None = Field(None, description="pose tasks: world rotation vector over the path, rad")
     rotation_deg: Vector3 | None = Field(None, description="or in degrees")
-    start: Vector3 | None = Field(None, description="the path's first position (world), required with ``q0: ik`` "
-                                  "or ``free``; else it starts at the hand")
-    start_orientation: Quaternion | None = Field(None, description="with ``q0: ik`` or ``free`` on a pose task: the "
-                                                 "first orientation, a unit quaternion (w, x, y, z)")
+    start: Vector3 | None = Field(
+        None,
+        description="the path's first position (world), required with ``q0: ik`` "
+        "or ``free``; else it starts at the hand",
+    )
+    start_orientation: Quaternion | None = Field(
+        None,
+        description="with ``q0: ik`` or ``free`` on a pose task: the first orientation, a unit quaternion (w, x, y, z)",
+    )
 
     @model_validator(mode="after")
     def _one_of(self):
@@ -168,8 +203,7 @@ class ArcPathConfig(_PathBase):
         return self
 
 
-PathConfig = Annotated[LinePathConfig | PolylinePathConfig | ArcPathConfig,
-                       Field(discriminator="type")]
+PathConfig = Annotated[LinePathConfig | PolylinePathConfig | ArcPathConfig, Field(discriminator="type")]
 
 
 class ShootingConfig(_Strict):
@@ -177,7 +211,8 @@ class ShootingConfig(_Strict):
     defaults of :class:`~redundancy.settings.ShootingSettings`."""
 
     method: Literal["influence", "newton", "newton-watchdog", "newton-broyden"] | None = Field(
-        None, description="the update of lambda(t0); default: newton where Q is given, else newton-broyden")
+        None, description="the update of lambda(t0); default: newton where Q is given, else newton-broyden"
+    )
     sensitivities: Literal["exact", "finite-difference"] | None = Field(None, description="newton's Jacobian")
     tol: Positive | None = Field(None, description="on |lambda(t1) - lambda_f|")
     max_iterations: PositiveInt | None = Field(None, description="iterations before it stops unconverged")
@@ -200,7 +235,8 @@ class LimitsConfig(_Strict):
     speed_scale: Positive | None = Field(None, description="x the URDF's velocity limits")
     speed: bool = Field(True, description="false: no speed limit")
     acceleration: list[Positive] | dict[str, Positive] | Literal[False] | None = Field(
-        None, description="rad/s^2, one per joint or joint name -> value; false: none; default: the datasheet's")
+        None, description="rad/s^2, one per joint or joint name -> value; false: none; default: the datasheet's"
+    )
     max_joint_step_deg: Positive | Literal[False] | None = Field(None, description="deg per path point; false: none")
     self_collision: bool = Field(True, description="check and avoid the robot's self pairs (robot.srdf)")
 
@@ -278,9 +314,13 @@ class SchemeConfig(_Strict):
     clearance_target: Number | None = Field(None, description="raise the weights until min clearance >= this")
     growth: AboveOne | None = Field(None, description="weight factor per fixed continuation step")
     max_weight_scale: AtLeastOne | None = Field(None, description="the continuation gives up beyond this scale")
-    start_processes: PositiveInt | None = Field(None, description=(
-        "the global scheme's attempts at once, each in a process; "
-        "default: one per core from the command line, 1 in the library"))
+    start_processes: PositiveInt | None = Field(
+        None,
+        description=(
+            "the global scheme's attempts at once, each in a process; "
+            "default: one per core from the command line, 1 in the library"
+        ),
+    )
     effort_budget: Positive | None = Field(None, description="plain rollouts the global scheme may spend")
     shooting: ShootingConfig | None = Field(None, description="how lambda(t0) is found")
     dp: DPConfig | None = Field(None, description="the dp oracle's grid")
@@ -291,8 +331,10 @@ class SchemeConfig(_Strict):
     @classmethod
     def _moved(cls, data):
         if isinstance(data, dict) and "joint_limits" in data:
-            raise ValueError("scheme.joint_limits is gone: joint limits hold by default; set the margin "
-                             "as limits.margin (or turn every limit off with limits: off)")
+            raise ValueError(
+                "scheme.joint_limits is gone: joint limits hold by default; set the margin "
+                "as limits.margin (or turn every limit off with limits: off)"
+            )
         return data
 
     @model_validator(mode="after")
@@ -326,8 +368,9 @@ class SceneConfig(_Strict):
     obstacles: list[ObstacleConfig] = Field([], description="each paired with every collidable link")
     world: WorldConfig | None = Field(None, description="a cell's URDF: its fixed collision geometry as obstacles")
     path: PathConfig = Field(description="the end-effector's path, from its position at q0")
-    limits: LimitsConfig | Literal[False] = Field(LimitsConfig(), description="what the robot can run; false "
-                                                  "(``off``): no limits (default: every limit on)")
+    limits: LimitsConfig | Literal[False] = Field(
+        LimitsConfig(), description="what the robot can run; false (``off``): no limits (default: every limit on)"
+    )
     scheme: SchemeConfig = Field(description="the redundancy resolution and its settings")
     meta: dict[str, Any] | None = Field(None, description="free-form metadata (a generated problem's seed, ...)")
 

@@ -73,13 +73,16 @@ class KinematicDerivatives:
     def __init__(self, model: pin.Model) -> None:
         for j in range(1, model.njoints):
             if model.nvs[j] != 1 or model.nqs[j] != 1:
-                raise ModelError(f"exact sensitivities need 1-DOF joints; joint "
-                                 f"{model.names[j]!r} has nq={model.nqs[j]}, nv={model.nvs[j]}",
-                                 field="scheme.shooting.sensitivities")
+                raise ModelError(
+                    f"exact sensitivities need 1-DOF joints; joint "
+                    f"{model.names[j]!r} has nq={model.nqs[j]}, nv={model.nvs[j]}",
+                    field="scheme.shooting.sensitivities",
+                )
         self.model = model
         n = model.nv
-        self.column_joint = np.array([next(j for j in range(1, model.njoints) if model.idx_vs[j] == c)
-                                      for c in range(n)])
+        self.column_joint = np.array(
+            [next(j for j in range(1, model.njoints) if model.idx_vs[j] == c) for c in range(n)]
+        )
         ancestors = np.zeros((n, n), dtype=bool)
         for i in range(n):
             for j in range(n):
@@ -129,17 +132,23 @@ class KinematicDerivatives:
     def point_jacobians(self, S: np.ndarray, masks: np.ndarray, points: np.ndarray) -> np.ndarray:
         """(P, 3, nv): J_p = V + W x p of body-fixed points ``points`` (P, 3) on the bodies
         whose :meth:`supports` are ``masks`` (P, nv)."""
-        return (S[:3] + (S.take(_W1, axis=0) * points.take(_R2, axis=1)[:, :, None]
-                         - S.take(_W2, axis=0) * points.take(_R1, axis=1)[:, :, None])) * masks[:, None, :]
+        return (
+            S[:3]
+            + (
+                S.take(_W1, axis=0) * points.take(_R2, axis=1)[:, :, None]
+                - S.take(_W2, axis=0) * points.take(_R1, axis=1)[:, :, None]
+            )
+        ) * masks[:, None, :]
 
-    def point_jacobian_derivative(self, S: np.ndarray, dS: np.ndarray, joint: int,
-                                  point: np.ndarray, Jp: np.ndarray) -> np.ndarray:
+    def point_jacobian_derivative(
+        self, S: np.ndarray, dS: np.ndarray, joint: int, point: np.ndarray, Jp: np.ndarray
+    ) -> np.ndarray:
         """d J_p / dq_i for the body-fixed point, shape (nv, 3, nv)."""
-        return self.point_jacobian_derivatives(S, dS, self.supports([joint]), np.reshape(point, (1, 3)),
-                                               Jp[None])[0]
+        return self.point_jacobian_derivatives(S, dS, self.supports([joint]), np.reshape(point, (1, 3)), Jp[None])[0]
 
-    def point_jacobian_derivatives(self, S: np.ndarray, dS: np.ndarray, masks: np.ndarray,
-                                   points: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+    def point_jacobian_derivatives(
+        self, S: np.ndarray, dS: np.ndarray, masks: np.ndarray, points: np.ndarray, velocities: np.ndarray
+    ) -> np.ndarray:
         """(P, nv, 3, nv): d/dq_i of the Jacobians of the points ``points`` (P, 3) on the bodies
         of ``masks`` (P, nv), whose velocities per column are ``velocities`` (P, 3, nv): J_p for a
         body-fixed point, dx/dq for a point that slides on its body. Column c, joint i:
@@ -188,8 +197,16 @@ class PairDerivatives:
     jacobian: np.ndarray
 
 
-def pair_derivatives(proximity, snapshot, kinematics: KinematicDerivatives, S: np.ndarray,
-                     dS: np.ndarray, t: float, *, step: float = 1e-6) -> PairDerivatives:
+def pair_derivatives(
+    proximity,
+    snapshot,
+    kinematics: KinematicDerivatives,
+    S: np.ndarray,
+    dS: np.ndarray,
+    t: float,
+    *,
+    step: float = 1e-6,
+) -> PairDerivatives:
     """Derivatives of every pair of ``snapshot`` (taken at the current robot data): the
     obstacle pairs here, the self pairs (after them) by
     :func:`redundancy.kinematics.self_pair_derivatives.self_pair_derivatives`."""
@@ -198,8 +215,17 @@ def pair_derivatives(proximity, snapshot, kinematics: KinematicDerivatives, S: n
     if count == proximity.size:
         return obstacle
     rows = np.arange(count, proximity.size)
-    own = self_pair_derivatives(proximity, snapshot, kinematics, S, dS, rows,
-                                lambda gid: _link_shape(proximity, gid), _placements(proximity), step=step)
+    own = self_pair_derivatives(
+        proximity,
+        snapshot,
+        kinematics,
+        S,
+        dS,
+        rows,
+        lambda gid: _link_shape(proximity, gid),
+        _placements(proximity),
+        step=step,
+    )
     parts = (obstacle.witness, obstacle.clearance, obstacle.away, obstacle.jacobian)
     return PairDerivatives(*(np.concatenate([a, b]) for a, b in zip(parts, own)))
 
@@ -214,11 +240,13 @@ def _obstacle_pair_derivatives(proximity, snapshot, kinematics, S, dS, t, step, 
         return PairDerivatives(d_witness, d_clear, d_away, np.empty((0, n, 3, n)))
     masks = kinematics.supports(snapshot.joint[:P])
     shapes = [_link_shape(proximity, int(g)) for g in snapshot.geometry[:P]]
-    closed = [i for i, (shape, pair) in enumerate(zip(shapes, proximity.pairs[:P]))
-              if shape[0] is not None and proximity.obstacles[pair.obstacle_index].shape == "sphere"]
+    closed = [
+        i
+        for i, (shape, pair) in enumerate(zip(shapes, proximity.pairs[:P]))
+        if shape[0] is not None and proximity.obstacles[pair.obstacle_index].shape == "sphere"
+    ]
     if len(closed) == P:
-        d_witness, d_clear, d_away = _capsule_sphere(proximity, kinematics, S, masks, closed, shapes,
-                                                     snapshot, t)
+        d_witness, d_clear, d_away = _capsule_sphere(proximity, kinematics, S, masks, closed, shapes, snapshot, t)
     else:
         if closed:
             dx, dd, dn = _capsule_sphere(proximity, kinematics, S, masks, closed, shapes, snapshot, t)
@@ -236,8 +264,19 @@ def _obstacle_pair_derivatives(proximity, snapshot, kinematics, S, dS, t, step, 
                 pose = poses[pair.obstacle_index] = coal.Transform3s(obstacle.rotation, obstacle.center_at(t))
             piece = proximity.geometry_model.geometryObjects[int(snapshot.other_geometry[i])].geometry
             d_witness[i], d_clear[i], d_away[i] = _by_rigid_motion(
-                kinematics, S, int(snapshot.joint[i]), placements[gid], shapes[i][2], obstacle, t, step,
-                exp6=exp6, obstacle_pose=pose, request=request, obstacle_geometry=piece)
+                kinematics,
+                S,
+                int(snapshot.joint[i]),
+                placements[gid],
+                shapes[i][2],
+                obstacle,
+                t,
+                step,
+                exp6=exp6,
+                obstacle_pose=pose,
+                request=request,
+                obstacle_geometry=piece,
+            )
     # J_k's columns move with the body and with the slide of x_k along it: the velocity of the
     # point per column is dx_k/dq (J_k + slide)
     d_jac = kinematics.point_jacobian_derivatives(S, dS, masks, snapshot.witness[:P], d_witness)
@@ -317,8 +356,9 @@ def _placements(proximity) -> list:
     return views[1]
 
 
-def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h, *, request, exp6=None, obstacle_pose=None,
-                     obstacle_geometry=None):
+def _by_rigid_motion(
+    kin, S, joint, oMg, geom, obstacle, t, h, *, request, exp6=None, obstacle_pose=None, obstacle_geometry=None
+):
     """Central differences of the coal query (``request``: its tolerances) with the link moved
     rigidly by exp(+-h S_i); ``exp6`` caches the motions per column across calls,
     ``obstacle_pose`` is the obstacle's placement at t, ``obstacle_geometry`` the piece queried
@@ -327,8 +367,7 @@ def _by_rigid_motion(kin, S, joint, oMg, geom, obstacle, t, h, *, request, exp6=
     swapped = isinstance(other, coal.OcTree) and octree_distance_swapped()  # octree's point first
     n = S.shape[1]
     mask = kin.support(joint)
-    T_obstacle = (coal.Transform3s(obstacle.rotation, obstacle.center_at(t)) if obstacle_pose is None
-                  else obstacle_pose)
+    T_obstacle = coal.Transform3s(obstacle.rotation, obstacle.center_at(t)) if obstacle_pose is None else obstacle_pose
     columns = np.flatnonzero(mask)
     exp6 = {} if exp6 is None else exp6
     points = np.empty((2, len(columns), 3))

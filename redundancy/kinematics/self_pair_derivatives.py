@@ -52,10 +52,19 @@ def self_pair_derivatives(proximity, snapshot, kin, S, dS, rows, shapes, placeme
         dpa[k], dpb[k], dd[k], dn[k] = _capsule_capsule(kin, S, frames, half, radius, masks_a[k], masks_b[k])
     for i in np.flatnonzero(~closed):
         dpa[i], dpb[i], dd[i], dn[i] = _by_rigid_motion(
-            S, placements[int(ga[i])], placements[int(gb[i])], shape_a[i][2], shape_b[i][2],
-            masks_a[i], masks_b[i], step, proximity.request)
-    d_jac = (kin.point_jacobian_derivatives(S, dS, masks_a, snapshot.witness[rows], dpa)
-             - kin.point_jacobian_derivatives(S, dS, masks_b, snapshot.obstacle_witness[rows], dpb))
+            S,
+            placements[int(ga[i])],
+            placements[int(gb[i])],
+            shape_a[i][2],
+            shape_b[i][2],
+            masks_a[i],
+            masks_b[i],
+            step,
+            proximity.request,
+        )
+    d_jac = kin.point_jacobian_derivatives(
+        S, dS, masks_a, snapshot.witness[rows], dpa
+    ) - kin.point_jacobian_derivatives(S, dS, masks_b, snapshot.obstacle_witness[rows], dpb)
     return dpa - dpb, dd, -dn, d_jac
 
 
@@ -140,8 +149,9 @@ def _by_rigid_motion(S, oMa, oMb, geom_a, geom_b, mask_a, mask_b, h, request):
             distance = coal.distance(geom_a, pa, geom_b, pb, request, result)
             if distance < 0.0:  # coal's EPA may have failed (redundancy.compat)
                 distance_checked(geom_a, pa, geom_b, pb, request, result, distance=distance)
-            values[side, c] = np.concatenate([result.getNearestPoint1(), result.getNearestPoint2(),
-                                              [result.min_distance], result.normal])
+            values[side, c] = np.concatenate(
+                [result.getNearestPoint1(), result.getNearestPoint2(), [result.min_distance], result.normal]
+            )
     rate = np.zeros((10, n))
     rate[:, columns] = ((values[0] - values[1]) / (2 * h)).T
     return rate[0:3], rate[3:6], rate[6], rate[7:10]

@@ -95,8 +95,14 @@ class BroadPhase:
     caller sets per query (moving obstacles): read from the data, as the robot's are, at each
     :meth:`bounds`."""
 
-    def __init__(self, geometry_model: pin.GeometryModel, geometry_data: pin.GeometryData,
-                 pairs: Sequence[Sequence[int]], *, moving: Sequence[int] = ()) -> None:
+    def __init__(
+        self,
+        geometry_model: pin.GeometryModel,
+        geometry_data: pin.GeometryData,
+        pairs: Sequence[Sequence[int]],
+        *,
+        moving: Sequence[int] = (),
+    ) -> None:
         self.size = len(pairs)
         self._starts = np.concatenate([[0], np.cumsum([len(p) for p in pairs])[:-1]]).astype(int)
         objects = geometry_model.geometryObjects
@@ -149,8 +155,9 @@ class BroadPhase:
         lower = np.empty(self._geometry_pairs)
         if self._round.size:
             f, g = self._round_ids
-            lower[self._round] = (segment_distances(world[0][:, f], world[1][:, f], world[0][:, g], world[1][:, g])
-                                  - self._round_radius)
+            lower[self._round] = (
+                segment_distances(world[0][:, f], world[1][:, f], world[0][:, g], world[1][:, g]) - self._round_radius
+            )
         if self._boxed.size:
             x, y = self._boxed_ids
             a, ab = world[0][:, x], world[1][:, x] - world[0][:, x]
@@ -172,8 +179,9 @@ def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.nda
     b, c, f = (d1 * d2).sum(axis=0), (d1 * r).sum(axis=0), (d2 * r).sum(axis=0)
     a_, e_ = np.where(a > 0.0, a, 1.0), np.where(e > 0.0, e, 1.0)  # a point: its parameter 0
     denominator = a * e - b * b
-    s = np.where(denominator > 0.0, np.clip((b * f - c * e) / np.where(denominator > 0.0, denominator, 1.0),
-                                             0.0, 1.0), 0.0)
+    s = np.where(
+        denominator > 0.0, np.clip((b * f - c * e) / np.where(denominator > 0.0, denominator, 1.0), 0.0, 1.0), 0.0
+    )
     s = np.where(e > 0.0, s, np.clip(-c / a_, 0.0, 1.0))
     t = (b * s + f) / e_
     s = np.where(t < 0.0, np.clip(-c / a_, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a_, 0.0, 1.0), s))

@@ -34,8 +34,16 @@ from .reach import reach_margin
 from .robot import ORIENTATION_AXES, RobotModel
 from .urdf import load_robot, robot_from_models
 
-__all__ = ["problem", "obstacle", "world_obstacles", "make_obstacles", "make_robot", "FunctionMotion",
-           "RobotSource", "PathInput"]
+__all__ = [
+    "problem",
+    "obstacle",
+    "world_obstacles",
+    "make_obstacles",
+    "make_robot",
+    "FunctionMotion",
+    "RobotSource",
+    "PathInput",
+]
 
 #: what ``robot=`` accepts (see :func:`make_robot`)
 RobotSource = str | Path | tuple | RobotModel
@@ -58,13 +66,24 @@ class FunctionMotion(Motion):
         return _point(self.position(t), "motion") - self._c0
 
 
-def obstacle(shape: str, *, name: str, center: Sequence[float] | None = None,
-             radius: float | None = None, size: Sequence[float] | None = None,
-             length: float | None = None, rotation: np.ndarray | None = None,
-             motion: Motion | Callable[[float], Any] | Mapping | None = None, file: str | Path | None = None,
-             mode: str | None = None, decompose: bool | None = None, scale: float | Sequence[float] | None = None,
-             concavity: float | None = None, points: np.ndarray | None = None,
-             resolution: float | None = None) -> Obstacle:
+def obstacle(
+    shape: str,
+    *,
+    name: str,
+    center: Sequence[float] | None = None,
+    radius: float | None = None,
+    size: Sequence[float] | None = None,
+    length: float | None = None,
+    rotation: np.ndarray | None = None,
+    motion: Motion | Callable[[float], Any] | Mapping | None = None,
+    file: str | Path | None = None,
+    mode: str | None = None,
+    decompose: bool | None = None,
+    scale: float | Sequence[float] | None = None,
+    concavity: float | None = None,
+    points: np.ndarray | None = None,
+    resolution: float | None = None,
+) -> Obstacle:
     """One obstacle: ``shape`` one of ``sphere`` (``radius``), ``box`` (``size``: full edge
     lengths along its axes), ``capsule`` and ``cylinder`` (``radius``, ``length`` along its z),
     all in model units; ``mesh`` (``file`` STL, OBJ, DAE or PLY; ``mode`` convex (default),
@@ -78,14 +97,22 @@ def obstacle(shape: str, *, name: str, center: Sequence[float] | None = None,
     (model units/s, c = center + v t) or ``{"type": "waypoints", "times": [...], "points":
     [...]}`` (s, world points)."""
     if shape not in (*SHAPES, *FILE_SHAPES):
-        raise ConfigError(f"unknown shape {shape!r}; use one of {', '.join((*SHAPES, *FILE_SHAPES))}",
-                          field="shape")
+        raise ConfigError(f"unknown shape {shape!r}; use one of {', '.join((*SHAPES, *FILE_SHAPES))}", field="shape")
     if not isinstance(name, str) or not name:
         raise ConfigError("an obstacle needs a non-empty name", field="name")
     placed = _placement(shape, center, rotation, motion)
-    given = {"radius": radius, "size": size, "length": length, "file": file, "mode": mode,
-             "decompose": decompose, "scale": scale, "concavity": concavity, "points": points,
-             "resolution": resolution}
+    given = {
+        "radius": radius,
+        "size": size,
+        "length": length,
+        "file": file,
+        "mode": mode,
+        "decompose": decompose,
+        "scale": scale,
+        "concavity": concavity,
+        "points": points,
+        "resolution": resolution,
+    }
     takes = _SHAPE_KEYS[shape]
     for key, value in given.items():
         if value is not None and key not in takes:
@@ -93,16 +120,24 @@ def obstacle(shape: str, *, name: str, center: Sequence[float] | None = None,
     if shape == "mesh":
         if file is None:
             raise ConfigError("a mesh needs its file (STL, OBJ, DAE or PLY)", field="file")
-        return mesh_obstacle(name, file=file, mode=mode, decompose=decompose,
-                             scale=1.0 if scale is None else scale, concavity=concavity, **placed)
+        return mesh_obstacle(
+            name,
+            file=file,
+            mode=mode,
+            decompose=decompose,
+            scale=1.0 if scale is None else scale,
+            concavity=concavity,
+            **placed,
+        )
     if shape == "points":
         return points_obstacle(name, points=points, file=file, resolution=resolution, **placed)
     for key in takes:
         value = given[key]
         values = np.atleast_1d(np.asarray(value if value is not None else np.nan, dtype=float))
         if values.size != (3 if key == "size" else 1) or not np.all(np.isfinite(values) & (values > 0)):
-            raise ConfigError(f"a {shape} needs {key} > 0 ({'3 values' if key == 'size' else 'a number'}), "
-                              f"got {value!r}", field=key)
+            raise ConfigError(
+                f"a {shape} needs {key} > 0 ({'3 values' if key == 'size' else 'a number'}), got {value!r}", field=key
+            )
     return make_obstacle(shape, name, **placed, radius=radius, size=size, length=length)
 
 
@@ -125,8 +160,9 @@ def _placement(shape: str, center, rotation, motion) -> dict:
     if isinstance(motion, Mapping):
         motion = _motion(dict(motion), c)
     elif motion is not None and not isinstance(motion, Motion):
-        raise ConfigError(f"expected a Motion, a callable c(t) or a mapping, got {type(motion).__name__}",
-                          field="motion")
+        raise ConfigError(
+            f"expected a Motion, a callable c(t) or a mapping, got {type(motion).__name__}", field="motion"
+        )
     if rotation is not None:
         rotation = np.asarray(rotation, dtype=float)
         if rotation.shape != (3, 3) or not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9):
@@ -135,31 +171,50 @@ def _placement(shape: str, center, rotation, motion) -> dict:
 
 
 #: the keys each shape takes besides its placement and motion
-_SHAPE_KEYS = {"sphere": ("radius",), "box": ("size",), "capsule": ("radius", "length"),
-               "cylinder": ("radius", "length"), "mesh": ("file", "mode", "decompose", "scale", "concavity"),
-               "points": ("points", "file", "resolution")}
+_SHAPE_KEYS = {
+    "sphere": ("radius",),
+    "box": ("size",),
+    "capsule": ("radius", "length"),
+    "cylinder": ("radius", "length"),
+    "mesh": ("file", "mode", "decompose", "scale", "concavity"),
+    "points": ("points", "file", "resolution"),
+}
 
 
-def world_obstacles(urdf: str | Path, *, package_dirs: Sequence[Path | str] = (),
-                    meshes: str = "convex") -> list[Obstacle]:
+def world_obstacles(
+    urdf: str | Path, *, package_dirs: Sequence[Path | str] = (), meshes: str = "convex"
+) -> list[Obstacle]:
     """The static obstacles of a cell's URDF: one per collision geometry fixed to the world,
     named by its link (``link_k`` when a link has several), meshes as convex hulls (or
     ``meshes="raw"``); see :func:`redundancy.model.obstacle_files.world_obstacles`."""
     return _world_obstacles(urdf, package_dirs=[Path(p) for p in package_dirs], meshes=meshes)
 
 
-def make_robot(source: RobotSource, *, end_effector: str, task: Sequence[str] = ("x", "y", "z"),
-          locked_joints: Sequence[str] | Mapping[str, float] = (), meshes: str = "convex",
-          limits: Mapping[str, Sequence[float]] | None = None,
-          package_dirs: Sequence[Path | str] = (), srdf: Path | str | None = "auto") -> RobotModel:
+def make_robot(
+    source: RobotSource,
+    *,
+    end_effector: str,
+    task: Sequence[str] = ("x", "y", "z"),
+    locked_joints: Sequence[str] | Mapping[str, float] = (),
+    meshes: str = "convex",
+    limits: Mapping[str, Sequence[float]] | None = None,
+    package_dirs: Sequence[Path | str] = (),
+    srdf: Path | str | None = "auto",
+) -> RobotModel:
     """A :class:`RobotModel` from ``source``: a URDF file (a ``Path``, or a ``str`` naming an
     existing file or ending in ``.urdf``), a URDF text (a ``str`` starting with ``<``), an
     example-robot-data name (``"panda_collision"``), or a ``(pin.Model, pin.GeometryModel)``
     pair. ``end_effector``: a frame; ``task``: rows among x, y, z, rx, ry, rz; the others as
     :func:`redundancy.model.urdf.load_robot` (joint values in rad or m; ``srdf``: the self pairs'
     SRDF, ``"auto"`` to find one or generate them)."""
-    options = dict(end_effector=end_effector, task=tuple(task), locked_joints=locked_joints, meshes=meshes,
-                   limits=limits, srdf=srdf)
+    options = dict(
+        end_effector=end_effector,
+        task=tuple(task),
+        locked_joints=locked_joints,
+        meshes=meshes,
+        limits=limits,
+        srdf=srdf,
+    )
     if isinstance(source, RobotModel):
         raise ConfigError("already a RobotModel: pass it to problem(robot=...) as it is", field="robot")
     if isinstance(source, tuple):
@@ -170,8 +225,11 @@ def make_robot(source: RobotSource, *, end_effector: str, task: Sequence[str] = 
     if isinstance(source, Path):
         return load_robot(urdf=source, package_dirs=dirs, **options)
     if not isinstance(source, str) or not source.strip():
-        raise ConfigError(f"expected a URDF path or text, an example-robot-data name or (pin.Model, "
-                          f"pin.GeometryModel), got {type(source).__name__}", field="robot")
+        raise ConfigError(
+            f"expected a URDF path or text, an example-robot-data name or (pin.Model, "
+            f"pin.GeometryModel), got {type(source).__name__}",
+            field="robot",
+        )
     if source.lstrip().startswith("<"):
         return load_robot(urdf_text=source, package_dirs=dirs, **options)
     if source.endswith(".urdf") or Path(source).expanduser().is_file():
@@ -179,16 +237,27 @@ def make_robot(source: RobotSource, *, end_effector: str, task: Sequence[str] = 
     return load_robot(example_robot_data=source, package_dirs=dirs, **options)
 
 
-def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathInput,
-            times: Sequence[float] | np.ndarray | None = None, dt: float | None = None,
-            obstacles: Sequence[Obstacle | Mapping] = (), end_effector: str | None = None,
-            task: Sequence[str] | None = None, collidable_links: Sequence[str] | None = None,
-            settings: SchemeSettings | None = None,
-            locked_joints: Sequence[str] | Mapping[str, float] = (), meshes: str | None = None,
-            limits: Mapping[str, Sequence[float]] | None = None,
-            package_dirs: Sequence[Path | str] = (), name: str = "problem",
-            motion_limits: MotionLimits | Mapping[str, Any] | str | None = None,
-            source: Path | None = None, starts: Sequence[Sequence[float]] | None = None) -> Problem:
+def problem(
+    *,
+    robot: RobotSource,
+    q0: Sequence[float] | np.ndarray,
+    path: PathInput,
+    times: Sequence[float] | np.ndarray | None = None,
+    dt: float | None = None,
+    obstacles: Sequence[Obstacle | Mapping] = (),
+    end_effector: str | None = None,
+    task: Sequence[str] | None = None,
+    collidable_links: Sequence[str] | None = None,
+    settings: SchemeSettings | None = None,
+    locked_joints: Sequence[str] | Mapping[str, float] = (),
+    meshes: str | None = None,
+    limits: Mapping[str, Sequence[float]] | None = None,
+    package_dirs: Sequence[Path | str] = (),
+    name: str = "problem",
+    motion_limits: MotionLimits | Mapping[str, Any] | str | None = None,
+    source: Path | None = None,
+    starts: Sequence[Sequence[float]] | None = None,
+) -> Problem:
     """A checked :class:`Problem` from a planner's objects.
 
     ``robot``: see :func:`make_robot`, or a :class:`RobotModel` already loaded (e.g. a previous
@@ -212,11 +281,20 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
     ``dp`` takes any IK solution of path point 0); None: the start is q0."""
     poses = _poses(path)
     if isinstance(robot, RobotModel):
-        extra = {k: v for k, v in dict(end_effector=end_effector, task=task, locked_joints=locked_joints or None,
-                                         limits=limits, package_dirs=package_dirs or None,
-                                         meshes=meshes).items()
-                 if v is not None and not (k == "end_effector" and v == robot.end_effector)
-                 and not (k == "task" and tuple(v) == robot.task)}
+        extra = {
+            k: v
+            for k, v in dict(
+                end_effector=end_effector,
+                task=task,
+                locked_joints=locked_joints or None,
+                limits=limits,
+                package_dirs=package_dirs or None,
+                meshes=meshes,
+            ).items()
+            if v is not None
+            and not (k == "end_effector" and v == robot.end_effector)
+            and not (k == "task" and tuple(v) == robot.task)
+        }
         if extra:
             raise ConfigError(f"robot is a loaded RobotModel: leave out {', '.join(extra)}", field="robot")
         model = robot
@@ -225,8 +303,15 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
             raise ConfigError("give the end-effector frame", field="end_effector")
         if task is None:
             task = ("x", "y", "z", *ORIENTATION_AXES) if poses is not None and poses[1] is not None else ("x", "y", "z")
-        model = make_robot(robot, end_effector=end_effector, task=task, locked_joints=locked_joints,
-                           meshes=meshes or "convex", limits=limits, package_dirs=package_dirs)
+        model = make_robot(
+            robot,
+            end_effector=end_effector,
+            task=task,
+            locked_joints=locked_joints,
+            meshes=meshes or "convex",
+            limits=limits,
+            package_dirs=package_dirs,
+        )
     q = np.array(q0, dtype=float).reshape(-1)
     model.check_configuration(q, field="q0")
     items = make_obstacles(obstacles)
@@ -234,8 +319,11 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
     if isinstance(path, TaskPath) and (times is not None or dt is not None):
         raise ConfigError("a TaskPath carries its own dt: leave out times and dt", field="path")
     if task_path_.targets.shape[1] != len(model.task):
-        raise ConfigError(f"the TaskPath has {task_path_.targets.shape[1]} columns, the task "
-                          f"[{', '.join(model.task)}] {len(model.task)}", field="path")
+        raise ConfigError(
+            f"the TaskPath has {task_path_.targets.shape[1]} columns, the task "
+            f"[{', '.join(model.task)}] {len(model.task)}",
+            field="path",
+        )
     _check_start_on_path(model, q, task_path_)
     limits = _motion_limits(model, motion_limits)
     settings = SchemeSettings() if settings is None else settings
@@ -243,10 +331,20 @@ def problem(*, robot: RobotSource, q0: Sequence[float] | np.ndarray, path: PathI
         raise ConfigError(f"expected SchemeSettings, got {type(settings).__name__}", field="settings")
     # the link-obstacle pairs within reach; a scheme that pushes self pairs too asks for them
     # (Problem.with_self_pairs)
-    proximity = Proximity(model, items, links=collidable_links, self_pairs=(),
-                          reach_margin=reach_margin(settings, model.reach))
-    out = Problem(name=name, robot=model, obstacles=tuple(items), proximity=proximity, path=task_path_, q0=q,
-                  settings=settings, source=source, limits=limits)
+    proximity = Proximity(
+        model, items, links=collidable_links, self_pairs=(), reach_margin=reach_margin(settings, model.reach)
+    )
+    out = Problem(
+        name=name,
+        robot=model,
+        obstacles=tuple(items),
+        proximity=proximity,
+        path=task_path_,
+        q0=q,
+        settings=settings,
+        source=source,
+        limits=limits,
+    )
     out.check_start()
     out.check_path()
     if starts is not None:
@@ -302,8 +400,9 @@ def _motion_limits(robot: RobotModel, given) -> MotionLimits:
             raise ConfigError(f"expected 'off', a mapping or a MotionLimits, got {given!r}", field="motion_limits")
         return MotionLimits.off(robot.nq)
     if not isinstance(given, Mapping):
-        raise ConfigError(f"expected 'off', a mapping or a MotionLimits, got {type(given).__name__}",
-                          field="motion_limits")
+        raise ConfigError(
+            f"expected 'off', a mapping or a MotionLimits, got {type(given).__name__}", field="motion_limits"
+        )
     try:
         return motion_limits(robot, **dict(given))
     except TypeError as exc:
@@ -348,8 +447,11 @@ def _poses(path) -> tuple[np.ndarray, np.ndarray | None] | None:
         return (np.array([p.translation for p in path]), np.array([p.rotation for p in path]))
     a = np.asarray(path, dtype=float)
     if a.ndim != 2 or a.shape[1] not in (3, 7) or len(a) < 2:
-        raise ConfigError(f"expected (N+1, 3) positions, (N+1, 7) poses x, y, z, qw, qx, qy, qz or a list "
-                          f"of pin.SE3, with N >= 1; got shape {a.shape}", field="path")
+        raise ConfigError(
+            f"expected (N+1, 3) positions, (N+1, 7) poses x, y, z, qw, qx, qy, qz or a list "
+            f"of pin.SE3, with N >= 1; got shape {a.shape}",
+            field="path",
+        )
     if not np.all(np.isfinite(a)):
         raise ConfigError("path values must be finite", field="path")
     if a.shape[1] == 3:
@@ -373,25 +475,32 @@ def _task_path(robot: RobotModel, q0: np.ndarray, poses, times, dt) -> TaskPath:
             raise ConfigError(f"{t.size} times for {n} path points", field="times")
         steps = np.diff(t)
         if t[0] != 0.0 or not np.all(steps > 0) or np.ptp(steps) > 1e-9 * max(abs(t[-1]), 1.0):
-            raise ConfigError("times must start at 0 and be evenly spaced (one dt per segment): resample "
-                              "the path", field="times")
+            raise ConfigError(
+                "times must start at 0 and be evenly spaced (one dt per segment): resample the path", field="times"
+            )
         dt = float(t[-1] / (n - 1))
     if not (np.isfinite(dt) and dt > 0):
         raise ConfigError(f"must be > 0 (got {dt!r})", field="dt")
     if rotations is not None and not robot.has_orientation:
-        raise ConfigError(f"poses given for the position task [{', '.join(robot.task)}]: pass the "
-                          "positions (path[:, :3]) or a pose task", field="path")
+        raise ConfigError(
+            f"poses given for the position task [{', '.join(robot.task)}]: pass the "
+            "positions (path[:, :3]) or a pose task",
+            field="path",
+        )
     start = KinematicState(robot, q0).placement()
     rows = list(robot.point_rows)
     for axis in sorted(set(range(3)) - set(rows)):
         moved = np.abs(points[:, axis] - points[0, axis])
         if moved.max() > 1e-12 * max(1.0, robot.reach):
-            raise ConfigError(f"the path moves along {'xyz'[axis]} (by {moved.max():.4g} at point "
-                              f"{int(np.argmax(moved))}), not a task row of [{', '.join(robot.task)}]",
-                              field="path")
+            raise ConfigError(
+                f"the path moves along {'xyz'[axis]} (by {moved.max():.4g} at point "
+                f"{int(np.argmax(moved))}), not a task row of [{', '.join(robot.task)}]",
+                field="path",
+            )
     if rotations is None:
-        return task_path(points, position_rows=rows, dt=dt,
-                         start_rotation=start.rotation if robot.has_orientation else None)
+        return task_path(
+            points, position_rows=rows, dt=dt, start_rotation=start.rotation if robot.has_orientation else None
+        )
     logs = np.array([pin.log3(R) for R in rotations])
     return TaskPath(targets=np.hstack([points[:, rows], logs]), dt=float(dt), rotations=rotations)
 
@@ -404,8 +513,11 @@ def _check_start_on_path(robot: RobotModel, q0: np.ndarray, path: TaskPath) -> N
     off = float(np.linalg.norm(path.targets[0, cols] - x[cols]))
     tol = TOLERANCES.path_followed * robot.reach
     if off > tol:
-        raise ConfigError(f"path point 0 is {off:.3g} from the end-effector at q0 {x[cols].tolist()} "
-                          f"(tolerance {tol:.2g}): start the path there, or solve q0 by IK first", field="path")
+        raise ConfigError(
+            f"path point 0 is {off:.3g} from the end-effector at q0 {x[cols].tolist()} "
+            f"(tolerance {tol:.2g}): start the path there, or solve q0 by IK first",
+            field="path",
+        )
     if path.rotations is not None:
         angle = float(np.linalg.norm(pin.log3(path.rotations[0] @ state.placement().rotation.T)))
         if angle > 1e-9:

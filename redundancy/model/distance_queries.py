@@ -61,9 +61,16 @@ class DistanceQueries:
     must clear what a caller needs; ``broad_phase``: False runs every query (the costly ones one
     by one still)."""
 
-    def __init__(self, geometry_model: pin.GeometryModel, geometry_data: pin.GeometryData,
-                 pairs: Sequence[Sequence[int]], *, moving: Sequence[int] = (), margin: float = 0.0,
-                 broad_phase: bool = True) -> None:
+    def __init__(
+        self,
+        geometry_model: pin.GeometryModel,
+        geometry_data: pin.GeometryData,
+        pairs: Sequence[Sequence[int]],
+        *,
+        moving: Sequence[int] = (),
+        margin: float = 0.0,
+        broad_phase: bool = True,
+    ) -> None:
         self.geometry_model, self.geometry_data = geometry_model, geometry_data
         self.pairs = [tuple(int(c) for c in p) for p in pairs]
         self.margin = float(margin)
@@ -92,15 +99,15 @@ class DistanceQueries:
         self._firsts = [p[0] for p in self.pairs]
         self.broad = None
         if broad_phase and sum(cost[p] for p in self.costly) >= BROAD_PHASE_COST:
-            self.broad = BroadPhase(geometry_model, geometry_data, [self.pairs[p] for p in self.costly],
-                                    moving=moving)
+            self.broad = BroadPhase(geometry_model, geometry_data, [self.pairs[p] for p in self.costly], moving=moving)
 
     @property
     def size(self) -> int:
         return len(self.pairs)
 
-    def run(self, *, beyond: float | np.ndarray | None = None,
-            groups: np.ndarray | None = None) -> tuple[np.ndarray, list, np.ndarray | None]:
+    def run(
+        self, *, beyond: float | np.ndarray | None = None, groups: np.ndarray | None = None
+    ) -> tuple[np.ndarray, list, np.ndarray | None]:
         """(clearance (P,), nearest, far): every pair's clearance at the data's placements, model
         units, the collision pair nearest of each (a pair left out: its first), and which costly
         pairs were left out (None: none), whose clearance is their lower bound (module docstring:
@@ -192,8 +199,10 @@ class DistanceQueries:
         if not sum(found) >= self._floor_sum and not (values >= self._cheap_floors).all():
             best = list(best)
             for i in np.flatnonzero(~(values >= self._cheap_floors)):
-                distances = [results[c].min_distance if results[c].min_distance >= self.floors[c] else self._requery(c)
-                             for c in self._cheap_lists[i]]
+                distances = [
+                    results[c].min_distance if results[c].min_distance >= self.floors[c] else self._requery(c)
+                    for c in self._cheap_lists[i]
+                ]
                 k = int(np.argmin(distances))
                 values[i], best[i] = distances[k], self._cheap_lists[i][k]
         return values, best
@@ -217,6 +226,8 @@ class DistanceQueries:
             pin.computeDistance(self.geometry_model, self.geometry_data, c)
         request.epa_tolerance = kept
         if not result.min_distance >= self.floors[c]:
-            raise SolveError(f"coal's distance query of collision pair {c} failed at every EPA tolerance "
-                             f"tried ({result.min_distance:g})")
+            raise SolveError(
+                f"coal's distance query of collision pair {c} failed at every EPA tolerance "
+                f"tried ({result.min_distance:g})"
+            )
         return result.min_distance

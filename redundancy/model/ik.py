@@ -52,8 +52,13 @@ class IKStart:
     seeds: int
 
     def record(self) -> dict:
-        return {"seed_index": self.seed_index, "clearance": self.clearance, "converged": self.converged,
-                "admissible": self.admissible, "seeds": self.seeds}
+        return {
+            "seed_index": self.seed_index,
+            "clearance": self.clearance,
+            "converged": self.converged,
+            "admissible": self.admissible,
+            "seeds": self.seeds,
+        }
 
 
 @dataclass(frozen=True)
@@ -68,8 +73,17 @@ class IKStarts:
     seeds: int
 
 
-def _admissible(robot: RobotModel, proximity: Proximity, position: np.ndarray, rotation: np.ndarray | None, *,
-                seeds: int, seed: int, margin: float, self_collision: bool) -> tuple[list[tuple], int]:
+def _admissible(
+    robot: RobotModel,
+    proximity: Proximity,
+    position: np.ndarray,
+    rotation: np.ndarray | None,
+    *,
+    seeds: int,
+    seed: int,
+    margin: float,
+    self_collision: bool,
+) -> tuple[list[tuple], int]:
     """Steps 1 and 2 of the module's rule: ([(q, clearance, seed index)] in the order drawn, converged)."""
     rng = np.random.default_rng(seed)
     own = Proximity(robot, (), links=(), self_pairs=robot.self_pairs) if self_collision and robot.self_pairs else None
@@ -97,31 +111,53 @@ def _admissible(robot: RobotModel, proximity: Proximity, position: np.ndarray, r
             continue
         found.append((q.copy(), float(clearance.min()), index))
     if not found:
-        raise ConfigError(f"no collision-free start inside the limits found by IK from {seeds} random "
-                          f"seeds ({converged} reached the pose)", field="robot.q0")
+        raise ConfigError(
+            f"no collision-free start inside the limits found by IK from {seeds} random "
+            f"seeds ({converged} reached the pose)",
+            field="robot.q0",
+        )
     return found, converged
 
 
-def start_by_ik(robot: RobotModel, proximity: Proximity, position: np.ndarray,
-                rotation: np.ndarray | None = None, *, seeds: int = 64, seed: int = 0,
-                margin: float = 0.01, self_collision: bool = True) -> IKStart:
+def start_by_ik(
+    robot: RobotModel,
+    proximity: Proximity,
+    position: np.ndarray,
+    rotation: np.ndarray | None = None,
+    *,
+    seeds: int = 64,
+    seed: int = 0,
+    margin: float = 0.01,
+    self_collision: bool = True,
+) -> IKStart:
     """The start posture whose end-effector is at ``position`` (task position rows, model
     units) with ``rotation`` (3 x 3, pose tasks), by the rule of this module's docstring
     (``self_collision``: refuse postures where the robot's self pairs overlap)."""
-    found, converged = _admissible(robot, proximity, position, rotation, seeds=seeds, seed=seed, margin=margin,
-                                   self_collision=self_collision)
+    found, converged = _admissible(
+        robot, proximity, position, rotation, seeds=seeds, seed=seed, margin=margin, self_collision=self_collision
+    )
     best = max(found, key=lambda item: item[1])  # the first of the clearest
     return IKStart(best[0], best[2], best[1], converged, len(found), seeds)
 
 
-def starts_by_ik(robot: RobotModel, proximity: Proximity, position: np.ndarray,
-                 rotation: np.ndarray | None = None, *, count: int, seeds: int = 64, seed: int = 0,
-                 margin: float = 0.01, self_collision: bool = True) -> IKStarts:
+def starts_by_ik(
+    robot: RobotModel,
+    proximity: Proximity,
+    position: np.ndarray,
+    rotation: np.ndarray | None = None,
+    *,
+    count: int,
+    seeds: int = 64,
+    seed: int = 0,
+    margin: float = 0.01,
+    self_collision: bool = True,
+) -> IKStarts:
     """Up to ``count`` distinct start postures at the pose of :func:`start_by_ik`, the clearest
     first (ties: the first drawn), each more than DISTINCT from those before it in some joint
     (the module's rule); the first is :func:`start_by_ik`'s."""
-    found, converged = _admissible(robot, proximity, position, rotation, seeds=seeds, seed=seed, margin=margin,
-                                   self_collision=self_collision)
+    found, converged = _admissible(
+        robot, proximity, position, rotation, seeds=seeds, seed=seed, margin=margin, self_collision=self_collision
+    )
     turn = 2.0 * np.pi
     circular = robot.upper_limits - robot.lower_limits >= turn - 1e-9  # a full turn or more: angles mod 2 pi
 
@@ -134,5 +170,11 @@ def starts_by_ik(robot: RobotModel, proximity: Proximity, position: np.ndarray,
     for item in sorted(found, key=lambda item: (-item[1], item[2])):
         if len(kept) < count and all(apart(item[0], other[0]) > DISTINCT for other in kept):
             kept.append(item)
-    return IKStarts(tuple(q for q, _, _ in kept), tuple(i for _, _, i in kept), tuple(c for _, c, _ in kept),
-                    converged, len(found), seeds)
+    return IKStarts(
+        tuple(q for q, _, _ in kept),
+        tuple(i for _, _, i in kept),
+        tuple(c for _, c, _ in kept),
+        converged,
+        len(found),
+        seeds,
+    )

@@ -27,8 +27,7 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["MotionLimits", "motion_limits", "DATASHEET_ACCELERATION", "DEFAULT_MAX_STEP_DEG",
-           "DEFAULT_MARGIN"]
+__all__ = ["MotionLimits", "motion_limits", "DATASHEET_ACCELERATION", "DEFAULT_MAX_STEP_DEG", "DEFAULT_MARGIN"]
 
 DEFAULT_MAX_STEP_DEG = 7.0  #: joint step bound per path point (CppFlow's criterion), degrees
 DEFAULT_MARGIN = 0.01  #: rad the schemes keep inside the position limits
@@ -36,11 +35,15 @@ DEFAULT_MARGIN = 0.01  #: rad the schemes keep inside the position limits
 #: joint acceleration limits (rad/s^2) by joint name, from the makers' datasheets
 DATASHEET_ACCELERATION: dict[str, tuple[str, dict[str, float]]] = {
     # Franka Emika Panda datasheet ("Robot and interface specifications"): 15, 7.5, 10, 12.5, 15, 20, 20
-    "panda": ("Franka Emika Panda datasheet",
-              dict(zip([f"panda_joint{i}" for i in range(1, 8)], (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0)))),
+    "panda": (
+        "Franka Emika Panda datasheet",
+        dict(zip([f"panda_joint{i}" for i in range(1, 8)], (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0))),
+    ),
     # Kinova Gen3 user guide (r9.1): 297.94 deg/s^2 on the large actuators (joints 1-4), 572.95 on the small
-    "kinova_gen3": ("Kinova Gen3 user guide",
-                    dict(zip([f"joint_{i}" for i in range(1, 8)], (5.2, 5.2, 5.2, 5.2, 10.0, 10.0, 10.0)))),
+    "kinova_gen3": (
+        "Kinova Gen3 user guide",
+        dict(zip([f"joint_{i}" for i in range(1, 8)], (5.2, 5.2, 5.2, 5.2, 10.0, 10.0, 10.0))),
+    ),
 }
 
 
@@ -63,8 +66,7 @@ class MotionLimits:
     def off(cls, nq: int) -> MotionLimits:
         """No limits at all (``limits: off``)."""
         inf = np.full(nq, np.inf)
-        return cls(-inf, inf, inf, inf, np.inf, 0.0, enforced=False, self_collision=False,
-                   sources={"limits": "off"})
+        return cls(-inf, inf, inf, inf, np.inf, 0.0, enforced=False, self_collision=False, sources={"limits": "off"})
 
     def step_speed(self, dt: float) -> np.ndarray:
         """The speed bound at a path's timing (rad/s per joint): min(velocity, max_step / dt)."""
@@ -72,14 +74,23 @@ class MotionLimits:
 
     def record(self) -> dict:
         """For summary.json (inf as None)."""
+
         def listed(values):
             return [float(v) if np.isfinite(v) else None for v in values]
+
         if not self.enforced:
             return {"enforced": False}
-        return {"enforced": True, "margin": self.margin, "lower": listed(self.lower), "upper": listed(self.upper),
-                "velocity": listed(self.velocity), "acceleration": listed(self.acceleration),
-                "max_step": float(self.max_step) if np.isfinite(self.max_step) else None,
-                "self_collision": self.self_collision, "sources": dict(self.sources)}
+        return {
+            "enforced": True,
+            "margin": self.margin,
+            "lower": listed(self.lower),
+            "upper": listed(self.upper),
+            "velocity": listed(self.velocity),
+            "acceleration": listed(self.acceleration),
+            "max_step": float(self.max_step) if np.isfinite(self.max_step) else None,
+            "self_collision": self.self_collision,
+            "sources": dict(self.sources),
+        }
 
 
 def _per_joint(values, names: Sequence[str], *, field: str) -> np.ndarray:
@@ -88,8 +99,9 @@ def _per_joint(values, names: Sequence[str], *, field: str) -> np.ndarray:
     if isinstance(values, Mapping):
         unknown = [k for k in values if k not in names]
         if unknown:
-            raise ConfigError(f"unknown joint {unknown[0]!r}; joints: {', '.join(names)}",
-                              field=f"{field}.{unknown[0]}")
+            raise ConfigError(
+                f"unknown joint {unknown[0]!r}; joints: {', '.join(names)}", field=f"{field}.{unknown[0]}"
+            )
         out = np.array([float(values.get(n, np.inf)) for n in names])
     else:
         out = np.asarray(values, dtype=float).reshape(-1)
@@ -100,10 +112,16 @@ def _per_joint(values, names: Sequence[str], *, field: str) -> np.ndarray:
     return out
 
 
-def motion_limits(robot, *, enforced: bool = True, speed_scale: float | None = 1.0,
-                  acceleration: Sequence[float] | Mapping[str, float] | bool | None = None,
-                  max_step_deg: float | None = DEFAULT_MAX_STEP_DEG, margin: float = DEFAULT_MARGIN,
-                  self_collision: bool = True) -> MotionLimits:
+def motion_limits(
+    robot,
+    *,
+    enforced: bool = True,
+    speed_scale: float | None = 1.0,
+    acceleration: Sequence[float] | Mapping[str, float] | bool | None = None,
+    max_step_deg: float | None = DEFAULT_MAX_STEP_DEG,
+    margin: float = DEFAULT_MARGIN,
+    self_collision: bool = True,
+) -> MotionLimits:
     """The limits of ``robot`` (a RobotModel) by the module docstring's rules. ``speed_scale``
     None: no speed limit; ``acceleration`` None: the datasheet's, where known (False: none); ``max_step_deg``
     None: no step bound. ConfigError (field ``limits.*``) for bad values."""
@@ -136,5 +154,14 @@ def motion_limits(robot, *, enforced: bool = True, speed_scale: float | None = 1
         raise ConfigError(f"must be >= 0 (got {margin})", field="limits.margin")
     max_step = np.inf if max_step_deg is None else float(np.radians(max_step_deg))
     sources["max_step"] = "none" if max_step_deg is None else f"{max_step_deg:g} deg"
-    return MotionLimits(robot.lower_limits.copy(), robot.upper_limits.copy(), velocity, accel, max_step,
-                        float(margin), enforced=True, self_collision=bool(self_collision), sources=sources)
+    return MotionLimits(
+        robot.lower_limits.copy(),
+        robot.upper_limits.copy(),
+        velocity,
+        accel,
+        max_step,
+        float(margin),
+        enforced=True,
+        self_collision=bool(self_collision),
+        sources=sources,
+    )

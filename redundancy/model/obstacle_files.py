@@ -45,8 +45,17 @@ from ..files import write_file
 from .obstacles import Motion, Obstacle, box, capsule, cylinder, sphere
 from .urdf import _read_urdf  # the robot loader's checked reading of a URDF, shared
 
-__all__ = ["MESH_MODES", "DEFAULT_CONCAVITY", "mesh_obstacle", "points_obstacle", "world_obstacles",
-           "read_mesh", "read_points", "decomposition", "geometry_points"]
+__all__ = [
+    "MESH_MODES",
+    "DEFAULT_CONCAVITY",
+    "mesh_obstacle",
+    "points_obstacle",
+    "world_obstacles",
+    "read_mesh",
+    "read_points",
+    "decomposition",
+    "geometry_points",
+]
 
 #: how a mesh is queried (see the module docstring)
 MESH_MODES = ("convex", "decomposed", "raw")
@@ -55,9 +64,18 @@ DEFAULT_CONCAVITY = 0.05
 _POINT_SUFFIXES = (".npy", ".ply")
 
 
-def mesh_obstacle(name: str, *, file, center, rotation=None, motion: Motion | None = None,
-                  mode: str | None = None, decompose: bool | None = None, scale=1.0,
-                  concavity: float | None = None) -> Obstacle:
+def mesh_obstacle(
+    name: str,
+    *,
+    file,
+    center,
+    rotation=None,
+    motion: Motion | None = None,
+    mode: str | None = None,
+    decompose: bool | None = None,
+    scale=1.0,
+    concavity: float | None = None,
+) -> Obstacle:
     """The mesh in ``file`` as an obstacle, its file's origin at ``center`` (3,) (world, model
     units) turned by ``rotation``: ``mode`` one of :data:`MESH_MODES` (default ``convex``;
     ``decompose=True`` is ``mode="decomposed"``), ``scale`` a number or 3 (per axis of the
@@ -75,13 +93,21 @@ def mesh_obstacle(name: str, *, file, center, rotation=None, motion: Motion | No
         parts = decomposition(path, vertices, faces, concavity=DEFAULT_CONCAVITY if concavity is None else concavity)
         pieces = tuple(_hull(v * factors, f) for v, f in parts)
     sizes = {"file": str(path), "mode": mode, "scale": factors.tolist(), "pieces": max(len(pieces), 1)}
-    return Obstacle(name=name, shape="mesh", geometry=geometry, center=np.asarray(center, dtype=float),
-                    rotation=np.eye(3) if rotation is None else rotation, sizes=sizes, motion=motion,
-                    pieces=pieces)
+    return Obstacle(
+        name=name,
+        shape="mesh",
+        geometry=geometry,
+        center=np.asarray(center, dtype=float),
+        rotation=np.eye(3) if rotation is None else rotation,
+        sizes=sizes,
+        motion=motion,
+        pieces=pieces,
+    )
 
 
-def points_obstacle(name: str, *, resolution, center, points=None, file=None, rotation=None,
-                    motion: Motion | None = None) -> Obstacle:
+def points_obstacle(
+    name: str, *, resolution, center, points=None, file=None, rotation=None, motion: Motion | None = None
+) -> Obstacle:
     """A point cloud as an octree of cells of ``resolution`` (model units): ``points`` (N, 3)
     or a ``file`` (.npy, .ply), in the obstacle's frame."""
     if (points is None) == (file is None):
@@ -96,8 +122,15 @@ def points_obstacle(name: str, *, resolution, center, points=None, file=None, ro
         cloud = _cloud(points, what="points", field="points")
     sizes["points"] = len(cloud)
     octree = coal.makeOctree(np.ascontiguousarray(cloud, dtype=float), resolution)
-    return Obstacle(name=name, shape="points", geometry=octree, center=np.asarray(center, dtype=float),
-                    rotation=np.eye(3) if rotation is None else rotation, sizes=sizes, motion=motion)
+    return Obstacle(
+        name=name,
+        shape="points",
+        geometry=octree,
+        center=np.asarray(center, dtype=float),
+        rotation=np.eye(3) if rotation is None else rotation,
+        sizes=sizes,
+        motion=motion,
+    )
 
 
 def world_obstacles(urdf, *, package_dirs: Sequence = (), meshes: str = "convex") -> list[Obstacle]:
@@ -146,8 +179,9 @@ def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     vertices = np.asarray(getattr(mesh, "vertices", np.empty((0, 3))), dtype=float)
     faces = np.asarray(getattr(mesh, "faces", np.empty((0, 3))), dtype=np.int64)
     if len(faces) == 0 or len(vertices) < 3:
-        raise ConfigError(f"{path} holds no triangle mesh (found {len(vertices)} vertices, "
-                          f"{len(faces)} faces)", field="file")
+        raise ConfigError(
+            f"{path} holds no triangle mesh (found {len(vertices)} vertices, {len(faces)} faces)", field="file"
+        )
     if not np.all(np.isfinite(vertices)):
         raise ConfigError(f"{path} has non-finite vertex coordinates", field="file")
     mesh.merge_vertices()
@@ -171,8 +205,9 @@ def read_points(path: Path) -> np.ndarray:
     return _cloud(data, what=str(path), field="file")
 
 
-def decomposition(path: Path, vertices: np.ndarray, faces: np.ndarray, *,
-                  concavity: float = DEFAULT_CONCAVITY) -> list[tuple[np.ndarray, np.ndarray]]:
+def decomposition(
+    path: Path, vertices: np.ndarray, faces: np.ndarray, *, concavity: float = DEFAULT_CONCAVITY
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """CoACD's convex pieces (vertices, faces) of the mesh of ``path`` (its file's coordinates),
     read from ``<file>.coacd.npz`` when its key (the file's SHA-256, CoACD's version, the
     parameters) matches, else computed and cached there."""
@@ -305,8 +340,10 @@ def _read_cache(cache: Path, key: str):
     except Exception:  # missing, stale or damaged (numpy and zipfile raise many types): decompose again
         return None
     v_ends, f_ends = np.cumsum(counts[:, 0]), np.cumsum(counts[:, 1])
-    return [(vertices[v_end - nv:v_end], faces[f_end - nf:f_end])
-            for (nv, nf), v_end, f_end in zip(counts, v_ends, f_ends)]
+    return [
+        (vertices[v_end - nv : v_end], faces[f_end - nf : f_end])
+        for (nv, nf), v_end, f_end in zip(counts, v_ends, f_ends)
+    ]
 
 
 def _write_cache(cache: Path, key: str, pieces) -> None:
@@ -314,8 +351,13 @@ def _write_cache(cache: Path, key: str, pieces) -> None:
     leaves no cache."""
     counts = np.array([[len(v), len(f)] for v, f in pieces], dtype=np.int64)
     buffer = io.BytesIO()
-    np.savez(buffer, key=np.array(key), counts=counts, vertices=np.vstack([v for v, _ in pieces]),
-             faces=np.vstack([f for _, f in pieces]))
+    np.savez(
+        buffer,
+        key=np.array(key),
+        counts=counts,
+        vertices=np.vstack([v for v, _ in pieces]),
+        faces=np.vstack([f for _, f in pieces]),
+    )
     with contextlib.suppress(OSError):  # a read-only folder: no cache
         write_file(cache, buffer.getvalue())
 
@@ -338,5 +380,7 @@ def _urdf_obstacle(name: str, geom: pin.GeometryObject, *, meshes: str, where: P
             shape = shape.convex
         sizes = {"file": geom.meshPath, "mode": meshes, "scale": np.asarray(geom.meshScale).tolist(), "pieces": 1}
         return Obstacle(name=name, shape="mesh", geometry=shape, center=center, rotation=rotation, sizes=sizes)
-    raise ConfigError(f"{where}: link geometry {geom.name!r} is a {type(shape).__name__}; expected a box, "
-                      "sphere, cylinder or mesh", field="world.urdf")
+    raise ConfigError(
+        f"{where}: link geometry {geom.name!r} is a {type(shape).__name__}; expected a box, sphere, cylinder or mesh",
+        field="world.urdf",
+    )

@@ -31,8 +31,19 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Obstacle", "Motion", "LinearMotion", "WaypointMotion", "SHAPES", "FILE_SHAPES",
-           "sphere", "box", "capsule", "cylinder", "make_obstacle"]
+__all__ = [
+    "Obstacle",
+    "Motion",
+    "LinearMotion",
+    "WaypointMotion",
+    "SHAPES",
+    "FILE_SHAPES",
+    "sphere",
+    "box",
+    "capsule",
+    "cylinder",
+    "make_obstacle",
+]
 
 SHAPES = ("sphere", "box", "capsule", "cylinder")
 #: shapes read from files (redundancy.model.obstacle_files)
@@ -125,42 +136,74 @@ def _vector(value, n: int = 3) -> np.ndarray:
 
 def sphere(name: str, center, radius: float, *, motion: Motion | None = None) -> Obstacle:
     """A sphere of ``radius`` (> 0) about ``center``."""
-    return Obstacle(name=name, shape="sphere", geometry=coal.Sphere(float(radius)),
-                    center=_vector(center), radius=float(radius), sizes={"radius": float(radius)},
-                    motion=motion)
+    return Obstacle(
+        name=name,
+        shape="sphere",
+        geometry=coal.Sphere(float(radius)),
+        center=_vector(center),
+        radius=float(radius),
+        sizes={"radius": float(radius)},
+        motion=motion,
+    )
 
 
 def box(name: str, center, size, *, rotation=None, motion: Motion | None = None) -> Obstacle:
     """A box of full edge lengths ``size`` = (lx, ly, lz) along its own axes."""
     size = _vector(size)
-    return Obstacle(name=name, shape="box", geometry=coal.Box(*size), center=_vector(center),
-                    rotation=np.eye(3) if rotation is None else np.asarray(rotation, dtype=float),
-                    sizes={"size": size.tolist()}, motion=motion)
+    return Obstacle(
+        name=name,
+        shape="box",
+        geometry=coal.Box(*size),
+        center=_vector(center),
+        rotation=np.eye(3) if rotation is None else np.asarray(rotation, dtype=float),
+        sizes={"size": size.tolist()},
+        motion=motion,
+    )
 
 
-def capsule(name: str, center, radius: float, length: float, *, rotation=None,
-            motion: Motion | None = None) -> Obstacle:
+def capsule(
+    name: str, center, radius: float, length: float, *, rotation=None, motion: Motion | None = None
+) -> Obstacle:
     """A capsule: the points within ``radius`` of a segment of ``length`` along its z axis.
     coal.Capsule(radius, length) takes the full length."""
-    return Obstacle(name=name, shape="capsule", geometry=coal.Capsule(float(radius), float(length)),
-                    center=_vector(center),
-                    rotation=np.eye(3) if rotation is None else np.asarray(rotation, dtype=float),
-                    sizes={"radius": float(radius), "length": float(length)}, motion=motion)
+    return Obstacle(
+        name=name,
+        shape="capsule",
+        geometry=coal.Capsule(float(radius), float(length)),
+        center=_vector(center),
+        rotation=np.eye(3) if rotation is None else np.asarray(rotation, dtype=float),
+        sizes={"radius": float(radius), "length": float(length)},
+        motion=motion,
+    )
 
 
-def cylinder(name: str, center, radius: float, length: float, *, rotation=None,
-             motion: Motion | None = None) -> Obstacle:
+def cylinder(
+    name: str, center, radius: float, length: float, *, rotation=None, motion: Motion | None = None
+) -> Obstacle:
     """A cylinder of ``radius`` and ``length`` along its z axis. coal.Cylinder(radius, length)
     takes the full length (it stores halfLength)."""
-    return Obstacle(name=name, shape="cylinder", geometry=coal.Cylinder(float(radius), float(length)),
-                    center=_vector(center),
-                    rotation=np.eye(3) if rotation is None else np.asarray(rotation, dtype=float),
-                    sizes={"radius": float(radius), "length": float(length)}, motion=motion)
+    return Obstacle(
+        name=name,
+        shape="cylinder",
+        geometry=coal.Cylinder(float(radius), float(length)),
+        center=_vector(center),
+        rotation=np.eye(3) if rotation is None else np.asarray(rotation, dtype=float),
+        sizes={"radius": float(radius), "length": float(length)},
+        motion=motion,
+    )
 
 
-def make_obstacle(shape: str, name: str, center, *, rotation=None, motion: Motion | None = None,
-                  radius: float | None = None, size: Sequence[float] | None = None,
-                  length: float | None = None) -> Obstacle:
+def make_obstacle(
+    shape: str,
+    name: str,
+    center,
+    *,
+    rotation=None,
+    motion: Motion | None = None,
+    radius: float | None = None,
+    size: Sequence[float] | None = None,
+    length: float | None = None,
+) -> Obstacle:
     """Any of SHAPES by name with its sizes."""
     if shape == "sphere":
         return sphere(name, center, radius, motion=motion)

@@ -26,8 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["TaskPath", "line", "line_points", "polyline_points", "arc_points", "path_fractions",
-           "task_path"]
+__all__ = ["TaskPath", "line", "line_points", "polyline_points", "arc_points", "path_fractions", "task_path"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,8 +63,9 @@ def line(start: np.ndarray, step: np.ndarray, *, segments: int, dt: float) -> Ta
     return TaskPath(targets=start[None, :] + k * step[None, :], dt=float(dt))
 
 
-def line_points(start: np.ndarray, *, segments: int, step: np.ndarray | None = None,
-                end: np.ndarray | None = None) -> np.ndarray:
+def line_points(
+    start: np.ndarray, *, segments: int, step: np.ndarray | None = None, end: np.ndarray | None = None
+) -> np.ndarray:
     """(N+1, 3) points of a line from ``start``: ``step`` per segment or straight to ``end``."""
     start = np.asarray(start, dtype=float)
     if (step is None) == (end is None):
@@ -100,8 +100,7 @@ def polyline_points(start: np.ndarray, waypoints: Sequence[np.ndarray], *, segme
     return np.vstack(points)
 
 
-def arc_points(start: np.ndarray, *, center: np.ndarray, axis: np.ndarray, angle: float,
-               segments: int) -> np.ndarray:
+def arc_points(start: np.ndarray, *, center: np.ndarray, axis: np.ndarray, angle: float, segments: int) -> np.ndarray:
     """(N+1, 3) points p_k = c + exp3((k / N) angle a) (start - c), a = axis / |axis|."""
     start, center = np.asarray(start, dtype=float), np.asarray(center, dtype=float)
     a = np.asarray(axis, dtype=float)
@@ -119,9 +118,14 @@ def path_fractions(points: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(steps) / total])
 
 
-def task_path(points: np.ndarray, *, position_rows: Sequence[int], dt: float,
-              start_rotation: np.ndarray | None = None,
-              rotation: np.ndarray | None = None) -> TaskPath:
+def task_path(
+    points: np.ndarray,
+    *,
+    position_rows: Sequence[int],
+    dt: float,
+    start_rotation: np.ndarray | None = None,
+    rotation: np.ndarray | None = None,
+) -> TaskPath:
     """The Path of a task from 3D ``points``: their ``position_rows`` and, when
     ``start_rotation`` is given (a pose task), the orientations R_k = exp3(s_k r) R0 with the
     world rotation vector ``rotation`` = r (default 0: held)."""

@@ -70,8 +70,14 @@ class Problem:
             return self
         cached = self.__dict__.get("_with_self_pairs")
         if cached is None:
-            proximity = Proximity(self.robot, self.obstacles, links=self.proximity.links, self_pairs=pairs,
-                                  reach_margin=self.proximity.reach_margin, broad_phase=self.proximity.broad_phase)
+            proximity = Proximity(
+                self.robot,
+                self.obstacles,
+                links=self.proximity.links,
+                self_pairs=pairs,
+                reach_margin=self.proximity.reach_margin,
+                broad_phase=self.proximity.broad_phase,
+            )
             cached = self.__dict__["_with_self_pairs"] = dataclasses.replace(self, proximity=proximity)
         return cached
 
@@ -81,9 +87,13 @@ class Problem:
         robot cannot pass any link through an obstacle), and the robot's self pairs."""
         checked = self.__dict__.get("_checked")
         if checked is None:
-            proximity = Proximity(self.robot, self.obstacles,
-                                  self_pairs=self.robot.self_pairs if self.limits.self_collision else (),
-                                  reach_margin=self.proximity.reach_margin, broad_phase=self.proximity.broad_phase)
+            proximity = Proximity(
+                self.robot,
+                self.obstacles,
+                self_pairs=self.robot.self_pairs if self.limits.self_collision else (),
+                reach_margin=self.proximity.reach_margin,
+                broad_phase=self.proximity.broad_phase,
+            )
             same = [p.label for p in proximity.pairs] == [p.label for p in self.proximity.pairs]
             checked = self if same else dataclasses.replace(self, proximity=proximity)
             self.__dict__["_checked"] = checked
@@ -106,9 +116,11 @@ class Problem:
         beyond = np.flatnonzero(distance > self.reach * (1 + TOLERANCES.reach))
         if beyond.size:
             k = int(beyond[0])
-            raise ConfigError(f"path point {k} is {distance[k] - self.reach:.4g} beyond the arm's "
-                              f"reach {self.reach:.4g} ({beyond.size} point(s) out of reach)",
-                              field="path")
+            raise ConfigError(
+                f"path point {k} is {distance[k] - self.reach:.4g} beyond the arm's "
+                f"reach {self.reach:.4g} ({beyond.size} point(s) out of reach)",
+                field="path",
+            )
 
     def check_start(self) -> None:
         """Raise ConfigError if an obstacle overlaps the robot at q0 (clearance <= 0), or the
@@ -124,15 +136,19 @@ class Problem:
                 raise ConfigError(
                     f"obstacle {pair.obstacle!r} overlaps link {pair.link!r} at the start "
                     f"configuration (clearance {snapshot.clearance[worst]:.4g})",
-                    field=f"obstacles[{pair.obstacle_index}]")
+                    field=f"obstacles[{pair.obstacle_index}]",
+                )
         own = _self_proximity(self.robot, self.proximity.self_pairs)
         if own.size and self.limits.self_collision:
             clearance = own.compute(state, 0.0).clearance
             worst = int(np.argmin(clearance))
             if clearance[worst] <= 0.0:
                 a, b = own.self_pairs[worst]
-                raise ConfigError(f"links {a!r} and {b!r} overlap at the start configuration "
-                                  f"(self-collision, clearance {clearance[worst]:.4g})", field="robot.q0")
+                raise ConfigError(
+                    f"links {a!r} and {b!r} overlap at the start configuration "
+                    f"(self-collision, clearance {clearance[worst]:.4g})",
+                    field="robot.q0",
+                )
 
 
 #: per robot, the Proximity of its self pairs alone (keyed by the pairs), for check_start

@@ -121,10 +121,17 @@ def clearance_gradients(snapshot: ProximitySnapshot) -> np.ndarray:
 class Proximity:
     """Builds the robot-obstacle and self collision pairs once and evaluates them per step."""
 
-    def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle], *,
-                 links: Sequence[str] | None = None, only: Sequence[str] | None = None,
-                 self_pairs: Sequence[tuple[str, str]] | None = None, reach_margin: float | None = None,
-                 broad_phase: bool = True) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        obstacles: Sequence[Obstacle],
+        *,
+        links: Sequence[str] | None = None,
+        only: Sequence[str] | None = None,
+        self_pairs: Sequence[tuple[str, str]] | None = None,
+        reach_margin: float | None = None,
+        broad_phase: bool = True,
+    ) -> None:
         """Pairs of every link in ``links`` (default: all with collision geometry) with every
         obstacle, in that order, then the ``self_pairs`` (link a, link b) (default:
         ``robot.self_pairs``; ``()`` for none); with ``only``, just the pairs with these labels
@@ -140,8 +147,9 @@ class Proximity:
         self.out_of_reach: tuple[str, ...] = ()
         self._far = set() if reach_margin is None else out_of_reach(robot, self.obstacles, self.links, reach_margin)
         wanted = robot.self_pairs if self_pairs is None else self_pairs
-        self.self_pairs = tuple(p for p in self._checked_self_pairs(robot, wanted)
-                                if only is None or f"{p[0]}-{p[1]}" in only)
+        self.self_pairs = tuple(
+            p for p in self._checked_self_pairs(robot, wanted) if only is None or f"{p[0]}-{p[1]}" in only
+        )
         # The geometry model: the robot's collision geometry plus the obstacles, fixed to the
         # universe. GeometryData must be created after every pair is added (see notes).
         gm = robot.collision_model.copy()
@@ -164,8 +172,10 @@ class Proximity:
         labels = [p.label for p in pairs]
         if len(set(labels)) < len(labels):
             twice = next(label for label in labels if labels.count(label) > 1)
-            raise ModelError(f"pair label {twice!r} is both an obstacle pair and a self pair: an obstacle "
-                             "is named like a link", field="obstacles")
+            raise ModelError(
+                f"pair label {twice!r} is both an obstacle pair and a self pair: an obstacle is named like a link",
+                field="obstacles",
+            )
         self.pair_joints = np.array(joints, dtype=int)
         self.pair_other_joints = np.array(other_joints, dtype=int)
         self.pair_obstacles = np.array([p.obstacle_index for p in pairs], dtype=int)
@@ -187,10 +197,14 @@ class Proximity:
             return available
         for i, link in enumerate(links):
             if link not in available:
-                hint = (f"links with collision geometry: {', '.join(available)}" if available
-                        else "the model has no collision geometry")
-                raise ModelError(f"unknown or geometry-less link {link!r}; {hint}",
-                                 field=f"robot.collidable_links[{i}]")
+                hint = (
+                    f"links with collision geometry: {', '.join(available)}"
+                    if available
+                    else "the model has no collision geometry"
+                )
+                raise ModelError(
+                    f"unknown or geometry-less link {link!r}; {hint}", field=f"robot.collidable_links[{i}]"
+                )
         return links
 
     @staticmethod
@@ -200,8 +214,11 @@ class Proximity:
         for i, pair in enumerate(pairs):
             a, b = pair
             if a == b or a not in available or b not in available:
-                raise ModelError(f"self pair ({a!r}, {b!r}) must name two different links with "
-                                 f"collision geometry: {', '.join(available)}", field=f"self_pairs[{i}]")
+                raise ModelError(
+                    f"self pair ({a!r}, {b!r}) must name two different links with "
+                    f"collision geometry: {', '.join(available)}",
+                    field=f"self_pairs[{i}]",
+                )
             out.append((a, b))
         return out
 
@@ -252,15 +269,19 @@ class Proximity:
             for s in model.supports[int(j)]:
                 if s > 0:
                     v = model.idx_vs[s]
-                    masks[i, v:v + model.nvs[s]] = 1.0
+                    masks[i, v : v + model.nvs[s]] = 1.0
         return masks
 
     def _prepare_evaluation(self) -> None:
         """The constant arrays of :meth:`compute`."""
         n, gm = self.obstacle_count, self.geometry_model
         #: (geometry id, obstacle index) of every piece of the obstacles that move: placed at c(t) per query
-        self._moving = [(gid, i) for i, (ids, ob) in enumerate(zip(self.obstacle_geometry_ids, self.obstacles))
-                        if ob.moving for gid in ids]
+        self._moving = [
+            (gid, i)
+            for i, (ids, ob) in enumerate(zip(self.obstacle_geometry_ids, self.obstacles))
+            if ob.moving
+            for gid in ids
+        ]
         #: per pair, 1 on the velocity columns of the joints supporting its link, else 0
         self._pair_masks = self._support_masks(self.pair_joints)
         self._row_masks = self._pair_masks[:, None, :]  # (P, 1, nv), for the (P, 3, nv) J_k
@@ -269,12 +290,19 @@ class Proximity:
         # J_ang x p row by row: row r = J[a_r] p[b_r] - J[c_r] p[d_r] (rows 3-5 of J: wx, wy, wz)
         self._cross_rows = (np.array([4, 5, 3]), np.array([5, 3, 4]))
         self._cross_second, self._cross_first = np.array([2, 0, 1]), np.array([1, 2, 0])
-        self._static_centers = (np.array([ob.center_at(0.0) for ob in self.obstacles]).reshape(-1, 3)
-                                [self.pair_obstacles[:n]])
+        self._static_centers = np.array([ob.center_at(0.0) for ob in self.obstacles]).reshape(-1, 3)[
+            self.pair_obstacles[:n]
+        ]
         self._pair_indices = [p.collision_pairs for p in self.pairs]
         self._first_pairs = np.array([ix[0] for ix in self._pair_indices], dtype=int)
-        self._queries = DistanceQueries(gm, self.geometry_data, self._pair_indices, moving=[g for g, _ in self._moving],
-                                        margin=TOLERANCES.broad_phase * self.robot.reach, broad_phase=self.broad_phase)
+        self._queries = DistanceQueries(
+            gm,
+            self.geometry_data,
+            self._pair_indices,
+            moving=[g for g, _ in self._moving],
+            margin=TOLERANCES.broad_phase * self.robot.reach,
+            broad_phase=self.broad_phase,
+        )
         #: the distance results, one per collision pair: coal rewrites them in place per query
         self._results = self._queries.results
         #: per pair, the obstacle it is with, or one group past the obstacles for every self pair
@@ -283,8 +311,10 @@ class Proximity:
         self._other_geometry = np.array([cp.second for cp in gm.collisionPairs], dtype=int)
         #: per collision pair: coal gives its points and normal octree first (put back in compute)
         swaps = octree_distance_swapped()
-        self._swapped = np.array([swaps and isinstance(gm.geometryObjects[cp.second].geometry, coal.OcTree)
-                                  for cp in gm.collisionPairs], dtype=bool)
+        self._swapped = np.array(
+            [swaps and isinstance(gm.geometryObjects[cp.second].geometry, coal.OcTree) for cp in gm.collisionPairs],
+            dtype=bool,
+        )
         self._any_swapped = bool(self._swapped.any())
 
     @property
@@ -293,8 +323,15 @@ class Proximity:
 
     def restricted(self, labels: Sequence[str]) -> Proximity:
         """The same scene with only the pairs labelled ``labels`` (in this one's order)."""
-        return Proximity(self.robot, self.obstacles, links=self.links, only=tuple(labels),
-                         self_pairs=self.self_pairs, reach_margin=self.reach_margin, broad_phase=self.broad_phase)
+        return Proximity(
+            self.robot,
+            self.obstacles,
+            links=self.links,
+            only=tuple(labels),
+            self_pairs=self.self_pairs,
+            reach_margin=self.reach_margin,
+            broad_phase=self.broad_phase,
+        )
 
     def compute(self, state, t: float = 0.0, *, beyond: float | np.ndarray | None = None) -> ProximitySnapshot:
         """Distances, witness points, normals and point Jacobians at the configuration of
@@ -309,9 +346,18 @@ class Proximity:
         if P == 0:
             empty = np.empty((0, 3))
             none = np.empty(0, dtype=int)
-            return ProximitySnapshot(np.empty(0), empty, empty, empty, empty,
-                                     np.empty((0, 3, robot.nv)), self.pair_joints, none,
-                                     self.pair_other_joints, none)
+            return ProximitySnapshot(
+                np.empty(0),
+                empty,
+                empty,
+                empty,
+                empty,
+                np.empty((0, 3, robot.nv)),
+                self.pair_joints,
+                none,
+                self.pair_other_joints,
+                none,
+            )
         clearance, nearest, _ = self._queries.run(beyond=beyond)
         near = None if beyond is None else np.flatnonzero(clearance < beyond)
         if near is not None and P - near.size < FEW_LEFT_OUT:  # taking every pair's points costs less
@@ -334,14 +380,25 @@ class Proximity:
             if n < P:  # self pairs: centre at b's witness point, J_a(x_a) - J_b(x_b)
                 jacobian[n:] -= self._point_jacobians(data.J, obstacle_witness[n:], self._other_row_masks)
         else:  # the pairs beyond: no points, no push
-            witness, obstacle_witness, normal, jacobian, best_pairs = self._only(near, witness, obstacle_witness,
-                                                                                 normal, best_pairs, data.J)
+            witness, obstacle_witness, normal, jacobian, best_pairs = self._only(
+                near, witness, obstacle_witness, normal, best_pairs, data.J
+            )
         if n < P:
             center = np.concatenate([center, obstacle_witness[n:]])
         geometry = self._robot_geometry[best_pairs]
         other_geometry = self._other_geometry[best_pairs]  # the obstacle's nearest piece, or link b's
-        return ProximitySnapshot(clearance, witness, obstacle_witness, normal, center, jacobian,
-                                 self.pair_joints, geometry, self.pair_other_joints, other_geometry)
+        return ProximitySnapshot(
+            clearance,
+            witness,
+            obstacle_witness,
+            normal,
+            center,
+            jacobian,
+            self.pair_joints,
+            geometry,
+            self.pair_other_joints,
+            other_geometry,
+        )
 
     def _only(self, near: np.ndarray, witness, obstacle_witness, normal, best_pairs, Jw):
         """The snapshot's arrays over every pair from those of the pairs ``near`` (the others: NaN
@@ -360,8 +417,9 @@ class Proximity:
         best = _scattered(self._first_pairs.copy(), near, np.asarray(best_pairs, dtype=int))
         return witness, obstacle_witness, normal, jacobian, best
 
-    def clearances(self, state, t: float = 0.0, *, beyond: float | np.ndarray | None = None,
-                   groups: np.ndarray | None = None) -> np.ndarray:
+    def clearances(
+        self, state, t: float = 0.0, *, beyond: float | np.ndarray | None = None, groups: np.ndarray | None = None
+    ) -> np.ndarray:
         """(P,) the clearance of every pair at the configuration of ``state`` and time t (s), model
         units, as :meth:`compute` gives it, without witness points or Jacobians. With ``beyond``
         (one, or one per pair: below it every value is exact) or ``groups`` ((P,) int labels, e.g.

@@ -35,8 +35,13 @@ __all__ = ["geometry_balls", "obstacle_balls", "out_of_reach", "reach_margin", "
 MARGIN_FRACTION = 0.5
 
 #: pinocchio joint models whose motion is a rotation about the joint's origin
-_ROTATIONS = ("JointModelR", "JointModelRevoluteUnaligned", "JointModelRUB", "JointModelRevoluteUnboundedUnaligned",
-              "JointModelSpherical")
+_ROTATIONS = (
+    "JointModelR",
+    "JointModelRevoluteUnaligned",
+    "JointModelRUB",
+    "JointModelRevoluteUnboundedUnaligned",
+    "JointModelSpherical",
+)
 
 
 def _local_ball(geometry, placement=None) -> tuple[np.ndarray, float]:
@@ -82,8 +87,9 @@ def obstacle_balls(obstacle: Obstacle) -> list[tuple[np.ndarray, float]]:
     return [_local_ball(piece, placement) for piece in obstacle.pieces]
 
 
-def out_of_reach(robot: RobotModel, obstacles: Sequence[Obstacle], links: Sequence[str],
-                 margin: float) -> set[tuple[str, str]]:
+def out_of_reach(
+    robot: RobotModel, obstacles: Sequence[Obstacle], links: Sequence[str], margin: float
+) -> set[tuple[str, str]]:
     """The (link, obstacle name) pairs of ``links`` x static ``obstacles`` whose clearance
     exceeds ``margin`` (model units) at every configuration, by the bound of the module
     docstring over every geometry of the link and every piece of the obstacle."""
@@ -97,8 +103,9 @@ def out_of_reach(robot: RobotModel, obstacles: Sequence[Obstacle], links: Sequen
             continue
         pieces = obstacle_balls(obstacle)
         for link in links:
-            gap = min(np.linalg.norm(balls[g][0] - c) - balls[g][1] - r
-                      for g in by_link.get(link, ()) for c, r in pieces)
+            gap = min(
+                np.linalg.norm(balls[g][0] - c) - balls[g][1] - r for g in by_link.get(link, ()) for c, r in pieces
+            )
             if gap > margin:
                 far.add((link, obstacle.name))
     return far

@@ -73,20 +73,26 @@ class RobotModel:
             raise ModelError(
                 f"unknown frame {self.end_effector!r} in {self.source}; "
                 f"frames: {', '.join(f.name for f in self.model.frames if f.name != 'universe')}",
-                field="robot.end_effector")
+                field="robot.end_effector",
+            )
         unknown = [a for a in self.task if a not in TASK_AXES]
         if unknown or not self.task or len(set(self.task)) != len(self.task):
-            raise ModelError(f"task rows must be distinct names from {list(TASK_AXES)}, got {list(self.task)}",
-                             field="robot.task")
+            raise ModelError(
+                f"task rows must be distinct names from {list(TASK_AXES)}, got {list(self.task)}", field="robot.task"
+            )
         orientation = [a for a in self.task if a in ORIENTATION_AXES]
         if orientation and (list(self.task[-3:]) != list(ORIENTATION_AXES) or len(orientation) != 3):
-            raise ModelError("orientation rows come as the three rx, ry, rz, last (e.g. [x, y, z, rx, ry, rz]); "
-                             f"got {list(self.task)}", field="robot.task")
+            raise ModelError(
+                "orientation rows come as the three rx, ry, rz, last (e.g. [x, y, z, rx, ry, rz]); "
+                f"got {list(self.task)}",
+                field="robot.task",
+            )
         if orientation and len(self.task) == 3:
             raise ModelError("a task needs at least one position row (x, y or z)", field="robot.task")
         if len(self.task) > self.model.nv:
-            raise ModelError(f"{len(self.task)} task rows but only {self.model.nv} joints: not redundant",
-                             field="robot.task")
+            raise ModelError(
+                f"{len(self.task)} task rows but only {self.model.nv} joints: not redundant", field="robot.task"
+            )
         self.ee_frame_id = self.model.getFrameId(self.end_effector)
         self.task_rows = np.array([TASK_AXES.index(a) for a in self.task])
         self.point_rows = np.array([i for i in self.task_rows if i < 3])
@@ -115,8 +121,11 @@ class RobotModel:
         out = tuple((str(a), str(b)) for a, b in pairs)
         for i, (a, b) in enumerate(out):
             if a == b or a not in links or b not in links:
-                raise ModelError(f"self pair ({a!r}, {b!r}) must name two different links with collision "
-                                 f"geometry: {', '.join(links)}", field=f"robot.self_pairs[{i}]")
+                raise ModelError(
+                    f"self pair ({a!r}, {b!r}) must name two different links with collision "
+                    f"geometry: {', '.join(links)}",
+                    field=f"robot.self_pairs[{i}]",
+                )
         return out
 
     def placement(self, q, frame: str | None = None) -> pin.SE3:
@@ -177,16 +186,20 @@ class RobotModel:
     def check_configuration(self, q: np.ndarray, *, field: str = "robot.q0") -> None:
         """Raise ModelError if q has the wrong size, is not finite or leaves the joint limits."""
         if q.shape != (self.nq,):
-            raise ModelError(f"expected {self.nq} values (joints {', '.join(self.joint_names)}), "
-                             f"got {q.size}", field=field)
+            raise ModelError(
+                f"expected {self.nq} values (joints {', '.join(self.joint_names)}), got {q.size}", field=field
+            )
         if not np.all(np.isfinite(q)):
             raise ModelError("values must be finite", field=field)
         low, high, tol = self.lower_limits, self.upper_limits, TOLERANCES.joint_limit
         bad = np.flatnonzero((q < low - tol) | (q > high + tol))
         if bad.size:
             i = int(bad[0])
-            raise ModelError(f"joint {self.joint_names[i]} = {q[i]:.6g} rad ({np.degrees(q[i]):.6g} deg) is "
-                             f"outside its limits [{low[i]:.6g}, {high[i]:.6g}] rad", field=field)
+            raise ModelError(
+                f"joint {self.joint_names[i]} = {q[i]:.6g} rad ({np.degrees(q[i]):.6g} deg) is "
+                f"outside its limits [{low[i]:.6g}, {high[i]:.6g}] rad",
+                field=field,
+            )
 
 
 def _reach(model: pin.Model, ee_frame_id: int, chain: tuple[int, ...]) -> float:

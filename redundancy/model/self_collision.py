@@ -32,8 +32,17 @@ import pinocchio as pin
 
 from .srdf import read_disabled
 
-__all__ = ["DEFAULT_SAMPLES", "DEFAULT_SEED", "ALWAYS_FRACTION", "geometry_links", "adjacent_pairs",
-           "kept_pairs", "disabled_pairs", "generated_pairs", "resolve_self_pairs"]
+__all__ = [
+    "DEFAULT_SAMPLES",
+    "DEFAULT_SEED",
+    "ALWAYS_FRACTION",
+    "geometry_links",
+    "adjacent_pairs",
+    "kept_pairs",
+    "disabled_pairs",
+    "generated_pairs",
+    "resolve_self_pairs",
+]
 
 #: random configurations of the generated list, and the seed of numpy.random.default_rng
 DEFAULT_SAMPLES = 2000
@@ -92,16 +101,21 @@ def _parent_link(model: pin.Model, frame: int, nodes: set[int]) -> int | None:
     return j if j in nodes and j not in seen else None
 
 
-def kept_pairs(links: Sequence[str], adjacent: set[frozenset[str]],
-               disabled: Sequence[tuple[str, ...]]) -> Pairs:
+def kept_pairs(links: Sequence[str], adjacent: set[frozenset[str]], disabled: Sequence[tuple[str, ...]]) -> Pairs:
     """Pairs of ``links`` (in their order) neither adjacent nor disabled (unknown names in
     ``disabled`` match nothing)."""
     off = adjacent | {frozenset(d[:2]) for d in disabled}
     return tuple((a, b) for a, b in itertools.combinations(links, 2) if frozenset((a, b)) not in off)
 
 
-def disabled_pairs(model: pin.Model, collision_model: pin.GeometryModel, *, adjacent: set[frozenset[str]],
-                   samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED) -> list[tuple[str, str, str]]:
+def disabled_pairs(
+    model: pin.Model,
+    collision_model: pin.GeometryModel,
+    *,
+    adjacent: set[frozenset[str]],
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = DEFAULT_SEED,
+) -> list[tuple[str, str, str]]:
     """MoveIt Setup Assistant's disabled pairs (module docstring): (link1, link2, reason) with
     reason Adjacent, Default, Always or Never, in model order."""
     pairs = list(itertools.combinations(geometry_links(model, collision_model), 2))
@@ -164,8 +178,14 @@ def _collision_check(model, collision_model, pairs) -> Callable[[np.ndarray], np
 _GENERATED: dict[str, Pairs] = {}
 
 
-def generated_pairs(model: pin.Model, collision_model: pin.GeometryModel, *, adjacent: set[frozenset[str]],
-                    samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED) -> Pairs:
+def generated_pairs(
+    model: pin.Model,
+    collision_model: pin.GeometryModel,
+    *,
+    adjacent: set[frozenset[str]],
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = DEFAULT_SEED,
+) -> Pairs:
     """The pairs kept by :func:`disabled_pairs`, cached in memory per model (its serialised
     kinematics and geometry)."""
     key = _fingerprint(model, collision_model, adjacent, samples, seed)
@@ -187,9 +207,15 @@ def _fingerprint(model, collision_model, adjacent, samples, seed) -> str | None:
     return hashlib.sha1((text + extra).encode()).hexdigest()
 
 
-def resolve_self_pairs(full: tuple[pin.Model, pin.GeometryModel], reduced: tuple[pin.Model, pin.GeometryModel], *,
-                       srdf: Path | str | None, self_collision: bool, beside: Path | None = None,
-                       example_robot_data: Path | None = None) -> tuple[str, Pairs | Callable[[], Pairs]]:
+def resolve_self_pairs(
+    full: tuple[pin.Model, pin.GeometryModel],
+    reduced: tuple[pin.Model, pin.GeometryModel],
+    *,
+    srdf: Path | str | None,
+    self_collision: bool,
+    beside: Path | None = None,
+    example_robot_data: Path | None = None,
+) -> tuple[str, Pairs | Callable[[], Pairs]]:
     """(where the pairs come from, the pairs or a () -> pairs generating them on first use) of
     a robot: ``full`` its model and geometry before locking (for the adjacency), ``reduced``
     after. ``srdf``: a file; ``"auto"``: ``beside`` (the URDF's stem + .srdf) if it exists, else
@@ -198,8 +224,11 @@ def resolve_self_pairs(full: tuple[pin.Model, pin.GeometryModel], reduced: tuple
         return "none", ()
     adjacent = adjacent_pairs(*full)
     if isinstance(srdf, str) and srdf == "auto":
-        found = [(p, label) for p, label in ((beside, None), (example_robot_data, "example-robot-data"))
-                 if p is not None and p.is_file()]
+        found = [
+            (p, label)
+            for p, label in ((beside, None), (example_robot_data, "example-robot-data"))
+            if p is not None and p.is_file()
+        ]
         path, label = found[0] if found else (None, None)
     else:
         path, label = (None, None) if srdf is None else (Path(srdf), None)

@@ -36,8 +36,10 @@ def read_disabled(path: Path | str) -> list[tuple[str, str, str]]:
     for element in root.iter("disable_collisions"):
         a, b = element.get("link1"), element.get("link2")
         if not a or not b:
-            raise ModelError(f"SRDF {path}, line {element.sourceline}: <disable_collisions> needs "
-                             "link1 and link2", field="robot.srdf")
+            raise ModelError(
+                f"SRDF {path}, line {element.sourceline}: <disable_collisions> needs link1 and link2",
+                field="robot.srdf",
+            )
         disabled.append((a, b, element.get("reason", "")))
     return disabled
 
@@ -55,7 +57,8 @@ def srdf_text(robot_name: str, disabled: Sequence[tuple[str, str, str]], *, comm
     return "\n".join(lines) + "\n"
 
 
-def write_srdf(path: Path | str, robot_name: str, disabled: Sequence[tuple[str, str, str]], *,
-               comment: str | None = None) -> Path:
+def write_srdf(
+    path: Path | str, robot_name: str, disabled: Sequence[tuple[str, str, str]], *, comment: str | None = None
+) -> Path:
     """Write :func:`srdf_text` to ``path``, whole or not at all (:func:`redundancy.files.write_file`)."""
     return write_file(path, srdf_text(robot_name, disabled, comment=comment))

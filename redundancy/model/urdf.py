@@ -74,8 +74,7 @@ def load_robot(
     pairs. See the module docstring."""
     if meshes not in MESH_MODES:
         raise ModelError(f"must be one of {list(MESH_MODES)} (got {meshes!r})", field="robot.meshes")
-    src = _load_source(urdf=urdf, example_robot_data=example_robot_data, urdf_text=urdf_text,
-                       package_dirs=package_dirs)
+    src = _load_source(urdf=urdf, example_robot_data=example_robot_data, urdf_text=urdf_text, package_dirs=package_dirs)
     model, xml, dirs = src.model, src.xml, src.dirs
     locked = _locked_values(model, locked_joints)
     reduced_model, collision = _lock(model, src.collision, locked)
@@ -85,9 +84,14 @@ def load_robot(
         _meshes_to_convex_hulls(collision)
     if limits:
         _set_limits(reduced_model, limits)
-    where, pairs = resolve_self_pairs((model, src.collision), (reduced_model, collision), srdf=srdf,
-                                      self_collision=self_collision, beside=src.beside,
-                                      example_robot_data=src.example_srdf)
+    where, pairs = resolve_self_pairs(
+        (model, src.collision),
+        (reduced_model, collision),
+        srdf=srdf,
+        self_collision=self_collision,
+        beside=src.beside,
+        example_robot_data=src.example_srdf,
+    )
 
     def visual() -> pin.GeometryModel | None:
         try:
@@ -96,10 +100,19 @@ def load_robot(
             return None
         return _lock(model, geometry, locked)[1]
 
-    return RobotModel(name=src.name, model=reduced_model, collision_model=collision,
-                      end_effector=end_effector, task=tuple(task), source=src.source,
-                      locked_joints=locked, meshes=meshes, visual_loader=visual, srdf=where,
-                      self_pairs_source=pairs)
+    return RobotModel(
+        name=src.name,
+        model=reduced_model,
+        collision_model=collision,
+        end_effector=end_effector,
+        task=tuple(task),
+        source=src.source,
+        locked_joints=locked,
+        meshes=meshes,
+        visual_loader=visual,
+        srdf=where,
+        self_pairs_source=pairs,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,15 +162,19 @@ def _load_source(*, urdf, example_robot_data, urdf_text, package_dirs) -> _Sourc
     return _Source(name or robot_name, source, xml, dirs, model, collision, robot_name, beside, example_srdf)
 
 
-def generate_srdf(*, urdf: Path | None = None, example_robot_data: str | None = None,
-                  package_dirs: Sequence[Path] = (), samples: int = DEFAULT_SAMPLES,
-                  seed: int = DEFAULT_SEED) -> tuple[str, list[str], list[tuple[str, str, str]]]:
+def generate_srdf(
+    *,
+    urdf: Path | None = None,
+    example_robot_data: str | None = None,
+    package_dirs: Sequence[Path] = (),
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = DEFAULT_SEED,
+) -> tuple[str, list[str], list[tuple[str, str, str]]]:
     """(the URDF's robot name, its links with collision geometry, its disabled pairs (link1,
     link2, reason)) by MoveIt's method
     (:func:`redundancy.model.self_collision.disabled_pairs`), on the geometry as
     :func:`load_robot` makes it (capsules, convex hulls), no joint locked."""
-    src = _load_source(urdf=urdf, example_robot_data=example_robot_data, urdf_text=None,
-                       package_dirs=package_dirs)
+    src = _load_source(urdf=urdf, example_robot_data=example_robot_data, urdf_text=None, package_dirs=package_dirs)
     collision = src.collision
     _cylinders_to_capsules(collision)
     _drop_spheres_inside_capsules(collision)
@@ -207,10 +224,17 @@ def _validate(path: Path, root, text: bytes) -> None:
             if not any(k in ("box", "cylinder", "sphere", "mesh") for k in kinds):
                 raise ModelError(
                     f"{path}: link {link.get('name')!r} has a <collision> without a box, cylinder, "
-                    f"sphere or mesh geometry (found {kinds or 'none'})", field="robot.urdf")
+                    f"sphere or mesh geometry (found {kinds or 'none'})",
+                    field="robot.urdf",
+                )
     try:
-        robot = yourdfpy.URDF.load(io.BytesIO(text), build_scene_graph=False, load_meshes=False,
-                                   build_collision_scene_graph=False, load_collision_meshes=False)
+        robot = yourdfpy.URDF.load(
+            io.BytesIO(text),
+            build_scene_graph=False,
+            load_meshes=False,
+            build_collision_scene_graph=False,
+            load_collision_meshes=False,
+        )
     except Exception as exc:  # yourdfpy raises several types for malformed files
         raise ModelError(f"{path} is not a valid URDF: {exc}", field="robot.urdf") from None
     if not robot.validate():
@@ -225,11 +249,9 @@ def _example_robot_data_urdf(name: str) -> tuple[Path, list[Path], Path | None]:
     loader = robots_loader.ROBOTS.get(name)
     if loader is None:
         known = ", ".join(sorted(robots_loader.ROBOTS))
-        raise ModelError(f"unknown example-robot-data robot {name!r}; known: {known}",
-                         field="robot.example_robot_data")
+        raise ModelError(f"unknown example-robot-data robot {name!r}; known: {known}", field="robot.example_robot_data")
     if not loader.urdf_filename:
-        raise ModelError(f"example-robot-data robot {name!r} has no URDF (SDF only)",
-                         field="robot.example_robot_data")
+        raise ModelError(f"example-robot-data robot {name!r} has no URDF (SDF only)", field="robot.example_robot_data")
     relative = Path(loader.path) / loader.urdf_subpath / loader.urdf_filename
     root = Path(robots_loader.getModelPath(str(relative)))
     srdf = None
@@ -249,6 +271,8 @@ def _set_limits(model: pin.Model, limits: Mapping[str, Sequence[float]], *, fiel
         i = model.idx_qs[model.getJointId(name)]
         model.lowerPositionLimit[i] = lower
         model.upperPositionLimit[i] = upper
+
+
 def _locked_values(model: pin.Model, locked: Sequence[str] | Mapping[str, float]) -> dict[str, float]:
     """Names -> values of the joints to lock, checked against the model."""
     values = dict(locked) if isinstance(locked, Mapping) else {name: None for name in locked}
@@ -260,15 +284,15 @@ def _locked_values(model: pin.Model, locked: Sequence[str] | Mapping[str, float]
             raise ModelError(f"unknown joint {name!r}; joints: {', '.join(movable)}", field=key)
         j = model.getJointId(name)
         if model.nqs[j] != 1:
-            raise ModelError(f"joint {name!r} has {model.nqs[j]} coordinates; only 1-DOF joints "
-                             "can be locked at a value", field=key)
+            raise ModelError(
+                f"joint {name!r} has {model.nqs[j]} coordinates; only 1-DOF joints can be locked at a value", field=key
+            )
         low = float(model.lowerPositionLimit[model.idx_qs[j]])
         high = float(model.upperPositionLimit[model.idx_qs[j]])
         if value is None:
             value = min(max(0.0, low), high)
         elif not low - 1e-12 <= value <= high + 1e-12:
-            raise ModelError(f"{value:.6g} is outside the limits [{low:.6g}, {high:.6g}] of {name!r}",
-                             field=key)
+            raise ModelError(f"{value:.6g} is outside the limits [{low:.6g}, {high:.6g}] of {name!r}", field=key)
         out[name] = float(value)
     return out
 
@@ -326,8 +350,6 @@ def _meshes_to_convex_hulls(geometry_model: pin.GeometryModel) -> None:
             geom.geometry = geom.geometry.convex
 
 
-
-
 def robot_from_models(
     model: pin.Model,
     collision_model: pin.GeometryModel,
@@ -347,14 +369,19 @@ def robot_from_models(
     geometry is used as given otherwise (no cylinder is turned into a capsule). Every joint
     must have one coordinate per velocity (``nq == nv``: load continuous joints from the URDF)."""
     if not isinstance(model, pin.Model) or not isinstance(collision_model, pin.GeometryModel):
-        raise ModelError("expected (pin.Model, pin.GeometryModel), got "
-                         f"({type(model).__name__}, {type(collision_model).__name__})", field="robot")
+        raise ModelError(
+            f"expected (pin.Model, pin.GeometryModel), got ({type(model).__name__}, {type(collision_model).__name__})",
+            field="robot",
+        )
     if meshes not in MESH_MODES:
         raise ModelError(f"must be one of {list(MESH_MODES)} (got {meshes!r})", field="robot.meshes")
     if model.nq != model.nv:
         odd = [model.names[j] for j in range(1, model.njoints) if model.nqs[j] != model.nvs[j]]
-        raise ModelError(f"joints {', '.join(odd)} have nq != nv (continuous or free joints): load the "
-                         "robot from its URDF, which makes continuous joints revolute", field="robot")
+        raise ModelError(
+            f"joints {', '.join(odd)} have nq != nv (continuous or free joints): load the "
+            "robot from its URDF, which makes continuous joints revolute",
+            field="robot",
+        )
     model, full = pin.Model(model), collision_model.copy()
     locked = _locked_values(model, locked_joints)
     reduced_model, collision = _lock(model, full, locked)
@@ -362,8 +389,18 @@ def robot_from_models(
         _meshes_to_convex_hulls(collision)
     if limits:
         _set_limits(reduced_model, limits)
-    where, pairs = resolve_self_pairs((model, full), (reduced_model, collision), srdf=srdf,
-                                      self_collision=self_collision)
-    return RobotModel(name=name or model.name or "robot", model=reduced_model, collision_model=collision,
-                      end_effector=end_effector, task=tuple(task), source="pin.Model",
-                      locked_joints=locked, meshes=meshes, srdf=where, self_pairs_source=pairs)
+    where, pairs = resolve_self_pairs(
+        (model, full), (reduced_model, collision), srdf=srdf, self_collision=self_collision
+    )
+    return RobotModel(
+        name=name or model.name or "robot",
+        model=reduced_model,
+        collision_model=collision,
+        end_effector=end_effector,
+        task=tuple(task),
+        source="pin.Model",
+        locked_joints=locked,
+        meshes=meshes,
+        srdf=where,
+        self_pairs_source=pairs,
+    )

@@ -63,7 +63,15 @@ class Scheme(ABC):
         """One rollout of :meth:`step` along the path."""
         start = time.perf_counter()
         s = self.settings
-        trajectory = rollout(problem, self, integrator=s.integrator, substeps=s.steps_per_segment,
-                             beyond=self.ignores_beyond()).trajectory
-        return Result(self.name, problem, trajectory, converged=True, path_tolerance=self.path_tolerance(problem),
-                      wall_time_s=time.perf_counter() - start, settings=self.record())
+        trajectory = rollout(
+            problem, self, integrator=s.integrator, substeps=s.steps_per_segment, beyond=self.ignores_beyond()
+        ).trajectory
+        return Result(
+            self.name,
+            problem,
+            trajectory,
+            converged=True,
+            path_tolerance=self.path_tolerance(problem),
+            wall_time_s=time.perf_counter() - start,
+            settings=self.record(),
+        )

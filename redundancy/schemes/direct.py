@@ -61,13 +61,23 @@ class Direct(Scheme):
 
     def record(self) -> dict:
         s, d = self.settings, self.settings.direct
-        return {"Q": list(s.Q), "R": None if s.R is None else list(s.R), "cost": s.cost,
-                "influence_distance": s.influence_distance, "integrator": s.integrator,
-                "substeps": s.steps_per_segment, "terminal_weight": s.terminal_weight,
-                "clearance_target": s.clearance_target, "optimizer": "L-BFGS-B",
-                "max_iterations": d.max_iterations, "tol": d.tol, "gradient_tol": d.gradient_tol,
-                "memory": d.memory, "init": d.init,
-                "chosen": self.chosen}
+        return {
+            "Q": list(s.Q),
+            "R": None if s.R is None else list(s.R),
+            "cost": s.cost,
+            "influence_distance": s.influence_distance,
+            "integrator": s.integrator,
+            "substeps": s.steps_per_segment,
+            "terminal_weight": s.terminal_weight,
+            "clearance_target": s.clearance_target,
+            "optimizer": "L-BFGS-B",
+            "max_iterations": d.max_iterations,
+            "tol": d.tol,
+            "gradient_tol": d.gradient_tol,
+            "memory": d.memory,
+            "init": d.init,
+            "chosen": self.chosen,
+        }
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
         start = time.perf_counter()
@@ -80,8 +90,11 @@ class Direct(Scheme):
         if d.init == "global-costate" or s.clearance_target is not None:
             reference = costate.solve(problem, progress=progress)
             scale = reference.weight_scale
-            costate = GlobalCostate(dataclasses.replace(s, influence_distance=reference.settings["influence_distance"]),
-                                    limits=self.limits, chosen=self.chosen)
+            costate = GlobalCostate(
+                dataclasses.replace(s, influence_distance=reference.settings["influence_distance"]),
+                limits=self.limits,
+                chosen=self.chosen,
+            )
             if d.init == "global-costate":
                 alphas0 = costate.controls(problem, reference.shooting.lambda0, scale=scale)
 
@@ -96,23 +109,46 @@ class Direct(Scheme):
         h = problem.path.dt / s.steps_per_segment
         root_h = np.sqrt(h)
         # raises NonFiniteRollout if the start's own rollout is not finite
-        descent = descend(lambda alphas: costate.cost(problem, alphas, scale=scale, gradient=True), alphas0,
-                          step_s=h, max_iterations=d.max_iterations, tol=d.tol, gradient_tol=d.gradient_tol,
-                          memory=d.memory, on_iteration=on_iteration)
+        descent = descend(
+            lambda alphas: costate.cost(problem, alphas, scale=scale, gradient=True),
+            alphas0,
+            step_s=h,
+            max_iterations=d.max_iterations,
+            tol=d.tol,
+            gradient_tol=d.gradient_tol,
+            memory=d.memory,
+            on_iteration=on_iteration,
+        )
         best, first = descent.best, descent.first
-        result = Result(self.name, problem, best.trajectory, converged=descent.converged,
-                        path_tolerance=self.path_tolerance(problem), wall_time_s=time.perf_counter() - start,
-                        settings=self.record())
-        result.cost = CostRecord(best.cost, running=best.running, control=best.control, terminal=best.terminal,
-                                 initial=first.cost)
-        result.descent = DescentRecord(descent.iterations, descent.evaluations, f"L-BFGS-B: {descent.message}",
-                                       float(np.abs(best.gradient).max()) / root_h)
+        result = Result(
+            self.name,
+            problem,
+            best.trajectory,
+            converged=descent.converged,
+            path_tolerance=self.path_tolerance(problem),
+            wall_time_s=time.perf_counter() - start,
+            settings=self.record(),
+        )
+        result.cost = CostRecord(
+            best.cost, running=best.running, control=best.control, terminal=best.terminal, initial=first.cost
+        )
+        result.descent = DescentRecord(
+            descent.iterations,
+            descent.evaluations,
+            f"L-BFGS-B: {descent.message}",
+            float(np.abs(best.gradient).max()) / root_h,
+        )
         if reference is not None:
             ref = None if reference.cost is None else reference.cost.cost
             result.reference = CostateComparison(
-                ref, bool(reference.converged), reference.wall_time_s, scale, reference.min_clearance,
+                ref,
+                bool(reference.converged),
+                reference.wall_time_s,
+                scale,
+                reference.min_clearance,
                 gap=None if ref is None else ref - best.cost,
-                gap_relative=(ref - best.cost) / abs(ref) if ref else None)
+                gap_relative=(ref - best.cost) / abs(ref) if ref else None,
+            )
         if s.clearance_target is not None:
             result.target = ClearanceTargetRecord(s.clearance_target, bool(result.min_clearance >= s.clearance_target))
         return result

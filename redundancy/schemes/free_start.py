@@ -64,9 +64,14 @@ class FreeStart(Scheme):
                 continue
             status = result.status()
             clearance = result.min_clearance
-            attempts.append({**record, "exit": int(status.code),
-                             "min_clearance": clearance if math.isfinite(clearance) else None,
-                             "wall_time_s": result.wall_time_s})
+            attempts.append(
+                {
+                    **record,
+                    "exit": int(status.code),
+                    "min_clearance": clearance if math.isfinite(clearance) else None,
+                    "wall_time_s": result.wall_time_s,
+                }
+            )
             results.append((index, result))
             if status.ok:
                 break
@@ -74,7 +79,14 @@ class FreeStart(Scheme):
             raise SolveError(f"{failure} (from each of the {len(starts)} free starts)", exit_code=failure.exit_code)
         passed = [(i, r) for i, r in results if attempts[i]["exit"] == 0]
         index, best = passed[0] if passed else max(results, key=lambda item: (rank(item[1]), -item[0]))
-        best.free_start = FreeStartRecord(best.problem.q0.tolist(), len(attempts), BY, start=index + 1,
-                                          starts=len(starts), passed=bool(passed), attempts=attempts)
+        best.free_start = FreeStartRecord(
+            best.problem.q0.tolist(),
+            len(attempts),
+            BY,
+            start=index + 1,
+            starts=len(starts),
+            passed=bool(passed),
+            attempts=attempts,
+        )
         best.wall_time_s = time.perf_counter() - begin  # every attempt's
         return best

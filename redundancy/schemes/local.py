@@ -47,9 +47,20 @@ from ..solver.results import Result
 from ..solver.sections import ClearanceTargetRecord
 from .base import Progress, Scheme
 
-__all__ = ["LocalScales", "LocalScheme", "local_scales", "clearance_gradients", "ramp", "damped_inverse",
-           "STOPPING_FRACTION", "STOPPING_PER_TARGET", "INFLUENCE_FRACTION", "INFLUENCE_PER_STOPPING",
-           "THRESHOLD_FRACTION", "DAMPING_FRACTION"]
+__all__ = [
+    "LocalScales",
+    "LocalScheme",
+    "local_scales",
+    "clearance_gradients",
+    "ramp",
+    "damped_inverse",
+    "STOPPING_FRACTION",
+    "STOPPING_PER_TARGET",
+    "INFLUENCE_FRACTION",
+    "INFLUENCE_PER_STOPPING",
+    "THRESHOLD_FRACTION",
+    "DAMPING_FRACTION",
+]
 
 STOPPING_FRACTION = 0.01  #: default stopping distance without a clearance target, x reach
 STOPPING_PER_TARGET = 1.25  #: default stopping distance, x clearance target
@@ -72,17 +83,25 @@ class LocalScales:
     max_step: float  #: rad per step and joint (qp-dampers)
 
     def record(self) -> dict:
-        return {"gain": self.gain, "influence_distance": self.influence, "stopping_distance": self.stopping,
-                "damping_threshold": self.damping_threshold, "max_damping": self.max_damping,
-                "max_step": self.max_step}
+        return {
+            "gain": self.gain,
+            "influence_distance": self.influence,
+            "stopping_distance": self.stopping,
+            "damping_threshold": self.damping_threshold,
+            "max_damping": self.max_damping,
+            "max_step": self.max_step,
+        }
 
 
 def local_scales(settings: SchemeSettings, problem, default_gain: float) -> tuple[LocalScales, list[str]]:
     """The scales of ``settings.local`` for ``problem`` by the module docstring's rules, and the
     keys chosen; ConfigError (``scheme.local.*``) if d_s >= d_i."""
     s, reach, duration = settings.local, problem.reach, max(problem.path.duration, 1e-12)
-    chosen = [key for key in ("gain", "influence_distance", "stopping_distance", "damping_threshold",
-                              "max_damping") if getattr(s, key) is None]
+    chosen = [
+        key
+        for key in ("gain", "influence_distance", "stopping_distance", "damping_threshold", "max_damping")
+        if getattr(s, key) is None
+    ]
     stopping = s.stopping_distance
     if stopping is None:
         target = settings.clearance_target
@@ -92,14 +111,19 @@ def local_scales(settings: SchemeSettings, problem, default_gain: float) -> tupl
         influence = max(INFLUENCE_PER_STOPPING * stopping, INFLUENCE_FRACTION * reach)
     if not stopping < influence:
         field = "stopping_distance" if s.stopping_distance is not None else "influence_distance"
-        raise ConfigError(f"the stopping distance {stopping:g} must be below the influence distance "
-                          f"{influence:g} (model units)", field=f"scheme.local.{field}")
+        raise ConfigError(
+            f"the stopping distance {stopping:g} must be below the influence distance {influence:g} (model units)",
+            field=f"scheme.local.{field}",
+        )
     scales = LocalScales(
         gain=s.gain if s.gain is not None else default_gain / duration,
-        influence=float(influence), stopping=float(stopping),
+        influence=float(influence),
+        stopping=float(stopping),
         damping_threshold=s.damping_threshold if s.damping_threshold is not None else THRESHOLD_FRACTION * reach,
         max_damping=s.max_damping if s.max_damping is not None else DAMPING_FRACTION * reach,
-        reach=float(reach), max_step=float(s.max_step))
+        reach=float(reach),
+        max_step=float(s.max_step),
+    )
     return scales, chosen
 
 
@@ -127,8 +151,14 @@ class LocalScheme(Scheme):
 
     GAIN: ClassVar[float]  #: the default gain x the path's duration (dimensionless)
 
-    def __init__(self, settings: SchemeSettings | None = None, *, limits: JointLimitGuard | None = None,
-                 scales: LocalScales | None = None, chosen: list[str] | None = None) -> None:
+    def __init__(
+        self,
+        settings: SchemeSettings | None = None,
+        *,
+        limits: JointLimitGuard | None = None,
+        scales: LocalScales | None = None,
+        chosen: list[str] | None = None,
+    ) -> None:
         super().__init__(settings, limits=limits)
         self.scales = scales
         self.chosen = list(chosen or [])
@@ -161,8 +191,9 @@ class LocalScheme(Scheme):
     # --- for the steps ------------------------------------------------------------------------
     def _scales(self) -> LocalScales:
         if self.scales is None:
-            raise SolveError(f"{self.name} has no scales: build it with make_scheme(problem) or "
-                             "scheme.for_problem(problem)")
+            raise SolveError(
+                f"{self.name} has no scales: build it with make_scheme(problem) or scheme.for_problem(problem)"
+            )
         return self.scales
 
     def _rate(self, state: StepState) -> float:

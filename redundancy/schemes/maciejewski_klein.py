@@ -42,6 +42,8 @@ class MaciejewskiKlein(LocalScheme):
                 J_o = snapshot.jacobian[j]
                 away = -snapshot.normal[j]
                 wanted = self._rate(state) * sc.influence * away - J_o @ dq
-                dq = dq + alpha_h * damped_inverse(J_o @ inv.null_projector, sc.damping_threshold,
-                                                   sc.max_damping) @ wanted
+                dq = (
+                    dq
+                    + alpha_h * damped_inverse(J_o @ inv.null_projector, sc.damping_threshold, sc.max_damping) @ wanted
+                )
         return self._limited(state, dq), None

@@ -63,7 +63,7 @@ class QPDampers(LocalScheme):
             G = -clearance_gradients(snapshot)[near]
             h = self._rate(state) * (snapshot.clearance[near] - sc.stopping)
         # with the acceleration bound, then (where the others exclude it) without
-        for previous in ((state.previous, None) if state.previous is not None else (None,)):
+        for previous in (state.previous, None) if state.previous is not None else (None,):
             lb, ub = self._bounds(state, previous)
             dq = solve_qp(np.eye(n), state.jacobian, state.error, G, h, lb, ub)
             if dq is not None:
@@ -75,12 +75,11 @@ class QPDampers(LocalScheme):
         bounds_alone = solve_qp(np.eye(n), state.jacobian, state.error, None, None, lb, ub) is not None
         dampers_alone = G is None or solve_qp(np.eye(n), state.jacobian, state.error, G, h, None, None) is not None
         if not bounds_alone:
-            why = ("the joint bounds (position, speed, step and acceleration limits, max_step) exclude the task step"
-                   + ("" if dampers_alone else " (and so do the dampers)"))
+            why = "the joint bounds (position, speed, step and acceleration limits, max_step) exclude the task step" + (
+                "" if dampers_alone else " (and so do the dampers)"
+            )
         elif not dampers_alone:
             why = f"the velocity dampers of {near.size} pair(s) exclude the task step"
         else:
             why = "the joint bounds and the velocity dampers together exclude the task step"
-        return (f"{self.name}: the QP of the step from path point {state.k} (t = {state.t:.6g} s) is "
-                f"infeasible: {why}")
-
+        return f"{self.name}: the QP of the step from path point {state.k} (t = {state.t:.6g} s) is infeasible: {why}"

@@ -42,8 +42,7 @@ from .costs import CostModel
 from .evaluate import StepState
 from .rollout import Trajectory, rollout
 
-__all__ = ["NullSpaceDynamics", "CostEvaluation", "discrete_cost", "evaluate_cost", "step_count",
-           "least_cost_control"]
+__all__ = ["NullSpaceDynamics", "CostEvaluation", "discrete_cost", "evaluate_cost", "step_count", "least_cost_control"]
 
 
 def step_count(problem, *, integrator: str, substeps: int) -> int:
@@ -107,8 +106,9 @@ class NullSpaceDynamics:
         Fqa = h * inv.null_projector
         if self.limits is not None:
             dq = inv.pinv @ state.error + h * (inv.null_projector @ alpha)
-            Fqq, Fqa, _ = self.limits.correction_jacobian(state.q, dq, inv.null_projector, der.null_projector, Fqq,
-                                                          Fqa, state.dt)  # its steps keep no bound from the last
+            Fqq, Fqa, _ = self.limits.correction_jacobian(
+                state.q, dq, inv.null_projector, der.null_projector, Fqq, Fqa, state.dt
+            )  # its steps keep no bound from the last
         self.jacobians.append(Fqq)
         self.controls.append(Fqa)
         self.gradients.append(self.cost.gradient(state.proximity, der.pairs, self.rows, self.Q))
@@ -128,8 +128,19 @@ class CostEvaluation:
     gradient: np.ndarray | None = None  #: (steps, nv)
 
 
-def evaluate_cost(problem, alphas: np.ndarray, *, Q, R, cost: CostModel, integrator: str, substeps: int,
-                  terminal_weight: float = 0.0, limits=None, gradient: bool = False) -> CostEvaluation:
+def evaluate_cost(
+    problem,
+    alphas: np.ndarray,
+    *,
+    Q,
+    R,
+    cost: CostModel,
+    integrator: str,
+    substeps: int,
+    terminal_weight: float = 0.0,
+    limits=None,
+    gradient: bool = False,
+) -> CostEvaluation:
     """J of the motion with ``alphas`` (steps x nv, see :func:`step_count`) along ``problem``'s
     path from its q0 (module docstring), and with ``gradient`` dJ/dalpha by the adjoint sweep.
     Raises NonFiniteRollout when the motion goes non-finite."""
@@ -142,8 +153,15 @@ def evaluate_cost(problem, alphas: np.ndarray, *, Q, R, cost: CostModel, integra
     h = problem.path.dt / (substeps if integrator == "exact" else 1)
     dynamics = NullSpaceDynamics(robot, alphas, Q, cost, limits)
     projections: list | None = [] if gradient else None
-    out = rollout(problem, dynamics, integrator=integrator, substeps=substeps,
-                  costate0=np.zeros(0) if gradient else None, sensitivities=gradient, projections=projections)
+    out = rollout(
+        problem,
+        dynamics,
+        integrator=integrator,
+        substeps=substeps,
+        costate0=np.zeros(0) if gradient else None,
+        sensitivities=gradient,
+        projections=projections,
+    )
     trajectory = out.trajectory
     trajectory.costate = None  # the size-0 placeholder
     final = out.final_state
@@ -153,14 +171,29 @@ def evaluate_cost(problem, alphas: np.ndarray, *, Q, R, cost: CostModel, integra
     total = discrete_cost(dynamics.values, alphas, R, h, terminal)
     grad = None
     if gradient:
-        grad = _sweep(dynamics, projections, alphas, R, h, substeps if integrator == "exact" else 1,
-                      terminal_weight * cost.gradient(final.proximity, final.derivatives.pairs, robot.point_rows, Q)
-                      if terminal_weight else np.zeros(robot.nv))
+        grad = _sweep(
+            dynamics,
+            projections,
+            alphas,
+            R,
+            h,
+            substeps if integrator == "exact" else 1,
+            terminal_weight * cost.gradient(final.proximity, final.derivatives.pairs, robot.point_rows, Q)
+            if terminal_weight
+            else np.zeros(robot.nv),
+        )
     return CostEvaluation(total, trajectory, running, control, terminal, grad)
 
 
-def _sweep(tape: NullSpaceDynamics, projections: list, alphas: np.ndarray, R: np.ndarray, h: float,
-           per_segment: int, p: np.ndarray) -> np.ndarray:
+def _sweep(
+    tape: NullSpaceDynamics,
+    projections: list,
+    alphas: np.ndarray,
+    R: np.ndarray,
+    h: float,
+    per_segment: int,
+    p: np.ndarray,
+) -> np.ndarray:
     """The backward sweep of the module docstring, from p = dJ/dq(q_N)."""
     grad = np.empty_like(alphas)
     for k in range(len(projections) - 1, -1, -1):

@@ -40,8 +40,17 @@ from ..errors import ConfigError, ExitCode
 from ..tolerances import TOLERANCES
 from .limits import limit_violation
 
-__all__ = ["Check", "Verdict", "Status", "check_motion", "CRITERIA", "MAX_LISTED", "COLLISION_CHECKS",
-           "LIMIT_CHECKS", "TRACKING_CHECKS"]
+__all__ = [
+    "Check",
+    "Verdict",
+    "Status",
+    "check_motion",
+    "CRITERIA",
+    "MAX_LISTED",
+    "COLLISION_CHECKS",
+    "LIMIT_CHECKS",
+    "TRACKING_CHECKS",
+]
 
 CRITERIA = ("problem", "cppflow")
 MAX_LISTED = 20  #: violations listed per check
@@ -79,8 +88,12 @@ class Check:
     count: int = 0  #: how many (joint, point) violate it in all
 
     def record(self) -> dict:
-        out = {"value": _finite(self.value), "bound": _finite(self.bound), "passed": bool(self.passed),
-               "unit": self.unit}
+        out = {
+            "value": _finite(self.value),
+            "bound": _finite(self.bound),
+            "passed": bool(self.passed),
+            "unit": self.unit,
+        }
         if self.where is not None:
             out["where"] = self.where
         if self.count:
@@ -118,8 +131,12 @@ class Verdict:
         return [c for c in self.checks if not c.passed and (names is None or c.name in names)]
 
     def record(self) -> dict:
-        return {"criteria": self.criteria, "passed": bool(self.passed),
-                "failed": [c.name for c in self.failed()], **{c.name: c.record() for c in self.checks}}
+        return {
+            "criteria": self.criteria,
+            "passed": bool(self.passed),
+            "failed": [c.name for c in self.failed()],
+            **{c.name: c.record() for c in self.checks},
+        }
 
     def message(self, names=None) -> str:
         """The failed checks (of ``names``), one clause each, on one line."""
@@ -141,8 +158,15 @@ class Verdict:
         return Status(ExitCode.OK)
 
 
-def check_motion(problem, q: np.ndarray, *, criteria: str = "problem", path_tolerance: float | None = -1.0,
-                 clearance_target: float | None = -1.0, times: np.ndarray | None = None) -> Verdict:
+def check_motion(
+    problem,
+    q: np.ndarray,
+    *,
+    criteria: str = "problem",
+    path_tolerance: float | None = -1.0,
+    clearance_target: float | None = -1.0,
+    times: np.ndarray | None = None,
+) -> Verdict:
     """The verdict on joint values ``q`` ((N+1) x nq, one row per path point, rad) of ``problem``.
     ``path_tolerance`` (model units) and ``clearance_target``: the problem's (the exact
     integrator's TOLERANCES.path_followed x reach; its scheme's target) unless given (None: not
@@ -155,8 +179,11 @@ def check_motion(problem, q: np.ndarray, *, criteria: str = "problem", path_tole
     q = np.asarray(q, dtype=float)
     n_points = len(problem.path.targets)
     if q.shape != (n_points, problem.robot.nq):
-        raise ConfigError(f"expected {n_points} rows of {problem.robot.nq} joint values (one per path point), "
-                          f"got {q.shape[0]} x {q.shape[1] if q.ndim == 2 else 0}", field="trajectory")
+        raise ConfigError(
+            f"expected {n_points} rows of {problem.robot.nq} joint values (one per path point), "
+            f"got {q.shape[0]} x {q.shape[1] if q.ndim == 2 else 0}",
+            field="trajectory",
+        )
     if not np.all(np.isfinite(q)):
         raise ConfigError("joint values must be finite", field="trajectory")
     if path_tolerance == -1.0:
@@ -171,18 +198,22 @@ def check_motion(problem, q: np.ndarray, *, criteria: str = "problem", path_tole
     # at every path point (trajectory.csv's columns); a costly pair above both may read a lower bound
     floor = 0.0 if cpp or clearance_target is None else float(clearance_target)
     proximity = checked.proximity
-    trajectory = replay_clearances(checked, q, beyond=np.where(proximity.obstacle_mask, floor, 0.0),
-                                   groups=proximity.groups)
+    trajectory = replay_clearances(
+        checked, q, beyond=np.where(proximity.obstacle_mask, floor, 0.0), groups=proximity.groups
+    )
     limits = problem.limits
     dt = problem.path.dt
-    checks = [_tracking(trajectory, _CPPFLOW["position"] if cpp else path_tolerance),
-              _orientation(trajectory, _CPPFLOW["rotation"] if cpp else
-                           (None if path_tolerance is None else TOLERANCES.path_followed))]
+    checks = [
+        _tracking(trajectory, _CPPFLOW["position"] if cpp else path_tolerance),
+        _orientation(
+            trajectory, _CPPFLOW["rotation"] if cpp else (None if path_tolerance is None else TOLERANCES.path_followed)
+        ),
+    ]
     obstacle, self_ = _pair_columns(proximity)
-    checks.append(_clearance("clearance", trajectory, proximity, obstacle,
-                             None if cpp else clearance_target, applies=True))
-    checks.append(_clearance("self_clearance", trajectory, proximity, self_, None,
-                             applies=bool(self_.size)))
+    checks.append(
+        _clearance("clearance", trajectory, proximity, obstacle, None if cpp else clearance_target, applies=True)
+    )
+    checks.append(_clearance("self_clearance", trajectory, proximity, self_, None, applies=bool(self_.size)))
     enforced = limits.enforced or cpp
     names = problem.robot.joint_names
     checks.append(_joint_limits(q, problem.robot, names, applies=enforced))
@@ -190,11 +221,24 @@ def check_motion(problem, q: np.ndarray, *, criteria: str = "problem", path_tole
     speed_bound = None if cpp or not limits.enforced else limits.velocity
     step_bound = _CPPFLOW["step"] if cpp else (limits.max_step if limits.enforced else np.inf)
     speed, acceleration = _rates(steps, np.full(len(steps), dt) if times is None else np.diff(times))
-    checks.append(_ratio_check("speed", speed, speed_bound, names, "segment", "x the speed limit",
-                               problem, q, forced=times is None))
-    checks.append(_ratio_check("acceleration", acceleration,
-                               None if cpp or not limits.enforced else limits.acceleration, names, "point",
-                               "x the acceleration limit", problem, q, offset=1))
+    checks.append(
+        _ratio_check(
+            "speed", speed, speed_bound, names, "segment", "x the speed limit", problem, q, forced=times is None
+        )
+    )
+    checks.append(
+        _ratio_check(
+            "acceleration",
+            acceleration,
+            None if cpp or not limits.enforced else limits.acceleration,
+            names,
+            "point",
+            "x the acceleration limit",
+            problem,
+            q,
+            offset=1,
+        )
+    )
     checks.append(_step_check(np.abs(steps), step_bound, names, problem, q, strict=cpp))
     return Verdict(tuple(checks), criteria, {"clearance": trajectory.clearance, "pairs": proximity.pairs})
 
@@ -206,9 +250,8 @@ def _rates(steps: np.ndarray, intervals: np.ndarray):
     ``2 |v_k+1 - v_k| / (h_k + h_k+1)`` (zero-length intervals, a point repeated, move nothing)."""
     h = intervals[:, None]
     velocity = np.divide(steps, h, out=np.zeros_like(steps), where=h > 0)
-    spans = (h[1:] + h[:-1])
-    acceleration = np.divide(2.0 * np.diff(velocity, axis=0), spans, out=np.zeros_like(velocity[1:]),
-                             where=spans > 0)
+    spans = h[1:] + h[:-1]
+    acceleration = np.divide(2.0 * np.diff(velocity, axis=0), spans, out=np.zeros_like(velocity[1:]), where=spans > 0)
     return np.abs(velocity), np.abs(acceleration)
 
 
@@ -216,8 +259,7 @@ def _tracking(trajectory, bound) -> Check:
     error = trajectory.tracking_error
     k = int(np.argmax(error))
     value = float(error[k])
-    return Check("tracking_position", value, bound, bound is None or value <= bound, "model units",
-                 {"point": k})
+    return Check("tracking_position", value, bound, bound is None or value <= bound, "model units", {"point": k})
 
 
 def _orientation(trajectory, bound) -> Check:
@@ -225,8 +267,9 @@ def _orientation(trajectory, bound) -> Check:
     if error is None:
         return Check("tracking_orientation", None, None, True, "rad")
     k = int(np.argmax(error))
-    return Check("tracking_orientation", float(error[k]), bound, bound is None or error[k] <= bound, "rad",
-                 {"point": k})
+    return Check(
+        "tracking_orientation", float(error[k]), bound, bound is None or error[k] <= bound, "rad", {"point": k}
+    )
 
 
 def _pair_columns(proximity):
@@ -243,10 +286,20 @@ def _clearance(name, trajectory, proximity, columns, target, *, applies: bool) -
     bound = 0.0 if target is None else float(target)
     passed = value > 0.0 and value >= bound
     bad = np.argwhere(clearance < max(bound, 0.0) if target is not None else clearance <= 0.0)
-    listed = tuple({"pair": proximity.pairs[columns[b]].label, "point": int(a), "value": float(clearance[a, b])}
-                   for a, b in bad[:MAX_LISTED])
-    return Check(name, value, bound, passed, "model units",
-                 {"pair": proximity.pairs[columns[j]].label, "point": int(k)}, listed, len(bad))
+    listed = tuple(
+        {"pair": proximity.pairs[columns[b]].label, "point": int(a), "value": float(clearance[a, b])}
+        for a, b in bad[:MAX_LISTED]
+    )
+    return Check(
+        name,
+        value,
+        bound,
+        passed,
+        "model units",
+        {"pair": proximity.pairs[columns[j]].label, "point": int(k)},
+        listed,
+        len(bad),
+    )
 
 
 def _joint_limits(q, robot, names, *, applies: bool) -> Check:
@@ -258,12 +311,21 @@ def _joint_limits(q, robot, names, *, applies: bool) -> Check:
     value = limit_violation(q, low, high)
     bad = np.argwhere(excess > TOLERANCES.joint_limit)
     listed = tuple({"joint": names[b], "point": int(a), "excess": float(excess[a, b])} for a, b in bad[:MAX_LISTED])
-    return Check("joint_limits", value, 0.0, value <= TOLERANCES.joint_limit, "rad beyond a limit",
-                 {"joint": names[i], "point": int(k)}, listed, len(bad))
+    return Check(
+        "joint_limits",
+        value,
+        0.0,
+        value <= TOLERANCES.joint_limit,
+        "rad beyond a limit",
+        {"joint": names[i], "point": int(k)},
+        listed,
+        len(bad),
+    )
 
 
-def _ratio_check(name, values, bounds, names, label, unit, problem, q, *, offset: int = 0,
-                 forced: bool = False) -> Check:
+def _ratio_check(
+    name, values, bounds, names, label, unit, problem, q, *, offset: int = 0, forced: bool = False
+) -> Check:
     """values (K x n) against per-joint bounds (n,), as ratios; inf bounds do not apply."""
     if bounds is None or not np.isfinite(bounds).any() or not len(values):
         return Check(name, None, None, True, unit)
@@ -272,10 +334,12 @@ def _ratio_check(name, values, bounds, names, label, unit, problem, q, *, offset
     k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
     value = float(ratio[k, i])
     bad = np.argwhere(ratio > 1.0 + 1e-9)
-    listed = tuple(_violation(names, a + offset, b, float(ratio[a, b]), problem, q, forced)
-                   for a, b in bad[:MAX_LISTED])
-    return Check(name, value, 1.0, value <= 1.0 + 1e-9, unit, {"joint": names[i], label: int(k + offset)},
-                 listed, len(bad))
+    listed = tuple(
+        _violation(names, a + offset, b, float(ratio[a, b]), problem, q, forced) for a, b in bad[:MAX_LISTED]
+    )
+    return Check(
+        name, value, 1.0, value <= 1.0 + 1e-9, unit, {"joint": names[i], label: int(k + offset)}, listed, len(bad)
+    )
 
 
 def _step_check(steps, bound, names, problem, q, *, strict: bool) -> Check:
@@ -306,8 +370,13 @@ def task_forces_violation(problem, q: np.ndarray, k: int) -> bool:
     limits = problem.limits
     targets, dt = problem.path.targets, problem.path.dt
     rotation = None if problem.path.rotations is None else problem.path.rotations[k + 1]
-    state = step_state(dataclasses.replace(problem, proximity=problem.proximity.restricted(())),
-                       q=q, target=targets[k + 1], t=k * dt, target_rotation=rotation)
+    state = step_state(
+        dataclasses.replace(problem, proximity=problem.proximity.restricted(())),
+        q=q,
+        target=targets[k + 1],
+        t=k * dt,
+        target_rotation=rotation,
+    )
     speed = limits.step_speed(dt) * dt
     lb = np.maximum(np.where(np.isfinite(limits.lower), limits.lower - q, -np.inf), -speed)
     ub = np.minimum(np.where(np.isfinite(limits.upper), limits.upper - q, np.inf), speed)

@@ -31,8 +31,18 @@ class Descent:
     message: str  #: L-BFGS-B's
 
 
-def descend(cost_of, alphas0: np.ndarray, *, step_s: float, max_iterations: int, max_evaluations: int | None = None,
-            tol: float = 1e-10, gradient_tol: float = 1e-8, memory: int = 20, on_iteration=None) -> Descent:
+def descend(
+    cost_of,
+    alphas0: np.ndarray,
+    *,
+    step_s: float,
+    max_iterations: int,
+    max_evaluations: int | None = None,
+    tol: float = 1e-10,
+    gradient_tol: float = 1e-8,
+    memory: int = 20,
+    on_iteration=None,
+) -> Descent:
     """L-BFGS-B from ``alphas0`` (steps x nv) on ``cost_of`` (module docstring); ``step_s``: the
     rollout's step h; ``max_evaluations``: of ``cost_of`` (default 20 per iteration);
     ``on_iteration(iteration, evaluation)`` after each iteration. Raises
@@ -67,9 +77,20 @@ def descend(cost_of, alphas0: np.ndarray, *, step_s: float, max_iterations: int,
         if on_iteration is not None:
             on_iteration(iteration[0], evaluate(z.reshape(shape) / root_h))
 
-    res = minimize(objective, (alphas0 * root_h).ravel(), jac=True, method="L-BFGS-B", callback=callback,
-                   options={"maxiter": max_iterations, "ftol": tol, "gtol": gradient_tol, "maxcor": memory,
-                            "maxfun": max_evaluations or 20 * max_iterations})
+    res = minimize(
+        objective,
+        (alphas0 * root_h).ravel(),
+        jac=True,
+        method="L-BFGS-B",
+        callback=callback,
+        options={
+            "maxiter": max_iterations,
+            "ftol": tol,
+            "gtol": gradient_tol,
+            "maxcor": memory,
+            "maxfun": max_evaluations or 20 * max_iterations,
+        },
+    )
     try:
         best = evaluate(res.x.reshape(shape) / root_h)
     except NonFiniteRollout:  # only if it stopped on the wall

@@ -62,8 +62,19 @@ class Evaluator:
         self.state = KinematicState(problem.robot)
         self.kinematics = KinematicDerivatives(problem.robot.model) if derivatives else None
 
-    def __call__(self, k, t, dt, q, target, rotation=None, *, updated: bool = False,
-                 previous: np.ndarray | None = None, beyond: float | None = None) -> StepState:
+    def __call__(
+        self,
+        k,
+        t,
+        dt,
+        q,
+        target,
+        rotation=None,
+        *,
+        updated: bool = False,
+        previous: np.ndarray | None = None,
+        beyond: float | None = None,
+    ) -> StepState:
         """The state at q; ``updated``: the kinematic state is already at q (skip the update);
         ``previous``: the rollout's previous joint displacement; ``beyond``: the clearance above
         which the step has no use for a pair (Proximity.compute: it may read a lower bound)."""
@@ -73,8 +84,7 @@ class Evaluator:
         x = state.task_position()
         snapshot = problem.proximity.compute(state, t, beyond=beyond)
         J = state.task_jacobian()
-        inverse = pseudo_inverse(J, singular_threshold=problem.singular_threshold,
-                                 max_damping=problem.max_damping)
+        inverse = pseudo_inverse(J, singular_threshold=problem.singular_threshold, max_damping=problem.max_damping)
         derivatives = self._derivatives(J, inverse, snapshot, t) if self.kinematics else None
         error = state.task_error(target, rotation)
         return StepState(k, t, dt, q, x, target, error, J, inverse, snapshot, derivatives, previous)
@@ -87,8 +97,9 @@ class Evaluator:
         """J_e and its pseudo-inverse (no proximity) at the q of the last :meth:`task_error`,
         for the projection onto the path; and dJ_e+/dq with derivatives on."""
         J = self.state.task_jacobian()
-        inverse = pseudo_inverse(J, singular_threshold=self.problem.singular_threshold,
-                                 max_damping=self.problem.max_damping)
+        inverse = pseudo_inverse(
+            J, singular_threshold=self.problem.singular_threshold, max_damping=self.problem.max_damping
+        )
         dpinv = None
         if self.kinematics is not None:
             dpinv, _ = pseudo_inverse_derivatives(J, self._task_jacobian_derivative(), inverse)
@@ -115,17 +126,29 @@ class Evaluator:
     def _derivatives(self, J, inverse, snapshot, t) -> StepDerivatives:
         dJ = self._task_jacobian_derivative()
         dpinv, dN = pseudo_inverse_derivatives(J, dJ, inverse)
-        pairs = pair_derivatives(self.problem.proximity, snapshot, self.kinematics, self._S,
-                                 self._dS, t)
+        pairs = pair_derivatives(self.problem.proximity, snapshot, self.kinematics, self._S, self._dS, t)
         return StepDerivatives(dJ, dpinv, dN, pairs)
 
 
-def step_state(problem, *, q: np.ndarray, target: np.ndarray, t: float = 0.0, dt: float | None = None,
-               target_rotation: np.ndarray | None = None) -> StepState:
+def step_state(
+    problem,
+    *,
+    q: np.ndarray,
+    target: np.ndarray,
+    t: float = 0.0,
+    dt: float | None = None,
+    target_rotation: np.ndarray | None = None,
+) -> StepState:
     """The :class:`StepState` at ``q`` ((nq,), rad) towards ``target`` (task coordinates, model
     units; a pose task's rotation as ``target_rotation``, 3 x 3) at time ``t`` (s), for one local
     step from a planner: ``LeastNorm().step(step_state(problem, q=q, target=target), None)``.
     ``dt`` (s) defaults to the path's."""
     evaluate = Evaluator(problem, derivatives=False)
-    return evaluate(0, t, problem.path.dt if dt is None else dt, np.asarray(q, dtype=float),
-                    np.asarray(target, dtype=float), target_rotation)
+    return evaluate(
+        0,
+        t,
+        problem.path.dt if dt is None else dt,
+        np.asarray(q, dtype=float),
+        np.asarray(target, dtype=float),
+        target_rotation,
+    )

@@ -67,15 +67,26 @@ class JointLimitGuard:
         if not limits.enforced:
             return None
         speed, acceleration = limits.step_speed(dt), limits.acceleration
-        return cls(limits.lower.copy(), limits.upper.copy(), limits.margin,
-                   speed if np.isfinite(speed).any() else None,
-                   acceleration.copy() if np.isfinite(acceleration).any() else None)
+        return cls(
+            limits.lower.copy(),
+            limits.upper.copy(),
+            limits.margin,
+            speed if np.isfinite(speed).any() else None,
+            acceleration.copy() if np.isfinite(acceleration).any() else None,
+        )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_band", (self.lower + self.margin, self.upper - self.margin))
 
-    def box(self, q: np.ndarray, h: float, previous: np.ndarray | None, *, with_previous: bool = False,
-            kept: float = 1.0 - SPEED_MARGIN):
+    def box(
+        self,
+        q: np.ndarray,
+        h: float,
+        previous: np.ndarray | None,
+        *,
+        with_previous: bool = False,
+        kept: float = 1.0 - SPEED_MARGIN,
+    ):
         """(lo, hi, lo_slope, hi_slope): the box of q+ and d(bound)/dq of each joint's bound (0 for
         a position limit, 1 for a speed or acceleration bound, 1 - a h / v for a braking one),
         the speed and acceleration bounds at ``kept`` of their limits; ``with_previous``: also
@@ -134,8 +145,9 @@ class JointLimitGuard:
         active = np.flatnonzero(~np.isnan(bound))
         return active, nxt[active] - bound[active], corrected, slope[active], by_previous[active]
 
-    def correct(self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float,
-                previous: np.ndarray | None = None) -> np.ndarray:
+    def correct(
+        self, q: np.ndarray, dq: np.ndarray, null_projector: np.ndarray, h: float, previous: np.ndarray | None = None
+    ) -> np.ndarray:
         """dq of a step of ``h`` seconds corrected so that q + dq stays in its box (with
         ``previous``, the previous step's displacement: also within the acceleration bound of
         it), by the smallest null-space motion."""
@@ -178,8 +190,17 @@ class JointLimitGuard:
         x = solve_qp(np.eye(n), row_space, np.zeros(n), None, None, low - q - dq, high - q - dq)
         return None if x is None else dq + null_projector @ x
 
-    def correction_jacobian(self, q, dq, null_projector, d_null_projector, dq_jacobian, dq_costate, h: float,
-                            previous: np.ndarray | None = None):
+    def correction_jacobian(
+        self,
+        q,
+        dq,
+        null_projector,
+        d_null_projector,
+        dq_jacobian,
+        dq_costate,
+        h: float,
+        previous: np.ndarray | None = None,
+    ):
         """The Jacobians of q + corrected dq with respect to q, to lambda and to the previous
         step (None where no bound comes from it), from those of q + dq."""
         active, p_active, _, slope, by_previous = self._resolve(q, dq, null_projector, h, previous)[1]
@@ -192,8 +213,9 @@ class JointLimitGuard:
         G[:, active] -= K
         m = inner @ p_active
         # d/dq_i of N[:, A] N[A, A]^-1 p_A at fixed p_A: (dN_i[:, A] - K dN_i[A, A]) m
-        moving = np.einsum("ina,a->ni", dN[:, :, active], m) \
-            - K @ np.einsum("iba,a->bi", dN[:, active][:, :, active], m)
+        moving = np.einsum("ina,a->ni", dN[:, :, active], m) - K @ np.einsum(
+            "iba,a->bi", dN[:, active][:, :, active], m
+        )
         jacobian = G @ dq_jacobian - moving
         jacobian[:, active] += K * slope  # a bound that moves with q_a: p_A's d/dq_a loses its slope
         to_previous = None

@@ -129,9 +129,15 @@ class Result:
         it; floats round-trip exactly); non-finite values become None. Arrays: times, q, qdot,
         ee_position, tracking_error, clearance (with pairs), costate (with costate_labels)."""
         tr = self.trajectory
-        arrays = {"times": self.times, "q": self.q, "qdot": self.qdot, "ee_position": tr.ee_position,
-                  "tracking_error": tr.tracking_error, "clearance": self.clearance,
-                  "costate": self.costate}
+        arrays = {
+            "times": self.times,
+            "q": self.q,
+            "qdot": self.qdot,
+            "ee_position": tr.ee_position,
+            "tracking_error": tr.tracking_error,
+            "clearance": self.clearance,
+            "costate": self.costate,
+        }
         out = {k: _listed(v) for k, v in arrays.items()}
         out["pairs"] = self.pair_labels
         out["costate_labels"] = self.costate_labels() if self.costate is not None else None
@@ -151,8 +157,13 @@ class Result:
         if verdict is None:
             target = self.problem.settings.clearance_target if self.target is None else self.target.clearance
             timed = self.retimed
-            verdict = check_motion(self.problem, self.trajectory.q, path_tolerance=self.path_tolerance,
-                                   clearance_target=target, times=None if timed is None else timed.path_points_times)
+            verdict = check_motion(
+                self.problem,
+                self.trajectory.q,
+                path_tolerance=self.path_tolerance,
+                clearance_target=target,
+                times=None if timed is None else timed.path_points_times,
+            )
             self.__dict__["_verdict"] = verdict
         return verdict
 
@@ -169,12 +180,17 @@ class Result:
 
             limits = self.problem.limits
             if not limits.enforced or not np.isfinite(limits.velocity).any():
-                raise ConfigError("path.timing: free retimes under the speed limits, and this problem has "
-                                  "none (limits: off, or no velocity in the URDF)", field="path.timing")
+                raise ConfigError(
+                    "path.timing: free retimes under the speed limits, and this problem has "
+                    "none (limits: off, or no velocity in the URDF)",
+                    field="path.timing",
+                )
             inside = 1.0 - 2.0 * LIMIT_TOLERANCE  # TOPP-RA may exceed a limit by its tolerance between grid points
-            retimed = retime(self.trajectory.q, velocity_limits=inside * limits.velocity,
-                             acceleration_limits=inside * limits.acceleration
-                             if np.isfinite(limits.acceleration).any() else None)
+            retimed = retime(
+                self.trajectory.q,
+                velocity_limits=inside * limits.velocity,
+                acceleration_limits=inside * limits.acceleration if np.isfinite(limits.acceleration).any() else None,
+            )
             self.__dict__["_retimed"] = retimed
         return retimed
 
@@ -221,10 +237,12 @@ class Result:
         pairs, clearance = arrays["pairs"], arrays["clearance"]
         out = {}
         for oi, obstacle in enumerate(self.problem.obstacles):
-            cols = [i for i, p in enumerate(pairs) if getattr(p, "kind", "obstacle") == "obstacle"
-                    and p.obstacle_index == oi]
-            out[obstacle.name] = (clearance[:, cols].min(axis=1) if cols
-                                  else np.full(len(self.trajectory.times), np.inf))
+            cols = [
+                i
+                for i, p in enumerate(pairs)
+                if getattr(p, "kind", "obstacle") == "obstacle" and p.obstacle_index == oi
+            ]
+            out[obstacle.name] = clearance[:, cols].min(axis=1) if cols else np.full(len(self.trajectory.times), np.inf)
         return out
 
     def self_clearance(self) -> np.ndarray | None:
@@ -250,8 +268,9 @@ class Result:
         if tr.orientation_error is not None:
             cols["orientation_error"] = tr.orientation_error
         by_obstacle = self.clearance_by_obstacle()
-        cols["min_clearance"] = (np.min(list(by_obstacle.values()), axis=0) if by_obstacle
-                                 else np.full(len(tr.times), np.inf))
+        cols["min_clearance"] = (
+            np.min(list(by_obstacle.values()), axis=0) if by_obstacle else np.full(len(tr.times), np.inf)
+        )
         for name, values in by_obstacle.items():
             cols[f"clearance_{name}"] = values
         self_clearance = self.self_clearance()
@@ -283,8 +302,9 @@ class Result:
             "passed": self.verdict.passed,
             "checks": self.verdict.record(),
             "min_clearance": _finite_or_none(self.verdict["clearance"].value),
-            "min_clearance_by_obstacle": {k: _finite_or_none(float(v.min()))
-                                          for k, v in self.clearance_by_obstacle().items()},
+            "min_clearance_by_obstacle": {
+                k: _finite_or_none(float(v.min())) for k, v in self.clearance_by_obstacle().items()
+            },
             "min_self_clearance": _finite_or_none(self.verdict["self_clearance"].value),
             "max_tracking_error": self.max_tracking_error,
             "max_tracking_error_relative": self.max_tracking_error / self.problem.reach,
@@ -319,26 +339,38 @@ class Result:
         limit, speed, acceleration or step bound violated (8), a clearance target not met (4),
         else OK (0): 0 only when every check of the verdict passes."""
         if not self.converged:
-            message = (self.shooting.message if self.shooting is not None
-                       else self.descent.message if self.descent is not None else "not converged")
+            message = (
+                self.shooting.message
+                if self.shooting is not None
+                else self.descent.message
+                if self.descent is not None
+                else "not converged"
+            )
             return Status(ExitCode.NOT_CONVERGED, f"{self.scheme_name} did not converge: {message}")
         off = self.off_path_points()
         if off:
             worst = max(off, key=lambda p: p["distance"])
-            return Status(ExitCode.PATH_NOT_FOLLOWED,
-                          f"{len(off)} path point(s) not reached, the worst point {worst['step']} by "
-                          f"{worst['distance']:.4g} (singular or out of reach)")
+            return Status(
+                ExitCode.PATH_NOT_FOLLOWED,
+                f"{len(off)} path point(s) not reached, the worst point {worst['step']} by "
+                f"{worst['distance']:.4g} (singular or out of reach)",
+            )
         status = self.verdict.status()  # the judge: not the scheme's own claim (clearance_target_met)
         if status.code == ExitCode.TARGET_NOT_MET:
             t, race = self.target, self.race
-            where = (f" at weight scale {t.weight_scale:.4g} (tried up to {t.weight_scale_tried:.4g})"
-                     if t is not None and t.weight_scale is not None else "")
+            where = (
+                f" at weight scale {t.weight_scale:.4g} (tried up to {t.weight_scale_tried:.4g})"
+                if t is not None and t.weight_scale is not None
+                else ""
+            )
             if race is not None and race.effort_budget is not None and (race.effort or 0.0) >= race.effort_budget:
                 where += f"; its effort budget of {race.effort_budget:g} rollouts spent"
             clearance = self.verdict["clearance"]
             target = clearance.bound if t is None else t.clearance
-            return Status(ExitCode.TARGET_NOT_MET, f"clearance target {target:g} not reached: "
-                          f"best min clearance {clearance.value:.4g}{where}")
+            return Status(
+                ExitCode.TARGET_NOT_MET,
+                f"clearance target {target:g} not reached: best min clearance {clearance.value:.4g}{where}",
+            )
         return status
 
 
@@ -382,12 +414,18 @@ class WarmStart:
         if result.totals is not None:
             total, total_jacobian = result.totals.rollouts, result.totals.jacobian_rollouts
         else:
-            total, total_jacobian = (result.shooting.rollouts, result.shooting.jacobian_rollouts) if result.shooting \
-                else (1, 0)
-        return cls(lambda0=lam, weight_scale=result.weight_scale,
-                   pairs=tuple(result.pair_labels), influence_distance=result.settings.get("influence_distance"),
-                   rollouts=int(cold or total), jacobian_rollouts=int(cold_jacobian or total_jacobian),
-                   jacobian=jacobian)
+            total, total_jacobian = (
+                (result.shooting.rollouts, result.shooting.jacobian_rollouts) if result.shooting else (1, 0)
+            )
+        return cls(
+            lambda0=lam,
+            weight_scale=result.weight_scale,
+            pairs=tuple(result.pair_labels),
+            influence_distance=result.settings.get("influence_distance"),
+            rollouts=int(cold or total),
+            jacobian_rollouts=int(cold_jacobian or total_jacobian),
+            jacobian=jacobian,
+        )
 
 
 def _listed(value):

@@ -95,8 +95,9 @@ class Trajectory:
         if self.rotations is None:
             return None
         rot = np.setdiff1d(np.arange(self.x.shape[1]), self.position_columns)
-        return np.array([np.linalg.norm(pin.log3(R_des @ pin.exp3(r).T))
-                         for R_des, r in zip(self.rotations, self.x[:, rot])])
+        return np.array(
+            [np.linalg.norm(pin.log3(R_des @ pin.exp3(r).T)) for R_des, r in zip(self.rotations, self.x[:, rot])]
+        )
 
     @property
     def steps(self) -> int:
@@ -151,9 +152,21 @@ class _Recorder:
 
     def trajectory(self, problem) -> Trajectory:
         path = problem.path
-        return Trajectory(path.times, self.q, self.x, path.targets.copy(), self.ee, self.clearance,
-                          self.witness, self.center, self.s_min, self.costate,
-                          problem.robot.position_columns, path.rotations, self.offset)
+        return Trajectory(
+            path.times,
+            self.q,
+            self.x,
+            path.targets.copy(),
+            self.ee,
+            self.clearance,
+            self.witness,
+            self.center,
+            self.s_min,
+            self.costate,
+            problem.robot.position_columns,
+            path.rotations,
+            self.offset,
+        )
 
     def needed(self, k: int, beyond: float | None) -> float | np.ndarray | None:
         """The clearance below which every pair must be exact after path point k, given that the
@@ -182,18 +195,30 @@ def _clearance_offset(problem) -> np.ndarray | None:
 def _orientations(rotations):
     """rotation(k, fraction): the desired orientation at path point k + fraction (None
     without one), interpolated on SO(3)."""
+
     def rotation(k: int, fraction: float = 0.0):
         if rotations is None:
             return None
         if fraction == 0.0:
             return rotations[k]
         return rotations[k] @ pin.exp3(fraction * pin.log3(rotations[k].T @ rotations[k + 1]))
+
     return rotation
 
 
-def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: np.ndarray | None = None,
-            sensitivities: bool = False, projections: list | None = None, scale_column: bool = False,
-            along: list | None = None, beyond: float | None = None) -> RolloutResult:
+def rollout(
+    problem,
+    dynamics,
+    *,
+    integrator: str,
+    substeps: int = 1,
+    costate0: np.ndarray | None = None,
+    sensitivities: bool = False,
+    projections: list | None = None,
+    scale_column: bool = False,
+    along: list | None = None,
+    beyond: float | None = None,
+) -> RolloutResult:
     """Run ``dynamics.step`` along ``problem.path`` from ``problem.q0`` with ``integrator``
     (``substeps`` steps per segment with ``exact``); record the trajectory (and propagate the
     sensitivities to lambda0, with ``dynamics.step_jacobian``; ``scale_column``, ``along`` and
@@ -202,13 +227,14 @@ def rollout(problem, dynamics, *, integrator: str, substeps: int = 1, costate0: 
     if beyond is not None and sensitivities:
         raise ValueError("beyond leaves pairs unqueried, and the sensitivities need every pair's derivatives")
     with np.errstate(over="ignore", invalid="ignore"):
-        return _rollout(problem, dynamics, integrator, substeps, costate0, sensitivities, projections,
-                        scale_column, along, beyond)
+        return _rollout(
+            problem, dynamics, integrator, substeps, costate0, sensitivities, projections, scale_column, along, beyond
+        )
 
 
 def _rollout(  # long: the rollout's one loop over the path points and substeps: the hot path, kept inline
-        problem, dynamics, integrator, substeps, costate0, sensitivities, projections, scale_column,
-        along, beyond) -> RolloutResult:
+    problem, dynamics, integrator, substeps, costate0, sensitivities, projections, scale_column, along, beyond
+) -> RolloutResult:
     targets, dt = problem.path.targets, problem.path.dt
     n_points = len(targets)
     substeps = substeps if integrator == "exact" else 1
@@ -240,13 +266,26 @@ def _rollout(  # long: the rollout's one loop over the path points and substeps:
             if s > 0:
                 fraction = (s + 1) / substeps
                 target = start + fraction * (end - start)
-                state = evaluate(k, (k + s / substeps) * dt, h, q, target, rotation(k, fraction), previous=dq,
-                                 beyond=needed)
+                state = evaluate(
+                    k, (k + s / substeps) * dt, h, q, target, rotation(k, fraction), previous=dq, beyond=needed
+                )
             elif substeps > 1:
                 target = start + (end - start) / substeps
                 error = evaluate.state.task_error(target, rotation(k, 1.0 / substeps))  # still at q
-                state = StepState(k, state.t, h, q, state.x, target, error, state.jacobian,
-                                  state.inverse, state.proximity, state.derivatives, dq)
+                state = StepState(
+                    k,
+                    state.t,
+                    h,
+                    q,
+                    state.x,
+                    target,
+                    error,
+                    state.jacobian,
+                    state.inverse,
+                    state.proximity,
+                    state.derivatives,
+                    dq,
+                )
             dq, nxt = dynamics.step(state, costate)
             if S is not None:
                 Fqq, Fql, Flq, *previous = dynamics.step_jacobian(state, costate)
@@ -269,8 +308,17 @@ def _rollout(  # long: the rollout's one loop over the path points and substeps:
         if not np.isfinite(q).all():
             raise NonFiniteRollout(f"the joint values became non-finite on the way to path point {k + 1}")
         following = min(k + 2, n_points - 1)
-        state = evaluate(k + 1, (k + 1) * dt, h, q, targets[following], rotation(following),
-                         updated=updated, previous=dq, beyond=needed)
+        state = evaluate(
+            k + 1,
+            (k + 1) * dt,
+            h,
+            q,
+            targets[following],
+            rotation(following),
+            updated=updated,
+            previous=dq,
+            beyond=needed,
+        )
     sensitivity = Sensitivity(*S) if S is not None else None
     return RolloutResult(recorder.trajectory(problem), state, sensitivity)
 
@@ -320,8 +368,9 @@ def replay(problem, qs: np.ndarray) -> Trajectory:
     return recorder.trajectory(problem)
 
 
-def replay_clearances(problem, qs: np.ndarray, *, beyond: float | np.ndarray | None = None,
-                      groups: np.ndarray | None = None) -> Trajectory:
+def replay_clearances(
+    problem, qs: np.ndarray, *, beyond: float | np.ndarray | None = None, groups: np.ndarray | None = None
+) -> Trajectory:
     """The Trajectory of ``qs`` ((N+1) x nq) as :func:`replay` records it, for a check of its
     tracking and clearances alone: the task coordinates and every pair's clearance
     (Proximity.clearances with ``beyond`` and ``groups``), no witness points, centres or
@@ -336,6 +385,18 @@ def replay_clearances(problem, qs: np.ndarray, *, beyond: float | np.ndarray | N
         x[k], ee[k] = state.task_position(), state.ee_placement.translation
         clearance[k] = proximity.clearances(state, k * path.dt, beyond=beyond, groups=groups)
     unknown = np.full((n, proximity.size, 3), np.nan)
-    return Trajectory(path.times, qs.copy(), x, path.targets.copy(), ee, clearance, unknown, unknown.copy(),
-                      np.full(n, np.nan), None, problem.robot.position_columns, path.rotations,
-                      _clearance_offset(problem))
+    return Trajectory(
+        path.times,
+        qs.copy(),
+        x,
+        path.targets.copy(),
+        ee,
+        clearance,
+        unknown,
+        unknown.copy(),
+        np.full(n, np.nan),
+        None,
+        problem.robot.position_columns,
+        path.rotations,
+        _clearance_offset(problem),
+    )

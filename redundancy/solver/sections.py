@@ -12,9 +12,20 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-__all__ = ["RolloutTotals", "WarmStartRecord", "ClearanceTargetRecord", "ActiveSetRecord", "CostRecord",
-           "DescentRecord", "CostateComparison", "RaceRecord", "FreeStartRecord", "DPRecord", "HorizonRecord",
-           "SECTIONS"]
+__all__ = [
+    "RolloutTotals",
+    "WarmStartRecord",
+    "ClearanceTargetRecord",
+    "ActiveSetRecord",
+    "CostRecord",
+    "DescentRecord",
+    "CostateComparison",
+    "RaceRecord",
+    "FreeStartRecord",
+    "DPRecord",
+    "HorizonRecord",
+    "SECTIONS",
+]
 
 
 @dataclass(frozen=True)
@@ -73,8 +84,7 @@ class ClearanceTargetRecord:
     def summary(self) -> dict:
         out = {"clearance_target": self.clearance, "clearance_target_met": self.met}
         if self.weight_scale is not None:
-            out.update(weight_scale=self.weight_scale, weight_scale_tried=self.weight_scale_tried,
-                       weights=self.weights)
+            out.update(weight_scale=self.weight_scale, weight_scale_tried=self.weight_scale_tried, weights=self.weights)
         return out
 
 
@@ -106,8 +116,13 @@ class CostRecord:
     def summary(self) -> dict:
         if self.running is None:
             return {"cost": self.cost, "cost_eq31": self.eq31}
-        return {"cost": self.cost, "cost_running": self.running, "cost_control": self.control,
-                "cost_terminal": self.terminal, "cost_initial": self.initial}
+        return {
+            "cost": self.cost,
+            "cost_running": self.running,
+            "cost_control": self.control,
+            "cost_terminal": self.terminal,
+            "cost_initial": self.initial,
+        }
 
 
 @dataclass(frozen=True)
@@ -120,8 +135,12 @@ class DescentRecord:
     gradient_max: float  #: max |dJ/dz| at the answer (z = sqrt(h) alpha)
 
     def summary(self) -> dict:
-        return {"iterations": self.iterations, "rollouts": self.evaluations, "optimizer_message": self.message,
-                "gradient_max": self.gradient_max}
+        return {
+            "iterations": self.iterations,
+            "rollouts": self.evaluations,
+            "optimizer_message": self.message,
+            "gradient_max": self.gradient_max,
+        }
 
 
 @dataclass(frozen=True)
@@ -138,9 +157,13 @@ class CostateComparison:
     gap_relative: float | None = None  #: gap / |its J|; None where its J is 0
 
     def summary(self) -> dict:
-        out = {"costate_cost": self.cost, "costate_converged": self.converged,
-               "costate_wall_time_s": self.wall_time_s, "costate_weight_scale": self.weight_scale,
-               "costate_min_clearance": self.min_clearance}
+        out = {
+            "costate_cost": self.cost,
+            "costate_converged": self.converged,
+            "costate_wall_time_s": self.wall_time_s,
+            "costate_weight_scale": self.weight_scale,
+            "costate_min_clearance": self.min_clearance,
+        }
         if self.cost is not None:
             out.update(cost_gap=self.gap, cost_gap_relative=self.gap_relative)
         return out
@@ -192,8 +215,13 @@ class DPRecord:
     cost: float | None
 
     def summary(self) -> dict:
-        return {"dp_method": self.method, "dp_parameter": self.parameter, "dp_best_clearance": self.best_clearance,
-                "dp_nodes": self.nodes, "dp_cost": self.cost}
+        return {
+            "dp_method": self.method,
+            "dp_parameter": self.parameter,
+            "dp_best_clearance": self.best_clearance,
+            "dp_nodes": self.nodes,
+            "dp_cost": self.cost,
+        }
 
 
 @dataclass(frozen=True)
@@ -212,8 +240,21 @@ class HorizonRecord:
 #: the Result attributes that are sections; ``fit`` (the start the answer's shooting was fitted
 #: to) and ``continuation`` (the continuation's record, redundancy.schemes.costate.history) are
 #: written under their own names
-SECTIONS = ("totals", "warm_start", "target", "continuation", "active_set", "cost", "fit", "descent", "reference",
-            "race", "free_start", "dp", "horizon")
+SECTIONS = (
+    "totals",
+    "warm_start",
+    "target",
+    "continuation",
+    "active_set",
+    "cost",
+    "fit",
+    "descent",
+    "reference",
+    "race",
+    "free_start",
+    "dp",
+    "horizon",
+)
 
 
 def _fields(record) -> dict:

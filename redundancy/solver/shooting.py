@@ -190,9 +190,18 @@ def shoot(  # noqa: C901, PLR0912, PLR0915  one damped Newton loop: the watchdog
     if sensitivities not in SENSITIVITIES:
         raise ValueError(f"unknown sensitivities {sensitivities!r}; use one of {SENSITIVITIES}")
     if method == "newton-broyden":
-        return _broyden(rollout, lambda0, jacobian=jacobian, sensitivities=sensitivities, tol=tol,
-                        max_iterations=max_iterations, fd_step=fd_step, line_search=line_search,
-                        progress=progress, outcome=outcome)
+        return _broyden(
+            rollout,
+            lambda0,
+            jacobian=jacobian,
+            sensitivities=sensitivities,
+            tol=tol,
+            max_iterations=max_iterations,
+            fd_step=fd_step,
+            line_search=line_search,
+            progress=progress,
+            outcome=outcome,
+        )
     exact = method.startswith("newton") and sensitivities == "exact"
     relax_below = RELAX_BELOW.get(method, 0.0)
     steps: list[str] = []
@@ -227,12 +236,23 @@ def shoot(  # noqa: C901, PLR0912, PLR0915  one damped Newton loop: the watchdog
         if best is None or norm < best[0]:
             best = (norm, lam.copy(), outcome)
         if norm <= tol:
-            return ShootingReport(method, True, iteration, lam, outcome, residuals, rollouts,
-                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps, jacobian_point,
-                                  jacobian_rollouts)
+            return ShootingReport(
+                method,
+                True,
+                iteration,
+                lam,
+                outcome,
+                residuals,
+                rollouts,
+                f"converged: |residual| = {norm:.3g} <= {tol:g}",
+                steps,
+                jacobian_point,
+                jacobian_rollouts,
+            )
         if not np.isfinite(norm):
             message = f"rollout not finite at iteration {iteration}" + (
-                f" ({outcome.failure})" if outcome.failure else "")
+                f" ({outcome.failure})" if outcome.failure else ""
+            )
             break
         if iteration >= max_iterations:
             message = f"not converged after {max_iterations} iterations"
@@ -290,13 +310,34 @@ def shoot(  # noqa: C901, PLR0912, PLR0915  one damped Newton loop: the watchdog
         outcome, norm = trial, trial_norm
         iteration += 1
     norm, lam_best, outcome_best = best
-    return ShootingReport(method, False, iteration, lam_best, outcome_best, residuals, rollouts,
-                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point,
-                          jacobian_rollouts)
+    return ShootingReport(
+        method,
+        False,
+        iteration,
+        lam_best,
+        outcome_best,
+        residuals,
+        rollouts,
+        f"{message}; best |residual| = {norm:.3g} > tol {tol:g}",
+        steps,
+        jacobian_point,
+        jacobian_rollouts,
+    )
 
 
-def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, fd_step, line_search,  # noqa: PLR0915  one quasi-Newton loop sharing B, the iterate and the counts, and its hand-over to newton
-             progress, outcome=None) -> ShootingReport:
+def _broyden(  # noqa: PLR0915  one quasi-Newton loop sharing B, the iterate and the counts, and its hand-over to newton
+    rollout,
+    lambda0,
+    *,
+    jacobian,
+    sensitivities,
+    tol,
+    max_iterations,
+    fd_step,
+    line_search,
+    progress,
+    outcome=None,
+) -> ShootingReport:
     """Method ``newton-broyden`` (module docstring): quasi-Newton steps while they halve
     |residual|, then ``newton`` from the last point if a fresh exact step does not."""
     exact = sensitivities == "exact"
@@ -310,8 +351,9 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
         rollouts += 1
         jacobian_rollouts += bool(with_jacobian and exact)
         if with_jacobian and not exact:
-            outcome = dataclasses.replace(outcome, residual_jacobian=_finite_difference_jacobian(
-                rollout, point, fd_step))
+            outcome = dataclasses.replace(
+                outcome, residual_jacobian=_finite_difference_jacobian(rollout, point, fd_step)
+            )
             rollouts += 2 * point.size
         if with_jacobian and outcome.residual_jacobian is not None:
             jacobian_point = (np.array(point, dtype=float), outcome)
@@ -329,12 +371,28 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
         if progress is not None:
             progress(iteration, norm)
         if norm <= tol:
-            return ShootingReport("newton-broyden", True, iteration, lam, outcome, residuals, rollouts,
-                                  f"converged: |residual| = {norm:.3g} <= {tol:g}", steps, jacobian_point,
-                                  jacobian_rollouts, B)
+            return ShootingReport(
+                "newton-broyden",
+                True,
+                iteration,
+                lam,
+                outcome,
+                residuals,
+                rollouts,
+                f"converged: |residual| = {norm:.3g} <= {tol:g}",
+                steps,
+                jacobian_point,
+                jacobian_rollouts,
+                B,
+            )
         if not np.isfinite(norm) or iteration >= max_iterations or B is None:
-            message = ("rollout not finite" if not np.isfinite(norm) else
-                       f"not converged after {max_iterations} iterations" if B is not None else "no Jacobian")
+            message = (
+                "rollout not finite"
+                if not np.isfinite(norm)
+                else f"not converged after {max_iterations} iterations"
+                if B is not None
+                else "no Jacobian"
+            )
             break
         try:
             step = np.linalg.solve(B, outcome.residual)
@@ -368,21 +426,45 @@ def _broyden(rollout, lambda0, *, jacobian, sensitivities, tol, max_iterations, 
             iteration += 1
             continue
         # a valley of |r| (no step down to 1/8 decreases it): the globalised Newton (its watchdog) takes over
-        rest = shoot(rollout, lam, method="newton", sensitivities=sensitivities, tol=tol, outcome=outcome,
-                     max_iterations=max_iterations - iteration, fd_step=fd_step, line_search=line_search,
-                     progress=None if progress is None else (
-                         lambda i, n: progress(iteration + i, n)))  # noqa: B023  called within this shoot()
+        rest = shoot(
+            rollout,
+            lam,
+            method="newton",
+            sensitivities=sensitivities,
+            tol=tol,
+            outcome=outcome,
+            max_iterations=max_iterations - iteration,
+            fd_step=fd_step,
+            line_search=line_search,
+            progress=None if progress is None else (lambda i, n: progress(iteration + i, n)),  # noqa: B023  called within this shoot()
+        )
         best = rest if rest.residual_norm <= norm or not np.isfinite(norm) else None
         return ShootingReport(
-            "newton-broyden", rest.converged, iteration + rest.iterations,
-            rest.lambda0 if best else lam, rest.outcome if best else outcome,
-            residuals[:-1] + rest.residual_norms, rollouts + rest.rollouts,
+            "newton-broyden",
+            rest.converged,
+            iteration + rest.iterations,
+            rest.lambda0 if best else lam,
+            rest.outcome if best else outcome,
+            residuals[:-1] + rest.residual_norms,
+            rollouts + rest.rollouts,
             rest.message if best else f"{rest.message}; the quasi-Newton iterate was better",
-            steps + rest.steps, rest.jacobian_point or jacobian_point,
-            jacobian_rollouts + rest.jacobian_rollouts)
-    return ShootingReport("newton-broyden", False, iteration, lam, outcome, residuals, rollouts,
-                          f"{message}; best |residual| = {norm:.3g} > tol {tol:g}", steps, jacobian_point,
-                          jacobian_rollouts)
+            steps + rest.steps,
+            rest.jacobian_point or jacobian_point,
+            jacobian_rollouts + rest.jacobian_rollouts,
+        )
+    return ShootingReport(
+        "newton-broyden",
+        False,
+        iteration,
+        lam,
+        outcome,
+        residuals,
+        rollouts,
+        f"{message}; best |residual| = {norm:.3g} > tol {tol:g}",
+        steps,
+        jacobian_point,
+        jacobian_rollouts,
+    )
 
 
 def _norm(residual) -> float:  # |r|, inf where not finite

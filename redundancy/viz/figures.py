@@ -28,9 +28,24 @@ from ..model.obstacle_files import geometry_points
 from ..model.obstacles import FILE_SHAPES
 from . import views
 
-__all__ = ["arm_figure", "views_figure", "clearance_figure", "min_clearance_figure", "joints_figure",
-           "costate_figure", "residual_figure", "run_figures", "draw_arm", "draw_clearance", "draw_min_clearance",
-           "draw_joints", "draw_costate", "draw_residual", "result_label", "DPI"]
+__all__ = [
+    "arm_figure",
+    "views_figure",
+    "clearance_figure",
+    "min_clearance_figure",
+    "joints_figure",
+    "costate_figure",
+    "residual_figure",
+    "run_figures",
+    "draw_arm",
+    "draw_clearance",
+    "draw_min_clearance",
+    "draw_joints",
+    "draw_costate",
+    "draw_residual",
+    "result_label",
+    "DPI",
+]
 
 #: at most this many configurations of the arm in one panel (the thesis draws every path point)
 MAX_ARMS = 60
@@ -93,8 +108,7 @@ def draw_arm(ax, result, *, title: str | None = None) -> None:
             ax.add_patch(Circle((c0[0], c0[1]), radius, fill=True, color="tab:red", alpha=0.25))
             ax.add_patch(Circle((c0[0], c0[1]), radius, fill=False, color="tab:red", lw=1.5))
             if np.linalg.norm(c1 - c0) > 1e-9 * max(1.0, radius):
-                ax.add_patch(Circle((c1[0], c1[1]), radius, fill=False, color="tab:red",
-                                        lw=1.0, ls="--"))
+                ax.add_patch(Circle((c1[0], c1[1]), radius, fill=False, color="tab:red", lw=1.0, ls="--"))
         elif obstacle.shape in FILE_SHAPES and (outlines := _footprints(obstacle, t0)):
             for outline in outlines:
                 ax.add_patch(Polygon(outline, closed=True, fill=True, color="tab:red", alpha=0.25))
@@ -105,8 +119,7 @@ def draw_arm(ax, result, *, title: str | None = None) -> None:
         else:
             ax.plot(c0[0], c0[1], "x", color="tab:red", ms=8)
         if np.linalg.norm(c1 - c0) > 0:
-            ax.annotate("", (c1[0], c1[1]), (c0[0], c0[1]),
-                        arrowprops={"arrowstyle": "->", "color": "tab:red"})
+            ax.annotate("", (c1[0], c1[1]), (c0[0], c0[1]), arrowprops={"arrowstyle": "->", "color": "tab:red"})
         ax.annotate(obstacle.name, (c0[0], c0[1]), ha="center", va="center", fontsize=8)
     ee = tr.ee_position
     desired = _desired_positions(result)
@@ -177,8 +190,11 @@ def views_figure(result, path: Path | None = None) -> Figure:
     tr = result.trajectory
     last = len(tr.times) - 1
     closest = views.closest_step(result)
-    rows = [("start", 0), ("closest approach", closest) if closest is not None else ("midway", last // 2),
-            ("end", last)]
+    rows = [
+        ("start", 0),
+        ("closest approach", closest) if closest is not None else ("midway", last // 2),
+        ("end", last),
+    ]
     desired = _desired_positions(result)
     fig = Figure(figsize=(8.6, 9.2), dpi=DPI, layout="constrained")
     fig.suptitle(f"{result.problem.name}: {result_label(result)}", fontsize=11)
@@ -221,8 +237,16 @@ def draw_clearance(ax, results) -> None:
         k = np.arange(len(result.trajectory.times))
         for j, (name, values) in enumerate(curves.items()):
             # colour: the obstacle; line style: the result (as in the joint and costate figures)
-            ax.plot(k, values, _LINESTYLES[i % 4], marker="o", ms=2.5, lw=1.2, color=f"C{j % 10}",
-                    label=name if len(results) == 1 else f"{label}, {name}")
+            ax.plot(
+                k,
+                values,
+                _LINESTYLES[i % 4],
+                marker="o",
+                ms=2.5,
+                lw=1.2,
+                color=f"C{j % 10}",
+                label=name if len(results) == 1 else f"{label}, {name}",
+            )
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xlabel("path point k")
     ax.set_ylabel("clearance (model units)")
@@ -239,8 +263,16 @@ def draw_min_clearance(ax, results, *, target: float | None = None) -> None:
         clearance = result.trajectory.clearance
         if not clearance.size:
             continue
-        ax.plot(np.arange(len(clearance)), clearance.min(axis=1), _LINESTYLES[i % 4], marker="o", ms=2.5,
-                lw=1.3, color=f"C{i % 10}", label=f"{label} (min {result.min_clearance:.3g})")
+        ax.plot(
+            np.arange(len(clearance)),
+            clearance.min(axis=1),
+            _LINESTYLES[i % 4],
+            marker="o",
+            ms=2.5,
+            lw=1.3,
+            color=f"C{i % 10}",
+            label=f"{label} (min {result.min_clearance:.3g})",
+        )
     ax.axhline(0.0, color="k", lw=0.8)
     if target:
         ax.axhline(target, color="0.4", lw=0.8, ls=":", label=f"target {target:g}")
@@ -252,8 +284,9 @@ def draw_min_clearance(ax, results, *, target: float | None = None) -> None:
 
 
 def min_clearance_figure(results, path: Path | None = None, *, target: float | None = None) -> Figure:
-    return _panel(lambda ax, r: draw_min_clearance(ax, r, target=target), _as_list(results),
-                  "min clearance over the pairs", path)
+    return _panel(
+        lambda ax, r: draw_min_clearance(ax, r, target=target), _as_list(results), "min clearance over the pairs", path
+    )
 
 
 def _panel(draw, results, title: str, path: Path | None) -> Figure:
@@ -286,8 +319,9 @@ def _joint_units(result) -> tuple[np.ndarray, str]:
     """Joint coordinates in degrees when every joint is a 1-dof revolute one, else as stored."""
     model = result.problem.robot.model
     kinds = [model.joints[j].shortname() for j in range(1, model.njoints) if model.nqs[j] > 0]
-    revolute = all(model.nqs[j] == 1 for j in range(1, model.njoints) if model.nqs[j] > 0) and \
-        all(k.startswith("JointModelR") and not k.startswith("JointModelRUB") for k in kinds)
+    revolute = all(model.nqs[j] == 1 for j in range(1, model.njoints) if model.nqs[j] > 0) and all(
+        k.startswith("JointModelR") and not k.startswith("JointModelRUB") for k in kinds
+    )
     q = result.trajectory.q
     return (np.degrees(q), "deg") if revolute else (q, "rad or m")
 
@@ -345,8 +379,9 @@ def draw_residual(ax, results) -> None:
             continue
         history = np.asarray(result.shooting.residual_norms, dtype=float)
         history = np.where(history > 0, history, np.nan)  # log scale: an exact 0 is not drawn
-        ax.semilogy(np.arange(len(history)), history, _LINESTYLES[i % 4], marker="o", ms=3,
-                    color=f"C{i % 10}", label=label)
+        ax.semilogy(
+            np.arange(len(history)), history, _LINESTYLES[i % 4], marker="o", ms=3, color=f"C{i % 10}", label=label
+        )
     ax.set_xlabel("shooting iteration")
     ax.set_ylabel("|lambda(t1)|")
     ax.grid(True, which="both", alpha=0.3)

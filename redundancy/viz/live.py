@@ -15,8 +15,9 @@ class LiveView:
     """Start a meshcat server and show ``result`` in it; use as a context manager, or call
     :meth:`close`. ``url`` is the page to open."""
 
-    def __init__(self, result, *, geometry: str = "visual", playback_s: float | None = None,
-                 repetitions: int = 1) -> None:
+    def __init__(
+        self, result, *, geometry: str = "visual", playback_s: float | None = None, repetitions: int = 1
+    ) -> None:
         import meshcat
 
         from .meshcat_scene import MeshcatScene

@@ -130,14 +130,13 @@ class MeshcatScene:
     ``geometry``: ``visual`` (default), ``collision`` or ``both``. Call :meth:`draw` once, then
     :meth:`show` for a still frame or :meth:`animation` for the motion."""
 
-    def __init__(self, vis, result, *, geometry: str = "visual", substeps: int | None = None,
-                 playback_s: float | None = None) -> None:
+    def __init__(
+        self, vis, result, *, geometry: str = "visual", substeps: int | None = None, playback_s: float | None = None
+    ) -> None:
         if geometry not in GEOMETRIES:
-            raise ConfigError(f"unknown geometry {geometry!r}; use one of {', '.join(GEOMETRIES)}",
-                              field="--geometry")
+            raise ConfigError(f"unknown geometry {geometry!r}; use one of {', '.join(GEOMETRIES)}", field="--geometry")
         if playback_s is not None and not (playback_s > 0 and math.isfinite(playback_s)):
-            raise ConfigError(f"must be a positive number of seconds (got {playback_s})",
-                              field="--playback")
+            raise ConfigError(f"must be a positive number of seconds (got {playback_s})", field="--playback")
         self.vis, self.result, self.geometry = vis, result, geometry
         self.playback_s = float(playback_s) if playback_s is not None else default_playback_s(result)
         segments = max(result.trajectory.steps, 1)
@@ -201,10 +200,15 @@ class MeshcatScene:
 
         desired = _desired_positions(self.result)
         node = self.vis[f"{ROOT}/path"]
-        node["desired"].set_object(mg.Line(mg.PointsGeometry(desired.T.astype(np.float32)),
-                                           mg.LineBasicMaterial(color=_PATH_COLOR)))
-        node["points"].set_object(mg.Points(mg.PointsGeometry(desired.T.astype(np.float32)),
-                                            mg.PointsMaterial(size=0.012 * self.scale, color=_PATH_COLOR)))
+        node["desired"].set_object(
+            mg.Line(mg.PointsGeometry(desired.T.astype(np.float32)), mg.LineBasicMaterial(color=_PATH_COLOR))
+        )
+        node["points"].set_object(
+            mg.Points(
+                mg.PointsGeometry(desired.T.astype(np.float32)),
+                mg.PointsMaterial(size=0.012 * self.scale, color=_PATH_COLOR),
+            )
+        )
 
     def set_camera(self) -> None:
         """Look at the whole scene: from above for a planar one, obliquely for a 3D one."""
@@ -226,7 +230,8 @@ class MeshcatScene:
         self.vis["/Grid"].set_property("visible", not planar)
         # the camera node's frame is y-up: world (x, y, z) is (x, z, -y) there
         self.vis["/Cameras/default/rotated/<object>"].set_property(
-            "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+            "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
+        )
 
     def _chain_points(self) -> list[np.ndarray]:
         state, q = KinematicState(self.result.problem.robot), self.result.trajectory.q
@@ -253,15 +258,22 @@ class MeshcatScene:
         q, t = fr.q[i], float(fr.t[i])
         pin.forwardKinematics(viz.model, viz.data, q)
         out = []
-        for kind, gm, gd in ((pin.GeometryType.VISUAL, viz.visual_model, viz.visual_data),
-                             (pin.GeometryType.COLLISION, viz.collision_model, viz.collision_data)):
+        for kind, gm, gd in (
+            (pin.GeometryType.VISUAL, viz.visual_model, viz.visual_data),
+            (pin.GeometryType.COLLISION, viz.collision_model, viz.collision_data),
+        ):
             if gm.ngeoms == 0:
                 continue
             pin.updateGeometryPlacements(viz.model, viz.data, gm, gd)
             for gid, geom in enumerate(gm.geometryObjects):
                 scale = np.asarray(geom.meshScale, dtype=float)
-                out.append((viz.getViewerNodeName(geom, kind), gd.oMg[gid].homogeneous,
-                            None if np.allclose(scale, 1.0) else scale))
+                out.append(
+                    (
+                        viz.getViewerNodeName(geom, kind),
+                        gd.oMg[gid].homogeneous,
+                        None if np.allclose(scale, 1.0) else scale,
+                    )
+                )
         for obstacle in problem.obstacles:
             out.append((f"{ROOT}/obstacles/{obstacle.name}", obstacle.placement(t).homogeneous, None))
         for j, label in enumerate(problem.pair_labels):

@@ -26,8 +26,15 @@ import umsgpack
 
 from ..compat import MESHCAT_PAGE, SceneTree, find_node, walk
 
-__all__ = ["RecordingWindow", "recording_visualizer", "page_html", "save_html", "notebook_view",
-           "synchronous_commands", "SEEK_SCRIPT"]
+__all__ = [
+    "RecordingWindow",
+    "recording_visualizer",
+    "page_html",
+    "save_html",
+    "notebook_view",
+    "synchronous_commands",
+    "SEEK_SCRIPT",
+]
 
 _VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 
@@ -114,13 +121,17 @@ class RecordingWindow:
         pass
 
 
-_FETCH = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)\s*'
-                    r'\.then\(res => res\.arrayBuffer\(\)\)\s*'
-                    r'\.then\(buffer => viewer\.handle_command_bytearray\(new Uint8Array\(buffer\)\)\);')
+_FETCH = re.compile(
+    r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)\s*'
+    r"\.then\(res => res\.arrayBuffer\(\)\)\s*"
+    r"\.then\(buffer => viewer\.handle_command_bytearray\(new Uint8Array\(buffer\)\)\);"
+)
 _VIEWER_LINE = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
-_LOADER = ('function redundancyCommand(b64) { var s = atob(b64), a = new Uint8Array(s.length); '
-           'for (var i = 0; i < s.length; i++) { a[i] = s.charCodeAt(i); } '
-           'viewer.handle_command_bytearray(a); }')
+_LOADER = (
+    "function redundancyCommand(b64) { var s = atob(b64), a = new Uint8Array(s.length); "
+    "for (var i = 0; i < s.length; i++) { a[i] = s.charCodeAt(i); } "
+    "viewer.handle_command_bytearray(a); }"
+)
 
 
 def synchronous_commands(page: str) -> str:
@@ -136,8 +147,7 @@ def recording_visualizer() -> meshcat.Visualizer:
     return meshcat.Visualizer(window=RecordingWindow())
 
 
-def page_html(result, *, geometry: str = "visual", playback_s: float | None = None,
-              title: str | None = None) -> str:
+def page_html(result, *, geometry: str = "visual", playback_s: float | None = None, title: str | None = None) -> str:
     """The animated scene of ``result`` as one HTML page (meshcat's ``static_html``), with
     :data:`SEEK_SCRIPT` and a title naming the scene and scheme."""
     from .figures import result_label
@@ -166,6 +176,8 @@ def notebook_view(result, *, height: int = 420, **options):
 
     page = page_html(result, **options)
     srcdoc = page.replace("&", "&amp;").replace('"', "&quot;")
-    return HTML(f'<div style="height: {int(height)}px; width: 100%; overflow: hidden; resize: both">'
-                f'<iframe srcdoc="{srcdoc}" style="width: 100%; height: 100%; border: none">'
-                f'</iframe></div>')
+    return HTML(
+        f'<div style="height: {int(height)}px; width: 100%; overflow: hidden; resize: both">'
+        f'<iframe srcdoc="{srcdoc}" style="width: 100%; height: 100%; border: none">'
+        f"</iframe></div>"
+    )

@@ -32,8 +32,18 @@ from matplotlib.patches import Circle, Polygon
 from ..kinematics.state import KinematicState
 from ..model.obstacle_files import geometry_points
 
-__all__ = ["View", "VIEWS", "Placed", "Instant", "instant", "closest_step", "planar", "outline",
-           "cell_outlines", "draw_view"]
+__all__ = [
+    "View",
+    "VIEWS",
+    "Placed",
+    "Instant",
+    "instant",
+    "closest_step",
+    "planar",
+    "outline",
+    "cell_outlines",
+    "draw_view",
+]
 
 #: points of a sampled circle: a drawn round outline is within r (1 - cos(pi / 48)) of the exact one
 _CIRCLE_POINTS = 48
@@ -110,8 +120,10 @@ def instant(result, k: int) -> Instant:
         nearest = {int(snap.geometry[j]), int(snap.other_geometry[j])}
     pieces = {gid for ids in proximity.obstacle_geometry_ids for gid in ids}
     gd = proximity.geometry_data
-    geometries = tuple(Placed(geom.name, geom.geometry, pin.SE3(gd.oMg[gid]), gid in pieces, gid in nearest)
-                       for gid, geom in enumerate(proximity.geometry_model.geometryObjects))
+    geometries = tuple(
+        Placed(geom.name, geom.geometry, pin.SE3(gd.oMg[gid]), gid in pieces, gid in nearest)
+        for gid, geom in enumerate(proximity.geometry_model.geometryObjects)
+    )
     return Instant(k, t, geometries, state.ee_position(), clearance, pair, witness)
 
 
@@ -198,10 +210,18 @@ def draw_view(ax, scene: Instant, view: View, *, desired: np.ndarray) -> np.ndar
     ax.plot(0.0, 0.0, "ks", ms=4.0, zorder=3)
     if scene.witness is not None:
         segment = scene.witness[:, across_up]
-        ax.plot(segment[:, 0], segment[:, 1], "-", color="black", lw=1.2, marker=".", ms=4.0, zorder=3.5,
-                gid="segment")
-    ax.text(0.03, 0.97, view.title, transform=ax.transAxes, ha="left", va="top", fontsize=8, zorder=4,
-            bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none", "alpha": 0.8})
+        ax.plot(segment[:, 0], segment[:, 1], "-", color="black", lw=1.2, marker=".", ms=4.0, zorder=3.5, gid="segment")
+    ax.text(
+        0.03,
+        0.97,
+        view.title,
+        transform=ax.transAxes,
+        ha="left",
+        va="top",
+        fontsize=8,
+        zorder=4,
+        bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none", "alpha": 0.8},
+    )
     ax.set_aspect("equal")
     ax.set_xlabel("xyz"[across_up[0]], fontsize=8, labelpad=1)
     ax.set_ylabel("xyz"[across_up[1]], fontsize=8, labelpad=1)
@@ -220,8 +240,11 @@ def _centre(placed: Placed) -> np.ndarray:
 
 def _silhouette(placed: Placed, view: View):
     """(artist, points it covers) of one geometry in ``view``."""
-    face, edge = (_NEAREST_OBSTACLE if placed.nearest else _OBSTACLE) if placed.obstacle else \
-        (_NEAREST_LINK if placed.nearest else _LINK)
+    face, edge = (
+        (_NEAREST_OBSTACLE if placed.nearest else _OBSTACLE)
+        if placed.obstacle
+        else (_NEAREST_LINK if placed.nearest else _LINK)
+    )
     style = {"facecolor": face, "edgecolor": edge, "lw": 1.4 if placed.nearest else 0.7}
     geometry, placement = placed.geometry, placed.placement
     if isinstance(geometry, coal.OcTree):

@@ -1,5 +1,6 @@
 """Record tests/data/builtin_trajectories.npz (see tests/data/README.md): every built-in scene, or
 only the scenes named on the command line (the others' stored values kept)."""
+
 import sys
 import time
 from pathlib import Path
@@ -24,5 +25,5 @@ for name in names:
             out[key + "__costate"] = r.trajectory.costate
             out[key + "__lambda0"] = r.shooting.lambda0
             out[key + "__counts"] = np.array([r.shooting.iterations, r.shooting.rollouts])
-        print(key, r.trajectory.q.shape, round(time.time()-t,2), r.min_clearance)
+        print(key, r.trajectory.q.shape, round(time.time() - t, 2), r.min_clearance)
 np.savez_compressed(FILE, **out)

@@ -34,8 +34,7 @@ from .motion import own_cost, recorded_motion
 from .signals import PairsJoin, SameExtremal
 from .starts import FIRST_ORDER_SCALE, Start, first_order_costate
 
-__all__ = ["ACTIVE_ROUNDS", "applies", "costate_rows", "embed", "embed_jacobian", "pair_watch",
-           "ActiveSet"]
+__all__ = ["ACTIVE_ROUNDS", "applies", "costate_rows", "embed", "embed_jacobian", "pair_watch", "ActiveSet"]
 
 #: rounds of the active set (a continuation, then the check over every pair) before every pair joins
 ACTIVE_ROUNDS = 3
@@ -111,8 +110,9 @@ class ActiveSet:
         self.began = time.perf_counter()
         self.rows, P = len(problem.robot.point_rows), problem.proximity.size
         #: the start over every pair (least norm's first-order costate unless ``first``)
-        self.start = first or first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE),
-                                                  FIRST_ORDER_SCALE, scheme.costate_size(problem))
+        self.start = first or first_order_costate(
+            scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, scheme.costate_size(problem)
+        )
         self.given = None if s.shooting.lambda0 is None else np.asarray(s.shooting.lambda0, dtype=float)
         self.active = np.any(self.start.lambda0.reshape(P, self.rows) != 0.0, axis=1)  #: the pairs with costates
         if self.given is not None:
@@ -139,8 +139,11 @@ class ActiveSet:
             self.round = round_
             if round_ > ACTIVE_ROUNDS:  # every pair, from the last solution's costate put in place over every pair
                 self.active = np.ones(problem.proximity.size, dtype=bool)
-                self.warm = None if self.warm is None else WarmStart(lambda0=self.warm_full,
-                                                                      weight_scale=self.warm.weight_scale)
+                self.warm = (
+                    None
+                    if self.warm is None
+                    else WarmStart(lambda0=self.warm_full, weight_scale=self.warm.weight_scale)
+                )
             result = self.continuation_round()
             if result is not None:
                 last = result
@@ -156,13 +159,18 @@ class ActiveSet:
         active, rows = self.active, self.rows
         index = costate_rows(active, rows)
         self.labels = [label for label, a in zip(self.problem.pair_labels, active) if a]
-        sub, sub_scheme = _round(self.scheme, self.problem, active, self.labels,
-                                 None if self.given is None else self.given[index])
+        sub, sub_scheme = _round(
+            self.scheme, self.problem, active, self.labels, None if self.given is None else self.given[index]
+        )
         fitted = self.start.scale is not None
-        first = Start(self.start.lambda0[index], None, self.start.scale) \
-            if self.given is None and self.warm is None else None
-        continuation = Continuation(sub_scheme, sub, self.progress, self.warm, first=first, with_cost=False,
-                                    seen=self.seen, single=fitted)
+        first = (
+            Start(self.start.lambda0[index], None, self.start.scale)
+            if self.given is None and self.warm is None
+            else None
+        )
+        continuation = Continuation(
+            sub_scheme, sub, self.progress, self.warm, first=first, with_cost=False, seen=self.seen, single=fitted
+        )
         try:
             return continuation.run()
         except SameExtremal as same:  # with the rollouts run here
@@ -194,9 +202,17 @@ class ActiveSet:
         if outcome.payload is None:  # not finite over every pair (the same motion should not be)
             return False
         self.rollouts += ran
-        self.history.append({"weight_scale": self.scale, "converged": bool(result.converged), "kind": "every pair",
-                             "iterations": 0, "rollouts": ran, "jacobian_rollouts": 0,
-                             "min_clearance": trajectory_min_clearance(outcome.payload)})
+        self.history.append(
+            {
+                "weight_scale": self.scale,
+                "converged": bool(result.converged),
+                "kind": "every pair",
+                "iterations": 0,
+                "rollouts": ran,
+                "jacobian_rollouts": 0,
+                "min_clearance": trajectory_min_clearance(outcome.payload),
+            }
+        )
         near = outcome.payload.clearance.min(axis=0) < pair_influence(self.problem.proximity, s.influence_distance)
         grown = active | near  # came within d_i
         spent = self.scheme.effort is not None and self.scheme.effort.spent()  # the solve's effort budget: no more
@@ -210,13 +226,23 @@ class ActiveSet:
         """The last round's ``result`` over every pair: its sections, the rounds' totals and
         record, the active set, the cost, and the target judged over every pair."""
         scheme, problem, s = self.scheme, self.problem, self.scheme.settings
-        report = dataclasses.replace(result.shooting, lambda0=self.lambda0, jacobian_point=None,  # motion used: dropped
-                                     outcome=dataclasses.replace(self.outcome, motion=None),
-                                     broyden_jacobian=embed_jacobian(result.shooting.jacobian_at_solution,
-                                                                     self.active, self.rows))
-        full = Result(scheme.name, problem, self.outcome.payload, converged=result.converged,
-                      path_tolerance=scheme.path_tolerance(problem), shooting=report,
-                      wall_time_s=time.perf_counter() - self.began, settings=scheme.record())
+        report = dataclasses.replace(
+            result.shooting,
+            lambda0=self.lambda0,
+            jacobian_point=None,  # motion used: dropped
+            outcome=dataclasses.replace(self.outcome, motion=None),
+            broyden_jacobian=embed_jacobian(result.shooting.jacobian_at_solution, self.active, self.rows),
+        )
+        full = Result(
+            scheme.name,
+            problem,
+            self.outcome.payload,
+            converged=result.converged,
+            path_tolerance=scheme.path_tolerance(problem),
+            shooting=report,
+            wall_time_s=time.perf_counter() - self.began,
+            settings=scheme.record(),
+        )
         full.adopt_sections(result)
         full.totals = RolloutTotals(self.rollouts, self.jacobian_rollouts)
         full.continuation = self.history
@@ -224,7 +250,8 @@ class ActiveSet:
         full.cost = CostRecord(*own_cost(scheme, problem, self.lambda0, self.scale, self.motion))
         if s.clearance_target is not None:
             full.target = dataclasses.replace(
-                full.target, met=bool(result.converged and min_clearance(report) >= s.clearance_target))
+                full.target, met=bool(result.converged and min_clearance(report) >= s.clearance_target)
+            )
         return full
 
 
@@ -233,13 +260,18 @@ def _round(scheme, problem, active: np.ndarray, labels: list, given: np.ndarray 
     (with ``given``, lambda(t0) on those pairs), watched for the other pairs coming near."""
     s = scheme.settings
     sub = problem if active.all() else dataclasses.replace(problem, proximity=problem.proximity.restricted(labels))
-    settings = s if given is None else dataclasses.replace(s, shooting=dataclasses.replace(
-        s.shooting, lambda0=tuple(given)))
+    settings = (
+        s if given is None else dataclasses.replace(s, shooting=dataclasses.replace(s.shooting, lambda0=tuple(given)))
+    )
     # over every pair, the shooting's last rollout records its motion: it is the check over every pair
-    sub_scheme = type(scheme)(settings, limits=scheme.limits, chosen=scheme.chosen, effort=scheme.effort,
-                              watch=pair_watch(problem, active, pair_influence(problem.proximity,
-                                                                               s.influence_distance)),
-                              recording=bool(active.all()))
+    sub_scheme = type(scheme)(
+        settings,
+        limits=scheme.limits,
+        chosen=scheme.chosen,
+        effort=scheme.effort,
+        watch=pair_watch(problem, active, pair_influence(problem.proximity, s.influence_distance)),
+        recording=bool(active.all()),
+    )
     return sub, sub_scheme
 
 

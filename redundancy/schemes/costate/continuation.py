@@ -48,10 +48,27 @@ from .motion import own_cost
 from .signals import SameExtremal
 from .starts import FIRST_ORDER_SCALE, Start, first_order_costate
 
-__all__ = ["Continuation", "FirstSolutions", "check_seen", "predict", "tangent", "fit_warm_start", "warm_record",
-           "warm_savings", "START_SCALES", "STEP_ITERATIONS", "WARM_ITERATIONS", "FIRST_ITERATIONS",
-           "INTERMEDIATE_TOL", "SAME_MOTION", "TANGENT_STEPS", "TANGENT_ITERATIONS", "TANGENT_MIN_STEP",
-           "TANGENT_MAX_STEP", "TANGENT_AIM"]
+__all__ = [
+    "Continuation",
+    "FirstSolutions",
+    "check_seen",
+    "predict",
+    "tangent",
+    "fit_warm_start",
+    "warm_record",
+    "warm_savings",
+    "START_SCALES",
+    "STEP_ITERATIONS",
+    "WARM_ITERATIONS",
+    "FIRST_ITERATIONS",
+    "INTERMEDIATE_TOL",
+    "SAME_MOTION",
+    "TANGENT_STEPS",
+    "TANGENT_ITERATIONS",
+    "TANGENT_MIN_STEP",
+    "TANGENT_MAX_STEP",
+    "TANGENT_AIM",
+]
 
 #: with a clearance target, the weight scales tried in turn when the shooting at 1 fails
 START_SCALES = (1.0, 0.25, 1.0 / 16, 1.0 / 64)
@@ -90,8 +107,18 @@ class Continuation:
     (a Start with a ``scale``), which makes it ``single``; ``with_cost``: the
     cost reported; ``seen``: the solve's first solutions (:func:`check_seen`)."""
 
-    def __init__(self, scheme, problem, progress=None, warm: WarmStart | None = None, *, first: Start | None = None,
-                 with_cost: bool = True, seen: FirstSolutions | None = None, single: bool = False) -> None:
+    def __init__(
+        self,
+        scheme,
+        problem,
+        progress=None,
+        warm: WarmStart | None = None,
+        *,
+        first: Start | None = None,
+        with_cost: bool = True,
+        seen: FirstSolutions | None = None,
+        single: bool = False,
+    ) -> None:
         s = scheme.settings
         self.scheme, self.problem, self.progress, self.warm = scheme, problem, progress, warm
         self.first, self.with_cost, self.seen = first, with_cost, seen
@@ -134,8 +161,15 @@ class Continuation:
             return None
         scale = float(warm.weight_scale) if self.target is not None else 1.0
         jacobian = warm.jacobian if np.shape(warm.jacobian) == (warm.lambda0.size,) * 2 else None
-        report = self.scheme.shoot(self.problem, scale, warm.lambda0, self.progress, max_iterations=WARM_ITERATIONS,
-                                   jacobian=jacobian, method=None if jacobian is None else "newton-broyden")
+        report = self.scheme.shoot(
+            self.problem,
+            scale,
+            warm.lambda0,
+            self.progress,
+            max_iterations=WARM_ITERATIONS,
+            jacobian=jacobian,
+            method=None if jacobian is None else "newton-broyden",
+        )
         self.history.append(continuation_entry(scale, report, "warm"))
         self.warm_note = warm_record(scale, report)
         if report.converged:
@@ -149,20 +183,30 @@ class Continuation:
             return warm
         if self.scheme.settings.shooting.lambda0 is None and self.scheme.untuned:  # the first order, or a start's
             start = self.first or first_order_costate(
-                self.scheme.residual_map(self.problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, self.guess.size)
+                self.scheme.residual_map(self.problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, self.guess.size
+            )
             self.guess = start.lambda0
             self.history += [start.record] if start.record else []
             self.start_scale = start.scale if start.scale is not None else self.start_scale
         report = self._shoot_start()
-        if warm is not None and not report.converged and self.target is None \
-                and warm.residual_norm < report.residual_norm:
+        if (
+            warm is not None
+            and not report.converged
+            and self.target is None
+            and warm.residual_norm < report.residual_norm
+        ):
             return warm  # neither converged: the warm start's is the better iterate
         return report
 
     def lower_start_scales(self, report: ShootingReport) -> ShootingReport:
         """With a target, a failed first shooting again at each lower scale of START_SCALES in turn."""
-        while self.target is not None and not report.converged and self.start_scale > START_SCALES[-1] * (1 + 1e-12) \
-                and not self.single and not self._spent():
+        while (
+            self.target is not None
+            and not report.converged
+            and self.start_scale > START_SCALES[-1] * (1 + 1e-12)
+            and not self.single
+            and not self._spent()
+        ):
             self.start_scale = next(v for v in START_SCALES if v < self.start_scale * (1 - 1e-12))
             report = self._shoot_start()
         return report
@@ -208,8 +252,13 @@ class Continuation:
             if self._spent():
                 break
             middle = float(np.sqrt(low * high))
-            trial = self.scheme.shoot(self.problem, middle, self.best.lambda0 * middle / self.best_scale,
-                                      self.progress, max_iterations=STEP_ITERATIONS)
+            trial = self.scheme.shoot(
+                self.problem,
+                middle,
+                self.best.lambda0 * middle / self.best_scale,
+                self.progress,
+                max_iterations=STEP_ITERATIONS,
+            )
             self.history.append(continuation_entry(middle, trial))
             if trial.converged and min_clearance(trial) >= self.target:
                 high, self.best_scale, self.best = middle, middle, trial
@@ -222,9 +271,16 @@ class Continuation:
         """A loose intermediate solution (INTERMEDIATE_TOL) that became the answer, shot on to the tolerance."""
         best = self.best
         if self.target is not None and best.converged and best.residual_norm > self.scheme.settings.shooting.tol:
-            self.best = self.scheme.shoot(self.problem, self.best_scale, best.lambda0, self.progress,
-                                          method="newton-broyden", jacobian=best.jacobian_at_solution,
-                                          max_iterations=STEP_ITERATIONS, outcome=best.outcome)
+            self.best = self.scheme.shoot(
+                self.problem,
+                self.best_scale,
+                best.lambda0,
+                self.progress,
+                method="newton-broyden",
+                jacobian=best.jacobian_at_solution,
+                max_iterations=STEP_ITERATIONS,
+                outcome=best.outcome,
+            )
             self.history.append(continuation_entry(self.best_scale, self.best, "polish"))
 
     def reached(self) -> bool:
@@ -237,19 +293,32 @@ class Continuation:
         continuation's record; with ``with_cost``, its cost."""
         scheme, problem, best = self.scheme, self.problem, self.best
         if best.outcome.payload is None:
-            raise NonFiniteRollout(f"{scheme.name}: no finite rollout from lambda0 = {self.guess.tolist()} "
-                                   f"({best.message})")
-        result = Result(scheme.name, problem, best.outcome.payload, converged=best.converged,
-                        path_tolerance=scheme.path_tolerance(problem), shooting=best,
-                        wall_time_s=time.perf_counter() - self.began, settings=scheme.record())
-        result.totals = RolloutTotals(sum(entry["rollouts"] for entry in self.history),
-                                      sum(entry["jacobian_rollouts"] for entry in self.history))
+            raise NonFiniteRollout(
+                f"{scheme.name}: no finite rollout from lambda0 = {self.guess.tolist()} ({best.message})"
+            )
+        result = Result(
+            scheme.name,
+            problem,
+            best.outcome.payload,
+            converged=best.converged,
+            path_tolerance=scheme.path_tolerance(problem),
+            shooting=best,
+            wall_time_s=time.perf_counter() - self.began,
+            settings=scheme.record(),
+        )
+        result.totals = RolloutTotals(
+            sum(entry["rollouts"] for entry in self.history), sum(entry["jacobian_rollouts"] for entry in self.history)
+        )
         if self.warm is not None:
             result.warm_start = dataclasses.replace(self.warm_note, **warm_savings(self.warm, result.totals))
         if self.target is not None:
-            result.target = ClearanceTargetRecord(self.target, bool(self.reached()), float(self.best_scale),
-                                                  float(self.tried),
-                                                  (self.best_scale * np.asarray(scheme.settings.Q)).tolist())
+            result.target = ClearanceTargetRecord(
+                self.target,
+                bool(self.reached()),
+                float(self.best_scale),
+                float(self.tried),
+                (self.best_scale * np.asarray(scheme.settings.Q)).tolist(),
+            )
             result.continuation = self.history
         if self.with_cost:
             result.cost = CostRecord(*own_cost(scheme, problem, best.lambda0, self.best_scale))
@@ -259,8 +328,9 @@ class Continuation:
         """The shooting at the start scale from the start, recorded."""
         scale, guess = self.start_scale, self.guess * self.start_scale
         iterations = FIRST_ITERATIONS if self.scheme.untuned else None  # a failing one: lower weights
-        report = self.scheme.shoot(self.problem, scale, guess, self.progress, tol=self._loose(guess),
-                                   max_iterations=iterations)
+        report = self.scheme.shoot(
+            self.problem, scale, guess, self.progress, tol=self._loose(guess), max_iterations=iterations
+        )
         self.history.append(continuation_entry(scale, report))
         return report
 
@@ -272,21 +342,33 @@ class Continuation:
         if point is None or not np.array_equal(point[0], last.lambda0):  # sensitivities at the solution
             outcome = self.scheme.residual_map(self.problem, scale=float(np.exp(ell)))(last.lambda0, True)
             last.jacobian_point = point = (last.lambda0, outcome)
-            self.history.append({**continuation_entry(float(np.exp(ell)), last, "sensitivities"),
-                                 "iterations": 0, "rollouts": 1, "jacobian_rollouts": 1})
+            self.history.append(
+                {
+                    **continuation_entry(float(np.exp(ell)), last, "sensitivities"),
+                    "iterations": 0,
+                    "rollouts": 1,
+                    "jacobian_rollouts": 1,
+                }
+            )
         tangent_ = tangent(last)
         if tangent_ is None or not tangent_[1] > 0:  # the clearance does not grow with the weights here
             return None
         direction, slope = tangent_
         self.below = (float(np.exp(ell)), last)
-        delta = min(float(np.clip((self.aim - min_clearance(last)) / slope, TANGENT_MIN_STEP, longest)),
-                    self.top - ell)
+        delta = min(float(np.clip((self.aim - min_clearance(last)) / slope, TANGENT_MIN_STEP, longest)), self.top - ell)
         for _ in range(3):  # a shooting that fails: half the step along the same tangent
             scale = float(np.exp(ell + delta))
             self.tried = max(self.tried, scale)
             guess = last.lambda0 + delta * direction
-            report = self.scheme.shoot(self.problem, scale, guess, self.progress, max_iterations=TANGENT_ITERATIONS,
-                                       jacobian=point[1].residual_jacobian, tol=self._loose(guess))
+            report = self.scheme.shoot(
+                self.problem,
+                scale,
+                guess,
+                self.progress,
+                max_iterations=TANGENT_ITERATIONS,
+                jacobian=point[1].residual_jacobian,
+                tol=self._loose(guess),
+            )
             self.history.append(continuation_entry(scale, report, "tangent"))
             if report.converged or self._spent():
                 break
@@ -302,8 +384,9 @@ class Continuation:
         report = self.scheme.shoot(self.problem, scale, guess, self.progress, max_iterations=STEP_ITERATIONS)
         if not report.converged and self.scheme.settings.shooting.line_search and not self._spent():
             self.history.append(continuation_entry(scale, report))
-            report = self.scheme.shoot(self.problem, scale, guess, self.progress, line_search=False,
-                                       max_iterations=STEP_ITERATIONS)
+            report = self.scheme.shoot(
+                self.problem, scale, guess, self.progress, line_search=False, max_iterations=STEP_ITERATIONS
+            )
         self.history.append(continuation_entry(scale, report))
         return report
 
@@ -315,8 +398,13 @@ class Continuation:
 
     def _short_of_target(self) -> bool:
         """With a target, the last solution is short of it below the largest scale (and not ``single``)."""
-        return (self.target is not None and bool(self.accepted) and min_clearance(self.accepted[-1][1]) < self.target
-                and not self.single and self.accepted[-1][0] < self.top - 1e-12)
+        return (
+            self.target is not None
+            and bool(self.accepted)
+            and min_clearance(self.accepted[-1][1]) < self.target
+            and not self.single
+            and self.accepted[-1][0] < self.top - 1e-12
+        )
 
     def _spent(self) -> bool:
         """The solve's effort budget is spent (Effort.spent): no further shooting."""
@@ -395,16 +483,25 @@ def fit_warm_start(warm_start, problem, size: int) -> tuple[WarmStart | None, Wa
     if warm_start.pairs is not None and list(warm_start.pairs) != pairs:
         return None, WarmStartRecord(used=False, reason=f"its pairs {list(warm_start.pairs)} are not these {pairs}")
     if lam.size != size or not np.all(np.isfinite(lam)):
-        return None, WarmStartRecord(used=False, reason=f"its lambda0 has {lam.size} values (finite: "
-                                     f"{bool(np.all(np.isfinite(lam)))}), this costate {size}")
+        return None, WarmStartRecord(
+            used=False,
+            reason=f"its lambda0 has {lam.size} values (finite: {bool(np.all(np.isfinite(lam)))}), this costate {size}",
+        )
     return dataclasses.replace(warm_start, lambda0=lam), WarmStartRecord()
 
 
 def warm_record(scale: float, report: ShootingReport) -> WarmStartRecord:
     """What a warm start's shooting at the weight scale ``scale`` did."""
-    return WarmStartRecord(used=True, weight_scale=scale, converged=bool(report.converged), method=report.method,
-                           iterations=int(report.iterations), newton_iterations=report.newton_iterations,
-                           rollouts=int(report.rollouts), jacobian_rollouts=int(report.jacobian_rollouts))
+    return WarmStartRecord(
+        used=True,
+        weight_scale=scale,
+        converged=bool(report.converged),
+        method=report.method,
+        iterations=int(report.iterations),
+        newton_iterations=report.newton_iterations,
+        rollouts=int(report.rollouts),
+        jacobian_rollouts=int(report.jacobian_rollouts),
+    )
 
 
 def warm_savings(warm: WarmStart, totals: RolloutTotals) -> dict:

@@ -74,14 +74,19 @@ class CostateDynamics:
         # dz[i] = R^-1 sum_a dJk[a, i]^T lambda_a (a over the stacked pair rows)
         dz = self.R_inv[None, :] * (costate @ dJk.transpose(0, 2, 1, 3).reshape(P * p, n * n)).reshape(n, n)
         d_error = task_error_jacobian(self.robot, state.error, state.jacobian)
-        Fqq = (np.eye(n) + (der.pinv @ state.error).T + inv.pinv @ d_error
-               + h * ((der.null_projector @ z).T + inv.null_projector @ dz.T))
+        Fqq = (
+            np.eye(n)
+            + (der.pinv @ state.error).T
+            + inv.pinv @ d_error
+            + h * ((der.null_projector @ z).T + inv.null_projector @ dz.T)
+        )
         Fql = h * (inv.null_projector @ (self.R_inv[:, None] * Jk.T))
         Fqp = None
         if self.limits is not None:
             dq = inv.pinv @ state.error + h * (inv.null_projector @ z)
-            Fqq, Fql, Fqp = self.limits.correction_jacobian(state.q, dq, inv.null_projector,
-                                                            der.null_projector, Fqq, Fql, h, state.previous)
+            Fqq, Fql, Fqp = self.limits.correction_jacobian(
+                state.q, dq, inv.null_projector, der.null_projector, Fqq, Fql, h, state.previous
+            )
         Flq = h * self.cost.rate_derivative(state.proximity, der.pairs, rows, self.Q).reshape(-1, n)
         return Fqq, Fql, Flq, Fqp
 

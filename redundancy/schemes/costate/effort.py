@@ -30,8 +30,17 @@ class Effort:
     one began (0 for the first and for those that begin beside it); the race compares
     ``offset + value``, where each attempt would end on one timeline."""
 
-    def __init__(self, best, on_check=None, *, unit_substeps: int = 1, budget: float = math.inf,
-                 offset: float = 0.0, shown=None, deadline: float = math.inf) -> None:
+    def __init__(
+        self,
+        best,
+        on_check=None,
+        *,
+        unit_substeps: int = 1,
+        budget: float = math.inf,
+        offset: float = 0.0,
+        shown=None,
+        deadline: float = math.inf,
+    ) -> None:
         self.best, self.on_check, self.unit_substeps = best, on_check, unit_substeps
         self.budget = budget  #: the effort after which the attempt stops (OverBudget) even unbeaten
         self.deadline = deadline  #: the solve's effort budget, on the timeline: no further step past it
@@ -44,8 +53,11 @@ class Effort:
         if self.shown is not None:
             self.shown[:] = (self.value, self.rollouts, self.jacobian_rollouts)
         if self.offset + self.value > self.best.value:
-            raise Outrun(f"stopped at effort {self.value:g}" + (f" (begun at {self.offset:g})" if self.offset else "")
-                         + f": another start met the target at {self.best.value:g}")
+            raise Outrun(
+                f"stopped at effort {self.value:g}"
+                + (f" (begun at {self.offset:g})" if self.offset else "")
+                + f": another start met the target at {self.best.value:g}"
+            )
         if self.value > self.budget:
             raise OverBudget(f"stopped at effort {self.value:g}: past its budget of {self.budget:g}")
 
@@ -68,9 +80,11 @@ class Effort:
     def counted(self, run, *, substeps: int):
         """``run(lambda0, jacobian)`` (a shooting's rollout, ``substeps`` per segment) that
         counts each call first."""
+
         def counted_run(lambda0, jacobian: bool):
             self.count(jacobian=jacobian, substeps=substeps)
             return run(lambda0, jacobian)
+
         return counted_run
 
     def count(self, *, jacobian: bool, substeps: int) -> None:

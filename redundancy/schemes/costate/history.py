@@ -28,15 +28,27 @@ def trajectory_min_clearance(trajectory) -> float:
 def continuation_entry(scale: float, report: ShootingReport, kind: str = "step") -> dict:
     """The entry of one shooting at the weight scale ``scale``."""
     clearance = min_clearance(report)
-    return {"weight_scale": float(scale), "converged": bool(report.converged), "kind": kind,
-            "iterations": int(report.iterations), "rollouts": int(report.rollouts),
-            "jacobian_rollouts": int(report.jacobian_rollouts),
-            "min_clearance": clearance if np.isfinite(clearance) else None}
+    return {
+        "weight_scale": float(scale),
+        "converged": bool(report.converged),
+        "kind": kind,
+        "iterations": int(report.iterations),
+        "rollouts": int(report.rollouts),
+        "jacobian_rollouts": int(report.jacobian_rollouts),
+        "min_clearance": clearance if np.isfinite(clearance) else None,
+    }
 
 
 def start_entry(kind: str, scale: float, rollouts: int, jacobian_rollouts: int, motion) -> dict:
     """The entry of a start (redundancy.schemes.costate.starts) at the weight scale ``scale``,
     with the rollouts it took and the minimum clearance of ``motion`` (a Trajectory, or None)."""
     clearance = trajectory_min_clearance(motion)
-    return {"weight_scale": scale, "converged": True, "kind": kind, "iterations": 0, "rollouts": rollouts,
-            "jacobian_rollouts": jacobian_rollouts, "min_clearance": clearance if np.isfinite(clearance) else None}
+    return {
+        "weight_scale": scale,
+        "converged": True,
+        "kind": kind,
+        "iterations": 0,
+        "rollouts": rollouts,
+        "jacobian_rollouts": jacobian_rollouts,
+        "min_clearance": clearance if np.isfinite(clearance) else None,
+    }

@@ -19,8 +19,13 @@ def recorded_motion(scheme, problem, lambda0: np.ndarray, scale: float) -> tuple
     s = scheme.settings
     dynamics = scheme.dynamics(problem, scale=scale)
     dynamics.controls = []
-    out = rollout(problem, dynamics, integrator=s.integrator, substeps=s.steps_per_segment,
-                  costate0=np.asarray(lambda0, dtype=float))
+    out = rollout(
+        problem,
+        dynamics,
+        integrator=s.integrator,
+        substeps=s.steps_per_segment,
+        costate0=np.asarray(lambda0, dtype=float),
+    )
     return out, dynamics
 
 
@@ -45,7 +50,9 @@ def own_cost(scheme, problem, lambda0: np.ndarray, scale: float, motion: tuple |
         h, w = problem.path.dt / scheme.settings.steps_per_segment, scheme.settings.terminal_weight
         values = [dynamics.cost.value(snapshot, dynamics.rows, dynamics.Q) for _, _, snapshot in dynamics.controls]
         terminal = w * dynamics.cost.value(out.final_state.proximity, dynamics.rows, dynamics.Q) if w else 0.0
-        return tuple(discrete_cost(values, alphas, 1.0 / dynamics.R_inv, h, terminal)
-                     for alphas in motion_controls(dynamics, problem.robot.nv))
+        return tuple(
+            discrete_cost(values, alphas, 1.0 / dynamics.R_inv, h, terminal)
+            for alphas in motion_controls(dynamics, problem.robot.nv)
+        )
     except (ValueError, NonFiniteRollout):
         return None, None

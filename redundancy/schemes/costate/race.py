@@ -79,21 +79,29 @@ class Attempt:
 def attempt_record(result, start: str) -> dict:
     """What one attempt of the global scheme's solve tried (from ``start``: "first order",
     "zero", "warm start", "lambda0 given") and gave (RaceRecord.attempts)."""
-    return {"start": start,
-            "influence_distance": result.settings["influence_distance"], "substeps": result.settings["substeps"],
-            "clearance_target_met": result.target.met, "converged": result.converged,
-            "min_clearance": result.min_clearance, "wall_time_s": result.wall_time_s,
-            **({"fit": result.fit} if result.fit is not None else {})}
+    return {
+        "start": start,
+        "influence_distance": result.settings["influence_distance"],
+        "substeps": result.settings["substeps"],
+        "clearance_target_met": result.target.met,
+        "converged": result.converged,
+        "min_clearance": result.min_clearance,
+        "wall_time_s": result.wall_time_s,
+        **({"fit": result.fit} if result.fit is not None else {}),
+    }
 
 
 def attempt_label(result, start: str) -> str:
     """RaceRecord.attempt_won: the winning attempt's start and the settings its answer used."""
-    return (f"{start}, influence distance {result.settings['influence_distance']:.4g}, "
-            f"{result.settings['substeps']} substeps")
+    return (
+        f"{start}, influence distance {result.settings['influence_distance']:.4g}, "
+        f"{result.settings['substeps']} substeps"
+    )
 
 
-def attempt_variants(settings, chosen: list[str], size: int, widening: float, first: str,
-                     motion: str | None = None) -> list[tuple]:
+def attempt_variants(
+    settings, chosen: list[str], size: int, widening: float, first: str, motion: str | None = None
+) -> list[tuple]:
     """The attempts beside the first, as (settings, start), in the order they start
     (redundancy.schemes.costate.race): only what the library chose changes (GlobalCostate.solve): the
     start fitted to a local scheme's motion (named ``motion``: redundancy.schemes.costate.starts),
@@ -106,8 +114,12 @@ def attempt_variants(settings, chosen: list[str], size: int, widening: float, fi
         wider = widening * settings.influence_distance
         variants.append((dataclasses.replace(settings, influence_distance=wider), first))
     if "Q" in chosen and settings.shooting.lambda0 is None:
-        variants.append((dataclasses.replace(settings, shooting=dataclasses.replace(
-            settings.shooting, lambda0=(0.0,) * size)), "zero"))
+        variants.append(
+            (
+                dataclasses.replace(settings, shooting=dataclasses.replace(settings.shooting, lambda0=(0.0,) * size)),
+                "zero",
+            )
+        )
     if "substeps" in chosen and settings.steps_per_segment < DEFAULT_SUBSTEPS:
         variants.append((dataclasses.replace(settings, substeps=DEFAULT_SUBSTEPS), first))
     return variants
@@ -127,21 +139,35 @@ class Race:
     first attempt's, as they were when it began, so that one repeating it stops at its first
     solution)."""
 
-    def __init__(self, run_attempt, variants: list[tuple], seen, *, cores: int | None = None,
-                 unit_substeps: int = 1, first_round: int = 1, budgets: dict | None = None,
-                 deadline: float | None = None) -> None:
+    def __init__(
+        self,
+        run_attempt,
+        variants: list[tuple],
+        seen,
+        *,
+        cores: int | None = None,
+        unit_substeps: int = 1,
+        first_round: int = 1,
+        budgets: dict | None = None,
+        deadline: float | None = None,
+    ) -> None:
         self.run_attempt, self.variants, self.seen = run_attempt, variants, seen
         self.budgets = budgets or {}
         self.deadline = math.inf if deadline is None else deadline  #: the solve's effort budget (Effort.deadline)
-        self.context = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() \
-            else None
+        self.context = (
+            multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else None
+        )
         # where on the timeline an attempt met the target first, shared with the attempts' processes (a shared
         # value takes a lock and shared memory to make: not for a solve with no other attempts)
         self.best = multiprocessing.Value("d", math.inf) if variants else _Unshared()
         self.cores = 1 if cores is None else cores  # the library's default: in the calling process
         # a daemonic process (a multiprocessing pool's worker) may not have children
-        self.parallel = (self.context is not None and self.cores > 1 and len(variants) > 0
-                         and not multiprocessing.current_process().daemon)
+        self.parallel = (
+            self.context is not None
+            and self.cores > 1
+            and len(variants) > 0
+            and not multiprocessing.current_process().daemon
+        )
         self.queue, self.running = [], {}  # index; {connection: (index, process)}
         self.ended: dict[int, Attempt] = {}  #: index: how that attempt ended
         self.offsets: dict[int, float] = {}  #: index: the first attempt's effort when that attempt began
@@ -152,8 +178,7 @@ class Race:
         self.first_round = first_round  #: the variants raced beside the first attempt; the others after
         self.started = False
         self.unit_substeps = unit_substeps  #: the first attempt's: effort's unit
-        self.first_effort = Effort(self.best, on_check=self._clock, unit_substeps=unit_substeps,
-                                   deadline=self.deadline)
+        self.first_effort = Effort(self.best, on_check=self._clock, unit_substeps=unit_substeps, deadline=self.deadline)
         self.after = RACE_AFTER  #: the first attempt's effort past which the rest of the first round begins
         self.parent = os.getpid()  #: the solving process: an attempt's process ends when it does
 
@@ -179,8 +204,9 @@ class Race:
         now (0 at its start; after a phase of its own: redundancy.schemes.costate.starts), and the
         rest of the round RACE_AFTER later."""
         self.after = self.first_effort.value + RACE_AFTER
-        self._queue([i for i in range(min(self.first_round, len(self.variants))) if self._budgeted(i)],
-                    self.first_effort.value)
+        self._queue(
+            [i for i in range(min(self.first_round, len(self.variants))) if self._budgeted(i)], self.first_effort.value
+        )
         self.poll()
 
     def start(self) -> None:
@@ -188,8 +214,10 @@ class Race:
         if self.started:
             return
         self.started = True
-        self._queue([i for i in range(min(self.first_round, len(self.variants))) if i not in self.offsets],
-                    self.first_effort.value)
+        self._queue(
+            [i for i in range(min(self.first_round, len(self.variants))) if i not in self.offsets],
+            self.first_effort.value,
+        )
         self.poll()
 
     def poll(self, first_running: bool = True) -> None:
@@ -222,8 +250,11 @@ class Race:
         solve's effort budget was spent."""
         if self.offsets[index] < min(self.best.value, self.deadline):
             return False
-        why = "another start met the target" if self.offsets[index] >= self.best.value else \
-            f"the effort budget ({self.deadline:g}) was spent"
+        why = (
+            "another start met the target"
+            if self.offsets[index] >= self.best.value
+            else f"the effort budget ({self.deadline:g}) was spent"
+        )
         self.ended[index] = self._outcome(index, "not run", why=f"{why} before it began")
         return True
 
@@ -232,8 +263,11 @@ class Race:
         try:
             self.ended[index] = connection.recv()
         except EOFError:
-            self.ended[index] = self._outcome(index, "error", why=f"the process of attempt {index + 2} ended "
-                                              f"without a result (exit code {process.exitcode})")
+            self.ended[index] = self._outcome(
+                index,
+                "error",
+                why=f"the process of attempt {index + 2} ended without a result (exit code {process.exitcode})",
+            )
         process.join()
         connection.close()
 
@@ -245,9 +279,14 @@ class Race:
     def _attempt(self, index: int) -> Attempt:
         """Run one attempt, in this process or its own."""
         settings, start = self.variants[index]
-        effort = Effort(self.best, unit_substeps=self.unit_substeps, budget=self.budgets.get(start, math.inf),
-                        offset=self.offsets[index], shown=self.shown[index] if self.parallel else None,
-                        deadline=self.deadline)
+        effort = Effort(
+            self.best,
+            unit_substeps=self.unit_substeps,
+            budget=self.budgets.get(start, math.inf),
+            offset=self.offsets[index],
+            shown=self.shown[index] if self.parallel else None,
+            deadline=self.deadline,
+        )
         begin = time.perf_counter()
         rollouts = None  # the effort's counts, or (skipped) the attempt's own, its first-order rollout among them
         try:
@@ -261,8 +300,15 @@ class Race:
         except NonFiniteRollout as exc:
             status, ended = "not finite", {"why": str(exc)}
         rollouts = rollouts or (effort.rollouts, effort.jacobian_rollouts)
-        return self._outcome(index, status, **ended, rollouts=rollouts[0], jacobian_rollouts=rollouts[1],
-                             effort=effort.value, wall_time_s=time.perf_counter() - begin)
+        return self._outcome(
+            index,
+            status,
+            **ended,
+            rollouts=rollouts[0],
+            jacobian_rollouts=rollouts[1],
+            effort=effort.value,
+            wall_time_s=time.perf_counter() - begin,
+        )
 
     def _child(self, index: int, connection) -> None:
         die_with_parent(self.parent)
@@ -287,9 +333,14 @@ class Race:
                 del self.running[connection]
                 begun = f" (begun at {self.offsets[index]:g})" if self.offsets[index] else ""
                 self.ended[index] = self._outcome(
-                    index, "stopped", why=f"stopped at effort {value:g}{begun}: another start met the target at "
-                    f"{self.best.value:g}", rollouts=int(rollouts), jacobian_rollouts=int(jacobian_rollouts),
-                    effort=value, wall_time_s=time.perf_counter() - self.began[index])
+                    index,
+                    "stopped",
+                    why=f"stopped at effort {value:g}{begun}: another start met the target at {self.best.value:g}",
+                    rollouts=int(rollouts),
+                    jacobian_rollouts=int(jacobian_rollouts),
+                    effort=value,
+                    wall_time_s=time.perf_counter() - self.began[index],
+                )
 
     def stop(self) -> None:
         """End the attempts still running (after an error or an interrupt in the solving process)."""
@@ -321,8 +372,10 @@ class Race:
                 if self.running:
                     for connection in multiprocessing.connection.wait(list(self.running), timeout=1.0):
                         self._collect(connection)
-        outcomes = [self.ended.get(index) or self._outcome(index, "not run", why="a start of the first round met "
-                                                           "the target") for index in range(len(self.variants))]
+        outcomes = [
+            self.ended.get(index) or self._outcome(index, "not run", why="a start of the first round met the target")
+            for index in range(len(self.variants))
+        ]
         for outcome in outcomes:
             if outcome.status == "error":
                 raise RuntimeError(f"an attempt of the global scheme failed in its process:\n{outcome.why}")
@@ -344,17 +397,27 @@ class Race:
             ends = [self.offsets[i] + o.effort for i, o in self.ended.items() if o.status != "not run"]
             met = self.best.value
             effort = met if math.isfinite(met) else max([self.first_effort.value] + ends)
-            result.race = dataclasses.replace(result.race or RaceRecord(), effort=effort,
-                                              effort_budget=self.deadline if math.isfinite(self.deadline) else None)
+            result.race = dataclasses.replace(
+                result.race or RaceRecord(),
+                effort=effort,
+                effort_budget=self.deadline if math.isfinite(self.deadline) else None,
+            )
         return result
 
     def first_attempt(self, outcome, start: str, settings) -> Attempt:
         """The first attempt's record: ``outcome`` its Result, or the Outrun message where it
         stopped; its counts are the first attempt's effort's."""
         effort, done = self.first_effort, isinstance(outcome, Result)
-        return Attempt(start, settings, "done" if done else "stopped", why="" if done else outcome,
-                       result=outcome if done else None, rollouts=effort.rollouts,
-                       jacobian_rollouts=effort.jacobian_rollouts, effort=effort.value)
+        return Attempt(
+            start,
+            settings,
+            "done" if done else "stopped",
+            why="" if done else outcome,
+            result=outcome if done else None,
+            rollouts=effort.rollouts,
+            jacobian_rollouts=effort.jacobian_rollouts,
+            effort=effort.value,
+        )
 
     def answer(self, attempts: list[Attempt], *, missed=None):
         """The Result that won (or, where none met the target, the best: converged, then the
@@ -371,13 +434,26 @@ class Race:
         if not met and missed is not None and rank(missed) > rank(best):
             best = missed
         for i, a in enumerate(attempts):
-            record = attempt_record(a.result, a.start) if a.status == "done" else {
-                "start": a.start, "influence_distance": a.settings.influence_distance,
-                "substeps": a.settings.steps_per_segment, a.status: a.why}
-            records.append({**record, "effort": a.effort, "begun_at_effort": offsets[i],
-                            "won": i == won and bool(met)})
-        best.totals = RolloutTotals(*(sum(getattr(a.result.totals, kind) if a.status == "done" else getattr(a, kind)
-                                          for a in attempts) for kind in ("rollouts", "jacobian_rollouts")))
-        best.race = dataclasses.replace(best.race or RaceRecord(), attempts=records,
-                                        attempt_won=attempt_label(best, attempts[won].start) if met else None)
+            record = (
+                attempt_record(a.result, a.start)
+                if a.status == "done"
+                else {
+                    "start": a.start,
+                    "influence_distance": a.settings.influence_distance,
+                    "substeps": a.settings.steps_per_segment,
+                    a.status: a.why,
+                }
+            )
+            records.append({**record, "effort": a.effort, "begun_at_effort": offsets[i], "won": i == won and bool(met)})
+        best.totals = RolloutTotals(
+            *(
+                sum(getattr(a.result.totals, kind) if a.status == "done" else getattr(a, kind) for a in attempts)
+                for kind in ("rollouts", "jacobian_rollouts")
+            )
+        )
+        best.race = dataclasses.replace(
+            best.race or RaceRecord(),
+            attempts=records,
+            attempt_won=attempt_label(best, attempts[won].start) if met else None,
+        )
         return best

@@ -55,8 +55,16 @@ class GlobalCostate(Scheme):
 
     name = "global-costate"
 
-    def __init__(self, settings=None, *, limits=None, chosen: list[str] | None = None, watch=None,
-                 effort=None, recording: bool = False) -> None:
+    def __init__(
+        self,
+        settings=None,
+        *,
+        limits=None,
+        chosen: list[str] | None = None,
+        watch=None,
+        effort=None,
+        recording: bool = False,
+    ) -> None:
         super().__init__(settings, limits=limits)
         if self.settings.Q is None or self.settings.cost is None or self.settings.shooting.method is None:
             raise ValueError("GlobalCostate needs complete settings: build it with make_scheme(problem)")
@@ -66,11 +74,22 @@ class GlobalCostate(Scheme):
 
     def record(self) -> dict:
         s, sh = self.settings, self.settings.shooting
-        return {"Q": list(s.Q), "R": None if s.R is None else list(s.R), "cost": s.cost,
-                "influence_distance": s.influence_distance, "integrator": s.integrator, "substeps": s.steps_per_segment,
-                "method": sh.method, "sensitivities": sh.sensitivities if sh.method.startswith("newton") else None,
-                "tol": sh.tol, "max_iterations": sh.max_iterations, "terminal_weight": s.terminal_weight,
-                "clearance_target": s.clearance_target, "effort_budget": s.effort_budget, "chosen": self.chosen}
+        return {
+            "Q": list(s.Q),
+            "R": None if s.R is None else list(s.R),
+            "cost": s.cost,
+            "influence_distance": s.influence_distance,
+            "integrator": s.integrator,
+            "substeps": s.steps_per_segment,
+            "method": sh.method,
+            "sensitivities": sh.sensitivities if sh.method.startswith("newton") else None,
+            "tol": sh.tol,
+            "max_iterations": sh.max_iterations,
+            "terminal_weight": s.terminal_weight,
+            "clearance_target": s.clearance_target,
+            "effort_budget": s.effort_budget,
+            "chosen": self.chosen,
+        }
 
     def costate_size(self, problem) -> int:
         return problem.proximity.size * len(problem.robot.point_rows)
@@ -81,9 +100,15 @@ class GlobalCostate(Scheme):
         R = np.ones(problem.robot.nv) if s.R is None else np.asarray(s.R, dtype=float)
         Q = np.asarray(s.Q, dtype=float)
         influence = None if s.influence_distance is None else pair_influence(problem.proximity, s.influence_distance)
-        return CostateDynamics(problem.robot, Q if scale == 1.0 else scale * Q, 1.0 / R,
-                               make_cost(s.cost, influence_distance=influence),
-                               self.limits, hessians, controls=[] if self.recording else None)
+        return CostateDynamics(
+            problem.robot,
+            Q if scale == 1.0 else scale * Q,
+            1.0 / R,
+            make_cost(s.cost, influence_distance=influence),
+            self.limits,
+            hessians,
+            controls=[] if self.recording else None,
+        )
 
     def controls(self, problem, lambda0: np.ndarray, *, scale: float = 1.0, cheapest: bool = True) -> np.ndarray:
         """The alphas (one per rollout step) of the rollout from ``lambda0`` at the weights
@@ -97,13 +122,33 @@ class GlobalCostate(Scheme):
         ``alphas`` at the weights ``scale`` x Q: this scheme's cost, also the direct scheme's."""
         s = self.settings
         dynamics = self.dynamics(problem, scale=scale)
-        return evaluate_cost(problem, alphas, Q=dynamics.Q, R=1.0 / dynamics.R_inv, cost=dynamics.cost,
-                             integrator=s.integrator, substeps=s.steps_per_segment,
-                             terminal_weight=s.terminal_weight, limits=self.limits, gradient=gradient)
+        return evaluate_cost(
+            problem,
+            alphas,
+            Q=dynamics.Q,
+            R=1.0 / dynamics.R_inv,
+            cost=dynamics.cost,
+            integrator=s.integrator,
+            substeps=s.steps_per_segment,
+            terminal_weight=s.terminal_weight,
+            limits=self.limits,
+            gradient=gradient,
+        )
 
-    def shoot(self, problem, scale: float, guess: np.ndarray, progress: Progress | None, *,
-              line_search: bool | None = None, max_iterations: int | None = None, jacobian: np.ndarray | None = None,
-              method: str | None = None, tol: float | None = None, outcome=None) -> ShootingReport:
+    def shoot(
+        self,
+        problem,
+        scale: float,
+        guess: np.ndarray,
+        progress: Progress | None,
+        *,
+        line_search: bool | None = None,
+        max_iterations: int | None = None,
+        jacobian: np.ndarray | None = None,
+        method: str | None = None,
+        tol: float | None = None,
+        outcome=None,
+    ) -> ShootingReport:
         """One shooting (redundancy.solver.shooting.shoot) at the weights ``scale`` x Q from
         ``guess``, with the settings' options unless given (``max_iterations`` and ``tol`` bound
         by the settings'), its rollouts counted in ``effort``, watched by ``watch``."""
@@ -115,10 +160,19 @@ class GlobalCostate(Scheme):
         run = self.residual_map(problem, scale=scale)
         if self.effort is not None:  # counted rollout by rollout (schemes.costate.race)
             run = self.effort.counted(run, substeps=s.steps_per_segment)
-        report = shoot(run, guess, method=method or sh.method,
-                       sensitivities=sh.sensitivities, tol=sh.tol if tol is None else max(tol, sh.tol),
-                       max_iterations=max_iterations, fd_step=sh.fd_step,
-                       line_search=line_search, progress=progress, jacobian=jacobian, outcome=outcome)
+        report = shoot(
+            run,
+            guess,
+            method=method or sh.method,
+            sensitivities=sh.sensitivities,
+            tol=sh.tol if tol is None else max(tol, sh.tol),
+            max_iterations=max_iterations,
+            fd_step=sh.fd_step,
+            line_search=line_search,
+            progress=progress,
+            jacobian=jacobian,
+            outcome=outcome,
+        )
         if self.watch is not None:
             self.watch(report, scale)
         return report
@@ -137,8 +191,16 @@ class GlobalCostate(Scheme):
             with_tangent = jacobian and s.clearance_target is not None  # the continuation's tangent too
             along = [] if with_tangent else None
             try:
-                out = rollout(problem, dynamics, integrator=s.integrator, substeps=s.steps_per_segment,
-                              costate0=lambda0, sensitivities=jacobian, scale_column=with_tangent, along=along)
+                out = rollout(
+                    problem,
+                    dynamics,
+                    integrator=s.integrator,
+                    substeps=s.steps_per_segment,
+                    costate0=lambda0,
+                    sensitivities=jacobian,
+                    scale_column=with_tangent,
+                    along=along,
+                )
             except NonFiniteRollout as exc:  # a wild lambda0 threw the arm to non-finite values
                 return RolloutOutcome(np.full(size, np.inf), failure=str(exc))
             lam_t1 = out.trajectory.costate[-1]
@@ -153,16 +215,27 @@ class GlobalCostate(Scheme):
                 if clearance.size:
                     k, j = np.unravel_index(np.argmin(clearance), clearance.shape)
                     S_q, gradients = along[k]
-                    extra = {"d_residual": d_residual, "clearance": float(clearance[k, j]),
-                             "d_clearance": gradients[j] @ S_q}
-            return RolloutOutcome(lam_t1 - lam_f, lam_t1, residual_jacobian,
-                                  None if hessians is None else np.array(hessians), dt, payload=out.trajectory,
-                                  jacobian_extra=extra, motion=(out, dynamics) if self.recording else None)
+                    extra = {
+                        "d_residual": d_residual,
+                        "clearance": float(clearance[k, j]),
+                        "d_clearance": gradients[j] @ S_q,
+                    }
+            return RolloutOutcome(
+                lam_t1 - lam_f,
+                lam_t1,
+                residual_jacobian,
+                None if hessians is None else np.array(hessians),
+                dt,
+                payload=out.trajectory,
+                jacobian_extra=extra,
+                motion=(out, dynamics) if self.recording else None,
+            )
 
         return run
 
-    def solve(self, problem, *, progress: Progress | None = None,
-              warm_start: Result | WarmStart | None = None) -> Result:
+    def solve(
+        self, problem, *, progress: Progress | None = None, warm_start: Result | WarmStart | None = None
+    ) -> Result:
         """The continuation below and, where the library chose the settings, more attempts that
         change only what it chose, raced over the cores (redundancy.schemes.costate.race; the first to
         meet the target on the race's timeline of effort wins): on the planar arm a start fitted
@@ -182,12 +255,20 @@ class GlobalCostate(Scheme):
         problem = problem.with_self_pairs() if self.untuned else problem
         warm, note = fit_warm_start(warm_start, problem, self.costate_size(problem))
         s = settings = self.settings
-        if (warm is not None and warm.influence_distance and "influence_distance" in self.chosen
-                and s.clearance_target is not None and warm.influence_distance != s.influence_distance):
+        if (
+            warm is not None
+            and warm.influence_distance
+            and "influence_distance" in self.chosen
+            and s.clearance_target is not None
+            and warm.influence_distance != s.influence_distance
+        ):
             settings = dataclasses.replace(s, influence_distance=warm.influence_distance)
         first = "first order" if self.untuned and s.shooting.lambda0 is None else "lambda0 given"
-        variants = attempt_variants(s, self.chosen, self.costate_size(problem), INFLUENCE_WIDENING, first,
-                                    MOTION_START) if settings is s and s.clearance_target is not None else []
+        variants = (
+            attempt_variants(s, self.chosen, self.costate_size(problem), INFLUENCE_WIDENING, first, MOTION_START)
+            if settings is s and s.clearance_target is not None
+            else []
+        )
         seen = FirstSolutions()  # an attempt whose first solution repeats an earlier one's stops there
 
         def attempt(settings_, begin, effort, seen_) -> Result:  # one of the others, in its process
@@ -196,9 +277,16 @@ class GlobalCostate(Scheme):
                 return motion_attempt(other, problem, seen_)
             return other.continuation(problem, None, seen=seen_)
 
-        race = Race(attempt, variants, seen, cores=s.start_processes, unit_substeps=settings.steps_per_segment,
-                    first_round=2 if variants and variants[0][1] == MOTION_START else 1,  # and the next
-                    budgets={MOTION_START: ATTEMPT_BUDGET}, deadline=s.effort_budget)
+        race = Race(
+            attempt,
+            variants,
+            seen,
+            cores=s.start_processes,
+            unit_substeps=settings.steps_per_segment,
+            first_round=2 if variants and variants[0][1] == MOTION_START else 1,  # and the next
+            budgets={MOTION_START: ATTEMPT_BUDGET},
+            deadline=s.effort_budget,
+        )
         scheme = GlobalCostate(settings, limits=self.limits, chosen=self.chosen, effort=race.counted_effort)
         try:
             phase, missed = oracle_phase(scheme, problem) if warm is None and variants else (None, None)
@@ -230,9 +318,18 @@ class GlobalCostate(Scheme):
         best.wall_time_s = time.perf_counter() - start
         return best
 
-    def continuation(self, problem, progress: Progress | None = None, warm: WarmStart | None = None, *,
-                     first: Start | None = None, every_pair: bool = False, with_cost: bool = True,
-                     seen: FirstSolutions | None = None, single: bool = False) -> Result:
+    def continuation(
+        self,
+        problem,
+        progress: Progress | None = None,
+        warm: WarmStart | None = None,
+        *,
+        first: Start | None = None,
+        every_pair: bool = False,
+        with_cost: bool = True,
+        seen: FirstSolutions | None = None,
+        single: bool = False,
+    ) -> Result:
         """The continuation (redundancy.schemes.costate.continuation.Continuation) over
         ``problem``'s pairs if ``every_pair``, else over its active set
         (redundancy.schemes.costate.active_set) where that applies. ``warm``: a WarmStart that
@@ -242,5 +339,6 @@ class GlobalCostate(Scheme):
         first solutions (redundancy.schemes.costate.continuation.check_seen)."""
         if not every_pair and warm is None and active_set_applies(self, problem):
             return ActiveSet(self, problem, progress, seen, first=first).run()
-        return Continuation(self, problem, progress, warm, first=first, with_cost=with_cost, seen=seen,
-                            single=single).run()
+        return Continuation(
+            self, problem, progress, warm, first=first, with_cost=with_cost, seen=seen, single=single
+        ).run()

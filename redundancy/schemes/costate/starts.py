@@ -74,11 +74,34 @@ from .history import start_entry
 from .race import RACE_AFTER, attempt_label, attempt_record, rank
 from .signals import NoMotionStart, OverBudget
 
-__all__ = ["Start", "FIRST_ORDER_SCALE", "first_order_costate", "MOTION_SCHEMES", "MOTION_START", "MOTION_BUDGET",
-           "DESCENT_BUDGET", "ATTEMPT_BUDGET", "DESCENT_ITERATIONS", "DESCENT_EVALUATIONS", "MIN_COSINE",
-           "FIT_ROLLOUTS", "fitted_start", "local_motion", "motion_start", "descended_start", "motion_attempt",
-           "ORACLE_START", "ORACLE_RESOLUTION", "ORACLE_SPACING", "INFLUENCE_PER_CLEARANCE", "ORACLE_BUDGET",
-           "NODE_EFFORT", "oracle_applies", "oracle_attempt", "oracle_phase"]
+__all__ = [
+    "Start",
+    "FIRST_ORDER_SCALE",
+    "first_order_costate",
+    "MOTION_SCHEMES",
+    "MOTION_START",
+    "MOTION_BUDGET",
+    "DESCENT_BUDGET",
+    "ATTEMPT_BUDGET",
+    "DESCENT_ITERATIONS",
+    "DESCENT_EVALUATIONS",
+    "MIN_COSINE",
+    "FIT_ROLLOUTS",
+    "fitted_start",
+    "local_motion",
+    "motion_start",
+    "descended_start",
+    "motion_attempt",
+    "ORACLE_START",
+    "ORACLE_RESOLUTION",
+    "ORACLE_SPACING",
+    "INFLUENCE_PER_CLEARANCE",
+    "ORACLE_BUDGET",
+    "NODE_EFFORT",
+    "oracle_applies",
+    "oracle_attempt",
+    "oracle_phase",
+]
 
 #: the weight scale at which the first-order costate is read off (the map is linear there)
 FIRST_ORDER_SCALE = 1e-6
@@ -169,8 +192,9 @@ def fitted_start(scheme, problem, qs: np.ndarray, name: str = "the") -> tuple[np
     lam_f, _ = dynamics.terminal(state, s.terminal_weight, rates[0].size)  # lambda(t1): 0 without w
     G = lam_f - h * np.cumsum(np.array(rates)[:-1][::-1], axis=0)[::-1]  # G_k for k < N
     if not np.any(G[0]):
-        raise NoMotionStart(f"{name} motion never comes within the influence distance "
-                            f"{s.influence_distance:g}", FIT_ROLLOUTS)
+        raise NoMotionStart(
+            f"{name} motion never comes within the influence distance {s.influence_distance:g}", FIT_ROLLOUTS
+        )
     u = np.array([N @ (B @ g) for N, B, g in zip(nulls, pushes, G)])
     v = np.array([N @ dq for N, dq in zip(nulls, np.diff(qs, axis=0) / h)])
     uu, vv, uv = float(np.vdot(u, u)), float(np.vdot(v, v)), float(np.vdot(u, v))
@@ -178,8 +202,11 @@ def fitted_start(scheme, problem, qs: np.ndarray, name: str = "the") -> tuple[np
         raise NoMotionStart(f"{name} motion has no null-space part: least norm's", FIT_ROLLOUTS)
     cosine = uv / np.sqrt(uu * vv) if uu > 0.0 else 0.0  # uu = 0: no push in the null space
     if not cosine >= MIN_COSINE:
-        raise NoMotionStart(f"the costate along {name} motion does not push along it "
-                            f"(cosine {cosine:.3g} between the push and the motion)", FIT_ROLLOUTS)
+        raise NoMotionStart(
+            f"the costate along {name} motion does not push along it "
+            f"(cosine {cosine:.3g} between the push and the motion)",
+            FIT_ROLLOUTS,
+        )
     return G[0], uv / uu
 
 
@@ -213,8 +240,10 @@ def descended_start(scheme, problem, motion, scale: float, name: str = "the loca
     s = scheme.settings
     steps = step_count(problem, integrator=s.integrator, substeps=s.steps_per_segment)
     h = problem.path.dt
-    v = [state.inverse.null_projector @ dq for state, dq in zip(states_along(problem, motion.q),
-                                                                 np.diff(motion.q, axis=0) / h)]
+    v = [
+        state.inverse.null_projector @ dq
+        for state, dq in zip(states_along(problem, motion.q), np.diff(motion.q, axis=0) / h)
+    ]
     alphas0 = np.repeat(np.array(v), steps // problem.path.segments, axis=0)
 
     def cost_of(alphas):
@@ -223,13 +252,21 @@ def descended_start(scheme, problem, motion, scale: float, name: str = "the loca
         return scheme.cost(problem, alphas, scale=scale, gradient=True)
 
     try:
-        descent = descend(cost_of, alphas0, step_s=h * problem.path.segments / steps,
-                          max_iterations=DESCENT_ITERATIONS, max_evaluations=DESCENT_EVALUATIONS)
+        descent = descend(
+            cost_of,
+            alphas0,
+            step_s=h * problem.path.segments / steps,
+            max_iterations=DESCENT_ITERATIONS,
+            max_evaluations=DESCENT_EVALUATIONS,
+        )
     except NonFiniteRollout as exc:
         raise NoMotionStart(f"the descent from {name} motion failed: {exc}", FIT_ROLLOUTS) from None
     unit_costate, fitted = fitted_start(scheme, problem, descent.best.trajectory.q, "the descended")
-    return Start(unit_costate, start_entry("descended fit", fitted, descent.evaluations, descent.evaluations,
-                                           descent.best.trajectory), fitted)
+    return Start(
+        unit_costate,
+        start_entry("descended fit", fitted, descent.evaluations, descent.evaluations, descent.best.trajectory),
+        fitted,
+    )
 
 
 def motion_attempt(scheme, problem, seen=None):
@@ -253,9 +290,18 @@ def motion_attempt(scheme, problem, seen=None):
         except OverBudget as exc:
             if effort.value > effort.budget:  # past the attempt's own budget: it ends
                 raise
-            history = history + ([start.record] if start else []) + [
-                {"weight_scale": start.scale if start else None, "kind": "step", "converged": False,
-                 "stopped": str(exc)}]
+            history = (
+                history
+                + ([start.record] if start else [])
+                + [
+                    {
+                        "weight_scale": start.scale if start else None,
+                        "kind": "step",
+                        "converged": False,
+                        "stopped": str(exc),
+                    }
+                ]
+            )
             return None
         result.fit, result.continuation = fit, history + result.continuation
         history = result.continuation
@@ -277,9 +323,11 @@ def motion_attempt(scheme, problem, seen=None):
         if not descended and not _spent(effort):  # from the first motion that gave a start only
             descended = True
             try:
-                result = shot(lambda: descended_start(
-                    scheme, problem, motion, start.scale, f"{local.name}'s"),  # noqa: B023  shot() calls it at once
-                    f"{local.name}, descended", DESCENT_BUDGET)
+                result = shot(
+                    lambda: descended_start(scheme, problem, motion, start.scale, f"{local.name}'s"),  # noqa: B023  shot() calls it at once
+                    f"{local.name}, descended",
+                    DESCENT_BUDGET,
+                )
             except NoMotionStart as exc:
                 reasons.append(str(exc))
                 continue
@@ -287,10 +335,13 @@ def motion_attempt(scheme, problem, seen=None):
                 return _counted(result, effort)
     if not results:  # no start, or every shooting stopped past its budget (the history says where)
         if history or _spent(effort):
-            raise OverBudget(f"stopped at effort {effort.value:g}: " + (
-                "the solve's effort budget spent" if _spent(effort) else "each shooting past its budget"))
-        raise NoMotionStart("; ".join(reasons), *((effort.rollouts, effort.jacobian_rollouts) if effort
-                                                  else (FIT_ROLLOUTS,)))
+            raise OverBudget(
+                f"stopped at effort {effort.value:g}: "
+                + ("the solve's effort budget spent" if _spent(effort) else "each shooting past its budget")
+            )
+        raise NoMotionStart(
+            "; ".join(reasons), *((effort.rollouts, effort.jacobian_rollouts) if effort else (FIT_ROLLOUTS,))
+        )
     return _counted(max(results, key=rank), effort)
 
 
@@ -309,8 +360,13 @@ def oracle_applies(scheme, problem) -> bool:
     """Whether the dp fit is tried: the library chose the weights and the influence distance, a
     clearance target is given, no lambda0, and dp's self-motion is in closed form."""
     s = scheme.settings
-    return (scheme.untuned and "influence_distance" in scheme.chosen and s.clearance_target is not None
-            and s.shooting.lambda0 is None and planar_geometry(problem) is not None)
+    return (
+        scheme.untuned
+        and "influence_distance" in scheme.chosen
+        and s.clearance_target is not None
+        and s.shooting.lambda0 is None
+        and planar_geometry(problem) is not None
+    )
 
 
 def oracle_attempt(scheme, problem, seen=None):
@@ -326,12 +382,21 @@ def oracle_attempt(scheme, problem, seen=None):
         raise NoMotionStart(f"dp finds no motion past path point {solution.break_point}", rollouts=0)
     clearance = float(solution.min_clearance)
     wider = max(INFLUENCE_PER_CLEARANCE * clearance, s.influence_distance)
-    widened = type(scheme)(dataclasses.replace(s, influence_distance=wider), limits=scheme.limits,
-                           chosen=scheme.chosen, effort=effort)
+    widened = type(scheme)(
+        dataclasses.replace(s, influence_distance=wider), limits=scheme.limits, chosen=scheme.chosen, effort=effort
+    )
     unit_costate, scale = fitted_start(widened, problem, solution.trajectory, "dp's")
-    entry = {"weight_scale": scale, "converged": True, "kind": "dp fit", "iterations": 0, "rollouts": 0,
-             "jacobian_rollouts": 0, "min_clearance": clearance, "dp_nodes": int(solution.grid_sizes.sum()),
-             "effort": charge}
+    entry = {
+        "weight_scale": scale,
+        "converged": True,
+        "kind": "dp fit",
+        "iterations": 0,
+        "rollouts": 0,
+        "jacobian_rollouts": 0,
+        "min_clearance": clearance,
+        "dp_nodes": int(solution.grid_sizes.sum()),
+        "effort": charge,
+    }
     result = widened.continuation(problem, None, seen=seen, first=Start(unit_costate, entry, scale))
     result.fit = ORACLE_START
     return result

@@ -76,7 +76,7 @@ def neighbour_gaps(slots: list[list[np.ndarray]], joints: JointSpace):
     nodes = np.full((G, max(C, 1), len(joints.q0)), np.nan)
     for g, slot in enumerate(slots):
         if slot:
-            nodes[g, :len(slot)] = slot
+            nodes[g, : len(slot)] = slot
     d = joints.difference(nodes[:-1, :, None, :], nodes[1:, None, :, :])  # (G-1, nodes of g, of g+1, nv)
     d = np.abs(d).max(axis=3)  # NaN where either node is missing
     missing = np.isnan(d)
@@ -93,16 +93,29 @@ def _largest(gaps: np.ndarray) -> np.ndarray:
     return np.where(np.isnan(gaps), -np.inf, gaps).max(axis=1)
 
 
-def continuation_layers(newton, joints: JointSpace, j: int, values: np.ndarray, points: int, *,  # noqa: C901, PLR0915  its nested steps (explore, sweep, refine, fill, branch out) share newton, the joint space and one seeded rng; the loop over the path points is short
-                        seeds: int, reseeds: int, max_branches: int, track_margin: float,
-                        spacing: float, rounds: int = 3, rng_seed: int = 0, starts=()) -> list[BranchLayer]:
+def continuation_layers(  # noqa: C901, PLR0915  its nested steps (explore, sweep, refine, fill, branch out) share newton, the joint space and one seeded rng; the loop over the path points is short
+    newton,
+    joints: JointSpace,
+    j: int,
+    values: np.ndarray,
+    points: int,
+    *,
+    seeds: int,
+    reseeds: int,
+    max_branches: int,
+    track_margin: float,
+    spacing: float,
+    rounds: int = 3,
+    rng_seed: int = 0,
+    starts=(),
+) -> list[BranchLayer]:
     """The self-motion at path points k = 0..points-1 by continuation (see :mod:`redundancy.schemes.dp.oracle`):
     ``newton(seeds, k, j, values)`` returns, per row of ``seeds`` (B, nv), the configuration
     with q[j] = values[b] on path point k nearest to seeds[b] (a NaN row where there is none);
     ``values`` is the initial grid of q[j]. Path point 0 is explored from q0, then from
     ``starts`` (configurations on it: a free start's), then from ``seeds`` random ones."""
     N = points - 1
-    finest = (values[1] - values[0]) / 2 ** rounds if len(values) > 1 else np.inf
+    finest = (values[1] - values[0]) / 2**rounds if len(values) > 1 else np.inf
     cap = 4 * len(values)
 
     def solve_many(starts, k, values):

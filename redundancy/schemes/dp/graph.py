@@ -36,8 +36,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MaximinPath", "maximin_path", "bottleneck_values", "step_costs", "banded_step_costs", "JointSpace",
-           "planar_ik", "planar_layer", "wrap"]
+__all__ = [
+    "MaximinPath",
+    "maximin_path",
+    "bottleneck_values",
+    "step_costs",
+    "banded_step_costs",
+    "JointSpace",
+    "planar_ik",
+    "planar_layer",
+    "wrap",
+]
 
 TWO_PI = 2.0 * np.pi
 
@@ -66,8 +75,9 @@ def _cost_getter(clearance, costs):
     def get(k: int) -> np.ndarray:
         cost = np.asarray(costs(k) if callable(costs) else costs[k], dtype=float)
         if cost.shape != (len(clearance[k]), len(clearance[k + 1])):
-            raise ValueError(f"costs[{k}] has shape {cost.shape}, expected "
-                             f"({len(clearance[k])}, {len(clearance[k + 1])})")
+            raise ValueError(
+                f"costs[{k}] has shape {cost.shape}, expected ({len(clearance[k])}, {len(clearance[k + 1])})"
+            )
         return cost
 
     return get
@@ -129,8 +139,9 @@ def maximin_path(clearance: Sequence[np.ndarray], costs, *, tol: float = 0.0) ->
     return MaximinPath(True, nodes, best, float(D[end]))
 
 
-def step_costs(a: np.ndarray, b: np.ndarray, *, max_step: float | np.ndarray,
-               circular: np.ndarray | None = None) -> np.ndarray:
+def step_costs(
+    a: np.ndarray, b: np.ndarray, *, max_step: float | np.ndarray, circular: np.ndarray | None = None
+) -> np.ndarray:
     """(M_a, M_b) edge costs ``sum_i dq_i^2`` (rad^2) between configurations ``a`` (M_a, n) and
     ``b`` (M_b, n), ``np.inf`` where ``max_i |dq_i| > max_step`` (rad; per joint where
     ``max_step`` is an array: ``max_i |dq_i| / max_step_i > 1``); ``dq = b - a``, wrapped into
@@ -158,15 +169,25 @@ def step_costs(a: np.ndarray, b: np.ndarray, *, max_step: float | np.ndarray,
     return cost
 
 
-def banded_step_costs(a: np.ndarray, b: np.ndarray, joint: int, *, max_step: float | np.ndarray,
-                      circular: np.ndarray | None = None, block: int = 64) -> np.ndarray:
+def banded_step_costs(
+    a: np.ndarray,
+    b: np.ndarray,
+    joint: int,
+    *,
+    max_step: float | np.ndarray,
+    circular: np.ndarray | None = None,
+    block: int = 64,
+) -> np.ndarray:
     """:func:`step_costs`, value for value, for ``a`` and ``b`` sorted (ascending) on a joint
     that is not circular (dp's parameter joint): a pair further apart than ``max_step`` on it
     has no edge, so each block of ``block`` rows of ``a`` is computed against the columns of
     ``b`` within ``max_step`` of its rows only (the rest is inf). Unsorted input, or a circular
     ``joint``: :func:`step_costs` itself."""
-    if ((circular is not None and circular[joint]) or np.any(np.diff(a[:, joint]) < 0)
-            or np.any(np.diff(b[:, joint]) < 0)):
+    if (
+        (circular is not None and circular[joint])
+        or np.any(np.diff(a[:, joint]) < 0)
+        or np.any(np.diff(b[:, joint]) < 0)
+    ):
         return step_costs(a, b, max_step=max_step, circular=circular)
     cost = np.full((len(a), len(b)), np.inf)
     window = float(max_step[joint]) if np.ndim(max_step) > 0 else max_step
@@ -243,8 +264,7 @@ def planar_ik(geometry, tip: np.ndarray, phi: np.ndarray):
     return q, valid
 
 
-def planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: JointSpace, spacing: float,
-                  rounds: int = 12):
+def planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: JointSpace, spacing: float, rounds: int = 12):
     """Nodes of one path point: (q (M, 3), phi (M,), elbow sign (M,)). The grid ``phi`` (one
     turn from phi[0]) gets the values where the elbow is straight or folded (the ends of the
     branches, where both meet) and is halved, up to ``rounds`` times, wherever two neighbouring
@@ -278,5 +298,8 @@ def planar_layer(geometry, tip: np.ndarray, phi: np.ndarray, joints: JointSpace,
     phi = ring[:-1]
     q, valid = q[:-1], valid[:-1]
     valid &= joints.inside(q)
-    return (q[valid], np.broadcast_to(phi[:, None], valid.shape)[valid],
-            np.broadcast_to(np.array([1, -1]), valid.shape)[valid])
+    return (
+        q[valid],
+        np.broadcast_to(phi[:, None], valid.shape)[valid],
+        np.broadcast_to(np.array([1, -1]), valid.shape)[valid],
+    )

@@ -76,8 +76,17 @@ class HeldJointIK:
             limit = self._limits[tol] = np.r_[np.full(n, tol * self.scale), np.full(e.shape[1] - n, tol)]
         return (np.abs(e) <= limit).all(axis=1)
 
-    def newton(self, seeds: np.ndarray, k: int, joint: int, values: np.ndarray, *, tol: float = 1e-10,
-               iterations: int = 40, max_step: float = 0.3) -> np.ndarray:
+    def newton(
+        self,
+        seeds: np.ndarray,
+        k: int,
+        joint: int,
+        values: np.ndarray,
+        *,
+        tol: float = 1e-10,
+        iterations: int = 40,
+        max_step: float = 0.3,
+    ) -> np.ndarray:
         """Per row b, the configuration with q[joint] = values[b] on path point k nearest (by
         damped Newton) to seeds[b]: (B, nv), NaN rows where it does not converge. Each row's
         step: ``dq_free = -(A^T A + mu I)^-1 A^T e``, A = de/dq_free, mu = 1e-12 + 1e-3 |e|^2,

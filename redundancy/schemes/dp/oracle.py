@@ -140,11 +140,17 @@ class _Clearance:
         self.gd = pin.GeometryData(gm)  # after every pair exists
         for request in self.gd.distanceRequests:
             request.gjk_tolerance = 1e-9
-        self.obstacles = [(gid, ob) for ob, ids in zip(problem.obstacles, proximity.obstacle_geometry_ids)
-                          for gid in ids]  # every piece of each obstacle
-        self.queries = DistanceQueries(gm, self.gd, [p.collision_pairs for p in proximity.pairs],
-                                       moving=[gid for gid, ob in self.obstacles if ob.moving],
-                                       margin=TOLERANCES.broad_phase * problem.reach, broad_phase=proximity.broad_phase)
+        self.obstacles = [
+            (gid, ob) for ob, ids in zip(problem.obstacles, proximity.obstacle_geometry_ids) for gid in ids
+        ]  # every piece of each obstacle
+        self.queries = DistanceQueries(
+            gm,
+            self.gd,
+            [p.collision_pairs for p in proximity.pairs],
+            moving=[gid for gid, ob in self.obstacles if ob.moving],
+            margin=TOLERANCES.broad_phase * problem.reach,
+            broad_phase=proximity.broad_phase,
+        )
 
     def __call__(self, q: np.ndarray, t: float) -> float:
         return float(self.layer(q[None, :], t)[0])
@@ -182,14 +188,17 @@ def planar_geometry(problem):
     frame = model.frames[robot.ee_frame_id]
     if frame.parentJoint != 3:
         return None
-    vectors = [model.jointPlacements[2].translation, model.jointPlacements[3].translation,
-               frame.placement.translation]
+    vectors = [model.jointPlacements[2].translation, model.jointPlacements[3].translation, frame.placement.translation]
     lengths = np.array([np.hypot(v[0], v[1]) for v in vectors])
     if np.any(lengths <= 0.0):
         return None
     betas = np.array([np.arctan2(v[1], v[0]) for v in vectors])
-    alphas = np.array([np.arctan2(model.jointPlacements[j].rotation[1, 0],
-                                  model.jointPlacements[j].rotation[0, 0]) for j in (1, 2, 3)])
+    alphas = np.array(
+        [
+            np.arctan2(model.jointPlacements[j].rotation[1, 0], model.jointPlacements[j].rotation[0, 0])
+            for j in (1, 2, 3)
+        ]
+    )
     return model.jointPlacements[1].translation[:2].copy(), lengths, betas, alphas
 
 
@@ -210,8 +219,9 @@ def step_bounds(problem, max_joint_step: float | None, default: float) -> np.nda
     return bounds
 
 
-def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution: int, spacing: float, *,
-                   free: bool = False):
+def _planar_layers(
+    geometry, joints: JointSpace, targets: np.ndarray, resolution: int, spacing: float, *, free: bool = False
+):
     """:func:`solve_dp`'s layers on the planar arm, over phi: (layers, their phi, their branch),
     layer 0 = {q0}, or (``free``) the whole self-motion at path point 0."""
     layers, params, branches = [joints.q0[None, :].copy()], [], []
@@ -229,8 +239,19 @@ def _planar_layers(geometry, joints: JointSpace, targets: np.ndarray, resolution
     return layers, params, branches
 
 
-def _branch_layers(problem, joints: JointSpace, parameter_joint: str | None, resolution: int, spacing: float, *,
-                   seeds: int, reseeds: int, max_branches: int, track_margin: float, starts=None):
+def _branch_layers(
+    problem,
+    joints: JointSpace,
+    parameter_joint: str | None,
+    resolution: int,
+    spacing: float,
+    *,
+    seeds: int,
+    reseeds: int,
+    max_branches: int,
+    track_margin: float,
+    starts=None,
+):
     """:func:`solve_dp`'s layers by continuation over the parameter joint j: (j, its name, layers,
     their q[j], their branch), layer 0 = {q0} (or, with ``starts``, the continuation's nodes of
     path point 0, explored from them too), the nodes beyond the joint limits dropped."""
@@ -246,13 +267,24 @@ def _branch_layers(problem, joints: JointSpace, parameter_joint: str | None, res
         raise ValueError(f"unknown joint {parameter_joint!r}; joints: {', '.join(names)}")
     parameter = names[j]
     values = parameter_grid(joints, j, resolution)
-    grid = continuation_layers(task.newton, joints, j, values, N + 1, seeds=seeds,
-                               reseeds=reseeds, max_branches=max_branches,
-                               track_margin=track_margin, spacing=spacing, starts=starts or ())
+    grid = continuation_layers(
+        task.newton,
+        joints,
+        j,
+        values,
+        N + 1,
+        seeds=seeds,
+        reseeds=reseeds,
+        max_branches=max_branches,
+        track_margin=track_margin,
+        spacing=spacing,
+        starts=starts or (),
+    )
     fixed = starts is None  # layer 0 = {q0}; else the continuation's, as every later one
-    layers, params, branches = ([joints.q0[None, :].copy()], [np.array([joints.q0[j]])], [np.array([0])]) if fixed \
-        else ([], [], [])
-    for layer in grid[1 if fixed else 0:]:
+    layers, params, branches = (
+        ([joints.q0[None, :].copy()], [np.array([joints.q0[j]])], [np.array([0])]) if fixed else ([], [], [])
+    )
+    for layer in grid[1 if fixed else 0 :]:
         qs = np.array([q for slot in layer.slots for q in slot]).reshape(-1, nv)
         ps = np.array([value for value, slot in zip(layer.values, layer.slots) for _ in slot])
         bs = np.array([b for slot in layer.slots for b in range(len(slot))], dtype=int)
@@ -262,10 +294,19 @@ def _branch_layers(problem, joints: JointSpace, parameter_joint: str | None, res
 
 
 def solve_dp(  # long: the checks, the layers and their clearances, the two passes sharing kept step costs
-        problem, *, resolution: int = 360, max_joint_step: float | None = None,
-        parameter_joint: str | None = None, clearance_tolerance: float | None = None,
-        node_spacing: float | None = None, seeds: int = 8, reseeds: int = 2,
-        max_branches: int = 8, track_margin: float = 0.5, starts=None) -> DPSolution:
+    problem,
+    *,
+    resolution: int = 360,
+    max_joint_step: float | None = None,
+    parameter_joint: str | None = None,
+    clearance_tolerance: float | None = None,
+    node_spacing: float | None = None,
+    seeds: int = 8,
+    reseeds: int = 2,
+    max_branches: int = 8,
+    track_margin: float = 0.5,
+    starts=None,
+) -> DPSolution:
     """The motion along the problem's path, from q0, that maximises the minimum clearance, by
     dynamic programming over the discretised self-motion (see the module docstring).
 
@@ -320,24 +361,52 @@ def solve_dp(  # long: the checks, the layers and their clearances, the two pass
     spacing = step / 4.0 if node_spacing is None else float(node_spacing)
     if geometry is not None:
         method, parameter = "planar", "phi"
-        layers, params, branches = _planar_layers(geometry, joints, targets, resolution, spacing,
-                                                  free=starts is not None)
+        layers, params, branches = _planar_layers(
+            geometry, joints, targets, resolution, spacing, free=starts is not None
+        )
     else:
         method = "continuation"
         j, parameter, layers, params, branches = _branch_layers(
-            problem, joints, parameter_joint, resolution, spacing, seeds=seeds, reseeds=reseeds,
-            max_branches=max_branches, track_margin=track_margin, starts=starts)
+            problem,
+            joints,
+            parameter_joint,
+            resolution,
+            spacing,
+            seeds=seeds,
+            reseeds=reseeds,
+            max_branches=max_branches,
+            track_margin=track_margin,
+            starts=starts,
+        )
     clear = _Clearance(problem)
     layer_clearance = [clear.layer(layer, times[k]) for k, layer in enumerate(layers)]
     sizes = np.array([len(layer) for layer in layers])
-    common = dict(grid_sizes=sizes, method=method, parameter=parameter, resolution=resolution,
-                  max_joint_step=step, clearance_tolerance=tol, layers=layers,
-                  layer_clearance=layer_clearance, layer_parameter=params, layer_branch=branches)
+    common = dict(
+        grid_sizes=sizes,
+        method=method,
+        parameter=parameter,
+        resolution=resolution,
+        max_joint_step=step,
+        clearance_tolerance=tol,
+        layers=layers,
+        layer_clearance=layer_clearance,
+        layer_parameter=params,
+        layer_branch=branches,
+    )
 
     def infeasible(k):
-        return DPSolution(False, None, -np.inf, -np.inf, None, np.inf, break_point=k,
-                          joint_limit_violation=0.0, wall_time_s=time.perf_counter() - started,
-                          **common)
+        return DPSolution(
+            False,
+            None,
+            -np.inf,
+            -np.inf,
+            None,
+            np.inf,
+            break_point=k,
+            joint_limit_violation=0.0,
+            wall_time_s=time.perf_counter() - started,
+            **common,
+        )
 
     kept = {} if np.dot(sizes[:-1], sizes[1:]) <= KEPT_EDGES else None
 
@@ -361,7 +430,15 @@ def solve_dp(  # long: the checks, the layers and their clearances, the two pass
         trajectory[k + 1] = trajectory[k] + joints.difference(trajectory[k], chosen[k + 1])
     violation = float(np.max(np.maximum(joints.lower - trajectory, trajectory - joints.upper).clip(0.0)))
     clearance = np.array([layer_clearance[k][i] for k, i in enumerate(best.nodes)])
-    return DPSolution(True, trajectory, best.bottleneck, float(clearance.min()), clearance, best.cost,
-                      break_point=None, joint_limit_violation=violation,
-                      wall_time_s=time.perf_counter() - started, **common)
-
+    return DPSolution(
+        True,
+        trajectory,
+        best.bottleneck,
+        float(clearance.min()),
+        clearance,
+        best.cost,
+        break_point=None,
+        joint_limit_violation=violation,
+        wall_time_s=time.perf_counter() - started,
+        **common,
+    )

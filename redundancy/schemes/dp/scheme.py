@@ -38,30 +38,49 @@ class DynamicProgramming(Scheme):
 
     def record(self) -> dict:
         d = self.settings.dp
-        return {"resolution": d.resolution, "max_joint_step": d.max_joint_step,
-                "parameter_joint": d.parameter_joint, "clearance_target": self.settings.clearance_target}
+        return {
+            "resolution": d.resolution,
+            "max_joint_step": d.max_joint_step,
+            "parameter_joint": d.parameter_joint,
+            "clearance_target": self.settings.clearance_target,
+        }
 
     def oracle(self, problem) -> DPSolution:
         """The oracle's whole answer (graph sizes, best clearance, where the graph breaks)."""
         d = self.settings.dp
-        return solve_dp(problem, resolution=d.resolution, max_joint_step=d.max_joint_step,
-                        parameter_joint=d.parameter_joint, starts=problem.free_starts or None)
+        return solve_dp(
+            problem,
+            resolution=d.resolution,
+            max_joint_step=d.max_joint_step,
+            parameter_joint=d.parameter_joint,
+            starts=problem.free_starts or None,
+        )
 
     def solve(self, problem, *, progress: Progress | None = None) -> Result:
         start = time.perf_counter()
         solution = self.oracle(problem)
         free = bool(problem.free_starts)
         if not solution.feasible:
-            raise SolveError(f"dp: no motion from {'any start' if free else 'q0'} reaches path point "
-                             f"{solution.break_point} with joint steps <= {solution.max_joint_step:.4g} rad "
-                             f"(grid of {solution.resolution})", exit_code=ExitCode.TARGET_NOT_MET)
+            raise SolveError(
+                f"dp: no motion from {'any start' if free else 'q0'} reaches path point "
+                f"{solution.break_point} with joint steps <= {solution.max_joint_step:.4g} rad "
+                f"(grid of {solution.resolution})",
+                exit_code=ExitCode.TARGET_NOT_MET,
+            )
         if free:  # the start its motion took
             problem = problem.with_start(solution.trajectory[0])
-        result = Result(self.name, problem, replay(problem, solution.trajectory), converged=True,
-                        path_tolerance=TOLERANCES.path_followed * problem.reach,
-                        wall_time_s=time.perf_counter() - start, settings=self.record())
-        result.dp = DPRecord(solution.method, solution.parameter, solution.best_clearance,
-                             int(solution.grid_sizes.sum()), solution.cost)
+        result = Result(
+            self.name,
+            problem,
+            replay(problem, solution.trajectory),
+            converged=True,
+            path_tolerance=TOLERANCES.path_followed * problem.reach,
+            wall_time_s=time.perf_counter() - start,
+            settings=self.record(),
+        )
+        result.dp = DPRecord(
+            solution.method, solution.parameter, solution.best_clearance, int(solution.grid_sizes.sum()), solution.cost
+        )
         if free:
             result.free_start = FreeStartRecord(problem.q0.tolist(), int(solution.grid_sizes[0]), BY)
         target = self.settings.clearance_target
