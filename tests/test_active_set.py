@@ -171,3 +171,4 @@ def test_the_round_over_every_pair_starts_from_the_last_solution(monkeypatch, so
     assert joined and joined[0] < problem.proximity.size
     assert answer.active_set.rounds == 2 and len(answer.active_set.pairs) == problem.proximity.size
     assert answer.converged and answer.shooting.lambda0.size == fresh.costate_size(problem)
+    assert answer.warm_start is None  # the second round's start is the set's own: no caller's warm start to report

@@ -244,6 +244,8 @@ class ActiveSet:
             settings=scheme.record(),
         )
         full.adopt_sections(result)
+        # a later round's warm start is the set's own; the set runs only without the caller's
+        full.warm_start = None
         full.totals = RolloutTotals(self.rollouts, self.jacobian_rollouts)
         full.continuation = self.history
         full.active_set = ActiveSetRecord(self.labels, self.round)
