@@ -1,7 +1,7 @@
 """BENCHMARKS.md from a clean checkout: ``python benchmarks/report.py [--work DIR] [--render-only]``.
 
 In order, into ``--work`` (default ``results/benchmarks``; what exists there already is kept,
-so an interrupted run resumes):
+so an interrupted run resumes where it stopped):
 
 1. the generated problem sets of ``SETS`` (``redundancy problems generate``, seeds stated);
 2. a sweep of each over ``SCHEMES`` (and dp on the planar arm: its labels), judged by the verdict;
@@ -10,7 +10,9 @@ so an interrupted run resumes):
 5. ``redundancy bench``: the per-step figures and pink on the same Panda scene;
 
 then BENCHMARKS.md, stamped with the commit, the machine and how long the run took. The whole run
-takes about 3 hours on the 2-core machine (the sets about 40 minutes, the sweeps 2 hours).
+takes about 6.5 hours on the 2-core machine: the one-sphere sets about 40 minutes and their sweeps 2
+hours; the clutter sets about 40 minutes (Panda) and 2 hours (Kinova), their sweeps about 15
+and 25 minutes.
 """
 
 from __future__ import annotations
@@ -60,44 +62,21 @@ def _redundancy(*args: str) -> int:
 
 
 def generate_and_sweep(work: Path) -> None:
+    """Each set of SETS generated and swept, unless ``work`` holds it already (its index.json, its
+    sweep's summary.json); a set that cannot be generated stops the run (SystemExit)."""
     for name, robot, task, count, seed, scene in SETS:
-        folder = work / "sets" / name
+        folder, sweep = work / "sets" / name, work / "sweeps" / name
         if not (folder / "index.json").is_file():
-            _redundancy(
-                "problems",
-                "generate",
-                "--robot",
-                robot,
-                "--task",
-                task,
-                "--count",
-                str(count),
-                "--seed",
-                str(seed),
-                "--scene",
-                scene,
-                "--out",
-                str(folder),
-                "--max-attempts",
-                "1000",
-                "--quiet",
-            )
+            options = f"--robot {robot} --task {task} --count {count} --seed {seed} --scene {scene} --max-attempts 1000"
+            code = _redundancy("problems", "generate", *options.split(), "--out", str(folder), "--quiet")
+            if code != 0:
+                raise SystemExit(f"generating the set {name} failed (exit {code}): no sweep of a partial set")
             _ran(work, f"set {name}")
-        schemes = SCHEMES + (",dp" if robot == "planar" else "")
-        _redundancy(
-            "sweep",
-            str(folder),
-            "--schemes",
-            schemes,
-            "--workers",
-            "2",
-            "--timeout",
-            "600",
-            "--out",
-            str(work / "sweeps" / name),
-            "--quiet",
-        )
-        _ran(work, f"sweep {name}")
+        if not (sweep / "summary.json").is_file():
+            schemes = SCHEMES + (",dp" if robot == "planar" else "")
+            options = f"--schemes {schemes} --workers 2 --timeout 600 --quiet"
+            _redundancy("sweep", str(folder), *options.split(), "--out", str(sweep))
+            _ran(work, f"sweep {name}")
 
 
 def cppflow(work: Path) -> None:
