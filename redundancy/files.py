@@ -2,8 +2,9 @@
 
 A file is written first to a temporary file beside it, then renamed into place: a reader, or a
 run killed midway, sees the previous file (or none) or the new one, never a truncated one. The
-staging copies of a file or folder called ``name`` are named ``.<name>.partial-<random>``, so
-whatever a killed writer leaves behind is found by :func:`leftover_staging`.
+staging copies of a file or folder called ``name`` are named ``.<name>.partial-<random>``, and a
+folder on its way out (redundancy.io.output.staged_directory) ``.<name>.old-<random>``, so whatever
+a killed writer leaves behind is found by :func:`leftover_staging`.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["leftover_staging", "staging_prefix", "umask", "write_file"]
+__all__ = ["leftover_staging", "replaced_prefix", "staging_prefix", "umask", "write_file"]
 
 
 def staging_prefix(name: str) -> str:
@@ -21,9 +22,17 @@ def staging_prefix(name: str) -> str:
     return f".{name}.partial-"
 
 
+def replaced_prefix(name: str) -> str:
+    """The start of the name of the folder that holds the previous ``name`` while the new one is
+    renamed into place."""
+    return f".{name}.old-"
+
+
 def leftover_staging(folder: Path | str, name: str) -> list[Path]:
-    """The staging copies of ``name`` in ``folder`` (left by a writer that was killed), sorted."""
-    return sorted(Path(folder).glob(staging_prefix(name) + "*"))
+    """The staging copies of ``name`` in ``folder`` and a previous ``name`` on its way out (left by
+    a writer that was killed), sorted."""
+    folder = Path(folder)
+    return sorted([*folder.glob(staging_prefix(name) + "*"), *folder.glob(replaced_prefix(name) + "*")])
 
 
 def umask() -> int:

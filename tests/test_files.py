@@ -106,3 +106,29 @@ def test_leftover_staging_finds_the_staging_copies_of_files_and_folders(tmp_path
     monkeypatch.undo()
     assert [p.parent for p in seen] == [tmp_path] and not seen[0].exists()
     assert leftover_staging(tmp_path, "x.json") == []
+
+
+def test_leftover_staging_finds_a_previous_folder_on_its_way_out(tmp_path, monkeypatch):
+    """A writer killed between staged_directory's two renames (the previous folder moved aside,
+    the new one not yet in place) leaves the previous folder under the replaced prefix and the
+    staging copy: leftover_staging finds both."""
+    import redundancy.io.output as output
+
+    destination = tmp_path / "run"
+    destination.mkdir()
+    renames = []
+
+    def killed_at_the_second(source, target):
+        renames.append(target)
+        if len(renames) == 2:
+            raise KeyboardInterrupt
+        return real(source, target)
+
+    real = output.os.rename
+    monkeypatch.setattr(output.os, "rename", killed_at_the_second)
+    with pytest.raises(KeyboardInterrupt), staged_directory(destination):
+        pass
+    monkeypatch.undo()
+    left = leftover_staging(tmp_path, "run")
+    assert not destination.exists() and len(left) == 2
+    assert {p.name.split("-")[0] for p in left} == {".run.partial", ".run.old"}

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import staging_prefix, umask, write_file
+from ..files import replaced_prefix, staging_prefix, umask, write_file
 
 __all__ = ["staged_directory", "write_csv", "write_json"]
 
@@ -37,7 +37,7 @@ def staged_directory(destination: Path) -> Iterator[Path]:
         raise
     old = None
     if destination.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{destination.name}.old-", dir=destination.parent))
+        old = Path(tempfile.mkdtemp(prefix=replaced_prefix(destination.name), dir=destination.parent))
         os.rename(destination, old / destination.name)
     os.chmod(stage, 0o777 & ~umask())  # mkdtemp makes it private; results are not
     os.rename(stage, destination)

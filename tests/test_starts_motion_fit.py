@@ -69,7 +69,7 @@ def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(mon
     equivalents) and the start fitted to Maciejewski-Klein's motion meets the target with less:
     it wins, on one process or raced over two, and the answer is the continuation from that
     start alone (the same motion and weight scale), its record led by the fit. (Without the dp
-    phase, which meets the target before either: tests/test_oracle_start.py.)"""
+    phase, which meets the target before either: tests/test_starts_dp_fit.py.)"""
     from redundancy.schemes.costate import starts
 
     monkeypatch.setattr(starts, "oracle_applies", lambda scheme, problem: False)
