@@ -1,18 +1,17 @@
 """BENCHMARKS.md from a clean checkout: ``python benchmarks/report.py [--work DIR] [--render-only]``.
 
-In order, into ``--work`` (default ``results/benchmarks``; what exists there already is kept,
-so an interrupted run resumes where it stopped):
+Its inputs are the problem sets of ``SETS`` in ``benchmarks/sets/`` (written by ``redundancy
+problems generate`` with the seeds stated there; ``--generate`` writes them anew, byte-identical,
+in about 4 hours). In order, into ``--work`` (default ``results/benchmarks``; what exists there
+already is kept, so an interrupted run resumes where it stopped):
 
-1. the generated problem sets of ``SETS`` (``redundancy problems generate``, seeds stated);
-2. a sweep of each over ``SCHEMES`` (and dp on the planar arm: its labels), judged by the verdict;
-3. CppFlow's two Panda problems by the global scheme and dp, with CppFlow's criteria and ours;
-4. ``benchmarks/clutter.py``: one scene with 1, 10 and 100 obstacles, within reach or beyond;
-5. ``redundancy bench``: the per-step figures and pink on the same Panda scene;
+1. a sweep of each set over ``SCHEMES`` (and dp on the planar arm: its labels), judged by the verdict;
+2. CppFlow's two Panda problems by the global scheme and dp, with CppFlow's criteria and ours;
+3. ``benchmarks/clutter.py``: one scene with 1, 10 and 100 obstacles, within reach or beyond;
+4. ``redundancy bench``: the per-step figures and pink on the same Panda scene;
 
-then BENCHMARKS.md, stamped with the commit, the machine and how long the run took. The whole run
-takes about 6.5 hours on the 2-core machine: the one-sphere sets about 40 minutes and their sweeps 2
-hours; the clutter sets about 40 minutes (Panda) and 2 hours (Kinova), their sweeps about 15
-and 25 minutes.
+then BENCHMARKS.md, stamped with the commit, the machine and how long the run took (about 1.5
+hours on the 2-core machine: the sweeps take most of it).
 """
 
 from __future__ import annotations
@@ -29,6 +28,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+#: the report's inputs: the generated sets, one folder each (benchmarks/sets/README.md)
+SET_ROOT = ROOT / "benchmarks" / "sets"
 #: (folder, robot, task, problems, seed, scene): one sphere on a line, or clutter (3-8 obstacles of mixed
 #: shapes on a line, polyline or arc; redundancy.harness.clutter)
 SETS = [
@@ -61,21 +62,25 @@ def _redundancy(*args: str) -> int:
     return subprocess.run([sys.executable, "-m", "redundancy", *args], cwd=ROOT).returncode
 
 
-def generate_and_sweep(work: Path) -> None:
-    """Each set of SETS generated and swept, unless ``work`` holds it already (its index.json, its
-    sweep's summary.json); a set that cannot be generated stops the run (SystemExit)."""
-    for name, robot, task, count, seed, scene in SETS:
-        folder, sweep = work / "sets" / name, work / "sweeps" / name
-        if not (folder / "index.json").is_file():
-            options = f"--robot {robot} --task {task} --count {count} --seed {seed} --scene {scene} --max-attempts 1000"
-            code = _redundancy("problems", "generate", *options.split(), "--out", str(folder), "--quiet")
-            if code != 0:
-                raise SystemExit(f"generating the set {name} failed (exit {code}): no sweep of a partial set")
-            _ran(work, f"set {name}")
+def generate(name: str, robot: str, task: str, count: int, seed: int, scene: str) -> None:
+    """The set ``name`` of SETS written anew into SET_ROOT (problem i draws from its own seed, so
+    the files are those shipped); a set that cannot be generated stops the run (SystemExit)."""
+    options = f"--robot {robot} --task {task} --count {count} --seed {seed} --scene {scene} --max-attempts 1000"
+    code = _redundancy("problems", "generate", *options.split(), "--out", str(SET_ROOT / name), "--quiet")
+    if code != 0:
+        raise SystemExit(f"generating the set {name} failed (exit {code}): no sweep of a partial set")
+
+
+def sweep_sets(work: Path) -> None:
+    """Each set of SETS swept, unless ``work`` holds its sweep already (its summary.json)."""
+    for name, robot, *_ in SETS:
+        sweep = work / "sweeps" / name
+        if not (SET_ROOT / name / "index.json").is_file():
+            raise SystemExit(f"no set {SET_ROOT / name}: write it with --generate")
         if not (sweep / "summary.json").is_file():
             schemes = SCHEMES + (",dp" if robot == "planar" else "")
             options = f"--schemes {schemes} --workers 2 --timeout 600 --quiet"
-            _redundancy("sweep", str(folder), *options.split(), "--out", str(sweep))
+            _redundancy("sweep", str(SET_ROOT / name), *options.split(), "--out", str(sweep))
             _ran(work, f"sweep {name}")
 
 
@@ -227,9 +232,10 @@ def render(work: Path, seconds: float | None) -> str:
         "",
         "## Generated problem sets, judged by the verdict",
         "",
-        "Each set by `redundancy problems generate` (feasible by construction: a witness motion within every "
-        "limit keeps the clearance target), 1 s paths, only `clearance_target` in the scheme, every limit on "
-        "(the URDF's position and speed, the datasheet's acceleration, 7 degrees a step, no self-collision). "
+        "Each set of `benchmarks/sets/` by `redundancy problems generate` (feasible by construction: a witness "
+        "motion within every limit keeps the clearance target), 1 s paths, only `clearance_target` in the scheme, "
+        "every limit on (the URDF's position and speed, the datasheet's acceleration, 7 degrees a step, no "
+        "self-collision). "
         "A job passes when every check of the verdict passes. Solve time against least norm's on the same "
         "problem in the same sweep (`--workers 2`).",
         "",
@@ -301,10 +307,14 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--work", type=Path, default=ROOT / "results" / "benchmarks")
     parser.add_argument("--render-only", action="store_true", help="write BENCHMARKS.md from what --work holds")
+    parser.add_argument("--generate", action="store_true", help="first write the sets of benchmarks/sets anew")
     args = parser.parse_args(argv)
     start = time.perf_counter()
+    if args.generate:
+        for spec in SETS:
+            generate(*spec)
     if not args.render_only:
-        generate_and_sweep(args.work)
+        sweep_sets(args.work)
         cppflow(args.work)
         clutter(args.work)
         bench(args.work)
