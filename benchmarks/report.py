@@ -11,7 +11,7 @@ already is kept, so an interrupted run resumes where it stopped):
 4. ``redundancy bench``: the per-step figures and pink on the same Panda scene;
 
 then BENCHMARKS.md, stamped with the commit, the machine and how long the run took (about 1.5
-hours on the 2-core machine: the sweeps take most of it).
+hours on the 2-core machine: the sweeps take most of it), and README.md's scoreboard table.
 """
 
 from __future__ import annotations
@@ -42,6 +42,16 @@ SETS = [
 ]
 SCENE_TITLES = {"sphere": "one sphere on a line", "clutter": "clutter: 3-8 obstacles, line, polyline or arc"}
 SCHEMES = "least-norm,global-costate,qp-dampers,gradient-projection"
+#: README's scoreboard: its columns (scheme, heading) and each set's name there
+README_SCHEMES = (
+    ("global-costate", "global-costate"),
+    ("qp-dampers", "qp-dampers"),
+    ("gradient-projection", "gradient projection"),
+    ("least-norm", "least norm"),
+)
+ROBOT_TITLES = {"panda": "Panda", "kinova": "Kinova Gen3", "planar": "planar 3R"}
+#: the lines of README.md between which report.py writes the scoreboard table
+README_MARKS = ("<!-- scoreboard: written by benchmarks/report.py -->", "<!-- /scoreboard -->")
 CPPFLOW = ("panda__1cube", "panda__2cubes")
 
 
@@ -186,6 +196,41 @@ def set_table(name: str, work: Path) -> list[str]:
     return lines
 
 
+def _pass_and_ratio(rows: dict[str, dict], least: dict[str, float | None]) -> tuple[int, int, float]:
+    """(passed, problems, median solve time over least norm's) of one scheme's rows of a sweep."""
+    passed = sum(r["success"] == "true" for r in rows.values())
+    ratios = [_time(r) / least[p] for p, r in rows.items() if _time(r) and least.get(p)]
+    return passed, len(rows), float(np.median(ratios))
+
+
+def readme_scoreboard(work: Path) -> list[str]:
+    """README's scoreboard: per set, each scheme's passed count and median x least norm."""
+    heads = " | ".join(head for _, head in README_SCHEMES)
+    lines = [f"| set (problems, seed) | {heads} |", "|---" * (len(README_SCHEMES) + 1) + "|"]
+    for name, robot, task, count, seed, scene in SETS:
+        if not (work / "sweeps" / name / "results.csv").is_file():
+            continue
+        rows = _rows(work / "sweeps" / name)
+        least = {p: _time(r) for p, r in rows.get("least-norm", {}).items()}
+        cells = []
+        for scheme, _ in README_SCHEMES:
+            passed, total, ratio = _pass_and_ratio(rows.get(scheme, {}), least)
+            cell = f"{passed}/{total}" if scheme == "least-norm" else f"{passed}/{total}, {ratio:.2g}x"
+            cells.append(f"**{cell}**" if scheme == "global-costate" else cell)
+        title = f"{ROBOT_TITLES[robot]} {'clutter ' if scene == 'clutter' else ''}{task}"
+        lines.append(f"| {title} ({count}, {seed}) | " + " | ".join(cells) + " |")
+    return lines
+
+
+def write_readme_scoreboard(work: Path) -> None:
+    """README.md's lines between README_MARKS replaced by :func:`readme_scoreboard`."""
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    begin, end = (text.index(mark) for mark in README_MARKS)
+    table = "\n".join(readme_scoreboard(work))
+    readme.write_text(text[: begin + len(README_MARKS[0])] + "\n" + table + "\n" + text[end:])
+
+
 def dp_labels(name: str, work: Path) -> list[str]:
     """The planar set labelled by dp: a problem is feasible where dp's motion meets its target."""
     rows = _rows(work / "sweeps" / name)
@@ -213,7 +258,7 @@ def render(work: Path, seconds: float | None) -> str:
         "# Benchmarks",
         "",
         f"Today's state, at commit `{commit}` on {machine} (`python benchmarks/report.py`"
-        + (f", {seconds / 3600:.1f} h" if seconds else "")
+        + (f", {seconds / 3600:.1f} h from a clean checkout" if seconds else "")
         + "). Speed is measured here, never asserted in "
         "tests; the machine has slow phases, so the figures that matter are ratios taken in one run.",
         "",
@@ -322,9 +367,14 @@ def main(argv=None) -> int:
     if sweeps:  # the figure BENCHMARKS.md shows: every set's success rate against its solve time
         _redundancy("scoreboard", *sweeps, "--out", str(args.work / "scoreboard"), "--quiet")
         shutil.copyfile(args.work / "scoreboard" / "scoreboard.png", ROOT / "benchmarks" / "scoreboard.png")
-    text = render(args.work, None if args.render_only else time.perf_counter() - start)
+    run = args.work / "run.json"  # how long the last run of the steps took, for a later --render-only
+    if not args.render_only:
+        run.write_text(json.dumps({"seconds": time.perf_counter() - start, "commit": _commit()}) + "\n")
+    seconds = json.loads(run.read_text())["seconds"] if run.is_file() else None
+    text = render(args.work, seconds)
     (ROOT / "BENCHMARKS.md").write_text(text)
-    print(f"wrote {ROOT / 'BENCHMARKS.md'}")
+    write_readme_scoreboard(args.work)
+    print(f"wrote {ROOT / 'BENCHMARKS.md'} and README.md's scoreboard")
     return 0
 
 

@@ -73,3 +73,29 @@ def test_a_sets_first_problem_is_what_its_command_writes(name, tmp_path):
         else:
             written = (out / file).read_text().replace((_repo_root().resolve() / "urdf").as_posix(), "../../../urdf")
             assert written == shipped.read_text(), file
+
+
+def test_the_readme_scoreboard_is_written_from_the_sweeps(tmp_path, monkeypatch):
+    # one set's sweep: least norm 0.1 s and 0.2 s; the global scheme 2 s (20x) and 6 s (30x), one passed
+    sweep = tmp_path / "sweeps" / "panda_position"
+    sweep.mkdir(parents=True)
+    rows = ["problem,scheme,success,solve_time_s"]
+    for problem, least, costate, passed in (("p0", 0.1, 2.0, "true"), ("p1", 0.2, 6.0, "false")):
+        rows += [f"{problem},least-norm,false,{least}", f"{problem},global-costate,{passed},{costate}"]
+        rows += [f"{problem},qp-dampers,true,{least}", f"{problem},gradient-projection,false,{least}"]
+    (sweep / "results.csv").write_text("\n".join(rows) + "\n")
+    table = report.readme_scoreboard(tmp_path)
+    assert table[2] == "| Panda position (50, 41) | **1/2, 25x** | 2/2, 1x | 0/2, 1x | 0/2 |"
+    assert len(table) == 3  # the sets with no sweep are left out
+    readme = tmp_path / "README.md"
+    readme.write_text(f"before\n{report.README_MARKS[0]}\nold\n{report.README_MARKS[1]}\nafter\n")
+    monkeypatch.setattr(report, "ROOT", tmp_path)
+    report.write_readme_scoreboard(tmp_path)
+    lines = ["before", report.README_MARKS[0], *table, report.README_MARKS[1], "after"]
+    assert readme.read_text() == "\n".join(lines) + "\n"
+
+
+def test_the_readme_has_the_scoreboards_marks():
+    text = (ROOT / "README.md").read_text()
+    begin, end = (text.index(mark) for mark in report.README_MARKS)
+    assert begin < end
