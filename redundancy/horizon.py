@@ -168,7 +168,7 @@ def solve_once(problem: Problem) -> tuple[Result, int, int]:
     history = result.continuation
     if not history:
         return result, int(sh.iterations), int(sh.rollouts)
-    return result, sum(e["iterations"] for e in history), sum(e["rollouts"] for e in history)
+    return result, sum(e.iterations for e in history), sum(e.rollouts for e in history)
 
 
 class Controller:

@@ -14,6 +14,7 @@ from redundancy.kinematics.state import KinematicState
 from redundancy.schemes import make_scheme
 from redundancy.schemes.costate.active_set import costate_rows, embed, embed_jacobian, pair_watch
 from redundancy.schemes.costate.signals import PairsJoin
+from redundancy.solver.sections import ContinuationEntry
 
 from helpers import SETS
 
@@ -97,7 +98,11 @@ def test_an_attempt_whose_first_solution_repeats_an_earlier_one_stops(solved):
     from redundancy.schemes.costate.signals import SameExtremal
 
     _, _, result = solved
-    seen, history = FirstSolutions(), [{"rollouts": 5, "jacobian_rollouts": 1}, {"rollouts": 2, "jacobian_rollouts": 0}]
+    history = [
+        ContinuationEntry(weight_scale=1.0, converged=True, kind="step", rollouts=5, jacobian_rollouts=1),
+        ContinuationEntry(weight_scale=1.0, converged=True, kind="step", rollouts=2, jacobian_rollouts=0),
+    ]
+    seen = FirstSolutions()
     check_seen(seen, 1.0, result.shooting, history)
     check_seen(seen, 1.0, result.shooting, history)  # the same attempt: recorded again, no stop
     seen.next_attempt()
@@ -126,7 +131,7 @@ def test_where_every_pair_is_active_the_shootings_rollout_is_the_check():
     result = redundancy.solve(problem)
     assert result.target.met and len(result.active_set.pairs) == problem.proximity.size
     check = result.continuation[-1]
-    assert check["kind"] == "every pair" and check["rollouts"] == 0
+    assert check.kind == "every pair" and check.rollouts == 0
     scheme = make_scheme(problem)
     wide = type(scheme)(
         dataclasses.replace(scheme.settings, influence_distance=result.settings["influence_distance"]),

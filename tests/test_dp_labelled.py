@@ -100,8 +100,8 @@ def test_a_target_out_of_reach_ends_at_the_effort_budget_with_its_best(labelled)
     assert f"its effort budget of {budget:g} rollouts spent" in status.message and "\n" not in status.message
     assert result.race.effort >= budget and result.race.effort_budget == budget
     attempts = result.race.attempts
-    ran = [a for a in attempts if "not run" not in a]
-    assert all(a["begun_at_effort"] < budget for a in ran)
+    ran = [a for a in attempts if a.status != "not run"]
+    assert all(a.begun_at_effort < budget for a in ran)
     assert len(ran) < len(attempts)
-    assert all("effort budget" in a["not run"] for a in attempts if "not run" in a)
+    assert all("effort budget" in a.why for a in attempts if a.status == "not run")
     assert dp.min_clearance - 0.05 <= result.min_clearance <= dp.min_clearance + 1e-6 * problem.reach

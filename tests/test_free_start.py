@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -72,7 +73,7 @@ def test_the_first_start_collides_and_the_second_passes(tmp_path, capsys):
     assert first.status().code == ExitCode.COLLISION and second.status().ok
     result = redundancy.solve(problem)
     record = result.free_start
-    assert [a["exit"] for a in record.attempts] == [7, 0]
+    assert [a.exit for a in record.attempts] == [7, 0]
     assert record.start == 2 and record.tried == 2 and record.starts == 4 and record.passed
     assert result.status().ok and np.array_equal(result.q, second.q)
     assert np.array_equal(result.problem.q0, problem.free_starts[1]) and record.q0 == result.q[0].tolist()
@@ -89,8 +90,8 @@ def test_a_free_start_is_deterministic(tmp_path):
     config = free_scene(tmp_path)
     one, two = (redundancy.solve(redundancy.load(config)) for _ in range(2))
     assert np.array_equal(one.q, two.q)
-    strip = [{k: v for k, v in a.items() if k != "wall_time_s"} for a in one.free_start.attempts]
-    assert strip == [{k: v for k, v in a.items() if k != "wall_time_s"} for a in two.free_start.attempts]
+    strip = [dataclasses.replace(a, wall_time_s=None) for a in one.free_start.attempts]
+    assert strip == [dataclasses.replace(a, wall_time_s=None) for a in two.free_start.attempts]
 
 
 def test_where_no_start_passes_the_best_is_the_answer_with_its_exit(tmp_path, capsys):
@@ -100,9 +101,9 @@ def test_where_no_start_passes_the_best_is_the_answer_with_its_exit(tmp_path, ca
     config = free_scene(tmp_path, obstacles=[ball], step=-0.5)
     result = redundancy.solve(redundancy.load(config))
     record = result.free_start
-    clearances = [a["min_clearance"] for a in record.attempts]
+    clearances = [a.min_clearance for a in record.attempts]
     assert record.tried == record.starts == 4 and not record.passed
-    assert all(a["exit"] == 7 for a in record.attempts)
+    assert all(a.exit == 7 for a in record.attempts)
     assert record.start == 1 + int(np.argmax(clearances)) and result.min_clearance == max(clearances)
     assert result.status().code == ExitCode.COLLISION
     assert main(["run", config, "--out", str(tmp_path / "out"), "--no-figures"]) == 7

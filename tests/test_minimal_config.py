@@ -106,9 +106,9 @@ def test_a_missed_target_is_tried_with_a_wider_influence_distance_and_from_zero(
         (d, False, False),
     ]
     attempts = result.race.attempts
-    assert [a["start"] for a in attempts] == [ORACLE_START, "first order", MOTION_START, "first order", "zero"]
-    assert [a["clearance_target_met"] for a in attempts] == [False, False, False, False, True]
-    assert [a["won"] for a in attempts] == [False, False, False, False, True]
+    assert [a.start for a in attempts] == [ORACLE_START, "first order", MOTION_START, "first order", "zero"]
+    assert [a.clearance_target_met for a in attempts] == [False, False, False, False, True]
+    assert [a.won for a in attempts] == [False, False, False, False, True]
     assert result.race.attempt_won.startswith("zero")
     assert result.settings["influence_distance"] == pytest.approx(d) and result.shooting.lambda0 is not None
     seen.clear()
@@ -189,7 +189,7 @@ def test_a_missed_target_is_tried_at_the_default_substeps_where_fewer_were_chose
         (d, 1),
         (d, DEFAULT_SUBSTEPS),
     ]
-    assert [(a["substeps"], a["clearance_target_met"]) for a in result.race.attempts] == [
+    assert [(a.substeps, a.clearance_target_met) for a in result.race.attempts] == [
         (1, False),
         (1, False),
         (1, False),
@@ -211,13 +211,13 @@ def test_the_first_order_costate_is_the_slope_of_lambda0_at_zero_weights():
     size = scheme.costate_size(problem)
     start = first_order_costate(scheme.residual_map(problem, scale=FIRST_ORDER_SCALE), FIRST_ORDER_SCALE, size)
     guess, entry = start.lambda0, start.record
-    assert entry["kind"] == "first order" and entry["rollouts"] == 1 and np.linalg.norm(guess) > 0
+    assert entry.kind == "first order" and entry.rollouts == 1 and np.linalg.norm(guess) > 0
     from redundancy.schemes import LeastNorm  # at the same rollout steps
 
     least_norm = LeastNorm(
         dataclasses.replace(problem.settings, name="least-norm", substeps=scheme.settings.steps_per_segment)
     ).solve(problem)
-    assert entry["min_clearance"] == pytest.approx(least_norm.min_clearance, abs=1e-6)  # least norm's motion
+    assert entry.min_clearance == pytest.approx(least_norm.min_clearance, abs=1e-6)  # least norm's motion
     gaps = []
     for s in (1e-2, 1e-3):
         solved = scheme.shoot(problem, s, np.zeros(size), None)
@@ -238,10 +238,10 @@ def test_the_answer_is_polished_to_the_shooting_tolerance():
     problem = redundancy.load(SHIPPED / "panda_position" / "panda_position_003.yaml")
     result = redundancy.solve(problem)
     history = result.continuation
-    assert result.status().ok and history[0]["kind"] == "first order"
-    assert history[-1]["kind"] == "every pair" and history[-2]["converged"]
+    assert result.status().ok and history[0].kind == "first order"
+    assert history[-1].kind == "every pair" and history[-2].converged
     # a polish follows a loose intermediate answer (one that stopped within the tol needs none)
-    assert history[-2]["kind"] in ("polish", "step")
+    assert history[-2].kind in ("polish", "step")
     assert result.shooting.residual_norm <= problem.settings.shooting.tol
     # and from its own lambda(t0), a fresh rollout gives the same residual, within the tol
     again = make_scheme(problem).residual_map(problem, scale=result.target.weight_scale)(result.lambda0, False)

@@ -393,7 +393,7 @@ def test_warm_start_of_a_continuation_starts_at_its_weight_scale():
     warm = redundancy.solve(thesis_in_code(center=(6.0, 5.51, 0.0), **settings), warm_start=cold)
     note = warm.warm_start
     assert note.used and note.converged and note.weight_scale == cold.target.weight_scale
-    assert warm.continuation[0]["weight_scale"] == cold.target.weight_scale
+    assert warm.continuation[0].weight_scale == cold.target.weight_scale
     assert warm.target.met and warm.min_clearance >= 0.3
     assert note.rollouts_saved > 0 and (warm.race is None or warm.race.attempts is None)
 

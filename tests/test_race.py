@@ -14,7 +14,7 @@ from redundancy.schemes.costate.race import RACE_AFTER
 from redundancy.schemes.costate.scheme import GlobalCostate
 from redundancy.schemes.costate.starts import ATTEMPT_BUDGET, DESCENT_BUDGET, MOTION_BUDGET, MOTION_START, Start
 from redundancy.solver.checks import Verdict
-from redundancy.solver.sections import ClearanceTargetRecord, RolloutTotals
+from redundancy.solver.sections import ClearanceTargetRecord, ContinuationEntry, RolloutTotals
 
 from helpers import SETS
 
@@ -46,12 +46,12 @@ def _stand_in(motion, d):
         s = self.settings
         key = (
             "dp fit"
-            if first and first.record["kind"] == "dp fit"
+            if first and first.record.kind == "dp fit"
             else (
                 s.influence_distance > 1.5 * d,
                 s.shooting.lambda0 is not None,
                 s.steps_per_segment,
-                first.record["kind"] if first else None,
+                first.record.kind if first else None,
             )
         )
         rollouts, met = PLAN[key]
@@ -79,13 +79,13 @@ def _local_motion(scheme, problem, local):
 
 def _motion_start(scheme, problem, motion, name):
     """A stand-in for motion_start: a start named by the local scheme (PLAN's key)."""
-    return Start(None, {"kind": name}, 1.0)
+    return Start(None, ContinuationEntry(weight_scale=1.0, converged=True, kind=name), 1.0)
 
 
 def _descended_start(scheme, *args):
     """A stand-in for descended_start: its effort, a start."""
     scheme.effort.charge(DESCENT)
-    return Start(None, {"kind": "descended"}, 1.0)
+    return Start(None, ContinuationEntry(weight_scale=1.0, converged=True, kind="descended"), 1.0)
 
 
 def _stand_ins(monkeypatch, problem, oracle: bool = False):
@@ -145,21 +145,21 @@ def test_the_widened_start_races_the_first_and_the_first_to_meet_the_target_wins
     and 2 or 4 (raced) give the same answer."""
     result = _raced(monkeypatch, processes)
     attempts = result.race.attempts
-    assert [a["start"] for a in attempts] == STARTS
-    assert [a["won"] for a in attempts] == [False, False, True, False, False]
-    assert result.settings["influence_distance"] == pytest.approx(2 * attempts[0]["influence_distance"])
+    assert [a.start for a in attempts] == STARTS
+    assert [a.won for a in attempts] == [False, False, True, False, False]
+    assert result.settings["influence_distance"] == pytest.approx(2 * attempts[0].influence_distance)
     motion, widened = attempts[1], attempts[2]
-    assert motion["effort"] == MOTION_MISS and motion["begun_at_effort"] == 0
-    assert motion["clearance_target_met"] is False
-    assert widened["effort"] == RACE_AFTER // 2 and widened["begun_at_effort"] == WIDENED_AT
-    assert "not run" in attempts[3] and "not run" in attempts[4]
+    assert motion.effort == MOTION_MISS and motion.begun_at_effort == 0
+    assert motion.clearance_target_met is False
+    assert widened.effort == RACE_AFTER // 2 and widened.begun_at_effort == WIDENED_AT
+    assert attempts[3].status == attempts[4].status == "not run"
     first = attempts[0]
     if processes == 1:  # the first attempt ran to its end before the others began
-        assert first["effort"] == 3 * RACE_AFTER and first["clearance_target_met"] is False
+        assert first.effort == 3 * RACE_AFTER and first.clearance_target_met is False
     else:  # raced: stopped past the point where the widened one met the target, or (if that ended late) at its end
-        assert RACE_AFTER < first["effort"] <= 3 * RACE_AFTER
-        assert "stopped" in first or first["clearance_target_met"] is False
-    assert result.totals.rollouts == first["effort"] + MOTION_MISS + RACE_AFTER // 2
+        assert RACE_AFTER < first.effort <= 3 * RACE_AFTER
+        assert first.status == "stopped" or first.clearance_target_met is False
+    assert result.totals.rollouts == first.effort + MOTION_MISS + RACE_AFTER // 2
 
 
 @pytest.mark.parametrize("processes", [1, 2, 4])
@@ -170,16 +170,16 @@ def test_where_the_first_round_misses_the_second_races_and_the_first_to_meet_win
     with more. The same answer on 1, 2 or 4 processes."""
     result = _raced(monkeypatch, processes, {(True, False, 1, None): (RACE_AFTER // 2, False)})
     attempts = result.race.attempts
-    assert [a["won"] for a in attempts] == [False, False, False, True, False]
+    assert [a.won for a in attempts] == [False, False, False, True, False]
     assert result.race.attempt_won.startswith("zero") and result.settings["substeps"] == 1
-    assert [a.get("clearance_target_met") for a in attempts[:4]] == [False, False, False, True]
-    assert attempts[3]["begun_at_effort"] == attempts[4]["begun_at_effort"] == 3 * RACE_AFTER  # the first's end
-    winner, substeps = attempts[3]["effort"], attempts[4]
+    assert [a.clearance_target_met for a in attempts[:4]] == [False, False, False, True]
+    assert attempts[3].begun_at_effort == attempts[4].begun_at_effort == 3 * RACE_AFTER  # the first's end
+    winner, substeps = attempts[3].effort, attempts[4]
     assert winner == RACE_AFTER // 4
     if processes == 1:
-        assert "stopped" in substeps and substeps["effort"] == 4 * (winner // 4 + 1)
-    assert winner < substeps["effort"] <= 4 * 2 * RACE_AFTER
-    assert "stopped" in substeps or substeps["effort"] == 4 * 2 * RACE_AFTER
+        assert substeps.status == "stopped" and substeps.effort == 4 * (winner // 4 + 1)
+    assert winner < substeps.effort <= 4 * 2 * RACE_AFTER
+    assert substeps.status == "stopped" or substeps.effort == 4 * 2 * RACE_AFTER
 
 
 @pytest.mark.parametrize("processes", [1, 2, 4])
@@ -190,14 +190,14 @@ def test_the_motion_start_beside_the_first_attempt_wins_where_it_meets_the_targe
     outran the motion start's process), and the widened start is not run (or stopped at once)."""
     result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (RACE_AFTER // 4, True)})
     attempts = result.race.attempts
-    assert [a["won"] for a in attempts] == [False, True, False, False, False]
-    assert result.race.attempt_won.startswith(MOTION_START) and attempts[1]["fit"] == "maciejewski-klein"
-    assert attempts[1]["effort"] == FIT + RACE_AFTER // 4
+    assert [a.won for a in attempts] == [False, True, False, False, False]
+    assert result.race.attempt_won.startswith(MOTION_START) and attempts[1].fit == "maciejewski-klein"
+    assert attempts[1].effort == FIT + RACE_AFTER // 4
     widened, first = attempts[2], attempts[0]
-    assert "not run" in widened or ("stopped" in widened and widened["effort"] <= 1)
+    assert widened.status == "not run" or (widened.status == "stopped" and widened.effort <= 1)
     if processes == 1:
-        assert "not run" in widened and first["effort"] == 3 * RACE_AFTER
-    assert "stopped" in first or first["effort"] == 3 * RACE_AFTER
+        assert widened.status == "not run" and first.effort == 3 * RACE_AFTER
+    assert first.status == "stopped" or first.effort == 3 * RACE_AFTER
 
 
 @pytest.mark.parametrize("processes", [1, 2])
@@ -214,12 +214,12 @@ def test_after_a_motion_start_that_misses_the_descended_start_then_the_next_moti
     the starts before it, its effort counting them all."""
     result = _raced(monkeypatch, processes, {(False, False, 1, meets): (RACE_AFTER // 4, True)})
     attempts = result.race.attempts
-    assert [a["won"] for a in attempts] == [False, True, False, False, False]
-    assert attempts[1]["effort"] == effort
+    assert [a.won for a in attempts] == [False, True, False, False, False]
+    assert attempts[1].effort == effort
     kinds = ["maciejewski-klein", "descended", "gradient-projection"]
     kinds = kinds[: kinds.index(meets) + 1]
-    assert [entry["kind"] for entry in result.continuation] == kinds
-    assert attempts[1]["fit"] == {"descended": "maciejewski-klein, descended"}.get(meets, meets)
+    assert [entry.kind for entry in result.continuation] == kinds
+    assert attempts[1].fit == {"descended": "maciejewski-klein, descended"}.get(meets, meets)
 
 
 @pytest.mark.parametrize("processes", [1, 2])
@@ -230,14 +230,14 @@ def test_a_start_past_its_budget_gives_way_to_the_next_and_the_attempt_stops_pas
     wins both."""
     result = _raced(monkeypatch, processes, {(False, False, 1, "maciejewski-klein"): (2 * MOTION_BUDGET, True)})
     attempts = result.race.attempts
-    assert [a["won"] for a in attempts] == [False, False, True, False, False]
+    assert [a.won for a in attempts] == [False, False, True, False, False]
     motion, widened = attempts[1], attempts[2]
     missed = FIT + MOTION_BUDGET + 1 + DESCENT + RACE_AFTER // 4 + FIT + RACE_AFTER // 4
-    if processes == 1 or "stopped" not in motion:  # ran to its end
-        assert motion["clearance_target_met"] is False and motion["effort"] == missed
+    if processes == 1 or motion.status != "stopped":  # ran to its end
+        assert motion.clearance_target_met is False and motion.effort == missed
     else:  # raced: stopped past the point where the widened one met the target (if that ended first)
-        assert "another start met the target" in motion["stopped"]
-        assert widened["begun_at_effort"] + widened["effort"] < motion["effort"] <= missed
+        assert motion.status == "stopped" and "another start met the target" in motion.why
+        assert widened.begun_at_effort + widened.effort < motion.effort <= missed
     result = _raced(
         monkeypatch,
         processes,
@@ -248,8 +248,8 @@ def test_a_start_past_its_budget_gives_way_to_the_next_and_the_attempt_stops_pas
         },
     )
     attempts = result.race.attempts
-    assert [a["won"] for a in attempts] == [False, False, True, False, False]
-    assert "budget" in attempts[1]["stopped"] and attempts[1]["effort"] == ATTEMPT_BUDGET + 1
+    assert [a.won for a in attempts] == [False, False, True, False, False]
+    assert attempts[1].status == "stopped" and "budget" in attempts[1].why and attempts[1].effort == ATTEMPT_BUDGET + 1
 
 
 @pytest.mark.parametrize("processes", [1, 2])
@@ -263,12 +263,12 @@ def test_no_attempt_begins_past_the_solve_s_effort_budget(monkeypatch, processes
     _stand_ins(monkeypatch, problem)
     result = redundancy.solve(problem)
     attempts = result.race.attempts
-    assert [a["start"] for a in attempts] == STARTS and not any(a["won"] for a in attempts)
-    assert all(f"the effort budget ({budget:g}) was spent" in a["not run"] for a in attempts[2:])
-    assert attempts[1]["effort"] == MOTION_MISS and attempts[0]["effort"] == 3 * RACE_AFTER
+    assert [a.start for a in attempts] == STARTS and not any(a.won for a in attempts)
+    assert all(f"the effort budget ({budget:g}) was spent" in a.why and a.status == "not run" for a in attempts[2:])
+    assert attempts[1].effort == MOTION_MISS and attempts[0].effort == 3 * RACE_AFTER
     assert result.race.effort == 3 * RACE_AFTER and result.race.effort_budget == budget
     unlimited = _raced(monkeypatch, processes)  # the chosen budget is far above this race: the widened one wins
-    assert unlimited.race.attempts[2]["won"] and unlimited.race.effort_budget == defaults.EFFORT_BUDGET
+    assert unlimited.race.attempts[2].won and unlimited.race.effort_budget == defaults.EFFORT_BUDGET
 
 
 def test_a_first_attempt_that_meets_the_target_early_has_only_the_motion_start_beside_it(monkeypatch):
@@ -276,8 +276,8 @@ def test_a_first_attempt_that_meets_the_target_early_has_only_the_motion_start_b
     start (beside it from its start) misses; no other start begins."""
     result = _raced(monkeypatch, 2, {(False, False, 1, None): (RACE_AFTER, True)})
     attempts = result.race.attempts
-    assert [a["won"] for a in attempts] == [True, False, False, False, False]
-    assert attempts[1]["effort"] == MOTION_MISS and all("not run" in a for a in attempts[2:])
+    assert [a.won for a in attempts] == [True, False, False, False, False]
+    assert attempts[1].effort == MOTION_MISS and all(a.status == "not run" for a in attempts[2:])
 
 
 @pytest.mark.slow
@@ -295,14 +295,14 @@ def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(
     from redundancy.schemes.costate.starts import INFLUENCE_PER_CLEARANCE, ORACLE_BUDGET, ORACLE_START
 
     result = _raced(monkeypatch, processes, {"dp fit": (RACE_AFTER // 4, True)}, oracle=True)
-    assert [a["start"] for a in result.race.attempts] == [ORACLE_START]
+    assert [a.start for a in result.race.attempts] == [ORACLE_START]
     assert result.race.attempt_won.startswith(ORACLE_START) and result.fit == ORACLE_START
-    assert result.continuation[0]["kind"] == "dp fit"
-    phase = result.race.attempts[0]["effort"]
-    charge = result.continuation[0]["effort"]  # dp's, by its nodes
+    assert result.continuation[0].kind == "dp fit"
+    phase = result.race.attempts[0].effort
+    charge = result.continuation[0].effort  # dp's, by its nodes
     assert phase == pytest.approx(charge + RACE_AFTER // 4) and charge > 0
     # the influence distance: INFLUENCE_PER_CLEARANCE x dp's minimum clearance, or the chosen one if larger
-    dp_clearance = result.continuation[0]["min_clearance"]
+    dp_clearance = result.continuation[0].min_clearance
     assert result.settings["influence_distance"] == pytest.approx(
         max(INFLUENCE_PER_CLEARANCE * dp_clearance, make_scheme(_problem(1)).settings.influence_distance)
     )
@@ -310,16 +310,16 @@ def test_the_dp_phase_leads_the_first_attempt_and_the_race_begins_where_it_ends(
     for rollouts, met in ((RACE_AFTER + RACE_AFTER // 2, False), (3 * RACE_AFTER, True)):  # longer than RACE_AFTER
         result = _raced(monkeypatch, processes, {"dp fit": (rollouts, met)}, oracle=True)
         attempts = result.race.attempts
-        assert [a["start"] for a in attempts] == [ORACLE_START] + STARTS
-        assert [a["won"] for a in attempts] == [False, False, False, True, False, False]
+        assert [a.start for a in attempts] == [ORACLE_START] + STARTS
+        assert [a.won for a in attempts] == [False, False, False, True, False, False]
         dp, first, motion, widened = attempts[:4]
         # dp's charge and the rollouts, up to the first past ORACLE_BUDGET (it stops there)
         phase = charge + min(rollouts, math.floor(ORACLE_BUDGET - charge) + 1)
-        assert dp["effort"] == pytest.approx(phase)
-        assert dp["clearance_target_met"] is False if not met else "budget" in dp["stopped"]
-        assert motion["begun_at_effort"] == pytest.approx(phase) and motion["effort"] == MOTION_MISS
-        assert widened["begun_at_effort"] == pytest.approx(phase + WIDENED_AT - 1, abs=1)
-        assert "stopped" in first or first["effort"] == pytest.approx(phase + 3 * RACE_AFTER)
+        assert dp.effort == pytest.approx(phase)
+        assert dp.clearance_target_met is False if not met else dp.status == "stopped" and "budget" in dp.why
+        assert motion.begun_at_effort == pytest.approx(phase) and motion.effort == MOTION_MISS
+        assert widened.begun_at_effort == pytest.approx(phase + WIDENED_AT - 1, abs=1)
+        assert first.status == "stopped" or first.effort == pytest.approx(phase + 3 * RACE_AFTER)
 
 
 @pytest.mark.slow
@@ -339,10 +339,10 @@ def test_a_real_race_on_a_shipped_pose_problem_gives_the_winning_start_s_own_ans
     )
     assert raced.status().ok, raced.status().message
     assert raced.min_clearance >= problem.settings.clearance_target
-    won = [a for a in raced.race.attempts if a["won"]]
-    assert len(won) == 1 and won[0]["start"] == MOTION_START and raced.race.attempt_won.startswith(MOTION_START)
+    won = [a for a in raced.race.attempts if a.won]
+    assert len(won) == 1 and won[0].start == MOTION_START and raced.race.attempt_won.startswith(MOTION_START)
     alone = motion_attempt(make_scheme(problem), problem)
-    assert alone.target.met and alone.fit == won[0]["fit"]
+    assert alone.target.met and alone.fit == won[0].fit
     assert abs(raced.q - alone.q).max() < 1e-12 and raced.target.weight_scale == alone.target.weight_scale
 
 
@@ -395,7 +395,7 @@ def test_past_the_effort_budget_the_continuation_takes_no_further_step():
         )
         result = scheme.continuation(problem, None)
         assert result.converged and not result.off_path_points() and result.target.met is False
-        kinds[deadline] = [entry["kind"] for entry in result.continuation]
+        kinds[deadline] = [entry.kind for entry in result.continuation]
         efforts[deadline] = scheme.effort.value
     assert kinds[1.0] == ["first order", "step", "polish", "every pair"]
     assert kinds[float("inf")].count("step") > 1 and efforts[1.0] < efforts[float("inf")] / 2

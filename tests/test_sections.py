@@ -11,7 +11,17 @@ import pickle
 import pytest
 
 import redundancy
-from redundancy.solver.sections import ClearanceTargetRecord, DescentRecord, RaceRecord, RolloutTotals, WarmStartRecord
+from redundancy.solver.sections import (
+    AttemptRecord,
+    ClearanceTargetRecord,
+    ContinuationEntry,
+    DescentRecord,
+    FreeStartAttempt,
+    FreeStartRecord,
+    RaceRecord,
+    RolloutTotals,
+    WarmStartRecord,
+)
 
 
 @pytest.fixture(scope="module")
@@ -97,6 +107,82 @@ def test_a_warm_note_under_a_record_is_the_record_written_over_it():
     assert note.over(record).summary()["warm_start"] == merged
     assert list(note.over(record).summary()["warm_start"]) == list(merged)
     assert note.over(None) == note and WarmStartRecord().over(record) == record
+
+
+SHOT = {"weight_scale": 2.0, "converged": True, "kind": "step", "iterations": 3, "rollouts": 9, "jacobian_rollouts": 2}
+
+
+def test_a_continuation_entry_writes_the_keys_it_has_in_one_order():
+    """A shooting's entry has seven keys (min_clearance None: no finite motion); the dp fit's two
+    more; one stopped past its budget only its scale, kind, converged and why."""
+    shot = ContinuationEntry(**SHOT, min_clearance=None)
+    assert shot.as_dict() == {**SHOT, "min_clearance": None} and list(shot.as_dict()) == [*SHOT, "min_clearance"]
+    fit = ContinuationEntry(**SHOT, min_clearance=0.5, dp_nodes=40, effort=1.5)
+    assert list(fit.as_dict())[-3:] == ["min_clearance", "dp_nodes", "effort"] and fit.as_dict()["dp_nodes"] == 40
+    stopped = ContinuationEntry(weight_scale=None, converged=False, kind="dp fit", stopped="past its budget")
+    assert list(stopped.as_dict().items()) == [
+        ("weight_scale", None),
+        ("kind", "dp fit"),
+        ("converged", False),
+        ("stopped", "past its budget"),
+    ]
+    with pytest.raises(TypeError):  # keyword-only
+        ContinuationEntry(2.0, True, "step")
+
+
+def test_an_attempt_record_writes_its_answer_or_why_it_had_none():
+    timeline = {"effort": 12.5, "begun_at_effort": 40.0, "won": False}
+    done = AttemptRecord(
+        start="zero",
+        influence_distance=None,  # the settings' own: written as it is
+        substeps=4,
+        clearance_target_met=True,
+        converged=True,
+        min_clearance=0.31,
+        wall_time_s=0.2,
+        fit="maciejewski-klein",
+        **timeline,
+    )
+    assert list(done.as_dict()) == [
+        "start",
+        "influence_distance",
+        "substeps",
+        "clearance_target_met",
+        "converged",
+        "min_clearance",
+        "wall_time_s",
+        "fit",
+        "effort",
+        "begun_at_effort",
+        "won",
+    ]
+    assert "fit" not in AttemptRecord(start="zero", substeps=4, **timeline).as_dict()
+    not_run = AttemptRecord(
+        start="zero", influence_distance=0.2, substeps=1, status="not run", why="budget", **timeline
+    )
+    assert not_run.as_dict() == {
+        "start": "zero",
+        "influence_distance": 0.2,
+        "substeps": 1,
+        "not run": "budget",
+        **timeline,
+    }
+    stopped = AttemptRecord(start="dp motion", status="stopped", why="dp finds no motion", **timeline)
+    assert stopped.as_dict() == {"start": "dp motion", "stopped": "dp finds no motion", **timeline}
+    with pytest.raises(TypeError):  # keyword-only
+        AttemptRecord("zero", effort=1.0, begun_at_effort=0.0, won=False)
+
+
+def test_a_free_start_writes_each_start_s_solve():
+    failed = FreeStartAttempt(start=1, q0=[0.1, 0.2], exit=5, error="a step the robot cannot take")
+    passed = FreeStartAttempt(start=2, q0=[0.3, 0.4], exit=0, min_clearance=None, wall_time_s=0.5)
+    record = FreeStartRecord([0.3, 0.4], 2, "by", start=2, starts=4, passed=True, attempts=[failed, passed])
+    written = record.summary()["free_start"]
+    assert list(written) == ["q0", "tried", "by", "start", "starts", "passed", "attempts"]
+    assert written["attempts"] == [
+        {"start": 1, "q0": [0.1, 0.2], "exit": 5, "error": "a step the robot cannot take"},
+        {"start": 2, "q0": [0.3, 0.4], "exit": 0, "min_clearance": None, "wall_time_s": 0.5},
+    ]
 
 
 def test_sections_survive_pickling_and_json(plain):

@@ -36,8 +36,8 @@ def test_the_dp_start_meets_the_target_where_the_local_motions_stay_on_least_nor
     assert result.target.met and result.min_clearance >= target
     assert result.race.attempt_won.startswith(ORACLE_START) and len(result.race.attempts) == 1
     dp_fit = result.continuation[0]
-    assert dp_fit["kind"] == "dp fit" and dp_fit["min_clearance"] > 2.0
-    assert result.settings["influence_distance"] == pytest.approx(INFLUENCE_PER_CLEARANCE * dp_fit["min_clearance"])
+    assert dp_fit.kind == "dp fit" and dp_fit.min_clearance > 2.0
+    assert result.settings["influence_distance"] == pytest.approx(INFLUENCE_PER_CLEARANCE * dp_fit.min_clearance)
     assert result.max_tracking_error < 1e-9 * problem.reach
 
 

@@ -78,13 +78,13 @@ def test_a_raced_solve_won_by_the_motion_start_gives_that_start_s_own_answer(mon
     raced = redundancy.solve(problem)
     assert raced.status().ok and raced.min_clearance >= problem.settings.clearance_target
     assert raced.race.attempt_won.startswith(MOTION_START)
-    efforts = {a["start"]: a["effort"] for a in raced.race.attempts[:2]}
+    efforts = {a.start: a.effort for a in raced.race.attempts[:2]}
     assert efforts[MOTION_START] < efforts["first order"]
     scheme = make_scheme(problem)
     start = motion_start(scheme, problem)
     alone = scheme.continuation(problem, None, first=start)
-    assert alone.continuation[0] == start.record and start.record["kind"] == "motion fit"
-    assert alone.continuation[1]["weight_scale"] == start.scale > 0
+    assert alone.continuation[0] == start.record and start.record.kind == "motion fit"
+    assert alone.continuation[1].weight_scale == start.scale > 0
     assert abs(raced.q - alone.q).max() < 1e-12 and raced.target.weight_scale == alone.target.weight_scale
 
 
@@ -96,7 +96,7 @@ def test_an_attempt_from_the_motion_start_whose_shooting_misses_ends_there():
     scheme = make_scheme(problem)
     start = motion_start(scheme, problem)
     result = scheme.continuation(problem, None, first=start)
-    kinds = [entry["kind"] for entry in result.continuation]
+    kinds = [entry.kind for entry in result.continuation]
     assert result.converged and result.target.met is False
     assert result.min_clearance < problem.settings.clearance_target
     assert kinds[0] == "motion fit" and kinds.count("step") == 1 and not {"tangent", "sensitivities"} & set(kinds)
@@ -118,9 +118,9 @@ def test_where_the_motion_start_s_shooting_fails_the_descended_start_meets_the_t
     result = motion_attempt(make_scheme(problem), problem)
     assert result.fit == "maciejewski-klein, descended" and result.converged
     assert result.target.met and result.min_clearance >= problem.settings.clearance_target
-    kinds = [entry["kind"] for entry in result.continuation]
+    kinds = [entry.kind for entry in result.continuation]
     assert kinds[0] == "motion fit" and "descended fit" in kinds
     descended = result.continuation[kinds.index("descended fit")]
     # L-BFGS's rollouts with their sweeps: at least one per iteration, and within the cap (+ its last point's)
-    assert DESCENT_ITERATIONS < descended["rollouts"] <= DESCENT_EVALUATIONS + 1
-    assert result.target.weight_scale == descended["weight_scale"] > 0
+    assert DESCENT_ITERATIONS < descended.rollouts <= DESCENT_EVALUATIONS + 1
+    assert result.target.weight_scale == descended.weight_scale > 0

@@ -25,8 +25,12 @@ import dataclasses
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import ConfigError, ExitCode, RedundancyError
+
+if TYPE_CHECKING:
+    from ..solver.sections import FreeStartRecord
 
 __all__ = ["main"]
 
@@ -222,8 +226,8 @@ def _run(args) -> int:
                 else ""
             )
         )
-        if "free_start" in s:
-            print(_free_start_line(s["free_start"]))
+        if result.free_start is not None:
+            print(_free_start_line(result.free_start))
         if s.get("retiming"):
             print(
                 f"retimed under the speed and acceleration limits: {s['retiming']['duration_s']:.4g} s "
@@ -240,16 +244,13 @@ def _run(args) -> int:
     return _verdict(problem, result, f"results written to {out}")
 
 
-def _free_start_line(record: dict) -> str:
+def _free_start_line(record: FreeStartRecord) -> str:
     """The start a free start (``q0: free``) took, in a line."""
-    q0 = "[" + ", ".join(f"{v:.4f}" for v in record["q0"]) + "]"
-    if "start" not in record:  # dp: every start at once
-        return f"free start: q0 = {q0} rad, of {record['tried']} IK solutions of the first pose in dp's graph"
-    which = "passed" if record["passed"] else "none passed: the best"
-    return (
-        f"free start: q0 = {q0} rad, start {record['start']} of {record['tried']} tried "
-        f"({record['starts']} found; {which})"
-    )
+    q0 = "[" + ", ".join(f"{v:.4f}" for v in record.q0) + "]"
+    if record.start is None:  # dp: every start at once
+        return f"free start: q0 = {q0} rad, of {record.tried} IK solutions of the first pose in dp's graph"
+    which = "passed" if record.passed else "none passed: the best"
+    return f"free start: q0 = {q0} rad, start {record.start} of {record.tried} tried ({record.starts} found; {which})"
 
 
 def _run_horizon(problem, args):

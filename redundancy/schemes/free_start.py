@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 from ..errors import SolveError
 from ..solver.results import Result
-from ..solver.sections import FreeStartRecord
+from ..solver.sections import FreeStartAttempt, FreeStartRecord
 from .base import Progress, Scheme
 from .costate.race import rank
 
@@ -59,25 +59,25 @@ class FreeStart(Scheme):
             try:
                 result = self.make(fixed).solve(fixed, progress=progress)
             except SolveError as exc:  # no motion from this start (a step the robot cannot take, ...)
-                attempts.append({**record, "exit": int(exc.exit_code), "error": str(exc)})
+                attempts.append(FreeStartAttempt(**record, exit=int(exc.exit_code), error=str(exc)))
                 failure = failure or exc
                 continue
             status = result.status()
             clearance = result.min_clearance
             attempts.append(
-                {
+                FreeStartAttempt(
                     **record,
-                    "exit": int(status.code),
-                    "min_clearance": clearance if math.isfinite(clearance) else None,
-                    "wall_time_s": result.wall_time_s,
-                }
+                    exit=int(status.code),
+                    min_clearance=clearance if math.isfinite(clearance) else None,
+                    wall_time_s=result.wall_time_s,
+                )
             )
             results.append((index, result))
             if status.ok:
                 break
         if not results:
             raise SolveError(f"{failure} (from each of the {len(starts)} free starts)", exit_code=failure.exit_code)
-        passed = [(i, r) for i, r in results if attempts[i]["exit"] == 0]
+        passed = [(i, r) for i, r in results if attempts[i].exit == 0]
         index, best = passed[0] if passed else max(results, key=lambda item: (rank(item[1]), -item[0]))
         best.free_start = FreeStartRecord(
             best.problem.q0.tolist(),

@@ -25,6 +25,7 @@ from .sections import (
     SECTIONS,
     ActiveSetRecord,
     ClearanceTargetRecord,
+    ContinuationEntry,
     CostateComparison,
     CostRecord,
     DescentRecord,
@@ -60,7 +61,7 @@ class Result:
     warm_start: WarmStartRecord | None = None  #: what became of a warm start
     target: ClearanceTargetRecord | None = None  #: the clearance target, met or not (and the weight scale)
     #: the global scheme's continuation: one entry per shooting or start (redundancy.schemes.costate.history)
-    continuation: list[dict] | None = None
+    continuation: list[ContinuationEntry] | None = None
     active_set: ActiveSetRecord | None = None  #: the pairs that carried costates
     cost: CostRecord | None = None  #: the discrete cost of the motion
     fit: str | None = None  #: the start the answer's shooting was fitted to (redundancy.schemes.costate.starts)
@@ -330,7 +331,10 @@ class Result:
             section = getattr(self, name)
             if section is None:
                 continue
-            out.update(section.summary() if hasattr(section, "summary") else {name: section})
+            if hasattr(section, "summary"):
+                out.update(section.summary())
+            else:  # fit, continuation
+                out[name] = [entry.as_dict() for entry in section] if name == "continuation" else section
         return out
 
     def status(self) -> Status:

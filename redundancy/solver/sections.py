@@ -13,6 +13,9 @@ import dataclasses
 from dataclasses import dataclass
 
 __all__ = [
+    "ContinuationEntry",
+    "AttemptRecord",
+    "FreeStartAttempt",
     "RolloutTotals",
     "WarmStartRecord",
     "ClearanceTargetRecord",
@@ -26,6 +29,113 @@ __all__ = [
     "HorizonRecord",
     "SECTIONS",
 ]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ContinuationEntry:
+    """One entry of the global scheme's continuation record (``Result.continuation``, built by
+    redundancy.schemes.costate.history): a shooting at the weight scale s (the weights s Q), a
+    start (its fit's rollouts and the minimum clearance of the motion it was fitted to) or a check.
+    An entry that ``stopped`` past its budget has only its scale, kind and why: its rollouts are
+    in its attempt's totals."""
+
+    weight_scale: float | None  #: s; None: a start that stopped before it gave one
+    converged: bool  #: its shooting converged (a start: True)
+    #: "first order", "motion fit", "descended fit", "dp fit" (starts); "step", "tangent", "polish",
+    #: "warm", "pairs join" (shootings); "sensitivities" (the tangent's rollout); "every pair" (the check)
+    kind: str
+    iterations: int | None = None  #: Newton iterations (0: a start, a check); None: stopped
+    rollouts: int | None = None  #: plain and with sensitivities; None: stopped
+    jacobian_rollouts: int | None = None  #: of them, those with sensitivities; None: stopped
+    #: of its motion as the clearance target counts it (redundancy.schemes.costate.history), model
+    #: units; None: no finite motion
+    min_clearance: float | None = None
+    dp_nodes: int | None = None  #: the dp fit's: the nodes of dp's graph (written where given)
+    effort: float | None = None  #: the dp fit's: dp's charge, plain-rollout equivalents (written where given)
+    stopped: str | None = None  #: why it stopped past its budget
+
+    def as_dict(self) -> dict:
+        """Its entry of summary.json's ``continuation``."""
+        if self.stopped is not None:
+            return {
+                "weight_scale": self.weight_scale,
+                "kind": self.kind,
+                "converged": self.converged,
+                "stopped": self.stopped,
+            }
+        out = {
+            "weight_scale": self.weight_scale,
+            "converged": self.converged,
+            "kind": self.kind,
+            "iterations": self.iterations,
+            "rollouts": self.rollouts,
+            "jacobian_rollouts": self.jacobian_rollouts,
+            "min_clearance": self.min_clearance,
+        }
+        out.update({k: v for k, v in (("dp_nodes", self.dp_nodes), ("effort", self.effort)) if v is not None})
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class AttemptRecord:
+    """One attempt of the global scheme's race (RaceRecord.attempts, redundancy.schemes.costate.race):
+    its start and settings, its answer's figures or how it ended without one, its effort, where it
+    began on the race's timeline of effort and whether it won."""
+
+    start: str  #: its start ("first order", "zero", "warm start", "lambda0 given", a fit's name)
+    influence_distance: float | None = None  #: its settings' influence distance, model units
+    #: its settings' substeps per segment; None: the dp phase that stopped before it chose its
+    #: settings (then neither is written)
+    substeps: int | None = None
+    #: "done" (the next four hold its answer's figures), or as Attempt.status: "stopped",
+    #: "skipped", "not finite", "not run", "error" (then ``why`` is written under that name)
+    status: str = "done"
+    why: str = ""  #: why it ended without an answer
+    clearance_target_met: bool | None = None
+    converged: bool | None = None
+    min_clearance: float | None = None  #: its answer's, model units
+    wall_time_s: float | None = None  #: s
+    fit: str | None = None  #: the start its answer's shooting was fitted to (written where there is one)
+    effort: float  #: plain-rollout equivalents (redundancy.schemes.costate.effort)
+    begun_at_effort: float | None  #: the first attempt's effort when it began; None: never queued
+    won: bool
+
+    def as_dict(self) -> dict:
+        """Its entry of summary.json's ``attempts``."""
+        out = {"start": self.start}
+        if self.substeps is not None:
+            out.update(influence_distance=self.influence_distance, substeps=self.substeps)
+        if self.status == "done":
+            out.update(
+                clearance_target_met=self.clearance_target_met,
+                converged=self.converged,
+                min_clearance=self.min_clearance,
+                wall_time_s=self.wall_time_s,
+            )
+            out.update({"fit": self.fit} if self.fit is not None else {})
+        else:
+            out[self.status] = self.why
+        out.update(effort=self.effort, begun_at_effort=self.begun_at_effort, won=self.won)
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class FreeStartAttempt:
+    """The solve from one free start (FreeStartRecord.attempts, redundancy.schemes.free_start)."""
+
+    start: int  #: its place in the order, from 1
+    q0: list[float]  #: rad (m for prismatic joints)
+    exit: int  #: the exit code of its answer, or of the error it ended with (redundancy.errors.ExitCode)
+    error: str | None = None  #: the error it ended with, no answer (then the next two are not written)
+    min_clearance: float | None = None  #: its answer's, model units; None: not finite
+    wall_time_s: float | None = None  #: s
+
+    def as_dict(self) -> dict:
+        """Its entry of summary.json's ``free_start.attempts``."""
+        out = {"start": self.start, "q0": self.q0, "exit": self.exit}
+        if self.error is not None:
+            return {**out, "error": self.error}
+        return {**out, "min_clearance": self.min_clearance, "wall_time_s": self.wall_time_s}
 
 
 @dataclass(frozen=True)
@@ -174,15 +284,15 @@ class RaceRecord:
     """The global scheme's attempts (redundancy.schemes.costate.race): what each tried and gave,
     which won, and where on the race's timeline of effort the answer ended."""
 
-    #: one record per attempt (its start, settings, outcome, effort, where it began, whether it
-    #: won); None: a solve with one attempt
-    attempts: list[dict] | None = None
+    attempts: list[AttemptRecord] | None = None  #: one record per attempt; None: a solve with one attempt
     attempt_won: str | None = None  #: the winner's start and settings; None: none met the target
     effort: float | None = None  #: plain-rollout equivalents; None: effort not counted
     effort_budget: float | None = None  #: the solve's effort budget; None: unbounded
 
     def summary(self) -> dict:
-        out = {} if self.attempts is None else {"attempts": self.attempts, "attempt_won": self.attempt_won}
+        out = {}
+        if self.attempts is not None:
+            out.update(attempts=[a.as_dict() for a in self.attempts], attempt_won=self.attempt_won)
         out.update({k: v for k, v in (("effort", self.effort), ("effort_budget", self.effort_budget)) if v is not None})
         return out
 
@@ -198,10 +308,13 @@ class FreeStartRecord:
     start: int | None = None  #: its place in the order, from 1
     starts: int | None = None  #: how many there were
     passed: bool | None = None  #: it passed every check
-    attempts: list[dict] | None = None  #: each start's exit code, minimum clearance and time
+    attempts: list[FreeStartAttempt] | None = None  #: each start's solve
 
     def summary(self) -> dict:
-        return {"free_start": {k: v for k, v in _fields(self).items() if v is not None}}
+        out = {k: v for k, v in _fields(self).items() if v is not None}
+        if self.attempts is not None:
+            out["attempts"] = [a.as_dict() for a in self.attempts]
+        return {"free_start": out}
 
 
 @dataclass(frozen=True)
@@ -238,8 +351,8 @@ class HorizonRecord:
 
 
 #: the Result attributes that are sections; ``fit`` (the start the answer's shooting was fitted
-#: to) and ``continuation`` (the continuation's record, redundancy.schemes.costate.history) are
-#: written under their own names
+#: to) and ``continuation`` (the continuation's record: a list of ContinuationEntry) are written
+#: under their own names
 SECTIONS = (
     "totals",
     "warm_start",

@@ -26,7 +26,7 @@ from ...errors import NonFiniteRollout
 from ...kinematics.state import KinematicState
 from ...solver.costs import pair_influence
 from ...solver.results import Result, WarmStart
-from ...solver.sections import ActiveSetRecord, CostRecord, RolloutTotals
+from ...solver.sections import ActiveSetRecord, ContinuationEntry, CostRecord, RolloutTotals
 from ...solver.shooting import RolloutOutcome
 from .continuation import Continuation
 from .history import continuation_entry, min_clearance, trajectory_min_clearance
@@ -120,7 +120,7 @@ class ActiveSet:
         self.labels: list[str] = []  #: the active pairs' labels
         record = self.start.record
         self.history = [record] if record else []  #: the continuation's record over the rounds
-        self.rollouts = record["rollouts"] if record else 0  #: every round's rollouts and the checks'
+        self.rollouts = record.rollouts if record else 0  #: every round's rollouts and the checks'
         self.jacobian_rollouts = 0  #: of them, those with sensitivities
         self.warm: WarmStart | None = None  #: the next round's start, on its pairs
         self.warm_full: np.ndarray | None = None  #: its lambda0 over every pair
@@ -180,8 +180,8 @@ class ActiveSet:
         except PairsJoin as join:  # on with the pairs that came near, from that solution
             done = continuation.history + [continuation_entry(join.scale, join.report, "pairs join")]
             self.history += done
-            self.rollouts += sum(entry["rollouts"] for entry in done)
-            self.jacobian_rollouts += sum(entry["jacobian_rollouts"] for entry in done)
+            self.rollouts += sum(entry.rollouts for entry in done)
+            self.jacobian_rollouts += sum(entry.jacobian_rollouts for entry in done)
             self.warm_full, self.active = embed(join.report.lambda0, active, rows), join.near
             self.warm = WarmStart(lambda0=self.warm_full[costate_rows(self.active, rows)], weight_scale=join.scale)
             return None
@@ -203,15 +203,15 @@ class ActiveSet:
             return False
         self.rollouts += ran
         self.history.append(
-            {
-                "weight_scale": self.scale,
-                "converged": bool(result.converged),
-                "kind": "every pair",
-                "iterations": 0,
-                "rollouts": ran,
-                "jacobian_rollouts": 0,
-                "min_clearance": trajectory_min_clearance(outcome.payload),
-            }
+            ContinuationEntry(
+                weight_scale=self.scale,
+                converged=bool(result.converged),
+                kind="every pair",
+                iterations=0,
+                rollouts=ran,
+                jacobian_rollouts=0,
+                min_clearance=trajectory_min_clearance(outcome.payload),
+            )
         )
         near = outcome.payload.clearance.min(axis=0) < pair_influence(self.problem.proximity, s.influence_distance)
         grown = active | near  # came within d_i

@@ -41,7 +41,7 @@ import numpy as np
 
 from ...errors import NonFiniteRollout
 from ...solver.results import Result, WarmStart
-from ...solver.sections import ClearanceTargetRecord, CostRecord, RolloutTotals, WarmStartRecord
+from ...solver.sections import ClearanceTargetRecord, ContinuationEntry, CostRecord, RolloutTotals, WarmStartRecord
 from ...solver.shooting import ShootingReport
 from .history import continuation_entry, min_clearance
 from .motion import own_cost
@@ -129,7 +129,7 @@ class Continuation:
         #: lambda0 / scale: the start, and later the fixed steps' prediction
         self.guess = np.zeros(scheme.costate_size(problem)) if lambda0 is None else np.asarray(lambda0, dtype=float)
         self.start_scale = 1.0  #: the scale of the first solve (the warm start's where it converged)
-        self.history: list[dict] = []  #: the record (redundancy.schemes.costate.history), as it grows
+        self.history: list[ContinuationEntry] = []  #: the record (redundancy.schemes.costate.history), as it grows
         self.warm_note: WarmStartRecord | None = None  #: what the warm start's shooting did
         self.accepted: list[tuple[float, ShootingReport]] = []  #: (log scale, converged shooting)
         self.best_scale, self.best = 1.0, None  #: the best solution so far and its scale
@@ -307,7 +307,7 @@ class Continuation:
             settings=scheme.record(),
         )
         result.totals = RolloutTotals(
-            sum(entry["rollouts"] for entry in self.history), sum(entry["jacobian_rollouts"] for entry in self.history)
+            sum(entry.rollouts for entry in self.history), sum(entry.jacobian_rollouts for entry in self.history)
         )
         if self.warm is not None:
             result.warm_start = dataclasses.replace(self.warm_note, **warm_savings(self.warm, result.totals))
@@ -343,12 +343,12 @@ class Continuation:
             outcome = self.scheme.residual_map(self.problem, scale=float(np.exp(ell)))(last.lambda0, True)
             last.jacobian_point = point = (last.lambda0, outcome)
             self.history.append(
-                {
-                    **continuation_entry(float(np.exp(ell)), last, "sensitivities"),
-                    "iterations": 0,
-                    "rollouts": 1,
-                    "jacobian_rollouts": 1,
-                }
+                dataclasses.replace(
+                    continuation_entry(float(np.exp(ell)), last, "sensitivities"),
+                    iterations=0,
+                    rollouts=1,
+                    jacobian_rollouts=1,
+                )
             )
         tangent_ = tangent(last)
         if tangent_ is None or not tangent_[1] > 0:  # the clearance does not grow with the weights here
@@ -427,7 +427,9 @@ class FirstSolutions:
         self.earlier, self.current = self.earlier + self.current, []
 
 
-def check_seen(seen: FirstSolutions | None, scale: float, report: ShootingReport, history: list) -> None:
+def check_seen(
+    seen: FirstSolutions | None, scale: float, report: ShootingReport, history: list[ContinuationEntry]
+) -> None:
     """Record the report's solution as the attempt's first at ``scale``; raise SameExtremal,
     with the rollouts of ``history``, if an earlier attempt's first solution is the same motion."""
     if seen is None or not report.converged or report.outcome.payload is None:
@@ -435,7 +437,7 @@ def check_seen(seen: FirstSolutions | None, scale: float, report: ShootingReport
     q = report.outcome.payload.q
     for other_scale, other_q in seen.earlier:
         if other_scale == scale and other_q.shape == q.shape and np.abs(other_q - q).max() <= SAME_MOTION:
-            raise SameExtremal(sum(e["rollouts"] for e in history), sum(e["jacobian_rollouts"] for e in history))
+            raise SameExtremal(sum(e.rollouts for e in history), sum(e.jacobian_rollouts for e in history))
     seen.current.append((scale, q))
 
 

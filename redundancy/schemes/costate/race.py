@@ -43,7 +43,7 @@ import traceback
 from ...errors import NonFiniteRollout
 from ...settings import DEFAULT_SUBSTEPS
 from ...solver.results import Result
-from ...solver.sections import RaceRecord, RolloutTotals
+from ...solver.sections import AttemptRecord, RaceRecord, RolloutTotals
 from .attempt_process import die_with_parent
 from .effort import Effort, _Unshared, meets_target
 from .history import trajectory_min_clearance
@@ -76,19 +76,22 @@ class Attempt:
     wall_time_s: float | None = None  #: s from its start to its end (None: the first attempt's, in its Result)
 
 
-def attempt_record(result, start: str) -> dict:
+def attempt_record(result, start: str, *, effort: float, begun_at_effort: float | None, won: bool) -> AttemptRecord:
     """What one attempt of the global scheme's solve tried (from ``start``: "first order",
-    "zero", "warm start", "lambda0 given") and gave (RaceRecord.attempts)."""
-    return {
-        "start": start,
-        "influence_distance": result.settings["influence_distance"],
-        "substeps": result.settings["substeps"],
-        "clearance_target_met": result.target.met,
-        "converged": result.converged,
-        "min_clearance": result.min_clearance,
-        "wall_time_s": result.wall_time_s,
-        **({"fit": result.fit} if result.fit is not None else {}),
-    }
+    "zero", "warm start", "lambda0 given") and gave, its ``result`` (RaceRecord.attempts)."""
+    return AttemptRecord(
+        start=start,
+        influence_distance=result.settings["influence_distance"],
+        substeps=result.settings["substeps"],
+        clearance_target_met=result.target.met,
+        converged=result.converged,
+        min_clearance=result.min_clearance,
+        wall_time_s=result.wall_time_s,
+        fit=result.fit,
+        effort=effort,
+        begun_at_effort=begun_at_effort,
+        won=won,
+    )
 
 
 def attempt_label(result, start: str) -> str:
@@ -434,17 +437,19 @@ class Race:
         if not met and missed is not None and rank(missed) > rank(best):
             best = missed
         for i, a in enumerate(attempts):
-            record = (
-                attempt_record(a.result, a.start)
+            timeline = {"effort": a.effort, "begun_at_effort": offsets[i], "won": i == won and bool(met)}
+            records.append(
+                attempt_record(a.result, a.start, **timeline)
                 if a.status == "done"
-                else {
-                    "start": a.start,
-                    "influence_distance": a.settings.influence_distance,
-                    "substeps": a.settings.steps_per_segment,
-                    a.status: a.why,
-                }
+                else AttemptRecord(
+                    start=a.start,
+                    influence_distance=a.settings.influence_distance,
+                    substeps=a.settings.steps_per_segment,
+                    status=a.status,
+                    why=a.why,
+                    **timeline,
+                )
             )
-            records.append({**record, "effort": a.effort, "begun_at_effort": offsets[i], "won": i == won and bool(met)})
         best.totals = RolloutTotals(
             *(
                 sum(getattr(a.result.totals, kind) if a.status == "done" else getattr(a, kind) for a in attempts)

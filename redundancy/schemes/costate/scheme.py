@@ -293,7 +293,7 @@ class GlobalCostate(Scheme):
             if phase is not None:  # dp's motion gave a start that met the target, before any other began
                 phase.wall_time_s = time.perf_counter() - start
                 return race.stamp(phase)
-            records, phase_missed = (missed.pop("continuation"), missed.pop("result")) if missed else ([], None)
+            missed_record, records, phase_missed = missed or (None, [], None)
             if warm is None:  # the motion start beside this one (a warm start is short: it waits, as the others)
                 race.begin()
             try:
@@ -312,7 +312,7 @@ class GlobalCostate(Scheme):
             race.stop()
         attempts = [race.first_attempt(result, "warm start" if warm else first, settings), *outcomes]
         best = race.stamp(race.answer(attempts, missed=phase_missed))
-        best.race.attempts[:0] = [missed] if missed else []  # its effort is the first attempt's too
+        best.race.attempts[:0] = [missed_record] if missed_record else []  # its effort is the first attempt's too
         if warm_start is not None:
             best.warm_start = result.warm_start if isinstance(result, Result) else note
         best.wall_time_s = time.perf_counter() - start

@@ -65,12 +65,12 @@ from ...errors import ConfigError, NonFiniteRollout, SolveError
 from ...solver.adjoint import step_count
 from ...solver.descent import descend
 from ...solver.rollout import states_along
-from ...solver.sections import RaceRecord, RolloutTotals
+from ...solver.sections import AttemptRecord, ContinuationEntry, RaceRecord, RolloutTotals
 from ..dp.oracle import planar_geometry, solve_dp
 from ..gradient_projection import GradientProjection
 from ..maciejewski_klein import MaciejewskiKlein
 from .effort import meets_target
-from .history import start_entry
+from .history import start_entry, stopped_entry
 from .race import RACE_AFTER, attempt_label, attempt_record, rank
 from .signals import NoMotionStart, OverBudget
 
@@ -161,7 +161,7 @@ class Start:
     goes on from it; a fitted start's makes the continuation ``single``)."""
 
     lambda0: np.ndarray
-    record: dict | None = None
+    record: ContinuationEntry | None = None
     scale: float | None = None
 
 
@@ -293,14 +293,7 @@ def motion_attempt(scheme, problem, seen=None):
             history = (
                 history
                 + ([start.record] if start else [])
-                + [
-                    {
-                        "weight_scale": start.scale if start else None,
-                        "kind": "step",
-                        "converged": False,
-                        "stopped": str(exc),
-                    }
-                ]
+                + [stopped_entry("step", start.scale if start else None, exc)]
             )
             return None
         result.fit, result.continuation = fit, history + result.continuation
@@ -386,17 +379,17 @@ def oracle_attempt(scheme, problem, seen=None):
         dataclasses.replace(s, influence_distance=wider), limits=scheme.limits, chosen=scheme.chosen, effort=effort
     )
     unit_costate, scale = fitted_start(widened, problem, solution.trajectory, "dp's")
-    entry = {
-        "weight_scale": scale,
-        "converged": True,
-        "kind": "dp fit",
-        "iterations": 0,
-        "rollouts": 0,
-        "jacobian_rollouts": 0,
-        "min_clearance": clearance,
-        "dp_nodes": int(solution.grid_sizes.sum()),
-        "effort": charge,
-    }
+    entry = ContinuationEntry(
+        weight_scale=scale,
+        converged=True,
+        kind="dp fit",
+        iterations=0,
+        rollouts=0,
+        jacobian_rollouts=0,
+        min_clearance=clearance,
+        dp_nodes=int(solution.grid_sizes.sum()),
+        effort=charge,
+    )
     result = widened.continuation(problem, None, seen=seen, first=Start(unit_costate, entry, scale))
     result.fit = ORACLE_START
     return result
@@ -405,9 +398,9 @@ def oracle_attempt(scheme, problem, seen=None):
 def oracle_phase(scheme, problem) -> tuple:
     """The first attempt's first phase (GlobalCostate.solve): :func:`oracle_attempt` within
     ORACLE_BUDGET of ``scheme.effort``: (its Result, with ``attempts`` and ``attempt_won``, where it
-    met the target; else None, and its record for ``attempts``, whose ``continuation`` leads the
-    history of the first attempt that follows and whose ``result`` is its Result, or None where it
-    stopped: the answer if no attempt does better). (None, None) where the start does not apply."""
+    met the target; else None and (its AttemptRecord for ``attempts``, its continuation record,
+    which leads the history of the first attempt that follows, and its Result, or None where it
+    stopped: the answer if no attempt does better)). (None, None) where the start does not apply."""
     if not oracle_applies(scheme, problem):
         return None, None
     effort = scheme.effort
@@ -415,14 +408,16 @@ def oracle_phase(scheme, problem) -> tuple:
         with effort.phase(ORACLE_BUDGET, alone=True):  # no other attempt begins within it
             result = oracle_attempt(scheme, problem)
     except (NoMotionStart, OverBudget) as exc:
-        history = [{"weight_scale": None, "kind": "dp fit", "converged": False, "stopped": str(exc)}]
-        record, result = {"start": ORACLE_START, "stopped": str(exc)}, None
+        history = [stopped_entry("dp fit", None, exc)]
+        result = None
+        record = AttemptRecord(
+            start=ORACLE_START, status="stopped", why=str(exc), effort=effort.value, begun_at_effort=0.0, won=False
+        )
     else:
-        history, record = result.continuation, attempt_record(result, ORACLE_START)
-    record.update(effort=effort.value, begun_at_effort=0.0, won=False)
-    if result is not None and meets_target(result):
-        record["won"] = True
+        history, won = result.continuation, meets_target(result)
+        record = attempt_record(result, ORACLE_START, effort=effort.value, begun_at_effort=0.0, won=won)
+    if record.won:
         result.totals = RolloutTotals(effort.rollouts, effort.jacobian_rollouts)
         result.race = RaceRecord(attempts=[record], attempt_won=attempt_label(result, ORACLE_START))
         return result, None
-    return None, {**record, "continuation": history, "result": result}
+    return None, (record, history, result)
