@@ -70,7 +70,7 @@ PERIOD_FRACTION = 0.05  #: default P, x the path's duration (at least one segmen
 REVEALS = ("positions", "motion")
 #: a warm re-solve's tol, relative to |lambda(t0)|: it commands only one period and is redone
 #: a period later, so a tighter tol barely moves the played joints and clearance and costs
-#: rollouts at every re-solve (the figures: BENCHMARKS.md, tests/test_horizon.py)
+#: rollouts at every re-solve (tests/test_horizon.py)
 RESOLVE_TOL = 1e-6
 BROYDEN_UPDATES = 10  #: updates a warm re-solve may make before the scheme's solve takes over
 

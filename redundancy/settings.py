@@ -62,7 +62,9 @@ class DPSettings:
     """The grid of the ``dp`` oracle (redundancy.schemes.dp.oracle.solve_dp)."""
 
     resolution: int = 360  #: values of the self-motion parameter per path point
-    max_joint_step: float | None = None  #: rad between path points; None: 15 deg planar, 7 deg else
+    #: rad between path points, a bound below the problem's step and speed bounds; None: the
+    #: problem's bounds alone (with ``limits: off``: 15 deg planar, 7 deg else)
+    max_joint_step: float | None = None
     parameter_joint: str | None = None  #: 7-DOF pose tasks: the joint that parametrises the self-motion
 
 
@@ -76,7 +78,7 @@ class LocalSettings:
     gain: float | None = None
     influence_distance: float | None = None  #: d_i, model units; None: max(3 d_s, 0.08 L)
     #: d_s, model units: clearance the dampers stop at and below which gains are full;
-    #: None: ``clearance_target`` if given, else 0.01 L
+    #: None: 1.25 x ``clearance_target`` if given, else 0.01 L
     stopping_distance: float | None = None
     #: model units per rad: damped least squares damps below this s_min; None: 0.05 L
     damping_threshold: float | None = None
@@ -107,22 +109,27 @@ class SchemeSettings:
     #: diag of Q1, one per position row of the task; None: chosen from the problem's scales
     #: with every other key left out (redundancy.schemes.defaults)
     Q: tuple[float, ...] | None = None
-    R: tuple[float, ...] | None = None  #: diag of R1, one per joint (default ones)
+    R: tuple[float, ...] | None = None  #: diag of R1, one per joint; None: ones
     #: None: ``quadratic`` (the thesis') when Q is given, else ``bounded`` (schemes.defaults)
     cost: Literal["quadratic", "bounded"] | None = None
-    influence_distance: float | None = None  #: d_i of the bounded cost, model units
+    #: d_i of the bounded cost, model units; None: max(3 x ``clearance_target``, 0.08 L) where the
+    #: library chooses the weights (schemes.defaults; with ``Q`` and ``cost: bounded`` it must be given)
+    influence_distance: float | None = None
     integrator: Literal["one-step", "exact"] = "exact"
     #: steps per path segment with the exact integrator; None: DEFAULT_SUBSTEPS, or where the
     #: global scheme chooses its weights, enough for MIN_ROLLOUT_STEPS (schemes.defaults)
     substeps: int | None = None
     terminal_weight: float = 0.0  #: s; terminal cost h = w l(x_k(t1))
-    clearance_target: float | None = None  #: raise the weights until min clearance >= this
+    #: raise the weights until min clearance >= this (model units); None: 0.01 L where the
+    #: library chooses the weights (schemes.defaults), else no target
+    clearance_target: float | None = None
     growth: float = 1.5  #: weight factor per continuation step
     max_weight_scale: float = 1e3  #: the continuation gives up beyond this scale
     refinements: int = 4  #: bisections of the scale once the target is met
     #: processes the global scheme's attempts run in at once (redundancy.schemes.costate.race); None:
     #: one after another in the solving process (the library's default; the command line uses
-    #: one per core where the config leaves it unset); the same answer either way, later
+    #: one per core where the config leaves it unset): the same answer as in parallel, in more
+    #: wall time
     start_processes: int | None = None
     #: the global scheme's effort budget, in plain rollouts of the path (one with sensitivities
     #: counts 4; every attempt on the race's one timeline, redundancy.schemes.costate.race): past it no

@@ -43,12 +43,11 @@ WEIGHT_GAIN = 100.0  #: Q x reach^2 x duration^2
 #: rollout steps along the path the chosen ``substeps`` give at least (at most DEFAULT_SUBSTEPS
 #: per segment): one per segment on 100-segment paths, where the motion stays within a few mrad
 #: and its minimum clearance within a few 1e-4 m of those at DEFAULT_SUBSTEPS, at a quarter of
-#: the rollout steps (the solve times: BENCHMARKS.md)
+#: the rollout steps (the solve times: benchmarks/equal_resolution.py)
 MIN_ROLLOUT_STEPS = 100
 #: the solve's effort budget (plain rollouts on the race's timeline) where the library chooses:
 #: a few times what the slowest solve that meets its target spends, and a fraction of what an
-#: attempt at a target out of the scheme's reach runs to (the figures: BENCHMARKS.md,
-#: benchmarks/efforts.py)
+#: attempt at a target out of the scheme's reach runs to (the figures: benchmarks/efforts.py)
 EFFORT_BUDGET = 1000.0
 
 

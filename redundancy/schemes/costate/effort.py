@@ -11,7 +11,8 @@ from .signals import Outrun, OverBudget
 
 __all__ = ["Effort", "JACOBIAN_EFFORT", "meets_target"]
 
-#: a rollout with sensitivities, in plain rollouts (about 4 on a 7-DOF arm: BENCHMARKS.md)
+#: a rollout with sensitivities, in plain rollouts (a few on the 7-DOF arms: the "sensitivities
+#: point" rows of `redundancy bench`, against a plain rollout)
 JACOBIAN_EFFORT = 4
 
 

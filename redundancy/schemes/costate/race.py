@@ -24,9 +24,9 @@ Effort is counted, not timed: plain-rollout equivalents of the shootings' rollou
 sensitivities counts JACOBIAN_EFFORT, one with k times the first attempt's substeps k times), so
 the answer depends neither on the cores nor on the load. With one core (the library's default,
 ``start_processes`` unset; the command line races on every core) the attempts run one after
-another in this process, to the same answer, later; an attempt's process ends with the solving
-process, however that ends (redundancy.schemes.costate.attempt_process). How each attempt ended
-is an :class:`Attempt` record; :meth:`Race.answer` picks the answer from them.
+another in this process, to the same answer in more wall time; an attempt's process ends with
+the solving process, however that ends (redundancy.schemes.costate.attempt_process). How each
+attempt ended is an :class:`Attempt` record; :meth:`Race.answer` picks the answer from them.
 """
 
 from __future__ import annotations
@@ -54,7 +54,8 @@ __all__ = ["Attempt", "Race", "RACE_AFTER", "rank", "attempt_variants", "attempt
 #: the first attempt's effort (plain-rollout equivalents) after which the others start beside
 #: it: above what a typical solve spends, so that most end before the others begin, and far
 #: below the hundreds spent by a first attempt whose continuation ends at a fold, where the
-#: widened influence distance often meets the target quickly (the figures: BENCHMARKS.md)
+#: widened influence distance often meets the target quickly (the efforts per problem:
+#: benchmarks/efforts.py)
 RACE_AFTER = 40
 
 

@@ -115,7 +115,7 @@ MOTION_SCHEMES = (MaciejewskiKlein, GradientProjection)
 MOTION_START = "local motion"
 #: the effort (redundancy.schemes.costate.race) after which the attempt from this start stops: its one
 #: shooting meets the target within a few tens of plain-rollout equivalents or not at all, and a
-#: longer attempt only holds back the widened start on two cores
+#: longer attempt only holds back the widened start where cores are few
 MOTION_BUDGET = 2 * RACE_AFTER
 #: the effort after MOTION_BUDGET the descended start may spend (its descent, at most
 #: DESCENT_EVALUATIONS rollouts with the adjoint sweep, and its one shooting)
@@ -140,10 +140,9 @@ ORACLE_START = "dp motion"
 #: grid values of the last link's angle per path point (5 deg; the oracle's own default is 360)
 ORACLE_RESOLUTION = 72
 #: the nodes' spacing (rad) after refinement (the oracle's default: a quarter of the joint step,
-#: 3.75 deg): coarser, for a cheaper dp (the choice: BENCHMARKS.md)
+#: 3.75 deg): coarser, for a cheaper dp
 ORACLE_SPACING = np.radians(7.5)
-#: the influence distance for the fit and the shooting, over dp's minimum clearance (the choice:
-#: BENCHMARKS.md)
+#: the influence distance for the fit and the shooting, over dp's minimum clearance
 INFLUENCE_PER_CLEARANCE = 5.0
 #: the effort (plain rollouts) after which the phase stops, dp's charge included: above what the
 #: phase spends where it meets the target, so that only one that misses is cut short. No other

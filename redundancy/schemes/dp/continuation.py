@@ -8,7 +8,7 @@ another branch already holds, neither the previous path point's node (there is n
 branch) nor the fill of empty values (the value is not empty) seeds it, so every branch end is
 also tried one value on (``branch_out``). Without that, the graph can miss, for some path
 points, the branch the best motion runs on, so that dp reports far less clearance than a known
-motion keeps; the extra solves cost a modest share of dp's time (BENCHMARKS.md).
+motion keeps; the extra solves cost a modest share of dp's time.
 
 The solves come in batches wherever none depends on another (a layer's nodes seeded from the
 previous path point's, the fill of empty grid values one neighbour deep at a time, the random

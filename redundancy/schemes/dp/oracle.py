@@ -25,7 +25,7 @@ exactly on path point k) is sampled on a grid of a redundancy parameter:
   from q0 and from ``seeds`` random configurations, each swept along the grid from its
   neighbour's solution; at k + 1 each node is seeded from the node of the same grid value at k,
   continued by its last step where it has one (``q_k + (q_k - q_{k-1})``: a first-order
-  prediction, fewer Newton evaluations a node than from q_k, to the same graph: BENCHMARKS.md),
+  prediction, fewer Newton evaluations a node than from q_k, to the same graph),
   grid values left empty are filled from their neighbours at k + 1, every branch end is tried
   one grid value on (a branch whose domain grew into a value another branch holds), and
   ``reseeds`` random configurations look for branches that enter the limits mid-path (each new
