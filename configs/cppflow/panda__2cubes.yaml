@@ -27,5 +27,5 @@ scheme:
   name: global-costate
   clearance_target: 0.02
   # for `--scheme dp` only (the oracle's default is 360): its grid refines itself to 1.75 deg,
-  # and 36 values meet CppFlow's criteria within 10 s (BENCHMARKS.md)
+  # and 36 values meet CppFlow's criteria (BENCHMARKS.md, CppFlow's Panda problems)
   dp: {resolution: 36}

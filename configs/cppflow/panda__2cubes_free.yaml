@@ -26,5 +26,5 @@ scheme:
   name: global-costate
   clearance_target: 0.02
   # for `--scheme dp` only (the oracle's default is 360): its grid refines itself to 1.75 deg,
-  # and 36 values meet CppFlow's criteria within 10 s (BENCHMARKS.md)
+  # and 36 values meet CppFlow's criteria (tests/test_free_start.py)
   dp: {resolution: 36}
