@@ -1,4 +1,4 @@
-"""BENCHMARKS.md from a clean checkout: ``python benchmarks/report.py [--work DIR] [--render-only]``.
+"""BENCHMARKS.md from a clean checkout: ``python benchmarks/report.py [--work DIR] [--render-only] [--generate]``.
 
 Its inputs are the problem sets of ``SETS`` in ``benchmarks/sets/`` (written by ``redundancy
 problems generate`` with the seeds stated there; ``--generate`` writes them anew, byte-identical,
@@ -257,8 +257,8 @@ def render(work: Path, seconds: float | None) -> str:
     out = [
         "# Benchmarks",
         "",
-        f"Today's state, at commit `{commit}` on {machine} (`python benchmarks/report.py`"
-        + (f", {seconds / 3600:.1f} h from a clean checkout" if seconds else "")
+        f"The figures at commit `{commit}` on {machine} (`python benchmarks/report.py`"
+        + (f", which ran its steps in {seconds / 3600:.1f} h" if seconds else "")
         + "). Speed is measured here, never asserted in "
         "tests; the machine has slow phases, so the figures that matter are ratios taken in one run.",
         "",
