@@ -250,9 +250,13 @@ def dp_labels(name: str, work: Path) -> list[str]:
 
 
 def render(work: Path, seconds: float | None) -> str:
-    commit = _commit()
+    """BENCHMARKS.md from what ``work`` holds, stamped with the commit its steps ran at (where
+    they ran at several, the current one and each step's)."""
     import os
 
+    ran = json.loads((work / "commits.json").read_text()) if (work / "commits.json").is_file() else {}
+    commits = set(ran.values())
+    commit = commits.pop() if len(commits) == 1 else _commit()
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     out = [
         "# Benchmarks",
@@ -263,11 +267,10 @@ def render(work: Path, seconds: float | None) -> str:
         "tests; the machine has slow phases, so the figures that matter are ratios taken in one run.",
         "",
     ]
-    ran = json.loads((work / "commits.json").read_text()) if (work / "commits.json").is_file() else {}
     earlier = {step: c for step, c in ran.items() if c != commit}
     if earlier:
         out += [
-            "Steps run at an earlier commit (kept in `--work`): "
+            "Steps run at another commit (kept in `--work`): "
             + "; ".join(f"{step} at `{c}`" for step, c in earlier.items())
             + ".",
             "",

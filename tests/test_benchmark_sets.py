@@ -99,3 +99,13 @@ def test_the_readme_has_the_scoreboards_marks():
     text = (ROOT / "README.md").read_text()
     begin, end = (text.index(mark) for mark in report.README_MARKS)
     assert begin < end
+
+
+def test_the_report_is_stamped_with_the_commit_its_steps_ran_at(tmp_path):
+    (tmp_path / "commits.json").write_text(json.dumps({"sweep a": "abc1234", "bench": "abc1234"}))
+    text = report.render(tmp_path, 5400.0)
+    assert "The figures at commit `abc1234` on " in text and "ran its steps in 1.5 h" in text
+    assert "another commit" not in text
+    (tmp_path / "commits.json").write_text(json.dumps({"sweep a": "abc1234", "bench": "def5678"}))
+    text = report.render(tmp_path, None)
+    assert f"at commit `{report._commit()}`" in text and "sweep a at `abc1234`; bench at `def5678`" in text
