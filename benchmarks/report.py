@@ -177,7 +177,7 @@ def set_table(name: str, work: Path) -> list[str]:
     ]
     for scheme in sorted(rows, key=lambda s: (s != "global-costate", s)):
         mine = rows[scheme]
-        passed = sum(r["success"] == "true" for r in mine.values())
+        passed, _, ratios = _passed_and_ratios(mine, least)
         codes: dict[str, int] = {}
         failed: dict[str, int] = {}
         for r in mine.values():
@@ -185,7 +185,6 @@ def set_table(name: str, work: Path) -> list[str]:
             for check in r["failed_checks"].split():
                 failed[check] = failed.get(check, 0) + 1
         times = [t for t in (_time(r) for r in mine.values()) if t is not None]
-        ratios = [_time(r) / least[p] for p, r in mine.items() if _time(r) and least.get(p)]
         lines.append(
             f"| {scheme} | {passed}/{len(mine)} | "
             + ", ".join(f"{k}: {v}" for k, v in sorted(codes.items(), key=lambda kv: int(kv[0])))
@@ -196,11 +195,12 @@ def set_table(name: str, work: Path) -> list[str]:
     return lines
 
 
-def _pass_and_ratio(rows: dict[str, dict], least: dict[str, float | None]) -> tuple[int, int, float]:
-    """(passed, problems, median solve time over least norm's) of one scheme's rows of a sweep."""
+def _passed_and_ratios(rows: dict[str, dict], least: dict[str, float | None]) -> tuple[int, int, list[float]]:
+    """(passed, problems, each solve time over least norm's on the same problem) of one scheme's
+    rows of a sweep."""
     passed = sum(r["success"] == "true" for r in rows.values())
     ratios = [_time(r) / least[p] for p, r in rows.items() if _time(r) and least.get(p)]
-    return passed, len(rows), float(np.median(ratios))
+    return passed, len(rows), ratios
 
 
 def readme_scoreboard(work: Path) -> list[str]:
@@ -214,8 +214,8 @@ def readme_scoreboard(work: Path) -> list[str]:
         least = {p: _time(r) for p, r in rows.get("least-norm", {}).items()}
         cells = []
         for scheme, _ in README_SCHEMES:
-            passed, total, ratio = _pass_and_ratio(rows.get(scheme, {}), least)
-            cell = f"{passed}/{total}" if scheme == "least-norm" else f"{passed}/{total}, {ratio:.2g}x"
+            passed, total, ratios = _passed_and_ratios(rows.get(scheme, {}), least)
+            cell = f"{passed}/{total}" if scheme == "least-norm" else f"{passed}/{total}, {np.median(ratios):.2g}x"
             cells.append(f"**{cell}**" if scheme == "global-costate" else cell)
         title = f"{ROBOT_TITLES[robot]} {'clutter ' if scene == 'clutter' else ''}{task}"
         lines.append(f"| {title} ({count}, {seed}) | " + " | ".join(cells) + " |")
